@@ -1,0 +1,3 @@
+from kitsuke.cli import main
+
+raise SystemExit(main())

@@ -1,0 +1,1 @@
+"""Motion data: skeleton, motion (forward kinematics), the canonical lower body."""

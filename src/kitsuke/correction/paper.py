@@ -1,0 +1,371 @@
+"""Paper §3.2: correcting one frame τ into the kimono constraint region.
+
+For the thighs (then the shanks, one level down):
+1. Build K_τ from the pose. If a knee lies outside it, the target is the knee
+   farther (floor-plane distance) from the pelvis centre; else no correction.
+2. Build K_{τ−1} from the previous frame's *corrected* pose. Rotate the target
+   thigh, and everything below it rigidly, about the horizontal axis through
+   the hip perpendicular to d, the direction from the knee's floor projection
+   to the nearest point of K_{τ−1}'s ellipse, by the smallest angle that puts
+   the knee on or inside the ellipse. The swing goes down and inward. If no
+   angle does, take the one that brings the knee closest and report it.
+3. The same for the ankles with K^ankle, rotating the shank about the knee.
+
+Rotating about a horizontal axis perpendicular to d moves the joint's floor
+projection along d only, so the 1-D search has a closed form: with the joint
+at angle β (from d toward up) and distance ρ from the pivot in the swing
+plane, it enters the ellipse where ρ cos(β + φ) = ρ cos β + dist.
+
+The first frame of a stream has no previous frame: it is corrected into its
+own K_τ. With ``region="current"`` every frame is (the per-frame baseline).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from kitsuke.core.lower_body import (
+    ANKLE,
+    BELOW_HIP,
+    BELOW_KNEE,
+    HIP,
+    KNEE,
+    LowerBody,
+    heading_frames,
+)
+from kitsuke.correction.profile import ConstraintProfile
+from kitsuke.correction.region import (
+    ETable,
+    Ellipse,
+    body_theta,
+    nearest_point,
+    region_from_pair,
+    separation_excess_batch,
+)
+from kitsuke.correction.result import CorrectionResult, FrameCorrection
+
+_HALF_PI = 0.5 * math.pi
+_TWO_PI = 2.0 * math.pi
+MIN_HIP_WIDTH_M = 1e-4
+
+# (pivot slot, joint slot, moved slots, rotvec row) per level and side.
+_LEVELS = (
+    ("knee", {s: (HIP[s], KNEE[s], BELOW_HIP[s], 0 if s == "l" else 1) for s in "lr"}),
+    ("ankle", {s: (KNEE[s], ANKLE[s], BELOW_KNEE[s], 2 if s == "l" else 3) for s in "lr"}),
+)
+
+
+def _own_region_s(
+    wx: float, wz: float, dx: float, dz: float, s_lo: float, table: ETable, latx: float, latz: float
+) -> tuple[float, float, bool]:
+    """Smallest s >= s_lo with |w + s d| <= E(θ(w + s d)): the target inside its own frame's K.
+
+    w is the target's floor position minus the other joint's, d the unit
+    direction it moves in. E depends on the direction, so the circle
+    intersection is iterated (E varies slowly with θ; three rounds suffice).
+    Returns (s, s_exit, reached): s_exit is where the line leaves the region.
+    """
+    s = s_lo
+    bd = wx * dx + wz * dz
+    ww = wx * wx + wz * wz
+    exit_s = math.inf
+    for _ in range(3):
+        tx, tz = wx + s * dx, wz + s * dz
+        e = table(body_theta(tx, tz, latx, latz))
+        disc = bd * bd - (ww - e * e)
+        if disc >= 0.0:
+            exit_s = -bd + math.sqrt(disc)
+        if tx * tx + tz * tz <= e * e * (1.0 + 1e-12):
+            return s, max(s, exit_s), True
+        if disc < 0.0 or exit_s < s:  # the line misses, or is past the region
+            return s, s, False
+        s = max(s, -bd - math.sqrt(disc))
+    tx, tz = wx + s * dx, wz + s * dz
+    e = table(body_theta(tx, tz, latx, latz))
+    return s, max(s, exit_s), tx * tx + tz * tz <= (e + 1e-6) ** 2
+
+
+def _ellipse_exit(e: Ellipse, x: float, z: float, dx: float, dz: float) -> float:
+    """Where the line (x, z) + s (dx, dz) leaves the ellipse (largest root s); -inf if it misses."""
+    px, pz = x - e.cx, z - e.cz
+    u0, v0 = px * e.ux + pz * e.uz, -px * e.uz + pz * e.ux
+    du, dv = dx * e.ux + dz * e.uz, -dx * e.uz + dz * e.ux
+    ia, ib = 1.0 / (e.a * e.a), 1.0 / (e.b * e.b)
+    qa = du * du * ia + dv * dv * ib
+    qb = 2.0 * (u0 * du * ia + v0 * dv * ib)
+    qc = u0 * u0 * ia + v0 * v0 * ib - 1.0
+    disc = qb * qb - 4.0 * qa * qc
+    if disc < 0.0:
+        return -math.inf
+    return (-qb + math.sqrt(disc)) / (2.0 * qa)
+
+
+def swing_angle(
+    pivot: list[float],
+    joint: list[float],
+    region: Ellipse,
+    own: tuple[list[float], ETable, float, float] | None = None,
+    prefer: list[float] | None = None,
+) -> tuple[float, float, float, bool]:
+    """Smallest downward swing that brings ``joint`` into ``region``, not above ``pivot``.
+
+    Parameters
+    ----------
+    pivot, joint
+        [x, y, z] positions, metres.
+    region
+        The floor-plane ellipse to reach (K_{τ−1}).
+    own
+        (other joint [x, y, z], E table, lateral x, lateral z): also require
+        the joint to end inside its own frame's K_τ, i.e. within E(θ) of the
+        other joint (kitsuke's refinement, see ``PaperCorrector``).
+    prefer
+        The joint's previous corrected position: of the two ways round (on
+        through the front, or back over), take the one that ends nearer to
+        it, so the swing does not flip between branches from frame to frame.
+        Without it, the smaller angle.
+
+    Returns
+    -------
+    phi_rad, axis_x, axis_z, unreachable
+        Rotation angle about the horizontal unit axis (axis_x, 0, axis_z)
+        through the pivot; (0, 0, 0, False) when nothing needs to move.
+    """
+    qx, qz, dist = nearest_point(region, joint[0], joint[2])
+    if dist > 0.0:
+        dx, dz = (qx - joint[0]) / dist, (qz - joint[2]) / dist
+    else:
+        # Inside K_{τ−1} already: move toward the other joint (own region) or
+        # toward the pivot (height bound), if anything needs to move.
+        tx, tz = (own[0][0], own[0][2]) if own is not None else (pivot[0], pivot[2])
+        ox, oz = tx - joint[0], tz - joint[2]
+        n = math.hypot(ox, oz)
+        if n < 1e-12:
+            ox, oz, n = region.ux, region.uz, 1.0
+        dx, dz = ox / n, oz / n
+    s_need, reached = dist, True
+    s_exit = _ellipse_exit(region, joint[0], joint[2], dx, dz)
+    if own is not None:
+        other, table, latx, latz = own
+        s_need, own_exit, reached = _own_region_s(
+            joint[0] - other[0], joint[2] - other[2], dx, dz, dist, table, latx, latz
+        )
+        s_exit = min(s_exit, own_exit)
+    s_exit = max(s_exit, s_need)
+    if s_need <= 0.0 and joint[1] <= pivot[1]:
+        return 0.0, 0.0, 0.0, False
+    r_d = (joint[0] - pivot[0]) * dx + (joint[2] - pivot[2]) * dz
+    r_u = joint[1] - pivot[1]
+    rho = math.hypot(r_d, r_u)
+    if rho < 1e-12:
+        return 0.0, 0.0, 0.0, True
+    beta = math.atan2(r_u, r_d)
+    # Allowed in-plane angles: the arc [lo, hi] below the pivot where the
+    # joint's floor point has moved along d by s_need to s_exit.
+    c = math.cos(beta) + s_need / rho
+    unreachable = not reached
+    if c > 1.0:
+        lo = hi = 0.0  # none: the closest is the joint pointing along d
+        unreachable = True
+    else:
+        lo = -math.acos(max(-1.0, c))
+        hi = -math.acos(max(-1.0, min(1.0, math.cos(beta) + s_exit / rho)))
+    # Two ways round: forward to the arc's lower end, or back to its upper end.
+    phi_up = (lo - beta) % _TWO_PI
+    phi_down = -((beta - hi) % _TWO_PI)
+    if prefer is not None:
+        pb = math.atan2(prefer[1] - pivot[1], (prefer[0] - pivot[0]) * dx + (prefer[2] - pivot[2]) * dz)
+        near_up = abs(math.remainder(lo - pb, _TWO_PI)) <= abs(math.remainder(hi - pb, _TWO_PI))
+    else:
+        near_up = phi_up <= -phi_down
+    phi = phi_up if near_up else phi_down
+    # Axis d x up: a positive angle turns d toward up, so beta grows by phi.
+    return phi, -dz, dx, unreachable
+
+
+def _rotate_about(points: list[list[float]], slots, pivot: list[float], kx: float, kz: float, phi: float) -> None:
+    """Rotate ``points[slots]`` in place about the horizontal unit axis (kx, 0, kz) through ``pivot``."""
+    c, s = math.cos(phi), math.sin(phi)
+    px, py, pz = pivot
+    for k in slots:
+        v = points[k]
+        vx, vy, vz = v[0] - px, v[1] - py, v[2] - pz
+        dot = (kx * vx + kz * vz) * (1.0 - c)
+        # k x v with k = (kx, 0, kz)
+        cx, cy, cz = -kz * vy, kz * vx - kx * vz, kx * vy
+        v[0] = px + vx * c + cx * s + kx * dot
+        v[1] = py + vy * c + cy * s
+        v[2] = pz + vz * c + cz * s + kz * dot
+
+
+def _lateral(points: list[list[float]], fallback: tuple[float, float]) -> tuple[float, float]:
+    hl, hr = points[HIP["l"]], points[HIP["r"]]
+    lx, lz = hl[0] - hr[0], hl[2] - hr[2]
+    n = math.hypot(lx, lz)
+    return (lx / n, lz / n) if n > MIN_HIP_WIDTH_M else fallback
+
+
+class PaperCorrector:
+    """The paper's corrector (§3.2), as a stream and over a clip.
+
+    Parameters
+    ----------
+    profile
+        E and K per level.
+    region
+        ``"previous"`` (the paper: K_{τ−1} of the previous corrected frame) or
+        ``"current"`` (K_τ: the per-frame projection baseline).
+    own_region
+        Also require the target to end inside its own frame's K_τ (within
+        E(θ) of the other joint), swinging on along the same arc if K_{τ−1}
+        alone leaves it outside. The paper's text stops at K_{τ−1}; when the
+        other joint moves between frames, that leaves the pose outside its
+        own K by up to twice that motion: on the shared clips 23 cm at the
+        knees and 17 cm at the ankles, 397 frames with violations over 1 cm
+        in all; with this refinement, none (README, "Correction").
+    sticky_target
+        Choose the target by the paper's rule (farther from the pelvis) when
+        a correction starts, and keep it while that level stays corrected.
+        Re-choosing every frame lets the target jump to the other leg in
+        mid-correction; the leg let go snaps back to its raw pose: on the
+        CMU walk a 19 cm jump in one frame, 5.4 times the raw motion's
+        largest (README, "Correction").
+    """
+
+    def __init__(
+        self,
+        profile: ConstraintProfile,
+        region: str = "previous",
+        own_region: bool = True,
+        sticky_target: bool = True,
+    ) -> None:
+        if region not in ("previous", "current"):
+            raise ValueError(f"region must be 'previous' or 'current', got {region!r}")
+        self.profile = profile
+        if region == "current":
+            self.name = "per-frame"
+        else:
+            self.name = "paper" if own_region and sticky_target else "paper-literal"
+        self._use_previous = region == "previous"
+        self._own_region = own_region
+        self._sticky = sticky_target
+        self._tables = {"knee": ETable(profile.knee), "ankle": ETable(profile.ankle)}
+        self.reset()
+
+    def reset(self) -> None:
+        self._prev: list[list[float]] | None = None
+        self._prev_lat: tuple[float, float] = (1.0, 0.0)
+        self._target: list[str | None] = [None, None]  # per level, side corrected last frame
+
+    def _frame(self, pts: list[list[float]], lat: tuple[float, float]):
+        """Correct ``pts`` (11 [x, y, z] lists) in place; returns rotvecs, needed, unreachable."""
+        latx, latz = lat
+        pelx = 0.5 * (pts[HIP["l"]][0] + pts[HIP["r"]][0])
+        pelz = 0.5 * (pts[HIP["l"]][2] + pts[HIP["r"]][2])
+        rotvec = [[0.0, 0.0, 0.0] for _ in range(4)]
+        unreachable = [False, False]
+        needed = False
+        prev = self._prev if self._use_previous else None
+        for li, (level, sides) in enumerate(_LEVELS):
+            table = self._tables[level]
+            (pv_l, j_l, _, _), (pv_r, j_r, _, _) = sides["l"], sides["r"]
+            jl, jr = pts[j_l], pts[j_r]
+            dx, dz = jl[0] - jr[0], jl[2] - jr[2]
+            above_l, above_r = jl[1] > pts[pv_l][1], jr[1] > pts[pv_r][1]
+            outside = above_l or above_r or math.hypot(dx, dz) > table(body_theta(dx, dz, latx, latz))
+            side = self._target[li]
+            if not outside and (side is None or prev is None):
+                self._target[li] = None
+                continue
+            if side is None:
+                if above_l != above_r:
+                    side = "l" if above_l else "r"
+                else:
+                    far_l = math.hypot(jl[0] - pelx, jl[2] - pelz) >= math.hypot(jr[0] - pelx, jr[2] - pelz)
+                    side = "l" if far_l else "r"
+            pivot_slot, joint_slot, moved, row = sides[side]
+            if prev is None:
+                region = region_from_pair(jl[0], jl[2], jr[0], jr[2], latx, latz, table)
+            else:
+                pl, pr = prev[j_l], prev[j_r]
+                region = region_from_pair(pl[0], pl[2], pr[0], pr[2], *self._prev_lat, table)
+            own = None
+            if self._own_region:
+                own = (jr if side == "l" else jl, table, latx, latz)
+            prefer = prev[joint_slot] if prev is not None else None
+            phi, kx, kz, unreach = swing_angle(pts[pivot_slot], pts[joint_slot], region, own, prefer)
+            if not outside and phi == 0.0:  # a continued correction has let go
+                self._target[li] = None
+                continue
+            needed = True
+            self._target[li] = side if (self._sticky and phi != 0.0) else None
+            if phi != 0.0:
+                _rotate_about(pts, moved, pts[pivot_slot], kx, kz, phi)
+                rotvec[row] = [kx * phi, 0.0, kz * phi]
+            if unreach and self._own_region:
+                # The target alone cannot get inside: swing the other leg toward it.
+                o_pivot, o_joint, o_moved, o_row = sides["r" if side == "l" else "l"]
+                own = (pts[joint_slot], table, latx, latz)
+                prefer = prev[o_joint] if prev is not None else None
+                phi, kx, kz, unreach = swing_angle(pts[o_pivot], pts[o_joint], region, own, prefer)
+                if phi != 0.0:
+                    _rotate_about(pts, o_moved, pts[o_pivot], kx, kz, phi)
+                    rotvec[o_row] = [kx * phi, 0.0, kz * phi]
+            unreachable[li] = unreach
+        return rotvec, needed, unreachable
+
+    def step(self, positions_m: np.ndarray) -> FrameCorrection:
+        """Correct one pose (11, 3), metres; remembers it for the next call."""
+        pts = positions_m.tolist()
+        lat = _lateral(pts, self._prev_lat)
+        rotvec, needed, unreachable = self._frame(pts, lat)
+        self._prev, self._prev_lat = pts, lat
+        return FrameCorrection(np.array(pts), np.array(rotvec), needed, np.array(unreachable))
+
+    def correct(self, lower: LowerBody) -> CorrectionResult:
+        """Correct a clip from a fresh state; equals stepping every frame in order.
+
+        Frames inside K at both levels, with no correction running on from
+        the frame before, are found vectorised and copied through untouched;
+        only the others run the per-frame step.
+        """
+        self.reset()
+        raw = lower.positions_m
+        f = raw.shape[0]
+        lateral, _ = heading_frames(raw, MIN_HIP_WIDTH_M)
+        flagged = np.zeros(f, dtype=bool)
+        for level, sides in _LEVELS:
+            (pv_l, j_l, _, _), (pv_r, j_r, _, _) = sides["l"], sides["r"]
+            excess = separation_excess_batch(raw, j_l, j_r, lateral, self.profile.level(level))
+            flagged |= excess > 0.0
+            flagged |= (raw[:, j_l, 1] > raw[:, pv_l, 1]) | (raw[:, j_r, 1] > raw[:, pv_r, 1])
+        out = raw.copy()
+        rotvec = np.zeros((f, 4, 3))
+        needed = np.zeros(f, dtype=bool)
+        unreachable = np.zeros((f, 2), dtype=bool)
+        lat2 = [tuple(v) for v in lateral[:, [0, 2]].tolist()]
+        starts = np.flatnonzero(flagged).tolist()
+        k, i = 0, (starts[0] if starts else f)
+        while i < f:
+            if i > 0:
+                self._prev, self._prev_lat = out[i - 1].tolist(), lat2[i - 1]
+            pts = out[i].tolist()
+            rv, nd, un = self._frame(pts, lat2[i])
+            out[i] = pts
+            rotvec[i] = rv
+            needed[i] = nd
+            unreachable[i] = un
+            if self._target != [None, None] and self._use_previous:
+                i += 1  # a correction running on: the next frame must be stepped too
+                continue
+            while k < len(starts) and starts[k] <= i:
+                k += 1
+            if k == len(starts):
+                break
+            self._target = [None, None]
+            i = starts[k]
+        if f:
+            self._prev, self._prev_lat = out[-1].tolist(), lat2[-1]
+        return CorrectionResult(self.name, out, rotvec, needed, unreachable)

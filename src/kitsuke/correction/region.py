@@ -1,0 +1,144 @@
+"""Paper §3.1: referencing the kimono constraint region K from a pose.
+
+For one level (knees or ankles), given the left and right joint:
+1. K's ellipse is centred at their floor-plane midpoint;
+2. its major axis lies along the segment joining them (direction θ in the
+   body frame);
+3. the major axis' length is E(θ);
+4. the minor axis keeps K's area A: b = A / (π a), a = E(θ) / 2.
+K is the vertical cylinder on that ellipse, so "inside K" is a floor-plane test.
+
+Scalar functions (plain floats) serve the per-frame corrector, where numpy's
+per-call overhead on 2-vectors would dominate; ``*_batch`` ones serve metrics.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from kitsuke.correction.profile import LevelRegion
+
+
+class ETable:
+    """E(θ) as a scalar function (metres of rad), periodic with period π."""
+
+    __slots__ = ("values", "n", "inv_step", "area_m2")
+
+    def __init__(self, level: LevelRegion) -> None:
+        self.values = [float(v) for v in level.E_m]
+        self.n = len(self.values)
+        self.inv_step = self.n / math.pi
+        self.area_m2 = level.area_m2
+
+    def __call__(self, theta_rad: float) -> float:
+        x = (theta_rad % math.pi) * self.inv_step
+        i = int(x)
+        w = x - i
+        i %= self.n
+        return (1.0 - w) * self.values[i] + w * self.values[(i + 1) % self.n]
+
+
+@dataclass(frozen=True, slots=True)
+class Ellipse:
+    """K's floor-plane ellipse (metres): centre, unit major axis, semi-axes a, b."""
+
+    cx: float
+    cz: float
+    ux: float
+    uz: float
+    a: float
+    b: float
+
+
+def body_theta(dx: float, dz: float, latx: float, latz: float) -> float:
+    """Direction (rad) of the floor vector (dx, dz) in the body frame, from lateral to forward.
+
+    Forward = lateral x up = (-lat_z, lat_x).
+    """
+    return math.atan2(-dx * latz + dz * latx, dx * latx + dz * latz)
+
+
+def region_from_pair(
+    lx: float, lz: float, rx: float, rz: float, latx: float, latz: float, table: ETable
+) -> Ellipse:
+    """K for joints at floor positions (lx, lz) (left) and (rx, rz) (right), metres."""
+    dx, dz = lx - rx, lz - rz
+    sep = math.hypot(dx, dz)
+    if sep > 1e-12:
+        ux, uz = dx / sep, dz / sep
+    else:
+        ux, uz = latx, latz
+    a = 0.5 * table(body_theta(dx, dz, latx, latz))
+    return Ellipse(0.5 * (lx + rx), 0.5 * (lz + rz), ux, uz, a, table.area_m2 / (math.pi * a))
+
+
+def nearest_point(e: Ellipse, x: float, z: float) -> tuple[float, float, float]:
+    """Nearest point of the ellipse to (x, z), and the distance to it (0 when inside).
+
+    The 2-D closest point is found by a fixed-point iteration on the ellipse's
+    evolute (four rounds give ~1e-9 m here; tested against dense sampling).
+
+    Returns
+    -------
+    qx, qz, dist_m
+        The boundary point and the distance; (x, z, 0.0) when the point is inside.
+    """
+    px, pz = x - e.cx, z - e.cz
+    u = px * e.ux + pz * e.uz
+    v = -px * e.uz + pz * e.ux
+    a, b = e.a, e.b
+    if (u / a) ** 2 + (v / b) ** 2 <= 1.0:
+        return x, z, 0.0
+    pu, pv = abs(u), abs(v)
+    tx = ty = 0.7071067811865476
+    c2 = a * a - b * b
+    for _ in range(4):
+        ex = c2 * tx**3 / a
+        ey = -c2 * ty**3 / b
+        rx, ry = a * tx - ex, b * ty - ey
+        qx, qy = pu - ex, pv - ey
+        r = math.hypot(rx, ry)
+        q = math.hypot(qx, qy)
+        tx = min(1.0, max(0.0, (qx * r / q + ex) / a))
+        ty = min(1.0, max(0.0, (qy * r / q + ey) / b))
+        t = math.hypot(tx, ty)
+        tx /= t
+        ty /= t
+    bu = math.copysign(a * tx, u)
+    bv = math.copysign(b * ty, v)
+    qx = e.cx + bu * e.ux - bv * e.uz
+    qz = e.cz + bu * e.uz + bv * e.ux
+    return qx, qz, math.hypot(x - qx, z - qz)
+
+
+def separation_excess_batch(
+    positions_m: np.ndarray, left: int, right: int, lateral: np.ndarray, level: LevelRegion
+) -> np.ndarray:
+    """How far each joint lies outside its own frame's K, metres (negative: inside).
+
+    Both joints sit on K's major axis at distance sep/2 from its centre, so
+    each is outside by (sep − E(θ)) / 2.
+
+    Parameters
+    ----------
+    positions_m
+        (F, 11, 3) canonical positions.
+    left, right
+        Slots of the level's joints.
+    lateral
+        (F, 3) body lateral unit vectors (see ``heading_frames``).
+    level
+        The level's region.
+
+    Returns
+    -------
+    (F,) excess in metres.
+    """
+    d = positions_m[:, left] - positions_m[:, right]
+    dx, dz = d[:, 0], d[:, 2]
+    latx, latz = lateral[:, 0], lateral[:, 2]
+    theta = np.arctan2(-dx * latz + dz * latx, dx * latx + dz * latz)
+    return 0.5 * (np.hypot(dx, dz) - level.E(theta))

@@ -1,0 +1,1 @@
+"""Sinks: BVH export, reports (JSON, table), atomic file writing."""

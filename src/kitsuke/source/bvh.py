@@ -1,0 +1,403 @@
+"""BVH reader: hierarchy, channels and frames into a Motion in metres.
+
+Written here rather than taken from a library: on the shared clips bvhio 1.5.4
+needs 1.2 s for the 1,317-frame Daz clip and `bvh` 0.3 needs 3.9 s for 200 of
+its frames, against ~0.1 s for this numpy parser (see README, "BVH").
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from kitsuke.core.mapping import LowerBodyMapping, find_mapping, leg_length_m
+from kitsuke.core.motion import Motion
+from kitsuke.core.skeleton import Skeleton
+from kitsuke.core.units import infer_units, scale_for
+from kitsuke.errors import KitsukeInputError
+
+_AXES = {"x": 0, "y": 1, "z": 2}
+
+
+@dataclass(frozen=True)
+class JointChannels:
+    """Where one joint's channels sit in a frame line.
+
+    Attributes
+    ----------
+    start
+        Column of the joint's first channel.
+    names
+        Channel names as in the file, e.g. ("Zrotation", "Xrotation", "Yrotation").
+    """
+
+    start: int
+    names: tuple[str, ...]
+
+    @property
+    def rotation_columns(self) -> list[int]:
+        return [self.start + i for i, n in enumerate(self.names) if n.lower().endswith("rotation")]
+
+    @property
+    def euler_order(self) -> str:
+        """Intrinsic scipy order, e.g. 'ZXY' (empty when the joint has no rotation)."""
+        return "".join(n[0].upper() for n in self.names if n.lower().endswith("rotation"))
+
+    @property
+    def position_columns(self) -> list[tuple[int, int]]:
+        """(column, axis) for each position channel."""
+        return [
+            (self.start + i, _AXES[n[0].lower()])
+            for i, n in enumerate(self.names)
+            if n.lower().endswith("position")
+        ]
+
+
+@dataclass(frozen=True)
+class BvhDocument:
+    """The file as read, kept so that export changes only what was corrected.
+
+    Attributes
+    ----------
+    path
+        Where it was read from.
+    hierarchy_lines
+        The HIERARCHY section verbatim, up to (not including) MOTION.
+    channels
+        Per joint, its channel layout.
+    frame_time_token
+        The Frame Time value as written.
+    frame_lines
+        One text line of channel values per frame, verbatim.
+    values
+        (F, C) channel values in file units (degrees for rotations).
+    """
+
+    path: str
+    hierarchy_lines: list[str]
+    channels: list[JointChannels]
+    frame_time_token: str
+    frame_lines: list[str]
+    values: np.ndarray = field(repr=False)
+
+    @property
+    def n_channels(self) -> int:
+        return sum(len(c.names) for c in self.channels)
+
+
+@dataclass(frozen=True)
+class BvhClip:
+    """A BVH file read into kitsuke: the motion in metres and how it was read.
+
+    Attributes
+    ----------
+    motion
+        The motion, metres, Y up.
+    document
+        The file's text and channel layout, for export.
+    mapping
+        The lower-body joint mapping found (or given).
+    units
+        Unit name (see ``kitsuke.core.units.UNITS_M``).
+    scale_m
+        Metres per file unit.
+    units_inferred
+        True when the unit came from the leg length, False when given.
+    additive_positions
+        (J,) bool, joints whose position channels add to their OFFSET.
+    """
+
+    motion: Motion
+    document: BvhDocument
+    mapping: LowerBodyMapping
+    units: str
+    scale_m: float
+    units_inferred: bool
+    additive_positions: np.ndarray
+
+
+def _tokens_with_lines(lines: list[str], stop: int):
+    for no in range(stop):
+        for tok in lines[no].replace("{", " { ").replace("}", " } ").split():
+            yield no + 1, tok
+
+
+def _parse_hierarchy(lines: list[str], motion_at: int, where: str):
+    names: list[str] = []
+    parents: list[int] = []
+    offsets: list[list[float]] = []
+    channels: list[JointChannels] = []
+    end_sites: dict[int, np.ndarray] = {}
+    stack: list[int] = []  # joint indices; -2 marks an End Site block
+    pending: str | None = None  # "joint" or "end" awaiting its '{'
+    column = 0
+    toks = _tokens_with_lines(lines, motion_at)
+
+    def need(n: int, line: int) -> list[str]:
+        out = []
+        for _ in range(n):
+            try:
+                out.append(next(toks)[1])
+            except StopIteration:
+                raise KitsukeInputError(f"{where}:{line}", "hierarchy ends in the middle of a statement") from None
+        return out
+
+    def number(tok: str, line: int) -> float:
+        try:
+            v = float(tok)
+        except ValueError:
+            raise KitsukeInputError(f"{where}:{line}", f"expected a number, got {tok!r}") from None
+        if not math.isfinite(v):
+            raise KitsukeInputError(f"{where}:{line}", f"non-finite value {tok!r}")
+        return v
+
+    last_line = 1
+    for line, tok in toks:
+        last_line = line
+        up = tok.upper()
+        if up == "HIERARCHY":
+            continue
+        if up in ("ROOT", "JOINT"):
+            if up == "ROOT" and stack:
+                raise KitsukeInputError(f"{where}:{line}", "ROOT inside another joint")
+            if up == "JOINT" and (not stack or stack[-1] < 0):
+                raise KitsukeInputError(f"{where}:{line}", "JOINT outside a joint")
+            (name,) = need(1, line)
+            if up == "ROOT" and names:
+                raise KitsukeInputError(f"{where}:{line}", "more than one ROOT is not supported")
+            names.append(name)
+            parents.append(stack[-1] if stack else -1)
+            offsets.append([0.0, 0.0, 0.0])
+            channels.append(JointChannels(column, ()))
+            pending = "joint"
+        elif up == "END":
+            (site,) = need(1, line)
+            if site.upper() != "SITE" or not stack or stack[-1] < 0:
+                raise KitsukeInputError(f"{where}:{line}", "misplaced End Site")
+            pending = "end"
+            end_sites[stack[-1]] = np.zeros(3)
+        elif tok == "{":
+            if pending == "joint":
+                stack.append(len(names) - 1)
+            elif pending == "end":
+                stack.append(-2 - stack[-1])  # encodes the owner joint
+            else:
+                raise KitsukeInputError(f"{where}:{line}", "unexpected '{'")
+            pending = None
+        elif tok == "}":
+            if not stack:
+                raise KitsukeInputError(f"{where}:{line}", "unbalanced '}'")
+            stack.pop()
+        elif up == "OFFSET":
+            vals = [number(t, line) for t in need(3, line)]
+            if not stack:
+                raise KitsukeInputError(f"{where}:{line}", "OFFSET outside a joint")
+            if stack[-1] >= 0:
+                offsets[stack[-1]] = vals
+            else:
+                end_sites[-2 - stack[-1]] = np.array(vals)
+        elif up == "CHANNELS":
+            if not stack or stack[-1] < 0:
+                raise KitsukeInputError(f"{where}:{line}", "CHANNELS outside a joint")
+            (count,) = need(1, line)
+            try:
+                n = int(count)
+            except ValueError:
+                raise KitsukeInputError(f"{where}:{line}", f"bad channel count {count!r}") from None
+            chan = tuple(need(n, line))
+            for c in chan:
+                if c.lower() not in {f"{a}{k}" for a in "xyz" for k in ("position", "rotation")}:
+                    raise KitsukeInputError(f"{where}:{line}", f"unknown channel {c!r}")
+            j = stack[-1]
+            channels[j] = JointChannels(column, chan)
+            column += n
+        else:
+            raise KitsukeInputError(f"{where}:{line}", f"unexpected {tok!r} in HIERARCHY")
+    if stack:
+        raise KitsukeInputError(f"{where}:{last_line}", "hierarchy not closed before MOTION")
+    if not names:
+        raise KitsukeInputError(where, "no ROOT joint")
+    return names, parents, offsets, channels, end_sites, column
+
+
+def parse_bvh(path: str | os.PathLike) -> tuple[BvhDocument, Skeleton]:
+    """Read a BVH file's structure and values (file units, not yet scaled).
+
+    Raises
+    ------
+    KitsukeInputError
+        Naming the file and line for any malformed content.
+    """
+    where = str(path)
+    try:
+        text = Path(path).read_text(encoding="utf-8", errors="replace")
+    except OSError as exc:
+        raise KitsukeInputError(where, f"cannot read: {exc.strerror or exc}") from None
+    lines = text.splitlines()
+    motion_at = next((i for i, l in enumerate(lines) if l.strip().upper() == "MOTION"), None)
+    if motion_at is None:
+        raise KitsukeInputError(where, "no MOTION section (truncated?)")
+    names, parents, offsets, channels, end_sites, n_channels = _parse_hierarchy(lines, motion_at, where)
+
+    def header_value(i: int, key: str) -> str:
+        if i >= len(lines):
+            raise KitsukeInputError(f"{where}:{i + 1}", f"missing '{key}' (truncated?)")
+        k, sep, v = lines[i].partition(":")
+        if not sep or k.strip().lower() != key.lower() or not v.strip():
+            raise KitsukeInputError(f"{where}:{i + 1}", f"expected '{key}: value', got {lines[i].strip()!r}")
+        return v.strip()
+
+    frames_tok = header_value(motion_at + 1, "Frames")
+    time_tok = header_value(motion_at + 2, "Frame Time")
+    try:
+        n_frames = int(frames_tok)
+        frame_time = float(time_tok)
+    except ValueError:
+        raise KitsukeInputError(f"{where}:{motion_at + 2}", "bad Frames or Frame Time value") from None
+    if n_frames < 1:
+        raise KitsukeInputError(f"{where}:{motion_at + 2}", f"Frames: {n_frames}, no frames")
+    if not (frame_time > 0 and math.isfinite(frame_time)):
+        raise KitsukeInputError(f"{where}:{motion_at + 3}", f"Frame Time {time_tok} is not positive")
+    first = motion_at + 3
+    body = lines[first:]
+    while body and not body[-1].strip():
+        body.pop()
+    if len(body) < n_frames:
+        raise KitsukeInputError(
+            f"{where}:{first + len(body)}", f"truncated: {n_frames} frames declared, {len(body)} found"
+        )
+    if len(body) > n_frames:
+        raise KitsukeInputError(
+            f"{where}:{first + n_frames + 1}", f"{len(body)} frame lines, but Frames: {n_frames}"
+        )
+    split = [l.split() for l in body]
+    for i, toks in enumerate(split):
+        if len(toks) != n_channels:
+            raise KitsukeInputError(
+                f"{where}:{first + i + 1}", f"{len(toks)} values, expected {n_channels} channels"
+            )
+    try:
+        values = np.array(split, dtype=np.float64).reshape(n_frames, n_channels)
+    except ValueError:
+        for i, toks in enumerate(split):
+            for t in toks:
+                try:
+                    float(t)
+                except ValueError:
+                    raise KitsukeInputError(f"{where}:{first + i + 1}", f"not a number: {t!r}") from None
+        raise
+    bad = ~np.isfinite(values)
+    if bad.any():
+        i, c = np.argwhere(bad)[0]
+        raise KitsukeInputError(f"{where}:{first + i + 1}", f"non-finite value in column {c + 1}")
+    doc = BvhDocument(
+        path=where,
+        hierarchy_lines=lines[:motion_at],
+        channels=channels,
+        frame_time_token=time_tok,
+        frame_lines=body,
+        values=values,
+    )
+    skeleton = Skeleton(tuple(names), np.array(parents), np.array(offsets), end_sites)
+    return doc, skeleton
+
+
+def motion_from_values(
+    skeleton_file_units: Skeleton,
+    channels: list[JointChannels],
+    values: np.ndarray,
+    frame_time_s: float,
+    scale_m: float,
+    additive: np.ndarray | None = None,
+) -> Motion:
+    """Build a Motion in metres from channel values (file units, degrees).
+
+    ``additive`` (J,) bool marks joints whose position channels add to the
+    rest offset rather than replace it (see ``position_channels_add``).
+    """
+    f = values.shape[0]
+    j = skeleton_file_units.n_joints
+    rot = np.broadcast_to(np.eye(3), (f, j, 3, 3)).copy()
+    trans = np.broadcast_to(skeleton_file_units.offsets_m * scale_m, (f, j, 3)).copy()
+    for k, ch in enumerate(channels):
+        order = ch.euler_order
+        if order:
+            rot[:, k] = Rotation.from_euler(order, values[:, ch.rotation_columns], degrees=True).as_matrix()
+        add = additive is not None and additive[k]
+        for col, axis in ch.position_columns:
+            base = trans[:, k, axis] if add else 0.0
+            trans[:, k, axis] = base + values[:, col] * scale_m
+    skeleton_m = Skeleton(
+        skeleton_file_units.names,
+        skeleton_file_units.parents,
+        skeleton_file_units.offsets_m * scale_m,
+        {k: v * scale_m for k, v in skeleton_file_units.end_sites_m.items()},
+    )
+    return Motion(skeleton_m, rot, trans, frame_time_s)
+
+
+def position_channels_add(skeleton: Skeleton, channels: list[JointChannels], values: np.ndarray) -> np.ndarray:
+    """Per joint, whether its position channels add to its OFFSET.
+
+    BVH writers disagree: most (and Blender's importer) take position channels
+    as the joint's full translation, some (Character Creator exports among
+    them) as a displacement from the OFFSET. Decided per joint from the data:
+    channels that stay nearer to zero than to the OFFSET are displacements.
+
+    Returns
+    -------
+    (J,) bool
+    """
+    out = np.zeros(skeleton.n_joints, dtype=bool)
+    for k, ch in enumerate(channels):
+        cols = ch.position_columns
+        if not cols or not np.any(skeleton.offsets_m[k]):
+            continue
+        v = np.zeros((values.shape[0], 3))
+        for col, axis in cols:
+            v[:, axis] = values[:, col]
+        off = skeleton.offsets_m[k]
+        to_offset = np.median(np.linalg.norm(v - off, axis=1))
+        to_zero = np.median(np.linalg.norm(v, axis=1))
+        out[k] = to_zero < to_offset
+    return out
+
+
+def read_bvh(
+    path: str | os.PathLike,
+    units: str | None = None,
+    joint_map: dict[str, str] | None = None,
+) -> BvhClip:
+    """Read a BVH file into metres, with its lower-body mapping.
+
+    Parameters
+    ----------
+    path
+        The file.
+    units
+        Force a unit (``m cm mm in cmu ft``); by default found from the leg length.
+    joint_map
+        Role -> joint name overrides (see ``kitsuke.core.mapping``).
+
+    Raises
+    ------
+    KitsukeInputError
+        Malformed file, no leg joints, zero-length leg bones, unknown units.
+    """
+    doc, skel = parse_bvh(path)
+    mapping = find_mapping(skel, doc.path, joint_map)
+    if units is None:
+        units_name, inferred = infer_units(leg_length_m(skel, mapping.joints), doc.path), True
+    else:
+        units_name, inferred = units, False
+    scale = scale_for(units_name)
+    additive = position_channels_add(skel, doc.channels, doc.values)
+    motion = motion_from_values(
+        skel, doc.channels, doc.values, float(doc.frame_time_token), scale, additive
+    )
+    return BvhClip(motion, doc, mapping, units_name, scale, inferred, additive)
