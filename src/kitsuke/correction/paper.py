@@ -180,7 +180,7 @@ def swing_angle(
         near_up = abs(math.remainder(lo - pb, _TWO_PI)) <= abs(math.remainder(hi - pb, _TWO_PI))
     else:
         near_up = phi_up <= -phi_down
-    phi = phi_up if near_up else phi_down
+    phi = math.remainder(phi_up if near_up else phi_down, _TWO_PI)  # same rotation, in (-π, π]
     # Axis d x up: a positive angle turns d toward up, so beta grows by phi.
     return phi, -dz, dx, unreachable
 

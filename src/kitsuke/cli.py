@@ -1,0 +1,212 @@
+"""The ``kitsuke`` command.
+
+Bad input ends with one line on stderr naming the file (and line or joint)
+and the problem, exit status 2, and no output file left behind.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from tqdm import tqdm
+
+from kitsuke.errors import KitsukeInputError
+
+EXIT_BAD_INPUT = 2
+
+
+def _load_common(args):
+    from kitsuke.core.mapping import parse_map_argument
+    from kitsuke.correction.profile import load_profile
+    from kitsuke.source.bvh import read_bvh
+
+    joint_map = None
+    if getattr(args, "map", None):
+        if Path(args.map).is_file():
+            try:
+                joint_map = json.loads(Path(args.map).read_text(encoding="utf-8"))
+            except json.JSONDecodeError as exc:
+                raise KitsukeInputError(f"{args.map}:{exc.lineno}", f"invalid JSON joint map: {exc.msg}") from None
+        else:
+            joint_map = parse_map_argument(args.map)
+    clip = read_bvh(args.input, units=args.units, joint_map=joint_map)
+    profile = load_profile(getattr(args, "profile", None))
+    return clip, profile
+
+
+def cmd_inspect(args) -> int:
+    from kitsuke.core.mapping import leg_length_m
+
+    clip, _ = _load_common(args)
+    m = clip.motion
+    print(f"file        {args.input}")
+    print(f"frames      {m.n_frames} at {m.fps:.3f} fps ({m.n_frames * m.frame_time_s:.2f} s)")
+    print(f"joints      {m.skeleton.n_joints}")
+    print(f"units       {clip.units} ({clip.scale_m:g} m per unit, {'found from the leg length' if clip.units_inferred else 'given'})")
+    print(f"leg length  {leg_length_m(m.skeleton, clip.mapping.joints):.3f} m (hip to ankle)")
+    added = [m.skeleton.names[j] for j in clip.additive_positions.nonzero()[0]]
+    if added:
+        print(f"positions   added to OFFSET for {', '.join(added)}")
+    print(f"mapping     {clip.mapping.family}")
+    for role, name in sorted(clip.mapping.names(m.skeleton).items()):
+        print(f"  {role:8s} {name}")
+    return 0
+
+
+def _correct_clip(clip, profile, method: str):
+    from kitsuke.core.lower_body import lower_body_from_motion
+    from kitsuke.correction.baselines import make_corrector
+
+    lower = lower_body_from_motion(clip.motion, clip.mapping)
+    return lower, make_corrector(method, profile).correct(lower)
+
+
+def cmd_correct(args) -> int:
+    from kitsuke.correction.apply import apply_to_motion, corrected_joints
+    from kitsuke.correction.metrics import evaluate, format_table
+    from kitsuke.sink.bvh import patched_document, write_bvh
+    from kitsuke.sink.report import report_json, write_report
+
+    steps = ["read", "correct", "write"] + (["report"] if args.report else []) + (["plot"] if args.plot else [])
+    bar = tqdm(steps, desc="kitsuke correct", unit="step", disable=None, leave=False)
+    clip, profile = _load_common(args)
+    bar.update()
+    lower, result = _correct_clip(clip, profile, args.method)
+    bar.update()
+    motion = apply_to_motion(clip.motion, clip.mapping, result)
+    doc = patched_document(clip.document, motion, list(corrected_joints(clip.mapping).values()), result.changed)
+    write_bvh(args.output, doc)
+    bar.update()
+    report = evaluate(lower, result, profile)
+    if args.report:
+        write_report(args.report, report_json(str(args.input), profile, [report]))
+        bar.update()
+    if args.plot:
+        from kitsuke.viz.plots import plot_floor, plot_heights
+
+        out = Path(args.plot)
+        plot_floor(lower, [result], profile, out / "floor.png", title=Path(args.input).name)
+        plot_heights(lower, [result], out / "heights.png", title=Path(args.input).name)
+        bar.update()
+    bar.close()
+    print(format_table([report], title=f"{args.input} ({profile.name}{', provisional' if profile.provisional else ''})"))
+    return 0
+
+
+def compare_reports(lower, profile, methods):
+    from kitsuke.correction.baselines import make_corrector
+    from kitsuke.correction.metrics import evaluate
+
+    results = [make_corrector(m, profile).correct(lower) for m in methods]
+    return results, [evaluate(lower, r, profile) for r in results]
+
+
+def cmd_compare(args) -> int:
+    from kitsuke.core.lower_body import lower_body_from_motion
+    from kitsuke.correction.baselines import METHODS
+    from kitsuke.correction.metrics import format_table
+    from kitsuke.sink.report import report_json, write_report
+
+    clip, profile = _load_common(args)
+    lower = lower_body_from_motion(clip.motion, clip.mapping)
+    results, reports = compare_reports(lower, profile, METHODS)
+    print(format_table(reports, title=f"{Path(args.input).name}: {lower.n_frames} frames, profile {profile.name}"))
+    if args.report:
+        write_report(args.report, report_json(str(args.input), profile, reports))
+    if args.plot:
+        from kitsuke.viz.plots import plot_floor, plot_heights
+
+        shown = [r for r in results if r.method in ("paper", "clamp")]
+        plot_floor(lower, shown, profile, Path(args.plot) / "floor.png", title=Path(args.input).name)
+        plot_heights(lower, shown, Path(args.plot) / "heights.png", title=Path(args.input).name)
+    return 0
+
+
+def cmd_demo(args) -> int:
+    from kitsuke.core.lower_body import lower_body_from_motion
+    from kitsuke.core.mapping import find_mapping
+    from kitsuke.correction.apply import apply_to_motion, corrected_joints
+    from kitsuke.correction.baselines import METHODS, make_corrector
+    from kitsuke.correction.metrics import evaluate, format_table
+    from kitsuke.correction.profile import load_profile
+    from kitsuke.experiment.paper_motions import PAPER_MOTIONS, paper_motion
+    from kitsuke.sink.bvh import document_for, patched_document, write_bvh
+    from kitsuke.sink.report import report_json, write_report
+    from kitsuke.viz.plots import plot_floor, plot_heights
+
+    out = Path(args.output)
+    profile = load_profile(args.profile)
+    summary = {}
+    for name in tqdm(PAPER_MOTIONS, desc="kitsuke demo", unit="motion", disable=None):
+        motion = paper_motion(name)
+        mapping = find_mapping(motion.skeleton, name)
+        lower = lower_body_from_motion(motion, mapping)
+        results = [make_corrector(m, profile).correct(lower) for m in METHODS]
+        reports = [evaluate(lower, r, profile) for r in results]
+        paper = results[0]
+        doc = document_for(motion)
+        write_bvh(out / name / "raw.bvh", doc)
+        fixed = apply_to_motion(motion, mapping, paper)
+        write_bvh(out / name / "corrected.bvh",
+                  patched_document(doc, fixed, list(corrected_joints(mapping).values()), paper.changed))
+        shown = [r for r in results if r.method in ("paper", "clamp")]
+        plot_floor(lower, shown, profile, out / name / "floor.png", title=f"paper §4: {name}")
+        plot_heights(lower, shown, out / name / "heights.png", title=f"paper §4: {name}")
+        write_report(out / name / "report.json", report_json(name, profile, reports))
+        summary[name] = [r.to_dict() for r in reports]
+        tqdm.write(format_table(reports, title=f"\n{name} ({lower.n_frames} frames, {profile.name})"))
+    write_report(out / "report.json", {"profile": profile.name, "motions": summary})
+    print(f"\nwrote {out}/report.json and, per motion, raw/corrected BVH, floor.png, heights.png")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from kitsuke.correction.baselines import METHODS
+
+    p = argparse.ArgumentParser(prog="kitsuke", description="Kimono virtual try-on: posture correction.")
+    sub = p.add_subparsers(dest="command", required=True)
+
+    def clip_args(sp):
+        sp.add_argument("input", help="BVH file")
+        sp.add_argument("--units", help="force units: m cm mm in cmu ft (default: from the leg length)")
+        sp.add_argument("--map", help="joint map: role=Joint,... or a JSON file {role: joint}")
+
+    sp = sub.add_parser("inspect", help="frames, frame rate, units found, joint mapping")
+    clip_args(sp)
+    sp.set_defaults(func=cmd_inspect)
+
+    sp = sub.add_parser("correct", help="correct a BVH clip into the kimono's region")
+    clip_args(sp)
+    sp.add_argument("-o", "--output", required=True, help="corrected BVH")
+    sp.add_argument("--profile", help="constraint profile JSON (default: packaged)")
+    sp.add_argument("--report", help="write figures of merit as JSON")
+    sp.add_argument("--plot", help="write floor.png and heights.png into this folder")
+    sp.add_argument("--method", default="paper", choices=METHODS)
+    sp.set_defaults(func=cmd_correct)
+
+    sp = sub.add_parser("compare", help="all methods side by side in one table")
+    clip_args(sp)
+    sp.add_argument("--profile")
+    sp.add_argument("--report")
+    sp.add_argument("--plot")
+    sp.set_defaults(func=cmd_compare)
+
+    sp = sub.add_parser("demo", help="the paper's experiment: two generated motions, all methods")
+    sp.add_argument("-o", "--output", default="out/demo")
+    sp.add_argument("--profile")
+    sp.set_defaults(func=cmd_demo)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except KitsukeInputError as exc:
+        print(f"kitsuke: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except BrokenPipeError:
+        return 0

@@ -1,0 +1,151 @@
+"""Figures of merit for a corrected motion against its raw input.
+
+- violations: frames where a knee or ankle lies outside its own frame's K by
+  more than a tolerance (default 1 cm);
+- continuity: the largest per-frame displacement and acceleration of the
+  knees and ankles, and their ratios to the raw motion's;
+- linkage (連動性): correlation of corrected with raw joint velocities, and
+  the mean deviation on frames that needed no correction (should be 0);
+- amount: share of frames corrected, mean and largest rotation angle.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from kitsuke.core.lower_body import ANKLE, HIP, KNEE, LowerBody, heading_frames
+from kitsuke.correction.profile import ConstraintProfile
+from kitsuke.correction.region import separation_excess_batch
+from kitsuke.correction.result import CorrectionResult
+
+TRACKED = (KNEE["l"], KNEE["r"], ANKLE["l"], ANKLE["r"])
+VIOLATION_TOL_M = 0.01
+
+
+@dataclass(frozen=True)
+class Report:
+    """Figures of merit of one corrector on one motion (SI units)."""
+
+    method: str
+    frames: int
+    violation_frames: int
+    raw_violation_frames: int
+    max_outside_m: float
+    raw_max_outside_m: float
+    above_pivot_frames: int
+    max_step_m: float
+    raw_max_step_m: float
+    step_ratio: float
+    max_accel_m_s2: float
+    raw_max_accel_m_s2: float
+    accel_ratio: float
+    velocity_correlation: float
+    untouched_deviation_m: float
+    corrected_share: float
+    mean_angle_deg: float
+    max_angle_deg: float
+    unreachable_frames: int
+
+    def to_dict(self) -> dict:
+        return {k: (round(v, 6) if isinstance(v, float) else v) for k, v in asdict(self).items()}
+
+
+def outside_m(positions_m: np.ndarray, profile: ConstraintProfile) -> np.ndarray:
+    """(F,) how far the worst knee or ankle lies outside its own frame's K, metres."""
+    lat, _ = heading_frames(positions_m)
+    return np.maximum(
+        separation_excess_batch(positions_m, KNEE["l"], KNEE["r"], lat, profile.knee),
+        separation_excess_batch(positions_m, ANKLE["l"], ANKLE["r"], lat, profile.ankle),
+    )
+
+
+def _steps(p: np.ndarray, dt: float) -> tuple[float, float]:
+    if p.shape[0] < 3:
+        return 0.0, 0.0
+    step = np.linalg.norm(np.diff(p, axis=0), axis=2).max()
+    acc = np.linalg.norm(p[2:] - 2 * p[1:-1] + p[:-2], axis=2).max() / dt**2
+    return float(step), float(acc)
+
+
+def _ratio(a: float, b: float) -> float:
+    return a / b if b > 0 else (1.0 if a == 0 else math.inf)
+
+
+def evaluate(
+    raw: LowerBody, result: CorrectionResult, profile: ConstraintProfile, tol_m: float = VIOLATION_TOL_M
+) -> Report:
+    """Figures of merit of ``result`` (corrected from ``raw``) against ``profile``."""
+    p_raw = raw.positions_m[:, TRACKED]
+    p_cor = result.positions_m[:, TRACKED]
+    out_c = outside_m(result.positions_m, profile)
+    out_r = outside_m(raw.positions_m, profile)
+    above = np.zeros(raw.n_frames, dtype=bool)
+    for s in "lr":
+        above |= result.positions_m[:, KNEE[s], 1] > result.positions_m[:, HIP[s], 1] + tol_m
+        above |= result.positions_m[:, ANKLE[s], 1] > result.positions_m[:, KNEE[s], 1] + tol_m
+    step_c, acc_c = _steps(p_cor, raw.frame_time_s)
+    step_r, acc_r = _steps(p_raw, raw.frame_time_s)
+    v_raw = np.diff(p_raw, axis=0).ravel()
+    v_cor = np.diff(p_cor, axis=0).ravel()
+    if v_raw.size > 1 and v_raw.std() > 0 and v_cor.std() > 0:
+        corr = float(np.corrcoef(v_raw, v_cor)[0, 1])
+    else:
+        corr = 1.0
+    changed = result.changed
+    untouched = ~changed
+    dev = (
+        float(np.linalg.norm(result.positions_m[untouched] - raw.positions_m[untouched], axis=2).mean())
+        if untouched.any()
+        else 0.0
+    )
+    ang = result.angles_rad[changed]
+    ang = ang[ang > 0]
+    return Report(
+        method=result.method,
+        frames=raw.n_frames,
+        violation_frames=int((out_c > tol_m).sum()),
+        raw_violation_frames=int((out_r > tol_m).sum()),
+        max_outside_m=float(max(out_c.max(initial=0.0), 0.0)),
+        raw_max_outside_m=float(max(out_r.max(initial=0.0), 0.0)),
+        above_pivot_frames=int(above.sum()),
+        max_step_m=step_c,
+        raw_max_step_m=step_r,
+        step_ratio=_ratio(step_c, step_r),
+        max_accel_m_s2=acc_c,
+        raw_max_accel_m_s2=acc_r,
+        accel_ratio=_ratio(acc_c, acc_r),
+        velocity_correlation=corr,
+        untouched_deviation_m=dev,
+        corrected_share=float(changed.mean()) if raw.n_frames else 0.0,
+        mean_angle_deg=float(np.degrees(ang.mean())) if ang.size else 0.0,
+        max_angle_deg=float(np.degrees(ang.max())) if ang.size else 0.0,
+        unreachable_frames=int(result.unreachable.any(axis=1).sum()),
+    )
+
+
+COLUMNS = (
+    ("method", "method", "{}"),
+    ("violation_frames", "viol", "{:d}"),
+    ("max_outside_m", "out m", "{:.3f}"),
+    ("step_ratio", "step x", "{:.2f}"),
+    ("accel_ratio", "acc x", "{:.2f}"),
+    ("velocity_correlation", "v corr", "{:.3f}"),
+    ("untouched_deviation_m", "dev m", "{:.1e}"),
+    ("corrected_share", "corr %", "{:.0%}"),
+    ("mean_angle_deg", "mean°", "{:.1f}"),
+    ("max_angle_deg", "max°", "{:.1f}"),
+    ("unreachable_frames", "unreach", "{:d}"),
+)
+
+
+def format_table(reports: list[Report], title: str = "") -> str:
+    """A short fixed-width table, one row per report (also valid Markdown)."""
+    head = "| " + " | ".join(h for _, h, _ in COLUMNS) + " |"
+    rule = "|" + "|".join("---" for _ in COLUMNS) + "|"
+    rows = [
+        "| " + " | ".join(fmt.format(getattr(r, key)) for key, _, fmt in COLUMNS) + " |" for r in reports
+    ]
+    return "\n".join(([title] if title else []) + [head, rule] + rows)

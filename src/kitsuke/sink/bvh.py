@@ -1,0 +1,125 @@
+"""BVH writer: the corrected motion on the source's own skeleton.
+
+Only the rotation channels of the joints the correction rotated (the hips'
+and knees' joints), and only on the frames it changed, are rewritten; every
+other byte of the hierarchy and of the frame lines is copied as read. A
+motion that was not read from a file (the paper's generated motions) gets a
+fresh document first (``document_for``).
+"""
+
+from __future__ import annotations
+
+import os
+import warnings
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from kitsuke.core.motion import Motion
+from kitsuke.sink.atomic import write_text_atomic
+from kitsuke.source.bvh import BvhDocument, JointChannels
+
+ANGLE_FORMAT = "{:.6f}"  # 1e-6 degree: < 2e-8 m at the end of a 1 m leg
+
+
+def euler_degrees(rotations: np.ndarray, order: str) -> np.ndarray:
+    """(N, 3, 3) rotation matrices -> (N, 3) intrinsic Euler angles in ``order``, degrees."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)  # gimbal lock: angles stay valid
+        return Rotation.from_matrix(rotations).as_euler(order, degrees=True)
+
+
+def patched_document(
+    doc: BvhDocument, motion: Motion, joints: list[int], frames: np.ndarray
+) -> BvhDocument:
+    """``doc`` with the rotation channels of ``joints`` rewritten from ``motion`` on ``frames``.
+
+    Parameters
+    ----------
+    doc
+        The document read from the source file.
+    motion
+        The corrected motion (same skeleton and frame count).
+    joints
+        Joint indices whose rotations changed.
+    frames
+        (F,) bool, the frames that changed.
+    """
+    lines = list(doc.frame_lines)
+    idx = np.flatnonzero(frames)
+    if idx.size:
+        tokens = {i: lines[i].split() for i in idx.tolist()}
+        for j in joints:
+            ch = doc.channels[j]
+            if len(ch.rotation_columns) != 3:
+                raise ValueError(f"joint {motion.skeleton.names[j]} has no 3 rotation channels to write")
+            angles = euler_degrees(motion.local_rotations[idx, j], ch.euler_order)
+            for row, i in enumerate(idx.tolist()):
+                for col, v in zip(ch.rotation_columns, angles[row]):
+                    tokens[i][col] = ANGLE_FORMAT.format(v)
+        for i, toks in tokens.items():
+            lines[i] = " ".join(toks)
+    return BvhDocument(doc.path, doc.hierarchy_lines, doc.channels, doc.frame_time_token, lines, doc.values)
+
+
+def document_for(motion: Motion, scale_m: float = 0.01, order: str = "ZXY") -> BvhDocument:
+    """A fresh BVH document for ``motion``: root with 6 channels, others with 3 rotations.
+
+    Lengths are written in file units of ``scale_m`` metres (default cm).
+    Joints other than the root must keep their rest offsets.
+    """
+    sk = motion.skeleton
+    rest = np.broadcast_to(sk.offsets_m, motion.local_translations_m.shape)
+    if not np.allclose(motion.local_translations_m[:, 1:], rest[:, 1:], atol=1e-9):
+        raise ValueError("document_for needs translations equal to the rest offsets below the root")
+    rot_names = tuple(f"{a}rotation" for a in order)
+    hierarchy = ["HIERARCHY"]
+    channels: list[JointChannels] = []
+    column = 0
+
+    def fmt(v) -> str:
+        return " ".join(f"{x / scale_m:.6f}" for x in v)
+
+    def emit(j: int, depth: int) -> None:
+        nonlocal column
+        if j != len(channels):
+            raise ValueError("document_for needs joints in depth-first order (as BVH lists them)")
+        pad = "  " * depth
+        hierarchy.append(f"{pad}{'ROOT' if j == 0 else 'JOINT'} {sk.names[j]}")
+        hierarchy.append(pad + "{")
+        hierarchy.append(f"{pad}  OFFSET {fmt(sk.offsets_m[j])}")
+        names = (("Xposition", "Yposition", "Zposition") if j == 0 else ()) + rot_names
+        hierarchy.append(f"{pad}  CHANNELS {len(names)} {' '.join(names)}")
+        channels.append(JointChannels(column, names))
+        column += len(names)
+        kids = sk.children(j)
+        for c in kids:
+            emit(c, depth + 1)
+        if not kids:
+            site = sk.end_sites_m.get(j, np.zeros(3))
+            hierarchy.extend([f"{pad}  End Site", pad + "  {", f"{pad}    OFFSET {fmt(site)}", pad + "  }"])
+        hierarchy.append(pad + "}")
+
+    emit(0, 0)
+    if len(channels) != sk.n_joints:
+        raise ValueError("document_for needs a single-rooted skeleton")
+    values = np.empty((motion.n_frames, column))
+    for j, ch in enumerate(channels):
+        cols = ch.rotation_columns
+        values[:, cols] = euler_degrees(motion.local_rotations[:, j], order)
+        for col, axis in ch.position_columns:
+            values[:, col] = motion.local_translations_m[:, j, axis] / scale_m
+    lines = [" ".join(f"{v:.6f}" for v in row) for row in values]
+    return BvhDocument("<generated>", hierarchy, channels, f"{motion.frame_time_s:.8f}", lines, values)
+
+
+def bvh_text(doc: BvhDocument) -> str:
+    """The whole file's text."""
+    head = "\n".join(doc.hierarchy_lines)
+    body = "\n".join(doc.frame_lines)
+    return f"{head}\nMOTION\nFrames: {len(doc.frame_lines)}\nFrame Time: {doc.frame_time_token}\n{body}\n"
+
+
+def write_bvh(path: str | os.PathLike, doc: BvhDocument) -> None:
+    """Write ``doc`` to ``path`` atomically (complete or absent)."""
+    write_text_atomic(path, bvh_text(doc))

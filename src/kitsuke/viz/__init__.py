@@ -1,0 +1,1 @@
+"""Pictures: floor-plane regions and trajectories, joint heights (matplotlib)."""

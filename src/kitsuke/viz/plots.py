@@ -1,0 +1,109 @@
+"""Figures of what a correction did, written as PNG (matplotlib, Agg)."""
+
+from __future__ import annotations
+
+import os
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from kitsuke.core.lower_body import ANKLE, KNEE, PELVIS, LowerBody, heading_frames  # noqa: E402
+from kitsuke.correction.profile import ConstraintProfile  # noqa: E402
+from kitsuke.correction.result import CorrectionResult  # noqa: E402
+from kitsuke.sink.atomic import atomic_path  # noqa: E402
+
+_LEVELS = (("knee", KNEE), ("ankle", ANKLE))
+COLOURS = {"paper": "tab:red", "paper-literal": "tab:orange", "per-frame": "tab:green", "clamp": "tab:purple"}
+
+
+def _body(positions_m: np.ndarray, vec: np.ndarray) -> np.ndarray:
+    """(F, 3) world vectors -> (F, 2) body-frame (lateral, forward) components."""
+    lat, fwd = heading_frames(positions_m)
+    return np.stack([np.einsum("fi,fi->f", vec, lat), np.einsum("fi,fi->f", vec, fwd)], axis=1)
+
+
+def _save(fig, path: str | os.PathLike) -> None:
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format="png", dpi=110)
+    plt.close(fig)
+
+
+def plot_floor(
+    raw: LowerBody,
+    results: list[CorrectionResult],
+    profile: ConstraintProfile,
+    path: str | os.PathLike,
+    title: str = "",
+) -> None:
+    """Floor-plane picture in the body frame (lateral right, forward up).
+
+    Top: the left-minus-right separation of knees and ankles per frame, raw
+    and corrected, with the allowed region r <= E(θ). Bottom: each joint's
+    trajectory relative to the pelvis, with K's rest ellipse.
+    """
+    fig, axes = plt.subplots(2, 2, figsize=(10, 9.5))
+    theta = np.linspace(0, 2 * np.pi, 361)
+    for col, (level, slots) in enumerate(_LEVELS):
+        region = profile.level(level)
+        e = region.E(theta)
+        ax = axes[0, col]
+        ax.fill(e * np.cos(theta), e * np.sin(theta), color="0.92", zorder=0, label="E(θ): allowed")
+        ax.plot(e * np.cos(theta), e * np.sin(theta), color="0.3", lw=1)
+        for res, style in [(None, None)] + [(r, None) for r in results]:
+            pos = raw.positions_m if res is None else res.positions_m
+            sep = _body(pos, pos[:, slots["l"]] - pos[:, slots["r"]])
+            if res is None:
+                ax.plot(sep[:, 0], sep[:, 1], color="0.55", lw=1, ls="--", label="raw")
+            else:
+                ax.plot(sep[:, 0], sep[:, 1], color=COLOURS.get(res.method, "tab:blue"), lw=1.4, label=res.method)
+        ax.set_title(f"{level}s: left − right, body frame")
+        ax.set_xlabel("lateral (m)")
+        ax.set_ylabel("forward (m)")
+        ax.set_aspect("equal")
+        ax.legend(loc="upper right", fontsize=8)
+        ax = axes[1, col]
+        a, b = region.rest_semi_axes_m
+        ax.fill(a * np.cos(theta), b * np.sin(theta), color="0.92", zorder=0, label="K at rest")
+        for side, ls in (("l", "-"), ("r", "-")):
+            for res in [None] + results:
+                pos = raw.positions_m if res is None else res.positions_m
+                rel = _body(pos, pos[:, slots[side]] - pos[:, PELVIS])
+                colour = "0.55" if res is None else COLOURS.get(res.method, "tab:blue")
+                lab = None if side == "r" else ("raw" if res is None else res.method)
+                ax.plot(rel[:, 0], rel[:, 1], color=colour, lw=1 if res is None else 1.4,
+                        ls="--" if res is None else ls, label=lab)
+        ax.set_title(f"{level} trajectories about the pelvis")
+        ax.set_xlabel("lateral (m)")
+        ax.set_ylabel("forward (m)")
+        ax.set_aspect("equal")
+        ax.legend(loc="upper right", fontsize=8)
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    _save(fig, path)
+
+
+def plot_heights(
+    raw: LowerBody, results: list[CorrectionResult], path: str | os.PathLike, title: str = ""
+) -> None:
+    """Knee and ankle heights over time, raw (dashed) and corrected."""
+    t = np.arange(raw.n_frames) * raw.frame_time_s
+    fig, axes = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
+    for ax, (level, slots) in zip(axes, _LEVELS):
+        for side, shade in (("l", 0.0), ("r", 1.0)):
+            ax.plot(t, raw.positions_m[:, slots[side], 1], color="0.55", ls="--" if side == "r" else ":",
+                    lw=1, label=f"raw {side}")
+            for res in results:
+                ax.plot(t, res.positions_m[:, slots[side], 1], color=COLOURS.get(res.method, "tab:blue"),
+                        ls="-" if side == "r" else "-.", lw=1.3, alpha=0.6 + 0.4 * shade,
+                        label=f"{res.method} {side}")
+        ax.set_ylabel(f"{level} height (m)")
+        ax.legend(loc="upper right", fontsize=8, ncol=2)
+    axes[-1].set_xlabel("time (s)")
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    _save(fig, path)
