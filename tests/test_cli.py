@@ -1,0 +1,151 @@
+"""The kitsuke command, run as a user runs it (a real subprocess)."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from tests.paths import MOCAP
+
+KICK = MOCAP / "bandai_kick_normal_001.bvh"
+
+
+def run(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "kitsuke", *map(str, args)], capture_output=True,
+                          text=True, cwd=cwd, timeout=300)
+
+
+def test_inspect_names_units_and_mapping():
+    r = run("inspect", MOCAP / "cmu_02_01_walk.bvh")
+    assert r.returncode == 0, r.stderr
+    assert "units       cmu" in r.stdout
+    assert "cgspeed/mixamo" in r.stdout
+    assert "hip_l    LeftUpLeg" in r.stdout
+    assert "343 at 120.005 fps" in r.stdout  # Frame Time 0.008333
+
+
+def test_correct_writes_bvh_report_and_plots(tmp_path):
+    out = tmp_path / "k.bvh"
+    r = run("correct", KICK, "-o", out, "--report", tmp_path / "r.json", "--plot", tmp_path / "plots")
+    assert r.returncode == 0, r.stderr
+    assert out.stat().st_size > 100_000
+    rep = json.loads((tmp_path / "r.json").read_text())
+    assert rep["methods"][0]["method"] == "paper"
+    assert rep["methods"][0]["violation_frames"] == 0
+    assert rep["methods"][0]["raw_violation_frames"] > 100
+    for png in ("floor.png", "heights.png"):
+        assert (tmp_path / "plots" / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "| paper |" in r.stdout
+
+
+def test_compare_has_every_method():
+    r = run("compare", KICK)
+    assert r.returncode == 0, r.stderr
+    for m in ("paper", "paper-literal", "per-frame", "clamp", "none"):
+        assert f"| {m} |" in r.stdout
+
+
+def _write(tmp_path, name, text):
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+GOOD = """HIERARCHY
+ROOT Hips
+{
+  OFFSET 0 0 0
+  CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation
+  JOINT LeftUpLeg
+  {
+    OFFSET 9 -5 0
+    CHANNELS 3 Zrotation Xrotation Yrotation
+    JOINT LeftLeg
+    {
+      OFFSET 0 -42 0
+      CHANNELS 3 Zrotation Xrotation Yrotation
+      JOINT LeftFoot
+      {
+        OFFSET 0 -40 0
+        CHANNELS 3 Zrotation Xrotation Yrotation
+        End Site
+        {
+          OFFSET 0 -5 10
+        }
+      }
+    }
+  }
+  JOINT RightUpLeg
+  {
+    OFFSET -9 -5 0
+    CHANNELS 3 Zrotation Xrotation Yrotation
+    JOINT RightLeg
+    {
+      OFFSET 0 -42 0
+      CHANNELS 3 Zrotation Xrotation Yrotation
+      JOINT RightFoot
+      {
+        OFFSET 0 -40 0
+        CHANNELS 3 Zrotation Xrotation Yrotation
+        End Site
+        {
+          OFFSET 0 -5 10
+        }
+      }
+    }
+  }
+}
+MOTION
+Frames: 2
+Frame Time: 0.033333
+"""
+ROW = "0 92 0 0 0 0 " + "0 0 0 " * 6
+FIRST = GOOD.count("\n") + 1  # line number of the first frame line
+
+
+@pytest.mark.parametrize(
+    "name, text, expect",
+    [
+        ("truncated.bvh", GOOD + ROW + "\n", f":{FIRST}: truncated: 2 frames declared, 1 found"),
+        ("channels.bvh", GOOD + ROW + "\n" + ROW + " 0\n", f":{FIRST + 1}: 25 values, expected 24 channels"),
+        ("nan.bvh", GOOD + ROW + "\n" + ROW.replace("92", "nan", 1) + "\n", f":{FIRST + 1}: non-finite value"),
+        ("nolegs.bvh", GOOD.replace("LeftUpLeg", "Thing1").replace("RightUpLeg", "Thing2") + ROW + "\n" + ROW + "\n",
+         "no leg joints found"),
+        ("zero.bvh", GOOD.replace("OFFSET 0 -42 0", "OFFSET 0 0 0", 1) + ROW + "\n" + ROW + "\n",
+         "zero-length bone"),
+    ],
+)
+def test_bad_input_gives_one_line_exit_2_and_no_output(tmp_path, name, text, expect):
+    src = _write(tmp_path, name, text)
+    out = tmp_path / "out" / "x.bvh"
+    r = run("correct", src, "-o", out, "--report", tmp_path / "out" / "r.json")
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1, r.stderr
+    assert str(src) in lines[0] and expect in lines[0], lines[0]
+    assert "Traceback" not in r.stderr
+    assert not out.exists() and not (tmp_path / "out" / "r.json").exists()
+
+
+def test_good_minimal_file_corrects(tmp_path):
+    src = _write(tmp_path, "ok.bvh", GOOD + ROW + "\n" + ROW + "\n")
+    r = run("correct", src, "-o", tmp_path / "ok_out.bvh")
+    assert r.returncode == 0, r.stderr
+
+
+def test_missing_file(tmp_path):
+    r = run("inspect", tmp_path / "nope.bvh")
+    assert r.returncode == 2 and "cannot read" in r.stderr
+
+
+def test_demo_writes_the_experiment(tmp_path):
+    r = run("demo", "-o", tmp_path / "demo")
+    assert r.returncode == 0, r.stderr
+    rep = json.loads((tmp_path / "demo" / "report.json").read_text())
+    assert set(rep["motions"]) == {"side_spread", "front_lift"}
+    for name in rep["motions"]:
+        paper = rep["motions"][name][0]
+        assert paper["method"] == "paper" and paper["violation_frames"] == 0
+        assert (tmp_path / "demo" / name / "floor.png").exists()
+        assert (tmp_path / "demo" / name / "corrected.bvh").exists()

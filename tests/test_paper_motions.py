@@ -1,0 +1,45 @@
+"""The paper's experiment end to end: generated motions, corrected, inside K."""
+
+import numpy as np
+import pytest
+
+from kitsuke.core.lower_body import ANKLE, HIP, KNEE, lower_body_from_motion
+from kitsuke.core.mapping import find_mapping
+from kitsuke.correction.metrics import evaluate
+from kitsuke.correction.paper import PaperCorrector
+from kitsuke.correction.profile import load_profile
+from kitsuke.experiment.paper_motions import PAPER_MOTIONS, envelope, paper_motion
+
+
+def test_envelope_rises_holds_falls():
+    t = np.linspace(0, 5.5, 1101)
+    e = envelope(t, 2.0, 1.0, 0.25)
+    assert e[0] == 0 and e[-1] == 0 and np.isclose(e.max(), 1.0)
+    assert np.all(np.abs(np.diff(e)) < 0.01)
+
+
+@pytest.mark.parametrize("name", PAPER_MOTIONS)
+def test_paper_motion_end_to_end(name):
+    motion = paper_motion(name)
+    mapping = find_mapping(motion.skeleton, name)
+    lower = lower_body_from_motion(motion, mapping)
+    prof = load_profile()
+    result = PaperCorrector(prof).correct(lower)
+    rep = evaluate(lower, result, prof)
+    assert rep.raw_violation_frames > 20  # the raw motion is kimono-impossible
+    assert rep.violation_frames == 0
+    assert rep.untouched_deviation_m == 0.0
+    assert rep.step_ratio <= 1.0 + 1e-9
+    # Standing frames at both ends are untouched; the raised right leg is held low.
+    assert not result.changed[:5].any() and not result.changed[-5:].any()
+    p = result.positions_m
+    assert (p[:, KNEE["r"], 1] <= p[:, HIP["r"], 1]).all()
+    assert (p[:, ANKLE["r"], 1] <= p[:, KNEE["r"], 1]).all()
+    raw_lift = lower.positions_m[:, ANKLE["r"], 1].max() - lower.positions_m[0, ANKLE["r"], 1]
+    cor_lift = p[:, ANKLE["r"], 1].max() - p[0, ANKLE["r"], 1]
+    assert cor_lift < 0.5 * raw_lift
+
+
+def test_unknown_motion():
+    with pytest.raises(ValueError):
+        paper_motion("cartwheel")

@@ -1,0 +1,80 @@
+"""BVH export: round trip, only corrected channels rewritten, atomic writes."""
+
+import numpy as np
+import pytest
+
+from kitsuke.core.lower_body import lower_body_from_motion
+from kitsuke.core.mapping import find_mapping
+from kitsuke.correction.apply import apply_to_motion, corrected_joints
+from kitsuke.correction.paper import PaperCorrector
+from kitsuke.correction.profile import load_profile
+from kitsuke.experiment.paper_motions import paper_motion
+from kitsuke.sink.bvh import bvh_text, document_for, patched_document, write_bvh
+from kitsuke.source.bvh import read_bvh
+
+from tests.paths import CLIPS
+
+
+def _corrected(clip):
+    lower = lower_body_from_motion(clip.motion, clip.mapping)
+    result = PaperCorrector(load_profile()).correct(lower)
+    fixed = apply_to_motion(clip.motion, clip.mapping, result)
+    doc = patched_document(clip.document, fixed, list(corrected_joints(clip.mapping).values()), result.changed)
+    return result, fixed, doc
+
+
+@pytest.mark.parametrize("path", CLIPS, ids=lambda p: p.stem)
+def test_round_trip_to_a_micrometre(path, tmp_path):
+    clip = read_bvh(path)
+    result, fixed, doc = _corrected(clip)
+    out = tmp_path / "out.bvh"
+    write_bvh(out, doc)
+    back = read_bvh(out, units=clip.units)
+    assert back.motion.n_frames == clip.motion.n_frames
+    assert np.abs(back.motion.positions_m() - fixed.positions_m()).max() < 1e-6
+    # Untouched frames are byte-identical lines; the hierarchy is verbatim.
+    text = out.read_text().splitlines()
+    assert text[: len(clip.document.hierarchy_lines)] == clip.document.hierarchy_lines
+    lines = back.document.frame_lines
+    for i in np.flatnonzero(~result.changed)[:50]:
+        assert lines[i] == clip.document.frame_lines[i]
+
+
+def test_only_hip_and_knee_rotation_tokens_change(tmp_path):
+    clip = read_bvh(CLIPS[[p.name for p in CLIPS].index("bandai_kick_normal_001.bvh")])
+    result, fixed, doc = _corrected(clip)
+    allowed = set()
+    for j in corrected_joints(clip.mapping).values():
+        allowed |= set(clip.document.channels[j].rotation_columns)
+    for i in np.flatnonzero(result.changed):
+        a = clip.document.frame_lines[i].split()
+        b = doc.frame_lines[i].split()
+        diff = {c for c, (x, y) in enumerate(zip(a, b)) if x != y}
+        assert diff <= allowed
+
+
+def test_generated_motion_document_reads_back(tmp_path):
+    motion = paper_motion("front_lift")
+    doc = document_for(motion)
+    write_bvh(tmp_path / "m.bvh", doc)
+    back = read_bvh(tmp_path / "m.bvh")
+    assert back.units == "cm"
+    assert back.mapping.family == "cgspeed/mixamo"
+    assert np.abs(back.motion.positions_m() - motion.positions_m()).max() < 1e-6
+
+
+def test_write_is_atomic_on_failure(tmp_path):
+    motion = paper_motion("side_spread")
+    doc = document_for(motion)
+    target = tmp_path / "x.bvh"
+    bad = doc.__class__(doc.path, doc.hierarchy_lines, doc.channels, doc.frame_time_token, None, doc.values)
+    with pytest.raises(TypeError):
+        write_bvh(target, bad)
+    assert list(tmp_path.iterdir()) == []
+    assert bvh_text(doc).count("\n") > len(doc.frame_lines)
+
+
+def test_document_for_needs_depth_first_order():
+    motion = paper_motion("side_spread")
+    mapping = find_mapping(motion.skeleton, "gen")
+    assert mapping.family == "cgspeed/mixamo"
