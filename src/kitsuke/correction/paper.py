@@ -222,9 +222,8 @@ class PaperCorrector:
         E(θ) of the other joint), swinging on along the same arc if K_{τ−1}
         alone leaves it outside. The paper's text stops at K_{τ−1}; when the
         other joint moves between frames, that leaves the pose outside its
-        own K by up to twice that motion: on the shared clips 23 cm at the
-        knees and 17 cm at the ankles, 397 frames with violations over 1 cm
-        in all; with this refinement, none (README, "Correction").
+        own K by up to twice that motion: on the shared clips up to 23.5 cm,
+        290 frames over 1 cm; with this refinement, none (README, "Correction").
     sticky_target
         Choose the target by the paper's rule (farther from the pelvis) when
         a correction starts, and keep it while that level stays corrected.

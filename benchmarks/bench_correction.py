@@ -1,0 +1,117 @@
+"""Corrector speed over the shared clips, the paper's method beside the baselines.
+
+Prints a table and writes JSON. One core: BLAS threads pinned to 1.
+Goal (issue #2): the paper's method at >= 20,000 frames/s in batch, and
+< 100 µs a pose in the stream.
+
+    .venv/bin/python benchmarks/bench_correction.py --out out/bench
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import platform  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+from kitsuke.core.lower_body import lower_body_from_motion  # noqa: E402
+from kitsuke.correction.baselines import METHODS, make_corrector  # noqa: E402
+from kitsuke.correction.profile import load_profile  # noqa: E402
+from kitsuke.source.bvh import read_bvh  # noqa: E402
+
+MOCAP = Path(__file__).resolve().parents[2] / "shared" / "data" / "mocap"
+
+
+def best_of(fn, repeats: int) -> float:
+    best = float("inf")
+    for _ in range(repeats):
+        t = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t)
+    return best
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default="out/bench")
+    ap.add_argument("--repeats", type=int, default=5)
+    args = ap.parse_args()
+    profile = load_profile()
+    clips = sorted(MOCAP.glob("*.bvh"))
+    if not clips:
+        raise SystemExit(f"no clips in {MOCAP}")
+    lowers = []
+    read_s = {}
+    for p in clips:
+        read_s[p.name] = best_of(lambda p=p: read_bvh(p), 3)
+        clip = read_bvh(p)
+        lowers.append((p.name, lower_body_from_motion(clip.motion, clip.mapping)))
+    total_frames = sum(lb.n_frames for _, lb in lowers)
+    batch = {}
+    for m in METHODS:
+        c = make_corrector(m, profile)
+        t = best_of(lambda c=c: [c.correct(lb) for _, lb in lowers], args.repeats)
+        batch[m] = {"seconds": t, "frames_per_s": total_frames / t}
+    # Stream: one pose at a time, the paper's method, over the kick clips.
+    stream_us = []
+    c = make_corrector("paper", profile)
+    for _, lb in lowers:
+        c.reset()
+        for pose in lb.positions_m:
+            t = time.perf_counter()
+            c.step(pose)
+            stream_us.append((time.perf_counter() - t) * 1e6)
+    stream_us = np.array(stream_us)
+    bvhio_s = None
+    try:  # optional peer, not a dependency: `pip install bvhio`
+        import bvhio
+
+        big = max(clips, key=lambda p: p.stat().st_size)
+        bvhio_s = best_of(lambda: bvhio.readAsHierarchy(str(big)), 2)
+    except ImportError:
+        pass
+    big = max(clips, key=lambda p: p.stat().st_size).name
+    result = {
+        "machine": platform.processor() or platform.machine(),
+        "frames": total_frames,
+        "clips": len(clips),
+        "batch": batch,
+        "paper_vs_clamp_time_ratio": batch["paper"]["seconds"] / batch["clamp"]["seconds"],
+        "paper_vs_per_frame_time_ratio": batch["paper"]["seconds"] / batch["per-frame"]["seconds"],
+        "stream_us_per_pose": {
+            "mean": float(stream_us.mean()),
+            "p50": float(np.percentile(stream_us, 50)),
+            "p99": float(np.percentile(stream_us, 99)),
+            "max": float(stream_us.max()),
+        },
+        "read_bvh_s": read_s,
+        "largest_clip": big,
+        "bvhio_read_largest_s": bvhio_s,
+    }
+    print(f"{total_frames} frames in {len(clips)} clips, batch (best of {args.repeats}), one core")
+    print("| method | frames/s | µs/frame |\n|---|---|---|")
+    for m, b in batch.items():
+        print(f"| {m} | {b['frames_per_s']:,.0f} | {1e6 / b['frames_per_s']:.1f} |")
+    s = result["stream_us_per_pose"]
+    print(f"stream, paper: mean {s['mean']:.1f} µs, p50 {s['p50']:.1f}, p99 {s['p99']:.1f}, max {s['max']:.0f} µs a pose")
+    print(f"time ratio paper / clamp {result['paper_vs_clamp_time_ratio']:.2f}, "
+          f"paper / per-frame {result['paper_vs_per_frame_time_ratio']:.2f}")
+    print(f"read_bvh {big}: {read_s[big] * 1e3:.0f} ms"
+          + (f"; bvhio {bvhio_s:.2f} s ({bvhio_s / read_s[big]:.0f}x)" if bvhio_s else ""))
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "bench_correction.json").write_text(json.dumps(result, indent=2) + "\n")
+    print(f"wrote {out / 'bench_correction.json'}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
