@@ -180,6 +180,11 @@ def swing_angle(
         near_up = abs(math.remainder(lo - pb, _TWO_PI)) <= abs(math.remainder(hi - pb, _TWO_PI))
     else:
         near_up = phi_up <= -phi_down
+    if not near_up and own is not None and hi > lo:
+        # s_exit used E at the entry direction only: check the far end really is inside.
+        s_hi = rho * (math.cos(hi) - math.cos(beta))
+        ox, oz = joint[0] + s_hi * dx - own[0][0], joint[2] + s_hi * dz - own[0][2]
+        near_up = math.hypot(ox, oz) > own[1](body_theta(ox, oz, own[2], own[3])) + 1e-6
     phi = math.remainder(phi_up if near_up else phi_down, _TWO_PI)  # same rotation, in (-π, π]
     # Axis d x up: a positive angle turns d toward up, so beta grows by phi.
     return phi, -dz, dx, unreachable
@@ -258,6 +263,12 @@ class PaperCorrector:
         self._prev_lat: tuple[float, float] = (1.0, 0.0)
         self._target: list[str | None] = [None, None]  # per level, side corrected last frame
 
+    @staticmethod
+    def _inside_own(a: list[float], b: list[float], table: ETable, latx: float, latz: float) -> bool:
+        """Both joints inside their own frame's K (separation within E(θ) + 1 µm)."""
+        dx, dz = a[0] - b[0], a[2] - b[2]
+        return math.hypot(dx, dz) <= table(body_theta(dx, dz, latx, latz)) + 1e-6
+
     def _frame(self, pts: list[list[float]], lat: tuple[float, float]):
         """Correct ``pts`` (11 [x, y, z] lists) in place; returns rotvecs, needed, unreachable."""
         latx, latz = lat
@@ -303,15 +314,21 @@ class PaperCorrector:
             if phi != 0.0:
                 _rotate_about(pts, moved, pts[pivot_slot], kx, kz, phi)
                 rotvec[row] = [kx * phi, 0.0, kz * phi]
-            if unreach and self._own_region:
-                # The target alone cannot get inside: swing the other leg toward it.
-                o_pivot, o_joint, o_moved, o_row = sides["r" if side == "l" else "l"]
+            o_pivot, o_joint, o_moved, o_row = sides["r" if side == "l" else "l"]
+            if self._own_region and (
+                unreach
+                or not self._inside_own(pts[joint_slot], pts[o_joint], table, latx, latz)
+                or pts[o_joint][1] > pts[o_pivot][1]
+            ):
+                # The target alone did not get the pair inside (or the other
+                # joint is above its pivot): swing the other leg toward it.
                 own = (pts[joint_slot], table, latx, latz)
                 prefer = prev[o_joint] if prev is not None else None
-                phi, kx, kz, unreach = swing_angle(pts[o_pivot], pts[o_joint], region, own, prefer)
+                phi, kx, kz, _ = swing_angle(pts[o_pivot], pts[o_joint], region, own, prefer)
                 if phi != 0.0:
                     _rotate_about(pts, o_moved, pts[o_pivot], kx, kz, phi)
                     rotvec[o_row] = [kx * phi, 0.0, kz * phi]
+                unreach = not self._inside_own(pts[joint_slot], pts[o_joint], table, latx, latz)
             unreachable[li] = unreach
         return rotvec, needed, unreachable
 
@@ -344,14 +361,22 @@ class PaperCorrector:
         rotvec = np.zeros((f, 4, 3))
         needed = np.zeros(f, dtype=bool)
         unreachable = np.zeros((f, 2), dtype=bool)
+        # The vectorised heading only flags frames; stepped frames take the
+        # stream's own scalar lateral, so that batch equals stream to the bit
+        # (K_{τ−1} feeds back, and a last-bit difference can grow to mm).
         lat2 = [tuple(v) for v in lateral[:, [0, 2]].tolist()]
+        raw_list = raw.tolist()
+
+        def lat_at(j: int) -> tuple[float, float]:
+            return _lateral(raw_list[j], lat2[j - 1] if j > 0 else (1.0, 0.0))
+
         starts = np.flatnonzero(flagged).tolist()
         k, i = 0, (starts[0] if starts else f)
         while i < f:
             if i > 0:
-                self._prev, self._prev_lat = out[i - 1].tolist(), lat2[i - 1]
+                self._prev, self._prev_lat = out[i - 1].tolist(), lat_at(i - 1)
             pts = out[i].tolist()
-            rv, nd, un = self._frame(pts, lat2[i])
+            rv, nd, un = self._frame(pts, lat_at(i))
             out[i] = pts
             rotvec[i] = rv
             needed[i] = nd
@@ -366,5 +391,5 @@ class PaperCorrector:
             self._target = [None, None]
             i = starts[k]
         if f:
-            self._prev, self._prev_lat = out[-1].tolist(), lat2[-1]
+            self._prev, self._prev_lat = out[-1].tolist(), lat_at(f - 1)
         return CorrectionResult(self.name, out, rotvec, needed, unreachable)

@@ -1,0 +1,125 @@
+"""Shared fixtures: the real clips, the packaged profile, a small synthetic skeleton."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from kitsuke.core.motion import Motion
+from kitsuke.core.skeleton import Skeleton
+from kitsuke.correction.profile import load_profile
+from kitsuke.source.bvh import read_bvh
+
+MOCAP_DIR = Path(__file__).resolve().parents[2] / "shared" / "data" / "mocap"
+
+# file stem -> (fps, frames, units, mapping family), from SOURCES.md
+CLIPS = {
+    "cmu_02_01_walk": (120, 343, "cmu", "cgspeed/mixamo"),
+    "cmu_05_06_dance_jete": (120, 885, "cmu", "cgspeed/mixamo"),
+    "cmu_135_04_front_kick_daz": (120, 1317, "cm", "daz"),
+    "cmu_05_05_leg_above_hip_cc": (60, 458, "cm", "character-creator"),
+    "cmu_05_03_side_arabesque_cc": (60, 216, "cm", "character-creator"),
+    "bandai_walk_feminine_001": (30, 277, "cm", "bandai"),
+    "bandai_bow_normal_001": (30, 138, "cm", "bandai"),
+    "bandai_kick_normal_001": (30, 358, "cm", "bandai"),
+}
+
+
+def pytest_generate_tests(metafunc):
+    """A test taking ``clip_stem`` runs once per clip of SOURCES.md."""
+    if "clip_stem" in metafunc.fixturenames:
+        metafunc.parametrize("clip_stem", sorted(CLIPS))
+
+
+@pytest.fixture(scope="session")
+def clip_info():
+    """Stem -> (fps, frames, units, mapping family), from SOURCES.md."""
+    return CLIPS
+
+
+@pytest.fixture(scope="session")
+def mocap_dir() -> Path:
+    assert MOCAP_DIR.is_dir(), f"test clips not found at {MOCAP_DIR}"
+    return MOCAP_DIR
+
+
+@pytest.fixture(scope="session")
+def clip_paths(mocap_dir) -> list[Path]:
+    paths = sorted(mocap_dir.glob("*.bvh"))
+    assert sorted(p.stem for p in paths) == sorted(CLIPS), "the 8 clips of SOURCES.md"
+    return paths
+
+
+@pytest.fixture(scope="session")
+def read_clip(mocap_dir):
+    """``read_clip(name)`` -> BvhClip (name with or without .bvh), read once per session."""
+    cache = {}
+
+    def read(name: str):
+        stem = name.removesuffix(".bvh")
+        if stem not in cache:
+            cache[stem] = read_bvh(mocap_dir / f"{stem}.bvh")
+        return cache[stem]
+
+    return read
+
+
+@pytest.fixture(scope="session")
+def profile():
+    return load_profile()
+
+
+class Synth:
+    """A pelvis root and two legs hip -> knee -> ankle -> toe, metres, Y up, facing +Z.
+
+    Names follow cgspeed/Mixamo (``LeftUpLeg`` ...), optionally namespaced.
+    Joint order: 0 Hips, 1-4 left hip/knee/ankle/toe, 5-8 right.
+    """
+
+    HIP_HALF_WIDTH = 0.1
+    THIGH = 0.42
+    SHIN = 0.42
+    ROOT_HEIGHT = 0.9
+    PARTS = ("UpLeg", "Leg", "Foot", "ToeBase")
+
+    def names(self, prefix: str = "") -> tuple[str, ...]:
+        out = [f"{prefix}Hips"]
+        for side in ("Left", "Right"):
+            out += [f"{prefix}{side}{p}" for p in self.PARTS]
+        return tuple(out)
+
+    def skeleton(self, prefix: str = "", names: tuple[str, ...] | None = None) -> Skeleton:
+        parents = [-1, 0, 1, 2, 3, 0, 5, 6, 7]
+        offsets = [[0.0, 0.0, 0.0]]
+        for sx in (self.HIP_HALF_WIDTH, -self.HIP_HALF_WIDTH):
+            offsets += [[sx, 0.0, 0.0], [0.0, -self.THIGH, 0.0], [0.0, -self.SHIN, 0.0], [0.0, -0.05, 0.12]]
+        return Skeleton(names or self.names(prefix), np.array(parents), np.array(offsets))
+
+    def motion(
+        self,
+        skeleton: Skeleton,
+        rotvecs: np.ndarray | None = None,
+        root_m: np.ndarray | None = None,
+        n_frames: int = 1,
+        frame_time_s: float = 1 / 30,
+    ) -> Motion:
+        """Motion from (F, J, 3) local rotation vectors and (F, 3) root positions."""
+        j = skeleton.n_joints
+        if rotvecs is not None:
+            n_frames = rotvecs.shape[0]
+        elif root_m is not None:
+            n_frames = root_m.shape[0]
+        rot = np.broadcast_to(np.eye(3), (n_frames, j, 3, 3)).copy()
+        if rotvecs is not None:
+            rot = Rotation.from_rotvec(rotvecs.reshape(-1, 3)).as_matrix().reshape(n_frames, j, 3, 3)
+        trans = np.broadcast_to(skeleton.offsets_m, (n_frames, j, 3)).copy()
+        trans[:, 0] = [0.0, self.ROOT_HEIGHT, 0.0] if root_m is None else root_m
+        return Motion(skeleton, rot, trans, frame_time_s)
+
+
+@pytest.fixture(scope="session")
+def synth() -> Synth:
+    return Synth()

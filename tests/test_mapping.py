@@ -1,0 +1,132 @@
+"""Lower-body mapping: families on the real clips, synthetic names, user maps, errors."""
+
+import numpy as np
+import pytest
+
+from kitsuke.core.mapping import (
+    REQUIRED_ROLES,
+    find_mapping,
+    leg_length_m,
+    parse_map_argument,
+)
+from kitsuke.core.skeleton import Skeleton
+from kitsuke.errors import KitsukeInputError
+
+# knee joint name per family, from SOURCES.md
+KNEE_NAMES = {
+    "cgspeed/mixamo": ("LeftLeg", "RightLeg"),
+    "daz": ("lShin", "rShin"),
+    "character-creator": ("CC_Base_L_Calf", "CC_Base_R_Calf"),
+    "bandai": ("LowerLeg_L", "LowerLeg_R"),
+}
+
+
+def test_real_clips_map_to_expected_family(read_clip, clip_info, clip_stem):
+    stem = clip_stem
+    clip = read_clip(stem)
+    family = clip_info[stem][3]
+    assert clip.mapping.family == family
+    names = clip.mapping.names(clip.motion.skeleton)
+    assert (names["knee_l"], names["knee_r"]) == KNEE_NAMES[family]
+    assert all(r in clip.mapping.joints for r in REQUIRED_ROLES)
+    sk = clip.motion.skeleton
+    for s in "lr":
+        hip, knee, ankle = (clip.mapping.joints[f"{p}_{s}"] for p in ("hip", "knee", "ankle"))
+        assert sk.is_ancestor(hip, knee) and sk.is_ancestor(knee, ankle)
+    assert len(set(clip.mapping.joints.values())) == len(clip.mapping.joints)  # no joint plays two roles
+
+
+def test_synthetic_cgspeed_names(synth):
+    sk = synth.skeleton()
+    m = find_mapping(sk, "synthetic")
+    assert m.family == "cgspeed/mixamo"
+    assert m.joints == {
+        "hip_l": 1, "knee_l": 2, "ankle_l": 3, "toe_l": 4,
+        "hip_r": 5, "knee_r": 6, "ankle_r": 7, "toe_r": 8,
+    }
+    assert leg_length_m(sk, m.joints) == pytest.approx(0.84, abs=1e-12)
+
+
+def test_mixamo_namespaced_names(synth):
+    sk = synth.skeleton(prefix="mixamorig:")
+    assert sk.names[1] == "mixamorig:LeftUpLeg"
+    m = find_mapping(sk, "mixamo.bvh")
+    assert m.family == "cgspeed/mixamo"
+    assert m.names(sk)["hip_l"] == "mixamorig:LeftUpLeg"
+    assert m.names(sk)["toe_r"] == "mixamorig:RightToeBase"
+
+
+def test_names_match_case_insensitively(synth):
+    names = tuple(n.upper() for n in synth.names())
+    m = find_mapping(synth.skeleton(names=names), "upper.bvh")
+    assert m.family == "cgspeed/mixamo"
+    assert m.joints["ankle_r"] == 7
+
+
+def test_user_map_for_unknown_names(synth):
+    names = ("root", "a1", "a2", "a3", "a4", "b1", "b2", "b3", "b4")
+    sk = synth.skeleton(names=names)
+    with pytest.raises(KitsukeInputError, match="no leg joints"):
+        find_mapping(sk, "odd.bvh")
+    user = {"hip_l": "a1", "knee_l": "a2", "ankle_l": "a3", "hip_r": "b1", "knee_r": "b2", "ankle_r": "b3", "toe_l": "a4"}
+    m = find_mapping(sk, "odd.bvh", user)
+    assert m.family == "user"
+    assert m.joints == {"hip_l": 1, "knee_l": 2, "ankle_l": 3, "toe_l": 4, "hip_r": 5, "knee_r": 6, "ankle_r": 7}
+
+
+def test_user_map_overrides_automatic_match(synth):
+    sk = synth.skeleton()
+    # swap the sides by hand: the user's word wins over the names
+    user = {"hip_l": "RightUpLeg", "knee_l": "RightLeg", "ankle_l": "RightFoot", "toe_l": "RightToeBase"}
+    m = find_mapping(sk, "x.bvh", user)
+    assert m.family == "cgspeed/mixamo+user"
+    assert m.joints["hip_l"] == 5 and m.joints["knee_l"] == 6 and m.joints["toe_l"] == 8
+    assert m.joints["hip_r"] == 5  # right side still from the names
+
+
+def test_user_map_errors(synth):
+    sk = synth.skeleton()
+    with pytest.raises(KitsukeInputError, match="unknown role 'thigh_l'") as e:
+        find_mapping(sk, "x.bvh", {"thigh_l": "LeftUpLeg"})
+    assert str(e.value).startswith("x.bvh:")
+    with pytest.raises(KitsukeInputError, match="'LeftKnee'.*not in the skeleton"):
+        find_mapping(sk, "x.bvh", {"knee_l": "LeftKnee"})
+    # knee mapped onto a joint not below the hip
+    with pytest.raises(KitsukeInputError, match="not below") as e:
+        find_mapping(sk, "x.bvh", {"knee_l": "RightLeg"})
+    assert "RightLeg" in str(e.value)
+
+
+def test_missing_legs_raise(synth):
+    sk = Skeleton(("Hips", "Spine", "Head"), np.array([-1, 0, 1]), np.array([[0, 0, 0], [0, 0.2, 0], [0, 0.5, 0]]))
+    with pytest.raises(KitsukeInputError) as e:
+        find_mapping(sk, "upper_body.bvh")
+    assert str(e.value).startswith("upper_body.bvh: ")
+    for role in REQUIRED_ROLES:
+        assert role in str(e.value)
+
+
+def test_one_leg_missing_names_the_missing_roles(synth):
+    names = list(synth.names())
+    names[5:9] = ["Tail1", "Tail2", "Tail3", "Tail4"]
+    with pytest.raises(KitsukeInputError) as e:
+        find_mapping(synth.skeleton(names=tuple(names)), "oneleg.bvh")
+    msg = str(e.value)
+    assert "hip_r" in msg and "knee_r" in msg and "ankle_r" in msg and "hip_l" not in msg
+
+
+def test_zero_length_thigh_raises_naming_joint(synth):
+    sk = synth.skeleton()
+    off = sk.offsets_m.copy()
+    off[2] = 0.0  # left knee on the hip
+    bad = Skeleton(sk.names, sk.parents, off)
+    with pytest.raises(KitsukeInputError, match="LeftLeg: zero-length bone from LeftUpLeg"):
+        find_mapping(bad, "zero.bvh")
+
+
+def test_parse_map_argument():
+    assert parse_map_argument("hip_l=A, knee_l = B,,") == {"hip_l": "A", "knee_l": "B"}
+    with pytest.raises(KitsukeInputError, match="--map"):
+        parse_map_argument("hip_l")
+    with pytest.raises(KitsukeInputError):
+        parse_map_argument("hip_l=")

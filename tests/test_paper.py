@@ -1,0 +1,429 @@
+"""Paper §3.2: the corrector on the real clips, property tests, and swing_angle."""
+
+import math
+from typing import ClassVar
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, Phase, given, settings
+from hypothesis import strategies as st
+from scipy.spatial.transform import Rotation
+
+from kitsuke.core.lower_body import (
+    ANKLE,
+    HEEL,
+    HIP,
+    KNEE,
+    PELVIS,
+    TOE,
+    heading_frames,
+    lower_body_from_motion,
+)
+from kitsuke.core.mapping import find_mapping
+from kitsuke.correction.paper import PaperCorrector, swing_angle
+from kitsuke.correction.profile import ConstraintProfile, LevelRegion
+from kitsuke.correction.region import (
+    Ellipse,
+    ETable,
+    body_theta,
+    nearest_point,
+    separation_excess_batch,
+)
+
+TOL_M = 0.01
+BONES = [(HIP[s], KNEE[s]) for s in "lr"] + [(KNEE[s], ANKLE[s]) for s in "lr"] + [
+    (ANKLE[s], TOE[s]) for s in "lr"] + [(ANKLE[s], HEEL[s]) for s in "lr"]
+LEGS = [KNEE["l"], ANKLE["l"], KNEE["r"], ANKLE["r"]]
+LEVELS = (("knee", KNEE["l"], KNEE["r"], 0), ("ankle", ANKLE["l"], ANKLE["r"], 1))
+
+
+# ---------------------------------------------------------------- shared checks
+
+def _excess(positions, profile):
+    """{level: (F,) separation excess of the corrected pose in its own K}."""
+    lateral, _ = heading_frames(positions)
+    return {lv: separation_excess_batch(positions, l, r, lateral, profile.level(lv)) for lv, l, r, _ in LEVELS}
+
+
+def _check_bones(raw, out):
+    for a, b in BONES:
+        np.testing.assert_allclose(
+            np.linalg.norm(out[:, a] - out[:, b], axis=1), np.linalg.norm(raw[:, a] - raw[:, b], axis=1),
+            rtol=0, atol=1e-9, err_msg=f"bone {a}-{b}",
+        )
+
+
+def _check_untouched(raw, result):
+    keep = ~result.changed
+    assert np.array_equal(result.positions_m[keep], raw[keep])
+    # pelvis and hips are never moved
+    assert np.array_equal(result.positions_m[:, [PELVIS, HIP["l"], HIP["r"]]], raw[:, [PELVIS, HIP["l"], HIP["r"]]])
+
+
+def _stream(corrector, raw):
+    corrector.reset()
+    return [corrector.step(p) for p in raw]
+
+
+def _check_stream_equals_batch(corrector, lower, result):
+    frames = _stream(corrector, lower.positions_m)
+    np.testing.assert_allclose(np.stack([f.positions_m for f in frames]), result.positions_m, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(np.stack([f.rotvec_rad for f in frames]), result.rotvec_rad, rtol=0, atol=1e-12)
+    assert [f.needed for f in frames] == result.needed.tolist()
+    assert np.array_equal(np.stack([f.unreachable for f in frames]), result.unreachable)
+
+
+def _max_step(positions):
+    """Largest per-frame displacement of the knees and ankles, metres."""
+    return float(np.linalg.norm(np.diff(positions[:, LEGS], axis=0), axis=2).max())
+
+
+# ---------------------------------------------------------------- the real clips
+
+@pytest.fixture(scope="module")
+def corrected(read_clip, profile):
+    cache = {}
+
+    def get(stem):
+        if stem not in cache:
+            clip = read_clip(stem)
+            lower = lower_body_from_motion(clip.motion, clip.mapping)
+            corrector = PaperCorrector(profile)
+            cache[stem] = (lower, corrector, corrector.correct(lower))
+        return cache[stem]
+
+    return get
+
+
+def test_clip_no_violations(corrected, profile, clip_stem):
+    _, _, result = corrected(clip_stem)
+    assert result.method == "paper"
+    for lv, ex in _excess(result.positions_m, profile).items():
+        bad = np.flatnonzero(ex > TOL_M)
+        assert bad.size == 0, f"{lv}: {bad.size} frames outside K, worst {ex.max():.4f} m at frame {bad[:5]}"
+
+
+def test_clip_bones_kept(corrected, clip_stem):
+    lower, _, result = corrected(clip_stem)
+    _check_bones(lower.positions_m, result.positions_m)
+
+
+def test_clip_untouched_frames_equal_raw(corrected, clip_stem):
+    lower, _, result = corrected(clip_stem)
+    _check_untouched(lower.positions_m, result)
+    # a frame is changed only where the correction was needed
+    assert not np.any(result.changed & ~result.needed)
+
+
+def test_clip_stream_equals_batch(corrected, clip_stem):
+    lower, corrector, result = corrected(clip_stem)
+    _check_stream_equals_batch(corrector, lower, result)
+
+
+def test_clip_knees_not_left_above_hips(corrected, clip_stem):
+    # the swing goes down: a corrected knee ends at or below its hip unless reported unreachable
+    _, _, result = corrected(clip_stem)
+    out = result.positions_m
+    for s in "lr":
+        above = (out[:, KNEE[s], 1] > out[:, HIP[s], 1] + 1e-9) & result.changed & ~result.unreachable[:, 0]
+        n = int(above.sum())
+        assert n == 0, (
+            f"{s}: {n} corrected frames leave the knee above its hip (by up to "
+            f"{(out[above, KNEE[s], 1] - out[above, HIP[s], 1]).max():.3f} m), frames {np.flatnonzero(above)[:5]}"
+        )
+
+
+def test_bow_is_left_alone(corrected):
+    lower, _, result = corrected("bandai_bow_normal_001")
+    assert not result.changed.any()
+    assert not result.needed.any()
+    assert np.array_equal(result.positions_m, lower.positions_m)
+
+
+@pytest.mark.parametrize("stem", ["cmu_02_01_walk", "bandai_walk_feminine_001"])
+def test_walks_change_a_minority_of_frames(corrected, stem, record_property):
+    _, _, result = corrected(stem)
+    share = float(result.changed.mean())
+    record_property("changed_share", share)
+    print(f"{stem}: {share:.1%} of frames changed")
+    assert 0.0 < share < 0.6
+
+
+@pytest.mark.parametrize(
+    "stem, limit",
+    [
+        ("bandai_kick_normal_001", 1.05),
+        ("cmu_135_04_front_kick_daz", 1.05),
+        ("cmu_05_05_leg_above_hip_cc", 1.05),
+        ("cmu_05_03_side_arabesque_cc", 1.05),
+        # The jete's raw motion has capture glitches: single-frame leg jumps of up
+        # to 0.38 m (45 m/s at 120 fps; frames 127-191 of the cartwheel start) and
+        # a lone 0.19 m spike at frame 431 amid 0.04 m steps. Corrected, that
+        # spike becomes a 0.57 m step (the glitched pose is swung into K_{τ-1}
+        # and the next frame corrected from there), 1.51x the raw's worst step,
+        # so only a looser bound holds on this clip.
+        ("cmu_05_06_dance_jete", 1.6),
+    ],
+)
+def test_kicks_and_dances_stay_continuous(corrected, stem, limit, record_property):
+    lower, _, result = corrected(stem)
+    ratio = _max_step(result.positions_m) / _max_step(lower.positions_m)
+    record_property("max_step_ratio", ratio)
+    assert result.changed.mean() > 0.5  # kimono-impossible motions: mostly corrected
+    assert ratio <= limit, ratio
+
+
+# ---------------------------------------------------------------- property tests
+
+class SmoothLegs:
+    """Random smooth leg motions on the synthetic skeleton (conftest ``Synth``)."""
+
+    # dof: (joint, axis, amplitude scale rad) -- hips 3 dof, knees flex, root yaw
+    DOFS: ClassVar = [(1, 0, 1.4), (1, 1, 0.4), (1, 2, 0.9), (5, 0, 1.4), (5, 1, 0.4), (5, 2, 0.9),
+            (2, 0, 1.3), (6, 0, 1.3), (0, 1, 0.8)]
+    # Each dof sums 3 harmonics of amplitude up to scale/2 and angular frequency
+    # up to 0.03 rad/frame: at most 1.5x its scale in all, and (hip flexion) at
+    # most 0.063 rad, 2.7 cm at the knee, per frame.
+    MAX_RATE = 0.025
+
+    @classmethod
+    def motion(cls, synth, coefs, n_frames, scale):
+        """coefs (len(DOFS) + 2, 3, 3) in [0, 1]: amplitude, frequency, phase of 3 harmonics per dof."""
+        t = np.arange(n_frames)[:, None]
+
+        def smooth(c, amp):
+            a = 0.5 * amp * (2 * c[:, 0] - 1)
+            w = 0.005 + cls.MAX_RATE * c[:, 1]
+            return np.sum(a * np.sin(w * t + 2 * math.pi * c[:, 2]), axis=1)
+
+        sk = synth.skeleton()
+        rv = np.zeros((n_frames, sk.n_joints, 3))
+        for k, (j, axis, amp) in enumerate(cls.DOFS):
+            v = smooth(coefs[k], amp * scale)
+            rv[:, j, axis] = -np.abs(v) if j in (2, 6) else v  # knees bend one way only
+        root = np.zeros((n_frames, 3))
+        root[:, 1] = synth.ROOT_HEIGHT
+        root[:, 0] = smooth(coefs[-2], 0.3)
+        root[:, 2] = smooth(coefs[-1], 0.3)
+        m = synth.motion(sk, rv, root)
+        return lower_body_from_motion(m, find_mapping(sk, "synthetic"))
+
+
+def _jagged_level(rng):
+    """The brief's random level: every E node drawn independently in 0.15-0.6 m."""
+    return LevelRegion(rng.uniform(0.15, 0.6, int(rng.integers(2, 37))), rng.uniform(0.05, 0.2, 2))
+
+
+def _smooth_level(rng):
+    """A smooth random level (mean plus two low harmonics), as a measured E would be."""
+    n = int(rng.integers(2, 37))
+    th = np.arange(n) * math.pi / n
+    e = rng.uniform(0.25, 0.45) + sum(
+        rng.uniform(0, 0.08) * np.cos(2 * k * th + rng.uniform(0, 2 * math.pi)) for k in (1, 2)
+    )
+    return LevelRegion(np.clip(e, 0.15, 0.6), rng.uniform(0.05, 0.2, 2))
+
+
+def _case(synth, seed, levels=None):
+    """A random smooth motion and (unless ``levels`` is None) a random profile, from one seed.
+
+    The numbers come from numpy's generator seeded by Hypothesis: drawn by
+    Hypothesis itself (arrays of coefficients, lists of E values) the 30 examples
+    kept repeating near-identical small cases and missed failures that about one
+    numpy-drawn case in ten shows.
+    """
+    rng = np.random.default_rng(seed)
+    coefs = rng.uniform(size=(len(SmoothLegs.DOFS) + 2, 3, 3))
+    lower = SmoothLegs.motion(synth, coefs, int(rng.integers(20, 81)), rng.uniform(0.2, 1.0))
+    if levels is None:
+        return lower, None
+    return lower, ConstraintProfile("random", levels(rng), levels(rng), provisional=True)
+
+
+seeds = st.integers(0, 2**32 - 1)
+# derandomize: the same examples every run, so CI does not flicker; no shrinking
+# (a seed does not shrink), which also bounds the time a failure takes.
+PROPS = settings(max_examples=30, deadline=None, derandomize=True,
+                 phases=[Phase.explicit, Phase.generate], suppress_health_check=[HealthCheck.too_slow])
+
+
+@PROPS
+@given(seeds)
+def test_property_bones_and_untouched_frames(synth, seed):
+    lower, prof = _case(synth, seed, _jagged_level)
+    result = PaperCorrector(prof).correct(lower)
+    _check_bones(lower.positions_m, result.positions_m)
+    _check_untouched(lower.positions_m, result)
+
+
+@PROPS
+@given(seeds)
+def test_property_stream_equals_batch(synth, seed):
+    lower, prof = _case(synth, seed, _jagged_level)
+    corrector = PaperCorrector(prof)
+    _check_stream_equals_batch(corrector, lower, corrector.correct(lower))
+
+
+@PROPS
+@given(seeds)
+def test_property_stream_equals_batch_smooth_profiles(synth, seed):
+    lower, prof = _case(synth, seed, _smooth_level)
+    corrector = PaperCorrector(prof)
+    _check_stream_equals_batch(corrector, lower, corrector.correct(lower))
+
+
+def _check_inside_when_reachable(lower, prof):
+    result = PaperCorrector(prof).correct(lower)
+    for lv, ex in _excess(result.positions_m, prof).items():
+        li = 0 if lv == "knee" else 1
+        bad = (ex > TOL_M) & ~result.unreachable[:, li]
+        assert int(bad.sum()) == 0, (
+            f"{lv}: frames {np.flatnonzero(bad)[:5]} outside own K by up to {ex[bad].max():.4f} m "
+            f"with unreachable False (clip has any unreachable: {bool(result.unreachable.any())})"
+        )
+
+
+@PROPS
+@given(seeds)
+def test_property_inside_K_when_reachable(synth, seed):
+    _check_inside_when_reachable(*_case(synth, seed, _jagged_level))
+
+
+@PROPS
+@given(seeds)
+def test_property_inside_K_when_reachable_smooth_profiles(synth, seed):
+    _check_inside_when_reachable(*_case(synth, seed, _smooth_level))
+
+
+@PROPS
+@given(seeds)
+def test_property_packaged_profile(synth, profile, seed):
+    lower, _ = _case(synth, seed)
+    corrector = PaperCorrector(profile)
+    result = corrector.correct(lower)
+    _check_bones(lower.positions_m, result.positions_m)
+    _check_untouched(lower.positions_m, result)
+    _check_stream_equals_batch(corrector, lower, result)
+    _check_inside_when_reachable(lower, profile)
+
+
+def test_stream_equals_batch_regression(synth):
+    """A case (jagged random profile) where stream and batch part by 1.4 mm.
+
+    ``correct`` takes the lateral axis from ``heading_frames`` (numpy norm),
+    ``step`` from ``paper._lateral`` (math.hypot): on 10 of these 76 frames they
+    differ in the last bit (2e-16), and the frame-to-frame feedback through
+    K_{τ-1} grows that to 1.4e-3 m by the end. Fed the same lateral, the two
+    agree exactly. (Depends on numpy's PCG64 stream for seed 12.)
+    """
+    lower, prof = _case(synth, 12, _jagged_level)
+    corrector = PaperCorrector(prof)
+    _check_stream_equals_batch(corrector, lower, corrector.correct(lower))
+
+
+# ---------------------------------------------------------------- swing_angle
+
+def _swing(pivot, joint, phi, kx, kz):
+    r = Rotation.from_rotvec(np.array([kx, 0.0, kz]) * phi).as_matrix()
+    return np.asarray(pivot) + r @ (np.asarray(joint) - np.asarray(pivot))
+
+
+def _in_ellipse(e, x, z):
+    px, pz = x - e.cx, z - e.cz
+    u, v = px * e.ux + pz * e.uz, -px * e.uz + pz * e.ux
+    return (u / e.a) ** 2 + (v / e.b) ** 2
+
+
+K = Ellipse(0.0, 0.0, 1.0, 0.0, 0.166, 0.142)  # about the packaged knee K, lateral major axis
+
+
+def test_swing_hanging_knee_spread_sideways():
+    hip = [0.3, 0.9, 0.0]
+    knee = [0.3, 0.48, 0.0]  # thigh straight down, but the hip far out to the side
+    phi, kx, kz, unreachable = swing_angle(hip, knee, K)
+    assert not unreachable
+    assert phi != 0.0
+    assert math.hypot(kx, kz) == pytest.approx(1.0)
+    new = _swing(hip, knee, phi, kx, kz)
+    assert np.linalg.norm(new - hip) == pytest.approx(0.42, abs=1e-12)
+    assert new[1] < hip[1]  # still below the hip
+    # the smallest swing: onto the nearest boundary point, moving inward along x only
+    np.testing.assert_allclose([new[0], new[2]], [0.166, 0.0], atol=1e-9)
+    assert abs(phi) == pytest.approx(math.asin((0.3 - 0.166) / 0.42), abs=1e-9)
+
+
+def test_swing_abducted_knee_comes_inside():
+    hip = [0.1, 0.9, 0.02]
+    knee = [0.1 + 0.42 * math.sin(0.6), 0.9 - 0.42 * math.cos(0.6), 0.05]
+    phi, kx, kz, unreachable = swing_angle(hip, knee, K)
+    assert not unreachable
+    new = _swing(hip, knee, phi, kx, kz)
+    assert _in_ellipse(K, new[0], new[2]) == pytest.approx(1.0, abs=1e-6)  # on the boundary
+    _, _, d_before = nearest_point(K, knee[0], knee[2])
+    assert math.hypot(new[0] - knee[0], new[2] - knee[2]) == pytest.approx(d_before, abs=1e-9)
+    assert new[1] < hip[1]
+    assert new[0] < knee[0]  # pulled in, not pushed out
+
+
+def test_swing_inside_returns_zero():
+    assert swing_angle([0.1, 0.9, 0.0], [0.1, 0.48, 0.0], K) == (0.0, 0.0, 0.0, False)
+    assert swing_angle([0.05, 0.9, 0.0], [0.1, 0.5, 0.08], K) == (0.0, 0.0, 0.0, False)
+
+
+def test_swing_inside_own_region_returns_zero():
+    table = ETable(LevelRegion(np.full(8, 0.33), np.array([0.166, 0.142])))
+    own = ([-0.1, 0.48, 0.0], table, 1.0, 0.0)
+    assert swing_angle([0.1, 0.9, 0.0], [0.1, 0.48, 0.0], K, own) == (0.0, 0.0, 0.0, False)
+
+
+def test_swing_knee_above_hip_inside_K_is_brought_down():
+    hip = [0.1, 0.9, 0.0]
+    knee = [0.1, 0.9 + math.sqrt(0.42**2 - 0.1**2), 0.1]  # raised high, floor point inside K
+    assert _in_ellipse(K, knee[0], knee[2]) < 1.0
+    phi, kx, kz, unreachable = swing_angle(hip, knee, K)
+    assert phi != 0.0 and not unreachable
+    new = _swing(hip, knee, phi, kx, kz)
+    assert new[1] <= hip[1] + 1e-12
+    assert _in_ellipse(K, new[0], new[2]) <= 1.0 + 1e-9
+
+
+def test_swing_unreachable_is_reported():
+    # a short thigh far outside: no angle reaches K, the closest is taken
+    hip = [1.0, 0.9, 0.0]
+    knee = [1.0, 0.6, 0.0]
+    phi, kx, kz, unreachable = swing_angle(hip, knee, K)
+    assert unreachable
+    new = _swing(hip, knee, phi, kx, kz)
+    assert new[0] < knee[0]  # swung toward K as far as it goes
+    assert new[1] == pytest.approx(hip[1], abs=1e-9)
+
+
+def test_swing_into_own_region_regression():
+    """A shank swing from a random-profile run (E 0.25-0.45 m, smooth) that ended
+    0.0126 m outside its own K with unreachable False (found by the property test).
+
+    K_{τ-1} is entered at s = 0.429 along d and left at 0.684; the own region's
+    exit was estimated at 0.853 from E at the entry direction, but E falls from
+    0.44 to 0.26 along the way, so the true exit is near 0.64. The swing chose
+    the far end of the arc (``prefer``), at 0.684: outside its own K.
+    """
+    e = [0.4175634214813211, 0.4399764976522855, 0.4542920635205694, 0.45334082774679635,
+         0.43365845642516626, 0.3970267012747312, 0.350303654329988, 0.30356218352844105,
+         0.26713712248749055, 0.24855871343413075, 0.2503913495299629, 0.2696882138275606,
+         0.2992206121600856, 0.33003654201348, 0.3544552112696942, 0.3684671961396804,
+         0.3727300393247562, 0.371848639002697, 0.37223414602672944, 0.3793335028446395,
+         0.39524061993598836]
+    table = ETable(LevelRegion(np.array(e), np.array([0.08111481444779775, 0.16403659460184342])))
+    pivot = [0.41440430610260415, 0.8888088542232648, -0.4526498737804978]
+    joint = [0.3825628004073502, 0.8040373525669174, -0.86277169839117]
+    region = Ellipse(0.2338933374231189, -0.3232234210861611, -0.012609146996845115,
+                     0.9999205015460039, 0.13227620886641897, 0.10059101366606447)
+    other = [0.1995687338420578, 0.2308628825580688, -0.4907667040474385]
+    latx, latz = 0.937898640642548, 0.3469094116348826
+    prefer = [0.2321228606670777, 0.6216088616736326, -0.18282248783356264]
+    phi, kx, kz, unreachable = swing_angle(pivot, joint, region, (other, table, latx, latz), prefer)
+    new = _swing(pivot, joint, phi, kx, kz)
+    dx, dz = new[0] - other[0], new[2] - other[2]
+    excess = 0.5 * (math.hypot(dx, dz) - table(body_theta(dx, dz, latx, latz)))
+    assert unreachable or excess <= 1e-6, f"outside own K by {excess:.4f} m, unreachable {unreachable}"
+    assert new[1] <= pivot[1] + 1e-12

@@ -1,0 +1,187 @@
+"""Constraint profile: the packaged provisional one, E(θ), and bad profile files."""
+
+import copy
+import json
+import math
+from importlib import resources
+
+import numpy as np
+import pytest
+
+from kitsuke.correction.profile import LEVELS, LevelRegion, load_profile, profile_from_json
+from kitsuke.correction.provisional import KimonoMeasures, provisional_profile
+from kitsuke.correction.region import ETable
+from kitsuke.errors import KitsukeInputError
+
+
+def _shipped() -> dict:
+    ref = resources.files("kitsuke.correction").joinpath("data", "provisional_komon_M.json")
+    return json.loads(ref.read_text(encoding="utf-8"))
+
+
+def test_packaged_profile_loads_and_is_provisional(profile):
+    assert profile.provisional is True
+    assert profile.name == "komon-M-provisional"
+    assert "PROVISIONAL" in profile.provenance["note"]
+    for lv in LEVELS:
+        level = profile.level(lv)
+        assert level.E_m.shape == (36,)
+        assert np.all(level.E_m > 0.15) and np.all(level.E_m < 0.7)
+        assert level.rest_semi_axes_m.shape == (2,)
+        assert level.area_m2 == pytest.approx(math.pi * np.prod(level.rest_semi_axes_m))
+    with pytest.raises(KeyError):
+        profile.level("hip")
+
+
+def test_packaged_profile_matches_file_values(profile):
+    data = _shipped()
+    for lv in LEVELS:
+        np.testing.assert_array_equal(profile.level(lv).E_m, data["levels"][lv]["E_m"])
+        ell = data["levels"][lv]["rest_ellipse"]
+        assert profile.level(lv).area_m2 == pytest.approx(ell["area_m2"], abs=1e-9)
+
+
+def test_load_profile_from_path_equals_default(profile, tmp_path):
+    p = tmp_path / "p.json"
+    p.write_text(json.dumps(_shipped()))
+    other = load_profile(p)
+    for lv in LEVELS:
+        np.testing.assert_array_equal(other.level(lv).E_m, profile.level(lv).E_m)
+        np.testing.assert_array_equal(other.level(lv).rest_semi_axes_m, profile.level(lv).rest_semi_axes_m)
+
+
+def test_E_interpolates_linearly_and_has_period_pi(profile):
+    lv = profile.ankle
+    n, step = len(lv.E_m), math.pi / len(lv.E_m)
+    nodes = np.arange(n) * step
+    np.testing.assert_allclose(lv.E(nodes), lv.E_m, atol=1e-12)
+    mids = nodes + 0.5 * step
+    np.testing.assert_allclose(lv.E(mids), 0.5 * (lv.E_m + np.roll(lv.E_m, -1)), atol=1e-12)
+    w = 0.3
+    np.testing.assert_allclose(lv.E(nodes + w * step), (1 - w) * lv.E_m + w * np.roll(lv.E_m, -1), atol=1e-12)
+    theta = np.linspace(-7.0, 7.0, 1001)
+    for k in (-3, -1, 1, 2):
+        np.testing.assert_allclose(lv.E(theta + k * math.pi), lv.E(theta), atol=1e-12)
+    # the provisional ankle E is symmetric about 90 degrees and largest there (forward parting)
+    np.testing.assert_allclose(lv.E(math.pi / 2 + theta), lv.E(math.pi / 2 - theta), atol=1e-12)
+    assert float(lv.E(math.pi / 2)) == pytest.approx(lv.E_m.max())
+    assert float(lv.E(0.0)) == pytest.approx(lv.E_m.min())
+    assert np.ndim(lv.E(0.3)) == 0
+
+
+def test_E_on_a_small_hand_made_grid():
+    lv = LevelRegion(np.array([1.0, 2.0, 4.0]), np.array([0.1, 0.1]))
+    s = math.pi / 3
+    assert float(lv.E(0.5 * s)) == pytest.approx(1.5)
+    assert float(lv.E(1.25 * s)) == pytest.approx(2.5)
+    assert float(lv.E(2.5 * s)) == pytest.approx(2.5)  # between the last node and θ = π (= node 0)
+    assert float(lv.E(-0.5 * s)) == pytest.approx(2.5)
+    assert float(lv.E(math.pi)) == pytest.approx(1.0)
+
+
+def test_etable_agrees_with_vectorised_E(profile):
+    theta = np.linspace(-10, 10, 2001)
+    for lv in (profile.knee, profile.ankle):
+        t = ETable(lv)
+        np.testing.assert_allclose([t(x) for x in theta], lv.E(theta), atol=1e-12)
+        assert t.area_m2 == lv.area_m2
+
+
+def test_provisional_profile_regenerates_the_shipped_json():
+    assert provisional_profile().to_json() == _shipped()
+
+
+def test_provisional_model_responds_to_measures():
+    base = provisional_profile()
+    tighter = provisional_profile(KimonoMeasures(stretch_limit=0.0))
+    assert np.all(tighter.knee.E_m < base.knee.E_m)
+    narrow = provisional_profile(KimonoMeasures(part_fraction=0.0))
+    np.testing.assert_allclose(narrow.ankle.E_m, narrow.ankle.E_m[0])  # no parting: a circle
+    assert len(provisional_profile(n_theta=12).knee.E_m) == 12
+
+
+# ---------------------------------------------------------------- bad profile files
+
+def _write(tmp_path, data) -> str:
+    p = tmp_path / "bad_profile.json"
+    p.write_text(json.dumps(data))
+    return str(p)
+
+
+def _bad(tmp_path, mutate, *needles):
+    data = copy.deepcopy(_shipped())
+    mutate(data)
+    p = _write(tmp_path, data)
+    with pytest.raises(KitsukeInputError) as e:
+        load_profile(p)
+    msg = str(e.value)
+    assert msg.startswith(p + ":"), msg
+    for n in needles:
+        assert n in msg, (n, msg)
+
+
+def test_wrong_schema(tmp_path):
+    _bad(tmp_path, lambda d: d.update(schema="something/else"), "schema")
+    _bad(tmp_path, lambda d: d.pop("schema"), "schema")
+    _bad(tmp_path, lambda d: d.update(schema_version=2), "schema_version")
+
+
+def test_wrong_E_length(tmp_path):
+    _bad(tmp_path, lambda d: d["levels"]["knee"]["E_m"].pop(), "levels.knee.E_m", "36")
+    _bad(tmp_path, lambda d: d["levels"]["ankle"].update(E_m=0.3), "levels.ankle.E_m")
+
+
+def test_negative_or_bad_E(tmp_path):
+    def neg(d):
+        d["levels"]["ankle"]["E_m"][3] = -0.2
+
+    _bad(tmp_path, neg, "levels.ankle.E_m[3]", "positive")
+
+    def zero(d):
+        d["levels"]["knee"]["E_m"][0] = 0
+
+    _bad(tmp_path, zero, "levels.knee.E_m[0]")
+
+    def text(d):
+        d["levels"]["knee"]["E_m"][5] = "wide"
+
+    _bad(tmp_path, text, "levels.knee.E_m[5]", "number")
+
+
+def test_non_uniform_theta(tmp_path):
+    def skew(d):
+        d["theta_deg"][4] = 21.0
+
+    _bad(tmp_path, skew, "theta_deg", "uniform")
+    _bad(tmp_path, lambda d: d.update(theta_deg=[0.0]), "theta_deg")
+    _bad(tmp_path, lambda d: d.update(theta_deg=[float(i) * 10 for i in range(36)]), "theta_deg")
+
+
+def test_missing_levels_and_rest_ellipse(tmp_path):
+    _bad(tmp_path, lambda d: d.pop("levels"), "levels")
+    _bad(tmp_path, lambda d: d["levels"].pop("ankle"), "levels.ankle")
+
+    def no_axis(d):
+        del d["levels"]["knee"]["rest_ellipse"]["semi_axis_forward_m"]
+
+    _bad(tmp_path, no_axis, "levels.knee.rest_ellipse.semi_axis_forward_m")
+    _bad(tmp_path, lambda d: d["levels"]["ankle"].pop("rest_ellipse"), "levels.ankle.rest_ellipse")
+
+
+def test_invalid_json_names_line(tmp_path):
+    p = tmp_path / "broken.json"
+    p.write_text('{\n "schema": "kitsuke/constraint-profile",\n "levels": {,\n}\n')
+    with pytest.raises(KitsukeInputError) as e:
+        load_profile(p)
+    assert str(e.value).startswith(f"{p}:3: invalid JSON")
+
+
+def test_missing_file(tmp_path):
+    p = tmp_path / "nope.json"
+    with pytest.raises(KitsukeInputError, match="cannot read profile"):
+        load_profile(p)
+
+
+def test_profile_from_json_rejects_non_object():
+    with pytest.raises(KitsukeInputError, match="schema"):
+        profile_from_json([1, 2, 3], "list.json")

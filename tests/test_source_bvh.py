@@ -1,0 +1,216 @@
+"""BVH reading: the 8 real clips, and malformed files that must fail clearly."""
+
+import math
+
+import numpy as np
+import pytest
+
+from kitsuke.core.lower_body import ANKLE, TOE, lower_body_from_motion
+from kitsuke.core.mapping import leg_length_m
+from kitsuke.errors import KitsukeInputError
+from kitsuke.source.bvh import parse_bvh, read_bvh
+
+
+def test_real_clip_reads(read_clip, clip_info, clip_stem):
+    stem = clip_stem
+    fps, frames, units, _ = clip_info[stem]
+    clip = read_clip(stem)
+    m = clip.motion
+    assert m.n_frames == frames
+    assert m.fps == pytest.approx(fps, rel=1e-3)
+    assert clip.document.values.shape == (frames, clip.document.n_channels)
+    assert len(clip.document.frame_lines) == frames
+    assert clip.units == units
+    leg = leg_length_m(m.skeleton, clip.mapping.joints)
+    assert 0.7 <= leg <= 1.1, leg
+    pos = m.positions_m()
+    assert np.all(np.isfinite(pos))
+    # feet near the floor (Y up, floor at 0): the lowest ankle/toe of each frame
+    lb = lower_body_from_motion(m, clip.mapping)
+    feet = lb.positions_m[:, [ANKLE["l"], TOE["l"], ANKLE["r"], TOE["r"]], 1].min(axis=1)
+    assert -0.05 <= np.median(feet) <= 0.15, np.median(feet)
+    assert feet.min() > -0.1
+    # the pelvis stands about a leg length above it in most frames
+    assert np.median(lb.positions_m[:, 0, 1]) > 0.6 * leg
+
+
+def test_real_clip_frame_lines_round_trip(read_clip):
+    doc = read_clip("bandai_bow_normal_001").document
+    again = np.array([l.split() for l in doc.frame_lines], dtype=float)
+    np.testing.assert_array_equal(again, doc.values)
+    assert doc.hierarchy_lines[0].strip() == "HIERARCHY"
+
+
+# ---------------------------------------------------------------- malformed files
+
+N = 24  # channels of the small file below: 6 at the root, 3 per leg joint
+
+def _bvh(
+    names=("Hips", "LeftUpLeg", "LeftLeg", "LeftFoot", "RightUpLeg", "RightLeg", "RightFoot"),
+    knee_offset="0.0 -42.0 0.0",
+    frames=3,
+    frame_lines=None,
+    motion=True,
+) -> list[str]:
+    """A small valid BVH (cm) with two legs; returns its lines."""
+    root, lhip, lknee, lfoot, rhip, rknee, rfoot = names
+    lines = ["HIERARCHY", f"ROOT {root}", "{", "  OFFSET 0.0 0.0 0.0",
+             "  CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation"]
+    for hip, knee, foot, x in ((lhip, lknee, lfoot, 10.0), (rhip, rknee, rfoot, -10.0)):
+        lines += [
+            f"  JOINT {hip}", "  {", f"    OFFSET {x} 0.0 0.0", "    CHANNELS 3 Zrotation Xrotation Yrotation",
+            f"    JOINT {knee}", "    {", f"      OFFSET {knee_offset}", "      CHANNELS 3 Zrotation Xrotation Yrotation",
+            f"      JOINT {foot}", "      {", "        OFFSET 0.0 -42.0 0.0", "        CHANNELS 3 Zrotation Xrotation Yrotation",
+            "        End Site", "        {", "          OFFSET 0.0 -5.0 12.0", "        }",
+            "      }", "    }", "  }",
+        ]
+    lines.append("}")
+    if motion:
+        if frame_lines is None:
+            frame_lines = [" ".join(["0.0", "90.0", "0.0"] + ["0.0"] * 21) for _ in range(frames)]
+        lines += ["MOTION", f"Frames: {frames}", "Frame Time: 0.033333"] + frame_lines
+    return lines
+
+
+def _write(tmp_path, lines, name="clip.bvh"):
+    p = tmp_path / name
+    p.write_text("\n".join(lines) + "\n")
+    return p
+
+
+def _line_of(lines, prefix, start=0):
+    """1-based number of the first line from ``start`` that starts with ``prefix`` (stripped)."""
+    return next(i + 1 for i in range(start, len(lines)) if lines[i].strip().startswith(prefix))
+
+
+def test_synthetic_valid_file_reads(tmp_path):
+    p = _write(tmp_path, _bvh())
+    clip = read_bvh(p)
+    assert clip.units == "cm" and clip.mapping.family == "cgspeed/mixamo"
+    assert clip.motion.n_frames == 3
+    pos = clip.motion.positions_m()
+    np.testing.assert_allclose(pos[0, 3], [0.1, 0.06, 0.0], atol=1e-12)  # LeftFoot, metres
+    assert clip.motion.frame_time_s == pytest.approx(0.033333)
+
+
+def _raises(path, *needles):
+    with pytest.raises(KitsukeInputError) as e:
+        read_bvh(path)
+    msg = str(e.value)
+    assert str(path) in msg
+    for n in needles:
+        assert n in msg, (n, msg)
+    return e.value
+
+
+def test_truncated_frames(tmp_path):
+    lines = _bvh(frames=5, frame_lines=[" ".join(["0"] * N)] * 3)
+    p = _write(tmp_path, lines)
+    err = _raises(p, "truncated", "5 frames declared, 3 found")
+    assert err.where == f"{p}:{len(lines)}"  # the last line there is
+
+
+def test_truncated_real_clip(tmp_path, mocap_dir):
+    lines = (mocap_dir / "cmu_02_01_walk.bvh").read_text().splitlines()
+    assert lines[185].startswith("Frames: 343")
+    p = _write(tmp_path, lines[:300], "cut.bvh")
+    err = _raises(p, "343 frames declared, 113 found")
+    assert err.where == f"{p}:300"
+
+
+def test_more_frame_lines_than_declared(tmp_path):
+    lines = _bvh(frames=2, frame_lines=[" ".join(["0"] * N)] * 4)
+    p = _write(tmp_path, lines)
+    motion_line = _line_of(lines, "MOTION")
+    err = _raises(p, "4 frame lines, but Frames: 2")
+    assert err.where == f"{p}:{motion_line + 5}"  # the first line past the declared frames
+
+
+def test_frame_line_with_wrong_value_count(tmp_path):
+    fl = [" ".join(["0"] * N)] * 4
+    fl[2] = " ".join(["0"] * (N - 1))
+    lines = _bvh(frames=4, frame_lines=fl)
+    p = _write(tmp_path, lines)
+    bad_line = _line_of(lines, "Frame Time") + 3
+    err = _raises(p, f"{N - 1} values, expected {N} channels")
+    assert err.where == f"{p}:{bad_line}"
+
+
+@pytest.mark.parametrize("token", ["nan", "NaN", "inf", "-inf"])
+def test_non_finite_value(tmp_path, token):
+    fl = [" ".join(["0"] * N)] * 3
+    fl[1] = " ".join(["0"] * 7 + [token] + ["0"] * (N - 8))
+    lines = _bvh(frames=3, frame_lines=fl)
+    p = _write(tmp_path, lines)
+    err = _raises(p, "non-finite", "column 8")
+    assert err.where == f"{p}:{_line_of(lines, 'Frame Time') + 2}"
+
+
+def test_non_numeric_value(tmp_path):
+    fl = [" ".join(["0"] * N)] * 3
+    fl[0] = " ".join(["0"] * (N - 1) + ["x1"])
+    lines = _bvh(frames=3, frame_lines=fl)
+    p = _write(tmp_path, lines)
+    err = _raises(p, "'x1'")
+    assert err.where == f"{p}:{_line_of(lines, 'Frame Time') + 1}"
+
+
+def test_bad_number_in_offset_names_line(tmp_path):
+    lines = _bvh(knee_offset="0.0 -4x2 0.0")
+    p = _write(tmp_path, lines)
+    err = _raises(p, "'-4x2'")
+    assert err.where == f"{p}:{_line_of(lines, 'OFFSET 0.0 -4x2')}"
+
+
+def test_no_leg_joints(tmp_path):
+    names = ("Hips", "Spine", "Chest", "Neck", "LeftArm", "LeftForeArm", "LeftHand")
+    p = _write(tmp_path, _bvh(names=names))
+    _raises(p, "no leg joints", "hip_l", "knee_r")
+
+
+def test_zero_length_thigh(tmp_path):
+    p = _write(tmp_path, _bvh(knee_offset="0 0 0"))
+    err = _raises(p, "LeftLeg", "zero-length")
+    assert err.where == str(p)
+
+
+def test_missing_motion_section(tmp_path):
+    p = _write(tmp_path, _bvh(motion=False))
+    _raises(p, "no MOTION section")
+
+
+def test_missing_frames_header(tmp_path):
+    lines = _bvh()
+    i = _line_of(lines, "Frames:") - 1
+    lines[i] = "Frame count 3"
+    p = _write(tmp_path, lines)
+    err = _raises(p, "Frames")
+    assert err.where == f"{p}:{i + 1}"
+
+
+def test_unclosed_hierarchy(tmp_path):
+    lines = _bvh()
+    i = _line_of(lines, "MOTION") - 1
+    del lines[i - 1]  # the root's closing brace
+    p = _write(tmp_path, lines)
+    _raises(p, "not closed")
+
+
+def test_unreadable_file(tmp_path):
+    p = tmp_path / "absent.bvh"
+    with pytest.raises(KitsukeInputError) as e:
+        parse_bvh(p)
+    assert str(p) in str(e.value) and "cannot read" in str(e.value)
+
+
+def test_additive_position_channels_detected(tmp_path):
+    # CC-style: root position channels near zero while the OFFSET holds the height
+    lines = _bvh()
+    lines[3] = "  OFFSET 0.0 90.0 0.0"
+    fl = [" ".join(["1.0", "0.5", "0.0"] + ["0.0"] * 21)] * 3
+    i = _line_of(lines, "Frame Time")
+    lines[i:] = fl
+    clip = read_bvh(_write(tmp_path, lines))
+    assert clip.additive_positions[0]
+    np.testing.assert_allclose(clip.motion.positions_m()[0, 0], [0.01, 0.905, 0.0], atol=1e-12)
+    assert math.isclose(clip.scale_m, 0.01)

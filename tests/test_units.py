@@ -1,0 +1,77 @@
+"""Unit inference from the leg length."""
+
+import math
+
+import pytest
+
+from kitsuke.core.mapping import leg_length_m
+from kitsuke.core.units import UNITS_M, infer_units, scale_for
+from kitsuke.errors import KitsukeInputError
+
+LEG_M = 0.84
+
+
+@pytest.mark.parametrize(
+    "units, leg",
+    [
+        ("m", LEG_M),
+        ("cm", LEG_M * 100),
+        ("mm", LEG_M * 1000),
+        ("in", LEG_M / 0.0254),
+        ("cmu", LEG_M * 0.45 / 0.0254),  # 1 CMU unit = 1/0.45 inch
+        ("ft", LEG_M / 0.3048),
+    ],
+)
+def test_infer_units_typical_leg(units, leg):
+    assert infer_units(leg, "f.bvh") == units
+    assert leg * scale_for(units) == pytest.approx(LEG_M)
+
+
+@pytest.mark.parametrize("leg_m", [0.7, 0.85, 1.0, 1.1])
+def test_inches_versus_cmu_over_adult_legs(leg_m):
+    # inches and CMU units differ by only 2.22x: over adult leg lengths
+    # (0.7-1.1 m, the range the real clips span) both must still be told apart
+    assert infer_units(leg_m / 0.0254, "f") == "in"
+    assert infer_units(leg_m / UNITS_M["cmu"], "f") == "cmu"
+    assert infer_units(leg_m * 100, "f") == "cm"
+
+
+def test_cmu_unit_value():
+    assert UNITS_M["cmu"] == pytest.approx(0.05644, abs=1e-5)
+
+
+@pytest.mark.parametrize("leg", [0.0, -1.0, math.nan, math.inf, 1e-3, 0.1, 1e7, 268.8])
+def test_implausible_leg_raises(leg):
+    with pytest.raises(KitsukeInputError) as e:
+        infer_units(leg, "weird.bvh")
+    assert str(e.value).startswith("weird.bvh: ")
+
+
+def test_scale_for_unknown_unit():
+    with pytest.raises(KitsukeInputError, match="unknown unit 'furlong'") as e:
+        scale_for("furlong")
+    assert e.value.where == "--units"
+    assert scale_for("cm") == 0.01
+
+
+def test_real_clip_units(read_clip, clip_info, clip_stem):
+    stem = clip_stem
+    clip = read_clip(stem)
+    assert clip.units == clip_info[stem][2]
+    assert clip.units_inferred
+    assert clip.scale_m == UNITS_M[clip.units]
+    leg = leg_length_m(clip.motion.skeleton, clip.mapping.joints)
+    assert 0.7 <= leg <= 1.1
+    # the file-unit leg length gives back the same unit
+    assert infer_units(leg / clip.scale_m, stem) == clip.units
+
+
+def test_forced_units_are_used(mocap_dir):
+    from kitsuke.source.bvh import read_bvh
+
+    clip = read_bvh(mocap_dir / "bandai_bow_normal_001.bvh", units="mm")
+    assert clip.units == "mm" and not clip.units_inferred
+    leg = leg_length_m(clip.motion.skeleton, clip.mapping.joints)
+    assert leg == pytest.approx(0.0801, abs=0.01)
+    with pytest.raises(KitsukeInputError, match="unknown unit"):
+        read_bvh(mocap_dir / "bandai_bow_normal_001.bvh", units="parsec")
