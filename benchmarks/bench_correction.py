@@ -14,18 +14,18 @@ import os
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-import argparse  # noqa: E402
-import json  # noqa: E402
-import platform  # noqa: E402
-import time  # noqa: E402
-from pathlib import Path  # noqa: E402
+import argparse
+import json
+import platform
+import time
+from pathlib import Path
 
-import numpy as np  # noqa: E402
+import numpy as np
 
-from kitsuke.core.lower_body import lower_body_from_motion  # noqa: E402
-from kitsuke.correction.baselines import METHODS, make_corrector  # noqa: E402
-from kitsuke.correction.profile import load_profile  # noqa: E402
-from kitsuke.source.bvh import read_bvh  # noqa: E402
+from kitsuke.core.lower_body import lower_body_from_motion
+from kitsuke.correction.baselines import METHODS, make_corrector
+from kitsuke.correction.profile import load_profile
+from kitsuke.source.bvh import read_bvh
 
 MOCAP = Path(__file__).resolve().parents[2] / "shared" / "data" / "mocap"
 

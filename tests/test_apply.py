@@ -8,7 +8,6 @@ from kitsuke.correction.apply import apply_to_motion, corrected_joints
 from kitsuke.correction.baselines import make_corrector
 from kitsuke.correction.profile import load_profile
 from kitsuke.source.bvh import read_bvh
-
 from tests.paths import MOCAP
 
 

@@ -11,7 +11,6 @@ from kitsuke.correction.profile import load_profile
 from kitsuke.experiment.paper_motions import paper_motion
 from kitsuke.sink.bvh import bvh_text, document_for, patched_document, write_bvh
 from kitsuke.source.bvh import read_bvh
-
 from tests.paths import CLIPS
 
 

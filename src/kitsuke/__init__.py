@@ -26,8 +26,8 @@ __all__ = [
     "LowerBody",
     "Motion",
     "Skeleton",
+    "__version__",
     "load_profile",
     "lower_body_from_motion",
     "read_bvh",
-    "__version__",
 ]

@@ -74,7 +74,7 @@ class Motion:
         """(F, J, 3) world joint positions, metres."""
         return self.world_transforms()[1]
 
-    def with_rotations(self, local_rotations: np.ndarray) -> "Motion":
+    def with_rotations(self, local_rotations: np.ndarray) -> Motion:
         """A copy with other local rotations (same shape)."""
         return replace(self, local_rotations=local_rotations)
 

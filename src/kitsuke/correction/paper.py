@@ -37,8 +37,8 @@ from kitsuke.core.lower_body import (
 )
 from kitsuke.correction.profile import ConstraintProfile
 from kitsuke.correction.region import (
-    ETable,
     Ellipse,
+    ETable,
     body_theta,
     nearest_point,
     region_from_pair,

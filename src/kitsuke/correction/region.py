@@ -25,7 +25,7 @@ from kitsuke.correction.profile import LevelRegion
 class ETable:
     """E(θ) as a scalar function (metres of rad), periodic with period π."""
 
-    __slots__ = ("values", "n", "inv_step", "area_m2")
+    __slots__ = ("area_m2", "inv_step", "n", "values")
 
     def __init__(self, level: LevelRegion) -> None:
         self.values = [float(v) for v in level.E_m]

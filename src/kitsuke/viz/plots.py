@@ -7,13 +7,13 @@ import os
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-from kitsuke.core.lower_body import ANKLE, KNEE, PELVIS, LowerBody, heading_frames  # noqa: E402
-from kitsuke.correction.profile import ConstraintProfile  # noqa: E402
-from kitsuke.correction.result import CorrectionResult  # noqa: E402
-from kitsuke.sink.atomic import atomic_path  # noqa: E402
+from kitsuke.core.lower_body import ANKLE, KNEE, PELVIS, LowerBody, heading_frames
+from kitsuke.correction.profile import ConstraintProfile
+from kitsuke.correction.result import CorrectionResult
+from kitsuke.sink.atomic import atomic_path
 
 _LEVELS = (("knee", KNEE), ("ankle", ANKLE))
 COLOURS = {"paper": "tab:red", "paper-literal": "tab:orange", "per-frame": "tab:green", "clamp": "tab:purple"}
