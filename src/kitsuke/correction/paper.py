@@ -18,6 +18,13 @@ plane, it enters the ellipse where ρ cos(β + φ) = ρ cos β + dist.
 
 The first frame of a stream has no previous frame: it is corrected into its
 own K_τ. With ``region="current"`` every frame is (the per-frame baseline).
+
+kitsuke's refinements, each measured against the literal text (README,
+"Correction"): the target must also end inside its own K_τ; it is kept while
+its correction runs; a running correction lets go only when the raw joint is
+inside K_{τ−1}; K is bounded above at the pivot's height; of the two ways
+round the swing takes the one ending nearer the previous corrected joint;
+and when the target alone cannot get the pair inside, the other leg swings.
 """
 
 from __future__ import annotations
