@@ -79,7 +79,8 @@ def nearest_point(e: Ellipse, x: float, z: float) -> tuple[float, float, float]:
     """Nearest point of the ellipse to (x, z), and the distance to it (0 when inside).
 
     The 2-D closest point is found by a fixed-point iteration on the ellipse's
-    evolute (four rounds give ~1e-9 m here; tested against dense sampling).
+    evolute, four rounds: within 1e-6 m of dense sampling up to aspect 3.5
+    (the packaged profile reaches 3.2), 1e-4 m at aspect 7 (tests/test_region.py).
 
     Returns
     -------
