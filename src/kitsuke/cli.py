@@ -85,15 +85,19 @@ def cmd_correct(args) -> int:
         write_report(args.report, report_json(str(args.input), profile, [report]))
         bar.update()
     if args.plot:
-        from kitsuke.viz.plots import plot_floor, plot_heights
-
-        out = Path(args.plot)
-        plot_floor(lower, [result], profile, out / "floor.png", title=Path(args.input).name)
-        plot_heights(lower, [result], out / "heights.png", title=Path(args.input).name)
+        _write_plots(lower, [result], profile, args.plot, Path(args.input).name)
         bar.update()
     bar.close()
     print(format_table([report], title=f"{args.input} ({profile.name}{', provisional' if profile.provisional else ''})"))
     return 0
+
+
+def _write_plots(lower, results, profile, folder, title: str) -> None:
+    from kitsuke.viz.plots import plot_floor, plot_heights
+
+    shown = [r for r in results if r.method in ("paper", "clamp")] or results
+    plot_floor(lower, shown, profile, Path(folder) / "floor.png", title=title)
+    plot_heights(lower, shown, Path(folder) / "heights.png", title=title)
 
 
 def compare_reports(lower, profile, methods):
@@ -117,11 +121,7 @@ def cmd_compare(args) -> int:
     if args.report:
         write_report(args.report, report_json(str(args.input), profile, reports))
     if args.plot:
-        from kitsuke.viz.plots import plot_floor, plot_heights
-
-        shown = [r for r in results if r.method in ("paper", "clamp")]
-        plot_floor(lower, shown, profile, Path(args.plot) / "floor.png", title=Path(args.input).name)
-        plot_heights(lower, shown, Path(args.plot) / "heights.png", title=Path(args.input).name)
+        _write_plots(lower, results, profile, args.plot, Path(args.input).name)
     return 0
 
 
@@ -129,13 +129,12 @@ def cmd_demo(args) -> int:
     from kitsuke.core.lower_body import lower_body_from_motion
     from kitsuke.core.mapping import find_mapping
     from kitsuke.correction.apply import apply_to_motion, corrected_joints
-    from kitsuke.correction.baselines import METHODS, make_corrector
-    from kitsuke.correction.metrics import evaluate, format_table
+    from kitsuke.correction.baselines import METHODS
+    from kitsuke.correction.metrics import format_table
     from kitsuke.correction.profile import load_profile
     from kitsuke.experiment.paper_motions import PAPER_MOTIONS, paper_motion
     from kitsuke.sink.bvh import document_for, patched_document, write_bvh
     from kitsuke.sink.report import report_json, write_report
-    from kitsuke.viz.plots import plot_floor, plot_heights
 
     out = Path(args.output)
     profile = load_profile(args.profile)
@@ -144,17 +143,14 @@ def cmd_demo(args) -> int:
         motion = paper_motion(name)
         mapping = find_mapping(motion.skeleton, name)
         lower = lower_body_from_motion(motion, mapping)
-        results = [make_corrector(m, profile).correct(lower) for m in METHODS]
-        reports = [evaluate(lower, r, profile) for r in results]
+        results, reports = compare_reports(lower, profile, METHODS)
         paper = results[0]
         doc = document_for(motion)
         write_bvh(out / name / "raw.bvh", doc)
         fixed = apply_to_motion(motion, mapping, paper)
         write_bvh(out / name / "corrected.bvh",
                   patched_document(doc, fixed, list(corrected_joints(mapping).values()), paper.changed))
-        shown = [r for r in results if r.method in ("paper", "clamp")]
-        plot_floor(lower, shown, profile, out / name / "floor.png", title=f"paper §4: {name}")
-        plot_heights(lower, shown, out / name / "heights.png", title=f"paper §4: {name}")
+        _write_plots(lower, results, profile, out / name, f"paper §4: {name}")
         write_report(out / name / "report.json", report_json(name, profile, reports))
         summary[name] = [r.to_dict() for r in reports]
         tqdm.write(format_table(reports, title=f"\n{name} ({lower.n_frames} frames, {profile.name})"))
