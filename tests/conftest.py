@@ -12,8 +12,7 @@ from kitsuke.core.motion import Motion
 from kitsuke.core.skeleton import Skeleton
 from kitsuke.correction.profile import load_profile
 from kitsuke.source.bvh import read_bvh
-
-MOCAP_DIR = Path(__file__).resolve().parents[2] / "shared" / "data" / "mocap"
+from tests.paths import MOCAP as MOCAP_DIR
 
 # file stem -> (fps, frames, units, mapping family), from SOURCES.md
 CLIPS = {
