@@ -141,7 +141,9 @@ def test_bow_is_left_alone(corrected):
 
 
 @pytest.mark.parametrize("stem", ["cmu_02_01_walk", "bandai_walk_feminine_001"])
-def test_walks_change_a_minority_of_frames(corrected, stem, record_property):
+def test_walks_change_some_frames_not_nearly_all(corrected, stem, record_property):
+    # Provisional profile: Bandai 39 %, CMU 53 % (its 0.64 m strides exceed
+    # the hem's 0.49 m; 162 of 343 raw frames are over 1 cm outside K).
     _, _, result = corrected(stem)
     share = float(result.changed.mean())
     record_property("changed_share", share)
@@ -156,13 +158,9 @@ def test_walks_change_a_minority_of_frames(corrected, stem, record_property):
         ("cmu_135_04_front_kick_daz", 1.05),
         ("cmu_05_05_leg_above_hip_cc", 1.05),
         ("cmu_05_03_side_arabesque_cc", 1.05),
-        # The jete's raw motion has capture glitches: single-frame leg jumps of up
-        # to 0.38 m (45 m/s at 120 fps; frames 127-191 of the cartwheel start) and
-        # a lone 0.19 m spike at frame 431 amid 0.04 m steps. Corrected, that
-        # spike becomes a 0.57 m step (the glitched pose is swung into K_{τ-1}
-        # and the next frame corrected from there), 1.51x the raw's worst step,
-        # so only a looser bound holds on this clip.
-        ("cmu_05_06_dance_jete", 1.6),
+        # raw single-frame glitches of up to 0.38 m (45 m/s at 120 fps): the
+        # target switch keeps the correction from amplifying them (README).
+        ("cmu_05_06_dance_jete", 1.05),
     ],
 )
 def test_kicks_and_dances_stay_continuous(corrected, stem, limit, record_property):

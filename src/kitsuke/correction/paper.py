@@ -24,7 +24,9 @@ kitsuke's refinements, each measured against the literal text (README,
 its correction runs; a running correction lets go only when the raw joint is
 inside K_{τ−1}; K is bounded above at the pivot's height; of the two ways
 round the swing takes the one ending nearer the previous corrected joint;
-and when the target alone cannot get the pair inside, the other leg swings.
+when the target alone cannot get the pair inside, the other leg swings;
+and when the kept target cannot get in, or only by a jump, the other leg is
+tried as target and the smaller jump kept.
 """
 
 from __future__ import annotations
@@ -243,6 +245,15 @@ class PaperCorrector:
         mid-correction; the leg let go snaps back to its raw pose: on the
         CMU walk a 19 cm jump in one frame, 5.4 times the raw motion's
         largest (README, "Correction").
+    switch_target
+        When the kept target cannot get the pair inside, or only by moving
+        a joint more than ``jump_tol_m`` beyond its raw move, try the other
+        leg as target and keep the smaller jump. Without it a raw glitch on
+        the jete folds the shank 120° in one frame (a 0.57 m step, 1.51x
+        the raw motion's largest); with it, 0.99x.
+    jump_tol_m
+        That tolerance, metres (10 cm; 2 and 5 cm leave the leg-above-hip
+        clip at 1.58x and 1.83x).
     """
 
     def __init__(
@@ -251,6 +262,8 @@ class PaperCorrector:
         region: str = "previous",
         own_region: bool = True,
         sticky_target: bool = True,
+        switch_target: bool = True,
+        jump_tol_m: float = 0.1,
     ) -> None:
         if region not in ("previous", "current"):
             raise ValueError(f"region must be 'previous' or 'current', got {region!r}")
@@ -262,6 +275,8 @@ class PaperCorrector:
         self._use_previous = region == "previous"
         self._own_region = own_region
         self._sticky = sticky_target
+        self._switch_target = switch_target and own_region and sticky_target
+        self.jump_tol_m = jump_tol_m
         self._tables = {"knee": ETable(profile.knee), "ankle": ETable(profile.ankle)}
         self.reset()
 
@@ -275,6 +290,53 @@ class PaperCorrector:
         """Both joints inside their own frame's K (separation within E(θ) + 1 µm)."""
         dx, dz = a[0] - b[0], a[2] - b[2]
         return math.hypot(dx, dz) <= table(body_theta(dx, dz, latx, latz)) + 1e-6
+
+    def _swing_level(
+        self, pts: list[list[float]], li: int, side: str, region: Ellipse, lat: tuple[float, float]
+    ) -> tuple[dict[int, list[float]], bool]:
+        """Swing ``side``'s joint at level ``li`` into ``region`` (and the other leg if needed).
+
+        Moves ``pts`` in place; returns the rotation vectors by ``ROTATED`` row
+        and whether the pair could not be brought inside.
+        """
+        level, sides = _LEVELS[li]
+        table = self._tables[level]
+        latx, latz = lat
+        prev = self._prev if self._use_previous else None
+        rows: dict[int, list[float]] = {}
+        pivot_slot, joint_slot, moved, row = sides[side]
+        own = (pts[sides["r" if side == "l" else "l"][1]], table, latx, latz) if self._own_region else None
+        prefer = prev[joint_slot] if prev is not None else None
+        phi, kx, kz, unreach = swing_angle(pts[pivot_slot], pts[joint_slot], region, own, prefer)
+        if phi != 0.0:
+            _rotate_about(pts, moved, pts[pivot_slot], kx, kz, phi)
+            rows[row] = [kx * phi, 0.0, kz * phi]
+        o_pivot, o_joint, o_moved, o_row = sides["r" if side == "l" else "l"]
+        if self._own_region and (
+            unreach
+            or not self._inside_own(pts[joint_slot], pts[o_joint], table, latx, latz)
+            or pts[o_joint][1] > pts[o_pivot][1]
+        ):
+            # The target alone did not get the pair inside (or the other
+            # joint is above its pivot): swing the other leg toward it.
+            own = (pts[joint_slot], table, latx, latz)
+            prefer = prev[o_joint] if prev is not None else None
+            phi, kx, kz, _ = swing_angle(pts[o_pivot], pts[o_joint], region, own, prefer)
+            if phi != 0.0:
+                _rotate_about(pts, o_moved, pts[o_pivot], kx, kz, phi)
+                rows[o_row] = [kx * phi, 0.0, kz * phi]
+            unreach = not self._inside_own(pts[joint_slot], pts[o_joint], table, latx, latz)
+        return rows, unreach
+
+    def _jump_m(self, pts: list[list[float]], raw: list[list[float]], slots) -> float:
+        """Largest move of ``slots`` from the previous corrected pose beyond their raw move, metres."""
+        prev = self._prev
+        worst = 0.0
+        for k in slots:
+            p, q, r = pts[k], prev[k], raw[k]
+            moved = math.dist(p, q) - math.dist(r, q)
+            worst = max(worst, moved)
+        return worst
 
     def _frame(self, pts: list[list[float]], lat: tuple[float, float]):
         """Correct ``pts`` (11 [x, y, z] lists) in place; returns rotvecs, needed, unreachable."""
@@ -302,40 +364,34 @@ class PaperCorrector:
                 else:
                     far_l = math.hypot(jl[0] - pelx, jl[2] - pelz) >= math.hypot(jr[0] - pelx, jr[2] - pelz)
                     side = "l" if far_l else "r"
-            pivot_slot, joint_slot, moved, row = sides[side]
             if prev is None:
                 region = region_from_pair(jl[0], jl[2], jr[0], jr[2], latx, latz, table)
             else:
                 pl, pr = prev[j_l], prev[j_r]
                 region = region_from_pair(pl[0], pl[2], pr[0], pr[2], *self._prev_lat, table)
-            own = None
-            if self._own_region:
-                own = (jr if side == "l" else jl, table, latx, latz)
-            prefer = prev[joint_slot] if prev is not None else None
-            phi, kx, kz, unreach = swing_angle(pts[pivot_slot], pts[joint_slot], region, own, prefer)
-            if not outside and phi == 0.0:  # a continued correction has let go
+            trial = [p[:] for p in pts]
+            rows, unreach = self._swing_level(trial, li, side, region, lat)
+            if self._switch_target and prev is not None:
+                # Continuity: when the chosen target cannot get the pair in,
+                # or gets it in only by a jump, try the other leg as target
+                # and keep whichever ends in with the smaller jump.
+                both = BELOW_HIP["l"] + BELOW_HIP["r"] if li == 0 else BELOW_KNEE["l"] + BELOW_KNEE["r"]
+                jump = self._jump_m(trial, pts, both)
+                if unreach or jump > self.jump_tol_m:
+                    alt = [p[:] for p in pts]
+                    other = "r" if side == "l" else "l"
+                    alt_rows, alt_unreach = self._swing_level(alt, li, other, region, lat)
+                    if (alt_unreach, self._jump_m(alt, pts, both)) < (unreach, jump):
+                        trial, rows, unreach, side = alt, alt_rows, alt_unreach, other
+            if not outside and not rows:  # a continued correction has let go
                 self._target[li] = None
                 continue
             needed = True
-            self._target[li] = side if (self._sticky and phi != 0.0) else None
-            if phi != 0.0:
-                _rotate_about(pts, moved, pts[pivot_slot], kx, kz, phi)
-                rotvec[row] = [kx * phi, 0.0, kz * phi]
-            o_pivot, o_joint, o_moved, o_row = sides["r" if side == "l" else "l"]
-            if self._own_region and (
-                unreach
-                or not self._inside_own(pts[joint_slot], pts[o_joint], table, latx, latz)
-                or pts[o_joint][1] > pts[o_pivot][1]
-            ):
-                # The target alone did not get the pair inside (or the other
-                # joint is above its pivot): swing the other leg toward it.
-                own = (pts[joint_slot], table, latx, latz)
-                prefer = prev[o_joint] if prev is not None else None
-                phi, kx, kz, _ = swing_angle(pts[o_pivot], pts[o_joint], region, own, prefer)
-                if phi != 0.0:
-                    _rotate_about(pts, o_moved, pts[o_pivot], kx, kz, phi)
-                    rotvec[o_row] = [kx * phi, 0.0, kz * phi]
-                unreach = not self._inside_own(pts[joint_slot], pts[o_joint], table, latx, latz)
+            self._target[li] = side if (self._sticky and rows) else None
+            for k, p in enumerate(trial):
+                pts[k] = p
+            for r, v in rows.items():
+                rotvec[r] = v
             unreachable[li] = unreach
         return rotvec, needed, unreachable
 
