@@ -1,0 +1,1 @@
+"""Cloth stage: the kimono on the corrected body (garment, body, XPBD solver)."""

@@ -1,0 +1,185 @@
+"""A kimono from the measurements a kimono maker uses, read from TOML.
+
+The file gives centimetres and grams per square metre as a maker writes
+them (身丈, 後幅, 前幅, 衽幅, 袖丈, 袖幅, 裄, obi width and height); ``Garment``
+holds them in metres and kilograms. Presets: ``komon``, ``furisode``,
+``yukata`` (``cloth/data/*.toml``). Every bad field gets its own message:
+``FILE: [section] field: problem``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import tomllib
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+from kitsuke.errors import KitsukeInputError
+
+PRESETS = ("komon", "furisode", "yukata")
+PATTERNS = ("asanoha", "seigaiha", "ichimatsu", "yagasuri", "plain")
+
+# field -> (low, high) in the file's unit (cm, g/m², fraction)
+_MEASURES_CM = {
+    "mitake_cm": (120.0, 190.0),
+    "ushiro_haba_cm": (22.0, 40.0),
+    "mae_haba_cm": (16.0, 32.0),
+    "okumi_haba_cm": (10.0, 20.0),
+    "sode_take_cm": (25.0, 125.0),
+    "sode_haba_cm": (20.0, 45.0),
+    "yuki_cm": (50.0, 80.0),
+    "obi_width_cm": (5.0, 35.0),
+    "obi_height_cm": (0.0, 25.0),
+}
+_FABRIC = {
+    "mass_g_m2": (30.0, 1000.0),
+    "stretch_limit": (0.001, 0.3),
+    "bending": (0.0, 1.0),
+    "friction": (0.0, 2.0),
+}
+
+
+@dataclass(frozen=True)
+class Garment:
+    """One kimono, SI units.
+
+    Attributes
+    ----------
+    name, kind
+        Its name and kind (komon, furisode, yukata, or the file's own).
+    mitake_m, ushiro_haba_m, mae_haba_m, okumi_haba_m
+        身丈 body length; 後幅 back, 前幅 front and 衽幅 overlap widths at the hem.
+    sode_take_m, sode_haba_m, yuki_m
+        袖丈 sleeve drop, 袖幅 sleeve width along the arm, 裄 centre back to wrist.
+    obi_width_m, obi_height_m
+        The obi band's worn height, and its lower edge above the hip joints.
+    mass_kg_m2, stretch_limit, bending, friction
+        Fabric mass per area; the largest edge strain allowed (fraction);
+        bending stiffness 0..1; friction coefficient against the body.
+    pattern, ground, figure, obi_colour, obi_pattern
+        The look: pattern name or image path, colours ``#rrggbb``.
+    source, sha256
+        The TOML file and its hash (provenance for acquired profiles).
+    """
+
+    name: str
+    kind: str
+    mitake_m: float
+    ushiro_haba_m: float
+    mae_haba_m: float
+    okumi_haba_m: float
+    sode_take_m: float
+    sode_haba_m: float
+    yuki_m: float
+    obi_width_m: float
+    obi_height_m: float
+    mass_kg_m2: float
+    stretch_limit: float
+    bending: float
+    friction: float
+    pattern: str
+    ground: str
+    figure: str
+    obi_colour: str
+    obi_pattern: str
+    source: str
+    sha256: str
+
+    @property
+    def hem_width_m(self) -> float:
+        """Width of the skirt panels laid flat, edge to edge: 2 (後幅 + 前幅 + 衽幅), metres."""
+        return 2.0 * (self.ushiro_haba_m + self.mae_haba_m + self.okumi_haba_m)
+
+
+def _number(table: dict, section: str, key: str, bounds: tuple[float, float], where: str) -> float:
+    if key not in table:
+        raise KitsukeInputError(where, f"[{section}] {key}: missing")
+    value = table[key]
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise KitsukeInputError(where, f"[{section}] {key}: must be a number, got {value!r}")
+    lo, hi = bounds
+    if not lo <= float(value) <= hi:
+        raise KitsukeInputError(where, f"[{section}] {key}: {value} is outside {lo:g}..{hi:g}")
+    return float(value)
+
+
+def _colour(table: dict, key: str, default: str, where: str) -> str:
+    value = table.get(key, default)
+    ok = isinstance(value, str) and len(value) == 7 and value[0] == "#"
+    if ok:
+        try:
+            int(value[1:], 16)
+        except ValueError:
+            ok = False
+    if not ok:
+        raise KitsukeInputError(where, f"[look] {key}: must be a colour '#rrggbb', got {value!r}")
+    return value
+
+
+def garment_from_toml(text: str, where: str) -> Garment:
+    """Parse and validate a garment file's text; ``where`` names it in errors."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise KitsukeInputError(where, f"not valid TOML ({exc})") from None
+    for section in ("garment", "measures", "fabric"):
+        if not isinstance(data.get(section), dict):
+            raise KitsukeInputError(where, f"[{section}]: section missing")
+    g, m, f = data["garment"], data["measures"], data["fabric"]
+    look = data.get("look", {})
+    name = g.get("name")
+    if not isinstance(name, str) or not name:
+        raise KitsukeInputError(where, f"[garment] name: must be a non-empty string, got {name!r}")
+    cm = {k: _number(m, "measures", k, b, where) / 100.0 for k, b in _MEASURES_CM.items()}
+    fab = {k: _number(f, "fabric", k, b, where) for k, b in _FABRIC.items()}
+    if cm["sode_haba_cm"] >= cm["yuki_cm"] - 0.1:
+        raise KitsukeInputError(
+            where, f"[measures] sode_haba_cm: {m['sode_haba_cm']} leaves no shoulder inside yuki_cm {m['yuki_cm']}"
+        )
+    pattern = look.get("pattern", "plain")
+    if not isinstance(pattern, str) or not (pattern in PATTERNS or Path(pattern).suffix):
+        raise KitsukeInputError(where, f"[look] pattern: one of {', '.join(PATTERNS)} or an image file, got {pattern!r}")
+    obi_pattern = look.get("obi_pattern", "plain")
+    if obi_pattern not in PATTERNS:
+        raise KitsukeInputError(where, f"[look] obi_pattern: one of {', '.join(PATTERNS)}, got {obi_pattern!r}")
+    return Garment(
+        name=name,
+        kind=str(g.get("kind", name)),
+        mitake_m=cm["mitake_cm"],
+        ushiro_haba_m=cm["ushiro_haba_cm"],
+        mae_haba_m=cm["mae_haba_cm"],
+        okumi_haba_m=cm["okumi_haba_cm"],
+        sode_take_m=cm["sode_take_cm"],
+        sode_haba_m=cm["sode_haba_cm"],
+        yuki_m=cm["yuki_cm"],
+        obi_width_m=cm["obi_width_cm"],
+        obi_height_m=cm["obi_height_cm"],
+        mass_kg_m2=fab["mass_g_m2"] / 1000.0,
+        stretch_limit=fab["stretch_limit"],
+        bending=fab["bending"],
+        friction=fab["friction"],
+        pattern=pattern,
+        ground=_colour(look, "ground", "#2b4c7e", where),
+        figure=_colour(look, "figure", "#e8dcc0", where),
+        obi_colour=_colour(look, "obi", "#b8860b", where),
+        obi_pattern=obi_pattern,
+        source=where,
+        sha256=hashlib.sha256(text.encode("utf-8")).hexdigest(),
+    )
+
+
+def load_garment(name_or_path: str | os.PathLike = "komon") -> Garment:
+    """A preset by name (``komon``, ``furisode``, ``yukata``) or a TOML file by path."""
+    if str(name_or_path) in PRESETS:
+        text = resources.files("kitsuke.cloth").joinpath(f"data/{name_or_path}.toml").read_text("utf-8")
+        return garment_from_toml(text, f"{name_or_path} (preset)")
+    path = Path(name_or_path)
+    if not path.is_file():
+        raise KitsukeInputError(str(path), f"no such garment file (presets: {', '.join(PRESETS)})")
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError:
+        raise KitsukeInputError(str(path), "not a UTF-8 text file") from None
+    return garment_from_toml(text, str(path))

@@ -1,0 +1,425 @@
+"""The kimono simulated on a moving body: build once, step per pose, read back.
+
+    sim = ClothSimulation.build(garment, pose)        # pose: BodyPose
+    for f in range(pose.n_frames):
+        diag = sim.step(pose.keypoints_m[f], pose.frame_time_s)
+        vertices = sim.positions_m                     # (N, 3), all pieces
+
+The same object serves the live mirror (one pose at a time) and offline work
+(acquisition, ``kitsuke simulate``). Fixed substeps, deterministic: the same
+poses give the same vertices bit for bit. A guard watches every step: a NaN
+or a runaway velocity resets the cloth to its skinned rest shape on the
+current pose, and the reset is counted and reported.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from kitsuke.cloth import xpbd
+from kitsuke.cloth.body import CAPSULE, LEG_CAPSULES, CollisionBody
+from kitsuke.cloth.garment import Garment
+from kitsuke.cloth.mesh import THICKNESS_M, SLEEVE_GAP_M, GarmentMesh, RestBody, build_garment_mesh
+from kitsuke.core.body_pose import KP, BodyPose, pelvis_frames
+from kitsuke.errors import KitsukeInputError
+
+SKIRT_GROUP, SLEEVE_GROUP = 0, 1
+_SKIRT_CAPS = ("pelvis", "thigh_l", "thigh_r", "shank_l", "shank_r", "foot_l", "foot_r")
+_SLEEVE_CAPS = ("pelvis", "torso", "thigh_l", "thigh_r", "shank_l", "shank_r")
+
+
+@dataclass(frozen=True)
+class SolverSettings:
+    """Solver parameters (SI units).
+
+    Attributes
+    ----------
+    substeps
+        Substeps per frame (one XPBD iteration each).
+    damping_per_s
+        Share of velocity kept per second (air drag).
+    gravity_m_s2
+        Gravity along Y (negative).
+    margin_m
+        Cloth kept this far off the capsule surfaces.
+    max_speed_m_s
+        A vertex faster than this means the step blew up: reset.
+    settle_s
+        Simulated time on the first pose before the first frame.
+    """
+
+    substeps: int = 10
+    damping_per_s: float = 0.5
+    gravity_m_s2: float = -9.81
+    margin_m: float = 0.004
+    max_speed_m_s: float = 30.0
+    settle_s: float = 0.5
+
+
+@dataclass(frozen=True)
+class FrameDiagnostics:
+    """What one step did.
+
+    Attributes
+    ----------
+    max_strain
+        Largest structural edge strain of the skirt (length / rest − 1).
+    sleeve_strain
+        The same over the sleeves.
+    strain_limit
+        The fabric's limit, for comparison.
+    leg_outside_m
+        Deepest point of the thighs' and shanks' surface outside the skirt
+        (a leg poking through, or out between parted fronts), metres.
+    max_speed_m_s
+        Fastest cloth vertex.
+    stable
+        No NaN and no runaway velocity in this step.
+    reset
+        The guard reset the cloth this step.
+    """
+
+    max_strain: float
+    sleeve_strain: float
+    strain_limit: float
+    leg_outside_m: float
+    max_speed_m_s: float
+    stable: bool
+    reset: bool
+
+
+def rest_body_from_pose(pose: BodyPose, body: CollisionBody) -> RestBody:
+    """The standing body in the waist frame: median keypoints of the pose's frames."""
+    k = pose.keypoints_m
+    frames = pelvis_frames(k[:, KP["hip_l"]], k[:, KP["hip_r"]], k[:, KP["chest"]] - k[:, 0])
+    local = np.einsum("fji,fkj->fki", frames, k - k[:, :1])  # R^T (k - pelvis)
+    med = np.median(local, axis=0)
+    hip_half = float(np.median(np.linalg.norm(k[:, KP["hip_l"]] - k[:, KP["hip_r"]], axis=1)) / 2)
+    sh = med[KP["shoulder_l"]].copy()
+    sh_r = med[KP["shoulder_r"]]
+    sh[0] = 0.5 * (sh[0] - sh_r[0])
+    sh[1] = 0.5 * (sh[1] + sh_r[1])
+    return RestBody(
+        hip_half, body.measures.leg_length_m, med[KP["chest"]], med[KP["neck"]], sh,
+        body.measures.hip_m, body.measures.waist_m,
+    )
+
+
+def check_fit(garment: Garment, body: CollisionBody, rest: RestBody) -> None:
+    """Raise KitsukeInputError when the garment is too small for the body.
+
+    The panels must wrap the hips with the over-front reaching past the
+    centre front by at least a quarter of the hip girth, and 身丈 must reach
+    from the shoulders to the hem.
+    """
+    need = 1.25 * 1.05 * body.measures.hip_m
+    if garment.hem_width_m < need:
+        raise KitsukeInputError(
+            garment.source,
+            f"garment too small for the body: hem width {garment.hem_width_m * 100:.0f} cm "
+            f"< {need * 100:.0f} cm needed to wrap hips of {body.measures.hip_m * 100:.0f} cm",
+        )
+    length = float(rest.shoulder_l_m[1]) - rest.hem_y_m
+    if garment.mitake_m < length:
+        raise KitsukeInputError(
+            garment.source,
+            f"garment too small for the body: mitake {garment.mitake_m * 100:.0f} cm "
+            f"< {length * 100:.0f} cm from shoulder to hem",
+        )
+
+
+def _frame_of(kp: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Waist frame (origin, R) and chest frame (origin, R) of one pose (17, 3)."""
+    w = pelvis_frames(kp[None, KP["hip_l"]], kp[None, KP["hip_r"]], (kp[KP["chest"]] - kp[0])[None])[0]
+    c = pelvis_frames(kp[None, KP["shoulder_l"]], kp[None, KP["shoulder_r"]], (kp[KP["neck"]] - kp[KP["chest"]])[None])[0]
+    return kp[0], w, kp[KP["chest"]], c
+
+
+class ClothSimulation:
+    """A kimono on one body: XPBD state plus the skinned pieces.
+
+    Build with ``ClothSimulation.build``; ``step`` once per pose.
+    """
+
+    def __init__(
+        self, garment: Garment, body: CollisionBody, rest: RestBody, mesh: GarmentMesh,
+        settings: SolverSettings = SolverSettings(),
+    ) -> None:
+        self.garment, self.body, self.rest, self.mesh, self.settings = garment, body, rest, mesh, settings
+        n = mesh.n_sim
+        self._x = np.zeros((n, 3))
+        self._v = np.zeros((n, 3))
+        self._p = np.zeros((n, 3))
+        self._all = mesh.rest_m.copy()
+        # masses from triangle areas of the simulated pieces
+        mass = np.zeros(n)
+        for name in ("skirt", "sleeve_l", "sleeve_r"):
+            f = mesh.pieces[name].faces
+            tri = mesh.rest_m[f]
+            area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+            np.add.at(mass, f.ravel(), np.repeat(area * garment.mass_kg_m2 / 3.0, 3))
+        self._inv_mass = np.where(mass > 0, 1.0 / np.maximum(mass, 1e-12), 0.0)
+        self._pins = np.concatenate([mesh.skirt_pins, mesh.sleeve_pins[:, 0]]).astype(np.int64)
+        self._inv_mass[self._pins] = 0.0
+        self._pin_target = np.zeros((len(self._pins), 3))
+        h = 1.0 / 30.0 / settings.substeps
+        w_edge = self._inv_mass_safe(mesh.edges)
+        softness = np.zeros(len(mesh.edges))
+        softness[mesh.edge_kind == 1] = 0.5
+        softness[mesh.edge_kind == 2] = 0.1 * 200.0 ** (1.0 - garment.bending)
+        self._compliance = softness * w_edge * h * h  # a share of the edge's stiffest response
+        self._tether_len = mesh.tether_rest_m * (1.0 + 0.5 * garment.stretch_limit)
+        self._strain_edges = np.flatnonzero(mesh.edge_kind == 0).astype(np.int64)
+        in_skirt = mesh.piece_of_vertex[mesh.edges[self._strain_edges, 0]] == 0
+        self._skirt_edges = self._strain_edges[in_skirt]
+        self._sleeve_edges = self._strain_edges[~in_skirt]
+        self._group = np.full(n, SLEEVE_GROUP, dtype=np.int64)
+        self._group[: mesh.pieces["skirt"].stop] = SKIRT_GROUP
+        self._cap_mask = np.array([
+            sum(1 << CAPSULE[c] for c in _SKIRT_CAPS), sum(1 << CAPSULE[c] for c in _SLEEVE_CAPS)
+        ], dtype=np.int64)
+        self._caps_prev: np.ndarray | None = None
+        self._kp_prev: np.ndarray | None = None
+        self.resets = 0
+        self.frames = 0
+        samples_t = np.linspace(0.2, 1.0, 6)
+        ang = np.linspace(0.0, 2 * np.pi, 9)[:-1]
+        self._sample_t, self._sample_ang = samples_t, ang
+
+    def _inv_mass_safe(self, edges: np.ndarray) -> np.ndarray:
+        w = self._inv_mass[edges[:, 0]] + self._inv_mass[edges[:, 1]]
+        return np.where(w > 0, w, 1.0)
+
+    @classmethod
+    def build(
+        cls, garment: Garment, pose: BodyPose, body: str | CollisionBody = "M",
+        settings: SolverSettings = SolverSettings(), **mesh_options,
+    ) -> ClothSimulation:
+        """Cut ``garment`` for the body of ``pose`` and dress its first frame.
+
+        Parameters
+        ----------
+        garment
+            The kimono.
+        pose
+            The motion to be dressed (its median standing shape sets the cut).
+        body
+            A body preset (S, M, L: scaled to the pose's leg length) or a ``CollisionBody``.
+        mesh_options
+            Passed to ``build_garment_mesh`` (resolution).
+        """
+        cbody = body if isinstance(body, CollisionBody) else CollisionBody.for_pose(pose, body)
+        rest = rest_body_from_pose(pose, cbody)
+        check_fit(garment, cbody, rest)
+        mesh = build_garment_mesh(garment, rest, **mesh_options)
+        sim = cls(garment, cbody, rest, mesh, settings)
+        sim.reset(pose.keypoints_m[0])
+        sim.settle(pose.keypoints_m[0], settings.settle_s)
+        return sim
+
+    # ------------------------------------------------------------------ state
+
+    @property
+    def positions_m(self) -> np.ndarray:
+        """(N, 3) all garment vertices (simulated then skinned), metres."""
+        return self._all
+
+    @property
+    def skirt_grid_m(self) -> np.ndarray:
+        """(rows, cols, 3) skirt vertices."""
+        r, c = self.mesh.skirt_shape
+        return self._x[: r * c].reshape(r, c, 3)
+
+    def normals(self) -> np.ndarray:
+        """(N, 3) unit vertex normals (area-weighted) of the current shape."""
+        x = self._all
+        f = self.mesh.faces()
+        fn = np.cross(x[f[:, 1]] - x[f[:, 0]], x[f[:, 2]] - x[f[:, 0]])
+        n = np.zeros_like(x)
+        for k in range(3):
+            np.add.at(n, f[:, k], fn)
+        return n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
+
+    # ------------------------------------------------------------------ pose-driven targets
+
+    def _sleeve_attach(self, kp: np.ndarray) -> np.ndarray:
+        """(2, cols, 3) attach points along each arm: 裄 − 袖幅 .. 裄 from the neck."""
+        cols = self.mesh.sleeve_cols
+        out = np.empty((2, cols, 3))
+        s = np.linspace(self.mesh.sleeve_span_m[0], self.mesh.sleeve_span_m[1], cols)
+        for i, side in enumerate("lr"):
+            neck = kp[KP["neck"]].copy()
+            shoulder = kp[KP[f"shoulder_{side}"]]
+            neck[1] = shoulder[1]
+            path = np.stack([neck, shoulder, kp[KP[f"elbow_{side}"]], kp[KP[f"wrist_{side}"]]])
+            seg = np.linalg.norm(np.diff(path, axis=0), axis=1)
+            cum = np.concatenate([[0.0], np.cumsum(seg)])
+            ss = np.minimum(s, cum[-1])
+            for k in range(3):
+                out[i, :, k] = np.interp(ss, cum, path[:, k])
+            # past the wrist: continue along the forearm
+            over = s - ss
+            if over.any():
+                d = (path[3] - path[2]) / max(seg[2], 1e-9)
+                out[i] += over[:, None] * d
+        return out
+
+    def _sleeve_axes(self, kp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(2, 3) drop and front directions of each sleeve on pose ``kp``.
+
+        The drop is world down made perpendicular to the arm (leaning a
+        little backward, and wholly backward for an arm hanging straight
+        down); front completes the frame, on the body's front side.
+        """
+        _, rw, _, _ = _frame_of(kp)
+        fwd = rw[:, 2]
+        drop, front = np.empty((2, 3)), np.empty((2, 3))
+        for i, s in enumerate("lr"):
+            arm = kp[KP[f"wrist_{s}"]] - kp[KP[f"shoulder_{s}"]]
+            arm /= max(np.linalg.norm(arm), 1e-9)
+            d = np.array([0.0, -1.0, 0.0]) - 0.35 * fwd
+            d -= (d @ arm) * arm
+            if np.linalg.norm(d) < 0.2:
+                d = -fwd - (-fwd @ arm) * arm
+            d /= max(np.linalg.norm(d), 1e-9)
+            f = np.cross(d, arm)
+            f /= max(np.linalg.norm(f), 1e-9)
+            if f @ fwd < 0:
+                f = -f
+            drop[i], front[i] = d, f
+        return drop, front
+
+    def _targets(self, kp: np.ndarray) -> np.ndarray:
+        """(P, 3) pin targets for pose ``kp``: the obi line and the sleeves' attach lines."""
+        o, rw, _, _ = _frame_of(kp)
+        m = self.mesh
+        skirt = o + m.rest_m[m.skirt_pins] @ rw.T
+        attach = self._sleeve_attach(kp)
+        _, front = self._sleeve_axes(kp)
+        sp = m.sleeve_pins
+        sleeve = attach[sp[:, 1], sp[:, 2]] + (sp[:, 3] * SLEEVE_GAP_M)[:, None] * front[sp[:, 1]]
+        return np.concatenate([skirt, sleeve])
+
+    def _skinned(self, kp: np.ndarray) -> np.ndarray:
+        """(n_skinned, 3) upper body and obi on pose ``kp``."""
+        m = self.mesh
+        o, rw, oc, rc = _frame_of(kp)
+        rest = m.rest_m[m.n_sim:]
+        w = m.skin_weight_chest[m.n_sim:, None]
+        by_waist = o + rest @ rw.T
+        by_chest = oc + (rest - self.rest.chest_m) @ rc.T
+        return (1.0 - w) * by_waist + w * by_chest
+
+    def _rest_shape(self, kp: np.ndarray) -> np.ndarray:
+        """(n_sim, 3) the simulated pieces' rest shape on pose ``kp``: skirt skinned, sleeves hanging."""
+        m = self.mesh
+        o, rw, _, _ = _frame_of(kp)
+        out = np.empty((m.n_sim, 3))
+        sk = m.pieces["skirt"]
+        out[sk.start:sk.stop] = o + m.rest_m[sk.start:sk.stop] @ rw.T
+        attach = self._sleeve_attach(kp)
+        drop, front = self._sleeve_axes(kp)
+        cols = m.sleeve_cols
+        for i, name in enumerate(("sleeve_l", "sleeve_r")):
+            pc = m.pieces[name]
+            local = m.rest_m[pc.start:pc.stop]
+            col = np.arange(pc.stop - pc.start) % cols
+            out[pc.start:pc.stop] = (
+                attach[i, col] + local[:, 1:2] * drop[i] + local[:, 2:3] * front[i]
+            )
+        return out
+
+    def reset(self, kp: np.ndarray) -> None:
+        """Put the cloth in its rest shape on pose ``kp`` (17, 3), at rest."""
+        self._x[:] = self._rest_shape(kp)
+        self._v[:] = 0.0
+        self._caps_prev = self.body.endpoints_m(kp)
+        self._kp_prev = kp.copy()
+        self._all[: self.mesh.n_sim] = self._x
+        self._all[self.mesh.n_sim:] = self._skinned(kp)
+
+    def settle(self, kp: np.ndarray, seconds: float) -> None:
+        """Let the cloth hang on a still pose for ``seconds`` (not counted as frames).
+
+        Quasi-static: velocities are cleared after every step, so a rest
+        shape that starts inside the body (a first pose in mid-stride) is
+        pushed out without being thrown.
+        """
+        frames, resets = self.frames, self.resets
+        for _ in range(int(round(seconds * 30))):
+            self.step(kp, 1.0 / 30.0)
+            self._v[:] = 0.0
+        self.frames, self.resets = frames, resets
+
+    # ------------------------------------------------------------------ stepping
+
+    def step(self, keypoints_m: np.ndarray, dt_s: float) -> FrameDiagnostics:
+        """Advance to pose ``keypoints_m`` (17, 3) over ``dt_s`` seconds; returns diagnostics."""
+        kp = np.asarray(keypoints_m, dtype=float)
+        if kp.shape != (len(KP), 3) or not np.isfinite(kp).all():
+            raise KitsukeInputError("pose", f"keypoints must be finite ({len(KP)}, 3), got shape {kp.shape}")
+        s = self.settings
+        n_sub = max(1, int(round(s.substeps * dt_s * 30.0)))
+        h = dt_s / n_sub
+        caps0, kp0 = self._caps_prev, self._kp_prev
+        caps1 = self.body.endpoints_m(kp)
+        pins0 = self._targets(kp0)
+        pins1 = self._targets(kp)
+        axis = np.array([kp[0], [0.0, 1.0, 0.0]])
+        m = self.mesh
+        for k in range(n_sub):
+            a0, a1 = k / n_sub, (k + 1) / n_sub
+            cp = caps0 + a0 * (caps1 - caps0)
+            cn = caps0 + a1 * (caps1 - caps0)
+            self._pin_target[:] = pins0 + a1 * (pins1 - pins0)
+            xpbd.substep(
+                self._x, self._v, self._p, self._inv_mass, self._pins, self._pin_target,
+                m.edges, m.edge_rest_m, self._compliance, self._strain_edges, self.garment.stretch_limit,
+                cp, cn, self.body.radii_m, self._cap_mask, self._group, self.garment.friction,
+                m.layer_pairs, m.tethers, self._tether_len, axis, THICKNESS_M * 0.5, h, s.gravity_m_s2, s.damping_per_s, s.margin_m,
+            )
+        finite = bool(np.isfinite(self._x).all())
+        speed = float(np.sqrt((self._v ** 2).sum(axis=1).max())) if finite else float("inf")
+        stable = finite and speed <= s.max_speed_m_s
+        reset = not stable
+        if reset:
+            self.resets += 1
+            self.reset(kp)
+        self._caps_prev, self._kp_prev = caps1, kp.copy()
+        self._all[: m.n_sim] = self._x
+        self._all[m.n_sim:] = self._skinned(kp)
+        self.frames += 1
+        return FrameDiagnostics(
+            max_strain=float(xpbd.max_strain(self._x, m.edges, m.edge_rest_m, self._skirt_edges)),
+            sleeve_strain=float(xpbd.max_strain(self._x, m.edges, m.edge_rest_m, self._sleeve_edges)),
+            strain_limit=self.garment.stretch_limit,
+            leg_outside_m=self.leg_outside_m(caps1),
+            max_speed_m_s=speed if finite else float("nan"),
+            stable=stable,
+            reset=reset,
+        )
+
+    def leg_samples_m(self, caps: np.ndarray) -> np.ndarray:
+        """(S, 3) points on the thighs' and shanks' surfaces (6 rings of 8 per capsule)."""
+        out = []
+        for c in LEG_CAPSULES:
+            a, b = caps[c]
+            axis = b - a
+            length = np.linalg.norm(axis)
+            u = axis / max(length, 1e-9)
+            ref = np.array([1.0, 0.0, 0.0]) if abs(u[0]) < 0.9 else np.array([0.0, 0.0, 1.0])
+            e1 = np.cross(u, ref)
+            e1 /= np.linalg.norm(e1)
+            e2 = np.cross(u, e1)
+            ring = np.cos(self._sample_ang)[:, None] * e1 + np.sin(self._sample_ang)[:, None] * e2
+            centres = a + self._sample_t[:, None] * axis
+            out.append((centres[:, None, :] + self.body.radii_m[c] * ring[None]).reshape(-1, 3))
+        return np.concatenate(out)
+
+    def leg_outside_m(self, caps: np.ndarray | None = None) -> float:
+        """Deepest leg-surface point outside the skirt now, metres (0 when covered)."""
+        caps = self._caps_prev if caps is None else caps
+        out, _ = xpbd.outside_skirt(self.skirt_grid_m, self.leg_samples_m(caps), 0.6)
+        return float(out.max()) if out.size else 0.0

@@ -1,0 +1,354 @@
+"""Extended position-based dynamics (XPBD) kernels, in numba.
+
+Written here rather than taken from a library: measured on this machine on a
+1,920-vertex tube with two capsule legs, a hand-written numba XPBD took about
+3 ms per 1/30 s frame with no penetration, against 29 ms for Newton's Style3D
+solver (11 mm penetration) and 400 ms or more for MuJoCo's flex cloth
+(issue 3; ``benchmarks/bench_cloth.py`` runs the peers again).
+
+One substep (small-steps XPBD, Macklin et al. 2019: many substeps, one
+iteration each, λ reset every substep), Gauss-Seidel in a fixed order so the
+same input gives the same output bit for bit:
+
+1. predict: v += g h, damped; p = x + v h; pinned vertices go to their targets;
+2. distance constraints with compliance (0 for structural and shear edges,
+   softer for bending edges);
+3. capsule collisions with friction, against the body moving through the
+   substep;
+4. layer order: the over-front kept outside the under-front;
+5. tethers to the pins, then strain limiting: edges longer than (1 + limit)
+   of rest pulled back hard;
+6. v = (p - x) / h.
+
+Units: metres, seconds, kilograms; arrays float64.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+STRAIN_SWEEPS = 6  # Gauss-Seidel sweeps of strain limiting per substep
+
+
+@nb.njit(cache=True, fastmath=False)
+def _closest_on_segment(px, py, pz, ax, ay, az, bx, by, bz):
+    ux, uy, uz = bx - ax, by - ay, bz - az
+    den = ux * ux + uy * uy + uz * uz
+    t = 0.0
+    if den > 1e-18:
+        t = ((px - ax) * ux + (py - ay) * uy + (pz - az) * uz) / den
+        t = min(1.0, max(0.0, t))
+    return ax + t * ux, ay + t * uy, az + t * uz, t
+
+
+@nb.njit(cache=True)
+def substep(
+    x: np.ndarray,
+    v: np.ndarray,
+    p: np.ndarray,
+    inv_mass: np.ndarray,
+    pin_idx: np.ndarray,
+    pin_target: np.ndarray,
+    edges: np.ndarray,
+    rest: np.ndarray,
+    compliance: np.ndarray,
+    strain_edges: np.ndarray,
+    strain_limit: float,
+    caps_prev: np.ndarray,
+    caps_now: np.ndarray,
+    cap_radius: np.ndarray,
+    cap_mask: np.ndarray,
+    vert_group: np.ndarray,
+    friction: float,
+    layer_pairs: np.ndarray,
+    tether: np.ndarray,
+    tether_len: np.ndarray,
+    layer_axis: np.ndarray,
+    layer_gap: float,
+    h: float,
+    gravity_y: float,
+    damping: float,
+    margin: float,
+) -> None:
+    """Advance positions ``x`` (N, 3) and velocities ``v`` (N, 3) by one substep of ``h`` seconds.
+
+    Parameters
+    ----------
+    p
+        (N, 3) scratch buffer for predicted positions.
+    inv_mass
+        (N,) inverse masses, 1/kg; 0 for pinned vertices.
+    pin_idx, pin_target
+        (P,) pinned vertices and (P, 3) where they go at the end of this substep.
+    edges, rest, compliance
+        (E, 2) distance constraints, rest lengths (m), compliance (m/N).
+    strain_edges
+        (S,) indices into ``edges`` under strain limiting.
+    caps_prev, caps_now
+        (C, 2, 3) capsule endpoints at the substep's start and end.
+    cap_radius
+        (C,) radii, metres.
+    cap_mask, vert_group
+        (G,) bit mask of capsules per vertex group; (N,) group per vertex.
+    layer_pairs, layer_axis
+        (L, 2) (over, under) vertices; (2, 3) a point on the body's vertical
+        axis and its direction (unit).
+    tether, tether_len
+        (T, 2) (vertex, pinned anchor) and the longest distance allowed
+        between them (rest geodesic length times 1 + limit), metres: long
+        range attachments (Kim et al. 2012), so a hanging panel cannot
+        stretch under its own weight whatever the iteration count.
+    layer_gap
+        Least radial gap kept between over and under, metres.
+    gravity_y, damping
+        Gravity (m/s², negative), velocity kept per second (0..1].
+    margin
+        Cloth thickness kept off the capsule surfaces, metres.
+    """
+    n = x.shape[0]
+    keep = damping ** h
+    for i in range(n):
+        if inv_mass[i] > 0.0:
+            v[i, 1] += gravity_y * h
+            for k in range(3):
+                v[i, k] *= keep
+                p[i, k] = x[i, k] + v[i, k] * h
+        else:
+            for k in range(3):
+                p[i, k] = x[i, k]
+    for j in range(pin_idx.shape[0]):
+        i = pin_idx[j]
+        for k in range(3):
+            p[i, k] = pin_target[j, k]
+    # 2. distance constraints (XPBD, one iteration, lambda from zero)
+    inv_h2 = 1.0 / (h * h)
+    for e in range(edges.shape[0]):
+        a, b = edges[e, 0], edges[e, 1]
+        wa, wb = inv_mass[a], inv_mass[b]
+        w = wa + wb
+        if w == 0.0:
+            continue
+        dx = p[a, 0] - p[b, 0]
+        dy = p[a, 1] - p[b, 1]
+        dz = p[a, 2] - p[b, 2]
+        d = math.sqrt(dx * dx + dy * dy + dz * dz)
+        if d < 1e-12:
+            continue
+        c = d - rest[e]
+        dl = -c / (w + compliance[e] * inv_h2)
+        s = dl / d
+        p[a, 0] += wa * s * dx
+        p[a, 1] += wa * s * dy
+        p[a, 2] += wa * s * dz
+        p[b, 0] -= wb * s * dx
+        p[b, 1] -= wb * s * dy
+        p[b, 2] -= wb * s * dz
+    # 3. capsule collisions with friction
+    for i in range(n):
+        if inv_mass[i] == 0.0:
+            continue
+        mask = cap_mask[vert_group[i]]
+        for c in range(cap_radius.shape[0]):
+            if not (mask >> c) & 1:
+                continue
+            ax, ay, az = caps_now[c, 0, 0], caps_now[c, 0, 1], caps_now[c, 0, 2]
+            bx, by, bz = caps_now[c, 1, 0], caps_now[c, 1, 1], caps_now[c, 1, 2]
+            qx, qy, qz, t = _closest_on_segment(p[i, 0], p[i, 1], p[i, 2], ax, ay, az, bx, by, bz)
+            dx, dy, dz = p[i, 0] - qx, p[i, 1] - qy, p[i, 2] - qz
+            d = math.sqrt(dx * dx + dy * dy + dz * dz)
+            r = cap_radius[c] + margin
+            if d >= r:
+                continue
+            # Push out on the side the vertex came from (its start-of-substep
+            # position against the capsule's start), not the nearest side: a
+            # vertex forced past the axis would otherwise come out behind the
+            # leg and stay caught there. One already inside at the start goes
+            # out the nearest way. (Pushing skirt vertices out away from the
+            # body's axis instead folded the back panel up over a trailing
+            # thigh: strain 1.15 against 0.28 on the corrected Bandai walk.)
+            sx0, sy0, sz0, _ = _closest_on_segment(
+                x[i, 0], x[i, 1], x[i, 2],
+                caps_prev[c, 0, 0], caps_prev[c, 0, 1], caps_prev[c, 0, 2],
+                caps_prev[c, 1, 0], caps_prev[c, 1, 1], caps_prev[c, 1, 2],
+            )
+            nx, ny, nz = x[i, 0] - sx0, x[i, 1] - sy0, x[i, 2] - sz0
+            nl = math.sqrt(nx * nx + ny * ny + nz * nz)
+            if nl < r:
+                nx, ny, nz, nl = dx, dy, dz, d
+            if nl < 1e-9:
+                continue
+            nx, ny, nz = nx / nl, ny / nl, nz / nl
+            depth = r - (dx * nx + dy * ny + dz * nz)
+            if depth <= 0.0:
+                continue
+            p[i, 0] += nx * depth
+            p[i, 1] += ny * depth
+            p[i, 2] += nz * depth
+            # Friction: remove tangential motion relative to the surface point,
+            # up to friction x depth (Coulomb, position level).
+            sx = caps_prev[c, 0, 0] + t * (caps_prev[c, 1, 0] - caps_prev[c, 0, 0])
+            sy = caps_prev[c, 0, 1] + t * (caps_prev[c, 1, 1] - caps_prev[c, 0, 1])
+            sz = caps_prev[c, 0, 2] + t * (caps_prev[c, 1, 2] - caps_prev[c, 0, 2])
+            mx = (p[i, 0] - x[i, 0]) - (qx - sx)
+            my = (p[i, 1] - x[i, 1]) - (qy - sy)
+            mz = (p[i, 2] - x[i, 2]) - (qz - sz)
+            mn = mx * nx + my * ny + mz * nz
+            tx, ty, tz = mx - mn * nx, my - mn * ny, mz - mn * nz
+            tl = math.sqrt(tx * tx + ty * ty + tz * tz)
+            if tl > 1e-12:
+                f = min(1.0, friction * depth / tl)
+                p[i, 0] -= f * tx
+                p[i, 1] -= f * ty
+                p[i, 2] -= f * tz
+    # 4. layer order: over vertex at least layer_gap farther from the axis than under
+    ox, oy, oz = layer_axis[0, 0], layer_axis[0, 1], layer_axis[0, 2]
+    ux, uy, uz = layer_axis[1, 0], layer_axis[1, 1], layer_axis[1, 2]
+    for j in range(layer_pairs.shape[0]):
+        a, b = layer_pairs[j, 0], layer_pairs[j, 1]
+        wa, wb = inv_mass[a], inv_mass[b]
+        if wa + wb == 0.0:
+            continue
+        # radial direction at the under vertex, perpendicular to the axis
+        rx, ry, rz = p[b, 0] - ox, p[b, 1] - oy, p[b, 2] - oz
+        al = rx * ux + ry * uy + rz * uz
+        rx, ry, rz = rx - al * ux, ry - al * uy, rz - al * uz
+        rl = math.sqrt(rx * rx + ry * ry + rz * rz)
+        if rl < 1e-9:
+            continue
+        rx, ry, rz = rx / rl, ry / rl, rz / rl
+        gap = (p[a, 0] - p[b, 0]) * rx + (p[a, 1] - p[b, 1]) * ry + (p[a, 2] - p[b, 2]) * rz
+        if gap >= layer_gap:
+            continue
+        corr = (layer_gap - gap) / (wa + wb)
+        p[a, 0] += wa * corr * rx
+        p[a, 1] += wa * corr * ry
+        p[a, 2] += wa * corr * rz
+        p[b, 0] -= wb * corr * rx
+        p[b, 1] -= wb * corr * ry
+        p[b, 2] -= wb * corr * rz
+    # 5. tethers, then strain limiting (hard)
+    for j in range(tether.shape[0]):
+        i, a = tether[j, 0], tether[j, 1]
+        if inv_mass[i] == 0.0:
+            continue
+        dx, dy, dz = p[i, 0] - p[a, 0], p[i, 1] - p[a, 1], p[i, 2] - p[a, 2]
+        d = math.sqrt(dx * dx + dy * dy + dz * dz)
+        if d > tether_len[j]:
+            s_ = (tether_len[j] - d) / d
+            p[i, 0] += s_ * dx
+            p[i, 1] += s_ * dy
+            p[i, 2] += s_ * dz
+    hi = 1.0 + 0.8 * strain_limit  # aim under the limit: the sweeps do not fully converge
+    ns = strain_edges.shape[0]
+    for it in range(STRAIN_SWEEPS):
+        for s in range(ns):
+            e = strain_edges[s if it % 2 == 0 else ns - 1 - s]  # symmetric Gauss-Seidel
+            a, b = edges[e, 0], edges[e, 1]
+            wa, wb = inv_mass[a], inv_mass[b]
+            w = wa + wb
+            if w == 0.0:
+                continue
+            dx = p[a, 0] - p[b, 0]
+            dy = p[a, 1] - p[b, 1]
+            dz = p[a, 2] - p[b, 2]
+            d = math.sqrt(dx * dx + dy * dy + dz * dz)
+            lmax = rest[e] * hi
+            if d <= lmax:
+                continue
+            s_ = (lmax - d) / (w * d)
+            p[a, 0] += wa * s_ * dx
+            p[a, 1] += wa * s_ * dy
+            p[a, 2] += wa * s_ * dz
+            p[b, 0] -= wb * s_ * dx
+            p[b, 1] -= wb * s_ * dy
+            p[b, 2] -= wb * s_ * dz
+    # 6. velocities
+    inv_h = 1.0 / h
+    for i in range(n):
+        for k in range(3):
+            v[i, k] = (p[i, k] - x[i, k]) * inv_h
+            x[i, k] = p[i, k]
+
+
+@nb.njit(cache=True)
+def max_strain(x: np.ndarray, edges: np.ndarray, rest: np.ndarray, which: np.ndarray) -> float:
+    """Largest (length / rest − 1) over edges ``which`` of positions ``x`` (N, 3)."""
+    worst = -1.0
+    for s in range(which.shape[0]):
+        e = which[s]
+        a, b = edges[e, 0], edges[e, 1]
+        d = math.sqrt((x[a, 0] - x[b, 0]) ** 2 + (x[a, 1] - x[b, 1]) ** 2 + (x[a, 2] - x[b, 2]) ** 2)
+        worst = max(worst, d / rest[e] - 1.0)
+    return worst
+
+
+@nb.njit(cache=True)
+def outside_skirt(
+    grid: np.ndarray, samples: np.ndarray, min_cover: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """How far each sample point lies outside the skirt, metres (0 inside).
+
+    The skirt (rows, cols, 3) is sliced at each sample's height: every column
+    gives the point where it crosses that height (top-down, first crossing),
+    and those points in wrap order, closed by a straight line across any
+    parted front, form the cloth's outline there. A sample with zero winding
+    number about that outline is outside, by its distance to it.
+
+    Parameters
+    ----------
+    grid
+        (rows, cols, 3) skirt vertex positions, metres.
+    samples
+        (S, 3) points on the body surface, metres.
+    min_cover
+        Least share of columns that must reach the sample's height; samples
+        lower than most of the hem (or above the obi line) are skipped.
+
+    Returns
+    -------
+    outside_m, valid
+        (S,) distance outside (0 inside or skipped); (S,) bool whether the
+        sample was at a height the skirt covers.
+    """
+    rows, cols = grid.shape[0], grid.shape[1]
+    ns = samples.shape[0]
+    out = np.zeros(ns)
+    valid = np.zeros(ns, dtype=np.bool_)
+    qx = np.empty(cols)
+    qz = np.empty(cols)
+    for s in range(ns):
+        px, py, pz = samples[s, 0], samples[s, 1], samples[s, 2]
+        m = 0
+        for c in range(cols):
+            for r in range(rows - 1):
+                y0 = grid[r, c, 1] - py
+                y1 = grid[r + 1, c, 1] - py
+                if (y0 >= 0.0 and y1 <= 0.0) or (y0 <= 0.0 and y1 >= 0.0):
+                    t = 0.5 if y0 == y1 else y0 / (y0 - y1)
+                    qx[m] = grid[r, c, 0] + t * (grid[r + 1, c, 0] - grid[r, c, 0])
+                    qz[m] = grid[r, c, 2] + t * (grid[r + 1, c, 2] - grid[r, c, 2])
+                    m += 1
+                    break
+        if m < min_cover * cols or m < 3:
+            continue
+        valid[s] = True
+        wind = 0.0
+        best = 1e30
+        for k in range(m):
+            ax, az = qx[k] - px, qz[k] - pz
+            kk = k + 1 if k + 1 < m else 0
+            bx, bz = qx[kk] - px, qz[kk] - pz
+            wind += math.atan2(ax * bz - az * bx, ax * bx + az * bz)
+            ex, ez = bx - ax, bz - az
+            den = ex * ex + ez * ez
+            t = 0.0
+            if den > 1e-18:
+                t = min(1.0, max(0.0, -(ax * ex + az * ez) / den))
+            cx, cz = ax + t * ex, az + t * ez
+            best = min(best, cx * cx + cz * cz)
+        if abs(wind) < math.pi:  # winding number 0
+            out[s] = math.sqrt(best)
+    return out, valid

@@ -1,0 +1,169 @@
+"""The whole-body keypoints that the cloth stage dresses: legs, torso, arms.
+
+The correction works on the lower body only (``lower_body.py``); the kimono
+also needs the torso and the arms (the obi, the collar, the sleeves). A
+``BodyPose`` holds 17 keypoints per frame in metres, Y up (``KEYPOINTS``).
+Any source produces it: a BVH through the naming families below, or, in the
+live issue, image landmarks. Upper-body joints a skeleton lacks are placed
+from the pelvis frame (arms hanging), and marked absent in ``present``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from kitsuke.core.lower_body import ANKLE, HIP, KNEE, TOE, LowerBody
+from kitsuke.core.mapping import _SIDES, _key
+from kitsuke.core.motion import Motion
+from kitsuke.core.skeleton import Skeleton
+
+KEYPOINTS = (
+    "pelvis",
+    "hip_l", "hip_r", "knee_l", "knee_r", "ankle_l", "ankle_r", "toe_l", "toe_r",
+    "chest", "neck",
+    "shoulder_l", "shoulder_r", "elbow_l", "elbow_r", "wrist_l", "wrist_r",
+)
+KP = {name: i for i, name in enumerate(KEYPOINTS)}
+
+# Upper-body role -> candidate joint names per naming family ({Side}, {S}, {s}
+# as in ``mapping.FAMILIES``). The first candidate present wins.
+UPPER_FAMILIES: dict[str, dict[str, tuple[str, ...]]] = {
+    "cgspeed/mixamo": {
+        "chest": ("Spine2", "Spine1"), "neck": ("Neck",),
+        "shoulder": ("{Side}Arm",), "elbow": ("{Side}ForeArm",), "wrist": ("{Side}Hand",),
+    },
+    "daz": {
+        "chest": ("chestUpper", "chest"), "neck": ("neckLower", "neck"),
+        "shoulder": ("{s}ShldrBend", "{s}Shldr"), "elbow": ("{s}ForearmBend", "{s}ForeArm"),
+        "wrist": ("{s}Hand",),
+    },
+    "character-creator": {
+        "chest": ("CC_Base_Spine02",), "neck": ("CC_Base_NeckTwist01",),
+        "shoulder": ("CC_Base_{S}_Upperarm",), "elbow": ("CC_Base_{S}_Forearm",),
+        "wrist": ("CC_Base_{S}_Hand",),
+    },
+    "bandai": {
+        "chest": ("Chest",), "neck": ("Neck",),
+        "shoulder": ("UpperArm_{S}",), "elbow": ("LowerArm_{S}",), "wrist": ("Hand_{S}",),
+    },
+}
+SIDED = ("shoulder", "elbow", "wrist")
+
+
+@dataclass(frozen=True)
+class BodyPose:
+    """Whole-body keypoints over a clip.
+
+    Attributes
+    ----------
+    keypoints_m
+        (F, 17, 3) positions, metres, Y up, order ``KEYPOINTS``.
+    present
+        (17,) bool: which keypoints the source really has (others placed).
+    frame_time_s
+        Seconds between frames.
+    """
+
+    keypoints_m: np.ndarray
+    present: np.ndarray
+    frame_time_s: float
+
+    def __post_init__(self) -> None:
+        if self.keypoints_m.ndim != 3 or self.keypoints_m.shape[1:] != (len(KEYPOINTS), 3):
+            raise ValueError(f"keypoints_m must be (F, {len(KEYPOINTS)}, 3), got {self.keypoints_m.shape}")
+
+    @property
+    def n_frames(self) -> int:
+        return self.keypoints_m.shape[0]
+
+
+def find_upper_joints(skeleton: Skeleton) -> dict[str, int]:
+    """Role (``chest``, ``neck``, ``shoulder_l`` ...) -> joint index, best family; may be partial."""
+    index = {_key(n): i for i, n in enumerate(skeleton.names)}
+    best: dict[str, int] = {}
+    for patterns in UPPER_FAMILIES.values():
+        found: dict[str, int] = {}
+        for part, candidates in patterns.items():
+            sides = _SIDES.items() if part in SIDED else [("", {"Side": "", "S": "", "s": ""})]
+            for side, subs in sides:
+                for pattern in candidates:
+                    j = index.get(pattern.format(**subs).lower())
+                    if j is not None:
+                        found[f"{part}_{side}" if side else part] = j
+                        break
+        if len(found) > len(best):
+            best = found
+    return best
+
+
+def pelvis_frames(hip_l_m: np.ndarray, hip_r_m: np.ndarray, up_hint: np.ndarray | None = None) -> np.ndarray:
+    """(F, 3, 3) rotation matrices, columns (lateral, up, forward) of the pelvis.
+
+    Parameters
+    ----------
+    hip_l_m, hip_r_m
+        (F, 3) hip positions, metres.
+    up_hint
+        (F, 3) a direction near the body's up (pelvis to chest); world up if None.
+    """
+    lat = hip_l_m - hip_r_m
+    lat = lat / np.maximum(np.linalg.norm(lat, axis=-1, keepdims=True), 1e-9)
+    up = np.broadcast_to(np.array([0.0, 1.0, 0.0]), lat.shape) if up_hint is None else up_hint
+    up = up - np.sum(up * lat, axis=-1, keepdims=True) * lat
+    n = np.linalg.norm(up, axis=-1, keepdims=True)
+    up = np.where(n > 1e-6, up / np.maximum(n, 1e-9), np.array([0.0, 1.0, 0.0]))
+    fwd = np.cross(lat, up)
+    return np.stack([lat, up, fwd], axis=-1)
+
+
+# Placement of absent upper keypoints in the pelvis frame (lateral, up, forward),
+# metres: a standing adult of 1.6 m, arms hanging 15° out from the body.
+_PLACED = {
+    "chest": (0.0, 0.32, 0.0), "neck": (0.0, 0.52, 0.0),
+    "shoulder_l": (0.18, 0.48, 0.0), "shoulder_r": (-0.18, 0.48, 0.0),
+    "elbow_l": (0.25, 0.21, 0.0), "elbow_r": (-0.25, 0.21, 0.0),
+    "wrist_l": (0.31, -0.03, 0.03), "wrist_r": (-0.31, -0.03, 0.03),
+}
+
+
+def body_pose_from_lower(lower: LowerBody, upper_m: dict[str, np.ndarray] | None = None) -> BodyPose:
+    """Whole-body keypoints from a (corrected) lower body plus any upper joints.
+
+    Parameters
+    ----------
+    lower
+        Lower-body positions (F, 11, 3), metres.
+    upper_m
+        Role -> (F, 3) positions for the upper keypoints the source has.
+    """
+    upper_m = upper_m or {}
+    p = lower.positions_m
+    f = p.shape[0]
+    kp = np.zeros((f, len(KEYPOINTS), 3))
+    present = np.ones(len(KEYPOINTS), dtype=bool)
+    kp[:, KP["pelvis"]] = p[:, 0]
+    for s in "lr":
+        kp[:, KP[f"hip_{s}"]] = p[:, HIP[s]]
+        kp[:, KP[f"knee_{s}"]] = p[:, KNEE[s]]
+        kp[:, KP[f"ankle_{s}"]] = p[:, ANKLE[s]]
+        kp[:, KP[f"toe_{s}"]] = p[:, TOE[s]]
+        present[KP[f"toe_{s}"]] = bool(lower.present[TOE[s]])
+    hint = upper_m["chest"] - kp[:, 0] if "chest" in upper_m else None
+    frames = pelvis_frames(kp[:, KP["hip_l"]], kp[:, KP["hip_r"]], hint)
+    for role, local in _PLACED.items():
+        if role in upper_m:
+            kp[:, KP[role]] = upper_m[role]
+        else:
+            kp[:, KP[role]] = kp[:, 0] + frames @ np.array(local)
+            present[KP[role]] = False
+    return BodyPose(kp, present, lower.frame_time_s)
+
+
+def body_pose_from_motion(motion: Motion, lower: LowerBody) -> BodyPose:
+    """Whole-body keypoints: ``lower`` (raw or corrected) plus the motion's upper joints."""
+    joints = find_upper_joints(motion.skeleton)
+    pos = motion.positions_m() if joints else None
+    upper = {role: pos[:, j] for role, j in joints.items()} if pos is not None else {}
+    return body_pose_from_lower(lower, upper)
