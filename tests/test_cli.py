@@ -13,7 +13,7 @@ KICK = MOCAP / "bandai_kick_normal_001.bvh"
 
 def run(*args, cwd=None):
     return subprocess.run([sys.executable, "-m", "kitsuke", *map(str, args)], capture_output=True,
-                          text=True, cwd=cwd, timeout=300)
+                          text=True, cwd=cwd, timeout=300, check=False)
 
 
 def test_inspect_names_units_and_mapping():
@@ -149,3 +149,30 @@ def test_demo_writes_the_experiment(tmp_path):
         assert paper["method"] == "paper" and paper["violation_frames"] == 0
         assert (tmp_path / "demo" / name / "floor.png").exists()
         assert (tmp_path / "demo" / name / "corrected.bvh").exists()
+
+
+def test_simulate_writes_vertices_meshes_and_preview(tmp_path):
+    import numpy as np
+    import trimesh
+
+    out = tmp_path / "sim"
+    r = run("simulate", str(MOCAP / "bandai_bow_normal_001.bvh"), "-o", str(out), "--max-frames", "12",
+            "--mesh-frames", "0,11")
+    assert r.returncode == 0, r.stderr
+    data = np.load(out / "vertices.npz", allow_pickle=False)
+    assert data["positions_m"].shape[0] == 12 and data["positions_m"].shape[2] == 3
+    assert np.isfinite(data["positions_m"]).all()
+    mesh = trimesh.load(out / "frame_00011.obj", process=False)
+    assert len(mesh.vertices) == data["positions_m"].shape[1]
+    assert (out / "preview.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert json.loads((out / "summary.json").read_text())["frames"] == 12
+
+
+def test_simulate_bad_garment_one_line_no_output(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text('[garment]\nname = "x"\n[measures]\nmitake_cm = 160\n[fabric]\n', encoding="utf-8")
+    out = tmp_path / "sim"
+    r = run("simulate", str(MOCAP / "bandai_bow_normal_001.bvh"), "-o", str(out), "--garment", str(bad))
+    assert r.returncode == 2
+    assert r.stderr.strip().count("\n") == 0 and "ushiro_haba_cm: missing" in r.stderr
+    assert not out.exists()

@@ -41,7 +41,7 @@ def test_round_trip_to_a_micrometre(path, tmp_path):
 
 def test_only_hip_and_knee_rotation_tokens_change(tmp_path):
     clip = read_bvh(CLIPS[[p.name for p in CLIPS].index("bandai_kick_normal_001.bvh")])
-    result, fixed, doc = _corrected(clip)
+    result, _fixed, doc = _corrected(clip)
     allowed = set()
     for j in corrected_joints(clip.mapping).values():
         allowed |= set(clip.document.channels[j].rotation_columns)

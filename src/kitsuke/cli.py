@@ -159,6 +159,35 @@ def cmd_demo(args) -> int:
     return 0
 
 
+def cmd_simulate(args) -> int:
+    from kitsuke.cloth.garment import load_garment
+    from kitsuke.cloth.run import corrected_pose, simulate_pose
+    from kitsuke.sink.cloth_files import write_mesh, write_npz, write_preview, write_summary
+
+    clip, profile = _load_common(args)
+    garment = load_garment(args.garment)
+    method = None if args.method == "none" else args.method
+    pose = corrected_pose(clip.motion, clip.mapping, method, profile)
+    run = simulate_pose(garment, pose, body=args.body, max_frames=args.max_frames, progress=True)
+    out = Path(args.output)
+    write_npz(run, out / "vertices.npz")
+    picks = [int(v) for v in args.mesh_frames.split(",")] if args.mesh_frames else [0, len(run.frames) // 2]
+    for k in picks:
+        if not 0 <= k < len(run.frames):
+            raise KitsukeInputError("--mesh-frames", f"frame {k} is outside 0..{len(run.frames) - 1}")
+        write_mesh(run, k, out / f"frame_{k:05d}.{args.mesh_format}")
+    write_preview(run, out / "preview.png")
+    write_summary(run, out / "summary.json", {"input": args.input, "garment": garment.name, "method": args.method})
+    s = run.summary()
+    print(
+        f"{args.input}: {s['frames']} frames, garment {garment.name}, method {args.method}: "
+        f"strain max {s['max_strain']:.3f} (limit {s['strain_limit']:.3f}), leg outside max "
+        f"{s['max_leg_outside_m'] * 100:.1f} cm ({s['frames_outside_5mm']} frames over 5 mm), "
+        f"resets {s['resets']}, {s['ms_per_frame_median']:.1f} ms a frame; wrote {out}/"
+    )
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     from kitsuke.correction.baselines import METHODS
 
@@ -189,6 +218,18 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--report")
     sp.add_argument("--plot")
     sp.set_defaults(func=cmd_compare)
+
+    sp = sub.add_parser("simulate", help="dress a clip in the kimono; vertices per frame, meshes, preview")
+    clip_args(sp)
+    sp.add_argument("-o", "--output", required=True, help="output folder")
+    sp.add_argument("--garment", default="komon", help="komon, furisode, yukata or a garment TOML file")
+    sp.add_argument("--body", default="M", choices=("S", "M", "L"))
+    sp.add_argument("--method", default="paper", choices=METHODS, help="correction before dressing (none: raw)")
+    sp.add_argument("--profile")
+    sp.add_argument("--max-frames", type=int, help="simulate only the first N frames (at 30 fps)")
+    sp.add_argument("--mesh-frames", help="frames (30 fps indices) to write as meshes, e.g. 0,30,60")
+    sp.add_argument("--mesh-format", default="obj", choices=("obj", "glb", "ply"))
+    sp.set_defaults(func=cmd_simulate)
 
     sp = sub.add_parser("demo", help="the paper's experiment: two generated motions, all methods")
     sp.add_argument("-o", "--output", default="out/demo")

@@ -388,7 +388,7 @@ def build_garment_mesh(
         # Stitch front and back along the outer edge below the cuff opening
         # (the opening is the top 40 % of the drop, at most 23 cm).
         opening = min(0.4 * garment.sode_take_m, 0.23)
-        first = max(1, int(math.ceil(opening / garment.sode_take_m * drop)))
+        first = max(1, math.ceil(opening / garment.sode_take_m * drop))
         outer = sleeve_cols - 1
         stitch = np.array([(start + r * sleeve_cols + outer, start + (rows - 1 - r) * sleeve_cols + outer)
                            for r in range(first, drop)], dtype=np.int32).reshape(-1, 2)

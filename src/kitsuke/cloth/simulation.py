@@ -21,7 +21,7 @@ import numpy as np
 from kitsuke.cloth import xpbd
 from kitsuke.cloth.body import CAPSULE, LEG_CAPSULES, CollisionBody
 from kitsuke.cloth.garment import Garment
-from kitsuke.cloth.mesh import THICKNESS_M, SLEEVE_GAP_M, GarmentMesh, RestBody, build_garment_mesh
+from kitsuke.cloth.mesh import SLEEVE_GAP_M, THICKNESS_M, GarmentMesh, RestBody, build_garment_mesh
 from kitsuke.core.body_pose import KP, BodyPose, pelvis_frames
 from kitsuke.errors import KitsukeInputError
 
@@ -348,7 +348,7 @@ class ClothSimulation:
         pushed out without being thrown.
         """
         frames, resets = self.frames, self.resets
-        for _ in range(int(round(seconds * 30))):
+        for _ in range(round(seconds * 30)):
             self.step(kp, 1.0 / 30.0)
             self._v[:] = 0.0
         self.frames, self.resets = frames, resets
@@ -361,7 +361,7 @@ class ClothSimulation:
         if kp.shape != (len(KP), 3) or not np.isfinite(kp).all():
             raise KitsukeInputError("pose", f"keypoints must be finite ({len(KP)}, 3), got shape {kp.shape}")
         s = self.settings
-        n_sub = max(1, int(round(s.substeps * dt_s * 30.0)))
+        n_sub = max(1, round(s.substeps * dt_s * 30.0))
         h = dt_s / n_sub
         caps0, kp0 = self._caps_prev, self._kp_prev
         caps1 = self.body.endpoints_m(kp)

@@ -8,6 +8,7 @@ dropping a namespace prefix (``mixamorig:LeftUpLeg`` -> ``leftupleg``).
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 
 import numpy as np
@@ -107,7 +108,7 @@ def check_mapping(skeleton: Skeleton, joints: dict[str, int], where: str) -> Non
         chain = [f"hip_{side}", f"knee_{side}", f"ankle_{side}"] + [
             r for r in (f"toe_{side}",) if r in joints
         ]
-        for upper, lower in zip(chain, chain[1:]):
+        for upper, lower in itertools.pairwise(chain):
             a, b = joints[upper], joints[lower]
             if a == b or not skeleton.is_ancestor(a, b):
                 raise KitsukeInputError(

@@ -87,7 +87,7 @@ def paper_motion(
     if name not in PAPER_MOTIONS:
         raise ValueError(f"unknown paper motion {name!r} (known: {', '.join(PAPER_MOTIONS)})")
     sk = standard_skeleton()
-    n = int(round((2 * still_s + 2 * rise_s + hold_s) * fps)) + 1
+    n = round((2 * still_s + 2 * rise_s + hold_s) * fps) + 1
     t = np.arange(n) / fps
     env = envelope(t, rise_s, hold_s, still_s)
     rot = np.broadcast_to(np.eye(3), (n, sk.n_joints, 3, 3)).copy()

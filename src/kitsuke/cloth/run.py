@@ -1,0 +1,102 @@
+"""Dress a whole clip: a BodyPose (raw or corrected) through the simulation.
+
+Shared by ``kitsuke simulate``, the benchmark and the tests. Frames are
+resampled to the solver's 30 fps (every k-th source frame).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from tqdm import tqdm
+
+from kitsuke.cloth.garment import Garment
+from kitsuke.cloth.simulation import ClothSimulation, FrameDiagnostics, SolverSettings
+from kitsuke.core.body_pose import BodyPose, body_pose_from_motion
+from kitsuke.core.lower_body import LowerBody, lower_body_from_motion
+
+SOLVER_FPS = 30.0
+
+
+@dataclass
+class ClothRun:
+    """A simulated clip.
+
+    Attributes
+    ----------
+    frames
+        (F,) source frame index of each simulated frame.
+    positions_m
+        (F, N, 3) float32 garment vertices per frame, metres.
+    diagnostics
+        One ``FrameDiagnostics`` per frame.
+    step_ms
+        (F,) wall time of each step, milliseconds.
+    sim
+        The simulation, at its last frame.
+    """
+
+    frames: np.ndarray
+    positions_m: np.ndarray
+    diagnostics: list[FrameDiagnostics]
+    step_ms: np.ndarray
+    sim: ClothSimulation
+
+    def summary(self) -> dict:
+        """Per-clip figures: worst strain, worst leg outside, resets, timing."""
+        d = self.diagnostics
+        out = np.array([x.leg_outside_m for x in d])
+        return {
+            "frames": len(d),
+            "max_strain": float(max(x.max_strain for x in d)),
+            "sleeve_strain": float(max(x.sleeve_strain for x in d)),
+            "strain_limit": d[0].strain_limit if d else None,
+            "max_leg_outside_m": float(out.max()) if len(d) else 0.0,
+            "frames_outside_5mm": int((out > 0.005).sum()),
+            "resets": int(sum(x.reset for x in d)),
+            "unstable_frames": int(sum(not x.stable for x in d)),
+            "ms_per_frame_median": float(np.median(self.step_ms)) if len(d) else 0.0,
+        }
+
+
+def corrected_pose(motion, mapping, method: str | None, profile=None) -> BodyPose:
+    """The motion's BodyPose, with its lower body corrected by ``method`` (None: raw)."""
+    lower = lower_body_from_motion(motion, mapping)
+    if method:
+        from kitsuke.correction.baselines import make_corrector
+        from kitsuke.correction.profile import load_profile
+
+        result = make_corrector(method, profile or load_profile()).correct(lower)
+        lower = LowerBody(result.positions_m, lower.present, lower.frame_time_s)
+    return body_pose_from_motion(motion, lower)
+
+
+def simulate_pose(
+    garment: Garment,
+    pose: BodyPose,
+    body: str = "M",
+    settings: SolverSettings | None = None,
+    max_frames: int | None = None,
+    progress: bool = False,
+    keep_positions: bool = True,
+    **mesh_options,
+) -> ClothRun:
+    """Simulate ``garment`` on ``pose`` at 30 fps; every frame's vertices and diagnostics."""
+    stride = max(1, round(1.0 / (pose.frame_time_s * SOLVER_FPS)))
+    frames = np.arange(0, pose.n_frames, stride)
+    if max_frames is not None:
+        frames = frames[:max_frames]
+    sim = ClothSimulation.build(garment, pose, body=body, settings=settings or SolverSettings(), **mesh_options)
+    dt = pose.frame_time_s * stride
+    positions = np.empty((len(frames) if keep_positions else 0, sim.mesh.n_vertices, 3), dtype=np.float32)
+    diags, times = [], np.empty(len(frames))
+    bar = tqdm(frames, desc="kitsuke simulate", unit="frame", disable=not progress, leave=False)
+    for i, f in enumerate(bar):
+        t0 = time.perf_counter()
+        diags.append(sim.step(pose.keypoints_m[f], dt))
+        times[i] = (time.perf_counter() - t0) * 1000.0
+        if keep_positions:
+            positions[i] = sim.positions_m
+    return ClothRun(frames, positions, diags, times, sim)

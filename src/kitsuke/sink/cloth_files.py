@@ -1,0 +1,80 @@
+"""Write a simulated clip: vertices per frame (.npz), meshes (OBJ or glTF), a preview PNG.
+
+Every file is written to a temporary name and renamed when complete.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from kitsuke.cloth.mesh import PIECE_NAMES
+from kitsuke.cloth.run import ClothRun
+from kitsuke.sink.atomic import atomic_path, write_text_atomic
+
+
+def write_npz(run: ClothRun, path: str | Path) -> None:
+    """Vertices (F, N, 3) float32, faces, UVs, piece per vertex and diagnostics; no pickles."""
+    m = run.sim.mesh
+    d = run.diagnostics
+    with atomic_path(path) as tmp, open(tmp, "wb") as fh:
+        np.savez_compressed(
+            fh,
+            positions_m=run.positions_m,
+            source_frames=run.frames,
+            faces=m.faces(),
+            uv_m=m.uv_m.astype(np.float32),
+            piece_of_vertex=m.piece_of_vertex,
+            piece_names=np.array(PIECE_NAMES),
+            max_strain=np.array([x.max_strain for x in d]),
+            sleeve_strain=np.array([x.sleeve_strain for x in d]),
+            leg_outside_m=np.array([x.leg_outside_m for x in d]),
+            reset=np.array([x.reset for x in d]),
+        )
+
+
+def write_mesh(run: ClothRun, index: int, path: str | Path) -> None:
+    """Frame ``index`` of the run as a mesh (trimesh; format from the suffix: .obj, .glb, .ply)."""
+    import trimesh
+
+    m = run.sim.mesh
+    mesh = trimesh.Trimesh(run.positions_m[index], m.faces(), process=False)
+    path = Path(path)
+    with atomic_path(path) as tmp:
+        mesh.export(tmp, file_type=path.suffix.lstrip("."))
+
+
+def write_preview(run: ClothRun, path: str | Path, n: int = 4) -> None:
+    """Front and side views of ``n`` frames spread over the clip, with the leg capsules."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    m = run.sim.mesh
+    picks = np.linspace(0, len(run.frames) - 1, min(n, len(run.frames))).round().astype(int)
+    fig, axes = plt.subplots(2, len(picks), figsize=(3.2 * len(picks), 6.4), squeeze=False)
+    colours = np.array(["#2b4c7e", "#6a8caf", "#6a8caf", "#b0a890", "#b8860b"])[m.piece_of_vertex]
+    for j, k in enumerate(picks):
+        x = run.positions_m[k]
+        d = run.diagnostics[k]
+        centre = x.mean(axis=0)
+        for row, (a, label) in enumerate(((0, "front (X-Y)"), (2, "side (Z-Y)"))):
+            ax = axes[row, j]
+            ax.scatter(x[:, a] - centre[a], x[:, 1], s=0.3, c=colours)
+            ax.set_aspect("equal")
+            ax.set_xlim(-0.7, 0.7)
+            ax.set_ylim(-0.05, 1.7)
+            ax.set_title(f"frame {run.frames[k]} {label}\nstrain {d.max_strain:.3f} out {d.leg_outside_m * 100:.1f} cm", fontsize=8)
+            ax.tick_params(labelsize=6)
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=90, format="png")
+    plt.close(fig)
+
+
+def write_summary(run: ClothRun, path: str | Path, extra: dict | None = None) -> None:
+    """The run's summary figures as JSON."""
+    write_text_atomic(path, json.dumps({**(extra or {}), **run.summary()}, indent=2) + "\n")

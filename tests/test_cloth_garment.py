@@ -1,0 +1,68 @@
+"""Garment TOML: presets, validation messages, fit against the body."""
+
+from __future__ import annotations
+
+import pytest
+
+from kitsuke.cloth.body import CollisionBody, body_measures
+from kitsuke.cloth.garment import PRESETS, garment_from_toml, load_garment
+from kitsuke.cloth.mesh import RestBody
+from kitsuke.cloth.simulation import check_fit
+from kitsuke.errors import KitsukeInputError
+
+
+@pytest.mark.parametrize("name", PRESETS)
+def test_presets_load_in_si_units(name):
+    g = load_garment(name)
+    assert g.name == name
+    assert 0.2 < g.sode_take_m < 1.2 and 0.1 < g.mass_kg_m2 * 1000 / 1000 < 1.0
+    assert len(g.sha256) == 64
+
+
+def test_furisode_has_long_sleeves_and_yukata_is_light():
+    assert load_garment("furisode").sode_take_m >= 0.95 > load_garment("komon").sode_take_m
+    assert load_garment("yukata").mass_kg_m2 < load_garment("komon").mass_kg_m2
+
+
+def _komon_text() -> str:
+    from importlib import resources
+
+    return resources.files("kitsuke.cloth").joinpath("data/komon.toml").read_text("utf-8")
+
+
+@pytest.mark.parametrize(
+    "old, new, expect",
+    [
+        ("sode_take_cm = 49", "sode_take_cm = 5", "[measures] sode_take_cm: 5 is outside"),
+        ("sode_take_cm = 49", "sode_take_cm = \"long\"", "[measures] sode_take_cm: must be a number"),
+        ("yuki_cm = 65", "", "[measures] yuki_cm: missing"),
+        ("stretch_limit = 0.03", "stretch_limit = 0.9", "[fabric] stretch_limit"),
+        ('ground = "#2b4c7e"', 'ground = "blue"', "[look] ground: must be a colour"),
+        ('pattern = "asanoha"', 'pattern = "paisley"', "[look] pattern"),
+        ("[fabric]", "[fabrik]", "[fabric]: section missing"),
+        ("mitake_cm = 160", "mitake_cm = = 160", "not valid TOML"),
+    ],
+)
+def test_bad_fields_get_one_message_each(old, new, expect):
+    text = _komon_text().replace(old, new)
+    with pytest.raises(KitsukeInputError) as exc:
+        garment_from_toml(text, "bad.toml")
+    assert str(exc.value).startswith("bad.toml: ")
+    assert expect in str(exc.value)
+
+
+def test_missing_garment_file_names_the_presets(tmp_path):
+    with pytest.raises(KitsukeInputError, match="presets: komon"):
+        load_garment(tmp_path / "nope.toml")
+
+
+def test_garment_too_small_for_the_body():
+    text = _komon_text()
+    for field, value in (("ushiro_haba_cm = 30", "ushiro_haba_cm = 22"), ("mae_haba_cm = 24", "mae_haba_cm = 16"),
+                         ("okumi_haba_cm = 15", "okumi_haba_cm = 10")):
+        text = text.replace(field, value)
+    small = garment_from_toml(text, "small.toml")
+    body = CollisionBody.from_measures(body_measures("L"))
+    with pytest.raises(KitsukeInputError, match="too small for the body: hem width"):
+        check_fit(small, body, RestBody.standard(body.measures))
+    check_fit(load_garment("komon"), body, RestBody.standard(body.measures))  # the real one fits

@@ -1,0 +1,109 @@
+"""The cloth simulation: determinism, the guard, diagnostics on real motions."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from kitsuke.cloth import xpbd
+from kitsuke.cloth.garment import load_garment
+from kitsuke.cloth.run import corrected_pose, simulate_pose
+from kitsuke.cloth.simulation import ClothSimulation
+from kitsuke.core.body_pose import KP
+from kitsuke.core.mapping import find_mapping
+from kitsuke.errors import KitsukeInputError
+from kitsuke.experiment.paper_motions import paper_motion
+
+
+@pytest.fixture(scope="module")
+def komon():
+    return load_garment("komon")
+
+
+def _paper_pose(name, method=None):
+    m = paper_motion(name)
+    return corrected_pose(m, find_mapping(m.skeleton, name), method)
+
+
+@pytest.fixture(scope="module")
+def standing():
+    return _paper_pose("side_spread")
+
+
+def test_same_input_same_vertices_bit_for_bit(komon, standing):
+    a = ClothSimulation.build(komon, standing)
+    b = ClothSimulation.build(komon, standing)
+    for f in range(0, 40, 2):
+        a.step(standing.keypoints_m[f], 1 / 30)
+        b.step(standing.keypoints_m[f], 1 / 30)
+    assert np.array_equal(a.positions_m, b.positions_m)
+
+
+def test_standing_cloth_within_the_fabric_limit_and_covering_the_legs(komon, standing):
+    sim = ClothSimulation.build(komon, standing)
+    for _ in range(10):
+        d = sim.step(standing.keypoints_m[0], 1 / 30)
+    assert d.stable and not d.reset
+    assert d.max_strain <= komon.stretch_limit
+    assert d.leg_outside_m == 0.0
+
+
+def test_teleported_leg_fires_the_guard_and_the_cloth_carries_on(komon, standing):
+    sim = ClothSimulation.build(komon, standing)
+    kp = standing.keypoints_m[0]
+    bad = kp.copy()
+    for j in ("knee_r", "ankle_r", "toe_r"):
+        bad[KP[j]] += [0.0, 0.0, 1.0]
+    diags = [sim.step(p, 1 / 30) for p in (kp, bad, kp, kp, kp, kp)]
+    assert sim.resets >= 1
+    assert any(d.reset for d in diags) and any(not d.stable for d in diags)
+    assert diags[-1].stable and not diags[-1].reset
+    assert np.isfinite(sim.positions_m).all()
+
+
+def test_nan_pose_is_refused(komon, standing):
+    sim = ClothSimulation.build(komon, standing)
+    kp = standing.keypoints_m[0].copy()
+    kp[KP["knee_l"], 1] = np.nan
+    with pytest.raises(KitsukeInputError, match="finite"):
+        sim.step(kp, 1 / 30)
+
+
+def test_uncorrected_front_lift_pokes_through(komon):
+    run = simulate_pose(komon, _paper_pose("front_lift"))
+    out = np.array([d.leg_outside_m for d in run.diagnostics])
+    assert out[:5].max() == 0.0  # standing at the start: covered
+    assert out.max() > 0.05  # the lifted leg leaves the kimono
+
+
+def test_bow_keeps_the_legs_inside(komon, read_clip):
+    clip = read_clip("bandai_bow_normal_001")
+    run = simulate_pose(komon, corrected_pose(clip.motion, clip.mapping, "paper"))
+    s = run.summary()
+    assert s["max_leg_outside_m"] <= 0.005, s
+    assert s["resets"] == 0 and s["unstable_frames"] == 0
+
+
+def test_outside_skirt_on_a_cylinder():
+    # A 0.2 m cylinder from y=0 to y=1: points inside are 0, outside by their distance.
+    ang = np.linspace(0, 2 * np.pi, 64, endpoint=False)
+    ys = np.linspace(1.0, 0.0, 11)
+    grid = np.stack([np.stack([0.2 * np.sin(ang), np.full(64, y), 0.2 * np.cos(ang)], 1) for y in ys])
+    pts = np.array([[0.0, 0.5, 0.0], [0.15, 0.5, 0.0], [0.3, 0.5, 0.0], [0.0, 0.3, -0.5], [0.0, -0.2, 0.5]])
+    out, valid = xpbd.outside_skirt(grid, pts, 0.6)
+    np.testing.assert_allclose(out[:2], 0.0)
+    assert out[2] == pytest.approx(0.1, abs=2e-3)
+    assert out[3] == pytest.approx(0.3, abs=2e-3)
+    assert valid[:4].all() and not valid[4]  # below the hem: not judged
+
+
+@pytest.mark.slow
+def test_one_minute_looped_without_nan_or_reset(komon, read_clip):
+    clip = read_clip("bandai_bow_normal_001")
+    pose = corrected_pose(clip.motion, clip.mapping, "paper")
+    sim = ClothSimulation.build(komon, pose)
+    frames = np.concatenate([np.arange(pose.n_frames), np.arange(pose.n_frames)[::-1]])
+    for k in range(1800):
+        d = sim.step(pose.keypoints_m[frames[k % len(frames)]], 1 / 30)
+        assert d.stable, k
+    assert sim.resets == 0 and np.isfinite(sim.positions_m).all()
