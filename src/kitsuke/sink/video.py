@@ -1,0 +1,223 @@
+"""Video and image output, complete or absent: MP4 (H.264, yuv420p) and PNG frames.
+
+The MP4 goes through imageio-ffmpeg's ffmpeg (its wheel ships one with
+libx264), written under a temporary name beside the target and renamed on a
+clean close; an exception mid-way kills the encoder and leaves no file.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from types import TracebackType
+from typing import Self
+
+import numpy as np
+
+from kitsuke.errors import KitsukeInputError
+from kitsuke.sink.atomic import atomic_path
+
+
+def _as_rgb(frame: np.ndarray, size: tuple[int, int]) -> np.ndarray:
+    """(H, W, 3) uint8, or (H, W, 4) with alpha dropped, of ``size`` = (W, H)."""
+    a = np.asarray(frame)
+    if a.ndim == 3 and a.shape[2] == 4:
+        a = a[..., :3]
+    w, h = size
+    if a.shape != (h, w, 3) or a.dtype != np.uint8:
+        raise ValueError(f"frame must be ({h}, {w}, 3) uint8, got {a.shape} {a.dtype}")
+    return np.ascontiguousarray(a)
+
+
+class VideoWriter:
+    """MP4 writer (H.264, yuv420p, +faststart: plays in browsers), atomic.
+
+    Use as a context manager::
+
+        with VideoWriter("out/demo.mp4", fps=30, size=(640, 480)) as video:
+            for frame in frames:          # (480, 640, 3) uint8, row 0 = top
+                video.write(frame)
+
+    Parameters
+    ----------
+    path
+        The target; appears only when the writer closes without an exception
+        after at least one frame (none: ``KitsukeInputError``, no file).
+    fps
+        Frames per second.
+    size
+        (width, height) in pixels, both even (yuv420p halves the chroma).
+    quality
+        x264 CRF, 0 (lossless) to 51; 18 is visually lossless.
+    """
+
+    def __init__(
+        self, path: str | os.PathLike, fps: float, size: tuple[int, int], quality: int = 18
+    ) -> None:
+        w, h = (int(s) for s in size)
+        if w <= 0 or h <= 0 or w % 2 or h % 2:
+            raise KitsukeInputError(
+                str(path), f"video size {w}x{h}: H.264 yuv420p needs even width and height"
+            )
+        if not fps > 0:
+            raise KitsukeInputError(str(path), f"fps must be positive, got {fps}")
+        self.path = Path(path)
+        self.fps = float(fps)
+        self.size = (w, h)
+        self.quality = int(quality)
+        self.n_frames = 0
+        self._stack: contextlib.ExitStack | None = None
+        self._encoder = None
+
+    def __enter__(self) -> Self:
+        import imageio_ffmpeg
+
+        stack = contextlib.ExitStack()
+        tmp = stack.enter_context(atomic_path(self.path))
+        encoder = imageio_ffmpeg.write_frames(
+            str(tmp),
+            self.size,
+            fps=self.fps,
+            codec="libx264",
+            pix_fmt_out="yuv420p",
+            macro_block_size=1,  # sizes are checked even above; never rescale
+            ffmpeg_log_level="error",
+            output_params=["-crf", str(self.quality), "-movflags", "+faststart", "-f", "mp4"],
+        )
+        encoder.send(None)  # start ffmpeg
+        self._stack, self._encoder = stack, encoder
+        return self
+
+    def write(self, frame: np.ndarray) -> None:
+        """Append one (H, W, 3) uint8 frame (RGBA: alpha dropped), row 0 = top."""
+        if self._encoder is None:
+            raise RuntimeError("VideoWriter is not open; use it in a with statement")
+        self._encoder.send(_as_rgb(frame, self.size))
+        self.n_frames += 1
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        encoder, stack = self._encoder, self._stack
+        self._encoder = self._stack = None
+        if encoder is None or stack is None:
+            return
+        if exc_type is None and self.n_frames == 0:
+            err = KitsukeInputError(str(self.path), "no frames written; no video made")
+            with contextlib.suppress(Exception):
+                encoder.close()
+            stack.__exit__(type(err), err, None)
+            raise err
+        if exc_type is None:
+            try:
+                encoder.close()  # flushes and waits for ffmpeg
+            except BaseException as err:
+                stack.__exit__(type(err), err, err.__traceback__)
+                raise
+            stack.__exit__(None, None, None)  # rename into place
+        else:
+            with contextlib.suppress(Exception):  # ffmpeg ends; its file is thrown away
+                encoder.close()
+            stack.__exit__(exc_type, exc, tb)  # removes the temporary file
+
+
+def write_png(path: str | os.PathLike, image: np.ndarray) -> Path:
+    """Write (H, W, 3) or (H, W, 4) uint8 as PNG, atomically. Returns the path."""
+    import imageio.v3 as iio
+
+    a = np.asarray(image)
+    if a.ndim not in (2, 3) or a.dtype != np.uint8 or (a.ndim == 3 and a.shape[2] not in (3, 4)):
+        raise ValueError(f"image must be (H, W[, 3|4]) uint8, got {a.shape} {a.dtype}")
+    target = Path(path)
+    with atomic_path(target) as tmp:
+        iio.imwrite(tmp, a, extension=".png")
+    return target
+
+
+class PngFrameWriter:
+    """Numbered PNG frames in a folder (``frame_00000.png`` ...), each written atomically.
+
+    Same interface as :class:`VideoWriter`: ``with PngFrameWriter(d) as w: w.write(f)``.
+    """
+
+    def __init__(self, folder: str | os.PathLike, name: str = "frame_{:05d}.png") -> None:
+        self.folder = Path(folder)
+        self.name = name
+        self.n_frames = 0
+
+    def __enter__(self) -> Self:
+        self.folder.mkdir(parents=True, exist_ok=True)
+        return self
+
+    def write(self, frame: np.ndarray) -> Path:
+        path = write_png(self.folder / self.name.format(self.n_frames), frame)
+        self.n_frames += 1
+        return path
+
+    def __exit__(self, *exc: object) -> None:
+        return None
+
+
+@dataclass(frozen=True)
+class VideoInfo:
+    """What a video file holds, read back with ffmpeg.
+
+    Attributes
+    ----------
+    n_frames
+        Frames decoded.
+    width_px, height_px
+        Frame size.
+    fps
+        Frames per second from the container.
+    codec, pix_fmt
+        As ffmpeg names them (e.g. ``"h264"``, ``"yuv420p"``).
+    """
+
+    n_frames: int
+    width_px: int
+    height_px: int
+    fps: float
+    codec: str
+    pix_fmt: str
+
+
+def probe_video(path: str | os.PathLike) -> VideoInfo:
+    """Frame count, size, fps, codec and pixel format of a video file.
+
+    Raises
+    ------
+    KitsukeInputError
+        When ffmpeg cannot read the file.
+    """
+    import imageio_ffmpeg
+
+    p = str(path)
+    try:
+        reader = imageio_ffmpeg.read_frames(p)
+        meta = reader.__next__()
+        reader.close()
+        n_frames, _ = imageio_ffmpeg.count_frames_and_secs(p)
+    except (OSError, RuntimeError) as exc:
+        msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise KitsukeInputError(p, f"cannot read as video ({msg})") from None
+    w, h = meta["size"]
+    codec = str(meta.get("codec", "")).split()[0] if meta.get("codec") else ""
+    pix_fmt = str(meta.get("pix_fmt", "")).split("(")[0]
+    return VideoInfo(int(n_frames), int(w), int(h), float(meta["fps"]), codec, pix_fmt)
+
+
+def read_video_frames(path: str | os.PathLike) -> np.ndarray:
+    """All frames of a video: (N, H, W, 3) uint8."""
+    import imageio_ffmpeg
+
+    reader = imageio_ffmpeg.read_frames(str(path))
+    meta = reader.__next__()
+    w, h = meta["size"]
+    frames = [np.frombuffer(b, np.uint8).reshape(h, w, 3) for b in reader]
+    return np.stack(frames) if frames else np.zeros((0, h, w, 3), np.uint8)

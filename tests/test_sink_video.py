@@ -1,0 +1,106 @@
+"""MP4 and PNG output: read back with the right frames, size and fps; complete or absent."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from kitsuke.errors import KitsukeInputError
+from kitsuke.sink.video import (
+    PngFrameWriter,
+    VideoWriter,
+    probe_video,
+    read_video_frames,
+    write_png,
+)
+
+
+def frames(n: int, w: int = 96, h: int = 64) -> list[np.ndarray]:
+    """Smooth frames (a moving gradient), which H.264 keeps closely."""
+    yy, xx = np.mgrid[0:h, 0:w]
+    out = []
+    for i in range(n):
+        r = (xx * 255 / w + 8 * i) % 256
+        g = yy * 255 / h
+        b = np.full_like(r, 40 + 10 * i)
+        out.append(np.stack([r, g, b], -1).astype(np.uint8))
+    return out
+
+
+def test_mp4_reads_back_frame_count_size_fps_codec(tmp_path):
+    path = tmp_path / "clip.mp4"
+    written = frames(12)
+    with VideoWriter(path, fps=24, size=(96, 64)) as video:
+        for f in written:
+            video.write(f)
+    assert video.n_frames == 12
+    info = probe_video(path)
+    assert (info.n_frames, info.width_px, info.height_px) == (12, 96, 64)
+    assert info.fps == pytest.approx(24.0)
+    assert (info.codec, info.pix_fmt) == ("h264", "yuv420p")
+    back = read_video_frames(path)
+    assert back.shape == (12, 64, 96, 3)
+    assert np.abs(back.astype(int) - np.stack(written)).mean() < 3
+    data = path.read_bytes()
+    assert data.index(b"moov") < data.index(b"mdat"), "faststart: index before the data"
+    assert [p.name for p in tmp_path.iterdir()] == ["clip.mp4"]
+
+
+def test_fractional_fps_and_rgba_frames(tmp_path):
+    path = tmp_path / "ntsc.mp4"
+    with VideoWriter(path, fps=30000 / 1001, size=(96, 64)) as video:
+        for f in frames(5):
+            video.write(np.dstack([f, np.full(f.shape[:2], 255, np.uint8)]))
+    info = probe_video(path)
+    assert info.n_frames == 5 and info.fps == pytest.approx(29.97, abs=0.01)
+
+
+def test_exception_mid_write_leaves_no_file_and_keeps_an_old_one(tmp_path):
+    path = tmp_path / "clip.mp4"
+    with pytest.raises(RuntimeError, match="boom"), VideoWriter(path, 24, (96, 64)) as video:
+        for i, f in enumerate(frames(6)):
+            if i == 3:
+                raise RuntimeError("boom")
+            video.write(f)
+    assert list(tmp_path.iterdir()) == []
+    path.write_bytes(b"old")
+    with pytest.raises(ValueError, match="frame must be"), VideoWriter(path, 24, (96, 64)) as video:
+        video.write(frames(1)[0])
+        video.write(np.zeros((10, 10, 3), np.uint8))  # wrong size
+    assert path.read_bytes() == b"old"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["clip.mp4"]
+
+
+def test_bad_sizes_and_empty_video_are_refused(tmp_path):
+    with pytest.raises(KitsukeInputError, match="even"):
+        VideoWriter(tmp_path / "odd.mp4", fps=24, size=(97, 64))
+    with pytest.raises(KitsukeInputError, match="fps"):
+        VideoWriter(tmp_path / "z.mp4", fps=0, size=(96, 64))
+    with pytest.raises(KitsukeInputError, match="no frames"), VideoWriter(
+        tmp_path / "empty.mp4", fps=24, size=(96, 64)
+    ):
+        pass
+    with pytest.raises(RuntimeError, match="not open"):
+        VideoWriter(tmp_path / "x.mp4", fps=24, size=(96, 64)).write(frames(1)[0])
+    assert list(tmp_path.iterdir()) == []
+    (tmp_path / "junk.mp4").write_bytes(b"\x00" * 100)
+    with pytest.raises(KitsukeInputError, match="junk.mp4"):
+        probe_video(tmp_path / "junk.mp4")
+
+
+def test_png_round_trip_and_numbered_frames(tmp_path):
+    import imageio.v3 as iio
+
+    img = frames(1)[0]
+    rgba = np.dstack([img, np.arange(img.size // 3, dtype=np.uint8).reshape(img.shape[:2])])
+    for name, a in (("rgb.png", img), ("rgba.png", rgba)):
+        write_png(tmp_path / name, a)
+        np.testing.assert_array_equal(iio.imread(tmp_path / name), a)
+    with PngFrameWriter(tmp_path / "seq") as seq:
+        for f in frames(3):
+            seq.write(f)
+    names = sorted(p.name for p in (tmp_path / "seq").iterdir())
+    assert names == ["frame_00000.png", "frame_00001.png", "frame_00002.png"]
+    with pytest.raises(ValueError):
+        write_png(tmp_path / "bad.png", np.zeros((4, 4, 3), np.float32))
+    assert not (tmp_path / "bad.png").exists()
