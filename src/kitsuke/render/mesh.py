@@ -9,6 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy import sparse
 
 from kitsuke.render.patterns import Colour
 
@@ -76,7 +77,22 @@ class MeshLayer:
     material: Material = field(default_factory=Material)
 
 
-def vertex_normals(vertices_m: np.ndarray, faces: np.ndarray) -> np.ndarray:
+def face_incidence(faces: np.ndarray, n_vertices: int) -> sparse.csr_matrix:
+    """(V, F) sparse matrix, 1 where vertex v is a corner of face f.
+
+    ``incidence @ per_face`` sums a per-face quantity onto the vertices; kept
+    while the faces stay the same (a cloth's faces do, its vertices move).
+    """
+    f = np.asarray(faces)
+    rows = f.reshape(-1)
+    cols = np.repeat(np.arange(len(f)), 3)
+    data = np.ones(len(rows), np.float32)
+    return sparse.csr_matrix((data, (rows, cols)), shape=(n_vertices, len(f)))
+
+
+def vertex_normals(
+    vertices_m: np.ndarray, faces: np.ndarray, incidence: sparse.csr_matrix | None = None
+) -> np.ndarray:
     """Area-weighted unit vertex normals.
 
     Parameters
@@ -85,6 +101,8 @@ def vertex_normals(vertices_m: np.ndarray, faces: np.ndarray) -> np.ndarray:
         (V, 3) positions.
     faces
         (F, 3) indices; the normal follows the counter-clockwise winding.
+    incidence
+        :func:`face_incidence` of these faces, to reuse across frames.
 
     Returns
     -------
@@ -92,12 +110,11 @@ def vertex_normals(vertices_m: np.ndarray, faces: np.ndarray) -> np.ndarray:
     """
     v = np.asarray(vertices_m, dtype=np.float32)
     f = np.asarray(faces)
-    a, b, c = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
-    face_n = np.cross(b - a, c - a)  # length = twice the area: the weighting
-    idx = f.reshape(-1)
-    n = np.empty_like(v)
-    for k in range(3):  # bincount beats np.add.at by ~10x for scattered sums
-        n[:, k] = np.bincount(idx, weights=np.repeat(face_n[:, k], 3), minlength=len(v))
+    if incidence is None:
+        incidence = face_incidence(f, len(v))
+    a = v[f[:, 0]]
+    face_n = np.cross(v[f[:, 1]] - a, v[f[:, 2]] - a)  # length = twice the area: the weighting
+    n = np.asarray(incidence @ face_n, dtype=np.float32)
     length = np.linalg.norm(n, axis=1, keepdims=True)
     ok = length[:, 0] > 1e-20
     n[ok] /= length[ok]

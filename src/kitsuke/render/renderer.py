@@ -4,7 +4,8 @@ One shader program for every layer, GPU buffers kept per layer name and
 rewritten in place each frame (``VBO.write``): cloth vertices move every
 frame, the program and the buffers do not change. Shading reads as cloth:
 two-sided wrap Lambert from a key light, a hemisphere ambient (sky above,
-ground below) and a grazing rim; colours are sRGB, lit in linear.
+ground below) and a grazing rim; colours are sRGB, lit in linear with gamma
+2 (square and sqrt: pow costs about a third of the frame on llvmpipe).
 
 The framebuffer holds colour (RGBA8, alpha 0 where nothing was drawn), a layer
 id per pixel (R32F, 0 = background, k + 1 = the k-th layer drawn) and depth.
@@ -22,7 +23,7 @@ import moderngl
 import numpy as np
 
 from kitsuke.render.camera import Camera
-from kitsuke.render.mesh import Material, MeshLayer, vertex_normals
+from kitsuke.render.mesh import Material, MeshLayer, face_incidence, vertex_normals
 from kitsuke.render.patterns import Colour, parse_colour
 
 __all__ = ["Lights", "Material", "MeshLayer", "RenderedFrame", "Renderer"]
@@ -72,14 +73,16 @@ void main() {
     if (nv < 0.0) { n = -n; nv = -nv; }          // two-sided: the side seen
     vec3 albedo = u_colour;
     if (u_textured) {
-        albedo = pow(texture(u_texture, v_uv * u_uv_scale).rgb, vec3(2.2));
+        vec3 t = texture(u_texture, v_uv * u_uv_scale).rgb;
+        albedo = t * t;                                // sRGB to linear, gamma 2
     }
     albedo *= u_tint;
     float diffuse = max((dot(n, u_key_dir) + u_wrap) / (1.0 + u_wrap), 0.0);
     vec3 hemi = mix(u_ground, u_sky, 0.5 + 0.5 * n.y);
     vec3 lit = albedo * (u_key_colour * diffuse + u_ambient * hemi);
-    lit += u_rim * pow(1.0 - nv, 3.0) * u_sky;
-    f_colour = vec4(pow(clamp(lit, 0.0, 1.0), vec3(1.0 / 2.2)), 1.0);
+    float grazing = 1.0 - nv;
+    lit += u_rim * grazing * grazing * grazing * u_sky;
+    f_colour = vec4(sqrt(clamp(lit, 0.0, 1.0)), 1.0);  // linear to sRGB, gamma 2
     f_layer = u_layer_id;
 }
 """
@@ -89,8 +92,8 @@ _FLIP_Y = np.diag([1.0, -1.0, 1.0, 1.0])
 
 
 def _linear(colour: Colour) -> tuple[float, float, float]:
-    """sRGB colour -> linear RGB floats (gamma 2.2)."""
-    c = (parse_colour(colour) / 255.0) ** 2.2
+    """sRGB colour -> linear RGB floats (gamma 2, as the shader)."""
+    c = (parse_colour(colour) / 255.0) ** 2
     return float(c[0]), float(c[1]), float(c[2])
 
 
@@ -143,6 +146,7 @@ class _LayerBuffers:
     indices: moderngl.Buffer
     vao: moderngl.VertexArray
     faces: np.ndarray
+    incidence: object = None  # scipy.sparse (V, F), for the normals
     uv_fixed: bool = False
     texture: moderngl.Texture | None = None
     pattern: np.ndarray | None = None
@@ -336,8 +340,13 @@ class Renderer:
             self._check_faces(layer.name, faces, len(verts))
             buffers.indices.write(np.ascontiguousarray(faces, dtype=np.int32))
             buffers.faces = faces
+            buffers.incidence = None
         buffers.positions.write(verts)
-        normals = layer.normals if layer.normals is not None else vertex_normals(verts, faces)
+        normals = layer.normals
+        if normals is None:
+            if buffers.incidence is None:
+                buffers.incidence = face_incidence(faces, len(verts))
+            normals = vertex_normals(verts, faces, buffers.incidence)
         buffers.normals.write(np.ascontiguousarray(normals, dtype=np.float32))
         if layer.uv is not None:
             buffers.uv.write(np.ascontiguousarray(layer.uv, dtype=np.float32))
@@ -386,5 +395,4 @@ class Renderer:
         tex.repeat_x = tex.repeat_y = True
         tex.filter = (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR)
         tex.build_mipmaps()
-        tex.anisotropy = 8.0
         buffers.texture = tex
