@@ -5,6 +5,10 @@ PYTHON ?= python3.11
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
+# Headless OpenGL for the renderer (EGL + Mesa's software driver, llvmpipe): system
+# packages, installed by `make test`/`make bench` when missing and run as root.
+GL_PACKAGES := libegl1 libgl1 libegl-mesa0 libgl1-mesa-dri
+GLSTAMP := $(VENV)/.system-gl
 
 .PHONY: demo test bench lint clean
 
@@ -15,14 +19,24 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet -e '.[dev]'
 	touch $(STAMP)
 
+$(GLSTAMP): $(STAMP)
+	@if /sbin/ldconfig -p | grep -q 'libEGL\.so\.1 ' && /sbin/ldconfig -p | grep -q 'libEGL_mesa\.so\.0 ' \
+	    && ls /usr/lib/*/dri/swrast_dri.so >/dev/null 2>&1; then touch $@; \
+	elif [ "$$(id -u)" = 0 ]; then \
+	    DEBIAN_FRONTEND=noninteractive apt-get update -qq \
+	    && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends $(GL_PACKAGES) \
+	    && touch $@; \
+	else echo "kitsuke: headless OpenGL missing; as root run: apt-get install -y $(GL_PACKAGES)"; fi
+
 demo: $(STAMP)
 	$(BIN)/kitsuke demo -o out/demo
 
-test: $(STAMP)
+test: $(STAMP) $(GLSTAMP)
 	$(BIN)/python -m pytest -q
 
-bench: $(STAMP)
+bench: $(STAMP) $(GLSTAMP)
 	$(BIN)/python benchmarks/bench_correction.py --out out/bench
+	$(BIN)/python benchmarks/bench_render.py --out out/bench
 
 lint: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks
