@@ -143,8 +143,8 @@ def bench_size(ctx, width: int, height: int, poses, faces, uv, repeats: int, per
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="out/bench")
-    ap.add_argument("--repeats", type=int, default=5)
-    ap.add_argument("--frames", type=int, default=20, help="frames per timed repeat")
+    ap.add_argument("--repeats", type=int, default=9)
+    ap.add_argument("--frames", type=int, default=12, help="frames per timed repeat")
     args = ap.parse_args()
     poses, faces, uv = cloth_poses(N_POSES)
     ctx = headless_context()
@@ -155,11 +155,11 @@ def main() -> int:
         "matplotlib_over_renderer_640x480": mpl / base["frame_ms"],
         "frame_over_readback_640x480": base["frame_ms"] / base["readback_ms"],
     }
-    print(f"{'size':>10} | {'frame ms':>8} | {'normals':>7} | {'draw':>6} | {'readback':>8} | "
+    print(f"{'size':>10} | {'frame ms':>8} | {'normals':>7} | {'upd+draw':>8} | {'readback':>8} | "
           f"{'composite':>9} | coverage")
     for r in rows:
         print(f"{r['size']:>10} | {r['frame_ms']:8.2f} | {r['normals_ms']:7.2f} | "
-              f"{r['draw_ms']:6.2f} | {r['readback_ms']:8.2f} | {r['composite_ms']:9.2f} | "
+              f"{r['draw_ms']:8.2f} | {r['readback_ms']:8.2f} | {r['composite_ms']:9.2f} | "
               f"{r['coverage']:.0%}")
     print(f"matplotlib Poly3DCollection/Agg, 640x480, same mesh: {mpl:.0f} ms "
           f"({ratios['matplotlib_over_renderer_640x480']:.0f}x the renderer's frame)")

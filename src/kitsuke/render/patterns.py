@@ -14,6 +14,7 @@ uint8. ``load_pattern`` reads any image as a pattern.
 from __future__ import annotations
 
 import os
+import warnings
 from collections.abc import Callable, Sequence
 
 import numpy as np
@@ -273,7 +274,9 @@ def load_pattern(path: str | os.PathLike) -> np.ndarray:
     import imageio.v3 as iio
 
     try:
-        img = np.asarray(iio.imread(path))
+        with warnings.catch_warnings():  # a non-image makes imageio try its deprecated plugins
+            warnings.simplefilter("ignore", DeprecationWarning)
+            img = np.asarray(iio.imread(path))
     except Exception as exc:  # noqa: BLE001 - imageio's plugins raise their own types
         msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise KitsukeInputError(str(path), f"cannot read as an image ({msg})") from None
