@@ -378,7 +378,7 @@ class ClothSimulation:
                 self._x, self._v, self._p, self._inv_mass, self._pins, self._pin_target,
                 m.edges, m.edge_rest_m, self._compliance, self._strain_edges, self.garment.stretch_limit,
                 cp, cn, self.body.radii_m, self._cap_mask, self._group, self.garment.friction,
-                m.layer_pairs, m.tethers, self._tether_len, axis, THICKNESS_M * 0.5, h, s.gravity_m_s2, s.damping_per_s, s.margin_m,
+                m.layer_pairs, m.tethers, self._tether_len, axis, THICKNESS_M * 0.5, 0.03, h, s.gravity_m_s2, s.damping_per_s, s.margin_m,
             )
         finite = bool(np.isfinite(self._x).all())
         speed = float(np.sqrt((self._v ** 2).sum(axis=1).max())) if finite else float("inf")

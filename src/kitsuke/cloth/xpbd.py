@@ -68,6 +68,7 @@ def substep(
     tether_len: np.ndarray,
     layer_axis: np.ndarray,
     layer_gap: float,
+    layer_reach: float,
     h: float,
     gravity_y: float,
     damping: float,
@@ -103,6 +104,9 @@ def substep(
         stretch under its own weight whatever the iteration count.
     layer_gap
         Least radial gap kept between over and under, metres.
+    layer_reach
+        A pair further apart than this across the radial direction (metres)
+        has slid apart and is not held.
     gravity_y, damping
         Gravity (m/s², negative), velocity kept per second (0..1].
     margin
@@ -219,8 +223,14 @@ def substep(
         if rl < 1e-9:
             continue
         rx, ry, rz = rx / rl, ry / rl, rz / rl
-        gap = (p[a, 0] - p[b, 0]) * rx + (p[a, 1] - p[b, 1]) * ry + (p[a, 2] - p[b, 2]) * rz
+        wx, wy, wz = p[a, 0] - p[b, 0], p[a, 1] - p[b, 1], p[a, 2] - p[b, 2]
+        gap = wx * rx + wy * ry + wz * rz
         if gap >= layer_gap:
+            continue
+        # Only while the pair is still one above the other: once the fronts
+        # have slid apart (a step parting them), the radial test means nothing.
+        tx, ty, tz = wx - gap * rx, wy - gap * ry, wz - gap * rz
+        if tx * tx + ty * ty + tz * tz > layer_reach * layer_reach:
             continue
         corr = (layer_gap - gap) / (wa + wb)
         p[a, 0] += wa * corr * rx

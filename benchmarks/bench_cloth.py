@@ -1,0 +1,134 @@
+"""Cloth speed and diagnostics: the default kimono on the shared clips and the paper's motions.
+
+For each motion, raw and corrected (paper method): ms per 1/30 s frame (the
+whole kimono: skirt, sleeves, skinned upper body and obi, diagnostics
+included), the worst skirt strain, the deepest leg point outside the skirt,
+resets. Then a looped soak, and the tube-and-legs scene against the
+reference peers when ``kitsuke[peers]`` is installed. One core.
+Goal (issue 3): the skirt at most 8 ms a frame, the whole kimono within
+about 12 ms.
+
+    .venv/bin/python benchmarks/bench_cloth.py --out out/bench [--seconds 3] [--soak-minutes 10]
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+
+import argparse
+import json
+import platform
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from kitsuke.cloth.garment import load_garment
+from kitsuke.cloth.run import corrected_pose, simulate_pose
+from kitsuke.cloth.simulation import ClothSimulation
+from kitsuke.core.mapping import find_mapping
+from kitsuke.errors import KitsukeInputError
+from kitsuke.experiment.paper_motions import PAPER_MOTIONS, paper_motion
+from kitsuke.sink.atomic import write_text_atomic
+from kitsuke.source.bvh import read_bvh
+
+MOCAP = Path(__file__).resolve().parents[2] / "shared" / "data" / "mocap"
+
+
+def motions():
+    for name in PAPER_MOTIONS:
+        m = paper_motion(name)
+        yield name, m, find_mapping(m.skeleton, name)
+    for path in sorted(MOCAP.glob("*.bvh")):
+        clip = read_bvh(path)
+        yield path.stem, clip.motion, clip.mapping
+
+
+def soak(garment, minutes: float) -> dict:
+    """Corrected shared clips looped back and forth for ``minutes`` of simulated time."""
+    frames_left = int(minutes * 60 * 30)
+    total = {"frames": 0, "resets": 0, "unstable": 0, "nan": False}
+    t0 = time.perf_counter()
+    for path in sorted(MOCAP.glob("*.bvh")):
+        if frames_left <= 0:
+            break
+        clip = read_bvh(path)
+        pose = corrected_pose(clip.motion, clip.mapping, "paper")
+        stride = max(1, round(1 / (30 * pose.frame_time_s)))
+        order = np.arange(0, pose.n_frames, stride)
+        order = np.concatenate([order, order[::-1]])
+        try:
+            sim = ClothSimulation.build(garment, pose)
+        except KitsukeInputError:
+            continue
+        share = min(frames_left, int(minutes * 60 * 30 / 8) + 1)
+        for k in range(share):
+            d = sim.step(pose.keypoints_m[order[k % len(order)]], 1 / 30)
+            total["unstable"] += not d.stable
+        total["frames"] += share
+        total["resets"] += sim.resets
+        total["nan"] |= not bool(np.isfinite(sim.positions_m).all())
+        frames_left -= share
+    total["wall_s"] = time.perf_counter() - t0
+    return total
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default="out/bench")
+    ap.add_argument("--seconds", type=float, default=3.0, help="seconds of each motion (30 fps)")
+    ap.add_argument("--soak-minutes", type=float, default=1.0, help="looped simulated minutes (issue: 10)")
+    ap.add_argument("--garment", default="komon")
+    args = ap.parse_args(argv)
+    garment = load_garment(args.garment)
+    rows = []
+    print(f"garment {garment.name}, first {args.seconds:g} s of each motion, one core")
+    print("| motion | method | ms/frame | skirt strain | sleeve strain | leg outside cm | frames > 5 mm | resets |")
+    print("|---|---|---|---|---|---|---|---|")
+    for name, motion, mapping in motions():
+        for method in (None, "paper"):
+            pose = corrected_pose(motion, mapping, method)
+            try:
+                run = simulate_pose(garment, pose, max_frames=int(args.seconds * 30), keep_positions=False)
+            except KitsukeInputError as exc:  # e.g. a body scaled past the garment's size
+                print(f"| {name} | {method or 'none'} | skipped: {exc.problem} |")
+                rows.append({"motion": name, "method": method or "none", "skipped": exc.problem})
+                break
+            s = run.summary()
+            s.update(motion=name, method=method or "none", vertices=run.sim.mesh.n_vertices,
+                     simulated=run.sim.mesh.n_sim, skirt=int(np.prod(run.sim.mesh.skirt_shape)))
+            rows.append(s)
+            print(f"| {name} | {s['method']} | {s['ms_per_frame_median']:.1f} | {s['max_strain']:.3f} | "
+                  f"{s['sleeve_strain']:.3f} | {s['max_leg_outside_m'] * 100:.1f} | {s['frames_outside_5mm']}/{s['frames']} | {s['resets']} |")
+            sys.stdout.flush()
+    done = [r for r in rows if "skipped" not in r]
+    ms = np.array([r["ms_per_frame_median"] for r in done])
+    print(f"median over motions: {np.median(ms):.1f} ms a frame ({done[0]['vertices']} vertices, "
+          f"{done[0]['simulated']} simulated, skirt {done[0]['skirt']})")
+    soaked = soak(garment, args.soak_minutes) if args.soak_minutes > 0 else None
+    if soaked:
+        print(f"soak: {soaked['frames']} frames ({soaked['frames'] / 1800:.1f} simulated minutes), "
+              f"resets {soaked['resets']}, unstable {soaked['unstable']}, NaN {soaked['nan']}, {soaked['wall_s']:.0f} s")
+    peers = None
+    try:
+        from benchmarks.peers.compare import compare_on_tube  # optional: kitsuke[peers]
+    except ImportError as exc:
+        print(f"peers: not run ({exc}); `make bench` installs kitsuke[peers]")
+    else:
+        peers = compare_on_tube(args.seconds)
+    out = Path(args.out) / "bench_cloth.json"
+    write_text_atomic(out, json.dumps({
+        "machine": platform.platform(), "python": platform.python_version(), "garment": garment.name,
+        "seconds": args.seconds, "motions": rows, "soak": soaked, "peers": peers,
+    }, indent=2) + "\n")
+    print(f"wrote {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
