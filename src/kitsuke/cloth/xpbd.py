@@ -44,6 +44,30 @@ def _closest_on_segment(px, py, pz, ax, ay, az, bx, by, bz):
     return ax + t * ux, ay + t * uy, az + t * uz, t
 
 
+@nb.njit(cache=True, inline="always")
+def _pull_edge(p, a, b, wa, wb, length, compliance_h2):
+    """Move p[a], p[b] (inverse masses wa, wb) toward distance ``length``; XPBD with
+    compliance / h² ``compliance_h2`` (0: hard). No-op on a zero-length edge."""
+    dx = p[a, 0] - p[b, 0]
+    dy = p[a, 1] - p[b, 1]
+    dz = p[a, 2] - p[b, 2]
+    d = math.sqrt(dx * dx + dy * dy + dz * dz)
+    if d < 1e-12:
+        return
+    s = (length - d) / ((wa + wb + compliance_h2) * d)
+    p[a, 0] += wa * s * dx
+    p[a, 1] += wa * s * dy
+    p[a, 2] += wa * s * dz
+    p[b, 0] -= wb * s * dx
+    p[b, 1] -= wb * s * dy
+    p[b, 2] -= wb * s * dz
+
+
+@nb.njit(cache=True)
+def _edge_length(p, a, b):
+    return math.sqrt((p[a, 0] - p[b, 0]) ** 2 + (p[a, 1] - p[b, 1]) ** 2 + (p[a, 2] - p[b, 2]) ** 2)
+
+
 @nb.njit(cache=True)
 def substep(
     x: np.ndarray,
@@ -132,24 +156,8 @@ def substep(
     for e in range(edges.shape[0]):
         a, b = edges[e, 0], edges[e, 1]
         wa, wb = inv_mass[a], inv_mass[b]
-        w = wa + wb
-        if w == 0.0:
-            continue
-        dx = p[a, 0] - p[b, 0]
-        dy = p[a, 1] - p[b, 1]
-        dz = p[a, 2] - p[b, 2]
-        d = math.sqrt(dx * dx + dy * dy + dz * dz)
-        if d < 1e-12:
-            continue
-        c = d - rest[e]
-        dl = -c / (w + compliance[e] * inv_h2)
-        s = dl / d
-        p[a, 0] += wa * s * dx
-        p[a, 1] += wa * s * dy
-        p[a, 2] += wa * s * dz
-        p[b, 0] -= wb * s * dx
-        p[b, 1] -= wb * s * dy
-        p[b, 2] -= wb * s * dz
+        if wa + wb > 0.0:
+            _pull_edge(p, a, b, wa, wb, rest[e], compliance[e] * inv_h2)
     # 3. capsule collisions with friction
     for i in range(n):
         if inv_mass[i] == 0.0:
@@ -242,15 +250,8 @@ def substep(
     # 5. tethers, then strain limiting (hard)
     for j in range(tether.shape[0]):
         i, a = tether[j, 0], tether[j, 1]
-        if inv_mass[i] == 0.0:
-            continue
-        dx, dy, dz = p[i, 0] - p[a, 0], p[i, 1] - p[a, 1], p[i, 2] - p[a, 2]
-        d = math.sqrt(dx * dx + dy * dy + dz * dz)
-        if d > tether_len[j]:
-            s_ = (tether_len[j] - d) / d
-            p[i, 0] += s_ * dx
-            p[i, 1] += s_ * dy
-            p[i, 2] += s_ * dz
+        if inv_mass[i] > 0.0 and _edge_length(p, i, a) > tether_len[j]:
+            _pull_edge(p, i, a, inv_mass[i], 0.0, tether_len[j], 0.0)  # the anchor is pinned
     hi = 1.0 + 0.8 * strain_limit  # aim under the limit: the sweeps do not fully converge
     ns = strain_edges.shape[0]
     for it in range(STRAIN_SWEEPS):
@@ -258,23 +259,9 @@ def substep(
             e = strain_edges[s if it % 2 == 0 else ns - 1 - s]  # symmetric Gauss-Seidel
             a, b = edges[e, 0], edges[e, 1]
             wa, wb = inv_mass[a], inv_mass[b]
-            w = wa + wb
-            if w == 0.0:
-                continue
-            dx = p[a, 0] - p[b, 0]
-            dy = p[a, 1] - p[b, 1]
-            dz = p[a, 2] - p[b, 2]
-            d = math.sqrt(dx * dx + dy * dy + dz * dz)
             lmax = rest[e] * hi
-            if d <= lmax:
-                continue
-            s_ = (lmax - d) / (w * d)
-            p[a, 0] += wa * s_ * dx
-            p[a, 1] += wa * s_ * dy
-            p[a, 2] += wa * s_ * dz
-            p[b, 0] -= wb * s_ * dx
-            p[b, 1] -= wb * s_ * dy
-            p[b, 2] -= wb * s_ * dz
+            if wa + wb > 0.0 and _edge_length(p, a, b) > lmax:
+                _pull_edge(p, a, b, wa, wb, lmax, 0.0)
     # 6. velocities
     inv_h = 1.0 / h
     for i in range(n):
@@ -289,9 +276,7 @@ def max_strain(x: np.ndarray, edges: np.ndarray, rest: np.ndarray, which: np.nda
     worst = -1.0
     for s in range(which.shape[0]):
         e = which[s]
-        a, b = edges[e, 0], edges[e, 1]
-        d = math.sqrt((x[a, 0] - x[b, 0]) ** 2 + (x[a, 1] - x[b, 1]) ** 2 + (x[a, 2] - x[b, 2]) ** 2)
-        worst = max(worst, d / rest[e] - 1.0)
+        worst = max(worst, _edge_length(x, edges[e, 0], edges[e, 1]) / rest[e] - 1.0)
     return worst
 
 
