@@ -5,6 +5,7 @@ PYTHON ?= python3.11
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
+PEERS_STAMP := $(VENV)/.peers-installed
 
 .PHONY: demo test bench lint clean
 
@@ -21,8 +22,15 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
 
-bench: $(STAMP)
+# The cloth peers (Newton Style3D, MuJoCo flex) are an optional extra: only
+# `make bench` installs them, once per pyproject.toml change.
+$(PEERS_STAMP): $(STAMP)
+	$(BIN)/python -m pip install --quiet -e '.[dev,peers]'
+	touch $(PEERS_STAMP)
+
+bench: $(STAMP) $(PEERS_STAMP)
 	$(BIN)/python benchmarks/bench_correction.py --out out/bench
+	$(BIN)/python -m benchmarks.peers --seconds 3 --out out/bench/peers.json
 
 lint: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks
