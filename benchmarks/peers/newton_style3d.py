@@ -121,6 +121,8 @@ def run(scene: TubeScene, seconds: float, settings: Style3DSettings | None = Non
 
     cfg = settings or Style3DSettings()
     wp.init()
+    wp.config.quiet = True  # again: newton's import may have reset it
+    wp.config.verbose = False
     device = "cpu"
     t_build = time.perf_counter()
 
