@@ -9,6 +9,7 @@ STAMP  := $(VENV)/.installed
 # packages, installed by `make test`/`make bench` when missing and run as root.
 GL_PACKAGES := libegl1 libgl1 libegl-mesa0 libgl1-mesa-dri
 GLSTAMP := $(VENV)/.system-gl
+PEERS_STAMP := $(VENV)/.peers-installed
 
 .PHONY: demo test bench lint clean
 
@@ -34,9 +35,17 @@ demo: $(STAMP)
 test: $(STAMP) $(GLSTAMP)
 	$(BIN)/python -m pytest -q
 
-bench: $(STAMP) $(GLSTAMP)
+# The cloth peers (Newton Style3D, MuJoCo flex) are an optional extra: only
+# `make bench` installs them, once per pyproject.toml change.
+$(PEERS_STAMP): $(STAMP)
+	$(BIN)/python -m pip install --quiet -e '.[dev,peers]'
+	touch $(PEERS_STAMP)
+
+bench: $(STAMP) $(GLSTAMP) $(PEERS_STAMP)
 	$(BIN)/python benchmarks/bench_correction.py --out out/bench
 	$(BIN)/python benchmarks/bench_render.py --out out/bench
+	$(BIN)/python -m benchmarks.bench_cloth --out out/bench
+	$(BIN)/python -m benchmarks.peers --seconds 3 --out out/bench/peers.json
 
 lint: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks
