@@ -78,6 +78,31 @@ def soak(garment, minutes: float) -> dict:
     return total
 
 
+def tube_peers(seconds: float) -> list[dict]:
+    """The tube-and-legs scene in kitsuke's XPBD and in every installed peer, with time ratios."""
+    import importlib.util
+
+    from benchmarks.peers import PEERS, run_peer
+    from benchmarks.peers.scene import TubeScene
+
+    scene = TubeScene()
+    rows = []
+    for name in PEERS:
+        if name != "kitsuke-xpbd" and importlib.util.find_spec(name.split("-")[0]) is None:
+            print(f"peer {name}: not installed (`make bench` installs kitsuke[peers])")
+            continue
+        r = run_peer(name, scene, seconds)
+        rows.append({"name": name, "ms_per_frame": r.ms_per_frame, "max_strain": r.max_strain,
+                     "penetration_m": r.penetration_m, "frames": r.frames})
+    base = rows[0]["ms_per_frame"]
+    print("| tube-and-legs | ms/frame | time ratio to kitsuke | max strain | penetration mm |")
+    print("|---|---|---|---|---|")
+    for r in rows:
+        print(f"| {r['name']} | {r['ms_per_frame']:.1f} | {r['ms_per_frame'] / base:.1f} | "
+              f"{r['max_strain']:.2f} | {r['penetration_m'] * 1000:.1f} |")
+    return rows
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="out/bench")
@@ -114,13 +139,7 @@ def main(argv=None) -> int:
     if soaked:
         print(f"soak: {soaked['frames']} frames ({soaked['frames'] / 1800:.1f} simulated minutes), "
               f"resets {soaked['resets']}, unstable {soaked['unstable']}, NaN {soaked['nan']}, {soaked['wall_s']:.0f} s")
-    peers = None
-    try:
-        from benchmarks.peers.compare import compare_on_tube  # optional: kitsuke[peers]
-    except ImportError as exc:
-        print(f"peers: not run ({exc}); `make bench` installs kitsuke[peers]")
-    else:
-        peers = compare_on_tube(args.seconds)
+    peers = tube_peers(args.seconds)
     out = Path(args.out) / "bench_cloth.json"
     write_text_atomic(out, json.dumps({
         "machine": platform.platform(), "python": platform.python_version(), "garment": garment.name,

@@ -16,6 +16,7 @@ from benchmarks.peers.scene import TubeScene
 
 #: Peer names accepted by ``run_peer``, with the module that runs each.
 PEERS = {
+    "kitsuke-xpbd": "benchmarks.peers.kitsuke_xpbd",
     "newton-style3d": "benchmarks.peers.newton_style3d",
     "mujoco-flex": "benchmarks.peers.mujoco_flex",
 }
