@@ -326,7 +326,6 @@ def upper_and_obi(garment: Garment, body: RestBody, n_around: int = 48):
     oa, ob = _ellipse_axes(1.10 * body.waist_girth_m + 0.05, 1.35)
     obi_rings = [(y, oa, ob, -0.01) for y in (garment.obi_height_m - 0.005, garment.obi_height_m + garment.obi_width_m + 0.005)]
     obi, obi_faces, obi_uv = _tube(obi_rings, n_around)
-    # A taiko knot at the back: a flat box behind the band.
     return (upper, faces, uv, weight), (obi, obi_faces, obi_uv)
 
 

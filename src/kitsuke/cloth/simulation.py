@@ -180,8 +180,8 @@ class ClothSimulation:
         self._cap_mask = np.array([
             sum(1 << CAPSULE[c] for c in _SKIRT_CAPS), sum(1 << CAPSULE[c] for c in _SLEEVE_CAPS)
         ], dtype=np.int64)
-        self._caps_prev: np.ndarray | None = None
-        self._kp_prev: np.ndarray | None = None
+        self._caps_prev: np.ndarray | None = None  # capsules and pin targets of the last pose
+        self._pins_prev: np.ndarray | None = None
         self.resets = 0
         self.frames = 0
         samples_t = np.linspace(0.2, 1.0, 6)
@@ -336,7 +336,7 @@ class ClothSimulation:
         self._x[:] = self._rest_shape(kp)
         self._v[:] = 0.0
         self._caps_prev = self.body.endpoints_m(kp)
-        self._kp_prev = kp.copy()
+        self._pins_prev = self._targets(kp)
         self._all[: self.mesh.n_sim] = self._x
         self._all[self.mesh.n_sim:] = self._skinned(kp)
 
@@ -363,9 +363,8 @@ class ClothSimulation:
         s = self.settings
         n_sub = max(1, round(s.substeps * dt_s * 30.0))
         h = dt_s / n_sub
-        caps0, kp0 = self._caps_prev, self._kp_prev
+        caps0, pins0 = self._caps_prev, self._pins_prev
         caps1 = self.body.endpoints_m(kp)
-        pins0 = self._targets(kp0)
         pins1 = self._targets(kp)
         axis = np.array([kp[0], [0.0, 1.0, 0.0]])
         m = self.mesh
@@ -378,7 +377,8 @@ class ClothSimulation:
                 self._x, self._v, self._p, self._inv_mass, self._pins, self._pin_target,
                 m.edges, m.edge_rest_m, self._compliance, self._strain_edges, self.garment.stretch_limit,
                 cp, cn, self.body.radii_m, self._cap_mask, self._group, self.garment.friction,
-                m.layer_pairs, m.tethers, self._tether_len, axis, THICKNESS_M * 0.5, 0.03, h, s.gravity_m_s2, s.damping_per_s, s.margin_m,
+                m.layer_pairs, m.tethers, self._tether_len, axis, THICKNESS_M * 0.5, 0.03,
+                h, s.gravity_m_s2, s.damping_per_s, s.margin_m,
             )
         finite = bool(np.isfinite(self._x).all())
         speed = float(np.sqrt((self._v ** 2).sum(axis=1).max())) if finite else float("inf")
@@ -387,7 +387,7 @@ class ClothSimulation:
         if reset:
             self.resets += 1
             self.reset(kp)
-        self._caps_prev, self._kp_prev = caps1, kp.copy()
+        self._caps_prev, self._pins_prev = caps1, pins1
         self._all[: m.n_sim] = self._x
         self._all[m.n_sim:] = self._skinned(kp)
         self.frames += 1

@@ -45,6 +45,17 @@ def _closest_on_segment(px, py, pz, ax, ay, az, bx, by, bz):
 
 
 @nb.njit(cache=True, inline="always")
+def _push_pair(p, a, b, wa, wb, dx, dy, dz, s):
+    """p[a] += wa s d, p[b] -= wb s d: a correction shared by inverse masses."""
+    p[a, 0] += wa * s * dx
+    p[a, 1] += wa * s * dy
+    p[a, 2] += wa * s * dz
+    p[b, 0] -= wb * s * dx
+    p[b, 1] -= wb * s * dy
+    p[b, 2] -= wb * s * dz
+
+
+@nb.njit(cache=True, inline="always")
 def _pull_edge(p, a, b, wa, wb, length, compliance_h2):
     """Move p[a], p[b] (inverse masses wa, wb) toward distance ``length``; XPBD with
     compliance / h² ``compliance_h2`` (0: hard). No-op on a zero-length edge."""
@@ -54,13 +65,7 @@ def _pull_edge(p, a, b, wa, wb, length, compliance_h2):
     d = math.sqrt(dx * dx + dy * dy + dz * dz)
     if d < 1e-12:
         return
-    s = (length - d) / ((wa + wb + compliance_h2) * d)
-    p[a, 0] += wa * s * dx
-    p[a, 1] += wa * s * dy
-    p[a, 2] += wa * s * dz
-    p[b, 0] -= wb * s * dx
-    p[b, 1] -= wb * s * dy
-    p[b, 2] -= wb * s * dz
+    _push_pair(p, a, b, wa, wb, dx, dy, dz, (length - d) / ((wa + wb + compliance_h2) * d))
 
 
 @nb.njit(cache=True)
@@ -240,13 +245,7 @@ def substep(
         tx, ty, tz = wx - gap * rx, wy - gap * ry, wz - gap * rz
         if tx * tx + ty * ty + tz * tz > layer_reach * layer_reach:
             continue
-        corr = (layer_gap - gap) / (wa + wb)
-        p[a, 0] += wa * corr * rx
-        p[a, 1] += wa * corr * ry
-        p[a, 2] += wa * corr * rz
-        p[b, 0] -= wb * corr * rx
-        p[b, 1] -= wb * corr * ry
-        p[b, 2] -= wb * corr * rz
+        _push_pair(p, a, b, wa, wb, rx, ry, rz, (layer_gap - gap) / (wa + wb))
     # 5. tethers, then strain limiting (hard)
     for j in range(tether.shape[0]):
         i, a = tether[j, 0], tether[j, 1]
