@@ -176,3 +176,19 @@ def test_simulate_bad_garment_one_line_no_output(tmp_path):
     assert r.returncode == 2
     assert r.stderr.strip().count("\n") == 0 and "ushiro_haba_cm: missing" in r.stderr
     assert not out.exists()
+
+
+def test_acquire_writes_a_profile_the_corrector_takes_and_its_report(tmp_path):
+    out = tmp_path / "komon.json"
+    r = run("acquire", "--coarse", "--step-deg", "90", "--bisection-steps", "3", "--no-limit-pictures", "-o", out)
+    assert r.returncode == 0, r.stderr
+    assert json.loads(out.read_text())["provisional"] is False
+    assert (tmp_path / "komon_report" / "regions.png").read_bytes()[:4] == b"\x89PNG"
+    r = run("correct", MOCAP / "bandai_bow_normal_001.bvh", "-o", tmp_path / "c.bvh", "--profile", out)
+    assert r.returncode == 0, r.stderr
+
+
+def test_acquire_empty_catalogue_one_line(tmp_path):
+    r = run("acquire", "--catalog", tmp_path, "-o", tmp_path / "out")
+    assert r.returncode == 2 and "no garment *.toml files" in r.stderr
+    assert not (tmp_path / "out").exists()

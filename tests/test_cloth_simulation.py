@@ -57,6 +57,7 @@ def test_teleported_leg_fires_the_guard_and_the_cloth_carries_on(komon, standing
     diags = [sim.step(p, 1 / 30) for p in (kp, bad, kp, kp, kp, kp)]
     assert sim.resets >= 1
     assert any(d.reset for d in diags) and any(not d.stable for d in diags)
+    assert diags[1].reason == "pose jump"
     assert diags[-1].stable and not diags[-1].reset
     assert np.isfinite(sim.positions_m).all()
 

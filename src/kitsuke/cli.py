@@ -188,6 +188,41 @@ def cmd_simulate(args) -> int:
     return 0
 
 
+def cmd_acquire(args) -> int:
+    from kitsuke.acquisition.acquire import Job, acquire_many
+    from kitsuke.acquisition.report import plot_limits, plot_regions
+    from kitsuke.acquisition.sweep import SweepSettings
+    from kitsuke.sink.atomic import write_text_atomic
+
+    bodies = [b.strip() for b in args.body.split(",") if b.strip()]
+    if args.catalog:
+        folder = Path(args.catalog)
+        files = sorted(folder.glob("*.toml")) if folder.is_dir() else []
+        if not files:
+            raise KitsukeInputError(str(folder), "no garment *.toml files in this catalogue folder")
+        jobs = [Job(str(f), b) for f in files for b in bodies]
+    else:
+        jobs = [Job(args.garment, b) for b in bodies]
+    mesh = (("skirt_rows", 16), ("skirt_cols", 36), ("sleeve_cols", 5), ("sleeve_drop_rows", 5)) if args.coarse else ()
+    settings = SweepSettings(bisection_steps=args.bisection_steps, mesh=mesh)
+    results = acquire_many(jobs, step_deg=args.step_deg, settings=settings, workers=args.workers,
+                           scheduler=args.scheduler, progress=True)
+    out = Path(args.output)
+    many = len(results) > 1
+    for acq in results:
+        target = out / f"{acq.profile.name}.json" if many else out
+        write_text_atomic(target, json.dumps(acq.profile.to_json(), indent=1, ensure_ascii=False) + "\n")
+        report = Path(args.report) if args.report else target.parent / f"{target.stem}_report"
+        plot_regions(acq, report / "regions.png")
+        if not args.no_limit_pictures:
+            plot_limits(acq, report / "limits.png", settings=settings)
+        e = {lv: [d.E_m for d in acq.directions[lv]] for lv in ("knee", "ankle")}
+        print(f"{acq.profile.name}: knees E {min(e['knee']) * 100:.1f}-{max(e['knee']) * 100:.1f} cm, "
+              f"ankles E {min(e['ankle']) * 100:.1f}-{max(e['ankle']) * 100:.1f} cm, "
+              f"{acq.profile.provenance['time_s']} s ({acq.profile.provenance['executor']}); wrote {target}, {report}/")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     from kitsuke.correction.baselines import METHODS
 
@@ -230,6 +265,20 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--mesh-frames", help="frames (30 fps indices) to write as meshes, e.g. 0,30,60")
     sp.add_argument("--mesh-format", default="obj", choices=("obj", "glb", "ply"))
     sp.set_defaults(func=cmd_simulate)
+
+    sp = sub.add_parser("acquire", help="measure E and K from the cloth simulation (offline)")
+    sp.add_argument("--garment", default="komon", help="komon, furisode, yukata or a garment TOML file")
+    sp.add_argument("--body", default="M", help="body preset(s): S, M, L, or a list such as S,M,L")
+    sp.add_argument("--catalog", help="a folder of garment TOML files: one profile per garment and body")
+    sp.add_argument("-o", "--output", required=True, help="profile JSON (a folder with --catalog or several bodies)")
+    sp.add_argument("--report", help="folder for the report pictures (default: beside the profile)")
+    sp.add_argument("--step-deg", type=float, default=5.0, help="θ step over [0°, 180°)")
+    sp.add_argument("--bisection-steps", type=int, default=7)
+    sp.add_argument("--workers", type=int, help="local processes (default: every core)")
+    sp.add_argument("--scheduler", help="Dask distributed scheduler address (tcp://host:8786)")
+    sp.add_argument("--coarse", action="store_true", help="a coarse mesh (quick checks, tests)")
+    sp.add_argument("--no-limit-pictures", action="store_true", help="skip re-simulating the limit poses for pictures")
+    sp.set_defaults(func=cmd_acquire)
 
     sp = sub.add_parser("demo", help="the paper's experiment: two generated motions, all methods")
     sp.add_argument("-o", "--output", default="out/demo")

@@ -48,7 +48,8 @@ class BodyMeasures:
     height_m, leg_length_m
         Standing height; hip joint to ankle along the leg.
     hip_m, waist_m, thigh_m, calf_m
-        Circumferences (hip at the widest, waist, thigh at mid-thigh, calf).
+        Circumferences (hip at the widest, waist, thigh half way down (one
+        capsule stands for the whole thigh, which tapers to the knee), calf).
     """
 
     name: str
@@ -85,9 +86,9 @@ class BodyMeasures:
 
 
 BODY_PRESETS = {
-    "S": BodyMeasures("S", 1.50, 0.76, 0.86, 0.64, 0.48, 0.33),
-    "M": BodyMeasures("M", 1.60, 0.81, 0.92, 0.68, 0.52, 0.35),
-    "L": BodyMeasures("L", 1.70, 0.86, 0.98, 0.74, 0.56, 0.37),
+    "S": BodyMeasures("S", 1.50, 0.76, 0.86, 0.64, 0.43, 0.33),
+    "M": BodyMeasures("M", 1.60, 0.81, 0.92, 0.68, 0.46, 0.35),
+    "L": BodyMeasures("L", 1.70, 0.86, 0.98, 0.74, 0.49, 0.37),
 }
 
 

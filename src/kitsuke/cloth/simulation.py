@@ -9,7 +9,8 @@ The same object serves the live mirror (one pose at a time) and offline work
 (acquisition, ``kitsuke simulate``). Fixed substeps, deterministic: the same
 poses give the same vertices bit for bit. A guard watches every step: a NaN
 or a runaway velocity resets the cloth to its skinned rest shape on the
-current pose, and the reset is counted and reported.
+current pose, and the reset is counted and reported; so does a pose that
+jumps faster than a body can move.
 """
 
 from __future__ import annotations
@@ -46,6 +47,9 @@ class SolverSettings:
         Cloth kept this far off the capsule surfaces.
     max_speed_m_s
         A vertex faster than this means the step blew up: reset.
+    max_body_speed_m_s
+        A keypoint moving faster than this between two poses (a teleport, a
+        tracking glitch) is a jump no cloth can follow: reset onto the new pose.
     settle_s
         Simulated time on the first pose before the first frame.
     """
@@ -55,6 +59,7 @@ class SolverSettings:
     gravity_m_s2: float = -9.81
     margin_m: float = 0.004
     max_speed_m_s: float = 30.0
+    max_body_speed_m_s: float = 20.0
     settle_s: float = 0.5
 
 
@@ -79,6 +84,8 @@ class FrameDiagnostics:
         No NaN and no runaway velocity in this step.
     reset
         The guard reset the cloth this step.
+    reason
+        Why: ``""``, ``"nan"``, ``"speed"`` (runaway vertex) or ``"pose jump"``.
     """
 
     max_strain: float
@@ -88,6 +95,7 @@ class FrameDiagnostics:
     max_speed_m_s: float
     stable: bool
     reset: bool
+    reason: str = ""
 
 
 def rest_body_from_pose(pose: BodyPose, body: CollisionBody) -> RestBody:
@@ -170,7 +178,7 @@ class ClothSimulation:
         softness[mesh.edge_kind == 1] = 0.5
         softness[mesh.edge_kind == 2] = 0.1 * 200.0 ** (1.0 - garment.bending)
         self._compliance = softness * w_edge * h * h  # a share of the edge's stiffest response
-        self._tether_len = mesh.tether_rest_m * (1.0 + 0.5 * garment.stretch_limit)
+        self._tether_len = mesh.tether_rest_m * (1.0 + 0.3 * garment.stretch_limit)
         self._strain_edges = np.flatnonzero(mesh.edge_kind == 0).astype(np.int64)
         in_skirt = mesh.piece_of_vertex[mesh.edges[self._strain_edges, 0]] == 0
         self._skirt_edges = self._strain_edges[in_skirt]
@@ -363,8 +371,11 @@ class ClothSimulation:
         s = self.settings
         n_sub = max(1, round(s.substeps * dt_s * 30.0))
         h = dt_s / n_sub
-        caps0, pins0 = self._caps_prev, self._pins_prev
         caps1 = self.body.endpoints_m(kp)
+        jump = float(np.abs(caps1 - self._caps_prev).max()) / dt_s > s.max_body_speed_m_s
+        if jump:  # the cloth cannot follow a teleport: start again on the new pose
+            self.reset(kp)
+        caps0, pins0 = self._caps_prev, self._pins_prev
         pins1 = self._targets(kp)
         axis = np.array([kp[0], [0.0, 1.0, 0.0]])
         m = self.mesh
@@ -382,11 +393,13 @@ class ClothSimulation:
             )
         finite = bool(np.isfinite(self._x).all())
         speed = float(np.sqrt((self._v ** 2).sum(axis=1).max())) if finite else float("inf")
-        stable = finite and speed <= s.max_speed_m_s
+        stable = finite and speed <= s.max_speed_m_s and not jump
+        reason = "pose jump" if jump else ("nan" if not finite else ("speed" if not stable else ""))
         reset = not stable
         if reset:
             self.resets += 1
-            self.reset(kp)
+            if not jump:
+                self.reset(kp)
         self._caps_prev, self._pins_prev = caps1, pins1
         self._all[: m.n_sim] = self._x
         self._all[m.n_sim:] = self._skinned(kp)
@@ -399,6 +412,7 @@ class ClothSimulation:
             max_speed_m_s=speed if finite else float("nan"),
             stable=stable,
             reset=reset,
+            reason=reason,
         )
 
     def leg_samples_m(self, caps: np.ndarray) -> np.ndarray:

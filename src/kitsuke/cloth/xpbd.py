@@ -30,7 +30,7 @@ import math
 import numba as nb
 import numpy as np
 
-STRAIN_SWEEPS = 6  # Gauss-Seidel sweeps of strain limiting per substep
+STRAIN_SWEEPS = 12  # Gauss-Seidel sweeps of strain limiting per substep
 
 
 @nb.njit(cache=True, fastmath=False)
@@ -163,7 +163,9 @@ def substep(
         wa, wb = inv_mass[a], inv_mass[b]
         if wa + wb > 0.0:
             _pull_edge(p, a, b, wa, wb, rest[e], compliance[e] * inv_h2)
-    # 3. capsule collisions with friction
+    # 3. capsule collisions with friction (before strain limiting: putting
+    # them last let no leg through but stretched the corrected Bandai walk's
+    # skirt to 9x its rest length, with 6 resets)
     for i in range(n):
         if inv_mass[i] == 0.0:
             continue
@@ -251,7 +253,7 @@ def substep(
         i, a = tether[j, 0], tether[j, 1]
         if inv_mass[i] > 0.0 and _edge_length(p, i, a) > tether_len[j]:
             _pull_edge(p, i, a, inv_mass[i], 0.0, tether_len[j], 0.0)  # the anchor is pinned
-    hi = 1.0 + 0.8 * strain_limit  # aim under the limit: the sweeps do not fully converge
+    hi = 1.0 + 0.3 * strain_limit  # aim well under the limit: the sweeps do not fully converge
     ns = strain_edges.shape[0]
     for it in range(STRAIN_SWEEPS):
         for s in range(ns):

@@ -1,0 +1,1 @@
+"""Offline acquisition: the constraint regions E and K measured from the cloth simulation."""

@@ -1,0 +1,212 @@
+"""Acquire a constraint profile: every (level, θ) sweep, in parallel, then K, then the profile.
+
+The sweeps are independent, so they run in separate processes: a local pool
+over the machine's cores by default, or a Dask distributed cluster given its
+scheduler address (a shop's whole catalogue: many garments times body
+sizes). The solver is deterministic, so the executor changes nothing in the
+result (tested).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import asdict, dataclass
+from datetime import UTC, datetime
+from importlib.metadata import PackageNotFoundError, version
+
+import numpy as np
+from tqdm import tqdm
+
+from kitsuke.acquisition.kfit import EllipseFit, fit_ellipse, slice_points
+from kitsuke.acquisition.sweep import (
+    DEFAULT_SWEEP,
+    DirectionResult,
+    SweepSettings,
+    standing_keypoints,
+    sweep_direction,
+)
+from kitsuke.cloth.body import body_measures
+from kitsuke.cloth.garment import Garment, load_garment
+from kitsuke.cloth.simulation import ClothSimulation, SolverSettings
+from kitsuke.core.body_pose import KP, BodyPose
+from kitsuke.correction.profile import LEVELS, ConstraintProfile, LevelRegion
+
+
+@dataclass(frozen=True)
+class Job:
+    """One profile to acquire: a garment (preset name or TOML path) on a body preset."""
+
+    garment: str
+    body: str = "M"
+
+    @property
+    def name(self) -> str:
+        return f"{load_garment(self.garment).name}-{self.body}"
+
+
+@dataclass
+class Acquired:
+    """A finished job: the profile, and the record behind it.
+
+    Attributes
+    ----------
+    job
+        What was acquired.
+    profile
+        E and K, ready for the corrector.
+    directions
+        Level -> the per-θ results, θ ascending.
+    k_fits
+        Level -> the fitted rest ellipse.
+    rest_grid_m
+        (rows, cols, 3) the settled skirt in the rest pose.
+    """
+
+    job: Job
+    profile: ConstraintProfile
+    directions: dict[str, list[DirectionResult]]
+    k_fits: dict[str, EllipseFit]
+    rest_grid_m: np.ndarray
+
+
+def _sweep_task(task: tuple[str, str, str, float, SweepSettings]) -> tuple[str, str, str, DirectionResult]:
+    """Top-level (picklable) task: (garment, body, level, θ°, settings) -> the direction's result."""
+    garment, body, level, theta_deg, settings = task
+    return garment, body, level, sweep_direction(load_garment(garment), level, theta_deg, body, settings)
+
+
+def rest_fits(garment: Garment, body: str, settings: SweepSettings) -> tuple[dict[str, EllipseFit], np.ndarray]:
+    """K at knee and ankle height from the kimono settled on the standing body.
+
+    The ankles' slice is taken just above the hem when the hem ends above
+    the ankle joints (it does by 3 cm: the ankle bone shows).
+    """
+    stand = standing_keypoints(body_measures(body).leg_length_m)
+    pose = BodyPose(stand[None], np.ones(len(KP), dtype=bool), 1.0 / 30.0)
+    sim = ClothSimulation.build(garment, pose, body=body, settings=SolverSettings(), **dict(settings.mesh))
+    for _ in range(15):
+        sim.step(stand, 1.0 / 30.0)
+    grid = sim.skirt_grid_m.copy()
+    fits = {}
+    hem_top = float(grid[-1, :, 1].max())
+    for level in LEVELS:
+        y = 0.5 * (stand[KP[f"{level}_l"], 1] + stand[KP[f"{level}_r"], 1])
+        y = max(y, hem_top + 0.005)  # the hem ends 3 cm above the ankle joints: slice just above it
+        pts = slice_points(grid, y) - stand[0, [0, 2]]
+        fits[level] = fit_ellipse(pts)
+    return fits, grid
+
+
+def _executor_label(workers: int, scheduler: str | None) -> str:
+    return f"dask distributed at {scheduler}" if scheduler else f"local process pool, {workers} workers"
+
+
+def _run_tasks(tasks: list, workers: int, scheduler: str | None, progress: bool) -> list:
+    """Run ``_sweep_task`` over ``tasks``; results in completion order, with a progress bar."""
+    bar = tqdm(total=len(tasks), desc="kitsuke acquire", unit="direction", disable=not progress)
+    out = []
+    try:
+        if scheduler:
+            from distributed import Client
+            from distributed import as_completed as dask_completed
+
+            with Client(scheduler) as client:
+                futures = client.map(_sweep_task, tasks, pure=False)
+                for fut in dask_completed(futures):
+                    out.append(fut.result())
+                    bar.update()
+        elif workers <= 1:
+            for t in tasks:
+                out.append(_sweep_task(t))
+                bar.update()
+        else:
+            with ProcessPoolExecutor(max_workers=workers) as pool:
+                for fut in as_completed([pool.submit(_sweep_task, t) for t in tasks]):
+                    out.append(fut.result())
+                    bar.update()
+    finally:
+        bar.close()
+    return out
+
+
+def _kitsuke_version() -> str:
+    try:
+        return version("kitsuke")
+    except PackageNotFoundError:
+        return "unknown"
+
+
+def acquire_many(
+    jobs: list[Job],
+    step_deg: float = 5.0,
+    settings: SweepSettings = DEFAULT_SWEEP,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    progress: bool = False,
+) -> list[Acquired]:
+    """Acquire every job's profile; all their sweeps share one pool (or cluster).
+
+    Parameters
+    ----------
+    jobs
+        Garment x body pairs.
+    step_deg
+        θ step over [0°, 180°); must divide 180.
+    settings
+        Judging and search settings (stated in each profile).
+    workers
+        Local processes (default: the machine's cores); ignored with ``scheduler``.
+    scheduler
+        A Dask distributed scheduler address, e.g. ``tcp://host:8786``.
+    """
+    n = round(180.0 / step_deg)
+    if n < 2 or not math.isclose(n * step_deg, 180.0, abs_tol=1e-9):
+        raise ValueError(f"step_deg must divide 180 into at least 2 steps, got {step_deg}")
+    thetas = [i * 180.0 / n for i in range(n)]
+    workers = workers or os.cpu_count() or 1
+    garments = {j.garment: load_garment(j.garment) for j in jobs}  # validate before any work
+    tasks = [(j.garment, j.body, lv, th, settings) for j in jobs for lv in LEVELS for th in thetas]
+    t0 = time.perf_counter()
+    results = _run_tasks(tasks, workers, scheduler, progress)
+    elapsed = time.perf_counter() - t0
+    by_job: dict[tuple[str, str], dict[str, dict[float, DirectionResult]]] = {}
+    for garment, body, level, res in results:
+        by_job.setdefault((garment, body), {lv: {} for lv in LEVELS})[level][res.theta_deg] = res
+    out = []
+    for job in jobs:
+        g = garments[job.garment]
+        fits, grid = rest_fits(g, job.body, settings)
+        dirs = {lv: [by_job[(job.garment, job.body)][lv][th] for th in thetas] for lv in LEVELS}
+        regions = {
+            lv: LevelRegion(np.array([d.E_m for d in dirs[lv]]), fits[lv].semi_axes_m.copy()) for lv in LEVELS
+        }
+        provenance = {
+            "method": "acquired: bisection of E(θ) in kitsuke's cloth simulation (kitsuke acquire)",
+            "garment": {"name": g.name, "source": g.source, "sha256": g.sha256},
+            "body": asdict(body_measures(job.body)),
+            "solver": asdict(SolverSettings()),
+            "sweep": settings.to_dict(),
+            "breaks_when": {
+                "outside": f"a thigh or shank point more than {settings.outside_tol_m} m outside the skirt",
+                "strain": f"skirt edge strain above {settings.strain_factor} x the fabric's limit {g.stretch_limit}",
+                "unstable": "a step with NaN or a runaway velocity",
+            },
+            "criteria": {lv: [d.criterion for d in dirs[lv]] for lv in LEVELS},
+            "broke_at_minimum_deg": {lv: [d.theta_deg for d in dirs[lv] if d.at_minimum] for lv in LEVELS},
+            "K": {lv: fits[lv].to_dict() for lv in LEVELS},
+            "kitsuke_version": _kitsuke_version(),
+            "date": datetime.now(UTC).isoformat(timespec="seconds"),
+            "time_s": round(elapsed, 1),
+            "executor": _executor_label(workers, scheduler),
+        }
+        profile = ConstraintProfile(f"{g.name}-{job.body}", regions["knee"], regions["ankle"], False, provenance)
+        out.append(Acquired(job, profile, dirs, fits, grid))
+    return out
+
+
+def acquire(garment: str = "komon", body: str = "M", **kwargs) -> Acquired:
+    """One garment on one body; ``kwargs`` as ``acquire_many``."""
+    return acquire_many([Job(garment, body)], **kwargs)[0]

@@ -1,0 +1,62 @@
+"""Acquiring a profile: repeatable, the same through Dask as through the local pool, usable by the corrector."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from kitsuke.acquisition.acquire import Job, acquire_many
+from kitsuke.correction.profile import load_profile, profile_from_json
+from tests.test_acquisition_sweep import COARSE
+
+
+@pytest.fixture(scope="module")
+def coarse_local():
+    return acquire_many([Job("komon", "M")], step_deg=60.0, settings=COARSE, workers=2)[0]
+
+
+def test_profile_is_acquired_not_provisional(coarse_local):
+    p = coarse_local.profile
+    assert not p.provisional and p.name == "komon-M"
+    assert len(p.knee.E_m) == 3 and (p.knee.E_m > 0.1).all() and (p.ankle.E_m > 0.1).all()
+    prov = p.provenance
+    assert len(prov["garment"]["sha256"]) == 64 and prov["garment"]["name"] == "komon"
+    assert set(prov["criteria"]) == {"knee", "ankle"} and prov["sweep"]["mesh"]["skirt_rows"] == 16
+    # K from the settled cloth: wider than deep, area of a hem-sized cross-section
+    a, b = p.knee.rest_semi_axes_m
+    assert 0.12 < b < a < 0.25
+
+
+def test_round_trip_through_json(coarse_local, tmp_path):
+    path = tmp_path / "p.json"
+    path.write_text(json.dumps(coarse_local.profile.to_json()))
+    back = load_profile(path)
+    np.testing.assert_allclose(back.ankle.E_m, coarse_local.profile.ankle.E_m, atol=1e-8)
+
+
+def test_reacquiring_gives_the_same_E(coarse_local):
+    again = acquire_many([Job("komon", "M")], step_deg=60.0, settings=COARSE, workers=1)[0]
+    np.testing.assert_array_equal(again.profile.knee.E_m, coarse_local.profile.knee.E_m)
+    np.testing.assert_array_equal(again.profile.ankle.E_m, coarse_local.profile.ankle.E_m)
+
+
+@pytest.mark.slow
+def test_dask_cluster_gives_the_local_result(coarse_local):
+    from distributed import LocalCluster
+
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        remote = acquire_many([Job("komon", "M")], step_deg=60.0, settings=COARSE, scheduler=cluster.scheduler_address)[0]
+    np.testing.assert_array_equal(remote.profile.knee.E_m, coarse_local.profile.knee.E_m)
+    np.testing.assert_array_equal(remote.profile.ankle.E_m, coarse_local.profile.ankle.E_m)
+    assert remote.profile.provenance["executor"].startswith("dask distributed")
+
+
+def test_bad_step_is_refused():
+    with pytest.raises(ValueError, match="divide 180"):
+        acquire_many([Job("komon", "M")], step_deg=7.0)
+
+
+def test_profile_json_validates(coarse_local):
+    profile_from_json(coarse_local.profile.to_json(), "acquired")
