@@ -11,7 +11,7 @@ GL_PACKAGES := libegl1 libgl1 libegl-mesa0 libgl1-mesa-dri
 GLSTAMP := $(VENV)/.system-gl
 PEERS_STAMP := $(VENV)/.peers-installed
 
-.PHONY: demo test bench lint clean
+.PHONY: demo test bench lint clean profiles
 
 $(STAMP): pyproject.toml
 	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "kitsuke: $(PYTHON) not found; install Python 3.11 (e.g. apt-get install python3.11 python3.11-venv)"; exit 2; }
@@ -29,7 +29,7 @@ $(GLSTAMP): $(STAMP)
 	    && touch $@; \
 	else echo "kitsuke: headless OpenGL missing; as root run: apt-get install -y $(GL_PACKAGES)"; fi
 
-demo: $(STAMP)
+demo: $(STAMP) $(GLSTAMP)
 	$(BIN)/kitsuke demo -o out/demo
 
 test: $(STAMP) $(GLSTAMP)
@@ -45,7 +45,15 @@ bench: $(STAMP) $(GLSTAMP) $(PEERS_STAMP)
 	$(BIN)/python benchmarks/bench_correction.py --out out/bench
 	$(BIN)/python benchmarks/bench_render.py --out out/bench
 	$(BIN)/python -m benchmarks.bench_cloth --out out/bench
+	$(BIN)/python -m benchmarks.bench_acquisition --out out/bench
+	$(BIN)/python -m benchmarks.bench_demo --out out/bench
 	$(BIN)/python -m benchmarks.peers --seconds 3 --out out/bench/peers.json
+
+# The shipped constraint profiles, acquired from the cloth (about 2 minutes each on 2 cores).
+PROFILES := src/kitsuke/correction/data
+profiles: $(STAMP)
+	$(BIN)/kitsuke acquire --catalog src/kitsuke/cloth/data --body M -o $(PROFILES) --report out/profiles
+	$(BIN)/kitsuke acquire --garment komon --body S,L -o $(PROFILES) --report out/profiles
 
 lint: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks

@@ -1,4 +1,4 @@
-"""The sweep: poses along θ, judging, bisection; 0.9 E holds and 1.1 E breaks (coarse mesh)."""
+"""The sweep: poses from standing, judging, bisection, E read off the boundary; 0.9 E holds, 1.1 E breaks."""
 
 from __future__ import annotations
 
@@ -7,13 +7,16 @@ import math
 import numpy as np
 import pytest
 
+from kitsuke.acquisition.acquire import Job, acquire_many
 from kitsuke.acquisition.sweep import (
+    E_from_boundary,
     SweepSettings,
+    displacement_rotation,
     judge,
     leg_rotation,
     posed,
     standing_keypoints,
-    sweep_direction,
+    sweep_directions_deg,
     theta_prime_rad,
 )
 from kitsuke.cloth.garment import load_garment
@@ -22,37 +25,65 @@ from kitsuke.core.body_pose import KP
 COARSE = SweepSettings(mesh=(("skirt_rows", 16), ("skirt_cols", 36), ("sleeve_cols", 5), ("sleeve_drop_rows", 5)))
 
 
+@pytest.fixture(scope="module")
+def coarse_profile():
+    return acquire_many([Job("komon", "M")], step_deg=30.0, settings=COARSE, workers=2)[0]
+
+
 def test_theta_prime_keeps_the_legs_uncrossed():
     assert theta_prime_rad(0.0) == 0.0
     assert theta_prime_rad(math.pi / 2) == pytest.approx(math.pi / 2)
     assert theta_prime_rad(math.radians(135)) == pytest.approx(math.radians(-45))
 
 
+def test_sweep_covers_forward_side_and_back():
+    assert sweep_directions_deg(30.0) == [90.0, 120.0, 150.0, 180.0, 210.0, 240.0, 270.0]
+
+
 @pytest.mark.parametrize("level", ["knee", "ankle"])
 @pytest.mark.parametrize("theta_deg", [0.0, 60.0, 90.0, 150.0])
 def test_pose_has_the_requested_separation_and_bone_lengths(level, theta_deg):
     stand = standing_keypoints(0.81)
-    rot = leg_rotation(stand, level, math.radians(theta_deg), 0.25)
-    kp = posed(stand, level, rot, 1.0)
+    kp = posed(stand, level, leg_rotation(stand, level, math.radians(theta_deg), 0.25), 1.0)
     d = kp[KP[f"{level}_l"]] - kp[KP[f"{level}_r"]]
     tp = theta_prime_rad(math.radians(theta_deg))
     np.testing.assert_allclose([d[0], d[2]], [0.25 * math.cos(tp), 0.25 * math.sin(tp)], atol=1e-9)
     for a, b in (("hip_r", "knee_r"), ("knee_r", "ankle_r")):
         assert np.linalg.norm(kp[KP[a]] - kp[KP[b]]) == pytest.approx(np.linalg.norm(stand[KP[a]] - stand[KP[b]]))
     np.testing.assert_array_equal(kp[KP["ankle_l"]], stand[KP["ankle_l"]])  # the other leg stands
+    if level == "knee":  # the shank keeps hanging straight down
+        np.testing.assert_allclose(kp[KP["ankle_r"]][[0, 2]], kp[KP["knee_r"]][[0, 2]], atol=1e-9)
+
+
+@pytest.mark.parametrize("phi_deg", [90.0, 180.0, 250.0])
+def test_displacement_moves_the_right_joint_that_far(phi_deg):
+    stand = standing_keypoints(0.81)
+    kp = posed(stand, "ankle", displacement_rotation(stand, "ankle", math.radians(phi_deg), 0.12), 1.0)
+    moved = kp[KP["ankle_r"]] - stand[KP["ankle_r"]]
+    phi = math.radians(phi_deg)
+    np.testing.assert_allclose([moved[0], moved[2]], [0.12 * math.cos(phi), 0.12 * math.sin(phi)], atol=1e-9)
 
 
 def test_out_of_reach_is_none():
     assert leg_rotation(standing_keypoints(0.81), "ankle", 0.0, 2.0) is None
 
 
-@pytest.mark.parametrize("level, theta_deg", [("ankle", 0.0), ("knee", 0.0), ("ankle", 90.0)])
-def test_below_E_holds_and_above_E_breaks(level, theta_deg):
+def test_E_from_a_circular_boundary():
+    phi = np.radians(np.arange(-80, 81, 10))
+    pts = 0.3 * np.stack([np.cos(phi), np.sin(phi)], 1)
+    e = E_from_boundary(pts, 36, 0.1)
+    np.testing.assert_allclose(e[:8], 0.3, rtol=0.01)  # θ 0-35°: the ray meets the arc
+    assert e[18] == pytest.approx(0.3)  # straight ahead misses: the nearest end's length
+    assert (E_from_boundary(0.01 * pts, 36, 0.1) == 0.1).all()  # never below the floor
+
+
+@pytest.mark.parametrize("level, theta_deg", [("ankle", 0.0), ("knee", 0.0), ("ankle", 30.0), ("knee", 150.0)])
+def test_below_E_holds_and_above_E_breaks(coarse_profile, level, theta_deg):
     garment = load_garment("komon")
-    r = sweep_direction(garment, level, theta_deg, "M", COARSE)
-    assert not r.at_minimum, r
+    e = float(coarse_profile.profile.level(level).E(math.radians(theta_deg)))
     stand = standing_keypoints(0.81)
-    below, _ = judge(garment, stand, level, math.radians(theta_deg), 0.9 * r.E_m, COARSE)
-    above, _ = judge(garment, stand, level, math.radians(theta_deg), 1.1 * r.E_m, COARSE)
+    th = math.radians(theta_deg)
+    below, _ = judge(garment, stand, level, leg_rotation(stand, level, th, 0.9 * e), COARSE, label_m=0.9 * e)
+    above, _ = judge(garment, stand, level, leg_rotation(stand, level, th, 1.1 * e), COARSE, label_m=1.1 * e)
     assert not below.broke, below
     assert above.broke, above

@@ -192,3 +192,23 @@ def test_acquire_empty_catalogue_one_line(tmp_path):
     r = run("acquire", "--catalog", tmp_path, "-o", tmp_path / "out")
     assert r.returncode == 2 and "no garment *.toml files" in r.stderr
     assert not (tmp_path / "out").exists()
+
+
+def test_render_writes_an_mp4_with_one_frame_per_30fps_frame(tmp_path):
+    from kitsuke.sink.video import probe_video
+
+    out = tmp_path / "bow.mp4"
+    r = run("render", MOCAP / "bandai_bow_normal_001.bvh", "-o", out, "--compare", "--size", "160x200",
+            "--view", "front,side", "--debug", "--skeleton")
+    assert r.returncode == 0, r.stderr
+    info = probe_video(out)
+    assert (info.n_frames, info.width_px, info.height_px) == (138, 320, 400)
+    assert info.fps == pytest.approx(30.0)
+    assert "leg point outside the kimono" in r.stdout
+
+
+def test_render_bad_size_one_line(tmp_path):
+    out = tmp_path / "x.mp4"
+    r = run("render", MOCAP / "bandai_bow_normal_001.bvh", "-o", out, "--size", "161x200")
+    assert r.returncode == 2 and "even" in r.stderr and r.stderr.count("\n") == 1
+    assert not out.exists()

@@ -1,4 +1,4 @@
-"""Constraint profile: the packaged provisional one, E(θ), and bad profile files."""
+"""Constraint profiles: the packaged acquired default, the provisional one, E(θ), bad files."""
 
 import copy
 import json
@@ -19,7 +19,30 @@ def _shipped() -> dict:
     return json.loads(ref.read_text(encoding="utf-8"))
 
 
-def test_packaged_profile_loads_and_is_provisional(profile):
+@pytest.fixture(scope="module")
+def provisional():
+    return profile_from_json(_shipped(), "provisional_komon_M.json")
+
+
+def test_default_profile_is_the_acquired_komon_M(profile):
+    assert profile.name == "komon-M" and profile.provisional is False
+    assert profile.provenance["method"].startswith("acquired")
+    assert profile.provenance["garment"]["name"] == "komon"
+    for lv in LEVELS:
+        assert profile.level(lv).E_m.shape == (36,)
+        assert np.all(profile.level(lv).E_m > 0.1) and np.all(profile.level(lv).E_m < 0.5)
+
+
+@pytest.mark.parametrize("name", ["komon-S", "komon-M", "komon-L", "furisode-M", "yukata-M"])
+def test_every_shipped_preset_profile_is_acquired(name):
+    ref = resources.files("kitsuke.correction").joinpath("data", f"{name}.json")
+    p = profile_from_json(json.loads(ref.read_text(encoding="utf-8")), name)
+    assert p.name == name and not p.provisional
+    assert len(p.provenance["garment"]["sha256"]) == 64 and p.provenance["time_s"] > 0
+
+
+def test_packaged_provisional_profile_loads(provisional):
+    profile = provisional
     assert profile.provisional is True
     assert profile.name == "komon-M-provisional"
     assert "PROVISIONAL" in profile.provenance["note"]
@@ -33,7 +56,8 @@ def test_packaged_profile_loads_and_is_provisional(profile):
         profile.level("hip")
 
 
-def test_packaged_profile_matches_file_values(profile):
+def test_packaged_profile_matches_file_values(provisional):
+    profile = provisional
     data = _shipped()
     for lv in LEVELS:
         np.testing.assert_array_equal(profile.level(lv).E_m, data["levels"][lv]["E_m"])
@@ -41,7 +65,8 @@ def test_packaged_profile_matches_file_values(profile):
         assert profile.level(lv).area_m2 == pytest.approx(ell["area_m2"], abs=1e-9)
 
 
-def test_load_profile_from_path_equals_default(profile, tmp_path):
+def test_load_profile_from_path_equals_the_shipped_file(provisional, tmp_path):
+    profile = provisional
     p = tmp_path / "p.json"
     p.write_text(json.dumps(_shipped()))
     other = load_profile(p)
@@ -50,7 +75,8 @@ def test_load_profile_from_path_equals_default(profile, tmp_path):
         np.testing.assert_array_equal(other.level(lv).rest_semi_axes_m, profile.level(lv).rest_semi_axes_m)
 
 
-def test_E_interpolates_linearly_and_has_period_pi(profile):
+def test_E_interpolates_linearly_and_has_period_pi(provisional):
+    profile = provisional
     lv = profile.ankle
     n, step = len(lv.E_m), math.pi / len(lv.E_m)
     nodes = np.arange(n) * step

@@ -154,9 +154,56 @@ def cmd_demo(args) -> int:
         write_report(out / name / "report.json", report_json(name, profile, reports))
         summary[name] = [r.to_dict() for r in reports]
         tqdm.write(format_table(reports, title=f"\n{name} ({lower.n_frames} frames, {profile.name})"))
-    write_report(out / "report.json", {"profile": profile.name, "motions": summary})
-    print(f"\nwrote {out}/report.json and, per motion, raw/corrected BVH, floor.png, heights.png")
+    video_note, doc = "", {"profile": profile.name, "motions": summary}
+    if not args.no_video:
+        video_path = out.with_suffix(".mp4")
+        doc["cloth_and_render"] = _demo_video(profile, args.garment, video_path, out)
+        video_note = f", {video_path} and key frames in {out}/keyframes/"
+    write_report(out / "report.json", doc)
+    print(f"\nwrote {out}/report.json and, per motion, raw/corrected BVH, floor.png, heights.png{video_note}")
     return 0
+
+
+def _demo_video(profile, garment_name: str, video_path: Path, out: Path) -> dict:
+    """The paper's figures 4 and 5 as video: front and side, uncorrected beside corrected."""
+    import time
+
+    from kitsuke.cloth.garment import load_garment
+    from kitsuke.cloth.run import corrected_pose
+    from kitsuke.cloth.simulation import ClothSimulation
+    from kitsuke.core.lower_body import lower_body_from_motion
+    from kitsuke.core.mapping import find_mapping
+    from kitsuke.correction.baselines import make_corrector
+    from kitsuke.experiment.paper_motions import PAPER_MOTIONS, paper_motion
+    from kitsuke.render.clip import Variant, render_clip
+    from kitsuke.sink.video import VideoWriter
+
+    garment = load_garment(garment_name)
+    panel = (360, 450)
+    figures = {}
+    t0 = time.perf_counter()
+    with VideoWriter(video_path, 30.0, (2 * panel[0], 2 * panel[1])) as video:
+        for name in PAPER_MOTIONS:
+            motion = paper_motion(name)
+            mapping = find_mapping(motion.skeleton, name)
+            raw = corrected_pose(motion, mapping, None)
+            cor = corrected_pose(motion, mapping, "paper", profile)
+            needed = make_corrector("paper", profile).correct(lower_body_from_motion(motion, mapping)).needed
+            variants = [Variant("uncorrected", raw, ClothSimulation.build(garment, raw)),
+                        Variant("corrected", cor, ClothSimulation.build(garment, cor), needed, raw)]
+            peak = raw.n_frames // 2
+            stats = render_clip(variants, garment, video_path, views=("front", "side"), size_px=panel,
+                                keyframes=(peak,), keyframe_dir=out / "keyframes" / name, progress=True,
+                                video=video)
+            figures[name] = {
+                "frames": stats.frames, "ms_per_frame": round(stats.ms_per_frame, 1),
+                "leg_outside_m": {k: round(v, 4) for k, v in stats.leg_outside_m.items()},
+            }
+            tqdm.write(f"{name}: leg outside the kimono at worst {stats.leg_outside_m['uncorrected'] * 100:.1f} cm "
+                       f"uncorrected, {stats.leg_outside_m['corrected'] * 100:.1f} cm corrected; "
+                       f"{stats.ms_per_frame:.0f} ms a frame (cloth x2 + 4 views)")
+    figures["total_s"] = round(time.perf_counter() - t0, 1)
+    return figures
 
 
 def cmd_simulate(args) -> int:
@@ -188,6 +235,52 @@ def cmd_simulate(args) -> int:
     return 0
 
 
+def _size(text: str) -> tuple[int, int]:
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise KitsukeInputError(f"--size {text}", "must be WIDTHxHEIGHT, e.g. 640x480") from None
+    if w <= 0 or h <= 0 or w % 2 or h % 2:
+        raise KitsukeInputError(f"--size {text}", "width and height must be positive and even (H.264 yuv420p)")
+    return w, h
+
+
+def cmd_render(args) -> int:
+    from kitsuke.cloth.garment import load_garment
+    from kitsuke.cloth.run import SOLVER_FPS, corrected_pose
+    from kitsuke.cloth.simulation import ClothSimulation
+    from kitsuke.core.body_pose import BodyPose
+    from kitsuke.core.lower_body import lower_body_from_motion
+    from kitsuke.correction.baselines import make_corrector
+    from kitsuke.render.clip import Variant, render_clip
+
+    size = _size(args.size)
+    clip, profile = _load_common(args)
+    garment = load_garment(args.garment)
+    stride = max(1, round(1.0 / (clip.motion.frame_time_s * SOLVER_FPS)))
+
+    def at_30fps(pose: BodyPose) -> BodyPose:
+        return BodyPose(pose.keypoints_m[::stride], pose.present, pose.frame_time_s * stride)
+
+    raw = at_30fps(corrected_pose(clip.motion, clip.mapping, None))
+    variants = []
+    if args.compare or args.method == "none":
+        variants.append(Variant("uncorrected", raw, ClothSimulation.build(garment, raw, body=args.body)))
+    if args.method != "none":
+        cor = at_30fps(corrected_pose(clip.motion, clip.mapping, args.method, profile))
+        needed = make_corrector(args.method, profile).correct(lower_body_from_motion(clip.motion, clip.mapping)).needed
+        variants.append(Variant(f"corrected ({args.method})", cor, ClothSimulation.build(garment, cor, body=args.body),
+                                needed[::stride], raw))
+    stats = render_clip(variants, garment, args.output, views=tuple(args.view.split(",")), size_px=size,
+                        pattern=args.pattern, feedback=args.feedback,
+                        debug_profile=profile if args.debug else None, fps=1.0 / raw.frame_time_s, progress=True,
+                        skeleton=args.skeleton)
+    outside = ", ".join(f"{k} {v * 100:.1f} cm" for k, v in stats.leg_outside_m.items())
+    print(f"{args.output}: {stats.frames} frames {stats.size_px[0]}x{stats.size_px[1]} in {stats.seconds:.1f} s "
+          f"({stats.ms_per_frame:.0f} ms a frame); deepest leg point outside the kimono: {outside}")
+    return 0
+
+
 def cmd_acquire(args) -> int:
     from kitsuke.acquisition.acquire import Job, acquire_many
     from kitsuke.acquisition.report import plot_limits, plot_regions
@@ -212,11 +305,14 @@ def cmd_acquire(args) -> int:
     for acq in results:
         target = out / f"{acq.profile.name}.json" if many else out
         write_text_atomic(target, json.dumps(acq.profile.to_json(), indent=1, ensure_ascii=False) + "\n")
-        report = Path(args.report) if args.report else target.parent / f"{target.stem}_report"
+        if args.report:
+            report = Path(args.report) / acq.profile.name if many else Path(args.report)
+        else:
+            report = target.parent / f"{target.stem}_report"
         plot_regions(acq, report / "regions.png")
         if not args.no_limit_pictures:
             plot_limits(acq, report / "limits.png", settings=settings)
-        e = {lv: [d.E_m for d in acq.directions[lv]] for lv in ("knee", "ankle")}
+        e = {lv: acq.profile.level(lv).E_m for lv in ("knee", "ankle")}
         print(f"{acq.profile.name}: knees E {min(e['knee']) * 100:.1f}-{max(e['knee']) * 100:.1f} cm, "
               f"ankles E {min(e['ankle']) * 100:.1f}-{max(e['ankle']) * 100:.1f} cm, "
               f"{acq.profile.provenance['time_s']} s ({acq.profile.provenance['executor']}); wrote {target}, {report}/")
@@ -266,12 +362,29 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--mesh-format", default="obj", choices=("obj", "glb", "ply"))
     sp.set_defaults(func=cmd_simulate)
 
+    sp = sub.add_parser("render", help="the dressed clip as MP4: kimono simulated on the (corrected) body")
+    clip_args(sp)
+    sp.add_argument("-o", "--output", required=True, help="MP4 file")
+    sp.add_argument("--compare", action="store_true", help="uncorrected beside corrected")
+    sp.add_argument("--method", default="paper", choices=METHODS)
+    sp.add_argument("--profile")
+    sp.add_argument("--garment", default="komon")
+    sp.add_argument("--body", default="M", choices=("S", "M", "L"))
+    sp.add_argument("--pattern", help="asanoha, seigaiha, ichimatsu, yagasuri, plain, or an image file")
+    sp.add_argument("--view", default="front", help="front, side, orbit, or several: front,side")
+    sp.add_argument("--size", default="480x640", help="each panel, WIDTHxHEIGHT")
+    sp.add_argument("--feedback", default="ghost", choices=("ghost", "tint", "none"),
+                    help="show the restriction: the raw leg as a ghost, a tint, or nothing")
+    sp.add_argument("--debug", action="store_true", help="draw K and E(θ) at knee and ankle level on the floor")
+    sp.add_argument("--skeleton", action="store_true", help="draw the body's keypoints and bones over the picture")
+    sp.set_defaults(func=cmd_render)
+
     sp = sub.add_parser("acquire", help="measure E and K from the cloth simulation (offline)")
     sp.add_argument("--garment", default="komon", help="komon, furisode, yukata or a garment TOML file")
     sp.add_argument("--body", default="M", help="body preset(s): S, M, L, or a list such as S,M,L")
     sp.add_argument("--catalog", help="a folder of garment TOML files: one profile per garment and body")
     sp.add_argument("-o", "--output", required=True, help="profile JSON (a folder with --catalog or several bodies)")
-    sp.add_argument("--report", help="folder for the report pictures (default: beside the profile)")
+    sp.add_argument("--report", help="folder for the report pictures (one subfolder per profile when several; default: beside the profile)")
     sp.add_argument("--step-deg", type=float, default=5.0, help="θ step over [0°, 180°)")
     sp.add_argument("--bisection-steps", type=int, default=7)
     sp.add_argument("--workers", type=int, help="local processes (default: every core)")
@@ -281,8 +394,10 @@ def build_parser() -> argparse.ArgumentParser:
     sp.set_defaults(func=cmd_acquire)
 
     sp = sub.add_parser("demo", help="the paper's experiment: two generated motions, all methods")
-    sp.add_argument("-o", "--output", default="out/demo")
+    sp.add_argument("-o", "--output", default="out/demo", help="folder; the video goes beside it (out/demo.mp4)")
     sp.add_argument("--profile")
+    sp.add_argument("--garment", default="komon")
+    sp.add_argument("--no-video", action="store_true", help="the correction and its figures only")
     sp.set_defaults(func=cmd_demo)
     return p
 

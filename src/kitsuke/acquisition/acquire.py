@@ -24,11 +24,13 @@ from kitsuke.acquisition.kfit import EllipseFit, fit_ellipse, slice_points
 from kitsuke.acquisition.sweep import (
     DEFAULT_SWEEP,
     DirectionResult,
+    E_from_boundary,
     SweepSettings,
     standing_keypoints,
     sweep_direction,
+    sweep_directions_deg,
 )
-from kitsuke.cloth.body import body_measures
+from kitsuke.cloth.body import CAPSULE, CollisionBody, body_measures
 from kitsuke.cloth.garment import Garment, load_garment
 from kitsuke.cloth.simulation import ClothSimulation, SolverSettings
 from kitsuke.core.body_pose import KP, BodyPose
@@ -58,7 +60,7 @@ class Acquired:
     profile
         E and K, ready for the corrector.
     directions
-        Level -> the per-θ results, θ ascending.
+        Level -> the per-direction sweep results, in sweep order (φ ascending).
     k_fits
         Level -> the fitted rest ellipse.
     rest_grid_m
@@ -73,9 +75,9 @@ class Acquired:
 
 
 def _sweep_task(task: tuple[str, str, str, float, SweepSettings]) -> tuple[str, str, str, DirectionResult]:
-    """Top-level (picklable) task: (garment, body, level, θ°, settings) -> the direction's result."""
-    garment, body, level, theta_deg, settings = task
-    return garment, body, level, sweep_direction(load_garment(garment), level, theta_deg, body, settings)
+    """Top-level (picklable) task: (garment, body, level, φ°, settings) -> the direction's result."""
+    garment, body, level, phi_deg, settings = task
+    return garment, body, level, sweep_direction(load_garment(garment), level, phi_deg, body, settings)
 
 
 def rest_fits(garment: Garment, body: str, settings: SweepSettings) -> tuple[dict[str, EllipseFit], np.ndarray]:
@@ -154,7 +156,8 @@ def acquire_many(
     jobs
         Garment x body pairs.
     step_deg
-        θ step over [0°, 180°); must divide 180.
+        θ step of the profile over [0°, 180°), and of the displacement
+        directions swept (forward through the side to back); must divide 180.
     settings
         Judging and search settings (stated in each profile).
     workers
@@ -165,26 +168,32 @@ def acquire_many(
     n = round(180.0 / step_deg)
     if n < 2 or not math.isclose(n * step_deg, 180.0, abs_tol=1e-9):
         raise ValueError(f"step_deg must divide 180 into at least 2 steps, got {step_deg}")
-    thetas = [i * 180.0 / n for i in range(n)]
+    phis = sweep_directions_deg(step_deg)
     workers = workers or os.cpu_count() or 1
     garments = {j.garment: load_garment(j.garment) for j in jobs}  # validate before any work
-    tasks = [(j.garment, j.body, lv, th, settings) for j in jobs for lv in LEVELS for th in thetas]
+    tasks = [(j.garment, j.body, lv, phi, settings) for j in jobs for lv in LEVELS for phi in phis]
     t0 = time.perf_counter()
     results = _run_tasks(tasks, workers, scheduler, progress)
     elapsed = time.perf_counter() - t0
     by_job: dict[tuple[str, str], dict[str, dict[float, DirectionResult]]] = {}
     for garment, body, level, res in results:
-        by_job.setdefault((garment, body), {lv: {} for lv in LEVELS})[level][res.theta_deg] = res
+        by_job.setdefault((garment, body), {lv: {} for lv in LEVELS})[level][res.phi_deg] = res
     out = []
     for job in jobs:
         g = garments[job.garment]
         fits, grid = rest_fits(g, job.body, settings)
-        dirs = {lv: [by_job[(job.garment, job.body)][lv][th] for th in thetas] for lv in LEVELS}
+        dirs = {lv: [by_job[(job.garment, job.body)][lv][phi] for phi in phis] for lv in LEVELS}
+        cb = CollisionBody.from_measures(body_measures(job.body))
+        floors = {lv: 2.0 * cb.radii_m[CAPSULE["thigh_r" if lv == "knee" else "shank_r"]] + settings.min_gap_m
+                  for lv in LEVELS}
         regions = {
-            lv: LevelRegion(np.array([d.E_m for d in dirs[lv]]), fits[lv].semi_axes_m.copy()) for lv in LEVELS
+            lv: LevelRegion(E_from_boundary(np.array([d.boundary_m for d in dirs[lv]]), n, floors[lv]),
+                            fits[lv].semi_axes_m.copy())
+            for lv in LEVELS
         }
         provenance = {
-            "method": "acquired: bisection of E(θ) in kitsuke's cloth simulation (kitsuke acquire)",
+            "method": "acquired: kitsuke's cloth simulation, bisection on each displacement direction, "
+                      "E(θ) read off the boundary (kitsuke acquire)",
             "garment": {"name": g.name, "source": g.source, "sha256": g.sha256},
             "body": asdict(body_measures(job.body)),
             "solver": asdict(SolverSettings()),
@@ -194,12 +203,15 @@ def acquire_many(
                 "strain": f"skirt edge strain above {settings.strain_factor} x the fabric's limit {g.stretch_limit}",
                 "unstable": "a step with NaN or a runaway velocity",
             },
+            "sweep_phi_deg": phis,
             "criteria": {lv: [d.criterion for d in dirs[lv]] for lv in LEVELS},
-            "broke_at_minimum_deg": {lv: [d.theta_deg for d in dirs[lv] if d.at_minimum] for lv in LEVELS},
+            "boundary_d_m": {lv: [[round(v, 5) for v in d.boundary_m] for d in dirs[lv]] for lv in LEVELS},
+            "E_floor_m": {lv: round(floors[lv], 5) for lv in LEVELS},
             "K": {lv: fits[lv].to_dict() for lv in LEVELS},
             "kitsuke_version": _kitsuke_version(),
             "date": datetime.now(UTC).isoformat(timespec="seconds"),
-            "time_s": round(elapsed, 1),
+            "time_s": round(elapsed, 1),  # the whole batch's sweeps
+            "jobs_in_batch": len(jobs),
             "executor": _executor_label(workers, scheduler),
         }
         profile = ConstraintProfile(f"{g.name}-{job.body}", regions["knee"], regions["ankle"], False, provenance)

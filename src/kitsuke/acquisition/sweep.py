@@ -1,18 +1,28 @@
-"""Measuring E(θ) at one level and one direction: pose, settle, judge, bisect.
+"""Measuring the allowed region of one joint pair: pose, settle, judge, bisect.
 
 The offline half of the method (METHOD.md, "Offline: two constraint
-regions"). For a direction θ in the body frame the right leg is moved, the
-left one standing, so that the left joint minus the right one, in the floor
-plane, is s (cos θ', sin θ') along (lateral, forward): the thigh swung about
-the hip for the knees (the leg kept straight), the shank about the knee for
-the ankles. θ' is the uncrossed representative of the line θ ∈ [0°, 180°):
-θ' = θ up to 90° (the right leg out to the side, then behind), θ − 180°
-above (the right leg in front). The cloth starts settled on the standing
-body, follows the leg there over ``move_s`` and holds it for ``hold_s``;
-the pose *breaks* when, during the hold, a leg point lies outside the skirt
-by more than ``outside_tol_m``, the skirt's strain passes the fabric's
-limit, or a step is unstable. Bisection on s finds the largest separation
-that does not break.
+regions"). The right leg is moved from the standing pose, the left one
+standing: the thigh swung about the hip for the knees, the shank about the
+knee for the ankles. For the knees the shank keeps hanging straight down
+(the knee bends), so that the ankles move with the knees and not twice as
+far.
+
+For each *displacement direction* φ (the floor-plane direction the right
+joint moves in, over the half circle that takes it away from the left
+joint: out to the side, forward, back) a bisection on the distance moved
+finds the farthest pose that does not break. The cloth starts settled on
+the standing body, follows the leg over ``move_s`` and holds it for
+``hold_s``; the pose *breaks* when, at the end of the hold, a leg point lies
+outside the skirt by more than ``outside_tol_m``, the skirt's strain passes
+the fabric's limit, or a step is unstable. Those farthest poses trace the
+boundary of the region the left-minus-right vector d may take;
+``E_from_boundary`` reads E(θ) off it along each line direction θ.
+
+(An earlier version bisected on the separation along each line direction
+θ directly. Short separations along a line pointing forward force the
+moved leg inward across the other, so whole arcs of θ broke at the
+smallest separation tried and E came out jagged, 13 to 26 cm; the
+corrector then left 12 frames unreachable on the Daz front kick.)
 """
 
 from __future__ import annotations
@@ -23,7 +33,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from kitsuke.cloth.body import CAPSULE, CollisionBody, body_measures
+from kitsuke.cloth.body import CollisionBody, body_measures
 from kitsuke.cloth.garment import Garment
 from kitsuke.cloth.simulation import ClothSimulation, SolverSettings
 from kitsuke.core.body_pose import KP, BodyPose, body_pose_from_lower
@@ -98,13 +108,28 @@ def theta_prime_rad(theta_rad: float) -> float:
 
 
 def leg_rotation(stand: np.ndarray, level: str, theta_rad: float, separation_m: float) -> Rotation | None:
-    """Rotation of the right thigh (knee) or shank (ankle) giving that separation; None if out of reach."""
-    pivot_name, joint_name, _, _ = LEVEL_JOINTS[level]
-    pivot, joint = stand[KP[f"{pivot_name}_r"]], stand[KP[f"{joint_name}_r"]]
-    other = stand[KP[f"{joint_name}_l"]]
+    """Rotation of the right thigh (knee) or shank (ankle) putting the right joint at that
+    separation from the left along line direction θ (uncrossed); None if out of reach."""
+    _, joint_name, _, _ = LEVEL_JOINTS[level]
     tp = theta_prime_rad(theta_rad)
     # stand's body frame: lateral +X, forward +Z (standard skeleton)
-    target = other - separation_m * np.array([math.cos(tp), 0.0, math.sin(tp)])
+    target = stand[KP[f"{joint_name}_l"]] - separation_m * np.array([math.cos(tp), 0.0, math.sin(tp)])
+    return _rotation_to(stand, level, target)
+
+
+def displacement_rotation(stand: np.ndarray, level: str, phi_rad: float, distance_m: float) -> Rotation | None:
+    """Rotation moving the right joint ``distance_m`` from where it stands, in floor direction φ
+    (from lateral toward forward); None if out of reach."""
+    _, joint_name, _, _ = LEVEL_JOINTS[level]
+    target = stand[KP[f"{joint_name}_r"]] + distance_m * np.array([math.cos(phi_rad), 0.0, math.sin(phi_rad)])
+    return _rotation_to(stand, level, target)
+
+
+def _rotation_to(stand: np.ndarray, level: str, target: np.ndarray) -> Rotation | None:
+    """The pivot rotation bringing the right joint's floor position to ``target`` (its height follows)."""
+    pivot_name, joint_name, _, _ = LEVEL_JOINTS[level]
+    pivot, joint = stand[KP[f"{pivot_name}_r"]], stand[KP[f"{joint_name}_r"]]
+    target = target.copy()
     length = np.linalg.norm(joint - pivot)
     horizontal = np.hypot(target[0] - pivot[0], target[2] - pivot[2])
     if horizontal > 0.98 * length:
@@ -130,9 +155,9 @@ def posed(stand: np.ndarray, level: str, rot: Rotation, share: float) -> np.ndar
 
 @dataclass(frozen=True)
 class Judgement:
-    """One pose tried: did it break, by which criterion, and the worst figures during the hold."""
+    """One pose tried: did it break, by which criterion, and the worst figures at the end of the hold."""
 
-    separation_m: float
+    distance_m: float
     broke: bool
     criterion: str
     leg_outside_m: float
@@ -140,13 +165,16 @@ class Judgement:
 
 
 def judge(
-    garment: Garment, stand: np.ndarray, level: str, theta_rad: float, separation_m: float,
-    settings: SweepSettings, body: str = "M", keep: bool = False,
+    garment: Garment, stand: np.ndarray, level: str, rot: Rotation | None, settings: SweepSettings,
+    body: str = "M", keep: bool = False, label_m: float = math.nan,
 ) -> tuple[Judgement, np.ndarray | None]:
-    """Simulate the move to one pose and judge the hold; the last vertices too if ``keep``."""
-    rot = leg_rotation(stand, level, theta_rad, separation_m)
+    """Simulate the move to the pose ``rot`` gives and judge the hold; the last vertices too if ``keep``.
+
+    ``label_m`` is recorded as the judgement's distance (the separation or
+    displacement the caller asked for); None (out of reach) breaks.
+    """
     if rot is None:
-        return Judgement(separation_m, True, "reach", math.nan, math.nan), None
+        return Judgement(label_m, True, "reach", math.nan, math.nan), None
     pose = BodyPose(stand[None], np.ones(len(KP), dtype=bool), 1.0 / 30.0)
     sim = ClothSimulation.build(garment, pose, body=body, settings=SolverSettings(), **dict(settings.mesh))
     n_move = max(1, round(settings.move_s * 30))
@@ -171,66 +199,115 @@ def judge(
         criterion = "strain"
     else:
         criterion = "none"
-    j = Judgement(separation_m, criterion != "none", criterion, worst_out, worst_strain)
+    j = Judgement(label_m, criterion != "none", criterion, worst_out, worst_strain)
     return j, (sim.positions_m.copy() if keep else None)
 
 
 @dataclass(frozen=True)
 class DirectionResult:
-    """E at one level and direction, with the search's record.
+    """The farthest the right joint may move in one floor direction, with the search's record.
 
     Attributes
     ----------
-    level, theta_deg
-        Which sample of the profile.
-    E_m
-        Largest separation that did not break (the search's lower end).
+    level, phi_deg
+        Which joint pair, and the direction the right joint moved (from
+        lateral toward forward; 180° is straight out to the right).
+    distance_m
+        Largest displacement that did not break (the search's lower end).
+    boundary_m
+        (2,) the left-minus-right vector d (lateral, forward) at that pose.
     criterion
-        What broke the smallest breaking separation tried (``reach``: none
-        broke up to the bone's reach).
-    at_minimum
-        The smallest separation tried already broke: E is that floor, not a
-        separation known to hold.
+        What broke the smallest breaking displacement tried (``reach``:
+        none broke up to the bone's reach).
     tried
         Every judgement, in order.
     """
 
     level: str
-    theta_deg: float
-    E_m: float
+    phi_deg: float
+    distance_m: float
+    boundary_m: tuple[float, float]
     criterion: str
-    at_minimum: bool
     tried: tuple[Judgement, ...]
 
 
-def sweep_direction(
-    garment: Garment, level: str, theta_deg: float, body: str = "M", settings: SweepSettings = DEFAULT_SWEEP,
-) -> DirectionResult:
-    """Bisection for E at one level and direction on body preset ``body``.
+def sweep_directions_deg(step_deg: float) -> list[float]:
+    """Displacement directions over the half circle away from the left joint: 90° (forward)
+    through 180° (out to the right) to 270° (back), inclusive."""
+    n = round(180.0 / step_deg)
+    return [90.0 + k * 180.0 / n for k in range(n + 1)]
 
-    The search runs from the two legs' surfaces ``min_gap_m`` apart up to
-    the moved bone's reach. Deterministic: same input, same E.
+
+def sweep_direction(
+    garment: Garment, level: str, phi_deg: float, body: str = "M", settings: SweepSettings = DEFAULT_SWEEP,
+) -> DirectionResult:
+    """Bisection on how far the right joint may move in direction φ, on body preset ``body``.
+
+    From standing (0 m) up to the moved bone's reach. Deterministic: same
+    input, same result.
     """
     cb = CollisionBody.from_measures(body_measures(body))
     stand = standing_keypoints(cb.measures.leg_length_m)
-    theta = math.radians(theta_deg)
-    radius = cb.radii_m[CAPSULE["thigh_r" if level == "knee" else "shank_r"]]
-    lo = 2.0 * radius + settings.min_gap_m
+    phi = math.radians(phi_deg)
     pivot_name, joint_name, _, _ = LEVEL_JOINTS[level]
-    reach = np.linalg.norm(stand[KP[f"{joint_name}_r"]] - stand[KP[f"{pivot_name}_r"]])
-    hi = lo + reach
+    reach = float(np.linalg.norm(stand[KP[f"{joint_name}_r"]] - stand[KP[f"{pivot_name}_r"]]))
+    lo, hi = 0.0, reach
     tried = []
-    j, _ = judge(garment, stand, level, theta, lo, settings, body)
-    tried.append(j)
-    if j.broke:
-        return DirectionResult(level, theta_deg, lo, j.criterion, True, tuple(tried))
     criterion = "reach"
     for _ in range(settings.bisection_steps):
         mid = 0.5 * (lo + hi)
-        j, _ = judge(garment, stand, level, theta, mid, settings, body)
+        j, _ = judge(garment, stand, level, displacement_rotation(stand, level, phi, mid), settings, body,
+                     label_m=mid)
         tried.append(j)
         if j.broke:
             hi, criterion = mid, j.criterion
         else:
             lo = mid
-    return DirectionResult(level, theta_deg, lo, criterion, False, tuple(tried))
+    left, right = stand[KP[f"{joint_name}_l"]], stand[KP[f"{joint_name}_r"]]
+    moved = right + lo * np.array([math.cos(phi), 0.0, math.sin(phi)])
+    d = left - moved
+    return DirectionResult(level, phi_deg, lo, (float(d[0]), float(d[2])), criterion, tuple(tried))
+
+
+def E_from_boundary(boundary_m: np.ndarray, n_theta: int, floor_m: float) -> np.ndarray:
+    """E(θ_i), θ_i = i π / n, from the region's outer boundary.
+
+    Parameters
+    ----------
+    boundary_m
+        (K, 2) d vectors (lateral, forward) of the farthest poses, in sweep
+        order (forward, out to the side, back).
+    n_theta
+        Directions in the profile.
+    floor_m
+        E where the ray misses the boundary: at least the legs' touching
+        distance.
+
+    Each line direction θ is taken uncrossed (θ'), and E is the farthest
+    crossing of the ray from d = 0 along θ' with the boundary polyline. A
+    ray that misses it (pointing more nearly straight ahead or behind than
+    any measured pose) takes the nearest end's length.
+    """
+    pts = np.asarray(boundary_m, dtype=float)
+    out = np.empty(n_theta)
+    ang = np.arctan2(pts[:, 1], pts[:, 0])
+    for i in range(n_theta):
+        tp = theta_prime_rad(i * math.pi / n_theta)
+        ux, uz = math.cos(tp), math.sin(tp)
+        best = -1.0
+        for k in range(len(pts) - 1):
+            ax, az = pts[k]
+            bx, bz = pts[k + 1]
+            ex, ez = bx - ax, bz - az
+            den = ux * ez - uz * ex
+            if abs(den) < 1e-15:
+                continue
+            t = (ax * ez - az * ex) / den  # distance along the ray
+            w = (ax * uz - az * ux) / den  # position along the segment
+            if t > 0 and -1e-12 <= w <= 1 + 1e-12:
+                best = max(best, t)
+        if best < 0:
+            k = int(np.argmin(np.abs(np.angle(np.exp(1j * (ang - tp))))))
+            best = float(np.hypot(*pts[k]))
+        out[i] = max(best, floor_m)
+    return out

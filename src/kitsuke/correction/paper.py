@@ -199,6 +199,18 @@ def swing_angle(
     return phi, -dz, dx, unreachable
 
 
+EXTRA_ALTERNATIONS = 2  # rounds of target-then-other swings after the first, when still apart
+
+
+def _compose_rotvec(new: list[float], old: list[float] | None) -> list[float]:
+    """Rotation vector of ``new`` applied after ``old`` (both about the same pivot)."""
+    if old is None:
+        return new
+    from scipy.spatial.transform import Rotation  # rare path: legs still apart after two swings
+
+    return list((Rotation.from_rotvec(new) * Rotation.from_rotvec(old)).as_rotvec())
+
+
 def _rotate_about(points: list[list[float]], slots, pivot: list[float], kx: float, kz: float, phi: float) -> None:
     """Rotate ``points[slots]`` in place about the horizontal unit axis (kx, 0, kz) through ``pivot``."""
     c, s = math.cos(phi), math.sin(phi)
@@ -264,6 +276,8 @@ class PaperCorrector:
         sticky_target: bool = True,
         switch_target: bool = True,
         jump_tol_m: float = 0.1,
+        lifted_first: bool = True,
+        lift_margin_m: float = 0.03,
     ) -> None:
         if region not in ("previous", "current"):
             raise ValueError(f"region must be 'previous' or 'current', got {region!r}")
@@ -277,6 +291,8 @@ class PaperCorrector:
         self._sticky = sticky_target
         self._switch_target = switch_target and own_region and sticky_target
         self.jump_tol_m = jump_tol_m
+        self.lifted_first = lifted_first and own_region and sticky_target
+        self.lift_margin_m = lift_margin_m
         self._tables = {"knee": ETable(profile.knee), "ankle": ETable(profile.ankle)}
         self.reset()
 
@@ -326,6 +342,18 @@ class PaperCorrector:
                 _rotate_about(pts, o_moved, pts[o_pivot], kx, kz, phi)
                 rows[o_row] = [kx * phi, 0.0, kz * phi]
             unreach = not self._inside_own(pts[joint_slot], pts[o_joint], table, latx, latz)
+            # Still apart (both legs at the end of their swing, e.g. a leap):
+            # alternate a few more swings of each toward the other.
+            legs = ((pivot_slot, joint_slot, moved, row, o_joint), (o_pivot, o_joint, o_moved, o_row, joint_slot))
+            for k in range(2 * EXTRA_ALTERNATIONS):
+                if not unreach:
+                    break
+                pv, jt, mv, rw, toward = legs[k % 2]
+                phi, kx, kz, _ = swing_angle(pts[pv], pts[jt], region, (pts[toward], table, latx, latz), None)
+                if phi != 0.0:
+                    _rotate_about(pts, mv, pts[pv], kx, kz, phi)
+                    rows[rw] = _compose_rotvec([kx * phi, 0.0, kz * phi], rows.get(rw))
+                unreach = not self._inside_own(pts[joint_slot], pts[o_joint], table, latx, latz)
         return rows, unreach
 
     def _jump_m(self, pts: list[list[float]], raw: list[list[float]], slots) -> float:
@@ -361,6 +389,8 @@ class PaperCorrector:
             if side is None:
                 if above_l != above_r:
                     side = "l" if above_l else "r"
+                elif self.lifted_first and abs(jl[1] - jr[1]) > self.lift_margin_m:
+                    side = "l" if jl[1] > jr[1] else "r"
                 else:
                     far_l = math.hypot(jl[0] - pelx, jl[2] - pelz) >= math.hypot(jr[0] - pelx, jr[2] - pelz)
                     side = "l" if far_l else "r"

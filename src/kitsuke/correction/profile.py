@@ -23,7 +23,7 @@ from kitsuke.errors import KitsukeInputError
 SCHEMA = "kitsuke/constraint-profile"
 SCHEMA_VERSION = 1
 LEVELS = ("knee", "ankle")
-DEFAULT_PROFILE = "provisional_komon_M.json"
+DEFAULT_PROFILE = "komon-M.json"  # acquired from the cloth (kitsuke acquire, make profiles)
 
 
 @dataclass(frozen=True)

@@ -78,9 +78,12 @@ def region_from_pair(
 def nearest_point(e: Ellipse, x: float, z: float) -> tuple[float, float, float]:
     """Nearest point of the ellipse to (x, z), and the distance to it (0 when inside).
 
-    The 2-D closest point is found by a fixed-point iteration on the ellipse's
-    evolute, four rounds: within 1e-6 m of dense sampling up to aspect 3.5
-    (the packaged profile reaches 3.2), 1e-4 m at aspect 7 (tests/test_region.py).
+    The closest point (e0² y0 / (t + e0²), e1² y1 / (t + e1²)) solves
+    F(t) = Σ (e_i y_i / (t + e_i²))² − 1 = 0 (Eberly, "Distance from a point
+    to an ellipse"); F is convex and decreasing, so Newton's method started
+    left of the root climbs to it monotonically, at any aspect ratio. (The
+    evolute iteration used before lost accuracy past aspect 3.5; acquired
+    profiles give K up to aspect 5, tests/test_region.py.)
 
     Returns
     -------
@@ -93,23 +96,24 @@ def nearest_point(e: Ellipse, x: float, z: float) -> tuple[float, float, float]:
     a, b = e.a, e.b
     if (u / a) ** 2 + (v / b) ** 2 <= 1.0:
         return x, z, 0.0
-    pu, pv = abs(u), abs(v)
-    tx = ty = 0.7071067811865476
-    c2 = a * a - b * b
-    for _ in range(4):
-        ex = c2 * tx**3 / a
-        ey = -c2 * ty**3 / b
-        rx, ry = a * tx - ex, b * ty - ey
-        qx, qy = pu - ex, pv - ey
-        r = math.hypot(rx, ry)
-        q = math.hypot(qx, qy)
-        tx = min(1.0, max(0.0, (qx * r / q + ex) / a))
-        ty = min(1.0, max(0.0, (qy * r / q + ey) / b))
-        t = math.hypot(tx, ty)
-        tx /= t
-        ty /= t
-    bu = math.copysign(a * tx, u)
-    bv = math.copysign(b * ty, v)
+    swap = a < b
+    e0, e1, y0, y1 = (b, a, abs(v), abs(u)) if swap else (a, b, abs(u), abs(v))
+    if y1 < 1e-15 * e0:  # on the major axis (outside): the vertex
+        x0, x1 = e0, 0.0
+    else:
+        s0, s1 = e0 * y0, e1 * y1
+        # Both terms alone reach 1 at these t, so F >= 0 there: left of the root.
+        t = max(-e1 * e1 + s1, -e0 * e0 + s0)
+        for _ in range(60):
+            d0, d1 = t + e0 * e0, t + e1 * e1
+            r0, r1 = s0 / d0, s1 / d1
+            f = r0 * r0 + r1 * r1 - 1.0
+            if f <= 1e-15:
+                break
+            t += f / (2.0 * (r0 * r0 / d0 + r1 * r1 / d1))
+        x0, x1 = e0 * e0 * y0 / (t + e0 * e0), e1 * e1 * y1 / (t + e1 * e1)
+    pu, pv = (x1, x0) if swap else (x0, x1)
+    bu, bv = math.copysign(pu, u), math.copysign(pv, v)
     qx = e.cx + bu * e.ux - bv * e.uz
     qz = e.cz + bu * e.uz + bv * e.ux
     return qx, qz, math.hypot(x - qx, z - qz)

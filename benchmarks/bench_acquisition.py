@@ -1,0 +1,56 @@
+"""Acquisition time at the default settings, and re-acquiring a shipped profile.
+
+Acquires komon on body M with the defaults (5° step, 7 bisection steps, the
+default mesh) on every core, prints the time (goal, issue 4: at most
+3 minutes on 2 cores) and compares E with the shipped profile: equal within
+the bisection tolerance (the solver is deterministic, so normally exactly).
+
+    .venv/bin/python -m benchmarks.bench_acquisition --out out/bench
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import time
+from pathlib import Path
+
+import numpy as np
+
+from kitsuke.acquisition.acquire import Job, acquire_many
+from kitsuke.acquisition.sweep import DEFAULT_SWEEP
+from kitsuke.correction.profile import load_profile
+from kitsuke.sink.atomic import write_text_atomic
+
+SHIPPED = Path(__file__).resolve().parents[1] / "src" / "kitsuke" / "correction" / "data" / "komon-M.json"
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default="out/bench")
+    ap.add_argument("--workers", type=int, default=os.cpu_count())
+    args = ap.parse_args(argv)
+    t0 = time.perf_counter()
+    acq = acquire_many([Job("komon", "M")], settings=DEFAULT_SWEEP, workers=args.workers, progress=True)[0]
+    wall = time.perf_counter() - t0
+    shipped = load_profile(SHIPPED)
+    # bisection tolerance: the search interval's width after the last halving
+    tol = {lv: float(max(d.tried[-1].separation_m for d in acq.directions[lv]) / 2**DEFAULT_SWEEP.bisection_steps)
+           for lv in ("knee", "ankle")}
+    diff = {lv: float(np.abs(acq.profile.level(lv).E_m - shipped.level(lv).E_m).max()) for lv in ("knee", "ankle")}
+    print(f"komon M, {len(acq.profile.knee.E_m)} directions x 2 levels, {args.workers} workers: {wall:.1f} s "
+          f"(goal 180 s); platform {platform.machine()} {os.cpu_count()} cores")
+    for lv in ("knee", "ankle"):
+        print(f"  {lv}: E {acq.profile.level(lv).E_m.min():.3f}-{acq.profile.level(lv).E_m.max():.3f} m, "
+              f"largest difference from the shipped profile {diff[lv] * 1000:.2f} mm (tolerance {tol[lv] * 1000:.1f} mm)")
+    out = Path(args.out) / "bench_acquisition.json"
+    write_text_atomic(out, json.dumps({"wall_s": wall, "workers": args.workers, "diff_m": diff,
+                                       "tolerance_m": tol, "machine": platform.platform()}, indent=2) + "\n")
+    print(f"wrote {out}")
+    return 0 if all(diff[lv] <= tol[lv] for lv in diff) else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,159 @@
+"""Render a whole clip, dressed: uncorrected beside corrected, in chosen views, to MP4 and PNG.
+
+One pass per frame: both variants' cloth is stepped, every view drawn,
+the ghost of the raw legs laid faintly over the corrected panel (the
+restriction made visible), labels written, and the panels tiled into one
+video frame.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from kitsuke.cloth.garment import Garment
+from kitsuke.cloth.simulation import ClothSimulation
+from kitsuke.core.body_pose import BodyPose
+from kitsuke.render.composite import composite_over
+from kitsuke.render.context import headless_context
+from kitsuke.render.renderer import Renderer
+from kitsuke.render.scene import (
+    Look,
+    body_layers,
+    floor_debug_layer,
+    kimono_layers,
+    skeleton_layer,
+    view_camera,
+)
+from kitsuke.sink.video import VideoWriter, write_png
+
+GHOST_ALPHA = 0.35
+FEEDBACK = ("ghost", "tint", "none")
+
+
+@dataclass
+class Variant:
+    """One version of the motion to show (raw or corrected) and its cloth."""
+
+    label: str
+    pose: BodyPose
+    sim: ClothSimulation
+    needed: np.ndarray | None = None  # (F,) frames the correction changed
+    ghost: BodyPose | None = None  # the raw motion, drawn faintly over this one
+
+
+@dataclass
+class ClipStats:
+    """What a render produced and how long it took."""
+
+    frames: int
+    size_px: tuple[int, int]
+    seconds: float
+    ms_per_frame: float
+    leg_outside_m: dict[str, float] = field(default_factory=dict)
+
+
+def background(width_px: int, height_px: int) -> np.ndarray:
+    """(H, W, 3) a studio backdrop: light wall, a darker floor from 62 % down."""
+    y = np.linspace(0.0, 1.0, height_px)[:, None, None]
+    wall = np.array([232, 228, 220]) - 30 * y
+    floor = np.array([176, 168, 156]) - 40 * (y - 0.62)
+    img = np.where(y < 0.62, wall, floor)
+    return np.broadcast_to(img, (height_px, width_px, 3)).astype(np.uint8).copy()
+
+
+def label(img: np.ndarray, text: str) -> np.ndarray:
+    """Write ``text`` at the panel's top left (Pillow, shipped with matplotlib)."""
+    from PIL import Image, ImageDraw
+
+    im = Image.fromarray(img)
+    ImageDraw.Draw(im).text((10, 8), text, fill=(40, 40, 40))
+    return np.asarray(im).copy()
+
+
+def _blend(base: np.ndarray, layer_rgba: np.ndarray, alpha: float) -> None:
+    m = layer_rgba[:, :, 3] > 0
+    base[m] = ((1 - alpha) * base[m] + alpha * layer_rgba[m, :3]).astype(np.uint8)
+
+
+def render_panel(
+    renderer: Renderer, variant: Variant, f: int, view: str, look: Look, feedback: str,
+    profile=None, t_s: float = 0.0, skeleton: bool = False,
+) -> np.ndarray:
+    """(H, W, 3) one variant, one frame (its cloth as stepped last), one view."""
+    kp = variant.pose.keypoints_m[f]
+    cam = view_camera(view, kp, renderer.width_px, renderer.height_px, t_s)
+    corrected_now = variant.needed is not None and bool(variant.needed[f])
+    layers = kimono_layers(variant.sim.positions_m, variant.sim.mesh, look)
+    if feedback == "tint" and corrected_now:
+        from dataclasses import replace
+
+        layers[0] = replace(layers[0], material=replace(layers[0].material, tint="#ffc8bc"))
+    layers += body_layers(kp, variant.sim.body)
+    if profile is not None:
+        layers.append(floor_debug_layer(kp, profile))
+    img = background(renderer.width_px, renderer.height_px)
+    composite_over(img, renderer.render(layers, cam), out=img)
+    if feedback == "ghost" and variant.ghost is not None and corrected_now:
+        ghost = body_layers(variant.ghost.keypoints_m[f], variant.sim.body, prefix="ghost_")[0]
+        _blend(img, renderer.render([ghost], cam), GHOST_ALPHA)
+    if skeleton:
+        _blend(img, renderer.render([skeleton_layer(kp)], cam), 1.0)
+    return img
+
+
+def render_clip(
+    variants: list[Variant],
+    garment: Garment,
+    out_path: str | Path,
+    views: tuple[str, ...] = ("front",),
+    size_px: tuple[int, int] = (480, 640),
+    pattern: str | None = None,
+    feedback: str = "ghost",
+    debug_profile=None,
+    fps: float = 30.0,
+    keyframes: tuple[int, ...] = (),
+    keyframe_dir: str | Path | None = None,
+    progress: bool = False,
+    video: VideoWriter | None = None,
+    skeleton: bool = False,
+) -> ClipStats:
+    """Step every variant's cloth through its pose and write the tiled video.
+
+    Rows are views, columns variants; each panel ``size_px`` (W, H). The
+    MP4 is written to a temporary name and renamed when complete; pass an
+    open ``video`` (then ``out_path`` is ignored) to append several clips.
+    """
+    if feedback not in FEEDBACK:
+        raise ValueError(f"feedback must be one of {FEEDBACK}, got {feedback!r}")
+    w, h = size_px
+    look = Look.of(garment, pattern)
+    ctx = headless_context()
+    renderer = Renderer(ctx, w, h)
+    n = min(v.pose.n_frames for v in variants)
+    worst = {v.label: 0.0 for v in variants}
+    t0 = time.perf_counter()
+    size = (w * len(variants), h * len(views))
+    with (VideoWriter(out_path, fps, size) if video is None else contextlib.nullcontext(video)) as writer:
+        for f in tqdm(range(n), desc="kitsuke render", unit="frame", disable=not progress, leave=False):
+            rows = []
+            for v in variants:
+                d = v.sim.step(v.pose.keypoints_m[f], v.pose.frame_time_s)
+                worst[v.label] = max(worst[v.label], d.leg_outside_m)
+            for view in views:
+                panels = [label(render_panel(renderer, v, f, view, look, feedback, debug_profile, f / fps, skeleton),
+                                f"{v.label} - {view}") for v in variants]
+                rows.append(np.concatenate(panels, axis=1))
+            frame = np.concatenate(rows, axis=0)
+            writer.write(frame)
+            if keyframe_dir is not None and f in keyframes:
+                write_png(Path(keyframe_dir) / f"frame_{f:05d}.png", frame)
+    renderer.release()
+    ctx.release()
+    seconds = time.perf_counter() - t0
+    return ClipStats(n, (w * len(variants), h * len(views)), seconds, 1000.0 * seconds / max(n, 1), worst)

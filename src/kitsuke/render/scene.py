@@ -1,0 +1,194 @@
+"""A dressed body as mesh layers: the kimono, the obi, and a plain avatar where the body shows.
+
+Layers (names key the masks): ``kimono`` (skirt, sleeves, upper body with
+the garment's pattern), ``obi``, ``legs`` (thighs and shanks: hidden under
+the kimono unless a leg pokes through), ``skin`` (head, forearms, hands),
+``hair``, ``tabi`` (white socks) and ``zori`` (sandal soles). A ``ghost``
+of the raw legs, a ``debug`` floor drawing of K and E(θ), and a
+``skeleton`` overlay are extra layers the caller may add. Camera presets for the front, side and orbit
+views follow the body.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from kitsuke.cloth.body import CAPSULE, CollisionBody
+from kitsuke.cloth.garment import Garment
+from kitsuke.cloth.mesh import GarmentMesh
+from kitsuke.core.body_pose import KP, pelvis_frames
+from kitsuke.render.camera import Camera, Intrinsics
+from kitsuke.render.mesh import Material, MeshLayer, capsule_mesh
+from kitsuke.render.patterns import load_pattern, make_pattern
+
+SKIN = "#e9c9ad"
+LEG_CAPSULES = ("thigh_l", "thigh_r", "shank_l", "shank_r")
+PATTERN_TILE_M = 0.12  # one pattern tile per 12 cm of fabric
+
+
+@dataclass(frozen=True)
+class Look:
+    """Materials of one garment."""
+
+    kimono: Material
+    obi: Material
+
+    @classmethod
+    def of(cls, garment: Garment, pattern: str | None = None) -> Look:
+        """The garment's look; ``pattern`` (a name or an image path) overrides its own."""
+        name = pattern or garment.pattern
+        tex = load_pattern(name) if name.lower().endswith((".png", ".jpg", ".jpeg")) else (
+            None if name == "plain" else make_pattern(name, garment.ground, garment.figure))
+        obi_tex = None if garment.obi_pattern == "plain" else make_pattern(
+            garment.obi_pattern, garment.obi_colour, "#f5e6b8")
+        return cls(
+            Material(colour=garment.ground, pattern=tex, uv_scale=1.0 / PATTERN_TILE_M, wrap=0.55, rim=0.25),
+            Material(colour=garment.obi_colour, pattern=obi_tex, uv_scale=1.0 / 0.08, wrap=0.4, rim=0.3),
+        )
+
+
+def _capsules(ends: np.ndarray, radii: np.ndarray, names: tuple[str, ...], n_around: int = 16) -> tuple[np.ndarray, np.ndarray]:
+    verts, faces, base = [], [], 0
+    for name in names:
+        c = CAPSULE[name]
+        v, f = capsule_mesh(ends[c, 0], ends[c, 1], float(radii[c]), n_around=n_around, n_along=8)
+        verts.append(v)
+        faces.append(f + base)
+        base += len(v)
+    return np.concatenate(verts), np.concatenate(faces)
+
+
+def _merge(parts: list[tuple[np.ndarray, np.ndarray]]) -> tuple[np.ndarray, np.ndarray]:
+    verts, faces, base = [], [], 0
+    for v, f in parts:
+        verts.append(v)
+        faces.append(f + base)
+        base += len(v)
+    return np.concatenate(verts).astype(np.float32), np.concatenate(faces).astype(np.int32)
+
+
+def body_layers(keypoints_m: np.ndarray, body: CollisionBody, prefix: str = "") -> list[MeshLayer]:
+    """The avatar on pose ``keypoints_m`` (17, 3): legs, skin, hair, tabi and zori."""
+    kp = keypoints_m
+    ends = body.endpoints_m(kp)
+    r = body.radii_m
+    legs = _capsules(ends, r, LEG_CAPSULES)
+    frame = pelvis_frames(kp[None, KP["hip_l"]], kp[None, KP["hip_r"]], (kp[KP["neck"]] - kp[0])[None])[0]
+    up, fwd = frame[:, 1], frame[:, 2]
+    head_c = kp[KP["neck"]] + 0.13 * up
+    skin = [capsule_mesh(head_c - 0.02 * up, head_c + 0.02 * up, 0.095, 20, 10)]
+    skin.append(capsule_mesh(kp[KP["neck"]] - 0.03 * up, kp[KP["neck"]] + 0.06 * up, 0.05, 12, 6))
+    for s in "lr":
+        e, w = kp[KP[f"elbow_{s}"]], kp[KP[f"wrist_{s}"]]
+        d = (w - e) / max(np.linalg.norm(w - e), 1e-9)
+        skin.append(capsule_mesh(e, w, 0.03, 12, 6))
+        skin.append(capsule_mesh(w, w + 0.08 * d, 0.035, 12, 6))
+    hair = capsule_mesh(head_c + 0.03 * up - 0.02 * fwd, head_c + 0.06 * up - 0.03 * fwd, 0.098, 20, 10)
+    tabi, zori = [], []
+    for s in "lr":
+        a, t = kp[KP[f"ankle_{s}"]], kp[KP[f"toe_{s}"]]
+        foot = t - a
+        foot[1] = 0.0
+        n = np.linalg.norm(foot)
+        foot = foot / n if n > 1e-6 else fwd
+        heel = a - 0.04 * foot
+        heel[1] = max(a[1] - 0.04, 0.035)
+        toe = a + 0.17 * foot
+        toe[1] = max(t[1], 0.035)
+        tabi.append(capsule_mesh(heel, toe, 0.035, 14, 8))
+        tabi.append(capsule_mesh(a - 0.05 * up, a + 0.06 * up, 0.038, 14, 6))
+        sole_h, sole_t = heel - 0.01 * foot, toe + 0.02 * foot
+        sole_h[1] = sole_t[1] = max(min(heel[1], toe[1]) - 0.03, 0.008)
+        zori.append(capsule_mesh(sole_h, sole_t, 0.012, 12, 6))
+    mk = lambda name, parts, colour, **kw: MeshLayer(
+        prefix + name, *_merge(parts), material=Material(colour=colour, **kw))
+    return [
+        mk("legs", [legs], SKIN, wrap=0.3, rim=0.1),
+        mk("skin", skin, SKIN, wrap=0.3, rim=0.1),
+        mk("hair", [hair], "#1d1a1c", rim=0.15),
+        mk("tabi", tabi, "#f4f4f0", wrap=0.4),
+        mk("zori", zori, "#6b4a2f"),
+    ]
+
+
+def kimono_layers(positions_m: np.ndarray, mesh: GarmentMesh, look: Look) -> list[MeshLayer]:
+    """The garment's vertices (N, 3) as the ``kimono`` and ``obi`` layers."""
+    x = positions_m.astype(np.float32)
+    obi = mesh.pieces["obi"]
+    main = [mesh.pieces[n].faces for n in ("skirt", "sleeve_l", "sleeve_r", "upper")]
+    return [
+        MeshLayer("kimono", x, np.concatenate(main).astype(np.int32), uv=mesh.uv_m.astype(np.float32),
+                  material=look.kimono),
+        MeshLayer("obi", x, obi.faces.astype(np.int32), uv=mesh.uv_m.astype(np.float32), material=look.obi),
+    ]
+
+
+def floor_debug_layer(keypoints_m: np.ndarray, profile, y_m: float = 0.004) -> MeshLayer:
+    """K's ellipses at knee and ankle level and the E(θ) outline, drawn flat on the floor (thin capsules)."""
+    from kitsuke.correction.region import ETable, region_from_pair
+
+    kp = keypoints_m
+    lat = kp[KP["hip_l"]] - kp[KP["hip_r"]]
+    lat[1] = 0.0
+    lat /= max(np.linalg.norm(lat), 1e-9)
+    parts = []
+    for level in ("knee", "ankle"):
+        table = ETable(profile.level(level))
+        a, b = kp[KP[f"{level}_l"]], kp[KP[f"{level}_r"]]
+        e = region_from_pair(a[0], a[2], b[0], b[2], lat[0], lat[2], table)
+        t = np.linspace(0, 2 * np.pi, 33)
+        px = e.cx + e.a * np.cos(t) * e.ux - e.b * np.sin(t) * e.uz
+        pz = e.cz + e.a * np.cos(t) * e.uz + e.b * np.sin(t) * e.ux
+        pts = np.stack([px, np.full_like(px, y_m), pz], 1)
+        parts += [capsule_mesh(p, q, 0.004, 6, 2) for p, q in itertools.pairwise(pts)]
+        # E(θ): where the right joint may go about the left one (uncrossed line directions)
+        th = np.linspace(0.0, np.pi, 37)[:-1]
+        tp = np.where(th <= np.pi / 2, th, th - np.pi)
+        order = np.argsort(tp)
+        e_m = profile.level(level).E(th)[order]
+        tp = tp[order]
+        fwd = np.array([-lat[2], 0.0, lat[0]])
+        lat3 = np.array([lat[0], 0.0, lat[2]])
+        ring = a[None, :] - e_m[:, None] * (np.cos(tp)[:, None] * lat3 + np.sin(tp)[:, None] * fwd)
+        ring[:, 1] = y_m
+        parts += [capsule_mesh(p, q, 0.003, 6, 2) for p, q in itertools.pairwise(ring)]
+    return MeshLayer("debug", *_merge(parts), material=Material(colour="#e0b020", ambient=1.0, wrap=1.0))
+
+
+SKELETON_BONES = (
+    ("pelvis", "hip_l"), ("pelvis", "hip_r"), ("hip_l", "knee_l"), ("hip_r", "knee_r"),
+    ("knee_l", "ankle_l"), ("knee_r", "ankle_r"), ("ankle_l", "toe_l"), ("ankle_r", "toe_r"),
+    ("pelvis", "chest"), ("chest", "neck"), ("neck", "shoulder_l"), ("neck", "shoulder_r"),
+    ("shoulder_l", "elbow_l"), ("shoulder_r", "elbow_r"), ("elbow_l", "wrist_l"), ("elbow_r", "wrist_r"),
+)
+
+
+def skeleton_layer(keypoints_m: np.ndarray) -> MeshLayer:
+    """The keypoints' bones as thin sticks (a debugging overlay, drawn over everything)."""
+    kp = keypoints_m
+    parts = [capsule_mesh(kp[KP[a]], kp[KP[b]], 0.008, 8, 2) for a, b in SKELETON_BONES]
+    return MeshLayer("skeleton", *_merge(parts), material=Material(colour="#20c060", ambient=1.0, wrap=1.0))
+
+
+def view_camera(view: str, keypoints_m: np.ndarray, width_px: int, height_px: int, t_s: float = 0.0,
+                distance_m: float = 3.4, fov_deg: float = 32.0) -> Camera:
+    """A camera on the body: ``front`` (facing it), ``side`` (from its right) or ``orbit`` (turning 20°/s)."""
+    kp = keypoints_m
+    frame = pelvis_frames(kp[None, KP["hip_l"]], kp[None, KP["hip_r"]], None)[0]
+    lat, fwd = frame[:, 0], frame[:, 2]
+    target = np.array([kp[0, 0], 0.82, kp[0, 2]])
+    if view == "front":
+        d = fwd
+    elif view == "side":
+        d = -lat
+    elif view == "orbit":
+        ang = math.radians(20.0 * t_s)
+        d = math.cos(ang) * fwd - math.sin(ang) * lat
+    else:
+        raise ValueError(f"view must be front, side or orbit, got {view!r}")
+    eye = target + distance_m * d + np.array([0.0, 0.15, 0.0])
+    return Camera.look_at(Intrinsics.from_fov(width_px, height_px, math.radians(fov_deg)), eye, target)

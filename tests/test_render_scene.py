@@ -1,0 +1,82 @@
+"""The dressed body rendered and measured: the kimono covers the corrected leg, not the raw kick."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from kitsuke.cloth.garment import load_garment
+from kitsuke.cloth.run import corrected_pose
+from kitsuke.cloth.simulation import ClothSimulation
+from kitsuke.core.mapping import find_mapping
+from kitsuke.experiment.paper_motions import paper_motion
+from kitsuke.render.context import headless_context
+from kitsuke.render.renderer import Renderer
+from kitsuke.render.scene import Look, body_layers, kimono_layers, view_camera
+
+W, H = 320, 400
+
+
+@pytest.fixture(scope="module")
+def renderer():
+    ctx = headless_context()
+    r = Renderer(ctx, W, H)
+    yield r
+    r.release()
+    ctx.release()
+
+
+@pytest.fixture(scope="module")
+def lifted():
+    """Front lift at its peak, raw and corrected, cloth stepped to that frame."""
+    motion = paper_motion("front_lift")
+    mapping = find_mapping(motion.skeleton, "front_lift")
+    garment = load_garment("komon")
+    out = {}
+    for method in (None, "paper"):
+        pose = corrected_pose(motion, mapping, method)
+        sim = ClothSimulation.build(garment, pose)
+        peak = pose.n_frames // 2
+        for f in range(peak + 1):
+            sim.step(pose.keypoints_m[f], pose.frame_time_s)
+        out[method or "raw"] = (pose.keypoints_m[peak], sim)
+    return garment, out
+
+
+def leg_pixels_outside_kimono(renderer, kp, sim, garment, view):
+    """Leg pixels seen (not hidden by the kimono) above the kimono's lower edge, and all leg pixels there.
+
+    The kimono's and the legs' masks are rendered separately for the
+    silhouettes, and together for what is in front: a leg poking out in
+    front of the skirt is inside the skirt's silhouette but visible.
+    """
+    cam = view_camera(view, kp, W, H)
+    layers = kimono_layers(sim.positions_m, sim.mesh, Look.of(garment)) + body_layers(kp, sim.body)
+    kimono_alone = renderer.render_layer_alone(layers[0], cam)
+    legs_alone = renderer.render_layer_alone(layers[2], cam)
+    visible = renderer.render_masks(layers, cam)["legs"]
+    # per image column, the kimono's lowest pixel: the hem as seen
+    rows = np.arange(H)[:, None]
+    hem = np.where(kimono_alone.any(axis=0), np.where(kimono_alone, rows, -1).max(axis=0), -1)
+    above = rows < hem[None, :]
+    return int((visible & above).sum()), int((legs_alone & above).sum())
+
+
+@pytest.mark.parametrize("view", ["front", "side"])
+def test_raw_kick_shows_the_leg_corrected_does_not(renderer, lifted, view):
+    garment, states = lifted
+    raw_out, raw_legs = leg_pixels_outside_kimono(renderer, *states["raw"], garment, view)
+    cor_out, cor_legs = leg_pixels_outside_kimono(renderer, *states["paper"], garment, view)
+    assert raw_legs > 0 and cor_legs > 0  # the legs are in the picture above the hem
+    assert raw_out > 200, raw_out  # measured: 469 px side, more in front
+    assert cor_out == 0, cor_out
+
+
+def test_dressed_frame_is_not_blank(renderer, lifted):
+    garment, states = lifted
+    kp, sim = states["paper"]
+    layers = kimono_layers(sim.positions_m, sim.mesh, Look.of(garment)) + body_layers(kp, sim.body)
+    img = renderer.render(layers, view_camera("front", kp, W, H))
+    drawn = img[:, :, 3] > 0
+    assert 0.1 < drawn.mean() < 0.6
+    assert img[drawn, :3].std() > 10  # shaded and patterned, not one flat colour
