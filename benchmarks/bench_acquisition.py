@@ -37,7 +37,8 @@ def main(argv=None) -> int:
     wall = time.perf_counter() - t0
     shipped = load_profile(SHIPPED)
     # bisection tolerance: the search interval's width after the last halving
-    tol = {lv: float(max(d.tried[-1].separation_m for d in acq.directions[lv]) / 2**DEFAULT_SWEEP.bisection_steps)
+    # (the first pose tried is half the bone's reach)
+    tol = {lv: float(max(2.0 * d.tried[0].distance_m for d in acq.directions[lv]) / 2**DEFAULT_SWEEP.bisection_steps)
            for lv in ("knee", "ankle")}
     diff = {lv: float(np.abs(acq.profile.level(lv).E_m - shipped.level(lv).E_m).max()) for lv in ("knee", "ankle")}
     print(f"komon M, {len(acq.profile.knee.E_m)} directions x 2 levels, {args.workers} workers: {wall:.1f} s "

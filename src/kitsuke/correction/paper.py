@@ -199,6 +199,7 @@ def swing_angle(
     return phi, -dz, dx, unreachable
 
 
+_BOTH_BELOW = (BELOW_HIP["l"] + BELOW_HIP["r"], BELOW_KNEE["l"] + BELOW_KNEE["r"])  # per level
 EXTRA_ALTERNATIONS = 2  # rounds of target-then-other swings after the first, when still apart
 
 
@@ -361,9 +362,9 @@ class PaperCorrector:
         prev = self._prev
         worst = 0.0
         for k in slots:
-            p, q, r = pts[k], prev[k], raw[k]
-            moved = math.dist(p, q) - math.dist(r, q)
-            worst = max(worst, moved)
+            moved = math.dist(pts[k], prev[k]) - math.dist(raw[k], prev[k])
+            if moved > worst:
+                worst = moved
         return worst
 
     def _frame(self, pts: list[list[float]], lat: tuple[float, float]):
@@ -399,16 +400,20 @@ class PaperCorrector:
             else:
                 pl, pr = prev[j_l], prev[j_r]
                 region = region_from_pair(pl[0], pl[2], pr[0], pr[2], *self._prev_lat, table)
-            trial = [p[:] for p in pts]
+            both = _BOTH_BELOW[li]
+            trial = list(pts)  # only the slots below the pivots move: copy those
+            for j in both:
+                trial[j] = pts[j][:]
             rows, unreach = self._swing_level(trial, li, side, region, lat)
             if self._switch_target and prev is not None:
                 # Continuity: when the chosen target cannot get the pair in,
                 # or gets it in only by a jump, try the other leg as target
                 # and keep whichever ends in with the smaller jump.
-                both = BELOW_HIP["l"] + BELOW_HIP["r"] if li == 0 else BELOW_KNEE["l"] + BELOW_KNEE["r"]
                 jump = self._jump_m(trial, pts, both)
                 if unreach or jump > self.jump_tol_m:
-                    alt = [p[:] for p in pts]
+                    alt = list(pts)
+                    for j in both:
+                        alt[j] = pts[j][:]
                     other = "r" if side == "l" else "l"
                     alt_rows, alt_unreach = self._swing_level(alt, li, other, region, lat)
                     if (alt_unreach, self._jump_m(alt, pts, both)) < (unreach, jump):
@@ -418,8 +423,8 @@ class PaperCorrector:
                 continue
             needed = True
             self._target[li] = side if (self._sticky and rows) else None
-            for k, p in enumerate(trial):
-                pts[k] = p
+            for j in both:
+                pts[j] = trial[j]
             for r, v in rows.items():
                 rotvec[r] = v
             unreachable[li] = unreach
@@ -465,11 +470,17 @@ class PaperCorrector:
 
         starts = np.flatnonzero(flagged).tolist()
         k, i = 0, (starts[0] if starts else f)
+        last_i, last_pts, last_lat = -1, None, None  # the frame stepped just before, if any
         while i < f:
             if i > 0:
-                self._prev, self._prev_lat = out[i - 1].tolist(), lat_at(i - 1)
+                if last_i == i - 1:  # the same values as out[i - 1] and lat_at(i - 1)
+                    self._prev, self._prev_lat = last_pts, last_lat
+                else:
+                    self._prev, self._prev_lat = out[i - 1].tolist(), lat_at(i - 1)
             pts = out[i].tolist()
-            rv, nd, un = self._frame(pts, lat_at(i))
+            lat = lat_at(i)
+            rv, nd, un = self._frame(pts, lat)
+            last_i, last_pts, last_lat = i, pts, lat
             out[i] = pts
             rotvec[i] = rv
             needed[i] = nd
