@@ -5,9 +5,10 @@ PYTHON ?= python3.11
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
-# Headless OpenGL for the renderer (EGL + Mesa's software driver, llvmpipe): system
-# packages, installed by `make test`/`make bench` when missing and run as root.
-GL_PACKAGES := libegl1 libgl1 libegl-mesa0 libgl1-mesa-dri
+# Headless OpenGL for the renderer (EGL + Mesa's software driver, llvmpipe) and an
+# X server for the window's tests (Xvfb): system packages, installed by
+# `make test`/`make bench` when missing and run as root.
+GL_PACKAGES := libegl1 libgl1 libegl-mesa0 libgl1-mesa-dri xvfb
 GLSTAMP := $(VENV)/.system-gl
 PEERS_STAMP := $(VENV)/.peers-installed
 
@@ -20,9 +21,9 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet -e '.[dev]'
 	touch $(STAMP)
 
-$(GLSTAMP): $(STAMP)
+$(GLSTAMP): $(STAMP) Makefile
 	@if /sbin/ldconfig -p | grep -q 'libEGL\.so\.1 ' && /sbin/ldconfig -p | grep -q 'libEGL_mesa\.so\.0 ' \
-	    && ls /usr/lib/*/dri/swrast_dri.so >/dev/null 2>&1; then touch $@; \
+	    && ls /usr/lib/*/dri/swrast_dri.so >/dev/null 2>&1 && command -v Xvfb >/dev/null; then touch $@; \
 	elif [ "$$(id -u)" = 0 ]; then \
 	    DEBIAN_FRONTEND=noninteractive apt-get update -qq \
 	    && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends $(GL_PACKAGES) \

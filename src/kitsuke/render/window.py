@@ -1,0 +1,139 @@
+"""A desktop window that shows frames: the mirror's screen (glfw, whose wheel ships the library).
+
+    with MirrorWindow(1280, 720, "kitsuke") as win:
+        while win.is_open():
+            win.show(frame)                  # (H, W, 3) uint8, row 0 = top
+            for key in win.keys_pressed():   # "q", "c", "d", "g", "p", "s", "space", ...
+                ...
+
+The window has its own OpenGL context; ``context`` hands it to a
+``Renderer`` so the same renderer draws offscreen either way. Without a
+display, opening it is one clear line (``KitsukeInputError``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from kitsuke.errors import KitsukeInputError
+
+_VERTEX = """
+#version 330
+in vec2 in_pos;
+out vec2 uv;
+void main() {
+    uv = vec2(in_pos.x * 0.5 + 0.5, 0.5 - in_pos.y * 0.5);  // image row 0 at the top
+    gl_Position = vec4(in_pos, 0.0, 1.0);
+}
+"""
+_FRAGMENT = """
+#version 330
+uniform sampler2D image;
+in vec2 uv;
+out vec4 colour;
+void main() { colour = vec4(texture(image, uv).rgb, 1.0); }
+"""
+
+
+class MirrorWindow:
+    """A window of ``width_px`` x ``height_px`` that shows one image per call.
+
+    Parameters
+    ----------
+    width_px, height_px
+        Client area size.
+    title
+        Window title.
+    fullscreen
+        On the primary monitor, at its own resolution.
+    visible
+        False for tests (the window exists, drawn into, not mapped).
+    """
+
+    def __init__(self, width_px: int, height_px: int, title: str = "kitsuke", fullscreen: bool = False,
+                 visible: bool = True) -> None:
+        import glfw
+        import moderngl
+
+        self._glfw = glfw
+        if not glfw.init():
+            raise KitsukeInputError("display", "cannot open a window: no display (set DISPLAY, or run under Xvfb)")
+        glfw.window_hint(glfw.CONTEXT_VERSION_MAJOR, 3)
+        glfw.window_hint(glfw.CONTEXT_VERSION_MINOR, 3)
+        glfw.window_hint(glfw.OPENGL_PROFILE, glfw.OPENGL_CORE_PROFILE)
+        glfw.window_hint(glfw.VISIBLE, glfw.TRUE if visible else glfw.FALSE)
+        monitor = glfw.get_primary_monitor() if fullscreen else None
+        if monitor is not None:
+            mode = glfw.get_video_mode(monitor)
+            width_px, height_px = mode.size.width, mode.size.height
+        self._win = glfw.create_window(int(width_px), int(height_px), title, monitor, None)
+        if not self._win:
+            glfw.terminate()
+            raise KitsukeInputError("display", "cannot open a window: no OpenGL 3.3 context on this display")
+        glfw.make_context_current(self._win)
+        glfw.swap_interval(0)  # latency over tearing: never wait for vsync
+        self.context = moderngl.create_context(require=330)
+        self.width_px, self.height_px = int(width_px), int(height_px)
+        self._prog = self.context.program(vertex_shader=_VERTEX, fragment_shader=_FRAGMENT)
+        quad = np.array([-1, -1, 1, -1, -1, 1, 1, 1], dtype="f4")
+        self._vbo = self.context.buffer(quad.tobytes())
+        self._vao = self.context.vertex_array(self._prog, [(self._vbo, "2f", "in_pos")])
+        self._tex = None
+        self._keys: list[str] = []
+        glfw.set_key_callback(self._win, self._on_key)
+
+    def _on_key(self, _win, key, _scancode, action, _mods) -> None:
+        glfw = self._glfw
+        if action != glfw.PRESS:
+            return
+        name = glfw.get_key_name(key, 0)
+        special = {glfw.KEY_SPACE: "space", glfw.KEY_ESCAPE: "escape", glfw.KEY_LEFT: "left",
+                   glfw.KEY_RIGHT: "right", glfw.KEY_UP: "up", glfw.KEY_DOWN: "down"}
+        self._keys.append(name or special.get(key, f"key{key}"))
+
+    def press(self, key: str) -> None:
+        """Queue a key as if pressed (scripted runs, tests)."""
+        self._keys.append(key)
+
+    def keys_pressed(self) -> list[str]:
+        """Keys pressed since the last call (events are polled here)."""
+        self._glfw.poll_events()
+        keys, self._keys = self._keys, []
+        return keys
+
+    def is_open(self) -> bool:
+        return not self._glfw.window_should_close(self._win)
+
+    def show(self, frame: np.ndarray, swap: bool = True) -> None:
+        """Draw ``frame`` (H, W, 3) uint8 scaled to the window, and swap (unless ``swap`` is False)."""
+        h, w = frame.shape[:2]
+        if self._tex is None or self._tex.size != (w, h):
+            if self._tex is not None:
+                self._tex.release()
+            self._tex = self.context.texture((w, h), 3)
+            self._tex.filter = (self.context.LINEAR, self.context.LINEAR)
+        self._tex.write(np.ascontiguousarray(frame, dtype=np.uint8).tobytes())
+        self.context.screen.use()
+        self.context.viewport = (0, 0, *self._glfw.get_framebuffer_size(self._win))
+        self._tex.use(0)
+        self._vao.render(self.context.TRIANGLE_STRIP)
+        if swap:
+            self._glfw.swap_buffers(self._win)
+
+    def read_screen(self) -> np.ndarray:
+        """(H, W, 3) uint8 what the window's back buffer holds now, row 0 = top (tests)."""
+        w, h = self._glfw.get_framebuffer_size(self._win)
+        data = self.context.screen.read(viewport=(0, 0, w, h), components=3)
+        return np.frombuffer(data, np.uint8).reshape(h, w, 3)[::-1]
+
+    def close(self) -> None:
+        if self._win is not None:
+            self._glfw.destroy_window(self._win)
+            self._win = None
+            self._glfw.terminate()
+
+    def __enter__(self) -> MirrorWindow:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
