@@ -363,8 +363,7 @@ class PaperCorrector:
         worst = 0.0
         for k in slots:
             moved = math.dist(pts[k], prev[k]) - math.dist(raw[k], prev[k])
-            if moved > worst:
-                worst = moved
+            worst = max(worst, moved)
         return worst
 
     def _frame(self, pts: list[list[float]], lat: tuple[float, float]):

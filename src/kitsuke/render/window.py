@@ -13,6 +13,8 @@ display, opening it is one clear line (``KitsukeInputError``).
 
 from __future__ import annotations
 
+from typing import Self
+
 import numpy as np
 
 from kitsuke.errors import KitsukeInputError
@@ -132,7 +134,7 @@ class MirrorWindow:
             self._win = None
             self._glfw.terminate()
 
-    def __enter__(self) -> MirrorWindow:
+    def __enter__(self) -> Self:
         return self
 
     def __exit__(self, *exc: object) -> None:
