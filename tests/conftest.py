@@ -122,3 +122,13 @@ class Synth:
 @pytest.fixture(scope="session")
 def synth() -> Synth:
     return Synth()
+
+
+@pytest.fixture(scope="session")
+def gl_context():
+    """One headless OpenGL context (EGL) for every rendering test."""
+    from kitsuke.render.context import headless_context
+
+    ctx = headless_context()
+    yield ctx
+    ctx.release()

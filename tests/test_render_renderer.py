@@ -18,12 +18,10 @@ K = Intrinsics(fx_px=300.0, fy_px=300.0, cx_px=161.3, cy_px=118.7, width_px=W, h
 
 
 @pytest.fixture(scope="module")
-def renderer():
-    ctx = headless_context()
-    r = Renderer(ctx, W, H)
+def renderer(gl_context):
+    r = Renderer(gl_context, W, H)
     yield r
     r.release()
-    ctx.release()
 
 
 def front_camera(distance_m: float = 2.0) -> Camera:

@@ -10,7 +10,6 @@ from kitsuke.cloth.run import corrected_pose
 from kitsuke.cloth.simulation import ClothSimulation
 from kitsuke.core.mapping import find_mapping
 from kitsuke.experiment.paper_motions import paper_motion
-from kitsuke.render.context import headless_context
 from kitsuke.render.renderer import Renderer
 from kitsuke.render.scene import Look, body_layers, kimono_layers, view_camera
 
@@ -18,12 +17,10 @@ W, H = 320, 400
 
 
 @pytest.fixture(scope="module")
-def renderer():
-    ctx = headless_context()
-    r = Renderer(ctx, W, H)
+def renderer(gl_context):
+    r = Renderer(gl_context, W, H)
     yield r
     r.release()
-    ctx.release()
 
 
 @pytest.fixture(scope="module")
