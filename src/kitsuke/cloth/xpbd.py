@@ -256,6 +256,7 @@ def substep(
     hi = 1.0 + 0.3 * strain_limit  # aim well under the limit: the sweeps do not fully converge
     ns = strain_edges.shape[0]
     for it in range(STRAIN_SWEEPS):
+        pulled = False
         for s in range(ns):
             e = strain_edges[s if it % 2 == 0 else ns - 1 - s]  # symmetric Gauss-Seidel
             a, b = edges[e, 0], edges[e, 1]
@@ -263,6 +264,9 @@ def substep(
             lmax = rest[e] * hi
             if wa + wb > 0.0 and _edge_length(p, a, b) > lmax:
                 _pull_edge(p, a, b, wa, wb, lmax, 0.0)
+                pulled = True
+        if not pulled:  # nothing over the limit: later sweeps would change nothing either
+            break
     # 6. velocities
     inv_h = 1.0 / h
     for i in range(n):
