@@ -1,0 +1,246 @@
+"""Frame sources on real photographs and a real H.264 clip made from them."""
+
+from __future__ import annotations
+
+import threading
+import time
+from pathlib import Path
+
+import imageio.v3 as iio
+import imageio_ffmpeg
+import numpy as np
+import pytest
+
+from kitsuke.errors import KitsukeInputError
+from kitsuke.source.frames import (
+    CameraSource,
+    Frame,
+    VideoFileSource,
+    open_source,
+    read_image,
+)
+from tests.paths import REPO
+
+IMAGES = REPO.parent / "shared" / "data" / "images"
+BASKETBALL = IMAGES / "basketball1.png"  # 640x480 grayscale
+MESSI = IMAGES / "messi5.jpg"  # 548x342 colour
+N, W, H, FPS = 20, 320, 240, 10.0
+
+
+def _write(path: Path, frames: list[np.ndarray], fps: float, faststart: bool = True) -> Path:
+    params = ["-g", "1"]  # every frame a key frame: a cut file keeps its leading frames
+    if faststart:
+        params += ["-movflags", "+faststart"]  # index first, as VideoWriter writes it
+    h, w = frames[0].shape[:2]
+    writer = imageio_ffmpeg.write_frames(
+        str(path),
+        (w, h),
+        fps=fps,
+        macro_block_size=1,
+        ffmpeg_log_level="error",
+        output_params=params,
+    )
+    writer.send(None)
+    for f in frames:
+        writer.send(np.ascontiguousarray(f))
+    writer.close()
+    return path
+
+
+def _pan(image: np.ndarray, n: int = N) -> list[np.ndarray]:
+    """n (H, W, 3) crops panning left to right across ``image``, 1 row down each."""
+    rgb = np.repeat(image[..., None], 3, 2) if image.ndim == 2 else image
+    max_x = rgb.shape[1] - W
+    return [rgb[i : i + H, round(i * max_x / (n - 1)) :][:, :W] for i in range(n)]
+
+
+@pytest.fixture(scope="module")
+def clip(tmp_path_factory) -> tuple[Path, list[np.ndarray]]:
+    crops = _pan(iio.imread(BASKETBALL))
+    return _write(tmp_path_factory.mktemp("video") / "pan.mp4", crops, FPS), crops
+
+
+@pytest.fixture(scope="module")
+def colour_clip(tmp_path_factory) -> Path:
+    return _write(tmp_path_factory.mktemp("video") / "messi.mp4", _pan(iio.imread(MESSI), 8), 25.0)
+
+
+def _diff(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.abs(a.astype(np.int16) - b.astype(np.int16)).mean())
+
+
+# ----- photographs
+
+
+def test_read_image_grayscale_becomes_three_equal_channels():
+    frame = read_image(BASKETBALL)
+    assert isinstance(frame, Frame)
+    assert frame.image.shape == (480, 640, 3) and frame.image.dtype == np.uint8
+    assert np.array_equal(frame.image[..., 0], frame.image[..., 2])
+    assert np.array_equal(frame.image[..., 0], iio.imread(BASKETBALL))
+    assert (frame.index, frame.t_s) == (0, 0.0)
+    assert abs(frame.captured_s - time.perf_counter()) < 5.0
+
+
+def test_read_image_colour_keeps_rgb_order():
+    frame = read_image(MESSI)
+    assert frame.image.shape == (342, 548, 3)
+    assert np.array_equal(frame.image, iio.imread(MESSI))
+    # green pitch at the bottom: G dominates R and B there
+    r, g, b = frame.image[-60:].reshape(-1, 3).mean(0)
+    assert g > r and g > b
+
+
+def test_read_image_rgba_drops_alpha(tmp_path):
+    rgba = np.dstack([read_image(MESSI).image, np.full((342, 548), 7, np.uint8)])
+    iio.imwrite(tmp_path / "a.png", rgba)
+    assert np.array_equal(read_image(tmp_path / "a.png").image, rgba[..., :3])
+
+
+@pytest.mark.parametrize("content", [None, b"", b"not a picture at all" * 20])
+def test_read_image_bad_file_names_it(tmp_path, content):
+    path = tmp_path / "x.png"
+    if content is not None:
+        path.write_bytes(content)
+    with pytest.raises(KitsukeInputError, match="cannot read as an image") as err:
+        read_image(path)
+    assert str(path) in str(err.value)
+
+
+# ----- video files
+
+
+def test_video_frames_count_order_size_and_times(clip):
+    path, crops = clip
+    with VideoFileSource(path) as video:
+        assert video.size_px == (W, H)
+        assert video.fps == pytest.approx(FPS)
+        assert video.n_frames == N and video.n_frames_declared == N
+        frames = list(video)
+    assert [f.index for f in frames] == list(range(N))
+    assert [f.t_s for f in frames] == pytest.approx([i / FPS for i in range(N)])
+    assert all(f.image.shape == (H, W, 3) and f.image.dtype == np.uint8 for f in frames)
+    assert all(f.image.flags.writeable for f in frames)  # callers may draw on them
+    # each decoded frame is closest to its own crop: order kept, nothing skipped
+    for f in frames:
+        diffs = [_diff(f.image, c) for c in crops]
+        assert int(np.argmin(diffs)) == f.index and diffs[f.index] < 4.0
+    captured = [f.captured_s for f in frames]
+    assert captured == sorted(captured)
+    assert not video.ended_early and video.stop_reason == "source ended"
+
+
+def test_video_realtime_paces_at_fps(colour_clip):
+    start = time.perf_counter()
+    with VideoFileSource(colour_clip, realtime=True) as video:
+        n = sum(1 for _ in video)
+    elapsed = time.perf_counter() - start
+    assert n == 8
+    assert elapsed >= 7 / 25.0 - 0.01  # frame 7 not before 7/fps
+
+
+def test_truncated_video_ends_early_without_exception(clip, tmp_path):
+    path, crops = clip
+    data = path.read_bytes()
+    cut = tmp_path / "cut.mp4"
+    cut.write_bytes(data[: int(len(data) * 0.6)])
+    with VideoFileSource(cut) as video:
+        frames = list(video)
+    assert 0 < len(frames) < N
+    assert video.ended_early and "ended early" in video.stop_reason
+    assert f"of {N} frames" in video.stop_reason
+    for f in frames:  # what came is right
+        assert _diff(f.image, crops[f.index]) < 4.0
+
+
+def test_truncated_video_without_index_is_refused(clip, tmp_path):
+    # a plain MP4 (index at the end, as a crashed recorder leaves it) cut short
+    crops = _pan(iio.imread(BASKETBALL))
+    plain = _write(tmp_path / "plain.mp4", crops, FPS, faststart=False)
+    cut = tmp_path / "cut.mp4"
+    cut.write_bytes(plain.read_bytes()[: int(plain.stat().st_size * 0.6)])
+    with pytest.raises(KitsukeInputError, match="cannot read as video") as err:
+        VideoFileSource(cut)
+    assert str(cut) in str(err.value) and "\n" not in str(err.value)
+
+
+@pytest.mark.parametrize("content", [None, b"garbage" * 100])
+def test_bad_video_file_names_it(tmp_path, content):
+    path = tmp_path / "bad.mp4"
+    if content is not None:
+        path.write_bytes(content)
+    with pytest.raises(KitsukeInputError, match="cannot read as video") as err:
+        VideoFileSource(path)
+    assert str(path) in str(err.value) and "\n" not in str(err.value)
+
+
+def test_video_closed_mid_way_says_stopped_and_iterates_once(clip):
+    video = VideoFileSource(clip[0])
+    it = iter(video)
+    first = next(it)
+    assert first.index == 0
+    it.close()  # the consumer stops early
+    assert video.stop_reason == "stopped" and not video.ended_early
+    assert video._reader is None
+    with pytest.raises(RuntimeError, match="only once"):
+        iter(video)
+
+
+# ----- camera
+
+
+def test_missing_camera_raises_promptly():
+    start = time.perf_counter()
+    with pytest.raises(KitsukeInputError, match="no camera found") as err:
+        CameraSource(99)
+    assert time.perf_counter() - start < 3.0
+    assert err.value.where == "camera 99"
+    assert str(err.value).startswith("camera 99: no camera found")
+
+
+def test_camera_over_a_video_file_yields_frames_then_stops(clip):
+    path, crops = clip
+    before = threading.active_count()
+    cam = CameraSource(str(path))
+    assert cam.size_px == (W, H)
+    frames = list(cam)
+    cam.close()
+    assert [f.index for f in frames] == list(range(N))
+    assert all(f.image.shape == (H, W, 3) for f in frames)
+    for f in frames:
+        assert _diff(f.image, crops[f.index]) < 4.0
+    assert cam.stop_reason.startswith(f"camera stopped delivering frames after {N} frames")
+    assert threading.active_count() == before
+
+
+def test_camera_converts_bgr_to_rgb(colour_clip):
+    with VideoFileSource(colour_clip) as video:
+        reference = [f.image for f in video]
+    with CameraSource(str(colour_clip)) as cam:
+        frames = [f.image for f in cam]
+    assert len(frames) == len(reference) == 8
+    for got, want in zip(frames, reference):
+        assert _diff(got, want) < 3.0
+        assert _diff(got[..., ::-1], want) > 3 * _diff(got, want)  # channel order matters
+
+
+def test_camera_keep_latest_drops_for_a_slow_consumer(clip):
+    with CameraSource(str(clip[0]), keep_latest=True) as cam:
+        frames = []
+        for f in cam:
+            frames.append(f)
+            time.sleep(0.03)  # far slower than decoding 320x240
+    indices = [f.index for f in frames]
+    assert indices == sorted(set(indices))
+    assert cam.dropped > 0 and len(frames) + cam.dropped == N
+
+
+def test_open_source_dispatches(clip, tmp_path):
+    with open_source(str(clip[0])) as src:
+        assert isinstance(src, VideoFileSource) and src.n_frames == N
+    with pytest.raises(KitsukeInputError, match="camera 7: no camera found"):
+        open_source("7")
+    missing = str(tmp_path / "nope.mp4")
+    with pytest.raises(KitsukeInputError, match="not a camera index") as err:
+        open_source(missing)
+    assert missing in str(err.value)
