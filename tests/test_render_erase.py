@@ -1,0 +1,256 @@
+"""Erasing the real leg outside the render, on a real photo with MediaPipe's person mask."""
+
+from __future__ import annotations
+
+import time
+
+import cv2
+import numpy as np
+import pytest
+
+from kitsuke.render.erase import BackgroundPlate, erase, erase_region
+from tests.paths import REPO
+
+IMAGES = REPO.parent / "shared" / "data" / "images"
+LEG_SPLIT_COL = 92  # basketball1: the man's right leg (image left) is left of this column
+
+
+@pytest.fixture(scope="module")
+def scene():
+    """basketball1 as RGB, its MediaPipe person probability and hip row (px)."""
+    import mediapipe as mp
+
+    gray = cv2.imread(str(IMAGES / "basketball1.png"), cv2.IMREAD_GRAYSCALE)
+    assert gray is not None and gray.shape == (480, 640)
+    rgb = np.ascontiguousarray(np.repeat(gray[:, :, None], 3, axis=2))
+    with mp.solutions.pose.Pose(
+        static_image_mode=True, model_complexity=1, enable_segmentation=True
+    ) as pose:
+        result = pose.process(rgb)
+    prob = np.asarray(result.segmentation_mask, dtype=np.float32)
+    lm = result.pose_landmarks.landmark
+    waist_row = 0.5 * (lm[23].y + lm[24].y) * gray.shape[0]  # mean of the hips
+    assert 250 < waist_row < 310
+    return rgb, prob, float(waist_row)
+
+
+def _drawn(shape, waist_row):
+    """A stand-in render: a torso block above the waist and the kept leg (image right)."""
+    drawn = np.zeros(shape, bool)
+    drawn[150 : int(waist_row) + 20, 30:190] = True  # kimono body, reaching a bit below the waist
+    drawn[int(waist_row) :, LEG_SPLIT_COL:190] = True  # the corrected (kept-down) leg
+    return drawn
+
+
+def _other_background(shape):
+    """A plate unlike the photo: a smooth colour gradient."""
+    h, w = shape
+    yy, xx = np.mgrid[0:h, 0:w]
+    return np.stack([xx * 255 // w, yy * 255 // h, np.full_like(xx, 200)], axis=2).astype(np.uint8)
+
+
+def test_plate_learns_only_non_person_pixels(scene):
+    rgb, prob, _ = scene
+    plate = BackgroundPlate(480, 640)
+    assert not plate.known.any()
+    plate.update(rgb, prob)
+    assert not plate.known[prob >= plate.person_threshold].any()
+    # the grown edge is not learnt either: a pixel just outside the 0.2 contour
+    edge = cv2.dilate((prob >= 0.2).astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool)
+    assert not plate.known[edge].any()
+    assert plate.known[:, 300:].all()  # far from the man (the second person is not segmented)
+    assert plate.known.mean() > 0.85
+    np.testing.assert_array_equal(plate.plate[plate.known], rgb[plate.known])  # first sight: copy
+
+
+def test_plate_blends_at_rate_and_keeps_unseen_pixels(scene):
+    rgb, prob, _ = scene
+    plate = BackgroundPlate(480, 640, rate=0.25)
+    plate.update(rgb, prob)
+    brighter = np.clip(rgb.astype(np.int16) + 40, 0, 255).astype(np.uint8)
+    plate.update(brighter, prob)
+    k = plate.known
+    expect = rgb[k] + 0.25 * (brighter[k].astype(np.float64) - rgb[k])
+    assert np.abs(plate.plate[k] - expect).max() <= 0.5 + 1e-6
+    assert (plate.plate[~k] == 0).all()
+    # nobody in front any more: the person's pixels become known
+    plate.update(brighter, np.zeros_like(prob))
+    assert plate.known.all()
+
+
+def test_capture_makes_everything_known(scene):
+    rgb, _, _ = scene
+    plate = BackgroundPlate(480, 640)
+    plate.capture(rgb)
+    assert plate.known.all()
+    np.testing.assert_array_equal(plate.plate, rgb)
+
+
+def test_erase_region_is_person_not_drawn_below_waist(scene):
+    _, prob, waist = scene
+    drawn = _drawn(prob.shape, waist)
+    region = erase_region(prob, drawn, waist, threshold=0.5, grow_px=4)
+    rows = np.arange(480)[:, None]
+    assert not region[rows[:, 0] <= waist].any()
+    assert not region[drawn].any()
+    person = prob >= 0.5
+    # every non-drawn person pixel below the waist is in, plus a soft edge outside the person
+    assert region[person & ~drawn & (rows > waist)].all()
+    assert (region & ~person).any()
+    grown = cv2.dilate(person.astype(np.uint8), np.ones((9, 9), np.uint8)).astype(bool)
+    assert not (region & ~grown).any()  # grown by at most grow_px
+    # the erased leg is leg-sized
+    r0, c0 = np.argwhere(region).min(axis=0)
+    r1, c1 = np.argwhere(region).max(axis=0)
+    assert 150 <= r1 - r0 <= 220 and 40 <= c1 - c0 <= 70
+
+
+def test_erase_region_tilted_waist_per_column():
+    prob = np.zeros((100, 50), np.float32)
+    prob[10:90, 10:50] = 1.0
+    waist = np.linspace(30.0, 60.0, 50)  # waist line lower on the right
+    waist[45:] = np.nan  # no waist known there: erase nothing
+    region = erase_region(prob, np.zeros((100, 50), bool), waist, grow_px=0)
+    expect = (prob >= 0.5) & (np.arange(100)[:, None] > waist[None, :])
+    np.testing.assert_array_equal(region, expect)
+    assert region[40, 10] and not region[40, 39]
+    assert region[:, 40:45].any() and not region[:, 45:].any()
+
+
+def test_erase_with_known_plate_shows_the_plate_and_touches_nothing_else(scene):
+    rgb, prob, waist = scene
+    plate = BackgroundPlate(480, 640)
+    background = _other_background(prob.shape)
+    plate.capture(background)
+    drawn = _drawn(prob.shape, waist)
+    out = erase(rgb, prob, drawn, waist, plate)
+    region = erase_region(prob, drawn, waist)
+    assert region.sum() > 5000
+    np.testing.assert_array_equal(out[region], background[region])
+    differs = (rgb != background).any(axis=2) & region
+    assert not (out[differs] == rgb[differs]).all(axis=1).any()  # no original person pixel kept
+    np.testing.assert_array_equal(out[~region], rgb[~region])
+    rows = np.arange(480) <= waist
+    np.testing.assert_array_equal(out[rows], rgb[rows])  # above the waist
+    np.testing.assert_array_equal(out[drawn], rgb[drawn])  # what the render drew
+    assert out is not rgb and out.dtype == np.uint8
+
+
+def test_erase_with_unknown_plate_inpaints_from_the_surroundings(scene):
+    rgb, prob, waist = scene
+    plate = BackgroundPlate(480, 640)
+    plate.update(rgb, prob)  # the person's pixels are never seen: inpaint
+    drawn = _drawn(prob.shape, waist)
+    region = erase_region(prob, drawn, waist)
+    assert not (region & plate.known).any()
+    out = erase(rgb, prob, drawn, waist, plate)
+    np.testing.assert_array_equal(out[~region], rgb[~region])
+    leg_mean = rgb[region].mean()
+    filled_mean = out[region].astype(np.float64).mean()
+    ring = cv2.dilate(region.astype(np.uint8), np.ones((25, 25), np.uint8)).astype(bool)
+    ring &= prob < 0.2
+    ring_mean = rgb[ring].mean()
+    assert abs(leg_mean - ring_mean) > 30  # the jeans stand out from the floor and wall
+    assert abs(filled_mean - ring_mean) < 0.25 * abs(leg_mean - ring_mean)
+    # no leg-coloured hole left: few filled pixels are as bright as the jeans
+    assert (np.abs(out[region][:, 0].astype(int) - leg_mean) < 10).mean() < 0.2
+
+
+def test_erase_with_nothing_known_at_all_still_inpaints(scene):
+    rgb, prob, waist = scene
+    out = erase(rgb, prob, _drawn(prob.shape, waist), waist, BackgroundPlate(480, 640))
+    region = erase_region(prob, _drawn(prob.shape, waist), waist)
+    assert abs(out[region].astype(np.float64).mean() - rgb[region].mean()) > 20
+    np.testing.assert_array_equal(out[~region], rgb[~region])
+
+
+def test_small_blob_inpaints_at_full_resolution(scene):
+    """A 40 x 40 px dark patch on the wall (under 4000 px: no downscaling) is filled with wall."""
+    rgb, _, _ = scene
+    img = rgb.copy()
+    img[200:240, 300:340] = 10
+    prob = np.zeros((480, 640), np.float32)
+    prob[200:240, 300:340] = 1.0
+    plate = BackgroundPlate(480, 640)
+    plate.update(img, prob)
+    out = erase(img, prob, np.zeros((480, 640), bool), 0.0, plate)
+    wall = rgb[190:250, 290:350].astype(np.float64)
+    filled = out[200:240, 300:340].astype(np.float64)
+    assert abs(filled.mean() - wall.mean()) < 10
+    assert filled.min() > 60  # nothing of the dark patch is left
+    region = erase_region(prob, np.zeros((480, 640), bool), 0.0)
+    np.testing.assert_array_equal(out[~region], img[~region])
+
+
+def test_fill_empty_region_is_a_copy(scene):
+    rgb, _, _ = scene
+    plate = BackgroundPlate(480, 640)
+    out = plate.fill(rgb, np.zeros((480, 640), bool))
+    np.testing.assert_array_equal(out, rgb)
+    assert out is not rgb
+
+
+def test_shape_errors_name_the_array(scene):
+    rgb, prob, waist = scene
+    plate = BackgroundPlate(480, 640)
+    drawn = np.zeros((480, 640), bool)
+    with pytest.raises(ValueError, match="drawn"):
+        erase_region(prob, drawn[:, :10], waist)
+    with pytest.raises(ValueError, match="waist_row_px"):
+        erase_region(prob, drawn, np.zeros(480))
+    with pytest.raises(ValueError, match="person_prob"):
+        erase_region(prob[..., None], drawn, waist)
+    with pytest.raises(ValueError, match="image"):
+        erase(rgb[..., 0], prob, drawn, waist, plate)
+    with pytest.raises(ValueError, match="image"):
+        erase(rgb.astype(np.float32), prob, drawn, waist, plate)
+    with pytest.raises(ValueError, match="person_prob"):
+        erase(rgb, prob[:100], drawn, waist, plate)
+    with pytest.raises(ValueError, match="plate"):
+        erase(rgb, prob, drawn, waist, BackgroundPlate(240, 320))
+    with pytest.raises(ValueError, match="person_prob"):
+        plate.update(rgb, prob.T)
+    with pytest.raises(ValueError, match="image"):
+        plate.capture(rgb[:100])
+    with pytest.raises(ValueError, match="region"):
+        plate.fill(rgb, drawn[:10])
+
+
+def test_erase_timing_leg_sized_region(scene, capsys):
+    """Print the time of erase at 640 x 480 for a ~60 x 200 px leg (not asserted)."""
+    rgb, prob, waist = scene
+    drawn = _drawn(prob.shape, waist)
+    known = BackgroundPlate(480, 640)
+    known.capture(_other_background(prob.shape))
+    unknown = BackgroundPlate(480, 640)
+    unknown.update(rgb, prob)
+    times = {}
+    for name, plate in (("known plate", known), ("unknown plate (inpaint)", unknown)):
+        out = erase(rgb, prob, drawn, waist, plate)
+        t0 = time.perf_counter()
+        for _ in range(10):
+            out = erase(rgb, prob, drawn, waist, plate)
+        times[name] = (time.perf_counter() - t0) / 10 * 1e3
+        assert not np.array_equal(out, rgb)
+    region = erase_region(prob, drawn, waist)
+    with capsys.disabled():
+        print(
+            f"\nerase 640x480, region {int(region.sum())} px: "
+            + ", ".join(f"{k} {v:.2f} ms" for k, v in times.items())
+        )
+
+
+def test_region_buried_in_the_body_inpaints_from_the_whole_frame(scene):
+    """No source pixel near the region (all body around it): fall back to the whole frame."""
+    rgb, _, _ = scene
+    img = rgb.copy()
+    img[100:400, 250:550] = 0  # a dark 'body'
+    prob = np.zeros((480, 640), np.float32)
+    prob[100:400, 250:550] = 1.0
+    drawn = prob > 0
+    drawn[240:260, 390:410] = False  # a 20 x 20 px hole in the render, in the middle of the body
+    plate = BackgroundPlate(480, 640)
+    plate.update(img, prob)
+    out = erase(img, prob, drawn, 0.0, plate, grow_px=0)
+    assert out[240:260, 390:410].min() > 40  # filled from the (bright) frame outside the body
+    np.testing.assert_array_equal(out[~((~drawn) & (prob > 0))], img[~((~drawn) & (prob > 0))])
