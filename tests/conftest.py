@@ -132,3 +132,22 @@ def gl_context():
     ctx = headless_context()
     yield ctx
     ctx.release()
+
+
+@pytest.fixture(scope="session")
+def photos() -> dict[str, np.ndarray]:
+    """The shared photographs as (H, W, 3) uint8 RGB: ``basketball1`` (a man standing), ``messi5`` (a kick)."""
+    from kitsuke.source.frames import read_image
+    from tests.paths import IMAGES
+
+    return {name: read_image(IMAGES / f"{name}{ext}").image
+            for name, ext in (("basketball1", ".png"), ("messi5", ".jpg"))}
+
+
+@pytest.fixture(scope="session")
+def observations(photos):
+    """MediaPipe Pose (static images, with segmentation) on each photo: name -> PoseObservation."""
+    from kitsuke.pose.mediapipe_pose import PoseEstimator
+
+    with PoseEstimator(static_image=True) as est:
+        return {name: est.estimate(img) for name, img in photos.items()}

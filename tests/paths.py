@@ -5,3 +5,4 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 MOCAP = REPO.parent / "shared" / "data" / "mocap"
 CLIPS = sorted(MOCAP.glob("*.bvh"))
+IMAGES = REPO.parent / "shared" / "data" / "images"

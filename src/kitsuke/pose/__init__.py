@@ -1,0 +1,1 @@
+"""Pose from images: MediaPipe landmarks to kitsuke's skeleton."""

@@ -1,0 +1,87 @@
+"""Placing the skeleton in camera space, and the camera rig (tilt, height) from standing frames."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from kitsuke.pose.align import SOLE_ABOVE_FLOOR_M, CameraRig, solve_translation_m
+from kitsuke.render.camera import Intrinsics
+
+K = Intrinsics.from_fov(640, 480, np.radians(55.0))
+
+
+def _body(rng, n=19):
+    """(n, 3) points of a person-sized cloud around the hips, camera axes."""
+    return rng.normal(0.0, [0.2, 0.5, 0.1], size=(n, 3))
+
+
+def test_translation_recovered_exactly_from_projected_points():
+    rng = np.random.default_rng(1)
+    p = _body(rng)
+    t_true = np.array([0.3, -0.2, 2.7])
+    q = p + t_true
+    uv = np.stack([K.fx_px * q[:, 0] / q[:, 2] + K.cx_px, K.fy_px * q[:, 1] / q[:, 2] + K.cy_px], 1)
+    np.testing.assert_allclose(solve_translation_m(p, uv, K), t_true, atol=1e-9)
+
+
+def test_zero_weight_ignores_an_outlier():
+    rng = np.random.default_rng(2)
+    p = _body(rng)
+    t_true = np.array([-0.4, 0.1, 3.2])
+    q = p + t_true
+    uv = np.stack([K.fx_px * q[:, 0] / q[:, 2] + K.cx_px, K.fy_px * q[:, 1] / q[:, 2] + K.cy_px], 1)
+    uv[3] += 150.0
+    w = np.ones(len(p))
+    assert np.abs(solve_translation_m(p, uv, K, w) - t_true).max() > 0.01
+    w[3] = 0.0
+    np.testing.assert_allclose(solve_translation_m(p, uv, K, w), t_true, atol=1e-9)
+
+
+def test_too_few_points_or_behind_the_camera_is_an_error():
+    with pytest.raises(ValueError, match="at least two"):
+        solve_translation_m(np.zeros((3, 3)), np.full((3, 2), np.nan), K)
+    p = np.array([[0.0, 0.0, 0.0], [0.0, 0.5, 0.0], [0.2, 0.0, 0.0]])
+    # pixels of points behind the camera (z = -2): the mirrored solution is refused
+    q = p + [0.0, 0.0, -2.0]
+    uv = np.stack([K.fx_px * q[:, 0] / q[:, 2] + K.cx_px, K.fy_px * q[:, 1] / q[:, 2] + K.cy_px], 1)
+    with pytest.raises(ValueError, match="behind the camera"):
+        solve_translation_m(p - [0.0, 0.0, 4.0], uv, K)
+
+
+def test_world_and_render_camera_agree():
+    """A world point seen by the rig's render camera lands where the camera frame put it."""
+    rig = CameraRig(K, Rotation.from_euler("x", 8.0, degrees=True), 1.2)
+    rng = np.random.default_rng(3)
+    cam_pts = _body(rng) + [0.0, 0.0, 2.5]
+    world = rig.to_world(cam_pts)
+    np.testing.assert_allclose(rig.camera().to_camera(world), cam_pts, atol=1e-12)
+    # Y up: a point lower in the image (larger camera y) is lower in the world
+    lower = rig.to_world(np.array([[0.0, 0.5, 2.5], [0.0, -0.5, 2.5]]))
+    assert lower[0, 1] < lower[1, 1]
+
+
+def test_rig_from_a_standing_person_seen_by_a_tilted_camera():
+    """Camera 1.1 m high pitched 12° down at someone standing 2.5 m away: tilt and height back."""
+    truth = CameraRig(K, Rotation.from_euler("x", -12.0, degrees=True), 1.1)
+    to_cam = truth.camera()
+    rng = np.random.default_rng(4)
+    frames_j, frames_s = [], []
+    for _ in range(10):
+        sway = rng.normal(0.0, 0.01, 3)
+        ankles = np.array([0.0, 0.08, -2.5]) + sway * [1, 0, 1]
+        neck = np.array([0.0, 1.45, -2.5]) + sway * [1, 0, 1]
+        soles = np.array([[0.1, SOLE_ABOVE_FLOOR_M, -2.45], [-0.1, SOLE_ABOVE_FLOOR_M, -2.45],
+                          [0.1, SOLE_ABOVE_FLOOR_M + 0.01, -2.3], [-0.1, SOLE_ABOVE_FLOOR_M + 0.01, -2.3]])
+        frames_j.append(to_cam.to_camera(np.stack([ankles, neck])))
+        frames_s.append(to_cam.to_camera(soles))
+    rig = CameraRig.calibrate(K, np.array(frames_j), np.array(frames_s))
+    up = rig.to_world(frames_j[0])  # ankles' midpoint and neck: vertical again
+    tilt_deg = np.degrees(np.arccos((up[1] - up[0])[1] / np.linalg.norm(up[1] - up[0])))
+    assert tilt_deg < 0.5
+    assert abs(rig.height_m - 1.1) < 0.01
+    np.testing.assert_allclose(rig.to_world(frames_s[0])[:2, 1], SOLE_ABOVE_FLOOR_M, atol=0.01)
+    # a photo of someone moving: no tilt taken from the legs
+    level = CameraRig.calibrate(K, np.array(frames_j), np.array(frames_s), standing=False)
+    assert level.level.magnitude() == 0.0
