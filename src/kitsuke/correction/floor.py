@@ -1,0 +1,67 @@
+"""Feet kept above the floor after the correction (live try-on).
+
+The paper corrects horizontal distances only. A user who crouches (or a
+photo whose depth MediaPipe overestimates) has the pelvis low; swinging a
+kicking leg down into K can then put its foot under the floor. Here the
+knee bends instead, as in kneeling: the shank turns about the body's
+horizontal lateral axis through the knee, foot backwards, by the smallest
+angle that puts the ankle back at its height above the floor; bone lengths
+are kept. (Swinging the foot forwards instead pushes the shank out through
+the front of the skirt: on messi5 14 % of the leg showed, against 3 %.)
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from kitsuke.core.lower_body import ANKLE, BELOW_KNEE, HIP, KNEE
+from kitsuke.correction.paper import _rotate_about
+
+ANKLE_HEIGHT_M = 0.07  # the ankle joint above the sole of a standing foot
+
+
+def keep_feet_above_floor(positions_m: np.ndarray, floor_y_m: float = 0.0,
+                          ankle_height_m: float = ANKLE_HEIGHT_M) -> tuple[np.ndarray, bool]:
+    """Bend the knee of any leg whose ankle is below ``floor_y_m + ankle_height_m``.
+
+    Parameters
+    ----------
+    positions_m
+        (11, 3) canonical lower body (``LOWER_JOINTS``), metres, Y up.
+    floor_y_m, ankle_height_m
+        The floor's height and the ankle's height above it, metres.
+
+    Returns
+    -------
+    (11, 3) positions (a copy), and whether any leg changed. A knee itself
+    too low to lift its ankle gets the angle that lifts the ankle most.
+    """
+    pts = np.asarray(positions_m, dtype=float).tolist()
+    lx, lz = pts[HIP["l"]][0] - pts[HIP["r"]][0], pts[HIP["l"]][2] - pts[HIP["r"]][2]
+    n = math.hypot(lx, lz)
+    kx, kz = (lx / n, lz / n) if n > 1e-6 else (1.0, 0.0)
+    target = floor_y_m + ankle_height_m
+    changed = False
+    for s in "lr":
+        knee, ankle = pts[KNEE[s]], pts[ANKLE[s]]
+        if ankle[1] >= target:
+            continue
+        vx, vy, vz = ankle[0] - knee[0], ankle[1] - knee[1], ankle[2] - knee[2]
+        # height after turning by phi: vy cos(phi) + (k x v)_y sin(phi), (k x v)_y = kz vx - kx vz
+        a, b = vy, kz * vx - kx * vz
+        r = math.hypot(a, b)
+        if r < 1e-9:
+            continue
+        base = math.atan2(b, a)
+        rhs = (target - knee[1]) / r
+        if rhs > 1.0:
+            phi = base  # as high as the shank reaches
+        else:
+            d = math.acos(max(-1.0, rhs))
+            # the smallest turn that bends the knee (foot backwards, as in kneeling): phi > 0
+            phi = min((base + d) % (2 * math.pi), (base - d) % (2 * math.pi))
+        _rotate_about(pts, BELOW_KNEE[s], knee, kx, kz, phi)
+        changed = True
+    return np.array(pts), changed

@@ -1,0 +1,48 @@
+"""Feet kept above the floor: the knee bends, bones keep their lengths."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from kitsuke.core.lower_body import ANKLE, HEEL, HIP, KNEE, PELVIS, TOE
+from kitsuke.correction.floor import keep_feet_above_floor
+
+
+def _pose(pelvis_y: float, ankle_drop: float = 0.42) -> np.ndarray:
+    p = np.zeros((11, 3))
+    for s, x in (("l", 0.1), ("r", -0.1)):
+        p[HIP[s]] = [x, pelvis_y, 0.0]
+        p[KNEE[s]] = [x, pelvis_y - 0.42, 0.02]
+        p[ANKLE[s]] = [x, pelvis_y - 0.42 - ankle_drop, 0.0]
+        p[HEEL[s]] = p[ANKLE[s]] + [0.0, -0.05, -0.05]
+        p[TOE[s]] = p[ANKLE[s]] + [0.0, -0.05, 0.15]
+    p[PELVIS] = [0.0, pelvis_y, 0.0]
+    return p
+
+
+def test_a_standing_pose_is_untouched():
+    p = _pose(0.92)
+    out, changed = keep_feet_above_floor(p)
+    assert not changed
+    np.testing.assert_array_equal(out, p)
+
+
+def test_a_foot_under_the_floor_is_lifted_by_bending_the_knee():
+    p = _pose(0.80)  # ankles at -0.04: 11 cm too low
+    out, changed = keep_feet_above_floor(p, ankle_height_m=0.07)
+    assert changed
+    for s in "lr":
+        assert out[ANKLE[s], 1] == pytest.approx(0.07, abs=1e-9)
+        for j in (ANKLE[s], HEEL[s], TOE[s]):  # the shank and foot turn rigidly about the knee
+            assert np.linalg.norm(out[j] - out[KNEE[s]]) == pytest.approx(np.linalg.norm(p[j] - p[KNEE[s]]), abs=1e-12)
+        np.testing.assert_array_equal(out[KNEE[s]], p[KNEE[s]])
+        # turned about the lateral axis: no sideways move
+        assert out[ANKLE[s], 0] == pytest.approx(p[ANKLE[s], 0], abs=1e-12)
+
+
+def test_a_knee_too_low_lifts_the_ankle_as_far_as_it_goes():
+    p = _pose(0.30)  # knee at -0.12
+    out, changed = keep_feet_above_floor(p)
+    assert changed
+    assert out[ANKLE["l"], 1] > p[ANKLE["l"], 1] + 0.5
