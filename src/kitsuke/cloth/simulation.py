@@ -415,10 +415,14 @@ class ClothSimulation:
             reason=reason,
         )
 
-    def leg_samples_m(self, caps: np.ndarray) -> np.ndarray:
-        """(S, 3) points on the thighs' and shanks' surfaces (6 rings of 8 per capsule)."""
+    def leg_samples_m(self, caps: np.ndarray, side: str | None = None) -> np.ndarray:
+        """(S, 3) points on the thighs' and shanks' surfaces (6 rings of 8 per capsule).
+
+        ``side`` ``"l"`` or ``"r"``: that leg only; None: both.
+        """
         out = []
-        for c in LEG_CAPSULES:
+        legs = LEG_CAPSULES if side is None else (CAPSULE[f"thigh_{side}"], CAPSULE[f"shank_{side}"])
+        for c in legs:
             a, b = caps[c]
             axis = b - a
             length = np.linalg.norm(axis)
@@ -432,8 +436,9 @@ class ClothSimulation:
             out.append((centres[:, None, :] + self.body.radii_m[c] * ring[None]).reshape(-1, 3))
         return np.concatenate(out)
 
-    def leg_outside_m(self, caps: np.ndarray | None = None) -> float:
-        """Deepest leg-surface point outside the skirt now, metres (0 when covered)."""
+    def leg_outside_m(self, caps: np.ndarray | None = None, side: str | None = None) -> float:
+        """Deepest leg-surface point outside the skirt now, metres (0 when covered); ``side`` as
+        :meth:`leg_samples_m`."""
         caps = self._caps_prev if caps is None else caps
-        out, _ = xpbd.outside_skirt(self.skirt_grid_m, self.leg_samples_m(caps), 0.6)
+        out, _ = xpbd.outside_skirt(self.skirt_grid_m, self.leg_samples_m(caps, side), 0.6)
         return float(out.max()) if out.size else 0.0

@@ -73,7 +73,7 @@ def _edge_length(p, a, b):
     return math.sqrt((p[a, 0] - p[b, 0]) ** 2 + (p[a, 1] - p[b, 1]) ** 2 + (p[a, 2] - p[b, 2]) ** 2)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)  # releases the GIL: the live pose thread runs meanwhile
 def substep(
     x: np.ndarray,
     v: np.ndarray,
@@ -275,7 +275,7 @@ def substep(
             x[i, k] = p[i, k]
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def max_strain(x: np.ndarray, edges: np.ndarray, rest: np.ndarray, which: np.ndarray) -> float:
     """Largest (length / rest − 1) over edges ``which`` of positions ``x`` (N, 3)."""
     worst = -1.0
@@ -285,7 +285,7 @@ def max_strain(x: np.ndarray, edges: np.ndarray, rest: np.ndarray, which: np.nda
     return worst
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def outside_skirt(
     grid: np.ndarray, samples: np.ndarray, min_cover: float
 ) -> tuple[np.ndarray, np.ndarray]:
