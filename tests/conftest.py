@@ -151,3 +151,49 @@ def observations(photos):
 
     with PoseEstimator(static_image=True) as est:
         return {name: est.estimate(img) for name, img in photos.items()}
+
+
+@pytest.fixture(scope="session")
+def display():
+    """An X server (Xvfb, which `make test` installs with the GL packages): its DISPLAY."""
+    import os
+    import shutil
+    import subprocess
+    import time
+
+    xvfb = shutil.which("Xvfb")
+    assert xvfb, "Xvfb missing: `make test` installs it (apt-get install xvfb)"
+    for n in range(91, 99):
+        if not os.path.exists(f"/tmp/.X11-unix/X{n}") and not os.path.exists(f"/tmp/.X{n}-lock"):
+            break
+    proc = subprocess.Popen([xvfb, f":{n}", "-screen", "0", "1280x800x24", "-nolisten", "tcp"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    for _ in range(100):
+        if os.path.exists(f"/tmp/.X11-unix/X{n}"):
+            break
+        time.sleep(0.05)
+    yield f":{n}"
+    proc.terminate()
+    proc.wait(timeout=10)
+
+
+@pytest.fixture(scope="session")
+def person_video(tmp_path_factory, photos) -> tuple[Path, np.ndarray]:
+    """A 240x240 MP4 from real frames at 30 fps, and its decoded frames (30, 240, 240, 3).
+
+    Frames 0-15 and 22-29: the standing man of basketball1 (half size), the
+    view panning; frames 16-21: the bare wall beside him (nobody in view).
+    """
+    from kitsuke.sink.video import VideoWriter, read_video_frames
+
+    img = photos["basketball1"]
+    small = img[::2, ::2]
+    wall = img[0:240, 190:430]
+    frames = [small[:, 2 * i: 2 * i + 240] for i in range(16)]
+    frames += [wall] * 6
+    frames += [small[:, 30 - 2 * i: 270 - 2 * i] for i in range(8)]
+    path = tmp_path_factory.mktemp("video") / "standing.mp4"
+    with VideoWriter(path, 30.0, (240, 240)) as w:
+        for f in frames:
+            w.write(np.ascontiguousarray(f))
+    return path, read_video_frames(path)

@@ -3,31 +3,10 @@
 from __future__ import annotations
 
 import os
-import shutil
 import subprocess
 import sys
-import time
 
 import pytest
-
-
-@pytest.fixture(scope="module")
-def display():
-    xvfb = shutil.which("Xvfb")
-    assert xvfb, "Xvfb missing: `make test` installs it (apt-get install xvfb)"
-    for n in range(91, 99):
-        if not os.path.exists(f"/tmp/.X11-unix/X{n}") and not os.path.exists(f"/tmp/.X{n}-lock"):
-            break
-    proc = subprocess.Popen([xvfb, f":{n}", "-screen", "0", "800x600x24", "-nolisten", "tcp"],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    for _ in range(100):
-        if os.path.exists(f"/tmp/.X11-unix/X{n}"):
-            break
-        time.sleep(0.05)
-    yield f":{n}"
-    proc.terminate()
-    proc.wait(timeout=10)
-
 
 # The window checks run in a child process: a window's GLX context and the
 # suite's EGL context in one process crash Mesa's dispatch (seen in CI), and a

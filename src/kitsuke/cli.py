@@ -319,6 +319,46 @@ def cmd_acquire(args) -> int:
     return 0
 
 
+def _tryon_options(args):
+    from kitsuke.live.app import TryOnOptions
+
+    return TryOnOptions(garment=args.garment, pattern=args.pattern, body=args.body,
+                        compare=getattr(args, "compare", False), mirror=args.mirror,
+                        fov_y_deg=args.fov_deg, debug=args.debug, erase_raw=not args.no_erase)
+
+
+def cmd_image(args) -> int:
+    from kitsuke.live.app import dress_image
+
+    frame = dress_image(args.input, args.output, _tryon_options(args))
+    left, right = (100 * x for x in frame.legs_outside_m)
+    print(f"{args.input}: dressed ({'corrected' if frame.needed else 'no correction needed'}; "
+          f"legs outside the kimono: left {left:.1f} cm, right {right:.1f} cm); wrote {args.output}")
+    return 0
+
+
+def cmd_video(args) -> int:
+    from kitsuke.live.app import dress_video
+
+    stats = dress_video(args.input, args.output, _tryon_options(args))
+    s = stats.summary()
+    print(f"{args.input}: {stats.frames_out} frames dressed at {s['fps']:.1f} fps "
+          f"(latency median {s['latency_ms_median']:.0f} ms); wrote {args.output}")
+    return 0
+
+
+def cmd_live(args) -> int:
+    from kitsuke.live.app import run_live
+
+    camera = int(args.camera) if str(args.camera).isdigit() else args.camera
+    stats = run_live(camera, _tryon_options(args), fullscreen=args.fullscreen, show_stats=args.stats,
+                     record=args.record, max_frames=args.max_frames)
+    s = stats.summary()
+    print(f"kitsuke live: {stats.frames_out} frames, {s['fps']:.1f} fps, {stats.dropped} dropped, "
+          f"latency median {s['latency_ms_median']:.0f} ms; {stats.stop_reason}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     from kitsuke.correction.baselines import METHODS
 
@@ -399,6 +439,42 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--garment", default="komon")
     sp.add_argument("--no-video", action="store_true", help="the correction and its figures only")
     sp.set_defaults(func=cmd_demo)
+
+    def tryon_args(sp, mirror: bool):
+        sp.add_argument("--garment", default="komon", help="komon, furisode, yukata or a garment TOML file")
+        sp.add_argument("--pattern", help="asanoha, seigaiha, ichimatsu, yagasuri, plain, or an image file")
+        sp.add_argument("--body", default="M", choices=("S", "M", "L"))
+        sp.add_argument("--fov-deg", type=float, default=55.0, help="the camera's vertical field of view")
+        sp.add_argument("--debug", action="store_true", help="draw the raw (red) and corrected (green) skeletons")
+        sp.add_argument("--no-erase", action="store_true", help="keep the raw legs the correction moved")
+        if mirror:
+            sp.add_argument("--no-mirror", dest="mirror", action="store_false", help="show the camera's view unflipped")
+        else:
+            sp.add_argument("--mirror", action="store_true", help="flip left-right, as a mirror")
+
+    sp = sub.add_parser("image", help="dress the person in a photo (PNG out)")
+    sp.add_argument("input", help="JPEG or PNG")
+    sp.add_argument("-o", "--output", required=True, help="PNG file")
+    sp.add_argument("--compare", action="store_true", help="uncorrected beside corrected")
+    tryon_args(sp, mirror=False)
+    sp.set_defaults(func=cmd_image)
+
+    sp = sub.add_parser("video", help="dress the person in a video file (MP4 out, every frame)")
+    sp.add_argument("input", help="a video file ffmpeg reads")
+    sp.add_argument("-o", "--output", required=True, help="MP4 file")
+    sp.add_argument("--compare", action="store_true", help="uncorrected beside corrected")
+    tryon_args(sp, mirror=False)
+    sp.set_defaults(func=cmd_video)
+
+    sp = sub.add_parser("live", help="the mirror: camera in, dressed and corrected, in a window")
+    sp.add_argument("--camera", default="0", help="camera index, or a video file / URL standing in for one")
+    sp.add_argument("--fullscreen", action="store_true")
+    sp.add_argument("--stats", action="store_true", help="show frames per second and latency (key f)")
+    sp.add_argument("--record", help="also write what the window shows to this MP4")
+    sp.add_argument("--compare", action="store_true", help="uncorrected beside corrected")
+    sp.add_argument("--max-frames", type=int, help="stop after N frames")
+    tryon_args(sp, mirror=True)
+    sp.set_defaults(func=cmd_live)
     return p
 
 

@@ -1,0 +1,264 @@
+"""The three try-on commands: a photo, a video file, the live mirror.
+
+Each wires the same two stages (``threads.run_pipeline``): stage A finds
+the pose (MediaPipe, on a worker thread), stage B dresses the frame
+(``pipeline.TryOn``: correction, cloth, render, erase, composite) and hands
+it to a sink (PNG, MP4, the window).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from kitsuke.errors import KitsukeInputError
+from kitsuke.live.pipeline import TryOn, TryOnFrame
+from kitsuke.live.threads import RunStats, run_pipeline
+from kitsuke.pose.mediapipe_pose import PoseEstimator
+from kitsuke.render.clip import label
+from kitsuke.sink.video import VideoWriter, write_png
+
+GARMENTS = ("komon", "furisode", "yukata")
+PATTERNS = (None, "asanoha", "seigaiha", "ichimatsu", "yagasuri", "plain")
+STATUS_TEXT = {
+    "calibrating": "calibrating: stand still, whole body in view",
+    "no person": "no person in view",
+}
+
+
+@dataclass
+class TryOnOptions:
+    """What the user chose for a run (the CLI's flags).
+
+    Attributes
+    ----------
+    garment, pattern, body
+        The kimono, its pattern (None: the garment's own), the body preset.
+    compare
+        Uncorrected beside corrected.
+    mirror
+        Flip left-right (the live default).
+    fov_y_deg
+        The camera's vertical field of view, degrees.
+    debug
+        Skeletons drawn over the frame.
+    erase_raw
+        Erase the raw legs the correction moved.
+    """
+
+    garment: str = "komon"
+    pattern: str | None = None
+    body: str = "M"
+    compare: bool = False
+    mirror: bool = False
+    fov_y_deg: float = 55.0
+    debug: bool = False
+    erase_raw: bool = True
+
+
+class Dresser:
+    """Stage B for one or two variants (corrected; raw beside it when comparing)."""
+
+    def __init__(self, options: TryOnOptions, static: bool = False, ctx=None) -> None:
+        if ctx is None:
+            from kitsuke.render.context import headless_context
+
+            ctx = headless_context()
+            self._own_ctx = ctx
+        else:
+            self._own_ctx = None
+        common = {"garment": options.garment, "pattern": options.pattern, "body": options.body,
+                  "fov_y_deg": options.fov_y_deg, "mirror": options.mirror, "static": static,
+                  "debug": options.debug, "ctx": ctx}
+        self.corrected = TryOn(correct=True, erase_raw=options.erase_raw, **common)
+        self.raw = TryOn(correct=False, erase_raw=False, **common) if options.compare else None
+        self.last: TryOnFrame | None = None
+
+    def __call__(self, image: np.ndarray, t_s: float, obs) -> np.ndarray:
+        """(H', W', 3) the dressed frame, labelled; uncorrected | corrected when comparing.
+
+        Each panel is cropped to even width and height (H.264 yuv420p).
+        """
+        fixed = self.corrected.process(image, t_s, obs)
+        self.last = fixed
+        panels = [_labelled(fixed, "corrected" if self.raw is not None else "")]
+        if self.raw is not None:
+            panels.insert(0, _labelled(self.raw.process(image, t_s, obs), "uncorrected"))
+        return np.concatenate([_even(p) for p in panels], axis=1)
+
+    def size_px(self, width_px: int, height_px: int) -> tuple[int, int]:
+        """(W, H) of the frames ``__call__`` returns for input frames of that size."""
+        return (len(self.tryons()) * (width_px - width_px % 2), height_px - height_px % 2)
+
+    def tryons(self) -> list[TryOn]:
+        return [t for t in (self.corrected, self.raw) if t is not None]
+
+    def close(self) -> None:
+        for t in self.tryons():
+            t.close()
+        if self._own_ctx is not None:
+            self._own_ctx.release()
+
+
+def _labelled(frame: TryOnFrame, name: str) -> np.ndarray:
+    text = STATUS_TEXT.get(frame.status, frame.status if frame.status != "dressed" else "")
+    text = " - ".join(t for t in (name, text) if t)
+    return label(frame.image, text) if text else frame.image
+
+
+def _even(image: np.ndarray) -> np.ndarray:
+    """Crop to even width and height (H.264 yuv420p)."""
+    h, w = image.shape[:2]
+    return image[: h - h % 2, : w - w % 2]
+
+
+def dress_image(path: str | Path, out: str | Path, options: TryOnOptions) -> TryOnFrame:
+    """Dress the person in photo ``path``; write the PNG ``out``. Returns the corrected frame.
+
+    Raises
+    ------
+    KitsukeInputError
+        Unreadable image, or no person found in it.
+    """
+    from kitsuke.source.frames import read_image
+
+    frame = read_image(path)
+    with PoseEstimator(static_image=True) as est:
+        obs = est.estimate(frame.image)
+    if obs is None:
+        raise KitsukeInputError(str(path), "no person found in the image")
+    dresser = Dresser(options, static=True)
+    try:
+        image = dresser(frame.image, 0.0, obs)
+        result = dresser.last
+    finally:
+        dresser.close()
+    if result.status != "dressed":
+        raise KitsukeInputError(str(path), f"could not dress the person ({result.status})")
+    write_png(out, image)
+    return result
+
+
+def dress_video(path: str | Path, out: str | Path, options: TryOnOptions, progress: bool = True) -> RunStats:
+    """Dress every frame of video ``path`` into MP4 ``out`` (one output frame per input frame)."""
+    from kitsuke.source.frames import VideoFileSource
+
+    source = VideoFileSource(path)
+    est = PoseEstimator(static_image=False)
+    dresser = Dresser(options)
+    bar = tqdm(total=source.n_frames or None, desc="kitsuke video", unit="frame", disable=not progress, leave=False)
+    try:
+        with VideoWriter(out, source.fps, dresser.size_px(*source.size_px)) as writer:
+            def stage_b(frame, obs) -> None:
+                writer.write(dresser(frame.image, frame.t_s, obs))
+                bar.update()
+
+            stats = run_pipeline(source, lambda f: est.estimate(f.image), stage_b, drop=False)
+    finally:
+        bar.close()
+        dresser.close()
+        est.close()
+        source.close()
+    return stats
+
+
+def run_live(camera: int | str, options: TryOnOptions, fullscreen: bool = False, show_stats: bool = False,
+             record: str | Path | None = None, screenshot_dir: str | Path = ".", max_frames: int | None = None,
+             visible: bool = True, keys: list[str] | None = None) -> RunStats:
+    """The mirror: camera -> dressed frames in a window, until the user quits or the camera stops.
+
+    Keys: ``q``/Escape quit, ``c`` correction on/off, ``g`` next garment,
+    ``p`` next pattern, ``d`` debug skeletons, ``f`` frame rate and latency,
+    ``m`` mirror, ``r`` calibrate again, ``s`` screenshot. Stepping out of
+    view for a moment gives the background plate (the frames with nobody in them).
+    """
+    from kitsuke.render.window import MirrorWindow
+    from kitsuke.source.frames import CameraSource
+
+    source = CameraSource(camera)
+    w, h = source.size_px
+    est = PoseEstimator(static_image=False)
+    win = MirrorWindow((2 if options.compare else 1) * w, h, "kitsuke", fullscreen=fullscreen, visible=visible)
+    for key in keys or []:
+        win.press(key)
+    dresser = Dresser(options, ctx=win.context)
+    state = {"garment": GARMENTS.index(options.garment) if options.garment in GARMENTS else 0,
+             "pattern": 0, "stats": show_stats, "frames": 0, "shots": 0}
+    times: list[float] = []
+    writer = VideoWriter(record, source.fps or 30.0, dresser.size_px(w, h)) if record else None
+
+    def stage_b(frame, obs) -> bool:
+        image = dresser(frame.image, frame.t_s, obs)
+        now = time.perf_counter()
+        times.append(now)
+        if state["stats"] and len(times) > 1:
+            recent = times[-30:]
+            fps = (len(recent) - 1) / max(recent[-1] - recent[0], 1e-6)
+            image = _stats_overlay(image, fps, 1000.0 * (now - frame.captured_s))
+        if writer is not None:
+            writer.write(image)
+        win.show(image)
+        state["frames"] += 1
+        for key in win.keys_pressed():
+            if key in ("q", "escape"):
+                return False
+            _on_key(key, dresser, state, image, screenshot_dir)
+        if max_frames is not None and state["frames"] >= max_frames:
+            return False
+        return win.is_open()
+
+    try:
+        if writer is not None:
+            writer.__enter__()
+        stats = run_pipeline(source, lambda f: est.estimate(f.image), stage_b, drop=True)
+        if writer is not None:
+            writer.__exit__(None, None, None)
+    except BaseException as exc:
+        if writer is not None:
+            writer.__exit__(type(exc), exc, exc.__traceback__)
+        raise
+    finally:
+        dresser.close()
+        win.close()
+        est.close()
+        source.close()
+    return stats
+
+
+def _stats_overlay(image: np.ndarray, fps: float, latency_ms: float) -> np.ndarray:
+    from PIL import Image, ImageDraw
+
+    im = Image.fromarray(image)
+    ImageDraw.Draw(im).text((10, image.shape[0] - 20), f"{fps:5.1f} fps  {latency_ms:5.0f} ms", fill=(255, 255, 0))
+    return np.asarray(im).copy()
+
+
+def _on_key(key: str, dresser: Dresser, state: dict, image: np.ndarray, screenshot_dir) -> None:
+    if key == "c":
+        dresser.corrected.set_correct(not dresser.corrected.correct)
+    elif key == "g":
+        state["garment"] = (state["garment"] + 1) % len(GARMENTS)
+        for t in dresser.tryons():
+            t.set_garment(GARMENTS[state["garment"]])
+    elif key == "p":
+        state["pattern"] = (state["pattern"] + 1) % len(PATTERNS)
+        for t in dresser.tryons():
+            t.set_pattern(PATTERNS[state["pattern"]])
+    elif key == "d":
+        for t in dresser.tryons():
+            t.debug = not t.debug
+    elif key == "f":
+        state["stats"] = not state["stats"]
+    elif key == "m":
+        for t in dresser.tryons():
+            t.mirror = not t.mirror
+    elif key == "r":
+        for t in dresser.tryons():
+            t.reset()
+    elif key == "s":
+        state["shots"] += 1
+        write_png(Path(screenshot_dir) / f"kitsuke_{time.strftime('%Y%m%d_%H%M%S')}_{state['shots']}.png", image)

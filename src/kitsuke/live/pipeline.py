@@ -1,0 +1,365 @@
+"""One frame of try-on: landmarks -> skeleton -> correction -> cloth -> render -> erase -> composite.
+
+:class:`TryOn` is stage B of the live pipeline (stage A, the pose
+estimator, runs on the other thread; ``threads.py``). It keeps the state
+that lives across frames: the landmark filter, the calibration (bone
+lengths and the camera rig, from the first frames with the whole body in
+view), the corrector's previous frame, the cloth, the background plate.
+
+After the paper's correction (§3.2) the knees bend where a corrected foot
+would go under the floor (``correction/floor.py``).
+
+Calibration: the first ``calibration_frames`` frames with both legs visible
+(about 1/3 s) fix the bone lengths, the camera's tilt and height; until
+then the frame passes through unchanged with a note. A single photo
+(``static=True``) calibrates on itself (the camera's tilt only when both
+knees are straight, else a level camera), and walks
+the cloth from a standing pose into the photo's (corrected) pose.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Self
+
+import numpy as np
+
+from kitsuke.cloth.garment import Garment, load_garment
+from kitsuke.cloth.simulation import ClothSimulation
+from kitsuke.core.body_pose import KP, BodyPose, pelvis_frames
+from kitsuke.correction.baselines import make_corrector
+from kitsuke.correction.floor import keep_feet_above_floor
+from kitsuke.correction.profile import ConstraintProfile, load_profile
+from kitsuke.errors import KitsukeInputError
+from kitsuke.pose.align import CameraRig, solve_translation_m
+from kitsuke.pose.filter import LandmarkSmoother
+from kitsuke.pose.fit import BONES, J, SkeletonFit, body_keypoints, lower_body_row
+from kitsuke.pose.mediapipe_pose import LEG_LANDMARKS, LM, PoseObservation
+from kitsuke.render.camera import Intrinsics
+from kitsuke.render.composite import composite_over
+from kitsuke.render.erase import BackgroundPlate, erase
+from kitsuke.render.renderer import Renderer
+from kitsuke.render.scene import Look, body_layers, kimono_layers, skeleton_layer
+
+# Joints placed by their own landmark (the rest are derived): used to place the body.
+_PLACED = [n for n in LM if n in J]
+_PLACED_J = np.array([J[n] for n in _PLACED])
+_PLACED_LM = np.array([LM[n] for n in _PLACED])
+AVATAR_LAYERS = ("legs", "tabi", "zori")  # the real head and hands are in the video
+HAND_RADIUS_M = 0.10
+NO_PERSON_FRAMES = 3  # nobody in view this many frames in a row: the frame is background
+RAMP_FRAMES = 12  # a photo: frames from standing into its pose
+
+
+@dataclass
+class TryOnFrame:
+    """What one frame of try-on produced.
+
+    Attributes
+    ----------
+    image
+        (H, W, 3) uint8 the composited frame (mirrored when asked).
+    status
+        ``"dressed"``, ``"calibrating"``, ``"no person"`` or ``"error: ..."``.
+    needed
+        The correction changed this frame's legs.
+    raw_keypoints_m, keypoints_m
+        (17, 3) the user's and the corrected pose, world metres; None unless dressed.
+    masks
+        (H, W) bool, unmirrored: ``drawn`` (the render), ``erased`` (raw body
+        replaced by background), layer name -> visible pixels.
+    leg_outside_m
+        The cloth's diagnostic: deepest leg point outside the kimono, metres.
+    legs_outside_m
+        The same per leg (left, right), metres.
+    timings_ms
+        Stage -> milliseconds for this frame.
+    """
+
+    image: np.ndarray
+    status: str
+    needed: bool = False
+    raw_keypoints_m: np.ndarray | None = None
+    keypoints_m: np.ndarray | None = None
+    masks: dict[str, np.ndarray] = field(default_factory=dict)
+    leg_outside_m: float = 0.0
+    legs_outside_m: tuple[float, float] = (0.0, 0.0)
+    timings_ms: dict[str, float] = field(default_factory=dict)
+
+
+def standing_keypoints(keypoints_m: np.ndarray, fit: SkeletonFit) -> np.ndarray:
+    """(17, 3) the same body standing straight: legs hanging from the hips, feet flat."""
+    kp = keypoints_m.copy()
+    frame = pelvis_frames(kp[None, KP["hip_l"]], kp[None, KP["hip_r"]], None)[0]
+    fwd = frame[:, 2]
+    length = dict(zip(BONES, fit.lengths_m))
+    down = np.array([0.0, -1.0, 0.0])
+    for s in "lr":
+        kp[KP[f"knee_{s}"]] = kp[KP[f"hip_{s}"]] + length[(f"hip_{s}", f"knee_{s}")] * down
+        kp[KP[f"ankle_{s}"]] = kp[KP[f"knee_{s}"]] + length[(f"knee_{s}", f"ankle_{s}")] * down
+        foot = length[(f"ankle_{s}", f"toe_{s}")]
+        kp[KP[f"toe_{s}"]] = kp[KP[f"ankle_{s}"]] + foot * (0.9 * fwd + 0.44 * down)
+    return kp
+
+
+class TryOn:
+    """Stage B of the try-on: dress each frame's person.
+
+    Parameters
+    ----------
+    garment
+        A preset name or a TOML path (``cloth/data``).
+    pattern
+        Overrides the garment's pattern (a name or an image path).
+    body
+        Body preset (S, M, L), scaled to the user's calibrated leg length.
+    correct
+        Correct the posture (False: the raw pose, for comparison).
+    profile
+        The constraint profile (default: the acquired komon M).
+    fov_y_deg
+        The camera's vertical field of view, degrees.
+    mirror
+        Flip the output left-right (the mirror view); masks stay unflipped.
+    erase_raw
+        Replace the raw body outside the render, below the waist, with background.
+    static
+        Single photos: calibrate on the photo, assume a level camera, walk the cloth into the pose.
+    calibration_frames
+        Frames with both legs visible that fix the skeleton and the rig.
+    debug
+        Draw the raw and corrected skeletons over the frame.
+    """
+
+    def __init__(
+        self, garment: str | Garment = "komon", pattern: str | None = None, body: str = "M",
+        correct: bool = True, profile: ConstraintProfile | None = None, fov_y_deg: float = 55.0,
+        mirror: bool = False, erase_raw: bool = True, static: bool = False,
+        calibration_frames: int = 10, debug: bool = False, ctx=None,
+    ) -> None:
+        self.garment = garment if isinstance(garment, Garment) else load_garment(garment)
+        self.look = Look.of(self.garment, pattern)
+        self.body = body
+        self.correct = correct
+        self.profile = profile or load_profile()
+        self.fov_y_rad = math.radians(fov_y_deg)
+        self.mirror, self.erase_raw, self.static, self.debug = mirror, erase_raw, static, debug
+        self.calibration_frames = 1 if static else calibration_frames
+        self._ctx, self._own_ctx = ctx, ctx is None
+        self._renderer: Renderer | None = None
+        self.reset()
+
+    # ------------------------------------------------------------------ state
+
+    def reset(self) -> None:
+        """Forget the user: calibrate again on the next frames."""
+        self._smoother = LandmarkSmoother()
+        self._t_smoother = LandmarkSmoother()
+        self._corrector = make_corrector("paper" if self.correct else "none", self.profile)
+        self._calib: list[tuple[PoseObservation, np.ndarray]] = []
+        self.fit: SkeletonFit | None = None
+        self.rig: CameraRig | None = None
+        self.sim: ClothSimulation | None = None
+        self._plate: BackgroundPlate | None = None
+        self._missing = 0
+        self._last_t: float | None = None
+
+    def set_garment(self, garment: str | Garment, pattern: str | None = None) -> None:
+        """Dress another garment from the next frame (the cloth is cut again)."""
+        self.garment = garment if isinstance(garment, Garment) else load_garment(garment)
+        self.look = Look.of(self.garment, pattern)
+        self.sim = None
+
+    def set_pattern(self, pattern: str | None) -> None:
+        """Another pattern on the same garment."""
+        self.look = Look.of(self.garment, pattern)
+
+    def set_correct(self, correct: bool) -> None:
+        """Turn the posture correction on or off (the cloth goes on from where it is)."""
+        self.correct = correct
+        self._corrector = make_corrector("paper" if correct else "none", self.profile)
+
+    def close(self) -> None:
+        """Free the renderer (and the context, when this object made it)."""
+        if self._renderer is not None:
+            self._renderer.release()
+            self._renderer = None
+        if self._own_ctx and self._ctx is not None:
+            self._ctx.release()
+            self._ctx = None
+
+    def __enter__(self) -> Self:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # ------------------------------------------------------------------ one frame
+
+    def process(self, image: np.ndarray, t_s: float, obs: PoseObservation | None) -> TryOnFrame:
+        """Dress the person of ``obs`` in ``image`` (H, W, 3) uint8 RGB taken at ``t_s`` seconds."""
+        if image.ndim != 3 or image.shape[2] != 3 or image.dtype != np.uint8:
+            raise ValueError(f"image must be (H, W, 3) uint8 RGB, got {image.shape} {image.dtype}")
+        h, w = image.shape[:2]
+        if self._plate is None or self._plate.plate.shape[:2] != (h, w):
+            self._plate = BackgroundPlate(h, w)
+        timings: dict[str, float] = {}
+        clock = time.perf_counter()
+        if obs is None:
+            self._missing += 1
+            if self._missing >= NO_PERSON_FRAMES:
+                self._plate.capture(image)
+            return self._plain(image, "no person")
+        self._missing = 0
+        if obs.person_prob is not None:
+            self._plate.update(image, obs.person_prob)
+        lm = self._smoother(obs.camera_m, t_s, obs.visibility)
+        if self.fit is None:
+            if np.all(obs.visibility[list(LEG_LANDMARKS)] >= 0.5) or self.static:
+                self._calib.append((obs, lm))
+            if len(self._calib) < self.calibration_frames:
+                return self._plain(image, "calibrating")
+            try:
+                self._calibrate(w, h)
+            except ValueError as exc:
+                self._calib.clear()
+                return self._plain(image, f"error: {exc}")
+        timings["filter"] = _lap(clock)
+        clock = time.perf_counter()
+        joints = self.fit.follow(lm)
+        try:
+            t = solve_translation_m(joints[_PLACED_J], obs.image_px[_PLACED_LM], self.rig.intrinsics,
+                                    obs.visibility[_PLACED_LM])
+        except ValueError as exc:
+            return self._plain(image, f"error: {exc}")
+        if not self.static:
+            t = self._t_smoother(t[None], t_s)[0]
+        world = self.rig.to_world(joints + t)
+        raw_kp = body_keypoints(world)
+        timings["fit"] = _lap(clock)
+        clock = time.perf_counter()
+        corr = self._corrector.step(lower_body_row(world))
+        lower = corr.positions_m
+        if self.correct:
+            lower, _ = keep_feet_above_floor(lower)
+        kp = body_keypoints(world, lower)
+        timings["correct"] = _lap(clock)
+        clock = time.perf_counter()
+        try:
+            leg_out = self._step_cloth(kp, t_s)
+        except KitsukeInputError as exc:
+            return self._plain(image, f"error: {exc.problem}")
+        timings["cloth"] = _lap(clock)
+        clock = time.perf_counter()
+        out, masks = self._render(image, obs, kp, raw_kp, world, t)
+        timings["render"] = _lap(clock)
+        sides = (self.sim.leg_outside_m(side="l"), self.sim.leg_outside_m(side="r"))
+        return TryOnFrame(out[:, ::-1].copy() if self.mirror else out, "dressed", bool(corr.needed),
+                          raw_kp, kp, masks, leg_out, sides, timings)
+
+    # ------------------------------------------------------------------ internals
+
+    def _plain(self, image: np.ndarray, status: str) -> TryOnFrame:
+        out = image[:, ::-1].copy() if self.mirror else image.copy()
+        return TryOnFrame(out, status)
+
+    def _calibrate(self, w: int, h: int) -> None:
+        obs = [o for o, _ in self._calib]
+        lms = np.stack([lm for _, lm in self._calib])
+        self.fit = SkeletonFit.calibrate(lms)
+        k = Intrinsics.from_fov(w, h, self.fov_y_rad)
+        centres, soles = [], []
+        for o, lm in zip(obs, lms):
+            joints = self.fit.follow(lm)
+            t = solve_translation_m(joints[_PLACED_J], o.image_px[_PLACED_LM], k, o.visibility[_PLACED_LM])
+            p = joints + t
+            centres.append([0.5 * (p[J["ankle_l"]] + p[J["ankle_r"]]), p[J["neck"]]])
+            soles.append([p[J[n]] for n in ("heel_l", "heel_r", "toe_l", "toe_r")])
+        # A photo of someone moving (knees bent): a level camera, the lower foot on the floor.
+        standing = not self.static or _straight_legs(self.fit.follow(lms[0]))
+        self.rig = CameraRig.calibrate(k, np.array(centres), np.array(soles), standing=standing)
+        self._calib.clear()
+
+    def _step_cloth(self, kp: np.ndarray, t_s: float) -> float:
+        dt = 1.0 / 30.0 if self._last_t is None else float(np.clip(t_s - self._last_t, 1 / 60, 0.1))
+        self._last_t = t_s
+        if self.sim is None:
+            stand = standing_keypoints(kp, self.fit)
+            self.sim = ClothSimulation.build(self.garment, BodyPose(stand[None], np.ones(len(KP), bool), 1 / 30),
+                                             body=self.body)
+            if self.static:
+                for a in np.linspace(0.0, 1.0, RAMP_FRAMES + 1)[1:]:
+                    self.sim.step(stand + a * (kp - stand), 1.0 / 30.0)
+                self.sim.settle(kp, 0.3)
+        return self.sim.step(kp, dt).leg_outside_m
+
+    def _render(self, image, obs: PoseObservation, kp, raw_kp, world, t) -> tuple[np.ndarray, dict]:
+        h, w = image.shape[:2]
+        if self._ctx is None:
+            from kitsuke.render.context import headless_context
+
+            self._ctx = headless_context()
+        if self._renderer is None or (self._renderer.width_px, self._renderer.height_px) != (w, h):
+            if self._renderer is not None:
+                self._renderer.release()
+            self._renderer = Renderer(self._ctx, w, h)
+        cam = self.rig.camera()
+        layers = kimono_layers(self.sim.positions_m, self.sim.mesh, self.look)
+        layers += [lay for lay in body_layers(kp, self.sim.body) if lay.name in AVATAR_LAYERS]
+        rendered = self._renderer.render_frame(layers, cam)
+        rgba = rendered.colour
+        # The user's hands in front of the kimono stay in front.
+        near_hand, hands_front = self._hands(obs, world, cam, rendered.depth_m)
+        if hands_front.any():
+            rgba = rgba.copy()
+            rgba[hands_front] = 0
+        drawn = rgba[:, :, 3] > 0
+        masks = {"drawn": drawn, **rendered.masks}
+        base = image
+        if self.erase_raw and obs.person_prob is not None:
+            waist = float(cam.project(kp[None, KP["pelvis"]])[0, 1])
+            base = erase(image, obs.person_prob, drawn | near_hand, waist, self._plate)
+            masks["erased"] = np.any(base != image, axis=2)
+        out = composite_over(base, rgba)
+        if self.debug:
+            for layer_kp, colour in ((raw_kp, (230, 60, 60)), (kp, (40, 200, 90))):
+                sk = self._renderer.render([skeleton_layer(layer_kp)], cam)
+                out[sk[:, :, 3] > 0] = colour
+        return out, masks
+
+    def _hands(self, obs: PoseObservation, world, cam, depth_m) -> tuple[np.ndarray, np.ndarray]:
+        """(H, W) bool discs around the visible hands (kept out of erasing), and their
+        person pixels nearer the camera than the render (drawn over it)."""
+        h, w = depth_m.shape
+        disc_all, front = np.zeros((h, w), bool), np.zeros((h, w), bool)
+        yy, xx = np.ogrid[:h, :w]
+        person = obs.person_prob
+        for s in "lr":
+            idx = [LM[f"{j}_{s}"] for j in ("wrist", "pinky", "index", "thumb")]
+            if obs.visibility[idx].max() < 0.5:
+                continue
+            z = float(cam.depth_m(world[None, J[f"wrist_{s}"]])[0])
+            r = self.rig.intrinsics.fx_px * HAND_RADIUS_M / max(z, 0.1)
+            cu, cv = obs.image_px[idx].mean(axis=0)
+            disc = (xx - cu) ** 2 + (yy - cv) ** 2 <= r * r
+            disc_all |= disc
+            if person is not None:
+                front |= disc & (person >= 0.5) & (depth_m > z + 0.03)
+        return disc_all, front
+
+
+def _straight_legs(joints_m: np.ndarray, min_knee_deg: float = 145.0) -> bool:
+    """Both knees nearly straight (hip-knee-ankle angle above ``min_knee_deg``): standing."""
+    for s in "lr":
+        hip, knee, ankle = (joints_m[J[f"{n}_{s}"]] for n in ("hip", "knee", "ankle"))
+        a, b = hip - knee, ankle - knee
+        cos = float(a @ b / max(np.linalg.norm(a) * np.linalg.norm(b), 1e-12))
+        if math.degrees(math.acos(np.clip(cos, -1.0, 1.0))) < min_knee_deg:
+            return False
+    return True
+
+
+def _lap(start: float) -> float:
+    return 1000.0 * (time.perf_counter() - start)

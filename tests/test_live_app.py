@@ -1,0 +1,98 @@
+"""The try-on commands end to end, each in its own process: ``kitsuke image``, ``video``, ``live``."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from kitsuke.sink.video import probe_video, read_video_frames
+from kitsuke.source.frames import read_image
+from tests.paths import IMAGES
+
+
+def _kitsuke(*args, env=None, timeout=300):
+    return subprocess.run([sys.executable, "-m", "kitsuke", *map(str, args)], capture_output=True, text=True,
+                          timeout=timeout, env={**os.environ, **(env or {})}, check=False)
+
+
+def test_image_dresses_a_photo(tmp_path):
+    out = tmp_path / "dressed.png"
+    r = _kitsuke("image", IMAGES / "messi5.jpg", "-o", out, "--compare")
+    assert r.returncode == 0, r.stderr
+    assert r.stderr.strip() == ""  # MediaPipe's start-up chatter is kept off the terminal
+    assert "dressed (corrected;" in r.stdout
+    img = read_image(out).image
+    assert img.shape == (342, 2 * 548, 3)  # uncorrected | corrected
+    left, right = img[:, :548].astype(int), img[:, 548:].astype(int)
+    assert np.abs(left - right).mean() > 1.0  # the two differ where the correction acted
+
+
+@pytest.mark.parametrize("case", ["nobody", "missing", "garbage"])
+def test_image_bad_input_is_one_line_and_no_file(tmp_path, case):
+    src = tmp_path / "in.png"
+    if case == "nobody":
+        import imageio.v3 as iio
+
+        iio.imwrite(src, np.full((240, 320, 3), 128, np.uint8))
+    elif case == "garbage":
+        src.write_bytes(b"not an image at all")
+    out = tmp_path / "out.png"
+    r = _kitsuke("image", src, "-o", out)
+    assert r.returncode == 2, (r.stdout, r.stderr)
+    assert r.stderr.count("\n") == 1 and str(src) in r.stderr, r.stderr
+    if case == "nobody":
+        assert "no person found" in r.stderr
+    assert not out.exists() and not list(tmp_path.glob("*.tmp*"))
+
+
+def test_video_gives_one_frame_per_input_frame(tmp_path, person_video):
+    src, frames_in = person_video
+    out = tmp_path / "dressed.mp4"
+    r = _kitsuke("video", src, "-o", out)
+    assert r.returncode == 0, r.stderr
+    info = probe_video(out)
+    assert (info.n_frames, info.width_px, info.height_px) == (30, 240, 240)
+    frames_out = read_video_frames(out)
+    diff = np.abs(frames_out.astype(int) - frames_in.astype(int)).mean(axis=(1, 2, 3))
+    # calibrating (the first frames): plain video; then dressed; the bare wall: plain video
+    assert diff[:5].max() < 3.0, diff
+    assert diff[12:16].min() > 5.0, diff
+    assert diff[18:22].max() < 3.0, diff
+    assert diff[26:].min() > 5.0, diff
+    r = _kitsuke("video", src, "-o", tmp_path / "compare.mp4", "--compare")
+    assert r.returncode == 0, r.stderr
+    assert probe_video(tmp_path / "compare.mp4").width_px == 480
+
+
+def test_live_without_a_camera_is_one_line():
+    r = _kitsuke("live", "--camera", "7", timeout=60)
+    assert r.returncode == 2
+    assert r.stderr.startswith("kitsuke: camera 7: no camera found") and r.stderr.count("\n") == 1, r.stderr
+
+
+_LIVE = """
+import sys
+from kitsuke.live.app import TryOnOptions, run_live
+stats = run_live(sys.argv[1], TryOnOptions(mirror=True), show_stats=True, record=sys.argv[2], visible=False,
+                 keys=["c", "c", "g", "p", "d", "f", "m", "s"], screenshot_dir=sys.argv[3])
+print(stats.frames_in, stats.frames_out, stats.dropped, stats.stop_reason)
+"""
+
+
+def test_live_mirror_runs_until_the_camera_stops(tmp_path, person_video, display):
+    """A video file stands in for the camera; it ends (the camera stops): the run ends cleanly,
+    the recording is complete, the keys did what they say."""
+    src, _ = person_video
+    rec = tmp_path / "rec.mp4"
+    r = subprocess.run([sys.executable, "-c", _LIVE, str(src), str(rec), str(tmp_path)], capture_output=True,
+                       text=True, timeout=300, env={**os.environ, "DISPLAY": display}, check=False)
+    assert r.returncode == 0, r.stderr[-3000:]
+    frames_in, frames_out, dropped, *reason = r.stdout.split()
+    assert int(frames_in) == 30 and int(frames_out) + int(dropped) == 30 and int(frames_out) > 0
+    assert "camera stopped" in " ".join(reason)
+    assert probe_video(rec).n_frames == int(frames_out)
+    assert len(list(tmp_path.glob("kitsuke_*.png"))) == 1  # the screenshot key

@@ -1,0 +1,156 @@
+"""One frame of try-on on the shared photographs: dressed, corrected, the raw leg erased."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy import ndimage
+
+from kitsuke.cloth.body import CAPSULE
+from kitsuke.core.body_pose import KP
+from kitsuke.live.pipeline import TryOn, standing_keypoints
+from kitsuke.pose.mediapipe_pose import PoseEstimator
+from kitsuke.render.mesh import Material, MeshLayer, capsule_mesh
+from kitsuke.render.scene import kimono_layers
+
+
+@pytest.fixture(scope="module")
+def dressed(photos, observations, gl_context):
+    """name -> (TryOn, frame) for each photo, corrected and not."""
+    out = {}
+    for name in photos:
+        for correct in (True, False):
+            tryon = TryOn(static=True, correct=correct, ctx=gl_context)
+            out[name, correct] = (tryon, tryon.process(photos[name], 0.0, observations[name]))
+    yield out
+    for tryon, _ in out.values():
+        tryon.close()
+
+
+def _moved_side(frame) -> str:
+    moved = np.abs(frame.raw_keypoints_m - frame.keypoints_m).max(axis=1) > 0.02
+    sides = {s for s in "lr" if moved[KP[f"ankle_{s}"]]}
+    assert len(sides) == 1, sides
+    return sides.pop()
+
+
+def _leg_shares(tryon: TryOn, kp: np.ndarray, side: str) -> tuple[float, float]:
+    """One leg's thigh and shank pixels: the share that shows in front of the kimono, and the
+    share outside the kimono's outline (in the picture, beside the cloth)."""
+    ends, radii = tryon.sim.body.endpoints_m(kp), tryon.sim.body.radii_m
+    parts = [capsule_mesh(ends[CAPSULE[c], 0], ends[CAPSULE[c], 1], float(radii[CAPSULE[c]]), 16, 8)
+             for c in (f"thigh_{side}", f"shank_{side}")]
+    n = len(parts[0][0])
+    leg = MeshLayer("leg", np.concatenate([parts[0][0], parts[1][0]]).astype(np.float32),
+                    np.concatenate([parts[0][1], parts[1][1] + n]).astype(np.int32), material=Material("#ff0000"))
+    cam = tryon.rig.camera()
+    masks = tryon._renderer.render_masks(
+        kimono_layers(tryon.sim.positions_m, tryon.sim.mesh, tryon.look) + [leg], cam)
+    alone = tryon._renderer.render_layer_alone(leg, cam)
+    kim = tryon._renderer.render_masks(kimono_layers(tryon.sim.positions_m, tryon.sim.mesh, tryon.look), cam)
+    cloth = kim["kimono"] | kim["obi"]
+    return masks["leg"].sum() / alone.sum(), (alone & ~cloth).sum() / alone.sum()
+
+
+def _shank_samples_px(tryon: TryOn, kp: np.ndarray, side: str, shape) -> np.ndarray:
+    k, a = kp[KP[f"knee_{side}"]], kp[KP[f"ankle_{side}"]]
+    pts = tryon.rig.camera().project(np.array([k + t * (a - k) for t in np.linspace(0.2, 1.0, 9)]))
+    return np.clip(np.round(pts).astype(int), 0, [shape[1] - 1, shape[0] - 1])
+
+
+def test_the_standing_man_is_dressed(dressed, observations):
+    tryon, frame = dressed["basketball1", True]
+    assert frame.status == "dressed"
+    person = observations["basketball1"].person_prob > 0.5
+    kimono = frame.masks["kimono"] | frame.masks["obi"]
+    # the kimono lies on the man (not beside him) and covers him from the hips to the knees
+    assert (kimono & ndimage.binary_dilation(person, iterations=8)).sum() / kimono.sum() > 0.8
+    cam = tryon.rig.camera()
+    rows = cam.project(frame.raw_keypoints_m[[KP["pelvis"], KP["knee_l"], KP["knee_r"]]])[:, 1]
+    band = np.zeros_like(person)
+    band[int(rows[0]): int(rows[1:].mean())] = True
+    assert (kimono & person & band).sum() / (person & band).sum() > 0.9
+    # the picture changed only where the kimono (and what it erased) is
+    assert frame.image.shape == (480, 640, 3)
+    assert not np.array_equal(frame.image, dressed["basketball1", False][1].image) or not frame.needed
+
+
+def test_the_kick_is_corrected_into_the_kimono(dressed):
+    tryon, frame = dressed["messi5", True]
+    raw_tryon, raw = dressed["messi5", False]
+    assert frame.needed and not raw.needed
+    side = _moved_side(frame)
+    # the cloth's own measure: how far the kicking leg's surface lies outside the skirt
+    out_raw = raw_tryon.sim.leg_outside_m(side=side)
+    out_fixed = tryon.sim.leg_outside_m(side=side)
+    assert out_raw > 0.15, out_raw
+    assert out_fixed < 0.03, out_fixed
+    # and in the picture, from masks
+    seen_fixed, beside_fixed = _leg_shares(tryon, frame.keypoints_m, side)
+    seen_raw, beside_raw = _leg_shares(raw_tryon, raw.keypoints_m, side)
+    assert beside_raw > 0.1, beside_raw  # the raw kick sticks out beside the kimono
+    assert beside_fixed < 0.01, beside_fixed  # corrected, the leg lies within the kimono's outline
+    assert seen_fixed < 0.7 * seen_raw, (seen_fixed, seen_raw)
+
+
+def test_the_raw_kicking_leg_is_erased(dressed, observations, photos):
+    """Where the raw shank was, the output shows background: MediaPipe no longer sees a person there."""
+    tryon, frame = dressed["messi5", True]
+    side = _moved_side(frame)
+    px = _shank_samples_px(tryon, frame.raw_keypoints_m, side, frame.image.shape)
+    before = observations["messi5"].person_prob[px[:, 1], px[:, 0]]
+    assert (before > 0.5).all()
+    drawn = frame.masks["drawn"][px[:, 1], px[:, 0]]
+    assert frame.masks["erased"][px[:, 1], px[:, 0]][~drawn].all()
+    with PoseEstimator(static_image=True) as est:
+        after = est.estimate(frame.image)
+    prob = after.person_prob[px[:, 1], px[:, 0]] if after is not None else np.zeros(len(px))
+    assert (prob < 0.5).mean() >= 0.8, prob
+    # without erasing, the raw leg stays
+    keep = TryOn(static=True, erase_raw=False, ctx=tryon._ctx)
+    try:
+        plain = keep.process(photos["messi5"], 0.0, observations["messi5"])
+        assert "erased" not in plain.masks
+        outside = ~plain.masks["drawn"][px[:, 1], px[:, 0]]
+        np.testing.assert_array_equal(plain.image[px[outside, 1], px[outside, 0]],
+                                      photos["messi5"][px[outside, 1], px[outside, 0]])
+    finally:
+        keep.close()
+
+
+def test_a_stream_calibrates_then_dresses(photos, observations, gl_context):
+    img, obs = photos["basketball1"], observations["basketball1"]
+    with TryOn(calibration_frames=4, ctx=gl_context) as tryon:
+        statuses = [tryon.process(img, i / 30, obs).status for i in range(6)]
+        assert statuses == ["calibrating"] * 3 + ["dressed"] * 3
+        assert tryon.fit.frames == 4
+        # nobody in view: the frame passes through; after a few such frames it is the background
+        for i in range(3):
+            empty = tryon.process(img, (6 + i) / 30, None)
+            assert empty.status == "no person"
+            np.testing.assert_array_equal(empty.image, img)
+        assert tryon._plate.known.all()
+        back = tryon.process(img, 10 / 30, obs)
+        assert back.status == "dressed"
+
+
+def test_mirror_flips_image_and_scene_together(photos, observations, gl_context):
+    img, obs = photos["basketball1"], observations["basketball1"]
+    with TryOn(static=True, ctx=gl_context) as a, TryOn(static=True, mirror=True, ctx=gl_context) as b:
+        fa, fb = a.process(img, 0.0, obs), b.process(img, 0.0, obs)
+    np.testing.assert_array_equal(fb.image, fa.image[:, ::-1])
+    np.testing.assert_array_equal(fb.masks["drawn"], fa.masks["drawn"])  # masks stay unflipped
+
+
+def test_standing_pose_keeps_the_bones(dressed):
+    tryon, frame = dressed["messi5", True]
+    stand = standing_keypoints(frame.keypoints_m, tryon.fit)
+    for s in "lr":
+        thigh = np.linalg.norm(stand[KP[f"knee_{s}"]] - stand[KP[f"hip_{s}"]])
+        assert thigh == pytest.approx(np.linalg.norm(frame.keypoints_m[KP[f"knee_{s}"]] - frame.keypoints_m[KP[f"hip_{s}"]]), abs=1e-9)
+        assert stand[KP[f"ankle_{s}"], 1] < stand[KP[f"knee_{s}"], 1] < stand[KP[f"hip_{s}"], 1]
+
+
+def test_bad_image_is_refused(gl_context):
+    with TryOn(ctx=gl_context) as tryon, pytest.raises(ValueError, match="uint8 RGB"):
+        tryon.process(np.zeros((10, 10), np.uint8), 0.0, None)
