@@ -20,7 +20,7 @@ def dressed(photos, observations, gl_context):
     out = {}
     for name in photos:
         for correct in (True, False):
-            tryon = TryOn(static=True, correct=correct, ctx=gl_context)
+            tryon = TryOn(static=True, correct=correct, keep_masks=True, ctx=gl_context)
             out[name, correct] = (tryon, tryon.process(photos[name], 0.0, observations[name]))
     yield out
     for tryon, _ in out.values():
@@ -107,7 +107,7 @@ def test_the_raw_kicking_leg_is_erased(dressed, observations, photos):
     prob = after.person_prob[px[:, 1], px[:, 0]] if after is not None else np.zeros(len(px))
     assert (prob < 0.5).mean() >= 0.8, prob
     # without erasing, the raw leg stays
-    keep = TryOn(static=True, erase_raw=False, ctx=tryon._ctx)
+    keep = TryOn(static=True, erase_raw=False, keep_masks=True, ctx=tryon._ctx)
     try:
         plain = keep.process(photos["messi5"], 0.0, observations["messi5"])
         assert "erased" not in plain.masks

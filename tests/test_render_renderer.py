@@ -221,3 +221,18 @@ def test_window_seam_without_a_window_is_one_line():
     with pytest.raises(KitsukeInputError) as e:
         window_context()
     assert "\n" not in str(e.value) and "headless_context" in str(e.value)
+
+
+def test_depth_read_back_of_a_box_equals_the_full_frame_crop(gl_context):
+    """``read_depth_m(box)`` reads only those pixels, and they are the full read's."""
+    r = Renderer(gl_context, 160, 120)
+    cam = Camera.look_at(Intrinsics.from_fov(160, 120, np.radians(50.0)), [0.3, 0.4, 2.0], [0.0, 0.0, 0.0])
+    v, f, n = box_mesh([0.0, 0.0, 0.0], [0.6, 0.4, 0.5])
+    r.draw([MeshLayer("box", v, f, normals=n)], cam)
+    full = r.read_depth_m()
+    box = (20, 90, 35, 130)
+    part = r.read_depth_m(box)
+    assert part.shape == (70, 95)
+    np.testing.assert_array_equal(part, full[20:90, 35:130])
+    assert np.isfinite(part).any() and np.isinf(part).any()
+    r.release()

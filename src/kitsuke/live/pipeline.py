@@ -51,6 +51,7 @@ AVATAR_LAYERS = ("legs", "tabi", "zori")  # the real head and hands are in the v
 HAND_RADIUS_M = 0.10
 NO_PERSON_FRAMES = 3  # nobody in view this many frames in a row: the frame is background
 RAMP_FRAMES = 12  # a photo: frames from standing into its pose
+PLATE_EVERY = 3  # learn the background from every third frame with a person (1.9 ms an update)
 
 
 @dataclass
@@ -68,12 +69,13 @@ class TryOnFrame:
     raw_keypoints_m, keypoints_m
         (17, 3) the user's and the corrected pose, world metres; None unless dressed.
     masks
-        (H, W) bool, unmirrored: ``drawn`` (the render), ``erased`` (raw body
-        replaced by background), layer name -> visible pixels.
+        (H, W) bool, unmirrored: ``drawn`` (the render); with ``keep_masks``
+        also ``erased`` (raw body replaced by background) and layer name ->
+        visible pixels.
     leg_outside_m
         The cloth's diagnostic: deepest leg point outside the kimono, metres.
     legs_outside_m
-        The same per leg (left, right), metres.
+        The same per leg (left, right), metres; photos only (NaN in a stream).
     timings_ms
         Stage -> milliseconds for this frame.
     """
@@ -131,13 +133,17 @@ class TryOn:
         Frames with both legs visible that fix the skeleton and the rig.
     debug
         Draw the raw and corrected skeletons over the frame.
+    keep_masks
+        Return every layer's mask and the erased pixels (tests, figures; costs a read-back).
+    ctx
+        The OpenGL context to render with (a window's); a headless one by default.
     """
 
     def __init__(
         self, garment: str | Garment = "komon", pattern: str | None = None, body: str = "M",
         correct: bool = True, profile: ConstraintProfile | None = None, fov_y_deg: float = 55.0,
         mirror: bool = False, erase_raw: bool = True, static: bool = False,
-        calibration_frames: int = 10, debug: bool = False, ctx=None,
+        calibration_frames: int = 10, debug: bool = False, keep_masks: bool = False, ctx=None,
     ) -> None:
         self.garment = garment if isinstance(garment, Garment) else load_garment(garment)
         self.look = Look.of(self.garment, pattern)
@@ -146,6 +152,7 @@ class TryOn:
         self.profile = profile or load_profile()
         self.fov_y_rad = math.radians(fov_y_deg)
         self.mirror, self.erase_raw, self.static, self.debug = mirror, erase_raw, static, debug
+        self.keep_masks = keep_masks
         self.calibration_frames = 1 if static else calibration_frames
         self._ctx, self._own_ctx = ctx, ctx is None
         self._renderer: Renderer | None = None
@@ -164,6 +171,7 @@ class TryOn:
         self.sim: ClothSimulation | None = None
         self._plate: BackgroundPlate | None = None
         self._missing = 0
+        self._seen = 0
         self._last_t: float | None = None
 
     def set_garment(self, garment: str | Garment, pattern: str | None = None) -> None:
@@ -213,7 +221,8 @@ class TryOn:
                 self._plate.capture(image)
             return self._plain(image, "no person")
         self._missing = 0
-        if obs.person_prob is not None:
+        self._seen += 1
+        if obs.person_prob is not None and self._seen % PLATE_EVERY == 1 % PLATE_EVERY:
             self._plate.update(image, obs.person_prob)
         lm = self._smoother(obs.camera_m, t_s, obs.visibility)
         if self.fit is None:
@@ -255,7 +264,8 @@ class TryOn:
         clock = time.perf_counter()
         out, masks = self._render(image, obs, kp, raw_kp, world, t)
         timings["render"] = _lap(clock)
-        sides = (self.sim.leg_outside_m(side="l"), self.sim.leg_outside_m(side="r"))
+        sides = (self.sim.leg_outside_m(side="l"), self.sim.leg_outside_m(side="r")) if self.static else (
+            float("nan"), float("nan"))
         return TryOnFrame(out[:, ::-1].copy() if self.mirror else out, "dressed", bool(corr.needed),
                           raw_kp, kp, masks, leg_out, sides, timings)
 
@@ -307,21 +317,28 @@ class TryOn:
             self._renderer = Renderer(self._ctx, w, h)
         cam = self.rig.camera()
         layers = kimono_layers(self.sim.positions_m, self.sim.mesh, self.look)
-        layers += [lay for lay in body_layers(kp, self.sim.body) if lay.name in AVATAR_LAYERS]
-        rendered = self._renderer.render_frame(layers, cam)
-        rgba = rendered.colour
-        # The user's hands in front of the kimono stay in front.
-        near_hand, hands_front = self._hands(obs, world, cam, rendered.depth_m)
-        if hands_front.any():
-            rgba = rgba.copy()
-            rgba[hands_front] = 0
+        layers += body_layers(kp, self.sim.body, parts=AVATAR_LAYERS)
+        self._renderer.draw(layers, cam)
+        rgba = self._renderer.read_colour()
         drawn = rgba[:, :, 3] > 0
-        masks = {"drawn": drawn, **rendered.masks}
+        masks = {"drawn": drawn, **(self._renderer.read_masks() if self.keep_masks else {})}
+        # The user's hands: never erased, and in front of the kimono when nearer the camera.
+        near_hand = np.zeros((h, w), bool)
+        for box, disc, z in self._hand_discs(obs, world, cam, h, w):
+            r0, r1, c0, c1 = box
+            near_hand[r0:r1, c0:c1] |= disc
+            if obs.person_prob is None or not drawn[r0:r1, c0:c1][disc].any():
+                continue
+            depth = self._renderer.read_depth_m(box)
+            front = disc & (obs.person_prob[r0:r1, c0:c1] >= 0.5) & (depth > z + 0.03)
+            rgba[r0:r1, c0:c1][front] = 0
+            drawn[r0:r1, c0:c1][front] = False
         base = image
         if self.erase_raw and obs.person_prob is not None:
             waist = float(cam.project(kp[None, KP["pelvis"]])[0, 1])
             base = erase(image, obs.person_prob, drawn | near_hand, waist, self._plate)
-            masks["erased"] = np.any(base != image, axis=2)
+            if self.keep_masks:
+                masks["erased"] = np.any(base != image, axis=2)
         out = composite_over(base, rgba)
         if self.debug:
             for layer_kp, colour in ((raw_kp, (230, 60, 60)), (kp, (40, 200, 90))):
@@ -329,13 +346,10 @@ class TryOn:
                 out[sk[:, :, 3] > 0] = colour
         return out, masks
 
-    def _hands(self, obs: PoseObservation, world, cam, depth_m) -> tuple[np.ndarray, np.ndarray]:
-        """(H, W) bool discs around the visible hands (kept out of erasing), and their
-        person pixels nearer the camera than the render (drawn over it)."""
-        h, w = depth_m.shape
-        disc_all, front = np.zeros((h, w), bool), np.zeros((h, w), bool)
-        yy, xx = np.ogrid[:h, :w]
-        person = obs.person_prob
+    def _hand_discs(self, obs: PoseObservation, world, cam, h: int, w: int):
+        """Per visible hand: its disc's box (r0, r1, c0, c1), the disc (bool, box-sized) and
+        the wrist's depth along the optical axis, metres."""
+        out = []
         for s in "lr":
             idx = [LM[f"{j}_{s}"] for j in ("wrist", "pinky", "index", "thumb")]
             if obs.visibility[idx].max() < 0.5:
@@ -343,11 +357,13 @@ class TryOn:
             z = float(cam.depth_m(world[None, J[f"wrist_{s}"]])[0])
             r = self.rig.intrinsics.fx_px * HAND_RADIUS_M / max(z, 0.1)
             cu, cv = obs.image_px[idx].mean(axis=0)
-            disc = (xx - cu) ** 2 + (yy - cv) ** 2 <= r * r
-            disc_all |= disc
-            if person is not None:
-                front |= disc & (person >= 0.5) & (depth_m > z + 0.03)
-        return disc_all, front
+            r0, r1 = max(int(cv - r), 0), min(int(cv + r) + 2, h)
+            c0, c1 = max(int(cu - r), 0), min(int(cu + r) + 2, w)
+            if r0 >= r1 or c0 >= c1:
+                continue
+            yy, xx = np.ogrid[r0:r1, c0:c1]
+            out.append(((r0, r1, c0, c1), (xx - cu) ** 2 + (yy - cv) ** 2 <= r * r, z))
+        return out
 
 
 def _straight_legs(joints_m: np.ndarray, min_knee_deg: float = 145.0) -> bool:

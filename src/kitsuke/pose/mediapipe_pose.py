@@ -68,6 +68,9 @@ class PoseObservation:
                 raise ValueError(f"{name} must be {shape}, got {getattr(self, name).shape}")
 
 
+QUIET_FRAMES = 3  # tracking mode starts its landmark model on the second or third frame
+
+
 @contextlib.contextmanager
 def _quiet_native_stderr() -> Iterator[None]:
     """Silence the native (C++) stderr while MediaPipe starts its graph.
@@ -119,7 +122,7 @@ class PoseEstimator:
                 min_tracking_confidence=min_tracking_confidence,
             )
         self._segmentation = segmentation
-        self._started = False
+        self._quiet_left = QUIET_FRAMES
 
     def __enter__(self) -> Self:
         return self
@@ -139,12 +142,12 @@ class PoseEstimator:
             raise ValueError(f"image must be (H, W, 3) uint8 RGB, got {image.shape} {image.dtype}")
         if self._pose is None:
             raise RuntimeError("PoseEstimator is closed")
-        if self._started:
+        if self._quiet_left <= 0:
             result = self._pose.process(np.ascontiguousarray(image))
-        else:  # the graph starts (and logs) on the first image
+        else:  # the graph's calculators start (and log) over the first images
             with _quiet_native_stderr():
                 result = self._pose.process(np.ascontiguousarray(image))
-            self._started = True
+            self._quiet_left -= 1
         if result.pose_landmarks is None or result.pose_world_landmarks is None:
             return None
         h, w = image.shape[:2]

@@ -230,10 +230,19 @@ class Renderer:
         self.framebuffer.read_into(out, components=4, attachment=0)
         return out
 
-    def read_depth_m(self) -> np.ndarray:
-        """(H, W) float32 depth of the last draw along the optical axis, metres; inf where empty."""
-        raw = np.empty((self.height_px, self.width_px), np.float32)
-        self.framebuffer.read_into(raw, components=1, attachment=-1, dtype="f4")
+    def read_depth_m(self, box: tuple[int, int, int, int] | None = None) -> np.ndarray:
+        """(H, W) float32 depth of the last draw along the optical axis, metres; inf where empty.
+
+        ``box`` (row0, row1, col0, col1), half-open: read only those pixels
+        (a (row1 - row0, col1 - col0) array).
+        """
+        if box is None:
+            box = (0, self.height_px, 0, self.width_px)
+        r0, r1, c0, c1 = box
+        raw = np.empty((r1 - r0, c1 - c0), np.float32)
+        # Rows come back top first (the projection flips Y), so image rows are framebuffer rows.
+        self.framebuffer.read_into(raw, viewport=(c0, r0, c1 - c0, r1 - r0), components=1, attachment=-1,
+                                   dtype="f4")
         return self._require_camera().linearise_depth(raw)
 
     def read_layer_ids(self) -> np.ndarray:

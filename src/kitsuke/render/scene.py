@@ -71,48 +71,58 @@ def _merge(parts: list[tuple[np.ndarray, np.ndarray]]) -> tuple[np.ndarray, np.n
     return np.concatenate(verts).astype(np.float32), np.concatenate(faces).astype(np.int32)
 
 
-def body_layers(keypoints_m: np.ndarray, body: CollisionBody, prefix: str = "") -> list[MeshLayer]:
-    """The avatar on pose ``keypoints_m`` (17, 3): legs, skin, hair, tabi and zori."""
+BODY_PARTS = ("legs", "skin", "hair", "tabi", "zori")
+
+
+def body_layers(keypoints_m: np.ndarray, body: CollisionBody, prefix: str = "",
+                parts: tuple[str, ...] = BODY_PARTS) -> list[MeshLayer]:
+    """The avatar on pose ``keypoints_m`` (17, 3): legs, skin, hair, tabi and zori.
+
+    ``parts`` picks the layers (``BODY_PARTS``); only those are built (the
+    try-on draws legs, tabi and zori: the real head and hands are in the video).
+    """
     kp = keypoints_m
-    ends = body.endpoints_m(kp)
-    r = body.radii_m
-    legs = _capsules(ends, r, LEG_CAPSULES)
     frame = pelvis_frames(kp[None, KP["hip_l"]], kp[None, KP["hip_r"]], (kp[KP["neck"]] - kp[0])[None])[0]
     up, fwd = frame[:, 1], frame[:, 2]
+    mk = lambda name, meshes, colour, **kw: MeshLayer(
+        prefix + name, *_merge(meshes), material=Material(colour=colour, **kw))
+    out = {}
+    if "legs" in parts:
+        out["legs"] = mk("legs", [_capsules(body.endpoints_m(kp), body.radii_m, LEG_CAPSULES)], SKIN,
+                         wrap=0.3, rim=0.1)
     head_c = kp[KP["neck"]] + 0.13 * up
-    skin = [capsule_mesh(head_c - 0.02 * up, head_c + 0.02 * up, 0.095, 20, 10)]
-    skin.append(capsule_mesh(kp[KP["neck"]] - 0.03 * up, kp[KP["neck"]] + 0.06 * up, 0.05, 12, 6))
-    for s in "lr":
-        e, w = kp[KP[f"elbow_{s}"]], kp[KP[f"wrist_{s}"]]
-        d = (w - e) / max(np.linalg.norm(w - e), 1e-9)
-        skin.append(capsule_mesh(e, w, 0.03, 12, 6))
-        skin.append(capsule_mesh(w, w + 0.08 * d, 0.035, 12, 6))
-    hair = capsule_mesh(head_c + 0.03 * up - 0.02 * fwd, head_c + 0.06 * up - 0.03 * fwd, 0.098, 20, 10)
-    tabi, zori = [], []
-    for s in "lr":
-        a, t = kp[KP[f"ankle_{s}"]], kp[KP[f"toe_{s}"]]
-        foot = t - a
-        foot[1] = 0.0
-        n = np.linalg.norm(foot)
-        foot = foot / n if n > 1e-6 else fwd
-        heel = a - 0.04 * foot
-        heel[1] = max(a[1] - 0.04, 0.035)
-        toe = a + 0.17 * foot
-        toe[1] = max(t[1], 0.035)
-        tabi.append(capsule_mesh(heel, toe, 0.035, 14, 8))
-        tabi.append(capsule_mesh(a - 0.05 * up, a + 0.06 * up, 0.038, 14, 6))
-        sole_h, sole_t = heel - 0.01 * foot, toe + 0.02 * foot
-        sole_h[1] = sole_t[1] = max(min(heel[1], toe[1]) - 0.03, 0.008)
-        zori.append(capsule_mesh(sole_h, sole_t, 0.012, 12, 6))
-    mk = lambda name, parts, colour, **kw: MeshLayer(
-        prefix + name, *_merge(parts), material=Material(colour=colour, **kw))
-    return [
-        mk("legs", [legs], SKIN, wrap=0.3, rim=0.1),
-        mk("skin", skin, SKIN, wrap=0.3, rim=0.1),
-        mk("hair", [hair], "#1d1a1c", rim=0.15),
-        mk("tabi", tabi, "#f4f4f0", wrap=0.4),
-        mk("zori", zori, "#6b4a2f"),
-    ]
+    if "skin" in parts:
+        skin = [capsule_mesh(head_c - 0.02 * up, head_c + 0.02 * up, 0.095, 20, 10)]
+        skin.append(capsule_mesh(kp[KP["neck"]] - 0.03 * up, kp[KP["neck"]] + 0.06 * up, 0.05, 12, 6))
+        for s in "lr":
+            e, w = kp[KP[f"elbow_{s}"]], kp[KP[f"wrist_{s}"]]
+            d = (w - e) / max(np.linalg.norm(w - e), 1e-9)
+            skin.append(capsule_mesh(e, w, 0.03, 12, 6))
+            skin.append(capsule_mesh(w, w + 0.08 * d, 0.035, 12, 6))
+        out["skin"] = mk("skin", skin, SKIN, wrap=0.3, rim=0.1)
+    if "hair" in parts:
+        hair = capsule_mesh(head_c + 0.03 * up - 0.02 * fwd, head_c + 0.06 * up - 0.03 * fwd, 0.098, 20, 10)
+        out["hair"] = mk("hair", [hair], "#1d1a1c", rim=0.15)
+    if "tabi" in parts or "zori" in parts:
+        tabi, zori = [], []
+        for s in "lr":
+            a, t = kp[KP[f"ankle_{s}"]], kp[KP[f"toe_{s}"]]
+            foot = t - a
+            foot[1] = 0.0
+            n = np.linalg.norm(foot)
+            foot = foot / n if n > 1e-6 else fwd
+            heel = a - 0.04 * foot
+            heel[1] = max(a[1] - 0.04, 0.035)
+            toe = a + 0.17 * foot
+            toe[1] = max(t[1], 0.035)
+            tabi.append(capsule_mesh(heel, toe, 0.035, 14, 8))
+            tabi.append(capsule_mesh(a - 0.05 * up, a + 0.06 * up, 0.038, 14, 6))
+            sole_h, sole_t = heel - 0.01 * foot, toe + 0.02 * foot
+            sole_h[1] = sole_t[1] = max(min(heel[1], toe[1]) - 0.03, 0.008)
+            zori.append(capsule_mesh(sole_h, sole_t, 0.012, 12, 6))
+        out["tabi"] = mk("tabi", tabi, "#f4f4f0", wrap=0.4)
+        out["zori"] = mk("zori", zori, "#6b4a2f")
+    return [out[name] for name in BODY_PARTS if name in parts]
 
 
 def kimono_layers(positions_m: np.ndarray, mesh: GarmentMesh, look: Look) -> list[MeshLayer]:

@@ -1,0 +1,130 @@
+"""Live try-on speed on a video file at 640x480: frames per second and latency on this machine.
+
+The video is made from a real photograph (basketball1: a man standing), the
+view swaying so that the pose tracker has to follow. Three runs over the
+same frames, so a noisy machine still gives stable ratios:
+
+* ``serial``: one thread, pose then dressing, frame after frame (the peer);
+* ``pipelined``: pose on a worker thread, dressing on the main one, no frame
+  dropped (as ``kitsuke video``): the throughput the two cores give;
+* ``live``: the file paced at its 30 fps as a camera delivers, newest frame
+  only (as ``kitsuke live``): output frame rate, dropped frames, and latency
+  from capture to the composited frame.
+
+Goal (issue 6): at least 30 fps and at most 66 ms latency at 640x480 on 2 cores.
+
+    .venv/bin/python -m benchmarks.bench_live --out out/bench
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import argparse
+import json
+import platform
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from kitsuke.live.app import Dresser, TryOnOptions
+from kitsuke.live.threads import run_pipeline
+from kitsuke.pose.mediapipe_pose import PoseEstimator
+from kitsuke.sink.atomic import write_text_atomic
+from kitsuke.sink.video import VideoWriter
+from kitsuke.source.frames import VideoFileSource, read_image
+
+PHOTO = Path(__file__).resolve().parents[2] / "shared" / "data" / "images" / "basketball1.png"
+
+
+def make_video(path: Path, n_frames: int, fps: float = 30.0) -> Path:
+    """A 640x480 MP4 of the photo swaying +-24 px sideways and +-8 px up and down (reflected edges)."""
+    import cv2
+
+    img = read_image(PHOTO).image
+    with VideoWriter(path, fps, (640, 480)) as video:
+        for i in range(n_frames):
+            t = i / fps
+            m = np.float32([[1, 0, 24 * np.sin(2 * np.pi * 0.4 * t)], [0, 1, 8 * np.sin(2 * np.pi * 0.7 * t)]])
+            video.write(cv2.warpAffine(img, m, (640, 480), borderMode=cv2.BORDER_REFLECT))
+    return path
+
+
+
+def run_serial(video: Path, options: TryOnOptions) -> dict:
+    est, dresser = PoseEstimator(), Dresser(options)
+    pose_ms, dress_ms, stages = [], [], {}
+    t0 = time.perf_counter()
+    with VideoFileSource(video) as source:
+        for frame in source:
+            a = time.perf_counter()
+            obs = est.estimate(frame.image)
+            b = time.perf_counter()
+            dresser(frame.image, frame.t_s, obs)
+            c = time.perf_counter()
+            pose_ms.append(1000 * (b - a))
+            dress_ms.append(1000 * (c - b))
+            if dresser.last is not None and dresser.last.status == "dressed":
+                for k, v in dresser.last.timings_ms.items():
+                    stages.setdefault(k, []).append(v)
+    wall = time.perf_counter() - t0
+    est.close()
+    dresser.close()
+    return {
+        "frames": len(pose_ms), "wall_s": wall, "fps": len(pose_ms) / wall,
+        "pose_ms_median": float(np.median(pose_ms)), "dress_ms_median": float(np.median(dress_ms)),
+        "stage_ms_median": {k: float(np.median(v)) for k, v in stages.items()},
+    }
+
+
+def run_threaded(video: Path, options: TryOnOptions, live: bool) -> dict:
+    est, dresser = PoseEstimator(), Dresser(options)
+    source = VideoFileSource(video, realtime=live)
+    stats = run_pipeline(source, lambda f: est.estimate(f.image), lambda f, obs: dresser(f.image, f.t_s, obs),
+                         drop=live)
+    est.close()
+    dresser.close()
+    return stats.summary()
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--frames", type=int, default=240, help="video length (30 fps)")
+    ap.add_argument("--out", default="out/bench", help="folder for live.json")
+    args = ap.parse_args()
+    options = TryOnOptions(mirror=True)
+    with tempfile.TemporaryDirectory() as tmp:
+        video = make_video(Path(tmp) / "sway.mp4", args.frames)
+        PoseEstimator().close()  # load MediaPipe once before timing
+        serial = run_serial(video, options)
+        pipelined = run_threaded(video, options, live=False)
+        live = run_threaded(video, options, live=True)
+    doc = {
+        "benchmark": "live", "size_px": [640, 480], "frames": args.frames,
+        "serial": serial, "pipelined": pipelined, "live": live,
+        "ratio_pipelined_over_serial_fps": pipelined["fps"] / serial["fps"],
+        "goal": {"fps_min": 30.0, "latency_ms_max": 66.0},
+        "machine": {"platform": platform.platform(), "cpus": os.cpu_count()},
+    }
+    print(f"live try-on, 640x480, {args.frames} frames of a real photo swaying")
+    print(f"  serial     {serial['fps']:6.1f} fps  (pose {serial['pose_ms_median']:.1f} ms + dress "
+          f"{serial['dress_ms_median']:.1f} ms a frame; "
+          + ", ".join(f"{k} {v:.1f}" for k, v in serial["stage_ms_median"].items()) + " ms)")
+    print(f"  pipelined  {pipelined['fps']:6.1f} fps  ({doc['ratio_pipelined_over_serial_fps']:.2f}x serial), "
+          f"latency median {pipelined['latency_ms_median']:.0f} ms")
+    print(f"  live 30fps {live['fps']:6.1f} fps out, {live['dropped']} of {live['frames_in']} dropped, latency "
+          f"median {live['latency_ms_median']:.0f} ms, p95 {live['latency_ms_p95']:.0f} ms, "
+          f"max {live['latency_ms_max']:.0f} ms")
+    path = Path(args.out) / "live.json"
+    write_text_atomic(path, json.dumps(doc, indent=2) + "\n")
+    print(f"wrote {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
