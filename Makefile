@@ -30,8 +30,10 @@ $(GLSTAMP): $(STAMP) Makefile
 	    && touch $@; \
 	else echo "kitsuke: headless OpenGL missing; as root run: apt-get install -y $(GL_PACKAGES)"; fi
 
+# The shared photographs (beside the repository, as in CI) are dressed too when present.
+PHOTOS := $(wildcard ../shared/data/images)
 demo: $(STAMP) $(GLSTAMP)
-	$(BIN)/kitsuke demo -o out/demo
+	$(BIN)/kitsuke demo -o out/demo $(if $(PHOTOS),--photos $(PHOTOS))
 
 test: $(STAMP) $(GLSTAMP)
 	$(BIN)/python -m pytest -q
@@ -48,6 +50,7 @@ bench: $(STAMP) $(GLSTAMP) $(PEERS_STAMP)
 	$(BIN)/python -m benchmarks.bench_cloth --out out/bench
 	$(BIN)/python -m benchmarks.bench_acquisition --out out/bench
 	$(BIN)/python -m benchmarks.bench_demo --out out/bench
+	$(BIN)/python -m benchmarks.bench_live --out out/bench
 	$(BIN)/python -m benchmarks.peers --seconds 3 --out out/bench/peers.json
 
 # The shipped constraint profiles, acquired from the cloth (about 2 minutes each on 2 cores).

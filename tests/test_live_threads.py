@@ -44,12 +44,15 @@ def camera_like(n: int | None, period_s: float, closed: list | None = None):
             closed.append(True)
 
 
-def _settled(before: int, timeout_s: float = 1.0) -> bool:
-    """True once the thread count is back to ``before``."""
+def _settled(before: set[threading.Thread], timeout_s: float = 1.0) -> bool:
+    """True once every thread started since ``before`` (``threading.enumerate()``) has ended.
+
+    Threads of earlier tests that end meanwhile do not count either way.
+    """
     end = time.perf_counter() + timeout_s
-    while threading.active_count() > before and time.perf_counter() < end:
+    while set(threading.enumerate()) - before and time.perf_counter() < end:
         time.sleep(0.005)
-    return threading.active_count() == before
+    return not set(threading.enumerate()) - before
 
 
 def test_no_drop_gives_one_output_per_input_in_order():
@@ -92,7 +95,7 @@ def test_without_drop_the_same_load_falls_behind():
 
 @pytest.mark.parametrize("drop", [True, False])
 def test_stage_b_false_stops_and_the_worker_is_gone(drop):
-    before = threading.active_count()
+    before = set(threading.enumerate())
     closed: list = []
     calls = []
 
@@ -111,7 +114,7 @@ def test_stage_b_false_stops_and_the_worker_is_gone(drop):
 
 
 def test_stop_event_from_another_thread_stops_promptly():
-    before = threading.active_count()
+    before = set(threading.enumerate())
     stop = threading.Event()
     timer = threading.Timer(0.1, stop.set)
     timer.start()
@@ -131,7 +134,7 @@ class PoseError(RuntimeError):
 
 
 def test_stage_a_exception_propagates_with_its_type():
-    before = threading.active_count()
+    before = set(threading.enumerate())
     closed: list = []
     done_b = []
 
@@ -157,7 +160,7 @@ def test_source_exception_propagates_with_its_type():
 
 
 def test_stage_b_exception_stops_the_worker():
-    before = threading.active_count()
+    before = set(threading.enumerate())
     closed: list = []
 
     def b(frame, result):
@@ -236,7 +239,7 @@ def test_video_file_source_through_the_pipeline(messi_clip):
 
 
 def test_camera_source_stop_reason_comes_through(messi_clip):
-    before = threading.active_count()
+    before = set(threading.enumerate())
     cam = CameraSource(str(messi_clip))
     stats = run_pipeline(cam, lambda f: f.image.shape, lambda f, r: None, drop=False)
     assert stats.frames_out == 12
@@ -245,7 +248,7 @@ def test_camera_source_stop_reason_comes_through(messi_clip):
 
 
 def test_quitting_mid_video_stops_ffmpeg(messi_clip):
-    before = threading.active_count()
+    before = set(threading.enumerate())
     video = VideoFileSource(messi_clip)
     stats = run_pipeline(video, lambda f: None, lambda f, r: f.index < 2, drop=False)
     assert stats.frames_out == 3 and stats.stop_reason == "stopped"

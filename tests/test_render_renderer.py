@@ -218,9 +218,22 @@ def test_missing_egl_is_one_line_naming_the_packages():
 
 
 def test_window_seam_without_a_window_is_one_line():
-    with pytest.raises(KitsukeInputError) as e:
-        window_context()
-    assert "\n" not in str(e.value) and "headless_context" in str(e.value)
+    """In a thread with no current context (the session's EGL one is current in the main thread)."""
+    import threading
+
+    caught: list[BaseException] = []
+
+    def attach() -> None:
+        try:
+            window_context()
+        except BaseException as exc:  # noqa: BLE001 - handed to the test thread
+            caught.append(exc)
+
+    t = threading.Thread(target=attach)
+    t.start()
+    t.join(30)
+    assert len(caught) == 1 and isinstance(caught[0], KitsukeInputError), caught
+    assert "\n" not in str(caught[0]) and "headless_context" in str(caught[0])
 
 
 def test_depth_read_back_of_a_box_equals_the_full_frame_crop(gl_context):

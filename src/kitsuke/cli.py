@@ -159,9 +159,24 @@ def cmd_demo(args) -> int:
         video_path = out.with_suffix(".mp4")
         doc["cloth_and_render"] = _demo_video(profile, args.garment, video_path, out)
         video_note = f", {video_path} and key frames in {out}/keyframes/"
+    if args.photos:
+        doc["tryon"] = _demo_photos(Path(args.photos), out / "tryon", args.garment)
+        video_note += f", the photos dressed in {out}/tryon/"
     write_report(out / "report.json", doc)
     print(f"\nwrote {out}/report.json and, per motion, raw/corrected BVH, floor.png, heights.png{video_note}")
     return 0
+
+
+def _demo_photos(folder: Path, out: Path, garment: str) -> dict:
+    """Every photo in ``folder`` dressed, uncorrected beside corrected: ``out/NAME.png``."""
+    from kitsuke.live.app import TryOnOptions, dress_image
+
+    figures = {}
+    photos = sorted(p for p in folder.iterdir() if p.suffix.lower() in (".png", ".jpg", ".jpeg"))
+    for photo in tqdm(photos, desc="kitsuke demo: photos", unit="photo", disable=None, leave=False):
+        frame = dress_image(photo, out / f"{photo.stem}.png", TryOnOptions(garment=garment, compare=True))
+        figures[photo.name] = {"corrected": frame.needed, "legs_outside_cm": [round(100 * x, 1) for x in frame.legs_outside_m]}
+    return figures
 
 
 def _demo_video(profile, garment_name: str, video_path: Path, out: Path) -> dict:
@@ -438,6 +453,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--profile")
     sp.add_argument("--garment", default="komon")
     sp.add_argument("--no-video", action="store_true", help="the correction and its figures only")
+    sp.add_argument("--photos", help="also dress every photo (PNG, JPEG) in this folder: OUTPUT/tryon/")
     sp.set_defaults(func=cmd_demo)
 
     def tryon_args(sp, mirror: bool):
@@ -447,6 +463,7 @@ def build_parser() -> argparse.ArgumentParser:
         sp.add_argument("--fov-deg", type=float, default=55.0, help="the camera's vertical field of view")
         sp.add_argument("--debug", action="store_true", help="draw the raw (red) and corrected (green) skeletons")
         sp.add_argument("--no-erase", action="store_true", help="keep the raw legs the correction moved")
+        sp.add_argument("--compare", action="store_true", help="uncorrected beside corrected")
         if mirror:
             sp.add_argument("--no-mirror", dest="mirror", action="store_false", help="show the camera's view unflipped")
         else:
@@ -455,14 +472,12 @@ def build_parser() -> argparse.ArgumentParser:
     sp = sub.add_parser("image", help="dress the person in a photo (PNG out)")
     sp.add_argument("input", help="JPEG or PNG")
     sp.add_argument("-o", "--output", required=True, help="PNG file")
-    sp.add_argument("--compare", action="store_true", help="uncorrected beside corrected")
     tryon_args(sp, mirror=False)
     sp.set_defaults(func=cmd_image)
 
     sp = sub.add_parser("video", help="dress the person in a video file (MP4 out, every frame)")
     sp.add_argument("input", help="a video file ffmpeg reads")
     sp.add_argument("-o", "--output", required=True, help="MP4 file")
-    sp.add_argument("--compare", action="store_true", help="uncorrected beside corrected")
     tryon_args(sp, mirror=False)
     sp.set_defaults(func=cmd_video)
 
@@ -471,7 +486,6 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--fullscreen", action="store_true")
     sp.add_argument("--stats", action="store_true", help="show frames per second and latency (key f)")
     sp.add_argument("--record", help="also write what the window shows to this MP4")
-    sp.add_argument("--compare", action="store_true", help="uncorrected beside corrected")
     sp.add_argument("--max-frames", type=int, help="stop after N frames")
     tryon_args(sp, mirror=True)
     sp.set_defaults(func=cmd_live)

@@ -15,6 +15,8 @@ import math
 import cv2
 import numpy as np
 
+from kitsuke.render.composite import alpha_bbox
+
 # Inpaint at reduced resolution above this many hole pixels: a 60 x 200 px leg
 # (13 600 px grown) goes at 1/2 scale, erase 3.0 ms instead of 8.0 ms at 640 x 480
 # (2-core CPU).
@@ -73,14 +75,6 @@ def _first_row_below(waist: np.ndarray, height: int) -> int:
     if finite.size == 0:
         return height
     return int(np.clip(np.floor(finite.min()) + 1, 0, height))
-
-
-def _bbox(mask: np.ndarray) -> tuple[int, int, int, int] | None:
-    rows = np.flatnonzero(mask.any(axis=1))
-    if rows.size == 0:
-        return None
-    cols = np.flatnonzero(mask[rows[0] : rows[-1] + 1].any(axis=0))
-    return int(rows[0]), int(rows[-1]) + 1, int(cols[0]), int(cols[-1]) + 1
 
 
 class BackgroundPlate:
@@ -203,7 +197,7 @@ class BackgroundPlate:
         if person is not None:
             person = _check_mask(person, self.shape, "person").astype(bool, copy=False)
         out = image.copy()
-        box = _bbox(region)
+        box = alpha_bbox(region)
         if box is None:
             return out
         r0, r1, c0, c1 = box  # work in the region's box plus context for inpainting

@@ -37,6 +37,24 @@ def _cv2():
     return cv2
 
 
+class _ClosedOnExit:
+    """``with source:`` closes it."""
+
+    def close(self) -> None:  # pragma: no cover - each source has its own
+        raise NotImplementedError
+
+    def __enter__(self) -> Self:
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self.close()
+
+
 @dataclass(frozen=True)
 class Frame:
     """One image from a source.
@@ -118,7 +136,7 @@ def read_image(path: str | os.PathLike) -> Frame:
     return Frame(rgb, 0, 0.0, captured_s)
 
 
-class VideoFileSource:
+class VideoFileSource(_ClosedOnExit):
     """Frames of a video file, decoded to RGB by ffmpeg; iterate once.
 
     Use as a context manager (or call :meth:`close`)::
@@ -280,22 +298,12 @@ class VideoFileSource:
         if reader is not None:
             reader.close()
 
-    def __enter__(self) -> Self:
-        return self
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self.close()
 
 
 _END = object()  # reader thread -> consumer: the camera stopped delivering
 
 
-class CameraSource:
+class CameraSource(_ClosedOnExit):
     """Frames from a camera via ``cv2.VideoCapture``, converted BGR -> RGB.
 
     All capture calls happen on a daemon reader thread; the consumer waits
@@ -504,16 +512,6 @@ class CameraSource:
         if self._thread.is_alive() and self._thread is not threading.current_thread():
             self._thread.join(timeout_s)
 
-    def __enter__(self) -> Self:
-        return self
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self.close()
 
 
 def _why_not_opened(device: int | str) -> str:
