@@ -154,3 +154,13 @@ def test_standing_pose_keeps_the_bones(dressed):
 def test_bad_image_is_refused(gl_context):
     with TryOn(ctx=gl_context) as tryon, pytest.raises(ValueError, match="uint8 RGB"):
         tryon.process(np.zeros((10, 10), np.uint8), 0.0, None)
+
+
+def test_reading_back_only_the_garments_box_changes_no_pixel(photos, observations, gl_context):
+    """The fast path (colour read back around the projected garment only) gives the same frame."""
+    img, obs = photos["messi5"], observations["messi5"]
+    with TryOn(static=True, keep_masks=True, ctx=gl_context) as full, TryOn(static=True, ctx=gl_context) as fast:
+        a, b = full.process(img, 0.0, obs), fast.process(img, 0.0, obs)
+    np.testing.assert_array_equal(a.image, b.image)
+    np.testing.assert_array_equal(a.masks["drawn"], b.masks["drawn"])
+    assert set(b.masks) == {"drawn"}

@@ -222,10 +222,13 @@ def test_erase_timing_leg_sized_region(scene, capsys):
     drawn = _drawn(prob.shape, waist)
     known = BackgroundPlate(480, 640)
     known.capture(_other_background(prob.shape))
-    unknown = BackgroundPlate(480, 640)
+    unknown = BackgroundPlate(480, 640, keep_guesses=False)
     unknown.update(rgb, prob)
+    remembered = BackgroundPlate(480, 640)
+    remembered.update(rgb, prob)
     times = {}
-    for name, plate in (("known plate", known), ("unknown plate (inpaint)", unknown)):
+    for name, plate in (("known plate", known), ("unknown plate (inpaint)", unknown),
+                        ("unknown, guesses kept", remembered)):
         out = erase(rgb, prob, drawn, waist, plate)
         t0 = time.perf_counter()
         for _ in range(10):
@@ -254,3 +257,27 @@ def test_region_buried_in_the_body_inpaints_from_the_whole_frame(scene):
     out = erase(img, prob, drawn, 0.0, plate, grow_px=0)
     assert out[240:260, 390:410].min() > 40  # filled from the (bright) frame outside the body
     np.testing.assert_array_equal(out[~((~drawn) & (prob > 0))], img[~((~drawn) & (prob > 0))])
+
+
+def test_guesses_are_kept_until_the_real_background_shows(scene):
+    """What fill inpainted stays as the plate (the next frame copies it), until seen for real."""
+    rgb, prob, waist = scene
+    drawn = _drawn(prob.shape, waist)
+    plate = BackgroundPlate(480, 640)
+    plate.update(rgb, prob)
+    region = erase_region(prob, drawn, waist)
+    assert not plate.known[region].any()
+    first = erase(rgb, prob, drawn, waist, plate)
+    assert plate.known[region].all() and plate.guessed[region].all()
+    np.testing.assert_array_equal(plate.plate[region], first[region])
+    np.testing.assert_array_equal(erase(rgb, prob, drawn, waist, plate), first)  # copied, same pixels
+    # the person steps away: the real background replaces the guesses (copied, not blended)
+    other = _other_background(prob.shape)
+    plate.update(other, np.zeros_like(prob))
+    assert not plate.guessed.any()
+    np.testing.assert_array_equal(plate.plate[region], other[region])
+    # without keeping guesses nothing is remembered
+    forget = BackgroundPlate(480, 640, keep_guesses=False)
+    forget.update(rgb, prob)
+    erase(rgb, prob, drawn, waist, forget)
+    assert not forget.known[region].any() and not forget.guessed.any()

@@ -236,8 +236,8 @@ def test_window_seam_without_a_window_is_one_line():
     assert "\n" not in str(caught[0]) and "headless_context" in str(caught[0])
 
 
-def test_depth_read_back_of_a_box_equals_the_full_frame_crop(gl_context):
-    """``read_depth_m(box)`` reads only those pixels, and they are the full read's."""
+def test_read_back_of_a_box_equals_the_full_frame_crop(gl_context):
+    """``read_depth_m(box)`` and ``read_colour(box)`` read only those pixels, as the full reads have them."""
     r = Renderer(gl_context, 160, 120)
     cam = Camera.look_at(Intrinsics.from_fov(160, 120, np.radians(50.0)), [0.3, 0.4, 2.0], [0.0, 0.0, 0.0])
     v, f, n = box_mesh([0.0, 0.0, 0.0], [0.6, 0.4, 0.5])
@@ -248,4 +248,5 @@ def test_depth_read_back_of_a_box_equals_the_full_frame_crop(gl_context):
     assert part.shape == (70, 95)
     np.testing.assert_array_equal(part, full[20:90, 35:130])
     assert np.isfinite(part).any() and np.isinf(part).any()
+    np.testing.assert_array_equal(r.read_colour(box), r.read_colour()[20:90, 35:130])
     r.release()

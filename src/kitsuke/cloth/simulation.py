@@ -420,21 +420,20 @@ class ClothSimulation:
 
         ``side`` ``"l"`` or ``"r"``: that leg only; None: both.
         """
-        out = []
         legs = LEG_CAPSULES if side is None else (CAPSULE[f"thigh_{side}"], CAPSULE[f"shank_{side}"])
-        for c in legs:
-            a, b = caps[c]
-            axis = b - a
-            length = np.linalg.norm(axis)
-            u = axis / max(length, 1e-9)
-            ref = np.array([1.0, 0.0, 0.0]) if abs(u[0]) < 0.9 else np.array([0.0, 0.0, 1.0])
-            e1 = np.cross(u, ref)
-            e1 /= np.linalg.norm(e1)
-            e2 = np.cross(u, e1)
-            ring = np.cos(self._sample_ang)[:, None] * e1 + np.sin(self._sample_ang)[:, None] * e2
-            centres = a + self._sample_t[:, None] * axis
-            out.append((centres[:, None, :] + self.body.radii_m[c] * ring[None]).reshape(-1, 3))
-        return np.concatenate(out)
+        legs = list(legs)
+        a, b = caps[legs, 0], caps[legs, 1]  # (C, 3)
+        axis = b - a
+        u = axis / np.maximum(np.linalg.norm(axis, axis=1, keepdims=True), 1e-9)
+        ref = np.where(np.abs(u[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 0.0, 1.0]])
+        e1 = np.cross(u, ref)
+        e1 /= np.linalg.norm(e1, axis=1, keepdims=True)
+        e2 = np.cross(u, e1)
+        ring = (np.cos(self._sample_ang)[None, :, None] * e1[:, None] + np.sin(self._sample_ang)[None, :, None]
+                * e2[:, None])  # (C, A, 3)
+        centres = a[:, None] + self._sample_t[None, :, None] * axis[:, None]  # (C, T, 3)
+        r = self.body.radii_m[legs][:, None, None, None]
+        return (centres[:, :, None] + r * ring[:, None]).reshape(-1, 3)
 
     def leg_outside_m(self, caps: np.ndarray | None = None, side: str | None = None) -> float:
         """Deepest leg-surface point outside the skirt now, metres (0 when covered); ``side`` as

@@ -319,7 +319,14 @@ class TryOn:
         layers = kimono_layers(self.sim.positions_m, self.sim.mesh, self.look)
         layers += body_layers(kp, self.sim.body, parts=AVATAR_LAYERS)
         self._renderer.draw(layers, cam)
-        rgba = self._renderer.read_colour()
+        if self.keep_masks:
+            rgba = self._renderer.read_colour()
+        else:  # read back only what the garment and feet can cover (a third of the frame, or less)
+            rgba = np.zeros((h, w, 4), np.uint8)
+            box = _screen_box(cam, np.concatenate([self.sim.positions_m, kp[[KP["toe_l"], KP["toe_r"]]]]), h, w)
+            if box is not None:
+                r0, r1, c0, c1 = box
+                rgba[r0:r1, c0:c1] = self._renderer.read_colour(box)
         drawn = rgba[:, :, 3] > 0
         masks = {"drawn": drawn, **(self._renderer.read_masks() if self.keep_masks else {})}
         # The user's hands: never erased, and in front of the kimono when nearer the camera.
@@ -364,6 +371,19 @@ class TryOn:
             yy, xx = np.ogrid[r0:r1, c0:c1]
             out.append(((r0, r1, c0, c1), (xx - cu) ** 2 + (yy - cv) ** 2 <= r * r, z))
         return out
+
+
+def _screen_box(cam, points_m: np.ndarray, h: int, w: int, pad_px: int = 24) -> tuple[int, int, int, int] | None:
+    """(row0, row1, col0, col1) around the projection of ``points_m`` (N, 3), padded (the
+    avatar's capsules reach beyond the points); None when nothing lands in the image."""
+    uv = cam.project(points_m)
+    uv = uv[np.isfinite(uv).all(axis=1)]
+    if not len(uv):
+        return None
+    c0, r0 = np.floor(uv.min(axis=0)).astype(int) - pad_px
+    c1, r1 = np.ceil(uv.max(axis=0)).astype(int) + pad_px + 1
+    r0, r1, c0, c1 = max(r0, 0), min(r1, h), max(c0, 0), min(c1, w)
+    return (r0, r1, c0, c1) if r0 < r1 and c0 < c1 else None
 
 
 def _straight_legs(joints_m: np.ndarray, min_knee_deg: float = 145.0) -> bool:

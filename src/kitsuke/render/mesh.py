@@ -6,6 +6,7 @@ vertices may change every frame (cloth), its faces and uv normally do not.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -171,6 +172,22 @@ def box_mesh(
     return np.array(verts, np.float32), np.array(faces, np.int32), np.array(normals, np.float32)
 
 
+@functools.lru_cache(maxsize=64)
+def _capsule_template(n_around: int, n_along: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Unit tables of a capsule: half-circle angles (n_along//2 + 1,), ring (n_around, 2), faces.
+
+    Cached (read-only arrays): the avatar's ten capsules are rebuilt every
+    live frame, and these tables were half of the 0.12 ms each took.
+    """
+    t = np.linspace(-np.pi / 2, 0.0, n_along // 2 + 1)
+    phi = np.linspace(0.0, 2 * np.pi, n_around, endpoint=False)
+    ring = np.stack([np.cos(phi), np.sin(phi)], 1)
+    faces = np.ascontiguousarray(grid_faces(2 * len(t), n_around, True)[:, ::-1])  # ccw from outside
+    for a in (t, ring, faces):
+        a.flags.writeable = False
+    return t, ring, faces
+
+
 def capsule_mesh(
     a_m: np.ndarray, b_m: np.ndarray, radius_m: float, n_around: int = 24, n_along: int = 12
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -178,7 +195,8 @@ def capsule_mesh(
 
     Returns
     -------
-    vertices_m (V, 3) float32, faces (F, 3) int32 counter-clockwise seen from outside.
+    vertices_m (V, 3) float32, faces (F, 3) int32 counter-clockwise seen from outside
+    (the faces array is shared between calls: read-only).
     """
     a = np.asarray(a_m, dtype=float)
     b = np.asarray(b_m, dtype=float)
@@ -188,17 +206,14 @@ def capsule_mesh(
     x = np.cross(z, [1.0, 0.0, 0.0] if abs(z[0]) < 0.9 else [0.0, 1.0, 0.0])
     x /= np.linalg.norm(x)
     y = np.cross(z, x)
+    t, ring, faces = _capsule_template(n_around, n_along)
     # Profile: a half circle at each end, joined; (along-axis offset, radius) per ring.
-    t = np.linspace(-np.pi / 2, 0.0, n_along // 2 + 1)
     lower = np.stack([radius_m * np.sin(t), radius_m * np.cos(t)], 1)
     upper = np.stack([length - lower[::-1, 0], lower[::-1, 1]], 1)
     profile = np.concatenate([lower, upper])
-    phi = np.linspace(0.0, 2 * np.pi, n_around, endpoint=False)
-    ring = np.stack([np.cos(phi), np.sin(phi)], 1)  # (n_around, 2)
     pts = (
         a
         + profile[:, None, 0:1] * z
         + profile[:, None, 1:2] * (ring[None, :, 0:1] * x + ring[None, :, 1:2] * y)
     )
-    faces = grid_faces(len(profile), n_around, True)[:, ::-1]  # counter-clockwise from outside
-    return pts.reshape(-1, 3).astype(np.float32), np.ascontiguousarray(faces)
+    return pts.reshape(-1, 3).astype(np.float32), faces

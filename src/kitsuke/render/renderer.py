@@ -224,10 +224,15 @@ class Renderer:
         self._names = names
         self._camera = camera
 
-    def read_colour(self) -> np.ndarray:
-        """(H, W, 4) uint8 RGBA of the last draw, row 0 = top; alpha 0 where empty."""
-        out = np.empty((self.height_px, self.width_px, 4), np.uint8)
-        self.framebuffer.read_into(out, components=4, attachment=0)
+    def read_colour(self, box: tuple[int, int, int, int] | None = None) -> np.ndarray:
+        """(H, W, 4) uint8 RGBA of the last draw, row 0 = top; alpha 0 where empty.
+
+        ``box`` (row0, row1, col0, col1), half-open: read only those pixels
+        (a (row1 - row0, col1 - col0, 4) array).
+        """
+        r0, r1, c0, c1 = (0, self.height_px, 0, self.width_px) if box is None else box
+        out = np.empty((r1 - r0, c1 - c0, 4), np.uint8)
+        self.framebuffer.read_into(out, viewport=(c0, r0, c1 - c0, r1 - r0), components=4, attachment=0)
         return out
 
     def read_depth_m(self, box: tuple[int, int, int, int] | None = None) -> np.ndarray:
