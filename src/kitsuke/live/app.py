@@ -88,6 +88,8 @@ class Dresser:
         panels = [_labelled(fixed, "corrected" if self.raw is not None else "")]
         if self.raw is not None:
             panels.insert(0, _labelled(self.raw.process(image, t_s, obs), "uncorrected"))
+        if len(panels) == 1:
+            return _even(panels[0])
         return np.concatenate([_even(p) for p in panels], axis=1)
 
     def size_px(self, width_px: int, height_px: int) -> tuple[int, int]:
