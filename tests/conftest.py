@@ -179,19 +179,19 @@ def display():
 
 @pytest.fixture(scope="session")
 def person_video(tmp_path_factory, photos) -> tuple[Path, np.ndarray]:
-    """A 240x240 MP4 from real frames at 30 fps, and its decoded frames (30, 240, 240, 3).
+    """A 240x240 MP4 from real frames at 30 fps, and its decoded frames (40, 240, 240, 3).
 
-    Frames 0-15 and 22-29: the standing man of basketball1 (half size), the
-    view panning; frames 16-21: the bare wall beside him (nobody in view).
+    Frames 0-23 and 30-39: the standing man of basketball1 (half size), the
+    view panning; frames 24-29: the bare wall beside him (nobody in view).
     """
     from kitsuke.sink.video import VideoWriter, read_video_frames
 
     img = photos["basketball1"]
     small = img[::2, ::2]
     wall = img[0:240, 190:430]
-    frames = [small[:, 2 * i: 2 * i + 240] for i in range(16)]
+    frames = [small[:, 2 * i: 2 * i + 240] for i in range(24)]
     frames += [wall] * 6
-    frames += [small[:, 30 - 2 * i: 270 - 2 * i] for i in range(8)]
+    frames += [small[:, 46 - 2 * i: 286 - 2 * i] for i in range(10)]
     path = tmp_path_factory.mktemp("video") / "standing.mp4"
     with VideoWriter(path, 30.0, (240, 240)) as w:
         for f in frames:

@@ -46,3 +46,11 @@ def test_a_knee_too_low_lifts_the_ankle_as_far_as_it_goes():
     out, changed = keep_feet_above_floor(p)
     assert changed
     assert out[ANKLE["l"], 1] > p[ANKLE["l"], 1] + 0.5
+
+
+def test_the_knee_bends_backwards_as_in_kneeling():
+    p = _pose(0.80)
+    out, _ = keep_feet_above_floor(p)
+    # forward is +Z here (lateral +X, up +Y): the lifted feet go behind the knees
+    for s in "lr":
+        assert out[ANKLE[s], 2] < p[ANKLE[s], 2] - 0.1

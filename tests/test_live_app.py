@@ -46,7 +46,7 @@ def test_image_bad_input_is_one_line_and_no_file(tmp_path, case):
     assert r.stderr.count("\n") == 1 and str(src) in r.stderr, r.stderr
     if case == "nobody":
         assert "no person found" in r.stderr
-    assert not out.exists() and not list(tmp_path.glob("*.tmp*"))
+    assert not out.exists() and not list(tmp_path.glob(".*.part"))
 
 
 def test_video_gives_one_frame_per_input_frame(tmp_path, person_video):
@@ -55,14 +55,14 @@ def test_video_gives_one_frame_per_input_frame(tmp_path, person_video):
     r = _kitsuke("video", src, "-o", out)
     assert r.returncode == 0, r.stderr
     info = probe_video(out)
-    assert (info.n_frames, info.width_px, info.height_px) == (30, 240, 240)
+    assert (info.n_frames, info.width_px, info.height_px) == (40, 240, 240)
     frames_out = read_video_frames(out)
     diff = np.abs(frames_out.astype(int) - frames_in.astype(int)).mean(axis=(1, 2, 3))
-    # calibrating (the first frames): plain video; then dressed; the bare wall: plain video
-    assert diff[:5].max() < 3.0, diff
-    assert diff[12:16].min() > 5.0, diff
-    assert diff[18:22].max() < 3.0, diff
-    assert diff[26:].min() > 5.0, diff
+    # calibrating (the first 15 frames): plain video; then dressed; the bare wall: plain video
+    assert diff[:10].max() < 3.0, diff
+    assert diff[18:24].min() > 5.0, diff
+    assert diff[25:30].max() < 3.0, diff
+    assert diff[35:].min() > 5.0, diff  # MediaPipe finds him again within a few frames
     r = _kitsuke("video", src, "-o", tmp_path / "compare.mp4", "--compare")
     assert r.returncode == 0, r.stderr
     assert probe_video(tmp_path / "compare.mp4").width_px == 480
@@ -92,7 +92,68 @@ def test_live_mirror_runs_until_the_camera_stops(tmp_path, person_video, display
                        text=True, timeout=300, env={**os.environ, "DISPLAY": display}, check=False)
     assert r.returncode == 0, r.stderr[-3000:]
     frames_in, frames_out, dropped, *reason = r.stdout.split()
-    assert int(frames_in) == 30 and int(frames_out) + int(dropped) == 30 and int(frames_out) > 0
+    assert int(frames_in) == 40 and int(frames_out) + int(dropped) == 40 and int(frames_out) > 0
     assert "camera stopped" in " ".join(reason)
-    assert probe_video(rec).n_frames == int(frames_out)
+    # capture time kept: a dropped frame repeats the one before, up to the last frame shown
+    assert int(frames_out) <= probe_video(rec).n_frames <= 40
     assert len(list(tmp_path.glob("kitsuke_*.png"))) == 1  # the screenshot key
+
+
+_FAILS_MID_STREAM = """
+import sys
+from kitsuke.live import pipeline
+from kitsuke.live.app import TryOnOptions, dress_video
+calls = [0]
+real = pipeline.TryOn.process
+def failing(self, *args):
+    calls[0] += 1
+    if calls[0] == 20:
+        raise RuntimeError("stage B failed on purpose")
+    return real(self, *args)
+pipeline.TryOn.process = failing
+try:
+    dress_video(sys.argv[1], sys.argv[2], TryOnOptions(), progress=False)
+except RuntimeError as exc:
+    print("raised:", exc)
+"""
+
+
+def test_video_failing_mid_stream_leaves_no_file(tmp_path, person_video):
+    src, _ = person_video
+    out = tmp_path / "dressed.mp4"
+    r = subprocess.run([sys.executable, "-c", _FAILS_MID_STREAM, str(src), str(out)], capture_output=True,
+                       text=True, timeout=300, check=False)
+    assert r.returncode == 0 and "raised: stage B failed on purpose" in r.stdout, r.stderr[-2000:]
+    assert not out.exists() and not list(tmp_path.glob(".*.part"))
+
+
+def test_the_live_keys(tmp_path, gl_context, capsys):
+    from kitsuke.live.app import Dresser, LiveState, TryOnOptions, _on_key
+
+    dresser = Dresser(TryOnOptions(compare=True), ctx=gl_context)
+    state = LiveState(screenshot_dir=tmp_path)
+    image = np.zeros((8, 8, 3), np.uint8)
+    try:
+        look = dresser.corrected.look
+        _on_key("c", dresser, state, image)
+        assert dresser.corrected.correct is False and dresser.raw.correct is False
+        _on_key("g", dresser, state, image)
+        assert dresser.corrected.garment.name == dresser.raw.garment.name == "furisode"
+        _on_key("p", dresser, state, image)
+        assert state.pattern == 1 and dresser.corrected.look is not look
+        for key, flag in (("d", "debug"), ("m", "mirror")):
+            before = getattr(dresser.corrected, flag)
+            _on_key(key, dresser, state, image)
+            assert getattr(dresser.corrected, flag) is not before and getattr(dresser.raw, flag) is not before
+        _on_key("f", dresser, state, image)
+        assert state.stats
+        _on_key("r", dresser, state, image)
+        assert dresser.corrected.fit is None
+        _on_key("s", dresser, state, image)
+        assert len(list(tmp_path.glob("kitsuke_*.png"))) == 1
+        state.screenshot_dir = tmp_path / "kitsuke_missing" / "deeper"
+        (tmp_path / "kitsuke_missing").write_text("a file, not a folder")
+        _on_key("s", dresser, state, image)  # cannot be written: one line, the run goes on
+        assert "screenshot not written" in capsys.readouterr().err
+    finally:
+        dresser.close()

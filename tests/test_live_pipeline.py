@@ -58,7 +58,7 @@ def _shank_samples_px(tryon: TryOn, kp: np.ndarray, side: str, shape) -> np.ndar
     return np.clip(np.round(pts).astype(int), 0, [shape[1] - 1, shape[0] - 1])
 
 
-def test_the_standing_man_is_dressed(dressed, observations):
+def test_the_standing_man_is_dressed(dressed, observations, photos):
     tryon, frame = dressed["basketball1", True]
     assert frame.status == "dressed"
     person = observations["basketball1"].person_prob > 0.5
@@ -70,9 +70,11 @@ def test_the_standing_man_is_dressed(dressed, observations):
     band = np.zeros_like(person)
     band[int(rows[0]): int(rows[1:].mean())] = True
     assert (kimono & person & band).sum() / (person & band).sum() > 0.9
-    # the picture changed only where the kimono (and what it erased) is
+    # the picture changed only where the kimono was drawn and where the raw legs were erased
     assert frame.image.shape == (480, 640, 3)
-    assert not np.array_equal(frame.image, dressed["basketball1", False][1].image) or not frame.needed
+    untouched = ~(frame.masks["drawn"] | frame.masks["erased"])
+    np.testing.assert_array_equal(frame.image[untouched], photos["basketball1"][untouched])
+    assert frame.masks["drawn"].sum() > 5000
 
 
 def test_the_kick_is_corrected_into_the_kimono(dressed):
@@ -164,3 +166,19 @@ def test_reading_back_only_the_garments_box_changes_no_pixel(photos, observation
     np.testing.assert_array_equal(a.image, b.image)
     np.testing.assert_array_equal(a.masks["drawn"], b.masks["drawn"])
     assert set(b.masks) == {"drawn"}
+
+
+def test_a_second_person_is_left_as_they_are(photos, gl_context):
+    """Two men side by side: one is dressed, nothing of the other is drawn over or erased."""
+    man = photos["basketball1"][:, :320]
+    two = np.ascontiguousarray(np.concatenate([man, man[:, ::-1]], axis=1))
+    with PoseEstimator(static_image=True) as est:
+        obs = est.estimate(two)
+    assert obs is not None
+    with TryOn(static=True, keep_masks=True, ctx=gl_context) as tryon:
+        frame = tryon.process(two, 0.0, obs)
+    assert frame.status == "dressed"
+    u = tryon.rig.camera().project(frame.raw_keypoints_m[None, KP["pelvis"]])[0, 0]
+    other = np.s_[:, 320:] if u < 320 else np.s_[:, :320]
+    np.testing.assert_array_equal(frame.image[other], two[other])
+    assert frame.masks["erased"].any()  # the dressed one's legs were erased where the kimono is not

@@ -62,3 +62,11 @@ def test_no_display_is_one_clear_line():
     r = subprocess.run([sys.executable, "-W", "ignore", "-c", script], capture_output=True, text=True,
                        timeout=60, env=env, check=False)
     assert r.returncode == 0 and "no display" in r.stdout and r.stdout.count("\n") == 1, (r.stdout, r.stderr)
+
+
+def test_letterbox_keeps_the_image_aspect():
+    from kitsuke.render.window import letterbox
+
+    assert letterbox(640, 480, 1920, 1080) == (240, 0, 1440, 1080)  # pillar-boxed
+    assert letterbox(640, 480, 640, 1000) == (0, 260, 640, 480)  # letter-boxed
+    assert letterbox(640, 480, 640, 480) == (0, 0, 640, 480)

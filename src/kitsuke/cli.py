@@ -358,8 +358,14 @@ def cmd_video(args) -> int:
     stats = dress_video(args.input, args.output, _tryon_options(args))
     s = stats.summary()
     print(f"{args.input}: {stats.frames_out} frames dressed at {s['fps']:.1f} fps "
-          f"(latency median {s['latency_ms_median']:.0f} ms); wrote {args.output}")
+          f"(latency median {_ms(s['latency_ms_median'])}); wrote {args.output}")
+    if stats.stop_reason != "source ended":
+        print(f"kitsuke: {args.input}: {stats.stop_reason}", file=sys.stderr)
     return 0
+
+
+def _ms(value: float | None) -> str:
+    return "-" if value is None else f"{value:.0f} ms"
 
 
 def cmd_live(args) -> int:
@@ -370,7 +376,7 @@ def cmd_live(args) -> int:
                      record=args.record, max_frames=args.max_frames)
     s = stats.summary()
     print(f"kitsuke live: {stats.frames_out} frames, {s['fps']:.1f} fps, {stats.dropped} dropped, "
-          f"latency median {s['latency_ms_median']:.0f} ms; {stats.stop_reason}")
+          f"latency median {_ms(s['latency_ms_median'])}; {stats.stop_reason}")
     return 0
 
 

@@ -8,6 +8,8 @@ horizontal lateral axis through the knee, foot backwards, by the smallest
 angle that puts the ankle back at its height above the floor; bone lengths
 are kept. (Swinging the foot forwards instead pushes the shank out through
 the front of the skirt: on messi5 14 % of the leg showed, against 3 %.)
+The foot turns with the shank, so a toe may end a few centimetres under
+the floor (the avatar's tabi are drawn no lower than the floor).
 """
 
 from __future__ import annotations

@@ -8,7 +8,12 @@ it to a sink (PNG, MP4, the window).
 
 from __future__ import annotations
 
+import contextlib
+import signal
+import sys
+import threading
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -74,8 +79,13 @@ class Dresser:
         common = {"garment": options.garment, "pattern": options.pattern, "body": options.body,
                   "fov_y_deg": options.fov_y_deg, "mirror": options.mirror, "static": static,
                   "debug": options.debug, "ctx": ctx}
-        self.corrected = TryOn(correct=True, erase_raw=options.erase_raw, **common)
-        self.raw = TryOn(correct=False, erase_raw=False, **common) if options.compare else None
+        self.corrected = self.raw = None
+        try:
+            self.corrected = TryOn(correct=True, erase_raw=options.erase_raw, **common)
+            self.raw = TryOn(correct=False, erase_raw=False, **common) if options.compare else None
+        except BaseException:
+            self.close()
+            raise
         self.last: TryOnFrame | None = None
 
     def __call__(self, image: np.ndarray, t_s: float, obs) -> np.ndarray:
@@ -85,7 +95,8 @@ class Dresser:
         """
         fixed = self.corrected.process(image, t_s, obs)
         self.last = fixed
-        panels = [_labelled(fixed, "corrected" if self.raw is not None else "")]
+        name = ("corrected" if self.corrected.correct else "correction off") if self.raw is not None else ""
+        panels = [_labelled(fixed, name)]
         if self.raw is not None:
             panels.insert(0, _labelled(self.raw.process(image, t_s, obs), "uncorrected"))
         if len(panels) == 1:
@@ -104,6 +115,7 @@ class Dresser:
             t.close()
         if self._own_ctx is not None:
             self._own_ctx.release()
+            self._own_ctx = None
 
 
 def _labelled(frame: TryOnFrame, name: str) -> np.ndarray:
@@ -145,27 +157,37 @@ def dress_image(path: str | Path, out: str | Path, options: TryOnOptions) -> Try
     return result
 
 
+def _check_options(options: TryOnOptions) -> None:
+    """Load the garment and pattern once, so that a bad one is one line before anything opens."""
+    from kitsuke.cloth.garment import load_garment
+    from kitsuke.render.scene import Look
+
+    Look.of(load_garment(options.garment), options.pattern)
+
+
 def dress_video(path: str | Path, out: str | Path, options: TryOnOptions, progress: bool = True) -> RunStats:
-    """Dress every frame of video ``path`` into MP4 ``out`` (one output frame per input frame)."""
+    """Dress every frame of video ``path`` into MP4 ``out`` (one output frame per input frame).
+
+    The MP4 appears only when complete; on any error nothing is left behind.
+    """
     from kitsuke.source.frames import VideoFileSource
 
-    source = VideoFileSource(path)
-    est = PoseEstimator(static_image=False)
-    dresser = Dresser(options)
-    bar = tqdm(total=source.n_frames or None, desc="kitsuke video", unit="frame", disable=not progress, leave=False)
-    try:
-        with VideoWriter(out, source.fps, dresser.size_px(*source.size_px)) as writer:
-            def stage_b(frame, obs) -> None:
-                writer.write(dresser(frame.image, frame.t_s, obs))
-                bar.update()
+    _check_options(options)
+    with contextlib.ExitStack() as stack:
+        source = stack.enter_context(VideoFileSource(path))
+        est = stack.enter_context(PoseEstimator(static_image=False))
+        dresser = Dresser(options)
+        stack.callback(dresser.close)
+        bar = stack.enter_context(tqdm(total=source.n_frames or None, desc="kitsuke video", unit="frame",
+                                       disable=not progress, leave=False))
+        fps = source.fps if source.fps > 0 else 30.0  # as the source paces an unknown rate
+        writer = stack.enter_context(VideoWriter(out, fps, dresser.size_px(*source.size_px)))
 
-            stats = run_pipeline(source, lambda f: est.estimate(f.image), stage_b, drop=False)
-    finally:
-        bar.close()
-        dresser.close()
-        est.close()
-        source.close()
-    return stats
+        def stage_b(frame, obs) -> None:
+            writer.write(dresser(frame.image, frame.t_s, obs))
+            bar.update()
+
+        return run_pipeline(source, lambda f: est.estimate(f.image), stage_b, drop=False)
 
 
 def run_live(camera: int | str, options: TryOnOptions, fullscreen: bool = False, show_stats: bool = False,
@@ -177,58 +199,102 @@ def run_live(camera: int | str, options: TryOnOptions, fullscreen: bool = False,
     ``p`` next pattern, ``d`` debug skeletons, ``f`` frame rate and latency,
     ``m`` mirror, ``r`` calibrate again, ``s`` screenshot. Stepping out of
     view for a moment gives the background plate (the frames with nobody in them).
+    Ctrl-C stops as ``q`` does. ``record``: the MP4 keeps capture time (a
+    dropped frame repeats the one before), and is complete however the run ends.
+
+    Raises
+    ------
+    KitsukeInputError
+        No camera, no display, a bad garment or pattern, or a camera that
+        opened but delivered no frame.
     """
     from kitsuke.render.window import MirrorWindow
     from kitsuke.source.frames import CameraSource
 
-    source = CameraSource(camera)
-    w, h = source.size_px
-    est = PoseEstimator(static_image=False)
-    win = MirrorWindow((2 if options.compare else 1) * w, h, "kitsuke", fullscreen=fullscreen, visible=visible)
-    for key in keys or []:
-        win.press(key)
-    dresser = Dresser(options, ctx=win.context)
-    state = {"garment": GARMENTS.index(options.garment) if options.garment in GARMENTS else 0,
-             "pattern": 0, "stats": show_stats, "frames": 0, "shots": 0}
-    times: list[float] = []
-    writer = VideoWriter(record, source.fps or 30.0, dresser.size_px(w, h)) if record else None
+    _check_options(options)
+    stop = threading.Event()
+    with contextlib.ExitStack() as stack:
+        source = stack.enter_context(CameraSource(camera))
+        w, h = source.size_px
+        est = stack.enter_context(PoseEstimator(static_image=False))
+        win = stack.enter_context(MirrorWindow((2 if options.compare else 1) * w, h, "kitsuke",
+                                               fullscreen=fullscreen, visible=visible))
+        for key in keys or []:
+            win.press(key)
+        dresser = Dresser(options, ctx=win.context)
+        stack.callback(dresser.close)
+        state = LiveState(garment=GARMENTS.index(options.garment) if options.garment in GARMENTS else -1,
+                          stats=show_stats, screenshot_dir=Path(screenshot_dir))
+        times: list[float] = []
+        writer = None
+        if record:
+            writer = stack.enter_context(VideoWriter(record, source.fps or 30.0, dresser.size_px(w, h)))
+        last_index = [-1]
 
-    def stage_b(frame, obs) -> bool:
-        image = dresser(frame.image, frame.t_s, obs)
-        now = time.perf_counter()
-        times.append(now)
-        if state["stats"] and len(times) > 1:
-            recent = times[-30:]
-            fps = (len(recent) - 1) / max(recent[-1] - recent[0], 1e-6)
-            image = _stats_overlay(image, fps, 1000.0 * (now - frame.captured_s))
-        if writer is not None:
-            writer.write(image)
-        win.show(image)
-        state["frames"] += 1
-        for key in win.keys_pressed():
-            if key in ("q", "escape"):
+        def stage_b(frame, obs) -> bool:
+            image = dresser(frame.image, frame.t_s, obs)
+            now = time.perf_counter()
+            times.append(now)
+            if state.stats and len(times) > 1:
+                recent = times[-30:]
+                fps = (len(recent) - 1) / max(recent[-1] - recent[0], 1e-6)
+                image = _stats_overlay(image, fps, 1000.0 * (now - frame.captured_s))
+            if writer is not None:  # one video frame per captured frame: repeat over drops
+                for _ in range(max(frame.index - last_index[0], 1)):
+                    writer.write(image)
+                last_index[0] = frame.index
+            win.show(image)
+            state.frames += 1
+            for key in win.keys_pressed():
+                if key in ("q", "escape"):
+                    return False
+                _on_key(key, dresser, state, image)
+            if max_frames is not None and state.frames >= max_frames:
                 return False
-            _on_key(key, dresser, state, image, screenshot_dir)
-        if max_frames is not None and state["frames"] >= max_frames:
-            return False
-        return win.is_open()
+            return win.is_open() and not stop.is_set()
 
+        with _interrupt_sets(stop):
+            stats = run_pipeline(source, lambda f: est.estimate(f.image), stage_b, drop=True, stop=stop)
+        if stats.frames_out == 0:
+            raise KitsukeInputError(f"camera {camera}", stats.stop_reason or "no frame arrived")
+        return stats
+
+
+@contextlib.contextmanager
+def _interrupt_sets(stop: threading.Event) -> Iterator[None]:
+    """Ctrl-C sets ``stop`` (a clean end: the recording is finished) instead of raising."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, lambda *_: stop.set())
     try:
-        if writer is not None:
-            writer.__enter__()
-        stats = run_pipeline(source, lambda f: est.estimate(f.image), stage_b, drop=True)
-        if writer is not None:
-            writer.__exit__(None, None, None)
-    except BaseException as exc:
-        if writer is not None:
-            writer.__exit__(type(exc), exc, exc.__traceback__)
-        raise
+        yield
     finally:
-        dresser.close()
-        win.close()
-        est.close()
-        source.close()
-    return stats
+        signal.signal(signal.SIGINT, previous)
+
+
+@dataclass
+class LiveState:
+    """What the live keys change besides the try-on itself.
+
+    Attributes
+    ----------
+    garment, pattern
+        Indices into ``GARMENTS`` (-1: a garment file) and ``PATTERNS``.
+    stats
+        Frame rate and latency drawn on the frame.
+    frames, shots
+        Frames shown, screenshots taken.
+    screenshot_dir
+        Where ``s`` writes.
+    """
+
+    garment: int = 0
+    pattern: int = 0
+    stats: bool = False
+    frames: int = 0
+    shots: int = 0
+    screenshot_dir: Path = Path(".")
 
 
 def _stats_overlay(image: np.ndarray, fps: float, latency_ms: float) -> np.ndarray:
@@ -239,22 +305,24 @@ def _stats_overlay(image: np.ndarray, fps: float, latency_ms: float) -> np.ndarr
     return np.asarray(im).copy()
 
 
-def _on_key(key: str, dresser: Dresser, state: dict, image: np.ndarray, screenshot_dir) -> None:
+def _on_key(key: str, dresser: Dresser, state: LiveState, image: np.ndarray) -> None:
+    """Apply one live key (see ``run_live``)."""
     if key == "c":
         dresser.corrected.set_correct(not dresser.corrected.correct)
     elif key == "g":
-        state["garment"] = (state["garment"] + 1) % len(GARMENTS)
+        state.garment = (state.garment + 1) % len(GARMENTS)
+        state.pattern = 0  # the new garment's own pattern
         for t in dresser.tryons():
-            t.set_garment(GARMENTS[state["garment"]])
+            t.set_garment(GARMENTS[state.garment])
     elif key == "p":
-        state["pattern"] = (state["pattern"] + 1) % len(PATTERNS)
+        state.pattern = (state.pattern + 1) % len(PATTERNS)
         for t in dresser.tryons():
-            t.set_pattern(PATTERNS[state["pattern"]])
+            t.set_pattern(PATTERNS[state.pattern])
     elif key == "d":
         for t in dresser.tryons():
             t.debug = not t.debug
     elif key == "f":
-        state["stats"] = not state["stats"]
+        state.stats = not state.stats
     elif key == "m":
         for t in dresser.tryons():
             t.mirror = not t.mirror
@@ -262,5 +330,9 @@ def _on_key(key: str, dresser: Dresser, state: dict, image: np.ndarray, screensh
         for t in dresser.tryons():
             t.reset()
     elif key == "s":
-        state["shots"] += 1
-        write_png(Path(screenshot_dir) / f"kitsuke_{time.strftime('%Y%m%d_%H%M%S')}_{state['shots']}.png", image)
+        state.shots += 1
+        path = state.screenshot_dir / f"kitsuke_{time.strftime('%Y%m%d_%H%M%S')}_{state.shots}.png"
+        try:
+            write_png(path, image)
+        except OSError as exc:  # a screenshot folder that cannot be written ends nothing
+            print(f"kitsuke: screenshot not written: {path}: {exc.strerror or exc}", file=sys.stderr)

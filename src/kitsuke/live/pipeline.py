@@ -10,7 +10,7 @@ After the paper's correction (§3.2) the knees bend where a corrected foot
 would go under the floor (``correction/floor.py``).
 
 Calibration: the first ``calibration_frames`` frames with both legs visible
-(about 1/3 s) fix the bone lengths, the camera's tilt and height; until
+(half a second) fix the bone lengths, the camera's tilt and height; until
 then the frame passes through unchanged with a note. A single photo
 (``static=True``) calibrates on itself (the camera's tilt only when both
 knees are straight, else a level camera), and walks
@@ -24,6 +24,7 @@ import time
 from dataclasses import dataclass, field
 from typing import Self
 
+import cv2
 import numpy as np
 
 from kitsuke.cloth.garment import Garment, load_garment
@@ -143,7 +144,7 @@ class TryOn:
         self, garment: str | Garment = "komon", pattern: str | None = None, body: str = "M",
         correct: bool = True, profile: ConstraintProfile | None = None, fov_y_deg: float = 55.0,
         mirror: bool = False, erase_raw: bool = True, static: bool = False,
-        calibration_frames: int = 10, debug: bool = False, keep_masks: bool = False, ctx=None,
+        calibration_frames: int = 15, debug: bool = False, keep_masks: bool = False, ctx=None,
     ) -> None:
         self.garment = garment if isinstance(garment, Garment) else load_garment(garment)
         self.look = Look.of(self.garment, pattern)
@@ -277,7 +278,8 @@ class TryOn:
 
     def _calibrate(self, w: int, h: int) -> None:
         obs = [o for o, _ in self._calib]
-        lms = np.stack([lm for _, lm in self._calib])
+        # The raw landmarks: the filter's output is mostly the first frame again at rest.
+        lms = np.stack([o.camera_m for o in obs])
         self.fit = SkeletonFit.calibrate(lms)
         k = Intrinsics.from_fov(w, h, self.fov_y_rad)
         centres, soles = [], []
@@ -323,7 +325,7 @@ class TryOn:
             rgba = self._renderer.read_colour()
         else:  # read back only what the garment and feet can cover (a third of the frame, or less)
             rgba = np.zeros((h, w, 4), np.uint8)
-            box = _screen_box(cam, np.concatenate([self.sim.positions_m, kp[[KP["toe_l"], KP["toe_r"]]]]), h, w)
+            box = _screen_box(cam, np.concatenate([self.sim.positions_m, kp]), h, w)
             if box is not None:
                 r0, r1, c0, c1 = box
                 rgba[r0:r1, c0:c1] = self._renderer.read_colour(box)
@@ -343,7 +345,8 @@ class TryOn:
         base = image
         if self.erase_raw and obs.person_prob is not None:
             waist = float(cam.project(kp[None, KP["pelvis"]])[0, 1])
-            base = erase(image, obs.person_prob, drawn | near_hand, waist, self._plate)
+            legs = _leg_corridor(cam, raw_kp, self.sim.body.radii_m.max(), h, w)
+            base = erase(image, obs.person_prob, drawn | near_hand, waist, self._plate, within=legs)
             if self.keep_masks:
                 masks["erased"] = np.any(base != image, axis=2)
         out = composite_over(base, rgba)
@@ -373,7 +376,25 @@ class TryOn:
         return out
 
 
-def _screen_box(cam, points_m: np.ndarray, h: int, w: int, pad_px: int = 24) -> tuple[int, int, int, int] | None:
+def _leg_corridor(cam, keypoints_m: np.ndarray, radius_m: float, h: int, w: int) -> np.ndarray:
+    """(H, W) bool: the image of the legs of ``keypoints_m`` (17, 3), each bone drawn as a
+    band three capsule radii wide (the user's raw legs: only there is anything erased)."""
+    out = np.zeros((h, w), np.uint8)
+    bones = [("pelvis", f"hip_{s}") for s in "lr"] + [
+        (f"{a}_{s}", f"{b}_{s}") for s in "lr" for a, b in (("hip", "knee"), ("knee", "ankle"), ("ankle", "toe"))]
+    for a, b in bones:
+        pa, pb = keypoints_m[KP[a]], keypoints_m[KP[b]]
+        uv = cam.project(np.stack([pa, pb]))
+        if not np.isfinite(uv).all():
+            continue
+        z = float(cam.depth_m(0.5 * (pa + pb)[None])[0])
+        width = max(round(6.0 * radius_m * cam.intrinsics.fx_px / max(z, 0.1)), 3)
+        p, q = np.round(uv).astype(int)
+        cv2.line(out, (int(p[0]), int(p[1])), (int(q[0]), int(q[1])), 1, thickness=width)
+    return out.astype(bool)
+
+
+def _screen_box(cam, points_m: np.ndarray, h: int, w: int, pad_px: int = 40) -> tuple[int, int, int, int] | None:
     """(row0, row1, col0, col1) around the projection of ``points_m`` (N, 3), padded (the
     avatar's capsules reach beyond the points); None when nothing lands in the image."""
     uv = cam.project(points_m)

@@ -277,8 +277,9 @@ def erase_region(
     waist_row_px: float | np.ndarray,
     threshold: float = 0.5,
     grow_px: int = 4,
+    within: np.ndarray | None = None,
 ) -> np.ndarray:
-    """Pixels of the raw body to remove: person, not drawn, below the waist.
+    """Pixels of the raw body to remove: person, not drawn, below the waist (and ``within``).
 
     Parameters
     ----------
@@ -294,6 +295,9 @@ def erase_region(
         Person probability at or above which a pixel is the person.
     grow_px
         The person is grown by this many pixels to cover its soft edge.
+    within
+        (H, W) bool or None: erase only here (the user's raw legs, so that
+        nobody else in the picture and no hanging hand is erased).
 
     Returns
     -------
@@ -309,7 +313,10 @@ def erase_region(
         raise ValueError(f"waist_row_px must be a scalar or ({w},), got shape {waist.shape}")
     below = np.arange(h, dtype=np.float64)[:, None] > waist  # (H, 1) or (H, W)
     person = _person_rows(prob, threshold, grow_px, _first_row_below(waist, h))
-    return person & ~drawn & below
+    region = person & ~drawn & below
+    if within is not None:
+        region &= _check_mask(within, (h, w), "within").astype(bool, copy=False)
+    return region
 
 
 def erase(
@@ -320,6 +327,7 @@ def erase(
     plate: BackgroundPlate,
     threshold: float = 0.5,
     grow_px: int = 4,
+    within: np.ndarray | None = None,
 ) -> np.ndarray:
     """``image`` with the raw body below the waist and outside the render removed.
 
@@ -331,7 +339,7 @@ def erase(
     ----------
     image
         (H, W, 3) uint8 RGB frame.
-    person_prob, drawn, waist_row_px, threshold, grow_px
+    person_prob, drawn, waist_row_px, threshold, grow_px, within
         As for ``erase_region``.
     plate
         The background, same (H, W).
@@ -344,7 +352,7 @@ def erase(
     prob = _check_mask(person_prob, hw, "person_prob")
     if plate.shape != hw:
         raise ValueError(f"plate must be {hw} like image, got shape {plate.shape}")
-    region = erase_region(prob, drawn, waist_row_px, threshold, grow_px)
+    region = erase_region(prob, drawn, waist_row_px, threshold, grow_px, within)
     # the person only matters near the region: from a margin above the waist down
     row0 = (
         _first_row_below(np.asarray(waist_row_px, dtype=np.float64), hw[0]) - grow_px - _MARGIN_PX

@@ -37,6 +37,14 @@ void main() { colour = vec4(texture(image, uv).rgb, 1.0); }
 """
 
 
+def letterbox(image_w: int, image_h: int, screen_w: int, screen_h: int) -> tuple[int, int, int, int]:
+    """(x, y, w, h) of the largest rectangle with the image's aspect centred on the screen
+    (a 640x480 camera on a 16:9 screen is not stretched), pixels."""
+    scale = min(screen_w / image_w, screen_h / image_h)
+    w, h = max(1, round(image_w * scale)), max(1, round(image_h * scale))
+    return (screen_w - w) // 2, (screen_h - h) // 2, w, h
+
+
 class MirrorWindow:
     """A window of ``width_px`` x ``height_px`` that shows one image per call.
 
@@ -74,9 +82,13 @@ class MirrorWindow:
             raise KitsukeInputError("display", "cannot open a window: no OpenGL 3.3 context on this display")
         glfw.make_context_current(self._win)
         glfw.swap_interval(0)  # latency over tearing: never wait for vsync
-        self.context = moderngl.create_context(require=330)
+        try:
+            self.context = moderngl.create_context(require=330)
+            self._prog = self.context.program(vertex_shader=_VERTEX, fragment_shader=_FRAGMENT)
+        except Exception as exc:  # noqa: BLE001 - any GL failure: the window goes, one line
+            self.close()
+            raise KitsukeInputError("display", f"cannot draw in the window: {str(exc).splitlines()[0]}") from None
         self.width_px, self.height_px = int(width_px), int(height_px)
-        self._prog = self.context.program(vertex_shader=_VERTEX, fragment_shader=_FRAGMENT)
         quad = np.array([-1, -1, 1, -1, -1, 1, 1, 1], dtype="f4")
         self._vbo = self.context.buffer(quad.tobytes())
         self._vao = self.context.vertex_array(self._prog, [(self._vbo, "2f", "in_pos")])
@@ -116,7 +128,9 @@ class MirrorWindow:
             self._tex.filter = (self.context.LINEAR, self.context.LINEAR)
         self._tex.write(np.ascontiguousarray(frame, dtype=np.uint8).tobytes())
         self.context.screen.use()
-        self.context.viewport = (0, 0, *self._glfw.get_framebuffer_size(self._win))
+        fw, fh = self._glfw.get_framebuffer_size(self._win)
+        self.context.clear(0.0, 0.0, 0.0)
+        self.context.viewport = letterbox(w, h, fw, fh)
         self._tex.use(0)
         self._vao.render(self.context.TRIANGLE_STRIP)
         if swap:

@@ -164,7 +164,7 @@ class VideoFileSource(_ClosedOnExit):
         (width, height) of the frames.
     n_frames
         Frames in the file as ``imageio_ffmpeg.count_frames_and_secs`` counts
-        them (a full decode pass); None when the count failed. May be
+        them (ffmpeg reads every packet, without decoding); None when the count failed. May be
         approximate for some containers.
     n_frames_declared
         round(duration * fps) from the container header, None if unknown.
