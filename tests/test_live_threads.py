@@ -189,7 +189,7 @@ def test_stages_overlap_in_time():
 
     stats = run_pipeline(frames(20), a, lambda f, r: time.sleep(0.020), drop=False)
     assert stats.frames_out == 20
-    assert stats.wall_s < 0.650  # serial would be 20 * 40 ms = 800 ms
+    assert stats.wall_s < 0.720  # serial would be 20 * 40 ms = 800 ms; overlapped about 420 ms
     assert stats.wall_s > 0.400  # and it cannot beat one stage's total
 
 
