@@ -5,11 +5,12 @@ view swaying so that the pose tracker has to follow. Three runs over the
 same frames, so a noisy machine still gives stable ratios:
 
 * ``serial``: one thread, pose then dressing, frame after frame (the peer);
-* ``pipelined``: pose on a worker thread, dressing on the main one, no frame
-  dropped (as ``kitsuke video``): the throughput the two cores give;
+* ``pipelined``: no frame dropped (as ``kitsuke video``): the throughput the
+  two cores give, with two stages (pose | correction, cloth, render) and
+  with three (pose | correction, cloth | render: what the commands use);
 * ``live``: the file paced at its 30 fps as a camera delivers, newest frame
-  only (as ``kitsuke live``): output frame rate, dropped frames, and latency
-  from capture to the composited frame.
+  only (as ``kitsuke live``), two and three stages: output frame rate,
+  dropped frames, and latency from capture to the composited frame.
 
 Goal (issue 6): at least 30 fps and at most 66 ms latency at 640x480 on 2 cores.
 
@@ -33,7 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from kitsuke.live.app import Dresser, TryOnOptions
-from kitsuke.live.threads import run_pipeline
+from kitsuke.live.threads import run_stages
 from kitsuke.pose.mediapipe_pose import PoseEstimator
 from kitsuke.sink.atomic import write_text_atomic
 from kitsuke.sink.video import VideoWriter
@@ -82,11 +83,15 @@ def run_serial(video: Path, options: TryOnOptions) -> dict:
     }
 
 
-def run_threaded(video: Path, options: TryOnOptions, live: bool) -> dict:
+def run_threaded(video: Path, options: TryOnOptions, live: bool, stages: int) -> dict:
     est, dresser = PoseEstimator(), Dresser(options)
     source = VideoFileSource(video, realtime=live)
-    stats = run_pipeline(source, lambda f: est.estimate(f.image), lambda f, obs: dresser(f.image, f.t_s, obs),
-                         drop=live)
+    pose = lambda f: est.estimate(f.image)
+    if stages == 2:
+        stats = run_stages(source, [pose], lambda f, obs: dresser(f.image, f.t_s, obs), drop=live)
+    else:
+        stats = run_stages(source, [pose, lambda f, obs: dresser.step(f.image, f.t_s, obs)],
+                           lambda f, stepped: dresser.draw(stepped), drop=live)
     est.close()
     dresser.close()
     return stats.summary()
@@ -102,24 +107,26 @@ def main() -> int:
         video = make_video(Path(tmp) / "sway.mp4", args.frames)
         PoseEstimator().close()  # load MediaPipe once before timing
         serial = run_serial(video, options)
-        pipelined = run_threaded(video, options, live=False)
-        live = run_threaded(video, options, live=True)
+        runs = {f"{kind}_{n}": run_threaded(video, options, live=kind == "live", stages=n)
+                for kind in ("pipelined", "live") for n in (2, 3)}
     doc = {
-        "benchmark": "live", "size_px": [640, 480], "frames": args.frames,
-        "serial": serial, "pipelined": pipelined, "live": live,
-        "ratio_pipelined_over_serial_fps": pipelined["fps"] / serial["fps"],
+        "benchmark": "live", "size_px": [640, 480], "frames": args.frames, "serial": serial, **runs,
+        "ratio_pipelined_3_over_serial_fps": runs["pipelined_3"]["fps"] / serial["fps"],
+        "ratio_pipelined_3_over_2_fps": runs["pipelined_3"]["fps"] / runs["pipelined_2"]["fps"],
         "goal": {"fps_min": 30.0, "latency_ms_max": 66.0},
         "machine": {"platform": platform.platform(), "cpus": os.cpu_count()},
     }
     print(f"live try-on, 640x480, {args.frames} frames of a real photo swaying")
-    print(f"  serial     {serial['fps']:6.1f} fps  (pose {serial['pose_ms_median']:.1f} ms + dress "
+    print(f"  serial        {serial['fps']:6.1f} fps  (pose {serial['pose_ms_median']:.1f} ms + dress "
           f"{serial['dress_ms_median']:.1f} ms a frame; "
           + ", ".join(f"{k} {v:.1f}" for k, v in serial["stage_ms_median"].items()) + " ms)")
-    print(f"  pipelined  {pipelined['fps']:6.1f} fps  ({doc['ratio_pipelined_over_serial_fps']:.2f}x serial), "
-          f"latency median {pipelined['latency_ms_median']:.0f} ms")
-    print(f"  live 30fps {live['fps']:6.1f} fps out, {live['dropped']} of {live['frames_in']} dropped, latency "
-          f"median {live['latency_ms_median']:.0f} ms, p95 {live['latency_ms_p95']:.0f} ms, "
-          f"max {live['latency_ms_max']:.0f} ms")
+    for n in (2, 3):
+        p, lv = runs[f"pipelined_{n}"], runs[f"live_{n}"]
+        print(f"  pipelined {n}st {p['fps']:6.1f} fps  ({p['fps'] / serial['fps']:.2f}x serial), "
+              f"latency median {p['latency_ms_median']:.0f} ms")
+        print(f"  live {n}st      {lv['fps']:6.1f} fps out, {lv['dropped']} of {lv['frames_in']} dropped, latency "
+              f"median {lv['latency_ms_median']:.0f} ms, p95 {lv['latency_ms_p95']:.0f} ms, "
+              f"max {lv['latency_ms_max']:.0f} ms")
     path = Path(args.out) / "live.json"
     write_text_atomic(path, json.dumps(doc, indent=2) + "\n")
     print(f"wrote {path}")

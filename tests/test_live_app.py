@@ -104,13 +104,13 @@ import sys
 from kitsuke.live import pipeline
 from kitsuke.live.app import TryOnOptions, dress_video
 calls = [0]
-real = pipeline.TryOn.process
+real = pipeline.TryOn.draw
 def failing(self, *args):
     calls[0] += 1
     if calls[0] == 20:
         raise RuntimeError("stage B failed on purpose")
     return real(self, *args)
-pipeline.TryOn.process = failing
+pipeline.TryOn.draw = failing
 try:
     dress_video(sys.argv[1], sys.argv[2], TryOnOptions(), progress=False)
 except RuntimeError as exc:

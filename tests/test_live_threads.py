@@ -255,3 +255,68 @@ def test_quitting_mid_video_stops_ffmpeg(messi_clip):
     assert video._reader is None and video.stop_reason == "stopped"
     assert not video.ended_early
     assert _settled(before)
+
+
+# -- three stages: pose, cloth, render (run_stages) ---------------------------------------------
+
+
+def test_three_stages_in_order_one_output_per_input():
+    from kitsuke.live.threads import run_stages
+
+    seen = []
+    before = set(threading.enumerate())
+    stats = run_stages(frames(25), [lambda f: f.index * 10, lambda f, r: r + 1],
+                       lambda f, r: seen.append((f.index, r)), drop=False)
+    assert seen == [(i, 10 * i + 1) for i in range(25)]
+    assert (stats.frames_in, stats.frames_out, stats.dropped) == (25, 25, 0)
+    assert stats.stop_reason == "source ended"
+    assert _settled(before)
+
+
+def test_three_stages_overlap_in_time():
+    from kitsuke.live.threads import run_stages
+
+    def sleep(*_):
+        time.sleep(0.020)
+
+    stats = run_stages(frames(20), [sleep, sleep], sleep, drop=False)
+    assert stats.frames_out == 20
+    assert stats.wall_s < 0.900  # serial would be 20 * 60 ms = 1200 ms; overlapped about 440 ms
+
+
+def test_three_stages_drop_keeps_the_count_and_bounds_latency():
+    from kitsuke.live.threads import run_stages
+
+    stats = run_stages(camera_like(120, 0.002), [lambda f: None, lambda f, r: time.sleep(0.004)],
+                       lambda f, r: time.sleep(0.015), drop=True)
+    assert stats.frames_out + stats.dropped == stats.frames_in == 120
+    assert stats.dropped > 0
+    assert stats.latency_ms.max() < 5 * 15.0 + 40.0
+
+
+def test_an_error_in_the_middle_stage_comes_through_and_stops_everything():
+    from kitsuke.live.threads import run_stages
+
+    class Boom(Exception):
+        pass
+
+    def middle(f, r):
+        if f.index == 7:
+            raise Boom("cloth blew up")
+        return r
+
+    before = set(threading.enumerate())
+    with pytest.raises(Boom, match="cloth blew up"):
+        run_stages(frames(50), [lambda f: f.index, middle], lambda f, r: None, drop=False)
+    assert _settled(before, 3.0)
+
+
+def test_final_stage_stopping_stops_both_workers():
+    from kitsuke.live.threads import run_stages
+
+    before = set(threading.enumerate())
+    stats = run_stages(camera_like(None, 0.002), [lambda f: None, lambda f, r: None],
+                       lambda f, r: f.index < 10, drop=True)
+    assert stats.stop_reason == "stopped"
+    assert stats.frames_out + stats.dropped == stats.frames_in
+    assert _settled(before, 3.0)

@@ -1,9 +1,13 @@
 """The three try-on commands: a photo, a video file, the live mirror.
 
-Each wires the same two stages (``threads.run_pipeline``): stage A finds
-the pose (MediaPipe, on a worker thread), stage B dresses the frame
-(``pipeline.TryOn``: correction, cloth, render, erase, composite) and hands
-it to a sink (PNG, MP4, the window).
+Each wires the same two stages (``threads.run_pipeline``): the pose
+(MediaPipe) on a worker thread; on the calling thread, which owns the
+OpenGL context, the correction, cloth, render, erase and composite
+(``pipeline.TryOn``) and the sink (PNG, MP4, the window). Three stages
+(the correction and cloth on a thread of their own, ``TryOn.step`` |
+``TryOn.draw``) measured slower on 2 cores (``bench_live``: 25.2 against
+27.7 fps, latency median 95 against 84 ms): the three contend for the two
+cores.
 """
 
 from __future__ import annotations
@@ -21,7 +25,7 @@ import numpy as np
 from tqdm import tqdm
 
 from kitsuke.errors import KitsukeInputError
-from kitsuke.live.pipeline import TryOn, TryOnFrame
+from kitsuke.live.pipeline import Stepped, TryOn, TryOnFrame
 from kitsuke.live.threads import RunStats, run_pipeline
 from kitsuke.pose.mediapipe_pose import PoseEstimator
 from kitsuke.render.clip import label
@@ -93,14 +97,20 @@ class Dresser:
 
         Each panel is cropped to even width and height (H.264 yuv420p).
         """
-        fixed = self.corrected.process(image, t_s, obs)
-        self.last = fixed
-        name = ("corrected" if self.corrected.correct else "correction off") if self.raw is not None else ""
-        panels = [_labelled(fixed, name)]
-        if self.raw is not None:
-            panels.insert(0, _labelled(self.raw.process(image, t_s, obs), "uncorrected"))
-        if len(panels) == 1:
-            return _even(panels[0])
+        return self.draw(self.step(image, t_s, obs))
+
+    def step(self, image: np.ndarray, t_s: float, obs) -> list[Stepped]:
+        """The first half for every variant (correction, cloth): any thread."""
+        return [t.step(image, t_s, obs) for t in self.tryons()]
+
+    def draw(self, stepped: list[Stepped]) -> np.ndarray:
+        """The second half (render, erase, composite), tiled: the OpenGL context's thread."""
+        frames = [t.draw(s) for t, s in zip(self.tryons(), stepped)]
+        self.last = frames[0]
+        if self.raw is None:
+            return _even(_labelled(frames[0], ""))
+        name = "corrected" if self.corrected.correct else "correction off"
+        panels = [_labelled(frames[1], "uncorrected"), _labelled(frames[0], name)]
         return np.concatenate([_even(p) for p in panels], axis=1)
 
     def size_px(self, width_px: int, height_px: int) -> tuple[int, int]:

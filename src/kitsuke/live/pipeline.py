@@ -1,10 +1,19 @@
 """One frame of try-on: landmarks -> skeleton -> correction -> cloth -> render -> erase -> composite.
 
-:class:`TryOn` is stage B of the live pipeline (stage A, the pose
-estimator, runs on the other thread; ``threads.py``). It keeps the state
-that lives across frames: the landmark filter, the calibration (bone
-lengths and the camera rig, from the first frames with the whole body in
-view), the corrector's previous frame, the cloth, the background plate.
+:class:`TryOn` dresses a frame in two halves, so that they can run on
+two threads after the pose estimator's (``threads.run_stages``):
+
+* :meth:`TryOn.step`: filter, skeleton, camera placement, correction,
+  cloth. It keeps the state that lives across frames: the landmark filter,
+  the calibration (bone lengths and the camera rig, from the first frames
+  with the whole body in view), the corrector's previous frame, the cloth.
+* :meth:`TryOn.draw`: render, erase, composite; it keeps the renderer and
+  the background plate, and must run on the thread that owns the OpenGL
+  context.
+
+:meth:`TryOn.process` is both in turn. Settings changed from another
+thread (garment, correction on/off, calibrate again) take a lock that
+``step`` holds while it works.
 
 After the paper's correction (§3.2) the knees bend where a corrected foot
 would go under the floor (``correction/floor.py``).
@@ -20,6 +29,7 @@ the cloth from a standing pose into the photo's (corrected) pose.
 from __future__ import annotations
 
 import math
+import threading
 import time
 from dataclasses import dataclass, field
 from typing import Self
@@ -92,6 +102,46 @@ class TryOnFrame:
     timings_ms: dict[str, float] = field(default_factory=dict)
 
 
+@dataclass
+class Stepped:
+    """What :meth:`TryOn.step` hands to :meth:`TryOn.draw` (it owns its arrays).
+
+    Attributes
+    ----------
+    image, t_s, obs
+        The frame, its time (seconds) and its landmarks (None: nobody).
+    status
+        ``"dressed"`` when the rest is filled in, else as ``TryOnFrame.status``.
+    raw_keypoints_m, keypoints_m, joints_m
+        (17, 3) raw and corrected keypoints, (19, 3) the fitted skeleton; world metres.
+    needed
+        The correction changed the legs.
+    sim, rig
+        The cloth and camera this frame was stepped with.
+    positions_m
+        (N, 3) the garment's vertices after this frame's step (a copy).
+    leg_outside_m, legs_outside_m
+        Diagnostics as in ``TryOnFrame``.
+    timings_ms
+        Stage -> milliseconds so far.
+    """
+
+    image: np.ndarray
+    t_s: float
+    obs: PoseObservation | None
+    status: str
+    raw_keypoints_m: np.ndarray | None = None
+    keypoints_m: np.ndarray | None = None
+    joints_m: np.ndarray | None = None
+    needed: bool = False
+    sim: ClothSimulation | None = None
+    rig: CameraRig | None = None
+    positions_m: np.ndarray | None = None
+    leg_outside_m: float = 0.0
+    legs_outside_m: tuple[float, float] = (float("nan"), float("nan"))
+    timings_ms: dict[str, float] = field(default_factory=dict)
+
+
 def standing_keypoints(keypoints_m: np.ndarray, fit: SkeletonFit) -> np.ndarray:
     """(17, 3) the same body standing straight: legs hanging from the hips, feet flat."""
     kp = keypoints_m.copy()
@@ -157,29 +207,32 @@ class TryOn:
         self.calibration_frames = 1 if static else calibration_frames
         self._ctx, self._own_ctx = ctx, ctx is None
         self._renderer: Renderer | None = None
+        self._lock = threading.Lock()  # held by step(); setters from other threads wait
+        self._plate: BackgroundPlate | None = None
+        self._missing = 0
+        self._seen = 0
         self.reset()
 
     # ------------------------------------------------------------------ state
 
     def reset(self) -> None:
-        """Forget the user: calibrate again on the next frames."""
-        self._smoother = LandmarkSmoother()
-        self._t_smoother = LandmarkSmoother()
-        self._corrector = make_corrector("paper" if self.correct else "none", self.profile)
-        self._calib: list[tuple[PoseObservation, np.ndarray]] = []
-        self.fit: SkeletonFit | None = None
-        self.rig: CameraRig | None = None
-        self.sim: ClothSimulation | None = None
-        self._plate: BackgroundPlate | None = None
-        self._missing = 0
-        self._seen = 0
-        self._last_t: float | None = None
+        """Forget the user: calibrate again on the next frames (the background plate stays)."""
+        with self._lock:
+            self._smoother = LandmarkSmoother()
+            self._t_smoother = LandmarkSmoother()
+            self._corrector = make_corrector("paper" if self.correct else "none", self.profile)
+            self._calib: list[tuple[PoseObservation, np.ndarray]] = []
+            self.fit: SkeletonFit | None = None
+            self.rig: CameraRig | None = None
+            self.sim: ClothSimulation | None = None
+            self._last_t: float | None = None
 
     def set_garment(self, garment: str | Garment, pattern: str | None = None) -> None:
         """Dress another garment from the next frame (the cloth is cut again)."""
-        self.garment = garment if isinstance(garment, Garment) else load_garment(garment)
-        self.look = Look.of(self.garment, pattern)
-        self.sim = None
+        g = garment if isinstance(garment, Garment) else load_garment(garment)
+        look = Look.of(g, pattern)
+        with self._lock:
+            self.garment, self.look, self.sim = g, look, None
 
     def set_pattern(self, pattern: str | None) -> None:
         """Another pattern on the same garment."""
@@ -187,8 +240,9 @@ class TryOn:
 
     def set_correct(self, correct: bool) -> None:
         """Turn the posture correction on or off (the cloth goes on from where it is)."""
-        self.correct = correct
-        self._corrector = make_corrector("paper" if correct else "none", self.profile)
+        corrector = make_corrector("paper" if correct else "none", self.profile)
+        with self._lock:
+            self.correct, self._corrector = correct, corrector
 
     def close(self) -> None:
         """Free the renderer (and the context, when this object made it)."""
@@ -209,33 +263,32 @@ class TryOn:
 
     def process(self, image: np.ndarray, t_s: float, obs: PoseObservation | None) -> TryOnFrame:
         """Dress the person of ``obs`` in ``image`` (H, W, 3) uint8 RGB taken at ``t_s`` seconds."""
+        return self.draw(self.step(image, t_s, obs))
+
+    def step(self, image: np.ndarray, t_s: float, obs: PoseObservation | None) -> Stepped:
+        """The first half: landmarks to the corrected pose and the stepped cloth (any thread)."""
         if image.ndim != 3 or image.shape[2] != 3 or image.dtype != np.uint8:
             raise ValueError(f"image must be (H, W, 3) uint8 RGB, got {image.shape} {image.dtype}")
+        with self._lock:
+            return self._step(image, t_s, obs)
+
+    def _step(self, image: np.ndarray, t_s: float, obs: PoseObservation | None) -> Stepped:
         h, w = image.shape[:2]
-        if self._plate is None or self._plate.plate.shape[:2] != (h, w):
-            self._plate = BackgroundPlate(h, w)
         timings: dict[str, float] = {}
         clock = time.perf_counter()
         if obs is None:
-            self._missing += 1
-            if self._missing >= NO_PERSON_FRAMES:
-                self._plate.capture(image)
-            return self._plain(image, "no person")
-        self._missing = 0
-        self._seen += 1
-        if obs.person_prob is not None and self._seen % PLATE_EVERY == 1 % PLATE_EVERY:
-            self._plate.update(image, obs.person_prob)
+            return Stepped(image, t_s, None, "no person")
         lm = self._smoother(obs.camera_m, t_s, obs.visibility)
         if self.fit is None:
             if np.all(obs.visibility[list(LEG_LANDMARKS)] >= 0.5) or self.static:
                 self._calib.append((obs, lm))
             if len(self._calib) < self.calibration_frames:
-                return self._plain(image, "calibrating")
+                return Stepped(image, t_s, obs, "calibrating")
             try:
                 self._calibrate(w, h)
             except ValueError as exc:
                 self._calib.clear()
-                return self._plain(image, f"error: {exc}")
+                return Stepped(image, t_s, obs, f"error: {exc}")
         timings["filter"] = _lap(clock)
         clock = time.perf_counter()
         joints = self.fit.follow(lm)
@@ -243,7 +296,7 @@ class TryOn:
             t = solve_translation_m(joints[_PLACED_J], obs.image_px[_PLACED_LM], self.rig.intrinsics,
                                     obs.visibility[_PLACED_LM])
         except ValueError as exc:
-            return self._plain(image, f"error: {exc}")
+            return Stepped(image, t_s, obs, f"error: {exc}")
         if not self.static:
             t = self._t_smoother(t[None], t_s)[0]
         world = self.rig.to_world(joints + t)
@@ -260,15 +313,36 @@ class TryOn:
         try:
             leg_out = self._step_cloth(kp, t_s)
         except KitsukeInputError as exc:
-            return self._plain(image, f"error: {exc.problem}")
-        timings["cloth"] = _lap(clock)
-        clock = time.perf_counter()
-        out, masks = self._render(image, obs, kp, raw_kp, world, t)
-        timings["render"] = _lap(clock)
+            return Stepped(image, t_s, obs, f"error: {exc.problem}")
         sides = (self.sim.leg_outside_m(side="l"), self.sim.leg_outside_m(side="r")) if self.static else (
             float("nan"), float("nan"))
-        return TryOnFrame(out[:, ::-1].copy() if self.mirror else out, "dressed", bool(corr.needed),
-                          raw_kp, kp, masks, leg_out, sides, timings)
+        timings["cloth"] = _lap(clock)
+        return Stepped(image, t_s, obs, "dressed", raw_kp, kp, world, bool(corr.needed), self.sim, self.rig,
+                       self.sim.positions_m.copy(), leg_out, sides, timings)
+
+    def draw(self, stepped: Stepped) -> TryOnFrame:
+        """The second half: render, erase, composite (on the thread that owns the OpenGL context)."""
+        image, obs = stepped.image, stepped.obs
+        h, w = image.shape[:2]
+        if self._plate is None or self._plate.shape != (h, w):
+            self._plate = BackgroundPlate(h, w)
+        if obs is None:
+            self._missing += 1
+            if self._missing >= NO_PERSON_FRAMES:
+                self._plate.capture(image)
+            return self._plain(image, stepped.status)
+        self._missing = 0
+        self._seen += 1
+        if obs.person_prob is not None and self._seen % PLATE_EVERY == 1 % PLATE_EVERY:
+            self._plate.update(image, obs.person_prob)
+        if stepped.status != "dressed":
+            return self._plain(image, stepped.status)
+        clock = time.perf_counter()
+        out, masks = self._render(stepped)
+        timings = {**stepped.timings_ms, "render": _lap(clock)}
+        return TryOnFrame(out[:, ::-1].copy() if self.mirror else out, "dressed", stepped.needed,
+                          stepped.raw_keypoints_m, stepped.keypoints_m, masks, stepped.leg_outside_m,
+                          stepped.legs_outside_m, timings)
 
     # ------------------------------------------------------------------ internals
 
@@ -307,7 +381,10 @@ class TryOn:
                 self.sim.settle(kp, 0.3)
         return self.sim.step(kp, dt).leg_outside_m
 
-    def _render(self, image, obs: PoseObservation, kp, raw_kp, world, t) -> tuple[np.ndarray, dict]:
+    def _render(self, stepped: Stepped) -> tuple[np.ndarray, dict]:
+        image, obs, kp, raw_kp, world = (stepped.image, stepped.obs, stepped.keypoints_m,
+                                         stepped.raw_keypoints_m, stepped.joints_m)
+        sim, rig = stepped.sim, stepped.rig
         h, w = image.shape[:2]
         if self._ctx is None:
             from kitsuke.render.context import headless_context
@@ -317,15 +394,15 @@ class TryOn:
             if self._renderer is not None:
                 self._renderer.release()
             self._renderer = Renderer(self._ctx, w, h)
-        cam = self.rig.camera()
-        layers = kimono_layers(self.sim.positions_m, self.sim.mesh, self.look)
-        layers += body_layers(kp, self.sim.body, parts=AVATAR_LAYERS)
+        cam = rig.camera()
+        layers = kimono_layers(stepped.positions_m, sim.mesh, self.look)
+        layers += body_layers(kp, sim.body, parts=AVATAR_LAYERS)
         self._renderer.draw(layers, cam)
         if self.keep_masks:
             rgba = self._renderer.read_colour()
         else:  # read back only what the garment and feet can cover (a third of the frame, or less)
             rgba = np.zeros((h, w, 4), np.uint8)
-            box = _screen_box(cam, np.concatenate([self.sim.positions_m, kp]), h, w)
+            box = _screen_box(cam, np.concatenate([stepped.positions_m, kp]), h, w)
             if box is not None:
                 r0, r1, c0, c1 = box
                 rgba[r0:r1, c0:c1] = self._renderer.read_colour(box)
@@ -333,7 +410,7 @@ class TryOn:
         masks = {"drawn": drawn, **(self._renderer.read_masks() if self.keep_masks else {})}
         # The user's hands: never erased, and in front of the kimono when nearer the camera.
         near_hand = np.zeros((h, w), bool)
-        for box, disc, z in self._hand_discs(obs, world, cam, h, w):
+        for box, disc, z in self._hand_discs(obs, world, cam, rig, h, w):
             r0, r1, c0, c1 = box
             near_hand[r0:r1, c0:c1] |= disc
             if obs.person_prob is None or not drawn[r0:r1, c0:c1][disc].any():
@@ -345,7 +422,7 @@ class TryOn:
         base = image
         if self.erase_raw and obs.person_prob is not None:
             waist = float(cam.project(kp[None, KP["pelvis"]])[0, 1])
-            legs = _leg_corridor(cam, raw_kp, self.sim.body.radii_m.max(), h, w)
+            legs = _leg_corridor(cam, raw_kp, sim.body.radii_m.max(), h, w)
             base = erase(image, obs.person_prob, drawn | near_hand, waist, self._plate, within=legs)
             if self.keep_masks:
                 masks["erased"] = np.any(base != image, axis=2)
@@ -356,7 +433,7 @@ class TryOn:
                 out[sk[:, :, 3] > 0] = colour
         return out, masks
 
-    def _hand_discs(self, obs: PoseObservation, world, cam, h: int, w: int):
+    def _hand_discs(self, obs: PoseObservation, world, cam, rig: CameraRig, h: int, w: int):
         """Per visible hand: its disc's box (r0, r1, c0, c1), the disc (bool, box-sized) and
         the wrist's depth along the optical axis, metres."""
         out = []
@@ -365,7 +442,7 @@ class TryOn:
             if obs.visibility[idx].max() < 0.5:
                 continue
             z = float(cam.depth_m(world[None, J[f"wrist_{s}"]])[0])
-            r = self.rig.intrinsics.fx_px * HAND_RADIUS_M / max(z, 0.1)
+            r = rig.intrinsics.fx_px * HAND_RADIUS_M / max(z, 0.1)
             cu, cv = obs.image_px[idx].mean(axis=0)
             r0, r1 = max(int(cv - r), 0), min(int(cv + r) + 2, h)
             c0, c1 = max(int(cu - r), 0), min(int(cu + r) + 2, w)

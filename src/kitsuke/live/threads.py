@@ -17,7 +17,7 @@ import contextlib
 import threading
 import time
 from collections import deque
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Generic, TypeVar
 
@@ -146,35 +146,62 @@ def _close_source(source: object) -> None:
 
 
 def _worker(
-    source: Iterable[Frame],
-    stage_a: Callable[[Frame], T],
-    handoff: _Handoff[T],
+    items: Iterable,
+    stage: Callable,
+    handoff: _Handoff,
     stop: threading.Event | None,
     counts: dict,
+    first: bool,
+    upstream: _Handoff | None,
 ) -> None:
-    """Stage A over the source until it ends, the caller stops, or an exception."""
+    """One stage over its input until it ends, the caller stops, or an exception.
+
+    The first stage reads frames from the source (``stage(frame)``); a later
+    one reads ``(frame, result)`` from the stage before (``stage(frame, result)``).
+    """
     error: BaseException | None = None
     try:
-        for frame in source:
-            counts["frames_in"] += 1
+        for item in items:
+            if first:
+                counts["frames_in"] += 1
             if handoff.closed or (stop is not None and stop.is_set()):
                 with handoff.cond:
                     handoff.dropped += 1
                 break
-            result = stage_a(frame)
+            frame, result = (item, stage(item)) if first else (item[0], stage(*item))
             if not handoff.put((frame, result)):
                 break
         else:
-            counts["source_ended"] = True
+            if first:
+                counts["source_ended"] = True
     except BaseException as exc:  # noqa: BLE001 - re-raised in the caller's thread
         error = exc
     finally:
-        try:
-            _close_source(source)
-        except BaseException as exc:  # noqa: BLE001 - as above
-            error = error or exc
-        counts["source_closed"] = True
+        if first:
+            try:
+                _close_source(items)
+            except BaseException as exc:  # noqa: BLE001 - as above
+                error = error or exc
+            counts["source_closed"] = True
+        else:
+            upstream.close()  # the stage before stops too
         handoff.finish(error)
+
+
+def _drain(handoff: _Handoff, stop: threading.Event | None):
+    """The items of ``handoff`` until its worker is done; its error re-raised here."""
+    while True:
+        if stop is not None and stop.is_set():
+            return
+        item = handoff.get(_POLL_S)
+        if item is not None:
+            yield item
+            continue
+        with handoff.cond:
+            if handoff.done and (handoff.error is not None or not handoff.items):
+                if handoff.error is not None:
+                    raise handoff.error
+                return
 
 
 def run_pipeline(
@@ -187,82 +214,115 @@ def run_pipeline(
 ) -> RunStats:
     """Run stage A on a worker thread and stage B on this thread, pipelined.
 
+    ``run_stages`` with one worker stage; see there.
+    """
+    return run_stages(source, [stage_a], stage_b, drop=drop, stop=stop, queue_size=queue_size)
+
+
+def run_stages(
+    source: Iterable[Frame],
+    workers: Sequence[Callable],
+    final: Callable[[Frame, object], bool | None],
+    drop: bool = True,
+    stop: threading.Event | None = None,
+    queue_size: int = 1,
+) -> RunStats:
+    """Run ``workers`` each on its own thread, chained, and ``final`` on this thread.
+
+    While ``final`` works on frame n, the last worker works on n + 1, the
+    one before on n + 2 ...
+
     Parameters
     ----------
     source
         Frames (a CameraSource, VideoFileSource, list, generator ...); closed
         at the end when it has ``close()``.
-    stage_a
-        ``stage_a(frame) -> result``, on the worker thread (capture side, pose).
-    stage_b
-        ``stage_b(frame, result)``, on the calling thread; returning False
+    workers
+        ``workers[0](frame) -> r0`` (capture side, pose), then
+        ``workers[k](frame, r_{k-1}) -> r_k``, each on a worker thread.
+    final
+        ``final(frame, r_last)``, on the calling thread; returning False
         stops the run (None or True goes on).
     drop
-        True: keep only the newest ``queue_size`` results, discarding stale
-        ones (live camera). False: stage A waits for B (one output per input).
+        True: every hand-off keeps only the newest ``queue_size`` results,
+        discarding stale ones (live camera). False: each stage waits for the
+        next (one output per input).
     stop
         Set from anywhere to stop the run; looked at every ~20 ms.
     queue_size
-        Results waiting between the stages, at least 1.
+        Results waiting between two stages, at least 1.
 
     Returns
     -------
-    RunStats
+    RunStats; ``dropped`` counts the frames discarded at any hand-off.
 
     Raises
     ------
     BaseException
-        An exception raised by stage A, by iterating the source or by stage B
-        is re-raised here (same object, same type) once the worker has stopped.
+        An exception raised by a stage, by iterating the source or by
+        ``final`` is re-raised here (same object, same type) once the workers
+        have stopped.
     """
     if queue_size < 1:
         raise ValueError(f"queue_size must be at least 1, got {queue_size}")
-    handoff: _Handoff[T] = _Handoff(int(queue_size), bool(drop))
+    if not workers:
+        raise ValueError("need at least one worker stage")
+    handoffs = [_Handoff(int(queue_size), bool(drop)) for _ in workers]
     counts = {"frames_in": 0, "source_ended": False, "source_closed": False}
-    worker = threading.Thread(
-        target=_worker,
-        args=(source, stage_a, handoff, stop, counts),
-        name="kitsuke-stage-a",
-        daemon=True,
-    )
+    threads = []
+    for k, stage in enumerate(workers):
+        items = source if k == 0 else _drain(handoffs[k - 1], stop)
+        threads.append(threading.Thread(
+            target=_worker,
+            args=(items, stage, handoffs[k], stop, counts, k == 0, handoffs[k - 1] if k else None),
+            name=f"kitsuke-stage-{k}",
+            daemon=True,
+        ))
+    last = handoffs[-1]
     latencies: list[float] = []
     stopped = False
     start_s = time.perf_counter()
-    worker.start()
+    for t in threads:
+        t.start()
     try:
         while True:
             if stop is not None and stop.is_set():
                 stopped = True
                 break
-            item = handoff.get(_POLL_S)
+            item = last.get(_POLL_S)
             if item is None:
-                with handoff.cond:
-                    if handoff.done and (handoff.error is not None or not handoff.items):
+                with last.cond:
+                    if last.done and (last.error is not None or not last.items):
                         break
                 continue
             frame, result = item
-            keep = stage_b(frame, result)
+            keep = final(frame, result)
             latencies.append((time.perf_counter() - frame.captured_s) * 1000.0)
             if keep is False:
                 stopped = True
                 break
     finally:
-        handoff.close()
-        worker.join(_JOIN_S)
-        if worker.is_alive() and not counts["source_closed"]:
-            # the worker is stuck inside the source: closing it may free it
+        for h in reversed(handoffs):
+            h.close()
+        for t in reversed(threads):
+            t.join(_JOIN_S)
+        if threads[0].is_alive() and not counts["source_closed"]:
+            # the first worker is stuck inside the source: closing it may free it
             with contextlib.suppress(Exception):  # best effort; the worker is a daemon
                 _close_source(source)
-            worker.join(_JOIN_S)
+            threads[0].join(_JOIN_S)
     wall_s = time.perf_counter() - start_s
-    if handoff.error is not None:
-        raise handoff.error
+    for h in handoffs:  # the first error in data order (an upstream one travels down)
+        if h.error is not None:
+            raise h.error
     if stopped or not counts["source_ended"]:
         reason = "stopped"
     else:
         reason = str(getattr(source, "stop_reason", "") or "source ended")
-    with handoff.cond:
-        dropped = handoff.dropped
+    dropped = 0
+    for h in handoffs:
+        with h.cond:
+            dropped += h.dropped
     return RunStats(
         frames_in=counts["frames_in"],
         frames_out=len(latencies),
