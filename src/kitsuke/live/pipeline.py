@@ -221,7 +221,7 @@ class TryOn:
             self._smoother = LandmarkSmoother()
             self._t_smoother = LandmarkSmoother()
             self._corrector = make_corrector("paper" if self.correct else "none", self.profile)
-            self._calib: list[tuple[PoseObservation, np.ndarray]] = []
+            self._calib: list[PoseObservation] = []
             self.fit: SkeletonFit | None = None
             self.rig: CameraRig | None = None
             self.sim: ClothSimulation | None = None
@@ -281,13 +281,13 @@ class TryOn:
         lm = self._smoother(obs.camera_m, t_s, obs.visibility)
         if self.fit is None:
             if np.all(obs.visibility[list(LEG_LANDMARKS)] >= 0.5) or self.static:
-                self._calib.append((obs, lm))
+                self._calib.append(obs)
             if len(self._calib) < self.calibration_frames:
                 return Stepped(image, t_s, obs, "calibrating")
             try:
                 self._calibrate(w, h)
             except ValueError as exc:
-                self._calib.clear()
+                self._calib = []
                 return Stepped(image, t_s, obs, f"error: {exc}")
         timings["filter"] = _lap(clock)
         clock = time.perf_counter()
@@ -351,7 +351,7 @@ class TryOn:
         return TryOnFrame(out, status)
 
     def _calibrate(self, w: int, h: int) -> None:
-        obs = [o for o, _ in self._calib]
+        obs = self._calib
         # The raw landmarks: the filter's output is mostly the first frame again at rest.
         lms = np.stack([o.camera_m for o in obs])
         self.fit = SkeletonFit.calibrate(lms)
@@ -366,7 +366,7 @@ class TryOn:
         # A photo of someone moving (knees bent): a level camera, the lower foot on the floor.
         standing = not self.static or _straight_legs(self.fit.follow(lms[0]))
         self.rig = CameraRig.calibrate(k, np.array(centres), np.array(soles), standing=standing)
-        self._calib.clear()
+        self._calib = []
 
     def _step_cloth(self, kp: np.ndarray, t_s: float) -> float:
         dt = 1.0 / 30.0 if self._last_t is None else float(np.clip(t_s - self._last_t, 1 / 60, 0.1))
