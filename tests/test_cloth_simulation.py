@@ -108,3 +108,21 @@ def test_one_minute_looped_without_nan_or_reset(komon, read_clip):
         d = sim.step(pose.keypoints_m[frames[k % len(frames)]], 1 / 30)
         assert d.stable, k
     assert sim.resets == 0 and np.isfinite(sim.positions_m).all()
+
+
+def test_a_hem_whipped_by_a_kick_is_capped_not_reset(komon, read_clip):
+    """The corrected Daz kick to frame 700 (30 fps): no vertex above the speed cap, no reset.
+
+    Uncapped, a hem vertex reached 30.4 m/s at frame 656 while the body moved at 1.1 m/s
+    and the guard reset the cloth.
+    """
+    clip = read_clip("cmu_135_04_front_kick_daz")
+    pose = corrected_pose(clip.motion, clip.mapping, "paper")
+    sim = ClothSimulation.build(komon, pose)
+    fastest = 0.0
+    for f in range(0, 700, 4):
+        d = sim.step(pose.keypoints_m[f], 1 / 30)
+        fastest = max(fastest, d.max_speed_m_s)
+    assert sim.resets == 0
+    assert fastest <= sim.settings.speed_cap_m_s + 1e-9
+    assert fastest > 10.0  # the kick does whip the hem: the cap is what held it

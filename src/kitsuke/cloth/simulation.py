@@ -46,7 +46,12 @@ class SolverSettings:
     margin_m
         Cloth kept this far off the capsule surfaces.
     max_speed_m_s
-        A vertex faster than this means the step blew up: reset.
+        A vertex faster than this means the step blew up: reset (with the
+        cap below, only a non-finite state gets there).
+    speed_cap_m_s
+        Cloth velocities are capped at this speed inside the solver (a
+        common position-based dynamics safeguard; a kick's foot moves at
+        up to 10 m/s).
     max_body_speed_m_s
         A keypoint moving faster than this between two poses (a teleport, a
         tracking glitch) is a jump no cloth can follow: reset onto the new pose.
@@ -59,6 +64,7 @@ class SolverSettings:
     gravity_m_s2: float = -9.81
     margin_m: float = 0.004
     max_speed_m_s: float = 30.0
+    speed_cap_m_s: float = 20.0
     max_body_speed_m_s: float = 20.0
     settle_s: float = 0.5
 
@@ -389,7 +395,7 @@ class ClothSimulation:
                 m.edges, m.edge_rest_m, self._compliance, self._strain_edges, self.garment.stretch_limit,
                 cp, cn, self.body.radii_m, self._cap_mask, self._group, self.garment.friction,
                 m.layer_pairs, m.tethers, self._tether_len, axis, THICKNESS_M * 0.5, 0.03,
-                h, s.gravity_m_s2, s.damping_per_s, s.margin_m,
+                h, s.gravity_m_s2, s.damping_per_s, s.margin_m, s.speed_cap_m_s,
             )
         finite = bool(np.isfinite(self._x).all())
         speed = float(np.sqrt((self._v ** 2).sum(axis=1).max())) if finite else float("inf")

@@ -102,6 +102,7 @@ def substep(
     gravity_y: float,
     damping: float,
     margin: float,
+    max_speed: float = 1e30,
 ) -> None:
     """Advance positions ``x`` (N, 3) and velocities ``v`` (N, 3) by one substep of ``h`` seconds.
 
@@ -140,6 +141,11 @@ def substep(
         Gravity (m/s², negative), velocity kept per second (0..1].
     margin
         Cloth thickness kept off the capsule surfaces, metres.
+    max_speed
+        Velocities are capped at this speed (m/s) after the step; positions
+        are not touched. A hem vertex whipped by a kick otherwise carried a
+        30 m/s velocity out of the strain limiting (the corrected Daz kick,
+        frame 656) and the guard had to reset the cloth.
     """
     n = x.shape[0]
     keep = damping ** h
@@ -269,10 +275,16 @@ def substep(
             break
     # 6. velocities
     inv_h = 1.0 / h
+    cap2 = max_speed * max_speed
     for i in range(n):
         for k in range(3):
             v[i, k] = (p[i, k] - x[i, k]) * inv_h
             x[i, k] = p[i, k]
+        s2 = v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1] + v[i, 2] * v[i, 2]
+        if s2 > cap2:
+            f = max_speed / math.sqrt(s2)
+            for k in range(3):
+                v[i, k] *= f
 
 
 @nb.njit(cache=True, nogil=True)
