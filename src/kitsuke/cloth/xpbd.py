@@ -268,7 +268,8 @@ def substep(
             a, b = edges[e, 0], edges[e, 1]
             wa, wb = inv_mass[a], inv_mass[b]
             lmax = rest[e] * hi
-            if wa + wb > 0.0 and _edge_length(p, a, b) > lmax:
+            dx, dy, dz = p[a, 0] - p[b, 0], p[a, 1] - p[b, 1], p[a, 2] - p[b, 2]
+            if wa + wb > 0.0 and dx * dx + dy * dy + dz * dz > lmax * lmax:  # no sqrt unless pulled
                 _pull_edge(p, a, b, wa, wb, lmax, 0.0)
                 pulled = True
         if not pulled:  # nothing over the limit: later sweeps would change nothing either
