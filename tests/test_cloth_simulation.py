@@ -126,3 +126,14 @@ def test_a_hem_whipped_by_a_kick_is_capped_not_reset(komon, read_clip):
     assert sim.resets == 0
     assert fastest <= sim.settings.speed_cap_m_s + 1e-9
     assert fastest > 10.0  # the kick does whip the hem: the cap is what held it
+
+
+def test_skipping_the_leg_measure_changes_no_vertex(komon):
+    pose = _paper_pose("front_lift", None)
+    a, b = ClothSimulation.build(komon, pose), ClothSimulation.build(komon, pose)
+    for f in range(0, 60, 6):
+        da = a.step(pose.keypoints_m[f], 1 / 30)
+        db = b.step(pose.keypoints_m[f], 1 / 30, measure_legs=False)
+        assert np.isnan(db.leg_outside_m) and np.isfinite(da.leg_outside_m)
+        assert db.max_strain == da.max_strain
+    np.testing.assert_array_equal(a.positions_m, b.positions_m)

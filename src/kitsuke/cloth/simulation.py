@@ -369,8 +369,12 @@ class ClothSimulation:
 
     # ------------------------------------------------------------------ stepping
 
-    def step(self, keypoints_m: np.ndarray, dt_s: float) -> FrameDiagnostics:
-        """Advance to pose ``keypoints_m`` (17, 3) over ``dt_s`` seconds; returns diagnostics."""
+    def step(self, keypoints_m: np.ndarray, dt_s: float, measure_legs: bool = True) -> FrameDiagnostics:
+        """Advance to pose ``keypoints_m`` (17, 3) over ``dt_s`` seconds; returns diagnostics.
+
+        ``measure_legs=False`` skips the leg-outside measure (0.7 ms; NaN in
+        the diagnostics), for a live mirror that does not show it.
+        """
         kp = np.asarray(keypoints_m, dtype=float)
         if kp.shape != (len(KP), 3) or not np.isfinite(kp).all():
             raise KitsukeInputError("pose", f"keypoints must be finite ({len(KP)}, 3), got shape {kp.shape}")
@@ -414,7 +418,7 @@ class ClothSimulation:
             max_strain=float(xpbd.max_strain(self._x, m.edges, m.edge_rest_m, self._skirt_edges)),
             sleeve_strain=float(xpbd.max_strain(self._x, m.edges, m.edge_rest_m, self._sleeve_edges)),
             strain_limit=self.garment.stretch_limit,
-            leg_outside_m=self.leg_outside_m(caps1),
+            leg_outside_m=self.leg_outside_m(caps1) if measure_legs else float("nan"),
             max_speed_m_s=speed if finite else float("nan"),
             stable=stable,
             reset=reset,

@@ -84,7 +84,8 @@ class TryOnFrame:
         also ``erased`` (raw body replaced by background) and layer name ->
         visible pixels.
     leg_outside_m
-        The cloth's diagnostic: deepest leg point outside the kimono, metres.
+        The cloth's diagnostic: deepest leg point outside the kimono, metres
+        (measured for photos, with ``keep_masks`` or ``debug``; NaN otherwise).
     legs_outside_m
         The same per leg (left, right), metres; photos only (NaN in a stream).
     timings_ms
@@ -379,7 +380,7 @@ class TryOn:
                 for a in np.linspace(0.0, 1.0, RAMP_FRAMES + 1)[1:]:
                     self.sim.step(stand + a * (kp - stand), 1.0 / 30.0)
                 self.sim.settle(kp, 0.3)
-        return self.sim.step(kp, dt).leg_outside_m
+        return self.sim.step(kp, dt, measure_legs=self.static or self.keep_masks or self.debug).leg_outside_m
 
     def _render(self, stepped: Stepped) -> tuple[np.ndarray, dict]:
         image, obs, kp, raw_kp, world = (stepped.image, stepped.obs, stepped.keypoints_m,
