@@ -427,7 +427,7 @@ class TryOn:
             base = erase(image, obs.person_prob, drawn | near_hand, waist, self._plate, within=legs)
             if self.keep_masks:
                 masks["erased"] = np.any(base != image, axis=2)
-        out = composite_over(base, rgba)
+        out = composite_over(base, rgba, out=base if base is not image else None)  # erase made a copy
         if self.debug:
             for layer_kp, colour in ((raw_kp, (230, 60, 60)), (kp, (40, 200, 90))):
                 sk = self._renderer.render([skeleton_layer(layer_kp)], cam)
@@ -460,14 +460,14 @@ def _leg_corridor(cam, keypoints_m: np.ndarray, radius_m: float, h: int, w: int)
     out = np.zeros((h, w), np.uint8)
     bones = [("pelvis", f"hip_{s}") for s in "lr"] + [
         (f"{a}_{s}", f"{b}_{s}") for s in "lr" for a, b in (("hip", "knee"), ("knee", "ankle"), ("ankle", "toe"))]
-    for a, b in bones:
-        pa, pb = keypoints_m[KP[a]], keypoints_m[KP[b]]
-        uv = cam.project(np.stack([pa, pb]))
-        if not np.isfinite(uv).all():
+    ends = np.array([[KP[a], KP[b]] for a, b in bones])
+    uv = cam.project(keypoints_m).reshape(-1, 2)  # one projection for every joint
+    z = cam.depth_m(keypoints_m)
+    for (ia, ib) in ends:
+        if not np.isfinite(uv[[ia, ib]]).all():
             continue
-        z = float(cam.depth_m(0.5 * (pa + pb)[None])[0])
-        width = max(round(6.0 * radius_m * cam.intrinsics.fx_px / max(z, 0.1)), 3)
-        p, q = np.round(uv).astype(int)
+        width = max(round(6.0 * radius_m * cam.intrinsics.fx_px / max(0.5 * (z[ia] + z[ib]), 0.1)), 3)
+        p, q = np.round(uv[[ia, ib]]).astype(int)
         cv2.line(out, (int(p[0]), int(p[1])), (int(q[0]), int(q[1])), 1, thickness=width)
     return out.astype(bool)
 
