@@ -49,6 +49,50 @@ def motions():
         yield path.stem, clip.motion, clip.mapping
 
 
+def skirt_solver_ms(garment, pose, n_frames: int) -> float:
+    """Median ms a 1/30 s frame of the solver on the lower skirt alone.
+
+    The whole kimono is stepped as usual; after each frame, the skirt's own
+    state (its vertices, edges, strain edges, tethers, front layers) takes
+    the same substeps on a copy, timed on its own: the skirt without the
+    sleeves, the skinning and the diagnostics.
+    """
+    from kitsuke.cloth import xpbd
+    from kitsuke.cloth.simulation import THICKNESS_M
+
+    sim = ClothSimulation.build(garment, pose)
+    m, st = sim.mesh, sim.settings
+    n = m.pieces["skirt"].stop
+    keep = (m.edges[:, 0] < n) & (m.edges[:, 1] < n)
+    new_index = np.cumsum(keep) - 1
+    edges, rest, comp = m.edges[keep], m.edge_rest_m[keep], sim._compliance[keep]
+    strain = new_index[sim._skirt_edges[keep[sim._skirt_edges]]].astype(np.int64)
+    tk = (m.tethers[:, 0] < n) & (m.tethers[:, 1] < n)
+    tethers, tlen = m.tethers[tk], sim._tether_len[tk]
+    pins = sim._pins[sim._pins < n]
+    stride = max(1, round(1 / (30 * pose.frame_time_s)))
+    times = []
+    for f in range(0, min(pose.n_frames, n_frames * stride), stride):
+        kp = pose.keypoints_m[f]
+        caps0 = sim._caps_prev.copy()
+        sim.step(kp, 1 / 30)
+        x, v, p = sim._x[:n].copy(), sim._v[:n].copy(), np.empty((n, 3))
+        caps1 = sim.body.endpoints_m(kp)
+        target = sim._targets(kp)[: len(pins)]
+        axis = np.array([kp[0], [0.0, 1.0, 0.0]])
+        h = 1 / 30 / st.substeps
+        t0 = time.perf_counter()
+        for k in range(st.substeps):
+            cp = caps0 + k / st.substeps * (caps1 - caps0)
+            cn = caps0 + (k + 1) / st.substeps * (caps1 - caps0)
+            xpbd.substep(x, v, p, sim._inv_mass[:n], pins, target, edges, rest, comp, strain,
+                         garment.stretch_limit, cp, cn, sim.body.radii_m, sim._cap_mask, sim._group[:n],
+                         garment.friction, m.layer_pairs, tethers, tlen, axis, THICKNESS_M * 0.5, 0.03, h,
+                         st.gravity_m_s2, st.damping_per_s, st.margin_m, st.speed_cap_m_s)
+        times.append((time.perf_counter() - t0) * 1e3)
+    return float(np.median(times[1:] or times))
+
+
 def soak(garment, minutes: float) -> dict:
     """Corrected shared clips looped back and forth for ``minutes`` of simulated time."""
     frames_left = int(minutes * 60 * 30)
@@ -135,6 +179,12 @@ def main(argv=None) -> int:
     ms = np.array([r["ms_per_frame_median"] for r in done])
     print(f"median over motions: {np.median(ms):.1f} ms a frame ({done[0]['vertices']} vertices, "
           f"{done[0]['simulated']} simulated, skirt {done[0]['skirt']})")
+    skirt = {}
+    for name, motion, mapping in motions():
+        if name in ("front_lift", "cmu_02_01_walk", "bandai_kick_normal_001"):
+            skirt[name] = skirt_solver_ms(garment, corrected_pose(motion, mapping, "paper"), int(args.seconds * 30))
+    print("lower skirt alone (the solver's substeps on the skirt's own state, corrected): "
+          + ", ".join(f"{k} {v:.1f} ms" for k, v in skirt.items()) + " a frame (goal 8 ms)")
     soaked = soak(garment, args.soak_minutes) if args.soak_minutes > 0 else None
     if soaked:
         print(f"soak: {soaked['frames']} frames ({soaked['frames'] / 1800:.1f} simulated minutes), "
@@ -143,7 +193,7 @@ def main(argv=None) -> int:
     out = Path(args.out) / "bench_cloth.json"
     write_text_atomic(out, json.dumps({
         "machine": platform.platform(), "python": platform.python_version(), "garment": garment.name,
-        "seconds": args.seconds, "motions": rows, "soak": soaked, "peers": peers,
+        "seconds": args.seconds, "motions": rows, "skirt_solver_ms": skirt, "soak": soaked, "peers": peers,
     }, indent=2) + "\n")
     print(f"wrote {out}")
     return 0
