@@ -5,9 +5,10 @@ Each wires the same two stages (``threads.run_pipeline``): the pose
 OpenGL context, the correction, cloth, render, erase and composite
 (``pipeline.TryOn``) and the sink (PNG, MP4, the window). Three stages
 (the correction and cloth on a thread of their own, ``TryOn.step`` |
-``TryOn.draw``) measured slower on 2 cores (``bench_live``: 25.2 against
-27.7 fps, latency median 95 against 84 ms): the three contend for the two
-cores.
+``TryOn.draw``) gave no more throughput and more latency on 2 cores
+(``bench_live``, two runs: 25.2 and 28.4 fps against 27.7 and 28.0, live
+latency median 95 and 68 ms against 84 and 55): three threads contend for
+two cores.
 """
 
 from __future__ import annotations
