@@ -128,12 +128,14 @@ def body_layers(keypoints_m: np.ndarray, body: CollisionBody, prefix: str = "",
 def kimono_layers(positions_m: np.ndarray, mesh: GarmentMesh, look: Look) -> list[MeshLayer]:
     """The garment's vertices (N, 3) as the ``kimono`` and ``obi`` layers."""
     x = positions_m.astype(np.float32)
-    obi = mesh.pieces["obi"]
+    uv = mesh.uv_m.astype(np.float32)
+    obi = mesh.pieces["obi"]  # the last piece: each layer gets only its own vertices
     main = [mesh.pieces[n].faces for n in ("skirt", "sleeve_l", "sleeve_r", "upper")]
     return [
-        MeshLayer("kimono", x, np.concatenate(main).astype(np.int32), uv=mesh.uv_m.astype(np.float32),
+        MeshLayer("kimono", x[: obi.start], np.concatenate(main).astype(np.int32), uv=uv[: obi.start],
                   material=look.kimono),
-        MeshLayer("obi", x, obi.faces.astype(np.int32), uv=mesh.uv_m.astype(np.float32), material=look.obi),
+        MeshLayer("obi", x[obi.start: obi.stop], (obi.faces - obi.start).astype(np.int32),
+                  uv=uv[obi.start: obi.stop], material=look.obi),
     ]
 
 
