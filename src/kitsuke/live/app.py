@@ -18,6 +18,7 @@ import signal
 import sys
 import threading
 import time
+from collections import deque
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -236,7 +237,7 @@ def run_live(camera: int | str, options: TryOnOptions, fullscreen: bool = False,
         stack.callback(dresser.close)
         state = LiveState(garment=GARMENTS.index(options.garment) if options.garment in GARMENTS else -1,
                           stats=show_stats, screenshot_dir=Path(screenshot_dir))
-        times: list[float] = []
+        times: deque[float] = deque(maxlen=30)  # the last second's display times, for the fps overlay
         writer = None
         if record:
             writer = stack.enter_context(VideoWriter(record, source.fps or 30.0, dresser.size_px(w, h)))
@@ -247,8 +248,7 @@ def run_live(camera: int | str, options: TryOnOptions, fullscreen: bool = False,
             now = time.perf_counter()
             times.append(now)
             if state.stats and len(times) > 1:
-                recent = times[-30:]
-                fps = (len(recent) - 1) / max(recent[-1] - recent[0], 1e-6)
+                fps = (len(times) - 1) / max(times[-1] - times[0], 1e-6)
                 image = _stats_overlay(image, fps, 1000.0 * (now - frame.captured_s))
             if writer is not None:  # one video frame per captured frame: repeat over drops
                 for _ in range(max(frame.index - last_index[0], 1)):
