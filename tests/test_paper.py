@@ -1,5 +1,6 @@
 """Paper §3.2: the corrector on the real clips, property tests, and swing_angle."""
 
+import itertools
 import math
 from typing import ClassVar
 
@@ -142,9 +143,9 @@ def test_bow_is_left_alone(corrected):
 
 @pytest.mark.parametrize("stem", ["cmu_02_01_walk", "bandai_walk_feminine_001"])
 def test_walks_change_some_frames_not_nearly_all(corrected, stem, record_property):
-    # Acquired komon M: Bandai 83 %, CMU 84 %. The kimono's measured E lets a
+    # Acquired komon M: Bandai 80 %, CMU 87 %. The kimono's measured E lets a
     # foot go about 10 cm forward of the other; both walks stride farther on
-    # most frames (the provisional profile, 0.49 m, corrected 39 % and 53 %).
+    # most frames (the provisional profile, 0.49 m, corrected 32 % and 50 %).
     _, _, result = corrected(stem)
     share = float(result.changed.mean())
     record_property("changed_share", share)
@@ -152,29 +153,76 @@ def test_walks_change_some_frames_not_nearly_all(corrected, stem, record_propert
     assert 0.0 < share < 0.9
 
 
-@pytest.mark.parametrize(
-    "stem, limit",
-    [
-        # Known gap against the issue's 1.05 with the acquired profile: the
-        # Bandai kick corrects the standing leg (chosen at frame 0, when both
-        # knees are at one height) and its shank swings 85 deg -> 13 deg in one
-        # frame as the kick goes up (1.21); the arabesque's ankle joins a
-        # correction with a 1.9 cm kink (1.20). README, "Correction".
-        ("bandai_kick_normal_001", 1.25),
-        ("cmu_135_04_front_kick_daz", 1.05),
-        ("cmu_05_05_leg_above_hip_cc", 1.05),
-        ("cmu_05_03_side_arabesque_cc", 1.25),
-        # raw single-frame glitches of up to 0.38 m (45 m/s at 120 fps): the
-        # target switch keeps the correction from amplifying them (README).
-        ("cmu_05_06_dance_jete", 1.05),
-    ],
-)
-def test_kicks_and_dances_stay_continuous(corrected, stem, limit, record_property):
-    lower, _, result = corrected(stem)
+def test_clip_stays_continuous(corrected, clip_stem, record_property):
+    # The issue: no jump larger than the raw motion's own largest (ratio <= 1.05).
+    # Measured 0.71-1.00 on the eight clips (README, "Correction").
+    lower, _, result = corrected(clip_stem)
     ratio = _max_step(result.positions_m) / _max_step(lower.positions_m)
     record_property("max_step_ratio", ratio)
-    assert result.changed.mean() > 0.5  # kimono-impossible motions: mostly corrected
-    assert ratio <= limit, ratio
+    assert ratio <= 1.05, ratio
+
+
+@pytest.mark.parametrize("stem", ["bandai_kick_normal_001", "cmu_135_04_front_kick_daz",
+                                  "cmu_05_05_leg_above_hip_cc", "cmu_05_03_side_arabesque_cc",
+                                  "cmu_05_06_dance_jete"])
+def test_kicks_and_dances_mostly_corrected(corrected, stem):
+    _, _, result = corrected(stem)
+    assert result.changed.mean() > 0.5  # kimono-impossible motions
+
+
+@pytest.mark.parametrize("name", ["komon-S", "komon-L", "furisode-M", "yukata-M", "provisional_komon_M"])
+def test_other_profiles_keep_every_clip_continuous(read_clip, clip_info, name):
+    # The continuity holds on every shipped profile, not only the default it
+    # was tuned on: without the hand-over the worst ratios were 1.30-1.51.
+    from importlib import resources
+
+    from kitsuke.correction.profile import load_profile
+
+    prof = load_profile(resources.files("kitsuke.correction").joinpath("data", f"{name}.json"))
+    worst = {}
+    for stem in sorted(clip_info):
+        clip = read_clip(stem)
+        lower = lower_body_from_motion(clip.motion, clip.mapping)
+        result = PaperCorrector(prof).correct(lower)
+        assert not (max(e.max() for e in _excess(result.positions_m, prof).values()) > TOL_M), stem
+        worst[stem] = _max_step(result.positions_m) / _max_step(lower.positions_m)
+    assert max(worst.values()) <= 1.05, worst
+
+
+def test_planted_foot_is_not_swung_after_a_kick(corrected):
+    # Bandai kick: both knees at one height at frame 0, so the paper's rule
+    # picks the standing leg as target; when the right foot kicks up, the
+    # correction hands over to it and the planted left foot stays nearly put
+    # (without the hand-over: 0.31 m off its raw place on average, lifted 0.48 m).
+    lower, _, result = corrected("bandai_kick_normal_001")
+    raw, out = lower.positions_m, result.positions_m
+    planted = raw[:, ANKLE["r"], 1] > raw[:, ANKLE["l"], 1] + 0.10
+    assert planted.sum() > 30
+    moved = np.linalg.norm(out[planted, ANKLE["l"]] - raw[planted, ANKLE["l"]], axis=1)
+    assert moved.mean() < 0.1, moved.mean()
+    assert (out[planted, ANKLE["l"], 1] - raw[planted, ANKLE["l"], 1]).max() < 0.2
+
+
+def test_handover_eases_the_let_go_leg_back(corrected):
+    # While a hand-over runs, the let-go leg's carried rotation only shrinks
+    # (or is kept whole) until it is gone; no joint steps beyond the raw
+    # clip's own largest step meanwhile.
+    lower, corrector, _ = corrected("bandai_kick_normal_001")
+    corrector.reset()
+    raw = lower.positions_m
+    prev, angles, runs = None, [], 0
+    for i, pose in enumerate(raw):
+        out = corrector.step(pose).positions_m
+        carry = corrector._carry[0]
+        if carry:
+            angles.append(max(float(np.linalg.norm(v)) for v in carry.values()))
+            assert np.linalg.norm(out[LEGS] - prev[LEGS], axis=1).max() <= _max_step(raw), i
+        elif angles:
+            runs += 1
+            assert all(b <= a + 1e-12 for a, b in itertools.pairwise(angles)), angles
+            angles = []
+        prev = out
+    assert runs >= 1
 
 
 # ---------------------------------------------------------------- property tests

@@ -25,8 +25,11 @@ its correction runs; a running correction lets go only when the raw joint is
 inside K_{τ−1}; K is bounded above at the pivot's height; of the two ways
 round the swing takes the one ending nearer the previous corrected joint;
 when the target alone cannot get the pair inside, the other leg swings;
-and when the kept target cannot get in, or only by a jump, the other leg is
-tried as target and the smaller jump kept.
+when the kept target cannot get in, or only by a jump, the other leg is
+tried as target and the smaller jump kept; when the other foot lifts clear
+of the target's, the correction hands over to it while the let-go leg eases
+back to its raw pose; and an allowed arc whose far end is outside K_τ is
+shortened to where it is inside rather than left for the other way round.
 """
 
 from __future__ import annotations
@@ -190,16 +193,30 @@ def swing_angle(
     else:
         near_up = phi_up <= -phi_down
     if not near_up and own is not None and hi > lo:
-        # s_exit used E at the entry direction only: check the far end really is inside.
-        s_hi = rho * (math.cos(hi) - math.cos(beta))
-        ox, oz = joint[0] + s_hi * dx - own[0][0], joint[2] + s_hi * dz - own[0][2]
-        near_up = math.hypot(ox, oz) > own[1](body_theta(ox, oz, own[2], own[3])) + 1e-6
+        # s_exit used E at the entry direction only: check the far end really
+        # is inside; if not, back off along the arc to where it is (bisection
+        # from the entry end, which is inside), rather than going round to it.
+        def inside(theta: float) -> bool:
+            s_t = rho * (math.cos(theta) - math.cos(beta))
+            ox, oz = joint[0] + s_t * dx - own[0][0], joint[2] + s_t * dz - own[0][2]
+            return math.hypot(ox, oz) <= own[1](body_theta(ox, oz, own[2], own[3])) + 1e-6
+
+        if not inside(hi):
+            a, b = lo, hi
+            for _ in range(ARC_BISECTIONS):
+                m = 0.5 * (a + b)
+                a, b = (m, b) if inside(m) else (a, m)
+            hi = a
+            phi_down = -((beta - hi) % _TWO_PI)
     phi = math.remainder(phi_up if near_up else phi_down, _TWO_PI)  # same rotation, in (-π, π]
     # Axis d x up: a positive angle turns d toward up, so beta grows by phi.
     return phi, -dz, dx, unreachable
 
 
 _BOTH_BELOW = (BELOW_HIP["l"] + BELOW_HIP["r"], BELOW_KNEE["l"] + BELOW_KNEE["r"])  # per level
+_TRACKED_BELOW = ((KNEE["l"], ANKLE["l"], KNEE["r"], ANKLE["r"]), (ANKLE["l"], ANKLE["r"]))  # per level
+ARC_BISECTIONS = 30  # to find where an allowed arc really ends inside K_τ (to ~1e-9 rad)
+HANDOFF_SHARE = 0.6  # a let-go leg eases back by this share of the fastest raw joint's move, per frame
 EXTRA_ALTERNATIONS = 2  # rounds of target-then-other swings after the first, when still apart
 
 
@@ -224,6 +241,24 @@ def _rotate_about(points: list[list[float]], slots, pivot: list[float], kx: floa
         cx, cy, cz = -kz * vy, kz * vx - kx * vz, kx * vy
         v[0] = px + vx * c + cx * s + kx * dot
         v[1] = py + vy * c + cy * s
+        v[2] = pz + vz * c + cz * s + kz * dot
+
+
+def _rotate_rotvec(points: list[list[float]], slots, pivot: list[float], rv: list[float]) -> None:
+    """Rotate ``points[slots]`` in place by the rotation vector ``rv`` (rad) about ``pivot``."""
+    ang = math.sqrt(rv[0] * rv[0] + rv[1] * rv[1] + rv[2] * rv[2])
+    if ang < 1e-15:
+        return
+    kx, ky, kz = rv[0] / ang, rv[1] / ang, rv[2] / ang
+    c, s = math.cos(ang), math.sin(ang)
+    px, py, pz = pivot
+    for k in slots:
+        v = points[k]
+        vx, vy, vz = v[0] - px, v[1] - py, v[2] - pz
+        dot = (kx * vx + ky * vy + kz * vz) * (1.0 - c)
+        cx, cy, cz = ky * vz - kz * vy, kz * vx - kx * vz, kx * vy - ky * vx
+        v[0] = px + vx * c + cx * s + kx * dot
+        v[1] = py + vy * c + cy * s + ky * dot
         v[2] = pz + vz * c + cz * s + kz * dot
 
 
@@ -267,6 +302,17 @@ class PaperCorrector:
     jump_tol_m
         That tolerance, metres (10 cm; 2 and 5 cm leave the leg-above-hip
         clip at 1.58x and 1.83x).
+    lifted_first, lift_margin_m
+        At a correction's onset, a joint more than ``lift_margin_m`` higher
+        than the other is the target (the lifted, not weight-bearing leg).
+    lift_handoff
+        While a correction runs, hand it over to the other leg when that
+        foot is more than ``lift_margin_m`` above the target's (raw ankle
+        heights); the let-go leg's rotation eases out (``HANDOFF_SHARE``).
+        Without it the planted foot of the Bandai kick is swung up after the
+        kicking one (lifted 0.48 m; step ratio 1.21); with it every clip
+        stays at or under the raw motion's largest step, on all six shipped
+        profiles (README, "Correction").
     """
 
     def __init__(
@@ -279,6 +325,7 @@ class PaperCorrector:
         jump_tol_m: float = 0.1,
         lifted_first: bool = True,
         lift_margin_m: float = 0.03,
+        lift_handoff: bool = True,
     ) -> None:
         if region not in ("previous", "current"):
             raise ValueError(f"region must be 'previous' or 'current', got {region!r}")
@@ -294,6 +341,7 @@ class PaperCorrector:
         self.jump_tol_m = jump_tol_m
         self.lifted_first = lifted_first and own_region and sticky_target
         self.lift_margin_m = lift_margin_m
+        self.lift_handoff = lift_handoff and self._switch_target and region == "previous"
         self._tables = {"knee": ETable(profile.knee), "ankle": ETable(profile.ankle)}
         self.reset()
 
@@ -301,6 +349,9 @@ class PaperCorrector:
         self._prev: list[list[float]] | None = None
         self._prev_lat: tuple[float, float] = (1.0, 0.0)
         self._target: list[str | None] = [None, None]  # per level, side corrected last frame
+        self._prev_raw: list[list[float]] | None = None  # the previous frame's input pose
+        self._rows: list[dict[int, list[float]]] = [{}, {}]  # per level, last frame's rotations by row
+        self._carry: list[dict[int, list[float]]] = [{}, {}]  # per level, a let-go leg's rotation still easing out
 
     @staticmethod
     def _inside_own(a: list[float], b: list[float], table: ETable, latx: float, latz: float) -> bool:
@@ -309,7 +360,12 @@ class PaperCorrector:
         return math.hypot(dx, dz) <= table(body_theta(dx, dz, latx, latz)) + 1e-6
 
     def _swing_level(
-        self, pts: list[list[float]], li: int, side: str, region: Ellipse, lat: tuple[float, float]
+        self,
+        pts: list[list[float]],
+        li: int,
+        side: str,
+        region: Ellipse,
+        lat: tuple[float, float],
     ) -> tuple[dict[int, list[float]], bool]:
         """Swing ``side``'s joint at level ``li`` into ``region`` (and the other leg if needed).
 
@@ -366,8 +422,49 @@ class PaperCorrector:
             worst = max(worst, moved)
         return worst
 
-    def _frame(self, pts: list[list[float]], lat: tuple[float, float]):
-        """Correct ``pts`` (11 [x, y, z] lists) in place; returns rotvecs, needed, unreachable."""
+    def _handoff(
+        self, pts: list[list[float]], raw: list[list[float]], li: int, side: str, region: Ellipse, lat, carry
+    ) -> tuple[list[list[float]], dict[int, list[float]], bool]:
+        """Swing the new target ``side`` while the let-go leg's rotation (``carry``) eases out.
+
+        The carried angle shrinks each frame by as much as moves the let-go
+        leg's farthest joint ``HANDOFF_SHARE`` as far as the fastest raw joint moved
+        this frame (so it returns to its raw pose as fast as the motion allows,
+        never by a jump); kept whole if easing would leave the pair apart.
+        """
+        sides = _LEVELS[li][1]
+        pivot_of = {sides[s][3]: (sides[s][0], sides[s][2]) for s in "lr"}
+        budget = max(math.dist(raw[k], self._prev_raw[k]) for k in _TRACKED_BELOW[0])
+        best = None
+        for keep_whole in (False, True):
+            trial = list(pts)
+            for j in _BOTH_BELOW[li]:
+                trial[j] = pts[j][:]
+            eased_rows = {}
+            for r, v in carry.items():
+                pivot, moved = pivot_of[r]
+                ang = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+                if not keep_whole:
+                    lever = max(math.dist(pts[k], pts[pivot]) for k in moved)
+                    ang_new = max(0.0, ang - HANDOFF_SHARE * budget / max(lever, 1e-6))
+                    v = [c * ang_new / ang for c in v] if ang > 0.0 else v
+                    ang = ang_new
+                if ang > 0.0:
+                    _rotate_rotvec(trial, moved, trial[pivot], v)
+                    eased_rows[r] = v
+            rows, unreach = self._swing_level(trial, li, side, region, lat)
+            for r, v in eased_rows.items():
+                rows[r] = _compose_rotvec(rows[r], v) if r in rows else v
+            if best is None or (unreach < best[2]):
+                best = (trial, rows, unreach)
+            if not unreach:
+                break
+        trial, rows, unreach = best
+        self._carry[li] = {r: rows[r] for r in carry if r in rows}
+        return trial, rows, unreach
+
+    def _frame(self, pts: list[list[float]], lat: tuple[float, float], raw: list[list[float]]):
+        """Correct ``pts`` (11 [x, y, z] lists, a copy of ``raw``) in place; returns rotvecs, needed, unreachable."""
         latx, latz = lat
         pelx = 0.5 * (pts[HIP["l"]][0] + pts[HIP["r"]][0])
         pelz = 0.5 * (pts[HIP["l"]][2] + pts[HIP["r"]][2])
@@ -383,8 +480,10 @@ class PaperCorrector:
             above_l, above_r = jl[1] > pts[pv_l][1], jr[1] > pts[pv_r][1]
             outside = above_l or above_r or math.hypot(dx, dz) > table(body_theta(dx, dz, latx, latz))
             side = self._target[li]
-            if not outside and (side is None or prev is None):
+            carry = self._carry[li]
+            if not outside and (side is None or prev is None) and not carry:
                 self._target[li] = None
+                self._rows[li] = {}
                 continue
             if side is None:
                 if above_l != above_r:
@@ -394,17 +493,28 @@ class PaperCorrector:
                 else:
                     far_l = math.hypot(jl[0] - pelx, jl[2] - pelz) >= math.hypot(jr[0] - pelx, jr[2] - pelz)
                     side = "l" if far_l else "r"
+            elif self.lift_handoff and not carry and prev is not None and self._prev_raw is not None:
+                # A running correction hands over to the other leg when that
+                # foot is lifted clear of this one (raw ankle heights): the
+                # planted foot is not swung after a kick.
+                other = "r" if side == "l" else "l"
+                if raw[ANKLE[other]][1] > raw[ANKLE[side]][1] + self.lift_margin_m:
+                    carry = {r: v for r, v in self._rows[li].items() if r != sides[other][3]}
+                    side = other
             if prev is None:
                 region = region_from_pair(jl[0], jl[2], jr[0], jr[2], latx, latz, table)
             else:
                 pl, pr = prev[j_l], prev[j_r]
                 region = region_from_pair(pl[0], pl[2], pr[0], pr[2], *self._prev_lat, table)
             both = _BOTH_BELOW[li]
-            trial = list(pts)  # only the slots below the pivots move: copy those
-            for j in both:
-                trial[j] = pts[j][:]
-            rows, unreach = self._swing_level(trial, li, side, region, lat)
-            if self._switch_target and prev is not None:
+            if carry:
+                trial, rows, unreach = self._handoff(pts, raw, li, side, region, lat, carry)
+            else:
+                trial = list(pts)  # only the slots below the pivots move: copy those
+                for j in both:
+                    trial[j] = pts[j][:]
+                rows, unreach = self._swing_level(trial, li, side, region, lat)
+            if self._switch_target and prev is not None and not carry:
                 # Continuity: when the chosen target cannot get the pair in,
                 # or gets it in only by a jump, try the other leg as target
                 # and keep whichever ends in with the smaller jump.
@@ -417,6 +527,7 @@ class PaperCorrector:
                     alt_rows, alt_unreach = self._swing_level(alt, li, other, region, lat)
                     if (alt_unreach, self._jump_m(alt, pts, both)) < (unreach, jump):
                         trial, rows, unreach, side = alt, alt_rows, alt_unreach, other
+            self._rows[li] = rows
             if not outside and not rows:  # a continued correction has let go
                 self._target[li] = None
                 continue
@@ -431,10 +542,11 @@ class PaperCorrector:
 
     def step(self, positions_m: np.ndarray) -> FrameCorrection:
         """Correct one pose (11, 3), metres; remembers it for the next call."""
-        pts = positions_m.tolist()
+        raw = positions_m.tolist()
+        pts = [p[:] for p in raw]
         lat = _lateral(pts, self._prev_lat)
-        rotvec, needed, unreachable = self._frame(pts, lat)
-        self._prev, self._prev_lat = pts, lat
+        rotvec, needed, unreachable = self._frame(pts, lat, raw)
+        self._prev, self._prev_lat, self._prev_raw = pts, lat, raw
         return FrameCorrection(np.array(pts), np.array(rotvec), needed, np.array(unreachable))
 
     def correct(self, lower: LowerBody) -> CorrectionResult:
@@ -476,9 +588,10 @@ class PaperCorrector:
                     self._prev, self._prev_lat = last_pts, last_lat
                 else:
                     self._prev, self._prev_lat = out[i - 1].tolist(), lat_at(i - 1)
+                self._prev_raw = raw_list[i - 1]
             pts = out[i].tolist()
             lat = lat_at(i)
-            rv, nd, un = self._frame(pts, lat)
+            rv, nd, un = self._frame(pts, lat, raw_list[i])
             last_i, last_pts, last_lat = i, pts, lat
             out[i] = pts
             rotvec[i] = rv
@@ -491,8 +604,8 @@ class PaperCorrector:
                 k += 1
             if k == len(starts):
                 break
-            self._target = [None, None]
+            self._target, self._rows, self._carry = [None, None], [{}, {}], [{}, {}]
             i = starts[k]
         if f:
-            self._prev, self._prev_lat = out[-1].tolist(), lat_at(f - 1)
+            self._prev, self._prev_lat, self._prev_raw = out[-1].tolist(), lat_at(f - 1), raw_list[-1]
         return CorrectionResult(self.name, out, rotvec, needed, unreachable)
