@@ -96,7 +96,7 @@ def skirt_solver_ms(garment, pose, n_frames: int) -> float:
 def soak(garment, minutes: float) -> dict:
     """Corrected shared clips looped back and forth for ``minutes`` of simulated time."""
     frames_left = int(minutes * 60 * 30)
-    total = {"frames": 0, "resets": 0, "unstable": 0, "nan": False}
+    total = {"frames": 0, "resets": 0, "unstable": 0, "nan": False, "tailored": []}
     t0 = time.perf_counter()
     for path in sorted(MOCAP.glob("*.bvh")):
         if frames_left <= 0:
@@ -108,8 +108,9 @@ def soak(garment, minutes: float) -> dict:
         order = np.concatenate([order, order[::-1]])
         try:
             sim = ClothSimulation.build(garment, pose)
-        except KitsukeInputError:
-            continue
+        except KitsukeInputError:  # too small for this body: the same kimono cut to it
+            sim = ClothSimulation.build(garment, pose, tailor=True)
+            total["tailored"].append(path.stem)
         share = min(frames_left, int(minutes * 60 * 30 / 8) + 1)
         for k in range(share):
             d = sim.step(pose.keypoints_m[order[k % len(order)]], 1 / 30)
@@ -162,20 +163,21 @@ def main(argv=None) -> int:
     for name, motion, mapping in motions():
         for method in (None, "paper"):
             pose = corrected_pose(motion, mapping, method)
+            shown = name
             try:
                 run = simulate_pose(garment, pose, max_frames=int(args.seconds * 30), keep_positions=False)
-            except KitsukeInputError as exc:  # e.g. a body scaled past the garment's size
-                print(f"| {name} | {method or 'none'} | skipped: {exc.problem} |")
-                rows.append({"motion": name, "method": method or "none", "skipped": exc.problem})
-                break
+            except KitsukeInputError:  # a body scaled past the garment's size: cut one to it
+                run = simulate_pose(garment, pose, max_frames=int(args.seconds * 30), keep_positions=False,
+                                    tailor=True)
+                shown = f"{name} ({run.sim.garment.name})"
             s = run.summary()
-            s.update(motion=name, method=method or "none", vertices=run.sim.mesh.n_vertices,
+            s.update(motion=shown, method=method or "none", vertices=run.sim.mesh.n_vertices,
                      simulated=run.sim.mesh.n_sim, skirt=int(np.prod(run.sim.mesh.skirt_shape)))
             rows.append(s)
-            print(f"| {name} | {s['method']} | {s['ms_per_frame_median']:.1f} | {s['max_strain']:.3f} | "
+            print(f"| {shown} | {s['method']} | {s['ms_per_frame_median']:.1f} | {s['max_strain']:.3f} | "
                   f"{s['sleeve_strain']:.3f} | {s['max_leg_outside_m'] * 100:.1f} | {s['frames_outside_5mm']}/{s['frames']} | {s['resets']} |")
             sys.stdout.flush()
-    done = [r for r in rows if "skipped" not in r]
+    done = [r for r in rows if "tailored" not in r["motion"]]  # the median over the default cut
     ms = np.array([r["ms_per_frame_median"] for r in done])
     print(f"median over motions: {np.median(ms):.1f} ms a frame ({done[0]['vertices']} vertices, "
           f"{done[0]['simulated']} simulated, skirt {done[0]['skirt']})")
@@ -188,7 +190,8 @@ def main(argv=None) -> int:
     soaked = soak(garment, args.soak_minutes) if args.soak_minutes > 0 else None
     if soaked:
         print(f"soak: {soaked['frames']} frames ({soaked['frames'] / 1800:.1f} simulated minutes), "
-              f"resets {soaked['resets']}, unstable {soaked['unstable']}, NaN {soaked['nan']}, {soaked['wall_s']:.0f} s")
+              f"resets {soaked['resets']}, unstable {soaked['unstable']}, NaN {soaked['nan']}, {soaked['wall_s']:.0f} s"
+              + (f"; tailored for {', '.join(soaked['tailored'])}" if soaked["tailored"] else ""))
     peers = tube_peers(args.seconds)
     out = Path(args.out) / "bench_cloth.json"
     write_text_atomic(out, json.dumps({

@@ -168,6 +168,19 @@ def test_simulate_writes_vertices_meshes_and_preview(tmp_path):
     assert json.loads((out / "summary.json").read_text())["frames"] == 12
 
 
+def test_simulate_tall_character_refused_then_tailored(tmp_path):
+    # The Character Creator rig is 1.9 m tall: the komon as cut is refused in
+    # one line; --tailor cuts it to the body and the clip is dressed.
+    clip = str(MOCAP / "cmu_05_03_side_arabesque_cc.bvh")
+    out = tmp_path / "sim"
+    r = run("simulate", clip, "-o", str(out), "--max-frames", "4")
+    assert r.returncode == 2 and r.stderr.strip().count("\n") == 0
+    assert "too small for the body" in r.stderr and "--tailor" in r.stderr and not out.exists()
+    r = run("simulate", clip, "-o", str(out), "--max-frames", "4", "--tailor")
+    assert r.returncode == 0, r.stderr
+    assert json.loads((out / "summary.json").read_text())["garment"].startswith("komon (tailored x1.2")
+
+
 def test_simulate_bad_garment_one_line_no_output(tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text('[garment]\nname = "x"\n[measures]\nmitake_cm = 160\n[fabric]\n', encoding="utf-8")

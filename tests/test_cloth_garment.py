@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from kitsuke.cloth.body import CollisionBody, body_measures
-from kitsuke.cloth.garment import PRESETS, garment_from_toml, load_garment
+from kitsuke.cloth.garment import PRESET_HEIGHT_M, PRESETS, garment_from_toml, load_garment, tailored
 from kitsuke.cloth.mesh import RestBody
 from kitsuke.cloth.simulation import check_fit
 from kitsuke.errors import KitsukeInputError
@@ -66,3 +66,21 @@ def test_garment_too_small_for_the_body():
     with pytest.raises(KitsukeInputError, match="too small for the body: hem width"):
         check_fit(small, body, RestBody.standard(body.measures))
     check_fit(load_garment("komon"), body, RestBody.standard(body.measures))  # the real one fits
+
+
+def test_tailored_scales_every_measure_and_keeps_the_fabric():
+    komon = load_garment("komon")
+    big = tailored(komon, 1.2 * PRESET_HEIGHT_M)
+    assert big.mitake_m == pytest.approx(1.2 * komon.mitake_m)
+    assert big.hem_width_m == pytest.approx(1.2 * komon.hem_width_m)
+    assert big.yuki_m == pytest.approx(1.2 * komon.yuki_m) and big.obi_width_m == pytest.approx(1.2 * komon.obi_width_m)
+    assert (big.mass_kg_m2, big.stretch_limit, big.friction, big.pattern) == (
+        komon.mass_kg_m2, komon.stretch_limit, komon.friction, komon.pattern)
+    assert "tailored x1.20" in big.name
+    # an L body 1.2x taller than the preset's: too small as cut, fits when tailored
+    body = CollisionBody.from_measures(body_measures("L").scaled(1.2))
+    with pytest.raises(KitsukeInputError, match="--tailor cuts it to the body"):
+        check_fit(komon, body, RestBody.standard(body.measures))
+    check_fit(tailored(komon, body.measures.height_m), body, RestBody.standard(body.measures))
+    with pytest.raises(ValueError):
+        tailored(komon, 0.0)

@@ -16,6 +16,7 @@ from tqdm import tqdm
 from kitsuke.errors import KitsukeInputError
 
 EXIT_BAD_INPUT = 2
+TAILOR_HELP = "cut the garment to the clip's body (measurements times its height / 1.60 m) instead of refusing a body it is too small for"
 
 
 def _load_common(args):
@@ -230,7 +231,8 @@ def cmd_simulate(args) -> int:
     garment = load_garment(args.garment)
     method = None if args.method == "none" else args.method
     pose = corrected_pose(clip.motion, clip.mapping, method, profile)
-    run = simulate_pose(garment, pose, body=args.body, max_frames=args.max_frames, progress=True)
+    run = simulate_pose(garment, pose, body=args.body, max_frames=args.max_frames, progress=True, tailor=args.tailor)
+    garment = run.sim.garment
     out = Path(args.output)
     write_npz(run, out / "vertices.npz")
     picks = [int(v) for v in args.mesh_frames.split(",")] if args.mesh_frames else [0, len(run.frames) // 2]
@@ -280,12 +282,13 @@ def cmd_render(args) -> int:
     raw = at_30fps(corrected_pose(clip.motion, clip.mapping, None))
     variants = []
     if args.compare or args.method == "none":
-        variants.append(Variant("uncorrected", raw, ClothSimulation.build(garment, raw, body=args.body)))
+        variants.append(Variant("uncorrected", raw, ClothSimulation.build(garment, raw, body=args.body,
+                                                                          tailor=args.tailor)))
     if args.method != "none":
         cor = at_30fps(corrected_pose(clip.motion, clip.mapping, args.method, profile))
         needed = make_corrector(args.method, profile).correct(lower_body_from_motion(clip.motion, clip.mapping)).needed
-        variants.append(Variant(f"corrected ({args.method})", cor, ClothSimulation.build(garment, cor, body=args.body),
-                                needed[::stride], raw))
+        sim = ClothSimulation.build(garment, cor, body=args.body, tailor=args.tailor)
+        variants.append(Variant(f"corrected ({args.method})", cor, sim, needed[::stride], raw))
     stats = render_clip(variants, garment, args.output, views=tuple(args.view.split(",")), size_px=size,
                         pattern=args.pattern, feedback=args.feedback,
                         debug_profile=profile if args.debug else None, fps=1.0 / raw.frame_time_s, progress=True,
@@ -416,6 +419,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("-o", "--output", required=True, help="output folder")
     sp.add_argument("--garment", default="komon", help="komon, furisode, yukata or a garment TOML file")
     sp.add_argument("--body", default="M", choices=("S", "M", "L"))
+    sp.add_argument("--tailor", action="store_true", help=TAILOR_HELP)
     sp.add_argument("--method", default="paper", choices=METHODS, help="correction before dressing (none: raw)")
     sp.add_argument("--profile")
     sp.add_argument("--max-frames", type=int, help="simulate only the first N frames (at 30 fps)")
@@ -431,6 +435,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--profile")
     sp.add_argument("--garment", default="komon")
     sp.add_argument("--body", default="M", choices=("S", "M", "L"))
+    sp.add_argument("--tailor", action="store_true", help=TAILOR_HELP)
     sp.add_argument("--pattern", help="asanoha, seigaiha, ichimatsu, yagasuri, plain, or an image file")
     sp.add_argument("--view", default="front", help="front, side, orbit, or several: front,side")
     sp.add_argument("--size", default="480x640", help="each panel, WIDTHxHEIGHT")

@@ -12,7 +12,7 @@ from __future__ import annotations
 import hashlib
 import os
 import tomllib
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from importlib import resources
 from pathlib import Path
 
@@ -91,6 +91,25 @@ class Garment:
     def hem_width_m(self) -> float:
         """Width of the skirt panels laid flat, edge to edge: 2 (後幅 + 前幅 + 衽幅), metres."""
         return 2.0 * (self.ushiro_haba_m + self.mae_haba_m + self.okumi_haba_m)
+
+
+PRESET_HEIGHT_M = 1.60  # the presets are cut for a women's M body of this height
+_LENGTHS = ("mitake_m", "ushiro_haba_m", "mae_haba_m", "okumi_haba_m", "sode_take_m", "sode_haba_m",
+            "yuki_m", "obi_width_m", "obi_height_m")
+
+
+def tailored(garment: Garment, height_m: float) -> Garment:
+    """``garment`` cut for a body ``height_m`` tall: every measurement times height / 1.60 m.
+
+    The presets are written for a 1.60 m body; a kimono is made to measure,
+    so a taller character (the Character Creator clips, 1.9 m) gets the same
+    kimono in proportion. The fabric is unchanged.
+    """
+    if not height_m > 0:
+        raise ValueError(f"height must be positive, got {height_m}")
+    f = height_m / PRESET_HEIGHT_M
+    return replace(garment, name=f"{garment.name} (tailored x{f:.2f})",
+                   **{k: getattr(garment, k) * f for k in _LENGTHS})
 
 
 def _number(table: dict, section: str, key: str, bounds: tuple[float, float], where: str) -> float:

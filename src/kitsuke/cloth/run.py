@@ -81,14 +81,19 @@ def simulate_pose(
     max_frames: int | None = None,
     progress: bool = False,
     keep_positions: bool = True,
+    tailor: bool = False,
     **mesh_options,
 ) -> ClothRun:
-    """Simulate ``garment`` on ``pose`` at 30 fps; every frame's vertices and diagnostics."""
+    """Simulate ``garment`` on ``pose`` at 30 fps; every frame's vertices and diagnostics.
+
+    ``tailor`` cuts the garment to the body's height first (``ClothSimulation.build``).
+    """
     stride = max(1, round(1.0 / (pose.frame_time_s * SOLVER_FPS)))
     frames = np.arange(0, pose.n_frames, stride)
     if max_frames is not None:
         frames = frames[:max_frames]
-    sim = ClothSimulation.build(garment, pose, body=body, settings=settings or SolverSettings(), **mesh_options)
+    sim = ClothSimulation.build(garment, pose, body=body, settings=settings or SolverSettings(), tailor=tailor,
+                                **mesh_options)
     dt = pose.frame_time_s * stride
     positions = np.empty((len(frames) if keep_positions else 0, sim.mesh.n_vertices, 3), dtype=np.float32)
     diags, times = [], np.empty(len(frames))

@@ -21,7 +21,7 @@ import numpy as np
 
 from kitsuke.cloth import xpbd
 from kitsuke.cloth.body import CAPSULE, LEG_CAPSULES, CollisionBody
-from kitsuke.cloth.garment import Garment
+from kitsuke.cloth.garment import Garment, tailored
 from kitsuke.cloth.mesh import SLEEVE_GAP_M, THICKNESS_M, GarmentMesh, RestBody, build_garment_mesh
 from kitsuke.core.body_pose import KP, BodyPose, pelvis_frames
 from kitsuke.errors import KitsukeInputError
@@ -133,14 +133,15 @@ def check_fit(garment: Garment, body: CollisionBody, rest: RestBody) -> None:
         raise KitsukeInputError(
             garment.source,
             f"garment too small for the body: hem width {garment.hem_width_m * 100:.0f} cm "
-            f"< {need * 100:.0f} cm needed to wrap hips of {body.measures.hip_m * 100:.0f} cm",
+            f"< {need * 100:.0f} cm needed to wrap hips of {body.measures.hip_m * 100:.0f} cm "
+            "(--tailor cuts it to the body)",
         )
     length = float(rest.shoulder_l_m[1]) - rest.hem_y_m
     if garment.mitake_m < length:
         raise KitsukeInputError(
             garment.source,
             f"garment too small for the body: mitake {garment.mitake_m * 100:.0f} cm "
-            f"< {length * 100:.0f} cm from shoulder to hem",
+            f"< {length * 100:.0f} cm from shoulder to hem (--tailor cuts it to the body)",
         )
 
 
@@ -209,7 +210,7 @@ class ClothSimulation:
     @classmethod
     def build(
         cls, garment: Garment, pose: BodyPose, body: str | CollisionBody = "M",
-        settings: SolverSettings = SolverSettings(), **mesh_options,
+        settings: SolverSettings = SolverSettings(), tailor: bool = False, **mesh_options,
     ) -> ClothSimulation:
         """Cut ``garment`` for the body of ``pose`` and dress its first frame.
 
@@ -221,11 +222,16 @@ class ClothSimulation:
             The motion to be dressed (its median standing shape sets the cut).
         body
             A body preset (S, M, L: scaled to the pose's leg length) or a ``CollisionBody``.
+        tailor
+            Cut the garment to the body's height first (``garment.tailored``),
+            instead of refusing a body it is too small for.
         mesh_options
             Passed to ``build_garment_mesh`` (resolution).
         """
         cbody = body if isinstance(body, CollisionBody) else CollisionBody.for_pose(pose, body)
         rest = rest_body_from_pose(pose, cbody)
+        if tailor:
+            garment = tailored(garment, cbody.measures.height_m)
         check_fit(garment, cbody, rest)
         mesh = build_garment_mesh(garment, rest, **mesh_options)
         sim = cls(garment, cbody, rest, mesh, settings)
