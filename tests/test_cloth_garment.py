@@ -5,7 +5,13 @@ from __future__ import annotations
 import pytest
 
 from kitsuke.cloth.body import CollisionBody, body_measures
-from kitsuke.cloth.garment import PRESET_HEIGHT_M, PRESETS, garment_from_toml, load_garment, tailored
+from kitsuke.cloth.garment import (
+    PRESET_HEIGHT_M,
+    PRESETS,
+    garment_from_toml,
+    load_garment,
+    tailored,
+)
 from kitsuke.cloth.mesh import RestBody
 from kitsuke.cloth.simulation import check_fit
 from kitsuke.errors import KitsukeInputError

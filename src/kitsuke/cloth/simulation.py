@@ -31,6 +31,9 @@ _SKIRT_CAPS = ("pelvis", "thigh_l", "thigh_r", "shank_l", "shank_r", "foot_l", "
 _SLEEVE_CAPS = ("pelvis", "torso", "thigh_l", "thigh_r", "shank_l", "shank_r")
 
 
+AIR_DENSITY_KG_M3 = 1.2
+
+
 @dataclass(frozen=True)
 class SolverSettings:
     """Solver parameters (SI units).
@@ -57,6 +60,12 @@ class SolverSettings:
         tracking glitch) is a jump no cloth can follow: reset onto the new pose.
     settle_s
         Simulated time on the first pose before the first frame.
+    air_drag_cd
+        Drag coefficient of the cloth in still air: quadratic drag ½ ρ C_d
+        |v| v per area (ρ 1.2 kg/m³), over the fabric's mass per area. 0.6 is
+        a flat plate's 1.2 face-on averaged over orientations. Without it the
+        corrected CMU walk whipped the over-front's free edge up to 0.78 m
+        (knee height) at up to 20 m/s; with it (README, "Cloth").
     """
 
     substeps: int = 10
@@ -67,6 +76,7 @@ class SolverSettings:
     speed_cap_m_s: float = 20.0
     max_body_speed_m_s: float = 20.0
     settle_s: float = 0.5
+    air_drag_cd: float = 0.6
 
 
 @dataclass(frozen=True)
@@ -395,6 +405,7 @@ class ClothSimulation:
         pins1 = self._targets(kp)
         axis = np.array([kp[0], [0.0, 1.0, 0.0]])
         m = self.mesh
+        drag = 0.5 * AIR_DENSITY_KG_M3 * s.air_drag_cd / self.garment.mass_kg_m2
         for k in range(n_sub):
             a0, a1 = k / n_sub, (k + 1) / n_sub
             cp = caps0 + a0 * (caps1 - caps0)
@@ -405,7 +416,7 @@ class ClothSimulation:
                 m.edges, m.edge_rest_m, self._compliance, self._strain_edges, self.garment.stretch_limit,
                 cp, cn, self.body.radii_m, self._cap_mask, self._group, self.garment.friction,
                 m.layer_pairs, m.tethers, self._tether_len, axis, THICKNESS_M * 0.5, 0.03,
-                h, s.gravity_m_s2, s.damping_per_s, s.margin_m, s.speed_cap_m_s,
+                h, s.gravity_m_s2, s.damping_per_s, s.margin_m, s.speed_cap_m_s, drag,
             )
         finite = bool(np.isfinite(self._x).all())
         speed = float(np.sqrt((self._v ** 2).sum(axis=1).max())) if finite else float("inf")

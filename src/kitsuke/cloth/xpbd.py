@@ -10,7 +10,8 @@ One substep (small-steps XPBD, Macklin et al. 2019: many substeps, one
 iteration each, λ reset every substep), Gauss-Seidel in a fixed order so the
 same input gives the same output bit for bit:
 
-1. predict: v += g h, damped; p = x + v h; pinned vertices go to their targets;
+1. predict: v += g h, damped and slowed by air drag; p = x + v h; pinned
+   vertices go to their targets;
 2. distance constraints with compliance (0 for structural and shear edges,
    softer for bending edges);
 3. capsule collisions with friction, against the body moving through the
@@ -103,6 +104,7 @@ def substep(
     damping: float,
     margin: float,
     max_speed: float = 1e30,
+    drag_per_m: float = 0.0,
 ) -> None:
     """Advance positions ``x`` (N, 3) and velocities ``v`` (N, 3) by one substep of ``h`` seconds.
 
@@ -141,6 +143,10 @@ def substep(
         Gravity (m/s², negative), velocity kept per second (0..1].
     margin
         Cloth thickness kept off the capsule surfaces, metres.
+    drag_per_m
+        Quadratic air drag, 1/m: dv/dt = −drag |v| v, drag = ½ ρ_air C_d over
+        the fabric's mass per area; integrated implicitly (unconditionally
+        stable) in the prediction.
     max_speed
         Velocities are capped at this speed (m/s) after the step; positions
         are not touched. A hem vertex whipped by a kick otherwise carried a
@@ -152,8 +158,10 @@ def substep(
     for i in range(n):
         if inv_mass[i] > 0.0:
             v[i, 1] += gravity_y * h
+            speed = math.sqrt(v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1] + v[i, 2] * v[i, 2])
+            f = keep / (1.0 + drag_per_m * speed * h)
             for k in range(3):
-                v[i, k] *= keep
+                v[i, k] *= f
                 p[i, k] = x[i, k] + v[i, k] * h
         else:
             for k in range(3):
