@@ -173,7 +173,7 @@ def test_kicks_and_dances_mostly_corrected(corrected, stem):
 @pytest.mark.parametrize("name", ["komon-S", "komon-L", "furisode-M", "yukata-M", "provisional_komon_M"])
 def test_other_profiles_keep_every_clip_continuous(read_clip, clip_info, name):
     # The continuity holds on every shipped profile, not only the default it
-    # was tuned on: without the hand-over the worst ratios were 1.30-1.51.
+    # was tuned on: without the hand-over the worst clip reaches up to 1.52 (furisode M).
     from importlib import resources
 
     from kitsuke.correction.profile import load_profile
@@ -193,7 +193,7 @@ def test_planted_foot_is_not_swung_after_a_kick(corrected):
     # Bandai kick: both knees at one height at frame 0, so the paper's rule
     # picks the standing leg as target; when the right foot kicks up, the
     # correction hands over to it and the planted left foot stays nearly put
-    # (without the hand-over: 0.31 m off its raw place on average, lifted 0.48 m).
+    # (without the hand-over: 0.30 m off its raw place on average, lifted 0.48 m).
     lower, _, result = corrected("bandai_kick_normal_001")
     raw, out = lower.positions_m, result.positions_m
     planted = raw[:, ANKLE["r"], 1] > raw[:, ANKLE["l"], 1] + 0.10

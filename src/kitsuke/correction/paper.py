@@ -310,7 +310,7 @@ class PaperCorrector:
         foot is more than ``lift_margin_m`` above the target's (raw ankle
         heights); the let-go leg's rotation eases out (``HANDOFF_SHARE``).
         Without it the planted foot of the Bandai kick is swung up after the
-        kicking one (lifted 0.48 m; step ratio 1.21); with it every clip
+        kicking one (lifted 0.48 m; step ratio 1.29); with it every clip
         stays at or under the raw motion's largest step, on all six shipped
         profiles (README, "Correction").
     """
