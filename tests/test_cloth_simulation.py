@@ -137,3 +137,24 @@ def test_skipping_the_leg_measure_changes_no_vertex(komon):
         assert np.isnan(db.leg_outside_m) and np.isfinite(da.leg_outside_m)
         assert db.max_strain == da.max_strain
     np.testing.assert_array_equal(a.positions_m, b.positions_m)
+
+
+def test_air_drag_keeps_a_walking_hem_down(komon, read_clip):
+    """The corrected CMU walk, 86 frames at 30 fps: without air drag the over-front's free
+    edge is whipped up to 0.78 m (knee height); with it the hem stays under 0.45 m."""
+    from dataclasses import replace
+
+    from kitsuke.cloth.simulation import SolverSettings
+
+    clip = read_clip("cmu_02_01_walk")
+    pose = corrected_pose(clip.motion, clip.mapping, "paper")
+    highest = {}
+    for cd in (0.0, SolverSettings().air_drag_cd):
+        sim = ClothSimulation.build(komon, pose, settings=replace(SolverSettings(), air_drag_cd=cd))
+        top = 0.0
+        for f in range(0, 344, 4):
+            sim.step(pose.keypoints_m[f], 1 / 30)
+            top = max(top, float(sim.skirt_grid_m[-1, :, 1].max()))
+        highest[cd] = top
+    assert highest[0.0] > 0.6, highest
+    assert highest[SolverSettings().air_drag_cd] < 0.45, highest

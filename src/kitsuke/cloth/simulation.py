@@ -43,7 +43,8 @@ class SolverSettings:
     substeps
         Substeps per frame (one XPBD iteration each).
     damping_per_s
-        Share of velocity kept per second (air drag).
+        Share of velocity kept per second (a slight linear damping; the air's
+        drag is ``air_drag_cd``).
     gravity_m_s2
         Gravity along Y (negative).
     margin_m
@@ -65,7 +66,8 @@ class SolverSettings:
         |v| v per area (ρ 1.2 kg/m³), over the fabric's mass per area. 0.6 is
         a flat plate's 1.2 face-on averaged over orientations. Without it the
         corrected CMU walk whipped the over-front's free edge up to 0.78 m
-        (knee height) at up to 20 m/s; with it (README, "Cloth").
+        (knee height) at up to 20 m/s; with it the hem stays under 0.40 m
+        (README, "Cloth").
     """
 
     substeps: int = 10

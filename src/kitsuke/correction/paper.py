@@ -360,12 +360,7 @@ class PaperCorrector:
         return math.hypot(dx, dz) <= table(body_theta(dx, dz, latx, latz)) + 1e-6
 
     def _swing_level(
-        self,
-        pts: list[list[float]],
-        li: int,
-        side: str,
-        region: Ellipse,
-        lat: tuple[float, float],
+        self, pts: list[list[float]], li: int, side: str, region: Ellipse, lat: tuple[float, float]
     ) -> tuple[dict[int, list[float]], bool]:
         """Swing ``side``'s joint at level ``li`` into ``region`` (and the other leg if needed).
 
@@ -423,14 +418,24 @@ class PaperCorrector:
         return worst
 
     def _handoff(
-        self, pts: list[list[float]], raw: list[list[float]], li: int, side: str, region: Ellipse, lat, carry
+        self,
+        pts: list[list[float]],
+        raw: list[list[float]],
+        li: int,
+        side: str,
+        region: Ellipse,
+        lat: tuple[float, float],
+        carry: dict[int, list[float]],
     ) -> tuple[list[list[float]], dict[int, list[float]], bool]:
         """Swing the new target ``side`` while the let-go leg's rotation (``carry``) eases out.
 
-        The carried angle shrinks each frame by as much as moves the let-go
-        leg's farthest joint ``HANDOFF_SHARE`` as far as the fastest raw joint moved
-        this frame (so it returns to its raw pose as fast as the motion allows,
-        never by a jump); kept whole if easing would leave the pair apart.
+        ``carry`` maps the let-go leg's rotation row to its world rotation
+        vector (rad) about its pivot. The carried angle shrinks each frame by
+        as much as moves that leg's farthest joint ``HANDOFF_SHARE`` as far as
+        the fastest raw joint moved this frame (metres), so the leg returns
+        to its raw pose as fast as the motion allows, never by a jump; it is
+        kept whole if easing would leave the pair apart. Returns the moved
+        pose, the rotation vectors by row, and whether the pair stayed apart.
         """
         sides = _LEVELS[li][1]
         pivot_of = {sides[s][3]: (sides[s][0], sides[s][2]) for s in "lr"}
