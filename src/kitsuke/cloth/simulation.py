@@ -197,8 +197,10 @@ class ClothSimulation:
         softness[mesh.edge_kind == 1] = 0.5
         softness[mesh.edge_kind == 2] = 0.1 * 200.0 ** (1.0 - garment.bending)
         self._compliance = softness * w_edge * h * h  # a share of the edge's stiffest response
-        self._tether_len = mesh.tether_rest_m * (1.0 + 0.3 * garment.stretch_limit)
+        self._tether_len = mesh.tether_rest_m * (1.0 + xpbd.STRAIN_AIM * garment.stretch_limit)
         self._strain_edges = np.flatnonzero(mesh.edge_kind == 0).astype(np.int64)
+        self._strain_ab, self._strain_f = xpbd.pack_strain_edges(
+            mesh.edges, mesh.edge_rest_m, self._inv_mass, self._strain_edges, garment.stretch_limit)
         in_skirt = mesh.piece_of_vertex[mesh.edges[self._strain_edges, 0]] == 0
         self._skirt_edges = self._strain_edges[in_skirt]
         self._sleeve_edges = self._strain_edges[~in_skirt]
@@ -415,7 +417,7 @@ class ClothSimulation:
             self._pin_target[:] = pins0 + a1 * (pins1 - pins0)
             xpbd.substep(
                 self._x, self._v, self._p, self._inv_mass, self._pins, self._pin_target,
-                m.edges, m.edge_rest_m, self._compliance, self._strain_edges, self.garment.stretch_limit,
+                m.edges, m.edge_rest_m, self._compliance, self._strain_ab, self._strain_f,
                 cp, cn, self.body.radii_m, self._cap_mask, self._group, self.garment.friction,
                 m.layer_pairs, m.tethers, self._tether_len, axis, THICKNESS_M * 0.5, 0.03,
                 h, s.gravity_m_s2, s.damping_per_s, s.margin_m, s.speed_cap_m_s, drag,

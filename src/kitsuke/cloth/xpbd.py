@@ -74,6 +74,27 @@ def _edge_length(p, a, b):
     return math.sqrt((p[a, 0] - p[b, 0]) ** 2 + (p[a, 1] - p[b, 1]) ** 2 + (p[a, 2] - p[b, 2]) ** 2)
 
 
+STRAIN_AIM = 0.3  # strain limiting pulls edges back to this share of the fabric's limit
+
+
+def pack_strain_edges(
+    edges: np.ndarray, rest: np.ndarray, inv_mass: np.ndarray, strain_edges: np.ndarray, strain_limit: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """The strain-limited edges laid out for ``substep``: (S, 2) vertices, (S, 4) floats.
+
+    Per edge: both inverse masses, the longest length allowed, rest times
+    1 + ``STRAIN_AIM`` x limit (metres, well under the limit: the sweeps do
+    not fully converge), and its square. One contiguous row per edge in
+    sweep order instead of three lookups: the same pulls bit for bit, 7 %
+    off a whole-kimono frame (README, "Cloth").
+    """
+    lmax = rest[strain_edges] * (1.0 + STRAIN_AIM * strain_limit)
+    a, b = edges[strain_edges, 0], edges[strain_edges, 1]
+    ab = np.ascontiguousarray(np.stack([a, b], axis=1), dtype=np.int64)
+    f = np.ascontiguousarray(np.stack([inv_mass[a], inv_mass[b], lmax, lmax * lmax], axis=1), dtype=np.float64)
+    return ab, f
+
+
 @nb.njit(cache=True, nogil=True)  # releases the GIL: the live pose thread runs meanwhile
 def substep(
     x: np.ndarray,
@@ -85,8 +106,8 @@ def substep(
     edges: np.ndarray,
     rest: np.ndarray,
     compliance: np.ndarray,
-    strain_edges: np.ndarray,
-    strain_limit: float,
+    strain_ab: np.ndarray,
+    strain_f: np.ndarray,
     caps_prev: np.ndarray,
     caps_now: np.ndarray,
     cap_radius: np.ndarray,
@@ -103,8 +124,8 @@ def substep(
     gravity_y: float,
     damping: float,
     margin: float,
-    max_speed: float = 1e30,
-    drag_per_m: float = 0.0,
+    max_speed: float,
+    drag_per_m: float,
 ) -> None:
     """Advance positions ``x`` (N, 3) and velocities ``v`` (N, 3) by one substep of ``h`` seconds.
 
@@ -118,8 +139,9 @@ def substep(
         (P,) pinned vertices and (P, 3) where they go at the end of this substep.
     edges, rest, compliance
         (E, 2) distance constraints, rest lengths (m), compliance (m/N).
-    strain_edges
-        (S,) indices into ``edges`` under strain limiting.
+    strain_ab, strain_f
+        The edges under strain limiting, from ``pack_strain_edges``: (S, 2)
+        vertices and (S, 4) inverse masses, longest length (m) and its square.
     caps_prev, caps_now
         (C, 2, 3) capsule endpoints at the substep's start and end.
     cap_radius
@@ -158,8 +180,10 @@ def substep(
     for i in range(n):
         if inv_mass[i] > 0.0:
             v[i, 1] += gravity_y * h
-            speed = math.sqrt(v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1] + v[i, 2] * v[i, 2])
-            f = keep / (1.0 + drag_per_m * speed * h)
+            f = keep
+            if drag_per_m > 0.0:
+                speed = math.sqrt(v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1] + v[i, 2] * v[i, 2])
+                f = keep / (1.0 + drag_per_m * speed * h)
             for k in range(3):
                 v[i, k] *= f
                 p[i, k] = x[i, k] + v[i, k] * h
@@ -267,19 +291,19 @@ def substep(
         i, a = tether[j, 0], tether[j, 1]
         if inv_mass[i] > 0.0 and _edge_length(p, i, a) > tether_len[j]:
             _pull_edge(p, i, a, inv_mass[i], 0.0, tether_len[j], 0.0)  # the anchor is pinned
-    hi = 1.0 + 0.3 * strain_limit  # aim well under the limit: the sweeps do not fully converge
-    ns = strain_edges.shape[0]
+    ns = strain_ab.shape[0]
     for it in range(STRAIN_SWEEPS):
         pulled = False
-        for s in range(ns):
-            e = strain_edges[s if it % 2 == 0 else ns - 1 - s]  # symmetric Gauss-Seidel
-            a, b = edges[e, 0], edges[e, 1]
-            wa, wb = inv_mass[a], inv_mass[b]
-            lmax = rest[e] * hi
-            dx, dy, dz = p[a, 0] - p[b, 0], p[a, 1] - p[b, 1], p[a, 2] - p[b, 2]
-            if wa + wb > 0.0 and dx * dx + dy * dy + dz * dz > lmax * lmax:  # no sqrt unless pulled
-                _pull_edge(p, a, b, wa, wb, lmax, 0.0)
-                pulled = True
+        forward = it % 2 == 0  # symmetric Gauss-Seidel
+        for q in range(ns):
+            k = q if forward else ns - 1 - q
+            wa, wb = strain_f[k, 0], strain_f[k, 1]
+            if wa + wb > 0.0:
+                a, b = strain_ab[k, 0], strain_ab[k, 1]
+                dx, dy, dz = p[a, 0] - p[b, 0], p[a, 1] - p[b, 1], p[a, 2] - p[b, 2]
+                if dx * dx + dy * dy + dz * dz > strain_f[k, 3]:  # no sqrt unless pulled
+                    _pull_edge(p, a, b, wa, wb, strain_f[k, 2], 0.0)
+                    pulled = True
         if not pulled:  # nothing over the limit: later sweeps would change nothing either
             break
     # 6. velocities
