@@ -203,13 +203,25 @@ def substep(
             _pull_edge(p, a, b, wa, wb, rest[e], compliance[e] * inv_h2)
     # 3. capsule collisions with friction (before strain limiting: putting
     # them last let no leg through but stretched the corrected Bandai walk's
-    # skirt to 9x its rest length, with 6 resets)
+    # skirt to 9x its rest length, with 6 resets). A vertex outside a
+    # capsule's bounding box grown by its radius cannot touch it: skipped
+    # before the closest-point test (the same contacts, a third of the loop).
+    nc = cap_radius.shape[0]
+    box = np.empty((nc, 6))
+    for c in range(nc):
+        r = cap_radius[c] + margin
+        for k in range(3):
+            box[c, k] = min(caps_now[c, 0, k], caps_now[c, 1, k]) - r
+            box[c, 3 + k] = max(caps_now[c, 0, k], caps_now[c, 1, k]) + r
     for i in range(n):
         if inv_mass[i] == 0.0:
             continue
         mask = cap_mask[vert_group[i]]
-        for c in range(cap_radius.shape[0]):
+        for c in range(nc):
             if not (mask >> c) & 1:
+                continue
+            if (p[i, 0] < box[c, 0] or p[i, 0] > box[c, 3] or p[i, 1] < box[c, 1] or p[i, 1] > box[c, 4]
+                    or p[i, 2] < box[c, 2] or p[i, 2] > box[c, 5]):
                 continue
             ax, ay, az = caps_now[c, 0, 0], caps_now[c, 0, 1], caps_now[c, 0, 2]
             bx, by, bz = caps_now[c, 1, 0], caps_now[c, 1, 1], caps_now[c, 1, 2]
