@@ -58,7 +58,7 @@ def skirt_solver_ms(garment, pose, n_frames: int) -> float:
     sleeves, the skinning and the diagnostics.
     """
     from kitsuke.cloth import xpbd
-    from kitsuke.cloth.simulation import AIR_DENSITY_KG_M3, THICKNESS_M
+    from kitsuke.cloth.simulation import THICKNESS_M
 
     sim = ClothSimulation.build(garment, pose)
     m, st = sim.mesh, sim.settings
@@ -90,7 +90,7 @@ def skirt_solver_ms(garment, pose, n_frames: int) -> float:
                          cp, cn, sim.body.radii_m, sim._cap_mask, sim._group[:n],
                          garment.friction, m.layer_pairs, tethers, tlen, axis, THICKNESS_M * 0.5, 0.03, h,
                          st.gravity_m_s2, st.damping_per_s, st.margin_m, st.speed_cap_m_s,
-                         0.5 * AIR_DENSITY_KG_M3 * st.air_drag_cd / garment.mass_kg_m2)
+                         st.drag_per_m(garment.mass_kg_m2))
         times.append((time.perf_counter() - t0) * 1e3)
     return float(np.median(times[1:] or times))
 

@@ -141,7 +141,7 @@ def test_skipping_the_leg_measure_changes_no_vertex(komon):
 
 def test_air_drag_keeps_a_walking_hem_down(komon, read_clip):
     """The corrected CMU walk, 86 frames at 30 fps: without air drag the over-front's free
-    edge is whipped up to 0.78 m (knee height); with it the hem stays under 0.45 m."""
+    edge is whipped up to 0.71 m (knee height); with it the hem stays at 0.40 m."""
     from dataclasses import replace
 
     from kitsuke.cloth.simulation import SolverSettings
@@ -156,5 +156,5 @@ def test_air_drag_keeps_a_walking_hem_down(komon, read_clip):
             sim.step(pose.keypoints_m[f], 1 / 30)
             top = max(top, float(sim.skirt_grid_m[-1, :, 1].max()))
         highest[cd] = top
-    assert highest[0.0] > 0.6, highest
-    assert highest[SolverSettings().air_drag_cd] < 0.45, highest
+    assert highest[0.0] > 0.65, highest
+    assert highest[SolverSettings().air_drag_cd] < 0.42, highest

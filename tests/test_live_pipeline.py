@@ -93,8 +93,9 @@ def test_the_kick_is_corrected_into_the_kimono(dressed):
     assert beside_raw > 0.1, beside_raw  # the raw kick sticks out beside the kimono
     assert beside_fixed < 0.01, beside_fixed  # corrected, the leg lies within the kimono's outline
     # What still shows of the corrected leg is contact speckle where the cloth lies
-    # on the shank (8.5 % against the raw foot's 11.2 % sticking out past the hem).
-    assert seen_fixed < seen_raw, (seen_fixed, seen_raw)
+    # on the shank: 8.5 % against the raw foot's 11.2 % sticking out past the hem
+    # (0.76x; 0.7x was the bound with the profile before air drag).
+    assert seen_fixed < 0.8 * seen_raw, (seen_fixed, seen_raw)
 
 
 def test_the_raw_kicking_leg_is_erased(dressed, observations, photos):

@@ -204,9 +204,11 @@ def test_planted_foot_is_not_swung_after_a_kick(corrected):
 
 
 def test_handover_eases_the_let_go_leg_back(corrected):
-    # While a hand-over runs, the let-go leg's carried rotation only shrinks
-    # (or is kept whole) until it is gone; no joint steps beyond the raw
-    # clip's own largest step meanwhile.
+    # Bandai kick, thigh level: while a hand-over runs, the let-go leg's carried
+    # rotation only shrinks (or is kept whole) until it is gone, and no joint
+    # steps beyond the raw clip's own largest step meanwhile. (On other clips
+    # the let-go leg can be swung again when the new target alone cannot get
+    # the pair inside, and the carry grows by that swing: see ``_handoff``.)
     lower, corrector, _ = corrected("bandai_kick_normal_001")
     corrector.reset()
     raw = lower.positions_m

@@ -16,7 +16,7 @@ from tqdm import tqdm
 from kitsuke.errors import KitsukeInputError
 
 EXIT_BAD_INPUT = 2
-TAILOR_HELP = "cut the garment to the clip's body (measurements times its height / 1.60 m) instead of refusing a body it is too small for"
+TAILOR_HELP = "cut the garment to the clip's body: every measurement times its height / 1.60 m (for a body the garment as written is too small for)"
 
 
 def _load_common(args):

@@ -16,6 +16,7 @@ from dataclasses import dataclass, replace
 from importlib import resources
 from pathlib import Path
 
+from kitsuke.cloth.body import BODY_PRESETS
 from kitsuke.errors import KitsukeInputError
 
 PRESETS = ("komon", "furisode", "yukata")
@@ -93,7 +94,7 @@ class Garment:
         return 2.0 * (self.ushiro_haba_m + self.mae_haba_m + self.okumi_haba_m)
 
 
-PRESET_HEIGHT_M = 1.60  # the presets are cut for a women's M body of this height
+PRESET_HEIGHT_M = BODY_PRESETS["M"].height_m  # the presets are cut for the M body (1.60 m)
 _LENGTHS = ("mitake_m", "ushiro_haba_m", "mae_haba_m", "okumi_haba_m", "sode_take_m", "sode_haba_m",
             "yuki_m", "obi_width_m", "obi_height_m")
 

@@ -65,8 +65,8 @@ class SolverSettings:
         Drag coefficient of the cloth in still air: quadratic drag ½ ρ C_d
         |v| v per area (ρ 1.2 kg/m³), over the fabric's mass per area. 0.6 is
         a flat plate's 1.2 face-on averaged over orientations. Without it the
-        corrected CMU walk whipped the over-front's free edge up to 0.78 m
-        (knee height) at up to 20 m/s; with it the hem stays under 0.40 m
+        corrected CMU walk whipped the over-front's free edge up to 0.71 m
+        (knee height) at up to 20 m/s; with it the hem stays at 0.40 m
         (README, "Cloth").
     """
 
@@ -79,6 +79,10 @@ class SolverSettings:
     max_body_speed_m_s: float = 20.0
     settle_s: float = 0.5
     air_drag_cd: float = 0.6
+
+    def drag_per_m(self, mass_kg_m2: float) -> float:
+        """Quadratic drag factor for a fabric of ``mass_kg_m2``: ½ ρ_air C_d / mass, 1/m."""
+        return 0.5 * AIR_DENSITY_KG_M3 * self.air_drag_cd / mass_kg_m2
 
 
 @dataclass(frozen=True)
@@ -409,7 +413,7 @@ class ClothSimulation:
         pins1 = self._targets(kp)
         axis = np.array([kp[0], [0.0, 1.0, 0.0]])
         m = self.mesh
-        drag = 0.5 * AIR_DENSITY_KG_M3 * s.air_drag_cd / self.garment.mass_kg_m2
+        drag = s.drag_per_m(self.garment.mass_kg_m2)
         for k in range(n_sub):
             a0, a1 = k / n_sub, (k + 1) / n_sub
             cp = caps0 + a0 * (caps1 - caps0)

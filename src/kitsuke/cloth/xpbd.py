@@ -75,6 +75,7 @@ def _edge_length(p, a, b):
 
 
 STRAIN_AIM = 0.3  # strain limiting pulls edges back to this share of the fabric's limit
+BOX_PAD_M = 1e-9  # capsule bounding boxes grown this much past radius + margin (rounding is ~1e-16 m)
 
 
 def pack_strain_edges(
@@ -205,11 +206,13 @@ def substep(
     # them last let no leg through but stretched the corrected Bandai walk's
     # skirt to 9x its rest length, with 6 resets). A vertex outside a
     # capsule's bounding box grown by its radius cannot touch it: skipped
-    # before the closest-point test (the same contacts, a third of the loop).
+    # before the closest-point test, a third of the loop. The box is grown
+    # by BOX_PAD_M more, so that a closest point rounded an ulp outside the
+    # segment's own box still gets the full test: the same contacts.
     nc = cap_radius.shape[0]
     box = np.empty((nc, 6))
     for c in range(nc):
-        r = cap_radius[c] + margin
+        r = cap_radius[c] + margin + BOX_PAD_M
         for k in range(3):
             box[c, k] = min(caps_now[c, 0, k], caps_now[c, 1, k]) - r
             box[c, 3 + k] = max(caps_now[c, 0, k], caps_now[c, 1, k]) + r

@@ -208,13 +208,15 @@ def swing_angle(
                 a, b = (m, b) if inside(m) else (a, m)
             hi = a
             phi_down = -((beta - hi) % _TWO_PI)
+            if prefer is not None:  # the shortened end may no longer be the nearer one
+                near_up = abs(math.remainder(lo - pb, _TWO_PI)) < abs(math.remainder(hi - pb, _TWO_PI))
     phi = math.remainder(phi_up if near_up else phi_down, _TWO_PI)  # same rotation, in (-π, π]
     # Axis d x up: a positive angle turns d toward up, so beta grows by phi.
     return phi, -dz, dx, unreachable
 
 
 _BOTH_BELOW = (BELOW_HIP["l"] + BELOW_HIP["r"], BELOW_KNEE["l"] + BELOW_KNEE["r"])  # per level
-_TRACKED_BELOW = ((KNEE["l"], ANKLE["l"], KNEE["r"], ANKLE["r"]), (ANKLE["l"], ANKLE["r"]))  # per level
+_LEG_JOINTS = (KNEE["l"], ANKLE["l"], KNEE["r"], ANKLE["r"])  # the joints whose steps the budget compares
 ARC_BISECTIONS = 30  # to find where an allowed arc really ends inside K_τ (to ~1e-9 rad)
 HANDOFF_SHARE = 0.6  # a let-go leg eases back by this share of the fastest raw joint's move, per frame
 EXTRA_ALTERNATIONS = 2  # rounds of target-then-other swings after the first, when still apart
@@ -224,7 +226,8 @@ def _compose_rotvec(new: list[float], old: list[float] | None) -> list[float]:
     """Rotation vector of ``new`` applied after ``old`` (both about the same pivot)."""
     if old is None:
         return new
-    from scipy.spatial.transform import Rotation  # rare path: legs still apart after two swings
+    # only when legs are still apart after two swings, or a hand-over's let-go leg swings again
+    from scipy.spatial.transform import Rotation
 
     return list((Rotation.from_rotvec(new) * Rotation.from_rotvec(old)).as_rotvec())
 
@@ -430,16 +433,19 @@ class PaperCorrector:
         """Swing the new target ``side`` while the let-go leg's rotation (``carry``) eases out.
 
         ``carry`` maps the let-go leg's rotation row to its world rotation
-        vector (rad) about its pivot. The carried angle shrinks each frame by
-        as much as moves that leg's farthest joint ``HANDOFF_SHARE`` as far as
-        the fastest raw joint moved this frame (metres), so the leg returns
-        to its raw pose as fast as the motion allows, never by a jump; it is
-        kept whole if easing would leave the pair apart. Returns the moved
-        pose, the rotation vectors by row, and whether the pair stayed apart.
+        vector (rad) about its pivot. Each frame the carried angle eases by as
+        much as moves that leg's farthest joint ``HANDOFF_SHARE`` as far as
+        the fastest raw joint moved this frame (metres), so the easing itself
+        returns the leg to its raw pose no faster than the motion moves; it
+        is kept whole if easing would leave the pair apart. When the new
+        target alone cannot get the pair inside, the let-go leg is swung
+        again (``_swing_level``) and the carry takes that swing on, to ease
+        out in later frames. Returns the moved pose, the rotation vectors by
+        row, and whether the pair stayed apart.
         """
         sides = _LEVELS[li][1]
         pivot_of = {sides[s][3]: (sides[s][0], sides[s][2]) for s in "lr"}
-        budget = max(math.dist(raw[k], self._prev_raw[k]) for k in _TRACKED_BELOW[0])
+        budget = max(math.dist(raw[k], self._prev_raw[k]) for k in _LEG_JOINTS)
         best = None
         for keep_whole in (False, True):
             trial = list(pts)
