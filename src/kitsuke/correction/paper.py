@@ -232,6 +232,14 @@ def _compose_rotvec(new: list[float], old: list[float] | None) -> list[float]:
     return list((Rotation.from_rotvec(new) * Rotation.from_rotvec(old)).as_rotvec())
 
 
+def _copy_below(pts: list[list[float]], slots) -> list[list[float]]:
+    """A trial pose: ``pts`` with only ``slots`` (those below the pivots, which move) copied."""
+    trial = list(pts)
+    for j in slots:
+        trial[j] = pts[j][:]
+    return trial
+
+
 def _rotate_about(points: list[list[float]], slots, pivot: list[float], kx: float, kz: float, phi: float) -> None:
     """Rotate ``points[slots]`` in place about the horizontal unit axis (kx, 0, kz) through ``pivot``."""
     c, s = math.cos(phi), math.sin(phi)
@@ -448,9 +456,7 @@ class PaperCorrector:
         budget = max(math.dist(raw[k], self._prev_raw[k]) for k in _LEG_JOINTS)
         best = None
         for keep_whole in (False, True):
-            trial = list(pts)
-            for j in _BOTH_BELOW[li]:
-                trial[j] = pts[j][:]
+            trial = _copy_below(pts, _BOTH_BELOW[li])
             eased_rows = {}
             for r, v in carry.items():
                 pivot, moved = pivot_of[r]
@@ -521,9 +527,7 @@ class PaperCorrector:
             if carry:
                 trial, rows, unreach = self._handoff(pts, raw, li, side, region, lat, carry)
             else:
-                trial = list(pts)  # only the slots below the pivots move: copy those
-                for j in both:
-                    trial[j] = pts[j][:]
+                trial = _copy_below(pts, both)
                 rows, unreach = self._swing_level(trial, li, side, region, lat)
             if self._switch_target and prev is not None and not carry:
                 # Continuity: when the chosen target cannot get the pair in,
@@ -531,9 +535,7 @@ class PaperCorrector:
                 # and keep whichever ends in with the smaller jump.
                 jump = self._jump_m(trial, pts, both)
                 if unreach or jump > self.jump_tol_m:
-                    alt = list(pts)
-                    for j in both:
-                        alt[j] = pts[j][:]
+                    alt = _copy_below(pts, both)
                     other = "r" if side == "l" else "l"
                     alt_rows, alt_unreach = self._swing_level(alt, li, other, region, lat)
                     if (alt_unreach, self._jump_m(alt, pts, both)) < (unreach, jump):
