@@ -85,17 +85,59 @@ def test_bow_keeps_the_legs_inside(komon, read_clip):
     assert s["resets"] == 0 and s["unstable_frames"] == 0
 
 
+@pytest.mark.parametrize("name", ["cmu_02_01_walk", "bandai_walk_feminine_001"])
+def test_corrected_walks_keep_the_legs_inside(komon, read_clip, name):
+    # Measured 0.6 (CMU) and 0.7 cm (Bandai) at worst, on 1 and 3 frames over 5 mm;
+    # 15 cm and 11 cm before the lifted-hem measure and the stepped-in first pose.
+    clip = read_clip(name)
+    run = simulate_pose(komon, corrected_pose(clip.motion, clip.mapping, "paper"), keep_positions=False)
+    s = run.summary()
+    assert s["max_leg_outside_m"] <= 0.01, s  # the paper's claim (issue 4); issue 3 asks 5 mm
+    assert s["resets"] == 0 and s["unstable_frames"] == 0
+
+
+def test_a_first_pose_in_mid_stride_is_stepped_into(komon, read_clip):
+    """The Bandai walk begins mid-stride: dressed in place, the cloth's rest shape starts with
+    the forward knee through the skirt and keeps it there; dressed standing and stepped into
+    the pose, it covers the legs from the first frame."""
+    clip = read_clip("bandai_walk_feminine_001")
+    pose = corrected_pose(clip.motion, clip.mapping, "paper")
+    first = pose.keypoints_m[0]
+    stepped = ClothSimulation.build(komon, pose)
+    assert stepped.leg_outside_m() <= 0.005
+    in_place = ClothSimulation.build(komon, pose)
+    in_place.reset(first)
+    in_place.settle(first, in_place.settings.settle_s)
+    assert in_place.leg_outside_m() > 0.05
+
+
 def test_outside_skirt_on_a_cylinder():
     # A 0.2 m cylinder from y=0 to y=1: points inside are 0, outside by their distance.
     ang = np.linspace(0, 2 * np.pi, 64, endpoint=False)
     ys = np.linspace(1.0, 0.0, 11)
     grid = np.stack([np.stack([0.2 * np.sin(ang), np.full(64, y), 0.2 * np.cos(ang)], 1) for y in ys])
     pts = np.array([[0.0, 0.5, 0.0], [0.15, 0.5, 0.0], [0.3, 0.5, 0.0], [0.0, 0.3, -0.5], [0.0, -0.2, 0.5]])
-    out, valid = xpbd.outside_skirt(grid, pts, 0.6)
+    out, valid = xpbd.outside_skirt(grid, pts, 0.6, 0.03)
     np.testing.assert_allclose(out[:2], 0.0)
     assert out[2] == pytest.approx(0.1, abs=2e-3)
     assert out[3] == pytest.approx(0.3, abs=2e-3)
     assert valid[:4].all() and not valid[4]  # below the hem: not judged
+
+
+@pytest.mark.parametrize("below_m, outside", [(0.01, False), (0.10, True)])
+def test_outside_skirt_under_a_lifted_hem(below_m, outside):
+    # The back eighth of a 0.2 m cylinder (y 1 down to 0) ends 0.3 m up, lifted; a
+    # point below_m under that stretch's edge, 5 cm behind the cloth (6.5 cm behind
+    # the chord across the gap): 1 cm under is the bare ankle at the hem's edge
+    # (inside 3 cm of slack), 10 cm under a leg out from under the skirt, by 7 cm.
+    ang = np.linspace(0, 2 * np.pi, 64, endpoint=False)
+    back = np.abs(np.angle(np.exp(1j * (ang - np.pi)))) < np.pi / 8
+    grid = np.stack([np.stack([0.2 * np.sin(ang), np.full(64, y), 0.2 * np.cos(ang)], 1)
+                     for y in np.linspace(1.0, 0.0, 21)])
+    grid[:, back, 1] = 0.3 + 0.7 * grid[:, back, 1]
+    out, valid = xpbd.outside_skirt(grid, np.array([[0.0, 0.3 - below_m, -0.25]]), 0.6, 0.03)
+    assert valid[0]
+    assert out[0] == (pytest.approx(below_m - 0.03, abs=1e-9) if outside else 0.0)
 
 
 @pytest.mark.slow
@@ -139,22 +181,23 @@ def test_skipping_the_leg_measure_changes_no_vertex(komon):
     np.testing.assert_array_equal(a.positions_m, b.positions_m)
 
 
-def test_air_drag_keeps_a_walking_hem_down(komon, read_clip):
-    """The corrected CMU walk, 86 frames at 30 fps: without air drag the over-front's free
-    edge is whipped up to 0.71 m (knee height); with it the hem stays at 0.40 m."""
+def test_air_drag_keeps_a_kicked_hem_down(komon, read_clip):
+    """The corrected Daz front kick, 150 frames at 30 fps: without air drag the hem is
+    whipped up to 0.62 m above the feet; with it, to 0.35 m."""
     from dataclasses import replace
 
     from kitsuke.cloth.simulation import SolverSettings
 
-    clip = read_clip("cmu_02_01_walk")
+    clip = read_clip("cmu_135_04_front_kick_daz")
     pose = corrected_pose(clip.motion, clip.mapping, "paper")
+    stride = round(1 / (30 * pose.frame_time_s))
     highest = {}
     for cd in (0.0, SolverSettings().air_drag_cd):
         sim = ClothSimulation.build(komon, pose, settings=replace(SolverSettings(), air_drag_cd=cd))
         top = 0.0
-        for f in range(0, 344, 4):
+        for f in range(0, 150 * stride, stride):
             sim.step(pose.keypoints_m[f], 1 / 30)
-            top = max(top, float(sim.skirt_grid_m[-1, :, 1].max()))
+            top = max(top, float(sim.skirt_grid_m[-1, :, 1].max() - pose.keypoints_m[f][:, 1].min()))
         highest[cd] = top
-    assert highest[0.0] > 0.65, highest
-    assert highest[SolverSettings().air_drag_cd] < 0.42, highest
+    assert highest[0.0] > 0.5, highest
+    assert highest[SolverSettings().air_drag_cd] < 0.45, highest

@@ -34,6 +34,7 @@ from kitsuke.cloth.garment import Garment
 
 THICKNESS_M = 0.008  # spacing of wrapped layers (two silk layers with lining)
 SLEEVE_GAP_M = 0.02  # half the opening of a sleeve bag at the arm
+HEM_ABOVE_ANKLE_M = 0.03  # the hem ends this far above the ankle joints (the ankle bone bare)
 
 
 @dataclass(frozen=True)
@@ -71,8 +72,8 @@ class RestBody:
 
     @property
     def hem_y_m(self) -> float:
-        """Hem height in the waist frame: 3 cm above the ankle joints (the ankle bone)."""
-        return -(self.leg_length_m - 0.03)
+        """Hem height in the waist frame: ``HEM_ABOVE_ANKLE_M`` above the ankle joints (the ankle bone)."""
+        return -(self.leg_length_m - HEM_ABOVE_ANKLE_M)
 
 
 @dataclass

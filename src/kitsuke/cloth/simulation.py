@@ -22,8 +22,8 @@ import numpy as np
 from kitsuke.cloth import xpbd
 from kitsuke.cloth.body import CAPSULE, LEG_CAPSULES, CollisionBody
 from kitsuke.cloth.garment import Garment, tailored
-from kitsuke.cloth.mesh import SLEEVE_GAP_M, THICKNESS_M, GarmentMesh, RestBody, build_garment_mesh
-from kitsuke.core.body_pose import KP, BodyPose, pelvis_frames
+from kitsuke.cloth.mesh import HEM_ABOVE_ANKLE_M, SLEEVE_GAP_M, THICKNESS_M, GarmentMesh, RestBody, build_garment_mesh
+from kitsuke.core.body_pose import KP, BodyPose, legs_straightened, pelvis_frames
 from kitsuke.errors import KitsukeInputError
 
 SKIRT_GROUP, SLEEVE_GROUP = 0, 1
@@ -32,6 +32,10 @@ _SLEEVE_CAPS = ("pelvis", "torso", "thigh_l", "thigh_r", "shank_l", "shank_r")
 
 
 AIR_DENSITY_KG_M3 = 1.2
+# A first pose whose knees or ankles are further than this from hanging
+# straight is dressed standing and stepped into: dressed in place, the Bandai walk's
+# forward knee began 9 cm outside the skirt and stayed there for 16 frames.
+STEP_IN_M = 0.02
 
 
 @dataclass(frozen=True)
@@ -65,9 +69,8 @@ class SolverSettings:
         Drag coefficient of the cloth in still air: quadratic drag ½ ρ C_d
         |v| v per area (ρ 1.2 kg/m³), over the fabric's mass per area. 0.6 is
         a flat plate's 1.2 face-on averaged over orientations. Without it the
-        corrected CMU walk whipped the over-front's free edge up to 0.71 m
-        (knee height) at up to 20 m/s; with it the hem stays at 0.40 m
-        (README, "Cloth").
+        corrected Daz kick whips the hem up to 0.62 m above the feet; with
+        it, to 0.35 m (README, "Cloth").
     """
 
     substeps: int = 10
@@ -253,8 +256,15 @@ class ClothSimulation:
         check_fit(garment, cbody, rest)
         mesh = build_garment_mesh(garment, rest, **mesh_options)
         sim = cls(garment, cbody, rest, mesh, settings)
-        sim.reset(pose.keypoints_m[0])
-        sim.settle(pose.keypoints_m[0], settings.settle_s)
+        first = pose.keypoints_m[0]
+        stand = legs_straightened(first)
+        legs = [KP[f"{j}_{s}"] for j in ("knee", "ankle") for s in "lr"]
+        if np.abs(stand[legs] - first[legs]).max() > STEP_IN_M:  # dressed standing, then into the first pose
+            sim.reset(stand)
+            sim.settle(stand, settings.settle_s, then=first)
+        else:
+            sim.reset(first)
+            sim.settle(first, settings.settle_s)
         return sim
 
     # ------------------------------------------------------------------ state
@@ -378,17 +388,27 @@ class ClothSimulation:
         self._all[: self.mesh.n_sim] = self._x
         self._all[self.mesh.n_sim:] = self._skinned(kp)
 
-    def settle(self, kp: np.ndarray, seconds: float) -> None:
-        """Let the cloth hang on a still pose for ``seconds`` (not counted as frames).
+    def settle(self, kp: np.ndarray, seconds: float, then: np.ndarray | None = None) -> None:
+        """Let the cloth hang on a still pose ``kp`` (17, 3) for ``seconds`` (not counted as frames).
 
         Quasi-static: velocities are cleared after every step, so a rest
-        shape that starts inside the body (a first pose in mid-stride) is
-        pushed out without being thrown.
+        shape that starts inside the body is pushed out without being
+        thrown. ``then``: afterwards move the body from ``kp`` into this
+        pose over the same time (straight lines, cleared velocities) and
+        hold it as long again; the legs carry the cloth with them.
         """
         frames, resets = self.frames, self.resets
-        for _ in range(round(seconds * 30)):
+        n = round(seconds * 30)
+        for _ in range(n):
             self.step(kp, 1.0 / 30.0)
             self._v[:] = 0.0
+        if then is not None:
+            for a in np.linspace(0.0, 1.0, n + 1)[1:]:
+                self.step(kp + a * (then - kp), 1.0 / 30.0)
+                self._v[:] = 0.0
+            for _ in range(n):
+                self.step(then, 1.0 / 30.0)
+                self._v[:] = 0.0
         self.frames, self.resets = frames, resets
 
     # ------------------------------------------------------------------ stepping
@@ -474,5 +494,5 @@ class ClothSimulation:
         """Deepest leg-surface point outside the skirt now, metres (0 when covered); ``side`` as
         :meth:`leg_samples_m`."""
         caps = self._caps_prev if caps is None else caps
-        out, _ = xpbd.outside_skirt(self.skirt_grid_m, self.leg_samples_m(caps, side), 0.6)
+        out, _ = xpbd.outside_skirt(self.skirt_grid_m, self.leg_samples_m(caps, side), 0.6, HEM_ABOVE_ANKLE_M)
         return float(out.max()) if out.size else 0.0

@@ -17,8 +17,8 @@ same input gives the same output bit for bit:
 3. capsule collisions with friction, against the body moving through the
    substep;
 4. layer order: the over-front kept outside the under-front;
-5. tethers to the pins, then strain limiting: edges longer than (1 + limit)
-   of rest pulled back hard;
+5. tethers to the pins, then strain limiting: edges stretched past half the
+   fabric's limit pulled back hard;
 6. v = (p - x) / h.
 
 Units: metres, seconds, kilograms; arrays float64.
@@ -75,6 +75,12 @@ def _edge_length(p, a, b):
 
 
 STRAIN_AIM = 0.3  # strain limiting pulls edges back to this share of the fabric's limit
+# Strain limiting pulls an edge only once it is longer than this share of the
+# fabric's limit (then back to STRAIN_AIM): at the aim itself, half the edges,
+# held there by the cloth's weight, were pulled again in every sweep. 0.5 took
+# the skirt from 9.7 to 7.9 ms a frame (CMU walk) with the same worst strain and
+# legs outside; 0.7 let the standing bow's median strain reach the limit.
+STRAIN_TRIGGER = 0.5
 BOX_PAD_M = 1e-9  # capsule bounding boxes grown this much past radius + margin (rounding is ~1e-16 m)
 
 
@@ -83,16 +89,18 @@ def pack_strain_edges(
 ) -> tuple[np.ndarray, np.ndarray]:
     """The strain-limited edges laid out for ``substep``: (S, 2) vertices, (S, 4) floats.
 
-    Per edge: both inverse masses, the longest length allowed, rest times
-    1 + ``STRAIN_AIM`` x limit (metres, well under the limit: the sweeps do
-    not fully converge), and its square. One contiguous row per edge in
-    sweep order instead of three lookups: the same pulls bit for bit, 7 %
+    Per edge: both inverse masses, the length it is pulled back to, rest
+    times 1 + ``STRAIN_AIM`` x limit (metres, well under the limit: the
+    sweeps do not fully converge), and the square of the length that
+    triggers a pull, rest times 1 + ``STRAIN_TRIGGER`` x limit. One
+    contiguous row per edge in sweep order instead of three lookups, 7 %
     off a whole-kimono frame (README, "Cloth").
     """
     lmax = rest[strain_edges] * (1.0 + STRAIN_AIM * strain_limit)
     a, b = edges[strain_edges, 0], edges[strain_edges, 1]
     ab = np.ascontiguousarray(np.stack([a, b], axis=1), dtype=np.int64)
-    f = np.ascontiguousarray(np.stack([inv_mass[a], inv_mass[b], lmax, lmax * lmax], axis=1), dtype=np.float64)
+    trig = rest[strain_edges] * (1.0 + STRAIN_TRIGGER * strain_limit)
+    f = np.ascontiguousarray(np.stack([inv_mass[a], inv_mass[b], lmax, trig * trig], axis=1), dtype=np.float64)
     return ab, f
 
 
@@ -142,7 +150,8 @@ def substep(
         (E, 2) distance constraints, rest lengths (m), compliance (m/N).
     strain_ab, strain_f
         The edges under strain limiting, from ``pack_strain_edges``: (S, 2)
-        vertices and (S, 4) inverse masses, longest length (m) and its square.
+        vertices and (S, 4) inverse masses, the length pulled back to (m) and
+        the squared length that triggers a pull (m²).
     caps_prev, caps_now
         (C, 2, 3) capsule endpoints at the substep's start and end.
     cap_radius
@@ -347,7 +356,7 @@ def max_strain(x: np.ndarray, edges: np.ndarray, rest: np.ndarray, which: np.nda
 
 @nb.njit(cache=True, nogil=True)
 def outside_skirt(
-    grid: np.ndarray, samples: np.ndarray, min_cover: float
+    grid: np.ndarray, samples: np.ndarray, min_cover: float, hem_slack_m: float
 ) -> tuple[np.ndarray, np.ndarray]:
     """How far each sample point lies outside the skirt, metres (0 inside).
 
@@ -355,7 +364,14 @@ def outside_skirt(
     gives the point where it crosses that height (top-down, first crossing),
     and those points in wrap order, closed by a straight line across any
     parted front, form the cloth's outline there. A sample with zero winding
-    number about that outline is outside, by its distance to it.
+    number about that outline is outside, by its distance to it. Where the
+    outline's nearest stretch bridges columns that end above the sample, the
+    hem is lifted over the leg: the sample is not through the cloth but out
+    from under its edge, by how far it lies below the lifted hem (the lowest
+    point of the column nearest it across the floor) less ``hem_slack_m``,
+    the ankle the hem leaves bare at rest. A walk's trailing ankle, at most
+    2 cm under a hem lifted by the calf, is covered so; a foot kicked out
+    from under the hem (messi5, 6-10 cm under it) is not.
 
     Parameters
     ----------
@@ -366,6 +382,10 @@ def outside_skirt(
     min_cover
         Least share of columns that must reach the sample's height; samples
         lower than most of the hem (or above the obi line) are skipped.
+    hem_slack_m
+        How far from the hem's edge a leg point under it may be and still
+        count as covered (the hem's height above the ankle joints at rest),
+        metres.
 
     Returns
     -------
@@ -379,6 +399,12 @@ def outside_skirt(
     valid = np.zeros(ns, dtype=np.bool_)
     qx = np.empty(cols)
     qz = np.empty(cols)
+    qc = np.empty(cols, dtype=np.int64)  # the column of each crossing
+    low = np.zeros(cols, dtype=np.int64)  # each column's lowest row: the hem's edge
+    for c in range(cols):
+        for r in range(1, rows):
+            if grid[r, c, 1] < grid[low[c], c, 1]:
+                low[c] = r
     for s in range(ns):
         px, py, pz = samples[s, 0], samples[s, 1], samples[s, 2]
         m = 0
@@ -390,6 +416,7 @@ def outside_skirt(
                     t = 0.5 if y0 == y1 else y0 / (y0 - y1)
                     qx[m] = grid[r, c, 0] + t * (grid[r + 1, c, 0] - grid[r, c, 0])
                     qz[m] = grid[r, c, 2] + t * (grid[r + 1, c, 2] - grid[r, c, 2])
+                    qc[m] = c
                     m += 1
                     break
         if m < min_cover * cols or m < 3:
@@ -397,6 +424,7 @@ def outside_skirt(
         valid[s] = True
         wind = 0.0
         best = 1e30
+        best_k = -1
         for k in range(m):
             ax, az = qx[k] - px, qz[k] - pz
             kk = k + 1 if k + 1 < m else 0
@@ -407,8 +435,29 @@ def outside_skirt(
             t = 0.0
             if den > 1e-18:
                 t = min(1.0, max(0.0, -(ax * ex + az * ez) / den))
-            cx, cz = ax + t * ex, az + t * ez
-            best = min(best, cx * cx + cz * cz)
-        if abs(wind) < math.pi:  # winding number 0
+            cx, cz = (bx, bz) if t == 1.0 else (ax + t * ex, az + t * ez)  # an end exactly: ties below
+            d2 = cx * cx + cz * cz
+            # columns skipped between these two crossings (across the front: the
+            # edges' own columns missing) end above the sample
+            bridges = (qc[kk] - qc[k] > 1) if kk > 0 else (qc[0] > 0 or qc[k] < cols - 1)
+            if d2 < best or (d2 == best and bridges):  # nearest at a bridge's end: beyond the cover
+                best = d2
+                best_k = k if bridges else -1
+        if abs(wind) >= math.pi:  # winding number 1: inside
+            continue
+        if best_k < 0:
             out[s] = math.sqrt(best)
+            continue
+        # the nearest stretch bridges columns lifted above the sample: out from under the hem
+        lo = qc[best_k] + 1
+        hi = qc[best_k + 1] if best_k + 1 < m else qc[0] + cols
+        near2 = 1e30
+        edge_y = py
+        for c in range(lo, hi):
+            cc = c % cols
+            r = low[cc]
+            h2 = (grid[r, cc, 0] - px) ** 2 + (grid[r, cc, 2] - pz) ** 2
+            if h2 < near2:
+                near2, edge_y = h2, grid[r, cc, 1]
+        out[s] = max(0.0, edge_y - py - hem_slack_m)
     return out, valid

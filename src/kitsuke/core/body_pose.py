@@ -167,3 +167,28 @@ def body_pose_from_motion(motion: Motion, lower: LowerBody) -> BodyPose:
     pos = motion.positions_m() if joints else None
     upper = {role: pos[:, j] for role, j in joints.items()} if pos is not None else {}
     return body_pose_from_lower(lower, upper)
+
+
+def legs_straightened(keypoints_m: np.ndarray, bone_lengths_m: dict[tuple[str, str], float] | None = None) -> np.ndarray:
+    """(17, 3) the same body standing straight: legs hanging from the hips, feet flat.
+
+    Parameters
+    ----------
+    keypoints_m
+        (17, 3) one pose, order ``KEYPOINTS``, metres.
+    bone_lengths_m
+        Thigh, shank and foot lengths keyed by (parent, child) keypoint names
+        (``("hip_l", "knee_l")``...); read off ``keypoints_m`` where absent.
+    """
+    kp = np.array(keypoints_m, dtype=float)
+    fwd = pelvis_frames(kp[None, KP["hip_l"]], kp[None, KP["hip_r"]], None)[0][:, 2]
+    down = np.array([0.0, -1.0, 0.0])
+    lengths = bone_lengths_m or {}
+    for s in "lr":
+        bones = ((f"hip_{s}", f"knee_{s}"), (f"knee_{s}", f"ankle_{s}"), (f"ankle_{s}", f"toe_{s}"))
+        thigh, shank, foot = (lengths.get(b, float(np.linalg.norm(kp[KP[b[1]]] - kp[KP[b[0]]]))) for b in bones)
+        kp[KP[f"knee_{s}"]] = kp[KP[f"hip_{s}"]] + thigh * down
+        kp[KP[f"ankle_{s}"]] = kp[KP[f"knee_{s}"]] + shank * down
+        toe = 0.9 * fwd + 0.44 * down  # the foot 26° down from level
+        kp[KP[f"toe_{s}"]] = kp[KP[f"ankle_{s}"]] + foot * toe / np.linalg.norm(toe)
+    return kp

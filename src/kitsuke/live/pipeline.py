@@ -39,7 +39,7 @@ import numpy as np
 
 from kitsuke.cloth.garment import Garment, load_garment
 from kitsuke.cloth.simulation import ClothSimulation
-from kitsuke.core.body_pose import KP, BodyPose, pelvis_frames
+from kitsuke.core.body_pose import KP, BodyPose, legs_straightened
 from kitsuke.correction.baselines import make_corrector
 from kitsuke.correction.floor import keep_feet_above_floor
 from kitsuke.correction.profile import ConstraintProfile, load_profile
@@ -144,18 +144,8 @@ class Stepped:
 
 
 def standing_keypoints(keypoints_m: np.ndarray, fit: SkeletonFit) -> np.ndarray:
-    """(17, 3) the same body standing straight: legs hanging from the hips, feet flat."""
-    kp = keypoints_m.copy()
-    frame = pelvis_frames(kp[None, KP["hip_l"]], kp[None, KP["hip_r"]], None)[0]
-    fwd = frame[:, 2]
-    length = dict(zip(BONES, fit.lengths_m))
-    down = np.array([0.0, -1.0, 0.0])
-    for s in "lr":
-        kp[KP[f"knee_{s}"]] = kp[KP[f"hip_{s}"]] + length[(f"hip_{s}", f"knee_{s}")] * down
-        kp[KP[f"ankle_{s}"]] = kp[KP[f"knee_{s}"]] + length[(f"knee_{s}", f"ankle_{s}")] * down
-        foot = length[(f"ankle_{s}", f"toe_{s}")]
-        kp[KP[f"toe_{s}"]] = kp[KP[f"ankle_{s}"]] + foot * (0.9 * fwd + 0.44 * down)
-    return kp
+    """(17, 3) the same body standing straight, with the calibrated bone lengths."""
+    return legs_straightened(keypoints_m, dict(zip(BONES, fit.lengths_m)))
 
 
 class TryOn:
