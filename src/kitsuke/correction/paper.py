@@ -101,6 +101,12 @@ def _own_region_s(
 
 def _ellipse_exit(e: Ellipse, x: float, z: float, dx: float, dz: float) -> float:
     """Where the line (x, z) + s (dx, dz) leaves the ellipse (largest root s); -inf if it misses."""
+    return _ellipse_span(e, x, z, dx, dz)[1]
+
+
+def _ellipse_span(e: Ellipse, x: float, z: float, dx: float, dz: float) -> tuple[float, float]:
+    """Where the line (x, z) + s (dx, dz) enters and leaves the ellipse (both roots s); (inf, -inf)
+    if it misses."""
     px, pz = x - e.cx, z - e.cz
     u0, v0 = px * e.ux + pz * e.uz, -px * e.uz + pz * e.ux
     du, dv = dx * e.ux + dz * e.uz, -dx * e.uz + dz * e.ux
@@ -110,8 +116,9 @@ def _ellipse_exit(e: Ellipse, x: float, z: float, dx: float, dz: float) -> float
     qc = u0 * u0 * ia + v0 * v0 * ib - 1.0
     disc = qb * qb - 4.0 * qa * qc
     if disc < 0.0:
-        return -math.inf
-    return (-qb + math.sqrt(disc)) / (2.0 * qa)
+        return math.inf, -math.inf
+    root = math.sqrt(disc)
+    return (-qb - root) / (2.0 * qa), (-qb + root) / (2.0 * qa)
 
 
 def swing_angle(
@@ -157,6 +164,36 @@ def swing_angle(
         if n < 1e-12:
             ox, oz, n = region.ux, region.uz, 1.0
         dx, dz = ox / n, oz / n
+    found = _swing_along(pivot, joint, region, own, prefer, dx, dz, dist)
+    if found[3] and own is not None and dist > 0.0:
+        # Toward K_{τ−1}'s nearest point the joint cannot also end within E of
+        # the other joint: swing toward the other joint instead, if that way
+        # crosses K_{τ−1} (on the jete, the nearest-point way left the lifted
+        # knee out for one frame and the standing leg was swung 0.46 m to it).
+        ox, oz = own[0][0] - joint[0], own[0][2] - joint[2]
+        n = math.hypot(ox, oz)
+        if n > 1e-12:
+            ox, oz = ox / n, oz / n
+            s_in, s_out = _ellipse_span(region, joint[0], joint[2], ox, oz)
+            if s_out >= max(s_in, 0.0):
+                other_way = _swing_along(pivot, joint, region, own, prefer, ox, oz, max(s_in, 0.0))
+                if not other_way[3]:
+                    return other_way
+    return found
+
+
+def _swing_along(
+    pivot: list[float],
+    joint: list[float],
+    region: Ellipse,
+    own: tuple[list[float], ETable, float, float] | None,
+    prefer: list[float] | None,
+    dx: float,
+    dz: float,
+    dist: float,
+) -> tuple[float, float, float, bool]:
+    """``swing_angle`` with the joint's floor point moving along unit (dx, dz), entering the
+    region ``dist`` metres along it."""
     s_need, reached = dist, True
     s_exit = _ellipse_exit(region, joint[0], joint[2], dx, dz)
     if own is not None:
