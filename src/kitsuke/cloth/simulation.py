@@ -22,7 +22,14 @@ import numpy as np
 from kitsuke.cloth import xpbd
 from kitsuke.cloth.body import CAPSULE, LEG_CAPSULES, CollisionBody
 from kitsuke.cloth.garment import Garment, tailored
-from kitsuke.cloth.mesh import HEM_ABOVE_ANKLE_M, SLEEVE_GAP_M, THICKNESS_M, GarmentMesh, RestBody, build_garment_mesh
+from kitsuke.cloth.mesh import (
+    HEM_ABOVE_ANKLE_M,
+    SLEEVE_GAP_M,
+    THICKNESS_M,
+    GarmentMesh,
+    RestBody,
+    build_garment_mesh,
+)
 from kitsuke.core.body_pose import KP, BodyPose, legs_straightened, pelvis_frames
 from kitsuke.errors import KitsukeInputError
 

@@ -369,8 +369,8 @@ def outside_skirt(
     hem is lifted over the leg: the sample is not through the cloth but out
     from under its edge, by how far it lies below the lifted hem (the lowest
     point of the column nearest it across the floor) less ``hem_slack_m``,
-    the ankle the hem leaves bare at rest. A walk's trailing ankle, at most
-    2 cm under a hem lifted by the calf, is covered so; a foot kicked out
+    the ankle the hem leaves bare at rest. A walk's trailing ankle, 1-2 cm
+    under a hem lifted by the calf, is covered so; a foot kicked out
     from under the hem (messi5, 6-10 cm under it) is not.
 
     Parameters

@@ -170,7 +170,7 @@ def body_pose_from_motion(motion: Motion, lower: LowerBody) -> BodyPose:
 
 
 def legs_straightened(keypoints_m: np.ndarray, bone_lengths_m: dict[tuple[str, str], float] | None = None) -> np.ndarray:
-    """(17, 3) the same body standing straight: legs hanging from the hips, feet flat.
+    """(17, 3) the same body standing straight: legs hanging from the hips, toes forward.
 
     Parameters
     ----------
