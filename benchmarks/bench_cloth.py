@@ -65,7 +65,7 @@ def skirt_solver_ms(garment, pose, n_frames: int) -> float:
     n = m.pieces["skirt"].stop
     keep = (m.edges[:, 0] < n) & (m.edges[:, 1] < n)
     new_index = np.cumsum(keep) - 1
-    edges, rest, comp = m.edges[keep], m.edge_rest_m[keep], sim._compliance[keep]
+    edges, rest, comp, pull_only = m.edges[keep], m.edge_rest_m[keep], sim._compliance[keep], sim._pull_only[keep]
     strain = new_index[sim._skirt_edges[keep[sim._skirt_edges]]].astype(np.int64)
     strain_ab, strain_f = xpbd.pack_strain_edges(edges, rest, sim._inv_mass[:n], strain, garment.stretch_limit)
     tk = (m.tethers[:, 0] < n) & (m.tethers[:, 1] < n)
@@ -86,7 +86,7 @@ def skirt_solver_ms(garment, pose, n_frames: int) -> float:
         for k in range(st.substeps):
             cp = caps0 + k / st.substeps * (caps1 - caps0)
             cn = caps0 + (k + 1) / st.substeps * (caps1 - caps0)
-            xpbd.substep(x, v, p, sim._inv_mass[:n], pins, target, edges, rest, comp, strain_ab, strain_f,
+            xpbd.substep(x, v, p, sim._inv_mass[:n], pins, target, edges, rest, comp, pull_only, strain_ab, strain_f,
                          cp, cn, sim.body.radii_m, sim._cap_mask, sim._group[:n],
                          garment.friction, m.layer_pairs, tethers, tlen, axis, THICKNESS_M * 0.5, 0.03, h,
                          st.gravity_m_s2, st.damping_per_s, st.margin_m, st.speed_cap_m_s,

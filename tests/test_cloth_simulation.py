@@ -111,6 +111,25 @@ def test_a_first_pose_in_mid_stride_is_stepped_into(komon, read_clip):
     assert in_place.leg_outside_m() > 0.05
 
 
+@pytest.mark.parametrize("length_m, pull_only, expect_m", [
+    (0.8, True, 0.8),  # slack: a pull-only edge does not push
+    (1.2, True, 1.0),  # taut: pulled back to its rest length
+    (0.8, False, 1.0),  # a two-way edge pushes too
+])
+def test_pull_only_edges_pull_and_do_not_push(length_m, pull_only, expect_m):
+    # Two free vertices 1 m apart at rest, no gravity, one hard edge, nothing else.
+    x = np.array([[0.0, 0.0, 0.0], [length_m, 0.0, 0.0]])
+    v, p = np.zeros((2, 3)), np.zeros((2, 3))
+    none2, none3 = np.zeros((0, 2), dtype=np.int64), np.zeros((0, 2, 3))
+    strain_ab, strain_f = np.zeros((0, 2), dtype=np.int64), np.zeros((0, 4))
+    xpbd.substep(x, v, p, np.ones(2), np.zeros(0, dtype=np.int64), np.zeros((0, 3)),
+                 np.array([[0, 1]], dtype=np.int64), np.array([1.0]), np.array([0.0]), np.array([pull_only]),
+                 strain_ab, strain_f, none3, none3, np.zeros(0), np.array([0], dtype=np.int64),
+                 np.zeros(2, dtype=np.int64), 0.0, none2, none2, np.zeros(0), np.array([[0.0, 0, 0], [0, 1, 0]]),
+                 0.0, 0.0, 1 / 300, 0.0, 1.0, 0.0, 1e30, 0.0)
+    assert np.linalg.norm(x[1] - x[0]) == pytest.approx(expect_m, abs=1e-12)
+
+
 def test_outside_skirt_on_a_cylinder():
     # A 0.2 m cylinder from y=0 to y=1: points inside are 0, outside by their distance.
     ang = np.linspace(0, 2 * np.pi, 64, endpoint=False)

@@ -27,6 +27,7 @@ def run(scene: TubeScene, seconds: float, substeps: int = 10) -> dict:
     edges = scene.edges.astype(np.int64)
     rest = scene.rest_lengths_m.astype(np.float64)
     compliance = np.zeros(len(edges))
+    pull_only = np.zeros(len(edges), dtype=np.bool_)  # the triangle edges, all hard, as the peers get them
     strain_edges = np.arange(len(edges), dtype=np.int64)
     strain_ab, strain_f = xpbd.pack_strain_edges(edges, rest, inv_mass, strain_edges, scene.stretch_limit)
     around = len(pins)
@@ -49,7 +50,7 @@ def run(scene: TubeScene, seconds: float, substeps: int = 10) -> dict:
             caps_now = scene.leg_capsules(t_s + h)
             target = scene.waist_m(t_s + h)
             xpbd.substep(
-                x, v, p, inv_mass, pins, target, edges, rest, compliance, strain_ab, strain_f,
+                x, v, p, inv_mass, pins, target, edges, rest, compliance, pull_only, strain_ab, strain_f,
                 caps_prev, caps_now, radius, mask, group, scene.friction,
                 no_pairs, tether, tether_len, axis, 0.0, 0.0, h, float(scene.gravity_m_s2[1]), 0.5, 0.0,
                 1e30, 0.0,  # no speed cap, no air drag: the scene as the peers run it

@@ -211,6 +211,11 @@ class ClothSimulation:
         softness[mesh.edge_kind == 1] = 0.5
         softness[mesh.edge_kind == 2] = 0.1 * 200.0 ** (1.0 - garment.bending)
         self._compliance = softness * w_edge * h * h  # a share of the edge's stiffest response
+        # Shear diagonals only pull: a diagonal that also pushed when the cloth
+        # gathered sideways (the bow's front edge, compressed 7.5 %) drove the
+        # free column's edges apart, 5.5 % against the fabric's 3 %; pulling
+        # only, 4.5 %, and the walks' median strain 7.0 to 5.6 % (README, "Cloth").
+        self._pull_only = mesh.edge_kind == 1
         self._tether_len = mesh.tether_rest_m * (1.0 + xpbd.STRAIN_AIM * garment.stretch_limit)
         self._strain_edges = np.flatnonzero(mesh.edge_kind == 0).astype(np.int64)
         self._strain_ab, self._strain_f = xpbd.pack_strain_edges(
@@ -448,7 +453,7 @@ class ClothSimulation:
             self._pin_target[:] = pins0 + a1 * (pins1 - pins0)
             xpbd.substep(
                 self._x, self._v, self._p, self._inv_mass, self._pins, self._pin_target,
-                m.edges, m.edge_rest_m, self._compliance, self._strain_ab, self._strain_f,
+                m.edges, m.edge_rest_m, self._compliance, self._pull_only, self._strain_ab, self._strain_f,
                 cp, cn, self.body.radii_m, self._cap_mask, self._group, self.garment.friction,
                 m.layer_pairs, m.tethers, self._tether_len, axis, THICKNESS_M * 0.5, 0.03,
                 h, s.gravity_m_s2, s.damping_per_s, s.margin_m, s.speed_cap_m_s, drag,

@@ -12,8 +12,8 @@ same input gives the same output bit for bit:
 
 1. predict: v += g h, damped and slowed by air drag; p = x + v h; pinned
    vertices go to their targets;
-2. distance constraints with compliance (0 for structural and shear edges,
-   softer for bending edges);
+2. distance constraints with compliance (0 for structural edges, softer
+   for shear and bending edges; the shear diagonals only pull);
 3. capsule collisions with friction, against the body moving through the
    substep;
 4. layer order: the over-front kept outside the under-front;
@@ -115,6 +115,7 @@ def substep(
     edges: np.ndarray,
     rest: np.ndarray,
     compliance: np.ndarray,
+    pull_only: np.ndarray,
     strain_ab: np.ndarray,
     strain_f: np.ndarray,
     caps_prev: np.ndarray,
@@ -148,6 +149,10 @@ def substep(
         (P,) pinned vertices and (P, 3) where they go at the end of this substep.
     edges, rest, compliance
         (E, 2) distance constraints, rest lengths (m), compliance (m/N).
+    pull_only
+        (E,) bool: the constraint only pulls its ends together, never pushes
+        them apart (the shear diagonals: a diagonal that pushed when the
+        cloth gathered stretched the bow's free front edge, row by row).
     strain_ab, strain_f
         The edges under strain limiting, from ``pack_strain_edges``: (S, 2)
         vertices and (S, 4) inverse masses, the length pulled back to (m) and
@@ -210,6 +215,8 @@ def substep(
         a, b = edges[e, 0], edges[e, 1]
         wa, wb = inv_mass[a], inv_mass[b]
         if wa + wb > 0.0:
+            if pull_only[e] and _edge_length(p, a, b) <= rest[e]:
+                continue  # slack: a shear diagonal does not push
             _pull_edge(p, a, b, wa, wb, rest[e], compliance[e] * inv_h2)
     # 3. capsule collisions with friction (before strain limiting: putting
     # them last let no leg through but stretched the corrected Bandai walk's
