@@ -21,7 +21,7 @@ from kitsuke.core.lower_body import (
     lower_body_from_motion,
 )
 from kitsuke.core.mapping import find_mapping
-from kitsuke.correction.paper import PaperCorrector, swing_angle
+from kitsuke.correction.paper import PaperCorrector, _swing_along, swing_angle
 from kitsuke.correction.profile import ConstraintProfile, LevelRegion
 from kitsuke.correction.region import (
     Ellipse,
@@ -439,6 +439,36 @@ def test_swing_knee_above_hip_inside_K_is_brought_down():
     new = _swing(hip, knee, phi, kx, kz)
     assert new[1] <= hip[1] + 1e-12
     assert _in_ellipse(K, new[0], new[2]) <= 1.0 + 1e-9
+
+
+def test_swing_goes_toward_the_other_joint_when_the_nearest_way_cannot_reach_it():
+    # K_{τ−1} a 0.36 m circle; the knee hangs 4 cm outside it, straight ahead. Toward the
+    # circle's nearest point (straight back) it never comes within E = 0.2 m of the other
+    # knee, out to the side; toward the other knee it ends inside both.
+    region = Ellipse(0.0, 0.0, 1.0, 0.0, 0.36, 0.36)
+    table = ETable(LevelRegion(np.full(8, 0.2), np.array([0.36, 0.36])))
+    hip, knee, other = [0.0, 0.9, 0.4], [0.0, 0.5, 0.4], [0.25, 0.5, 0.25]
+    own = (other, table, 1.0, 0.0)
+    assert _swing_along(hip, knee, region, own, None, 0.0, -1.0, 0.04)[3]  # the nearest way: unreachable
+    phi, kx, kz, unreachable = swing_angle(hip, knee, region, own)
+    assert not unreachable
+    new = _swing(hip, knee, phi, kx, kz)
+    assert nearest_point(region, new[0], new[2])[2] <= 1e-9
+    assert math.hypot(new[0] - other[0], new[2] - other[2]) <= 0.2 + 1e-6
+    assert new[1] < hip[1]
+
+
+def test_swing_other_way_must_end_inside_the_previous_region():
+    # Toward the other knee the joint gets within E only past where that way leaves
+    # K_{τ−1}: the swing must not be reported reachable while it ends outside K_{τ−1}.
+    region = Ellipse(0.2, 0.1, 1.0, 0.0, 0.12, 0.12)
+    table = ETable(LevelRegion(np.full(8, 0.3), np.array([0.12, 0.12])))
+    hip, knee, other = [0.35, 0.9, 0.0], [0.0, 0.5, 0.0], [1.0, 0.5, 0.0]
+    phi, kx, kz, unreachable = swing_angle(hip, knee, region, (other, table, 1.0, 0.0))
+    new = _swing(hip, knee, phi, kx, kz)
+    ends_inside = nearest_point(region, new[0], new[2])[2] <= 1e-9 and math.hypot(
+        new[0] - other[0], new[2] - other[2]) <= 0.3 + 1e-6
+    assert unreachable or ends_inside
 
 
 def test_swing_unreachable_is_reported():

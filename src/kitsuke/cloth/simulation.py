@@ -271,7 +271,7 @@ class ClothSimulation:
         first = pose.keypoints_m[0]
         stand = legs_straightened(first)
         legs = [KP[f"{j}_{s}"] for j in ("knee", "ankle") for s in "lr"]
-        if np.abs(stand[legs] - first[legs]).max() > STEP_IN_M:  # dressed standing, then into the first pose
+        if np.linalg.norm(stand[legs] - first[legs], axis=1).max() > STEP_IN_M:  # dressed standing, then stepped in
             sim.reset(stand)
             sim.settle(stand, settings.settle_s, then=first)
         else:
@@ -406,8 +406,9 @@ class ClothSimulation:
         Quasi-static: velocities are cleared after every step, so a rest
         shape that starts inside the body is pushed out without being
         thrown. ``then``: afterwards move the body from ``kp`` into this
-        pose over the same time (straight lines, cleared velocities) and
-        hold it as long again; the legs carry the cloth with them.
+        pose over the same time (every keypoint on a straight line, so the
+        bones shorten on the way: the capsules only carry the cloth) and
+        hold it as long again, velocities cleared.
         """
         frames, resets = self.frames, self.resets
         n = round(seconds * 30)

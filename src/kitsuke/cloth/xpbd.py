@@ -215,8 +215,10 @@ def substep(
         a, b = edges[e, 0], edges[e, 1]
         wa, wb = inv_mass[a], inv_mass[b]
         if wa + wb > 0.0:
-            if pull_only[e] and _edge_length(p, a, b) <= rest[e]:
-                continue  # slack: a shear diagonal does not push
+            if pull_only[e]:
+                dx, dy, dz = p[a, 0] - p[b, 0], p[a, 1] - p[b, 1], p[a, 2] - p[b, 2]
+                if dx * dx + dy * dy + dz * dz <= rest[e] * rest[e]:
+                    continue  # slack: a shear diagonal does not push
             _pull_edge(p, a, b, wa, wb, rest[e], compliance[e] * inv_h2)
     # 3. capsule collisions with friction (before strain limiting: putting
     # them last let no leg through but stretched the corrected Bandai walk's
@@ -371,14 +373,17 @@ def outside_skirt(
     gives the point where it crosses that height (top-down, first crossing),
     and those points in wrap order, closed by a straight line across any
     parted front, form the cloth's outline there. A sample with zero winding
-    number about that outline is outside, by its distance to it. Where the
-    outline's nearest stretch bridges columns that end above the sample, the
-    hem is lifted over the leg: the sample is not through the cloth but out
-    from under its edge, by how far it lies below the lifted hem (the lowest
-    point of the column nearest it across the floor) less ``hem_slack_m``,
-    the ankle the hem leaves bare at rest. A walk's trailing ankle, 1-2 cm
-    under a hem lifted by the calf, is covered so; a foot kicked out
-    from under the hem (messi5, 6-10 cm under it) is not.
+    number about that outline is outside, by its distance to it, unless
+    the hem is lifted over it: the column nearest it across the floor ends
+    above it, or the outline's nearest point lies inside a stretch across
+    such columns. Then the sample is not through the cloth but out from
+    under its edge, by how far it lies below the nearest lifted column's
+    lowest point less ``hem_slack_m``, the ankle the hem leaves bare at
+    rest. A walk's trailing ankle, 1-2 cm under a hem lifted by the calf,
+    is covered so; a foot kicked out from under the hem (messi5, 6-10 cm
+    under it) is not; a knee pushed out through a column beside a lifted
+    one is judged by its distance (its nearest outline point is that
+    column's own crossing).
 
     Parameters
     ----------
@@ -407,6 +412,7 @@ def outside_skirt(
     qx = np.empty(cols)
     qz = np.empty(cols)
     qc = np.empty(cols, dtype=np.int64)  # the column of each crossing
+    reach = np.empty(cols, dtype=np.bool_)  # whether each column crosses the sample's height
     low = np.zeros(cols, dtype=np.int64)  # each column's lowest row: the hem's edge
     for c in range(cols):
         for r in range(1, rows):
@@ -415,7 +421,9 @@ def outside_skirt(
     for s in range(ns):
         px, py, pz = samples[s, 0], samples[s, 1], samples[s, 2]
         m = 0
+        near2, near_c = 1e30, -1  # the column nearest the sample across the floor
         for c in range(cols):
+            reach[c] = False
             for r in range(rows - 1):
                 y0 = grid[r, c, 1] - py
                 y1 = grid[r + 1, c, 1] - py
@@ -423,15 +431,21 @@ def outside_skirt(
                     t = 0.5 if y0 == y1 else y0 / (y0 - y1)
                     qx[m] = grid[r, c, 0] + t * (grid[r + 1, c, 0] - grid[r, c, 0])
                     qz[m] = grid[r, c, 2] + t * (grid[r + 1, c, 2] - grid[r, c, 2])
+                    h2 = (qx[m] - px) ** 2 + (qz[m] - pz) ** 2
                     qc[m] = c
                     m += 1
+                    reach[c] = True
                     break
+            if not reach[c]:  # ends above the sample: its lowest point stands for it
+                h2 = (grid[low[c], c, 0] - px) ** 2 + (grid[low[c], c, 2] - pz) ** 2
+            if h2 < near2:
+                near2, near_c = h2, c
         if m < min_cover * cols or m < 3:
             continue
         valid[s] = True
         wind = 0.0
         best = 1e30
-        best_k = -1
+        in_gap = False  # the outline's nearest point lies inside a stretch across lifted columns
         for k in range(m):
             ax, az = qx[k] - px, qz[k] - pz
             kk = k + 1 if k + 1 < m else 0
@@ -442,29 +456,22 @@ def outside_skirt(
             t = 0.0
             if den > 1e-18:
                 t = min(1.0, max(0.0, -(ax * ex + az * ez) / den))
-            cx, cz = (bx, bz) if t == 1.0 else (ax + t * ex, az + t * ez)  # an end exactly: ties below
+            cx, cz = ax + t * ex, az + t * ez
             d2 = cx * cx + cz * cz
-            # columns skipped between these two crossings (across the front: the
-            # edges' own columns missing) end above the sample
-            bridges = (qc[kk] - qc[k] > 1) if kk > 0 else (qc[0] > 0 or qc[k] < cols - 1)
-            if d2 < best or (d2 == best and bridges):  # nearest at a bridge's end: beyond the cover
-                best = d2
-                best_k = k if bridges else -1
+            if d2 < best:
+                gap = (qc[kk] - qc[k] > 1) if kk > 0 else (qc[0] > 0 or qc[k] < cols - 1)
+                best, in_gap = d2, gap and 0.0 < t < 1.0
         if abs(wind) >= math.pi:  # winding number 1: inside
             continue
-        if best_k < 0:
+        if reach[near_c] and not in_gap:
             out[s] = math.sqrt(best)
             continue
-        # the nearest stretch bridges columns lifted above the sample: out from under the hem
-        lo = qc[best_k] + 1
-        hi = qc[best_k + 1] if best_k + 1 < m else qc[0] + cols
-        near2 = 1e30
-        edge_y = py
-        for c in range(lo, hi):
-            cc = c % cols
-            r = low[cc]
-            h2 = (grid[r, cc, 0] - px) ** 2 + (grid[r, cc, 2] - pz) ** 2
-            if h2 < near2:
-                near2, edge_y = h2, grid[r, cc, 1]
-        out[s] = max(0.0, edge_y - py - hem_slack_m)
+        # out from under a lifted hem: by how far below the nearest lifted column
+        lifted2, lifted_y = 1e30, py
+        for c in range(cols):
+            if not reach[c]:
+                h2 = (grid[low[c], c, 0] - px) ** 2 + (grid[low[c], c, 2] - pz) ** 2
+                if h2 < lifted2:
+                    lifted2, lifted_y = h2, grid[low[c], c, 1]
+        out[s] = max(0.0, lifted_y - py - hem_slack_m)
     return out, valid

@@ -179,6 +179,12 @@ def legs_straightened(keypoints_m: np.ndarray, bone_lengths_m: dict[tuple[str, s
     bone_lengths_m
         Thigh, shank and foot lengths keyed by (parent, child) keypoint names
         (``("hip_l", "knee_l")``...); read off ``keypoints_m`` where absent.
+
+    Returns
+    -------
+    keypoints_m
+        (17, 3) a copy: knees and ankles straight below the hips, toes
+        forward along the pelvis heading and 26° down; the rest unchanged.
     """
     kp = np.array(keypoints_m, dtype=float)
     fwd = pelvis_frames(kp[None, KP["hip_l"]], kp[None, KP["hip_r"]], None)[0][:, 2]

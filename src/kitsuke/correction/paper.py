@@ -28,8 +28,11 @@ when the target alone cannot get the pair inside, the other leg swings;
 when the kept target cannot get in, or only by a jump, the other leg is
 tried as target and the smaller jump kept; when the other foot lifts clear
 of the target's, the correction hands over to it while the let-go leg eases
-back to its raw pose; and an allowed arc whose far end is outside K_τ is
-shortened to where it is inside rather than left for the other way round.
+back to its raw pose; an allowed arc whose far end is outside K_τ is
+shortened to where it is inside rather than left for the other way round;
+and when the swing toward K_{τ−1}'s nearest point cannot also end within E
+of the other joint, the target swings toward the other joint instead (if
+it then ends inside both) before the other leg is moved.
 """
 
 from __future__ import annotations
@@ -178,7 +181,12 @@ def swing_angle(
             if s_out >= max(s_in, 0.0):
                 other_way = _swing_along(pivot, joint, region, own, prefer, ox, oz, max(s_in, 0.0))
                 if not other_way[3]:
-                    return other_way
+                    # kept only if the joint really ends inside K_{τ−1} too (within E
+                    # of the other joint may lie past where that way leaves it)
+                    moved = [list(joint)]
+                    _rotate_about(moved, (0,), pivot, other_way[1], other_way[2], other_way[0])
+                    if nearest_point(region, moved[0][0], moved[0][2])[2] <= 1e-9:
+                        return other_way
     return found
 
 
