@@ -85,7 +85,7 @@ def test_the_kick_is_corrected_into_the_kimono(dressed):
     # the cloth's own measure: how far the kicking leg's surface lies outside the skirt
     out_raw = raw_tryon.sim.leg_outside_m(side=side)
     out_fixed = tryon.sim.leg_outside_m(side=side)
-    assert out_raw > 0.05, out_raw  # the foot 8.1 cm further under the lifted hem than the bare ankle
+    assert out_raw > 0.05, out_raw  # the foot 7.7 cm further under the lifted hem than the bare ankle
     assert out_fixed < 0.03, out_fixed
     # and in the picture, from masks
     seen_fixed, beside_fixed = _leg_shares(tryon, frame.keypoints_m, side)
