@@ -380,8 +380,8 @@ def outside_skirt(
     under its edge, by how far it lies below the nearest lifted column's
     lowest point less ``hem_slack_m``, the ankle the hem leaves bare at
     rest. A walk's trailing ankle, 1-2 cm under a hem lifted by the calf,
-    is covered so; a foot kicked out from under the hem (messi5, 6-10 cm
-    under it) is not; a knee pushed out through a column beside a lifted
+    is covered so; a foot kicked out from under the hem (messi5, 11 cm
+    under it: 7.7 cm out) is not; a knee pushed out through a column beside a lifted
     one is judged by its distance (its nearest outline point is that
     column's own crossing).
 
