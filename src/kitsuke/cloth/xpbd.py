@@ -422,6 +422,7 @@ def outside_skirt(
         px, py, pz = samples[s, 0], samples[s, 1], samples[s, 2]
         m = 0
         near2, near_c = 1e30, -1  # the column nearest the sample across the floor
+        lifted2, lifted_y = 1e30, py  # and the nearest of those ending above it: its lowest point
         for c in range(cols):
             reach[c] = False
             for r in range(rows - 1):
@@ -438,6 +439,8 @@ def outside_skirt(
                     break
             if not reach[c]:  # ends above the sample: its lowest point stands for it
                 h2 = (grid[low[c], c, 0] - px) ** 2 + (grid[low[c], c, 2] - pz) ** 2
+                if h2 < lifted2:
+                    lifted2, lifted_y = h2, grid[low[c], c, 1]
             if h2 < near2:
                 near2, near_c = h2, c
         if m < min_cover * cols or m < 3:
@@ -467,11 +470,5 @@ def outside_skirt(
             out[s] = math.sqrt(best)
             continue
         # out from under a lifted hem: by how far below the nearest lifted column
-        lifted2, lifted_y = 1e30, py
-        for c in range(cols):
-            if not reach[c]:
-                h2 = (grid[low[c], c, 0] - px) ** 2 + (grid[low[c], c, 2] - pz) ** 2
-                if h2 < lifted2:
-                    lifted2, lifted_y = h2, grid[low[c], c, 1]
         out[s] = max(0.0, lifted_y - py - hem_slack_m)
     return out, valid
