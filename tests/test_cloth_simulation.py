@@ -39,6 +39,20 @@ def test_same_input_same_vertices_bit_for_bit(komon, standing):
     assert np.array_equal(a.positions_m, b.positions_m)
 
 
+def test_restoring_a_snapshot_steps_on_as_before(komon, standing):
+    sim = ClothSimulation.build(komon, standing)
+    state = sim.snapshot()
+    frames = range(0, 60, 4)  # the leg spreads out: the cloth moves
+    first = [sim.step(standing.keypoints_m[f], 1 / 30) for f in frames]
+    after = sim.positions_m.copy()
+    assert not np.array_equal(after, state.all_m)
+    sim.restore(state)
+    assert np.array_equal(sim.positions_m, state.all_m) and sim.frames == state.frames
+    again = [sim.step(standing.keypoints_m[f], 1 / 30) for f in frames]
+    assert np.array_equal(sim.positions_m, after)
+    assert again == first
+
+
 def test_standing_cloth_within_the_fabric_limit_and_covering_the_legs(komon, standing):
     sim = ClothSimulation.build(komon, standing)
     for _ in range(10):

@@ -178,6 +178,31 @@ def _frame_of(kp: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.nd
     return kp[0], w, kp[KP["chest"]], c
 
 
+@dataclass(frozen=True)
+class ClothState:
+    """Everything a step changes, copied: ``ClothSimulation.restore`` puts it back exactly.
+
+    Attributes
+    ----------
+    x_m, v_m_s
+        (N, 3) simulated vertex positions (m) and velocities (m/s).
+    all_m
+        (V, 3) every vertex, simulated then skinned, metres.
+    caps_m, pins_m
+        The last pose's capsule endpoints (C, 2, 3) and pin targets (P, 3), metres.
+    frames, resets
+        Counters.
+    """
+
+    x_m: np.ndarray
+    v_m_s: np.ndarray
+    all_m: np.ndarray
+    caps_m: np.ndarray
+    pins_m: np.ndarray
+    frames: int
+    resets: int
+
+
 class ClothSimulation:
     """A kimono on one body: XPBD state plus the skinned pieces.
 
@@ -423,6 +448,19 @@ class ClothSimulation:
                 self.step(then, 1.0 / 30.0)
                 self._v[:] = 0.0
         self.frames, self.resets = frames, resets
+
+    def snapshot(self) -> ClothState:
+        """A copy of the cloth's state, to come back to (the acquisition dresses once per direction)."""
+        return ClothState(self._x.copy(), self._v.copy(), self._all.copy(), self._caps_prev.copy(),
+                          self._pins_prev.copy(), self.frames, self.resets)
+
+    def restore(self, state: ClothState) -> None:
+        """Put back a ``snapshot``: stepping on from it gives what stepping on from then gave."""
+        self._x[:] = state.x_m
+        self._v[:] = state.v_m_s
+        self._all[:] = state.all_m
+        self._caps_prev, self._pins_prev = state.caps_m.copy(), state.pins_m.copy()
+        self.frames, self.resets = state.frames, state.resets
 
     # ------------------------------------------------------------------ stepping
 
