@@ -38,10 +38,11 @@ def main(argv=None) -> int:
     shipped = load_profile(SHIPPED)
     # bisection tolerance: the search interval's width after the last halving
     # (the first pose tried is half the bone's reach)
-    tol = {lv: float(max(2.0 * d.tried[0].distance_m for d in acq.directions[lv]) / 2**DEFAULT_SWEEP.bisection_steps)
+    tol = {lv: float(max(2.0 * d.tried[0].distance_m for side in acq.directions[lv].values() for d in side)
+                     / 2**DEFAULT_SWEEP.bisection_steps)
            for lv in ("knee", "ankle")}
     diff = {lv: float(np.abs(acq.profile.level(lv).E_m - shipped.level(lv).E_m).max()) for lv in ("knee", "ankle")}
-    print(f"komon M, {len(acq.profile.knee.E_m)} directions x 2 levels, {args.workers} workers: {wall:.1f} s "
+    print(f"komon M, {len(acq.profile.knee.E_m)} directions x 2 levels x 2 legs, {args.workers} workers: {wall:.1f} s "
           f"(goal 180 s); platform {platform.machine()} {os.cpu_count()} cores")
     for lv in ("knee", "ankle"):
         print(f"  {lv}: E {acq.profile.level(lv).E_m.min():.3f}-{acq.profile.level(lv).E_m.max():.3f} m, "

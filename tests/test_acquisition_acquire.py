@@ -24,6 +24,7 @@ def test_profile_is_acquired_not_provisional(coarse_local):
     prov = p.provenance
     assert len(prov["garment"]["sha256"]) == 64 and prov["garment"]["name"] == "komon"
     assert set(prov["criteria"]) == {"knee", "ankle"} and prov["sweep"]["mesh"]["skirt_rows"] == 16
+    assert set(prov["criteria"]["ankle"]) == {"r", "l"} and len(prov["E_set_by"]["knee"]) == 3
     # K from the settled cloth: wider than deep, area of a hem-sized cross-section
     a, b = p.knee.rest_semi_axes_m
     assert 0.12 < b < a < 0.25

@@ -40,28 +40,41 @@ def test_sweep_covers_forward_side_and_back():
     assert sweep_directions_deg(30.0) == [90.0, 120.0, 150.0, 180.0, 210.0, 240.0, 270.0]
 
 
+@pytest.mark.parametrize("side", ["r", "l"])
 @pytest.mark.parametrize("level", ["knee", "ankle"])
 @pytest.mark.parametrize("theta_deg", [0.0, 60.0, 90.0, 150.0])
-def test_pose_has_the_requested_separation_and_bone_lengths(level, theta_deg):
+def test_pose_has_the_requested_separation_and_bone_lengths(level, theta_deg, side):
     stand = standing_keypoints(0.81)
-    kp = posed(stand, level, leg_rotation(stand, level, math.radians(theta_deg), 0.25), 1.0)
+    kp = posed(stand, level, leg_rotation(stand, level, math.radians(theta_deg), 0.25, side), 1.0, side)
     d = kp[KP[f"{level}_l"]] - kp[KP[f"{level}_r"]]
     tp = theta_prime_rad(math.radians(theta_deg))
     np.testing.assert_allclose([d[0], d[2]], [0.25 * math.cos(tp), 0.25 * math.sin(tp)], atol=1e-9)
-    for a, b in (("hip_r", "knee_r"), ("knee_r", "ankle_r")):
+    for a, b in ((f"hip_{side}", f"knee_{side}"), (f"knee_{side}", f"ankle_{side}")):
         assert np.linalg.norm(kp[KP[a]] - kp[KP[b]]) == pytest.approx(np.linalg.norm(stand[KP[a]] - stand[KP[b]]))
-    np.testing.assert_array_equal(kp[KP["ankle_l"]], stand[KP["ankle_l"]])  # the other leg stands
+    other = "l" if side == "r" else "r"
+    for joint in ("hip", "knee", "ankle", "toe"):  # the other leg stands
+        np.testing.assert_array_equal(kp[KP[f"{joint}_{other}"]], stand[KP[f"{joint}_{other}"]])
     if level == "knee":  # the shank keeps hanging straight down
-        np.testing.assert_allclose(kp[KP["ankle_r"]][[0, 2]], kp[KP["knee_r"]][[0, 2]], atol=1e-9)
+        np.testing.assert_allclose(kp[KP[f"ankle_{side}"]][[0, 2]], kp[KP[f"knee_{side}"]][[0, 2]], atol=1e-9)
 
 
+@pytest.mark.parametrize("side, sign", [("r", 1.0), ("l", -1.0)])
 @pytest.mark.parametrize("phi_deg", [90.0, 180.0, 250.0])
-def test_displacement_moves_the_right_joint_that_far(phi_deg):
+def test_displacement_moves_the_joint_that_far_mirrored_for_the_left(phi_deg, side, sign):
     stand = standing_keypoints(0.81)
-    kp = posed(stand, "ankle", displacement_rotation(stand, "ankle", math.radians(phi_deg), 0.12), 1.0)
-    moved = kp[KP["ankle_r"]] - stand[KP["ankle_r"]]
+    kp = posed(stand, "ankle", displacement_rotation(stand, "ankle", math.radians(phi_deg), 0.12, side), 1.0, side)
+    moved = kp[KP[f"ankle_{side}"]] - stand[KP[f"ankle_{side}"]]
     phi = math.radians(phi_deg)
-    np.testing.assert_allclose([moved[0], moved[2]], [0.12 * math.cos(phi), 0.12 * math.sin(phi)], atol=1e-9)
+    np.testing.assert_allclose([moved[0], moved[2]], [sign * 0.12 * math.cos(phi), 0.12 * math.sin(phi)], atol=1e-9)
+    if phi_deg == 180.0:  # straight out, away from the other leg
+        other = "l" if side == "r" else "r"
+        gap = abs(kp[KP[f"ankle_{side}"]][0] - kp[KP[f"ankle_{other}"]][0])
+        assert gap == pytest.approx(abs(stand[KP["ankle_l"]][0] - stand[KP["ankle_r"]][0]) + 0.12)
+
+
+def test_a_side_other_than_r_or_l_is_refused():
+    with pytest.raises(ValueError, match="side"):
+        displacement_rotation(standing_keypoints(0.81), "knee", 0.0, 0.1, "x")
 
 
 def test_out_of_reach_is_none():
@@ -79,11 +92,27 @@ def test_E_from_a_circular_boundary():
 
 @pytest.mark.parametrize("level, theta_deg", [("ankle", 0.0), ("knee", 0.0), ("ankle", 30.0), ("knee", 150.0)])
 def test_below_E_holds_and_above_E_breaks(coarse_profile, level, theta_deg):
+    """With the leg whose boundary set E at θ moving (E is the smaller of the two legs')."""
     garment = load_garment("komon")
     e = float(coarse_profile.profile.level(level).E(math.radians(theta_deg)))
+    side = coarse_profile.profile.provenance["E_set_by"][level][round(theta_deg / 30.0)]
     stand = standing_keypoints(0.81)
     th = math.radians(theta_deg)
-    below, _ = judge(garment, stand, level, leg_rotation(stand, level, th, 0.9 * e), COARSE, label_m=0.9 * e)
-    above, _ = judge(garment, stand, level, leg_rotation(stand, level, th, 1.1 * e), COARSE, label_m=1.1 * e)
+    below, _ = judge(garment, stand, level, leg_rotation(stand, level, th, 0.9 * e, side), COARSE,
+                     label_m=0.9 * e, side=side)
+    above, _ = judge(garment, stand, level, leg_rotation(stand, level, th, 1.1 * e, side), COARSE,
+                     label_m=1.1 * e, side=side)
     assert not below.broke, below
     assert above.broke, above
+
+
+def test_E_is_the_smaller_of_the_two_legs(coarse_profile):
+    for level in ("knee", "ankle"):
+        by_side = coarse_profile.E_by_side[level]
+        e = coarse_profile.profile.level(level).E_m
+        np.testing.assert_array_equal(e, np.minimum(by_side["r"], by_side["l"]))
+        set_by = coarse_profile.profile.provenance["E_set_by"][level]
+        for i, side in enumerate(set_by):
+            assert by_side[side][i] == e[i]
+        dirs = coarse_profile.directions[level]
+        assert [d.side for d in dirs["r"]] == ["r"] * 7 and [d.side for d in dirs["l"]] == ["l"] * 7

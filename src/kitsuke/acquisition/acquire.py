@@ -1,4 +1,4 @@
-"""Acquire a constraint profile: every (level, θ) sweep, in parallel, then K, then the profile.
+"""Acquire a constraint profile: every (level, leg, φ) sweep, in parallel, then K, then the profile.
 
 The sweeps are independent, so they run in separate processes: a local pool
 over the machine's cores by default, or a Dask distributed cluster given its
@@ -23,6 +23,7 @@ from tqdm import tqdm
 from kitsuke.acquisition.kfit import EllipseFit, fit_ellipse, slice_points
 from kitsuke.acquisition.sweep import (
     DEFAULT_SWEEP,
+    SIDES,
     DirectionResult,
     E_from_boundary,
     SweepSettings,
@@ -60,7 +61,11 @@ class Acquired:
     profile
         E and K, ready for the corrector.
     directions
-        Level -> the per-direction sweep results, in sweep order (φ ascending).
+        Level -> moved leg (``r``, ``l``) -> the per-direction sweep results,
+        in sweep order (φ ascending).
+    E_by_side
+        Level -> moved leg -> (n,) E(θ) read off that leg's boundary, metres;
+        the profile's E is the smaller of the two at each θ.
     k_fits
         Level -> the fitted rest ellipse.
     rest_grid_m
@@ -69,15 +74,16 @@ class Acquired:
 
     job: Job
     profile: ConstraintProfile
-    directions: dict[str, list[DirectionResult]]
+    directions: dict[str, dict[str, list[DirectionResult]]]
+    E_by_side: dict[str, dict[str, np.ndarray]]
     k_fits: dict[str, EllipseFit]
     rest_grid_m: np.ndarray
 
 
-def _sweep_task(task: tuple[str, str, str, float, SweepSettings]) -> tuple[str, str, str, DirectionResult]:
-    """Top-level (picklable) task: (garment, body, level, φ°, settings) -> the direction's result."""
-    garment, body, level, phi_deg, settings = task
-    return garment, body, level, sweep_direction(load_garment(garment), level, phi_deg, body, settings)
+def _sweep_task(task: tuple[str, str, str, str, float, SweepSettings]) -> tuple[str, str, DirectionResult]:
+    """Top-level (picklable) task: (garment, body, level, side, φ°, settings) -> the direction's result."""
+    garment, body, level, side, phi_deg, settings = task
+    return garment, body, sweep_direction(load_garment(garment), level, phi_deg, body, settings, side)
 
 
 def rest_fits(garment: Garment, body: str, settings: SweepSettings) -> tuple[dict[str, EllipseFit], np.ndarray]:
@@ -171,29 +177,33 @@ def acquire_many(
     phis = sweep_directions_deg(step_deg)
     workers = workers or os.cpu_count() or 1
     garments = {j.garment: load_garment(j.garment) for j in jobs}  # validate before any work
-    tasks = [(j.garment, j.body, lv, phi, settings) for j in jobs for lv in LEVELS for phi in phis]
+    tasks = [(j.garment, j.body, lv, sd, phi, settings) for j in jobs for lv in LEVELS for sd in SIDES for phi in phis]
     t0 = time.perf_counter()
     results = _run_tasks(tasks, workers, scheduler, progress)
     elapsed = time.perf_counter() - t0
-    by_job: dict[tuple[str, str], dict[str, dict[float, DirectionResult]]] = {}
-    for garment, body, level, res in results:
-        by_job.setdefault((garment, body), {lv: {} for lv in LEVELS})[level][res.phi_deg] = res
+    by_job: dict[tuple[str, str], dict[tuple[str, str, float], DirectionResult]] = {}
+    for garment, body, res in results:
+        by_job.setdefault((garment, body), {})[(res.level, res.side, res.phi_deg)] = res
     out = []
     for job in jobs:
         g = garments[job.garment]
         fits, grid = rest_fits(g, job.body, settings)
-        dirs = {lv: [by_job[(job.garment, job.body)][lv][phi] for phi in phis] for lv in LEVELS}
+        done = by_job[(job.garment, job.body)]
+        dirs = {lv: {sd: [done[(lv, sd, phi)] for phi in phis] for sd in SIDES} for lv in LEVELS}
         cb = CollisionBody.from_measures(body_measures(job.body))
         floors = {lv: 2.0 * cb.radii_m[CAPSULE["thigh_r" if lv == "knee" else "shank_r"]] + settings.min_gap_m
                   for lv in LEVELS}
-        regions = {
-            lv: LevelRegion(E_from_boundary(np.array([d.boundary_m for d in dirs[lv]]), n, floors[lv]),
-                            fits[lv].semi_axes_m.copy())
+        by_side = {
+            lv: {sd: E_from_boundary(np.array([d.boundary_m for d in dirs[lv][sd]]), n, floors[lv]) for sd in SIDES}
             for lv in LEVELS
         }
+        # The wrap is left over right, so the legs are not mirror images: E
+        # holds for either leg moving only as the smaller of the two.
+        E = {lv: np.minimum(by_side[lv]["r"], by_side[lv]["l"]) for lv in LEVELS}
+        regions = {lv: LevelRegion(E[lv], fits[lv].semi_axes_m.copy()) for lv in LEVELS}
         provenance = {
-            "method": "acquired: kitsuke's cloth simulation, bisection on each displacement direction, "
-                      "E(θ) read off the boundary (kitsuke acquire)",
+            "method": "acquired: kitsuke's cloth simulation, bisection on each displacement direction of "
+                      "each leg, E(θ) read off each leg's boundary, the smaller kept (kitsuke acquire)",
             "garment": {"name": g.name, "source": g.source, "sha256": g.sha256},
             "body": asdict(body_measures(job.body)),
             "solver": asdict(SolverSettings()),
@@ -204,8 +214,11 @@ def acquire_many(
                 "unstable": "a step with NaN or a runaway velocity",
             },
             "sweep_phi_deg": phis,
-            "criteria": {lv: [d.criterion for d in dirs[lv]] for lv in LEVELS},
-            "boundary_d_m": {lv: [[round(v, 5) for v in d.boundary_m] for d in dirs[lv]] for lv in LEVELS},
+            "criteria": {lv: {sd: [d.criterion for d in dirs[lv][sd]] for sd in SIDES} for lv in LEVELS},
+            "boundary_d_m": {lv: {sd: [[round(v, 5) for v in d.boundary_m] for d in dirs[lv][sd]] for sd in SIDES}
+                             for lv in LEVELS},
+            "E_set_by": {lv: ["r" if by_side[lv]["r"][i] <= by_side[lv]["l"][i] else "l" for i in range(n)]
+                         for lv in LEVELS},
             "E_floor_m": {lv: round(floors[lv], 5) for lv in LEVELS},
             "K": {lv: fits[lv].to_dict() for lv in LEVELS},
             "kitsuke_version": _kitsuke_version(),
@@ -215,7 +228,7 @@ def acquire_many(
             "executor": _executor_label(workers, scheduler),
         }
         profile = ConstraintProfile(f"{g.name}-{job.body}", regions["knee"], regions["ankle"], False, provenance)
-        out.append(Acquired(job, profile, dirs, fits, grid))
+        out.append(Acquired(job, profile, dirs, by_side, fits, grid))
     return out
 
 

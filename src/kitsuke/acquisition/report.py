@@ -36,9 +36,10 @@ def _save(fig, path: Path) -> None:
 def plot_regions(acq: Acquired, path: str | Path) -> None:
     """E(θ) for knees and ankles in the body frame, coloured by what broke, with K's rest ellipse.
 
-    Each point is the farthest the right joint went, relative to the left
-    one (at the origin), in one displacement direction; the black line is
-    E(θ) as the corrector uses it.
+    Each point is the farthest one leg's joint went in one displacement
+    direction (circles: the right leg moved; triangles: the left), drawn as
+    the right joint's place about the left one (at the origin); the black
+    line is E(θ) as the corrector uses it, the smaller of the two legs'.
     """
     import matplotlib
 
@@ -48,13 +49,14 @@ def plot_regions(acq: Acquired, path: str | Path) -> None:
     stand = standing_keypoints(body_measures(acq.job.body).leg_length_m)
     fig, axes = plt.subplots(1, 2, figsize=(11, 5.4))
     for ax, level in zip(axes, LEVELS):
-        dirs = acq.directions[level]
         left = stand[KP[f"{level}_l"], [0, 2]] - stand[KP["pelvis"], [0, 2]]
-        pts = np.array([d.boundary_m for d in dirs])
-        # right joint about the left: -d
-        ax.plot(-pts[:, 0], -pts[:, 1], "-", color="#888888", lw=0.8)
-        for d in dirs:
-            ax.plot(-d.boundary_m[0], -d.boundary_m[1], "o", color=_MODE_COLOURS.get(d.criterion, "k"), ms=5)
+        for side, marker, name in (("r", "o", "right"), ("l", "^", "left")):
+            dirs = acq.directions[level][side]
+            pts = np.array([d.boundary_m for d in dirs])
+            ax.plot(-pts[:, 0], -pts[:, 1], "-", color="#888888", lw=0.8)  # right joint about the left: -d
+            for d in dirs:
+                ax.plot(-d.boundary_m[0], -d.boundary_m[1], marker, color=_MODE_COLOURS.get(d.criterion, "k"), ms=5)
+            ax.plot([], [], marker, color="#888888", label=f"{name} leg moved")
         e = acq.profile.level(level).E_m
         th = np.array([theta_prime_rad(i * math.pi / len(e)) for i in range(len(e))])
         order = np.argsort(th)
@@ -68,9 +70,10 @@ def plot_regions(acq: Acquired, path: str | Path) -> None:
         ax.plot(cx + c * ex - s * ez, cz + s * ex + c * ez, "-", color="#b8860b",
                 label=f"K rest: {a * 100:.1f} x {b * 100:.1f} cm, A {fit.area_m2 * 1e4:.0f} cm²")
         ax.plot(0, 0, "k+", ms=10)
+        modes = {d.criterion for side in acq.directions[level].values() for d in side}
         for mode, colour in _MODE_COLOURS.items():
-            if any(d.criterion == mode for d in dirs):
-                ax.plot([], [], "o", color=colour, label=f"ended by: {mode}")
+            if mode in modes:
+                ax.plot([], [], "s", color=colour, label=f"ended by: {mode}")
         ax.set_aspect("equal")
         ax.grid(alpha=0.3)
         ax.set_xlabel("lateral (m, wearer's left +)")
@@ -86,7 +89,10 @@ def plot_regions(acq: Acquired, path: str | Path) -> None:
 
 def plot_limits(acq: Acquired, path: str | Path, phis_deg: tuple[float, ...] = (90.0, 135.0, 180.0, 225.0, 270.0),
                 settings: SweepSettings = DEFAULT_SWEEP) -> None:
-    """The cloth at the ankles' limit for a few displacement directions, front and side views."""
+    """The cloth at the ankles' limit for a few displacement directions, front and side views.
+
+    In each direction the leg shown is the one that may move less far there.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -95,18 +101,20 @@ def plot_limits(acq: Acquired, path: str | Path, phis_deg: tuple[float, ...] = (
     garment = load_garment(acq.job.garment)
     stand = standing_keypoints(body_measures(acq.job.body).leg_length_m)
     fig, axes = plt.subplots(2, len(phis_deg), figsize=(3.0 * len(phis_deg), 6.4), squeeze=False)
-    dirs = acq.directions["ankle"]
+    names = {"r": "right", "l": "left"}
     for j, phi in enumerate(phis_deg):
-        d = min(dirs, key=lambda r: abs(r.phi_deg - phi))
-        rot = displacement_rotation(stand, "ankle", math.radians(d.phi_deg), d.distance_m)
-        verdict, x = judge(garment, stand, "ankle", rot, settings, acq.job.body, keep=True, label_m=d.distance_m)
+        nearest = [min(side, key=lambda r: abs(r.phi_deg - phi)) for side in acq.directions["ankle"].values()]
+        d = min(nearest, key=lambda r: r.distance_m)
+        rot = displacement_rotation(stand, "ankle", math.radians(d.phi_deg), d.distance_m, d.side)
+        verdict, x = judge(garment, stand, "ankle", rot, settings, acq.job.body, keep=True, label_m=d.distance_m,
+                           side=d.side)
         for row, (a, label) in enumerate(((0, "front"), (2, "side"))):
             ax = axes[row, j]
             ax.scatter(x[:, a] - stand[0, a], x[:, 1], s=0.3, c="#2b4c7e")
             ax.set_aspect("equal")
             ax.set_xlim(-0.6, 0.6)
             ax.set_ylim(-0.05, 1.55)
-            ax.set_title(f"right ankle moved {d.distance_m * 100:.1f} cm at φ={d.phi_deg:g}° ({label})\n"
+            ax.set_title(f"{names[d.side]} ankle moved {d.distance_m * 100:.1f} cm at φ={d.phi_deg:g}° ({label})\n"
                          f"out {verdict.leg_outside_m * 100:.1f} cm, strain {verdict.max_strain * 100:.1f} %", fontsize=7)
             ax.tick_params(labelsize=6)
     fig.tight_layout()

@@ -1,22 +1,27 @@
 """Measuring the allowed region of one joint pair: pose, settle, judge, bisect.
 
 The offline half of the method (METHOD.md, "Offline: two constraint
-regions"). The right leg is moved from the standing pose, the left one
-standing: the thigh swung about the hip for the knees, the shank about the
-knee for the ankles. For the knees the shank keeps hanging straight down
-(the knee bends), so that the ankles move with the knees and not twice as
-far.
+regions"). One leg is moved from the standing pose, the other standing:
+the thigh swung about the hip for the knees, the shank about the knee for
+the ankles. For the knees the shank keeps hanging straight down (the knee
+bends), so that the ankles move with the knees and not twice as far. Each
+leg is swept in turn: the kimono is wrapped left over right, so the two
+are not mirror images (the right knee breaks it 9.4 cm forward, the left
+16.2 cm; the left ankle 7.1 cm forward and out, the right 11.1 cm), and E
+is the smaller of the two at each θ.
 
-For each *displacement direction* φ (the floor-plane direction the right
-joint moves in, over the half circle that takes it away from the left
-joint: out to the side, forward, back) a bisection on the distance moved
-finds the farthest pose that does not break. The cloth starts settled on
-the standing body, follows the leg over ``move_s`` and holds it for
-``hold_s``; the pose *breaks* when, at the end of the hold, a leg point lies
-outside the skirt by more than ``outside_tol_m``, the skirt's strain passes
-the fabric's limit, or a step is unstable. Those farthest poses trace the
-boundary of the region the left-minus-right vector d may take;
-``E_from_boundary`` reads E(θ) off it along each line direction θ.
+For each *displacement direction* φ (the floor-plane direction the moved
+joint goes in, over the half circle that takes it away from the other
+joint: forward (90°), straight out to its side (180°), back (270°); for
+the left leg mirrored, so that 180° is out to the left) a bisection on the
+distance moved finds the farthest pose that does not break. The cloth
+starts settled on the standing body, follows the leg over ``move_s`` and
+holds it for ``hold_s``; the pose *breaks* when, at the end of the hold, a
+leg point lies outside the skirt by more than ``outside_tol_m``, the
+skirt's strain passes the fabric's limit, or a step is unstable. Those
+farthest poses trace the boundary of the region the left-minus-right
+vector d may take, one boundary per moved leg; ``E_from_boundary`` reads
+E(θ) off each along each line direction θ.
 
 (An earlier version bisected on the separation along each line direction
 θ directly. Short separations along a line pointing forward force the
@@ -45,6 +50,8 @@ from kitsuke.experiment.paper_motions import standard_skeleton
 # level -> (pivot, joint, joints turned about the pivot, joints carried along unturned)
 LEVEL_JOINTS = {"knee": ("hip", "knee", ("knee",), ("ankle", "toe")), "ankle": ("knee", "ankle", ("ankle", "toe"), ())}
 CRITERIA = ("none", "outside", "strain", "unstable")
+SIDES = ("r", "l")  # the leg moved: right, then left
+_OTHER = {"r": "l", "l": "r"}
 
 
 @dataclass(frozen=True)
@@ -107,28 +114,46 @@ def theta_prime_rad(theta_rad: float) -> float:
     return theta_rad if theta_rad <= 0.5 * math.pi + 1e-12 else theta_rad - math.pi
 
 
-def leg_rotation(stand: np.ndarray, level: str, theta_rad: float, separation_m: float) -> Rotation | None:
-    """Rotation of the right thigh (knee) or shank (ankle) putting the right joint at that
-    separation from the left along line direction θ (uncrossed); None if out of reach."""
+def _check_side(side: str) -> None:
+    if side not in SIDES:
+        raise ValueError(f"side must be 'r' or 'l', got {side!r}")
+
+
+def _floor_direction(phi_rad: float, side: str) -> np.ndarray:
+    """(3,) unit floor vector of displacement direction φ for ``side``'s leg (mirrored for the left)."""
+    return np.array([(1.0 if side == "r" else -1.0) * math.cos(phi_rad), 0.0, math.sin(phi_rad)])
+
+
+def leg_rotation(
+    stand: np.ndarray, level: str, theta_rad: float, separation_m: float, side: str = "r"
+) -> Rotation | None:
+    """Rotation of ``side``'s thigh (knee) or shank (ankle) putting its joint at that separation
+    from the other along line direction θ (uncrossed); None if out of reach."""
+    _check_side(side)
     _, joint_name, _, _ = LEVEL_JOINTS[level]
     tp = theta_prime_rad(theta_rad)
-    # stand's body frame: lateral +X, forward +Z (standard skeleton)
-    target = stand[KP[f"{joint_name}_l"]] - separation_m * np.array([math.cos(tp), 0.0, math.sin(tp)])
-    return _rotation_to(stand, level, target)
+    # stand's body frame: lateral +X, forward +Z (standard skeleton); d = left - right
+    d = separation_m * np.array([math.cos(tp), 0.0, math.sin(tp)])
+    target = stand[KP[f"{joint_name}_l"]] - d if side == "r" else stand[KP[f"{joint_name}_r"]] + d
+    return _rotation_to(stand, level, target, side)
 
 
-def displacement_rotation(stand: np.ndarray, level: str, phi_rad: float, distance_m: float) -> Rotation | None:
-    """Rotation moving the right joint ``distance_m`` from where it stands, in floor direction φ
-    (from lateral toward forward); None if out of reach."""
+def displacement_rotation(
+    stand: np.ndarray, level: str, phi_rad: float, distance_m: float, side: str = "r"
+) -> Rotation | None:
+    """Rotation moving ``side``'s joint ``distance_m`` from where it stands, in floor direction φ
+    (from lateral toward forward for the right leg, mirrored for the left: 180° is out to its
+    own side); None if out of reach."""
+    _check_side(side)
     _, joint_name, _, _ = LEVEL_JOINTS[level]
-    target = stand[KP[f"{joint_name}_r"]] + distance_m * np.array([math.cos(phi_rad), 0.0, math.sin(phi_rad)])
-    return _rotation_to(stand, level, target)
+    target = stand[KP[f"{joint_name}_{side}"]] + distance_m * _floor_direction(phi_rad, side)
+    return _rotation_to(stand, level, target, side)
 
 
-def _rotation_to(stand: np.ndarray, level: str, target: np.ndarray) -> Rotation | None:
-    """The pivot rotation bringing the right joint's floor position to ``target`` (its height follows)."""
+def _rotation_to(stand: np.ndarray, level: str, target: np.ndarray, side: str) -> Rotation | None:
+    """The pivot rotation bringing ``side``'s joint's floor position to ``target`` (its height follows)."""
     pivot_name, joint_name, _, _ = LEVEL_JOINTS[level]
-    pivot, joint = stand[KP[f"{pivot_name}_r"]], stand[KP[f"{joint_name}_r"]]
+    pivot, joint = stand[KP[f"{pivot_name}_{side}"]], stand[KP[f"{joint_name}_{side}"]]
     target = target.copy()
     length = np.linalg.norm(joint - pivot)
     horizontal = np.hypot(target[0] - pivot[0], target[2] - pivot[2])
@@ -139,17 +164,18 @@ def _rotation_to(stand: np.ndarray, level: str, target: np.ndarray) -> Rotation 
     return rot
 
 
-def posed(stand: np.ndarray, level: str, rot: Rotation, share: float) -> np.ndarray:
-    """(17, 3) ``stand`` with the right leg turned ``share`` (0..1) of the way by ``rot``."""
+def posed(stand: np.ndarray, level: str, rot: Rotation, share: float, side: str = "r") -> np.ndarray:
+    """(17, 3) ``stand`` with ``side``'s leg turned ``share`` (0..1) of the way by ``rot``."""
+    _check_side(side)
     pivot_name, joint_name, turned, carried = LEVEL_JOINTS[level]
     out = stand.copy()
-    pivot = stand[KP[f"{pivot_name}_r"]]
+    pivot = stand[KP[f"{pivot_name}_{side}"]]
     r = Rotation.from_rotvec(share * rot.as_rotvec())
     for name in turned:
-        out[KP[f"{name}_r"]] = pivot + r.apply(stand[KP[f"{name}_r"]] - pivot)
-    shift = out[KP[f"{joint_name}_r"]] - stand[KP[f"{joint_name}_r"]]
+        out[KP[f"{name}_{side}"]] = pivot + r.apply(stand[KP[f"{name}_{side}"]] - pivot)
+    shift = out[KP[f"{joint_name}_{side}"]] - stand[KP[f"{joint_name}_{side}"]]
     for name in carried:  # the shank keeps hanging straight down below the knee
-        out[KP[f"{name}_r"]] = stand[KP[f"{name}_r"]] + shift
+        out[KP[f"{name}_{side}"]] = stand[KP[f"{name}_{side}"]] + shift
     return out
 
 
@@ -166,9 +192,10 @@ class Judgement:
 
 def judge(
     garment: Garment, stand: np.ndarray, level: str, rot: Rotation | None, settings: SweepSettings,
-    body: str = "M", keep: bool = False, label_m: float = math.nan,
+    body: str = "M", keep: bool = False, label_m: float = math.nan, side: str = "r",
 ) -> tuple[Judgement, np.ndarray | None]:
-    """Simulate the move to the pose ``rot`` gives and judge the hold; the last vertices too if ``keep``.
+    """Simulate the move to the pose ``rot`` gives ``side``'s leg and judge the hold; the last
+    vertices too if ``keep``.
 
     ``label_m`` is recorded as the judgement's distance (the separation or
     displacement the caller asked for); None (out of reach) breaks.
@@ -180,8 +207,8 @@ def judge(
     n_move = max(1, round(settings.move_s * 30))
     for k in range(1, n_move + 1):
         share = 0.5 - 0.5 * math.cos(math.pi * k / n_move)
-        d = sim.step(posed(stand, level, rot, share), 1.0 / 30.0)
-    final = posed(stand, level, rot, 1.0)
+        d = sim.step(posed(stand, level, rot, share, side), 1.0 / 30.0)
+    final = posed(stand, level, rot, 1.0, side)
     worst_out, worst_strain, unstable = 0.0, 0.0, not d.stable
     n_hold = max(1, round(settings.hold_s * 30))
     n_judge = min(n_hold, max(1, round(settings.judge_s * 30)))
@@ -205,13 +232,14 @@ def judge(
 
 @dataclass(frozen=True)
 class DirectionResult:
-    """The farthest the right joint may move in one floor direction, with the search's record.
+    """The farthest one joint may move in one floor direction, with the search's record.
 
     Attributes
     ----------
-    level, phi_deg
-        Which joint pair, and the direction the right joint moved (from
-        lateral toward forward; 180° is straight out to the right).
+    level, side, phi_deg
+        Which joint pair, which leg moved (``r`` or ``l``), and the direction
+        it moved in (from lateral toward forward, mirrored for the left leg:
+        180° is straight out to its own side).
     distance_m
         Largest displacement that did not break (the search's lower end).
     boundary_m
@@ -224,6 +252,7 @@ class DirectionResult:
     """
 
     level: str
+    side: str
     phi_deg: float
     distance_m: float
     boundary_m: tuple[float, float]
@@ -232,41 +261,42 @@ class DirectionResult:
 
 
 def sweep_directions_deg(step_deg: float) -> list[float]:
-    """Displacement directions over the half circle away from the left joint: 90° (forward)
-    through 180° (out to the right) to 270° (back), inclusive."""
+    """Displacement directions over the half circle away from the other joint: 90° (forward)
+    through 180° (out to the moved leg's side) to 270° (back), inclusive."""
     n = round(180.0 / step_deg)
     return [90.0 + k * 180.0 / n for k in range(n + 1)]
 
 
 def sweep_direction(
     garment: Garment, level: str, phi_deg: float, body: str = "M", settings: SweepSettings = DEFAULT_SWEEP,
+    side: str = "r",
 ) -> DirectionResult:
-    """Bisection on how far the right joint may move in direction φ, on body preset ``body``.
+    """Bisection on how far ``side``'s joint may move in direction φ, on body preset ``body``.
 
-    From standing (0 m) up to the moved bone's reach. Deterministic: same
-    input, same result.
+    From standing (0 m) up to the moved bone's reach; the other leg stands.
+    Deterministic: same input, same result.
     """
     cb = CollisionBody.from_measures(body_measures(body))
     stand = standing_keypoints(cb.measures.leg_length_m)
     phi = math.radians(phi_deg)
     pivot_name, joint_name, _, _ = LEVEL_JOINTS[level]
-    reach = float(np.linalg.norm(stand[KP[f"{joint_name}_r"]] - stand[KP[f"{pivot_name}_r"]]))
+    reach = float(np.linalg.norm(stand[KP[f"{joint_name}_{side}"]] - stand[KP[f"{pivot_name}_{side}"]]))
     lo, hi = 0.0, reach
     tried = []
     criterion = "reach"
     for _ in range(settings.bisection_steps):
         mid = 0.5 * (lo + hi)
-        j, _ = judge(garment, stand, level, displacement_rotation(stand, level, phi, mid), settings, body,
-                     label_m=mid)
+        j, _ = judge(garment, stand, level, displacement_rotation(stand, level, phi, mid, side), settings, body,
+                     label_m=mid, side=side)
         tried.append(j)
         if j.broke:
             hi, criterion = mid, j.criterion
         else:
             lo = mid
-    left, right = stand[KP[f"{joint_name}_l"]], stand[KP[f"{joint_name}_r"]]
-    moved = right + lo * np.array([math.cos(phi), 0.0, math.sin(phi)])
-    d = left - moved
-    return DirectionResult(level, phi_deg, lo, (float(d[0]), float(d[2])), criterion, tuple(tried))
+    joints = {sd: stand[KP[f"{joint_name}_{sd}"]] for sd in SIDES}
+    joints[side] = joints[side] + lo * _floor_direction(phi, side)
+    d = joints["l"] - joints["r"]
+    return DirectionResult(level, side, phi_deg, lo, (float(d[0]), float(d[2])), criterion, tuple(tried))
 
 
 def E_from_boundary(boundary_m: np.ndarray, n_theta: int, floor_m: float) -> np.ndarray:
