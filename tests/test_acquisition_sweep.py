@@ -12,6 +12,7 @@ from kitsuke.acquisition.sweep import (
     E_from_boundary,
     SweepSettings,
     displacement_rotation,
+    dress_standing,
     judge,
     leg_rotation,
     posed,
@@ -79,6 +80,17 @@ def test_a_side_other_than_r_or_l_is_refused():
 
 def test_out_of_reach_is_none():
     assert leg_rotation(standing_keypoints(0.81), "ankle", 0.0, 2.0) is None
+
+
+def test_judging_from_one_dressing_equals_dressing_anew():
+    garment, stand = load_garment("komon"), standing_keypoints(0.81)
+    dressed = dress_standing(garment, stand, COARSE)
+    for side, dist in (("l", 0.05), ("r", 0.12), ("l", 0.2)):  # one dressing, three poses in turn
+        rot = displacement_rotation(stand, "knee", math.radians(120.0), dist, side)
+        shared, x_shared = judge(garment, stand, "knee", rot, COARSE, keep=True, side=side, dressed=dressed)
+        fresh, x_fresh = judge(garment, stand, "knee", rot, COARSE, keep=True, side=side)
+        assert shared == fresh
+        assert np.array_equal(x_shared, x_fresh)
 
 
 def test_E_from_a_circular_boundary():

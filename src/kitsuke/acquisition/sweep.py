@@ -40,7 +40,7 @@ from scipy.spatial.transform import Rotation
 
 from kitsuke.cloth.body import CollisionBody, body_measures
 from kitsuke.cloth.garment import Garment
-from kitsuke.cloth.simulation import ClothSimulation, SolverSettings
+from kitsuke.cloth.simulation import ClothSimulation, ClothState, SolverSettings
 from kitsuke.core.body_pose import KP, BodyPose, body_pose_from_lower
 from kitsuke.core.lower_body import lower_body_from_motion
 from kitsuke.core.mapping import find_mapping
@@ -190,20 +190,41 @@ class Judgement:
     max_strain: float
 
 
+@dataclass(frozen=True)
+class Dressed:
+    """The kimono dressed and settled on the standing body, and its state then (to start each pose from)."""
+
+    sim: ClothSimulation
+    state: ClothState
+
+
+def dress_standing(garment: Garment, stand: np.ndarray, settings: SweepSettings, body: str = "M") -> Dressed:
+    """Dress ``garment`` on the standing keypoints ``stand`` (17, 3) and let it settle."""
+    pose = BodyPose(stand[None], np.ones(len(KP), dtype=bool), 1.0 / 30.0)
+    sim = ClothSimulation.build(garment, pose, body=body, settings=SolverSettings(), **dict(settings.mesh))
+    return Dressed(sim, sim.snapshot())
+
+
 def judge(
     garment: Garment, stand: np.ndarray, level: str, rot: Rotation | None, settings: SweepSettings,
     body: str = "M", keep: bool = False, label_m: float = math.nan, side: str = "r",
+    dressed: Dressed | None = None,
 ) -> tuple[Judgement, np.ndarray | None]:
     """Simulate the move to the pose ``rot`` gives ``side``'s leg and judge the hold; the last
     vertices too if ``keep``.
 
     ``label_m`` is recorded as the judgement's distance (the separation or
     displacement the caller asked for); None (out of reach) breaks.
+    ``dressed``: start from this dressing of ``garment`` on ``stand``
+    (``dress_standing``) instead of dressing anew; the same result, without
+    cutting the mesh and settling the cloth again for every pose.
     """
     if rot is None:
         return Judgement(label_m, True, "reach", math.nan, math.nan), None
-    pose = BodyPose(stand[None], np.ones(len(KP), dtype=bool), 1.0 / 30.0)
-    sim = ClothSimulation.build(garment, pose, body=body, settings=SolverSettings(), **dict(settings.mesh))
+    if dressed is None:
+        dressed = dress_standing(garment, stand, settings, body)
+    sim = dressed.sim
+    sim.restore(dressed.state)
     n_move = max(1, round(settings.move_s * 30))
     for k in range(1, n_move + 1):
         share = 0.5 - 0.5 * math.cos(math.pi * k / n_move)
@@ -284,10 +305,11 @@ def sweep_direction(
     lo, hi = 0.0, reach
     tried = []
     criterion = "reach"
+    dressed = dress_standing(garment, stand, settings, body)
     for _ in range(settings.bisection_steps):
         mid = 0.5 * (lo + hi)
         j, _ = judge(garment, stand, level, displacement_rotation(stand, level, phi, mid, side), settings, body,
-                     label_m=mid, side=side)
+                     label_m=mid, side=side, dressed=dressed)
         tried.append(j)
         if j.broke:
             hi, criterion = mid, j.criterion
