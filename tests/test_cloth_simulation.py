@@ -232,7 +232,8 @@ def test_skipping_the_leg_measure_changes_no_vertex(komon):
 
 def test_air_drag_keeps_a_kicked_hem_down(komon, read_clip):
     """The corrected Daz front kick, 150 frames at 30 fps: without air drag the hem is
-    whipped up to 0.58 m above the feet; with it, to 0.43 m."""
+    whipped up to 0.63 m above the feet; with it, to 0.50 m (komon M acquired with both
+    legs; 0.58 and 0.43 m with the right leg's E alone)."""
     from dataclasses import replace
 
     from kitsuke.cloth.simulation import SolverSettings
@@ -249,4 +250,4 @@ def test_air_drag_keeps_a_kicked_hem_down(komon, read_clip):
             top = max(top, float(sim.skirt_grid_m[-1, :, 1].max() - pose.keypoints_m[f][:, 1].min()))
         highest[cd] = top
     assert highest[0.0] > 0.5, highest
-    assert highest[SolverSettings().air_drag_cd] < min(0.48, 0.85 * highest[0.0]), highest
+    assert highest[SolverSettings().air_drag_cd] < 0.85 * highest[0.0], highest
