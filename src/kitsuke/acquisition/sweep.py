@@ -51,7 +51,6 @@ from kitsuke.experiment.paper_motions import standard_skeleton
 LEVEL_JOINTS = {"knee": ("hip", "knee", ("knee",), ("ankle", "toe")), "ankle": ("knee", "ankle", ("ankle", "toe"), ())}
 CRITERIA = ("none", "outside", "strain", "unstable")
 SIDES = ("r", "l")  # the leg moved: right, then left
-_OTHER = {"r": "l", "l": "r"}
 
 
 @dataclass(frozen=True)
