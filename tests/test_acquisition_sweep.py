@@ -17,6 +17,7 @@ from kitsuke.acquisition.sweep import (
     leg_rotation,
     posed,
     standing_keypoints,
+    sweep_direction,
     sweep_directions_deg,
     theta_prime_rad,
 )
@@ -76,6 +77,8 @@ def test_displacement_moves_the_joint_that_far_mirrored_for_the_left(phi_deg, si
 def test_a_side_other_than_r_or_l_is_refused():
     with pytest.raises(ValueError, match="side"):
         displacement_rotation(standing_keypoints(0.81), "knee", 0.0, 0.1, "x")
+    with pytest.raises(ValueError, match="side"):
+        sweep_direction(load_garment("komon"), "knee", 90.0, side="left")
 
 
 def test_out_of_reach_is_none():

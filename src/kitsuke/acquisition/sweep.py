@@ -296,6 +296,7 @@ def sweep_direction(
     From standing (0 m) up to the moved bone's reach; the other leg stands.
     Deterministic: same input, same result.
     """
+    _check_side(side)
     cb = CollisionBody.from_measures(body_measures(body))
     stand = standing_keypoints(cb.measures.leg_length_m)
     phi = math.radians(phi_deg)
