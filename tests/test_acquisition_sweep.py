@@ -117,17 +117,39 @@ def test_below_E_holds_and_above_E_breaks(coarse_profile, level, theta_deg):
                      label_m=0.9 * e, side=side)
     above, _ = judge(garment, stand, level, leg_rotation(stand, level, th, 1.1 * e, side), COARSE,
                      label_m=1.1 * e, side=side)
+    other = "l" if side == "r" else "r"
+    other_below, _ = judge(garment, stand, level, leg_rotation(stand, level, th, 0.9 * e, other), COARSE,
+                           label_m=0.9 * e, side=other)
     assert not below.broke, below
     assert above.broke, above
+    assert not other_below.broke, other_below  # E holds whichever leg moves
+
+
+def test_each_leg_records_the_left_minus_right_vector_it_reached(coarse_profile):
+    """Right leg moved by v: d = stance - v; left leg moved by its mirrored v: d = stance + v."""
+    stand = standing_keypoints(0.81)
+    for level in ("knee", "ankle"):
+        stance = stand[KP[f"{level}_l"], [0, 2]] - stand[KP[f"{level}_r"], [0, 2]]
+        for side, sign in (("r", -1.0), ("l", 1.0)):
+            dirs = coarse_profile.directions[level][side]
+            assert [d.side for d in dirs] == [side] * 7
+            for d in dirs:
+                phi = math.radians(d.phi_deg)
+                moved = d.distance_m * np.array([-sign * math.cos(phi), math.sin(phi)])  # (lateral, forward)
+                np.testing.assert_allclose(d.boundary_m, stance + sign * moved, atol=1e-12)
+            forward = dirs[0]  # φ = 90°: the moved joint went straight ahead
+            assert forward.distance_m > 0.0 and sign * forward.boundary_m[1] > 0.0
 
 
 def test_E_is_the_smaller_of_the_two_legs(coarse_profile):
     for level in ("knee", "ankle"):
         by_side = coarse_profile.E_by_side[level]
         e = coarse_profile.profile.level(level).E_m
+        floor = coarse_profile.profile.provenance["E_floor_m"][level]
+        for side in ("r", "l"):  # each leg's E is read off that leg's own boundary
+            boundary = np.array([d.boundary_m for d in coarse_profile.directions[level][side]])
+            np.testing.assert_allclose(by_side[side], E_from_boundary(boundary, len(e), floor), atol=1e-5)
         np.testing.assert_array_equal(e, np.minimum(by_side["r"], by_side["l"]))
         set_by = coarse_profile.profile.provenance["E_set_by"][level]
         for i, side in enumerate(set_by):
             assert by_side[side][i] == e[i]
-        dirs = coarse_profile.directions[level]
-        assert [d.side for d in dirs["r"]] == ["r"] * 7 and [d.side for d in dirs["l"]] == ["l"] * 7

@@ -76,8 +76,8 @@ class SolverSettings:
         Drag coefficient of the cloth in still air: quadratic drag ½ ρ C_d
         |v| v per area (ρ 1.2 kg/m³), over the fabric's mass per area. 0.6 is
         a flat plate's 1.2 face-on averaged over orientations. Without it the
-        corrected Daz kick whips the hem up to 0.58 m above the feet; with
-        it, to 0.43 m (README, "Cloth").
+        corrected Daz kick whips the hem up to 0.63 m above the feet; with
+        it, to 0.50 m (README, "Cloth").
     """
 
     substeps: int = 10
