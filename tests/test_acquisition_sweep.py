@@ -94,6 +94,9 @@ def test_judging_from_one_dressing_equals_dressing_anew():
         fresh, x_fresh = judge(garment, stand, "knee", rot, COARSE, keep=True, side=side)
         assert shared == fresh
         assert np.array_equal(x_shared, x_fresh)
+    rot = displacement_rotation(stand, "knee", math.radians(120.0), 0.05)
+    with pytest.raises(ValueError, match="dressing"):  # a komon dressing does not judge a yukata
+        judge(load_garment("yukata"), stand, "knee", rot, COARSE, dressed=dressed)
 
 
 def test_E_from_a_circular_boundary():

@@ -51,6 +51,11 @@ def test_restoring_a_snapshot_steps_on_as_before(komon, standing):
     again = [sim.step(standing.keypoints_m[f], 1 / 30) for f in frames]
     assert np.array_equal(sim.positions_m, after)
     assert again == first
+    with pytest.raises(ValueError):  # the snapshot itself stays as taken
+        state.x_m[0, 0] = 1.0
+    coarse = ClothSimulation.build(komon, standing, skirt_rows=16, skirt_cols=36)
+    with pytest.raises(ValueError, match="vertex"):
+        coarse.restore(state)
 
 
 def test_standing_cloth_within_the_fabric_limit_and_covering_the_legs(komon, standing):

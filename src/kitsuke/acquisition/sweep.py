@@ -222,6 +222,8 @@ def judge(
         return Judgement(label_m, True, "reach", math.nan, math.nan), None
     if dressed is None:
         dressed = dress_standing(garment, stand, settings, body)
+    elif dressed.sim.garment != garment:
+        raise ValueError(f"judge: the dressing given is of {dressed.sim.garment.name!r}, not {garment.name!r}")
     sim = dressed.sim
     sim.restore(dressed.state)
     n_move = max(1, round(settings.move_s * 30))

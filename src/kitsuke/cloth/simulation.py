@@ -451,11 +451,16 @@ class ClothSimulation:
 
     def snapshot(self) -> ClothState:
         """A copy of the cloth's state, to come back to (the acquisition dresses once per direction)."""
-        return ClothState(self._x.copy(), self._v.copy(), self._all.copy(), self._caps_prev.copy(),
-                          self._pins_prev.copy(), self.frames, self.resets)
+        arrays = [a.copy() for a in (self._x, self._v, self._all, self._caps_prev, self._pins_prev)]
+        for a in arrays:
+            a.flags.writeable = False  # a snapshot is not changed by anyone after it is taken
+        return ClothState(*arrays, self.frames, self.resets)
 
     def restore(self, state: ClothState) -> None:
         """Put back a ``snapshot``: stepping on from it gives what stepping on from then gave."""
+        if state.x_m.shape != self._x.shape or state.all_m.shape != self._all.shape:
+            raise ValueError(f"snapshot of a {state.x_m.shape[0]}-vertex cloth given to a "
+                             f"{self._x.shape[0]}-vertex one")
         self._x[:] = state.x_m
         self._v[:] = state.v_m_s
         self._all[:] = state.all_m
