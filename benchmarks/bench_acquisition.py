@@ -42,7 +42,9 @@ def main(argv=None) -> int:
                      / 2**DEFAULT_SWEEP.bisection_steps)
            for lv in ("knee", "ankle")}
     diff = {lv: float(np.abs(acq.profile.level(lv).E_m - shipped.level(lv).E_m).max()) for lv in ("knee", "ankle")}
-    print(f"komon M, {len(acq.profile.knee.E_m)} directions x 2 levels x 2 legs, {args.workers} workers: {wall:.1f} s "
+    swept = len(acq.directions["knee"]["r"])
+    print(f"komon M, {swept} directions x 2 levels x 2 legs ({len(acq.profile.knee.E_m)} θ in the profile), "
+          f"{args.workers} workers: {wall:.1f} s "
           f"(goal 180 s); platform {platform.machine()} {os.cpu_count()} cores")
     for lv in ("knee", "ankle"):
         print(f"  {lv}: E {acq.profile.level(lv).E_m.min():.3f}-{acq.profile.level(lv).E_m.max():.3f} m, "
