@@ -12,6 +12,7 @@ from kitsuke.acquisition.sweep import (
     DEFAULT_SWEEP,
     SweepSettings,
     displacement_rotation,
+    dress_standing,
     judge,
     standing_keypoints,
     theta_prime_rad,
@@ -102,12 +103,13 @@ def plot_limits(acq: Acquired, path: str | Path, phis_deg: tuple[float, ...] = (
     stand = standing_keypoints(body_measures(acq.job.body).leg_length_m)
     fig, axes = plt.subplots(2, len(phis_deg), figsize=(3.0 * len(phis_deg), 6.4), squeeze=False)
     names = {"r": "right", "l": "left"}
+    dressed = dress_standing(garment, stand, settings, acq.job.body)  # every picture starts from it
     for j, phi in enumerate(phis_deg):
         nearest = [min(side, key=lambda r: abs(r.phi_deg - phi)) for side in acq.directions["ankle"].values()]
         d = min(nearest, key=lambda r: r.distance_m)
         rot = displacement_rotation(stand, "ankle", math.radians(d.phi_deg), d.distance_m, d.side)
         verdict, x = judge(garment, stand, "ankle", rot, settings, acq.job.body, keep=True, label_m=d.distance_m,
-                           side=d.side)
+                           side=d.side, dressed=dressed)
         for row, (a, label) in enumerate(((0, "front"), (2, "side"))):
             ax = axes[row, j]
             ax.scatter(x[:, a] - stand[0, a], x[:, 1], s=0.3, c="#2b4c7e")
