@@ -149,7 +149,7 @@ def _bad(tmp_path, mutate, *needles):
 def test_wrong_schema(tmp_path):
     _bad(tmp_path, lambda d: d.update(schema="something/else"), "schema")
     _bad(tmp_path, lambda d: d.pop("schema"), "schema")
-    _bad(tmp_path, lambda d: d.update(schema_version=2), "schema_version")
+    _bad(tmp_path, lambda d: d.update(schema_version=3), "schema_version")
 
 
 def test_wrong_E_length(tmp_path):
@@ -211,3 +211,75 @@ def test_missing_file(tmp_path):
 def test_profile_from_json_rejects_non_object():
     with pytest.raises(KitsukeInputError, match="schema"):
         profile_from_json([1, 2, 3], "list.json")
+
+
+# ---------------------------------------------------------------- each leg's reach
+
+def _acquired_json() -> dict:
+    ref = resources.files("kitsuke.correction").joinpath("data", "komon-M.json")
+    return json.loads(ref.read_text(encoding="utf-8"))
+
+
+@pytest.mark.parametrize("name", ["komon-S", "komon-M", "komon-L", "furisode-M", "yukata-M"])
+def test_every_acquired_profile_has_both_legs_reach_from_its_sweeps(name):
+    ref = resources.files("kitsuke.correction").joinpath("data", f"{name}.json")
+    p = profile_from_json(json.loads(ref.read_text(encoding="utf-8")), name)
+    for lv in LEVELS:
+        reach = p.level(lv).reach
+        assert reach is not None and reach.phi_deg[0] == 90.0 and reach.phi_deg[-1] == 270.0
+        np.testing.assert_array_equal(reach.phi_deg, p.provenance["sweep_phi_deg"])
+        for sd in "lr":
+            assert np.all(reach.R_m[sd] > 0.03) and np.all(reach.R_m[sd] < 0.4), (lv, sd)
+            # R is how far the moved joint went from where it stood: the boundary's
+            # left-minus-right vector d, less that move, is the same rest vector at every φ
+            phi = np.radians(reach.phi_deg)
+            move = reach.R_m[sd][:, None] * np.stack([(1.0 if sd == "r" else -1.0) * np.cos(phi), np.sin(phi)], 1)
+            d = np.array(p.provenance["boundary_d_m"][lv][sd])
+            rest = d + move if sd == "r" else d - move
+            np.testing.assert_allclose(rest, np.tile(rest[0], (len(rest), 1)), atol=2e-5, err_msg=f"{lv} {sd}")
+            assert rest[0][0] > 0.1 and abs(rest[0][1]) < 1e-4  # side by side, left of right
+
+
+def test_reach_round_trips_and_interpolates(profile):
+    again = profile_from_json(json.loads(json.dumps(profile.to_json())), "again")
+    for lv in LEVELS:
+        a, b = profile.level(lv).reach, again.level(lv).reach
+        for sd in "lr":
+            np.testing.assert_allclose(a.R_m[sd], b.R_m[sd], atol=1e-9)
+    reach = profile.ankle.reach
+    R = reach.R_m
+    # on the grid: φ = 90° forward, 180° out to the leg's own side, 270° back; θ mirrored for the left
+    assert float(reach.R("r", math.pi / 2)) == pytest.approx(R["r"][0])
+    assert float(reach.R("r", math.pi)) == pytest.approx(R["r"][18])  # right leg: out is -lateral
+    assert float(reach.R("l", 0.0)) == pytest.approx(R["l"][18])  # left leg: out is +lateral
+    assert float(reach.R("l", -math.pi / 2)) == pytest.approx(R["l"][-1])
+    # inward (toward the other leg), unmeasured: halfway along the bridge from 270° to 90°
+    assert float(reach.R("r", 0.0)) == pytest.approx(0.5 * (R["r"][0] + R["r"][-1]))
+    assert float(reach.R("l", math.pi)) == pytest.approx(0.5 * (R["l"][0] + R["l"][-1]))
+
+
+def test_version_1_profile_loads_without_reach():
+    data = _acquired_json()
+    data["schema_version"] = 1
+    for lv in LEVELS:
+        data["levels"][lv].pop("reach")
+    p = profile_from_json(data, "v1.json")
+    assert p.knee.reach is None and p.ankle.reach is None
+
+
+def _bad_reach(tmp_path, mutate, *needles):
+    data = _acquired_json()
+    mutate(data["levels"]["knee"]["reach"])
+    p = _write(tmp_path, data)
+    with pytest.raises(KitsukeInputError) as e:
+        load_profile(p)
+    for n in needles:
+        assert n in str(e.value), (n, str(e.value))
+
+
+def test_bad_reach_fields(tmp_path):
+    _bad_reach(tmp_path, lambda r: r["R_m"]["l"].pop(), "levels.knee.reach.R_m.l", "37")
+    _bad_reach(tmp_path, lambda r: r["R_m"]["r"].__setitem__(3, -0.1), "levels.knee.reach.R_m.r[3]", "positive")
+    _bad_reach(tmp_path, lambda r: r.pop("R_m"), "levels.knee.reach.R_m missing")
+    _bad_reach(tmp_path, lambda r: r["phi_deg"].__setitem__(2, 99.0), "levels.knee.reach.phi_deg", "uniform")
+    _bad_reach(tmp_path, lambda r: r["phi_deg"].__setitem__(0, "x"), "levels.knee.reach.phi_deg[0]")

@@ -5,6 +5,11 @@ which the kimono does not break, for the direction θ of the line joining them,
 measured in the body frame from lateral (θ = 0: side by side) toward forward
 (θ = 90°: one in front of the other). θ and θ + 180° are the same line, so E is
 stored on a uniform grid over [0°, 180°) and interpolated periodically.
+
+An acquired profile also carries each leg's reach: how far each joint may
+move on its own from where it stands (below its hip), per floor direction φ.
+E bounds the two joints relative to each other; the reach bounds each against
+the pelvis, from which the skirt hangs (kitsuke's addition, README "Correction").
 """
 
 from __future__ import annotations
@@ -21,9 +26,47 @@ import numpy as np
 from kitsuke.errors import KitsukeInputError
 
 SCHEMA = "kitsuke/constraint-profile"
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
+READABLE_VERSIONS = (1, 2)  # version 1: no reach
+SIDES = ("l", "r")
 LEVELS = ("knee", "ankle")
 DEFAULT_PROFILE = "komon-M.json"  # acquired from the cloth (kitsuke acquire, make profiles)
+
+
+@dataclass(frozen=True)
+class Reach:
+    """How far one level's joint may move from below its hip, per leg and floor direction.
+
+    φ runs from lateral toward forward for the right leg and mirrored for the
+    left, so 90° is forward, 180° straight out to the leg's own side and 270°
+    back, for either leg. The acquisition sweeps the outward half [90°, 270°];
+    across the inward half (toward the other leg, where E binds first) R is
+    bridged linearly from its value at 270° to its value at 90°.
+
+    Attributes
+    ----------
+    phi_deg
+        (M,) uniform directions from 90° to 270°, degrees.
+    R_m
+        Side ("l", "r") -> (M,) largest floor-plane distance of the joint from
+        its hip's floor point at which the kimono does not break, metres.
+    """
+
+    phi_deg: np.ndarray
+    R_m: dict[str, np.ndarray]
+
+    def R(self, side: str, theta_rad: np.ndarray | float) -> np.ndarray:
+        """Allowed distance (m) of ``side``'s joint from its hip, at body-frame direction(s) θ (rad).
+
+        θ is the direction of the hip-to-joint floor vector measured from
+        lateral (toward the left hip) to forward, as ``region.body_theta``.
+        """
+        theta = np.asarray(theta_rad, dtype=np.float64)
+        phi = np.degrees(theta if side == "r" else math.pi - theta)
+        phi = np.mod(phi - 90.0, 360.0) + 90.0  # in [90, 450)
+        xs = np.append(self.phi_deg, self.phi_deg[0] + 360.0)
+        ys = np.append(self.R_m[side], self.R_m[side][0])
+        return np.interp(phi, xs, ys)
 
 
 @dataclass(frozen=True)
@@ -36,10 +79,13 @@ class LevelRegion:
         (N,) allowed separation in metres at θ = i · π/N, i = 0..N-1.
     rest_semi_axes_m
         (2,) K's rest cross-section ellipse: semi-axis along lateral, along forward.
+    reach
+        Each leg's reach at this level, or None (provisional and version-1 profiles).
     """
 
     E_m: np.ndarray
     rest_semi_axes_m: np.ndarray
+    reach: Reach | None = None
 
     @property
     def area_m2(self) -> float:
@@ -94,27 +140,63 @@ class ConstraintProfile:
             "name": self.name,
             "provisional": self.provisional,
             "theta_deg": [round(i * 180.0 / n, 9) for i in range(n)],
-            "levels": {
-                lv: {
-                    "E_m": [round(float(v), 9) for v in self.level(lv).E_m],
-                    "rest_ellipse": {
-                        "semi_axis_lateral_m": round(float(self.level(lv).rest_semi_axes_m[0]), 9),
-                        "semi_axis_forward_m": round(float(self.level(lv).rest_semi_axes_m[1]), 9),
-                        "area_m2": round(self.level(lv).area_m2, 9),
-                    },
-                }
-                for lv in LEVELS
-            },
+            "levels": {lv: _level_json(self.level(lv)) for lv in LEVELS},
             "provenance": self.provenance,
         }
 
 
-def _positive(value, where: str, field_name: str) -> float:
+def _level_json(level: LevelRegion) -> dict:
+    out = {
+        "E_m": [round(float(v), 9) for v in level.E_m],
+        "rest_ellipse": {
+            "semi_axis_lateral_m": round(float(level.rest_semi_axes_m[0]), 9),
+            "semi_axis_forward_m": round(float(level.rest_semi_axes_m[1]), 9),
+            "area_m2": round(level.area_m2, 9),
+        },
+    }
+    if level.reach is not None:
+        out["reach"] = {
+            "phi_deg": [round(float(v), 9) for v in level.reach.phi_deg],
+            "R_m": {sd: [round(float(v), 9) for v in level.reach.R_m[sd]] for sd in SIDES},
+        }
+    return out
+
+
+def _reach_from_json(d, where: str, lv: str) -> Reach:
+    if not isinstance(d, dict):
+        raise KitsukeInputError(where, f"levels.{lv}.reach must be an object")
+    phi = d.get("phi_deg")
+    if not isinstance(phi, list) or len(phi) < 2:
+        raise KitsukeInputError(where, f"levels.{lv}.reach.phi_deg must be a list of at least 2 angles")
+    phi_deg = np.array([_finite(v, where, f"levels.{lv}.reach.phi_deg[{i}]") for i, v in enumerate(phi)])
+    if not (np.isclose(phi_deg[0], 90.0) and np.isclose(phi_deg[-1], 270.0)
+            and np.allclose(np.diff(phi_deg), (270.0 - 90.0) / (len(phi_deg) - 1), atol=1e-6)):
+        raise KitsukeInputError(where, f"levels.{lv}.reach.phi_deg must be a uniform grid from 90 to 270")
+    r = d.get("R_m")
+    if not isinstance(r, dict):
+        raise KitsukeInputError(where, f"levels.{lv}.reach.R_m missing")
+    R_m = {}
+    for sd in SIDES:
+        vals = r.get(sd)
+        if not isinstance(vals, list) or len(vals) != len(phi_deg):
+            raise KitsukeInputError(where, f"levels.{lv}.reach.R_m.{sd} must list {len(phi_deg)} values, one per phi_deg")
+        R_m[sd] = np.array([_positive(v, where, f"levels.{lv}.reach.R_m.{sd}[{i}]") for i, v in enumerate(vals)])
+    return Reach(phi_deg, R_m)
+
+
+def _finite(value, where: str, field_name: str) -> float:
     try:
         v = float(value)
     except (TypeError, ValueError):
         raise KitsukeInputError(where, f"{field_name} must be a number, got {value!r}") from None
-    if not (math.isfinite(v) and v > 0):
+    if not math.isfinite(v):
+        raise KitsukeInputError(where, f"{field_name} must be finite, got {value!r}")
+    return v
+
+
+def _positive(value, where: str, field_name: str) -> float:
+    v = _finite(value, where, field_name)
+    if v <= 0:
         raise KitsukeInputError(where, f"{field_name} must be positive and finite, got {value!r}")
     return v
 
@@ -123,9 +205,10 @@ def profile_from_json(data: dict, where: str) -> ConstraintProfile:
     """Validate and build a profile from its JSON object; one clear error per bad field."""
     if not isinstance(data, dict) or data.get("schema") != SCHEMA:
         raise KitsukeInputError(where, f"not a kitsuke constraint profile (schema must be {SCHEMA!r})")
-    if data.get("schema_version") != SCHEMA_VERSION:
+    if data.get("schema_version") not in READABLE_VERSIONS:
         raise KitsukeInputError(
-            where, f"schema_version {data.get('schema_version')!r} unsupported (expected {SCHEMA_VERSION})"
+            where,
+            f"schema_version {data.get('schema_version')!r} unsupported (expected one of {READABLE_VERSIONS})",
         )
     theta = data.get("theta_deg")
     if not isinstance(theta, list) or len(theta) < 2:
@@ -155,7 +238,8 @@ def profile_from_json(data: dict, where: str) -> ConstraintProfile:
                 for k in ("semi_axis_lateral_m", "semi_axis_forward_m")
             ]
         )
-        built[lv] = LevelRegion(e_m, axes)
+        reach = _reach_from_json(d["reach"], where, lv) if "reach" in d else None
+        built[lv] = LevelRegion(e_m, axes, reach)
     return ConstraintProfile(
         name=str(data.get("name", Path(where).stem)),
         knee=built["knee"],
