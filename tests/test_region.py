@@ -194,3 +194,28 @@ def test_separation_excess_batch_directional():
     # turn the body by 90 degrees: the roles swap
     lat = np.tile([0.0, 0.0, 1.0], (2, 1))
     np.testing.assert_allclose(separation_excess_batch(pos, 3, 8, lat, level), [-0.05, 0.05], atol=1e-12)
+
+
+def test_reach_table_agrees_with_vectorised_reach(profile):
+    from kitsuke.correction.region import ReachTable
+
+    theta = np.linspace(-10, 10, 2001)
+    for lv in ("knee", "ankle"):
+        reach = profile.level(lv).reach
+        for sd in "lr":
+            t = ReachTable(reach, sd)
+            np.testing.assert_allclose([t(x) for x in theta], reach.R(sd, theta), atol=1e-12)
+
+
+def test_reach_excess_is_distance_beyond_R(profile):
+    from kitsuke.correction.region import reach_excess_batch
+
+    reach = profile.knee.reach
+    pos = np.zeros((3, 11, 3))
+    lateral = np.tile([1.0, 0.0, 0.0], (3, 1))
+    hip = 6  # right hip slot
+    pos[:, hip] = [-0.09, 0.9, 0.0]
+    forward = float(reach.R("r", np.pi / 2))
+    for i, extra in enumerate((-0.02, 0.0, 0.05)):
+        pos[i, 7] = pos[i, hip] + [0.0, -0.4, forward + extra]  # right knee, straight ahead of its hip
+    np.testing.assert_allclose(reach_excess_batch(pos, 7, hip, lateral, reach, "r"), [-0.02, 0.0, 0.05], atol=1e-12)

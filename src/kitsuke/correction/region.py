@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from kitsuke.correction.profile import LevelRegion
+from kitsuke.correction.profile import LevelRegion, Reach
 
 
 class ETable:
@@ -39,6 +39,33 @@ class ETable:
         w = x - i
         i %= self.n
         return (1.0 - w) * self.values[i] + w * self.values[(i + 1) % self.n]
+
+
+class ReachTable:
+    """One leg's reach R(θ) as a scalar function (metres of rad), period 2π; see ``profile.Reach``.
+
+    θ is the body-frame direction of the hip-to-joint floor vector (``body_theta``).
+    """
+
+    __slots__ = ("left", "n", "step_rad", "values")
+
+    def __init__(self, reach: Reach, side: str) -> None:
+        self.values = [float(v) for v in reach.R_m[side]]
+        self.n = len(self.values)
+        self.step_rad = math.pi / (self.n - 1)
+        self.left = side == "l"
+
+    def __call__(self, theta_rad: float) -> float:
+        phi = math.pi - theta_rad if self.left else theta_rad
+        x = (phi - 0.5 * math.pi) % (2.0 * math.pi)  # 0..π the swept arc, π..2π the inward bridge
+        v = self.values
+        if x <= math.pi:
+            t = x / self.step_rad
+            i = min(int(t), self.n - 2)
+            w = t - i
+            return (1.0 - w) * v[i] + w * v[i + 1]
+        w = (x - math.pi) / math.pi
+        return (1.0 - w) * v[-1] + w * v[0]
 
 
 @dataclass(frozen=True, slots=True)
@@ -147,3 +174,30 @@ def separation_excess_batch(
     latx, latz = lateral[:, 0], lateral[:, 2]
     theta = np.arctan2(-dx * latz + dz * latx, dx * latx + dz * latz)
     return 0.5 * (np.hypot(dx, dz) - level.E(theta))
+
+
+def reach_excess_batch(
+    positions_m: np.ndarray, joint: int, hip: int, lateral: np.ndarray, reach: Reach, side: str
+) -> np.ndarray:
+    """How far ``side``'s joint lies beyond its reach from its hip, metres (negative: within).
+
+    Parameters
+    ----------
+    positions_m
+        (F, 11, 3) canonical positions.
+    joint, hip
+        Slots of the joint and of the same leg's hip.
+    lateral
+        (F, 3) body lateral unit vectors (see ``heading_frames``).
+    reach, side
+        The level's reach and which leg.
+
+    Returns
+    -------
+    (F,) excess in metres.
+    """
+    d = positions_m[:, joint] - positions_m[:, hip]
+    dx, dz = d[:, 0], d[:, 2]
+    latx, latz = lateral[:, 0], lateral[:, 2]
+    theta = np.arctan2(-dx * latz + dz * latx, dx * latx + dz * latz)
+    return np.hypot(dx, dz) - reach.R(side, theta)
