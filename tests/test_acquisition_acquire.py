@@ -30,11 +30,22 @@ def test_profile_is_acquired_not_provisional(coarse_local):
     assert 0.12 < b < a < 0.25
 
 
+def test_reach_is_each_directions_distance(coarse_local):
+    # each leg's reach is how far its sweep moved the joint in each direction
+    for lv in ("knee", "ankle"):
+        reach = coarse_local.profile.level(lv).reach
+        for sd in "lr":
+            dirs = coarse_local.directions[lv][sd]
+            np.testing.assert_array_equal(reach.phi_deg, [d.phi_deg for d in dirs])
+            np.testing.assert_array_equal(reach.R_m[sd], [d.distance_m for d in dirs])
+
+
 def test_round_trip_through_json(coarse_local, tmp_path):
     path = tmp_path / "p.json"
     path.write_text(json.dumps(coarse_local.profile.to_json()))
     back = load_profile(path)
     np.testing.assert_allclose(back.ankle.E_m, coarse_local.profile.ankle.E_m, atol=1e-8)
+    np.testing.assert_allclose(back.knee.reach.R_m["l"], coarse_local.profile.knee.reach.R_m["l"], atol=1e-8)
 
 
 def test_reacquiring_gives_the_same_E(coarse_local):

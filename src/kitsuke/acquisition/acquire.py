@@ -35,7 +35,7 @@ from kitsuke.cloth.body import CAPSULE, CollisionBody, body_measures
 from kitsuke.cloth.garment import Garment, load_garment
 from kitsuke.cloth.simulation import ClothSimulation, SolverSettings
 from kitsuke.core.body_pose import KP, BodyPose
-from kitsuke.correction.profile import LEVELS, ConstraintProfile, LevelRegion
+from kitsuke.correction.profile import LEVELS, ConstraintProfile, LevelRegion, Reach
 
 
 @dataclass(frozen=True)
@@ -200,7 +200,11 @@ def acquire_many(
         # The wrap is left over right, so the legs are not mirror images: E
         # holds for either leg moving only as the smaller of the two.
         E = {lv: np.minimum(by_side[lv]["r"], by_side[lv]["l"]) for lv in LEVELS}
-        regions = {lv: LevelRegion(E[lv], fits[lv].semi_axes_m.copy()) for lv in LEVELS}
+        # Each joint's own reach from below its hip (the standing joints are
+        # straight below their hips, so the displacement is that distance).
+        reach = {lv: Reach(np.array(phis, dtype=float), {sd: np.array([d.distance_m for d in dirs[lv][sd]])
+                                                         for sd in SIDES}) for lv in LEVELS}
+        regions = {lv: LevelRegion(E[lv], fits[lv].semi_axes_m.copy(), reach[lv]) for lv in LEVELS}
         provenance = {
             "method": "acquired: kitsuke's cloth simulation, bisection on each displacement direction of "
                       "each leg, E(θ) read off each leg's boundary, the smaller kept (kitsuke acquire)",
