@@ -42,7 +42,7 @@ def test_correct_writes_bvh_report_and_plots(tmp_path):
 def test_compare_has_every_method():
     r = run("compare", KICK)
     assert r.returncode == 0, r.stderr
-    for m in ("paper", "paper-literal", "per-frame", "clamp", "none"):
+    for m in ("paper", "paper-no-reach", "paper-literal", "per-frame", "clamp", "none"):
         assert f"| {m} |" in r.stdout
 
 

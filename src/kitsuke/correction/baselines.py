@@ -111,11 +111,13 @@ class HipClampCorrector:
 
 
 def make_corrector(method: str, profile: ConstraintProfile):
-    """Corrector by CLI name: ``paper``, ``paper-literal``, ``per-frame``, ``clamp``, ``none``."""
+    """Corrector by CLI name: ``paper``, ``paper-no-reach``, ``paper-literal``, ``per-frame``, ``clamp``, ``none``."""
     from kitsuke.correction.paper import PaperCorrector
 
     if method == "paper":
         return PaperCorrector(profile)
+    if method == "paper-no-reach":
+        return PaperCorrector(profile, reach=False)
     if method == "paper-literal":
         return PaperCorrector(profile, own_region=False, sticky_target=False)
     if method == "per-frame":
@@ -124,7 +126,7 @@ def make_corrector(method: str, profile: ConstraintProfile):
         return HipClampCorrector()
     if method == "none":
         return NoCorrection()
-    raise ValueError(f"unknown method {method!r} (paper, paper-literal, per-frame, clamp, none)")
+    raise ValueError(f"unknown method {method!r} ({', '.join(METHODS)})")
 
 
-METHODS = ("paper", "paper-literal", "per-frame", "clamp", "none")
+METHODS = ("paper", "paper-no-reach", "paper-literal", "per-frame", "clamp", "none")

@@ -33,6 +33,14 @@ shortened to where it is inside rather than left for the other way round;
 and when the swing toward K_{τ−1}'s nearest point cannot also end within E
 of the other joint, the target swings toward the other joint instead (if
 it then ends inside both) before the other leg is moved.
+
+And one region the paper does not have: each joint is kept within its own
+leg's reach from its hip (the profile's ``reach``, measured by the same
+sweeps as E). E and K bound the two joints relative to each other and move
+with them, so a kick that carries both knees forward stays inside K while
+both poke out through the skirt. Before each level's E/K swing a joint
+beyond its reach is swung straight toward its hip; the E/K swings then
+keep to the reach where they can, K first (README, "Each leg's reach").
 """
 
 from __future__ import annotations
@@ -54,8 +62,10 @@ from kitsuke.correction.profile import ConstraintProfile
 from kitsuke.correction.region import (
     Ellipse,
     ETable,
+    ReachTable,
     body_theta,
     nearest_point,
+    reach_excess_batch,
     region_from_pair,
     separation_excess_batch,
 )
@@ -124,12 +134,23 @@ def _ellipse_span(e: Ellipse, x: float, z: float, dx: float, dz: float) -> tuple
     return (-qb - root) / (2.0 * qa), (-qb + root) / (2.0 * qa)
 
 
+Reach = tuple[float, float, ReachTable, float, float]  # hip floor x, z; R(θ); lateral x, z
+
+
+def _reach_excess(joint: list[float], reach: Reach) -> float:
+    """How far ``joint`` lies beyond its reach from its hip, metres (negative: within)."""
+    cx, cz, table, latx, latz = reach
+    dx, dz = joint[0] - cx, joint[2] - cz
+    return math.hypot(dx, dz) - table(body_theta(dx, dz, latx, latz))
+
+
 def swing_angle(
     pivot: list[float],
     joint: list[float],
     region: Ellipse,
     own: tuple[list[float], ETable, float, float] | None = None,
     prefer: list[float] | None = None,
+    reach: Reach | None = None,
 ) -> tuple[float, float, float, bool]:
     """Smallest downward swing that brings ``joint`` into ``region``, not above ``pivot``.
 
@@ -148,6 +169,9 @@ def swing_angle(
         through the front, or back over), take the one that ends nearer to
         it, so the swing does not flip between branches from frame to frame.
         Without it, the smaller angle.
+    reach
+        (hip floor x, hip floor z, R(θ) table, lateral x, lateral z): also
+        require the joint to end within its reach of its hip.
 
     Returns
     -------
@@ -156,60 +180,81 @@ def swing_angle(
         through the pivot; (0, 0, 0, False) when nothing needs to move.
     """
     qx, qz, dist = nearest_point(region, joint[0], joint[2])
+    beyond = reach is not None and _reach_excess(joint, reach) > 0.0
     if dist > 0.0:
         dx, dz = (qx - joint[0]) / dist, (qz - joint[2]) / dist
     else:
-        # Inside K_{τ−1} already: move toward the other joint (own region) or
-        # toward the pivot (height bound), if anything needs to move.
-        tx, tz = (own[0][0], own[0][2]) if own is not None else (pivot[0], pivot[2])
+        # Inside K_{τ−1} already: move toward the hip (reach), the other joint
+        # (own region) or the pivot (height bound), if anything needs to move.
+        if beyond:
+            tx, tz = reach[0], reach[1]
+        else:
+            tx, tz = (own[0][0], own[0][2]) if own is not None else (pivot[0], pivot[2])
         ox, oz = tx - joint[0], tz - joint[2]
         n = math.hypot(ox, oz)
         if n < 1e-12:
             ox, oz, n = region.ux, region.uz, 1.0
         dx, dz = ox / n, oz / n
-    found = _swing_along(pivot, joint, region, own, prefer, dx, dz, dist)
-    if found[3] and own is not None and dist > 0.0:
-        # Toward K_{τ−1}'s nearest point the joint cannot also end within E of
-        # the other joint: swing toward the other joint instead, if that way
-        # crosses K_{τ−1} (on the jete, the nearest-point way left the lifted
-        # knee out for one frame and the standing leg was swung 0.46 m to it).
-        ox, oz = own[0][0] - joint[0], own[0][2] - joint[2]
+    found = _swing_along(pivot, joint, region, own, prefer, dx, dz, dist, reach)
+    if not found[3] or dist <= 0.0 or (own is None and reach is None):
+        return found
+    # Toward K_{τ−1}'s nearest point the joint cannot also end within E of
+    # the other joint (or within its reach): swing toward the other joint
+    # instead, or toward its hip, if that way crosses K_{τ−1} (on the jete,
+    # the nearest-point way left the lifted knee out for one frame and the
+    # standing leg was swung 0.46 m to it).
+    targets = []
+    if own is not None:
+        targets.append((own[0][0], own[0][2]))
+    if reach is not None:
+        targets.append((reach[0], reach[1]))
+    for tx, tz in targets:
+        ox, oz = tx - joint[0], tz - joint[2]
         n = math.hypot(ox, oz)
-        if n > 1e-12:
-            ox, oz = ox / n, oz / n
-            s_in, s_out = _ellipse_span(region, joint[0], joint[2], ox, oz)
-            if s_out >= max(s_in, 0.0):
-                other_way = _swing_along(pivot, joint, region, own, prefer, ox, oz, max(s_in, 0.0))
-                if not other_way[3]:
-                    # kept only if the joint really ends inside K_{τ−1} too (within E
-                    # of the other joint may lie past where that way leaves it)
-                    moved = [list(joint)]
-                    _rotate_about(moved, (0,), pivot, other_way[1], other_way[2], other_way[0])
-                    if nearest_point(region, moved[0][0], moved[0][2])[2] <= 1e-9:
-                        return other_way
+        if n <= 1e-12:
+            continue
+        ox, oz = ox / n, oz / n
+        s_in, s_out = _ellipse_span(region, joint[0], joint[2], ox, oz)
+        if s_out < max(s_in, 0.0):
+            continue
+        other_way = _swing_along(pivot, joint, region, own, prefer, ox, oz, max(s_in, 0.0), reach)
+        if not other_way[3]:
+            # kept only if the joint really ends inside K_{τ−1} too (within E
+            # of the other joint may lie past where that way leaves it)
+            moved = [list(joint)]
+            _rotate_about(moved, (0,), pivot, other_way[1], other_way[2], other_way[0])
+            if nearest_point(region, moved[0][0], moved[0][2])[2] <= 1e-9:
+                return other_way
     return found
 
 
 def _swing_along(
     pivot: list[float],
     joint: list[float],
-    region: Ellipse,
+    region: Ellipse | None,
     own: tuple[list[float], ETable, float, float] | None,
     prefer: list[float] | None,
     dx: float,
     dz: float,
     dist: float,
+    reach: Reach | None = None,
 ) -> tuple[float, float, float, bool]:
     """``swing_angle`` with the joint's floor point moving along unit (dx, dz), entering the
     region ``dist`` metres along it."""
     s_need, reached = dist, True
-    s_exit = _ellipse_exit(region, joint[0], joint[2], dx, dz)
+    s_exit = _ellipse_exit(region, joint[0], joint[2], dx, dz) if region is not None else math.inf
     if own is not None:
         other, table, latx, latz = own
         s_need, own_exit, reached = _own_region_s(
             joint[0] - other[0], joint[2] - other[2], dx, dz, dist, table, latx, latz
         )
         s_exit = min(s_exit, own_exit)
+    if reach is not None:
+        # the same search about the hip, from where the other regions begin
+        cx, cz, rtable, latx, latz = reach
+        s_need, r_exit, r_ok = _own_region_s(joint[0] - cx, joint[2] - cz, dx, dz, s_need, rtable, latx, latz)
+        reached = reached and r_ok and s_need <= s_exit + 1e-9
+        s_exit = min(s_exit, r_exit)
     s_exit = max(s_exit, s_need)
     if s_need <= 0.0 and joint[1] <= pivot[1]:
         return 0.0, 0.0, 0.0, False
@@ -237,14 +282,19 @@ def _swing_along(
         near_up = abs(math.remainder(lo - pb, _TWO_PI)) <= abs(math.remainder(hi - pb, _TWO_PI))
     else:
         near_up = phi_up <= -phi_down
-    if not near_up and own is not None and hi > lo:
-        # s_exit used E at the entry direction only: check the far end really
-        # is inside; if not, back off along the arc to where it is (bisection
-        # from the entry end, which is inside), rather than going round to it.
+    if not near_up and (own is not None or reach is not None) and hi > lo:
+        # s_exit used E (and R) at the entry direction only: check the far end
+        # really is inside; if not, back off along the arc to where it is
+        # (bisection from the entry end, which is inside), rather than going
+        # round to it.
         def inside(theta: float) -> bool:
             s_t = rho * (math.cos(theta) - math.cos(beta))
-            ox, oz = joint[0] + s_t * dx - own[0][0], joint[2] + s_t * dz - own[0][2]
-            return math.hypot(ox, oz) <= own[1](body_theta(ox, oz, own[2], own[3])) + 1e-6
+            px, pz = joint[0] + s_t * dx, joint[2] + s_t * dz
+            if own is not None:
+                ox, oz = px - own[0][0], pz - own[0][2]
+                if math.hypot(ox, oz) > own[1](body_theta(ox, oz, own[2], own[3])) + 1e-6:
+                    return False
+            return reach is None or _reach_excess([px, 0.0, pz], reach) <= 1e-6
 
         if not inside(hi):
             a, b = lo, hi
@@ -264,7 +314,53 @@ _BOTH_BELOW = (BELOW_HIP["l"] + BELOW_HIP["r"], BELOW_KNEE["l"] + BELOW_KNEE["r"
 _LEG_JOINTS = (KNEE["l"], ANKLE["l"], KNEE["r"], ANKLE["r"])  # the joints whose steps the budget compares
 ARC_BISECTIONS = 30  # to find where an allowed arc really ends inside K_τ (to ~1e-9 rad)
 HANDOFF_SHARE = 0.6  # a let-go leg eases back by this share of the fastest raw joint's move, per frame
+REACH_SHARES = (1.0, 0.75, 0.5, 0.25, 0.0)  # of the reach swings, tried where in full they would outrun the motion
 EXTRA_ALTERNATIONS = 2  # rounds of target-then-other swings after the first, when still apart
+
+
+def _straight_limit(
+    hip: list[float], knee: list[float], ankle: list[float], kx: float, kz: float, phi: float, lat: tuple[float, float]
+) -> float:
+    """``phi`` (rad, about the horizontal unit axis (kx, 0, kz) through the knee) cut short where
+    the shank would pass a straight knee, bending it backward.
+
+    The knee's bend is the signed angle from thigh to shank in the body's sagittal plane
+    (across the lateral axis ``lat``); swinging the shank by phi changes it by -phi times
+    the axis' share along lateral: it may reach zero, not pass it.
+    """
+    latx, latz = lat
+    fx, fz = -latz, latx  # forward
+    tx, ty, tz = knee[0] - hip[0], knee[1] - hip[1], knee[2] - hip[2]
+    sx, sy, sz = ankle[0] - knee[0], ankle[1] - knee[1], ankle[2] - knee[2]
+    bend = math.remainder(math.atan2(sy, fx * sx + fz * sz) - math.atan2(ty, fx * tx + fz * tz), _TWO_PI)
+    c = kx * latx + kz * latz
+    after = bend - c * phi
+    if bend * after >= 0.0 or abs(c) < 1e-9:
+        return phi
+    return bend / c
+
+
+def _canonical_rows(ops: list[tuple[int, list[float]]]) -> list[list[float]]:
+    """The four rows (thigh l, r, shank l, r: world rotation vectors, rad, a shank's after its
+    thigh's) equal to applying ``ops`` (row, rotation vector) in order.
+
+    A thigh's rotation T after a shank's D_knee turns the shank too: D_hip <- T D_hip and
+    D_knee <- T D_knee T^-1; a shank's S: D_knee <- S D_knee.
+    """
+    from scipy.spatial.transform import Rotation
+
+    hip = {s: Rotation.identity() for s in "lr"}
+    knee = {s: Rotation.identity() for s in "lr"}
+    for row, rv in ops:
+        side = "l" if row in (0, 2) else "r"
+        r = Rotation.from_rotvec(rv)
+        if row < 2:
+            hip[side] = r * hip[side]
+            knee[side] = r * knee[side] * r.inv()
+        else:
+            knee[side] = r * knee[side]
+    return [list(hip["l"].as_rotvec()), list(hip["r"].as_rotvec()), list(knee["l"].as_rotvec()),
+            list(knee["r"].as_rotvec())]
 
 
 def _compose_rotvec(new: list[float], old: list[float] | None) -> list[float]:
@@ -361,6 +457,13 @@ class PaperCorrector:
     lifted_first, lift_margin_m
         At a correction's onset, a joint more than ``lift_margin_m`` higher
         than the other is the target (the lifted, not weight-bearing leg).
+    reach
+        Also keep each joint within its own reach from its hip (the
+        profile's ``reach``, from the same sweeps as E; used by the refined
+        corrector only, and only when the profile has it). E and K bound the
+        two joints relative to each other and move with them; a kick with the
+        standing knee bent forward keeps them together yet carries both out
+        through the front of the skirt (README, "Correction").
     lift_handoff
         While a correction runs, hand it over to the other leg when that
         foot is more than ``lift_margin_m`` above the target's (raw ankle
@@ -382,14 +485,12 @@ class PaperCorrector:
         lifted_first: bool = True,
         lift_margin_m: float = 0.03,
         lift_handoff: bool = True,
+        reach: bool = True,
     ) -> None:
         if region not in ("previous", "current"):
             raise ValueError(f"region must be 'previous' or 'current', got {region!r}")
         self.profile = profile
-        if region == "current":
-            self.name = "per-frame"
-        else:
-            self.name = "paper" if own_region and sticky_target else "paper-literal"
+
         self._use_previous = region == "previous"
         self._own_region = own_region
         self._sticky = sticky_target
@@ -399,6 +500,18 @@ class PaperCorrector:
         self.lift_margin_m = lift_margin_m
         self.lift_handoff = lift_handoff and self._switch_target and region == "previous"
         self._tables = {"knee": ETable(profile.knee), "ankle": ETable(profile.ankle)}
+        use_reach = reach and self._switch_target and all(profile.level(lv).reach is not None for lv, _ in _LEVELS)
+        self._reach = (
+            {lv: {s: ReachTable(profile.level(lv).reach, s) for s in "lr"} for lv, _ in _LEVELS} if use_reach else None
+        )
+        if region == "current":
+            self.name = "per-frame"
+        elif not (own_region and sticky_target):
+            self.name = "paper-literal"
+        else:
+            has_reach = all(profile.level(lv).reach is not None for lv, _ in _LEVELS)
+            self.name = "paper-no-reach" if has_reach and not use_reach else "paper"
+        self._reach_share = 1.0
         self.reset()
 
     def reset(self) -> None:
@@ -408,6 +521,7 @@ class PaperCorrector:
         self._prev_raw: list[list[float]] | None = None  # the previous frame's input pose
         self._rows: list[dict[int, list[float]]] = [{}, {}]  # per level, last frame's rotations by row
         self._carry: list[dict[int, list[float]]] = [{}, {}]  # per level, a let-go leg's rotation still easing out
+        self._raw_max_step = 0.0  # the largest step of a raw leg joint so far, metres
 
     @staticmethod
     def _inside_own(a: list[float], b: list[float], table: ETable, latx: float, latz: float) -> bool:
@@ -428,14 +542,23 @@ class PaperCorrector:
         latx, latz = lat
         prev = self._prev if self._use_previous else None
         rows: dict[int, list[float]] = {}
+        other_side = "r" if side == "l" else "l"
         pivot_slot, joint_slot, moved, row = sides[side]
-        own = (pts[sides["r" if side == "l" else "l"][1]], table, latx, latz) if self._own_region else None
+        o_pivot, o_joint, o_moved, o_row = sides[other_side]
+        reach = {s: self._reach_of(pts, level, s, lat) for s in "lr"}
+        own = (pts[o_joint], table, latx, latz) if self._own_region else None
         prefer = prev[joint_slot] if prev is not None else None
-        phi, kx, kz, unreach = swing_angle(pts[pivot_slot], pts[joint_slot], region, own, prefer)
+        phi, kx, kz, unreach = swing_angle(pts[pivot_slot], pts[joint_slot], region, own, prefer, reach[side])
+        if unreach and reach[side] is not None:
+            # K before the reach: rather than swing the other leg too, let the target's joint
+            # past its reach this frame if that gets the pair in
+            free = swing_angle(pts[pivot_slot], pts[joint_slot], region, own, prefer)
+            if not free[3]:
+                phi, kx, kz, unreach = free
         if phi != 0.0:
             _rotate_about(pts, moved, pts[pivot_slot], kx, kz, phi)
             rows[row] = [kx * phi, 0.0, kz * phi]
-        o_pivot, o_joint, o_moved, o_row = sides["r" if side == "l" else "l"]
+        o_reach = reach[other_side]
         if self._own_region and (
             unreach
             or not self._inside_own(pts[joint_slot], pts[o_joint], table, latx, latz)
@@ -445,24 +568,107 @@ class PaperCorrector:
             # joint is above its pivot): swing the other leg toward it.
             own = (pts[joint_slot], table, latx, latz)
             prefer = prev[o_joint] if prev is not None else None
-            phi, kx, kz, _ = swing_angle(pts[o_pivot], pts[o_joint], region, own, prefer)
+            phi, kx, kz, _ = swing_angle(pts[o_pivot], pts[o_joint], region, own, prefer, o_reach)
             if phi != 0.0:
                 _rotate_about(pts, o_moved, pts[o_pivot], kx, kz, phi)
                 rows[o_row] = [kx * phi, 0.0, kz * phi]
             unreach = not self._inside_own(pts[joint_slot], pts[o_joint], table, latx, latz)
             # Still apart (both legs at the end of their swing, e.g. a leap):
             # alternate a few more swings of each toward the other.
-            legs = ((pivot_slot, joint_slot, moved, row, o_joint), (o_pivot, o_joint, o_moved, o_row, joint_slot))
+            legs = (
+                (pivot_slot, joint_slot, moved, row, o_joint, reach[side]),
+                (o_pivot, o_joint, o_moved, o_row, joint_slot, o_reach),
+            )
             for k in range(2 * EXTRA_ALTERNATIONS):
                 if not unreach:
                     break
-                pv, jt, mv, rw, toward = legs[k % 2]
-                phi, kx, kz, _ = swing_angle(pts[pv], pts[jt], region, (pts[toward], table, latx, latz), None)
+                pv, jt, mv, rw, toward, rch = legs[k % 2]
+                phi, kx, kz, _ = swing_angle(pts[pv], pts[jt], region, (pts[toward], table, latx, latz), None, rch)
                 if phi != 0.0:
                     _rotate_about(pts, mv, pts[pv], kx, kz, phi)
                     rows[rw] = _compose_rotvec([kx * phi, 0.0, kz * phi], rows.get(rw))
                 unreach = not self._inside_own(pts[joint_slot], pts[o_joint], table, latx, latz)
         return rows, unreach
+
+    def _clamp_reach(
+        self, pts: list[list[float]], li: int, lat: tuple[float, float]
+    ) -> list[tuple[int, list[float]]]:
+        """Swing each leg's joint at level ``li`` that is beyond its reach back toward its hip.
+
+        The smallest swing about the pivot (hip or knee) that brings the
+        joint's floor point, moving straight toward the hip's, within R(θ).
+        R does not move with the legs, so this is a projection of each frame
+        on its own, and of the two ways round it takes the smaller (keeping
+        to the one nearer the previous frame, as the E/K swing does, held
+        the Bandai walk's ankle on a far branch until it jumped 0.28 m).
+        A shank is not swung past a straight knee; what it still lacks is
+        made up by swinging the straight leg at the hip. Moves ``pts`` in
+        place; returns the rotation vectors by row, in the order applied.
+        """
+        level, sides = _LEVELS[li]
+        ops = []
+        for s in "lr":
+            pivot_slot, joint_slot, moved, row = sides[s]
+            reach = self._reach_of(pts, level, s, lat)
+            joint = pts[joint_slot]
+            if _reach_excess(joint, reach) <= 0.0:
+                continue
+            phi, kx, kz = self._toward_hip(pts[pivot_slot], joint, reach)
+            phi *= self._reach_share
+            if li == 1 and phi != 0.0:
+                phi = _straight_limit(pts[HIP[s]], pts[KNEE[s]], joint, kx, kz, phi, lat)
+            if phi != 0.0:
+                _rotate_about(pts, moved, pts[pivot_slot], kx, kz, phi)
+                ops.append((row, [kx * phi, 0.0, kz * phi]))
+            if li == 1 and _reach_excess(joint, reach) > 1e-6:
+                # the knee went straight first: swing the whole leg at the hip
+                hip_moved, hip_row = _LEVELS[0][1][s][2], _LEVELS[0][1][s][3]
+                phi, kx, kz = self._toward_hip(pts[HIP[s]], joint, reach)
+                phi *= self._reach_share
+                if phi != 0.0:
+                    phi = self._keep_knees_in(pts, s, kx, kz, phi, lat)
+                if phi != 0.0:
+                    _rotate_about(pts, hip_moved, pts[HIP[s]], kx, kz, phi)
+                    ops.append((hip_row, [kx * phi, 0.0, kz * phi]))
+        return ops
+
+    def _keep_knees_in(self, pts: list[list[float]], side: str, kx: float, kz: float, phi: float, lat) -> float:
+        """``phi`` (a swing of ``side``'s thigh, rad) cut short, if it would take the knees apart
+        beyond E, to the largest share that keeps them within it (the knees' level is done)."""
+        table = self._tables["knee"]
+        other = pts[KNEE["r" if side == "l" else "l"]]
+
+        def inside(angle: float) -> bool:
+            knee = [pts[KNEE[side]][:]]
+            _rotate_about(knee, (0,), pts[HIP[side]], kx, kz, angle)
+            return self._inside_own(knee[0], other, table, lat[0], lat[1])
+
+        if inside(phi) or not inside(0.0):
+            return phi if inside(phi) else 0.0
+        a, b = 0.0, 1.0
+        for _ in range(ARC_BISECTIONS):
+            m = 0.5 * (a + b)
+            a, b = (m, b) if inside(m * phi) else (a, m)
+        return a * phi
+
+    @staticmethod
+    def _toward_hip(pivot: list[float], joint: list[float], reach: Reach) -> tuple[float, float, float]:
+        """The smallest swing about ``pivot`` moving ``joint``'s floor point straight toward its hip's
+        until within its reach: (angle rad, axis x, axis z)."""
+        ox, oz = reach[0] - joint[0], reach[1] - joint[2]
+        n = math.hypot(ox, oz)
+        if n < 1e-12:
+            return 0.0, 0.0, 0.0
+        phi, kx, kz, _ = _swing_along(pivot, joint, None, None, None, ox / n, oz / n, 0.0, reach)
+        return phi, kx, kz
+
+    def _reach_of(self, pts: list[list[float]], level: str, side: str, lat: tuple[float, float]) -> Reach | None:
+        """``swing_angle``'s reach argument for ``side``'s joint at ``level`` (None: reach not used)."""
+        table = self._reach[level][side] if self._reach is not None else None
+        if table is None:
+            return None
+        hip = pts[HIP[side]]
+        return (hip[0], hip[2], table, lat[0], lat[1])
 
     def _jump_m(self, pts: list[list[float]], raw: list[list[float]], slots) -> float:
         """Largest move of ``slots`` from the previous corrected pose beyond their raw move, metres."""
@@ -531,16 +737,23 @@ class PaperCorrector:
         pelx = 0.5 * (pts[HIP["l"]][0] + pts[HIP["r"]][0])
         pelz = 0.5 * (pts[HIP["l"]][2] + pts[HIP["r"]][2])
         rotvec = [[0.0, 0.0, 0.0] for _ in range(4)]
+        ops: list[tuple[int, list[float]]] = []  # every rotation by row, in the order applied
         unreachable = [False, False]
         needed = False
         prev = self._prev if self._use_previous else None
         for li, (level, sides) in enumerate(_LEVELS):
             table = self._tables[level]
             (pv_l, j_l, _, _), (pv_r, j_r, _, _) = sides["l"], sides["r"]
+            if self._reach is not None:
+                # each joint into its own reach first; the E/K swings below keep to it where they can
+                clamped = self._clamp_reach(pts, li, lat)
+                ops += clamped
+                needed = needed or bool(clamped)
             jl, jr = pts[j_l], pts[j_r]
             dx, dz = jl[0] - jr[0], jl[2] - jr[2]
             above_l, above_r = jl[1] > pts[pv_l][1], jr[1] > pts[pv_r][1]
             outside = above_l or above_r or math.hypot(dx, dz) > table(body_theta(dx, dz, latx, latz))
+
             side = self._target[li]
             carry = self._carry[li]
             if not outside and (side is None or prev is None) and not carry:
@@ -595,15 +808,51 @@ class PaperCorrector:
                 pts[j] = trial[j]
             for r, v in rows.items():
                 rotvec[r] = v
+            ops += rows.items()
             unreachable[li] = unreach
+        if self._reach is not None and ops:
+            rotvec = _canonical_rows(ops)
         return rotvec, needed, unreachable
+
+    def _frame_steady(self, pts: list[list[float]], lat: tuple[float, float], raw: list[list[float]]):
+        """``_frame``, with the reach swings cut to a share where in full they would move a leg
+        joint farther from the previous corrected pose than the fastest raw joint moved.
+
+        The reach is a projection of each frame on its own, and the E/K swings follow it: on
+        the Daz kick, the knee coming back within its reach let the thigh go while the foot,
+        0.39 m beyond its own, was swung in by the shank alone: a 0.28 m step (raw: 0.05 m).
+        Shares 1, 3/4, ... 0 are tried in turn (from the same state); the first within that
+        budget is kept, else the one with the smallest step.
+        """
+        self._reach_share = 1.0
+        if self._reach is None or self._prev is None or self._prev_raw is None or not self._use_previous:
+            return self._frame(pts, lat, raw)
+        state = ([*self._target], [dict(r) for r in self._rows], [dict(c) for c in self._carry])
+        start = [p[:] for p in pts]
+        self._raw_max_step = max(self._raw_max_step, max(math.dist(raw[k], self._prev_raw[k]) for k in _LEG_JOINTS))
+        budget = self._raw_max_step
+        best = None
+        for share in REACH_SHARES:
+            self._target, self._rows, self._carry = [*state[0]], [dict(r) for r in state[1]], [dict(c) for c in state[2]]
+            self._reach_share = share
+            trial = [p[:] for p in start]
+            out = self._frame(trial, lat, raw)
+            jump = max(math.dist(trial[k], self._prev[k]) for k in _LEG_JOINTS)
+            if best is None or jump < best[0]:
+                best = (jump, trial, out, (self._target, self._rows, self._carry))
+            if jump <= budget:
+                break
+        jump, trial, out, (self._target, self._rows, self._carry) = best
+        pts[:] = trial
+        self._reach_share = 1.0
+        return out
 
     def step(self, positions_m: np.ndarray) -> FrameCorrection:
         """Correct one pose (11, 3), metres; remembers it for the next call."""
         raw = positions_m.tolist()
         pts = [p[:] for p in raw]
         lat = _lateral(pts, self._prev_lat)
-        rotvec, needed, unreachable = self._frame(pts, lat, raw)
+        rotvec, needed, unreachable = self._frame_steady(pts, lat, raw)
         self._prev, self._prev_lat, self._prev_raw = pts, lat, raw
         return FrameCorrection(np.array(pts), np.array(rotvec), needed, np.array(unreachable))
 
@@ -624,6 +873,10 @@ class PaperCorrector:
             excess = separation_excess_batch(raw, j_l, j_r, lateral, self.profile.level(level))
             flagged |= excess > 0.0
             flagged |= (raw[:, j_l, 1] > raw[:, pv_l, 1]) | (raw[:, j_r, 1] > raw[:, pv_r, 1])
+            if self._reach is not None:
+                reach = self.profile.level(level).reach
+                for s, j in (("l", j_l), ("r", j_r)):
+                    flagged |= reach_excess_batch(raw, j, HIP[s], lateral, reach, s) > 0.0
         out = raw.copy()
         rotvec = np.zeros((f, 4, 3))
         needed = np.zeros(f, dtype=bool)
@@ -649,7 +902,7 @@ class PaperCorrector:
                 self._prev_raw = raw_list[i - 1]
             pts = out[i].tolist()
             lat = lat_at(i)
-            rv, nd, un = self._frame(pts, lat, raw_list[i])
+            rv, nd, un = self._frame_steady(pts, lat, raw_list[i])
             last_i, last_pts, last_lat = i, pts, lat
             out[i] = pts
             rotvec[i] = rv
