@@ -106,22 +106,37 @@ def test_bow_keeps_the_legs_inside(komon, read_clip):
 
 @pytest.mark.parametrize("name", ["cmu_02_01_walk", "bandai_walk_feminine_001"])
 def test_corrected_walks_keep_the_legs_inside(komon, read_clip, name):
-    # Measured 1.1 (CMU) and 1.6 cm (Bandai) at worst, on 1 and 2 frames over 5 mm
-    # (the trailing ankle at the hem's edge); 15 cm and 11 cm before the lifted-hem
-    # measure and the stepped-in first pose. Issue 3 asks 5 mm, issue 4 1 cm: not met.
+    # Issue 3: no leg point more than 5 mm outside on the corrected walks. Measured
+    # 0.4 (CMU) and 0.3 cm (Bandai) at worst with each leg's reach; 1.6 and 0.8 cm
+    # (4 and 2 frames over 5 mm) with E alone, 15 and 11 cm before the lifted-hem
+    # measure and the stepped-in first pose.
     clip = read_clip(name)
     run = simulate_pose(komon, corrected_pose(clip.motion, clip.mapping, "paper"), keep_positions=False)
     s = run.summary()
-    assert s["max_leg_outside_m"] <= 0.02, s
+    assert s["max_leg_outside_m"] <= 0.005, s
     assert s["resets"] == 0 and s["unstable_frames"] == 0
+
+
+def test_each_legs_reach_keeps_a_corrected_kick_nearly_covered(komon, read_clip):
+    # Issue 4's line (1 cm) is not met on the kicks: measured on the whole Bandai kick
+    # 3.5 cm at worst (5 of 358 frames over 1 cm) with the reach, 25.4 cm (64 frames)
+    # with E and K alone, every knee and ankle inside its K in both.
+    clip = read_clip("bandai_kick_normal_001")
+    worst = {}
+    for method in ("paper", "paper-no-reach"):
+        run = simulate_pose(komon, corrected_pose(clip.motion, clip.mapping, method), keep_positions=False)
+        worst[method] = run.summary()["max_leg_outside_m"]
+    assert worst["paper"] <= 0.05 and worst["paper"] < 0.3 * worst["paper-no-reach"], worst
 
 
 def test_a_first_pose_in_mid_stride_is_stepped_into(komon, read_clip):
     """The Bandai walk begins mid-stride: dressed in place, the cloth's rest shape starts with
     the forward knee through the skirt and keeps it there; dressed standing and stepped into
-    the pose, it covers the legs from the first frame."""
+    the pose, it covers the legs from the first frame. (Corrected with E and K alone: each
+    leg's reach brings that knee back under the skirt's rest shape, so dressed in place it
+    is covered too.)"""
     clip = read_clip("bandai_walk_feminine_001")
-    pose = corrected_pose(clip.motion, clip.mapping, "paper")
+    pose = corrected_pose(clip.motion, clip.mapping, "paper-no-reach")
     first = pose.keypoints_m[0]
     stepped = ClothSimulation.build(komon, pose)
     assert stepped.leg_outside_m() <= 0.005

@@ -28,10 +28,13 @@ def dressed(photos, observations, gl_context):
 
 
 def _moved_side(frame) -> str:
-    moved = np.abs(frame.raw_keypoints_m - frame.keypoints_m).max(axis=1) > 0.02
-    sides = {s for s in "lr" if moved[KP[f"ankle_{s}"]]}
-    assert len(sides) == 1, sides
-    return sides.pop()
+    """The kicking leg: the one whose ankle the correction moved the most (each leg's reach
+    may move the standing one too, by less)."""
+    moved = {s: float(np.linalg.norm(frame.raw_keypoints_m[KP[f"ankle_{s}"]] - frame.keypoints_m[KP[f"ankle_{s}"]]))
+             for s in "lr"}
+    side = max(moved, key=moved.get)
+    assert moved[side] > 0.1 and moved[side] > 2.0 * min(moved.values()), moved
+    return side
 
 
 def _leg_shares(tryon: TryOn, kp: np.ndarray, side: str) -> tuple[float, float]:
