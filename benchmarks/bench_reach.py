@@ -1,0 +1,109 @@
+"""What each leg's reach does: every motion corrected with and without it, the cloth simulated whole.
+
+For each of the paper's motions and the shared clips (whole, at 30 fps, the
+default komon on body M, corrected with the default profile): the deepest
+leg point outside the skirt and the frames over 1 cm and 5 mm (the paper's
+claim, issue 4, and the cloth issue's line), skirt strain, the largest step
+of the knees and ankles as a ratio to the raw motion's, the share of frames
+corrected, and how far a corrected joint ends beyond its reach. One core;
+about 2 minutes a method.
+
+    .venv/bin/python -m benchmarks.bench_reach --out out/bench [--methods paper,paper-no-reach]
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from benchmarks.bench_cloth import motions
+from kitsuke.cloth.garment import load_garment
+from kitsuke.cloth.run import simulate_pose
+from kitsuke.core.body_pose import body_pose_from_motion
+from kitsuke.core.lower_body import (
+    ANKLE,
+    HIP,
+    KNEE,
+    LowerBody,
+    heading_frames,
+    lower_body_from_motion,
+)
+from kitsuke.correction.baselines import make_corrector
+from kitsuke.correction.profile import load_profile
+from kitsuke.correction.region import reach_excess_batch
+from kitsuke.sink.atomic import write_text_atomic
+
+LEGS = [KNEE["l"], ANKLE["l"], KNEE["r"], ANKLE["r"]]
+
+
+def _max_step_m(positions_m: np.ndarray) -> float:
+    """Largest per-frame displacement of the knees and ankles, metres."""
+    return float(np.linalg.norm(np.diff(positions_m[:, LEGS], axis=0), axis=2).max())
+
+
+def _reach_excess_m(positions_m: np.ndarray, profile) -> float:
+    """How far the farthest corrected knee or ankle ends beyond its reach, metres (negative: within)."""
+    lateral, _ = heading_frames(positions_m)
+    return max(
+        float(reach_excess_batch(positions_m, joints[s], HIP[s], lateral, profile.level(lv).reach, s).max())
+        for lv, joints in (("knee", KNEE), ("ankle", ANKLE)) for s in "lr"
+    )
+
+
+def measure(name: str, motion, mapping, method: str, garment, profile) -> dict:
+    """One motion, one method: the row the README's reach table gives."""
+    lower = lower_body_from_motion(motion, mapping)
+    result = make_corrector(method, profile).correct(lower)
+    pose = body_pose_from_motion(motion, LowerBody(result.positions_m, lower.present, lower.frame_time_s))
+    run = simulate_pose(garment, pose, keep_positions=False, tailor=name.endswith("_cc"))
+    out = np.array([d.leg_outside_m for d in run.diagnostics])
+    strain = np.array([d.max_strain for d in run.diagnostics])
+    return {
+        "motion": name, "method": method, "frames": len(out),
+        "leg_outside_max_m": round(float(out.max()), 4),
+        "frames_over_1cm": int((out > 0.01).sum()), "frames_over_5mm": int((out > 0.005).sum()),
+        "strain_median": round(float(np.median(strain)), 4), "strain_max": round(float(strain.max()), 4),
+        "step_ratio": round(_max_step_m(result.positions_m) / _max_step_m(lower.positions_m), 3),
+        "corrected_share": round(float(result.changed.mean()), 3),
+        "reach_excess_m": round(_reach_excess_m(result.positions_m, profile), 4),
+        "resets": run.summary()["resets"],
+    }
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default="out/bench")
+    ap.add_argument("--methods", default="paper,paper-no-reach")
+    ap.add_argument("--garment", default="komon")
+    args = ap.parse_args(argv)
+    garment, profile = load_garment(args.garment), load_profile()
+    rows = []
+    print("| motion | method | leg outside cm | frames > 1 cm | > 5 mm | strain median / max | step x | corrected "
+          "| beyond reach cm |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for name, motion, mapping in motions():
+        for method in args.methods.split(","):
+            r = measure(name, motion, mapping, method, garment, profile)
+            rows.append(r)
+            print(f"| {name} | {method} | {100 * r['leg_outside_max_m']:.1f} | {r['frames_over_1cm']}/{r['frames']} "
+                  f"| {r['frames_over_5mm']}/{r['frames']} | {100 * r['strain_median']:.1f} / "
+                  f"{100 * r['strain_max']:.1f} % | {r['step_ratio']:.2f} | {100 * r['corrected_share']:.0f} % "
+                  f"| {100 * max(r['reach_excess_m'], 0.0):.1f} |", flush=True)
+    out = Path(args.out) / "reach.json"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    write_text_atomic(out, json.dumps({"profile": profile.name, "garment": args.garment, "rows": rows}, indent=2) + "\n")
+    print(f"wrote {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
