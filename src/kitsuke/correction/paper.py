@@ -340,6 +340,11 @@ def _straight_limit(
     return bend / c
 
 
+def _raw_step_m(raw: list[list[float]], prev_raw: list[list[float]]) -> float:
+    """The largest move of a knee or ankle between two raw poses, metres."""
+    return max(math.dist(raw[k], prev_raw[k]) for k in _LEG_JOINTS)
+
+
 def _canonical_rows(ops: list[tuple[int, list[float]]]) -> list[list[float]]:
     """The four rows (thigh l, r, shank l, r: world rotation vectors, rad, a shank's after its
     thigh's) equal to applying ``ops`` (row, rotation vector) in order.
@@ -704,7 +709,7 @@ class PaperCorrector:
         """
         sides = _LEVELS[li][1]
         pivot_of = {sides[s][3]: (sides[s][0], sides[s][2]) for s in "lr"}
-        budget = max(math.dist(raw[k], self._prev_raw[k]) for k in _LEG_JOINTS)
+        budget = _raw_step_m(raw, self._prev_raw)
         best = None
         for keep_whole in (False, True):
             trial = _copy_below(pts, _BOTH_BELOW[li])
@@ -829,7 +834,6 @@ class PaperCorrector:
             return self._frame(pts, lat, raw)
         state = ([*self._target], [dict(r) for r in self._rows], [dict(c) for c in self._carry])
         start = [p[:] for p in pts]
-        self._raw_max_step = max(self._raw_max_step, max(math.dist(raw[k], self._prev_raw[k]) for k in _LEG_JOINTS))
         budget = self._raw_max_step
         best = None
         for share in REACH_SHARES:
@@ -852,6 +856,8 @@ class PaperCorrector:
         raw = positions_m.tolist()
         pts = [p[:] for p in raw]
         lat = _lateral(pts, self._prev_lat)
+        if self._prev_raw is not None:
+            self._raw_max_step = max(self._raw_max_step, _raw_step_m(raw, self._prev_raw))
         rotvec, needed, unreachable = self._frame_steady(pts, lat, raw)
         self._prev, self._prev_lat, self._prev_raw = pts, lat, raw
         return FrameCorrection(np.array(pts), np.array(rotvec), needed, np.array(unreachable))
@@ -886,6 +892,10 @@ class PaperCorrector:
         # (K_{τ−1} feeds back, and a last-bit difference can grow to mm).
         lat2 = [tuple(v) for v in lateral[:, [0, 2]].tolist()]
         raw_list = raw.tolist()
+        # the running largest raw step, as the stream keeps it over every frame, stepped or not
+        raw_max = [0.0] * f
+        for j in range(1, f):
+            raw_max[j] = max(raw_max[j - 1], _raw_step_m(raw_list[j], raw_list[j - 1]))
 
         def lat_at(j: int) -> tuple[float, float]:
             return _lateral(raw_list[j], lat2[j - 1] if j > 0 else (1.0, 0.0))
@@ -902,6 +912,7 @@ class PaperCorrector:
                 self._prev_raw = raw_list[i - 1]
             pts = out[i].tolist()
             lat = lat_at(i)
+            self._raw_max_step = raw_max[i]
             rv, nd, un = self._frame_steady(pts, lat, raw_list[i])
             last_i, last_pts, last_lat = i, pts, lat
             out[i] = pts
@@ -919,4 +930,5 @@ class PaperCorrector:
             i = starts[k]
         if f:
             self._prev, self._prev_lat, self._prev_raw = out[-1].tolist(), lat_at(f - 1), raw_list[-1]
+            self._raw_max_step = raw_max[-1]
         return CorrectionResult(self.name, out, rotvec, needed, unreachable)
