@@ -169,11 +169,8 @@ def separation_excess_batch(
     -------
     (F,) excess in metres.
     """
-    d = positions_m[:, left] - positions_m[:, right]
-    dx, dz = d[:, 0], d[:, 2]
-    latx, latz = lateral[:, 0], lateral[:, 2]
-    theta = np.arctan2(-dx * latz + dz * latx, dx * latx + dz * latz)
-    return 0.5 * (np.hypot(dx, dz) - level.E(theta))
+    dist, theta = _floor_polar(positions_m[:, left] - positions_m[:, right], lateral)
+    return 0.5 * (dist - level.E(theta))
 
 
 def reach_excess_batch(
@@ -196,8 +193,12 @@ def reach_excess_batch(
     -------
     (F,) excess in metres.
     """
-    d = positions_m[:, joint] - positions_m[:, hip]
+    dist, theta = _floor_polar(positions_m[:, joint] - positions_m[:, hip], lateral)
+    return dist - reach.R(side, theta)
+
+
+def _floor_polar(d: np.ndarray, lateral: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(F, 3) vectors -> their floor-plane lengths (m) and body-frame directions (rad, ``body_theta``)."""
     dx, dz = d[:, 0], d[:, 2]
     latx, latz = lateral[:, 0], lateral[:, 2]
-    theta = np.arctan2(-dx * latz + dz * latx, dx * latx + dz * latz)
-    return np.hypot(dx, dz) - reach.R(side, theta)
+    return np.hypot(dx, dz), np.arctan2(-dx * latz + dz * latx, dx * latx + dz * latz)
