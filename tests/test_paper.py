@@ -1,5 +1,6 @@
 """Paper §3.2: the corrector on the real clips, property tests, and swing_angle."""
 
+import dataclasses
 import itertools
 import math
 from typing import ClassVar
@@ -162,6 +163,8 @@ def test_walks_are_corrected_where_they_stride_past_the_kimono(corrected, profil
             inside &= reach_excess_batch(lower.positions_m, j, HIP[s], lateral, profile.level(lv).reach, s) <= 0.0
     first = ~np.r_[False, result.changed[:-1]]  # no correction running on from the frame before
     assert not result.changed[inside & first].any()
+    # and a frame with a joint beyond its reach or the pair outside K is corrected
+    assert result.needed[~inside].all()
 
 
 @pytest.mark.parametrize("stem", ["side_spread", "front_lift", "bandai_kick_normal_001", "cmu_135_04_front_kick_daz",
@@ -559,7 +562,7 @@ def test_swing_into_own_region_regression():
 def test_straight_limit_stops_a_shank_at_a_straight_knee():
     from kitsuke.correction.paper import _rotate_about, _straight_limit
 
-    lat = (1.0, 0.0)  # lateral +X, so forward is +Z
+    lat = (0.0, 1.0)  # the knee faces +Z (its lateral is +X)
     hip, knee = [0.0, 0.9, 0.0], [0.0, 0.5, 0.0]
     bent = [0.0, knee[1] - 0.4 * math.cos(0.5), -0.4 * math.sin(0.5)]  # foot behind: bent 0.5 rad
     # about +X a negative angle swings the foot forward, toward straight: cut at straight
@@ -572,6 +575,15 @@ def test_straight_limit_stops_a_shank_at_a_straight_knee():
     assert _straight_limit(hip, knee, bent, 1.0, 0.0, -0.3, lat) == -0.3
     assert _straight_limit(hip, knee, bent, 1.0, 0.0, 0.8, lat) == 0.8
     assert _straight_limit(hip, knee, bent, 0.0, 1.0, -0.8, lat) == -0.8
+    # a straight knee may bend, not bend backward
+    straight = [0.0, 0.1, 0.0]
+    assert _straight_limit(hip, knee, straight, 1.0, 0.0, 0.4, lat) == 0.4
+    assert _straight_limit(hip, knee, straight, 1.0, 0.0, -0.4, lat) == pytest.approx(0.0, abs=1e-12)
+    # one that reads bent backward (foot 0.1 rad ahead) is not swung through straight either
+    back = [0.0, knee[1] - 0.4 * math.cos(0.1), 0.4 * math.sin(0.1)]
+    assert _straight_limit(hip, knee, back, 1.0, 0.0, 0.05, lat) == 0.05
+    assert _straight_limit(hip, knee, back, 1.0, 0.0, 0.6, lat) == pytest.approx(0.1, abs=1e-12)
+    assert _straight_limit(hip, knee, back, 1.0, 0.0, -0.6, lat) == -0.6
 
 
 def test_canonical_rows_equal_the_rotations_applied_in_order():
@@ -608,3 +620,28 @@ def test_reach_off_and_a_profile_without_reach_agree(corrected, profile):
     b = PaperCorrector(bare).correct(lower)
     np.testing.assert_array_equal(a.positions_m, b.positions_m)
     np.testing.assert_array_equal(a.rotvec_rad, b.rotvec_rad)
+
+
+def test_stream_equals_batch_when_a_large_raw_step_falls_in_frames_left_alone(read_clip, profile):
+    # The reach swings' budget is the largest raw step so far. The batch path skips frames
+    # that need nothing; it must count their raw steps all the same. Built: the bow (needs
+    # nothing) with a 1 m cut in the take at frame 20, blended into the Bandai walk. Counted
+    # only over stepped frames, stream and batch differed by up to 0.23 m on 162 frames.
+    def low(stem):
+        clip = read_clip(stem)
+        return lower_body_from_motion(clip.motion, clip.mapping)
+
+    bow, walk = low("bandai_bow_normal_001"), low("bandai_walk_feminine_001")
+    b, w = bow.positions_m.copy(), walk.positions_m.copy()
+    b[20:] += [1.0, 0.0, 0.0]
+    shift = b[-1, 0] - w[0, 0]
+    shift[1] = 0.0
+    w += shift
+    blend = np.linspace(0.0, 1.0, 40)[1:-1, None, None]
+    positions = np.concatenate([b, (1.0 - blend) * b[-1] + blend * w[0], w])
+    lower = dataclasses.replace(walk, positions_m=positions)
+    corrector = PaperCorrector(profile)
+    result = corrector.correct(lower)
+    assert not result.needed[:len(b)].any() and result.needed.mean() > 0.5
+    _check_stream_equals_batch(corrector, lower, result)
+

@@ -219,3 +219,15 @@ def test_reach_excess_is_distance_beyond_R(profile):
     for i, extra in enumerate((-0.02, 0.0, 0.05)):
         pos[i, 7] = pos[i, hip] + [0.0, -0.4, forward + extra]  # right knee, straight ahead of its hip
     np.testing.assert_allclose(reach_excess_batch(pos, 7, hip, lateral, reach, "r"), [-0.02, 0.0, 0.05], atol=1e-12)
+    # mirrored: each leg's 180° is out to its own side (the right leg toward -X, the left toward +X)
+    pos = np.zeros((2, 11, 3))
+    lateral = np.tile([1.0, 0.0, 0.0], (2, 1))
+    pos[:, 6], pos[:, 1] = [-0.09, 0.9, 0.0], [0.09, 0.9, 0.0]
+    for s, hip, knee, out_x in (("r", 6, 7, -1.0), ("l", 1, 2, 1.0)):
+        out_R = float(reach.R(s, np.pi if s == "r" else 0.0))  # body θ of straight out
+        assert out_R == pytest.approx(reach.R_m[s][18])  # its φ = 180° entry
+        pos[0, knee] = pos[0, hip] + [out_x * out_R, -0.4, 0.0]  # straight out, at R
+        pos[1, knee] = pos[1, hip] + [-out_x * 0.05, -0.4, 0.0]  # 5 cm inward: the bridged half
+        inward = 0.5 * (reach.R_m[s][0] + reach.R_m[s][-1])
+        np.testing.assert_allclose(reach_excess_batch(pos, knee, hip, lateral, reach, s), [0.0, 0.05 - inward],
+                                   atol=1e-12, err_msg=s)

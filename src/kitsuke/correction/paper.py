@@ -319,30 +319,38 @@ EXTRA_ALTERNATIONS = 2  # rounds of target-then-other swings after the first, wh
 
 
 def _straight_limit(
-    hip: list[float], knee: list[float], ankle: list[float], kx: float, kz: float, phi: float, lat: tuple[float, float]
+    hip: list[float], knee: list[float], ankle: list[float], kx: float, kz: float, phi: float,
+    forward: tuple[float, float],
 ) -> float:
     """``phi`` (rad, about the horizontal unit axis (kx, 0, kz) through the knee) cut short where
-    the shank would pass a straight knee, bending it backward.
+    the shank would carry the knee through straight.
 
-    The knee's bend is the signed angle from thigh to shank in the body's sagittal plane
-    (across the lateral axis ``lat``); swinging the shank by phi changes it by -phi times
-    the axis' share along lateral: it may reach zero, not pass it.
+    The knee's bend is the signed angle from thigh to shank in the vertical plane along the
+    body's ``forward`` (unit, across the floor), below zero with the foot behind, as a knee
+    bends; swinging the shank by phi changes it by about -phi times the axis' share across
+    that plane (exactly for a leg in it). A bent (or straight) knee may straighten, not pass
+    straight; one that reads bent backward is not swung through straight either. In this
+    measure that is mostly a dancer's turned-out leg, bending across the body's plane (the
+    jete's raw knees read up to 40° backward): letting those swing through took the jete
+    from 20.2 to 50.6 cm out of the cloth, holding them from bending further 48.3 cm,
+    measuring each knee's plane from its foot 27.5 cm (README, "Each leg's reach").
     """
-    latx, latz = lat
-    fx, fz = -latz, latx  # forward
+    fx, fz = forward
     tx, ty, tz = knee[0] - hip[0], knee[1] - hip[1], knee[2] - hip[2]
     sx, sy, sz = ankle[0] - knee[0], ankle[1] - knee[1], ankle[2] - knee[2]
     bend = math.remainder(math.atan2(sy, fx * sx + fz * sz) - math.atan2(ty, fx * tx + fz * tz), _TWO_PI)
-    c = kx * latx + kz * latz
+    c = kx * fz - kz * fx  # the axis along the knee's lateral (forward x up)
+    if abs(c) < 1e-9:
+        return phi
     after = bend - c * phi
-    if bend * after >= 0.0 or abs(c) < 1e-9:
+    if (after >= 0.0) if bend > 0.0 else (after <= 0.0):
         return phi
     return bend / c
 
 
-def _raw_step_m(raw: list[list[float]], prev_raw: list[list[float]]) -> float:
-    """The largest move of a knee or ankle between two raw poses, metres."""
-    return max(math.dist(raw[k], prev_raw[k]) for k in _LEG_JOINTS)
+def _leg_step_m(pose: list[list[float]], before: list[list[float]]) -> float:
+    """The largest move of a knee or ankle from ``before`` to ``pose`` (11 [x, y, z] each), metres."""
+    return max(math.dist(pose[k], before[k]) for k in _LEG_JOINTS)
 
 
 def _canonical_rows(ops: list[tuple[int, list[float]]]) -> list[list[float]]:
@@ -464,8 +472,8 @@ class PaperCorrector:
         than the other is the target (the lifted, not weight-bearing leg).
     reach
         Also keep each joint within its own reach from its hip (the
-        profile's ``reach``, from the same sweeps as E; used by the refined
-        corrector only, and only when the profile has it). E and K bound the
+        profile's ``reach``, from the same sweeps as E; with the refinements
+        on, the per-frame baseline's included, and only when the profile has it). E and K bound the
         two joints relative to each other and move with them; a kick with the
         standing knee bent forward keeps them together yet carries both out
         through the front of the skirt (README, "Correction").
@@ -517,6 +525,7 @@ class PaperCorrector:
             has_reach = all(profile.level(lv).reach is not None for lv, _ in _LEVELS)
             self.name = "paper-no-reach" if has_reach and not use_reach else "paper"
         self._reach_share = 1.0
+        self._reach_swung = False  # whether _clamp_reach swung a joint in the frame being corrected
         self.reset()
 
     def reset(self) -> None:
@@ -604,8 +613,9 @@ class PaperCorrector:
         joint's floor point, moving straight toward the hip's, within R(θ).
         R does not move with the legs, so this is a projection of each frame
         on its own, and of the two ways round it takes the smaller (keeping
-        to the one nearer the previous frame, as the E/K swing does, held
-        the Bandai walk's ankle on a far branch until it jumped 0.28 m).
+        to the one nearer the previous frame, as the E/K swing does, was
+        tried: it held the Bandai walk's ankle on a far branch until it
+        jumped 0.28 m).
         A shank is not swung past a straight knee; what it still lacks is
         made up by swinging the straight leg at the hip. Moves ``pts`` in
         place; returns the rotation vectors by row, in the order applied.
@@ -621,10 +631,11 @@ class PaperCorrector:
             phi, kx, kz = self._toward_hip(pts[pivot_slot], joint, reach)
             phi *= self._reach_share
             if li == 1 and phi != 0.0:
-                phi = _straight_limit(pts[HIP[s]], pts[KNEE[s]], joint, kx, kz, phi, lat)
+                phi = _straight_limit(pts[HIP[s]], pts[KNEE[s]], joint, kx, kz, phi, (-lat[1], lat[0]))
             if phi != 0.0:
                 _rotate_about(pts, moved, pts[pivot_slot], kx, kz, phi)
                 ops.append((row, [kx * phi, 0.0, kz * phi]))
+            self._reach_swung = True
             if li == 1 and _reach_excess(joint, reach) > 1e-6:
                 # the knee went straight first: swing the whole leg at the hip
                 hip_moved, hip_row = _LEVELS[0][1][s][2], _LEVELS[0][1][s][3]
@@ -709,7 +720,7 @@ class PaperCorrector:
         """
         sides = _LEVELS[li][1]
         pivot_of = {sides[s][3]: (sides[s][0], sides[s][2]) for s in "lr"}
-        budget = _raw_step_m(raw, self._prev_raw)
+        budget = _leg_step_m(raw, self._prev_raw)
         best = None
         for keep_whole in (False, True):
             trial = _copy_below(pts, _BOTH_BELOW[li])
@@ -821,35 +832,44 @@ class PaperCorrector:
 
     def _frame_steady(self, pts: list[list[float]], lat: tuple[float, float], raw: list[list[float]]):
         """``_frame``, with the reach swings cut to a share where in full they would move a leg
-        joint farther from the previous corrected pose than the fastest raw joint moved.
+        joint farther from the previous corrected pose than the largest raw knee or ankle step
+        so far (since ``reset``; ``_raw_max_step``).
 
         The reach is a projection of each frame on its own, and the E/K swings follow it: on
         the Daz kick, the knee coming back within its reach let the thigh go while the foot,
         0.39 m beyond its own, was swung in by the shank alone: a 0.28 m step (raw: 0.05 m).
         Shares 1, 3/4, ... 0 are tried in turn (from the same state); the first within that
-        budget is kept, else the one with the smallest step.
+        budget is kept, else the one with the smallest step. A frame with no reach swing at
+        share 1 does not depend on the share and is not tried again.
         """
         self._reach_share = 1.0
         if self._reach is None or self._prev is None or self._prev_raw is None or not self._use_previous:
             return self._frame(pts, lat, raw)
-        state = ([*self._target], [dict(r) for r in self._rows], [dict(c) for c in self._carry])
+        state = self._save_state()
         start = [p[:] for p in pts]
-        budget = self._raw_max_step
         best = None
         for share in REACH_SHARES:
-            self._target, self._rows, self._carry = [*state[0]], [dict(r) for r in state[1]], [dict(c) for c in state[2]]
-            self._reach_share = share
+            self._restore_state(state)
+            self._reach_share, self._reach_swung = share, False
             trial = [p[:] for p in start]
             out = self._frame(trial, lat, raw)
-            jump = max(math.dist(trial[k], self._prev[k]) for k in _LEG_JOINTS)
+            jump = _leg_step_m(trial, self._prev)
             if best is None or jump < best[0]:
-                best = (jump, trial, out, (self._target, self._rows, self._carry))
-            if jump <= budget:
+                best = (jump, trial, out, self._save_state())
+            if jump <= self._raw_max_step or not self._reach_swung:
                 break
-        jump, trial, out, (self._target, self._rows, self._carry) = best
+        jump, trial, out, kept = best
+        self._restore_state(kept)
         pts[:] = trial
         self._reach_share = 1.0
         return out
+
+    def _save_state(self) -> tuple:
+        """A copy of what ``_frame`` changes in the corrector (targets, rotations, carries)."""
+        return [*self._target], [dict(r) for r in self._rows], [dict(c) for c in self._carry]
+
+    def _restore_state(self, state: tuple) -> None:
+        self._target, self._rows, self._carry = [*state[0]], [dict(r) for r in state[1]], [dict(c) for c in state[2]]
 
     def step(self, positions_m: np.ndarray) -> FrameCorrection:
         """Correct one pose (11, 3), metres; remembers it for the next call."""
@@ -857,7 +877,7 @@ class PaperCorrector:
         pts = [p[:] for p in raw]
         lat = _lateral(pts, self._prev_lat)
         if self._prev_raw is not None:
-            self._raw_max_step = max(self._raw_max_step, _raw_step_m(raw, self._prev_raw))
+            self._raw_max_step = max(self._raw_max_step, _leg_step_m(raw, self._prev_raw))
         rotvec, needed, unreachable = self._frame_steady(pts, lat, raw)
         self._prev, self._prev_lat, self._prev_raw = pts, lat, raw
         return FrameCorrection(np.array(pts), np.array(rotvec), needed, np.array(unreachable))
@@ -865,9 +885,10 @@ class PaperCorrector:
     def correct(self, lower: LowerBody) -> CorrectionResult:
         """Correct a clip from a fresh state; equals stepping every frame in order.
 
-        Frames inside K at both levels, with no correction running on from
-        the frame before, are found vectorised and copied through untouched;
-        only the others run the per-frame step.
+        Frames inside K at both levels (no joint above its pivot, and each
+        joint within its reach where the profile has one), with no correction
+        running on from the frame before, are found vectorised and copied
+        through untouched; only the others run the per-frame step.
         """
         self.reset()
         raw = lower.positions_m
@@ -882,7 +903,9 @@ class PaperCorrector:
             if self._reach is not None:
                 reach = self.profile.level(level).reach
                 for s, j in (("l", j_l), ("r", j_r)):
-                    flagged |= reach_excess_batch(raw, j, HIP[s], lateral, reach, s) > 0.0
+                    # a margin: the stream's scalar test may differ in the last bit, and a
+                    # frame stepped that needed nothing comes out untouched all the same
+                    flagged |= reach_excess_batch(raw, j, HIP[s], lateral, reach, s) > -1e-9
         out = raw.copy()
         rotvec = np.zeros((f, 4, 3))
         needed = np.zeros(f, dtype=bool)
@@ -895,7 +918,7 @@ class PaperCorrector:
         # the running largest raw step, as the stream keeps it over every frame, stepped or not
         raw_max = [0.0] * f
         for j in range(1, f):
-            raw_max[j] = max(raw_max[j - 1], _raw_step_m(raw_list[j], raw_list[j - 1]))
+            raw_max[j] = max(raw_max[j - 1], _leg_step_m(raw_list[j], raw_list[j - 1]))
 
         def lat_at(j: int) -> tuple[float, float]:
             return _lateral(raw_list[j], lat2[j - 1] if j > 0 else (1.0, 0.0))

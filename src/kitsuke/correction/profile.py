@@ -55,6 +55,13 @@ class Reach:
     phi_deg: np.ndarray
     R_m: dict[str, np.ndarray]
 
+    def __post_init__(self) -> None:
+        problem = reach_grid_problem(self.phi_deg)
+        if problem is None and any(np.shape(self.R_m.get(sd)) != np.shape(self.phi_deg) for sd in SIDES):
+            problem = "R_m needs one value per phi_deg for each of l and r"
+        if problem is not None:
+            raise ValueError(f"Reach: {problem}")
+
     def R(self, side: str, theta_rad: np.ndarray | float) -> np.ndarray:
         """Allowed distance (m) of ``side``'s joint from its hip, at body-frame direction(s) θ (rad).
 
@@ -162,6 +169,17 @@ def _level_json(level: LevelRegion) -> dict:
     return out
 
 
+def reach_grid_problem(phi_deg: np.ndarray) -> str | None:
+    """What is wrong with a reach's direction grid (None: a uniform grid from 90° to 270°)."""
+    phi = np.asarray(phi_deg, dtype=float)
+    if phi.ndim != 1 or len(phi) < 2:
+        return "phi_deg must list at least 2 angles"
+    if not (np.isclose(phi[0], 90.0) and np.isclose(phi[-1], 270.0)
+            and np.allclose(np.diff(phi), 180.0 / (len(phi) - 1), atol=1e-6)):
+        return "phi_deg must be a uniform grid from 90 to 270"
+    return None
+
+
 def _reach_from_json(d, where: str, lv: str) -> Reach:
     if not isinstance(d, dict):
         raise KitsukeInputError(where, f"levels.{lv}.reach must be an object")
@@ -169,9 +187,9 @@ def _reach_from_json(d, where: str, lv: str) -> Reach:
     if not isinstance(phi, list) or len(phi) < 2:
         raise KitsukeInputError(where, f"levels.{lv}.reach.phi_deg must be a list of at least 2 angles")
     phi_deg = np.array([_finite(v, where, f"levels.{lv}.reach.phi_deg[{i}]") for i, v in enumerate(phi)])
-    if not (np.isclose(phi_deg[0], 90.0) and np.isclose(phi_deg[-1], 270.0)
-            and np.allclose(np.diff(phi_deg), (270.0 - 90.0) / (len(phi_deg) - 1), atol=1e-6)):
-        raise KitsukeInputError(where, f"levels.{lv}.reach.phi_deg must be a uniform grid from 90 to 270")
+    problem = reach_grid_problem(phi_deg)
+    if problem is not None:
+        raise KitsukeInputError(where, f"levels.{lv}.reach.{problem}")
     r = d.get("R_m")
     if not isinstance(r, dict):
         raise KitsukeInputError(where, f"levels.{lv}.reach.R_m missing")
