@@ -255,7 +255,23 @@ def _swing_along(
         s_need, r_exit, r_ok = _own_region_s(joint[0] - cx, joint[2] - cz, dx, dz, s_need, rtable, latx, latz)
         reached = reached and r_ok and s_need <= s_exit + 1e-9
         s_exit = min(s_exit, r_exit)
-    s_exit = max(s_exit, s_need)
+    return _arc_swing(pivot, joint, dx, dz, s_need, max(s_exit, s_need), reached, prefer, own, reach)
+
+
+def _arc_swing(
+    pivot: list[float],
+    joint: list[float],
+    dx: float,
+    dz: float,
+    s_need: float,
+    s_exit: float,
+    reached: bool,
+    prefer: list[float] | None,
+    own: tuple[list[float], ETable, float, float] | None,
+    reach: Reach | None,
+) -> tuple[float, float, float, bool]:
+    """The swing moving ``joint``'s floor point along unit (dx, dz) by between ``s_need`` and
+    ``s_exit`` metres (``_swing_along``'s second half); ``reached``: whether that span is inside."""
     if s_need <= 0.0 and joint[1] <= pivot[1]:
         return 0.0, 0.0, 0.0, False
     r_d = (joint[0] - pivot[0]) * dx + (joint[2] - pivot[2]) * dz
@@ -358,32 +374,61 @@ def _canonical_rows(ops: list[tuple[int, list[float]]]) -> list[list[float]]:
     thigh's) equal to applying ``ops`` (row, rotation vector) in order.
 
     A thigh's rotation T after a shank's D_knee turns the shank too: D_hip <- T D_hip and
-    D_knee <- T D_knee T^-1; a shank's S: D_knee <- S D_knee.
+    D_knee <- T D_knee T^-1; a shank's S: D_knee <- S D_knee. In plain quaternions: scipy's
+    Rotation, per call, took 0.70 s of the corrector's 1.0 s on the Daz kick.
     """
-    from scipy.spatial.transform import Rotation
-
-    hip = {s: Rotation.identity() for s in "lr"}
-    knee = {s: Rotation.identity() for s in "lr"}
+    by_row: dict[int, list[list[float]]] = {}
+    shank_first = set()  # sides with a thigh rotation after a shank's: those need the conjugation
+    for row, rv in ops:
+        if row < 2 and row + 2 in by_row:
+            shank_first.add(row)
+        by_row.setdefault(row, []).append(rv)
+    if not shank_first and all(len(v) == 1 for v in by_row.values()):
+        return [by_row[r][0] if r in by_row else [0.0, 0.0, 0.0] for r in range(4)]
+    one = (1.0, 0.0, 0.0, 0.0)
+    hip = {"l": one, "r": one}
+    knee = {"l": one, "r": one}
     for row, rv in ops:
         side = "l" if row in (0, 2) else "r"
-        r = Rotation.from_rotvec(rv)
+        q = _quat_from_rotvec(rv)
         if row < 2:
-            hip[side] = r * hip[side]
-            knee[side] = r * knee[side] * r.inv()
+            hip[side] = _quat_mul(q, hip[side])
+            knee[side] = _quat_mul(_quat_mul(q, knee[side]), (q[0], -q[1], -q[2], -q[3]))
         else:
-            knee[side] = r * knee[side]
-    return [list(hip["l"].as_rotvec()), list(hip["r"].as_rotvec()), list(knee["l"].as_rotvec()),
-            list(knee["r"].as_rotvec())]
+            knee[side] = _quat_mul(q, knee[side])
+    return [_rotvec_from_quat(hip["l"]), _rotvec_from_quat(hip["r"]), _rotvec_from_quat(knee["l"]),
+            _rotvec_from_quat(knee["r"])]
+
+
+def _quat_from_rotvec(rv: list[float]) -> tuple[float, float, float, float]:
+    """Unit quaternion (w, x, y, z) of a rotation vector (rad)."""
+    ang = math.sqrt(rv[0] * rv[0] + rv[1] * rv[1] + rv[2] * rv[2])
+    k = 0.5 - ang * ang / 48.0 if ang < 1e-6 else math.sin(0.5 * ang) / ang  # sin(a/2)/a
+    return math.cos(0.5 * ang), k * rv[0], k * rv[1], k * rv[2]
+
+
+def _quat_mul(p: tuple, q: tuple) -> tuple[float, float, float, float]:
+    """Hamilton product p q (q applied first)."""
+    pw, px, py, pz = p
+    qw, qx, qy, qz = q
+    return (pw * qw - px * qx - py * qy - pz * qz, pw * qx + px * qw + py * qz - pz * qy,
+            pw * qy - px * qz + py * qw + pz * qx, pw * qz + px * qy - py * qx + pz * qw)
+
+
+def _rotvec_from_quat(q: tuple) -> list[float]:
+    """Rotation vector (rad, angle in [0, π]) of a unit quaternion."""
+    w, x, y, z = q if q[0] >= 0.0 else (-q[0], -q[1], -q[2], -q[3])
+    s = math.sqrt(x * x + y * y + z * z)
+    ang = 2.0 * math.atan2(s, w)
+    k = 2.0 + ang * ang / 12.0 if s < 1e-9 else ang / s  # a / sin(a/2)
+    return [k * x, k * y, k * z]
 
 
 def _compose_rotvec(new: list[float], old: list[float] | None) -> list[float]:
     """Rotation vector of ``new`` applied after ``old`` (both about the same pivot)."""
     if old is None:
         return new
-    # only when legs are still apart after two swings, or a hand-over's let-go leg swings again
-    from scipy.spatial.transform import Rotation
-
-    return list((Rotation.from_rotvec(new) * Rotation.from_rotvec(old)).as_rotvec())
+    return _rotvec_from_quat(_quat_mul(_quat_from_rotvec(new), _quat_from_rotvec(old)))
 
 
 def _copy_below(pts: list[list[float]], slots) -> list[list[float]]:
@@ -628,18 +673,21 @@ class PaperCorrector:
             joint = pts[joint_slot]
             if _reach_excess(joint, reach) <= 0.0:
                 continue
-            phi, kx, kz = self._toward_hip(pts[pivot_slot], joint, reach)
-            phi *= self._reach_share
-            if li == 1 and phi != 0.0:
-                phi = _straight_limit(pts[HIP[s]], pts[KNEE[s]], joint, kx, kz, phi, (-lat[1], lat[0]))
+            phi, kx, kz, short = self._toward_hip(pts[pivot_slot], joint, reach)
+            whole = phi * self._reach_share
+            if li == 1 and whole != 0.0:
+                phi = _straight_limit(pts[HIP[s]], pts[KNEE[s]], joint, kx, kz, whole, (-lat[1], lat[0]))
+            else:
+                phi = whole
             if phi != 0.0:
                 _rotate_about(pts, moved, pts[pivot_slot], kx, kz, phi)
                 ops.append((row, [kx * phi, 0.0, kz * phi]))
             self._reach_swung = True
-            if li == 1 and _reach_excess(joint, reach) > 1e-6:
+            # cut short (straight knee, or a share): what is still lacking, at the hip
+            if li == 1 and (short or phi != whole or self._reach_share < 1.0) and _reach_excess(joint, reach) > 1e-6:
                 # the knee went straight first: swing the whole leg at the hip
                 hip_moved, hip_row = _LEVELS[0][1][s][2], _LEVELS[0][1][s][3]
-                phi, kx, kz = self._toward_hip(pts[HIP[s]], joint, reach)
+                phi, kx, kz, _ = self._toward_hip(pts[HIP[s]], joint, reach)
                 phi *= self._reach_share
                 if phi != 0.0:
                     phi = self._keep_knees_in(pts, s, kx, kz, phi, lat)
@@ -668,15 +716,17 @@ class PaperCorrector:
         return a * phi
 
     @staticmethod
-    def _toward_hip(pivot: list[float], joint: list[float], reach: Reach) -> tuple[float, float, float]:
+    def _toward_hip(pivot: list[float], joint: list[float], reach: Reach) -> tuple[float, float, float, bool]:
         """The smallest swing about ``pivot`` moving ``joint``'s floor point straight toward its hip's
-        until within its reach: (angle rad, axis x, axis z)."""
-        ox, oz = reach[0] - joint[0], reach[1] - joint[2]
-        n = math.hypot(ox, oz)
+        until within its reach: (angle rad, axis x, axis z, whether the bone is too short to)."""
+        cx, cz, table, latx, latz = reach
+        wx, wz = joint[0] - cx, joint[2] - cz
+        n = math.hypot(wx, wz)
         if n < 1e-12:
             return 0.0, 0.0, 0.0
-        phi, kx, kz, _ = _swing_along(pivot, joint, None, None, None, ox / n, oz / n, 0.0, reach)
-        return phi, kx, kz
+        # straight toward the hip the direction stays the same: R(θ) there is the bound
+        phi, kx, kz, short = _swing_along(pivot, joint, None, None, None, -wx / n, -wz / n, 0.0, reach)
+        return phi, kx, kz, short
 
     def _reach_of(self, pts: list[list[float]], level: str, side: str, lat: tuple[float, float]) -> Reach | None:
         """``swing_angle``'s reach argument for ``side``'s joint at ``level`` (None: reach not used)."""
@@ -826,7 +876,7 @@ class PaperCorrector:
                 rotvec[r] = v
             ops += rows.items()
             unreachable[li] = unreach
-        if self._reach is not None and ops:
+        if self._reach_swung and ops:  # E/K rows alone are assigned as they are, above
             rotvec = _canonical_rows(ops)
         return rotvec, needed, unreachable
 
@@ -842,21 +892,25 @@ class PaperCorrector:
         budget is kept, else the one with the smallest step. A frame with no reach swing at
         share 1 does not depend on the share and is not tried again.
         """
-        self._reach_share = 1.0
+        self._reach_share, self._reach_swung = 1.0, False
         if self._reach is None or self._prev is None or self._prev_raw is None or not self._use_previous:
             return self._frame(pts, lat, raw)
         state = self._save_state()
         start = [p[:] for p in pts]
-        best = None
-        for share in REACH_SHARES:
+        out = self._frame(pts, lat, raw)
+        jump = _leg_step_m(pts, self._prev)
+        if jump <= self._raw_max_step or not self._reach_swung:
+            return out
+        best = (jump, [p[:] for p in pts], out, self._save_state())
+        for share in REACH_SHARES[1:]:
             self._restore_state(state)
             self._reach_share, self._reach_swung = share, False
             trial = [p[:] for p in start]
             out = self._frame(trial, lat, raw)
             jump = _leg_step_m(trial, self._prev)
-            if best is None or jump < best[0]:
+            if jump < best[0]:
                 best = (jump, trial, out, self._save_state())
-            if jump <= self._raw_max_step or not self._reach_swung:
+            if jump <= self._raw_max_step:
                 break
         jump, trial, out, kept = best
         self._restore_state(kept)
@@ -865,11 +919,12 @@ class PaperCorrector:
         return out
 
     def _save_state(self) -> tuple:
-        """A copy of what ``_frame`` changes in the corrector (targets, rotations, carries)."""
-        return [*self._target], [dict(r) for r in self._rows], [dict(c) for c in self._carry]
+        """A copy of what ``_frame`` changes in the corrector (targets, rotations, carries); the
+        per-level dicts are replaced by ``_frame``, never changed in place, so the lists suffice."""
+        return [*self._target], [*self._rows], [*self._carry]
 
     def _restore_state(self, state: tuple) -> None:
-        self._target, self._rows, self._carry = [*state[0]], [dict(r) for r in state[1]], [dict(c) for c in state[2]]
+        self._target, self._rows, self._carry = [*state[0]], [*state[1]], [*state[2]]
 
     def step(self, positions_m: np.ndarray) -> FrameCorrection:
         """Correct one pose (11, 3), metres; remembers it for the next call."""
