@@ -4,17 +4,20 @@ from __future__ import annotations
 
 import imageio.v3 as iio
 
-from kitsuke.acquisition.report import plot_limits, plot_regions
+from kitsuke.acquisition.report import plot_limits, plot_reach, plot_regions
 from tests.test_acquisition_acquire import coarse_local  # noqa: F401 (fixture)
 from tests.test_acquisition_sweep import COARSE
 
 
 def test_regions_and_limits_pictures_are_written(coarse_local, tmp_path):  # noqa: F811
     plot_regions(coarse_local, tmp_path / "regions.png")
+    plot_reach(coarse_local.profile, "M", tmp_path / "reach.png")
     plot_limits(coarse_local, tmp_path / "limits.png", phis_deg=(90.0, 270.0), settings=COARSE)
     regions = iio.imread(tmp_path / "regions.png")
     limits = iio.imread(tmp_path / "limits.png")
     assert regions.shape[:2] == (540, 1100)  # 11 x 5.4 in at 100 dpi
     assert limits.shape[:2] == (640, 600)  # two directions, front and side
     assert regions[..., :3].std() > 10 and limits[..., :3].std() > 10  # something is drawn
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["limits.png", "regions.png"]  # no temporary left
+    reach = iio.imread(tmp_path / "reach.png")
+    assert reach.shape[:2] == (540, 1100) and reach[..., :3].std() > 10
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["limits.png", "reach.png", "regions.png"]  # no temporary

@@ -301,7 +301,7 @@ def cmd_render(args) -> int:
 
 def cmd_acquire(args) -> int:
     from kitsuke.acquisition.acquire import Job, acquire_many
-    from kitsuke.acquisition.report import plot_limits, plot_regions
+    from kitsuke.acquisition.report import plot_limits, plot_reach, plot_regions
     from kitsuke.acquisition.sweep import SweepSettings
     from kitsuke.sink.atomic import write_text_atomic
 
@@ -328,6 +328,7 @@ def cmd_acquire(args) -> int:
         else:
             report = target.parent / f"{target.stem}_report"
         plot_regions(acq, report / "regions.png")
+        plot_reach(acq.profile, acq.job.body, report / "reach.png")
         if not args.no_limit_pictures:
             plot_limits(acq, report / "limits.png", settings=settings)
         e = {lv: acq.profile.level(lv).E_m for lv in ("knee", "ankle")}

@@ -1,4 +1,4 @@
-"""Pictures of an acquisition: E(θ) with K and the failure modes, and the cloth at the limit."""
+"""Pictures of an acquisition: E(θ) with K and the failure modes, each leg's reach, and the cloth at the limit."""
 
 from __future__ import annotations
 
@@ -20,7 +20,7 @@ from kitsuke.acquisition.sweep import (
 from kitsuke.cloth.body import body_measures
 from kitsuke.cloth.garment import load_garment
 from kitsuke.core.body_pose import KP
-from kitsuke.correction.profile import LEVELS
+from kitsuke.correction.profile import LEVELS, ConstraintProfile
 from kitsuke.sink.atomic import atomic_path
 
 _MODE_COLOURS = {"outside": "#c0392b", "strain": "#2471a3", "unstable": "#7d3c98", "reach": "#7f8c8d", "none": "#27ae60"}
@@ -84,6 +84,50 @@ def plot_regions(acq: Acquired, path: str | Path) -> None:
         ax.legend(fontsize=7, loc="lower left")
     fig.suptitle(f"{acq.profile.name}: constraint regions acquired from the cloth "
                  f"({acq.profile.provenance.get('time_s', '?')} s)")
+    fig.tight_layout()
+    _save(fig, Path(path))
+
+
+def plot_reach(profile: ConstraintProfile, body: str, path: str | Path) -> None:
+    """Each leg's reach for knees and ankles: where the joint may go across the floor, about its hip.
+
+    Seen from above (lateral right to left, forward up), one outline per leg
+    around its hip's floor point (+): solid over the swept directions
+    (forward, out to the leg's own side, back), dashed across the inward half,
+    where the corrector bridges the back and forward ends. ``body`` places the
+    hips (the body preset the profile was acquired on).
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    stand = standing_keypoints(body_measures(body).leg_length_m)
+    fig, axes = plt.subplots(1, 2, figsize=(11, 5.4))
+    colours = {"r": "#c0392b", "l": "#2471a3"}
+    for ax, level in zip(axes, LEVELS):
+        reach = profile.level(level).reach
+        if reach is None:
+            ax.text(0.5, 0.5, "no reach in this profile", ha="center", transform=ax.transAxes)
+            continue
+        for side in "rl":
+            hip = stand[KP[f"hip_{side}"], [0, 2]] - stand[KP["pelvis"], [0, 2]]
+            for inward, style in ((False, "-"), (True, "--")):
+                phi = np.radians(np.linspace(270.0, 450.0, 61) if inward else reach.phi_deg)
+                theta = phi if side == "r" else math.pi - phi  # body-frame direction (lateral to forward)
+                r = reach.R(side, theta)
+                ax.plot(hip[0] + r * np.cos(theta), hip[1] + r * np.sin(theta), style, color=colours[side],
+                        label=None if inward else f"{'right' if side == 'r' else 'left'} {level}: "
+                        f"{reach.R_m[side].min() * 100:.1f}-{reach.R_m[side].max() * 100:.1f} cm")
+            ax.plot(*hip, "+", color=colours[side], ms=10)
+        ax.plot([], [], "k--", label="inward: bridged, not swept")
+        ax.set_aspect("equal")
+        ax.grid(alpha=0.3)
+        ax.set_xlabel("lateral (m, wearer's left +)")
+        ax.set_ylabel("forward (m)")
+        ax.set_title(f"{level}s: how far each may go from below its hip", fontsize=9)
+        ax.legend(fontsize=7, loc="lower left")
+    fig.suptitle(f"{profile.name}: each leg's reach, from the same sweeps as E")
     fig.tight_layout()
     _save(fig, Path(path))
 
