@@ -517,11 +517,13 @@ class PaperCorrector:
         than the other is the target (the lifted, not weight-bearing leg).
     reach
         Also keep each joint within its own reach from its hip (the
-        profile's ``reach``, from the same sweeps as E; with the refinements
-        on, the per-frame baseline's included, and only when the profile has it). E and K bound the
-        two joints relative to each other and move with them; a kick with the
-        standing knee bent forward keeps them together yet carries both out
-        through the front of the skirt (README, "Correction").
+        profile's ``reach``, from the same sweeps as E), where the profile
+        has one and the refinements are on (the per-frame baseline's too).
+        E and K bound the two joints relative to each other and move with
+        them; a kick with the standing knee bent forward keeps them together
+        yet carries both out through the front of the skirt: the kicks 16-25
+        cm out of the cloth without it, 2.7-3.5 with it (README, "Each leg's
+        reach").
     lift_handoff
         While a correction runs, hand it over to the other leg when that
         foot is more than ``lift_margin_m`` above the target's (raw ankle
@@ -548,7 +550,6 @@ class PaperCorrector:
         if region not in ("previous", "current"):
             raise ValueError(f"region must be 'previous' or 'current', got {region!r}")
         self.profile = profile
-
         self._use_previous = region == "previous"
         self._own_region = own_region
         self._sticky = sticky_target
@@ -661,8 +662,8 @@ class PaperCorrector:
         to the one nearer the previous frame, as the E/K swing does, was
         tried: it held the Bandai walk's ankle on a far branch until it
         jumped 0.28 m).
-        A shank is not swung past a straight knee; what it still lacks is
-        made up by swinging the straight leg at the hip. Moves ``pts`` in
+        A shank is not carried through a straight knee; what it still lacks
+        is made up by swinging the straight leg at the hip. Moves ``pts`` in
         place; returns the rotation vectors by row, in the order applied.
         """
         level, sides = _LEVELS[li]
@@ -719,14 +720,11 @@ class PaperCorrector:
     def _toward_hip(pivot: list[float], joint: list[float], reach: Reach) -> tuple[float, float, float, bool]:
         """The smallest swing about ``pivot`` moving ``joint``'s floor point straight toward its hip's
         until within its reach: (angle rad, axis x, axis z, whether the bone is too short to)."""
-        cx, cz, table, latx, latz = reach
-        wx, wz = joint[0] - cx, joint[2] - cz
+        wx, wz = joint[0] - reach[0], joint[2] - reach[1]
         n = math.hypot(wx, wz)
         if n < 1e-12:
-            return 0.0, 0.0, 0.0
-        # straight toward the hip the direction stays the same: R(θ) there is the bound
-        phi, kx, kz, short = _swing_along(pivot, joint, None, None, None, -wx / n, -wz / n, 0.0, reach)
-        return phi, kx, kz, short
+            return 0.0, 0.0, 0.0, False
+        return _swing_along(pivot, joint, None, None, None, -wx / n, -wz / n, 0.0, reach)
 
     def _reach_of(self, pts: list[list[float]], level: str, side: str, lat: tuple[float, float]) -> Reach | None:
         """``swing_angle``'s reach argument for ``side``'s joint at ``level`` (None: reach not used)."""
@@ -819,7 +817,6 @@ class PaperCorrector:
             dx, dz = jl[0] - jr[0], jl[2] - jr[2]
             above_l, above_r = jl[1] > pts[pv_l][1], jr[1] > pts[pv_r][1]
             outside = above_l or above_r or math.hypot(dx, dz) > table(body_theta(dx, dz, latx, latz))
-
             side = self._target[li]
             carry = self._carry[li]
             if not outside and (side is None or prev is None) and not carry:
