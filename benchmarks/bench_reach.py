@@ -29,40 +29,18 @@ from benchmarks.bench_cloth import motions
 from kitsuke.cloth.garment import load_garment
 from kitsuke.cloth.run import simulate_pose
 from kitsuke.core.body_pose import body_pose_from_motion
-from kitsuke.core.lower_body import (
-    ANKLE,
-    HIP,
-    KNEE,
-    LowerBody,
-    heading_frames,
-    lower_body_from_motion,
-)
+from kitsuke.core.lower_body import LowerBody, lower_body_from_motion
 from kitsuke.correction.baselines import make_corrector
+from kitsuke.correction.metrics import beyond_reach_m, evaluate
 from kitsuke.correction.profile import load_profile
-from kitsuke.correction.region import reach_excess_batch
 from kitsuke.sink.atomic import write_text_atomic
-
-LEGS = [KNEE["l"], ANKLE["l"], KNEE["r"], ANKLE["r"]]
-
-
-def _max_step_m(positions_m: np.ndarray) -> float:
-    """Largest per-frame displacement of the knees and ankles, metres."""
-    return float(np.linalg.norm(np.diff(positions_m[:, LEGS], axis=0), axis=2).max())
-
-
-def _reach_excess_m(positions_m: np.ndarray, profile) -> float:
-    """How far the farthest corrected knee or ankle ends beyond its reach, metres (negative: within)."""
-    lateral, _ = heading_frames(positions_m)
-    return max(
-        float(reach_excess_batch(positions_m, joints[s], HIP[s], lateral, profile.level(lv).reach, s).max())
-        for lv, joints in (("knee", KNEE), ("ankle", ANKLE)) for s in "lr"
-    )
 
 
 def measure(name: str, motion, mapping, method: str, garment, profile) -> dict:
     """One motion, one method: the row the README's reach table gives."""
     lower = lower_body_from_motion(motion, mapping)
     result = make_corrector(method, profile).correct(lower)
+    merit = evaluate(lower, result, profile)
     pose = body_pose_from_motion(motion, LowerBody(result.positions_m, lower.present, lower.frame_time_s))
     run = simulate_pose(garment, pose, keep_positions=False, tailor=name.endswith("_cc"))
     out = np.array([d.leg_outside_m for d in run.diagnostics])
@@ -72,9 +50,9 @@ def measure(name: str, motion, mapping, method: str, garment, profile) -> dict:
         "leg_outside_max_m": round(float(out.max()), 4),
         "frames_over_1cm": int((out > 0.01).sum()), "frames_over_5mm": int((out > 0.005).sum()),
         "strain_median": round(float(np.median(strain)), 4), "strain_max": round(float(strain.max()), 4),
-        "step_ratio": round(_max_step_m(result.positions_m) / _max_step_m(lower.positions_m), 3),
-        "corrected_share": round(float(result.changed.mean()), 3),
-        "reach_excess_m": round(_reach_excess_m(result.positions_m, profile), 4),
+        "step_ratio": round(merit.step_ratio, 3),
+        "corrected_share": round(merit.corrected_share, 3),
+        "reach_excess_m": round(float(beyond_reach_m(result.positions_m, profile).max()), 4),
         "resets": run.summary()["resets"],
     }
 

@@ -49,3 +49,20 @@ def test_table_has_a_row_per_report():
     table = format_table(reps, title="t")
     assert table.splitlines()[0] == "t"
     assert len(table.splitlines()) == 5
+
+
+def test_beyond_reach_is_the_farthest_joint_and_none_without_reach(profile):
+    from kitsuke.core.lower_body import HIP, KNEE, heading_frames
+    from kitsuke.correction.metrics import beyond_reach_m
+    from kitsuke.correction.provisional import provisional_profile
+    from kitsuke.correction.region import reach_excess_batch
+    from kitsuke.experiment.paper_motions import paper_motion
+
+    motion = paper_motion("front_lift")
+    lower = lower_body_from_motion(motion, find_mapping(motion.skeleton, "front_lift"))
+    worst = beyond_reach_m(lower.positions_m, profile)
+    lateral, _ = heading_frames(lower.positions_m)
+    right_knee = reach_excess_batch(lower.positions_m, KNEE["r"], HIP["r"], lateral, profile.knee.reach, "r")
+    assert worst.shape == (lower.positions_m.shape[0],) and np.all(worst >= right_knee)
+    assert worst.max() > 0.1  # the lifted knee, far out of its reach raw
+    assert beyond_reach_m(lower.positions_m, provisional_profile()) is None

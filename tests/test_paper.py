@@ -22,6 +22,7 @@ from kitsuke.core.lower_body import (
     lower_body_from_motion,
 )
 from kitsuke.core.mapping import find_mapping
+from kitsuke.correction.metrics import beyond_reach_m
 from kitsuke.correction.paper import PaperCorrector, _swing_along, swing_angle
 from kitsuke.correction.profile import ConstraintProfile, LevelRegion
 from kitsuke.correction.region import (
@@ -182,11 +183,7 @@ def test_corrected_joints_end_within_their_reach(corrected, profile, stem, recor
         out = PaperCorrector(profile).correct(lower_body_from_motion(motion, find_mapping(motion.skeleton, stem))).positions_m
     else:
         out = corrected(stem)[2].positions_m
-    lateral, _ = heading_frames(out)
-    worst = max(
-        reach_excess_batch(out, j, HIP[s], lateral, profile.level(lv).reach, s).max()
-        for lv, l, r, _ in LEVELS for s, j in (("l", l), ("r", r))
-    )
+    worst = float(beyond_reach_m(out, profile).max())
     record_property("reach_excess_m", worst)
     assert worst <= limit, worst
 

@@ -18,7 +18,7 @@ import numpy as np
 
 from kitsuke.core.lower_body import ANKLE, HIP, KNEE, LowerBody, heading_frames
 from kitsuke.correction.profile import ConstraintProfile
-from kitsuke.correction.region import separation_excess_batch
+from kitsuke.correction.region import reach_excess_batch, separation_excess_batch
 from kitsuke.correction.result import CorrectionResult
 
 TRACKED = (KNEE["l"], KNEE["r"], ANKLE["l"], ANKLE["r"])
@@ -60,6 +60,18 @@ def outside_m(positions_m: np.ndarray, profile: ConstraintProfile) -> np.ndarray
         separation_excess_batch(positions_m, KNEE["l"], KNEE["r"], lat, profile.knee),
         separation_excess_batch(positions_m, ANKLE["l"], ANKLE["r"], lat, profile.ankle),
     )
+
+
+def beyond_reach_m(positions_m: np.ndarray, profile: ConstraintProfile) -> np.ndarray | None:
+    """(F,) how far the farthest knee or ankle lies beyond its leg's reach from its hip, metres
+    (negative: all within); None for a profile without reach."""
+    if profile.knee.reach is None or profile.ankle.reach is None:
+        return None
+    lat, _ = heading_frames(positions_m)
+    return np.max([
+        reach_excess_batch(positions_m, joints[s], HIP[s], lat, profile.level(lv).reach, s)
+        for lv, joints in (("knee", KNEE), ("ankle", ANKLE)) for s in "lr"
+    ], axis=0)
 
 
 def _steps(p: np.ndarray, dt: float) -> tuple[float, float]:
