@@ -319,6 +319,16 @@ def _smooth_level(rng):
     return LevelRegion(np.clip(e, 0.15, 0.6), rng.uniform(0.05, 0.2, 2))
 
 
+def _reaching_level(rng):
+    """A smooth random level with a random reach for each leg (0.05-0.25 m, its own grid)."""
+    from kitsuke.correction.profile import Reach
+
+    level = _smooth_level(rng)
+    m = int(rng.integers(2, 38))
+    reach = Reach(np.linspace(90.0, 270.0, m), {s: rng.uniform(0.05, 0.25, m) for s in "lr"})
+    return LevelRegion(level.E_m, level.rest_semi_axes_m, reach)
+
+
 def _case(synth, seed, levels=None):
     """A random smooth motion and (unless ``levels`` is None) a random profile, from one seed.
 
@@ -388,6 +398,21 @@ def test_property_inside_K_when_reachable(synth, seed):
 @given(seeds)
 def test_property_inside_K_when_reachable_smooth_profiles(synth, seed):
     _check_inside_when_reachable(*_case(synth, seed, _smooth_level))
+
+
+@PROPS
+@given(seeds)
+def test_property_with_each_legs_reach(synth, seed):
+    # random profiles with a random reach: bones kept, untouched frames raw, stream equals
+    # batch, inside K unless reported unreachable (the reach gives way to K)
+    lower, prof = _case(synth, seed, _reaching_level)
+    corrector = PaperCorrector(prof)
+    assert corrector._reach is not None
+    result = corrector.correct(lower)
+    _check_bones(lower.positions_m, result.positions_m)
+    _check_untouched(lower.positions_m, result)
+    _check_stream_equals_batch(corrector, lower, result)
+    _check_inside_when_reachable(lower, prof)
 
 
 @PROPS
