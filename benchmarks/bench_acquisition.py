@@ -2,7 +2,7 @@
 
 Acquires komon on body M with the defaults (5° step, 7 bisection steps, the
 default mesh) on every core, prints the time (goal, issue 4: at most
-3 minutes on 2 cores) and compares E with the shipped profile: equal within
+3 minutes on 2 cores) and compares E and each leg's reach with the shipped profile: equal within
 the bisection tolerance (the solver is deterministic, so normally exactly).
 
     .venv/bin/python -m benchmarks.bench_acquisition --out out/bench
@@ -42,18 +42,23 @@ def main(argv=None) -> int:
                      / 2**DEFAULT_SWEEP.bisection_steps)
            for lv in ("knee", "ankle")}
     diff = {lv: float(np.abs(acq.profile.level(lv).E_m - shipped.level(lv).E_m).max()) for lv in ("knee", "ankle")}
+    # each leg's reach, the same bisections' distances: within the same tolerance
+    reach_diff = {lv: float(max(np.abs(acq.profile.level(lv).reach.R_m[sd] - shipped.level(lv).reach.R_m[sd]).max()
+                                for sd in "lr")) for lv in ("knee", "ankle")}
     swept = len(acq.directions["knee"]["r"])
     print(f"komon M, {swept} directions x 2 levels x 2 legs ({len(acq.profile.knee.E_m)} θ in the profile), "
           f"{args.workers} workers: {wall:.1f} s "
           f"(goal 180 s); platform {platform.machine()} {os.cpu_count()} cores")
     for lv in ("knee", "ankle"):
         print(f"  {lv}: E {acq.profile.level(lv).E_m.min():.3f}-{acq.profile.level(lv).E_m.max():.3f} m, "
-              f"largest difference from the shipped profile {diff[lv] * 1000:.2f} mm (tolerance {tol[lv] * 1000:.1f} mm)")
+              f"largest difference from the shipped profile {diff[lv] * 1000:.2f} mm, reach "
+              f"{reach_diff[lv] * 1000:.2f} mm (tolerance {tol[lv] * 1000:.1f} mm)")
     out = Path(args.out) / "bench_acquisition.json"
     write_text_atomic(out, json.dumps({"wall_s": wall, "workers": args.workers, "diff_m": diff,
-                                       "tolerance_m": tol, "machine": platform.platform()}, indent=2) + "\n")
+                                       "reach_diff_m": reach_diff, "tolerance_m": tol,
+                                       "machine": platform.platform()}, indent=2) + "\n")
     print(f"wrote {out}")
-    return 0 if all(diff[lv] <= tol[lv] for lv in diff) else 1
+    return 0 if all(diff[lv] <= tol[lv] and reach_diff[lv] <= tol[lv] for lv in diff) else 1
 
 
 if __name__ == "__main__":
