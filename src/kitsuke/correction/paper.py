@@ -180,13 +180,12 @@ def swing_angle(
         through the pivot; (0, 0, 0, False) when nothing needs to move.
     """
     qx, qz, dist = nearest_point(region, joint[0], joint[2])
-    beyond = reach is not None and _reach_excess(joint, reach) > 0.0
     if dist > 0.0:
         dx, dz = (qx - joint[0]) / dist, (qz - joint[2]) / dist
     else:
         # Inside K_{τ−1} already: move toward the hip (reach), the other joint
         # (own region) or the pivot (height bound), if anything needs to move.
-        if beyond:
+        if reach is not None and _reach_excess(joint, reach) > 0.0:
             tx, tz = reach[0], reach[1]
         else:
             tx, tz = (own[0][0], own[0][2]) if own is not None else (pivot[0], pivot[2])
