@@ -98,18 +98,20 @@ def _own_region_s(
     exit_s = math.inf
     for _ in range(3):
         tx, tz = wx + s * dx, wz + s * dz
-        e = table(body_theta(tx, tz, latx, latz))
+        e = table(math.atan2(-tx * latz + tz * latx, tx * latx + tz * latz))  # body_theta
         disc = bd * bd - (ww - e * e)
         if disc >= 0.0:
             exit_s = -bd + math.sqrt(disc)
         if tx * tx + tz * tz <= e * e * (1.0 + 1e-12):
-            return s, max(s, exit_s), True
+            return s, (exit_s if exit_s > s else s), True
         if disc < 0.0 or exit_s < s:  # the line misses, or is past the region
             return s, s, False
-        s = max(s, -bd - math.sqrt(disc))
+        enter = -bd - math.sqrt(disc)
+        if enter > s:
+            s = enter
     tx, tz = wx + s * dx, wz + s * dz
-    e = table(body_theta(tx, tz, latx, latz))
-    return s, max(s, exit_s), tx * tx + tz * tz <= (e + 1e-6) ** 2
+    e = table(math.atan2(-tx * latz + tz * latx, tx * latx + tz * latz))
+    return s, (exit_s if exit_s > s else s), tx * tx + tz * tz <= (e + 1e-6) ** 2
 
 
 def _ellipse_exit(e: Ellipse, x: float, z: float, dx: float, dz: float) -> float:
@@ -141,7 +143,7 @@ def _reach_excess(joint: list[float], reach: Reach) -> float:
     """How far ``joint`` lies beyond its reach from its hip, metres (negative: within)."""
     cx, cz, table, latx, latz = reach
     dx, dz = joint[0] - cx, joint[2] - cz
-    return math.hypot(dx, dz) - table(body_theta(dx, dz, latx, latz))
+    return math.hypot(dx, dz) - table(math.atan2(-dx * latz + dz * latx, dx * latx + dz * latz))  # body_theta
 
 
 def swing_angle(
@@ -247,14 +249,16 @@ def _swing_along(
         s_need, own_exit, reached = _own_region_s(
             joint[0] - other[0], joint[2] - other[2], dx, dz, dist, table, latx, latz
         )
-        s_exit = min(s_exit, own_exit)
+        if own_exit < s_exit:
+            s_exit = own_exit
     if reach is not None:
         # the same search about the hip, from where the other regions begin
         cx, cz, rtable, latx, latz = reach
         s_need, r_exit, r_ok = _own_region_s(joint[0] - cx, joint[2] - cz, dx, dz, s_need, rtable, latx, latz)
         reached = reached and r_ok and s_need <= s_exit + 1e-9
-        s_exit = min(s_exit, r_exit)
-    return _arc_swing(pivot, joint, dx, dz, s_need, max(s_exit, s_need), reached, prefer, own, reach)
+        if r_exit < s_exit:
+            s_exit = r_exit
+    return _arc_swing(pivot, joint, dx, dz, s_need, (s_need if s_need > s_exit else s_exit), reached, prefer, own, reach)
 
 
 def _arc_swing(
@@ -287,8 +291,10 @@ def _arc_swing(
         lo = hi = 0.0  # none: the closest is the joint pointing along d
         unreachable = True
     else:
-        lo = -math.acos(max(-1.0, c))
-        hi = -math.acos(max(-1.0, min(1.0, math.cos(beta) + s_exit / rho)))
+        lo = -math.acos(c if c > -1.0 else -1.0)
+        c_exit = math.cos(beta) + s_exit / rho
+        c_exit = c_exit if c_exit < 1.0 else 1.0
+        hi = -math.acos(c_exit if c_exit > -1.0 else -1.0)
     # Two ways round: forward to the arc's lower end, or back to its upper end.
     phi_up = (lo - beta) % _TWO_PI
     phi_down = -((beta - hi) % _TWO_PI)
@@ -365,7 +371,12 @@ def _straight_limit(
 
 def _leg_step_m(pose: list[list[float]], before: list[list[float]]) -> float:
     """The largest move of a knee or ankle from ``before`` to ``pose`` (11 [x, y, z] each), metres."""
-    return max(math.dist(pose[k], before[k]) for k in _LEG_JOINTS)
+    worst = math.dist(pose[_LEG_JOINTS[0]], before[_LEG_JOINTS[0]])
+    for k in _LEG_JOINTS[1:]:
+        d = math.dist(pose[k], before[k])
+        if d > worst:
+            worst = d
+    return worst
 
 
 def _canonical_rows(ops: list[tuple[int, list[float]]]) -> list[list[float]]:
@@ -571,6 +582,7 @@ class PaperCorrector:
             self.name = "paper-no-reach" if has_reach and not use_reach else "paper"
         self._reach_share = 1.0
         self._reach_swung = False  # whether _clamp_reach swung a joint in the frame being corrected
+        self._reach_now: tuple[dict, dict] = ({}, {})  # the frame's reach arguments per level (_reach_args)
         self.reset()
 
     def reset(self) -> None:
@@ -604,7 +616,7 @@ class PaperCorrector:
         other_side = "r" if side == "l" else "l"
         pivot_slot, joint_slot, moved, row = sides[side]
         o_pivot, o_joint, o_moved, o_row = sides[other_side]
-        reach = {s: self._reach_of(pts, level, s, lat) for s in "lr"}
+        reach = self._reach_now[li]
         own = (pts[o_joint], table, latx, latz) if self._own_region else None
         prefer = prev[joint_slot] if prev is not None else None
         phi, kx, kz, unreach = swing_angle(pts[pivot_slot], pts[joint_slot], region, own, prefer, reach[side])
@@ -669,7 +681,7 @@ class PaperCorrector:
         ops = []
         for s in "lr":
             pivot_slot, joint_slot, moved, row = sides[s]
-            reach = self._reach_of(pts, level, s, lat)
+            reach = self._reach_now[li][s]
             joint = pts[joint_slot]
             if _reach_excess(joint, reach) <= 0.0:
                 continue
@@ -725,13 +737,17 @@ class PaperCorrector:
             return 0.0, 0.0, 0.0, False
         return _swing_along(pivot, joint, None, None, None, -wx / n, -wz / n, 0.0, reach)
 
-    def _reach_of(self, pts: list[list[float]], level: str, side: str, lat: tuple[float, float]) -> Reach | None:
-        """``swing_angle``'s reach argument for ``side``'s joint at ``level`` (None: reach not used)."""
-        table = self._reach[level][side] if self._reach is not None else None
-        if table is None:
-            return None
-        hip = pts[HIP[side]]
-        return (hip[0], hip[2], table, lat[0], lat[1])
+    def _reach_args(self, pts: list[list[float]], lat: tuple[float, float]) -> tuple[dict, dict]:
+        """``swing_angle``'s reach argument per level (knee, ankle) and side, for the pose ``pts``
+        (None: reach not used). The hips never move in a frame, so one frame shares them."""
+        if self._reach is None:
+            return {"l": None, "r": None}, {"l": None, "r": None}
+        hl, hr = pts[HIP["l"]], pts[HIP["r"]]
+        return tuple(
+            {"l": (hl[0], hl[2], self._reach[lv]["l"], lat[0], lat[1]),
+             "r": (hr[0], hr[2], self._reach[lv]["r"], lat[0], lat[1])}
+            for lv, _ in _LEVELS
+        )
 
     def _jump_m(self, pts: list[list[float]], raw: list[list[float]], slots) -> float:
         """Largest move of ``slots`` from the previous corrected pose beyond their raw move, metres."""
@@ -804,6 +820,7 @@ class PaperCorrector:
         unreachable = [False, False]
         needed = False
         prev = self._prev if self._use_previous else None
+        self._reach_now = self._reach_args(pts, lat)
         for li, (level, sides) in enumerate(_LEVELS):
             table = self._tables[level]
             (pv_l, j_l, _, _), (pv_r, j_r, _, _) = sides["l"], sides["r"]
