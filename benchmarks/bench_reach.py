@@ -9,6 +9,11 @@ corrected, and how far a corrected joint ends beyond its reach. One core;
 about 2 minutes a method.
 
     .venv/bin/python -m benchmarks.bench_reach --out out/bench [--methods paper,paper-no-reach]
+
+Another garment and body with its own profile, some motions only:
+
+    .venv/bin/python -m benchmarks.bench_reach --out /tmp/r --methods paper --garment furisode --body M \
+        --profile src/kitsuke/correction/data/furisode-M.json --clips bandai_kick_normal_001
 """
 
 from __future__ import annotations
@@ -36,13 +41,13 @@ from kitsuke.correction.profile import load_profile
 from kitsuke.sink.atomic import write_text_atomic
 
 
-def measure(name: str, motion, mapping, method: str, garment, profile) -> dict:
+def measure(name: str, motion, mapping, method: str, garment, profile, body: str = "M") -> dict:
     """One motion, one method: the row the README's reach table gives."""
     lower = lower_body_from_motion(motion, mapping)
     result = make_corrector(method, profile).correct(lower)
     merit = evaluate(lower, result, profile)
     pose = body_pose_from_motion(motion, LowerBody(result.positions_m, lower.present, lower.frame_time_s))
-    run = simulate_pose(garment, pose, keep_positions=False, tailor=name.endswith("_cc"))
+    run = simulate_pose(garment, pose, body=body, keep_positions=False, tailor=name.endswith("_cc"))
     out = np.array([d.leg_outside_m for d in run.diagnostics])
     strain = np.array([d.max_strain for d in run.diagnostics])
     return {
@@ -62,15 +67,21 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default="out/bench")
     ap.add_argument("--methods", default="paper,paper-no-reach")
     ap.add_argument("--garment", default="komon")
+    ap.add_argument("--body", default="M", help="body preset the garment is dressed on: S, M or L")
+    ap.add_argument("--profile", help="a constraint profile JSON (default: the shipped komon M)")
+    ap.add_argument("--clips", help="only these motions, comma-separated (default: all)")
     args = ap.parse_args(argv)
-    garment, profile = load_garment(args.garment), load_profile()
+    only = set(args.clips.split(",")) if args.clips else None
+    garment, profile = load_garment(args.garment), load_profile(args.profile)
     rows = []
     print("| motion | method | leg outside cm | frames > 1 cm | > 5 mm | strain median / max | step x | corrected "
           "| beyond reach cm |")
     print("|---|---|---|---|---|---|---|---|---|")
     for name, motion, mapping in motions():
+        if only is not None and name not in only:
+            continue
         for method in args.methods.split(","):
-            r = measure(name, motion, mapping, method, garment, profile)
+            r = measure(name, motion, mapping, method, garment, profile, args.body)
             rows.append(r)
             print(f"| {name} | {method} | {100 * r['leg_outside_max_m']:.1f} | {r['frames_over_1cm']}/{r['frames']} "
                   f"| {r['frames_over_5mm']}/{r['frames']} | {100 * r['strain_median']:.1f} / "
@@ -78,7 +89,8 @@ def main(argv=None) -> int:
                   f"| {100 * max(r['reach_excess_m'], 0.0):.1f} |", flush=True)
     out = Path(args.out) / "reach.json"
     out.parent.mkdir(parents=True, exist_ok=True)
-    write_text_atomic(out, json.dumps({"profile": profile.name, "garment": args.garment, "rows": rows}, indent=2) + "\n")
+    write_text_atomic(out, json.dumps({"profile": profile.name, "garment": args.garment, "body": args.body, "rows": rows},
+                                      indent=2) + "\n")
     print(f"wrote {out}")
     return 0
 
