@@ -677,7 +677,7 @@ class PaperCorrector:
         is made up by swinging the straight leg at the hip. Moves ``pts`` in
         place; returns the rotation vectors by row, in the order applied.
         """
-        level, sides = _LEVELS[li]
+        _, sides = _LEVELS[li]
         ops = []
         for s in "lr":
             pivot_slot, joint_slot, moved, row = sides[s]
