@@ -27,11 +27,8 @@ _MODE_COLOURS = {"outside": "#c0392b", "strain": "#2471a3", "unstable": "#7d3c98
 
 
 def _save(fig, path: Path) -> None:
-    import matplotlib.pyplot as plt
-
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=100, format="png")
-    plt.close(fig)
 
 
 def plot_regions(acq: Acquired, path: str | Path) -> None:
@@ -42,50 +39,47 @@ def plot_regions(acq: Acquired, path: str | Path) -> None:
     the right joint's place about the left one (at the origin); the black
     line is E(θ) as the corrector uses it, the smaller of the two legs'.
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from kitsuke.viz.plots import new_figure, suptitle
 
     stand = standing_keypoints(body_measures(acq.job.body).leg_length_m)
-    fig, axes = plt.subplots(1, 2, figsize=(11, 5.4))
-    for ax, level in zip(axes, LEVELS):
-        left = stand[KP[f"{level}_l"], [0, 2]] - stand[KP["pelvis"], [0, 2]]
-        for side, marker, name in (("r", "o", "right"), ("l", "^", "left")):
-            dirs = acq.directions[level][side]
-            pts = np.array([d.boundary_m for d in dirs])
-            ax.plot(-pts[:, 0], -pts[:, 1], "-", color="#888888", lw=0.8)  # right joint about the left: -d
-            for d in dirs:
-                ax.plot(-d.boundary_m[0], -d.boundary_m[1], marker, color=_MODE_COLOURS.get(d.criterion, "k"), ms=5)
-            ax.plot([], [], marker, color="#888888", label=f"{name} leg moved")
-        e = acq.profile.level(level).E_m
-        th = np.array([theta_prime_rad(i * math.pi / len(e)) for i in range(len(e))])
-        order = np.argsort(th)
-        ax.plot(-(e * np.cos(th))[order], -(e * np.sin(th))[order], "k-", lw=1.2, label="E(θ) (line directions)")
-        fit = acq.k_fits[level]
-        t = np.linspace(0, 2 * np.pi, 200)
-        a, b = fit.semi_axes_m
-        c, s = math.cos(fit.angle_rad), math.sin(fit.angle_rad)
-        ex, ez = a * np.cos(t), b * np.sin(t)
-        cx, cz = fit.centre_m - left  # K was fitted about the pelvis; the plot is about the left joint
-        ax.plot(cx + c * ex - s * ez, cz + s * ex + c * ez, "-", color="#b8860b",
-                label=f"K rest: {a * 100:.1f} x {b * 100:.1f} cm, A {fit.area_m2 * 1e4:.0f} cm²")
-        ax.plot(0, 0, "k+", ms=10)
-        modes = {d.criterion for side in acq.directions[level].values() for d in side}
-        for mode, colour in _MODE_COLOURS.items():
-            if mode in modes:
-                ax.plot([], [], "s", color=colour, label=f"ended by: {mode}")
-        ax.set_aspect("equal")
-        ax.grid(alpha=0.3)
-        ax.set_xlabel("lateral (m, wearer's left +)")
-        ax.set_ylabel("forward (m)")
-        ax.set_title(f"{level}s: E(θ) {e.min() * 100:.0f}-{e.max() * 100:.0f} cm (right joint about the left)",
-                     fontsize=9)
-        ax.legend(fontsize=7, loc="lower left")
-    fig.suptitle(f"{acq.profile.name}: constraint regions acquired from the cloth "
+    with new_figure(1, 2, figsize=(11, 5.4)) as (fig, axes):
+        for ax, level in zip(axes, LEVELS):
+            left = stand[KP[f"{level}_l"], [0, 2]] - stand[KP["pelvis"], [0, 2]]
+            for side, marker, name in (("r", "o", "right"), ("l", "^", "left")):
+                dirs = acq.directions[level][side]
+                pts = np.array([d.boundary_m for d in dirs])
+                ax.plot(-pts[:, 0], -pts[:, 1], "-", color="#888888", lw=0.8)  # right joint about the left: -d
+                for d in dirs:
+                    ax.plot(-d.boundary_m[0], -d.boundary_m[1], marker, color=_MODE_COLOURS.get(d.criterion, "k"), ms=5)
+                ax.plot([], [], marker, color="#888888", label=f"{name} leg moved")
+            e = acq.profile.level(level).E_m
+            th = np.array([theta_prime_rad(i * math.pi / len(e)) for i in range(len(e))])
+            order = np.argsort(th)
+            ax.plot(-(e * np.cos(th))[order], -(e * np.sin(th))[order], "k-", lw=1.2, label="E(θ) (line directions)")
+            fit = acq.k_fits[level]
+            t = np.linspace(0, 2 * np.pi, 200)
+            a, b = fit.semi_axes_m
+            c, s = math.cos(fit.angle_rad), math.sin(fit.angle_rad)
+            ex, ez = a * np.cos(t), b * np.sin(t)
+            cx, cz = fit.centre_m - left  # K was fitted about the pelvis; the plot is about the left joint
+            ax.plot(cx + c * ex - s * ez, cz + s * ex + c * ez, "-", color="#b8860b",
+                    label=f"K rest: {a * 100:.1f} x {b * 100:.1f} cm, A {fit.area_m2 * 1e4:.0f} cm²")
+            ax.plot(0, 0, "k+", ms=10)
+            modes = {d.criterion for side in acq.directions[level].values() for d in side}
+            for mode, colour in _MODE_COLOURS.items():
+                if mode in modes:
+                    ax.plot([], [], "s", color=colour, label=f"ended by: {mode}")
+            ax.set_aspect("equal")
+            ax.grid(alpha=0.3)
+            ax.set_xlabel("lateral (m, wearer's left +)")
+            ax.set_ylabel("forward (m)")
+            ax.set_title(f"{level}s: E(θ) {e.min() * 100:.0f}-{e.max() * 100:.0f} cm (right joint about the left)",
+                         fontsize=9)
+            ax.legend(fontsize=7, loc="lower left")
+        suptitle(fig, f"{acq.profile.name}: constraint regions acquired from the cloth "
                  f"({acq.profile.provenance.get('time_s', '?')} s)")
-    fig.tight_layout()
-    _save(fig, Path(path))
+        fig.tight_layout()
+        _save(fig, Path(path))
 
 
 def plot_reach(profile: ConstraintProfile, body: str, path: str | Path) -> None:
@@ -97,39 +91,36 @@ def plot_reach(profile: ConstraintProfile, body: str, path: str | Path) -> None:
     where the corrector bridges the back and forward ends. ``body`` places the
     hips (the body preset the profile was acquired on).
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from kitsuke.viz.plots import new_figure, suptitle
 
     stand = standing_keypoints(body_measures(body).leg_length_m)
-    fig, axes = plt.subplots(1, 2, figsize=(11, 5.4))
-    colours = {"r": "#c0392b", "l": "#2471a3"}
-    for ax, level in zip(axes, LEVELS):
-        reach = profile.level(level).reach
-        if reach is None:
-            ax.text(0.5, 0.5, "no reach in this profile", ha="center", transform=ax.transAxes)
-            continue
-        for side in "rl":
-            hip = stand[KP[f"hip_{side}"], [0, 2]] - stand[KP["pelvis"], [0, 2]]
-            for inward, style in ((False, "-"), (True, "--")):
-                phi = np.radians(np.linspace(270.0, 450.0, 61) if inward else reach.phi_deg)
-                theta = phi if side == "r" else math.pi - phi  # body-frame direction (lateral to forward)
-                r = reach.R(side, theta)
-                ax.plot(hip[0] + r * np.cos(theta), hip[1] + r * np.sin(theta), style, color=colours[side],
-                        label=None if inward else f"{'right' if side == 'r' else 'left'} {level}: "
-                        f"{reach.R_m[side].min() * 100:.1f}-{reach.R_m[side].max() * 100:.1f} cm")
-            ax.plot(*hip, "+", color=colours[side], ms=10)
-        ax.plot([], [], "k--", label="inward: bridged, not swept")
-        ax.set_aspect("equal")
-        ax.grid(alpha=0.3)
-        ax.set_xlabel("lateral (m, wearer's left +)")
-        ax.set_ylabel("forward (m)")
-        ax.set_title(f"{level}s: how far each may go from below its hip", fontsize=9)
-        ax.legend(fontsize=7, loc="lower left")
-    fig.suptitle(f"{profile.name}: each leg's reach, from the same sweeps as E")
-    fig.tight_layout()
-    _save(fig, Path(path))
+    with new_figure(1, 2, figsize=(11, 5.4)) as (fig, axes):
+        colours = {"r": "#c0392b", "l": "#2471a3"}
+        for ax, level in zip(axes, LEVELS):
+            reach = profile.level(level).reach
+            if reach is None:
+                ax.text(0.5, 0.5, "no reach in this profile", ha="center", transform=ax.transAxes)
+                continue
+            for side in "rl":
+                hip = stand[KP[f"hip_{side}"], [0, 2]] - stand[KP["pelvis"], [0, 2]]
+                for inward, style in ((False, "-"), (True, "--")):
+                    phi = np.radians(np.linspace(270.0, 450.0, 61) if inward else reach.phi_deg)
+                    theta = phi if side == "r" else math.pi - phi  # body-frame direction (lateral to forward)
+                    r = reach.R(side, theta)
+                    ax.plot(hip[0] + r * np.cos(theta), hip[1] + r * np.sin(theta), style, color=colours[side],
+                            label=None if inward else f"{'right' if side == 'r' else 'left'} {level}: "
+                            f"{reach.R_m[side].min() * 100:.1f}-{reach.R_m[side].max() * 100:.1f} cm")
+                ax.plot(*hip, "+", color=colours[side], ms=10)
+            ax.plot([], [], "k--", label="inward: bridged, not swept")
+            ax.set_aspect("equal")
+            ax.grid(alpha=0.3)
+            ax.set_xlabel("lateral (m, wearer's left +)")
+            ax.set_ylabel("forward (m)")
+            ax.set_title(f"{level}s: how far each may go from below its hip", fontsize=9)
+            ax.legend(fontsize=7, loc="lower left")
+        suptitle(fig, f"{profile.name}: each leg's reach, from the same sweeps as E")
+        fig.tight_layout()
+        _save(fig, Path(path))
 
 
 def plot_limits(acq: Acquired, path: str | Path, phis_deg: tuple[float, ...] = (90.0, 135.0, 180.0, 225.0, 270.0),
@@ -138,30 +129,27 @@ def plot_limits(acq: Acquired, path: str | Path, phis_deg: tuple[float, ...] = (
 
     In each direction the leg shown is the one that may move less far there.
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from kitsuke.viz.plots import new_figure
 
     garment = load_garment(acq.job.garment)
     stand = standing_keypoints(body_measures(acq.job.body).leg_length_m)
-    fig, axes = plt.subplots(2, len(phis_deg), figsize=(3.0 * len(phis_deg), 6.4), squeeze=False)
-    names = {"r": "right", "l": "left"}
-    dressed = dress_standing(garment, stand, settings, acq.job.body)  # every picture starts from it
-    for j, phi in enumerate(phis_deg):
-        nearest = [min(side, key=lambda r: abs(r.phi_deg - phi)) for side in acq.directions["ankle"].values()]
-        d = min(nearest, key=lambda r: r.distance_m)
-        rot = displacement_rotation(stand, "ankle", math.radians(d.phi_deg), d.distance_m, d.side)
-        verdict, x = judge(garment, stand, "ankle", rot, settings, acq.job.body, keep=True, label_m=d.distance_m,
-                           side=d.side, dressed=dressed)
-        for row, (a, label) in enumerate(((0, "front"), (2, "side"))):
-            ax = axes[row, j]
-            ax.scatter(x[:, a] - stand[0, a], x[:, 1], s=0.3, c="#2b4c7e")
-            ax.set_aspect("equal")
-            ax.set_xlim(-0.6, 0.6)
-            ax.set_ylim(-0.05, 1.55)
-            ax.set_title(f"{names[d.side]} ankle moved {d.distance_m * 100:.1f} cm at φ={d.phi_deg:g}° ({label})\n"
-                         f"out {verdict.leg_outside_m * 100:.1f} cm, strain {verdict.max_strain * 100:.1f} %", fontsize=7)
-            ax.tick_params(labelsize=6)
-    fig.tight_layout()
-    _save(fig, Path(path))
+    with new_figure(2, len(phis_deg), figsize=(3.0 * len(phis_deg), 6.4), squeeze=False) as (fig, axes):
+        names = {"r": "right", "l": "left"}
+        dressed = dress_standing(garment, stand, settings, acq.job.body)  # every picture starts from it
+        for j, phi in enumerate(phis_deg):
+            nearest = [min(side, key=lambda r: abs(r.phi_deg - phi)) for side in acq.directions["ankle"].values()]
+            d = min(nearest, key=lambda r: r.distance_m)
+            rot = displacement_rotation(stand, "ankle", math.radians(d.phi_deg), d.distance_m, d.side)
+            verdict, x = judge(garment, stand, "ankle", rot, settings, acq.job.body, keep=True, label_m=d.distance_m,
+                               side=d.side, dressed=dressed)
+            for row, (a, label) in enumerate(((0, "front"), (2, "side"))):
+                ax = axes[row, j]
+                ax.scatter(x[:, a] - stand[0, a], x[:, 1], s=0.3, c="#2b4c7e")
+                ax.set_aspect("equal")
+                ax.set_xlim(-0.6, 0.6)
+                ax.set_ylim(-0.05, 1.55)
+                ax.set_title(f"{names[d.side]} ankle moved {d.distance_m * 100:.1f} cm at φ={d.phi_deg:g}° ({label})\n"
+                             f"out {verdict.leg_outside_m * 100:.1f} cm, strain {verdict.max_strain * 100:.1f} %", fontsize=7)
+                ax.tick_params(labelsize=6)
+        fig.tight_layout()
+        _save(fig, Path(path))

@@ -48,31 +48,27 @@ def write_mesh(run: ClothRun, index: int, path: str | Path) -> None:
 
 def write_preview(run: ClothRun, path: str | Path, n: int = 4) -> None:
     """Front and side views of ``n`` frames spread over the clip, with the leg capsules."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from kitsuke.viz.plots import new_figure
 
     m = run.sim.mesh
     picks = np.linspace(0, len(run.frames) - 1, min(n, len(run.frames))).round().astype(int)
-    fig, axes = plt.subplots(2, len(picks), figsize=(3.2 * len(picks), 6.4), squeeze=False)
-    colours = np.array(["#2b4c7e", "#6a8caf", "#6a8caf", "#b0a890", "#b8860b"])[m.piece_of_vertex]
-    for j, k in enumerate(picks):
-        x = run.positions_m[k]
-        d = run.diagnostics[k]
-        centre = x.mean(axis=0)
-        for row, (a, label) in enumerate(((0, "front (X-Y)"), (2, "side (Z-Y)"))):
-            ax = axes[row, j]
-            ax.scatter(x[:, a] - centre[a], x[:, 1], s=0.3, c=colours)
-            ax.set_aspect("equal")
-            ax.set_xlim(-0.7, 0.7)
-            ax.set_ylim(-0.05, 1.7)
-            ax.set_title(f"frame {run.frames[k]} {label}\nstrain {d.max_strain:.3f} out {d.leg_outside_m * 100:.1f} cm", fontsize=8)
-            ax.tick_params(labelsize=6)
-    fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=90, format="png")
-    plt.close(fig)
+    with new_figure(2, len(picks), figsize=(3.2 * len(picks), 6.4), squeeze=False) as (fig, axes):
+        colours = np.array(["#2b4c7e", "#6a8caf", "#6a8caf", "#b0a890", "#b8860b"])[m.piece_of_vertex]
+        for j, k in enumerate(picks):
+            x = run.positions_m[k]
+            d = run.diagnostics[k]
+            centre = x.mean(axis=0)
+            for row, (a, label) in enumerate(((0, "front (X-Y)"), (2, "side (Z-Y)"))):
+                ax = axes[row, j]
+                ax.scatter(x[:, a] - centre[a], x[:, 1], s=0.3, c=colours)
+                ax.set_aspect("equal")
+                ax.set_xlim(-0.7, 0.7)
+                ax.set_ylim(-0.05, 1.7)
+                ax.set_title(f"frame {run.frames[k]} {label}\nstrain {d.max_strain:.3f} out {d.leg_outside_m * 100:.1f} cm", fontsize=8)
+                ax.tick_params(labelsize=6)
+        fig.tight_layout()
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, dpi=90, format="png")
 
 
 def write_summary(run: ClothRun, path: str | Path, extra: dict | None = None) -> None:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import os
 
 from kitsuke import __version__
@@ -24,6 +25,21 @@ def report_json(source: str, profile: ConstraintProfile, reports: list[Report], 
     }
 
 
+def _finite(value):
+    """``value`` with every non-finite float replaced by None, through dicts and lists."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_finite(v) for v in value]
+    return value
+
+
 def write_report(path: str | os.PathLike, data: dict) -> None:
-    """Write a report object as indented JSON, atomically."""
-    write_text_atomic(path, json.dumps(data, indent=2, ensure_ascii=False) + "\n")
+    """Write a report object as indented JSON, atomically.
+
+    A figure that is not finite (a ratio to a raw motion that never moves) is written as
+    null: JSON has no Infinity, and strict readers refuse Python's.
+    """
+    write_text_atomic(path, json.dumps(_finite(data), indent=2, ensure_ascii=False, allow_nan=False) + "\n")

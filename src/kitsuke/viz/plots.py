@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import os
+from collections.abc import Iterator
+from contextlib import contextmanager
 
 import matplotlib
 
@@ -25,10 +27,25 @@ def _body(positions_m: np.ndarray, vec: np.ndarray) -> np.ndarray:
     return np.stack([np.einsum("fi,fi->f", vec, lat), np.einsum("fi,fi->f", vec, fwd)], axis=1)
 
 
+@contextmanager
+def new_figure(*args, **kwargs) -> Iterator[tuple]:
+    """``plt.subplots(*args, **kwargs)``, closed on leaving whether or not the drawing raised
+    (pyplot keeps every open figure: a failed picture would otherwise stay in memory)."""
+    fig, axes = plt.subplots(*args, **kwargs)
+    try:
+        yield fig, axes
+    finally:
+        plt.close(fig)
+
+
+def suptitle(fig, text: str) -> None:
+    """``fig.suptitle`` taking ``text`` as it is: a file name's ``$`` is not maths markup."""
+    fig.suptitle(text, parse_math=False)
+
+
 def _save(fig, path: str | os.PathLike) -> None:
     with atomic_path(path) as tmp:
         fig.savefig(tmp, format="png", dpi=110)
-    plt.close(fig)
 
 
 def plot_floor(
@@ -44,7 +61,13 @@ def plot_floor(
     and corrected, with the allowed region r <= E(θ). Bottom: each joint's
     trajectory relative to the pelvis, with K's rest ellipse.
     """
-    fig, axes = plt.subplots(2, 2, figsize=(10, 9.5))
+    with new_figure(2, 2, figsize=(10, 9.5)) as (fig, axes):
+        _draw_floor(fig, axes, raw, results, profile, title)
+        _save(fig, path)
+
+
+def _draw_floor(fig, axes, raw: LowerBody, results: list[CorrectionResult], profile: ConstraintProfile,
+                title: str) -> None:
     theta = np.linspace(0, 2 * np.pi, 361)
     for col, (level, slots) in enumerate(_LEVELS):
         region = profile.level(level)
@@ -81,9 +104,8 @@ def plot_floor(
         ax.set_aspect("equal")
         ax.legend(loc="upper right", fontsize=8)
     if title:
-        fig.suptitle(title)
+        suptitle(fig, title)
     fig.tight_layout()
-    _save(fig, path)
 
 
 def plot_heights(
@@ -91,7 +113,12 @@ def plot_heights(
 ) -> None:
     """Knee and ankle heights over time, raw (dashed) and corrected."""
     t = np.arange(raw.n_frames) * raw.frame_time_s
-    fig, axes = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
+    with new_figure(2, 1, figsize=(10, 6), sharex=True) as (fig, axes):
+        _draw_heights(fig, axes, t, raw, results, title)
+        _save(fig, path)
+
+
+def _draw_heights(fig, axes, t: np.ndarray, raw: LowerBody, results: list[CorrectionResult], title: str) -> None:
     for ax, (level, slots) in zip(axes, _LEVELS):
         for side, shade in (("l", 0.0), ("r", 1.0)):
             ax.plot(t, raw.positions_m[:, slots[side], 1], color="0.55", ls="--" if side == "r" else ":",
@@ -104,6 +131,5 @@ def plot_heights(
         ax.legend(loc="upper right", fontsize=8, ncol=2)
     axes[-1].set_xlabel("time (s)")
     if title:
-        fig.suptitle(title)
+        suptitle(fig, title)
     fig.tight_layout()
-    _save(fig, path)

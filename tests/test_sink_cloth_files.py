@@ -1,0 +1,109 @@
+"""A simulated clip's files: the npz, the meshes (OBJ, PLY, glTF), the preview PNG, the summary."""
+
+from __future__ import annotations
+
+import dataclasses
+import gc
+import json
+
+import imageio.v3 as iio
+import numpy as np
+import pytest
+import trimesh
+
+from kitsuke.cloth.garment import load_garment
+from kitsuke.cloth.mesh import PIECE_NAMES
+from kitsuke.cloth.run import corrected_pose, simulate_pose
+from kitsuke.core.mapping import find_mapping
+from kitsuke.experiment.paper_motions import paper_motion
+from kitsuke.sink.cloth_files import write_mesh, write_npz, write_preview, write_summary
+
+
+@pytest.fixture(scope="module")
+def run():
+    """Three frames of the komon on the raw side spread (30 fps)."""
+    m = paper_motion("side_spread")
+    pose = corrected_pose(m, find_mapping(m.skeleton, "side_spread"), None)
+    return simulate_pose(load_garment("komon"), pose, max_frames=3)
+
+
+def test_npz_holds_every_array_without_pickles(run, tmp_path):
+    write_npz(run, tmp_path / "v.npz")
+    data = np.load(tmp_path / "v.npz", allow_pickle=False)  # would refuse an object array
+    m, d = run.sim.mesh, run.diagnostics
+    assert data["positions_m"].dtype == np.float32 and data["positions_m"].shape == (3, m.n_vertices, 3)
+    np.testing.assert_array_equal(data["positions_m"], run.positions_m)
+    np.testing.assert_array_equal(data["source_frames"], run.frames)
+    np.testing.assert_array_equal(data["faces"], m.faces())
+    assert data["uv_m"].dtype == np.float32 and data["uv_m"].shape == (m.n_vertices, 2)
+    np.testing.assert_array_equal(data["piece_of_vertex"], m.piece_of_vertex)
+    assert tuple(data["piece_names"]) == PIECE_NAMES
+    for key in ("max_strain", "sleeve_strain", "leg_outside_m", "reset"):
+        np.testing.assert_array_equal(data[key], [getattr(x, key) for x in d])
+    assert data["reset"].dtype == bool
+    assert [p.name for p in tmp_path.iterdir()] == ["v.npz"]
+
+
+def test_npz_strain_is_that_of_its_own_frames_vertices(run, tmp_path):
+    # Recomputed from the written vertices: the skirt's structural edges, length / rest - 1.
+    write_npz(run, tmp_path / "v.npz")
+    data = np.load(tmp_path / "v.npz")
+    m = run.sim.mesh
+    skirt = (m.edge_kind == 0) & (m.piece_of_vertex[m.edges[:, 0]] == 0)
+    a, b = m.edges[skirt, 0], m.edges[skirt, 1]
+    for f, x in enumerate(data["positions_m"].astype(np.float64)):
+        strain = np.linalg.norm(x[a] - x[b], axis=1) / m.edge_rest_m[skirt] - 1.0
+        assert data["max_strain"][f] == pytest.approx(strain.max(), abs=1e-4)  # float32 vertices
+
+
+# numpy's own ZipFile, left open by the failed savez, complains when collected
+@pytest.mark.filterwarnings("ignore::pytest.PytestUnraisableExceptionWarning")
+def test_npz_failing_midway_leaves_the_old_file(run, tmp_path):
+    # A diagnostic that cannot be pickled: savez fails after writing the arrays before it.
+    path = tmp_path / "v.npz"
+    write_npz(run, path)
+    before = path.read_bytes()
+    bad = dataclasses.replace(run, diagnostics=[dataclasses.replace(x, sleeve_strain=lambda: 0.0)
+                                                for x in run.diagnostics])
+    with pytest.raises(Exception, match="pickle"):
+        write_npz(bad, path)
+    gc.collect()
+    assert path.read_bytes() == before
+    assert [p.name for p in tmp_path.iterdir()] == ["v.npz"]
+
+
+@pytest.mark.parametrize("suffix", ["obj", "ply", "glb"])
+def test_mesh_is_that_frames_vertices_and_faces(run, tmp_path, suffix):
+    path = tmp_path / f"frame_1.{suffix}"
+    write_mesh(run, 1, path)
+    loaded = trimesh.load(path, process=False, force="mesh")
+    tol = 1e-7 if suffix == "obj" else 0.0  # OBJ is text with 8 decimals
+    np.testing.assert_allclose(loaded.vertices, run.positions_m[1], rtol=0, atol=tol)
+    np.testing.assert_array_equal(loaded.faces, run.sim.mesh.faces())
+    assert not np.allclose(run.positions_m[1], run.positions_m[0], atol=1e-6)  # a frame of its own
+
+
+def test_mesh_in_an_unknown_format_leaves_nothing(run, tmp_path):
+    with pytest.raises(ValueError):
+        write_mesh(run, 0, tmp_path / "frame.nosuchformat")
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("n, columns", [(2, 2), (4, 3)])  # at most one column per frame (3 here)
+def test_preview_size_is_front_and_side_per_picked_frame(run, tmp_path, n, columns):
+    write_preview(run, tmp_path / "p.png", n=n)
+    img = iio.imread(tmp_path / "p.png")
+    assert img.shape[:2] == (round(6.4 * 90), round(3.2 * columns * 90))  # figsize x dpi 90
+    assert img[..., :3].std() > 10  # something is drawn
+    assert [p.name for p in tmp_path.iterdir()] == ["p.png"]
+
+
+def test_summary_is_the_runs_figures_with_the_extra_fields(run, tmp_path):
+    write_summary(run, tmp_path / "s.json", {"input": "side_spread", "garment": "komon"})
+    s = json.loads((tmp_path / "s.json").read_text(encoding="utf-8"))
+    assert s["input"] == "side_spread" and s["garment"] == "komon"
+    assert s["frames"] == len(run.frames) == 3
+    assert s["max_strain"] == max(x.max_strain for x in run.diagnostics)
+    assert s["max_leg_outside_m"] == max(x.leg_outside_m for x in run.diagnostics)
+    assert s["resets"] == sum(x.reset for x in run.diagnostics)
+    assert s["strain_limit"] == load_garment("komon").stretch_limit

@@ -1,0 +1,89 @@
+"""The correction's pictures: floor plane and heights as PNG, each method in its colour, body frame."""
+
+from __future__ import annotations
+
+import imageio.v3 as iio
+import matplotlib.pyplot as plt
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from kitsuke.core.lower_body import HIP, LOWER_JOINTS, lower_body_from_motion
+from kitsuke.core.mapping import find_mapping
+from kitsuke.correction.baselines import make_corrector
+from kitsuke.correction.result import CorrectionResult
+from kitsuke.experiment.paper_motions import paper_motion
+from kitsuke.viz import plots
+
+RED, BLUE, GREY = (214, 39, 40), (31, 119, 180), (140, 140, 140)  # tab:red, tab:blue, "0.55"
+
+
+@pytest.fixture(scope="module")
+def lifted(profile):
+    """The paper's front lift, raw and corrected by the paper's method."""
+    m = paper_motion("front_lift")
+    lower = lower_body_from_motion(m, find_mapping(m.skeleton, "front_lift"))
+    return lower, make_corrector("paper", profile).correct(lower)
+
+
+def _pixels(path, rgb) -> int:
+    img = iio.imread(path)[..., :3].astype(int)
+    return int((np.abs(img - np.array(rgb)).max(axis=2) <= 3).sum())
+
+
+def test_floor_and_heights_pictures_size_and_no_leftovers(lifted, profile, tmp_path):
+    lower, result = lifted
+    open_before = plt.get_fignums()
+    plots.plot_floor(lower, [result], profile, tmp_path / "out" / "floor.png", title="front lift")
+    plots.plot_heights(lower, [result], tmp_path / "out" / "heights.png", title="front lift")
+    assert iio.imread(tmp_path / "out" / "floor.png").shape[:2] == (1045, 1100)  # 10 x 9.5 in at 110 dpi
+    assert iio.imread(tmp_path / "out" / "heights.png").shape[:2] == (660, 1100)  # 10 x 6 in
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["floor.png", "heights.png"]
+    assert plt.get_fignums() == open_before  # each figure closed once saved
+
+
+@pytest.mark.parametrize("method, colour, absent", [("paper", RED, BLUE), ("my-method", BLUE, RED)])
+def test_each_method_in_its_colour_beside_the_grey_raw(lifted, profile, tmp_path, method, colour, absent):
+    lower, result = lifted
+    res = CorrectionResult(method, result.positions_m, result.rotvec_rad, result.needed, result.unreachable)
+    plots.plot_floor(lower, [res], profile, tmp_path / "f.png")
+    plots.plot_heights(lower, [res], tmp_path / "h.png")
+    for png in ("f.png", "h.png"):
+        assert _pixels(tmp_path / png, colour) > 200, png
+        assert _pixels(tmp_path / png, absent) == 0, png
+        assert _pixels(tmp_path / png, GREY) > 200, png  # the raw motion, dashed
+    plots.plot_heights(lower, [], tmp_path / "raw_only.png")  # no result: the raw alone
+    assert _pixels(tmp_path / "raw_only.png", colour) == 0 and _pixels(tmp_path / "raw_only.png", GREY) > 200
+
+
+@pytest.mark.parametrize("yaw_deg", [0.0, 90.0, -140.0])
+def test_body_frame_components_follow_the_heading(yaw_deg):
+    # Hips along the turned X axis: lateral is R x, forward = lateral x up.
+    rot = Rotation.from_euler("y", yaw_deg, degrees=True)
+    pos = np.zeros((1, len(LOWER_JOINTS), 3))
+    pos[0, HIP["l"]] = rot.apply([0.1, 0.9, 0.0])
+    pos[0, HIP["r"]] = rot.apply([-0.1, 0.9, 0.0])
+    lat = rot.apply([1.0, 0.0, 0.0])
+    fwd = np.cross(lat, [0.0, 1.0, 0.0])
+    vec = 0.3 * lat + 0.2 * fwd + np.array([0.0, 0.5, 0.0])  # height does not count
+    np.testing.assert_allclose(plots._body(pos, vec[None]), [[0.3, 0.2]], atol=1e-12)
+
+
+def test_a_file_name_with_dollars_is_a_title_not_maths(lifted, profile, tmp_path):
+    """The input's name is the title: ``$`` in it is drawn as it is (read as maths markup, a
+    name like ``bow_$\\x$.bvh`` crashed ``kitsuke correct --plot``)."""
+    lower, result = lifted
+    plots.plot_heights(lower, [result], tmp_path / "h.png", title=r"bow_$\nosuchsymbol$.bvh")
+    plots.plot_floor(lower, [result], profile, tmp_path / "f.png", title="a$b$.bvh")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["f.png", "h.png"]
+
+
+def test_a_picture_that_fails_to_draw_writes_nothing_and_closes_its_figure(lifted, tmp_path):
+    lower, result = lifted
+    open_before = plt.get_fignums()
+    broken = CorrectionResult(result.method, result.positions_m[:, :3], result.rotvec_rad, result.needed,
+                              result.unreachable)  # too few joints to draw
+    with pytest.raises(IndexError):
+        plots.plot_heights(lower, [broken], tmp_path / "h.png")
+    assert list(tmp_path.iterdir()) == []
+    assert plt.get_fignums() == open_before
