@@ -252,8 +252,8 @@ def test_skipping_the_leg_measure_changes_no_vertex(komon):
 
 def test_air_drag_keeps_a_kicked_hem_down(komon, read_clip):
     """The corrected Daz front kick, 150 frames at 30 fps: without air drag the hem is
-    whipped up to 0.63 m above the feet; with it, to 0.50 m (komon M acquired with both
-    legs; 0.58 and 0.43 m with the right leg's E alone)."""
+    whipped up to 0.42 m above the feet; with it, to 0.29 m (the waist's up from pelvis to
+    neck; 0.63 and 0.50 m with it from pelvis to chest)."""
     from dataclasses import replace
 
     from kitsuke.cloth.simulation import SolverSettings
@@ -269,5 +269,5 @@ def test_air_drag_keeps_a_kicked_hem_down(komon, read_clip):
             sim.step(pose.keypoints_m[f], 1 / 30)
             top = max(top, float(sim.skirt_grid_m[-1, :, 1].max() - pose.keypoints_m[f][:, 1].min()))
         highest[cd] = top
-    assert highest[0.0] > 0.5, highest
+    assert highest[0.0] > 0.35, highest
     assert highest[SolverSettings().air_drag_cd] < 0.85 * highest[0.0], highest

@@ -172,8 +172,15 @@ def check_fit(garment: Garment, body: CollisionBody, rest: RestBody) -> None:
 
 
 def _frame_of(kp: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Waist frame (origin, R) and chest frame (origin, R) of one pose (17, 3)."""
-    w = pelvis_frames(kp[None, KP["hip_l"]], kp[None, KP["hip_r"]], (kp[KP["chest"]] - kp[0])[None])[0]
+    """Waist frame (origin, R) and chest frame (origin, R) of one pose (17, 3).
+
+    The waist's up is the trunk's whole axis, pelvis to neck, not pelvis to chest: the chest
+    keypoint follows the spine's curve, which on the Character Creator rig leans the lower
+    trunk 17° forward of the upper one (the arabesque's first frame), and the obi ring tilted
+    with it held the skirt's tube tilted back off the shins: the CC clips 17-31 cm outside
+    the cloth on 107-229 frames, 3-24 cm on 3-133 with the neck (README, "Cloth").
+    """
+    w = pelvis_frames(kp[None, KP["hip_l"]], kp[None, KP["hip_r"]], (kp[KP["neck"]] - kp[0])[None])[0]
     c = pelvis_frames(kp[None, KP["shoulder_l"]], kp[None, KP["shoulder_r"]], (kp[KP["neck"]] - kp[KP["chest"]])[None])[0]
     return kp[0], w, kp[KP["chest"]], c
 
