@@ -73,11 +73,16 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     only = set(args.clips.split(",")) if args.clips else None
     garment, profile = load_garment(args.garment), load_profile(args.profile)
+    all_motions = list(motions())
+    unknown = sorted(only - {name for name, _, _ in all_motions}) if only else []
+    if unknown:
+        raise SystemExit(f"bench_reach: no motion named {', '.join(unknown)}; "
+                         f"there are {', '.join(name for name, _, _ in all_motions)}")
     rows = []
     print("| motion | method | leg outside cm | frames > 1 cm | > 5 mm | strain median / max | step x | corrected "
           "| beyond reach cm |")
     print("|---|---|---|---|---|---|---|---|---|")
-    for name, motion, mapping in motions():
+    for name, motion, mapping in all_motions:
         if only is not None and name not in only:
             continue
         for method in args.methods.split(","):
