@@ -107,8 +107,8 @@ def test_bow_keeps_the_legs_inside(komon, read_clip):
 @pytest.mark.parametrize("name", ["cmu_02_01_walk", "bandai_walk_feminine_001"])
 def test_corrected_walks_keep_the_legs_inside(komon, read_clip, name):
     # Issue 3: no leg point more than 5 mm outside on the corrected walks. Measured
-    # 0.4 (CMU) and 0.3 cm (Bandai) at worst with each leg's reach; 1.6 and 0.8 cm
-    # (4 and 2 frames over 5 mm) with E alone, 15 and 11 cm before the lifted-hem
+    # 0.4 (CMU) and 0.2 cm (Bandai) at worst with each leg's reach; 1.6 and 0.3 cm
+    # (4 and 0 frames over 5 mm) with E alone, 15 and 11 cm before the lifted-hem
     # measure and the stepped-in first pose.
     clip = read_clip(name)
     run = simulate_pose(komon, corrected_pose(clip.motion, clip.mapping, "paper"), keep_positions=False)
@@ -119,7 +119,7 @@ def test_corrected_walks_keep_the_legs_inside(komon, read_clip, name):
 
 def test_each_legs_reach_keeps_a_corrected_kick_nearly_covered(komon, read_clip):
     # Issue 4's line (1 cm) is not met on the kicks: measured on the whole Bandai kick
-    # 3.5 cm at worst (5 of 358 frames over 1 cm) with the reach, 25.4 cm (64 frames)
+    # 2.5 cm at worst (2 of 358 frames over 1 cm) with the reach, 24.8 cm (66 frames)
     # with E and K alone, every knee and ankle inside its K in both.
     clip = read_clip("bandai_kick_normal_001")
     worst = {}
@@ -127,6 +127,34 @@ def test_each_legs_reach_keeps_a_corrected_kick_nearly_covered(komon, read_clip)
         run = simulate_pose(komon, corrected_pose(clip.motion, clip.mapping, method), keep_positions=False)
         worst[method] = run.summary()["max_leg_outside_m"]
     assert worst["paper"] <= 0.05 and worst["paper"] < 0.3 * worst["paper-no-reach"], worst
+
+
+def test_the_waist_turns_with_the_whole_trunk_not_the_spines_curve():
+    """The waist frame's up is pelvis to neck, whatever the chest keypoint does: a chest 10 cm
+    forward of that line (the Character Creator rig's spine at a dancer's first frame) leaves it."""
+    from kitsuke.acquisition.sweep import standing_keypoints
+    from kitsuke.cloth.simulation import _frame_of
+
+    kp = standing_keypoints(0.81)
+    tilt = np.array([0.0, 0.5, 0.15])  # the neck 0.15 m forward over 0.5 m up: about 17°
+    kp[KP["neck"]] = kp[KP["pelvis"]] + tilt
+    bent = kp.copy()
+    bent[KP["chest"]] += [0.0, 0.0, 0.10]
+    for pose in (kp, bent):
+        _, waist, _, _ = _frame_of(pose)
+        np.testing.assert_allclose(waist[:, 1], tilt / np.linalg.norm(tilt), atol=1e-12)
+        np.testing.assert_allclose(waist.T @ waist, np.eye(3), atol=1e-12)
+
+
+@pytest.mark.slow
+def test_a_character_creator_dancer_starts_covered(komon, read_clip):
+    """The leg-above-hip clip's first 20 frames, corrected and dressed (cut to the 1.9 m rig):
+    no leg point over 1 cm out. With the waist's up from pelvis to the chest keypoint (17° ahead
+    of the trunk on this rig) the skirt hung slanting back off the shins: out on every frame."""
+    clip = read_clip("cmu_05_05_leg_above_hip_cc")
+    run = simulate_pose(komon, corrected_pose(clip.motion, clip.mapping, "paper"), keep_positions=False,
+                        tailor=True, max_frames=20)
+    assert run.summary()["max_leg_outside_m"] <= 0.01, run.summary()
 
 
 def test_a_first_pose_in_mid_stride_is_stepped_into(komon, read_clip):
