@@ -168,6 +168,26 @@ def test_simulate_writes_vertices_meshes_and_preview(tmp_path):
     assert json.loads((out / "summary.json").read_text())["frames"] == 12
 
 
+def test_simulate_previews_the_frames_asked_for(tmp_path):
+    import imageio.v3 as iio
+
+    out = tmp_path / "sim"
+    r = run("simulate", str(MOCAP / "bandai_bow_normal_001.bvh"), "-o", str(out), "--max-frames", "6",
+            "--preview-frames", "1,3,5")
+    assert r.returncode == 0, r.stderr
+    assert iio.imread(out / "preview.png").shape[1] == round(3 * 3.2 * 90)  # three columns, one a frame
+
+
+@pytest.mark.parametrize("flag, value, expect", [("--preview-frames", "1,x", "frame numbers"),
+                                                  ("--preview-frames", "9", "outside 0..5"),
+                                                  ("--mesh-frames", "0,6", "outside 0..5")])
+def test_simulate_bad_frame_list_one_line_and_nothing_written(tmp_path, flag, value, expect):
+    out = tmp_path / "sim"
+    r = run("simulate", str(MOCAP / "bandai_bow_normal_001.bvh"), "-o", str(out), "--max-frames", "6", flag, value)
+    assert r.returncode == 2 and r.stderr.strip().count("\n") == 0 and expect in r.stderr, r.stderr
+    assert not out.exists()
+
+
 def test_simulate_tall_character_refused_then_tailored(tmp_path):
     # The Character Creator rig is 1.9 m tall: the komon as cut is refused in
     # one line; --tailor cuts it to the body and the clip is dressed.

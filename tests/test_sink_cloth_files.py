@@ -107,3 +107,18 @@ def test_summary_is_the_runs_figures_with_the_extra_fields(run, tmp_path):
     assert s["max_leg_outside_m"] == max(x.leg_outside_m for x in run.diagnostics)
     assert s["resets"] == sum(x.reset for x in run.diagnostics)
     assert s["strain_limit"] == load_garment("komon").stretch_limit
+
+
+def test_preview_of_frames_asked_for_with_the_legs_drawn(run, tmp_path):
+    m = paper_motion("side_spread")
+    pose = corrected_pose(m, find_mapping(m.skeleton, "side_spread"), None)
+    red = np.array([0xC0, 0x39, 0x2B])  # the right leg's colour
+
+    def reds(path):
+        img = iio.imread(path)[..., :3].astype(int)
+        return int((np.abs(img - red).max(axis=2) <= 3).sum())
+
+    write_preview(run, tmp_path / "plain.png", picks=[2, 0])
+    write_preview(run, tmp_path / "legs.png", picks=[2, 0], keypoints_m=pose.keypoints_m)
+    assert iio.imread(tmp_path / "legs.png").shape[1] == round(3.2 * 2 * 90)  # two columns, as asked
+    assert reds(tmp_path / "plain.png") == 0 and reds(tmp_path / "legs.png") > 50

@@ -224,23 +224,23 @@ def _demo_video(profile, garment_name: str, video_path: Path, out: Path) -> dict
 
 def cmd_simulate(args) -> int:
     from kitsuke.cloth.garment import load_garment
-    from kitsuke.cloth.run import corrected_pose, simulate_pose
+    from kitsuke.cloth.run import corrected_pose, simulate_pose, solver_frames
     from kitsuke.sink.cloth_files import write_mesh, write_npz, write_preview, write_summary
 
     clip, profile = _load_common(args)
     garment = load_garment(args.garment)
     method = None if args.method == "none" else args.method
     pose = corrected_pose(clip.motion, clip.mapping, method, profile)
+    n = len(solver_frames(pose, args.max_frames))  # both frame lists checked before anything runs
+    picks = _frame_list(args.mesh_frames, "--mesh-frames", n) or [0, n // 2]
+    preview = _frame_list(args.preview_frames, "--preview-frames", n)
     run = simulate_pose(garment, pose, body=args.body, max_frames=args.max_frames, progress=True, tailor=args.tailor)
     garment = run.sim.garment
     out = Path(args.output)
     write_npz(run, out / "vertices.npz")
-    picks = [int(v) for v in args.mesh_frames.split(",")] if args.mesh_frames else [0, len(run.frames) // 2]
     for k in picks:
-        if not 0 <= k < len(run.frames):
-            raise KitsukeInputError("--mesh-frames", f"frame {k} is outside 0..{len(run.frames) - 1}")
         write_mesh(run, k, out / f"frame_{k:05d}.{args.mesh_format}")
-    write_preview(run, out / "preview.png")
+    write_preview(run, out / "preview.png", picks=preview, keypoints_m=pose.keypoints_m)
     write_summary(run, out / "summary.json", {"input": args.input, "garment": garment.name, "method": args.method})
     s = run.summary()
     print(
@@ -250,6 +250,20 @@ def cmd_simulate(args) -> int:
         f"resets {s['resets']}, {s['ms_per_frame_median']:.1f} ms a frame; wrote {out}/"
     )
     return 0
+
+
+def _frame_list(text: str | None, flag: str, n_frames: int) -> list[int] | None:
+    """``0,30,60`` -> [0, 30, 60], each a simulated-frame index in 0..n_frames-1; None when not given."""
+    if not text:
+        return None
+    try:
+        picks = [int(v) for v in text.split(",")]
+    except ValueError:
+        raise KitsukeInputError(f"{flag} {text}", "must be frame numbers separated by commas, e.g. 0,30,60") from None
+    for k in picks:
+        if not 0 <= k < n_frames:
+            raise KitsukeInputError(flag, f"frame {k} is outside 0..{n_frames - 1}")
+    return picks
 
 
 def _size(text: str) -> tuple[int, int]:
@@ -426,6 +440,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--max-frames", type=int, help="simulate only the first N frames (at 30 fps)")
     sp.add_argument("--mesh-frames", help="frames (30 fps indices) to write as meshes, e.g. 0,30,60")
     sp.add_argument("--mesh-format", default="obj", choices=("obj", "glb", "ply"))
+    sp.add_argument("--preview-frames", help="frames (30 fps indices) for preview.png, e.g. 218,220,222 (default: four spread over the clip)")
     sp.set_defaults(func=cmd_simulate)
 
     sp = sub.add_parser("render", help="the dressed clip as MP4: kimono simulated on the (corrected) body")

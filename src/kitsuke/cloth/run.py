@@ -73,6 +73,17 @@ def corrected_pose(motion, mapping, method: str | None, profile=None) -> BodyPos
     return body_pose_from_motion(motion, lower)
 
 
+def solver_stride(pose: BodyPose) -> int:
+    """Every how many source frames ``simulate_pose`` steps (the one nearest 30 fps)."""
+    return max(1, round(1.0 / (pose.frame_time_s * SOLVER_FPS)))
+
+
+def solver_frames(pose: BodyPose, max_frames: int | None = None) -> np.ndarray:
+    """The source frames ``simulate_pose`` steps through, at most ``max_frames`` of them."""
+    frames = np.arange(0, pose.n_frames, solver_stride(pose))
+    return frames if max_frames is None else frames[:max_frames]
+
+
 def simulate_pose(
     garment: Garment,
     pose: BodyPose,
@@ -88,10 +99,8 @@ def simulate_pose(
 
     ``tailor`` cuts the garment to the body's height first (``ClothSimulation.build``).
     """
-    stride = max(1, round(1.0 / (pose.frame_time_s * SOLVER_FPS)))
-    frames = np.arange(0, pose.n_frames, stride)
-    if max_frames is not None:
-        frames = frames[:max_frames]
+    frames = solver_frames(pose, max_frames)
+    stride = solver_stride(pose)
     sim = ClothSimulation.build(garment, pose, body=body, settings=settings or SolverSettings(), tailor=tailor,
                                 **mesh_options)
     dt = pose.frame_time_s * stride

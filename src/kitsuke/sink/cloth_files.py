@@ -46,12 +46,35 @@ def write_mesh(run: ClothRun, index: int, path: str | Path) -> None:
         mesh.export(tmp, file_type=path.suffix.lstrip("."))
 
 
-def write_preview(run: ClothRun, path: str | Path, n: int = 4) -> None:
-    """Front and side views of ``n`` frames spread over the clip, with the leg capsules."""
+_LEGS = {"l": ("hip_l", "knee_l", "ankle_l", "toe_l"), "r": ("hip_r", "knee_r", "ankle_r", "toe_r")}
+_LEG_COLOURS = {"l": "#2471a3", "r": "#c0392b"}
+
+
+def write_preview(
+    run: ClothRun, path: str | Path, n: int = 4, picks: list[int] | None = None,
+    keypoints_m: np.ndarray | None = None,
+) -> None:
+    """Front and side views of simulated frames, each titled with its strain and legs outside.
+
+    Parameters
+    ----------
+    run
+        The simulated clip.
+    n
+        How many frames, spread over the clip, when ``picks`` is None (at most 3 columns of
+        one row each: front above, side below).
+    picks
+        Simulated-frame indices (30 fps) to show instead, in that order.
+    keypoints_m
+        (F, 17, 3) the dressed pose's keypoints by source frame, metres: each leg is drawn
+        over the cloth (left blue, right red), hip to toe.
+    """
+    from kitsuke.core.body_pose import KP
     from kitsuke.viz.plots import new_figure
 
     m = run.sim.mesh
-    picks = np.linspace(0, len(run.frames) - 1, min(n, len(run.frames))).round().astype(int)
+    if picks is None:
+        picks = np.linspace(0, len(run.frames) - 1, min(n, len(run.frames))).round().astype(int).tolist()
     with new_figure(2, len(picks), figsize=(3.2 * len(picks), 6.4), squeeze=False) as (fig, axes):
         colours = np.array(["#2b4c7e", "#6a8caf", "#6a8caf", "#b0a890", "#b8860b"])[m.piece_of_vertex]
         for j, k in enumerate(picks):
@@ -61,6 +84,11 @@ def write_preview(run: ClothRun, path: str | Path, n: int = 4) -> None:
             for row, (a, label) in enumerate(((0, "front (X-Y)"), (2, "side (Z-Y)"))):
                 ax = axes[row, j]
                 ax.scatter(x[:, a] - centre[a], x[:, 1], s=0.3, c=colours)
+                if keypoints_m is not None:
+                    kp = keypoints_m[run.frames[k]]
+                    for side, names in _LEGS.items():
+                        leg = kp[[KP[nm] for nm in names]]
+                        ax.plot(leg[:, a] - centre[a], leg[:, 1], "-o", color=_LEG_COLOURS[side], lw=1.5, ms=2)
                 ax.set_aspect("equal")
                 ax.set_xlim(-0.7, 0.7)
                 ax.set_ylim(-0.05, 1.7)
