@@ -180,10 +180,12 @@ def test_simulate_previews_the_frames_asked_for(tmp_path):
 
 @pytest.mark.parametrize("flag, value, expect", [("--preview-frames", "1,x", "frame numbers"),
                                                   ("--preview-frames", "9", "outside 0..5"),
-                                                  ("--mesh-frames", "0,6", "outside 0..5")])
+                                                  ("--mesh-frames", "0,6", "outside 0..5"),
+                                                  ("--max-frames", "0", "at least 1")])
 def test_simulate_bad_frame_list_one_line_and_nothing_written(tmp_path, flag, value, expect):
     out = tmp_path / "sim"
-    r = run("simulate", str(MOCAP / "bandai_bow_normal_001.bvh"), "-o", str(out), "--max-frames", "6", flag, value)
+    frames = ["--max-frames", "6"] if flag != "--max-frames" else []
+    r = run("simulate", str(MOCAP / "bandai_bow_normal_001.bvh"), "-o", str(out), *frames, flag, value)
     assert r.returncode == 2 and r.stderr.strip().count("\n") == 0 and expect in r.stderr, r.stderr
     assert not out.exists()
 

@@ -107,8 +107,8 @@ def test_bow_keeps_the_legs_inside(komon, read_clip):
 @pytest.mark.parametrize("name", ["cmu_02_01_walk", "bandai_walk_feminine_001"])
 def test_corrected_walks_keep_the_legs_inside(komon, read_clip, name):
     # Issue 3: no leg point more than 5 mm outside on the corrected walks. Measured
-    # 0.4 (CMU) and 0.2 cm (Bandai) at worst with each leg's reach; 1.6 and 0.3 cm
-    # (4 and 0 frames over 5 mm) with E alone, 15 and 11 cm before the lifted-hem
+    # 0.4 (CMU) and 0.2 cm (Bandai) at worst with each leg's reach; 1.6 and 1.0 cm
+    # (4 and 3 frames over 5 mm) with E alone, 15 and 11 cm before the lifted-hem
     # measure and the stepped-in first pose.
     clip = read_clip(name)
     run = simulate_pose(komon, corrected_pose(clip.motion, clip.mapping, "paper"), keep_positions=False)
@@ -119,7 +119,7 @@ def test_corrected_walks_keep_the_legs_inside(komon, read_clip, name):
 
 def test_each_legs_reach_keeps_a_corrected_kick_nearly_covered(komon, read_clip):
     # Issue 4's line (1 cm) is not met on the kicks: measured on the whole Bandai kick
-    # 2.5 cm at worst (2 of 358 frames over 1 cm) with the reach, 24.8 cm (66 frames)
+    # 2.9 cm at worst (4 of 358 frames over 1 cm) with the reach, 24.7 cm (77 frames)
     # with E and K alone, every knee and ankle inside its K in both.
     clip = read_clip("bandai_kick_normal_001")
     worst = {}
@@ -149,8 +149,9 @@ def test_the_waist_turns_with_the_whole_trunk_not_the_spines_curve():
 @pytest.mark.slow
 def test_a_character_creator_dancer_starts_covered(komon, read_clip):
     """The leg-above-hip clip's first 20 frames, corrected and dressed (cut to the 1.9 m rig):
-    no leg point over 1 cm out. With the waist's up from pelvis to the chest keypoint (17° ahead
-    of the trunk on this rig) the skirt hung slanting back off the shins: out on every frame."""
+    no leg point over 1 cm out. With the waist's up from pelvis to the chest keypoint (15° from
+    vertical at its first frame, 11° ahead of the pelvis-neck line) the skirt hung slanting back
+    off the shins: 10.4 cm out."""
     clip = read_clip("cmu_05_05_leg_above_hip_cc")
     run = simulate_pose(komon, corrected_pose(clip.motion, clip.mapping, "paper"), keep_positions=False,
                         tailor=True, max_frames=20)
@@ -279,14 +280,14 @@ def test_skipping_the_leg_measure_changes_no_vertex(komon):
 
 
 def test_air_drag_keeps_a_kicked_hem_down(komon, read_clip):
-    """The corrected Daz front kick, 150 frames at 30 fps: without air drag the hem is
-    whipped up to 0.42 m above the feet; with it, to 0.29 m (the waist's up from pelvis to
-    neck; 0.63 and 0.50 m with it from pelvis to chest)."""
+    """The corrected Bandai kick, its first 150 frames at 30 fps: without air drag the hem is
+    whipped up to 0.94 m above the feet; with it, to 0.38 m. (The Daz kick whipped it to 0.63
+    and 0.50 m before the waist frame followed the whole trunk, 0.32 and 0.29 m since.)"""
     from dataclasses import replace
 
     from kitsuke.cloth.simulation import SolverSettings
 
-    clip = read_clip("cmu_135_04_front_kick_daz")
+    clip = read_clip("bandai_kick_normal_001")
     pose = corrected_pose(clip.motion, clip.mapping, "paper")
     stride = round(1 / (30 * pose.frame_time_s))
     highest = {}
@@ -297,5 +298,5 @@ def test_air_drag_keeps_a_kicked_hem_down(komon, read_clip):
             sim.step(pose.keypoints_m[f], 1 / 30)
             top = max(top, float(sim.skirt_grid_m[-1, :, 1].max() - pose.keypoints_m[f][:, 1].min()))
         highest[cd] = top
-    assert highest[0.0] > 0.35, highest
-    assert highest[SolverSettings().air_drag_cd] < 0.85 * highest[0.0], highest
+    assert highest[0.0] > 0.7, highest
+    assert highest[SolverSettings().air_drag_cd] < 0.6 * highest[0.0], highest

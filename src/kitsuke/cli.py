@@ -227,6 +227,8 @@ def cmd_simulate(args) -> int:
     from kitsuke.cloth.run import corrected_pose, simulate_pose, solver_frames
     from kitsuke.sink.cloth_files import write_mesh, write_npz, write_preview, write_summary
 
+    if args.max_frames is not None and args.max_frames < 1:
+        raise KitsukeInputError(f"--max-frames {args.max_frames}", "must be at least 1")
     clip, profile = _load_common(args)
     garment = load_garment(args.garment)
     method = None if args.method == "none" else args.method

@@ -13,7 +13,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from kitsuke.core.body_pose import KP, BodyPose, pelvis_frames
+from kitsuke.core.body_pose import KP, BodyPose, waist_frames
 from kitsuke.errors import KitsukeInputError
 
 # name, keypoint a, keypoint b, which girth sets the radius
@@ -147,10 +147,8 @@ class CollisionBody:
         """
         k = np.asarray(keypoints_m, dtype=float)
         ends = np.stack([k[..., _A, :], k[..., _B, :]], axis=-2)
-        flat = k.reshape(-1, k.shape[-2], 3)
-        frames = pelvis_frames(flat[:, KP["hip_l"]], flat[:, KP["hip_r"]], flat[:, KP["chest"]] - flat[:, 0])
-        lat = frames[..., 0].reshape(k.shape[:-2] + (3,))
-        up = frames[..., 1].reshape(k.shape[:-2] + (3,))
+        frames = waist_frames(k)
+        lat, up = frames[..., 0], frames[..., 1]
         r_hip = self.radii_m[CAPSULE["pelvis"]]
         half = max(0.5 * (self.measures.hip_m - 2.0 * math.pi * r_hip) / 2.0, 0.01)
         centre = k[..., KP["pelvis"], :] - 0.02 * up

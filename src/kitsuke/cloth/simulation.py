@@ -30,7 +30,7 @@ from kitsuke.cloth.mesh import (
     RestBody,
     build_garment_mesh,
 )
-from kitsuke.core.body_pose import KP, BodyPose, legs_straightened, pelvis_frames
+from kitsuke.core.body_pose import KP, BodyPose, legs_straightened, pelvis_frames, waist_frames
 from kitsuke.errors import KitsukeInputError
 
 SKIRT_GROUP, SLEEVE_GROUP = 0, 1
@@ -131,9 +131,9 @@ class FrameDiagnostics:
 
 
 def rest_body_from_pose(pose: BodyPose, body: CollisionBody) -> RestBody:
-    """The standing body in the waist frame: median keypoints of the pose's frames."""
+    """The standing body in the waist frame (``waist_frames``): median keypoints of the pose's frames."""
     k = pose.keypoints_m
-    frames = pelvis_frames(k[:, KP["hip_l"]], k[:, KP["hip_r"]], k[:, KP["chest"]] - k[:, 0])
+    frames = waist_frames(k)
     local = np.einsum("fji,fkj->fki", frames, k - k[:, :1])  # R^T (k - pelvis)
     med = np.median(local, axis=0)
     hip_half = float(np.median(np.linalg.norm(k[:, KP["hip_l"]] - k[:, KP["hip_r"]], axis=1)) / 2)
@@ -174,13 +174,11 @@ def check_fit(garment: Garment, body: CollisionBody, rest: RestBody) -> None:
 def _frame_of(kp: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Waist frame (origin, R) and chest frame (origin, R) of one pose (17, 3).
 
-    The waist's up is the trunk's whole axis, pelvis to neck, not pelvis to chest: the chest
-    keypoint follows the spine's curve, which on the Character Creator rig leans the lower
-    trunk 17° forward of the upper one (the arabesque's first frame), and the obi ring tilted
-    with it held the skirt's tube tilted back off the shins: the CC clips 17-31 cm outside
-    the cloth on 107-229 frames, 3-24 cm on 3-133 with the neck (README, "Cloth").
+    The waist's up is the trunk's whole axis (``waist_frames``): with it from pelvis to chest
+    the Character Creator clips were 17-31 cm outside the cloth on 107-229 frames, with it to
+    the neck 2.5-24 cm on 5-130 (README, "Cloth").
     """
-    w = pelvis_frames(kp[None, KP["hip_l"]], kp[None, KP["hip_r"]], (kp[KP["neck"]] - kp[0])[None])[0]
+    w = waist_frames(kp)
     c = pelvis_frames(kp[None, KP["shoulder_l"]], kp[None, KP["shoulder_r"]], (kp[KP["neck"]] - kp[KP["chest"]])[None])[0]
     return kp[0], w, kp[KP["chest"]], c
 

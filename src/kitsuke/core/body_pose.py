@@ -106,7 +106,7 @@ def pelvis_frames(hip_l_m: np.ndarray, hip_r_m: np.ndarray, up_hint: np.ndarray 
     hip_l_m, hip_r_m
         (F, 3) hip positions, metres.
     up_hint
-        (F, 3) a direction near the body's up (pelvis to chest); world up if None.
+        (F, 3) a direction near the body's up (pelvis to neck: ``waist_frames``); world up if None.
     """
     lat = hip_l_m - hip_r_m
     lat = lat / np.maximum(np.linalg.norm(lat, axis=-1, keepdims=True), 1e-9)
@@ -116,6 +116,21 @@ def pelvis_frames(hip_l_m: np.ndarray, hip_r_m: np.ndarray, up_hint: np.ndarray 
     up = np.where(n > 1e-6, up / np.maximum(n, 1e-9), np.array([0.0, 1.0, 0.0]))
     fwd = np.cross(lat, up)
     return np.stack([lat, up, fwd], axis=-1)
+
+
+def waist_frames(keypoints_m: np.ndarray) -> np.ndarray:
+    """(..., 3, 3) the waist frame of poses (..., 17, 3): columns (lateral, up, forward), the
+    lateral from the right hip to the left, the up along the whole trunk, pelvis to neck.
+
+    Not pelvis to chest: the chest keypoint follows the spine's curve, which on the Character
+    Creator rig leans 17° forward of the hips while the neck is 5° forward (the arabesque's
+    first frame); an obi ring tilted with it held the skirt slanting back off the shins
+    (README, "Cloth").
+    """
+    k = np.asarray(keypoints_m, dtype=float)
+    flat = k.reshape(-1, k.shape[-2], 3)
+    frames = pelvis_frames(flat[:, KP["hip_l"]], flat[:, KP["hip_r"]], flat[:, KP["neck"]] - flat[:, KP["pelvis"]])
+    return frames.reshape(k.shape[:-2] + (3, 3))
 
 
 # Placement of absent upper keypoints in the pelvis frame (lateral, up, forward),

@@ -531,8 +531,8 @@ class PaperCorrector:
         has one and the refinements are on (the per-frame baseline's too).
         E and K bound the two joints relative to each other and move with
         them; a kick with the standing knee bent forward keeps them together
-        yet carries both out through the front of the skirt: the kicks 19-25
-        cm out of the cloth without it, 2.1-2.5 with it (README, "Each leg's
+        yet carries both out through the front of the skirt: the kicks 16-25
+        cm out of the cloth without it, 1.5-2.9 with it (README, "Each leg's
         reach").
     lift_handoff
         While a correction runs, hand it over to the other leg when that

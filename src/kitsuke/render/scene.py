@@ -20,7 +20,7 @@ import numpy as np
 from kitsuke.cloth.body import CAPSULE, CollisionBody
 from kitsuke.cloth.garment import Garment
 from kitsuke.cloth.mesh import GarmentMesh
-from kitsuke.core.body_pose import KP, pelvis_frames
+from kitsuke.core.body_pose import KP, pelvis_frames, waist_frames
 from kitsuke.render.camera import Camera, Intrinsics
 from kitsuke.render.mesh import Material, MeshLayer, capsule_mesh
 from kitsuke.render.patterns import load_pattern, make_pattern
@@ -82,7 +82,7 @@ def body_layers(keypoints_m: np.ndarray, body: CollisionBody, prefix: str = "",
     try-on draws legs, tabi and zori: the real head and hands are in the video).
     """
     kp = keypoints_m
-    frame = pelvis_frames(kp[None, KP["hip_l"]], kp[None, KP["hip_r"]], (kp[KP["neck"]] - kp[0])[None])[0]
+    frame = waist_frames(kp)
     up, fwd = frame[:, 1], frame[:, 2]
     mk = lambda name, meshes, colour, **kw: MeshLayer(
         prefix + name, *_merge(meshes), material=Material(colour=colour, **kw))

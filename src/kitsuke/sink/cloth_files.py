@@ -47,7 +47,7 @@ def write_mesh(run: ClothRun, index: int, path: str | Path) -> None:
 
 
 _LEGS = {"l": ("hip_l", "knee_l", "ankle_l", "toe_l"), "r": ("hip_r", "knee_r", "ankle_r", "toe_r")}
-_LEG_COLOURS = {"l": "#2471a3", "r": "#c0392b"}
+_LEG_COLOURS = {"l": "#27ae60", "r": "#c0392b"}  # green and red: apart from the cloth's blues
 
 
 def write_preview(
@@ -61,13 +61,14 @@ def write_preview(
     run
         The simulated clip.
     n
-        How many frames, spread over the clip, when ``picks`` is None (at most 3 columns of
-        one row each: front above, side below).
+        How many frames, spread over the clip, when ``picks`` is None (no more than the clip
+        has); one column each, the front view above the side view.
     picks
-        Simulated-frame indices (30 fps) to show instead, in that order.
+        Simulated-frame indices (30 fps, as ``--mesh-frames``) to show instead, in that
+        order; the titles give each one's source frame.
     keypoints_m
         (F, 17, 3) the dressed pose's keypoints by source frame, metres: each leg is drawn
-        over the cloth (left blue, right red), hip to toe.
+        over the cloth (left green, right red), hip to toe.
     """
     from kitsuke.core.body_pose import KP
     from kitsuke.viz.plots import new_figure
@@ -75,6 +76,9 @@ def write_preview(
     m = run.sim.mesh
     if picks is None:
         picks = np.linspace(0, len(run.frames) - 1, min(n, len(run.frames))).round().astype(int).tolist()
+    bad = [k for k in picks if not 0 <= k < len(run.frames)]
+    if bad:
+        raise ValueError(f"write_preview: frames {bad} outside 0..{len(run.frames) - 1}")
     with new_figure(2, len(picks), figsize=(3.2 * len(picks), 6.4), squeeze=False) as (fig, axes):
         colours = np.array(["#2b4c7e", "#6a8caf", "#6a8caf", "#b0a890", "#b8860b"])[m.piece_of_vertex]
         for j, k in enumerate(picks):
