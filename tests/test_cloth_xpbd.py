@@ -104,7 +104,8 @@ def test_a_free_edge_is_pulled_to_its_length_shared_by_inverse_mass():
     s = step(scene([[0.0, 0.0, 0.0], [1.5, 0.0, 0.0]], inv_mass=[1.0, 3.0], edges=[[0, 1]], rest=[1.0]))
     np.testing.assert_allclose(s["x"], [[0.125, 0, 0], [1.125, 0, 0]], rtol=0, atol=1e-15)
     np.testing.assert_allclose(s["v"], [[0.125 / H, 0, 0], [-0.375 / H, 0, 0]], rtol=1e-12)
-    assert 1.0 * 0.125 + (1 / 3) * -0.375 == pytest.approx(0.0)  # the momentum stays zero
+    masses = 1.0 / np.array([1.0, 3.0])  # kg
+    assert masses @ s["v"][:, 0] == pytest.approx(0.0, abs=1e-9)  # the momentum stays zero
 
 
 def test_compliance_leaves_part_of_the_stretch():

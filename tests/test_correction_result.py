@@ -89,7 +89,11 @@ def test_stacked_steps_are_the_clip_result(front_lift, method, profile):
     c.reset()
     steps = stack(c.name, [c.step(p) for p in front_lift.positions_m])
     assert isinstance(whole, CorrectionResult) and steps.method == whole.method == method
-    np.testing.assert_allclose(steps.positions_m, whole.positions_m, rtol=0, atol=1e-12)
-    np.testing.assert_allclose(steps.rotvec_rad, whole.rotvec_rad, rtol=0, atol=1e-12)
+    if method.startswith("paper") or method in ("per-frame", "none"):  # PaperCorrector: to the bit
+        np.testing.assert_array_equal(steps.positions_m, whole.positions_m)
+        np.testing.assert_array_equal(steps.rotvec_rad, whole.rotvec_rad)
+    else:  # the clamp baseline's batch is vectorised: the same to rounding
+        np.testing.assert_allclose(steps.positions_m, whole.positions_m, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(steps.rotvec_rad, whole.rotvec_rad, rtol=0, atol=1e-12)
     np.testing.assert_array_equal(steps.needed, whole.needed)
     np.testing.assert_array_equal(steps.unreachable, whole.unreachable)

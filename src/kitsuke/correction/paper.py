@@ -110,7 +110,7 @@ def _own_region_s(
         if enter > s:
             s = enter
     tx, tz = wx + s * dx, wz + s * dz
-    e = table(math.atan2(-tx * latz + tz * latx, tx * latx + tz * latz))
+    e = table(math.atan2(-tx * latz + tz * latx, tx * latx + tz * latz))  # body_theta
     return s, (exit_s if exit_s > s else s), tx * tx + tz * tz <= (e + 1e-6) ** 2
 
 

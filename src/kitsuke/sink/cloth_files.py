@@ -65,7 +65,7 @@ def write_preview(
         has); one column each, the front view above the side view.
     picks
         Simulated-frame indices (30 fps, as ``--mesh-frames``) to show instead, in that
-        order; the titles give each one's source frame.
+        order; each title gives the index and the source frame it was.
     keypoints_m
         (F, 17, 3) the dressed pose's keypoints by source frame, metres: each leg is drawn
         over the cloth (left green, right red), hip to toe.
@@ -96,7 +96,8 @@ def write_preview(
                 ax.set_aspect("equal")
                 ax.set_xlim(-0.7, 0.7)
                 ax.set_ylim(-0.05, 1.7)
-                ax.set_title(f"frame {run.frames[k]} {label}\nstrain {d.max_strain:.3f} out {d.leg_outside_m * 100:.1f} cm", fontsize=8)
+                ax.set_title(f"frame {k} (source {run.frames[k]}) {label}\n"
+                             f"strain {d.max_strain:.3f} out {d.leg_outside_m * 100:.1f} cm", fontsize=8)
                 ax.tick_params(labelsize=6)
         fig.tight_layout()
         with atomic_path(path) as tmp:
