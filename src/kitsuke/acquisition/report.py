@@ -129,7 +129,7 @@ def plot_limits(acq: Acquired, path: str | Path, phis_deg: tuple[float, ...] = (
 
     In each direction the leg shown is the one that may move less far there.
     """
-    from kitsuke.viz.plots import new_figure
+    from kitsuke.viz.plots import cloth_panel, new_figure
 
     garment = load_garment(acq.job.garment)
     stand = standing_keypoints(body_measures(acq.job.body).leg_length_m)
@@ -143,13 +143,8 @@ def plot_limits(acq: Acquired, path: str | Path, phis_deg: tuple[float, ...] = (
             verdict, x = judge(garment, stand, "ankle", rot, settings, acq.job.body, keep=True, label_m=d.distance_m,
                                side=d.side, dressed=dressed)
             for row, (a, label) in enumerate(((0, "front"), (2, "side"))):
-                ax = axes[row, j]
-                ax.scatter(x[:, a] - stand[0, a], x[:, 1], s=0.3, c="#2b4c7e")
-                ax.set_aspect("equal")
-                ax.set_xlim(-0.6, 0.6)
-                ax.set_ylim(-0.05, 1.55)
-                ax.set_title(f"{names[d.side]} ankle moved {d.distance_m * 100:.1f} cm at φ={d.phi_deg:g}° ({label})\n"
-                             f"out {verdict.leg_outside_m * 100:.1f} cm, strain {verdict.max_strain * 100:.1f} %", fontsize=7)
-                ax.tick_params(labelsize=6)
+                title = (f"{names[d.side]} ankle moved {d.distance_m * 100:.1f} cm at φ={d.phi_deg:g}° ({label})\n"
+                         f"out {verdict.leg_outside_m * 100:.1f} cm, strain {verdict.max_strain * 100:.1f} %")
+                cloth_panel(axes[row, j], x[:, a] - stand[0, a], x[:, 1], "#2b4c7e", title, 0.6, 1.55, 7)
         fig.tight_layout()
         _save(fig, Path(path))

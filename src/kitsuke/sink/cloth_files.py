@@ -71,7 +71,7 @@ def write_preview(
         over the cloth (left green, right red), hip to toe.
     """
     from kitsuke.core.body_pose import KP
-    from kitsuke.viz.plots import new_figure
+    from kitsuke.viz.plots import cloth_panel, new_figure
 
     m = run.sim.mesh
     if picks is None:
@@ -87,18 +87,14 @@ def write_preview(
             centre = x.mean(axis=0)
             for row, (a, label) in enumerate(((0, "front (X-Y)"), (2, "side (Z-Y)"))):
                 ax = axes[row, j]
-                ax.scatter(x[:, a] - centre[a], x[:, 1], s=0.3, c=colours)
+                title = (f"frame {k} (source {run.frames[k]}) {label}\n"
+                         f"strain {d.max_strain:.3f} out {d.leg_outside_m * 100:.1f} cm")
+                cloth_panel(ax, x[:, a] - centre[a], x[:, 1], colours, title, 0.7, 1.7, 8)
                 if keypoints_m is not None:
                     kp = keypoints_m[run.frames[k]]
                     for side, names in _LEGS.items():
                         leg = kp[[KP[nm] for nm in names]]
                         ax.plot(leg[:, a] - centre[a], leg[:, 1], "-o", color=_LEG_COLOURS[side], lw=1.5, ms=2)
-                ax.set_aspect("equal")
-                ax.set_xlim(-0.7, 0.7)
-                ax.set_ylim(-0.05, 1.7)
-                ax.set_title(f"frame {k} (source {run.frames[k]}) {label}\n"
-                             f"strain {d.max_strain:.3f} out {d.leg_outside_m * 100:.1f} cm", fontsize=8)
-                ax.tick_params(labelsize=6)
         fig.tight_layout()
         with atomic_path(path) as tmp:
             fig.savefig(tmp, dpi=90, format="png")

@@ -43,6 +43,18 @@ def suptitle(fig, text: str) -> None:
     fig.suptitle(text, parse_math=False)
 
 
+def cloth_panel(ax, horizontal_m: np.ndarray, height_m: np.ndarray, colour, title: str, half_width_m: float,
+                top_m: float, fontsize: float) -> None:
+    """One view of a garment's vertices (N,) across and (N,) up, metres: dots, equal axes from
+    ``-half_width_m`` to ``half_width_m`` and from just under the floor to ``top_m``."""
+    ax.scatter(horizontal_m, height_m, s=0.3, c=colour)
+    ax.set_aspect("equal")
+    ax.set_xlim(-half_width_m, half_width_m)
+    ax.set_ylim(-0.05, top_m)
+    ax.set_title(title, fontsize=fontsize)
+    ax.tick_params(labelsize=6)
+
+
 def _save(fig, path: str | os.PathLike) -> None:
     with atomic_path(path) as tmp:
         fig.savefig(tmp, format="png", dpi=110)
