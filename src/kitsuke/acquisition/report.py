@@ -21,14 +21,8 @@ from kitsuke.cloth.body import body_measures
 from kitsuke.cloth.garment import load_garment
 from kitsuke.core.body_pose import KP
 from kitsuke.correction.profile import LEVELS, ConstraintProfile
-from kitsuke.sink.atomic import atomic_path
 
 _MODE_COLOURS = {"outside": "#c0392b", "strain": "#2471a3", "unstable": "#7d3c98", "reach": "#7f8c8d", "none": "#27ae60"}
-
-
-def _save(fig, path: Path) -> None:
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=100, format="png")
 
 
 def plot_regions(acq: Acquired, path: str | Path) -> None:
@@ -39,7 +33,7 @@ def plot_regions(acq: Acquired, path: str | Path) -> None:
     the right joint's place about the left one (at the origin); the black
     line is E(θ) as the corrector uses it, the smaller of the two legs'.
     """
-    from kitsuke.viz.plots import new_figure, suptitle
+    from kitsuke.viz.plots import new_figure, save_png, suptitle
 
     stand = standing_keypoints(body_measures(acq.job.body).leg_length_m)
     with new_figure(1, 2, figsize=(11, 5.4)) as (fig, axes):
@@ -79,7 +73,7 @@ def plot_regions(acq: Acquired, path: str | Path) -> None:
         suptitle(fig, f"{acq.profile.name}: constraint regions acquired from the cloth "
                  f"({acq.profile.provenance.get('time_s', '?')} s)")
         fig.tight_layout()
-        _save(fig, Path(path))
+        save_png(fig, Path(path), dpi=100)
 
 
 def plot_reach(profile: ConstraintProfile, body: str, path: str | Path) -> None:
@@ -91,7 +85,7 @@ def plot_reach(profile: ConstraintProfile, body: str, path: str | Path) -> None:
     where the corrector bridges the back and forward ends. ``body`` places the
     hips (the body preset the profile was acquired on).
     """
-    from kitsuke.viz.plots import new_figure, suptitle
+    from kitsuke.viz.plots import new_figure, save_png, suptitle
 
     stand = standing_keypoints(body_measures(body).leg_length_m)
     with new_figure(1, 2, figsize=(11, 5.4)) as (fig, axes):
@@ -120,7 +114,7 @@ def plot_reach(profile: ConstraintProfile, body: str, path: str | Path) -> None:
             ax.legend(fontsize=7, loc="lower left")
         suptitle(fig, f"{profile.name}: each leg's reach, from the same sweeps as E")
         fig.tight_layout()
-        _save(fig, Path(path))
+        save_png(fig, Path(path), dpi=100)
 
 
 def plot_limits(acq: Acquired, path: str | Path, phis_deg: tuple[float, ...] = (90.0, 135.0, 180.0, 225.0, 270.0),
@@ -129,7 +123,7 @@ def plot_limits(acq: Acquired, path: str | Path, phis_deg: tuple[float, ...] = (
 
     In each direction the leg shown is the one that may move less far there.
     """
-    from kitsuke.viz.plots import cloth_panel, new_figure
+    from kitsuke.viz.plots import cloth_panel, new_figure, save_png
 
     garment = load_garment(acq.job.garment)
     stand = standing_keypoints(body_measures(acq.job.body).leg_length_m)
@@ -147,4 +141,4 @@ def plot_limits(acq: Acquired, path: str | Path, phis_deg: tuple[float, ...] = (
                          f"out {verdict.leg_outside_m * 100:.1f} cm, strain {verdict.max_strain * 100:.1f} %")
                 cloth_panel(axes[row, j], x[:, a] - stand[0, a], x[:, 1], "#2b4c7e", title, 0.6, 1.55, 7)
         fig.tight_layout()
-        _save(fig, Path(path))
+        save_png(fig, Path(path), dpi=100)

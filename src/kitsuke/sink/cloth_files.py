@@ -71,7 +71,7 @@ def write_preview(
         over the cloth (left green, right red), hip to toe.
     """
     from kitsuke.core.body_pose import KP
-    from kitsuke.viz.plots import cloth_panel, new_figure
+    from kitsuke.viz.plots import cloth_panel, new_figure, save_png
 
     m = run.sim.mesh
     if picks is None:
@@ -96,8 +96,7 @@ def write_preview(
                         leg = kp[[KP[nm] for nm in names]]
                         ax.plot(leg[:, a] - centre[a], leg[:, 1], "-o", color=_LEG_COLOURS[side], lw=1.5, ms=2)
         fig.tight_layout()
-        with atomic_path(path) as tmp:
-            fig.savefig(tmp, dpi=90, format="png")
+        save_png(fig, path, dpi=90)
 
 
 def write_summary(run: ClothRun, path: str | Path, extra: dict | None = None) -> None:

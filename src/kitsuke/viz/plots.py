@@ -55,9 +55,10 @@ def cloth_panel(ax, horizontal_m: np.ndarray, height_m: np.ndarray, colour, titl
     ax.tick_params(labelsize=6)
 
 
-def _save(fig, path: str | os.PathLike) -> None:
+def save_png(fig, path: str | os.PathLike, dpi: int = 110) -> None:
+    """``fig`` as a PNG at ``path``, written to a temporary name and renamed."""
     with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=110)
+        fig.savefig(tmp, format="png", dpi=dpi)
 
 
 def plot_floor(
@@ -75,7 +76,7 @@ def plot_floor(
     """
     with new_figure(2, 2, figsize=(10, 9.5)) as (fig, axes):
         _draw_floor(fig, axes, raw, results, profile, title)
-        _save(fig, path)
+        save_png(fig, path)
 
 
 def _draw_floor(fig, axes, raw: LowerBody, results: list[CorrectionResult], profile: ConstraintProfile,
@@ -127,7 +128,7 @@ def plot_heights(
     t = np.arange(raw.n_frames) * raw.frame_time_s
     with new_figure(2, 1, figsize=(10, 6), sharex=True) as (fig, axes):
         _draw_heights(fig, axes, t, raw, results, title)
-        _save(fig, path)
+        save_png(fig, path)
 
 
 def _draw_heights(fig, axes, t: np.ndarray, raw: LowerBody, results: list[CorrectionResult], title: str) -> None:
