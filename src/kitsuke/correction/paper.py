@@ -76,14 +76,15 @@ _TWO_PI = 2.0 * math.pi
 MIN_HIP_WIDTH_M = 1e-4
 
 # (pivot slot, joint slot, moved slots, rotvec row) per level and side.
-_LEVELS = (
+_Side = tuple[int, int, tuple[int, ...], int]
+_LEVELS: tuple[tuple[str, dict[str, _Side]], ...] = (
     ("knee", {s: (HIP[s], KNEE[s], BELOW_HIP[s], 0 if s == "l" else 1) for s in "lr"}),
     ("ankle", {s: (KNEE[s], ANKLE[s], BELOW_KNEE[s], 2 if s == "l" else 3) for s in "lr"}),
 )
 
 
 def _own_region_s(
-    wx: float, wz: float, dx: float, dz: float, s_lo: float, table: ETable, latx: float, latz: float
+    wx: float, wz: float, dx: float, dz: float, s_lo: float, table: ETable | ReachTable, latx: float, latz: float
 ) -> tuple[float, float, bool]:
     """Smallest s >= s_lo with |w + s d| <= E(θ(w + s d)): the target inside its own frame's K.
 
@@ -137,6 +138,7 @@ def _ellipse_span(e: Ellipse, x: float, z: float, dx: float, dz: float) -> tuple
 
 
 Reach = tuple[float, float, ReachTable, float, float]  # hip floor x, z; R(θ); lateral x, z
+_ReachArgs = dict[str, Reach | None]  # per side
 
 
 def _reach_excess(joint: list[float], reach: Reach) -> float:
@@ -489,6 +491,17 @@ def _lateral(points: list[list[float]], fallback: tuple[float, float]) -> tuple[
     return (lx / n, lz / n) if n > MIN_HIP_WIDTH_M else fallback
 
 
+def _reach_tables(profile: ConstraintProfile) -> dict[str, dict[str, ReachTable]]:
+    """R(θ) per level (knee, ankle) and side, from a profile that has the reach."""
+    tables = {}
+    for lv, _ in _LEVELS:
+        reach = profile.level(lv).reach
+        if reach is None:
+            raise ValueError(f"profile {profile.name!r} has no reach at the {lv}s")
+        tables[lv] = {s: ReachTable(reach, s) for s in "lr"}
+    return tables
+
+
 class PaperCorrector:
     """The paper's corrector (§3.2), as a stream and over a clip.
 
@@ -570,9 +583,7 @@ class PaperCorrector:
         self.lift_handoff = lift_handoff and self._switch_target and region == "previous"
         self._tables = {"knee": ETable(profile.knee), "ankle": ETable(profile.ankle)}
         use_reach = reach and self._switch_target and all(profile.level(lv).reach is not None for lv, _ in _LEVELS)
-        self._reach = (
-            {lv: {s: ReachTable(profile.level(lv).reach, s) for s in "lr"} for lv, _ in _LEVELS} if use_reach else None
-        )
+        self._reach = _reach_tables(profile) if use_reach else None
         if region == "current":
             self.name = "per-frame"
         elif not (own_region and sticky_target):
@@ -582,7 +593,7 @@ class PaperCorrector:
             self.name = "paper-no-reach" if has_reach and not use_reach else "paper"
         self._reach_share = 1.0
         self._reach_swung = False  # whether _clamp_reach swung a joint in the frame being corrected
-        self._reach_now: tuple[dict, dict] = ({}, {})  # the frame's reach arguments per level (_reach_args)
+        self._reach_now: tuple[_ReachArgs, _ReachArgs] = ({}, {})  # the frame's reach arguments per level (_reach_args)
         self.reset()
 
     def reset(self) -> None:
@@ -682,6 +693,7 @@ class PaperCorrector:
         for s in "lr":
             pivot_slot, joint_slot, moved, row = sides[s]
             reach = self._reach_now[li][s]
+            assert reach is not None  # called only with the reach on
             joint = pts[joint_slot]
             if _reach_excess(joint, reach) <= 0.0:
                 continue
@@ -737,21 +749,22 @@ class PaperCorrector:
             return 0.0, 0.0, 0.0, False
         return _swing_along(pivot, joint, None, None, None, -wx / n, -wz / n, 0.0, reach)
 
-    def _reach_args(self, pts: list[list[float]], lat: tuple[float, float]) -> tuple[dict, dict]:
+    def _reach_args(self, pts: list[list[float]], lat: tuple[float, float]) -> tuple[_ReachArgs, _ReachArgs]:
         """``swing_angle``'s reach argument per level (knee, ankle) and side, for the pose ``pts``
         (None: reach not used). The hips never move in a frame, so one frame shares them."""
         if self._reach is None:
             return {"l": None, "r": None}, {"l": None, "r": None}
         hl, hr = pts[HIP["l"]], pts[HIP["r"]]
-        return tuple(
-            {"l": (hl[0], hl[2], self._reach[lv]["l"], lat[0], lat[1]),
-             "r": (hr[0], hr[2], self._reach[lv]["r"], lat[0], lat[1])}
-            for lv, _ in _LEVELS
+        knee, ankle = self._reach["knee"], self._reach["ankle"]
+        return (
+            {"l": (hl[0], hl[2], knee["l"], lat[0], lat[1]), "r": (hr[0], hr[2], knee["r"], lat[0], lat[1])},
+            {"l": (hl[0], hl[2], ankle["l"], lat[0], lat[1]), "r": (hr[0], hr[2], ankle["r"], lat[0], lat[1])},
         )
 
     def _jump_m(self, pts: list[list[float]], raw: list[list[float]], slots) -> float:
         """Largest move of ``slots`` from the previous corrected pose beyond their raw move, metres."""
         prev = self._prev
+        assert prev is not None  # called only after a first frame
         worst = 0.0
         for k in slots:
             moved = math.dist(pts[k], prev[k]) - math.dist(raw[k], prev[k])
@@ -783,6 +796,7 @@ class PaperCorrector:
         """
         sides = _LEVELS[li][1]
         pivot_of = {sides[s][3]: (sides[s][0], sides[s][2]) for s in "lr"}
+        assert self._prev_raw is not None  # a hand-off runs only after a first frame
         budget = _leg_step_m(raw, self._prev_raw)
         best = None
         for keep_whole in (False, True):
@@ -806,6 +820,7 @@ class PaperCorrector:
                 best = (trial, rows, unreach)
             if not unreach:
                 break
+        assert best is not None  # the loop runs at least once
         trial, rows, unreach = best
         self._carry[li] = {r: rows[r] for r in carry if r in rows}
         return trial, rows, unreach
@@ -970,6 +985,7 @@ class PaperCorrector:
             flagged |= (raw[:, j_l, 1] > raw[:, pv_l, 1]) | (raw[:, j_r, 1] > raw[:, pv_r, 1])
             if self._reach is not None:
                 reach = self.profile.level(level).reach
+                assert reach is not None  # self._reach is built only when both levels have it
                 for s, j in (("l", j_l), ("r", j_r)):
                     # a margin: the stream's scalar test may differ in the last bit, and a
                     # frame stepped that needed nothing comes out untouched all the same
@@ -993,7 +1009,9 @@ class PaperCorrector:
 
         starts = np.flatnonzero(flagged).tolist()
         k, i = 0, (starts[0] if starts else f)
-        last_i, last_pts, last_lat = -1, None, None  # the frame stepped just before, if any
+        # the frame stepped just before, if any
+        last_i, last_lat = -1, (1.0, 0.0)
+        last_pts: list[list[float]] = []
         while i < f:
             if i > 0:
                 if last_i == i - 1:  # the same values as out[i - 1] and lat_at(i - 1)
