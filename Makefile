@@ -1,6 +1,7 @@
 # Two commands on a fresh machine: `make demo` and `make test`.
 # Each does its own set-up (virtual environment, Python packages) and is
-# idempotent: the venv is rebuilt only when pyproject.toml changes.
+# idempotent: the package is reinstalled only when pyproject.toml, setup.py
+# or a module that setup.py compiles (the corrector, with mypyc) changes.
 PYTHON ?= python3.11
 VENV   := .venv
 BIN    := $(VENV)/bin
@@ -14,7 +15,9 @@ PEERS_STAMP := $(VENV)/.peers-installed
 
 .PHONY: demo test bench lint clean profiles
 
-$(STAMP): pyproject.toml
+COMPILED := src/kitsuke/correction/paper.py src/kitsuke/correction/region.py
+
+$(STAMP): pyproject.toml setup.py $(COMPILED)
 	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "kitsuke: $(PYTHON) not found; install Python 3.11 (e.g. apt-get install python3.11 python3.11-venv)"; exit 2; }
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip

@@ -2,7 +2,9 @@
 
 Prints a table and writes JSON. One core: BLAS threads pinned to 1.
 Goal (issue #2): the paper's method at >= 20,000 frames/s in batch, and
-< 100 µs a pose in the stream.
+< 100 µs a pose in the stream. The corrector is mypyc's build (setup.py);
+its Python source runs beside it as the peer (``paper (Python)``, the same
+outputs to the bit), so the ratio is measured in the same run.
 
     .venv/bin/python benchmarks/bench_correction.py --out out/bench
 """
@@ -23,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from kitsuke.core.lower_body import lower_body_from_motion
+from kitsuke.correction import compiled
 from kitsuke.correction.baselines import METHODS, make_corrector
 from kitsuke.correction.profile import load_profile
 from kitsuke.source.bvh import read_bvh
@@ -37,6 +40,18 @@ def best_of(fn, repeats: int) -> float:
         fn()
         best = min(best, time.perf_counter() - t)
     return best
+
+
+def stream_times_us(corrector, lowers) -> np.ndarray:
+    """µs of each ``corrector.step`` over every pose of ``lowers`` ((name, LowerBody) pairs), in order."""
+    times = []
+    for _, lb in lowers:
+        corrector.reset()
+        for pose in lb.positions_m:
+            t = time.perf_counter()
+            corrector.step(pose)
+            times.append((time.perf_counter() - t) * 1e6)
+    return np.array(times)
 
 
 def main() -> int:
@@ -60,16 +75,12 @@ def main() -> int:
         c = make_corrector(m, profile)
         t = best_of(lambda c=c: [c.correct(lb) for _, lb in lowers], args.repeats)
         batch[m] = {"seconds": t, "frames_per_s": total_frames / t}
-    # Stream: one pose at a time, the paper's method, over the kick clips.
-    stream_us = []
-    c = make_corrector("paper", profile)
-    for _, lb in lowers:
-        c.reset()
-        for pose in lb.positions_m:
-            t = time.perf_counter()
-            c.step(pose)
-            stream_us.append((time.perf_counter() - t) * 1e6)
-    stream_us = np.array(stream_us)
+    source = compiled.source_paper().PaperCorrector(profile)
+    t = best_of(lambda: [source.correct(lb) for _, lb in lowers], args.repeats)
+    batch["paper (Python)"] = {"seconds": t, "frames_per_s": total_frames / t}
+    # Stream: one pose at a time, the paper's method, over every clip.
+    stream_us = stream_times_us(make_corrector("paper", profile), lowers)
+    stream_python_us = stream_times_us(source, lowers)
     bvhio_s = None
     try:  # optional peer, not a dependency: `pip install bvhio`
         import bvhio
@@ -84,6 +95,8 @@ def main() -> int:
         "frames": total_frames,
         "clips": len(clips),
         "batch": batch,
+        "compiled": compiled.is_compiled(),
+        "paper_python_vs_compiled_time_ratio": batch["paper (Python)"]["seconds"] / batch["paper"]["seconds"],
         "paper_vs_clamp_time_ratio": batch["paper"]["seconds"] / batch["clamp"]["seconds"],
         "paper_vs_per_frame_time_ratio": batch["paper"]["seconds"] / batch["per-frame"]["seconds"],
         "stream_us_per_pose": {
@@ -92,16 +105,24 @@ def main() -> int:
             "p99": float(np.percentile(stream_us, 99)),
             "max": float(stream_us.max()),
         },
+        "stream_us_per_pose_python": {
+            "mean": float(stream_python_us.mean()),
+            "p99": float(np.percentile(stream_python_us, 99)),
+        },
         "read_bvh_s": read_s,
         "largest_clip": big,
         "bvhio_read_largest_s": bvhio_s,
     }
-    print(f"{total_frames} frames in {len(clips)} clips, batch (best of {args.repeats}), one core")
+    print(f"{total_frames} frames in {len(clips)} clips, batch (best of {args.repeats}), one core, "
+          f"corrector {'compiled (mypyc)' if result['compiled'] else 'Python (not compiled)'}")
     print("| method | frames/s | µs/frame |\n|---|---|---|")
     for m, b in batch.items():
         print(f"| {m} | {b['frames_per_s']:,.0f} | {1e6 / b['frames_per_s']:.1f} |")
     s = result["stream_us_per_pose"]
     print(f"stream, paper: mean {s['mean']:.1f} µs, p50 {s['p50']:.1f}, p99 {s['p99']:.1f}, max {s['max']:.0f} µs a pose")
+    print(f"stream, paper (Python): mean {stream_python_us.mean():.1f} µs, "
+          f"p99 {np.percentile(stream_python_us, 99):.1f}")
+    print(f"time ratio paper (Python) / paper {result['paper_python_vs_compiled_time_ratio']:.2f}")
     print(f"time ratio paper / clamp {result['paper_vs_clamp_time_ratio']:.2f}, "
           f"paper / per-frame {result['paper_vs_per_frame_time_ratio']:.2f}")
     print(f"read_bvh {big}: {read_s[big] * 1e3:.0f} ms"

@@ -41,6 +41,11 @@ with them, so a kick that carries both knees forward stays inside K while
 both poke out through the skirt. Before each level's E/K swing a joint
 beyond its reach is swung straight toward its hip; the E/K swings then
 keep to the reach where they can, K first (README, "Each leg's reach").
+
+Compiled with mypyc at install (setup.py; ``compiled.py``): the same results
+to the bit, 1.9x as fast. Keep it plain typed Python: mypyc holds every
+annotation at run time (a tuple argument given None is a TypeError), and the
+package must be built again after an edit (``make`` does) for it to count.
 """
 
 from __future__ import annotations

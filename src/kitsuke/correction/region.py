@@ -10,6 +10,8 @@ K is the vertical cylinder on that ellipse, so "inside K" is a floor-plane test.
 
 Scalar functions (plain floats) serve the per-frame corrector, where numpy's
 per-call overhead on 2-vectors would dominate; ``*_batch`` ones serve metrics.
+
+Compiled with mypyc at install, with ``paper.py`` (setup.py; ``compiled.py``).
 """
 
 from __future__ import annotations
