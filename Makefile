@@ -67,4 +67,4 @@ lint: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks
 
 clean:
-	rm -rf $(VENV) out build src/*.egg-info
+	rm -rf $(VENV) out build src/*.egg-info src/*.so src/kitsuke/correction/*.so src/kitsuke/correction/_build.json

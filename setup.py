@@ -2,19 +2,49 @@
 
 The corrector (``kitsuke.correction.paper`` and ``region``) is plain typed
 Python, one pose at a time in floats: compiled by mypyc it runs the same
-arithmetic in C, bit for bit the same results, 1.9x as fast (README,
-"Speed"). Where no C compiler is found the build goes on without it and the
-same modules run as Python (``KITSUKE_PURE=1`` asks for that).
+arithmetic in C, the same results to the bit, about 1.9x as fast (README,
+"Speed"). The compile is required: a failure stops the install.
+``KITSUKE_PURE=1`` builds without it (the modules run as Python) and removes
+an earlier build's compiled modules.
+
+Either way the build records what it did in ``correction/_build.json`` (the
+sources' sha256 and whether they were compiled); ``correction/compiled.py``
+reads it, and the test session stops at once when a source has changed since.
 """
 
+import hashlib
+import json
 import os
+from pathlib import Path
 
 from setuptools import setup
+from setuptools.command.build_ext import build_ext
 
+HERE = Path(__file__).resolve().parent
 COMPILED = ["src/kitsuke/correction/paper.py", "src/kitsuke/correction/region.py"]
+RECORD = HERE / "src/kitsuke/correction/_build.json"
+PURE = os.environ.get("KITSUKE_PURE", "") == "1"
+
+
+def write_record(compiled: bool) -> None:
+    sources = {Path(p).name: hashlib.sha256((HERE / p).read_bytes()).hexdigest() for p in COMPILED}
+    RECORD.write_text(json.dumps({"compiled": compiled, "sources": sources}, indent=2) + "\n")
+
+
+class RecordingBuildExt(build_ext):
+    """build_ext, then the record of the sources it compiled."""
+
+    def run(self) -> None:
+        super().run()
+        write_record(compiled=True)
+
 
 ext_modules = []
-if os.environ.get("KITSUKE_PURE", "") != "1":
+if PURE:
+    for so in [*(HERE / "src").glob("*__mypyc*.so"), *(HERE / "src/kitsuke/correction").glob("*.so")]:
+        so.unlink()  # an earlier build's, which Python would import before the sources
+    write_record(compiled=False)
+else:
     from mypyc.build import mypycify
 
     # numpy and the other imports as Any whatever is installed where this runs (the
@@ -23,6 +53,9 @@ if os.environ.get("KITSUKE_PURE", "") != "1":
     flags = ["--no-site-packages", "--ignore-missing-imports", "--follow-imports=silent"]
     ext_modules = mypycify([*flags, *COMPILED], opt_level="3")
     for ext in ext_modules:
-        ext.optional = True  # no compiler: a warning, and the Python modules run
+        # no fused multiply-add: CPython rounds every product, and so must the build for its
+        # results to be the same to the bit (with -march=native gcc fused 55 and the Bandai
+        # kick's corrected knees moved 2.65 cm)
+        ext.extra_compile_args = [*ext.extra_compile_args, "-ffp-contract=off"]
 
-setup(ext_modules=ext_modules)
+setup(ext_modules=ext_modules, cmdclass={"build_ext": RecordingBuildExt})

@@ -27,6 +27,19 @@ CLIPS = {
 }
 
 
+def pytest_sessionstart(session):
+    """Stop at once when the compiled corrector is older than its source (setup.py's record)."""
+    from kitsuke.correction.compiled import stale_sources
+
+    stale = stale_sources()
+    if stale:
+        pytest.exit(
+            f"kitsuke.correction: {', '.join(stale)} changed since the mypyc build, which is what "
+            "runs; build it again: make test (or .venv/bin/pip install -e .)",
+            returncode=2,
+        )
+
+
 def pytest_generate_tests(metafunc):
     """A test taking ``clip_stem`` runs once per clip of SOURCES.md."""
     if "clip_stem" in metafunc.fixturenames:

@@ -1,9 +1,11 @@
-"""correction.compiled: mypyc's build of the corrector is in use, and the same to the bit as its source."""
+"""correction.compiled: mypyc's build of the corrector is in use, current, and the same to the bit
+as its source."""
 
 from __future__ import annotations
 
 import hashlib
-import os
+import sys
+import threading
 from pathlib import Path
 
 import pytest
@@ -15,16 +17,27 @@ from kitsuke.source.bvh import read_bvh
 from tests.paths import CLIPS
 
 
-def test_the_corrector_is_compiled():
-    """setup.py compiled both modules; KITSUKE_PURE=1 at build time is the one way to ask it not to."""
-    if os.environ.get("KITSUKE_PURE") == "1":
-        assert not compiled.is_compiled()
-        return
-    for module in (paper, region):
-        assert not str(module.__file__).endswith(".py"), (
-            f"{module.__name__} runs as Python ({module.__file__}): build it with `make` (setup.py)"
-        )
-    assert compiled.is_compiled()
+def test_the_build_is_what_its_record_says():
+    """setup.py compiled both modules unless asked not to (KITSUKE_PURE=1), and recorded which."""
+    record = compiled.build_record()
+    assert record is not None, f"no build record at {compiled.RECORD}: build with `make` (setup.py)"
+    assert set(record["sources"]) == {"paper.py", "region.py"}
+    assert compiled.is_compiled() == record["compiled"]
+    if record["compiled"]:
+        for module in (paper, region):
+            assert not str(module.__file__).endswith(".py"), module.__file__
+
+
+def test_stale_sources_names_an_edited_source(tmp_path, monkeypatch):
+    """A source whose sha256 differs from the record is named; the real ones are current."""
+    assert compiled.stale_sources() == []
+    if not compiled.is_compiled():
+        return  # running as Python: nothing can be stale
+    for name in ("paper.py", "region.py"):
+        (tmp_path / name).write_bytes((compiled.FOLDER / name).read_bytes())
+    (tmp_path / "region.py").write_bytes(b"# edited\n" + (tmp_path / "region.py").read_bytes())
+    monkeypatch.setattr(compiled, "FOLDER", tmp_path)
+    assert compiled.stale_sources() == ["region.py"]
 
 
 def test_source_paper_is_python_and_separate():
@@ -32,12 +45,23 @@ def test_source_paper_is_python_and_separate():
     assert src.__file__.endswith("paper.py")
     assert src is not paper and src.Ellipse is not region.Ellipse  # its own region.py under it
     assert src.region_from_pair.__module__ == "kitsuke.correction._source_region"
+    assert sys.modules["kitsuke.correction.region"] is region  # the package's own left as it was
     assert compiled.source_paper() is src  # loaded once
 
 
+def test_source_paper_loads_once_across_threads():
+    got = []
+    threads = [threading.Thread(target=lambda: got.append(compiled.source_paper())) for _ in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert len({id(m) for m in got}) == 1 and hasattr(got[0], "PaperCorrector")
+
+
 def _digest(module, lowers) -> str:
-    """sha256 over every output of ``module.PaperCorrector``: batch with every shipped profile,
-    reach on and off, and the stream on three clips."""
+    """sha256 over every output of ``module.PaperCorrector``: batch on every clip with every
+    shipped profile, reach on and off, and the stream on three clips with the default profile."""
     h = hashlib.sha256()
     profiles = sorted((Path(paper.__file__).parent / "data").glob("*.json"))
     assert len(profiles) >= 5
@@ -66,6 +90,7 @@ def test_compiled_equals_source_to_the_bit():
         lowers.append(lower_body_from_motion(clip.motion, clip.mapping))
     assert len(lowers) == 8
     assert _digest(paper, lowers) == _digest(compiled.source_paper(), lowers), (
-        "the compiled corrector differs from paper.py/region.py: build it again (`make`, or "
-        "`pip install -e .`) after editing either"
+        "the compiled corrector's results differ from paper.py/region.py run as Python (the "
+        "sources are current: the session checks): look for C arithmetic that Python does not do, "
+        "such as fused multiply-add (setup.py keeps -ffp-contract=off)"
     )

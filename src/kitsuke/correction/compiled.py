@@ -4,26 +4,54 @@ setup.py compiles ``paper.py`` and ``region.py`` with mypyc (plain typed
 Python in floats, one pose at a time: the same arithmetic in C, the same
 results to the bit). The compiled modules sit beside the sources and Python
 imports them first, so an edited source does nothing until the package is
-built again; :func:`source_paper` loads the sources as Python beside them,
-for the test that the two agree and for the benchmark's ratio.
+built again: the build records the sources' sha256 in ``_build.json``, and
+:func:`stale_sources` names those changed since (the test session stops on
+them). :func:`source_paper` loads the sources as Python beside the build, for
+the test that the two agree and for the benchmark's ratio.
 """
 
 from __future__ import annotations
 
+import hashlib
+import importlib.machinery
 import importlib.util
+import json
 import sys
+import threading
 from pathlib import Path
 from types import ModuleType
 
 from kitsuke.correction import paper, region
 
 COMPILED = (paper, region)
+FOLDER = Path(__file__).resolve().parent
+RECORD = FOLDER / "_build.json"
 _SOURCE_NAMES = {"paper": "kitsuke.correction._source_paper", "region": "kitsuke.correction._source_region"}
+_LOCK = threading.Lock()
 
 
 def is_compiled() -> bool:
-    """Whether the corrector in use is mypyc's build (both modules)."""
-    return all(not str(m.__file__).endswith(".py") for m in COMPILED)
+    """Whether both modules in use are extension modules (mypyc's build)."""
+    return all(str(m.__file__).endswith(tuple(importlib.machinery.EXTENSION_SUFFIXES)) for m in COMPILED)
+
+
+def build_record() -> dict | None:
+    """What the last build did: {"compiled": bool, "sources": {file name: sha256}}; None if unknown."""
+    try:
+        return json.loads(RECORD.read_text())
+    except (OSError, ValueError):
+        return None
+
+
+def stale_sources() -> list[str]:
+    """The compiled modules' source files changed since the build (empty when running as Python)."""
+    record = build_record()
+    if record is None or not is_compiled():
+        return []
+    return [
+        name for name, digest in record["sources"].items()
+        if hashlib.sha256((FOLDER / name).read_bytes()).hexdigest() != digest
+    ]
 
 
 def _load(name: str, path: Path) -> ModuleType:
@@ -32,7 +60,11 @@ def _load(name: str, path: Path) -> ModuleType:
         raise ImportError(f"{path}: cannot be loaded as Python")
     module = importlib.util.module_from_spec(spec)
     sys.modules[name] = module  # dataclasses look their module up while it runs
-    spec.loader.exec_module(module)
+    try:
+        spec.loader.exec_module(module)
+    except BaseException:
+        del sys.modules[name]
+        raise
     return module
 
 
@@ -41,14 +73,21 @@ def source_paper() -> ModuleType:
 
     Loaded once per process (then cached in ``sys.modules`` under a private
     name); the package's own ``kitsuke.correction.paper`` is left as it is.
+    While it loads, ``kitsuke.correction.region`` names the source module (what
+    paper.py's imports bind to), under a lock; the classes of the two builds do
+    not mix (a source ``Ellipse`` passed to the compiled ``swing_angle`` is a
+    TypeError).
     """
-    if _SOURCE_NAMES["paper"] in sys.modules:
-        return sys.modules[_SOURCE_NAMES["paper"]]
-    folder = Path(__file__).resolve().parent
-    source_region = _load(_SOURCE_NAMES["region"], folder / "region.py")
-    installed = sys.modules["kitsuke.correction.region"]
-    sys.modules["kitsuke.correction.region"] = source_region  # what paper.py's imports bind to
-    try:
-        return _load(_SOURCE_NAMES["paper"], folder / "paper.py")
-    finally:
-        sys.modules["kitsuke.correction.region"] = installed
+    with _LOCK:
+        if _SOURCE_NAMES["paper"] in sys.modules:
+            return sys.modules[_SOURCE_NAMES["paper"]]
+        source_region = _load(_SOURCE_NAMES["region"], FOLDER / "region.py")
+        installed = sys.modules["kitsuke.correction.region"]
+        sys.modules["kitsuke.correction.region"] = source_region
+        try:
+            return _load(_SOURCE_NAMES["paper"], FOLDER / "paper.py")
+        except BaseException:
+            del sys.modules[_SOURCE_NAMES["region"]]
+            raise
+        finally:
+            sys.modules["kitsuke.correction.region"] = installed

@@ -43,9 +43,12 @@ beyond its reach is swung straight toward its hip; the E/K swings then
 keep to the reach where they can, K first (README, "Each leg's reach").
 
 Compiled with mypyc at install (setup.py; ``compiled.py``): the same results
-to the bit, 1.9x as fast. Keep it plain typed Python: mypyc holds every
-annotation at run time (a tuple argument given None is a TypeError), and the
-package must be built again after an edit (``make`` does) for it to count.
+to the bit, about 1.9x as fast. Keep it plain typed Python: mypyc holds every
+annotation at run time (a tuple argument given None, or a numpy integer for
+an ``int``, is a TypeError), its classes take no subclasses or new
+attributes, and a monkeypatched function here does not reach its callers
+here. The package must be built again after an edit (``make`` does; a test
+session on a stale build stops) for the edit to count.
 """
 
 from __future__ import annotations
@@ -361,7 +364,7 @@ def _straight_limit(
     measure that is mostly a dancer's turned-out leg, bending across the body's plane (the
     jete's raw knees read up to 40° backward): letting those swing through took the jete
     from 20.2 to 50.6 cm out of the cloth, holding them from bending further 48.3 cm,
-    measuring each knee's plane from its foot 27.5 cm (README, "Each leg's reach").
+    measuring each knee's plane from its foot 27.5 cm (docs/NOTEBOOK.md, "Each leg's reach").
     """
     fx, fz = forward
     tx, ty, tz = knee[0] - hip[0], knee[1] - hip[1], knee[2] - hip[2]
