@@ -50,8 +50,8 @@ class ClothRun:
         out = np.array([x.leg_outside_m for x in d])
         return {
             "frames": len(d),
-            "max_strain": float(max(x.max_strain for x in d)),
-            "sleeve_strain": float(max(x.sleeve_strain for x in d)),
+            "max_strain": float(max((x.max_strain for x in d), default=0.0)),
+            "sleeve_strain": float(max((x.sleeve_strain for x in d), default=0.0)),
             "strain_limit": d[0].strain_limit if d else None,
             "max_leg_outside_m": float(out.max()) if len(d) else 0.0,
             "frames_outside_5mm": int((out > 0.005).sum()),

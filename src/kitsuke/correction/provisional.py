@@ -65,7 +65,11 @@ def provisional_profile(m: KimonoMeasures = KimonoMeasures(), n_theta: int = 36)
         ("knee", m.hip_girth_m + m.ease_m, m.knee_radius_m),
         ("ankle", (m.hip_girth_m + m.ease_m) * m.hem_taper, m.ankle_radius_m),
     ):
+        if m.sewn_hem_m < perim:
+            raise ValueError(f"{name}: sewn hem {m.sewn_hem_m:.2f} m narrower than the {perim:.2f} m tube")
         e_lat = (perim * (1.0 + m.stretch_limit) - 2.0 * math.pi * radius) / 2.0
+        if e_lat <= 0.0:  # squared below, a negative E would come out positive
+            raise ValueError(f"{name}: legs of radius {radius} m do not fit a tube of {perim:.3f} m")
         parting = m.part_fraction * (m.sewn_hem_m - perim) if name == "ankle" else 0.0
         e_fwd = e_lat + parting
         e = 1.0 / np.sqrt(np.cos(theta) ** 2 / e_lat**2 + np.sin(theta) ** 2 / e_fwd**2)

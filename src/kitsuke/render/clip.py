@@ -139,21 +139,23 @@ def render_clip(
     worst = {v.label: 0.0 for v in variants}
     t0 = time.perf_counter()
     size = (w * len(variants), h * len(views))
-    with (VideoWriter(out_path, fps, size) if video is None else contextlib.nullcontext(video)) as writer:
-        for f in tqdm(range(n), desc="kitsuke render", unit="frame", disable=not progress, leave=False):
-            rows = []
-            for v in variants:
-                d = v.sim.step(v.pose.keypoints_m[f], v.pose.frame_time_s)
-                worst[v.label] = max(worst[v.label], d.leg_outside_m)
-            for view in views:
-                panels = [label(render_panel(renderer, v, f, view, look, feedback, debug_profile, f / fps, skeleton),
-                                f"{v.label} - {view}") for v in variants]
-                rows.append(np.concatenate(panels, axis=1))
-            frame = np.concatenate(rows, axis=0)
-            writer.write(frame)
-            if keyframe_dir is not None and f in keyframes:
-                write_png(Path(keyframe_dir) / f"frame_{f:05d}.png", frame)
-    renderer.release()
-    ctx.release()
+    try:  # released on an error too: a failed render leaks no context
+        with (VideoWriter(out_path, fps, size) if video is None else contextlib.nullcontext(video)) as writer:
+            for f in tqdm(range(n), desc="kitsuke render", unit="frame", disable=not progress, leave=False):
+                rows = []
+                for v in variants:
+                    d = v.sim.step(v.pose.keypoints_m[f], v.pose.frame_time_s)
+                    worst[v.label] = max(worst[v.label], d.leg_outside_m)
+                for view in views:
+                    panels = [label(render_panel(renderer, v, f, view, look, feedback, debug_profile, f / fps, skeleton),
+                                    f"{v.label} - {view}") for v in variants]
+                    rows.append(np.concatenate(panels, axis=1))
+                frame = np.concatenate(rows, axis=0)
+                writer.write(frame)
+                if keyframe_dir is not None and f in keyframes:
+                    write_png(Path(keyframe_dir) / f"frame_{f:05d}.png", frame)
+    finally:
+        renderer.release()
+        ctx.release()
     seconds = time.perf_counter() - t0
     return ClipStats(n, (w * len(variants), h * len(views)), seconds, 1000.0 * seconds / max(n, 1), worst)

@@ -202,7 +202,7 @@ def capsule_mesh(
     b = np.asarray(b_m, dtype=float)
     axis = b - a
     length = np.linalg.norm(axis)
-    z = axis / length
+    z = axis / length if length > 0.0 else np.array([0.0, 1.0, 0.0])  # a point to itself: a sphere
     x = np.cross(z, [1.0, 0.0, 0.0] if abs(z[0]) < 0.9 else [0.0, 1.0, 0.0])
     x /= np.linalg.norm(x)
     y = np.cross(z, x)

@@ -1,0 +1,264 @@
+"""Rendering a dressed clip: backdrop, labels, one panel's feedback, and the tiled video, on real EGL."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from kitsuke.cloth.garment import load_garment
+from kitsuke.cloth.run import corrected_pose
+from kitsuke.cloth.simulation import ClothSimulation
+from kitsuke.core.body_pose import BodyPose
+from kitsuke.core.lower_body import lower_body_from_motion
+from kitsuke.core.mapping import find_mapping
+from kitsuke.correction.baselines import make_corrector
+from kitsuke.experiment.paper_motions import paper_motion
+from kitsuke.render import clip as clip_module
+from kitsuke.render.clip import (
+    FEEDBACK,
+    ClipStats,
+    Variant,
+    background,
+    label,
+    render_clip,
+    render_panel,
+)
+from kitsuke.render.renderer import Renderer
+from kitsuke.render.scene import Look, body_layers, view_camera
+from kitsuke.sink.video import VideoWriter, probe_video, read_video_frames
+from kitsuke.source.frames import read_image
+
+W, H = 96, 120  # one panel, pixels
+COARSE = {"skirt_rows": 8, "skirt_cols": 24, "sleeve_cols": 4, "sleeve_drop_rows": 4}
+FRAMES = (80, 83, 86)  # the front lift held high (30 fps): the correction is active on each
+
+
+@pytest.fixture(scope="module")
+def komon():
+    return load_garment("komon")
+
+
+@pytest.fixture(scope="module")
+def lift(profile):
+    """Raw and corrected front-lift poses on FRAMES, and where the correction acted."""
+    motion = paper_motion("front_lift")
+    mapping = find_mapping(motion.skeleton, "front_lift")
+    raw, cor = (corrected_pose(motion, mapping, m, profile) for m in (None, "paper"))
+    needed = make_corrector("paper", profile).correct(lower_body_from_motion(motion, mapping)).needed
+    cut = list(FRAMES)
+    sub = lambda p: BodyPose(p.keypoints_m[cut], p.present, p.frame_time_s)
+    assert needed[cut].all()
+    return sub(raw), sub(cor), needed[cut]
+
+
+def variants(komon, lift) -> list[Variant]:
+    """Fresh simulations, dressed on each pose's first frame."""
+    raw, cor, needed = lift
+    return [Variant("uncorrected", raw, ClothSimulation.build(komon, raw, **COARSE)),
+            Variant("corrected", cor, ClothSimulation.build(komon, cor, **COARSE), needed, raw)]
+
+
+@pytest.fixture(scope="module")
+def built(komon, lift):
+    return variants(komon, lift)
+
+
+def make_current(ctx) -> None:
+    """Make ``ctx`` this thread's current context. Not ``with ctx:``: on leaving it that leaves no
+    context current, and the next tests' GL calls fail ("cannot create program")."""
+    ctx.__enter__()
+
+
+@pytest.fixture(autouse=True)
+def session_context_current(gl_context):
+    """Each test starts and ends with the session's context current: render_clip makes its own (current
+    from then on) and releases it, which leaves the released one current for the tests after."""
+    make_current(gl_context)
+    yield
+    make_current(gl_context)
+
+
+@pytest.fixture(scope="module")
+def renderer(gl_context):
+    make_current(gl_context)
+    r = Renderer(gl_context, W, H)
+    yield r
+    make_current(gl_context)
+    r.release()
+
+
+@pytest.fixture(scope="module")
+def look(komon):
+    return Look.of(komon)
+
+
+# ---------------------------------------------------------------- background, label
+
+def test_background_by_hand():
+    """Wall 232, 228, 220 less 30 y; floor from 62 % down, 176, 168, 156 less 40 (y - 0.62); y = row / (H - 1)."""
+    img = background(5, 100)
+    assert img.shape == (100, 5, 3) and img.dtype == np.uint8 and img.flags.writeable
+    np.testing.assert_array_equal(img[0], np.tile([232, 228, 220], (5, 1)))
+    np.testing.assert_array_equal(img[61, 0], [213, 209, 201])  # y = 0.616: 232 - 18.5 ...
+    np.testing.assert_array_equal(img[62, 0], [175, 167, 155])  # y = 0.626: the floor
+    np.testing.assert_array_equal(img[99, 0], [160, 152, 140])  # y = 1: 176 - 15.2 ...
+    assert (img == img[:, :1]).all()  # the same in every column
+    assert np.all(np.diff(img[:62].astype(int), axis=0) <= 0) and np.all(np.diff(img[62:].astype(int), axis=0) <= 0)
+
+
+def test_label_writes_dark_text_top_left_on_a_copy():
+    """The text's pixels are darker, all right of x = 10 and below y = 8, within one text line; the input is kept."""
+    img = background(200, 60)
+    before = img.copy()
+    out = label(img, "corrected - front")
+    np.testing.assert_array_equal(img, before)
+    assert out.shape == img.shape and out.dtype == np.uint8
+    changed = np.argwhere((out != img).any(axis=2))
+    assert len(changed) > 50
+    rows, cols = changed[:, 0], changed[:, 1]
+    assert rows.min() >= 8 and rows.max() < 8 + 20 and cols.min() >= 10 and cols.max() < 10 + 17 * 10
+    assert np.all(out[rows, cols].astype(int).sum(1) < img[rows, cols].astype(int).sum(1))
+    np.testing.assert_array_equal(label(img, ""), img)
+    assert not np.array_equal(label(img, "uncorrected - front"), out)
+
+
+# ---------------------------------------------------------------- render_panel
+
+def test_panel_is_the_dressed_body_on_the_backdrop(renderer, built, look):
+    """(H, W, 3) uint8; the backdrop at the corners, the kimono in the middle."""
+    img = render_panel(renderer, built[0], 0, "front", look, "none")
+    bg = background(W, H)
+    assert img.shape == (H, W, 3) and img.dtype == np.uint8
+    for r, c in ((0, 0), (0, W - 1), (H - 1, 0), (H - 1, W - 1)):
+        np.testing.assert_array_equal(img[r, c], bg[r, c])
+    drawn = (img != bg).any(axis=2)
+    assert 0.05 < drawn.mean() < 0.6
+    assert drawn[H // 3, W // 2]  # the body's middle
+    side = render_panel(renderer, built[0], 0, "side", look, "none")
+    assert not np.array_equal(side, img)
+    with pytest.raises(ValueError, match="view must be one of front, side, orbit, got 'top'"):
+        render_panel(renderer, built[0], 0, "top", look, "none")
+
+
+def test_ghost_is_drawn_only_where_the_correction_acted(renderer, built, look):
+    """Feedback "ghost": the raw legs laid over the corrected panel on corrected frames, only within
+    the ghost's own silhouette; on a frame the correction left alone, the panel is as with "none"."""
+    cor = built[1]
+    plain = render_panel(renderer, cor, 0, "side", look, "none")
+    ghosted = render_panel(renderer, cor, 0, "side", look, "ghost")
+    changed = (ghosted != plain).any(axis=2)
+    assert changed.sum() > 20
+    cam = view_camera("side", cor.pose.keypoints_m[0], W, H)
+    ghost_legs = body_layers(cor.ghost.keypoints_m[0], cor.sim.body, prefix="ghost_")[0]
+    silhouette = renderer.render([ghost_legs], cam)[..., 3] > 0
+    assert not (changed & ~silhouette).any()
+    untouched = replace(cor, needed=np.zeros(len(FRAMES), bool))
+    np.testing.assert_array_equal(render_panel(renderer, untouched, 0, "side", look, "ghost"), plain)
+    no_ghost = replace(cor, ghost=None)
+    np.testing.assert_array_equal(render_panel(renderer, no_ghost, 0, "side", look, "ghost"), plain)
+
+
+def test_tint_reddens_the_kimono_on_corrected_frames(renderer, built, look):
+    """Feedback "tint" multiplies the kimono by #ffc8bc: red kept exactly, green and blue lowered."""
+    cor = built[1]
+    plain = render_panel(renderer, cor, 0, "front", look, "none").astype(int)
+    tinted = render_panel(renderer, cor, 0, "front", look, "tint").astype(int)
+    np.testing.assert_array_equal(tinted[..., 0], plain[..., 0])
+    assert np.all(tinted[..., 1:] <= plain[..., 1:])
+    lowered = (tinted[..., 1:] < plain[..., 1:]).any(axis=2)
+    assert lowered.mean() > 0.05
+    untouched = replace(cor, needed=np.zeros(len(FRAMES), bool))
+    np.testing.assert_array_equal(render_panel(renderer, untouched, 0, "front", look, "tint"), plain)
+
+
+def test_skeleton_and_floor_overlays(renderer, built, look, profile):
+    """``skeleton`` draws green sticks (#20c060); ``profile`` draws K and E on the floor, below the hips."""
+    v = built[1]
+    plain = render_panel(renderer, v, 0, "front", look, "none").astype(int)
+    sticks = render_panel(renderer, v, 0, "front", look, "none", skeleton=True).astype(int)
+    green = lambda im: (im[..., 1] > im[..., 0] + 60) & (im[..., 1] > im[..., 2] + 30)
+    assert not green(plain).any() and green(sticks).sum() > 10
+    floor = render_panel(renderer, v, 0, "front", look, "none", profile=profile).astype(int)
+    changed = np.argwhere((floor != plain).any(axis=2))
+    assert len(changed) > 10 and changed[:, 0].min() > H // 2
+
+
+# ---------------------------------------------------------------- render_clip
+
+def test_clip_tiles_views_by_variants_into_an_mp4(komon, lift, look, renderer, gl_context, tmp_path):
+    """Rows are views, columns variants: (2 x 96) x (2 x 120) frames, one per pose frame, at 30 fps; the
+    keyframe PNG is the last frame, panel for panel what render_panel and label give; the worst leg
+    outside is each variant's own simulation's."""
+    vs = variants(komon, lift)
+    out = tmp_path / "clip.mp4"
+    keys = tmp_path / "keys"
+    stats = render_clip(vs, komon, out, views=("front", "side"), size_px=(W, H),
+                        keyframes=(2,), keyframe_dir=keys)
+    assert isinstance(stats, ClipStats)
+    assert stats.frames == 3 and stats.size_px == (2 * W, 2 * H)
+    assert stats.ms_per_frame == pytest.approx(1000.0 * stats.seconds / 3)
+    info = probe_video(out)
+    assert (info.n_frames, info.width_px, info.height_px, info.fps, info.codec) == (3, 2 * W, 2 * H, 30.0, "h264")
+    assert sorted(p.name for p in keys.iterdir()) == ["frame_00002.png"]
+    key = read_image(keys / "frame_00002.png").image
+    assert key.shape == (2 * H, 2 * W, 3)
+    make_current(gl_context)  # render_clip made its own context current; the renderer's is the session's
+    for i, v in enumerate(vs):  # each simulation stands at the last frame
+        assert v.sim.frames == 3
+        for j, view in enumerate(("front", "side")):
+            panel = label(render_panel(renderer, v, 2, view, look, "ghost", t_s=2 / 30), f"{v.label} - {view}")
+            np.testing.assert_array_equal(key[j * H:(j + 1) * H, i * W:(i + 1) * W], panel, err_msg=f"{v.label} {view}")
+    last = read_video_frames(out)[-1].astype(int)
+    assert np.abs(last - key).mean() < 3.0  # H.264 at CRF 18
+    # the worst leg outside: each variant's simulation stepped again by hand
+    for v, fresh in zip(vs, variants(komon, lift), strict=True):
+        worst = max(fresh.sim.step(kp, fresh.pose.frame_time_s).leg_outside_m for kp in fresh.pose.keypoints_m)
+        assert stats.leg_outside_m[v.label] == worst
+
+
+def test_clip_stops_at_the_shortest_variant_and_appends_to_an_open_video(komon, lift, tmp_path):
+    """Variants of 3 and 2 frames give 2; an open writer gets both clips' frames and ``out_path`` is not made."""
+    raw, cor, _ = lift
+    short = BodyPose(cor.keypoints_m[:2], cor.present, cor.frame_time_s)
+    vs = [Variant("a", raw, ClothSimulation.build(komon, raw, **COARSE)),
+          Variant("b", short, ClothSimulation.build(komon, short, **COARSE))]
+    target = tmp_path / "both.mp4"
+    with VideoWriter(target, 30.0, (2 * 64, 80)) as video:
+        first = render_clip(vs, komon, tmp_path / "ignored.mp4", size_px=(64, 80), feedback="none", video=video)
+        again = render_clip(vs, komon, tmp_path / "ignored.mp4", size_px=(64, 80), feedback="none", video=video)
+        assert video.n_frames == 4
+    assert first.frames == again.frames == 2 and first.size_px == (128, 80)
+    assert not (tmp_path / "ignored.mp4").exists()
+    assert probe_video(target).n_frames == 4
+
+
+def test_bad_feedback_is_refused_before_anything(komon, built, tmp_path):
+    """An unknown feedback: ValueError naming it and the choices; no video, no cloth stepped."""
+    out = tmp_path / "never.mp4"
+    with pytest.raises(ValueError, match=r"feedback must be one of \('ghost', 'tint', 'none'\), got 'glow'"):
+        render_clip(built, komon, out, feedback="glow")
+    assert FEEDBACK == ("ghost", "tint", "none")
+    assert not out.exists() and all(v.sim.frames == 0 for v in built)
+
+
+def test_bad_view_leaves_no_video_and_releases_the_context(komon, lift, tmp_path, monkeypatch):
+    """An unknown view fails on the first frame: ValueError naming it, no MP4 left, and the OpenGL
+    context render_clip made is released (a spy on the real ``headless_context`` keeps hold of it).
+
+    Before the fix the context and the renderer were only released on success: each failed
+    render leaked one, and left it current in the caller's thread.
+    """
+    made, real = [], clip_module.headless_context
+
+    def spy(**kw):
+        made.append(real(**kw))
+        return made[-1]
+
+    monkeypatch.setattr(clip_module, "headless_context", spy)
+    out = tmp_path / "bad.mp4"
+    with pytest.raises(ValueError, match="view must be one of front, side, orbit, got 'top'"):
+        render_clip(variants(komon, lift), komon, out, views=("front", "top"), size_px=(64, 80))
+    assert not out.exists() and not list(tmp_path.iterdir())
+    assert len(made) == 1 and type(made[0].mglo).__name__ == "InvalidObject"
