@@ -247,3 +247,11 @@ def test_render_bad_size_one_line(tmp_path):
     r = run("render", MOCAP / "bandai_bow_normal_001.bvh", "-o", out, "--size", "161x200")
     assert r.returncode == 2 and "even" in r.stderr and r.stderr.count("\n") == 1
     assert not out.exists()
+
+
+def test_render_bad_view_one_line(tmp_path):
+    out = tmp_path / "x.mp4"
+    r = run("render", MOCAP / "bandai_bow_normal_001.bvh", "-o", out, "--view", "front,top")
+    assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
+    assert "--view front,top" in r.stderr and "'top' is not a view" in r.stderr
+    assert not out.exists()

@@ -278,6 +278,17 @@ def _size(text: str) -> tuple[int, int]:
     return w, h
 
 
+def _views(text: str) -> tuple[str, ...]:
+    """``front,side`` -> ("front", "side"), each one of render.scene.VIEWS."""
+    from kitsuke.render.scene import VIEWS
+
+    views = tuple(v.strip() for v in text.split(","))
+    for v in views:
+        if v not in VIEWS:
+            raise KitsukeInputError(f"--view {text}", f"{v!r} is not a view; use {', '.join(VIEWS)} or several: front,side")
+    return views
+
+
 def cmd_render(args) -> int:
     from kitsuke.cloth.garment import load_garment
     from kitsuke.cloth.run import SOLVER_FPS, corrected_pose
@@ -288,6 +299,7 @@ def cmd_render(args) -> int:
     from kitsuke.render.clip import Variant, render_clip
 
     size = _size(args.size)
+    views = _views(args.view)
     clip, profile = _load_common(args)
     garment = load_garment(args.garment)
     stride = max(1, round(1.0 / (clip.motion.frame_time_s * SOLVER_FPS)))
@@ -305,7 +317,7 @@ def cmd_render(args) -> int:
         needed = make_corrector(args.method, profile).correct(lower_body_from_motion(clip.motion, clip.mapping)).needed
         sim = ClothSimulation.build(garment, cor, body=args.body, tailor=args.tailor)
         variants.append(Variant(f"corrected ({args.method})", cor, sim, needed[::stride], raw))
-    stats = render_clip(variants, garment, args.output, views=tuple(args.view.split(",")), size_px=size,
+    stats = render_clip(variants, garment, args.output, views=views, size_px=size,
                         pattern=args.pattern, feedback=args.feedback,
                         debug_profile=profile if args.debug else None, fps=1.0 / raw.frame_time_s, progress=True,
                         skeleton=args.skeleton)

@@ -186,6 +186,9 @@ def skeleton_layer(keypoints_m: np.ndarray) -> MeshLayer:
     return MeshLayer("skeleton", *_merge(parts), material=Material(colour="#20c060", ambient=1.0, wrap=1.0))
 
 
+VIEWS = ("front", "side", "orbit")  # the cameras view_camera places
+
+
 def view_camera(view: str, keypoints_m: np.ndarray, width_px: int, height_px: int, t_s: float = 0.0,
                 distance_m: float = 3.4, fov_deg: float = 32.0) -> Camera:
     """A camera on the body: ``front`` (facing it), ``side`` (from its right) or ``orbit`` (turning 20°/s)."""
@@ -201,6 +204,6 @@ def view_camera(view: str, keypoints_m: np.ndarray, width_px: int, height_px: in
         ang = math.radians(20.0 * t_s)
         d = math.cos(ang) * fwd - math.sin(ang) * lat
     else:
-        raise ValueError(f"view must be front, side or orbit, got {view!r}")
+        raise ValueError(f"view must be one of {', '.join(VIEWS)}, got {view!r}")
     eye = target + distance_m * d + np.array([0.0, 0.15, 0.0])
     return Camera.look_at(Intrinsics.from_fov(width_px, height_px, math.radians(fov_deg)), eye, target)
