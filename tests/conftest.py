@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from kitsuke.cloth.garment import load_garment
 from kitsuke.core.motion import Motion
 from kitsuke.core.skeleton import Skeleton
 from kitsuke.correction.profile import load_profile
@@ -82,6 +83,12 @@ def read_clip(mocap_dir):
 @pytest.fixture(scope="session")
 def profile():
     return load_profile()
+
+
+@pytest.fixture(scope="session")
+def komon():
+    """The komon preset garment (frozen: shared by the whole session)."""
+    return load_garment("komon")
 
 
 class Synth:

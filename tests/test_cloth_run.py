@@ -7,7 +7,6 @@ import json
 import numpy as np
 import pytest
 
-from kitsuke.cloth.garment import load_garment
 from kitsuke.cloth.run import ClothRun, corrected_pose, simulate_pose, solver_frames, solver_stride
 from kitsuke.cloth.simulation import ClothSimulation, FrameDiagnostics, SolverSettings
 from kitsuke.core.body_pose import KEYPOINTS, KP, BodyPose
@@ -24,11 +23,6 @@ COARSE = {"skirt_rows": 8, "skirt_cols": 24, "sleeve_cols": 4, "sleeve_drop_rows
 COARSE_N_SIM, COARSE_N = 264, 840
 LOWER_SLOTS = {"pelvis": PELVIS, **{f"{j}_{s}": t[s] for j, t in (("hip", HIP), ("knee", KNEE), ("ankle", ANKLE))
                                     for s in "lr"}}
-
-
-@pytest.fixture(scope="module")
-def komon():
-    return load_garment("komon")
 
 
 @pytest.fixture(scope="module")

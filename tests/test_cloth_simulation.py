@@ -6,18 +6,12 @@ import numpy as np
 import pytest
 
 from kitsuke.cloth import xpbd
-from kitsuke.cloth.garment import load_garment
 from kitsuke.cloth.run import corrected_pose, simulate_pose
 from kitsuke.cloth.simulation import ClothSimulation
 from kitsuke.core.body_pose import KP
 from kitsuke.core.mapping import find_mapping
 from kitsuke.errors import KitsukeInputError
 from kitsuke.experiment.paper_motions import paper_motion
-
-
-@pytest.fixture(scope="module")
-def komon():
-    return load_garment("komon")
 
 
 def _paper_pose(name, method=None):

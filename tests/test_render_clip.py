@@ -7,7 +7,6 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from kitsuke.cloth.garment import load_garment
 from kitsuke.cloth.run import corrected_pose
 from kitsuke.cloth.simulation import ClothSimulation
 from kitsuke.core.body_pose import BodyPose
@@ -33,11 +32,6 @@ from kitsuke.source.frames import read_image
 W, H = 96, 120  # one panel, pixels
 COARSE = {"skirt_rows": 8, "skirt_cols": 24, "sleeve_cols": 4, "sleeve_drop_rows": 4}
 FRAMES = (80, 83, 86)  # the front lift held high (30 fps): the correction is active on each
-
-
-@pytest.fixture(scope="module")
-def komon():
-    return load_garment("komon")
 
 
 @pytest.fixture(scope="module")

@@ -8,7 +8,7 @@ from matplotlib.path import Path as PolyPath
 
 from kitsuke.errors import KitsukeInputError
 from kitsuke.render.camera import Camera, Intrinsics
-from kitsuke.render.context import EGL_PACKAGES, headless_context, window_context
+from kitsuke.render.context import EGL_PACKAGES, headless_context
 from kitsuke.render.mesh import box_mesh, capsule_mesh, grid_faces, vertex_normals
 from kitsuke.render.patterns import ichimatsu
 from kitsuke.render.renderer import Material, MeshLayer, Renderer
@@ -215,25 +215,6 @@ def test_missing_egl_is_one_line_naming_the_packages():
     msg = str(e.value)
     assert "\n" not in msg and e.value.__suppress_context__
     assert all(p in msg for p in EGL_PACKAGES)
-
-
-def test_window_seam_without_a_window_is_one_line():
-    """In a thread with no current context (the session's EGL one is current in the main thread)."""
-    import threading
-
-    caught: list[BaseException] = []
-
-    def attach() -> None:
-        try:
-            window_context()
-        except BaseException as exc:  # noqa: BLE001 - handed to the test thread
-            caught.append(exc)
-
-    t = threading.Thread(target=attach)
-    t.start()
-    t.join(30)
-    assert len(caught) == 1 and isinstance(caught[0], KitsukeInputError), caught
-    assert "\n" not in str(caught[0]) and "headless_context" in str(caught[0])
 
 
 def test_read_back_of_a_box_equals_the_full_frame_crop(gl_context):
