@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from kitsuke.cloth.garment import load_garment
-from kitsuke.cloth.run import corrected_pose, simulate_pose
+from kitsuke.cloth.run import corrected_pose, simulate_pose, solver_stride
 from kitsuke.cloth.simulation import ClothSimulation
 from kitsuke.core.mapping import find_mapping
 from kitsuke.errors import KitsukeInputError
@@ -71,7 +71,7 @@ def skirt_solver_ms(garment, pose, n_frames: int) -> float:
     tk = (m.tethers[:, 0] < n) & (m.tethers[:, 1] < n)
     tethers, tlen = m.tethers[tk], sim._tether_len[tk]
     pins = sim._pins[sim._pins < n]
-    stride = max(1, round(1 / (30 * pose.frame_time_s)))
+    stride = solver_stride(pose)
     times = []
     for f in range(0, min(pose.n_frames, n_frames * stride), stride):
         kp = pose.keypoints_m[f]
@@ -105,7 +105,7 @@ def soak(garment, minutes: float) -> dict:
             break
         clip = read_bvh(path)
         pose = corrected_pose(clip.motion, clip.mapping, "paper")
-        stride = max(1, round(1 / (30 * pose.frame_time_s)))
+        stride = solver_stride(pose)
         order = np.arange(0, pose.n_frames, stride)
         order = np.concatenate([order, order[::-1]])
         try:

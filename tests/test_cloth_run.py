@@ -48,9 +48,10 @@ def diag(strain=0.01, sleeve=0.005, outside_m=0.0, stable=True, reset=False) -> 
 
 # ---------------------------------------------------------------- solver_stride, solver_frames
 
-@pytest.mark.parametrize("fps, stride", [(120, 4), (60, 2), (30, 1), (240, 8), (24, 1), (90, 3), (10, 1)])
+@pytest.mark.parametrize("fps, stride", [(120, 4), (60, 2), (30, 1), (240, 8), (24, 1), (90, 3), (10, 1),
+                                         (75, 3), (45, 2), (50, 2), (36, 1)])
 def test_stride_is_the_one_nearest_30_fps(fps, stride):
-    """Every k-th source frame with k = round(fps / 30), at least 1 (slower clips are stepped frame by frame)."""
+    """Every k-th source frame, the k whose rate fps / k is nearest 30 (75 fps: 3, not round(2.5) = 2), at least 1."""
     assert solver_stride(still_pose(5, fps)) == stride
 
 

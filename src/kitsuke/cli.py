@@ -291,7 +291,7 @@ def _views(text: str) -> tuple[str, ...]:
 
 def cmd_render(args) -> int:
     from kitsuke.cloth.garment import load_garment
-    from kitsuke.cloth.run import SOLVER_FPS, corrected_pose
+    from kitsuke.cloth.run import corrected_pose, stride_for
     from kitsuke.cloth.simulation import ClothSimulation
     from kitsuke.core.body_pose import BodyPose
     from kitsuke.core.lower_body import lower_body_from_motion
@@ -302,7 +302,7 @@ def cmd_render(args) -> int:
     views = _views(args.view)
     clip, profile = _load_common(args)
     garment = load_garment(args.garment)
-    stride = max(1, round(1.0 / (clip.motion.frame_time_s * SOLVER_FPS)))
+    stride = stride_for(clip.motion.frame_time_s)
 
     def at_30fps(pose: BodyPose) -> BodyPose:
         return BodyPose(pose.keypoints_m[::stride], pose.present, pose.frame_time_s * stride)

@@ -6,6 +6,7 @@ resampled to the solver's 30 fps (every k-th source frame).
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 
@@ -73,9 +74,17 @@ def corrected_pose(motion, mapping, method: str | None, profile=None) -> BodyPos
     return body_pose_from_motion(motion, lower)
 
 
+def stride_for(frame_time_s: float) -> int:
+    """Every how many source frames of ``frame_time_s`` seconds to take for a rate nearest
+    ``SOLVER_FPS`` (30 fps): 120 fps -> 4; 75 fps -> 3 (25 fps), not 2 (37.5 fps)."""
+    per = 1.0 / (frame_time_s * SOLVER_FPS)  # source frames per solver frame, not an integer
+    lo = max(1, math.floor(per))
+    return min((lo, lo + 1), key=lambda k: abs(1.0 / (frame_time_s * k) - SOLVER_FPS))
+
+
 def solver_stride(pose: BodyPose) -> int:
-    """Every how many source frames ``simulate_pose`` steps (the one nearest 30 fps)."""
-    return max(1, round(1.0 / (pose.frame_time_s * SOLVER_FPS)))
+    """Every how many source frames ``simulate_pose`` steps (``stride_for``: the rate nearest 30 fps)."""
+    return stride_for(pose.frame_time_s)
 
 
 def solver_frames(pose: BodyPose, max_frames: int | None = None) -> np.ndarray:
