@@ -154,6 +154,21 @@ def gl_context():
     ctx.release()
 
 
+def make_current(ctx) -> None:
+    """Make ``ctx`` this thread's current context. Not ``with ctx:``: on leaving it that leaves no
+    context current, and the next tests' GL calls fail ("cannot create program")."""
+    ctx.__enter__()
+
+
+@pytest.fixture
+def gl_context_current(gl_context):
+    """The session's context current as a test starts and ends: a context made meanwhile (render_clip
+    makes its own) stays current after its release, and the session's objects then read back zeros."""
+    make_current(gl_context)
+    yield gl_context
+    make_current(gl_context)
+
+
 @pytest.fixture(scope="session")
 def photos() -> dict[str, np.ndarray]:
     """The shared photographs as (H, W, 3) uint8 RGB: ``basketball1`` (a man standing), ``messi5`` (a kick)."""

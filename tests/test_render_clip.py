@@ -28,6 +28,9 @@ from kitsuke.render.renderer import Renderer
 from kitsuke.render.scene import Look, body_layers, view_camera
 from kitsuke.sink.video import VideoWriter, probe_video, read_video_frames
 from kitsuke.source.frames import read_image
+from tests.conftest import make_current
+
+pytestmark = pytest.mark.usefixtures("gl_context_current")
 
 W, H = 96, 120  # one panel, pixels
 COARSE = {"skirt_rows": 8, "skirt_cols": 24, "sleeve_cols": 4, "sleeve_drop_rows": 4}
@@ -57,21 +60,6 @@ def variants(komon, lift) -> list[Variant]:
 @pytest.fixture(scope="module")
 def built(komon, lift):
     return variants(komon, lift)
-
-
-def make_current(ctx) -> None:
-    """Make ``ctx`` this thread's current context. Not ``with ctx:``: on leaving it that leaves no
-    context current, and the next tests' GL calls fail ("cannot create program")."""
-    ctx.__enter__()
-
-
-@pytest.fixture(autouse=True)
-def session_context_current(gl_context):
-    """Each test starts and ends with the session's context current: render_clip makes its own (current
-    from then on) and releases it, which leaves the released one current for the tests after."""
-    make_current(gl_context)
-    yield
-    make_current(gl_context)
 
 
 @pytest.fixture(scope="module")

@@ -17,7 +17,10 @@ from kitsuke.render.context import (
     headless_context,
     window_context,
 )
+from tests.conftest import make_current
 from tests.paths import REPO
+
+pytestmark = pytest.mark.usefixtures("gl_context_current")
 
 _TRIANGLE_VS = """
 #version 330
@@ -30,21 +33,6 @@ uniform vec3 u_colour;
 out vec4 f_colour;
 void main() { f_colour = vec4(u_colour, 1.0); }
 """
-
-
-def make_current(ctx) -> None:
-    """Make ``ctx`` this thread's current context. Not ``with ctx:``: on leaving it that leaves no
-    context current, and the next tests' GL calls fail ("cannot create program")."""
-    ctx.__enter__()
-
-
-@pytest.fixture(autouse=True)
-def session_context_current(gl_context):
-    """Each test starts and ends with the session's context current (another test may have made its
-    own since, which stays current, released or not)."""
-    make_current(gl_context)
-    yield
-    make_current(gl_context)
 
 
 def clear_and_read(ctx: moderngl.Context, rgb: tuple[float, float, float], size=(8, 6)) -> np.ndarray:
