@@ -11,7 +11,6 @@ the bisection tolerance (the solver is deterministic, so normally exactly).
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import time
@@ -22,7 +21,7 @@ import numpy as np
 from kitsuke.acquisition.acquire import Job, acquire_many
 from kitsuke.acquisition.sweep import DEFAULT_SWEEP
 from kitsuke.correction.profile import load_profile
-from kitsuke.sink.atomic import write_text_atomic
+from kitsuke.sink.atomic import write_json_atomic
 
 SHIPPED = Path(__file__).resolve().parents[1] / "src" / "kitsuke" / "correction" / "data" / "komon-M.json"
 
@@ -54,9 +53,8 @@ def main(argv=None) -> int:
               f"largest difference from the shipped profile {diff[lv] * 1000:.2f} mm, reach "
               f"{reach_diff[lv] * 1000:.2f} mm (tolerance {tol[lv] * 1000:.1f} mm)")
     out = Path(args.out) / "bench_acquisition.json"
-    write_text_atomic(out, json.dumps({"wall_s": wall, "workers": args.workers, "diff_m": diff,
-                                       "reach_diff_m": reach_diff, "tolerance_m": tol,
-                                       "machine": platform.platform()}, indent=2) + "\n")
+    write_json_atomic(out, {"wall_s": wall, "workers": args.workers, "diff_m": diff,
+                            "reach_diff_m": reach_diff, "tolerance_m": tol, "machine": platform.platform()})
     print(f"wrote {out}")
     return 0 if all(diff[lv] <= tol[lv] and reach_diff[lv] <= tol[lv] for lv in diff) else 1
 

@@ -20,7 +20,6 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 
 import argparse
-import json
 import platform
 import sys
 import time
@@ -34,7 +33,7 @@ from kitsuke.cloth.simulation import ClothSimulation
 from kitsuke.core.mapping import find_mapping
 from kitsuke.errors import KitsukeInputError
 from kitsuke.experiment.paper_motions import PAPER_MOTIONS, paper_motion
-from kitsuke.sink.atomic import write_text_atomic
+from kitsuke.sink.atomic import write_json_atomic
 from kitsuke.source.bvh import read_bvh
 
 MOCAP = Path(__file__).resolve().parents[2] / "shared" / "data" / "mocap"
@@ -196,10 +195,10 @@ def main(argv=None) -> int:
               + (f"; tailored for {', '.join(soaked['tailored'])}" if soaked["tailored"] else ""))
     peers = tube_peers(args.seconds)
     out = Path(args.out) / "bench_cloth.json"
-    write_text_atomic(out, json.dumps({
+    write_json_atomic(out, {
         "machine": platform.platform(), "python": platform.python_version(), "garment": garment.name,
         "seconds": args.seconds, "motions": rows, "skirt_solver_ms": skirt, "soak": soaked, "peers": peers,
-    }, indent=2) + "\n")
+    })
     print(f"wrote {out}")
     return 0
 

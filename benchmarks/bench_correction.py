@@ -17,7 +17,6 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import argparse
-import json
 import platform
 import time
 from pathlib import Path
@@ -28,6 +27,7 @@ from kitsuke.core.lower_body import lower_body_from_motion
 from kitsuke.correction import compiled
 from kitsuke.correction.baselines import METHODS, make_corrector
 from kitsuke.correction.profile import load_profile
+from kitsuke.sink.atomic import write_json_atomic
 from kitsuke.source.bvh import read_bvh
 
 MOCAP = Path(__file__).resolve().parents[2] / "shared" / "data" / "mocap"
@@ -127,10 +127,9 @@ def main() -> int:
           f"paper / per-frame {result['paper_vs_per_frame_time_ratio']:.2f}")
     print(f"read_bvh {big}: {read_s[big] * 1e3:.0f} ms"
           + (f"; bvhio {bvhio_s:.2f} s ({bvhio_s / read_s[big]:.0f}x)" if bvhio_s else ""))
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "bench_correction.json").write_text(json.dumps(result, indent=2) + "\n")
-    print(f"wrote {out / 'bench_correction.json'}")
+    out = Path(args.out) / "bench_correction.json"
+    write_json_atomic(out, result)
+    print(f"wrote {out}")
     return 0
 
 

@@ -15,7 +15,7 @@ import time
 from pathlib import Path
 
 from kitsuke.cli import main as kitsuke_main
-from kitsuke.sink.atomic import write_text_atomic
+from kitsuke.sink.atomic import write_json_atomic
 
 
 def main(argv=None) -> int:
@@ -30,7 +30,7 @@ def main(argv=None) -> int:
     render = report.get("cloth_and_render", {})
     print(f"kitsuke demo: {wall:.1f} s in all (goal 120 s); video part {render.get('total_s')} s")
     out = Path(args.out) / "bench_demo.json"
-    write_text_atomic(out, json.dumps({"wall_s": wall, "render": render, "machine": platform.platform()}, indent=2) + "\n")
+    write_json_atomic(out, {"wall_s": wall, "render": render, "machine": platform.platform()})
     print(f"wrote {out}")
     return rc
 

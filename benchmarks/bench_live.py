@@ -25,7 +25,6 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import argparse
-import json
 import platform
 import tempfile
 import time
@@ -36,7 +35,7 @@ import numpy as np
 from kitsuke.live.app import Dresser, TryOnOptions
 from kitsuke.live.threads import run_stages
 from kitsuke.pose.mediapipe_pose import PoseEstimator
-from kitsuke.sink.atomic import write_text_atomic
+from kitsuke.sink.atomic import write_json_atomic
 from kitsuke.sink.video import VideoWriter
 from kitsuke.source.frames import VideoFileSource, read_image
 
@@ -128,7 +127,7 @@ def main() -> int:
               f"median {lv['latency_ms_median']:.0f} ms, p95 {lv['latency_ms_p95']:.0f} ms, "
               f"max {lv['latency_ms_max']:.0f} ms")
     path = Path(args.out) / "live.json"
-    write_text_atomic(path, json.dumps(doc, indent=2) + "\n")
+    write_json_atomic(path, doc)
     print(f"wrote {path}")
     return 0
 

@@ -24,7 +24,6 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
@@ -38,7 +37,7 @@ from kitsuke.core.lower_body import LowerBody, lower_body_from_motion
 from kitsuke.correction.baselines import make_corrector
 from kitsuke.correction.metrics import beyond_reach_m, evaluate
 from kitsuke.correction.profile import load_profile
-from kitsuke.sink.atomic import write_text_atomic
+from kitsuke.sink.atomic import write_json_atomic
 
 
 def measure(name: str, motion, mapping, method: str, garment, profile, body: str = "M") -> dict:
@@ -93,9 +92,7 @@ def main(argv=None) -> int:
                   f"{100 * r['strain_max']:.1f} % | {r['step_ratio']:.2f} | {100 * r['corrected_share']:.0f} % "
                   f"| {100 * max(r['reach_excess_m'], 0.0):.1f} |", flush=True)
     out = Path(args.out) / "reach.json"
-    out.parent.mkdir(parents=True, exist_ok=True)
-    write_text_atomic(out, json.dumps({"profile": profile.name, "garment": args.garment, "body": args.body, "rows": rows},
-                                      indent=2) + "\n")
+    write_json_atomic(out, {"profile": profile.name, "garment": args.garment, "body": args.body, "rows": rows})
     print(f"wrote {out}")
     return 0
 

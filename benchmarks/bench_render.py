@@ -18,7 +18,6 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import argparse
-import json
 import platform
 import time
 from collections.abc import Callable
@@ -32,7 +31,7 @@ from kitsuke.render.context import headless_context
 from kitsuke.render.mesh import face_incidence, grid_faces, vertex_normals
 from kitsuke.render.patterns import asanoha
 from kitsuke.render.renderer import Material, MeshLayer, Renderer
-from kitsuke.sink.atomic import write_text_atomic
+from kitsuke.sink.atomic import write_json_atomic
 
 SIZES = ((640, 480), (1280, 720))
 N_ROWS, N_AROUND = 101, 50  # 100 x 50 quads = 10,000 triangles
@@ -180,7 +179,7 @@ def main() -> int:
         "goal_met": goal_ok,
     }
     path = Path(args.out) / "bench_render.json"
-    write_text_atomic(path, json.dumps(doc, indent=2) + "\n")
+    write_json_atomic(path, doc)
     print(f"wrote {path}")
     ctx.release()
     return 0

@@ -1,12 +1,14 @@
-"""Atomic writes: a temporary name beside the target, renamed when complete, removed on failure."""
+"""Atomic writes: a temporary name beside the target, renamed when complete, removed on failure; strict JSON."""
 
 from __future__ import annotations
 
+import json
 import stat
 
+import numpy as np
 import pytest
 
-from kitsuke.sink.atomic import atomic_path, write_text_atomic
+from kitsuke.sink.atomic import atomic_path, write_json_atomic, write_text_atomic
 
 
 def test_the_temporary_is_beside_the_target_and_renamed_over_it(tmp_path):
@@ -61,3 +63,21 @@ def test_missing_folders_are_made_and_text_is_utf8(tmp_path):
     assert target.read_bytes() == text.encode("utf-8")
     write_text_atomic(target, "second")  # an existing file is replaced whole
     assert target.read_text(encoding="utf-8") == "second"
+
+
+def test_json_is_strict_with_non_finite_numpy_floats_as_null(tmp_path):
+    """The benchmarks' figures are numpy floats; a NaN among them must not make the file unreadable."""
+    path = tmp_path / "bench.json"
+    write_json_atomic(path, {"ms": np.float64(4.5), "strain": np.float64("nan"), "rows": [(1, np.float64("-inf"))]},
+                      indent=1)
+    text = path.read_text(encoding="utf-8")
+    back = json.loads(text, parse_constant=lambda c: pytest.fail(f"{c} in JSON"))
+    assert back == {"ms": 4.5, "strain": None, "rows": [[1, None]]}
+    assert text.splitlines()[1].startswith(' "ms"')  # the indent asked for
+
+
+def test_json_that_cannot_be_written_leaves_nothing(tmp_path):
+    path = tmp_path / "bench.json"
+    with pytest.raises(TypeError):
+        write_json_atomic(path, {"array": np.zeros(2)})  # arrays are not JSON: the caller converts
+    assert list(tmp_path.iterdir()) == []

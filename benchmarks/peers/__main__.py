@@ -12,14 +12,13 @@ The JSON is written to a temporary name and renamed.
 from __future__ import annotations
 
 import argparse
-import json
 import platform
 import sys
 from dataclasses import asdict
 
 from benchmarks.peers import PEERS, PeerResult, run_peer
 from benchmarks.peers.scene import TubeScene
-from kitsuke.sink.atomic import write_text_atomic
+from kitsuke.sink.atomic import write_json_atomic
 
 
 def table(results: list[PeerResult]) -> str:
@@ -85,7 +84,7 @@ def main(argv: list[str] | None = None) -> int:
         "peers": [asdict(r) for r in results],
         "failed": failed,
     }
-    write_text_atomic(args.out, json.dumps(doc, indent=2) + "\n")
+    write_json_atomic(args.out, doc)
     print(f"wrote {args.out}")
     return 1 if failed else 0
 

@@ -331,7 +331,7 @@ def cmd_acquire(args) -> int:
     from kitsuke.acquisition.acquire import Job, acquire_many
     from kitsuke.acquisition.report import plot_limits, plot_reach, plot_regions
     from kitsuke.acquisition.sweep import SweepSettings
-    from kitsuke.sink.atomic import write_text_atomic
+    from kitsuke.sink.atomic import write_json_atomic
 
     bodies = [b.strip() for b in args.body.split(",") if b.strip()]
     if args.catalog:
@@ -350,7 +350,7 @@ def cmd_acquire(args) -> int:
     many = len(results) > 1
     for acq in results:
         target = out / f"{acq.profile.name}.json" if many else out
-        write_text_atomic(target, json.dumps(acq.profile.to_json(), indent=1, ensure_ascii=False) + "\n")
+        write_json_atomic(target, acq.profile.to_json(), indent=1)
         if args.report:
             report = Path(args.report) / acq.profile.name if many else Path(args.report)
         else:

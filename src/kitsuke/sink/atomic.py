@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import contextlib
+import json
+import math
 import os
 import tempfile
 from collections.abc import Iterator
@@ -33,3 +35,25 @@ def write_text_atomic(path: str | os.PathLike, text: str) -> None:
     """Write ``text`` (UTF-8) to ``path`` atomically."""
     with atomic_path(path) as tmp:
         tmp.write_text(text, encoding="utf-8")
+
+
+def finite_json(value):
+    """``value`` with every non-finite float replaced by None, through dicts, lists and tuples."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: finite_json(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [finite_json(v) for v in value]
+    return value
+
+
+def write_json_atomic(path: str | os.PathLike, data: dict, indent: int = 2) -> None:
+    """Write ``data`` as indented UTF-8 JSON to ``path`` atomically.
+
+    A float that is not finite (a ratio to a motion that never moves, a strain of a
+    run with no edges) is written as null: JSON has no NaN or Infinity, and strict
+    readers refuse Python's.
+    """
+    text = json.dumps(finite_json(data), indent=indent, ensure_ascii=False, allow_nan=False)
+    write_text_atomic(path, text + "\n")

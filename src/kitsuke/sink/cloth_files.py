@@ -5,14 +5,13 @@ Every file is written to a temporary name and renamed when complete.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
 
 from kitsuke.cloth.mesh import PIECE_NAMES
 from kitsuke.cloth.run import ClothRun
-from kitsuke.sink.atomic import atomic_path, write_text_atomic
+from kitsuke.sink.atomic import atomic_path, write_json_atomic
 
 
 def write_npz(run: ClothRun, path: str | Path) -> None:
@@ -101,4 +100,4 @@ def write_preview(
 
 def write_summary(run: ClothRun, path: str | Path, extra: dict | None = None) -> None:
     """The run's summary figures as JSON."""
-    write_text_atomic(path, json.dumps({**(extra or {}), **run.summary()}, indent=2) + "\n")
+    write_json_atomic(path, {**(extra or {}), **run.summary()})

@@ -2,14 +2,12 @@
 
 from __future__ import annotations
 
-import json
-import math
 import os
 
 from kitsuke import __version__
 from kitsuke.correction.metrics import Report
 from kitsuke.correction.profile import ConstraintProfile
-from kitsuke.sink.atomic import write_text_atomic
+from kitsuke.sink.atomic import write_json_atomic
 
 
 def report_json(source: str, profile: ConstraintProfile, reports: list[Report], extra: dict | None = None) -> dict:
@@ -25,21 +23,10 @@ def report_json(source: str, profile: ConstraintProfile, reports: list[Report], 
     }
 
 
-def _finite(value):
-    """``value`` with every non-finite float replaced by None, through dicts and lists."""
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    if isinstance(value, dict):
-        return {k: _finite(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_finite(v) for v in value]
-    return value
-
-
 def write_report(path: str | os.PathLike, data: dict) -> None:
     """Write a report object as indented JSON, atomically.
 
     A figure that is not finite (a ratio to a raw motion that never moves) is written as
     null: JSON has no Infinity, and strict readers refuse Python's.
     """
-    write_text_atomic(path, json.dumps(_finite(data), indent=2, ensure_ascii=False, allow_nan=False) + "\n")
+    write_json_atomic(path, data)
