@@ -64,7 +64,7 @@ profiles: $(STAMP)
 	$(BIN)/kitsuke acquire --garment komon --body S,L -o $(PROFILES) --report out/profiles
 
 lint: $(STAMP)
-	$(BIN)/ruff check src tests benchmarks setup.py
+	$(BIN)/ruff check src tests benchmarks examples setup.py
 
 clean:
 	rm -rf $(VENV) out build src/*.egg-info src/*.so src/kitsuke/correction/*.so src/kitsuke/correction/_build.json

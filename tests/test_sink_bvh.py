@@ -9,7 +9,7 @@ from kitsuke.correction.apply import apply_to_motion, corrected_joints
 from kitsuke.correction.paper import PaperCorrector
 from kitsuke.correction.profile import load_profile
 from kitsuke.experiment.paper_motions import paper_motion
-from kitsuke.sink.bvh import bvh_text, document_for, patched_document, write_bvh
+from kitsuke.sink.bvh import bvh_text, corrected_document, document_for, write_bvh
 from kitsuke.source.bvh import read_bvh
 from tests.paths import CLIPS
 
@@ -18,7 +18,7 @@ def _corrected(clip):
     lower = lower_body_from_motion(clip.motion, clip.mapping)
     result = PaperCorrector(load_profile()).correct(lower)
     fixed = apply_to_motion(clip.motion, clip.mapping, result)
-    doc = patched_document(clip.document, fixed, list(corrected_joints(clip.mapping).values()), result.changed)
+    doc = corrected_document(clip.document, clip.motion, clip.mapping, result)
     return result, fixed, doc
 
 

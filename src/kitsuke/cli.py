@@ -66,9 +66,8 @@ def _correct_clip(clip, profile, method: str):
 
 
 def cmd_correct(args) -> int:
-    from kitsuke.correction.apply import apply_to_motion, corrected_joints
     from kitsuke.correction.metrics import evaluate, format_table
-    from kitsuke.sink.bvh import patched_document, write_bvh
+    from kitsuke.sink.bvh import corrected_document, write_bvh
     from kitsuke.sink.report import report_json, write_report
 
     steps = ["read", "correct", "write"] + (["report"] if args.report else []) + (["plot"] if args.plot else [])
@@ -77,9 +76,7 @@ def cmd_correct(args) -> int:
     bar.update()
     lower, result = _correct_clip(clip, profile, args.method)
     bar.update()
-    motion = apply_to_motion(clip.motion, clip.mapping, result)
-    doc = patched_document(clip.document, motion, list(corrected_joints(clip.mapping).values()), result.changed)
-    write_bvh(args.output, doc)
+    write_bvh(args.output, corrected_document(clip.document, clip.motion, clip.mapping, result))
     bar.update()
     report = evaluate(lower, result, profile)
     if args.report:
@@ -129,12 +126,11 @@ def cmd_compare(args) -> int:
 def cmd_demo(args) -> int:
     from kitsuke.core.lower_body import lower_body_from_motion
     from kitsuke.core.mapping import find_mapping
-    from kitsuke.correction.apply import apply_to_motion, corrected_joints
     from kitsuke.correction.baselines import METHODS
     from kitsuke.correction.metrics import format_table
     from kitsuke.correction.profile import load_profile
     from kitsuke.experiment.paper_motions import PAPER_MOTIONS, paper_motion
-    from kitsuke.sink.bvh import document_for, patched_document, write_bvh
+    from kitsuke.sink.bvh import corrected_document, document_for, write_bvh
     from kitsuke.sink.report import report_json, write_report
 
     out = Path(args.output)
@@ -148,9 +144,7 @@ def cmd_demo(args) -> int:
         paper = results[0]
         doc = document_for(motion)
         write_bvh(out / name / "raw.bvh", doc)
-        fixed = apply_to_motion(motion, mapping, paper)
-        write_bvh(out / name / "corrected.bvh",
-                  patched_document(doc, fixed, list(corrected_joints(mapping).values()), paper.changed))
+        write_bvh(out / name / "corrected.bvh", corrected_document(doc, motion, mapping, paper))
         _write_plots(lower, results, profile, out / name, f"paper §4: {name}")
         write_report(out / name / "report.json", report_json(name, profile, reports))
         summary[name] = [r.to_dict() for r in reports]

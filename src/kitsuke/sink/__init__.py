@@ -1,1 +1,1 @@
-"""Sinks: BVH export, reports (JSON, table), atomic file writing."""
+"""Sinks: BVH export, reports (JSON, table), cloth files (npz, meshes, preview), video and PNG, atomic writes."""

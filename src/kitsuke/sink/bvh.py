@@ -15,7 +15,10 @@ import warnings
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from kitsuke.core.mapping import LowerBodyMapping
 from kitsuke.core.motion import Motion
+from kitsuke.correction.apply import apply_to_motion, corrected_joints
+from kitsuke.correction.result import CorrectionResult
 from kitsuke.sink.atomic import write_text_atomic
 from kitsuke.source.bvh import BvhDocument, JointChannels
 
@@ -60,6 +63,24 @@ def patched_document(
         for i, toks in tokens.items():
             lines[i] = " ".join(toks)
     return BvhDocument(doc.path, doc.hierarchy_lines, doc.channels, doc.frame_time_token, lines, doc.values)
+
+
+def corrected_document(
+    doc: BvhDocument, motion: Motion, mapping: LowerBodyMapping, result: CorrectionResult
+) -> BvhDocument:
+    """``doc`` with ``result`` applied: the hips' and knees' rotations rewritten on the frames it changed.
+
+    Parameters
+    ----------
+    doc
+        The source's document (``BvhClip.document``, or ``document_for(motion)``).
+    motion, mapping
+        The raw motion the correction was computed from, and its lower-body mapping.
+    result
+        The correction of ``motion``'s lower body (the same frames).
+    """
+    fixed = apply_to_motion(motion, mapping, result)
+    return patched_document(doc, fixed, list(corrected_joints(mapping).values()), result.changed)
 
 
 def document_for(motion: Motion, scale_m: float = 0.01, order: str = "ZXY") -> BvhDocument:

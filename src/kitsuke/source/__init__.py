@@ -1,1 +1,1 @@
-"""Sources of motion: BVH files (camera, video and image come with the live issue)."""
+"""Sources: BVH files (``bvh``) and images, video files and cameras (``frames``)."""

@@ -1,0 +1,51 @@
+"""Correct a motion into the kimono's reach, compare it with the uncorrected one, save it as BVH.
+
+    .venv/bin/python examples/correct_bvh.py                      # the paper's front lift
+    .venv/bin/python examples/correct_bvh.py IN.bvh -o out/example
+
+Writes ``corrected.bvh`` (the source's own skeleton, only the hips' and knees'
+rotations changed) and prints the figures of merit of the paper's corrector
+beside no correction.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import kitsuke
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("input", nargs="?", help="a BVH file (default: the paper's front lift, generated)")
+    parser.add_argument("-o", "--output", default="out/example_correct", help="folder for corrected.bvh")
+    args = parser.parse_args(argv)
+
+    if args.input:
+        clip = kitsuke.read_bvh(args.input)  # units found from the leg length, result in metres
+        motion, mapping, doc = clip.motion, clip.mapping, clip.document
+    else:
+        from kitsuke.core.mapping import find_mapping
+
+        motion = kitsuke.paper_motion("front_lift")
+        mapping = find_mapping(motion.skeleton, "front_lift")
+        doc = kitsuke.document_for(motion)
+    lower = kitsuke.lower_body_from_motion(motion, mapping)  # (F, 11, 3) hips, knees, ankles, ...
+    profile = kitsuke.load_profile()  # the acquired komon M
+
+    for method in ("none", "paper"):
+        result = kitsuke.make_corrector(method, profile).correct(lower)
+        report = kitsuke.evaluate(lower, result, profile)
+        print(f"{method:5s}: {report.violation_frames} of {lower.n_frames} frames outside K by more than 1 cm, "
+              f"worst {report.max_outside_m * 100:.1f} cm; corrected {report.corrected_share:.0%} of frames, "
+              f"largest step {report.step_ratio:.2f}x the raw motion's")
+
+    out = Path(args.output) / "corrected.bvh"
+    kitsuke.write_bvh(out, kitsuke.corrected_document(doc, motion, mapping, result))
+    print(f"wrote {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

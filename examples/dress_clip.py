@@ -1,0 +1,53 @@
+"""Simulate the kimono on a motion, uncorrected and corrected, and show where the leg comes out.
+
+    .venv/bin/python examples/dress_clip.py                          # the paper's front lift
+    .venv/bin/python examples/dress_clip.py IN.bvh --garment furisode --frames 90 -o out/example
+
+For each variant prints the skirt's worst strain and how far a leg came out
+through the cloth, and writes a preview PNG (front and side views of a few
+frames, the legs drawn over the cloth).
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import kitsuke
+from kitsuke.sink.cloth_files import write_preview
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("input", nargs="?", help="a BVH file (default: the paper's front lift, generated)")
+    parser.add_argument("--garment", default="komon", help="komon, furisode, yukata or a TOML file")
+    parser.add_argument("--frames", type=int, default=None, help="simulate at most this many 30 fps frames")
+    parser.add_argument("-o", "--output", default="out/example_dress", help="folder for the preview PNGs")
+    args = parser.parse_args(argv)
+
+    if args.input:
+        clip = kitsuke.read_bvh(args.input)
+        motion, mapping = clip.motion, clip.mapping
+    else:
+        from kitsuke.core.mapping import find_mapping
+
+        motion = kitsuke.paper_motion("front_lift")
+        mapping = find_mapping(motion.skeleton, "front_lift")
+    garment = kitsuke.load_garment(args.garment)
+    profile = kitsuke.load_profile()  # acquired for komon M; `kitsuke acquire` measures others
+
+    for method in (None, "paper"):
+        pose = kitsuke.corrected_pose(motion, mapping, method, profile)  # whole body, the legs corrected
+        run = kitsuke.simulate_pose(garment, pose, body="M", max_frames=args.frames)
+        s = run.summary()
+        name = method or "uncorrected"
+        out = Path(args.output) / f"{name}.png"
+        write_preview(run, out, n=4, keypoints_m=pose.keypoints_m)
+        print(f"{name:11s}: {s['frames']} frames, leg outside the cloth at worst {s['max_leg_outside_m'] * 100:.1f} cm "
+              f"({s['frames_outside_5mm']} frames over 5 mm), skirt strain at worst {s['max_strain']:.1%} "
+              f"(fabric limit {s['strain_limit']:.0%}), {s['ms_per_frame_median']:.1f} ms a frame; wrote {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

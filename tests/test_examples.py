@@ -1,0 +1,74 @@
+"""The runnable examples in examples/: each runs as a user would start it and prints what it claims."""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+
+import imageio.v3 as iio
+import pytest
+
+from tests.paths import CLIPS, IMAGES, REPO
+
+
+def _start(script: str, *args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, str(REPO / "examples" / script), *args], check=False,
+                          capture_output=True, text=True, timeout=300, cwd=REPO)
+
+
+def _run(script: str, *args: str) -> str:
+    proc = _start(script, *args)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "Traceback" not in proc.stderr
+    return proc.stdout
+
+
+def test_correct_bvh_puts_the_front_lift_inside_k_and_writes_a_bvh_that_reads_back(tmp_path):
+    from kitsuke import read_bvh
+
+    out = _run("correct_bvh.py", "-o", str(tmp_path))
+    none, paper = (re.search(rf"^{m}\s*: (\d+) of (\d+) frames outside K", out, re.MULTILINE) for m in ("none", "paper"))
+    assert int(none.group(1)) > 0 and int(paper.group(1)) == 0  # the lift breaks K raw, not corrected
+    back = read_bvh(tmp_path / "corrected.bvh")
+    assert back.motion.n_frames == int(paper.group(2))
+
+
+def test_correct_bvh_takes_a_shared_clip(tmp_path):
+    clip = next(p for p in CLIPS if p.stem == "cmu_135_04_front_kick_daz")
+    out = _run("correct_bvh.py", str(clip), "-o", str(tmp_path))
+    assert re.search(r"^paper: 0 of 1317 frames outside K", out, re.MULTILINE)
+    assert (tmp_path / "corrected.bvh").stat().st_size > clip.stat().st_size // 2
+
+
+def test_stream_equals_the_whole_clip_correction():
+    out = _run("stream.py")
+    m = re.search(r"(\d+) poses, (\d+) needed correcting.*stream equals the whole-clip correction", out)
+    assert m and 0 < int(m.group(2)) < int(m.group(1))
+
+
+def test_dress_clip_shows_the_leg_out_raw_and_in_corrected(tmp_path):
+    out = _run("dress_clip.py", "--frames", "75", "-o", str(tmp_path))
+    raw = re.search(r"^uncorrected: 75 frames, leg outside the cloth at worst ([\d.]+) cm", out, re.MULTILINE)
+    fixed = re.search(r"^paper\s*: 75 frames, leg outside the cloth at worst ([\d.]+) cm", out, re.MULTILINE)
+    assert float(raw.group(1)) > 10.0 and float(fixed.group(1)) < 0.5  # the paper's figure 5, measured
+    for name in ("uncorrected", "paper"):
+        assert iio.imread(tmp_path / f"{name}.png").ndim == 3
+
+
+def test_dress_photo_writes_the_comparison_and_refuses_a_file_that_is_no_image(tmp_path):
+    photo = IMAGES / "basketball1.png"
+    out = _run("dress_photo.py", str(photo), "-o", str(tmp_path / "p.png"))
+    assert "wrote" in out
+    h, w = iio.imread(photo).shape[:2]
+    image = iio.imread(tmp_path / "p.png")
+    assert image.shape[0] == h - h % 2 and image.shape[1] >= 2 * (w - w % 2)  # raw beside corrected
+    proc = _start("dress_photo.py", str(REPO / "README.md"), "-o", str(tmp_path / "q.png"))
+    assert proc.returncode == 2 and len(proc.stdout.strip().splitlines()) == 1 and "README.md" in proc.stdout
+    assert not (tmp_path / "q.png").exists()
+
+
+@pytest.mark.parametrize("script", ["correct_bvh.py", "stream.py", "dress_clip.py", "dress_photo.py"])
+def test_every_example_says_what_it_does(script):
+    proc = _start(script, "--help")
+    assert proc.returncode == 0 and "usage:" in proc.stdout
