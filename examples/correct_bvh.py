@@ -22,15 +22,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("-o", "--output", default="out/example_correct", help="folder for corrected.bvh")
     args = parser.parse_args(argv)
 
-    if args.input:
-        clip = kitsuke.read_bvh(args.input)  # units found from the leg length, result in metres
-        motion, mapping, doc = clip.motion, clip.mapping, clip.document
-    else:
-        from kitsuke.core.mapping import find_mapping
-
-        motion = kitsuke.paper_motion("front_lift")
-        mapping = find_mapping(motion.skeleton, "front_lift")
-        doc = kitsuke.document_for(motion)
+    # A file read (units found from the leg length, metres out), or the paper's motion as a clip.
+    clip = kitsuke.read_bvh(args.input) if args.input else kitsuke.paper_clip("front_lift")
+    motion, mapping = clip.motion, clip.mapping
     lower = kitsuke.lower_body_from_motion(motion, mapping)  # (F, 11, 3) hips, knees, ankles, ...
     profile = kitsuke.load_profile()  # the acquired komon M
 
@@ -42,7 +36,7 @@ def main(argv: list[str] | None = None) -> int:
               f"largest step {report.step_ratio:.2f}x the raw motion's")
 
     out = Path(args.output) / "corrected.bvh"
-    kitsuke.write_bvh(out, kitsuke.corrected_document(doc, motion, mapping, result))
+    kitsuke.write_bvh(out, kitsuke.corrected_document(clip.document, motion, mapping, result))
     print(f"wrote {out}")
     return 0
 

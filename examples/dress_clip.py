@@ -25,14 +25,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("-o", "--output", default="out/example_dress", help="folder for the preview PNGs")
     args = parser.parse_args(argv)
 
-    if args.input:
-        clip = kitsuke.read_bvh(args.input)
-        motion, mapping = clip.motion, clip.mapping
-    else:
-        from kitsuke.core.mapping import find_mapping
-
-        motion = kitsuke.paper_motion("front_lift")
-        mapping = find_mapping(motion.skeleton, "front_lift")
+    clip = kitsuke.read_bvh(args.input) if args.input else kitsuke.paper_clip("front_lift")
+    motion, mapping = clip.motion, clip.mapping
     garment = kitsuke.load_garment(args.garment)
     profile = kitsuke.load_profile()  # acquired for komon M; `kitsuke acquire` measures others
 

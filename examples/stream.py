@@ -23,14 +23,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("input", nargs="?", help="a BVH file (default: the paper's side spread, generated)")
     args = parser.parse_args(argv)
 
-    if args.input:
-        clip = kitsuke.read_bvh(args.input)
-        motion, mapping = clip.motion, clip.mapping
-    else:
-        from kitsuke.core.mapping import find_mapping
-
-        motion = kitsuke.paper_motion("side_spread")
-        mapping = find_mapping(motion.skeleton, "side_spread")
+    clip = kitsuke.read_bvh(args.input) if args.input else kitsuke.paper_clip("side_spread")
+    motion, mapping = clip.motion, clip.mapping
     lower = kitsuke.lower_body_from_motion(motion, mapping)
     corrector = kitsuke.make_corrector("paper", kitsuke.load_profile())
 

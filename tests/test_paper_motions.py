@@ -8,7 +8,9 @@ from kitsuke.core.mapping import find_mapping
 from kitsuke.correction.metrics import evaluate
 from kitsuke.correction.paper import PaperCorrector
 from kitsuke.correction.profile import load_profile
-from kitsuke.experiment.paper_motions import PAPER_MOTIONS, envelope, paper_motion
+from kitsuke.experiment.paper_motions import PAPER_MOTIONS, envelope, paper_clip, paper_motion
+from kitsuke.sink.bvh import write_bvh
+from kitsuke.source.bvh import read_bvh
 
 
 def test_envelope_rises_holds_falls():
@@ -43,3 +45,15 @@ def test_paper_motion_end_to_end(name):
 def test_unknown_motion():
     with pytest.raises(ValueError):
         paper_motion("cartwheel")
+
+
+@pytest.mark.parametrize("name", PAPER_MOTIONS)
+def test_paper_clip_is_what_reading_its_own_bvh_gives(name, tmp_path):
+    clip = paper_clip(name, fps=24.0)
+    write_bvh(tmp_path / "m.bvh", clip.document)
+    back = read_bvh(tmp_path / "m.bvh")
+    assert (back.units, back.scale_m) == (clip.units, clip.scale_m)  # the leg length finds the cm it was written in
+    assert back.mapping.joints == clip.mapping.joints
+    assert np.array_equal(back.additive_positions, clip.additive_positions)
+    assert back.motion.n_frames == clip.motion.n_frames and np.isclose(back.motion.frame_time_s, 1 / 24)
+    assert np.abs(back.motion.positions_m() - clip.motion.positions_m()).max() < 1e-6

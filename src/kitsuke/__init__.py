@@ -11,7 +11,8 @@ plane X-Z. The thin public API is re-exported here, one name per step of a
 script (``examples/`` runs each):
 
 - motion in: ``read_bvh`` (a ``BvhClip``: motion, joint mapping, units),
-  ``paper_motion`` (the paper's two experiment motions), ``lower_body_from_motion``;
+  ``paper_clip`` (one of the paper's two experiment motions, as a clip),
+  ``lower_body_from_motion``;
 - correction: ``load_profile``, ``make_corrector`` (by name, ``METHODS``;
   ``correct(lower)`` for a clip, ``step(pose)`` for a stream), ``evaluate``;
 - BVH out: ``corrected_document``, ``document_for``, ``write_bvh``;
@@ -36,7 +37,7 @@ from kitsuke.correction.baselines import METHODS, make_corrector
 from kitsuke.correction.metrics import evaluate
 from kitsuke.correction.profile import ConstraintProfile, load_profile
 from kitsuke.errors import KitsukeInputError
-from kitsuke.experiment.paper_motions import paper_motion
+from kitsuke.experiment.paper_motions import paper_clip, paper_motion
 from kitsuke.source.bvh import BvhClip, read_bvh
 
 #: Public names whose stage is imported on first use: name -> module.
@@ -85,6 +86,7 @@ __all__ = [  # the names in _LAZY load on first use
     "load_profile",
     "lower_body_from_motion",
     "make_corrector",
+    "paper_clip",
     "paper_motion",
     "read_bvh",
     "simulate_pose",

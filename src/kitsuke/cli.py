@@ -125,26 +125,23 @@ def cmd_compare(args) -> int:
 
 def cmd_demo(args) -> int:
     from kitsuke.core.lower_body import lower_body_from_motion
-    from kitsuke.core.mapping import find_mapping
     from kitsuke.correction.baselines import METHODS
     from kitsuke.correction.metrics import format_table
     from kitsuke.correction.profile import load_profile
-    from kitsuke.experiment.paper_motions import PAPER_MOTIONS, paper_motion
-    from kitsuke.sink.bvh import corrected_document, document_for, write_bvh
+    from kitsuke.experiment.paper_motions import PAPER_MOTIONS, paper_clip
+    from kitsuke.sink.bvh import corrected_document, write_bvh
     from kitsuke.sink.report import report_json, write_report
 
     out = Path(args.output)
     profile = load_profile(args.profile)
     summary = {}
     for name in tqdm(PAPER_MOTIONS, desc="kitsuke demo", unit="motion", disable=None):
-        motion = paper_motion(name)
-        mapping = find_mapping(motion.skeleton, name)
-        lower = lower_body_from_motion(motion, mapping)
+        clip = paper_clip(name)
+        lower = lower_body_from_motion(clip.motion, clip.mapping)
         results, reports = compare_reports(lower, profile, METHODS)
         paper = results[0]
-        doc = document_for(motion)
-        write_bvh(out / name / "raw.bvh", doc)
-        write_bvh(out / name / "corrected.bvh", corrected_document(doc, motion, mapping, paper))
+        write_bvh(out / name / "raw.bvh", clip.document)
+        write_bvh(out / name / "corrected.bvh", corrected_document(clip.document, clip.motion, clip.mapping, paper))
         _write_plots(lower, results, profile, out / name, f"paper §4: {name}")
         write_report(out / name / "report.json", report_json(name, profile, reports))
         summary[name] = [r.to_dict() for r in reports]
@@ -182,9 +179,8 @@ def _demo_video(profile, garment_name: str, video_path: Path, out: Path) -> dict
     from kitsuke.cloth.run import corrected_pose
     from kitsuke.cloth.simulation import ClothSimulation
     from kitsuke.core.lower_body import lower_body_from_motion
-    from kitsuke.core.mapping import find_mapping
     from kitsuke.correction.baselines import make_corrector
-    from kitsuke.experiment.paper_motions import PAPER_MOTIONS, paper_motion
+    from kitsuke.experiment.paper_motions import PAPER_MOTIONS, paper_clip
     from kitsuke.render.clip import Variant, render_clip
     from kitsuke.sink.video import VideoWriter
 
@@ -194,8 +190,8 @@ def _demo_video(profile, garment_name: str, video_path: Path, out: Path) -> dict
     t0 = time.perf_counter()
     with VideoWriter(video_path, 30.0, (2 * panel[0], 2 * panel[1])) as video:
         for name in PAPER_MOTIONS:
-            motion = paper_motion(name)
-            mapping = find_mapping(motion.skeleton, name)
+            clip = paper_clip(name)
+            motion, mapping = clip.motion, clip.mapping
             raw = corrected_pose(motion, mapping, None)
             cor = corrected_pose(motion, mapping, "paper", profile)
             needed = make_corrector("paper", profile).correct(lower_body_from_motion(motion, mapping)).needed

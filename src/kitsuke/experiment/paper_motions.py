@@ -16,6 +16,7 @@ from scipy.spatial.transform import Rotation
 
 from kitsuke.core.motion import Motion
 from kitsuke.core.skeleton import Skeleton
+from kitsuke.source.bvh import BvhClip
 
 PAPER_MOTIONS = ("side_spread", "front_lift")
 
@@ -103,3 +104,19 @@ def paper_motion(
         rot[:, knee] = Rotation.from_rotvec(np.outer(0.25 * peak * env, [1, 0, 0])).as_matrix()
     trans = np.broadcast_to(sk.offsets_m, (n, sk.n_joints, 3)).copy()
     return Motion(sk, rot, trans, 1.0 / fps)
+
+
+def paper_clip(name: str, **options: float) -> BvhClip:
+    """``paper_motion(name, **options)`` as a clip, as ``read_bvh`` gives a file: the motion, a BVH
+    document for export (centimetres, ZXY), the lower-body mapping found and the units.
+
+    The root's position channels hold its whole position (not added to its OFFSET), as
+    ``document_for`` writes them.
+    """
+    from kitsuke.core.mapping import find_mapping
+    from kitsuke.sink.bvh import document_for
+
+    motion = paper_motion(name, **options)
+    doc = document_for(motion, scale_m=0.01)
+    mapping = find_mapping(motion.skeleton, name)
+    return BvhClip(motion, doc, mapping, "cm", 0.01, False, np.zeros(motion.skeleton.n_joints, dtype=bool))
