@@ -255,3 +255,44 @@ def test_render_bad_view_one_line(tmp_path):
     assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
     assert "--view front,top" in r.stderr and "'top' is not a view" in r.stderr
     assert not out.exists()
+
+
+@pytest.mark.parametrize("command, flag", [("correct", "-o"), ("correct", "--report"), ("compare", "--report"),
+                                           ("render", "-o"), ("simulate", "-o")])
+def test_an_output_that_cannot_be_written_is_refused_before_any_work(tmp_path, command, flag):
+    """A device, a folder for a file, a file in the way: one line naming it, exit 2, nothing written."""
+    (tmp_path / "a_file").write_text("mine")
+    folder = command == "simulate" and flag == "-o"
+    bad = [tmp_path / "a_file" / "x"] + ([tmp_path / "a_file"] if folder else ["/dev/null", tmp_path])
+    for target in bad:
+        args = [command, KICK] + (["-o", tmp_path / "ok.bvh"] if command == "correct" and flag != "-o" else [])
+        r = run(*args, flag, target)
+        assert r.returncode == 2 and r.stderr.count("\n") == 1 and str(target) in r.stderr, (target, r.stderr)
+        assert "Traceback" not in r.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a_file"]
+    assert (tmp_path / "a_file").read_text() == "mine"
+
+
+def test_simulate_that_fails_at_its_last_file_leaves_none_of_its_files(tmp_path):
+    out = tmp_path / "sim"
+    (out / "preview.png").mkdir(parents=True)  # the preview cannot be written where a folder stands
+    r = run("simulate", MOCAP / "bandai_bow_normal_001.bvh", "-o", out, "--max-frames", "3")
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "preview.png" in r.stderr, r.stderr
+    assert [p.name for p in out.iterdir()] == ["preview.png"] and [p.name for p in tmp_path.iterdir()] == ["sim"]
+
+
+def test_sigterm_removes_the_half_written_video(tmp_path):
+    import signal
+    import time
+
+    out = tmp_path / "walk.mp4"
+    proc = subprocess.Popen([sys.executable, "-m", "kitsuke", "render", str(MOCAP / "bandai_walk_feminine_001.bvh"),
+                             "-o", str(out), "--size", "160x200"], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    deadline = time.monotonic() + 120
+    while not list(tmp_path.glob(".walk.mp4.*.part")) and time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.05)
+    assert proc.poll() is None, "render ended before its video was begun"
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 128 + signal.SIGTERM and b"Traceback" not in err
+    assert list(tmp_path.iterdir()) == []

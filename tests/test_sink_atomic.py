@@ -2,13 +2,22 @@
 
 from __future__ import annotations
 
+import errno
 import json
+import os
 import stat
 
 import numpy as np
 import pytest
 
-from kitsuke.sink.atomic import atomic_path, write_json_atomic, write_text_atomic
+from kitsuke.errors import KitsukeInputError
+from kitsuke.sink.atomic import (
+    atomic_path,
+    check_output,
+    staged_folder,
+    write_json_atomic,
+    write_text_atomic,
+)
 
 
 def test_the_temporary_is_beside_the_target_and_renamed_over_it(tmp_path):
@@ -48,12 +57,37 @@ def test_a_failed_first_write_leaves_nothing(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
-def test_a_rename_that_fails_removes_the_temporary(tmp_path):
-    # The target is a folder: os.replace refuses, after the content was written.
+def test_a_rename_that_fails_removes_the_temporary(tmp_path, monkeypatch):
+    def refuse(src, dst):
+        raise OSError(errno.EXDEV, "Invalid cross-device link")
+
+    monkeypatch.setattr(os, "replace", refuse)
+    with pytest.raises(KitsukeInputError, match=r"notes.txt: cannot write here \(Invalid cross-device link\)"):
+        write_text_atomic(tmp_path / "notes.txt", "text")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_folder_a_device_or_a_path_under_a_file_is_refused_before_anything_is_written(tmp_path):
     (tmp_path / "taken").mkdir()
-    with pytest.raises(OSError):
+    (tmp_path / "file.txt").write_text("mine")
+    with pytest.raises(KitsukeInputError, match="taken: exists and is a folder"):
         write_text_atomic(tmp_path / "taken", "text")
-    assert [p.name for p in tmp_path.iterdir()] == ["taken"] and (tmp_path / "taken").is_dir()
+    with pytest.raises(KitsukeInputError, match="is a file, not a folder"):
+        write_text_atomic(tmp_path / "file.txt" / "x.json", "text")
+    with pytest.raises(KitsukeInputError, match="the path is empty"):
+        check_output("")
+    with pytest.raises(KitsukeInputError, match="exists and is not a folder"):
+        check_output(tmp_path / "file.txt", folder=True)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["file.txt", "taken"]
+    assert (tmp_path / "file.txt").read_text() == "mine"
+
+
+def test_a_device_is_never_renamed_over(tmp_path):
+    """As root, os.replace over /dev/null would turn the device into a plain file."""
+    with pytest.raises(KitsukeInputError, match="/dev/null: exists and is not a regular file"):
+        write_text_atomic("/dev/null", "text")
+    assert stat.S_ISCHR(os.stat("/dev/null").st_mode)
+    assert check_output(tmp_path, folder=True) == tmp_path and check_output(tmp_path / "new" / "x") == tmp_path / "new" / "x"
 
 
 def test_missing_folders_are_made_and_text_is_utf8(tmp_path):
@@ -81,3 +115,31 @@ def test_json_that_cannot_be_written_leaves_nothing(tmp_path):
     with pytest.raises(TypeError):
         write_json_atomic(path, {"array": np.zeros(2)})  # arrays are not JSON: the caller converts
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_staged_folder_moves_its_files_in_on_success_and_keeps_the_others(tmp_path):
+    out = tmp_path / "run"
+    out.mkdir()
+    (out / "notes.txt").write_text("the user's")
+    with staged_folder(out) as stage:
+        write_text_atomic(stage / "summary.json", "{}")
+        write_text_atomic(stage / "meshes" / "frame_00000.obj", "v 0 0 0")
+        assert not (out / "summary.json").exists()  # nothing appears before the end
+    assert sorted(str(p.relative_to(out)) for p in out.rglob("*") if p.is_file()) == [
+        "meshes/frame_00000.obj", "notes.txt", "summary.json"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]  # the stage is gone
+    assert stat.S_IMODE((out / "summary.json").stat().st_mode) == 0o644
+
+
+def test_a_staged_folder_that_fails_leaves_nothing_of_the_run(tmp_path):
+    out = tmp_path / "run"
+    with pytest.raises(RuntimeError), staged_folder(out) as stage:
+        write_text_atomic(stage / "vertices.npz", "half of a run")
+        raise RuntimeError("the preview failed")
+    assert list(tmp_path.iterdir()) == []
+    (tmp_path / "run").mkdir()
+    (tmp_path / "run" / "preview.png").mkdir()  # a folder where a file will go: refused before any move
+    with pytest.raises(KitsukeInputError, match="preview.png: exists and is a folder"), staged_folder(out) as stage:
+        write_text_atomic(stage / "vertices.npz", "x")
+        write_text_atomic(stage / "preview.png", "x")
+    assert not (out / "vertices.npz").exists() and sorted(p.name for p in tmp_path.iterdir()) == ["run"]

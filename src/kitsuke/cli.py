@@ -8,7 +8,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import signal
 import sys
+import threading
 from pathlib import Path
 
 from tqdm import tqdm
@@ -129,33 +131,41 @@ def cmd_demo(args) -> int:
     from kitsuke.correction.metrics import format_table
     from kitsuke.correction.profile import load_profile
     from kitsuke.experiment.paper_motions import PAPER_MOTIONS, paper_clip
+    from kitsuke.sink.atomic import staged_folder
     from kitsuke.sink.bvh import corrected_document, write_bvh
     from kitsuke.sink.report import report_json, write_report
 
-    out = Path(args.output)
+    final = Path(args.output)
     profile = load_profile(args.profile)
-    summary = {}
-    for name in tqdm(PAPER_MOTIONS, desc="kitsuke demo", unit="motion", disable=None):
-        clip = paper_clip(name)
-        lower = lower_body_from_motion(clip.motion, clip.mapping)
-        results, reports = compare_reports(lower, profile, METHODS)
-        paper = results[0]
-        write_bvh(out / name / "raw.bvh", clip.document)
-        write_bvh(out / name / "corrected.bvh", corrected_document(clip.document, clip.motion, clip.mapping, paper))
-        _write_plots(lower, results, profile, out / name, f"paper §4: {name}")
-        write_report(out / name / "report.json", report_json(name, profile, reports))
-        summary[name] = [r.to_dict() for r in reports]
-        tqdm.write(format_table(reports, title=f"\n{name} ({lower.n_frames} frames, {profile.name})"))
-    video_note, doc = "", {"profile": profile.name, "motions": summary}
-    if not args.no_video:
-        video_path = out.with_suffix(".mp4")
-        doc["cloth_and_render"] = _demo_video(profile, args.garment, video_path, out)
-        video_note = f", {video_path} and key frames in {out}/keyframes/"
-    if args.photos:
-        doc["tryon"] = _demo_photos(Path(args.photos), out / "tryon", args.garment)
-        video_note += f", the photos dressed in {out}/tryon/"
-    write_report(out / "report.json", doc)
-    print(f"\nwrote {out}/report.json and, per motion, raw/corrected BVH, floor.png, heights.png{video_note}")
+    if not args.no_video or args.photos:
+        from kitsuke.cloth.garment import load_garment
+
+        load_garment(args.garment)  # a bad garment is refused before anything is written
+    if args.photos and not Path(args.photos).is_dir():
+        raise KitsukeInputError(str(args.photos), "no such folder of photos")
+    with staged_folder(final) as stage:  # every file of the run appears at the end, or none
+        summary = {}
+        for name in tqdm(PAPER_MOTIONS, desc="kitsuke demo", unit="motion", disable=None):
+            clip = paper_clip(name)
+            lower = lower_body_from_motion(clip.motion, clip.mapping)
+            results, reports = compare_reports(lower, profile, METHODS)
+            paper = results[0]
+            write_bvh(stage / name / "raw.bvh", clip.document)
+            write_bvh(stage / name / "corrected.bvh", corrected_document(clip.document, clip.motion, clip.mapping, paper))
+            _write_plots(lower, results, profile, stage / name, f"paper §4: {name}")
+            write_report(stage / name / "report.json", report_json(name, profile, reports))
+            summary[name] = [r.to_dict() for r in reports]
+            tqdm.write(format_table(reports, title=f"\n{name} ({lower.n_frames} frames, {profile.name})"))
+        video_note, doc = "", {"profile": profile.name, "motions": summary}
+        if not args.no_video:
+            video_path = final.with_suffix(".mp4")
+            doc["cloth_and_render"] = _demo_video(profile, args.garment, video_path, stage)
+            video_note = f", {video_path} and key frames in {final}/keyframes/"
+        if args.photos:
+            doc["tryon"] = _demo_photos(Path(args.photos), stage / "tryon", args.garment)
+            video_note += f", the photos dressed in {final}/tryon/"
+        write_report(stage / "report.json", doc)
+    print(f"\nwrote {final}/report.json and, per motion, raw/corrected BVH, floor.png, heights.png{video_note}")
     return 0
 
 
@@ -215,6 +225,7 @@ def _demo_video(profile, garment_name: str, video_path: Path, out: Path) -> dict
 def cmd_simulate(args) -> int:
     from kitsuke.cloth.garment import load_garment
     from kitsuke.cloth.run import corrected_pose, simulate_pose, solver_frames
+    from kitsuke.sink.atomic import staged_folder
     from kitsuke.sink.cloth_files import write_mesh, write_npz, write_preview, write_summary
 
     if args.max_frames is not None and args.max_frames < 1:
@@ -228,12 +239,13 @@ def cmd_simulate(args) -> int:
     preview = _frame_list(args.preview_frames, "--preview-frames", n)
     run = simulate_pose(garment, pose, body=args.body, max_frames=args.max_frames, progress=True, tailor=args.tailor)
     garment = run.sim.garment
+    with staged_folder(args.output) as stage:  # all the files, or none of them
+        write_npz(run, stage / "vertices.npz")
+        for k in picks:
+            write_mesh(run, k, stage / f"frame_{k:05d}.{args.mesh_format}")
+        write_preview(run, stage / "preview.png", picks=preview, keypoints_m=pose.keypoints_m)
+        write_summary(run, stage / "summary.json", {"input": args.input, "garment": garment.name, "method": args.method})
     out = Path(args.output)
-    write_npz(run, out / "vertices.npz")
-    for k in picks:
-        write_mesh(run, k, out / f"frame_{k:05d}.{args.mesh_format}")
-    write_preview(run, out / "preview.png", picks=preview, keypoints_m=pose.keypoints_m)
-    write_summary(run, out / "summary.json", {"input": args.input, "garment": garment.name, "method": args.method})
     s = run.summary()
     print(
         f"{args.input}: {s['frames']} frames, garment {garment.name}, method {args.method}: "
@@ -523,12 +535,64 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+#: Per command, its output arguments: (attribute, a folder?). Checked before any work.
+OUTPUTS = {
+    "correct": (("output", False), ("report", False), ("plot", True)),
+    "compare": (("report", False), ("plot", True)),
+    "demo": (("output", True),),
+    "simulate": (("output", True),),
+    "render": (("output", False),),
+    "acquire": (("report", True),),  # -o: a file, or a folder for several profiles (below)
+    "image": (("output", False),),
+    "video": (("output", False),),
+    "live": (("record", False),),
+}
+
+
+def check_outputs(args: argparse.Namespace) -> None:
+    """Refuse an output that cannot be written (a device, a folder for a file, a file in the
+    way, no permission) before the command reads or computes anything.
+
+    Raises
+    ------
+    KitsukeInputError
+        Naming the output and what is wrong with it.
+    """
+    from kitsuke.sink.atomic import check_output
+
+    for attr, folder in OUTPUTS.get(args.command, ()):
+        value = getattr(args, attr, None)
+        if value is not None:
+            check_output(value, folder=folder)
+    if args.command == "acquire":
+        several = bool(args.catalog) or len([b for b in args.body.split(",") if b.strip()]) > 1
+        check_output(args.output, folder=several)
+
+
+def _terminate(signum: int, _frame) -> None:
+    """SIGTERM unwinds like an error, so that every temporary file is removed on the way out."""
+    raise SystemExit(128 + signum)
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    main_thread = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _terminate) if main_thread else None
     try:
+        check_outputs(args)
         return int(args.func(args) or 0)
     except KitsukeInputError as exc:
         print(f"kitsuke: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except BrokenPipeError:
         return 0
+    except KeyboardInterrupt:
+        print("kitsuke: interrupted; nothing half-written was kept", file=sys.stderr)
+        return 130
+    except OSError as exc:  # reading or writing a file the checks above could not foresee
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"kitsuke: {where}{exc.strerror or exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    finally:
+        if main_thread:
+            signal.signal(signal.SIGTERM, previous)

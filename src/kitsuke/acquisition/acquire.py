@@ -114,7 +114,7 @@ def _executor_label(workers: int, scheduler: str | None) -> str:
 
 def _run_tasks(tasks: list, workers: int, scheduler: str | None, progress: bool) -> list:
     """Run ``_sweep_task`` over ``tasks``; results in completion order, with a progress bar."""
-    bar = tqdm(total=len(tasks), desc="kitsuke acquire", unit="direction", disable=not progress)
+    bar = tqdm(total=len(tasks), desc="kitsuke acquire", unit="direction", disable=None if progress else True)
     out = []
     try:
         if scheduler:

@@ -115,7 +115,7 @@ def simulate_pose(
     dt = pose.frame_time_s * stride
     positions = np.empty((len(frames) if keep_positions else 0, sim.mesh.n_vertices, 3), dtype=np.float32)
     diags, times = [], np.empty(len(frames))
-    bar = tqdm(frames, desc="kitsuke simulate", unit="frame", disable=not progress, leave=False)
+    bar = tqdm(frames, desc="kitsuke simulate", unit="frame", disable=None if progress else True, leave=False)
     for i, f in enumerate(bar):
         t0 = time.perf_counter()
         diags.append(sim.step(pose.keypoints_m[f], dt))

@@ -191,7 +191,7 @@ def dress_video(path: str | Path, out: str | Path, options: TryOnOptions, progre
         dresser = Dresser(options)
         stack.callback(dresser.close)
         bar = stack.enter_context(tqdm(total=source.n_frames or None, desc="kitsuke video", unit="frame",
-                                       disable=not progress, leave=False))
+                                       disable=None if progress else True, leave=False))
         fps = source.fps if source.fps > 0 else 30.0  # as the source paces an unknown rate
         writer = stack.enter_context(VideoWriter(out, fps, dresser.size_px(*source.size_px)))
 
@@ -345,5 +345,7 @@ def _on_key(key: str, dresser: Dresser, state: LiveState, image: np.ndarray) -> 
         path = state.screenshot_dir / f"kitsuke_{time.strftime('%Y%m%d_%H%M%S')}_{state.shots}.png"
         try:
             write_png(path, image)
-        except OSError as exc:  # a screenshot folder that cannot be written ends nothing
+        except KitsukeInputError as exc:  # a screenshot folder that cannot be written ends nothing
+            print(f"kitsuke: screenshot not written: {exc}", file=sys.stderr)
+        except OSError as exc:  # the disk filled while writing
             print(f"kitsuke: screenshot not written: {path}: {exc.strerror or exc}", file=sys.stderr)

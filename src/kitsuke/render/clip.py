@@ -141,7 +141,7 @@ def render_clip(
     size = (w * len(variants), h * len(views))
     try:  # released on an error too: a failed render leaks no context
         with (VideoWriter(out_path, fps, size) if video is None else contextlib.nullcontext(video)) as writer:
-            for f in tqdm(range(n), desc="kitsuke render", unit="frame", disable=not progress, leave=False):
+            for f in tqdm(range(n), desc="kitsuke render", unit="frame", disable=None if progress else True, leave=False):
                 rows = []
                 for v in variants:
                     d = v.sim.step(v.pose.keypoints_m[f], v.pose.frame_time_s)

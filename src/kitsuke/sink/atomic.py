@@ -6,29 +6,101 @@ import contextlib
 import json
 import math
 import os
+import shutil
+import stat
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
+
+from kitsuke.errors import KitsukeInputError
+
+
+def check_output(path: str | os.PathLike, folder: bool = False) -> Path:
+    """Refuse, before any work, an output that cannot be written: one line naming it.
+
+    ``path`` must be a regular file or not exist yet (a folder when ``folder``); the
+    nearest folder above it that exists must be a writable folder. Nothing is created.
+
+    Raises
+    ------
+    KitsukeInputError
+        The path is empty, a device, a folder (a file when ``folder``), under a file,
+        or in a folder this user cannot write.
+    """
+    if not str(path):
+        raise KitsukeInputError("output", "the path is empty")
+    target = Path(path)
+    if target.exists():
+        mode = target.stat().st_mode
+        if folder and not stat.S_ISDIR(mode):
+            raise KitsukeInputError(str(target), "exists and is not a folder")
+        if not folder and not stat.S_ISREG(mode):
+            kind = "a folder" if stat.S_ISDIR(mode) else "not a regular file"
+            raise KitsukeInputError(str(target), f"exists and is {kind}; give a file name to write")
+    parent = target if folder and target.exists() else target.parent
+    while not parent.exists() and parent != parent.parent:
+        parent = parent.parent
+    if not parent.is_dir():
+        raise KitsukeInputError(str(target), f"{parent} is a file, not a folder")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise KitsukeInputError(str(target), f"cannot write in {parent} (permission denied)")
+    return target
 
 
 @contextlib.contextmanager
 def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
     """Yield a temporary path beside ``path``; rename it over ``path`` on success.
 
-    On any exception the temporary file is removed and ``path`` is untouched.
+    On any exception the temporary file is removed and ``path`` is untouched. A
+    ``path`` that is a device or a folder is refused (``check_output``): renamed over,
+    ``/dev/null`` would become a file.
     """
-    target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".part", dir=target.parent)
+    target = check_output(path)  # never renamed over a device or a folder
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".part", dir=target.parent)
+    except OSError as exc:
+        raise KitsukeInputError(str(target), f"cannot write here ({exc.strerror or exc})") from None
     os.close(fd)
     tmp_path = Path(tmp)
     try:
         yield tmp_path
         os.chmod(tmp_path, 0o644)  # mkstemp makes 0600; outputs are for others to read
-        os.replace(tmp_path, target)
+        try:
+            os.replace(tmp_path, target)
+        except OSError as exc:
+            raise KitsukeInputError(str(target), f"cannot write here ({exc.strerror or exc})") from None
     finally:
         if tmp_path.exists():
             tmp_path.unlink()
+
+
+@contextlib.contextmanager
+def staged_folder(path: str | os.PathLike) -> Iterator[Path]:
+    """Yield a temporary folder beside ``path``; when the block ends without error, move every
+    file written in it into ``path`` (made if missing), each by a rename.
+
+    A command with several outputs (``simulate``, ``demo``) writes them all here: on any
+    exception the temporary folder is removed, and ``path`` holds none of this run's files.
+    Files already in ``path`` that this run does not write are kept.
+    """
+    target = check_output(path, folder=True)
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".part", dir=target.parent))
+    except OSError as exc:
+        raise KitsukeInputError(str(target), f"cannot write here ({exc.strerror or exc})") from None
+    try:
+        yield tmp
+        files = sorted(f for f in tmp.rglob("*") if f.is_file())
+        for f in files:  # every destination checked before the first file moves
+            check_output(target / f.relative_to(tmp))
+        for f in files:
+            dest = target / f.relative_to(tmp)
+            dest.parent.mkdir(parents=True, exist_ok=True)
+            os.replace(f, dest)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
 
 
 def write_text_atomic(path: str | os.PathLike, text: str) -> None:
