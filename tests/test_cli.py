@@ -296,3 +296,41 @@ def test_sigterm_removes_the_half_written_video(tmp_path):
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 128 + signal.SIGTERM and b"Traceback" not in err
     assert list(tmp_path.iterdir()) == []
+
+
+def test_correct_refuses_a_hip_it_could_not_write_before_correcting(tmp_path):
+    text = GOOD.replace("OFFSET 9 -5 0\n    CHANNELS 3 Zrotation Xrotation Yrotation",
+                        "OFFSET 9 -5 0\n    CHANNELS 2 Zrotation Xrotation", 1)
+    src = _write(tmp_path, "hip.bvh", text + "0 92 0 0 0 0 " + "0 0 0 " * 5 + "0 0\n" + "0 92 0 0 0 0 " + "0 0 0 " * 5 + "0 0\n")
+    r = run("correct", src, "-o", tmp_path / "out.bvh")
+    assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
+    assert f"{src}: joint LeftUpLeg: has 2 rotation channels" in r.stderr
+    assert not (tmp_path / "out.bvh").exists()
+
+
+@pytest.mark.parametrize("args, expect", [
+    (("--step-deg", "7"), "--step-deg 7: must divide 180"),
+    (("--step-deg", "0"), "--step-deg 0: must divide 180"),
+    (("--bisection-steps", "0"), "--bisection-steps 0: must be at least 1"),
+    (("--body", ",,"), "names no body"),
+    (("--body", "M,XL"), "--body XL: unknown body preset"),
+    (("--scheduler", "bogus"), "--scheduler bogus: must be a Dask address"),
+    (("--workers", "0"), "--workers 0: must be at least 1"),
+])
+def test_acquire_bad_argument_is_one_line_before_the_sweep(tmp_path, args, expect):
+    out = tmp_path / "p.json"
+    r = run("acquire", "--garment", "komon", "-o", out, *args)
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and expect in r.stderr, r.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("args, expect", [
+    (("render", KICK, "-o", "OUT/x.mp4", "--size", "8192x64"), "at most 4096 pixels a side"),
+    (("live", "--max-frames", "0"), "--max-frames 0: must be at least 1"),
+    (("inspect", KICK, "--map", "OUT/map.json"), 'a joint map must be a JSON object'),
+])
+def test_bad_arguments_elsewhere_are_one_line(tmp_path, args, expect):
+    (tmp_path / "map.json").write_text('["hip_l"]')
+    r = run(*[str(a).replace("OUT", str(tmp_path)) for a in args])
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and expect in r.stderr, r.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["map.json"]

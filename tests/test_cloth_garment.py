@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import pytest
 
 from kitsuke.cloth.body import CollisionBody, body_measures
@@ -90,3 +92,25 @@ def test_tailored_scales_every_measure_and_keeps_the_fabric():
     check_fit(tailored(komon, body.measures.height_m), body, RestBody.standard(body.measures))
     with pytest.raises(ValueError):
         tailored(komon, 0.0)
+
+
+@pytest.mark.parametrize(
+    "old, new, expect",
+    [
+        ("[look]", "[look_]", "[look]: must be a section"),
+        ('name = "komon"', 'name = "../../evil"', "[garment] name: must be letters"),
+        ('name = "komon"', "name = 5", "[garment] name: must be letters"),
+    ],
+)
+def test_a_name_that_would_leave_its_folder_or_a_look_that_is_no_table(old, new, expect):
+    text = _komon_text().replace(old, new, 1)
+    assert text != _komon_text()
+    if new == "[look_]":
+        text = 'look = "x"\n' + text  # a key at the top, where the table should be
+    with pytest.raises(KitsukeInputError, match=re.escape(expect)):
+        garment_from_toml(text, "bad.toml")
+
+
+def test_toml_nested_too_deep_is_one_line():
+    with pytest.raises(KitsukeInputError, match="bad.toml: TOML nested too deep"):
+        garment_from_toml("x = " + "[" * 100_000 + "]" * 100_000, "bad.toml")

@@ -157,3 +157,28 @@ def test_the_live_keys(tmp_path, gl_context, capsys):
         assert "screenshot not written" in capsys.readouterr().err
     finally:
         dresser.close()
+
+
+def test_video_with_no_person_on_any_frame_is_one_line_and_no_file(tmp_path):
+    from kitsuke.sink.video import VideoWriter
+
+    src = tmp_path / "empty_room.mp4"
+    with VideoWriter(src, 30.0, (160, 120)) as w:
+        for k in range(8):
+            w.write(np.full((120, 160, 3), 100 + 10 * k, np.uint8))
+    out = tmp_path / "dressed.mp4"
+    r = _kitsuke("video", src, "-o", out)
+    assert r.returncode == 2, (r.stdout, r.stderr)
+    assert r.stderr.strip().splitlines()[-1] == f"kitsuke: {src}: no person in view in any of its 8 frames"
+    assert not out.exists() and not list(tmp_path.glob(".*.part"))
+
+
+@pytest.mark.parametrize("args, expect", [
+    (("--fov-deg", "0"), "--fov-deg 0: the field of view must be 10-150 degrees"),
+    (("--pattern", "paisley"), "pattern paisley: not a pattern"),
+])
+def test_image_bad_option_is_one_line_before_anything_runs(tmp_path, args, expect):
+    out = tmp_path / "out.png"
+    r = _kitsuke("image", IMAGES / "messi5.jpg", "-o", out, *args)
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and expect in r.stderr, r.stderr
+    assert not out.exists()

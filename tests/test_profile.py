@@ -283,3 +283,35 @@ def test_bad_reach_fields(tmp_path):
     _bad_reach(tmp_path, lambda r: r.pop("R_m"), "levels.knee.reach.R_m missing")
     _bad_reach(tmp_path, lambda r: r["phi_deg"].__setitem__(2, 99.0), "levels.knee.reach.phi_deg", "uniform")
     _bad_reach(tmp_path, lambda r: r["phi_deg"].__setitem__(0, "x"), "levels.knee.reach.phi_deg[0]")
+
+
+def test_a_length_no_region_can_have_is_refused(tmp_path):
+    """1e-300 passed as positive once and overflowed the corrector's arithmetic."""
+    def tiny(d):
+        d["levels"]["knee"]["E_m"][2] = 1e-300
+
+    _bad(tmp_path, tiny, "levels.knee.E_m[2]", "must be a length of 0.001-3 m")
+
+    def huge(d):
+        d["levels"]["ankle"]["rest_ellipse"]["semi_axis_lateral_m"] = 1e300
+
+    _bad(tmp_path, huge, "levels.ankle.rest_ellipse.semi_axis_lateral_m", "0.001-3 m")
+
+
+def test_wrongly_typed_fields_get_one_message_each(tmp_path):
+    _bad(tmp_path, lambda d: d["theta_deg"].__setitem__(1, "five"), "theta_deg[1] must be a number")
+    _bad(tmp_path, lambda d: d.update(theta_deg={"a": 1, "b": 2}), "theta_deg must be a list")
+    _bad(tmp_path, lambda d: d.update(provenance="acquired"), "provenance must be an object")
+    _bad(tmp_path, lambda d: d.update(name={"first": "komon"}), "name must be a non-empty string")
+    _bad(tmp_path, lambda d: d.update(provisional="yes"), "provisional must be true or false")
+
+
+def test_a_file_that_is_not_utf8_or_nests_too_deep_is_one_line(tmp_path):
+    p = tmp_path / "latin1.json"
+    p.write_bytes('{"name": "kimono \xe9"}'.encode("latin-1"))
+    with pytest.raises(KitsukeInputError, match=r"latin1.json: profile is not UTF-8 text \(byte 17\)"):
+        load_profile(p)
+    p = tmp_path / "deep.json"
+    p.write_text("[" * 100_000 + "]" * 100_000)
+    with pytest.raises(KitsukeInputError, match="deep.json: JSON nested too deep"):
+        load_profile(p)

@@ -214,3 +214,53 @@ def test_additive_position_channels_detected(tmp_path):
     assert clip.additive_positions[0]
     np.testing.assert_allclose(clip.motion.positions_m()[0, 0], [0.01, 0.905, 0.0], atol=1e-12)
     assert math.isclose(clip.scale_m, 0.01)
+
+
+def test_a_rotation_axis_given_twice_names_its_line(tmp_path):
+    lines = _bvh()
+    i = _line_of(lines, "CHANNELS 3", 0) - 1
+    lines[i] = lines[i].replace("Zrotation Xrotation Yrotation", "Zrotation Zrotation Xrotation")
+    p = _write(tmp_path, lines)
+    err = _raises(p, "a rotation axis given twice: Zrotation Zrotation Xrotation")
+    assert err.where == f"{p}:{i + 1}"
+
+
+@pytest.mark.parametrize("token", ["1e-300", "0.00001", "1.5", "100", "1e300"])
+def test_a_frame_time_outside_1_to_10000_fps_is_refused(tmp_path, token):
+    lines = _bvh()
+    i = _line_of(lines, "Frame Time") - 1
+    lines[i] = f"Frame Time: {token}"
+    p = _write(tmp_path, lines)
+    err = _raises(p, f"Frame Time {token} s is outside 0.0001-1 s")
+    assert err.where == f"{p}:{i + 1}"
+
+
+def test_a_frame_time_word_names_the_frame_time_line(tmp_path):
+    lines = _bvh()
+    i = _line_of(lines, "Frame Time") - 1
+    lines[i] = "Frame Time: fast"
+    p = _write(tmp_path, lines)
+    assert _raises(p, "bad Frame Time value 'fast'").where == f"{p}:{i + 1}"
+
+
+def test_a_root_a_kilometre_away_names_its_frame_line(tmp_path):
+    lines = _bvh()
+    first = _line_of(lines, "Frame Time")  # the frames start on the next line
+    lines[first + 1] = lines[first + 1].replace("0.0 90.0", "0.0 1e9", 1)  # the second frame, 10,000 km up
+    p = _write(tmp_path, lines)
+    assert _raises(p, "a position 1e+07 m from the origin").where == f"{p}:{first + 2}"
+
+
+def test_a_byte_order_mark_is_not_content(tmp_path):
+    p = tmp_path / "bom.bvh"
+    p.write_bytes("\ufeff".encode() + ("\n".join(_bvh()) + "\n").encode())
+    assert read_bvh(p).motion.n_frames == 3
+
+
+def test_a_message_is_one_line_of_bounded_length(tmp_path):
+    lines = _bvh()
+    lines.insert(2, "\x00" * 5000)  # a binary token in the hierarchy
+    p = _write(tmp_path, lines)
+    err = _raises(p, "unexpected")
+    assert "\n" not in str(err)
+    assert len(err.problem) <= 240 and str(err) == f"{p}:3: {err.problem}"

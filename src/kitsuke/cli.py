@@ -7,7 +7,7 @@ and the problem, exit status 2, and no output file left behind.
 from __future__ import annotations
 
 import argparse
-import json
+import re
 import signal
 import sys
 import threading
@@ -15,9 +15,10 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from kitsuke.errors import KitsukeInputError
+from kitsuke.errors import KitsukeInputError, parse_json, read_text_file
 
 EXIT_BAD_INPUT = 2
+MAX_SIZE_PX = 4096  # a view's width or height, pixels: llvmpipe refuses frame buffers far past it
 TAILOR_HELP = "cut the garment to the clip's body: every measurement times its height / 1.60 m (for a body the garment as written is too small for)"
 
 
@@ -29,10 +30,9 @@ def _load_common(args):
     joint_map = None
     if getattr(args, "map", None):
         if Path(args.map).is_file():
-            try:
-                joint_map = json.loads(Path(args.map).read_text(encoding="utf-8"))
-            except json.JSONDecodeError as exc:
-                raise KitsukeInputError(f"{args.map}:{exc.lineno}", f"invalid JSON joint map: {exc.msg}") from None
+            joint_map = parse_json(read_text_file(args.map, "joint map"), args.map)
+            if not isinstance(joint_map, dict) or not all(isinstance(v, str) for v in joint_map.values()):
+                raise KitsukeInputError(args.map, 'a joint map must be a JSON object {"role": "joint name", ...}')
         else:
             joint_map = parse_map_argument(args.map)
     clip = read_bvh(args.input, units=args.units, joint_map=joint_map)
@@ -69,12 +69,13 @@ def _correct_clip(clip, profile, method: str):
 
 def cmd_correct(args) -> int:
     from kitsuke.correction.metrics import evaluate, format_table
-    from kitsuke.sink.bvh import corrected_document, write_bvh
+    from kitsuke.sink.bvh import check_exportable, corrected_document, write_bvh
     from kitsuke.sink.report import report_json, write_report
 
     steps = ["read", "correct", "write"] + (["report"] if args.report else []) + (["plot"] if args.plot else [])
     bar = tqdm(steps, desc="kitsuke correct", unit="step", disable=None, leave=False)
     clip, profile = _load_common(args)
+    check_exportable(clip.document, clip.motion.skeleton.names, clip.mapping)
     bar.update()
     lower, result = _correct_clip(clip, profile, args.method)
     bar.update()
@@ -277,6 +278,8 @@ def _size(text: str) -> tuple[int, int]:
         raise KitsukeInputError(f"--size {text}", "must be WIDTHxHEIGHT, e.g. 640x480") from None
     if w <= 0 or h <= 0 or w % 2 or h % 2:
         raise KitsukeInputError(f"--size {text}", "width and height must be positive and even (H.264 yuv420p)")
+    if max(w, h) > MAX_SIZE_PX:
+        raise KitsukeInputError(f"--size {text}", f"at most {MAX_SIZE_PX} pixels a side (the renderer's frame buffer)")
     return w, h
 
 
@@ -333,9 +336,23 @@ def cmd_acquire(args) -> int:
     from kitsuke.acquisition.acquire import Job, acquire_many
     from kitsuke.acquisition.report import plot_limits, plot_reach, plot_regions
     from kitsuke.acquisition.sweep import SweepSettings
+    from kitsuke.cloth.body import body_measures
     from kitsuke.sink.atomic import write_json_atomic
 
     bodies = [b.strip() for b in args.body.split(",") if b.strip()]
+    if not bodies:
+        raise KitsukeInputError(f"--body {args.body!r}", "names no body (S, M or L, comma-separated)")
+    for b in bodies:
+        body_measures(b)  # an unknown preset is one line before the sweep
+    n_steps = 180.0 / args.step_deg if args.step_deg > 0 else 0.0
+    if not (args.step_deg >= 0.5 and abs(n_steps - round(n_steps)) < 1e-9 and round(n_steps) >= 2):
+        raise KitsukeInputError(f"--step-deg {args.step_deg:g}", "must divide 180° into 2 or more steps of at least 0.5°")
+    if args.bisection_steps < 1:
+        raise KitsukeInputError(f"--bisection-steps {args.bisection_steps}", "must be at least 1")
+    if args.workers is not None and args.workers < 1:
+        raise KitsukeInputError(f"--workers {args.workers}", "must be at least 1")
+    if args.scheduler is not None and not re.fullmatch(r"(tcp|tls|ws|wss|inproc|ucx)://[^\s/]+(:\d+)?/?", args.scheduler):
+        raise KitsukeInputError(f"--scheduler {args.scheduler}", "must be a Dask address such as tcp://host:8786")
     if args.catalog:
         folder = Path(args.catalog)
         files = sorted(folder.glob("*.toml")) if folder.is_dir() else []
@@ -391,7 +408,7 @@ def cmd_video(args) -> int:
 
     stats = dress_video(args.input, args.output, _tryon_options(args))
     s = stats.summary()
-    print(f"{args.input}: {stats.frames_out} frames dressed at {s['fps']:.1f} fps "
+    print(f"{args.input}: {stats.frames_out} frames at {s['fps']:.1f} fps "
           f"(latency median {_ms(s['latency_ms_median'])}); wrote {args.output}")
     if stats.stop_reason != "source ended":
         print(f"kitsuke: {args.input}: {stats.stop_reason}", file=sys.stderr)
@@ -405,7 +422,9 @@ def _ms(value: float | None) -> str:
 def cmd_live(args) -> int:
     from kitsuke.live.app import run_live
 
-    camera = int(args.camera) if str(args.camera).isdigit() else args.camera
+    camera = int(args.camera) if re.fullmatch(r"[0-9]+", str(args.camera)) else args.camera
+    if args.max_frames is not None and args.max_frames < 1:
+        raise KitsukeInputError(f"--max-frames {args.max_frames}", "must be at least 1")
     stats = run_live(camera, _tryon_options(args), fullscreen=args.fullscreen, show_stats=args.stats,
                      record=args.record, max_frames=args.max_frames)
     s = stats.summary()

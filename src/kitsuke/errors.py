@@ -1,6 +1,13 @@
-"""The one error type for bad input: the CLI prints it as one line and exits 2."""
+"""The one error type for bad input (the CLI prints it as one line and exits 2), and the
+readers of text and JSON files that raise it for any file they cannot take."""
 
 from __future__ import annotations
+
+import json
+import os
+import re
+from pathlib import Path
+from typing import Any
 
 
 class KitsukeInputError(ValueError):
@@ -16,5 +23,46 @@ class KitsukeInputError(ValueError):
 
     def __init__(self, where: str, problem: str) -> None:
         self.where = where
-        self.problem = problem
-        super().__init__(f"{where}: {problem}")
+        self.problem = _one_line(problem)
+        super().__init__(f"{_one_line(where)}: {self.problem}")
+
+
+MAX_MESSAGE_CHARS = 240  # a token of a binary file quoted whole made a line of thousands
+
+
+def _one_line(text: str) -> str:
+    """``text`` on one line and at most ``MAX_MESSAGE_CHARS`` long."""
+    flat = re.sub(r"\s*[\r\n]+\s*", " ", str(text)).strip()
+    return flat if len(flat) <= MAX_MESSAGE_CHARS else flat[: MAX_MESSAGE_CHARS - 1] + "…"
+
+
+def read_text_file(path: str | os.PathLike, what: str) -> str:
+    """The UTF-8 text of ``path`` (a leading byte-order mark dropped).
+
+    Raises
+    ------
+    KitsukeInputError
+        Naming the file: missing, unreadable, a folder, or not UTF-8 text.
+    """
+    try:
+        return Path(path).read_text(encoding="utf-8").removeprefix("\ufeff")
+    except UnicodeDecodeError as exc:
+        raise KitsukeInputError(str(path), f"{what} is not UTF-8 text (byte {exc.start})") from None
+    except OSError as exc:
+        raise KitsukeInputError(str(path), f"cannot read {what}: {exc.strerror or exc}") from None
+
+
+def parse_json(text: str, where: str) -> Any:
+    """The JSON value of ``text`` read from ``where``.
+
+    Raises
+    ------
+    KitsukeInputError
+        Naming ``where`` and the line of a syntax error, or a nesting too deep to read.
+    """
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise KitsukeInputError(f"{where}:{exc.lineno}", f"invalid JSON: {exc.msg}") from None
+    except RecursionError:
+        raise KitsukeInputError(where, "JSON nested too deep to read") from None

@@ -85,6 +85,9 @@ class BodyMeasures:
         )
 
 
+#: Leg lengths (hip to ankle, metres) a body is dressed at: a small child to a very tall adult.
+LEG_LENGTH_RANGE_M = (0.3, 1.5)
+
 BODY_PRESETS = {
     "S": BodyMeasures("S", 1.50, 0.76, 0.86, 0.64, 0.43, 0.33),
     "M": BodyMeasures("M", 1.60, 0.81, 0.92, 0.68, 0.46, 0.35),
@@ -132,10 +135,21 @@ class CollisionBody:
 
     @classmethod
     def for_pose(cls, pose: BodyPose, preset: str = "M", scale_to_pose: bool = True) -> CollisionBody:
-        """A preset body, scaled so that its leg length matches ``pose``'s."""
+        """A preset body, scaled so that its leg length matches ``pose``'s.
+
+        Raises
+        ------
+        KitsukeInputError
+            When the pose's legs are not of a person's size (a clip read in the wrong units).
+        """
         m = body_measures(preset)
         if scale_to_pose:
-            m = m.scaled(pose_leg_length_m(pose) / m.leg_length_m)
+            leg = pose_leg_length_m(pose)
+            if not LEG_LENGTH_RANGE_M[0] <= leg <= LEG_LENGTH_RANGE_M[1]:
+                raise KitsukeInputError(
+                    "pose", f"legs {leg:.3g} m long, not a person's {LEG_LENGTH_RANGE_M[0]:g}-"
+                    f"{LEG_LENGTH_RANGE_M[1]:g} m: is the clip read in the wrong units (--units)?")
+            m = m.scaled(leg / m.leg_length_m)
         return cls.from_measures(m)
 
     def endpoints_m(self, keypoints_m: np.ndarray) -> np.ndarray:

@@ -11,13 +11,14 @@ from __future__ import annotations
 
 import hashlib
 import os
+import re
 import tomllib
 from dataclasses import dataclass, replace
 from importlib import resources
 from pathlib import Path
 
 from kitsuke.cloth.body import BODY_PRESETS
-from kitsuke.errors import KitsukeInputError
+from kitsuke.errors import KitsukeInputError, read_text_file
 
 PRESETS = ("komon", "furisode", "yukata")
 PATTERNS = ("asanoha", "seigaiha", "ichimatsu", "yagasuri", "plain")
@@ -144,14 +145,19 @@ def garment_from_toml(text: str, where: str) -> Garment:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise KitsukeInputError(where, f"not valid TOML ({exc})") from None
+    except RecursionError:
+        raise KitsukeInputError(where, "TOML nested too deep to read") from None
     for section in ("garment", "measures", "fabric"):
         if not isinstance(data.get(section), dict):
             raise KitsukeInputError(where, f"[{section}]: section missing")
     g, m, f = data["garment"], data["measures"], data["fabric"]
     look = data.get("look", {})
+    if not isinstance(look, dict):
+        raise KitsukeInputError(where, f"[look]: must be a section, got {look!r}")
     name = g.get("name")
-    if not isinstance(name, str) or not name:
-        raise KitsukeInputError(where, f"[garment] name: must be a non-empty string, got {name!r}")
+    if not isinstance(name, str) or not re.fullmatch(r"[\w][\w .()+-]*", name):
+        raise KitsukeInputError(where, f"[garment] name: must be letters, digits, spaces or ._()+- "
+                                       f"(it names the output files), got {name!r}")
     cm = {k: _number(m, "measures", k, b, where) / 100.0 for k, b in _MEASURES_CM.items()}
     fab = {k: _number(f, "fabric", k, b, where) for k, b in _FABRIC.items()}
     if cm["sode_haba_cm"] >= cm["yuki_cm"] - 0.1:
@@ -198,8 +204,4 @@ def load_garment(name_or_path: str | os.PathLike = "komon") -> Garment:
     path = Path(name_or_path)
     if not path.is_file():
         raise KitsukeInputError(str(path), f"no such garment file (presets: {', '.join(PRESETS)})")
-    try:
-        text = path.read_text(encoding="utf-8")
-    except UnicodeDecodeError:
-        raise KitsukeInputError(str(path), "not a UTF-8 text file") from None
-    return garment_from_toml(text, str(path))
+    return garment_from_toml(read_text_file(path, "garment file"), str(path))

@@ -14,7 +14,6 @@ the pelvis, from which the skirt hangs (kitsuke's addition, README "Correction")
 
 from __future__ import annotations
 
-import json
 import math
 import os
 from dataclasses import dataclass, field
@@ -23,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from kitsuke.errors import KitsukeInputError
+from kitsuke.errors import KitsukeInputError, parse_json, read_text_file
 
 SCHEMA = "kitsuke/constraint-profile"
 SCHEMA_VERSION = 2
@@ -212,10 +211,19 @@ def _finite(value, where: str, field_name: str) -> float:
     return v
 
 
+#: The lengths a profile may hold (E, K's semi-axes, the reach), metres: a region smaller than a
+#: millimetre or wider than a body is a broken file (the corrector's arithmetic overflows on 1e-300).
+LENGTH_RANGE_M = (1e-3, 3.0)
+
+
 def _positive(value, where: str, field_name: str) -> float:
+    """A length in ``LENGTH_RANGE_M``, metres."""
     v = _finite(value, where, field_name)
+    lo, hi = LENGTH_RANGE_M
     if v <= 0:
         raise KitsukeInputError(where, f"{field_name} must be positive and finite, got {value!r}")
+    if not lo <= v <= hi:
+        raise KitsukeInputError(where, f"{field_name} must be a length of {lo:g}-{hi:g} m, got {value!r}")
     return v
 
 
@@ -233,7 +241,8 @@ def profile_from_json(data: dict, where: str) -> ConstraintProfile:
         raise KitsukeInputError(where, "theta_deg must be a list of at least 2 angles")
     n = len(theta)
     expected = np.arange(n) * 180.0 / n
-    if not np.allclose(np.asarray(theta, dtype=float), expected, atol=1e-6):
+    theta_deg = np.array([_finite(v, where, f"theta_deg[{i}]") for i, v in enumerate(theta)])
+    if not np.allclose(theta_deg, expected, atol=1e-6):
         raise KitsukeInputError(where, f"theta_deg must be the uniform grid 0, {180 / n:g}, ... < 180")
     levels = data.get("levels")
     if not isinstance(levels, dict):
@@ -258,12 +267,20 @@ def profile_from_json(data: dict, where: str) -> ConstraintProfile:
         )
         reach = _reach_from_json(d["reach"], where, lv) if "reach" in d else None
         built[lv] = LevelRegion(e_m, axes, reach)
+    name = data.get("name", Path(where).stem)
+    if not isinstance(name, str) or not name.strip():
+        raise KitsukeInputError(where, f"name must be a non-empty string, got {name!r}")
+    if not isinstance(data.get("provisional", False), bool):
+        raise KitsukeInputError(where, f"provisional must be true or false, got {data.get('provisional')!r}")
+    provenance = data.get("provenance", {})
+    if not isinstance(provenance, dict):
+        raise KitsukeInputError(where, f"provenance must be an object, got {type(provenance).__name__}")
     return ConstraintProfile(
-        name=str(data.get("name", Path(where).stem)),
+        name=name,
         knee=built["knee"],
         ankle=built["ankle"],
-        provisional=bool(data.get("provisional", False)),
-        provenance=dict(data.get("provenance", {})),
+        provisional=data.get("provisional", False),
+        provenance=dict(provenance),
     )
 
 
@@ -274,12 +291,5 @@ def load_profile(path: str | os.PathLike | None = None) -> ConstraintProfile:
         where, text = f"kitsuke:{DEFAULT_PROFILE}", ref.read_text(encoding="utf-8")
     else:
         where = str(path)
-        try:
-            text = Path(path).read_text(encoding="utf-8")
-        except OSError as exc:
-            raise KitsukeInputError(where, f"cannot read profile: {exc.strerror or exc}") from None
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise KitsukeInputError(f"{where}:{exc.lineno}", f"invalid JSON: {exc.msg}") from None
-    return profile_from_json(data, where)
+        text = read_text_file(path, "profile")
+    return profile_from_json(parse_json(text, where), where)

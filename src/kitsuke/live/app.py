@@ -41,6 +41,10 @@ STATUS_TEXT = {
 }
 
 
+#: Vertical fields of view a camera can have, degrees: a long lens to a wide one.
+FOV_RANGE_DEG = (10.0, 150.0)
+
+
 @dataclass
 class TryOnOptions:
     """What the user chose for a run (the CLI's flags).
@@ -54,7 +58,7 @@ class TryOnOptions:
     mirror
         Flip left-right (the live default).
     fov_y_deg
-        The camera's vertical field of view, degrees.
+        The camera's vertical field of view, degrees (``FOV_RANGE_DEG``).
     debug
         Skeletons drawn over the frame.
     erase_raw
@@ -69,6 +73,11 @@ class TryOnOptions:
     fov_y_deg: float = 55.0
     debug: bool = False
     erase_raw: bool = True
+
+    def __post_init__(self) -> None:
+        lo, hi = FOV_RANGE_DEG
+        if not lo <= self.fov_y_deg <= hi:  # NaN fails too
+            raise KitsukeInputError(f"--fov-deg {self.fov_y_deg:g}", f"the field of view must be {lo:g}-{hi:g} degrees")
 
 
 class Dresser:
@@ -152,6 +161,7 @@ def dress_image(path: str | Path, out: str | Path, options: TryOnOptions) -> Try
     """
     from kitsuke.source.frames import read_image
 
+    _check_options(options)
     frame = read_image(path)
     with PoseEstimator(static_image=True) as est:
         obs = est.estimate(frame.image)
@@ -181,6 +191,11 @@ def dress_video(path: str | Path, out: str | Path, options: TryOnOptions, progre
     """Dress every frame of video ``path`` into MP4 ``out`` (one output frame per input frame).
 
     The MP4 appears only when complete; on any error nothing is left behind.
+
+    Raises
+    ------
+    KitsukeInputError
+        An unreadable video, or one with no person in view on any frame.
     """
     from kitsuke.source.frames import VideoFileSource
 
@@ -195,11 +210,17 @@ def dress_video(path: str | Path, out: str | Path, options: TryOnOptions, progre
         fps = source.fps if source.fps > 0 else 30.0  # as the source paces an unknown rate
         writer = stack.enter_context(VideoWriter(out, fps, dresser.size_px(*source.size_px)))
 
+        people = [0]  # frames with a person in view
+
         def stage_b(frame, obs) -> None:
             writer.write(dresser(frame.image, frame.t_s, obs))
+            people[0] += obs is not None
             bar.update()
 
-        return run_pipeline(source, lambda f: est.estimate(f.image), stage_b, drop=False)
+        stats = run_pipeline(source, lambda f: est.estimate(f.image), stage_b, drop=False)
+        if stats.frames_out and not people[0]:  # raised inside the writer: no MP4 is left
+            raise KitsukeInputError(str(path), f"no person in view in any of its {stats.frames_out} frames")
+        return stats
 
 
 def run_live(camera: int | str, options: TryOnOptions, fullscreen: bool = False, show_stats: bool = False,

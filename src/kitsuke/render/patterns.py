@@ -256,7 +256,7 @@ def make_pattern(name: str, ground: Colour, figure: Colour, **kwargs) -> np.ndar
     try:
         fn = PATTERNS[name]
     except KeyError:
-        raise ValueError(f"pattern {name!r}: known are {', '.join(PATTERNS)}") from None
+        raise KitsukeInputError(f"pattern {name}", f"unknown (known are {', '.join(PATTERNS)})") from None
     return fn(ground=ground, figure=figure, **kwargs)
 
 

@@ -14,6 +14,7 @@ from __future__ import annotations
 import itertools
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -21,9 +22,10 @@ from kitsuke.cloth.body import CAPSULE, CollisionBody
 from kitsuke.cloth.garment import Garment
 from kitsuke.cloth.mesh import GarmentMesh
 from kitsuke.core.body_pose import KP, pelvis_frames, waist_frames
+from kitsuke.errors import KitsukeInputError
 from kitsuke.render.camera import Camera, Intrinsics
 from kitsuke.render.mesh import Material, MeshLayer, capsule_mesh
-from kitsuke.render.patterns import load_pattern, make_pattern
+from kitsuke.render.patterns import PATTERNS, load_pattern, make_pattern
 
 SKIN = "#e9c9ad"
 LEG_CAPSULES = ("thigh_l", "thigh_r", "shank_l", "shank_r")
@@ -41,8 +43,14 @@ class Look:
     def of(cls, garment: Garment, pattern: str | None = None) -> Look:
         """The garment's look; ``pattern`` (a name or an image path) overrides its own."""
         name = pattern or garment.pattern
-        tex = load_pattern(name) if name.lower().endswith((".png", ".jpg", ".jpeg")) else (
-            None if name == "plain" else make_pattern(name, garment.ground, garment.figure))
+        if name == "plain":
+            tex = None
+        elif name in PATTERNS:
+            tex = make_pattern(name, garment.ground, garment.figure)
+        elif Path(name).suffix:  # an image file: load_pattern names the file if it cannot read it
+            tex = load_pattern(name)
+        else:
+            raise KitsukeInputError(f"pattern {name}", f"not a pattern ({', '.join(PATTERNS)}, plain) nor an image file")
         obi_tex = None if garment.obi_pattern == "plain" else make_pattern(
             garment.obi_pattern, garment.obi_colour, "#f5e6b8")
         return cls(

@@ -19,6 +19,7 @@ from kitsuke.core.mapping import LowerBodyMapping
 from kitsuke.core.motion import Motion
 from kitsuke.correction.apply import apply_to_motion, corrected_joints
 from kitsuke.correction.result import CorrectionResult
+from kitsuke.errors import KitsukeInputError
 from kitsuke.sink.atomic import write_text_atomic
 from kitsuke.source.bvh import BvhDocument, JointChannels
 
@@ -63,6 +64,21 @@ def patched_document(
         for i, toks in tokens.items():
             lines[i] = " ".join(toks)
     return BvhDocument(doc.path, doc.hierarchy_lines, doc.channels, doc.frame_time_token, lines, doc.values)
+
+
+def check_exportable(doc: BvhDocument, skeleton_names: list[str], mapping: LowerBodyMapping) -> None:
+    """Refuse, before correcting, a file whose hips or knees cannot take the corrected rotations.
+
+    Raises
+    ------
+    KitsukeInputError
+        Naming the joint: the correction rewrites three rotation channels at each hip and knee.
+    """
+    for j in corrected_joints(mapping).values():
+        n = len(doc.channels[j].rotation_columns)
+        if n != 3:
+            raise KitsukeInputError(f"{doc.path}: joint {skeleton_names[j]}",
+                                    f"has {n} rotation channels; a corrected hip or knee is written as 3")
 
 
 def corrected_document(

@@ -22,6 +22,11 @@ from kitsuke.core.units import infer_units, scale_for
 from kitsuke.errors import KitsukeInputError
 
 _AXES = {"x": 0, "y": 1, "z": 2}
+# A frame rate outside 1 to 10,000 frames a second is a wrong header: past 1 s a frame the
+# cloth would take minutes a frame (its substeps follow the frame time).
+MIN_FRAME_TIME_S = 1e-4
+MAX_FRAME_TIME_S = 1.0
+MAX_POSITION_M = 1000.0  # a root further than this from the origin is a broken value, not a motion
 
 
 @dataclass(frozen=True)
@@ -213,6 +218,10 @@ def _parse_hierarchy(lines: list[str], motion_at: int, where: str):
             for c in chan:
                 if c.lower() not in {f"{a}{k}" for a in "xyz" for k in ("position", "rotation")}:
                     raise KitsukeInputError(f"{where}:{line}", f"unknown channel {c!r}")
+            for kind in ("position", "rotation"):
+                axes = [c[0].lower() for c in chan if c.lower().endswith(kind)]
+                if len(axes) != len(set(axes)):
+                    raise KitsukeInputError(f"{where}:{line}", f"a {kind} axis given twice: {' '.join(chan)}")
             j = stack[-1]
             channels[j] = JointChannels(column, chan)
             column += n
@@ -238,7 +247,7 @@ def parse_bvh(path: str | os.PathLike) -> tuple[BvhDocument, Skeleton]:
         text = Path(path).read_text(encoding="utf-8", errors="replace")
     except OSError as exc:
         raise KitsukeInputError(where, f"cannot read: {exc.strerror or exc}") from None
-    lines = text.splitlines()
+    lines = text.removeprefix("\ufeff").splitlines()  # a UTF-8 byte-order mark is not content
     motion_at = next((i for i, l in enumerate(lines) if l.strip().upper() == "MOTION"), None)
     if motion_at is None:
         raise KitsukeInputError(where, "no MOTION section (truncated?)")
@@ -256,13 +265,22 @@ def parse_bvh(path: str | os.PathLike) -> tuple[BvhDocument, Skeleton]:
     time_tok = header_value(motion_at + 2, "Frame Time")
     try:
         n_frames = int(frames_tok)
+    except ValueError:
+        raise KitsukeInputError(f"{where}:{motion_at + 2}", f"bad Frames value {frames_tok!r}") from None
+    try:
         frame_time = float(time_tok)
     except ValueError:
-        raise KitsukeInputError(f"{where}:{motion_at + 2}", "bad Frames or Frame Time value") from None
+        raise KitsukeInputError(f"{where}:{motion_at + 3}", f"bad Frame Time value {time_tok!r}") from None
     if n_frames < 1:
         raise KitsukeInputError(f"{where}:{motion_at + 2}", f"Frames: {n_frames}, no frames")
     if not (frame_time > 0 and math.isfinite(frame_time)):
         raise KitsukeInputError(f"{where}:{motion_at + 3}", f"Frame Time {time_tok} is not positive")
+    if not MIN_FRAME_TIME_S <= frame_time <= MAX_FRAME_TIME_S:
+        raise KitsukeInputError(
+            f"{where}:{motion_at + 3}",
+            f"Frame Time {time_tok} s is outside {MIN_FRAME_TIME_S:g}-{MAX_FRAME_TIME_S:g} s "
+            f"({1 / MAX_FRAME_TIME_S:g} to {1 / MIN_FRAME_TIME_S:,.0f} frames a second)",
+        )
     first = motion_at + 3
     body = lines[first:]
     while body and not body[-1].strip():
@@ -400,4 +418,9 @@ def read_bvh(
     motion = motion_from_values(
         skel, doc.channels, doc.values, float(doc.frame_time_token), scale, additive
     )
+    far = np.abs(motion.local_translations_m).max(axis=(1, 2))
+    if far.max() > MAX_POSITION_M:
+        i = int(np.argmax(far > MAX_POSITION_M))
+        raise KitsukeInputError(f"{doc.path}:{len(doc.hierarchy_lines) + 4 + i}",
+                                f"a position {far[i]:.3g} m from the origin (more than {MAX_POSITION_M:g} m)")
     return BvhClip(motion, doc, mapping, units_name, scale, inferred, additive)

@@ -1,0 +1,37 @@
+"""errors: the one bad-input error, one line of bounded length; the text and JSON readers."""
+
+from __future__ import annotations
+
+import pytest
+
+from kitsuke.errors import MAX_MESSAGE_CHARS, KitsukeInputError, parse_json, read_text_file
+
+
+def test_the_message_is_where_then_the_problem_on_one_line():
+    e = KitsukeInputError("a  b.bvh:12", "two\nlines\r\n and more")
+    assert str(e) == "a  b.bvh:12: two lines and more"  # spaces in a path kept
+    assert (e.where, e.problem) == ("a  b.bvh:12", "two lines and more")
+
+
+def test_a_long_problem_is_cut_to_the_bound():
+    e = KitsukeInputError("x.bvh", "unexpected " + "\\x00" * 1000)
+    assert len(e.problem) == MAX_MESSAGE_CHARS and e.problem.endswith("…")
+
+
+def test_read_text_file_drops_a_byte_order_mark_and_names_what_it_cannot_read(tmp_path):
+    p = tmp_path / "map.json"
+    p.write_bytes(b"\xef\xbb\xbf{}")
+    assert read_text_file(p, "joint map") == "{}"
+    p.write_bytes(b"{\xff}")
+    with pytest.raises(KitsukeInputError, match=r"map.json: joint map is not UTF-8 text \(byte 1\)"):
+        read_text_file(p, "joint map")
+    with pytest.raises(KitsukeInputError, match=r"cannot read joint map: Is a directory"):
+        read_text_file(tmp_path, "joint map")
+
+
+def test_parse_json_names_the_line_and_a_nesting_too_deep():
+    assert parse_json('{"a": [1, 2]}', "f.json") == {"a": [1, 2]}
+    with pytest.raises(KitsukeInputError, match=r"^f.json:2: invalid JSON"):
+        parse_json('{\n "a": ,\n}', "f.json")
+    with pytest.raises(KitsukeInputError, match=r"^f.json: JSON nested too deep"):
+        parse_json("[" * 100_000 + "]" * 100_000, "f.json")
