@@ -104,3 +104,20 @@ def test_png_round_trip_and_numbered_frames(tmp_path):
     with pytest.raises(ValueError):
         write_png(tmp_path / "bad.png", np.zeros((4, 4, 3), np.float32))
     assert not (tmp_path / "bad.png").exists()
+
+
+def test_write_image_writes_the_format_its_suffix_names(tmp_path):
+    import imageio.v3 as iio
+
+    from kitsuke.sink.video import write_image
+
+    img = np.zeros((32, 48, 3), np.uint8)
+    img[:, 24:] = (200, 60, 30)
+    write_image(tmp_path / "a.JPG", img)
+    assert (tmp_path / "a.JPG").read_bytes()[:3] == b"\xff\xd8\xff"  # JPEG, not PNG under a .jpg name
+    assert np.abs(iio.imread(tmp_path / "a.JPG").astype(int) - img).mean() < 3.0
+    write_image(tmp_path / "b.png", img)
+    assert np.array_equal(iio.imread(tmp_path / "b.png"), img)
+    with pytest.raises(KitsukeInputError, match=r"c.gif: an image is written as .png, .jpg, .jpeg"):
+        write_image(tmp_path / "c.gif", img)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.JPG", "b.png"]

@@ -31,7 +31,7 @@ from kitsuke.live.pipeline import Stepped, TryOn, TryOnFrame
 from kitsuke.live.threads import RunStats, run_pipeline
 from kitsuke.pose.mediapipe_pose import PoseEstimator
 from kitsuke.render.clip import label
-from kitsuke.sink.video import VideoWriter, write_png
+from kitsuke.sink.video import VideoWriter, check_image_suffix, write_image, write_png
 
 GARMENTS = ("komon", "furisode", "yukata")
 PATTERNS = (None, "asanoha", "seigaiha", "ichimatsu", "yagasuri", "plain")
@@ -152,7 +152,7 @@ def _even(image: np.ndarray) -> np.ndarray:
 
 
 def dress_image(path: str | Path, out: str | Path, options: TryOnOptions) -> TryOnFrame:
-    """Dress the person in photo ``path``; write the PNG ``out``. Returns the corrected frame.
+    """Dress the person in photo ``path``; write ``out`` (PNG, or JPEG by its suffix). Returns the corrected frame.
 
     Raises
     ------
@@ -161,6 +161,7 @@ def dress_image(path: str | Path, out: str | Path, options: TryOnOptions) -> Try
     """
     from kitsuke.source.frames import read_image
 
+    check_image_suffix(out)
     _check_options(options)
     frame = read_image(path)
     with PoseEstimator(static_image=True) as est:
@@ -175,7 +176,7 @@ def dress_image(path: str | Path, out: str | Path, options: TryOnOptions) -> Try
         dresser.close()
     if result.status != "dressed":
         raise KitsukeInputError(str(path), f"could not dress the person ({result.status})")
-    write_png(out, image)
+    write_image(out, image)
     return result
 
 

@@ -139,6 +139,32 @@ def write_png(path: str | os.PathLike, image: np.ndarray) -> Path:
     return target
 
 
+#: Still-image formats ``write_image`` writes, by file suffix.
+IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg")
+
+
+def check_image_suffix(path: str | os.PathLike) -> None:
+    """Refuse an output name whose suffix ``write_image`` would not honour (PNG bytes in a .gif)."""
+    if Path(path).suffix.lower() not in IMAGE_SUFFIXES:
+        raise KitsukeInputError(str(path), f"an image is written as {', '.join(IMAGE_SUFFIXES)}; name it so")
+
+
+def write_image(path: str | os.PathLike, image: np.ndarray) -> Path:
+    """Write (H, W, 3) uint8 as PNG or JPEG (quality 95) by the suffix of ``path``, atomically."""
+    check_image_suffix(path)
+    if Path(path).suffix.lower() == ".png":
+        return write_png(path, image)
+    import imageio.v3 as iio
+
+    a = np.asarray(image)
+    if a.ndim != 3 or a.dtype != np.uint8 or a.shape[2] != 3:
+        raise ValueError(f"a JPEG image must be (H, W, 3) uint8, got {a.shape} {a.dtype}")
+    target = Path(path)
+    with atomic_path(target) as tmp:
+        iio.imwrite(tmp, a, extension=".jpg", quality=95)
+    return target
+
+
 class PngFrameWriter:
     """Numbered PNG frames in a folder (``frame_00000.png`` ...), each written atomically.
 
