@@ -182,3 +182,16 @@ def test_image_bad_option_is_one_line_before_anything_runs(tmp_path, args, expec
     r = _kitsuke("image", IMAGES / "messi5.jpg", "-o", out, *args)
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and expect in r.stderr, r.stderr
     assert not out.exists()
+
+
+def test_a_photo_cut_off_above_the_knees_is_refused_not_guessed(tmp_path):
+    """MediaPipe still places legs it cannot see; a photo is dressed only with its legs in view."""
+    import imageio.v3 as iio
+
+    src = tmp_path / "top_half.png"
+    iio.imwrite(src, read_image(IMAGES / "messi5.jpg").image[:170])  # the knees and feet cut off
+    out = tmp_path / "out.png"
+    r = _kitsuke("image", src, "-o", out)
+    assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
+    assert f"{src}: could not dress the person (the legs are not in view" in r.stderr
+    assert not out.exists()

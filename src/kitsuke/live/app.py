@@ -38,6 +38,7 @@ PATTERNS = (None, "asanoha", "seigaiha", "ichimatsu", "yagasuri", "plain")
 STATUS_TEXT = {
     "calibrating": "calibrating: stand still, whole body in view",
     "no person": "no person in view",
+    "legs not in view": "the legs are not in view: the whole body must be in the picture",
 }
 
 
@@ -175,7 +176,7 @@ def dress_image(path: str | Path, out: str | Path, options: TryOnOptions) -> Try
     finally:
         dresser.close()
     if result.status != "dressed":
-        raise KitsukeInputError(str(path), f"could not dress the person ({result.status})")
+        raise KitsukeInputError(str(path), f"could not dress the person ({STATUS_TEXT.get(result.status, result.status)})")
     write_image(out, image)
     return result
 

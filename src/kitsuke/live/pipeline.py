@@ -60,6 +60,9 @@ _PLACED_J = np.array([J[n] for n in _PLACED])
 _PLACED_LM = np.array([LM[n] for n in _PLACED])
 AVATAR_LAYERS = ("legs", "tabi", "zori")  # the real head and hands are in the video
 HAND_RADIUS_M = 0.10
+# MediaPipe's visibility every leg landmark needs, to calibrate on a frame or to dress a photo:
+# the shared photos' legs read 0.68-1.0; a photo cut off at the waist, 0.23-0.78.
+MIN_LEG_VISIBILITY = 0.5
 NO_PERSON_FRAMES = 3  # nobody in view this many frames in a row: the frame is background
 RAMP_FRAMES = 12  # a photo: frames from standing into its pose
 PLATE_EVERY = 3  # learn the background from every third frame with a person (1.9 ms an update)
@@ -74,7 +77,8 @@ class TryOnFrame:
     image
         (H, W, 3) uint8 the composited frame (mirrored when asked).
     status
-        ``"dressed"``, ``"calibrating"``, ``"no person"`` or ``"error: ..."``.
+        ``"dressed"``, ``"calibrating"``, ``"no person"``, ``"legs not in view"`` (a photo
+        whose hips, knees, ankles, heels or toes MediaPipe does not see) or ``"error: ..."``.
     needed
         The correction changed this frame's legs.
     raw_keypoints_m, keypoints_m
@@ -270,8 +274,11 @@ class TryOn:
         if obs is None:
             return Stepped(image, t_s, None, "no person")
         lm = self._smoother(obs.camera_m, t_s, obs.visibility)
+        legs_seen = bool(np.all(obs.visibility[list(LEG_LANDMARKS)] >= MIN_LEG_VISIBILITY))
+        if self.static and not legs_seen:  # a photo cut off at the knees: its legs would be guessed
+            return Stepped(image, t_s, obs, "legs not in view")
         if self.fit is None:
-            if np.all(obs.visibility[list(LEG_LANDMARKS)] >= 0.5) or self.static:
+            if legs_seen:
                 self._calib.append(obs)
             if len(self._calib) < self.calibration_frames:
                 return Stepped(image, t_s, obs, "calibrating")
