@@ -72,22 +72,22 @@ def cmd_correct(args) -> int:
     from kitsuke.sink.bvh import check_exportable, corrected_document, write_bvh
     from kitsuke.sink.report import report_json, write_report
 
-    steps = ["read", "correct", "write"] + (["report"] if args.report else []) + (["plot"] if args.plot else [])
+    steps = ["read", "correct"] + (["plot"] if args.plot else []) + (["report"] if args.report else []) + ["write"]
     bar = tqdm(steps, desc="kitsuke correct", unit="step", disable=None, leave=False)
     clip, profile = _load_common(args)
     check_exportable(clip.document, clip.motion.skeleton.names, clip.mapping)
     bar.update()
     lower, result = _correct_clip(clip, profile, args.method)
-    bar.update()
-    write_bvh(args.output, corrected_document(clip.document, clip.motion, clip.mapping, result))
-    bar.update()
+    doc = corrected_document(clip.document, clip.motion, clip.mapping, result)
     report = evaluate(lower, result, profile)
+    bar.update()
+    if args.plot:  # the pictures first, the BVH (what the user asked for above all) last
+        _write_plots(lower, [result], profile, args.plot, Path(args.input).name)
+        bar.update()
     if args.report:
         write_report(args.report, report_json(str(args.input), profile, [report]))
         bar.update()
-    if args.plot:
-        _write_plots(lower, [result], profile, args.plot, Path(args.input).name)
-        bar.update()
+    write_bvh(args.output, doc)
     bar.close()
     print(format_table([report], title=f"{args.input} ({profile.name}{', provisional' if profile.provisional else ''})"))
     return 0
