@@ -351,8 +351,10 @@ def cmd_acquire(args) -> int:
         raise KitsukeInputError(f"--bisection-steps {args.bisection_steps}", "must be at least 1")
     if args.workers is not None and args.workers < 1:
         raise KitsukeInputError(f"--workers {args.workers}", "must be at least 1")
-    if args.scheduler is not None and not re.fullmatch(r"(tcp|tls|ws|wss|inproc|ucx)://[^\s/]+(:\d+)?/?", args.scheduler):
-        raise KitsukeInputError(f"--scheduler {args.scheduler}", "must be a Dask address such as tcp://host:8786")
+    if args.scheduler is not None and not re.fullmatch(
+            r"(tcp|tls|ws|wss|inproc|ucx)://\S+|[^\s/:]+:\d+", args.scheduler):
+        raise KitsukeInputError(f"--scheduler {args.scheduler}",
+                                "must be a Dask address such as tcp://host:8786 or host:8786")
     if args.catalog:
         folder = Path(args.catalog)
         files = sorted(folder.glob("*.toml")) if folder.is_dir() else []
@@ -366,7 +368,7 @@ def cmd_acquire(args) -> int:
     results = acquire_many(jobs, step_deg=args.step_deg, settings=settings, workers=args.workers,
                            scheduler=args.scheduler, progress=True)
     out = Path(args.output)
-    many = len(results) > 1
+    many = bool(args.catalog) or len(results) > 1  # a folder of profiles, as check_outputs checked it
     for acq in results:
         target = out / f"{acq.profile.name}.json" if many else out
         write_json_atomic(target, acq.profile.to_json(), indent=1)
