@@ -1,4 +1,9 @@
-"""Write files so that they are complete or absent: temporary name, then rename."""
+"""Write files so that they are complete or absent: temporary name, then rename.
+
+- ``check_output``: an output refused before any work (a device, a folder, no permission);
+- ``atomic_path``, ``write_text_atomic``, ``write_json_atomic``: one file;
+- ``staged_folder``: a run's several files, all moved in at the end or none.
+"""
 
 from __future__ import annotations
 
