@@ -11,6 +11,7 @@ the raw legs the correction moved are erased from the picture.
 from __future__ import annotations
 
 import argparse
+import sys
 
 import kitsuke
 
@@ -26,7 +27,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         frame = kitsuke.dress_image(args.photo, args.output, options)
     except kitsuke.KitsukeInputError as exc:  # no person in view, an unreadable file: one line
-        print(f"dress_photo: {exc}")
+        print(f"dress_photo: {exc}", file=sys.stderr)
         return 2
     left, right = frame.legs_outside_m
     print(f"{args.photo}: legs {'corrected' if frame.needed else 'left as they were'}; "

@@ -4,6 +4,7 @@ import json
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from tests.paths import MOCAP
@@ -334,3 +335,29 @@ def test_bad_arguments_elsewhere_are_one_line(tmp_path, args, expect):
     r = run(*[str(a).replace("OUT", str(tmp_path)) for a in args])
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and expect in r.stderr, r.stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == ["map.json"]
+
+
+def test_demo_names_a_photo_it_cannot_dress_and_goes_on(tmp_path):
+    import shutil
+
+    import imageio.v3 as iio
+
+    from tests.paths import IMAGES
+
+    photos = tmp_path / "photos"
+    photos.mkdir()
+    shutil.copy(IMAGES / "basketball1.png", photos)
+    iio.imwrite(photos / "empty_room.png", np.full((240, 320, 3), 128, np.uint8))
+    r = run("demo", "-o", tmp_path / "d", "--no-video", "--photos", photos)
+    assert r.returncode == 0, r.stderr
+    assert f"kitsuke demo: photo not dressed: {photos / 'empty_room.png'}: no person found" in r.stderr
+    rep = json.loads((tmp_path / "d" / "report.json").read_text())
+    assert rep["tryon"]["empty_room.png"] == {"not_dressed": "no person found in the image"}
+    assert "legs_outside_cm" in rep["tryon"]["basketball1.png"] and (tmp_path / "d" / "tryon" / "basketball1.png").exists()
+
+
+@pytest.mark.parametrize("out", [".", ".."])
+def test_demo_needs_a_folder_name_for_its_video_beside_it(tmp_path, out):
+    r = run("demo", "-o", out, cwd=tmp_path)
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "give the demo a folder name" in r.stderr
+    assert list(tmp_path.iterdir()) == []

@@ -136,6 +136,6 @@ def test_legs_of_no_persons_size_are_refused_naming_the_units(scale):
     """A cm clip read as mm has 8 mm legs: one line that points at --units, not a mesh error later."""
     kp = np.broadcast_to(_standing() * scale, (4, 17, 3)).copy()
     pose = BodyPose(kp, np.ones(17, dtype=bool), 1 / 30)
-    with pytest.raises(KitsukeInputError, match=r"pose: legs .* m long, not a person's 0.3-1.5 m: .*--units"):
+    with pytest.raises(KitsukeInputError, match=r"pose: legs .* m long, not a person's 0.3-1.5 m .*--units"):
         CollisionBody.for_pose(pose, "M")
     assert CollisionBody.for_pose(pose, "M", scale_to_pose=False).measures == body_measures("M")

@@ -98,8 +98,8 @@ def test_tailored_scales_every_measure_and_keeps_the_fabric():
     "old, new, expect",
     [
         ("[look]", "[look_]", "[look]: must be a section"),
-        ('name = "komon"', 'name = "../../evil"', "[garment] name: must be letters"),
-        ('name = "komon"', "name = 5", "[garment] name: must be letters"),
+        ('name = "komon"', 'name = "../../evil"', "[garment] name: must be a name without"),
+        ('name = "komon"', "name = 5", "[garment] name: must be a name without"),
     ],
 )
 def test_a_name_that_would_leave_its_folder_or_a_look_that_is_no_table(old, new, expect):
@@ -114,3 +114,9 @@ def test_a_name_that_would_leave_its_folder_or_a_look_that_is_no_table(old, new,
 def test_toml_nested_too_deep_is_one_line():
     with pytest.raises(KitsukeInputError, match="bad.toml: TOML nested too deep"):
         garment_from_toml("x = " + "[" * 100_000 + "]" * 100_000, "bad.toml")
+
+
+@pytest.mark.parametrize("name", ["振袖・赤", "ゆかた（夏）", "浴衣　紺", "komon, blue", "Mother's furisode", "yukata #2"])
+def test_a_name_as_a_shop_writes_it_is_taken(name):
+    text = _komon_text().replace('name = "komon"', f'name = "{name}"', 1)
+    assert garment_from_toml(text, "shop.toml").name == name

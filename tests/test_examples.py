@@ -64,7 +64,7 @@ def test_dress_photo_writes_the_comparison_and_refuses_a_file_that_is_no_image(t
     image = iio.imread(tmp_path / "p.png")
     assert image.shape[0] == h - h % 2 and image.shape[1] >= 2 * (w - w % 2)  # raw beside corrected
     proc = _start("dress_photo.py", str(REPO / "README.md"), "-o", str(tmp_path / "q.png"))
-    assert proc.returncode == 2 and len(proc.stdout.strip().splitlines()) == 1 and "README.md" in proc.stdout
+    assert proc.returncode == 2 and proc.stdout == "" and proc.stderr.count("\n") == 1 and "README.md" in proc.stderr
     assert not (tmp_path / "q.png").exists()
 
 

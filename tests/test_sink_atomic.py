@@ -143,3 +143,13 @@ def test_a_staged_folder_that_fails_leaves_nothing_of_the_run(tmp_path):
         write_text_atomic(stage / "vertices.npz", "x")
         write_text_atomic(stage / "preview.png", "x")
     assert not (out / "vertices.npz").exists() and sorted(p.name for p in tmp_path.iterdir()) == ["run"]
+
+
+def test_a_staged_folder_behind_a_symlink_stages_inside_it(tmp_path):
+    real = tmp_path / "elsewhere"
+    real.mkdir()
+    (tmp_path / "link").symlink_to(real)
+    with staged_folder(tmp_path / "link") as stage:
+        assert stage.parent == tmp_path / "link"  # inside: the renames never cross file systems
+        write_text_atomic(stage / "summary.json", "{}")
+    assert [p.name for p in real.iterdir()] == ["summary.json"]

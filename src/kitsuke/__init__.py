@@ -63,7 +63,7 @@ def __getattr__(name: str) -> Any:
 
 
 def __dir__() -> list[str]:
-    return sorted(__all__)
+    return sorted(set(globals()) | set(__all__))  # the lazy names too, before their first use
 
 
 __all__ = [  # the names in _LAZY load on first use

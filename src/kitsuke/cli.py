@@ -8,9 +8,7 @@ from __future__ import annotations
 
 import argparse
 import re
-import signal
 import sys
-import threading
 from pathlib import Path
 
 from tqdm import tqdm
@@ -171,13 +169,19 @@ def cmd_demo(args) -> int:
 
 
 def _demo_photos(folder: Path, out: Path, garment: str) -> dict:
-    """Every photo in ``folder`` dressed, uncorrected beside corrected: ``out/NAME.png``."""
+    """Every photo in ``folder`` dressed, uncorrected beside corrected: ``out/NAME.png``; a photo
+    that cannot be dressed (no person, legs not in view) is named on stderr and in the report."""
     from kitsuke.live.app import TryOnOptions, dress_image
 
     figures = {}
     photos = sorted(p for p in folder.iterdir() if p.suffix.lower() in (".png", ".jpg", ".jpeg"))
     for photo in tqdm(photos, desc="kitsuke demo: photos", unit="photo", disable=None, leave=False):
-        frame = dress_image(photo, out / f"{photo.stem}.png", TryOnOptions(garment=garment, compare=True))
+        try:
+            frame = dress_image(photo, out / f"{photo.stem}.png", TryOnOptions(garment=garment, compare=True))
+        except KitsukeInputError as exc:  # one photo that cannot be dressed ends not the demo: said, reported
+            tqdm.write(f"kitsuke demo: photo not dressed: {exc}", file=sys.stderr)
+            figures[photo.name] = {"not_dressed": exc.problem}
+            continue
         figures[photo.name] = {"corrected": frame.needed, "legs_outside_cm": [round(100 * x, 1) for x in frame.legs_outside_m]}
     return figures
 
@@ -337,6 +341,7 @@ def cmd_acquire(args) -> int:
     from kitsuke.acquisition.report import plot_limits, plot_reach, plot_regions
     from kitsuke.acquisition.sweep import SweepSettings
     from kitsuke.cloth.body import body_measures
+    from kitsuke.correction.profile import profile_from_json
     from kitsuke.sink.atomic import write_json_atomic
 
     bodies = [b.strip() for b in args.body.split(",") if b.strip()]
@@ -352,7 +357,7 @@ def cmd_acquire(args) -> int:
     if args.workers is not None and args.workers < 1:
         raise KitsukeInputError(f"--workers {args.workers}", "must be at least 1")
     if args.scheduler is not None and not re.fullmatch(
-            r"(tcp|tls|ws|wss|inproc|ucx)://\S+|[^\s/:]+:\d+", args.scheduler):
+            r"(tcp|tls|ws|wss|inproc|ucx)://\S+|[^\s/:\[\]]+:\d+|\[[0-9a-fA-F:.]+\]:\d+", args.scheduler):
         raise KitsukeInputError(f"--scheduler {args.scheduler}",
                                 "must be a Dask address such as tcp://host:8786 or host:8786")
     if args.catalog:
@@ -371,6 +376,7 @@ def cmd_acquire(args) -> int:
     many = bool(args.catalog) or len(results) > 1  # a folder of profiles, as check_outputs checked it
     for acq in results:
         target = out / f"{acq.profile.name}.json" if many else out
+        profile_from_json(acq.profile.to_json(), str(target))  # what the corrector will read, checked first
         write_json_atomic(target, acq.profile.to_json(), indent=1)
         if args.report:
             report = Path(args.report) / acq.profile.name if many else Path(args.report)
@@ -535,7 +541,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     sp = sub.add_parser("image", help="dress the person in a photo (PNG out)")
     sp.add_argument("input", help="JPEG or PNG")
-    sp.add_argument("-o", "--output", required=True, help="PNG file")
+    sp.add_argument("-o", "--output", required=True, help="the picture: .png or .jpg")
     tryon_args(sp, mirror=False)
     sp.set_defaults(func=cmd_image)
 
@@ -585,23 +591,24 @@ def check_outputs(args: argparse.Namespace) -> None:
         value = getattr(args, attr, None)
         if value is not None:
             check_output(value, folder=folder)
+    if args.command == "demo":
+        if Path(args.output).name in ("", ".", ".."):
+            raise KitsukeInputError(f"-o {args.output}", "give the demo a folder name (its video goes beside it, NAME.mp4)")
+        if not args.no_video:
+            check_output(Path(args.output).with_suffix(".mp4"))
     if args.command == "acquire":
         several = bool(args.catalog) or len([b for b in args.body.split(",") if b.strip()]) > 1
         check_output(args.output, folder=several)
 
 
-def _terminate(signum: int, _frame) -> None:
-    """SIGTERM unwinds like an error, so that every temporary file is removed on the way out."""
-    raise SystemExit(128 + signum)
-
-
 def main(argv: list[str] | None = None) -> int:
+    from kitsuke.signals import exceptions_on_signals
+
     args = build_parser().parse_args(argv)
-    main_thread = threading.current_thread() is threading.main_thread()
-    previous = signal.signal(signal.SIGTERM, _terminate) if main_thread else None
     try:
-        check_outputs(args)
-        return int(args.func(args) or 0)
+        with exceptions_on_signals():  # SIGTERM unwinds like an error: temporary files are removed
+            check_outputs(args)
+            return int(args.func(args) or 0)
     except KitsukeInputError as exc:
         print(f"kitsuke: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -614,6 +621,3 @@ def main(argv: list[str] | None = None) -> int:
         where = f"{exc.filename}: " if exc.filename else ""
         print(f"kitsuke: {where}{exc.strerror or exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    finally:
-        if main_thread:
-            signal.signal(signal.SIGTERM, previous)

@@ -148,7 +148,7 @@ class CollisionBody:
             if not LEG_LENGTH_RANGE_M[0] <= leg <= LEG_LENGTH_RANGE_M[1]:
                 raise KitsukeInputError(
                     "pose", f"legs {leg:.3g} m long, not a person's {LEG_LENGTH_RANGE_M[0]:g}-"
-                    f"{LEG_LENGTH_RANGE_M[1]:g} m: is the clip read in the wrong units (--units)?")
+                    f"{LEG_LENGTH_RANGE_M[1]:g} m (a clip read in the wrong units? see --units)")
             m = m.scaled(leg / m.leg_length_m)
         return cls.from_measures(m)
 

@@ -155,9 +155,9 @@ def garment_from_toml(text: str, where: str) -> Garment:
     if not isinstance(look, dict):
         raise KitsukeInputError(where, f"[look]: must be a section, got {look!r}")
     name = g.get("name")
-    if not isinstance(name, str) or not re.fullmatch(r"[\w][\w .()+-]*", name):
-        raise KitsukeInputError(where, f"[garment] name: must be letters, digits, spaces or ._()+- "
-                                       f"(it names the output files), got {name!r}")
+    if not isinstance(name, str) or not name.strip() or name.startswith(".") or re.search(r"[/\\\x00-\x1f\x7f]", name):
+        raise KitsukeInputError(where, f"[garment] name: must be a name without / \\ or control characters, "
+                                       f"not starting with '.' (it names the output files), got {name!r}")
     cm = {k: _number(m, "measures", k, b, where) / 100.0 for k, b in _MEASURES_CM.items()}
     fab = {k: _number(f, "fabric", k, b, where) for k, b in _FABRIC.items()}
     if cm["sode_haba_cm"] >= cm["yuki_cm"] - 0.1:

@@ -296,15 +296,17 @@ def run_live(camera: int | str, options: TryOnOptions, fullscreen: bool = False,
 
 @contextlib.contextmanager
 def _interrupt_sets(stop: threading.Event) -> Iterator[None]:
-    """Ctrl-C sets ``stop`` (a clean end: the recording is finished) instead of raising."""
+    """Ctrl-C and SIGTERM (``docker stop``, systemd) set ``stop`` instead of raising: a clean
+    end, the recording finished."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    previous = signal.signal(signal.SIGINT, lambda *_: stop.set())
+    previous = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
         yield
     finally:
-        signal.signal(signal.SIGINT, previous)
+        for s, handler in previous.items():
+            signal.signal(s, handler if handler is not None else signal.SIG_DFL)
 
 
 @dataclass

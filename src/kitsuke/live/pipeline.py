@@ -60,9 +60,12 @@ _PLACED_J = np.array([J[n] for n in _PLACED])
 _PLACED_LM = np.array([LM[n] for n in _PLACED])
 AVATAR_LAYERS = ("legs", "tabi", "zori")  # the real head and hands are in the video
 HAND_RADIUS_M = 0.10
-# MediaPipe's visibility every leg landmark needs, to calibrate on a frame or to dress a photo:
-# the shared photos' legs read 0.68-1.0; a photo cut off at the waist, 0.23-0.78.
+# MediaPipe's visibility every leg landmark needs to calibrate a stream on a frame, and a
+# photo's knees and ankles to be dressed: the shared photos' knees and ankles read 0.72-0.99,
+# a photo cut off at the waist 0.33-0.78 (its heels and toes, 0.43-0.55 even with the feet
+# just at the edge, are not asked for).
 MIN_LEG_VISIBILITY = 0.5
+_KNEES_ANKLES = [LM[f"{j}_{s}"] for s in "lr" for j in ("knee", "ankle")]
 NO_PERSON_FRAMES = 3  # nobody in view this many frames in a row: the frame is background
 RAMP_FRAMES = 12  # a photo: frames from standing into its pose
 PLATE_EVERY = 3  # learn the background from every third frame with a person (1.9 ms an update)
@@ -78,7 +81,7 @@ class TryOnFrame:
         (H, W, 3) uint8 the composited frame (mirrored when asked).
     status
         ``"dressed"``, ``"calibrating"``, ``"no person"``, ``"legs not in view"`` (a photo
-        whose hips, knees, ankles, heels or toes MediaPipe does not see) or ``"error: ..."``.
+        whose knees or ankles MediaPipe does not see) or ``"error: ..."``.
     needed
         The correction changed this frame's legs.
     raw_keypoints_m, keypoints_m
@@ -274,11 +277,10 @@ class TryOn:
         if obs is None:
             return Stepped(image, t_s, None, "no person")
         lm = self._smoother(obs.camera_m, t_s, obs.visibility)
-        legs_seen = bool(np.all(obs.visibility[list(LEG_LANDMARKS)] >= MIN_LEG_VISIBILITY))
-        if self.static and not legs_seen:  # a photo cut off at the knees: its legs would be guessed
-            return Stepped(image, t_s, obs, "legs not in view")
+        if self.static and np.any(obs.visibility[_KNEES_ANKLES] < MIN_LEG_VISIBILITY):
+            return Stepped(image, t_s, obs, "legs not in view")  # a photo cut off above the feet: legs guessed
         if self.fit is None:
-            if legs_seen:
+            if np.all(obs.visibility[list(LEG_LANDMARKS)] >= MIN_LEG_VISIBILITY) or self.static:
                 self._calib.append(obs)
             if len(self._calib) < self.calibration_frames:
                 return Stepped(image, t_s, obs, "calibrating")

@@ -82,17 +82,20 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
 
 @contextlib.contextmanager
 def staged_folder(path: str | os.PathLike) -> Iterator[Path]:
-    """Yield a temporary folder beside ``path``; when the block ends without error, move every
-    file written in it into ``path`` (made if missing), each by a rename.
+    """Yield a temporary folder inside ``path``; when the block ends without error, move every
+    file written in it into ``path``, each by a rename.
 
     A command with several outputs (``simulate``, ``demo``) writes them all here: on any
-    exception the temporary folder is removed, and ``path`` holds none of this run's files.
-    Files already in ``path`` that this run does not write are kept.
+    exception the temporary folder is removed, and ``path`` holds none of this run's files
+    (a ``path`` made for the run is removed again). Files already in ``path`` that this run
+    does not write are kept. Inside, not beside: the renames stay on one file system (a
+    symlinked or mounted ``path``) and need no right to write in ``path``'s parent.
     """
     target = check_output(path, folder=True)
+    made = not target.exists()
     try:
-        target.parent.mkdir(parents=True, exist_ok=True)
-        tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".part", dir=target.parent))
+        target.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=".kitsuke-stage.", dir=target))
     except OSError as exc:
         raise KitsukeInputError(str(target), f"cannot write here ({exc.strerror or exc})") from None
     try:
@@ -102,10 +105,17 @@ def staged_folder(path: str | os.PathLike) -> Iterator[Path]:
             check_output(target / f.relative_to(tmp))
         for f in files:
             dest = target / f.relative_to(tmp)
-            dest.parent.mkdir(parents=True, exist_ok=True)
-            os.replace(f, dest)
+            try:
+                dest.parent.mkdir(parents=True, exist_ok=True)
+                os.replace(f, dest)
+            except OSError as exc:
+                raise KitsukeInputError(str(dest), f"cannot write here ({exc.strerror or exc})") from None
+        made = False  # the run's folder stays
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
+        if made:
+            with contextlib.suppress(OSError):
+                target.rmdir()  # only if empty: nothing of anyone else's is removed
 
 
 def write_text_atomic(path: str | os.PathLike, text: str) -> None:

@@ -8,7 +8,9 @@ clean close; an exception mid-way kills the encoder and leaves no file.
 from __future__ import annotations
 
 import contextlib
+import logging
 import os
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from types import TracebackType
@@ -17,6 +19,7 @@ from typing import Self
 import numpy as np
 
 from kitsuke.errors import KitsukeInputError
+from kitsuke.signals import held
 from kitsuke.sink.atomic import atomic_path
 
 
@@ -29,6 +32,19 @@ def _as_rgb(frame: np.ndarray, size: tuple[int, int]) -> np.ndarray:
     if a.shape != (h, w, 3) or a.dtype != np.uint8:
         raise ValueError(f"frame must be ({h}, {w}, 3) uint8, got {a.shape} {a.dtype}")
     return np.ascontiguousarray(a)
+
+
+@contextlib.contextmanager
+def _imageio_quiet() -> Iterator[None]:
+    """imageio-ffmpeg's warning that no frames were written, kept off the terminal: the
+    file it speaks of is being thrown away, and kitsuke says why in its own line."""
+    log = logging.getLogger("imageio_ffmpeg")
+    level = log.level
+    log.setLevel(logging.ERROR)
+    try:
+        yield
+    finally:
+        log.setLevel(level)
 
 
 class VideoWriter:
@@ -74,20 +90,29 @@ class VideoWriter:
     def __enter__(self) -> Self:
         import imageio_ffmpeg
 
-        stack = contextlib.ExitStack()
-        tmp = stack.enter_context(atomic_path(self.path))
-        encoder = imageio_ffmpeg.write_frames(
-            str(tmp),
-            self.size,
-            fps=self.fps,
-            codec="libx264",
-            pix_fmt_out="yuv420p",
-            macro_block_size=1,  # sizes are checked even above; never rescale
-            ffmpeg_log_level="error",
-            output_params=["-crf", str(self.quality), "-movflags", "+faststart", "-f", "mp4"],
-        )
-        encoder.send(None)  # start ffmpeg
-        self._stack, self._encoder = stack, encoder
+        try:
+            with held():  # ffmpeg's start is not cut in two by a SIGTERM (kitsuke.signals)
+                stack = contextlib.ExitStack()
+                tmp = stack.enter_context(atomic_path(self.path))
+                try:
+                    encoder = imageio_ffmpeg.write_frames(
+                        str(tmp),
+                        self.size,
+                        fps=self.fps,
+                        codec="libx264",
+                        pix_fmt_out="yuv420p",
+                        macro_block_size=1,  # sizes are checked even above; never rescale
+                        ffmpeg_log_level="error",
+                        output_params=["-crf", str(self.quality), "-movflags", "+faststart", "-f", "mp4"],
+                    )
+                    encoder.send(None)  # start ffmpeg
+                except BaseException as err:
+                    stack.__exit__(type(err), err, err.__traceback__)  # the temporary file goes
+                    raise
+                self._stack, self._encoder = stack, encoder
+        except BaseException as err:  # a signal held back above, raised on its release
+            self.__exit__(type(err), err, err.__traceback__)
+            raise
         return self
 
     def write(self, frame: np.ndarray) -> None:
@@ -107,9 +132,13 @@ class VideoWriter:
         self._encoder = self._stack = None
         if encoder is None or stack is None:
             return
+        with held():  # ffmpeg stopped and its file renamed or removed, then any signal
+            self._close(encoder, stack, exc_type, exc, tb)
+
+    def _close(self, encoder, stack: contextlib.ExitStack, exc_type, exc, tb) -> None:
         if exc_type is None and self.n_frames == 0:
             err = KitsukeInputError(str(self.path), "no frames written; no video made")
-            with contextlib.suppress(Exception):
+            with contextlib.suppress(Exception), _imageio_quiet():
                 encoder.close()
             stack.__exit__(type(err), err, None)
             raise err
@@ -121,7 +150,7 @@ class VideoWriter:
                 raise
             stack.__exit__(None, None, None)  # rename into place
         else:
-            with contextlib.suppress(Exception):  # ffmpeg ends; its file is thrown away
+            with contextlib.suppress(Exception), _imageio_quiet():  # ffmpeg ends; its file is thrown away
                 encoder.close()
             stack.__exit__(exc_type, exc, tb)  # removes the temporary file
 

@@ -1,0 +1,65 @@
+"""SIGTERM and SIGINT as exceptions that unwind (so temporary files are removed), held back
+while an encoder starts or stops.
+
+Signals are process-wide, so this module's state is too: one handler pair, installed by
+the ``kitsuke`` command for the length of a run (``exceptions_on_signals``), and a count
+of blocks that must not be cut in two (``held``). A signal that comes inside ``held`` is
+raised again when the outermost block ends.
+
+Why not ``pthread_sigmask``: the kernel hands a signal to any thread that does not block
+it (llvmpipe's and numba's threads), and Python then runs its handler in the main thread
+whatever that thread's mask says; a SIGTERM that landed inside the fork of ffmpeg was lost
+(an at-fork hook swallowed the exception) or left ffmpeg writing a file already removed.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import signal
+import threading
+from collections.abc import Iterator
+
+_HELD = {"depth": 0, "pending": None}  # blocks open now; the signal that came inside one
+_LOCK = threading.Lock()  # a writer on the pipeline's second thread holds too
+
+
+def _raise_for(signum: int, _frame=None) -> None:
+    if _HELD["depth"]:
+        _HELD["pending"] = signum
+        return
+    if signum == signal.SIGINT:
+        raise KeyboardInterrupt
+    raise SystemExit(128 + signum)
+
+
+@contextlib.contextmanager
+def exceptions_on_signals() -> Iterator[None]:
+    """For the block: SIGTERM raises ``SystemExit(143)``, SIGINT ``KeyboardInterrupt``;
+    the previous handlers come back after. Outside the main thread it does nothing."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = {s: signal.signal(s, _raise_for) for s in (signal.SIGTERM, signal.SIGINT)}
+    try:
+        yield
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler if handler is not None else signal.SIG_DFL)
+
+
+@contextlib.contextmanager
+def held() -> Iterator[None]:
+    """Hold SIGTERM and SIGINT back for the block (``exceptions_on_signals``' handler);
+    one that came is raised again at the end of the outermost block, in the main thread."""
+    with _LOCK:
+        _HELD["depth"] += 1
+    try:
+        yield
+    finally:
+        with _LOCK:
+            _HELD["depth"] -= 1
+            signum = _HELD["pending"] if not _HELD["depth"] else None
+            if signum is not None:
+                _HELD["pending"] = None
+        if signum is not None:
+            signal.raise_signal(signum)  # the handler runs again, now nothing is held
