@@ -54,6 +54,7 @@ def test_video_gives_one_frame_per_input_frame(tmp_path, person_video):
     out = tmp_path / "dressed.mp4"
     r = _kitsuke("video", src, "-o", out)
     assert r.returncode == 0, r.stderr
+    assert r.stderr.strip() == ""  # TensorFlow Lite's start-up line was flushed at exit once
     info = probe_video(out)
     assert (info.n_frames, info.width_px, info.height_px) == (40, 240, 240)
     frames_out = read_video_frames(out)

@@ -15,6 +15,7 @@ kitsuke's world (Y up) is ``align.py``'s work.
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import os
 import sys
 from collections.abc import Iterator
@@ -68,7 +69,7 @@ class PoseObservation:
                 raise ValueError(f"{name} must be {shape}, got {getattr(self, name).shape}")
 
 
-QUIET_FRAMES = 3  # tracking mode starts its landmark model on the second or third frame
+QUIET_FRAMES = 3  # frames with a person: tracking mode starts its landmark model on the second or third
 
 
 @contextlib.contextmanager
@@ -85,14 +86,24 @@ def _quiet_native_stderr() -> Iterator[None]:
         yield
         return
     sys.stderr.flush()
+    _flush_c_stdio()
     saved = os.dup(fd)
     try:
         with open(os.devnull, "w") as null:
             os.dup2(null.fileno(), fd)
             yield
     finally:
+        _flush_c_stdio()  # what the C side buffered meanwhile goes to /dev/null, not out at exit
         os.dup2(saved, fd)
         os.close(saved)
+
+
+def _flush_c_stdio() -> None:
+    """fflush(NULL): the C library's buffered streams written out now. TensorFlow Lite's
+    "Created TensorFlow Lite XNNPACK delegate" sat in stdio's buffer and reached the terminal
+    at exit, after the descriptor had been put back."""
+    with contextlib.suppress(OSError, AttributeError):
+        ctypes.CDLL(None).fflush(None)
 
 
 class PoseEstimator:
@@ -121,6 +132,10 @@ class PoseEstimator:
                 min_detection_confidence=min_detection_confidence,
                 min_tracking_confidence=min_tracking_confidence,
             )
+            # The graph's threads build their TensorFlow Lite interpreters after the constructor
+            # returns and log it ("Created TensorFlow Lite XNNPACK delegate"); one empty frame
+            # waits for them while stderr is still quiet (strace: the line came 0.1 s after).
+            self._pose.process(np.zeros((64, 64, 3), np.uint8))
         self._segmentation = segmentation
         self._quiet_left = QUIET_FRAMES
 
@@ -147,7 +162,7 @@ class PoseEstimator:
         else:  # the graph's calculators start (and log) over the first images
             with _quiet_native_stderr():
                 result = self._pose.process(np.ascontiguousarray(image))
-            self._quiet_left -= 1
+            self._quiet_left -= result.pose_landmarks is not None  # the landmark model starts on a person
         if result.pose_landmarks is None or result.pose_world_landmarks is None:
             return None
         h, w = image.shape[:2]
