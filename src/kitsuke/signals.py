@@ -17,7 +17,7 @@ from __future__ import annotations
 import contextlib
 import signal
 import threading
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 
 _HELD = {"depth": 0, "pending": None}  # blocks open now; the signal that came inside one
 _LOCK = threading.Lock()  # a writer on the pipeline's second thread holds too
@@ -33,18 +33,25 @@ def _raise_for(signum: int, _frame=None) -> None:
 
 
 @contextlib.contextmanager
-def exceptions_on_signals() -> Iterator[None]:
-    """For the block: SIGTERM raises ``SystemExit(143)``, SIGINT ``KeyboardInterrupt``;
-    the previous handlers come back after. Outside the main thread it does nothing."""
+def handling(handler: Callable[[int, object], None]) -> Iterator[None]:
+    """For the block, ``handler(signum, frame)`` answers SIGTERM and SIGINT; the previous
+    handlers come back after. Outside the main thread (where Python runs no handler) it
+    does nothing."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    previous = {s: signal.signal(s, _raise_for) for s in (signal.SIGTERM, signal.SIGINT)}
+    previous = {s: signal.signal(s, handler) for s in (signal.SIGTERM, signal.SIGINT)}
     try:
         yield
     finally:
-        for s, handler in previous.items():
-            signal.signal(s, handler if handler is not None else signal.SIG_DFL)
+        for s, old in previous.items():
+            signal.signal(s, old if old is not None else signal.SIG_DFL)  # None: set from C
+
+
+def exceptions_on_signals() -> contextlib.AbstractContextManager[None]:
+    """For the block: SIGTERM raises ``SystemExit(143)``, SIGINT ``KeyboardInterrupt``,
+    each held back inside ``held``."""
+    return handling(_raise_for)
 
 
 @contextlib.contextmanager

@@ -14,7 +14,6 @@ two cores.
 from __future__ import annotations
 
 import contextlib
-import signal
 import sys
 import threading
 import time
@@ -31,6 +30,7 @@ from kitsuke.live.pipeline import Stepped, TryOn, TryOnFrame
 from kitsuke.live.threads import RunStats, run_pipeline
 from kitsuke.pose.mediapipe_pose import PoseEstimator
 from kitsuke.render.clip import label
+from kitsuke.signals import handling
 from kitsuke.sink.video import VideoWriter, check_image_suffix, write_image, write_png
 
 GARMENTS = ("komon", "furisode", "yukata")
@@ -298,15 +298,8 @@ def run_live(camera: int | str, options: TryOnOptions, fullscreen: bool = False,
 def _interrupt_sets(stop: threading.Event) -> Iterator[None]:
     """Ctrl-C and SIGTERM (``docker stop``, systemd) set ``stop`` instead of raising: a clean
     end, the recording finished."""
-    if threading.current_thread() is not threading.main_thread():
+    with handling(lambda *_: stop.set()):
         yield
-        return
-    previous = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        yield
-    finally:
-        for s, handler in previous.items():
-            signal.signal(s, handler if handler is not None else signal.SIG_DFL)
 
 
 @dataclass
