@@ -59,9 +59,10 @@ def test_no_display_is_one_clear_line():
               "from kitsuke.errors import KitsukeInputError\n"
               "try:\n    MirrorWindow(160, 120)\nexcept KitsukeInputError as e:\n    print(e)\n")
     env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
-    r = subprocess.run([sys.executable, "-W", "ignore", "-c", script], capture_output=True, text=True,
+    r = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
                        timeout=60, env=env, check=False)
     assert r.returncode == 0 and "no display" in r.stdout and r.stdout.count("\n") == 1, (r.stdout, r.stderr)
+    assert r.stderr == ""  # glfw's own warning of the missing display is not shown beside it
 
 
 def test_letterbox_keeps_the_image_aspect():

@@ -13,6 +13,7 @@ display, opening it is one clear line (``KitsukeInputError``).
 
 from __future__ import annotations
 
+import warnings
 from typing import Self
 
 import numpy as np
@@ -66,7 +67,10 @@ class MirrorWindow:
         import moderngl
 
         self._glfw = glfw
-        if not glfw.init():
+        with warnings.catch_warnings():  # glfw warns of the missing display too: kitsuke's one line says it
+            warnings.simplefilter("ignore", glfw.GLFWError)
+            ok = glfw.init()
+        if not ok:
             raise KitsukeInputError("display", "cannot open a window: no display (set DISPLAY, or run under Xvfb)")
         glfw.window_hint(glfw.CONTEXT_VERSION_MAJOR, 3)
         glfw.window_hint(glfw.CONTEXT_VERSION_MINOR, 3)
