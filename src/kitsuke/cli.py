@@ -598,7 +598,9 @@ def check_outputs(args: argparse.Namespace) -> None:
             check_output(Path(args.output).with_suffix(".mp4"))
     if args.command == "acquire":
         several = bool(args.catalog) or len([b for b in args.body.split(",") if b.strip()]) > 1
-        check_output(args.output, folder=several)
+        target = check_output(args.output, folder=several)
+        if not several and not args.report:  # the pictures' default folder, beside the profile
+            check_output(target.parent / f"{target.stem}_report", folder=True)
 
 
 def main(argv: list[str] | None = None) -> int:
