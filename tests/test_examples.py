@@ -68,7 +68,17 @@ def test_dress_photo_writes_the_comparison_and_refuses_a_file_that_is_no_image(t
     assert not (tmp_path / "q.png").exists()
 
 
-@pytest.mark.parametrize("script", ["correct_bvh.py", "stream.py", "dress_clip.py", "dress_photo.py"])
+def test_acquire_profile_measures_a_profile_the_corrector_takes(tmp_path):
+    from kitsuke import load_profile
+
+    out = _run("acquire_profile.py", "--step-deg", "60", "-o", str(tmp_path))
+    profile = load_profile(tmp_path / "profile.json")
+    assert len(profile.knee.E_m) == 3 and not profile.provisional
+    assert re.search(r"^front lift, measured profile: (\d+) of 181 frames outside K raw, 0 corrected", out, re.MULTILINE)
+    assert iio.imread(tmp_path / "regions.png").ndim == 3
+
+
+@pytest.mark.parametrize("script", ["correct_bvh.py", "stream.py", "dress_clip.py", "dress_photo.py", "acquire_profile.py"])
 def test_every_example_says_what_it_does(script):
     proc = _start(script, "--help")
     assert proc.returncode == 0 and "usage:" in proc.stdout
