@@ -130,3 +130,13 @@ def test_parse_map_argument():
         parse_map_argument("hip_l")
     with pytest.raises(KitsukeInputError):
         parse_map_argument("hip_l=")
+
+
+def test_a_leg_joint_whose_name_is_used_twice_is_refused(synth):
+    """Two joints named LeftFoot: which one is the ankle cannot be told by name, so it is not guessed."""
+    names = list(synth.names())
+    names[8] = "LeftFoot"  # the right toe renamed as the left ankle
+    sk = synth.skeleton(names=tuple(names))
+    with pytest.raises(KitsukeInputError, match=r"clip.bvh: joint LeftFoot: named twice in the hierarchy, and it is the ankle_l"):
+        find_mapping(sk, "clip.bvh", {"hip_r": "RightUpLeg", "knee_r": "RightLeg", "ankle_r": "RightFoot",
+                                      "hip_l": "LeftUpLeg", "knee_l": "LeftLeg", "ankle_l": "LeftFoot"})

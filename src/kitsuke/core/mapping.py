@@ -100,10 +100,15 @@ def _match_family(skeleton: Skeleton, patterns: dict[str, tuple[str, ...]]) -> d
 
 
 def check_mapping(skeleton: Skeleton, joints: dict[str, int], where: str) -> None:
-    """Raise KitsukeInputError unless the legs form hip -> knee -> ankle chains of real length."""
+    """Raise KitsukeInputError unless the legs form hip -> knee -> ankle chains of real length,
+    each joint's name used once."""
     missing = [r for r in REQUIRED_ROLES if r not in joints]
     if missing:
         raise KitsukeInputError(where, f"no leg joints found for {', '.join(missing)}")
+    for role, j in joints.items():
+        if skeleton.names.count(skeleton.names[j]) > 1:  # which of the two is the leg's, by name?
+            raise KitsukeInputError(f"{where}: joint {skeleton.names[j]}",
+                                    f"named twice in the hierarchy, and it is the {role}: rename one")
     for side in "lr":
         chain = [f"hip_{side}", f"knee_{side}", f"ankle_{side}"] + [
             r for r in (f"toe_{side}",) if r in joints
