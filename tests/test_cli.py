@@ -361,3 +361,15 @@ def test_demo_needs_a_folder_name_for_its_video_beside_it(tmp_path, out):
     r = run("demo", "-o", out, cwd=tmp_path)
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and "give the demo a folder name" in r.stderr
     assert list(tmp_path.iterdir()) == []
+
+
+def test_an_output_that_is_the_input_is_refused_and_the_input_kept(tmp_path):
+    import shutil
+
+    src = tmp_path / "walk.bvh"
+    shutil.copy(MOCAP / "cmu_02_01_walk.bvh", src)
+    before = src.read_bytes()
+    for args in (("-o", src), ("-o", tmp_path / "out.bvh", "--report", tmp_path / "." / "walk.bvh")):
+        r = run("correct", src, *args)
+        assert r.returncode == 2 and r.stderr.count("\n") == 1 and "is the input itself" in r.stderr, r.stderr
+    assert src.read_bytes() == before and sorted(p.name for p in tmp_path.iterdir()) == ["walk.bvh"]

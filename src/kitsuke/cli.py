@@ -587,10 +587,13 @@ def check_outputs(args: argparse.Namespace) -> None:
     """
     from kitsuke.sink.atomic import check_output
 
+    source = getattr(args, "input", None)
     for attr, folder in OUTPUTS.get(args.command, ()):
         value = getattr(args, attr, None)
         if value is not None:
             check_output(value, folder=folder)
+            if source is not None and Path(value).exists() and Path(value).resolve() == Path(source).resolve():
+                raise KitsukeInputError(str(value), "is the input itself; give the output another name")
     if args.command == "demo":
         if Path(args.output).name in ("", ".", ".."):
             raise KitsukeInputError(f"-o {args.output}", "give the demo a folder name (its video goes beside it, NAME.mp4)")
