@@ -328,7 +328,9 @@ def test_acquire_bad_argument_is_one_line_before_the_sweep(tmp_path, args, expec
 @pytest.mark.parametrize("args, expect", [
     (("render", KICK, "-o", "OUT/x.mp4", "--size", "8192x64"), "at most 4096 pixels a side"),
     (("live", "--max-frames", "0"), "--max-frames 0: must be at least 1"),
-    (("inspect", KICK, "--map", "OUT/map.json"), 'a joint map must be a JSON object'),
+    (("inspect", KICK, "--map", "OUT/map.json"), 'a joint map must be a non-empty JSON object'),
+    (("inspect", KICK, "--map", ""), "--map: no role=JointName pairs in ''"),
+    (("correct", KICK, "-o", "OUT/c.bvh", "--map", ",,,"), "--map: no role=JointName pairs in ',,,'"),
 ])
 def test_bad_arguments_elsewhere_are_one_line(tmp_path, args, expect):
     (tmp_path / "map.json").write_text('["hip_l"]')

@@ -130,6 +130,9 @@ def test_parse_map_argument():
         parse_map_argument("hip_l")
     with pytest.raises(KitsukeInputError):
         parse_map_argument("hip_l=")
+    for empty in ("", ",,,", " , "):  # a map that names nothing is a mistake, not the automatic mapping
+        with pytest.raises(KitsukeInputError, match="no role=JointName pairs"):
+            parse_map_argument(empty)
 
 
 def test_a_leg_joint_whose_name_is_used_twice_is_refused(synth):

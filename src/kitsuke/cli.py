@@ -26,11 +26,11 @@ def _load_common(args):
     from kitsuke.source.bvh import read_bvh
 
     joint_map = None
-    if getattr(args, "map", None):
+    if getattr(args, "map", None) is not None:
         if Path(args.map).is_file():
             joint_map = parse_json(read_text_file(args.map, "joint map"), args.map)
-            if not isinstance(joint_map, dict) or not all(isinstance(v, str) for v in joint_map.values()):
-                raise KitsukeInputError(args.map, 'a joint map must be a JSON object {"role": "joint name", ...}')
+            if not isinstance(joint_map, dict) or not joint_map or not all(isinstance(v, str) for v in joint_map.values()):
+                raise KitsukeInputError(args.map, 'a joint map must be a non-empty JSON object {"role": "joint name", ...}')
         else:
             joint_map = parse_map_argument(args.map)
     clip = read_bvh(args.input, units=args.units, joint_map=joint_map)

@@ -180,6 +180,8 @@ def parse_map_argument(text: str) -> dict[str, str]:
         if not sep or not name:
             raise KitsukeInputError("--map", f"expected role=JointName, got {item!r}")
         out[role.strip()] = name.strip()
+    if not out:
+        raise KitsukeInputError("--map", f"no role=JointName pairs in {text!r} (leave --map out for the automatic mapping)")
     return out
 
 
