@@ -34,7 +34,28 @@ import numpy as np
 STRAIN_SWEEPS = 12  # Gauss-Seidel sweeps of strain limiting per substep
 
 
-@nb.njit(cache=True, fastmath=False)
+def jit(**options):
+    """``numba.njit`` with its on-disk cache where numba finds a folder to write it.
+
+    numba looks beside the source, then in the user's cache folder; where it
+    can write to neither (a read-only install run with an unwritable home, as
+    in a container run under another user) ``cache=True`` raises at import.
+    The kernels are then compiled afresh in each process instead (about 6 s
+    on this machine); ``NUMBA_CACHE_DIR`` names a folder to keep them in.
+    """
+
+    def wrap(func):
+        try:
+            return nb.njit(cache=True, **options)(func)
+        except RuntimeError as err:
+            if "no locator available" not in str(err):
+                raise
+            return nb.njit(cache=False, **options)(func)
+
+    return wrap
+
+
+@jit(fastmath=False)
 def _closest_on_segment(px, py, pz, ax, ay, az, bx, by, bz):
     ux, uy, uz = bx - ax, by - ay, bz - az
     den = ux * ux + uy * uy + uz * uz
@@ -45,7 +66,7 @@ def _closest_on_segment(px, py, pz, ax, ay, az, bx, by, bz):
     return ax + t * ux, ay + t * uy, az + t * uz, t
 
 
-@nb.njit(cache=True, inline="always")
+@jit(inline="always")
 def _push_pair(p, a, b, wa, wb, dx, dy, dz, s):
     """p[a] += wa s d, p[b] -= wb s d: a correction shared by inverse masses."""
     p[a, 0] += wa * s * dx
@@ -56,7 +77,7 @@ def _push_pair(p, a, b, wa, wb, dx, dy, dz, s):
     p[b, 2] -= wb * s * dz
 
 
-@nb.njit(cache=True, inline="always")
+@jit(inline="always")
 def _pull_edge(p, a, b, wa, wb, length, compliance_h2):
     """Move p[a], p[b] (inverse masses wa, wb) toward distance ``length``; XPBD with
     compliance / h² ``compliance_h2`` (0: hard). No-op on a zero-length edge."""
@@ -69,7 +90,7 @@ def _pull_edge(p, a, b, wa, wb, length, compliance_h2):
     _push_pair(p, a, b, wa, wb, dx, dy, dz, (length - d) / ((wa + wb + compliance_h2) * d))
 
 
-@nb.njit(cache=True)
+@jit()
 def _edge_length(p, a, b):
     return math.sqrt((p[a, 0] - p[b, 0]) ** 2 + (p[a, 1] - p[b, 1]) ** 2 + (p[a, 2] - p[b, 2]) ** 2)
 
@@ -104,7 +125,7 @@ def pack_strain_edges(
     return ab, f
 
 
-@nb.njit(cache=True, nogil=True)  # releases the GIL: the live pose thread runs meanwhile
+@jit(nogil=True)  # releases the GIL: the live pose thread runs meanwhile
 def substep(
     x: np.ndarray,
     v: np.ndarray,
@@ -353,7 +374,7 @@ def substep(
                 v[i, k] *= f
 
 
-@nb.njit(cache=True, nogil=True)
+@jit(nogil=True)
 def max_strain(x: np.ndarray, edges: np.ndarray, rest: np.ndarray, which: np.ndarray) -> float:
     """Largest (length / rest − 1) over edges ``which`` of positions ``x`` (N, 3)."""
     worst = -1.0
@@ -363,7 +384,7 @@ def max_strain(x: np.ndarray, edges: np.ndarray, rest: np.ndarray, which: np.nda
     return worst
 
 
-@nb.njit(cache=True, nogil=True)
+@jit(nogil=True)
 def outside_skirt(
     grid: np.ndarray, samples: np.ndarray, min_cover: float, hem_slack_m: float
 ) -> tuple[np.ndarray, np.ndarray]:
