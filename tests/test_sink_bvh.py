@@ -39,6 +39,14 @@ def test_round_trip_to_a_micrometre(path, tmp_path):
         assert lines[i] == clip.document.frame_lines[i]
 
 
+@pytest.mark.parametrize("path", CLIPS, ids=lambda p: p.stem)
+def test_a_clip_written_back_uncorrected_is_the_same_bytes(path, tmp_path):
+    """Header, line endings (the Daz clip mixes LF and CRLF) and every frame as read."""
+    clip = read_bvh(path)
+    write_bvh(tmp_path / "out.bvh", clip.document)
+    assert (tmp_path / "out.bvh").read_bytes() == path.read_bytes().removeprefix(b"\xef\xbb\xbf")
+
+
 def test_only_hip_and_knee_rotation_tokens_change(tmp_path):
     clip = read_bvh(CLIPS[[p.name for p in CLIPS].index("bandai_kick_normal_001.bvh")])
     result, _fixed, doc = _corrected(clip)

@@ -174,6 +174,17 @@ def test_zero_length_thigh(tmp_path):
     assert err.where == str(p)
 
 
+@pytest.mark.parametrize("text, expect", [
+    ("hello world\n", "1: not a BVH file: it starts 'hello world', not HIERARCHY"),
+    ("\n\n  \n", "empty file, not a BVH"),
+    ("\n\xff\xd8\xff\xe0 JFIF\n", "2: not a BVH file: it starts"),
+])
+def test_a_file_that_is_not_a_bvh_says_so(tmp_path, text, expect):
+    p = tmp_path / "x.bvh"
+    p.write_text(text, encoding="latin-1")
+    _raises(p, expect)
+
+
 def test_missing_motion_section(tmp_path):
     p = _write(tmp_path, _bvh(motion=False))
     _raises(p, "no MOTION section")

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import os
 import warnings
+from dataclasses import replace
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -63,7 +64,7 @@ def patched_document(
                     tokens[i][col] = ANGLE_FORMAT.format(v)
         for i, toks in tokens.items():
             lines[i] = " ".join(toks)
-    return BvhDocument(doc.path, doc.hierarchy_lines, doc.channels, doc.frame_time_token, lines, doc.values)
+    return replace(doc, frame_lines=lines)
 
 
 def check_exportable(doc: BvhDocument, skeleton_names: list[str], mapping: LowerBodyMapping) -> None:
@@ -151,10 +152,19 @@ def document_for(motion: Motion, scale_m: float = 0.01, order: str = "ZXY") -> B
 
 
 def bvh_text(doc: BvhDocument) -> str:
-    """The whole file's text."""
-    head = "\n".join(doc.hierarchy_lines)
-    body = "\n".join(doc.frame_lines)
-    return f"{head}\nMOTION\nFrames: {len(doc.frame_lines)}\nFrame Time: {doc.frame_time_token}\n{body}\n"
+    """The whole file's text, each line ending as it was read (a read document).
+
+    The MOTION header is the source's own lines while their frame count is
+    the document's (a correction keeps every frame), else written anew, and
+    then every line ends in ``"\n"``.
+    """
+    header = [*doc.header_lines]
+    lines = [*doc.hierarchy_lines, *header, *doc.frame_lines]
+    if len(header) == 3 and header[1].partition(":")[2].strip() == str(len(doc.frame_lines)) \
+            and len(doc.line_ends) == len(lines):
+        return "".join(line + end for line, end in zip(lines, doc.line_ends))
+    header = ["MOTION", f"Frames: {len(doc.frame_lines)}", f"Frame Time: {doc.frame_time_token}"]
+    return "".join(line + "\n" for line in [*doc.hierarchy_lines, *header, *doc.frame_lines])
 
 
 def write_bvh(path: str | os.PathLike, doc: BvhDocument) -> None:

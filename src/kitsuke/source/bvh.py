@@ -10,7 +10,6 @@ from __future__ import annotations
 import math
 import os
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -81,6 +80,13 @@ class BvhDocument:
         One text line of channel values per frame, verbatim.
     values
         (F, C) channel values in file units (degrees for rotations).
+    header_lines
+        The MOTION, Frames and Frame Time lines verbatim (written back as
+        they were while the frame count is theirs); empty for a made document.
+    line_ends
+        Each line's ending as written (``"\n"``, ``"\r\n"``, or ``""`` on a
+        last line without one), hierarchy, header and frames in file order;
+        written back the same. Empty for a made document (``"\n"``).
     """
 
     path: str
@@ -89,6 +95,8 @@ class BvhDocument:
     frame_time_token: str
     frame_lines: list[str]
     values: np.ndarray = field(repr=False)
+    header_lines: tuple[str, ...] = ()
+    line_ends: tuple[str, ...] = ()
 
     @property
     def n_channels(self) -> int:
@@ -244,10 +252,18 @@ def parse_bvh(path: str | os.PathLike) -> tuple[BvhDocument, Skeleton]:
     """
     where = str(path)
     try:
-        text = Path(path).read_text(encoding="utf-8", errors="replace")
+        with open(path, encoding="utf-8", errors="replace", newline="") as f:  # line endings as written
+            text = f.read()
     except OSError as exc:
         raise KitsukeInputError(where, f"cannot read: {exc.strerror or exc}") from None
-    lines = text.removeprefix("\ufeff").splitlines()  # a UTF-8 byte-order mark is not content
+    text = text.removeprefix("\ufeff")  # a UTF-8 byte-order mark is not content
+    pieces = text.splitlines(keepends=True)
+    lines = text.splitlines()
+    start = next((i for i, l in enumerate(lines) if l.strip()), None)
+    if start is None:
+        raise KitsukeInputError(where, "empty file, not a BVH")
+    if lines[start].split()[0].upper() != "HIERARCHY":
+        raise KitsukeInputError(f"{where}:{start + 1}", f"not a BVH file: it starts {lines[start].strip()[:40]!r}, not HIERARCHY")
     motion_at = next((i for i, l in enumerate(lines) if l.strip().upper() == "MOTION"), None)
     if motion_at is None:
         raise KitsukeInputError(where, "no MOTION section (truncated?)")
@@ -320,6 +336,8 @@ def parse_bvh(path: str | os.PathLike) -> tuple[BvhDocument, Skeleton]:
         frame_time_token=time_tok,
         frame_lines=body,
         values=values,
+        header_lines=tuple(lines[motion_at:first]),
+        line_ends=tuple(piece[len(line):] for line, piece in zip(lines[: first + len(body)], pieces)),
     )
     skeleton = Skeleton(tuple(names), np.array(parents), np.array(offsets), end_sites)
     return doc, skeleton
