@@ -52,6 +52,7 @@ bench: $(STAMP) $(GLSTAMP) $(PEERS_STAMP)
 	$(BIN)/python benchmarks/bench_render.py --out out/bench
 	$(BIN)/python -m benchmarks.bench_cloth --out out/bench
 	$(BIN)/python -m benchmarks.bench_reach --out out/bench
+	$(BIN)/python -m benchmarks.bench_floor --out out/bench
 	$(BIN)/python -m benchmarks.bench_acquisition --out out/bench
 	$(BIN)/python -m benchmarks.bench_demo --out out/bench
 	$(BIN)/python -m benchmarks.bench_live --out out/bench
