@@ -69,9 +69,14 @@ def test_real_clip_units(read_clip, clip_info, clip_stem):
 def test_forced_units_are_used(mocap_dir):
     from kitsuke.source.bvh import read_bvh
 
-    clip = read_bvh(mocap_dir / "bandai_bow_normal_001.bvh", units="mm")
-    assert clip.units == "mm" and not clip.units_inferred
+    clip = read_bvh(mocap_dir / "bandai_bow_normal_001.bvh", units="cm")
+    assert clip.units == "cm" and not clip.units_inferred
     leg = leg_length_m(clip.motion.skeleton, clip.mapping.joints)
-    assert leg == pytest.approx(0.0801, abs=0.01)
+    assert leg == pytest.approx(0.801, abs=0.01)
+    # units that make no person's legs are refused, pointing at the ones the leg length gives
+    for units, metres in (("mm", "0.0801"), ("m", "80.1")):
+        with pytest.raises(KitsukeInputError, match=rf"--units {units} makes the legs {metres} m long, not a "
+                                                    r"person's \(0.35-1.4 m\); the leg length points to --units cm"):
+            read_bvh(mocap_dir / "bandai_bow_normal_001.bvh", units=units)
     with pytest.raises(KitsukeInputError, match="unknown unit"):
         read_bvh(mocap_dir / "bandai_bow_normal_001.bvh", units="parsec")

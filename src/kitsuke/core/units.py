@@ -37,6 +37,28 @@ def infer_units(leg_length: float, where: str) -> str:
     return name
 
 
+def check_given_units(leg_length: float, units: str, where: str) -> None:
+    """Refuse units given by hand that make ``leg_length`` (file units) no adult's leg.
+
+    Raises
+    ------
+    KitsukeInputError
+        The leg in metres outside ``PLAUSIBLE_LEG_M``, naming the unit the
+        leg length points to where there is one.
+    """
+    metres = leg_length * scale_for(units)
+    lo, hi = PLAUSIBLE_LEG_M
+    if lo <= metres <= hi:
+        return
+    try:
+        hint = f"; the leg length points to --units {infer_units(leg_length, where)}"
+    except KitsukeInputError:
+        hint = ""
+    raise KitsukeInputError(
+        where, f"--units {units} makes the legs {metres:.3g} m long, not a person's ({lo:g}-{hi:g} m){hint}"
+    )
+
+
 def scale_for(units: str, where: str = "--units") -> float:
     """Metres per file unit for a unit name (see ``UNITS_M``)."""
     try:

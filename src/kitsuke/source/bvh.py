@@ -17,7 +17,7 @@ from scipy.spatial.transform import Rotation
 from kitsuke.core.mapping import LowerBodyMapping, find_mapping, leg_length_m
 from kitsuke.core.motion import Motion
 from kitsuke.core.skeleton import Skeleton
-from kitsuke.core.units import infer_units, scale_for
+from kitsuke.core.units import check_given_units, infer_units, scale_for
 from kitsuke.errors import KitsukeInputError
 
 _AXES = {"x": 0, "y": 1, "z": 2}
@@ -431,6 +431,7 @@ def read_bvh(
         units_name, inferred = infer_units(leg_length_m(skel, mapping.joints), doc.path), True
     else:
         units_name, inferred = units, False
+        check_given_units(leg_length_m(skel, mapping.joints), units, doc.path)
     scale = scale_for(units_name)
     additive = position_channels_add(skel, doc.channels, doc.values)
     motion = motion_from_values(
