@@ -331,6 +331,10 @@ def test_acquire_bad_argument_is_one_line_before_the_sweep(tmp_path, args, expec
     (("inspect", KICK, "--map", "OUT/map.json"), 'a joint map must be a non-empty JSON object'),
     (("inspect", KICK, "--map", ""), "--map: no role=JointName pairs in ''"),
     (("correct", KICK, "-o", "OUT/c.bvh", "--map", ",,,"), "--map: no role=JointName pairs in ',,,'"),
+    (("correct", KICK, "-o", "OUT/c.txt"), "c.txt: this output is written as .bvh; name it so"),
+    (("correct", KICK, "-o", "OUT/c.bvh", "--report", "OUT/r.csv"), "r.csv: this output is written as .json"),
+    (("render", KICK, "-o", "OUT/x.avi"), "x.avi: this output is written as .mp4; name it so"),
+    (("image", KICK, "-o", "OUT/x.gif"), "x.gif: this output is written as .png or .jpg or .jpeg"),
 ])
 def test_bad_arguments_elsewhere_are_one_line(tmp_path, args, expect):
     (tmp_path / "map.json").write_text('["hip_l"]')

@@ -574,6 +574,12 @@ OUTPUTS = {
     "video": (("output", False),),
     "live": (("record", False),),
 }
+#: The suffix each output file must have: what is written in it (an MP4 named .avi misleads players).
+SUFFIXES = {
+    ("correct", "output"): (".bvh",), ("correct", "report"): (".json",), ("compare", "report"): (".json",),
+    ("render", "output"): (".mp4",), ("video", "output"): (".mp4",), ("live", "record"): (".mp4",),
+    ("image", "output"): (".png", ".jpg", ".jpeg"),
+}
 
 
 def check_outputs(args: argparse.Namespace) -> None:
@@ -592,6 +598,9 @@ def check_outputs(args: argparse.Namespace) -> None:
         value = getattr(args, attr, None)
         if value is not None:
             check_output(value, folder=folder)
+            want = SUFFIXES.get((args.command, attr), ())
+            if want and Path(value).suffix.lower() not in want:
+                raise KitsukeInputError(str(value), f"this output is written as {' or '.join(want)}; name it so")
             if source is not None and Path(value).exists() and Path(value).resolve() == Path(source).resolve():
                 raise KitsukeInputError(str(value), "is the input itself; give the output another name")
     if args.command == "demo":
