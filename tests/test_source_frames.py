@@ -107,6 +107,13 @@ def test_read_image_bad_file_names_it(tmp_path, content):
     assert str(path) in str(err.value)
 
 
+def test_a_file_no_image_plugin_knows_is_named_in_plain_words(tmp_path):
+    path = tmp_path / "notes.txt"
+    path.write_text("hello world\n")
+    with pytest.raises(KitsukeInputError, match=r"not a picture format imageio knows: PNG, JPEG, \.\.\.\)$"):
+        read_image(path)
+
+
 # ----- video files
 
 

@@ -121,7 +121,10 @@ def read_image(path: str | os.PathLike) -> Frame:
     try:
         a = np.asarray(iio.imread(p))
     except Exception as exc:  # noqa: BLE001 - imageio's plugins raise their own types
-        raise KitsukeInputError(p, f"cannot read as an image ({_first_line(exc)})") from None
+        why = _first_line(exc)
+        if "Could not find a backend" in why:  # imageio's words for bytes no plugin knows
+            why = "not a picture format imageio knows: PNG, JPEG, ..."
+        raise KitsukeInputError(p, f"cannot read as an image ({why})") from None
     captured_s = time.perf_counter()
     if a.dtype == np.uint16:
         a = (a >> 8).astype(np.uint8)
