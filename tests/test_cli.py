@@ -359,7 +359,16 @@ def test_demo_names_a_photo_it_cannot_dress_and_goes_on(tmp_path):
     assert f"kitsuke demo: photo not dressed: {photos / 'empty_room.png'}: no person found" in r.stderr
     rep = json.loads((tmp_path / "d" / "report.json").read_text())
     assert rep["tryon"]["empty_room.png"] == {"not_dressed": "no person found in the image"}
-    assert "legs_outside_cm" in rep["tryon"]["basketball1.png"] and (tmp_path / "d" / "tryon" / "basketball1.png").exists()
+    assert set(rep["tryon"]["basketball1.png"]["leg_outside_m"]) == {"left", "right"} and (tmp_path / "d" / "tryon" / "basketball1.png").exists()
+    assert "1 of 2 photos dressed in" in r.stdout
+
+
+def test_demo_refuses_a_folder_with_no_photos_before_any_work(tmp_path):
+    (tmp_path / "photos").mkdir()
+    (tmp_path / "photos" / "notes.txt").write_text("no pictures here")
+    r = run("demo", "-o", tmp_path / "d", "--no-video", "--photos", tmp_path / "photos")
+    assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
+    assert "no photos (.png, .jpg, .jpeg) in this folder" in r.stderr and not (tmp_path / "d").exists()
 
 
 @pytest.mark.parametrize("out", [".", ".."])

@@ -142,6 +142,8 @@ def cmd_demo(args) -> int:
         load_garment(args.garment)  # a bad garment is refused before anything is written
     if args.photos and not Path(args.photos).is_dir():
         raise KitsukeInputError(str(args.photos), "no such folder of photos")
+    if args.photos and not _photos_in(Path(args.photos)):
+        raise KitsukeInputError(str(args.photos), f"no photos ({', '.join(PHOTO_SUFFIXES)}) in this folder")
     with staged_folder(final) as stage:  # every file of the run appears at the end, or none
         summary = {}
         for name in tqdm(PAPER_MOTIONS, desc="kitsuke demo", unit="motion", disable=None):
@@ -162,19 +164,29 @@ def cmd_demo(args) -> int:
             video_note = f", {video_path} and key frames in {final}/keyframes/"
         if args.photos:
             doc["tryon"] = _demo_photos(Path(args.photos), stage / "tryon", args.garment)
-            video_note += f", the photos dressed in {final}/tryon/"
+            dressed = sum("not_dressed" not in v for v in doc["tryon"].values())
+            video_note += f", {dressed} of {len(doc['tryon'])} photos dressed in {final}/tryon/"
         write_report(stage / "report.json", doc)
     print(f"\nwrote {final}/report.json and, per motion, raw/corrected BVH, floor.png, heights.png{video_note}")
     return 0
 
 
+PHOTO_SUFFIXES = (".png", ".jpg", ".jpeg")
+
+
+def _photos_in(folder: Path) -> list[Path]:
+    return sorted(p for p in folder.iterdir() if p.suffix.lower() in PHOTO_SUFFIXES and p.is_file())
+
+
 def _demo_photos(folder: Path, out: Path, garment: str) -> dict:
     """Every photo in ``folder`` dressed, uncorrected beside corrected: ``out/NAME.png``; a photo
-    that cannot be dressed (no person, legs not in view) is named on stderr and in the report."""
+    that cannot be dressed (no person, legs not in view) is named on stderr and in the report.
+    Per photo: whether the legs were corrected, and how far each corrected leg (left, right) is
+    outside the kimono, metres."""
     from kitsuke.live.app import TryOnOptions, dress_image
 
     figures = {}
-    photos = sorted(p for p in folder.iterdir() if p.suffix.lower() in (".png", ".jpg", ".jpeg"))
+    photos = _photos_in(folder)
     for photo in tqdm(photos, desc="kitsuke demo: photos", unit="photo", disable=None, leave=False):
         try:
             frame = dress_image(photo, out / f"{photo.stem}.png", TryOnOptions(garment=garment, compare=True))
@@ -182,7 +194,8 @@ def _demo_photos(folder: Path, out: Path, garment: str) -> dict:
             tqdm.write(f"kitsuke demo: photo not dressed: {exc}", file=sys.stderr)
             figures[photo.name] = {"not_dressed": exc.problem}
             continue
-        figures[photo.name] = {"corrected": frame.needed, "legs_outside_cm": [round(100 * x, 1) for x in frame.legs_outside_m]}
+        left_m, right_m = (round(float(x), 4) for x in frame.legs_outside_m)
+        figures[photo.name] = {"corrected": frame.needed, "leg_outside_m": {"left": left_m, "right": right_m}}
     return figures
 
 
