@@ -19,6 +19,21 @@ from kitsuke.sink.atomic import atomic_path
 
 _LEVELS = (("knee", KNEE), ("ankle", ANKLE))
 COLOURS = {"paper": "tab:red", "paper-literal": "tab:orange", "per-frame": "tab:green", "clamp": "tab:purple"}
+# The paper's method is drawn last, widest, solid; each baseline in a line style of its own, so
+# that one lying on the paper's path (clamp often does) does not hide it.
+DASHES = {"paper-literal": (0, (6, 2)), "per-frame": (0, (2, 1.5)), "clamp": (0, (6, 2, 1.5, 2)),
+          "paper-no-reach": (0, (3, 2))}
+
+
+def _method_style(method: str) -> dict:
+    """Matplotlib line keywords for a method's corrected path."""
+    if method == "paper":
+        return {"color": COLOURS["paper"], "lw": 2.0, "ls": "-", "zorder": 4}
+    return {"color": COLOURS.get(method, "tab:blue"), "lw": 1.2, "ls": DASHES.get(method, "-"), "zorder": 3}
+
+
+def _paper_last(results: list[CorrectionResult]) -> list[CorrectionResult]:
+    return sorted(results, key=lambda r: r.method == "paper")
 
 
 def _body(positions_m: np.ndarray, vec: np.ndarray) -> np.ndarray:
@@ -88,34 +103,33 @@ def _draw_floor(fig, axes, raw: LowerBody, results: list[CorrectionResult], prof
         ax = axes[0, col]
         ax.fill(e * np.cos(theta), e * np.sin(theta), color="0.92", zorder=0, label="E(θ): allowed")
         ax.plot(e * np.cos(theta), e * np.sin(theta), color="0.3", lw=1)
-        for res, style in [(None, None)] + [(r, None) for r in results]:
+        for res in [None, *_paper_last(results)]:
             pos = raw.positions_m if res is None else res.positions_m
             sep = _body(pos, pos[:, slots["l"]] - pos[:, slots["r"]])
             if res is None:
                 ax.plot(sep[:, 0], sep[:, 1], color="0.55", lw=1, ls="--", label="raw")
             else:
-                ax.plot(sep[:, 0], sep[:, 1], color=COLOURS.get(res.method, "tab:blue"), lw=1.4, label=res.method)
+                ax.plot(sep[:, 0], sep[:, 1], label=res.method, **_method_style(res.method))
         ax.set_title(f"{level}s: left − right, body frame")
         ax.set_xlabel("lateral (m)")
         ax.set_ylabel("forward (m)")
         ax.set_aspect("equal")
-        ax.legend(loc="upper right", fontsize=8)
+        ax.legend(loc="best", fontsize=8, framealpha=0.6)
         ax = axes[1, col]
         a, b = region.rest_semi_axes_m
         ax.fill(a * np.cos(theta), b * np.sin(theta), color="0.92", zorder=0, label="K at rest")
-        for side, ls in (("l", "-"), ("r", "-")):
-            for res in [None] + results:
+        for side in "lr":
+            for res in [None, *_paper_last(results)]:
                 pos = raw.positions_m if res is None else res.positions_m
                 rel = _body(pos, pos[:, slots[side]] - pos[:, PELVIS])
-                colour = "0.55" if res is None else COLOURS.get(res.method, "tab:blue")
                 lab = None if side == "r" else ("raw" if res is None else res.method)
-                ax.plot(rel[:, 0], rel[:, 1], color=colour, lw=1 if res is None else 1.4,
-                        ls="--" if res is None else ls, label=lab)
+                style = {"color": "0.55", "lw": 1, "ls": "--"} if res is None else _method_style(res.method)
+                ax.plot(rel[:, 0], rel[:, 1], label=lab, **style)
         ax.set_title(f"{level} trajectories about the pelvis")
         ax.set_xlabel("lateral (m)")
         ax.set_ylabel("forward (m)")
         ax.set_aspect("equal")
-        ax.legend(loc="upper right", fontsize=8)
+        ax.legend(loc="best", fontsize=8, framealpha=0.6)
     if title:
         suptitle(fig, title)
     fig.tight_layout()
@@ -136,10 +150,11 @@ def _draw_heights(fig, axes, t: np.ndarray, raw: LowerBody, results: list[Correc
         for side, shade in (("l", 0.0), ("r", 1.0)):
             ax.plot(t, raw.positions_m[:, slots[side], 1], color="0.55", ls="--" if side == "r" else ":",
                     lw=1, label=f"raw {side}")
-            for res in results:
+            for res in _paper_last(results):
+                paper = res.method == "paper"
                 ax.plot(t, res.positions_m[:, slots[side], 1], color=COLOURS.get(res.method, "tab:blue"),
-                        ls="-" if side == "r" else "-.", lw=1.3, alpha=0.6 + 0.4 * shade,
-                        label=f"{res.method} {side}")
+                        ls="-" if side == "r" else "-.", lw=2.0 if paper else 1.2, alpha=0.6 + 0.4 * shade,
+                        zorder=4 if paper else 3, label=f"{res.method} {side}")
         ax.set_ylabel(f"{level} height (m)")
         ax.legend(loc="upper right", fontsize=8, ncol=2)
     axes[-1].set_xlabel("time (s)")
