@@ -9,6 +9,7 @@ video frame.
 from __future__ import annotations
 
 import contextlib
+import functools
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -67,13 +68,37 @@ def background(width_px: int, height_px: int) -> np.ndarray:
     return np.broadcast_to(img, (height_px, width_px, 3)).astype(np.uint8).copy()
 
 
-def label(img: np.ndarray, text: str) -> np.ndarray:
-    """Write ``text`` at the panel's top left (Pillow, shipped with matplotlib)."""
-    from PIL import Image, ImageDraw
+@functools.lru_cache(maxsize=64)
+def _label_mask(text: str, size_px: int) -> tuple[np.ndarray, int, int]:
+    """(h, w) float coverage of ``text`` in Pillow's default font with its box's padding, and
+    where the box's top left goes. Cached: the same few labels on every frame of a clip."""
+    from PIL import Image, ImageDraw, ImageFont
 
-    im = Image.fromarray(img)
-    ImageDraw.Draw(im).text((10, 8), text, fill=(40, 40, 40))
-    return np.asarray(im).copy()
+    font = ImageFont.load_default(size=size_px)
+    left, top, right, bottom = ImageDraw.Draw(Image.new("L", (1, 1))).textbbox((10, 8), text, font=font)
+    pad = max(3, (bottom - top) // 4)
+    x0, y0 = max(0, left - pad), max(0, top - pad)
+    mask = Image.new("L", (right + pad - x0, bottom + pad - y0), 0)
+    ImageDraw.Draw(mask).text((10 - x0, 8 - y0), text, font=font, fill=255)
+    coverage = np.asarray(mask, dtype=np.float32) / 255.0
+    coverage.setflags(write=False)
+    return coverage, x0, y0
+
+
+def label(img: np.ndarray, text: str) -> np.ndarray:
+    """Write ``text`` at the panel's top left: white on a 60 % black box, so that it reads on a
+    photo's dark crowd as on the light studio background; the letters a 32nd of the panel's
+    height (at least 11 px). Returns a copy."""
+    out = np.array(img, dtype=np.uint8, copy=True)
+    coverage, x0, y0 = _label_mask(text, max(11, out.shape[0] // 32))
+    h = min(coverage.shape[0], out.shape[0] - y0)
+    w = min(coverage.shape[1], out.shape[1] - x0)
+    if h <= 0 or w <= 0:
+        return out
+    a = coverage[:h, :w, None]
+    region = out[y0:y0 + h, x0:x0 + w].astype(np.float32) * 0.4
+    out[y0:y0 + h, x0:x0 + w] = (region * (1.0 - a) + 255.0 * a).round().astype(np.uint8)
+    return out
 
 
 def _blend(base: np.ndarray, layer_rgba: np.ndarray, alpha: float) -> None:
