@@ -58,7 +58,8 @@ def test_video_gives_one_frame_per_input_frame(tmp_path, person_video):
     info = probe_video(out)
     assert (info.n_frames, info.width_px, info.height_px) == (40, 240, 240)
     frames_out = read_video_frames(out)
-    diff = np.abs(frames_out.astype(int) - frames_in.astype(int)).mean(axis=(1, 2, 3))
+    # below the status label's box (top left, dark): the picture itself
+    diff = np.abs(frames_out[:, 32:].astype(int) - frames_in[:, 32:].astype(int)).mean(axis=(1, 2, 3))
     # calibrating (the first 15 frames): plain video; then dressed; the bare wall: plain video
     assert diff[:10].max() < 3.0, diff
     assert diff[18:24].min() > 5.0, diff

@@ -90,18 +90,22 @@ def test_background_by_hand():
     assert np.all(np.diff(img[:62].astype(int), axis=0) <= 0) and np.all(np.diff(img[62:].astype(int), axis=0) <= 0)
 
 
-def test_label_writes_dark_text_top_left_on_a_copy():
-    """The text's pixels are darker, all right of x = 10 and below y = 8, within one text line; the input is kept."""
+def test_label_writes_white_text_on_a_dark_box_top_left_on_a_copy():
+    """A dark box at the top left with white letters in it, readable on a light studio wall and on
+    a black photo alike; nothing else changes and the input is kept."""
     img = background(200, 60)
     before = img.copy()
     out = label(img, "corrected - front")
     np.testing.assert_array_equal(img, before)
     assert out.shape == img.shape and out.dtype == np.uint8
     changed = np.argwhere((out != img).any(axis=2))
-    assert len(changed) > 50
     rows, cols = changed[:, 0], changed[:, 1]
-    assert rows.min() >= 8 and rows.max() < 8 + 20 and cols.min() >= 10 and cols.max() < 10 + 17 * 10
-    assert np.all(out[rows, cols].astype(int).sum(1) < img[rows, cols].astype(int).sum(1))
+    assert rows.min() >= 4 and rows.max() < 8 + 20 and cols.min() >= 6 and cols.max() < 10 + 17 * 10
+    darker = out[rows, cols].astype(int).sum(1) < img[rows, cols].astype(int).sum(1)
+    assert darker.mean() > 0.5  # the box
+    assert out[rows, cols].min(axis=1).max() > 230  # the letters: white
+    on_black = label(np.zeros((60, 200, 3), np.uint8), "corrected - front")
+    assert (on_black.min(axis=2) > 200).sum() > 20  # still there on a dark photo
     np.testing.assert_array_equal(label(img, ""), img)
     assert not np.array_equal(label(img, "uncorrected - front"), out)
 

@@ -90,6 +90,8 @@ def label(img: np.ndarray, text: str) -> np.ndarray:
     photo's dark crowd as on the light studio background; the letters a 32nd of the panel's
     height (at least 11 px). Returns a copy."""
     out = np.array(img, dtype=np.uint8, copy=True)
+    if not text:
+        return out
     coverage, x0, y0 = _label_mask(text, max(11, out.shape[0] // 32))
     h = min(coverage.shape[0], out.shape[0] - y0)
     w = min(coverage.shape[1], out.shape[1] - x0)
