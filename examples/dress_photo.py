@@ -31,8 +31,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     left, right = frame.legs_outside_m
     print(f"{args.photo}: legs {'corrected' if frame.needed else 'left as they were'}; "
-          f"corrected, the legs are {left * 100:.1f} / {right * 100:.1f} cm (left / right) outside the kimono "
-          f"at worst; wrote {args.output}")
+          f"outside the kimono: left {left * 100:.1f} cm, right {right * 100:.1f} cm; wrote {args.output}")
     return 0
 
 

@@ -388,3 +388,20 @@ def test_an_output_that_is_the_input_is_refused_and_the_input_kept(tmp_path):
         r = run("correct", src, *args)
         assert r.returncode == 2 and r.stderr.count("\n") == 1 and "is the input itself" in r.stderr, r.stderr
     assert src.read_bytes() == before and sorted(p.name for p in tmp_path.iterdir()) == ["walk.bvh"]
+
+
+def test_version_and_every_option_has_help():
+    """``kitsuke --version`` names the package's version; no option of any command is left unexplained."""
+    import argparse
+
+    import kitsuke
+    from kitsuke.cli import build_parser
+
+    r = run("--version")
+    assert r.returncode == 0 and r.stdout.strip() == f"kitsuke {kitsuke.__version__}"
+    parser = build_parser()
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    bare = [f"{name} {'/'.join(a.option_strings) or a.dest}"
+            for name, sp in sub.choices.items() for a in sp._actions
+            if not isinstance(a, argparse._HelpAction) and not a.help]
+    assert bare == []

@@ -216,7 +216,7 @@ def test_shape_errors_name_the_array(scene):
         plate.fill(rgb, drawn[:10])
 
 
-def test_erase_timing_leg_sized_region(scene, capsys):
+def test_erase_timing_leg_sized_region(scene, record_property):
     """Print the time of erase at 640 x 480 for a ~60 x 200 px leg (not asserted)."""
     rgb, prob, waist = scene
     drawn = _drawn(prob.shape, waist)
@@ -236,11 +236,9 @@ def test_erase_timing_leg_sized_region(scene, capsys):
         times[name] = (time.perf_counter() - t0) / 10 * 1e3
         assert not np.array_equal(out, rgb)
     region = erase_region(prob, drawn, waist)
-    with capsys.disabled():
-        print(
-            f"\nerase 640x480, region {int(region.sum())} px: "
-            + ", ".join(f"{k} {v:.2f} ms" for k, v in times.items())
-        )
+    record_property("erase_region_px", int(region.sum()))  # the times go to the report, not the dots
+    for name, ms in times.items():
+        record_property(f"erase_ms {name}", round(ms, 2))
 
 
 def test_region_buried_in_the_body_inpaints_from_the_whole_frame(scene):

@@ -455,10 +455,17 @@ def cmd_live(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from kitsuke import __version__
     from kitsuke.correction.baselines import METHODS
 
     p = argparse.ArgumentParser(prog="kitsuke", description="Kimono virtual try-on: posture correction.")
+    p.add_argument("--version", action="version", version=f"kitsuke {__version__}")
     sub = p.add_subparsers(dest="command", required=True)
+    method_help = ("paper: the paper's §3.2 with kitsuke's refinements and each leg's reach; paper-no-reach: "
+                   "without the reach; paper-literal: the text as written; per-frame: into K of the same frame; "
+                   "clamp: hip flexion and abduction clamped, as games do; none: left as it is")
+    profile_help = "constraint profile JSON (default: the packaged komon M)"
+    body_help = "body size the kimono is dressed on"
 
     def clip_args(sp):
         sp.add_argument("input", help="BVH file")
@@ -475,27 +482,27 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--profile", help="constraint profile JSON (default: packaged)")
     sp.add_argument("--report", help="write figures of merit as JSON")
     sp.add_argument("--plot", help="write floor.png and heights.png into this folder")
-    sp.add_argument("--method", default="paper", choices=METHODS)
+    sp.add_argument("--method", default="paper", choices=METHODS, help=method_help)
     sp.set_defaults(func=cmd_correct)
 
     sp = sub.add_parser("compare", help="all methods side by side in one table")
     clip_args(sp)
-    sp.add_argument("--profile")
-    sp.add_argument("--report")
-    sp.add_argument("--plot")
+    sp.add_argument("--profile", help=profile_help)
+    sp.add_argument("--report", help="write every method's figures of merit as JSON")
+    sp.add_argument("--plot", help="write floor.png and heights.png (every method) into this folder")
     sp.set_defaults(func=cmd_compare)
 
     sp = sub.add_parser("simulate", help="dress a clip in the kimono; vertices per frame, meshes, preview")
     clip_args(sp)
     sp.add_argument("-o", "--output", required=True, help="output folder")
     sp.add_argument("--garment", default="komon", help="komon, furisode, yukata or a garment TOML file")
-    sp.add_argument("--body", default="M", choices=("S", "M", "L"))
+    sp.add_argument("--body", default="M", choices=("S", "M", "L"), help=body_help)
     sp.add_argument("--tailor", action="store_true", help=TAILOR_HELP)
     sp.add_argument("--method", default="paper", choices=METHODS, help="correction before dressing (none: raw)")
-    sp.add_argument("--profile")
+    sp.add_argument("--profile", help=profile_help)
     sp.add_argument("--max-frames", type=int, help="simulate only the first N frames (at 30 fps)")
     sp.add_argument("--mesh-frames", help="frames (30 fps indices) to write as meshes, e.g. 0,30,60")
-    sp.add_argument("--mesh-format", default="obj", choices=("obj", "glb", "ply"))
+    sp.add_argument("--mesh-format", default="obj", choices=("obj", "glb", "ply"), help="mesh file format (trimesh)")
     sp.add_argument("--preview-frames", help="frames (30 fps indices) for preview.png, e.g. 218,220,222 (default: four spread over the clip)")
     sp.set_defaults(func=cmd_simulate)
 
@@ -503,10 +510,10 @@ def build_parser() -> argparse.ArgumentParser:
     clip_args(sp)
     sp.add_argument("-o", "--output", required=True, help="MP4 file")
     sp.add_argument("--compare", action="store_true", help="uncorrected beside corrected")
-    sp.add_argument("--method", default="paper", choices=METHODS)
-    sp.add_argument("--profile")
-    sp.add_argument("--garment", default="komon")
-    sp.add_argument("--body", default="M", choices=("S", "M", "L"))
+    sp.add_argument("--method", default="paper", choices=METHODS, help="correction before dressing (none: raw)")
+    sp.add_argument("--profile", help=profile_help)
+    sp.add_argument("--garment", default="komon", help="komon, furisode, yukata or a garment TOML file")
+    sp.add_argument("--body", default="M", choices=("S", "M", "L"), help=body_help)
     sp.add_argument("--tailor", action="store_true", help=TAILOR_HELP)
     sp.add_argument("--pattern", help="asanoha, seigaiha, ichimatsu, yagasuri, plain, or an image file")
     sp.add_argument("--view", default="front", help="front, side, orbit, or several: front,side")
@@ -524,7 +531,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("-o", "--output", required=True, help="profile JSON (a folder with --catalog or several bodies)")
     sp.add_argument("--report", help="folder for the report pictures (one subfolder per profile when several; default: beside the profile)")
     sp.add_argument("--step-deg", type=float, default=5.0, help="θ step over [0°, 180°)")
-    sp.add_argument("--bisection-steps", type=int, default=7)
+    sp.add_argument("--bisection-steps", type=int, default=7, help="halvings of each search interval")
     sp.add_argument("--workers", type=int, help="local processes (default: every core)")
     sp.add_argument("--scheduler", help="Dask distributed scheduler address (tcp://host:8786)")
     sp.add_argument("--coarse", action="store_true", help="a coarse mesh (quick checks, tests)")
@@ -533,8 +540,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     sp = sub.add_parser("demo", help="the paper's experiment: two generated motions, all methods")
     sp.add_argument("-o", "--output", default="out/demo", help="folder; the video goes beside it (out/demo.mp4)")
-    sp.add_argument("--profile")
-    sp.add_argument("--garment", default="komon")
+    sp.add_argument("--profile", help=profile_help)
+    sp.add_argument("--garment", default="komon", help="komon, furisode, yukata or a garment TOML file")
     sp.add_argument("--no-video", action="store_true", help="the correction and its figures only")
     sp.add_argument("--photos", help="also dress every photo (PNG, JPEG) in this folder: OUTPUT/tryon/")
     sp.set_defaults(func=cmd_demo)
@@ -542,7 +549,7 @@ def build_parser() -> argparse.ArgumentParser:
     def tryon_args(sp, mirror: bool):
         sp.add_argument("--garment", default="komon", help="komon, furisode, yukata or a garment TOML file")
         sp.add_argument("--pattern", help="asanoha, seigaiha, ichimatsu, yagasuri, plain, or an image file")
-        sp.add_argument("--body", default="M", choices=("S", "M", "L"))
+        sp.add_argument("--body", default="M", choices=("S", "M", "L"), help=body_help)
         sp.add_argument("--fov-deg", type=float, default=55.0, help="the camera's vertical field of view")
         sp.add_argument("--debug", action="store_true", help="draw the raw (red) and corrected (green) skeletons")
         sp.add_argument("--no-erase", action="store_true", help="keep the raw legs the correction moved")
@@ -552,7 +559,7 @@ def build_parser() -> argparse.ArgumentParser:
         else:
             sp.add_argument("--mirror", action="store_true", help="flip left-right, as a mirror")
 
-    sp = sub.add_parser("image", help="dress the person in a photo (PNG out)")
+    sp = sub.add_parser("image", help="dress the person in a photo (PNG or JPEG out)")
     sp.add_argument("input", help="JPEG or PNG")
     sp.add_argument("-o", "--output", required=True, help="the picture: .png or .jpg")
     tryon_args(sp, mirror=False)
@@ -566,7 +573,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     sp = sub.add_parser("live", help="the mirror: camera in, dressed and corrected, in a window")
     sp.add_argument("--camera", default="0", help="camera index, or a video file / URL standing in for one")
-    sp.add_argument("--fullscreen", action="store_true")
+    sp.add_argument("--fullscreen", action="store_true", help="fill the screen with the mirror")
     sp.add_argument("--stats", action="store_true", help="show frames per second and latency (key f)")
     sp.add_argument("--record", help="also write what the window shows to this MP4")
     sp.add_argument("--max-frames", type=int, help="stop after N frames")
