@@ -131,6 +131,21 @@ def test_a_staged_folder_moves_its_files_in_on_success_and_keeps_the_others(tmp_
     assert stat.S_IMODE((out / "summary.json").stat().st_mode) == 0o644
 
 
+def test_a_staged_folder_replaces_an_earlier_runs_files_by_their_names_only(tmp_path):
+    """frame_00060.obj of a run before is not left among this run's meshes; the user's files stay."""
+    out = tmp_path / "run"
+    out.mkdir()
+    for name in ("frame_00000.obj", "frame_00060.obj", "notes.txt", "frame_00060.obj.bak"):
+        (out / name).write_text("before")
+    with staged_folder(out, replaces=("frame_*.obj",)) as stage:
+        write_text_atomic(stage / "frame_00000.obj", "v 0 0 0")
+    assert sorted(p.name for p in out.iterdir()) == ["frame_00000.obj", "frame_00060.obj.bak", "notes.txt"]
+    assert (out / "frame_00000.obj").read_text() == "v 0 0 0"
+    with pytest.raises(RuntimeError), staged_folder(out, replaces=("frame_*.obj",)):
+        raise RuntimeError("a failed run replaces nothing")
+    assert (out / "frame_00000.obj").read_text() == "v 0 0 0"
+
+
 def test_a_staged_folder_that_fails_leaves_nothing_of_the_run(tmp_path):
     out = tmp_path / "run"
     with pytest.raises(RuntimeError), staged_folder(out) as stage:

@@ -257,7 +257,8 @@ def cmd_simulate(args) -> int:
     preview = _frame_list(args.preview_frames, "--preview-frames", n)
     run = simulate_pose(garment, pose, body=args.body, max_frames=args.max_frames, progress=True, tailor=args.tailor)
     garment = run.sim.garment
-    with staged_folder(args.output) as stage:  # all the files, or none of them
+    # all the files, or none of them; an earlier run's meshes in the folder go
+    with staged_folder(args.output, replaces=("frame_*.obj", "frame_*.glb", "frame_*.ply")) as stage:
         write_npz(run, stage / "vertices.npz")
         for k in picks:
             write_mesh(run, k, stage / f"frame_{k:05d}.{args.mesh_format}")

@@ -81,15 +81,17 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
 
 
 @contextlib.contextmanager
-def staged_folder(path: str | os.PathLike) -> Iterator[Path]:
+def staged_folder(path: str | os.PathLike, replaces: tuple[str, ...] = ()) -> Iterator[Path]:
     """Yield a temporary folder inside ``path``; when the block ends without error, move every
     file written in it into ``path``, each by a rename.
 
     A command with several outputs (``simulate``, ``demo``) writes them all here: on any
     exception the temporary folder is removed, and ``path`` holds none of this run's files
     (a ``path`` made for the run is removed again). Files already in ``path`` that this run
-    does not write are kept. Inside, not beside: the renames stay on one file system (a
-    symlinked or mounted ``path``) and need no right to write in ``path``'s parent.
+    does not write are kept, except those matching a ``replaces`` glob (the command's own
+    names, ``frame_*.obj``): an earlier run's, which would otherwise stand among this run's
+    as if of it. Inside, not beside: the renames stay on one file system (a symlinked or
+    mounted ``path``) and need no right to write in ``path``'s parent.
     """
     target = check_output(path, folder=True)
     made = not target.exists()
@@ -110,6 +112,11 @@ def staged_folder(path: str | os.PathLike) -> Iterator[Path]:
                 os.replace(f, dest)
             except OSError as exc:
                 raise KitsukeInputError(str(dest), f"cannot write here ({exc.strerror or exc})") from None
+        written = {target / f.relative_to(tmp) for f in files}
+        for pattern in replaces:
+            for old in target.glob(pattern):
+                if old.is_file() and old not in written:
+                    old.unlink()
         made = False  # the run's folder stays
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
