@@ -77,3 +77,23 @@ def test_dressed_frame_is_not_blank(renderer, lifted):
     drawn = img[:, :, 3] > 0
     assert 0.1 < drawn.mean() < 0.6
     assert img[drawn, :3].std() > 10  # shaded and patterned, not one flat colour
+
+
+@pytest.mark.parametrize("view", ["front", "side"])
+def test_a_tall_body_is_framed_floor_to_head_and_a_usual_one_as_before(view):
+    """The Character Creator clips' heads (2.0 m up) were cut off by the default frame (to 1.8 m)."""
+    from kitsuke.render.scene import VIEW_TOP_M, frame_top_m
+
+    kp = corrected_pose(paper_motion("front_lift"), find_mapping(paper_motion("front_lift").skeleton, "x"), None)
+    assert frame_top_m(kp) < VIEW_TOP_M  # the demo's body: the default frame, to the bit
+    k0 = kp.keypoints_m[0]
+    default = view_camera(view, k0, W, H)
+    np.testing.assert_array_equal(view_camera(view, k0, W, H, top_m=frame_top_m(kp)).view_matrix(),
+                                  default.view_matrix())
+    # the floor under the body, and the top of a head whose neck is 1.75 m up (top_m 2.05 m:
+    # the head 0.26 m above the neck, and 4 cm of room)
+    floor_and_head = np.array([[k0[0, 0], 0.0, k0[0, 2]], [k0[0, 0], 2.01, k0[0, 2]]])
+    v_default = default.project(floor_and_head)[:, 1]
+    assert v_default[1] < 0  # cut off by the default frame
+    v_tall = view_camera(view, k0, W, H, top_m=2.05).project(floor_and_head)[:, 1]
+    assert 0 <= v_tall[1] < 0.05 * H and 0.9 * H < v_tall[0] <= H  # head at the top, floor at the bottom

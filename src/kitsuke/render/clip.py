@@ -27,6 +27,7 @@ from kitsuke.render.scene import (
     Look,
     body_layers,
     floor_debug_layer,
+    frame_top_m,
     kimono_layers,
     skeleton_layer,
     view_camera,
@@ -114,7 +115,7 @@ def render_panel(
 ) -> np.ndarray:
     """(H, W, 3) one variant, one frame (its cloth as stepped last), one view."""
     kp = variant.pose.keypoints_m[f]
-    cam = view_camera(view, kp, renderer.width_px, renderer.height_px, t_s)
+    cam = view_camera(view, kp, renderer.width_px, renderer.height_px, t_s, top_m=frame_top_m(variant.pose))
     corrected_now = variant.needed is not None and bool(variant.needed[f])
     layers = kimono_layers(variant.sim.positions_m, variant.sim.mesh, look)
     if feedback == "tint" and corrected_now:

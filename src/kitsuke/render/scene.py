@@ -21,7 +21,7 @@ import numpy as np
 from kitsuke.cloth.body import CAPSULE, CollisionBody
 from kitsuke.cloth.garment import Garment
 from kitsuke.cloth.mesh import GarmentMesh
-from kitsuke.core.body_pose import KP, pelvis_frames, waist_frames
+from kitsuke.core.body_pose import KP, BodyPose, pelvis_frames, waist_frames
 from kitsuke.errors import KitsukeInputError
 from kitsuke.render.camera import Camera, Intrinsics
 from kitsuke.render.mesh import Material, MeshLayer, capsule_mesh
@@ -197,13 +197,33 @@ def skeleton_layer(keypoints_m: np.ndarray) -> MeshLayer:
 VIEWS = ("front", "side", "orbit")  # the cameras view_camera places
 
 
+HEAD_ABOVE_NECK_M = 0.30  # the top of the head (and a little room) above the neck keypoint
+VIEW_TOP_M = 1.80  # the default camera shows up to about this height, from the floor up
+VIEW_BOTTOM_M = -0.155  # and down to about this (the feet and a strip of floor)
+
+
+def frame_top_m(pose: BodyPose) -> float:
+    """How high a clip's camera must see, metres: the head's top over most of the clip
+    (the neck's 95th percentile height plus ``HEAD_ABOVE_NECK_M``)."""
+    return float(np.percentile(pose.keypoints_m[:, KP["neck"], 1], 95)) + HEAD_ABOVE_NECK_M
+
+
 def view_camera(view: str, keypoints_m: np.ndarray, width_px: int, height_px: int, t_s: float = 0.0,
-                distance_m: float = 3.4, fov_deg: float = 32.0) -> Camera:
-    """A camera on the body: ``front`` (facing it), ``side`` (from its right) or ``orbit`` (turning 20°/s)."""
+                distance_m: float = 3.4, fov_deg: float = 32.0, top_m: float = VIEW_TOP_M) -> Camera:
+    """A camera on the body: ``front`` (facing it), ``side`` (from its right) or ``orbit`` (turning 20°/s).
+
+    ``top_m``: the highest point to keep in view (``frame_top_m``). A body taller than the
+    default view (``VIEW_TOP_M``, a 1.8 m head) is framed floor to head by moving back; the
+    frame of a shorter one is the default.
+    """
     kp = keypoints_m
     frame = pelvis_frames(kp[None, KP["hip_l"]], kp[None, KP["hip_r"]], None)[0]
     lat, fwd = frame[:, 0], frame[:, 2]
-    target = np.array([kp[0, 0], 0.82, kp[0, 2]])
+    centre_y = 0.82
+    if top_m > VIEW_TOP_M:
+        centre_y = 0.5 * (top_m + VIEW_BOTTOM_M)
+        distance_m *= (top_m - VIEW_BOTTOM_M) / (VIEW_TOP_M - VIEW_BOTTOM_M)
+    target = np.array([kp[0, 0], centre_y, kp[0, 2]])
     if view == "front":
         d = fwd
     elif view == "side":
