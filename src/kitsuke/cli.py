@@ -17,6 +17,7 @@ from kitsuke.errors import KitsukeInputError, parse_json, read_text_file
 
 EXIT_BAD_INPUT = 2
 MAX_SIZE_PX = 4096  # a view's width or height, pixels: llvmpipe refuses frame buffers far past it
+MIN_SIZE_PX = 64  # and at least: a 10x10 view shows nothing of the kimono
 TAILOR_HELP = "cut the garment to the clip's body: every measurement times its height / 1.60 m (for a body the garment as written is too small for)"
 
 
@@ -298,6 +299,8 @@ def _size(text: str) -> tuple[int, int]:
         raise KitsukeInputError(f"--size {text}", "width and height must be positive and even (H.264 yuv420p)")
     if max(w, h) > MAX_SIZE_PX:
         raise KitsukeInputError(f"--size {text}", f"at most {MAX_SIZE_PX} pixels a side (the renderer's frame buffer)")
+    if min(w, h) < MIN_SIZE_PX:
+        raise KitsukeInputError(f"--size {text}", f"at least {MIN_SIZE_PX} pixels a side")
     return w, h
 
 
