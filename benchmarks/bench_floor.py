@@ -1,11 +1,15 @@
-"""How far the corrected feet go under the raw clip's own floor: each clip corrected by ``paper``.
+"""How far the corrected feet would go under the raw clip's own floor, and the lift that keeps them up.
 
 The corrector swings thighs and shanks about their pivots, keeping the
 pelvis where it is. A wide, low stance (the kicks' fighting stance, the
 Character Creator clips) brought inside K then straightens the knees under
-a low pelvis, and the ankles end below the lowest the raw ankles ever are.
-For each motion: that lowest raw ankle height, the lowest corrected one,
-and the frames more than 1 cm below it. Seconds; prints a table, writes JSON.
+a low pelvis, and the ankles end below the lowest the raw ankles have been
+(the causal floor of ``correction.floor.floor_lift_m``). For each motion,
+corrected by ``paper``: the frames more than 1 cm under it and the deepest,
+from the corrector alone; the lift that the clip outputs (BVH, cloth,
+renders) are raised by; and, after it, the frames under the floor and the
+frames outside K (the lift moves nothing across the floor, so K holds).
+Seconds; prints a table, writes JSON.
 
     .venv/bin/python -m benchmarks.bench_floor --out out/bench
 """
@@ -15,8 +19,12 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+import numpy as np
+
 from benchmarks.bench_cloth import motions
 from kitsuke.core.lower_body import ANKLE, lower_body_from_motion
+from kitsuke.correction.floor import floor_lift_m
+from kitsuke.correction.metrics import VIOLATION_TOL_M, outside_m
 from kitsuke.correction.paper import PaperCorrector
 from kitsuke.correction.profile import load_profile
 from kitsuke.sink.atomic import write_json_atomic
@@ -28,21 +36,29 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     profile = load_profile()
     rows = []
-    print("| motion | raw lowest ankle cm | corrected lowest cm | frames > 1 cm below | deepest below cm |")
-    print("|---|---|---|---|---|")
+    print("| motion | corrector alone: frames > 1 cm under the floor | deepest cm | lifted frames | "
+          "lift max / median cm | after the lift: frames under | frames outside K |")
+    print("|---|---|---|---|---|---|---|")
+    ankles = [ANKLE["l"], ANKLE["r"]]
     for name, motion, mapping in motions():
         lower = lower_body_from_motion(motion, mapping)
         corrected = PaperCorrector(profile).correct(lower).positions_m
-        ankles = [ANKLE["l"], ANKLE["r"]]
-        floor_m = float(lower.positions_m[:, ankles, 1].min())
-        lowest_m = corrected[:, ankles, 1].min(axis=1)
-        below_m = floor_m - lowest_m
-        row = {"motion": name, "frames": len(lowest_m), "raw_lowest_ankle_m": round(floor_m, 4),
-               "corrected_lowest_ankle_m": round(float(lowest_m.min()), 4),
-               "frames_over_1cm_below": int((below_m > 0.01).sum()), "deepest_below_m": round(float(below_m.max()), 4)}
+        floor_m = np.minimum.accumulate(lower.positions_m[:, ankles, 1].min(axis=1))
+        below_m = floor_m - corrected[:, ankles, 1].min(axis=1)
+        lift_m = floor_lift_m(lower.positions_m, corrected)
+        lifted = corrected + lift_m[:, None, None] * np.array([0.0, 1.0, 0.0])
+        after_m = floor_m - lifted[:, ankles, 1].min(axis=1)
+        on = lift_m > 0
+        row = {"motion": name, "frames": len(lift_m),
+               "frames_over_1cm_below": int((below_m > 0.01).sum()), "deepest_below_m": round(float(max(0.0, below_m.max())), 4),
+               "lifted_frames": int(on.sum()), "lift_max_m": round(float(lift_m.max()), 4),
+               "lift_median_m": round(float(np.median(lift_m[on])) if on.any() else 0.0, 4),
+               "frames_below_after_lift": int((after_m > 1e-9).sum()),
+               "frames_outside_K_after_lift": int((outside_m(lifted, profile) > VIOLATION_TOL_M).sum())}
         rows.append(row)
-        print(f"| {name} | {floor_m * 100:.1f} | {lowest_m.min() * 100:.1f} | "
-              f"{row['frames_over_1cm_below']}/{row['frames']} | {max(0.0, below_m.max()) * 100:.1f} |")
+        print(f"| {name} | {row['frames_over_1cm_below']}/{row['frames']} | {row['deepest_below_m'] * 100:.1f} | "
+              f"{row['lifted_frames']} | {row['lift_max_m'] * 100:.1f} / {row['lift_median_m'] * 100:.1f} | "
+              f"{row['frames_below_after_lift']} | {row['frames_outside_K_after_lift']} |")
     out = Path(args.out) / "floor.json"
     write_json_atomic(out, {"rows": rows})
     print(f"wrote {out}")

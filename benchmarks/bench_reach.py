@@ -31,9 +31,8 @@ import numpy as np
 
 from benchmarks.bench_cloth import motions
 from kitsuke.cloth.garment import load_garment
-from kitsuke.cloth.run import simulate_pose
-from kitsuke.core.body_pose import body_pose_from_motion
-from kitsuke.core.lower_body import LowerBody, lower_body_from_motion
+from kitsuke.cloth.run import lifted_pose, simulate_pose
+from kitsuke.core.lower_body import lower_body_from_motion
 from kitsuke.correction.baselines import make_corrector
 from kitsuke.correction.metrics import beyond_reach_m, evaluate
 from kitsuke.correction.profile import load_profile
@@ -45,7 +44,7 @@ def measure(name: str, motion, mapping, method: str, garment, profile, body: str
     lower = lower_body_from_motion(motion, mapping)
     result = make_corrector(method, profile).correct(lower)
     merit = evaluate(lower, result, profile)
-    pose = body_pose_from_motion(motion, LowerBody(result.positions_m, lower.present, lower.frame_time_s))
+    pose = lifted_pose(motion, lower, result.positions_m)  # as kitsuke simulate dresses it
     run = simulate_pose(garment, pose, body=body, keep_positions=False, tailor=name.endswith("_cc"))
     out = np.array([d.leg_outside_m for d in run.diagnostics])
     strain = np.array([d.max_strain for d in run.diagnostics])

@@ -36,7 +36,7 @@ def main(argv: list[str] | None = None) -> int:
               f"largest step {report.step_ratio:.2f}x the raw motion's")
 
     out = Path(args.output) / "corrected.bvh"
-    kitsuke.write_bvh(out, kitsuke.corrected_document(clip.document, motion, mapping, result))
+    kitsuke.write_bvh(out, kitsuke.corrected_document(clip.document, motion, mapping, result, clip.scale_m))
     print(f"wrote {out}")
     return 0
 

@@ -5,7 +5,7 @@ import pytest
 
 from kitsuke.core.lower_body import lower_body_from_motion
 from kitsuke.core.mapping import find_mapping
-from kitsuke.correction.apply import apply_to_motion, corrected_joints
+from kitsuke.correction.apply import apply_to_motion, corrected_joints, lift_for
 from kitsuke.correction.paper import PaperCorrector
 from kitsuke.correction.profile import load_profile
 from kitsuke.experiment.paper_motions import paper_motion
@@ -17,8 +17,8 @@ from tests.paths import CLIPS
 def _corrected(clip):
     lower = lower_body_from_motion(clip.motion, clip.mapping)
     result = PaperCorrector(load_profile()).correct(lower)
-    fixed = apply_to_motion(clip.motion, clip.mapping, result)
-    doc = corrected_document(clip.document, clip.motion, clip.mapping, result)
+    fixed = apply_to_motion(clip.motion, clip.mapping, result, lift_for(clip.motion, clip.mapping, result))
+    doc = corrected_document(clip.document, clip.motion, clip.mapping, result, clip.scale_m)
     return result, fixed, doc
 
 
@@ -48,9 +48,10 @@ def test_a_clip_written_back_uncorrected_is_the_same_bytes(path, tmp_path):
 
 
 def test_only_hip_and_knee_rotation_tokens_change(tmp_path):
+    """And the root's height, where the corrected feet would go under the floor."""
     clip = read_bvh(CLIPS[[p.name for p in CLIPS].index("bandai_kick_normal_001.bvh")])
     result, _fixed, doc = _corrected(clip)
-    allowed = set()
+    allowed = {col for col, axis in clip.document.channels[0].position_columns if axis == 1}
     for j in corrected_joints(clip.mapping).values():
         allowed |= set(clip.document.channels[j].rotation_columns)
     for i in np.flatnonzero(result.changed):
@@ -58,6 +59,30 @@ def test_only_hip_and_knee_rotation_tokens_change(tmp_path):
         b = doc.frame_lines[i].split()
         diff = {c for c, (x, y) in enumerate(zip(a, b)) if x != y}
         assert diff <= allowed
+
+
+@pytest.mark.parametrize("stem", ["cmu_135_04_front_kick_daz", "cmu_05_05_leg_above_hip_cc", "bandai_walk_feminine_001"])
+def test_corrected_feet_stay_above_the_floor_and_inside_the_regions(stem, tmp_path):
+    """The corrected stance's straightened legs under a low pelvis put the feet 4-17 cm under the
+    floor; the written clip is raised instead, and its knees and ankles are where the corrector
+    put them across the floor (E, K and the reach unchanged)."""
+    from kitsuke.core.lower_body import ANKLE
+    from kitsuke.correction.metrics import outside_m
+
+    path = next(p for p in CLIPS if p.stem == stem)
+    clip = read_bvh(path)
+    result, _fixed, doc = _corrected(clip)
+    write_bvh(tmp_path / "out.bvh", doc)
+    back = read_bvh(tmp_path / "out.bvh", units=clip.units)
+    raw = lower_body_from_motion(clip.motion, clip.mapping).positions_m
+    got = lower_body_from_motion(back.motion, back.mapping).positions_m
+    ankles = [ANKLE["l"], ANKLE["r"]]
+    floor_m = np.minimum.accumulate(raw[:, ankles, 1].min(axis=1))
+    assert (result.positions_m[:, ankles, 1].min(axis=1) < floor_m - 0.03).any()  # the corrector alone: under
+    assert got[:, ankles, 1].min(axis=1).min() > (floor_m - 1e-6).min()
+    assert np.all(got[:, ankles, 1].min(axis=1) >= floor_m - 1e-6)
+    np.testing.assert_allclose(got[:, :, [0, 2]], result.positions_m[:, :, [0, 2]], atol=1e-6)
+    assert outside_m(got, load_profile()).max() <= 0.01
 
 
 def test_generated_motion_document_reads_back(tmp_path):

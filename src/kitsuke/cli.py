@@ -77,7 +77,7 @@ def cmd_correct(args) -> int:
     check_exportable(clip.document, clip.motion.skeleton.names, clip.mapping)
     bar.update()
     lower, result = _correct_clip(clip, profile, args.method)
-    doc = corrected_document(clip.document, clip.motion, clip.mapping, result)
+    doc = corrected_document(clip.document, clip.motion, clip.mapping, result, clip.scale_m)
     report = evaluate(lower, result, profile)
     bar.update()
     if args.plot:  # the pictures first, the BVH (what the user asked for above all) last
@@ -153,7 +153,7 @@ def cmd_demo(args) -> int:
             results, reports = compare_reports(lower, profile, METHODS)
             paper = results[0]
             write_bvh(stage / name / "raw.bvh", clip.document)
-            write_bvh(stage / name / "corrected.bvh", corrected_document(clip.document, clip.motion, clip.mapping, paper))
+            write_bvh(stage / name / "corrected.bvh", corrected_document(clip.document, clip.motion, clip.mapping, paper, clip.scale_m))
             _write_plots(lower, results, profile, stage / name, f"paper §4: {name}")
             write_report(stage / name / "report.json", report_json(name, profile, reports))
             summary[name] = [r.to_dict() for r in reports]
@@ -622,11 +622,11 @@ def check_outputs(args: argparse.Namespace) -> None:
         value = getattr(args, attr, None)
         if value is not None:
             check_output(value, folder=folder)
+            if source is not None and Path(value).exists() and Path(value).resolve() == Path(source).resolve():
+                raise KitsukeInputError(str(value), "is the input itself; give the output another name")
             want = SUFFIXES.get((args.command, attr), ())
             if want and Path(value).suffix.lower() not in want:
                 raise KitsukeInputError(str(value), f"this output is written as {' or '.join(want)}; name it so")
-            if source is not None and Path(value).exists() and Path(value).resolve() == Path(source).resolve():
-                raise KitsukeInputError(str(value), "is the input itself; give the output another name")
     if args.command == "demo":
         if Path(args.output).name in ("", ".", ".."):
             raise KitsukeInputError(f"-o {args.output}", "give the demo a folder name (its video goes beside it, NAME.mp4)")

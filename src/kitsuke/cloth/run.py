@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from tqdm import tqdm
@@ -63,15 +63,28 @@ class ClothRun:
 
 
 def corrected_pose(motion, mapping, method: str | None, profile=None) -> BodyPose:
-    """The motion's BodyPose, with its lower body corrected by ``method`` (None: raw)."""
+    """The motion's BodyPose, with its lower body corrected by ``method`` (None: raw), raised
+    where the corrected feet would go under the floor (``correction.floor.floor_lift_m``)."""
     lower = lower_body_from_motion(motion, mapping)
-    if method:
-        from kitsuke.correction.baselines import make_corrector
-        from kitsuke.correction.profile import load_profile
+    if not method:
+        return body_pose_from_motion(motion, lower)
+    from kitsuke.correction.baselines import make_corrector
+    from kitsuke.correction.profile import load_profile
 
-        result = make_corrector(method, profile or load_profile()).correct(lower)
-        lower = LowerBody(result.positions_m, lower.present, lower.frame_time_s)
-    return body_pose_from_motion(motion, lower)
+    result = make_corrector(method, profile or load_profile()).correct(lower)
+    return lifted_pose(motion, lower, result.positions_m)
+
+
+def lifted_pose(motion, raw: LowerBody, corrected_positions_m: np.ndarray) -> BodyPose:
+    """The BodyPose of ``motion`` with the corrected lower body, the whole body raised by the
+    floor lift (metres, per frame), so that its feet stay above the floor the raw feet stood on."""
+    from kitsuke.correction.floor import floor_lift_m
+
+    lift = floor_lift_m(raw.positions_m, corrected_positions_m)
+    pose = body_pose_from_motion(motion, LowerBody(corrected_positions_m, raw.present, raw.frame_time_s))
+    if not lift.any():
+        return pose
+    return replace(pose, keypoints_m=pose.keypoints_m + lift[:, None, None] * np.array([0.0, 1.0, 0.0]))
 
 
 def stride_for(frame_time_s: float) -> int:

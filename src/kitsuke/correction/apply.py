@@ -11,6 +11,8 @@ of the hip joint and the knee joint only:
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 from scipy.spatial.transform import Rotation
 
@@ -24,7 +26,9 @@ def corrected_joints(mapping: LowerBodyMapping) -> dict[str, int]:
     return {role: mapping.joints[role] for role in ROTATED}
 
 
-def apply_to_motion(motion: Motion, mapping: LowerBodyMapping, result: CorrectionResult) -> Motion:
+def apply_to_motion(
+    motion: Motion, mapping: LowerBodyMapping, result: CorrectionResult, lift_m: np.ndarray | None = None
+) -> Motion:
     """The motion with the correction's rotations applied; other joints and frames untouched.
 
     Parameters
@@ -35,6 +39,9 @@ def apply_to_motion(motion: Motion, mapping: LowerBodyMapping, result: Correctio
         Its lower-body mapping.
     result
         The correction (F frames, as the motion).
+    lift_m
+        (F,) metres to raise the root on each frame (``correction.floor.floor_lift_m``: the
+        corrected feet kept above the floor); None: not raised.
     """
     if result.rotvec_rad.shape[0] != motion.n_frames:
         raise ValueError("correction and motion differ in frame count")
@@ -58,4 +65,18 @@ def apply_to_motion(motion: Motion, mapping: LowerBodyMapping, result: Correctio
             p = d_h[on_k] @ world[on_k, parents[k]]
             d_k = Rotation.from_rotvec(rv_k[on_k]).as_matrix()
             local[on_k, k] = np.swapaxes(p, 1, 2) @ d_k @ p @ motion.local_rotations[on_k, k]
-    return motion.with_rotations(local)
+    fixed = motion.with_rotations(local)
+    if lift_m is not None and np.any(lift_m):
+        trans = motion.local_translations_m.copy()
+        for root in np.flatnonzero(parents < 0):
+            trans[:, root, 1] += lift_m
+        fixed = replace(fixed, local_translations_m=trans)
+    return fixed
+
+
+def lift_for(motion: Motion, mapping: LowerBodyMapping, result: CorrectionResult) -> np.ndarray:
+    """(F,) the floor lift (metres) of ``result``, corrected from ``motion``: see ``floor_lift_m``."""
+    from kitsuke.core.lower_body import lower_body_from_motion
+    from kitsuke.correction.floor import floor_lift_m
+
+    return floor_lift_m(lower_body_from_motion(motion, mapping).positions_m, result.positions_m)

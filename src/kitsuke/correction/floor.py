@@ -1,4 +1,16 @@
-"""Feet kept above the floor after the correction (live try-on).
+"""Feet kept above the floor after the correction.
+
+Offline (a clip: BVH, the cloth, the renders), ``floor_lift_m``: the whole
+corrected body is raised, frame by frame, so that its lower ankle is no
+lower than the raw ankles have been so far. The corrector swings thighs and
+shanks about their pivots with the pelvis where it is; a wide, low stance
+brought inside K straightens its knees, and the feet went under the floor
+(the Daz kick 12.6 cm, on 1,031 of its 1,317 frames). Raising the body moves
+no joint across the floor, so E, K and the reach hold as before
+(``benchmarks/bench_floor.py``); refolding each knee instead took the knees
+out of K on 3-279 frames of the shared clips (docs/NOTEBOOK.md).
+
+Live try-on, ``keep_feet_above_floor``:
 
 The paper corrects horizontal distances only. A user who crouches (or a
 photo whose depth MediaPipe overestimates) has the pelvis low; swinging a
@@ -22,6 +34,23 @@ from kitsuke.core.lower_body import ANKLE, BELOW_KNEE, HIP, KNEE
 from kitsuke.correction.paper import _rotate_about
 
 ANKLE_HEIGHT_M = 0.07  # the ankle joint above the sole of a standing foot
+
+
+def floor_lift_m(raw_positions_m: np.ndarray, corrected_positions_m: np.ndarray) -> np.ndarray:
+    """(F,) how far to raise each corrected frame (metres, up; 0 where the feet are not low).
+
+    The floor is causal: at frame f, the lowest either raw ankle has been in
+    frames 0..f, so a stream can raise its frames the same way. A frame is
+    raised until its lower corrected ankle is at that height.
+
+    Parameters
+    ----------
+    raw_positions_m, corrected_positions_m
+        (F, 11, 3) canonical lower bodies (``LOWER_JOINTS``), metres, Y up.
+    """
+    ankles = [ANKLE["l"], ANKLE["r"]]
+    floor_m = np.minimum.accumulate(np.asarray(raw_positions_m)[:, ankles, 1].min(axis=1))
+    return np.maximum(0.0, floor_m - np.asarray(corrected_positions_m)[:, ankles, 1].min(axis=1))
 
 
 def keep_feet_above_floor(positions_m: np.ndarray, floor_y_m: float = 0.0,

@@ -18,13 +18,14 @@ from scipy.spatial.transform import Rotation
 
 from kitsuke.core.mapping import LowerBodyMapping
 from kitsuke.core.motion import Motion
-from kitsuke.correction.apply import apply_to_motion, corrected_joints
+from kitsuke.correction.apply import apply_to_motion, corrected_joints, lift_for
 from kitsuke.correction.result import CorrectionResult
 from kitsuke.errors import KitsukeInputError
 from kitsuke.sink.atomic import write_text_atomic
 from kitsuke.source.bvh import BvhDocument, JointChannels
 
 ANGLE_FORMAT = "{:.6f}"  # 1e-6 degree: < 2e-8 m at the end of a 1 m leg
+POSITION_FORMAT = "{:.6f}"  # 1e-6 file unit: 1e-8 m in centimetres
 
 
 def euler_degrees(rotations: np.ndarray, order: str) -> np.ndarray:
@@ -35,7 +36,8 @@ def euler_degrees(rotations: np.ndarray, order: str) -> np.ndarray:
 
 
 def patched_document(
-    doc: BvhDocument, motion: Motion, joints: list[int], frames: np.ndarray
+    doc: BvhDocument, motion: Motion, joints: list[int], frames: np.ndarray,
+    lift_units: np.ndarray | None = None,
 ) -> BvhDocument:
     """``doc`` with the rotation channels of ``joints`` rewritten from ``motion`` on ``frames``.
 
@@ -49,11 +51,21 @@ def patched_document(
         Joint indices whose rotations changed.
     frames
         (F,) bool, the frames that changed.
+    lift_units
+        (F,) how far the root was raised, in file units, added to its Y position channel
+        (frames with a lift are among ``frames``); None: none.
     """
     lines = list(doc.frame_lines)
     idx = np.flatnonzero(frames)
     if idx.size:
         tokens = {i: lines[i].split() for i in idx.tolist()}
+        if lift_units is not None:
+            for root in np.flatnonzero(motion.skeleton.parents < 0):
+                for col, axis in doc.channels[root].position_columns:
+                    if axis == 1:
+                        for i in idx.tolist():
+                            if lift_units[i] != 0.0:
+                                tokens[i][col] = POSITION_FORMAT.format(doc.values[i, col] + lift_units[i])
         for j in joints:
             ch = doc.channels[j]
             if len(ch.rotation_columns) != 3:
@@ -83,9 +95,11 @@ def check_exportable(doc: BvhDocument, skeleton_names: list[str], mapping: Lower
 
 
 def corrected_document(
-    doc: BvhDocument, motion: Motion, mapping: LowerBodyMapping, result: CorrectionResult
+    doc: BvhDocument, motion: Motion, mapping: LowerBodyMapping, result: CorrectionResult, scale_m: float
 ) -> BvhDocument:
-    """``doc`` with ``result`` applied: the hips' and knees' rotations rewritten on the frames it changed.
+    """``doc`` with ``result`` applied: the hips' and knees' rotations rewritten on the frames it
+    changed, and the root's height where the corrected feet would go under the floor
+    (``correction.floor.floor_lift_m``; not written for a root without a Y position channel).
 
     Parameters
     ----------
@@ -95,9 +109,12 @@ def corrected_document(
         The raw motion the correction was computed from, and its lower-body mapping.
     result
         The correction of ``motion``'s lower body (the same frames).
+    scale_m
+        Metres per file unit (``BvhClip.scale_m``).
     """
-    fixed = apply_to_motion(motion, mapping, result)
-    return patched_document(doc, fixed, list(corrected_joints(mapping).values()), result.changed)
+    lift = lift_for(motion, mapping, result)
+    fixed = apply_to_motion(motion, mapping, result, lift)
+    return patched_document(doc, fixed, list(corrected_joints(mapping).values()), result.changed, lift / scale_m)
 
 
 def document_for(motion: Motion, scale_m: float = 0.01, order: str = "ZXY") -> BvhDocument:
