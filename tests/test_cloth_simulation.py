@@ -273,16 +273,23 @@ def test_skipping_the_leg_measure_changes_no_vertex(komon):
     np.testing.assert_array_equal(a.positions_m, b.positions_m)
 
 
-def test_air_drag_keeps_a_kicked_hem_down(komon, read_clip):
-    """The corrected Bandai kick, its first 150 frames at 30 fps: without air drag the hem is
-    whipped up to 0.94 m above the feet; with it, to 0.38 m. (The Daz kick whipped it to 0.63
-    and 0.50 m before the waist frame followed the whole trunk, 0.32 and 0.29 m since.)"""
+def test_air_drag_keeps_a_kicked_hem_down(komon, read_clip, profile):
+    """The Bandai kick corrected (its first 150 frames at 30 fps), left where the corrector puts
+    it, feet under the floor: without air drag the hem is whipped up to 0.94 m above the feet;
+    with it, to 0.38 m. (Raised by the floor lift, as kitsuke dresses it, the kick whips it no
+    higher than 0.60 and 0.46 m over the whole clip. The Daz kick whipped it to 0.63 and 0.50 m
+    before the waist frame followed the whole trunk, 0.32 and 0.29 m since.)"""
     from dataclasses import replace
 
     from kitsuke.cloth.simulation import SolverSettings
+    from kitsuke.core.body_pose import body_pose_from_motion
+    from kitsuke.core.lower_body import LowerBody, lower_body_from_motion
+    from kitsuke.correction.paper import PaperCorrector
 
     clip = read_clip("bandai_kick_normal_001")
-    pose = corrected_pose(clip.motion, clip.mapping, "paper")
+    lower = lower_body_from_motion(clip.motion, clip.mapping)
+    corrected = PaperCorrector(profile).correct(lower).positions_m
+    pose = body_pose_from_motion(clip.motion, LowerBody(corrected, lower.present, lower.frame_time_s))
     stride = round(1 / (30 * pose.frame_time_s))
     highest = {}
     for cd in (0.0, SolverSettings().air_drag_cd):
