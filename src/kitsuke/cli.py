@@ -67,6 +67,7 @@ def _correct_clip(clip, profile, method: str):
 
 
 def cmd_correct(args) -> int:
+    from kitsuke.correction.apply import lift_for
     from kitsuke.correction.metrics import evaluate, format_table
     from kitsuke.sink.bvh import check_exportable, corrected_document, write_bvh
     from kitsuke.sink.report import report_json, write_report
@@ -89,6 +90,10 @@ def cmd_correct(args) -> int:
     write_bvh(args.output, doc)
     bar.close()
     print(format_table([report], title=f"{args.input} ({profile.name}{', provisional' if profile.provisional else ''})"))
+    lift = lift_for(clip.motion, clip.mapping, result)
+    if lift.any():
+        print(f"raised on {int((lift > 0).sum())} frames, by up to {lift.max() * 100:.1f} cm, so that the corrected "
+              f"feet stay above the floor the raw feet stood on")
     return 0
 
 
