@@ -23,7 +23,7 @@ import numpy as np
 
 from benchmarks.bench_cloth import motions
 from kitsuke.core.lower_body import ANKLE, lower_body_from_motion
-from kitsuke.correction.floor import floor_lift_m
+from kitsuke.correction.floor import ankle_floor_m, floor_lift_m
 from kitsuke.correction.metrics import VIOLATION_TOL_M, outside_m
 from kitsuke.correction.paper import PaperCorrector
 from kitsuke.correction.profile import load_profile
@@ -43,7 +43,7 @@ def main(argv=None) -> int:
     for name, motion, mapping in motions():
         lower = lower_body_from_motion(motion, mapping)
         corrected = PaperCorrector(profile).correct(lower).positions_m
-        floor_m = np.minimum.accumulate(lower.positions_m[:, ankles, 1].min(axis=1))
+        floor_m = ankle_floor_m(lower.positions_m)
         below_m = floor_m - corrected[:, ankles, 1].min(axis=1)
         lift_m = floor_lift_m(lower.positions_m, corrected)
         lifted = corrected + lift_m[:, None, None] * np.array([0.0, 1.0, 0.0])

@@ -67,6 +67,7 @@ def test_corrected_feet_stay_above_the_floor_and_inside_the_regions(stem, tmp_pa
     floor; the written clip is raised instead, and its knees and ankles are where the corrector
     put them across the floor (E, K and the reach unchanged)."""
     from kitsuke.core.lower_body import ANKLE
+    from kitsuke.correction.floor import ankle_floor_m
     from kitsuke.correction.metrics import outside_m
 
     path = next(p for p in CLIPS if p.stem == stem)
@@ -77,7 +78,7 @@ def test_corrected_feet_stay_above_the_floor_and_inside_the_regions(stem, tmp_pa
     raw = lower_body_from_motion(clip.motion, clip.mapping).positions_m
     got = lower_body_from_motion(back.motion, back.mapping).positions_m
     ankles = [ANKLE["l"], ANKLE["r"]]
-    floor_m = np.minimum.accumulate(raw[:, ankles, 1].min(axis=1))
+    floor_m = ankle_floor_m(raw)
     assert (result.positions_m[:, ankles, 1].min(axis=1) < floor_m - 0.03).any()  # the corrector alone: under
     assert got[:, ankles, 1].min(axis=1).min() > (floor_m - 1e-6).min()
     assert np.all(got[:, ankles, 1].min(axis=1) >= floor_m - 1e-6)

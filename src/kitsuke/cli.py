@@ -14,6 +14,7 @@ from pathlib import Path
 from tqdm import tqdm
 
 from kitsuke.errors import KitsukeInputError, parse_json, read_text_file
+from kitsuke.sink.video import IMAGE_SUFFIXES
 
 EXIT_BAD_INPUT = 2
 MAX_SIZE_PX = 4096  # a view's width or height, pixels: llvmpipe refuses frame buffers far past it
@@ -67,7 +68,7 @@ def _correct_clip(clip, profile, method: str):
 
 
 def cmd_correct(args) -> int:
-    from kitsuke.correction.apply import lift_for
+    from kitsuke.correction.floor import floor_lift_m
     from kitsuke.correction.metrics import evaluate, format_table
     from kitsuke.sink.bvh import check_exportable, corrected_document, write_bvh
     from kitsuke.sink.report import report_json, write_report
@@ -90,7 +91,7 @@ def cmd_correct(args) -> int:
     write_bvh(args.output, doc)
     bar.close()
     print(format_table([report], title=f"{args.input} ({profile.name}{', provisional' if profile.provisional else ''})"))
-    lift = lift_for(clip.motion, clip.mapping, result)
+    lift = floor_lift_m(lower.positions_m, result.positions_m)  # as corrected_document raised it
     if lift.any():
         print(f"raised on {int((lift > 0).sum())} frames, by up to {lift.max() * 100:.1f} cm, so that the corrected "
               f"feet stay above the floor the raw feet stood on")
@@ -149,7 +150,7 @@ def cmd_demo(args) -> int:
     if args.photos and not Path(args.photos).is_dir():
         raise KitsukeInputError(str(args.photos), "no such folder of photos")
     if args.photos and not _photos_in(Path(args.photos)):
-        raise KitsukeInputError(str(args.photos), f"no photos ({', '.join(PHOTO_SUFFIXES)}) in this folder")
+        raise KitsukeInputError(str(args.photos), f"no photos ({', '.join(IMAGE_SUFFIXES)}) in this folder")
     with staged_folder(final) as stage:  # every file of the run appears at the end, or none
         summary = {}
         for name in tqdm(PAPER_MOTIONS, desc="kitsuke demo", unit="motion", disable=None):
@@ -177,11 +178,8 @@ def cmd_demo(args) -> int:
     return 0
 
 
-PHOTO_SUFFIXES = (".png", ".jpg", ".jpeg")
-
-
 def _photos_in(folder: Path) -> list[Path]:
-    return sorted(p for p in folder.iterdir() if p.suffix.lower() in PHOTO_SUFFIXES and p.is_file())
+    return sorted(p for p in folder.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES and p.is_file())
 
 
 def _demo_photos(folder: Path, out: Path, garment: str) -> dict:
@@ -591,23 +589,18 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-#: Per command, its output arguments: (attribute, a folder?). Checked before any work.
+#: Per command, its output arguments: (attribute, a folder?, the suffixes a file may have: what is
+#: written in it, as an MP4 named .avi misleads players). Checked before any work.
 OUTPUTS = {
-    "correct": (("output", False), ("report", False), ("plot", True)),
-    "compare": (("report", False), ("plot", True)),
-    "demo": (("output", True),),
-    "simulate": (("output", True),),
-    "render": (("output", False),),
-    "acquire": (("report", True),),  # -o: a file, or a folder for several profiles (below)
-    "image": (("output", False),),
-    "video": (("output", False),),
-    "live": (("record", False),),
-}
-#: The suffix each output file must have: what is written in it (an MP4 named .avi misleads players).
-SUFFIXES = {
-    ("correct", "output"): (".bvh",), ("correct", "report"): (".json",), ("compare", "report"): (".json",),
-    ("render", "output"): (".mp4",), ("video", "output"): (".mp4",), ("live", "record"): (".mp4",),
-    ("image", "output"): (".png", ".jpg", ".jpeg"),
+    "correct": (("output", False, (".bvh",)), ("report", False, (".json",)), ("plot", True, ())),
+    "compare": (("report", False, (".json",)), ("plot", True, ())),
+    "demo": (("output", True, ()),),
+    "simulate": (("output", True, ()),),
+    "render": (("output", False, (".mp4",)),),
+    "acquire": (("report", True, ()),),  # -o: a file, or a folder for several profiles (below)
+    "image": (("output", False, IMAGE_SUFFIXES),),
+    "video": (("output", False, (".mp4",)),),
+    "live": (("record", False, (".mp4",)),),
 }
 
 
@@ -623,13 +616,12 @@ def check_outputs(args: argparse.Namespace) -> None:
     from kitsuke.sink.atomic import check_output
 
     source = getattr(args, "input", None)
-    for attr, folder in OUTPUTS.get(args.command, ()):
+    for attr, folder, want in OUTPUTS.get(args.command, ()):
         value = getattr(args, attr, None)
         if value is not None:
             check_output(value, folder=folder)
             if source is not None and Path(value).exists() and Path(value).resolve() == Path(source).resolve():
                 raise KitsukeInputError(str(value), "is the input itself; give the output another name")
-            want = SUFFIXES.get((args.command, attr), ())
             if want and Path(value).suffix.lower() not in want:
                 raise KitsukeInputError(str(value), f"this output is written as {' or '.join(want)}; name it so")
     if args.command == "demo":

@@ -36,21 +36,29 @@ from kitsuke.correction.paper import _rotate_about
 ANKLE_HEIGHT_M = 0.07  # the ankle joint above the sole of a standing foot
 
 
-def floor_lift_m(raw_positions_m: np.ndarray, corrected_positions_m: np.ndarray) -> np.ndarray:
-    """(F,) how far to raise each corrected frame (metres, up; 0 where the feet are not low).
+def ankle_floor_m(raw_positions_m: np.ndarray) -> np.ndarray:
+    """(F,) the lowest either raw ankle has been in frames 0..f, metres: the height a
+    corrected ankle is kept at or above. Causal, so a stream can keep it the same way.
 
-    The floor is causal: at frame f, the lowest either raw ankle has been in
-    frames 0..f, so a stream can raise its frames the same way. A frame is
-    raised until its lower corrected ankle is at that height.
+    Parameters
+    ----------
+    raw_positions_m
+        (F, 11, 3) canonical lower body (``LOWER_JOINTS``), metres, Y up.
+    """
+    return np.minimum.accumulate(np.asarray(raw_positions_m)[:, [ANKLE["l"], ANKLE["r"]], 1].min(axis=1))
+
+
+def floor_lift_m(raw_positions_m: np.ndarray, corrected_positions_m: np.ndarray) -> np.ndarray:
+    """(F,) how far to raise each corrected frame (metres, up; 0 where the feet are not low):
+    until its lower corrected ankle is at ``ankle_floor_m``.
 
     Parameters
     ----------
     raw_positions_m, corrected_positions_m
         (F, 11, 3) canonical lower bodies (``LOWER_JOINTS``), metres, Y up.
     """
-    ankles = [ANKLE["l"], ANKLE["r"]]
-    floor_m = np.minimum.accumulate(np.asarray(raw_positions_m)[:, ankles, 1].min(axis=1))
-    return np.maximum(0.0, floor_m - np.asarray(corrected_positions_m)[:, ankles, 1].min(axis=1))
+    lowest_m = np.asarray(corrected_positions_m)[:, [ANKLE["l"], ANKLE["r"]], 1].min(axis=1)
+    return np.maximum(0.0, ankle_floor_m(raw_positions_m) - lowest_m)
 
 
 def keep_feet_above_floor(positions_m: np.ndarray, floor_y_m: float = 0.0,
