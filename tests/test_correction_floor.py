@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from kitsuke.core.lower_body import ANKLE, HEEL, HIP, KNEE, PELVIS, TOE
-from kitsuke.correction.floor import keep_feet_above_floor
+from kitsuke.correction.floor import ankle_floor_m, floor_lift_m, keep_feet_above_floor
 
 
 def _pose(pelvis_y: float, ankle_drop: float = 0.42) -> np.ndarray:
@@ -54,3 +54,15 @@ def test_the_knee_bends_backwards_as_in_kneeling():
     # forward is +Z here (lateral +X, up +Y): the lifted feet go behind the knees
     for s in "lr":
         assert out[ANKLE[s], 2] < p[ANKLE[s], 2] - 0.1
+
+
+def test_floor_lift_raises_a_frame_to_the_lowest_the_raw_ankles_have_been_so_far():
+    raw = np.zeros((4, 11, 3))
+    raw[:, ANKLE["l"], 1] = [0.10, 0.12, 0.08, 0.09]
+    raw[:, ANKLE["r"], 1] = [0.11, 0.10, 0.30, 0.09]
+    np.testing.assert_allclose(ankle_floor_m(raw), [0.10, 0.10, 0.08, 0.08])  # causal: frame 0 knows only itself
+    cor = raw.copy()
+    cor[:, ANKLE["r"], 1] = [0.04, 0.10, 0.30, 0.09]  # frame 0: 6 cm under its floor; the rest not
+    cor[2, ANKLE["l"], 1] = -0.02
+    np.testing.assert_allclose(floor_lift_m(raw, cor), [0.06, 0.0, 0.10, 0.0])
+    assert not floor_lift_m(raw, raw).any()  # the raw motion is never raised
