@@ -19,7 +19,7 @@ from tqdm import tqdm
 
 from kitsuke.cloth.garment import Garment
 from kitsuke.cloth.simulation import ClothSimulation
-from kitsuke.core.body_pose import BodyPose
+from kitsuke.core.body_pose import KP, BodyPose
 from kitsuke.render.composite import composite_over
 from kitsuke.render.context import headless_context
 from kitsuke.render.renderer import Renderer
@@ -111,11 +111,16 @@ def _blend(base: np.ndarray, layer_rgba: np.ndarray, alpha: float) -> None:
 
 def render_panel(
     renderer: Renderer, variant: Variant, f: int, view: str, look: Look, feedback: str,
-    profile=None, t_s: float = 0.0, skeleton: bool = False,
+    profile=None, t_s: float = 0.0, skeleton: bool = False, top_m: float | None = None,
 ) -> np.ndarray:
-    """(H, W, 3) one variant, one frame (its cloth as stepped last), one view."""
+    """(H, W, 3) one variant, one frame (its cloth as stepped last), one view.
+
+    ``top_m``: the camera's top (``scene.frame_top_m``; default: this variant's own), the same
+    for every panel of a clip so that uncorrected and corrected share one frame.
+    """
     kp = variant.pose.keypoints_m[f]
-    cam = view_camera(view, kp, renderer.width_px, renderer.height_px, t_s, top_m=frame_top_m(variant.pose))
+    top_m = frame_top_m(variant.pose) if top_m is None else top_m
+    cam = view_camera(view, kp, renderer.width_px, renderer.height_px, t_s, top_m=top_m)
     corrected_now = variant.needed is not None and bool(variant.needed[f])
     layers = kimono_layers(variant.sim.positions_m, variant.sim.mesh, look)
     if feedback == "tint" and corrected_now:
@@ -128,7 +133,9 @@ def render_panel(
     img = background(renderer.width_px, renderer.height_px)
     composite_over(img, renderer.render(layers, cam), out=img)
     if feedback == "ghost" and variant.ghost is not None and corrected_now:
-        ghost = body_layers(variant.ghost.keypoints_m[f], variant.sim.body, prefix="ghost_")[0]
+        # the raw legs on the corrected body's pelvis: raised with it by the floor lift
+        raw = variant.ghost.keypoints_m[f] + [0.0, kp[KP["pelvis"], 1] - variant.ghost.keypoints_m[f][KP["pelvis"], 1], 0.0]
+        ghost = body_layers(raw, variant.sim.body, prefix="ghost_")[0]
         _blend(img, renderer.render([ghost], cam), GHOST_ALPHA)
     if skeleton:
         _blend(img, renderer.render([skeleton_layer(kp)], cam), 1.0)
@@ -164,6 +171,7 @@ def render_clip(
     ctx = headless_context()
     renderer = Renderer(ctx, w, h)
     n = min(v.pose.n_frames for v in variants)
+    top_m = max(frame_top_m(v.pose) for v in variants)  # one camera for every panel
     worst = {v.label: 0.0 for v in variants}
     t0 = time.perf_counter()
     size = (w * len(variants), h * len(views))
@@ -175,7 +183,8 @@ def render_clip(
                     d = v.sim.step(v.pose.keypoints_m[f], v.pose.frame_time_s)
                     worst[v.label] = max(worst[v.label], d.leg_outside_m)
                 for view in views:
-                    panels = [label(render_panel(renderer, v, f, view, look, feedback, debug_profile, f / fps, skeleton),
+                    panels = [label(render_panel(renderer, v, f, view, look, feedback, debug_profile, f / fps, skeleton,
+                                                 top_m),
                                     f"{v.label} - {view}") for v in variants]
                     rows.append(np.concatenate(panels, axis=1))
                 frame = np.concatenate(rows, axis=0)
