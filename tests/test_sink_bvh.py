@@ -111,3 +111,29 @@ def test_document_for_needs_depth_first_order():
     motion = paper_motion("side_spread")
     mapping = find_mapping(motion.skeleton, "gen")
     assert mapping.family == "cgspeed/mixamo"
+
+
+def test_a_root_with_no_y_position_is_not_raised_and_correct_says_so(tmp_path):
+    """The Daz kick under a rotation-only Reference root: nothing can carry the lift, so the BVH is
+    written as corrected and ``correct`` names the ankles left under the floor (on stderr)."""
+    import subprocess
+    import sys
+
+    from kitsuke.sink.bvh import can_lift, written_lift_m
+
+    src = next(p for p in CLIPS if p.stem == "cmu_135_04_front_kick_daz")
+    lines = src.read_text().splitlines()
+    m = lines.index("MOTION")
+    head = ["HIERARCHY", "ROOT Reference", "{", "  OFFSET 0 0 0", "  CHANNELS 3 Zrotation Xrotation Yrotation"]
+    body = [line.replace("ROOT hip", "JOINT hip") for line in lines[1:m]] + ["}"]
+    frames = lines[m + 3:m + 3 + 300]
+    path = tmp_path / "reference_root.bvh"
+    path.write_text("\n".join([*head, *body, "MOTION", "Frames: 300", lines[m + 2], *("0 0 0 " + f for f in frames)]) + "\n")
+    clip = read_bvh(path)
+    result, _, _ = _corrected(clip)
+    assert not can_lift(clip.document, clip.motion) and not written_lift_m(clip.document, clip.motion, clip.mapping, result).any()
+    assert lift_for(clip.motion, clip.mapping, result).max() > 0.05  # it would have needed raising
+    r = subprocess.run([sys.executable, "-m", "kitsuke", "correct", str(path), "-o", str(tmp_path / "out.bvh")],
+                       check=False, capture_output=True, text=True)
+    assert r.returncode == 0 and "raised" not in r.stdout
+    assert "not raised: the root has no Y position channel, so the corrected ankles go up to" in r.stderr

@@ -76,7 +76,18 @@ def test_forced_units_are_used(mocap_dir):
     # units that make no person's legs are refused, pointing at the ones the leg length gives
     for units, metres in (("mm", "0.0801"), ("m", "80.1")):
         with pytest.raises(KitsukeInputError, match=rf"--units {units} makes the legs {metres} m long, not a "
-                                                    r"person's \(0.35-1.4 m\); the leg length points to --units cm"):
+                                                    r"person's \(0.1-3 m\); the leg length points to --units cm"):
             read_bvh(mocap_dir / "bandai_bow_normal_001.bvh", units=units)
     with pytest.raises(KitsukeInputError, match="unknown unit"):
         read_bvh(mocap_dir / "bandai_bow_normal_001.bvh", units="parsec")
+
+
+def test_given_units_may_make_a_child_or_a_tall_rig_that_inference_refuses():
+    from kitsuke.core.units import check_given_units
+
+    with pytest.raises(KitsukeInputError, match="cannot infer units"):
+        infer_units(144.0, "giant.bvh")  # 1.44 m legs in cm: past what inference takes for an adult
+    check_given_units(144.0, "cm", "giant.bvh")
+    check_given_units(30.0, "cm", "child.bvh")
+    with pytest.raises(KitsukeInputError, match="makes the legs 0.03 m long"):
+        check_given_units(30.0, "mm", "child.bvh")

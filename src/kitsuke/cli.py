@@ -70,7 +70,7 @@ def _correct_clip(clip, profile, method: str):
 def cmd_correct(args) -> int:
     from kitsuke.correction.floor import floor_lift_m
     from kitsuke.correction.metrics import evaluate, format_table
-    from kitsuke.sink.bvh import check_exportable, corrected_document, write_bvh
+    from kitsuke.sink.bvh import can_lift, check_exportable, corrected_document, write_bvh
     from kitsuke.sink.report import report_json, write_report
 
     steps = ["read", "correct"] + (["plot"] if args.plot else []) + (["report"] if args.report else []) + ["write"]
@@ -91,10 +91,13 @@ def cmd_correct(args) -> int:
     write_bvh(args.output, doc)
     bar.close()
     print(format_table([report], title=f"{args.input} ({profile.name}{', provisional' if profile.provisional else ''})"))
-    lift = floor_lift_m(lower.positions_m, result.positions_m)  # as corrected_document raised it
-    if lift.any():
+    lift = floor_lift_m(lower.positions_m, result.positions_m)
+    if lift.any() and can_lift(clip.document, clip.motion):
         print(f"raised on {int((lift > 0).sum())} frames, by up to {lift.max() * 100:.1f} cm, so that the corrected "
-              f"feet stay above the floor the raw feet stood on")
+              f"ankles stay above the floor the raw ankles stood on")
+    elif lift.any():
+        print(f"not raised: the root has no Y position channel, so the corrected ankles go up to "
+              f"{lift.max() * 100:.1f} cm under the floor on {int((lift > 0).sum())} frames", file=sys.stderr)
     return 0
 
 

@@ -16,7 +16,8 @@ UNITS_M: dict[str, float] = {
     "ft": 0.3048,
 }
 TYPICAL_LEG_M = 0.85  # hip to ankle of an adult, metres
-PLAUSIBLE_LEG_M = (0.35, 1.4)
+PLAUSIBLE_LEG_M = (0.35, 1.4)  # what inference accepts as an adult's leg
+GIVEN_LEG_M = (0.1, 3.0)  # what --units may make of it: a child or a tall rig, not a slip of 10x or 100x
 
 
 def infer_units(leg_length: float, where: str) -> str:
@@ -38,16 +39,18 @@ def infer_units(leg_length: float, where: str) -> str:
 
 
 def check_given_units(leg_length: float, units: str, where: str) -> None:
-    """Refuse units given by hand that make ``leg_length`` (file units) no adult's leg.
+    """Refuse units given by hand that make ``leg_length`` (file units) no person's leg: a cm
+    clip read as m (80 m legs) or as mm (8 cm). Wider than inference's range, so that a
+    child's clip or a tall rig, which inference refuses, can be read by giving its units.
 
     Raises
     ------
     KitsukeInputError
-        The leg in metres outside ``PLAUSIBLE_LEG_M``, naming the unit the
-        leg length points to where there is one.
+        The leg in metres outside ``GIVEN_LEG_M``, naming the unit the leg
+        length points to where there is one.
     """
     metres = leg_length * scale_for(units)
-    lo, hi = PLAUSIBLE_LEG_M
+    lo, hi = GIVEN_LEG_M
     if lo <= metres <= hi:
         return
     try:

@@ -98,23 +98,38 @@ def corrected_document(
     doc: BvhDocument, motion: Motion, mapping: LowerBodyMapping, result: CorrectionResult, scale_m: float
 ) -> BvhDocument:
     """``doc`` with ``result`` applied: the hips' and knees' rotations rewritten on the frames it
-    changed, and the root's height where the corrected feet would go under the floor
-    (``correction.floor.floor_lift_m``; not written for a root without a Y position channel).
+    changed, and the root's height where the corrected ankles would go under the floor
+    (``correction.floor.floor_lift_m``; ``written_lift_m``: none for a root without a Y
+    position channel).
 
     Parameters
     ----------
     doc
-        The source's document (``BvhClip.document``, or ``document_for(motion)``).
+        The source's document (``BvhClip.document``, or ``document_for(motion, scale_m)``).
     motion, mapping
         The raw motion the correction was computed from, and its lower-body mapping.
     result
         The correction of ``motion``'s lower body (the same frames).
     scale_m
-        Metres per file unit (``BvhClip.scale_m``).
+        Metres per unit of ``doc``'s numbers: ``BvhClip.scale_m`` for the clip's own document,
+        the ``scale_m`` given to ``document_for`` for a made one.
     """
-    lift = lift_for(motion, mapping, result)
+    lift = written_lift_m(doc, motion, mapping, result)
     fixed = apply_to_motion(motion, mapping, result, lift)
     return patched_document(doc, fixed, list(corrected_joints(mapping).values()), result.changed, lift / scale_m)
+
+
+def can_lift(doc: BvhDocument, motion: Motion) -> bool:
+    """Whether every root of ``doc`` has a Y position channel, where the floor lift is written."""
+    return all(any(axis == 1 for _, axis in doc.channels[r].position_columns)
+               for r in np.flatnonzero(motion.skeleton.parents < 0))
+
+
+def written_lift_m(doc: BvhDocument, motion: Motion, mapping: LowerBodyMapping, result: CorrectionResult) -> np.ndarray:
+    """(F,) the floor lift ``corrected_document`` writes, metres: ``lift_for``'s, or none at all
+    for a root without a Y position channel (a skeleton under a rotation-only reference root)."""
+    lift = lift_for(motion, mapping, result)
+    return lift if can_lift(doc, motion) else np.zeros_like(lift)
 
 
 def document_for(motion: Motion, scale_m: float = 0.01, order: str = "ZXY") -> BvhDocument:
