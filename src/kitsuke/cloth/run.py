@@ -77,7 +77,7 @@ def corrected_pose(motion, mapping, method: str | None, profile=None) -> BodyPos
 
 def lifted_pose(motion, raw: LowerBody, corrected_positions_m: np.ndarray) -> BodyPose:
     """The BodyPose of ``motion`` with the corrected lower body, the whole body raised by the
-    floor lift (metres, per frame), so that its feet stay above the floor the raw feet stood on."""
+    floor lift (metres, per frame), so that its ankles stay above the floor the raw ankles stood on."""
     from kitsuke.correction.floor import floor_lift_m
 
     lift = floor_lift_m(raw.positions_m, corrected_positions_m)

@@ -3,7 +3,8 @@
 The corrector works on canonical positions and returns, per frame, world
 rotations applied at each thigh (pivot: hip) and shank (pivot: knee, after
 the thigh's). On the source skeleton that is a change of the local rotation
-of the hip joint and the knee joint only:
+of the hip joint and the knee joint only (and, given a floor lift, of the
+root's height):
 
     L_hip'  = P_hip^T  D_hip  P_hip  L_hip          (P: parent's world rotation)
     L_knee' = P'_knee^T D_knee P'_knee L_knee,   P'_knee = D_hip P_knee

@@ -1,10 +1,12 @@
 """BVH writer: the corrected motion on the source's own skeleton.
 
 Only the rotation channels of the joints the correction rotated (the hips'
-and knees' joints), and only on the frames it changed, are rewritten; every
-other byte of the hierarchy and of the frame lines is copied as read. A
-motion that was not read from a file (the paper's generated motions) gets a
-fresh document first (``document_for``).
+and knees' joints), and only on the frames it changed, are rewritten, with
+the root's Y position where the floor lift raised the frame
+(``correction.floor``); every other byte of the hierarchy and of the frame
+lines is copied as read, line endings too (blank lines after the last frame
+are dropped). A motion that was not read from a file (the paper's generated
+motions) gets a fresh document first (``document_for``).
 """
 
 from __future__ import annotations
