@@ -62,12 +62,11 @@ def patched_document(
     if idx.size:
         tokens = {i: lines[i].split() for i in idx.tolist()}
         if lift_units is not None:
-            for root in np.flatnonzero(motion.skeleton.parents < 0):
-                for col, axis in doc.channels[root].position_columns:
-                    if axis == 1:
-                        for i in idx.tolist():
-                            if lift_units[i] != 0.0:
-                                tokens[i][col] = POSITION_FORMAT.format(doc.values[i, col] + lift_units[i])
+            y_cols = [col for root in np.flatnonzero(motion.skeleton.parents < 0)
+                      for col, axis in doc.channels[root].position_columns if axis == 1]
+            for i in idx[lift_units[idx] != 0.0].tolist():
+                for col in y_cols:
+                    tokens[i][col] = POSITION_FORMAT.format(doc.values[i, col] + lift_units[i])
         for j in joints:
             ch = doc.channels[j]
             if len(ch.rotation_columns) != 3:
