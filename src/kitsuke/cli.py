@@ -40,7 +40,8 @@ def _load_common(args):
     return clip, profile
 
 
-def cmd_inspect(args) -> int:
+def cmd_inspect(args: argparse.Namespace) -> int:
+    """``kitsuke inspect``: a clip's frames, frame rate, units found and joint mapping; exit status."""
     from kitsuke.core.mapping import leg_length_m
 
     clip, _ = _load_common(args)
@@ -67,7 +68,8 @@ def _correct_clip(clip, profile, method: str):
     return lower, make_corrector(method, profile).correct(lower)
 
 
-def cmd_correct(args) -> int:
+def cmd_correct(args: argparse.Namespace) -> int:
+    """``kitsuke correct``: one method over a clip, written as BVH on the source's skeleton (plots, report); exit status."""
     from kitsuke.correction.floor import floor_lift_m
     from kitsuke.correction.metrics import evaluate, format_table
     from kitsuke.sink.bvh import can_lift, check_exportable, corrected_document, write_bvh
@@ -109,7 +111,8 @@ def _write_plots(lower, results, profile, folder, title: str) -> None:
     plot_heights(lower, shown, Path(folder) / "heights.png", title=title)
 
 
-def compare_reports(lower, profile, methods):
+def compare_reports(lower, profile, methods: tuple[str, ...]) -> tuple[list, list]:
+    """Each method in ``methods`` over ``lower`` (a LowerBody): its CorrectionResult and its report, in order."""
     from kitsuke.correction.baselines import make_corrector
     from kitsuke.correction.metrics import evaluate
 
@@ -117,7 +120,8 @@ def compare_reports(lower, profile, methods):
     return results, [evaluate(lower, r, profile) for r in results]
 
 
-def cmd_compare(args) -> int:
+def cmd_compare(args: argparse.Namespace) -> int:
+    """``kitsuke compare``: every method over a clip, one table (report, plots); exit status."""
     from kitsuke.core.lower_body import lower_body_from_motion
     from kitsuke.correction.baselines import METHODS
     from kitsuke.correction.metrics import format_table
@@ -134,7 +138,8 @@ def cmd_compare(args) -> int:
     return 0
 
 
-def cmd_demo(args) -> int:
+def cmd_demo(args: argparse.Namespace) -> int:
+    """``kitsuke demo``: the paper's two motions corrected, dressed and rendered (or ``--photos``); exit status."""
     from kitsuke.core.lower_body import lower_body_from_motion
     from kitsuke.correction.baselines import METHODS
     from kitsuke.correction.metrics import format_table
@@ -247,7 +252,8 @@ def _demo_video(profile, garment_name: str, video_path: Path, out: Path) -> dict
     return figures
 
 
-def cmd_simulate(args) -> int:
+def cmd_simulate(args: argparse.Namespace) -> int:
+    """``kitsuke simulate``: the kimono's cloth over a (corrected) clip, as npz, meshes and a preview; exit status."""
     from kitsuke.cloth.garment import load_garment
     from kitsuke.cloth.run import corrected_pose, simulate_pose, solver_frames
     from kitsuke.sink.atomic import staged_folder
@@ -321,7 +327,8 @@ def _views(text: str) -> tuple[str, ...]:
     return views
 
 
-def cmd_render(args) -> int:
+def cmd_render(args: argparse.Namespace) -> int:
+    """``kitsuke render``: a clip dressed and rendered to MP4 (``--compare``: uncorrected beside corrected); exit status."""
     from kitsuke.cloth.garment import load_garment
     from kitsuke.cloth.run import corrected_pose, stride_for
     from kitsuke.cloth.simulation import ClothSimulation
@@ -359,7 +366,8 @@ def cmd_render(args) -> int:
     return 0
 
 
-def cmd_acquire(args) -> int:
+def cmd_acquire(args: argparse.Namespace) -> int:
+    """``kitsuke acquire``: E, K and the reach measured from the cloth (one garment, or ``--catalog``); exit status."""
     from kitsuke.acquisition.acquire import Job, acquire_many
     from kitsuke.acquisition.report import plot_limits, plot_reach, plot_regions
     from kitsuke.acquisition.sweep import SweepSettings
@@ -424,7 +432,8 @@ def _tryon_options(args):
                         fov_y_deg=args.fov_deg, debug=args.debug, erase_raw=not args.no_erase)
 
 
-def cmd_image(args) -> int:
+def cmd_image(args: argparse.Namespace) -> int:
+    """``kitsuke image``: one photograph dressed; exit status."""
     from kitsuke.live.app import dress_image
 
     frame = dress_image(args.input, args.output, _tryon_options(args))
@@ -434,7 +443,8 @@ def cmd_image(args) -> int:
     return 0
 
 
-def cmd_video(args) -> int:
+def cmd_video(args: argparse.Namespace) -> int:
+    """``kitsuke video``: a video file dressed frame by frame, to MP4; exit status."""
     from kitsuke.live.app import dress_video
 
     stats = dress_video(args.input, args.output, _tryon_options(args))
@@ -450,7 +460,8 @@ def _ms(value: float | None) -> str:
     return "-" if value is None else f"{value:.0f} ms"
 
 
-def cmd_live(args) -> int:
+def cmd_live(args: argparse.Namespace) -> int:
+    """``kitsuke live``: the mirror, from a camera (or a file played as one); exit status."""
     from kitsuke.live.app import run_live
 
     camera = int(args.camera) if re.fullmatch(r"[0-9]+", str(args.camera)) else args.camera
@@ -465,6 +476,7 @@ def cmd_live(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The ``kitsuke`` argument parser: one sub-command per job, each bound to its ``cmd_*``."""
     from kitsuke import __version__
     from kitsuke.correction.baselines import METHODS
 
@@ -640,6 +652,7 @@ def check_outputs(args: argparse.Namespace) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run ``kitsuke`` with ``argv`` (default: the process's); exit status, 2 for bad input, one line on stderr."""
     from kitsuke.signals import exceptions_on_signals
 
     args = build_parser().parse_args(argv)
