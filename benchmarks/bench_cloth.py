@@ -57,7 +57,7 @@ def skirt_solver_ms(garment, pose, n_frames: int) -> float:
     sleeves, the skinning and the diagnostics.
     """
     from kitsuke.cloth import xpbd
-    from kitsuke.cloth.simulation import THICKNESS_M
+    from kitsuke.cloth.simulation import LAYER_GAP_M, LAYER_REACH_M
 
     sim = ClothSimulation.build(garment, pose)
     m, st = sim.mesh, sim.settings
@@ -87,7 +87,7 @@ def skirt_solver_ms(garment, pose, n_frames: int) -> float:
             cn = caps0 + (k + 1) / st.substeps * (caps1 - caps0)
             xpbd.substep(x, v, p, sim._inv_mass[:n], pins, target, edges, rest, comp, pull_only, strain_ab, strain_f,
                          cp, cn, sim.body.radii_m, sim._cap_mask, sim._group[:n],
-                         garment.friction, m.layer_pairs, tethers, tlen, axis, THICKNESS_M * 0.5, 0.03, h,
+                         garment.friction, m.layer_pairs, tethers, tlen, axis, LAYER_GAP_M, LAYER_REACH_M, h,
                          st.gravity_m_s2, st.damping_per_s, st.margin_m, st.speed_cap_m_s,
                          st.drag_per_m(garment.mass_kg_m2))
         times.append((time.perf_counter() - t0) * 1e3)

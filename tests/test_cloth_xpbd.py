@@ -12,8 +12,8 @@ from kitsuke.cloth import xpbd
 ARGS = (  # substep's parameters, in order
     "x", "v", "p", "inv_mass", "pin_idx", "pin_target", "edges", "rest", "compliance", "pull_only",
     "strain_ab", "strain_f", "caps_prev", "caps_now", "cap_radius", "cap_mask", "vert_group", "friction",
-    "layer_pairs", "tether", "tether_len", "layer_axis", "layer_gap", "layer_reach", "h", "gravity_y",
-    "damping", "margin", "max_speed", "drag_per_m",
+    "layer_pairs", "tether", "tether_len", "layer_axis", "layer_gap_m", "layer_reach_m", "h_s", "gravity_y_m_s2",
+    "damping_per_s", "margin_m", "speed_cap_m_s", "drag_per_m",
 )
 # the dtypes the simulation passes (one compiled, cached signature)
 INT32 = ("edges", "layer_pairs", "tether")
@@ -35,8 +35,8 @@ def scene(x, **kw) -> dict:
         "caps_prev": caps, "caps_now": caps, "cap_radius": np.full(len(caps), R),
         "cap_mask": [(1 << len(caps)) - 1], "vert_group": np.zeros(n), "friction": 0.0,
         "layer_pairs": np.zeros((0, 2)), "tether": np.zeros((0, 2)), "tether_len": [],
-        "layer_axis": LEG, "layer_gap": 0.0, "layer_reach": 0.03, "h": H, "gravity_y": 0.0,
-        "damping": 1.0, "margin": MARGIN, "max_speed": 1e30, "drag_per_m": 0.0,
+        "layer_axis": LEG, "layer_gap_m": 0.0, "layer_reach_m": 0.03, "h_s": H, "gravity_y_m_s2": 0.0,
+        "damping_per_s": 1.0, "margin_m": MARGIN, "speed_cap_m_s": 1e30, "drag_per_m": 0.0,
     }
     s.update(kw)
     n_edges = len(s["rest"])
@@ -77,14 +77,14 @@ def test_the_argument_list_is_substeps_own():
 
 def test_free_fall_is_semi_implicit_euler():
     # v_k = g h k and y_k = g h^2 k (k + 1) / 2 after k substeps
-    s = step(scene([[0.0, 2.0, 0.0]], gravity_y=-9.81), n=10)
+    s = step(scene([[0.0, 2.0, 0.0]], gravity_y_m_s2=-9.81), n=10)
     assert s["v"][0, 1] == pytest.approx(-9.81 * H * 10, rel=1e-12)
     assert s["x"][0, 1] == pytest.approx(2.0 - 9.81 * H * H * 55, rel=1e-12)
 
 
 def test_damping_and_air_drag_slow_the_prediction():
     # v' = v damping^h / (1 + drag |v| h)
-    s = scene([[0.0, 0.0, 0.0]], v=[[2.0, 0.0, 0.0]], damping=0.5, drag_per_m=0.5)
+    s = scene([[0.0, 0.0, 0.0]], v=[[2.0, 0.0, 0.0]], damping_per_s=0.5, drag_per_m=0.5)
     step(s)
     expect = 2.0 * 0.5 ** H / (1.0 + 0.5 * 2.0 * H)
     assert s["v"][0, 0] == pytest.approx(expect, rel=1e-12)
@@ -92,7 +92,7 @@ def test_damping_and_air_drag_slow_the_prediction():
 
 
 def test_speed_cap_slows_the_velocity_not_the_position():
-    s = step(scene([[0.0, 0.0, 0.0]], v=[[30.0, 40.0, 0.0]], max_speed=20.0))  # 50 m/s
+    s = step(scene([[0.0, 0.0, 0.0]], v=[[30.0, 40.0, 0.0]], speed_cap_m_s=20.0))  # 50 m/s
     np.testing.assert_allclose(s["x"][0], [0.3, 0.4, 0.0], rtol=1e-12)
     np.testing.assert_allclose(s["v"][0], [12.0, 16.0, 0.0], rtol=1e-12)  # same direction, 20 m/s
 
@@ -166,7 +166,7 @@ def test_friction_carries_the_cloth_with_a_moving_leg():
 def test_the_over_layer_is_kept_outside_the_under_layer(across_m, over_x, under_x):
     # under at 0.2 m from the axis, over 1 mm outside it, 5 mm kept: each moves 2 mm;
     # slid 5 cm apart sideways (beyond the 3 cm reach) the pair is left alone
-    s = step(scene([[0.201, 0.5, across_m], [0.2, 0.5, 0.0]], layer_pairs=[[0, 1]], layer_gap=0.005))
+    s = step(scene([[0.201, 0.5, across_m], [0.2, 0.5, 0.0]], layer_pairs=[[0, 1]], layer_gap_m=0.005))
     np.testing.assert_allclose(s["x"][:, 0], [over_x, under_x], rtol=0, atol=1e-12)
 
 
@@ -289,9 +289,9 @@ def _cloth(rng) -> dict:
     caps0 = np.array([[[0.0, 1.0, 0.0], [0.05, 0.6, 0.1]]])
     return scene(x, inv_mass=inv, pin_idx=np.arange(n), pin_target=x[:n] + [0.0, 0.0, 0.01], edges=edges,
                  rest=rest, compliance=np.where(kind == 1, 1e-7, 0.0), pull_only=kind == 1, strain_ab=ab,
-                 strain_f=f, caps=caps0, friction=0.3, layer_pairs=[[12, 7]], layer_gap=0.002,
-                 tether=np.stack([idx[-1], idx[0]], 1), tether_len=np.full(n, 0.3), gravity_y=-9.81,
-                 damping=0.5, drag_per_m=2.0, max_speed=20.0)
+                 strain_f=f, caps=caps0, friction=0.3, layer_pairs=[[12, 7]], layer_gap_m=0.002,
+                 tether=np.stack([idx[-1], idx[0]], 1), tether_len=np.full(n, 0.3), gravity_y_m_s2=-9.81,
+                 damping_per_s=0.5, drag_per_m=2.0, speed_cap_m_s=20.0)
 
 
 def test_same_input_same_output_bit_for_bit():

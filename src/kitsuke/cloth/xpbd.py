@@ -1,10 +1,11 @@
 """Extended position-based dynamics (XPBD) kernels, in numba.
 
-Written here rather than taken from a library: measured on this machine on a
-1,920-vertex tube with two capsule legs, a hand-written numba XPBD took about
-3 ms per 1/30 s frame with no penetration, against 29 ms for Newton's Style3D
-solver (11 mm penetration) and 400 ms or more for MuJoCo's flex cloth
-(issue 3; ``benchmarks/bench_cloth.py`` runs the peers again).
+Written here rather than taken from a library: on this machine's
+1,920-vertex tube with two capsule legs pushing the hem past what it holds,
+this solver takes 5.1 ms per 1/30 s frame (25 % strain, 32 mm penetration),
+Newton's Style3D 110 ms (54 %, 2.3 mm) and MuJoCo's flex 218 ms (the leg
+torn through); a live mirror has about 12 ms (README, "Cloth peers";
+``benchmarks/bench_cloth.py`` runs the peers again).
 
 One substep (small-steps XPBD, Macklin et al. 2019: many substeps, one
 iteration each, λ reset every substep), Gauss-Seidel in a fixed order so the
@@ -149,16 +150,16 @@ def substep(
     tether: np.ndarray,
     tether_len: np.ndarray,
     layer_axis: np.ndarray,
-    layer_gap: float,
-    layer_reach: float,
-    h: float,
-    gravity_y: float,
-    damping: float,
-    margin: float,
-    max_speed: float,
+    layer_gap_m: float,
+    layer_reach_m: float,
+    h_s: float,
+    gravity_y_m_s2: float,
+    damping_per_s: float,
+    margin_m: float,
+    speed_cap_m_s: float,
     drag_per_m: float,
 ) -> None:
-    """Advance positions ``x`` (N, 3) and velocities ``v`` (N, 3) by one substep of ``h`` seconds.
+    """Advance positions ``x`` (N, 3) and velocities ``v`` (N, 3) by one substep of ``h_s`` seconds.
 
     Parameters
     ----------
@@ -189,40 +190,41 @@ def substep(
         axis and its direction (unit).
     tether, tether_len
         (T, 2) (vertex, pinned anchor) and the longest distance allowed
-        between them (rest geodesic length times 1 + limit), metres: long
-        range attachments (Kim et al. 2012), so a hanging panel cannot
-        stretch under its own weight whatever the iteration count.
-    layer_gap
+        between them (rest geodesic length times 1 + ``STRAIN_AIM`` x the
+        fabric's limit), metres: long range attachments (Kim et al. 2012),
+        so a hanging panel cannot stretch under its own weight whatever the
+        iteration count.
+    layer_gap_m
         Least radial gap kept between over and under, metres.
-    layer_reach
+    layer_reach_m
         A pair further apart than this across the radial direction (metres)
         has slid apart and is not held.
-    gravity_y, damping
+    gravity_y_m_s2, damping_per_s
         Gravity (m/s², negative), velocity kept per second (0..1].
-    margin
+    margin_m
         Cloth thickness kept off the capsule surfaces, metres.
     drag_per_m
         Quadratic air drag, 1/m: dv/dt = −drag |v| v, drag = ½ ρ_air C_d over
         the fabric's mass per area; integrated implicitly (unconditionally
         stable) in the prediction.
-    max_speed
+    speed_cap_m_s
         Velocities are capped at this speed (m/s) after the step; positions
         are not touched. A hem vertex whipped by a kick otherwise carried a
         30 m/s velocity out of the strain limiting (the corrected Daz kick,
         frame 656) and the guard had to reset the cloth.
     """
     n = x.shape[0]
-    keep = damping ** h
+    keep = damping_per_s ** h_s
     for i in range(n):
         if inv_mass[i] > 0.0:
-            v[i, 1] += gravity_y * h
+            v[i, 1] += gravity_y_m_s2 * h_s
             f = keep
             if drag_per_m > 0.0:
                 speed = math.sqrt(v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1] + v[i, 2] * v[i, 2])
-                f = keep / (1.0 + drag_per_m * speed * h)
+                f = keep / (1.0 + drag_per_m * speed * h_s)
             for k in range(3):
                 v[i, k] *= f
-                p[i, k] = x[i, k] + v[i, k] * h
+                p[i, k] = x[i, k] + v[i, k] * h_s
         else:
             for k in range(3):
                 p[i, k] = x[i, k]
@@ -231,7 +233,7 @@ def substep(
         for k in range(3):
             p[i, k] = pin_target[j, k]
     # 2. distance constraints (XPBD, one iteration, lambda from zero)
-    inv_h2 = 1.0 / (h * h)
+    inv_h2 = 1.0 / (h_s * h_s)
     for e in range(edges.shape[0]):
         a, b = edges[e, 0], edges[e, 1]
         wa, wb = inv_mass[a], inv_mass[b]
@@ -251,7 +253,7 @@ def substep(
     nc = cap_radius.shape[0]
     box = np.empty((nc, 6))
     for c in range(nc):
-        r = cap_radius[c] + margin + BOX_PAD_M
+        r = cap_radius[c] + margin_m + BOX_PAD_M
         for k in range(3):
             box[c, k] = min(caps_now[c, 0, k], caps_now[c, 1, k]) - r
             box[c, 3 + k] = max(caps_now[c, 0, k], caps_now[c, 1, k]) + r
@@ -270,7 +272,7 @@ def substep(
             qx, qy, qz, t = _closest_on_segment(p[i, 0], p[i, 1], p[i, 2], ax, ay, az, bx, by, bz)
             dx, dy, dz = p[i, 0] - qx, p[i, 1] - qy, p[i, 2] - qz
             d = math.sqrt(dx * dx + dy * dy + dz * dz)
-            r = cap_radius[c] + margin
+            r = cap_radius[c] + margin_m
             if d >= r:
                 continue
             # Push out on the side the vertex came from (its start-of-substep
@@ -314,7 +316,7 @@ def substep(
                 p[i, 0] -= f * tx
                 p[i, 1] -= f * ty
                 p[i, 2] -= f * tz
-    # 4. layer order: over vertex at least layer_gap farther from the axis than under
+    # 4. layer order: over vertex at least layer_gap_m farther from the axis than under
     ox, oy, oz = layer_axis[0, 0], layer_axis[0, 1], layer_axis[0, 2]
     ux, uy, uz = layer_axis[1, 0], layer_axis[1, 1], layer_axis[1, 2]
     for j in range(layer_pairs.shape[0]):
@@ -332,14 +334,14 @@ def substep(
         rx, ry, rz = rx / rl, ry / rl, rz / rl
         wx, wy, wz = p[a, 0] - p[b, 0], p[a, 1] - p[b, 1], p[a, 2] - p[b, 2]
         gap = wx * rx + wy * ry + wz * rz
-        if gap >= layer_gap:
+        if gap >= layer_gap_m:
             continue
         # Only while the pair is still one above the other: once the fronts
         # have slid apart (a step parting them), the radial test means nothing.
         tx, ty, tz = wx - gap * rx, wy - gap * ry, wz - gap * rz
-        if tx * tx + ty * ty + tz * tz > layer_reach * layer_reach:
+        if tx * tx + ty * ty + tz * tz > layer_reach_m * layer_reach_m:
             continue
-        _push_pair(p, a, b, wa, wb, rx, ry, rz, (layer_gap - gap) / (wa + wb))
+        _push_pair(p, a, b, wa, wb, rx, ry, rz, (layer_gap_m - gap) / (wa + wb))
     # 5. tethers, then strain limiting (hard)
     for j in range(tether.shape[0]):
         i, a = tether[j, 0], tether[j, 1]
@@ -361,15 +363,15 @@ def substep(
         if not pulled:  # nothing over the limit: later sweeps would change nothing either
             break
     # 6. velocities
-    inv_h = 1.0 / h
-    cap2 = max_speed * max_speed
+    inv_h = 1.0 / h_s
+    cap2 = speed_cap_m_s * speed_cap_m_s
     for i in range(n):
         for k in range(3):
             v[i, k] = (p[i, k] - x[i, k]) * inv_h
             x[i, k] = p[i, k]
         s2 = v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1] + v[i, 2] * v[i, 2]
         if s2 > cap2:
-            f = max_speed / math.sqrt(s2)
+            f = speed_cap_m_s / math.sqrt(s2)
             for k in range(3):
                 v[i, k] *= f
 
