@@ -33,7 +33,7 @@ from kitsuke.acquisition.sweep import (
 )
 from kitsuke.cloth.body import CAPSULE, CollisionBody, body_measures
 from kitsuke.cloth.garment import Garment, load_garment
-from kitsuke.cloth.simulation import ClothSimulation, SolverSettings
+from kitsuke.cloth.simulation import SOLVER_FRAME_S, ClothSimulation, SolverSettings
 from kitsuke.core.body_pose import KP, BodyPose
 from kitsuke.correction.profile import LEVELS, ConstraintProfile, LevelRegion, Reach
 
@@ -93,10 +93,10 @@ def rest_fits(garment: Garment, body: str, settings: SweepSettings) -> tuple[dic
     the ankle joints (it does by 3 cm: the ankle bone shows).
     """
     stand = standing_keypoints(body_measures(body).leg_length_m)
-    pose = BodyPose(stand[None], np.ones(len(KP), dtype=bool), 1.0 / 30.0)
+    pose = BodyPose(stand[None], np.ones(len(KP), dtype=bool), SOLVER_FRAME_S)
     sim = ClothSimulation.build(garment, pose, body=body, settings=SolverSettings(), **dict(settings.mesh))
     for _ in range(15):
-        sim.step(stand, 1.0 / 30.0)
+        sim.step(stand, SOLVER_FRAME_S)
     grid = sim.skirt_grid_m.copy()
     fits = {}
     hem_top = float(grid[-1, :, 1].max())

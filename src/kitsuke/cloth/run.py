@@ -14,11 +14,13 @@ import numpy as np
 from tqdm import tqdm
 
 from kitsuke.cloth.garment import Garment
-from kitsuke.cloth.simulation import ClothSimulation, FrameDiagnostics, SolverSettings
+from kitsuke.cloth.simulation import SOLVER_FPS, ClothSimulation, FrameDiagnostics, SolverSettings
 from kitsuke.core.body_pose import BodyPose, body_pose_from_motion
 from kitsuke.core.lower_body import LowerBody, lower_body_from_motion
-
-SOLVER_FPS = 30.0
+from kitsuke.core.mapping import LowerBodyMapping
+from kitsuke.core.motion import Motion
+from kitsuke.correction.profile import ConstraintProfile
+from kitsuke.correction.result import CorrectionResult
 
 
 @dataclass
@@ -62,20 +64,30 @@ class ClothRun:
         }
 
 
-def corrected_pose(motion, mapping, method: str | None, profile=None) -> BodyPose:
+def corrected_pose(
+    motion: Motion, mapping: LowerBodyMapping, method: str | None, profile: ConstraintProfile | None = None
+) -> BodyPose:
     """The motion's BodyPose, with its lower body corrected by ``method`` (None: raw), raised
     where the corrected feet would go under the floor (``correction.floor.floor_lift_m``)."""
-    lower = lower_body_from_motion(motion, mapping)
     if not method:
-        return body_pose_from_motion(motion, lower)
+        return body_pose_from_motion(motion, lower_body_from_motion(motion, mapping))
+    return corrected_run(motion, mapping, method, profile)[0]
+
+
+def corrected_run(
+    motion: Motion, mapping: LowerBodyMapping, method: str, profile: ConstraintProfile | None = None
+) -> tuple[BodyPose, CorrectionResult]:
+    """``corrected_pose`` and the correction it came from (for its per-frame ``needed``):
+    the clip corrected once. ``profile`` None: the shipped default."""
     from kitsuke.correction.baselines import make_corrector
     from kitsuke.correction.profile import load_profile
 
+    lower = lower_body_from_motion(motion, mapping)
     result = make_corrector(method, profile or load_profile()).correct(lower)
-    return lifted_pose(motion, lower, result.positions_m)
+    return lifted_pose(motion, lower, result.positions_m), result
 
 
-def lifted_pose(motion, raw: LowerBody, corrected_positions_m: np.ndarray) -> BodyPose:
+def lifted_pose(motion: Motion, raw: LowerBody, corrected_positions_m: np.ndarray) -> BodyPose:
     """The BodyPose of ``motion`` with the corrected lower body, the whole body raised by the
     floor lift (metres, per frame), so that its ankles stay above the floor the raw ankles stood on."""
     from kitsuke.correction.floor import floor_lift_m

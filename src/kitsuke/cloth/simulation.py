@@ -39,6 +39,10 @@ _SLEEVE_CAPS = ("pelvis", "torso", "thigh_l", "thigh_r", "shank_l", "shank_r")
 
 
 AIR_DENSITY_KG_M3 = 1.2
+SOLVER_FPS = 30.0  # the solver's frame rate: ``substeps`` are per 1/30 s, compliance set for it
+SOLVER_FRAME_S = 1.0 / SOLVER_FPS
+LAYER_GAP_M = 0.5 * THICKNESS_M  # the least radial gap kept between the over-front and the under-front
+LAYER_REACH_M = 0.03  # a front pair slid further apart than this across the radius is not held in order
 # A first pose whose knees or ankles are further than this from hanging
 # straight is dressed standing and stepped into: dressed in place, the Bandai walk's
 # forward knee began 9 cm outside the skirt and stayed there for 16 frames.
@@ -52,7 +56,8 @@ class SolverSettings:
     Attributes
     ----------
     substeps
-        Substeps per frame (one XPBD iteration each).
+        Substeps per 1/30 s (``SOLVER_FPS``), one XPBD iteration each; a
+        step of ``dt_s`` takes ``round(substeps * dt_s * 30)`` (at least 1).
     damping_per_s
         Share of velocity kept per second (a slight linear damping; the air's
         drag is ``air_drag_cd``).
@@ -76,8 +81,9 @@ class SolverSettings:
         Drag coefficient of the cloth in still air: quadratic drag ½ ρ C_d
         |v| v per area (ρ 1.2 kg/m³), over the fabric's mass per area. 0.6 is
         a flat plate's 1.2 face-on averaged over orientations. Without it the
-        corrected Daz kick whips the hem up to 0.63 m above the feet; with
-        it, to 0.50 m (README, "Cloth").
+        corrected Bandai kick (not raised by the floor lift) whips the hem up
+        to 0.94 m above the feet; with it, to 0.38 m
+        (``tests/test_cloth_simulation.py::test_air_drag_keeps_a_kicked_hem_down``).
     """
 
     substeps: int = 10
@@ -235,7 +241,7 @@ class ClothSimulation:
         self._pins = np.concatenate([mesh.skirt_pins, mesh.sleeve_pins[:, 0]]).astype(np.int64)
         self._inv_mass[self._pins] = 0.0
         self._pin_target = np.zeros((len(self._pins), 3))
-        h = 1.0 / 30.0 / settings.substeps
+        h = SOLVER_FRAME_S / settings.substeps
         w_edge = self._inv_mass_safe(mesh.edges)
         softness = np.zeros(len(mesh.edges))
         softness[mesh.edge_kind == 1] = 0.5
@@ -443,14 +449,14 @@ class ClothSimulation:
         frames, resets = self.frames, self.resets
         n = round(seconds * 30)
         for _ in range(n):
-            self.step(kp, 1.0 / 30.0)
+            self.step(kp, SOLVER_FRAME_S)
             self._v[:] = 0.0
         if then is not None:
             for a in np.linspace(0.0, 1.0, n + 1)[1:]:
-                self.step(kp + a * (then - kp), 1.0 / 30.0)
+                self.step(kp + a * (then - kp), SOLVER_FRAME_S)
                 self._v[:] = 0.0
             for _ in range(n):
-                self.step(then, 1.0 / 30.0)
+                self.step(then, SOLVER_FRAME_S)
                 self._v[:] = 0.0
         self.frames, self.resets = frames, resets
 
@@ -484,7 +490,7 @@ class ClothSimulation:
         if kp.shape != (len(KP), 3) or not np.isfinite(kp).all():
             raise KitsukeInputError("pose", f"keypoints must be finite ({len(KP)}, 3), got shape {kp.shape}")
         s = self.settings
-        n_sub = max(1, round(s.substeps * dt_s * 30.0))
+        n_sub = max(1, round(s.substeps * dt_s * SOLVER_FPS))
         h = dt_s / n_sub
         caps1 = self.body.endpoints_m(kp)
         jump = float(np.abs(caps1 - self._caps_prev).max()) / dt_s > s.max_body_speed_m_s
@@ -504,7 +510,7 @@ class ClothSimulation:
                 self._x, self._v, self._p, self._inv_mass, self._pins, self._pin_target,
                 m.edges, m.edge_rest_m, self._compliance, self._pull_only, self._strain_ab, self._strain_f,
                 cp, cn, self.body.radii_m, self._cap_mask, self._group, self.garment.friction,
-                m.layer_pairs, m.tethers, self._tether_len, axis, THICKNESS_M * 0.5, 0.03,
+                m.layer_pairs, m.tethers, self._tether_len, axis, LAYER_GAP_M, LAYER_REACH_M,
                 h, s.gravity_m_s2, s.damping_per_s, s.margin_m, s.speed_cap_m_s, drag,
             )
         finite = bool(np.isfinite(self._x).all())

@@ -38,7 +38,7 @@ import cv2
 import numpy as np
 
 from kitsuke.cloth.garment import Garment, load_garment
-from kitsuke.cloth.simulation import ClothSimulation
+from kitsuke.cloth.simulation import SOLVER_FRAME_S, ClothSimulation
 from kitsuke.core.body_pose import KP, BodyPose, legs_straightened
 from kitsuke.correction.baselines import make_corrector
 from kitsuke.correction.floor import keep_feet_above_floor
@@ -47,7 +47,7 @@ from kitsuke.errors import KitsukeInputError
 from kitsuke.pose.align import CameraRig, solve_translation_m
 from kitsuke.pose.filter import LandmarkSmoother
 from kitsuke.pose.fit import BONES, J, SkeletonFit, body_keypoints, lower_body_row
-from kitsuke.pose.mediapipe_pose import LEG_LANDMARKS, LM, PoseObservation
+from kitsuke.pose.mediapipe_pose import HAND_LANDMARKS, LEG_LANDMARKS, LM, PoseObservation
 from kitsuke.render.camera import Intrinsics
 from kitsuke.render.composite import composite_over
 from kitsuke.render.erase import BackgroundPlate, erase
@@ -369,15 +369,15 @@ class TryOn:
         self._calib = []
 
     def _step_cloth(self, kp: np.ndarray, t_s: float) -> float:
-        dt = 1.0 / 30.0 if self._last_t is None else float(np.clip(t_s - self._last_t, 1 / 60, 0.1))
+        dt = SOLVER_FRAME_S if self._last_t is None else float(np.clip(t_s - self._last_t, 1 / 60, 0.1))
         self._last_t = t_s
         if self.sim is None:
             stand = standing_keypoints(kp, self.fit)
-            self.sim = ClothSimulation.build(self.garment, BodyPose(stand[None], np.ones(len(KP), bool), 1 / 30),
+            self.sim = ClothSimulation.build(self.garment, BodyPose(stand[None], np.ones(len(KP), bool), SOLVER_FRAME_S),
                                              body=self.body)
             if self.static:
                 for a in np.linspace(0.0, 1.0, RAMP_FRAMES + 1)[1:]:
-                    self.sim.step(stand + a * (kp - stand), 1.0 / 30.0)
+                    self.sim.step(stand + a * (kp - stand), SOLVER_FRAME_S)
                 self.sim.settle(kp, 0.3)
         return self.sim.step(kp, dt, measure_legs=self.static or self.keep_masks or self.debug).leg_outside_m
 
@@ -438,7 +438,7 @@ class TryOn:
         the wrist's depth along the optical axis, metres."""
         out = []
         for s in "lr":
-            idx = [LM[f"{j}_{s}"] for j in ("wrist", "pinky", "index", "thumb")]
+            idx = list(HAND_LANDMARKS[s])
             if obs.visibility[idx].max() < 0.5:
                 continue
             z = float(cam.depth_m(world[None, J[f"wrist_{s}"]])[0])

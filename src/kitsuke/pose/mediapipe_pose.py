@@ -34,7 +34,7 @@ LM = {
 }
 N_LANDMARKS = 33
 LEG_LANDMARKS = tuple(LM[f"{j}_{s}"] for s in "lr" for j in ("hip", "knee", "ankle", "heel", "toe"))
-HAND_LANDMARKS = tuple(LM[f"{j}_{s}"] for s in "lr" for j in ("wrist", "pinky", "index", "thumb"))
+HAND_LANDMARKS = {s: tuple(LM[f"{j}_{s}"] for j in ("wrist", "pinky", "index", "thumb")) for s in "lr"}  # per side
 
 
 @dataclass(frozen=True)
