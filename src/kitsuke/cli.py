@@ -216,10 +216,8 @@ def _demo_video(profile, garment_name: str, video_path: Path, out: Path) -> dict
     import time
 
     from kitsuke.cloth.garment import load_garment
-    from kitsuke.cloth.run import corrected_pose
+    from kitsuke.cloth.run import corrected_pose, corrected_run
     from kitsuke.cloth.simulation import ClothSimulation
-    from kitsuke.core.lower_body import lower_body_from_motion
-    from kitsuke.correction.baselines import make_corrector
     from kitsuke.experiment.paper_motions import PAPER_MOTIONS, paper_clip
     from kitsuke.render.clip import Variant, render_clip
     from kitsuke.sink.video import VideoWriter
@@ -233,8 +231,8 @@ def _demo_video(profile, garment_name: str, video_path: Path, out: Path) -> dict
             clip = paper_clip(name)
             motion, mapping = clip.motion, clip.mapping
             raw = corrected_pose(motion, mapping, None)
-            cor = corrected_pose(motion, mapping, "paper", profile)
-            needed = make_corrector("paper", profile).correct(lower_body_from_motion(motion, mapping)).needed
+            cor, result = corrected_run(motion, mapping, "paper", profile)
+            needed = result.needed
             variants = [Variant("uncorrected", raw, ClothSimulation.build(garment, raw)),
                         Variant("corrected", cor, ClothSimulation.build(garment, cor), needed, raw)]
             peak = raw.n_frames // 2
@@ -330,11 +328,9 @@ def _views(text: str) -> tuple[str, ...]:
 def cmd_render(args: argparse.Namespace) -> int:
     """``kitsuke render``: a clip dressed and rendered to MP4 (``--compare``: uncorrected beside corrected); exit status."""
     from kitsuke.cloth.garment import load_garment
-    from kitsuke.cloth.run import corrected_pose, stride_for
+    from kitsuke.cloth.run import corrected_pose, corrected_run, stride_for
     from kitsuke.cloth.simulation import ClothSimulation
     from kitsuke.core.body_pose import BodyPose
-    from kitsuke.core.lower_body import lower_body_from_motion
-    from kitsuke.correction.baselines import make_corrector
     from kitsuke.render.clip import Variant, render_clip
 
     size = _size(args.size)
@@ -352,8 +348,8 @@ def cmd_render(args: argparse.Namespace) -> int:
         variants.append(Variant("uncorrected", raw, ClothSimulation.build(garment, raw, body=args.body,
                                                                           tailor=args.tailor)))
     if args.method != "none":
-        cor = at_30fps(corrected_pose(clip.motion, clip.mapping, args.method, profile))
-        needed = make_corrector(args.method, profile).correct(lower_body_from_motion(clip.motion, clip.mapping)).needed
+        cor, result = corrected_run(clip.motion, clip.mapping, args.method, profile)
+        cor, needed = at_30fps(cor), result.needed
         sim = ClothSimulation.build(garment, cor, body=args.body, tailor=args.tailor)
         variants.append(Variant(f"corrected ({args.method})", cor, sim, needed[::stride], raw))
     stats = render_clip(variants, garment, args.output, views=views, size_px=size,

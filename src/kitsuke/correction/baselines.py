@@ -16,7 +16,7 @@ from scipy.spatial.transform import Rotation
 
 from kitsuke.core.lower_body import BELOW_HIP, HIP, KNEE, LowerBody, heading_frames
 from kitsuke.correction.profile import ConstraintProfile
-from kitsuke.correction.result import CorrectionResult, FrameCorrection
+from kitsuke.correction.result import CorrectionResult, Corrector, FrameCorrection
 
 
 class NoCorrection:
@@ -110,7 +110,7 @@ class HipClampCorrector:
         return CorrectionResult(self.name, pos, rotvec, needed, np.zeros((f, 2), dtype=bool))
 
 
-def make_corrector(method: str, profile: ConstraintProfile):
+def make_corrector(method: str, profile: ConstraintProfile) -> Corrector:
     """Corrector by CLI name: ``paper``, ``paper-no-reach``, ``paper-literal``, ``per-frame``, ``clamp``, ``none``."""
     from kitsuke.correction.paper import PaperCorrector
 
