@@ -21,3 +21,9 @@ def test_regions_and_limits_pictures_are_written(coarse_local, tmp_path):  # noq
     reach = iio.imread(tmp_path / "reach.png")
     assert reach.shape[:2] == (540, 1100) and reach[..., :3].std() > 10
     assert sorted(p.name for p in tmp_path.iterdir()) == ["limits.png", "reach.png", "regions.png"]  # no temporary
+
+
+def test_every_criterion_that_ends_a_direction_has_its_colour():
+    from kitsuke.acquisition import report, sweep
+
+    assert set(report._MODE_COLOURS) == set(sweep.CRITERIA)

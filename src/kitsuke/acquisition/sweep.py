@@ -40,7 +40,7 @@ from scipy.spatial.transform import Rotation
 
 from kitsuke.cloth.body import CollisionBody, body_measures
 from kitsuke.cloth.garment import Garment
-from kitsuke.cloth.simulation import ClothSimulation, ClothState, SolverSettings
+from kitsuke.cloth.simulation import SOLVER_FRAME_S, ClothSimulation, ClothState, SolverSettings
 from kitsuke.core.body_pose import KP, BodyPose, body_pose_from_lower
 from kitsuke.core.lower_body import lower_body_from_motion
 from kitsuke.core.mapping import find_mapping
@@ -49,7 +49,7 @@ from kitsuke.experiment.paper_motions import standard_skeleton
 
 # level -> (pivot, joint, joints turned about the pivot, joints carried along unturned)
 LEVEL_JOINTS = {"knee": ("hip", "knee", ("knee",), ("ankle", "toe")), "ankle": ("knee", "ankle", ("ankle", "toe"), ())}
-CRITERIA = ("none", "outside", "strain", "unstable")
+CRITERIA = ("none", "outside", "strain", "unstable", "reach")  # what ends a direction; a Judgement has the first four
 SIDES = ("r", "l")  # the leg moved: right, then left
 
 
@@ -96,7 +96,7 @@ def standing_keypoints(leg_length_m: float) -> np.ndarray:
     """(17, 3) a standing body whose leg (hip to ankle) is ``leg_length_m``, feet on the floor."""
     sk = standard_skeleton()
     rot = np.broadcast_to(np.eye(3), (1, sk.n_joints, 3, 3)).copy()
-    motion = Motion(sk, rot, sk.offsets_m[None].copy(), 1.0 / 30.0)
+    motion = Motion(sk, rot, sk.offsets_m[None].copy(), SOLVER_FRAME_S)
     lower = lower_body_from_motion(motion, find_mapping(sk, "standard skeleton"))
     pos = motion.positions_m()
     upper = {r: pos[:, sk.index(n)] for r, n in (
@@ -199,7 +199,7 @@ class Dressed:
 
 def dress_standing(garment: Garment, stand: np.ndarray, settings: SweepSettings, body: str = "M") -> Dressed:
     """Dress ``garment`` on the standing keypoints ``stand`` (17, 3) and let it settle."""
-    pose = BodyPose(stand[None], np.ones(len(KP), dtype=bool), 1.0 / 30.0)
+    pose = BodyPose(stand[None], np.ones(len(KP), dtype=bool), SOLVER_FRAME_S)
     sim = ClothSimulation.build(garment, pose, body=body, settings=SolverSettings(), **dict(settings.mesh))
     return Dressed(sim, sim.snapshot())
 
@@ -229,13 +229,13 @@ def judge(
     n_move = max(1, round(settings.move_s * 30))
     for k in range(1, n_move + 1):
         share = 0.5 - 0.5 * math.cos(math.pi * k / n_move)
-        d = sim.step(posed(stand, level, rot, share, side), 1.0 / 30.0)
+        d = sim.step(posed(stand, level, rot, share, side), SOLVER_FRAME_S)
     final = posed(stand, level, rot, 1.0, side)
     worst_out, worst_strain, unstable = 0.0, 0.0, not d.stable
     n_hold = max(1, round(settings.hold_s * 30))
     n_judge = min(n_hold, max(1, round(settings.judge_s * 30)))
     for k in range(n_hold):
-        d = sim.step(final, 1.0 / 30.0)
+        d = sim.step(final, SOLVER_FRAME_S)
         unstable |= not d.stable
         if k >= n_hold - n_judge:
             worst_out = max(worst_out, d.leg_outside_m)

@@ -1,1 +1,1 @@
-"""Sinks: BVH export, reports (JSON, table), cloth files (npz, meshes, preview), video and PNG, atomic writes."""
+"""Sinks: BVH export, reports (JSON), cloth files (npz, meshes, preview), video and PNG, atomic writes."""
