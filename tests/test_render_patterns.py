@@ -95,3 +95,9 @@ def test_load_pattern_bad_file_is_one_line(tmp_path):
         with pytest.raises(KitsukeInputError) as e:
             load_pattern(p)
         assert str(p) in str(e.value) and "\n" not in str(e.value)
+
+
+def test_every_garment_pattern_but_plain_is_drawn():
+    from kitsuke.cloth.garment import PATTERNS as GARMENT_PATTERNS
+
+    assert set(GARMENT_PATTERNS) == set(PATTERNS) | {"plain"}

@@ -21,7 +21,7 @@ from kitsuke.cloth.body import BODY_PRESETS
 from kitsuke.errors import KitsukeInputError, read_text_file
 
 PRESETS = ("komon", "furisode", "yukata")
-PATTERNS = ("asanoha", "seigaiha", "ichimatsu", "yagasuri", "plain")
+PATTERNS = ("asanoha", "seigaiha", "ichimatsu", "yagasuri", "plain")  # render.patterns.PATTERNS draws all but plain (tested)
 
 # field -> (low, high) in the file's unit (cm, g/m², fraction)
 _MEASURES_CM = {
@@ -158,9 +158,9 @@ def garment_from_toml(text: str, where: str) -> Garment:
     if not isinstance(name, str) or not name.strip() or name.startswith(".") or re.search(r"[/\\\x00-\x1f\x7f]", name):
         raise KitsukeInputError(where, f"[garment] name: must be a name without / \\ or control characters, "
                                        f"not starting with '.' (it names the output files), got {name!r}")
-    cm = {k: _number(m, "measures", k, b, where) / 100.0 for k, b in _MEASURES_CM.items()}
+    metres = {k: _number(m, "measures", k, b, where) / 100.0 for k, b in _MEASURES_CM.items()}  # keys as written
     fab = {k: _number(f, "fabric", k, b, where) for k, b in _FABRIC.items()}
-    if cm["sode_haba_cm"] >= cm["yuki_cm"] - 0.1:
+    if metres["sode_haba_cm"] >= metres["yuki_cm"] - 0.1:  # at least 10 cm of shoulder inside the reach
         raise KitsukeInputError(
             where, f"[measures] sode_haba_cm: {m['sode_haba_cm']} leaves no shoulder inside yuki_cm {m['yuki_cm']}"
         )
@@ -173,15 +173,15 @@ def garment_from_toml(text: str, where: str) -> Garment:
     return Garment(
         name=name,
         kind=str(g.get("kind", name)),
-        mitake_m=cm["mitake_cm"],
-        ushiro_haba_m=cm["ushiro_haba_cm"],
-        mae_haba_m=cm["mae_haba_cm"],
-        okumi_haba_m=cm["okumi_haba_cm"],
-        sode_take_m=cm["sode_take_cm"],
-        sode_haba_m=cm["sode_haba_cm"],
-        yuki_m=cm["yuki_cm"],
-        obi_width_m=cm["obi_width_cm"],
-        obi_height_m=cm["obi_height_cm"],
+        mitake_m=metres["mitake_cm"],
+        ushiro_haba_m=metres["ushiro_haba_cm"],
+        mae_haba_m=metres["mae_haba_cm"],
+        okumi_haba_m=metres["okumi_haba_cm"],
+        sode_take_m=metres["sode_take_cm"],
+        sode_haba_m=metres["sode_haba_cm"],
+        yuki_m=metres["yuki_cm"],
+        obi_width_m=metres["obi_width_cm"],
+        obi_height_m=metres["obi_height_cm"],
         mass_kg_m2=fab["mass_g_m2"] / 1000.0,
         stretch_limit=fab["stretch_limit"],
         bending=fab["bending"],

@@ -6,9 +6,8 @@ OpenGL context, the correction, cloth, render, erase and composite
 (``pipeline.TryOn``) and the sink (PNG, MP4, the window). Three stages
 (the correction and cloth on a thread of their own, ``TryOn.step`` |
 ``TryOn.draw``) gave no more throughput and more latency on 2 cores
-(``bench_live``, two runs: 25.2 and 28.4 fps against 27.7 and 28.0, live
-latency median 95 and 68 ms against 84 and 55): three threads contend for
-two cores.
+(``bench_live``: 28.9 against 30.9 fps, live latency median 64 against
+53 ms; README, "Live try-on"): three threads contend for two cores.
 """
 
 from __future__ import annotations
@@ -25,6 +24,8 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from kitsuke.cloth.garment import PATTERNS as GARMENT_PATTERNS
+from kitsuke.cloth.garment import PRESETS
 from kitsuke.errors import KitsukeInputError
 from kitsuke.live.pipeline import Stepped, TryOn, TryOnFrame
 from kitsuke.live.threads import RunStats, run_pipeline
@@ -33,8 +34,8 @@ from kitsuke.render.clip import label
 from kitsuke.signals import handling
 from kitsuke.sink.video import VideoWriter, check_image_suffix, write_image, write_png
 
-GARMENTS = ("komon", "furisode", "yukata")
-PATTERNS = (None, "asanoha", "seigaiha", "ichimatsu", "yagasuri", "plain")
+GARMENTS = PRESETS  # what the g key cycles through
+PATTERNS = (None, *GARMENT_PATTERNS)  # what the p key cycles through; None: the garment's own
 STATUS_TEXT = {
     "calibrating": "calibrating: stand still, whole body in view",
     "no person": "no person in view",

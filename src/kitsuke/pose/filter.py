@@ -21,28 +21,27 @@ class OneEuroParams:
     ----------
     min_cutoff_hz
         Cutoff frequency at rest (Hz): lower = less jitter when still.
-    beta_s_per_m
-        Speed coefficient: ``cutoff_hz = min_cutoff_hz + beta_s_per_m * speed_m_per_s``
-        (strictly its unit is Hz per m/s, i.e. 1/m; the name is the project's).
+    beta_per_m
+        Speed coefficient, Hz per m/s (1/m): ``cutoff_hz = min_cutoff_hz + beta_per_m * speed_m_per_s``.
         Higher = less lag when moving fast.
     d_cutoff_hz
         Cutoff of the low-pass on the derivative that feeds the speed (Hz).
     """
 
     min_cutoff_hz: float
-    beta_s_per_m: float
+    beta_per_m: float
     d_cutoff_hz: float = 1.0
 
     def __post_init__(self) -> None:
-        if not (self.min_cutoff_hz > 0 and self.d_cutoff_hz > 0 and self.beta_s_per_m >= 0):
+        if not (self.min_cutoff_hz > 0 and self.d_cutoff_hz > 0 and self.beta_per_m >= 0):
             raise ValueError(
-                "OneEuroParams needs min_cutoff_hz > 0, d_cutoff_hz > 0 and beta_s_per_m >= 0, "
+                "OneEuroParams needs min_cutoff_hz > 0, d_cutoff_hz > 0 and beta_per_m >= 0, "
                 f"got {self}"
             )
 
 
 #: Tuned for MediaPipe world landmarks of the legs at 30 fps (see LandmarkSmoother).
-DEFAULT = OneEuroParams(min_cutoff_hz=0.1, beta_s_per_m=1.5, d_cutoff_hz=1.0)
+DEFAULT = OneEuroParams(min_cutoff_hz=0.1, beta_per_m=1.5, d_cutoff_hz=1.0)
 
 
 def _alpha(cutoff_hz: np.ndarray | float, dt_s: float) -> np.ndarray | float:
@@ -65,7 +64,7 @@ class LandmarkSmoother:
     Timestamps must increase; a call whose ``t_s`` is not after the previous
     call's updates nothing and returns the previous output.
 
-    DEFAULT = ``OneEuroParams(min_cutoff_hz=0.1, beta_s_per_m=1.5, d_cutoff_hz=1.0)``,
+    DEFAULT = ``OneEuroParams(min_cutoff_hz=0.1, beta_per_m=1.5, d_cutoff_hz=1.0)``,
     chosen by a sweep on synthetic leg signals at 30 fps (tests/test_pose_filter.py,
     ``_jitter_reduction`` and ``_kick``), measured over 24 noise seeds:
 
@@ -183,7 +182,7 @@ class LandmarkSmoother:
             prm = self.params
             d = (pr - xr) / dt_s
             dxr = dx[follow] + _alpha(prm.d_cutoff_hz, dt_s) * (d - dx[follow])
-            cutoff_hz = prm.min_cutoff_hz + prm.beta_s_per_m * np.linalg.norm(dxr, axis=1)
+            cutoff_hz = prm.min_cutoff_hz + prm.beta_per_m * np.linalg.norm(dxr, axis=1)
             a = _alpha(cutoff_hz, dt_s)[:, None]
             x[follow] = xr + a * (pr - xr)
             dx[follow] = dxr
