@@ -1,9 +1,11 @@
 """The collision body: capsules around the skeleton, sized from body measurements.
 
 Capsules (``CAPSULES``): pelvis (across the hips), thighs, shanks, feet,
-torso, upper arms and forearms. Radii come from girths (radius = girth / 2π)
-of a preset (S, M, L) or of given measurements, optionally scaled so that
-the preset's leg length matches the motion's own.
+torso, upper arms and forearms. The thigh, calf and waist radii come from
+girths (radius = girth / 2π), the pelvis's from the hip circumference, and
+the feet's and arms' are fixed sizes scaled with height (``radii_m``): of a
+preset (S, M, L) or of given measurements, optionally scaled so that the
+preset's leg length matches the motion's own.
 """
 
 from __future__ import annotations

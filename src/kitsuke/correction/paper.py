@@ -79,7 +79,6 @@ from kitsuke.correction.region import (
 )
 from kitsuke.correction.result import CorrectionResult, FrameCorrection
 
-_HALF_PI = 0.5 * math.pi
 _TWO_PI = 2.0 * math.pi
 MIN_HIP_WIDTH_M = 1e-4
 
@@ -552,9 +551,9 @@ class PaperCorrector:
         has one and the refinements are on (the per-frame baseline's too).
         E and K bound the two joints relative to each other and move with
         them; a kick with the standing knee bent forward keeps them together
-        yet carries both out through the front of the skirt: the kicks 16-25
-        cm out of the cloth without it, 1.5-2.9 with it (README, "Each leg's
-        reach").
+        yet carries both out through the front of the skirt: the Bandai and
+        Daz kicks 14.0 and 33.3 cm out of the cloth without it, 3.6 and 1.4
+        with it (komon M, README, "Each leg's reach").
     lift_handoff
         While a correction runs, hand it over to the other leg when that
         foot is more than ``lift_margin_m`` above the target's (raw ankle

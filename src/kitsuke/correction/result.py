@@ -26,7 +26,10 @@ class FrameCorrection:
         knee_r (axis times angle, rad); zero where untouched. A knee's
         rotation pivots on the knee after its thigh's rotation.
     needed
-        The input pose was outside K at the knees or (after the thigh step) the ankles.
+        The frame needed the corrector: the input pose was outside K at the
+        knees or (after the thigh step) the ankles, or beyond a leg's reach,
+        or a running correction still turned it (a kept target, a let-go
+        leg easing back).
     unreachable
         (2,) per level (knee, ankle): no angle put the target inside; the closest was taken.
     """

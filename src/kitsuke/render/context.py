@@ -1,7 +1,9 @@
-"""An OpenGL context for the renderer: headless through EGL now, a window's later.
+"""OpenGL contexts: headless through EGL for the renderer, and the mirror window's.
 
 The renderer takes any ``moderngl.Context``; this module is the one place that
-makes one, so a window (issue 6, live mirror) only adds a function here.
+makes one: ``headless_context`` for rendering off screen, ``window_context``
+for the live mirror's window (``render/window.py``), which makes its own
+context current first.
 """
 
 from __future__ import annotations
@@ -53,8 +55,9 @@ def headless_context(**backend_kwargs: str) -> moderngl.Context:
 def window_context() -> moderngl.Context:
     """Wrap the OpenGL context already current in a window (glfw, pyglet, Qt).
 
-    The seam for the live mirror: the window library makes the context current,
-    then the renderer draws into its own framebuffer and the window blits it.
+    The live mirror's window (``render/window.MirrorWindow``, glfw) makes its
+    context current, then wraps it here and draws each composited frame as a
+    texture on a full-window quad.
 
     Raises
     ------

@@ -10,8 +10,8 @@ ground below) and a grazing rim; colours are sRGB, lit in linear with gamma
 The framebuffer holds colour (RGBA8, alpha 0 where nothing was drawn), a layer
 id per pixel (R32F, 0 = background, k + 1 = the k-th layer drawn) and depth.
 The projection is flipped vertically so that OpenGL's rows come out in image
-order (row 0 = top) with no copy on read-back; a window (the live mirror)
-blitting this framebuffer flips it back.
+order (row 0 = top) with no copy on read-back; the live mirror's window
+shows that image as a texture (``render/window.py``).
 """
 
 from __future__ import annotations

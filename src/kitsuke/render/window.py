@@ -64,7 +64,8 @@ class MirrorWindow:
     def __init__(self, width_px: int, height_px: int, title: str = "kitsuke", fullscreen: bool = False,
                  visible: bool = True) -> None:
         import glfw
-        import moderngl
+
+        from kitsuke.render.context import window_context
 
         self._glfw = glfw
         with warnings.catch_warnings():  # glfw warns of the missing display too: kitsuke's one line says it
@@ -87,7 +88,7 @@ class MirrorWindow:
         glfw.make_context_current(self._win)
         glfw.swap_interval(0)  # latency over tearing: never wait for vsync
         try:
-            self.context = moderngl.create_context(require=330)
+            self.context = window_context()
             self._prog = self.context.program(vertex_shader=_VERTEX, fragment_shader=_FRAGMENT)
         except Exception as exc:  # noqa: BLE001 - any GL failure: the window goes, one line
             self.close()
