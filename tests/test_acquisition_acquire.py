@@ -70,5 +70,17 @@ def test_bad_step_is_refused():
         acquire_many([Job("komon", "M")], step_deg=7.0)
 
 
-def test_profile_json_validates(coarse_local):
-    profile_from_json(coarse_local.profile.to_json(), "acquired")
+def test_profile_json_validates_and_round_trips(coarse_local):
+    made = coarse_local.profile
+    back = profile_from_json(made.to_json(), "acquired")
+    assert (back.name, back.provisional) == (made.name, made.provisional)
+    assert back.provenance == made.provenance
+    same = {"rtol": 0.0, "atol": 5e-10}  # the file keeps 9 decimals
+    for level in ("knee", "ankle"):
+        a, b = made.level(level), back.level(level)
+        np.testing.assert_allclose(b.E_m, a.E_m, **same)
+        np.testing.assert_allclose(b.rest_semi_axes_m, a.rest_semi_axes_m, **same)
+        assert a.reach is not None and b.reach is not None
+        np.testing.assert_allclose(b.reach.phi_deg, a.reach.phi_deg, **same)
+        for side in "lr":
+            np.testing.assert_allclose(b.reach.R_m[side], a.reach.R_m[side], **same)

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import time
-
 import cv2
 import numpy as np
 import pytest
@@ -216,8 +214,10 @@ def test_shape_errors_name_the_array(scene):
         plate.fill(rgb, drawn[:10])
 
 
-def test_erase_timing_leg_sized_region(scene, record_property):
-    """Print the time of erase at 640 x 480 for a ~60 x 200 px leg (not asserted)."""
+def test_each_plate_changes_the_leg_region_and_nothing_else(scene):
+    """At 640 x 480, a ~60 x 200 px leg: with a known plate, an unknown one (inpainted) and one
+    keeping its guesses, erase changes pixels inside ``erase_region`` only, most of them.
+    (Its time is in the live benchmark's breakdown, ``bench_live``.)"""
     rgb, prob, waist = scene
     drawn = _drawn(prob.shape, waist)
     known = BackgroundPlate(480, 640)
@@ -226,19 +226,13 @@ def test_erase_timing_leg_sized_region(scene, record_property):
     unknown.update(rgb, prob)
     remembered = BackgroundPlate(480, 640)
     remembered.update(rgb, prob)
-    times = {}
-    for name, plate in (("known plate", known), ("unknown plate (inpaint)", unknown),
-                        ("unknown, guesses kept", remembered)):
-        out = erase(rgb, prob, drawn, waist, plate)
-        t0 = time.perf_counter()
-        for _ in range(10):
-            out = erase(rgb, prob, drawn, waist, plate)
-        times[name] = (time.perf_counter() - t0) / 10 * 1e3
-        assert not np.array_equal(out, rgb)
     region = erase_region(prob, drawn, waist)
-    record_property("erase_region_px", int(region.sum()))  # the times go to the report, not the dots
-    for name, ms in times.items():
-        record_property(f"erase_ms {name}", round(ms, 2))
+    assert 2_000 < region.sum() < 40_000  # leg-sized
+    for plate in (known, unknown, remembered):
+        out = erase(rgb, prob, drawn, waist, plate)
+        changed = np.any(out != rgb, axis=2)
+        assert not (changed & ~region).any()
+        assert changed[region].mean() > 0.5
 
 
 def test_region_buried_in_the_body_inpaints_from_the_whole_frame(scene):

@@ -23,14 +23,15 @@ def _corrected(clip):
 
 
 @pytest.mark.parametrize("path", CLIPS, ids=lambda p: p.stem)
-def test_round_trip_to_a_micrometre(path, tmp_path):
+def test_round_trip_within_50_nm(path, tmp_path):
+    """import(export(m)) equals m in joint positions: the issue asks 1e-6 m; measured 1.87e-8 m at worst."""
     clip = read_bvh(path)
     result, fixed, doc = _corrected(clip)
     out = tmp_path / "out.bvh"
     write_bvh(out, doc)
     back = read_bvh(out, units=clip.units)
     assert back.motion.n_frames == clip.motion.n_frames
-    assert np.abs(back.motion.positions_m() - fixed.positions_m()).max() < 1e-6
+    assert np.abs(back.motion.positions_m() - fixed.positions_m()).max() < 5e-8
     # Untouched frames are byte-identical lines; the hierarchy is verbatim.
     text = out.read_text().splitlines()
     assert text[: len(clip.document.hierarchy_lines)] == clip.document.hierarchy_lines
