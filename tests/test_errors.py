@@ -4,7 +4,13 @@ from __future__ import annotations
 
 import pytest
 
-from kitsuke.errors import MAX_MESSAGE_CHARS, KitsukeInputError, parse_json, read_text_file
+from kitsuke.errors import (
+    MAX_MESSAGE_CHARS,
+    KitsukeInputError,
+    first_line,
+    parse_json,
+    read_text_file,
+)
 
 
 def test_the_message_is_where_then_the_problem_on_one_line():
@@ -35,3 +41,13 @@ def test_parse_json_names_the_line_and_a_nesting_too_deep():
         parse_json('{\n "a": ,\n}', "f.json")
     with pytest.raises(KitsukeInputError, match=r"^f.json: JSON nested too deep"):
         parse_json("[" * 100_000 + "]" * 100_000, "f.json")
+
+
+def test_first_line_of_a_library_error():
+    """The cause shown is the error's first non-empty line, stripped and bounded; an empty error shows its type."""
+    assert first_line(OSError("  libEGL.so.1: cannot open\nsecond line\n")) == "libEGL.so.1: cannot open"
+    assert first_line(OSError("\n\n  after blank lines\n")) == "after blank lines"
+    assert first_line(ImportError()) == "ImportError"
+    assert first_line(Exception("   \n ")) == "Exception"
+    long = first_line(ValueError("x" * 500), limit=50)
+    assert len(long) == 50 and long.endswith("...")

@@ -13,7 +13,6 @@ from kitsuke.errors import KitsukeInputError
 from kitsuke.render.context import (
     EGL_PACKAGES,
     REQUIRED_GL,
-    _first_line,
     headless_context,
     window_context,
 )
@@ -149,10 +148,3 @@ def test_window_context_without_a_window_says_what_to_do():
     msg = str(caught[0])
     assert msg.startswith("OpenGL (window): no current OpenGL context to attach to (")
     assert "\n" not in msg and "open the window first, or use headless_context()" in msg
-
-
-def test_first_line_of_an_error():
-    """The cause shown is the error's first line, stripped; an empty error shows its type."""
-    assert _first_line(OSError("  libEGL.so.1: cannot open\nsecond line\n")) == "libEGL.so.1: cannot open"
-    assert _first_line(ImportError()) == "ImportError"
-    assert _first_line(Exception("   \n ")) == "Exception"

@@ -36,6 +36,16 @@ def _one_line(text: str) -> str:
     return flat if len(flat) <= MAX_MESSAGE_CHARS else flat[: MAX_MESSAGE_CHARS - 1] + "…"
 
 
+def first_line(exc: BaseException, limit: int = 200) -> str:
+    """The first non-empty line of an exception's message, at most ``limit`` characters;
+    its type's name when the message is empty (a library's error quoted in one line)."""
+    for line in str(exc).splitlines():
+        if line.strip():
+            line = line.strip()
+            return line if len(line) <= limit else line[: limit - 3] + "..."
+    return type(exc).__name__
+
+
 def read_text_file(path: str | os.PathLike, what: str) -> str:
     """The UTF-8 text of ``path`` (a leading byte-order mark dropped).
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import moderngl
 
-from kitsuke.errors import KitsukeInputError
+from kitsuke.errors import KitsukeInputError, first_line
 
 #: Debian packages that give headless OpenGL (EGL + Mesa's software driver, llvmpipe).
 EGL_PACKAGES = ("libegl1", "libgl1", "libegl-mesa0", "libgl1-mesa-dri")
@@ -46,7 +46,7 @@ def headless_context(**backend_kwargs: str) -> moderngl.Context:
     except Exception as exc:  # noqa: BLE001 - glcontext raises bare Exception, OSError, ImportError
         raise KitsukeInputError(
             "OpenGL (EGL)",
-            f"no headless OpenGL context ({_first_line(exc)}); "
+            f"no headless OpenGL context ({first_line(exc)}); "
             f"install the system packages: apt-get install {' '.join(EGL_PACKAGES)}",
         ) from None
     return ctx
@@ -69,11 +69,6 @@ def window_context() -> moderngl.Context:
     except Exception as exc:  # noqa: BLE001 - as above, per window backend
         raise KitsukeInputError(
             "OpenGL (window)",
-            f"no current OpenGL context to attach to ({_first_line(exc)}); "
+            f"no current OpenGL context to attach to ({first_line(exc)}); "
             "open the window first, or use headless_context()",
         ) from None
-
-
-def _first_line(exc: BaseException) -> str:
-    text = str(exc).strip() or type(exc).__name__
-    return text.splitlines()[0]

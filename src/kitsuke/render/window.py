@@ -18,7 +18,7 @@ from typing import Self
 
 import numpy as np
 
-from kitsuke.errors import KitsukeInputError
+from kitsuke.errors import KitsukeInputError, first_line
 
 _VERTEX = """
 #version 330
@@ -92,7 +92,7 @@ class MirrorWindow:
             self._prog = self.context.program(vertex_shader=_VERTEX, fragment_shader=_FRAGMENT)
         except Exception as exc:  # noqa: BLE001 - any GL failure: the window goes, one line
             self.close()
-            raise KitsukeInputError("display", f"cannot draw in the window: {str(exc).splitlines()[0]}") from None
+            raise KitsukeInputError("display", f"cannot draw in the window: {first_line(exc)}") from None
         self.width_px, self.height_px = int(width_px), int(height_px)
         quad = np.array([-1, -1, 1, -1, -1, 1, 1, 1], dtype="f4")
         self._vbo = self.context.buffer(quad.tobytes())

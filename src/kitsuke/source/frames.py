@@ -16,6 +16,7 @@ import os
 import queue
 import threading
 import time
+import warnings
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,7 +25,7 @@ from typing import Self
 
 import numpy as np
 
-from kitsuke.errors import KitsukeInputError
+from kitsuke.errors import KitsukeInputError, first_line
 
 
 def _cv2():
@@ -77,15 +78,6 @@ class Frame:
     captured_s: float
 
 
-def _first_line(exc: BaseException, limit: int = 200) -> str:
-    """The first non-empty line of an exception's message, shortened."""
-    for line in str(exc).splitlines():
-        if line.strip():
-            line = line.strip()
-            return line if len(line) <= limit else line[: limit - 3] + "..."
-    return type(exc).__name__
-
-
 def _to_rgb(image: np.ndarray) -> np.ndarray:
     """(H, W), (H, W, 1), (H, W, 3) or (H, W, 4) uint8 -> (H, W, 3) uint8 RGB."""
     a = np.asarray(image)
@@ -119,9 +111,11 @@ def read_image(path: str | os.PathLike) -> Frame:
     if Path(p).stat().st_size == 0:
         raise KitsukeInputError(p, "cannot read as an image (empty file)")
     try:
-        a = np.asarray(iio.imread(p))
+        with warnings.catch_warnings():  # a non-image makes imageio try its deprecated plugins
+            warnings.simplefilter("ignore", DeprecationWarning)
+            a = np.asarray(iio.imread(p))
     except Exception as exc:  # noqa: BLE001 - imageio's plugins raise their own types
-        why = _first_line(exc)
+        why = first_line(exc)
         if "Could not find a backend" in why:  # imageio's words for bytes no plugin knows
             why = "not a picture format imageio knows: PNG, JPEG, ..."
         raise KitsukeInputError(p, f"cannot read as an image ({why})") from None
@@ -198,7 +192,7 @@ class VideoFileSource(_ClosedOnExit):
             reader = imageio_ffmpeg.read_frames(p, pix_fmt="rgb24")
             meta = reader.__next__()
         except (OSError, RuntimeError, StopIteration) as exc:
-            raise KitsukeInputError(p, f"cannot read as video ({_first_line(exc)})") from None
+            raise KitsukeInputError(p, f"cannot read as video ({first_line(exc)})") from None
         self._reader = reader
         w, h = (int(s) for s in meta["size"])
         if w <= 0 or h <= 0:
@@ -248,7 +242,7 @@ class VideoFileSource(_ClosedOnExit):
                     ended = ""
                     break
                 except (OSError, RuntimeError) as exc:  # partial frame, decoder error
-                    ended = _first_line(exc)
+                    ended = first_line(exc)
                     break
                 finally:
                     with self._lock:
@@ -413,7 +407,7 @@ class CameraSource(_ClosedOnExit):
             self._open_info["size_px"] = (w, h)
             self._open_info["fps"] = got_fps if math.isfinite(got_fps) and got_fps > 0 else 0.0
         except Exception as exc:  # noqa: BLE001 - cv2.error and backend errors
-            self._open_info["error"] = f"cv2.VideoCapture failed: {_first_line(exc)}"
+            self._open_info["error"] = f"cv2.VideoCapture failed: {first_line(exc)}"
             return
         finally:
             self._opened.set()
