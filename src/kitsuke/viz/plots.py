@@ -1,4 +1,4 @@
-"""Figures of what a correction did, written as PNG (matplotlib, Agg)."""
+"""Figures of what a correction did, written as PNG (matplotlib's Figure, drawn by Agg; no pyplot)."""
 
 from __future__ import annotations
 
@@ -6,11 +6,8 @@ import os
 from collections.abc import Iterator
 from contextlib import contextmanager
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.figure import Figure
 
 from kitsuke.core.lower_body import ANKLE, KNEE, PELVIS, LowerBody, heading_frames
 from kitsuke.correction.profile import ConstraintProfile
@@ -44,13 +41,11 @@ def _body(positions_m: np.ndarray, vec: np.ndarray) -> np.ndarray:
 
 @contextmanager
 def new_figure(*args, **kwargs) -> Iterator[tuple]:
-    """``plt.subplots(*args, **kwargs)``, closed on leaving whether or not the drawing raised
-    (pyplot keeps every open figure: a failed picture would otherwise stay in memory)."""
-    fig, axes = plt.subplots(*args, **kwargs)
-    try:
-        yield fig, axes
-    finally:
-        plt.close(fig)
+    """A figure and its axes, as ``pyplot.subplots(*args, **kwargs)`` gives them, but made
+    without pyplot: no backend is chosen for the process and no figure is kept open (a
+    notebook's inline plots stay as they were). ``figsize`` and ``dpi`` go to the figure."""
+    fig = Figure(**{k: kwargs.pop(k) for k in ("figsize", "dpi") if k in kwargs})
+    yield fig, fig.subplots(*args, **kwargs)
 
 
 def suptitle(fig, text: str) -> None:
