@@ -30,7 +30,7 @@ import math
 
 import numpy as np
 
-from kitsuke.core.lower_body import ANKLE, BELOW_KNEE, HIP, KNEE
+from kitsuke.core.lower_body import ANKLE, BELOW_KNEE, KNEE, heading_frames
 from kitsuke.correction.paper import _rotate_about
 
 ANKLE_HEIGHT_M = 0.07  # the ankle joint above the sole of a standing foot
@@ -77,10 +77,9 @@ def keep_feet_above_floor(positions_m: np.ndarray, floor_y_m: float = 0.0,
     (11, 3) positions (a copy), and whether any leg changed. A knee itself
     too low to lift its ankle gets the angle that lifts the ankle most.
     """
+    lateral, _ = heading_frames(np.asarray(positions_m, dtype=float)[None])  # the corrector's rule
+    kx, kz = float(lateral[0, 0]), float(lateral[0, 2])
     pts = np.asarray(positions_m, dtype=float).tolist()
-    lx, lz = pts[HIP["l"]][0] - pts[HIP["r"]][0], pts[HIP["l"]][2] - pts[HIP["r"]][2]
-    n = math.hypot(lx, lz)
-    kx, kz = (lx / n, lz / n) if n > 1e-6 else (1.0, 0.0)
     target = floor_y_m + ankle_height_m
     changed = False
     for s in "lr":
