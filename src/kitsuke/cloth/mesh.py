@@ -298,7 +298,9 @@ def _tube(
     return pos, np.array(faces, dtype=np.int32), uv
 
 
-def upper_and_obi(garment: Garment, body: RestBody, n_around: int = 48):
+def upper_and_obi(
+    garment: Garment, body: RestBody, n_around: int = 48
+) -> tuple[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray]]:
     """Skinned pieces: the upper body with its collar, and the obi.
 
     Returns (upper vertices, faces, uv, chest weights), (obi vertices, faces, uv).

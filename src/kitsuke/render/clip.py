@@ -13,6 +13,7 @@ import functools
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from tqdm import tqdm
@@ -33,6 +34,9 @@ from kitsuke.render.scene import (
     view_camera,
 )
 from kitsuke.sink.video import VideoWriter, write_png
+
+if TYPE_CHECKING:
+    from kitsuke.correction.profile import ConstraintProfile
 
 GHOST_ALPHA = 0.35
 FEEDBACK = ("ghost", "tint", "none")
@@ -111,7 +115,7 @@ def _blend(base: np.ndarray, layer_rgba: np.ndarray, alpha: float) -> None:
 
 def render_panel(
     renderer: Renderer, variant: Variant, f: int, view: str, look: Look, feedback: str,
-    profile=None, t_s: float = 0.0, skeleton: bool = False, top_m: float | None = None,
+    profile: ConstraintProfile | None = None, t_s: float = 0.0, skeleton: bool = False, top_m: float | None = None,
 ) -> np.ndarray:
     """(H, W, 3) one variant, one frame (its cloth as stepped last), one view.
 
@@ -150,7 +154,7 @@ def render_clip(
     size_px: tuple[int, int] = (480, 640),
     pattern: str | None = None,
     feedback: str = "ghost",
-    debug_profile=None,
+    debug_profile: ConstraintProfile | None = None,
     fps: float = 30.0,
     keyframes: tuple[int, ...] = (),
     keyframe_dir: str | Path | None = None,

@@ -15,6 +15,7 @@ import itertools
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -26,6 +27,9 @@ from kitsuke.errors import KitsukeInputError
 from kitsuke.render.camera import Camera, Intrinsics
 from kitsuke.render.mesh import Material, MeshLayer, capsule_mesh
 from kitsuke.render.patterns import PATTERNS, load_pattern, make_pattern
+
+if TYPE_CHECKING:
+    from kitsuke.correction.profile import ConstraintProfile
 
 SKIN = "#e9c9ad"
 LEG_CAPSULES = ("thigh_l", "thigh_r", "shank_l", "shank_r")
@@ -147,7 +151,7 @@ def kimono_layers(positions_m: np.ndarray, mesh: GarmentMesh, look: Look) -> lis
     ]
 
 
-def floor_debug_layer(keypoints_m: np.ndarray, profile, y_m: float = 0.004) -> MeshLayer:
+def floor_debug_layer(keypoints_m: np.ndarray, profile: ConstraintProfile, y_m: float = 0.004) -> MeshLayer:
     """K's ellipses at knee and ankle level and the E(θ) outline, drawn flat on the floor (thin capsules)."""
     from kitsuke.correction.region import ETable, region_from_pair
 

@@ -131,7 +131,7 @@ def write_text_atomic(path: str | os.PathLike, text: str) -> None:
         tmp.write_text(text, encoding="utf-8")
 
 
-def finite_json(value):
+def finite_json(value: object) -> object:
     """``value`` with every non-finite float replaced by None, through dicts, lists and tuples."""
     if isinstance(value, float) and not math.isfinite(value):
         return None

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import os
 import warnings
+from collections.abc import Sequence
 from dataclasses import replace
 
 import numpy as np
@@ -80,7 +81,7 @@ def patched_document(
     return replace(doc, frame_lines=lines)
 
 
-def check_exportable(doc: BvhDocument, skeleton_names: list[str], mapping: LowerBodyMapping) -> None:
+def check_exportable(doc: BvhDocument, skeleton_names: Sequence[str], mapping: LowerBodyMapping) -> None:
     """Refuse, before correcting, a file whose hips or knees cannot take the corrected rotations.
 
     Raises
