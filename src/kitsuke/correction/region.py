@@ -112,7 +112,7 @@ def nearest_point(e: Ellipse, x: float, z: float) -> tuple[float, float, float]:
     to an ellipse"); F is convex and decreasing, so Newton's method started
     left of the root climbs to it monotonically, at any aspect ratio. (The
     evolute iteration used before lost accuracy past aspect 3.5; acquired
-    profiles give K up to aspect 5, tests/test_region.py.)
+    profiles give K up to aspect 5, tests/test_correction_region.py.)
 
     Returns
     -------
