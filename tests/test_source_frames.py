@@ -16,7 +16,6 @@ from kitsuke.source.frames import (
     CameraSource,
     Frame,
     VideoFileSource,
-    open_source,
     read_image,
 )
 from tests.paths import REPO
@@ -240,14 +239,3 @@ def test_camera_keep_latest_drops_for_a_slow_consumer(clip):
     indices = [f.index for f in frames]
     assert indices == sorted(set(indices))
     assert cam.dropped > 0 and len(frames) + cam.dropped == N
-
-
-def test_open_source_dispatches(clip, tmp_path):
-    with open_source(str(clip[0])) as src:
-        assert isinstance(src, VideoFileSource) and src.n_frames == N
-    with pytest.raises(KitsukeInputError, match="camera 7: no camera found"):
-        open_source("7")
-    missing = str(tmp_path / "nope.mp4")
-    with pytest.raises(KitsukeInputError, match="not a camera index") as err:
-        open_source(missing)
-    assert missing in str(err.value)

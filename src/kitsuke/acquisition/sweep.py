@@ -127,7 +127,10 @@ def leg_rotation(
     stand: np.ndarray, level: str, theta_rad: float, separation_m: float, side: str = "r"
 ) -> Rotation | None:
     """Rotation of ``side``'s thigh (knee) or shank (ankle) putting its joint at that separation
-    from the other along line direction θ (uncrossed); None if out of reach."""
+    from the other along line direction θ (uncrossed); None if out of reach.
+
+    Not how the sweep searches (it moves along displacement directions, above): how a pose at a
+    given fraction of E(θ) is made to check the acquired profile (the 0.9 / 1.1 E test)."""
     _check_side(side)
     _, joint_name, _, _ = LEVEL_JOINTS[level]
     tp = theta_prime_rad(theta_rad)

@@ -523,30 +523,3 @@ def _why_not_opened(device: int | str) -> str:
         cams = sorted(p.name for p in dev.glob("video*"))
         msg += f"; /dev has {', '.join(cams)}" if cams else "; no /dev/video* on this machine"
     return msg
-
-
-def open_source(
-    spec: str, realtime: bool = False, **camera: object
-) -> VideoFileSource | CameraSource:
-    """A source from a command-line spec: "0", "1" ... a camera index, else a video file.
-
-    Parameters
-    ----------
-    spec
-        Camera index as digits, or a path to an existing video file.
-    realtime
-        For a video file: pace frames at its fps.
-    **camera
-        For a camera: keyword arguments of :class:`CameraSource` (size_px, fps ...).
-
-    Raises
-    ------
-    KitsukeInputError
-        When the spec is neither, or the camera or file cannot be opened.
-    """
-    s = str(spec).strip()
-    if s.isdigit():
-        return CameraSource(int(s), **camera)  # type: ignore[arg-type]
-    if Path(s).is_file():
-        return VideoFileSource(s, realtime=realtime)
-    raise KitsukeInputError(s, "not a camera index (0, 1 ...) nor an existing video file")
