@@ -51,3 +51,12 @@ def test_first_line_of_a_library_error():
     assert first_line(Exception("   \n ")) == "Exception"
     long = first_line(ValueError("x" * 500), limit=50)
     assert len(long) == 50 and long.endswith("...")
+
+
+def test_pickled_it_is_itself():
+    """A pool worker's error reaches the parent whole (it had failed to unpickle: a traceback)."""
+    import pickle
+
+    e = pickle.loads(pickle.dumps(KitsukeInputError("g/small.toml", "garment too small")))
+    assert type(e) is KitsukeInputError and (e.where, e.problem) == ("g/small.toml", "garment too small")
+    assert str(e) == "g/small.toml: garment too small"

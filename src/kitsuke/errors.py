@@ -26,6 +26,10 @@ class KitsukeInputError(ValueError):
         self.problem = _one_line(problem)
         super().__init__(f"{_one_line(where)}: {self.problem}")
 
+    def __reduce__(self) -> tuple:
+        """Pickled as its two parts: a pool worker's error reaches the parent as itself."""
+        return type(self), (self.where, self.problem)
+
 
 MAX_MESSAGE_CHARS = 240  # a token of a binary file quoted whole made a line of thousands
 

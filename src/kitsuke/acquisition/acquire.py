@@ -10,9 +10,10 @@ result (tested).
 from __future__ import annotations
 
 import math
+import multiprocessing
 import os
+import signal
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass
 from datetime import UTC, datetime
 from importlib.metadata import PackageNotFoundError, version
@@ -33,9 +34,16 @@ from kitsuke.acquisition.sweep import (
 )
 from kitsuke.cloth.body import CAPSULE, CollisionBody, body_measures
 from kitsuke.cloth.garment import Garment, load_garment
-from kitsuke.cloth.simulation import SOLVER_FRAME_S, ClothSimulation, SolverSettings
+from kitsuke.cloth.simulation import (
+    SOLVER_FRAME_S,
+    ClothSimulation,
+    SolverSettings,
+    check_fit,
+    rest_body_from_pose,
+)
 from kitsuke.core.body_pose import KP, BodyPose
 from kitsuke.correction.profile import LEVELS, ConstraintProfile, LevelRegion, Reach
+from kitsuke.errors import KitsukeInputError
 
 
 @dataclass(frozen=True)
@@ -80,10 +88,30 @@ class Acquired:
     rest_grid_m: np.ndarray
 
 
-def _sweep_task(task: tuple[str, str, str, str, float, SweepSettings]) -> tuple[str, str, DirectionResult]:
-    """Top-level (picklable) task: (garment, body, level, side, φ°, settings) -> the direction's result."""
-    garment, body, level, side, phi_deg, settings = task
-    return garment, body, sweep_direction(load_garment(garment), level, phi_deg, body, settings, side)
+def _sweep_task(
+    task: tuple[str, Garment, str, str, str, float, SweepSettings],
+) -> tuple[str, str, DirectionResult]:
+    """Top-level (picklable) task: (garment key, garment, body, level, side, φ°, settings) -> (key,
+    body, the direction's result). The garment travels parsed, as the client read and hashed it:
+    a worker on another machine needs no copy of the file."""
+    key, garment, body, level, side, phi_deg, settings = task
+    return key, body, sweep_direction(garment, level, phi_deg, body, settings, side)
+
+
+def _quiet_worker() -> None:
+    """A pool worker leaves Ctrl-C and SIGTERM to the parent, which ends the pool."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
+def check_dressable(garment: Garment, body: str) -> None:
+    """Refuse, before any sweep, a garment too small for the standing body preset ``body``
+    (the check ``ClothSimulation.build`` makes on each sweep's dressing)."""
+    stand = standing_keypoints(body_measures(body).leg_length_m)
+    pose = BodyPose(stand[None], np.ones(len(KP), dtype=bool), SOLVER_FRAME_S)
+    cbody = CollisionBody.for_pose(pose, body)
+    check_fit(garment, cbody, rest_body_from_pose(pose, cbody),
+              f"on body {body} (the bodies are S, M and L)")
 
 
 def rest_fits(garment: Garment, body: str, settings: SweepSettings) -> tuple[dict[str, EllipseFit], np.ndarray]:
@@ -131,9 +159,11 @@ def _run_tasks(tasks: list, workers: int, scheduler: str | None, progress: bool)
                 out.append(_sweep_task(t))
                 bar.update()
         else:
-            with ProcessPoolExecutor(max_workers=workers) as pool:
-                for fut in as_completed([pool.submit(_sweep_task, t) for t in tasks]):
-                    out.append(fut.result())
+            # Pool's exit terminates its workers: Ctrl-C or SIGTERM (or a task's error) ends the
+            # run at once. concurrent.futures' pool waited for every sweep still queued.
+            with multiprocessing.get_context("fork").Pool(workers, initializer=_quiet_worker) as pool:
+                for res in pool.imap_unordered(_sweep_task, tasks):
+                    out.append(res)
                     bar.update()
     finally:
         bar.close()
@@ -177,7 +207,16 @@ def acquire_many(
     phis = sweep_directions_deg(step_deg)
     workers = workers or os.cpu_count() or 1
     garments = {j.garment: load_garment(j.garment) for j in jobs}  # validate before any work
-    tasks = [(j.garment, j.body, lv, sd, phi, settings) for j in jobs for lv in LEVELS for sd in SIDES for phi in phis]
+    named: dict[str, Job] = {}
+    for j in jobs:
+        check_dressable(garments[j.garment], j.body)
+        name = f"{garments[j.garment].name}-{j.body}"
+        if name in named:
+            raise KitsukeInputError(garments[j.garment].source, f"its profile would be {name}, as "
+                                    f"{garments[named[name].garment].source}'s is: give it its own [garment] name")
+        named[name] = j
+    tasks = [(j.garment, garments[j.garment], j.body, lv, sd, phi, settings)
+             for j in jobs for lv in LEVELS for sd in SIDES for phi in phis]
     t0 = time.perf_counter()
     results = _run_tasks(tasks, workers, scheduler, progress)
     elapsed = time.perf_counter() - t0

@@ -153,27 +153,28 @@ def rest_body_from_pose(pose: BodyPose, body: CollisionBody) -> RestBody:
     )
 
 
-def check_fit(garment: Garment, body: CollisionBody, rest: RestBody) -> None:
+def check_fit(garment: Garment, body: CollisionBody, rest: RestBody, hint: str = "") -> None:
     """Raise KitsukeInputError when the garment is too small for the body.
 
     The panels must wrap the hips with the over-front reaching past the
     centre front by at least a quarter of the hip girth, and 身丈 must reach
-    from the shoulders to the hem.
+    from the shoulders to the hem. ``hint`` ends the message (what the
+    caller can do about it), e.g. ``"(--tailor cuts it to the body's height)"``.
     """
+    hint = f" {hint}" if hint else ""
     need = 1.25 * 1.05 * body.measures.hip_m
     if garment.hem_width_m < need:
         raise KitsukeInputError(
             garment.source,
             f"garment too small for the body: hem width {garment.hem_width_m * 100:.0f} cm "
-            f"< {need * 100:.0f} cm needed to wrap hips of {body.measures.hip_m * 100:.0f} cm "
-            "(--tailor cuts it to the body)",
+            f"< {need * 100:.0f} cm needed to wrap hips of {body.measures.hip_m * 100:.0f} cm{hint}",
         )
     length = float(rest.shoulder_l_m[1]) - rest.hem_y_m
     if garment.mitake_m < length:
         raise KitsukeInputError(
             garment.source,
             f"garment too small for the body: mitake {garment.mitake_m * 100:.0f} cm "
-            f"< {length * 100:.0f} cm from shoulder to hem (--tailor cuts it to the body)",
+            f"< {length * 100:.0f} cm from shoulder to hem{hint}",
         )
 
 
@@ -301,7 +302,9 @@ class ClothSimulation:
         rest = rest_body_from_pose(pose, cbody)
         if tailor:
             garment = tailored(garment, cbody.measures.height_m)
-        check_fit(garment, cbody, rest)
+        hint = ("(cut to the body's height already: --tailor scales every measurement by height, "
+                "not to these hips)" if tailor else "(--tailor cuts it to the body's height)")
+        check_fit(garment, cbody, rest, hint)
         mesh = build_garment_mesh(garment, rest, **mesh_options)
         sim = cls(garment, cbody, rest, mesh, settings)
         first = pose.keypoints_m[0]
