@@ -49,6 +49,10 @@ def _komon_text() -> str:
         ('pattern = "asanoha"', 'pattern = "paisley"', "[look] pattern"),
         ("[fabric]", "[fabrik]", "[fabric]: section missing"),
         ("mitake_cm = 160", "mitake_cm = = 160", "not valid TOML"),
+        ("ushiro_haba_cm = 30", "ushiro_haba_cm = 30\nushiro_haba = 40",
+         "[measures] ushiro_haba: not a field of a garment (did you mean ushiro_haba_cm?)"),
+        ("stretch_limit = 0.03", "stretch_limit = 0.03\nzzz = 1", "[fabric] zzz: not a field of a garment (the fields are"),
+        ("[look]", "[lining]\ncolour = 1\n[look]", "[lining]: not a section of a garment (garment, measures, fabric, look)"),
     ],
 )
 def test_bad_fields_get_one_message_each(old, new, expect):
@@ -87,8 +91,10 @@ def test_tailored_scales_every_measure_and_keeps_the_fabric():
     assert "tailored x1.20" in big.name
     # an L body 1.2x taller than the preset's: too small as cut, fits when tailored
     body = CollisionBody.from_measures(body_measures("L").scaled(1.2))
-    with pytest.raises(KitsukeInputError, match="--tailor cuts it to the body"):
-        check_fit(komon, body, RestBody.standard(body.measures))
+    with pytest.raises(KitsukeInputError, match=r"garment too small for the body: .* needed to wrap hips of \d+ cm$"):
+        check_fit(komon, body, RestBody.standard(body.measures))  # no hint: the caller's to give
+    with pytest.raises(KitsukeInputError, match=r"hips of \d+ cm \(try this\)$"):
+        check_fit(komon, body, RestBody.standard(body.measures), "(try this)")
     check_fit(tailored(komon, body.measures.height_m), body, RestBody.standard(body.measures))
     with pytest.raises(ValueError):
         tailored(komon, 0.0)
@@ -120,3 +126,15 @@ def test_toml_nested_too_deep_is_one_line():
 def test_a_name_as_a_shop_writes_it_is_taken(name):
     text = _komon_text().replace('name = "komon"', f'name = "{name}"', 1)
     assert garment_from_toml(text, "shop.toml").name == name
+
+
+def test_the_recorded_hash_is_the_files_own(tmp_path):
+    """A file saved with CRLF endings and a byte-order mark (as on Windows) is recorded by the
+    SHA-256 of its bytes, what ``sha256sum`` says of it, not of the text read from it."""
+    import hashlib
+
+    path = tmp_path / "komon-crlf.toml"
+    path.write_bytes(b"\xef\xbb\xbf" + _komon_text().replace("\n", "\r\n").encode("utf-8"))
+    g = load_garment(path)
+    assert g.sha256 == hashlib.sha256(path.read_bytes()).hexdigest()
+    assert g.mitake_m == load_garment("komon").mitake_m

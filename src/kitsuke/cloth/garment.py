@@ -9,6 +9,7 @@ holds them in metres and kilograms. Presets: ``komon``, ``furisode``,
 
 from __future__ import annotations
 
+import difflib
 import hashlib
 import os
 import re
@@ -139,8 +140,25 @@ def _colour(table: dict, key: str, default: str, where: str) -> str:
     return value
 
 
-def garment_from_toml(text: str, where: str) -> Garment:
-    """Parse and validate a garment file's text; ``where`` names it in errors."""
+_LOOK = ("pattern", "ground", "figure", "obi", "obi_pattern")
+_FIELDS = {"garment": ("name", "kind"), "measures": tuple(_MEASURES_CM), "fabric": tuple(_FABRIC), "look": _LOOK}
+
+
+def _unknown_fields(data: dict, where: str) -> None:
+    """Refuse a section or field the garment does not have: a misspelt one would be ignored."""
+    for section, table in data.items():
+        if section not in _FIELDS:
+            raise KitsukeInputError(where, f"[{section}]: not a section of a garment ({', '.join(_FIELDS)})")
+        for key in table if isinstance(table, dict) else ():
+            if key not in _FIELDS[section]:
+                near = difflib.get_close_matches(key, _FIELDS[section], n=1)
+                hint = f"did you mean {near[0]}?" if near else f"the fields are {', '.join(_FIELDS[section])}"
+                raise KitsukeInputError(where, f"[{section}] {key}: not a field of a garment ({hint})")
+
+
+def garment_from_toml(text: str, where: str, sha256: str | None = None) -> Garment:
+    """Parse and validate a garment file's text; ``where`` names it in errors; ``sha256`` the
+    file's own (of its bytes as stored), default that of ``text`` in UTF-8."""
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -154,6 +172,7 @@ def garment_from_toml(text: str, where: str) -> Garment:
     look = data.get("look", {})
     if not isinstance(look, dict):
         raise KitsukeInputError(where, f"[look]: must be a section, got {look!r}")
+    _unknown_fields(data, where)
     name = g.get("name")
     if not isinstance(name, str) or not name.strip() or name.startswith(".") or re.search(r"[/\\\x00-\x1f\x7f]", name):
         raise KitsukeInputError(where, f"[garment] name: must be a name without / \\ or control characters, "
@@ -192,16 +211,17 @@ def garment_from_toml(text: str, where: str) -> Garment:
         obi_colour=_colour(look, "obi", "#b8860b", where),
         obi_pattern=obi_pattern,
         source=where,
-        sha256=hashlib.sha256(text.encode("utf-8")).hexdigest(),
+        sha256=sha256 or hashlib.sha256(text.encode("utf-8")).hexdigest(),
     )
 
 
 def load_garment(name_or_path: str | os.PathLike = "komon") -> Garment:
     """A preset by name (``komon``, ``furisode``, ``yukata``) or a TOML file by path."""
     if str(name_or_path) in PRESETS:
-        text = resources.files("kitsuke.cloth").joinpath(f"data/{name_or_path}.toml").read_text("utf-8")
-        return garment_from_toml(text, f"{name_or_path} (preset)")
+        raw = resources.files("kitsuke.cloth").joinpath(f"data/{name_or_path}.toml").read_bytes()
+        return garment_from_toml(raw.decode("utf-8"), f"{name_or_path} (preset)", hashlib.sha256(raw).hexdigest())
     path = Path(name_or_path)
     if not path.is_file():
         raise KitsukeInputError(str(path), f"no such garment file (presets: {', '.join(PRESETS)})")
-    return garment_from_toml(read_text_file(path, "garment file"), str(path))
+    text = read_text_file(path, "garment file")  # its checks first: a file it refuses is not hashed
+    return garment_from_toml(text, str(path), hashlib.sha256(path.read_bytes()).hexdigest())
