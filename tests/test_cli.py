@@ -1,6 +1,7 @@
 """The kitsuke command, run as a user runs it (a real subprocess)."""
 
 import json
+import re
 import subprocess
 import sys
 
@@ -228,6 +229,70 @@ def test_acquire_empty_catalogue_one_line(tmp_path):
     r = run("acquire", "--catalog", tmp_path, "-o", tmp_path / "out")
     assert r.returncode == 2 and "no garment *.toml files" in r.stderr
     assert not (tmp_path / "out").exists()
+    r = run("acquire", "--catalog", tmp_path / "nope", "-o", tmp_path / "out")
+    assert r.returncode == 2 and f"{tmp_path / 'nope'}: no such catalogue folder" in r.stderr, r.stderr
+    assert not (tmp_path / "out").exists()
+
+
+def _catalogue(folder, **garments):
+    """``folder`` with one TOML per name: the komon preset with ``[measures]`` and name replaced."""
+    from importlib import resources
+
+    folder.mkdir()
+    base = resources.files("kitsuke.cloth").joinpath("data/komon.toml").read_text("utf-8")
+    for file_name, (name, measures) in garments.items():
+        text = base.replace('name = "komon"', f'name = "{name}"')
+        for key, value in measures.items():
+            text = re.sub(rf"^{key} = \S+", f"{key} = {value}", text, flags=re.M)
+        (folder / f"{file_name}.toml").write_text(text, encoding="utf-8")
+    return folder
+
+
+@pytest.mark.parametrize("garments, expect", [
+    ({"a": ("komon", {}), "b": ("small", {"ushiro_haba_cm": 22, "mae_haba_cm": 16, "okumi_haba_cm": 10})},
+     "b.toml: garment too small for the body: hem width 96 cm < 121 cm needed to wrap hips of 92 cm on body M"),
+    ({"a": ("komon", {}), "b": ("komon", {"mitake_cm": 170})},
+     "b.toml: its profile would be komon-M, as "),
+])
+def test_acquire_catalogue_refused_before_any_sweep(tmp_path, garments, expect):
+    """A garment too small for the body, or two garments of one name (one profile overwriting
+    the other), are one line before the first sweep, whichever garment it is."""
+    cat = _catalogue(tmp_path / "cat", **garments)
+    r = run("acquire", "--catalog", cat, "-o", tmp_path / "out", "--coarse", "--step-deg", "90")
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and expect in r.stderr, r.stderr
+    assert "--tailor" not in r.stderr  # acquire has no --tailor
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.slow
+def test_acquire_stops_at_ctrl_c_with_its_workers(tmp_path):
+    """Ctrl-C to the terminal's process group: the pool's workers leave it to the parent, which
+    ends them and exits 130 in seconds, writing nothing (the pool had waited for every sweep)."""
+    import os
+    import signal
+    import time
+
+    cat = _catalogue(tmp_path / "cat", a=("komon", {}), b=("komon-long", {"mitake_cm": 170}))
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "kitsuke", "acquire", "--catalog", str(cat), "-o", str(out),
+                             "--workers", "2"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    try:
+        time.sleep(12)  # the pool is sweeping: a whole run takes minutes
+        assert proc.poll() is None, proc.communicate()
+        os.killpg(proc.pid, signal.SIGINT)
+        t0 = time.perf_counter()
+        _, err = proc.communicate(timeout=60)
+        waited_s = time.perf_counter() - t0
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert proc.returncode == 130 and waited_s < 20, (proc.returncode, waited_s, err)
+    assert "interrupted" in err and "Traceback" not in err, err
+    assert not out.exists()
+    time.sleep(0.5)
+    with pytest.raises(ProcessLookupError):  # no worker left behind in the group
+        os.killpg(proc.pid, 0)
 
 
 def test_render_writes_an_mp4_with_one_frame_per_30fps_frame(tmp_path):

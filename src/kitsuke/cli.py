@@ -7,6 +7,7 @@ and the problem, exit status 2, and no output file left behind.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import re
 import sys
 from pathlib import Path
@@ -369,7 +370,7 @@ def cmd_acquire(args: argparse.Namespace) -> int:
     from kitsuke.acquisition.sweep import SweepSettings
     from kitsuke.cloth.body import body_measures
     from kitsuke.correction.profile import profile_from_json
-    from kitsuke.sink.atomic import write_json_atomic
+    from kitsuke.sink.atomic import staged_folder, write_json_atomic
 
     bodies = [b.strip() for b in args.body.split(",") if b.strip()]
     if not bodies:
@@ -389,7 +390,9 @@ def cmd_acquire(args: argparse.Namespace) -> int:
                                 "must be a Dask address such as tcp://host:8786 or host:8786")
     if args.catalog:
         folder = Path(args.catalog)
-        files = sorted(folder.glob("*.toml")) if folder.is_dir() else []
+        if not folder.is_dir():
+            raise KitsukeInputError(str(folder), "no such catalogue folder")
+        files = sorted(folder.glob("*.toml"))
         if not files:
             raise KitsukeInputError(str(folder), "no garment *.toml files in this catalogue folder")
         jobs = [Job(str(f), b) for f in files for b in bodies]
@@ -401,22 +404,31 @@ def cmd_acquire(args: argparse.Namespace) -> int:
                            scheduler=args.scheduler, progress=True)
     out = Path(args.output)
     many = bool(args.catalog) or len(results) > 1  # a folder of profiles, as check_outputs checked it
-    for acq in results:
-        target = out / f"{acq.profile.name}.json" if many else out
-        profile_from_json(acq.profile.to_json(), str(target))  # what the corrector will read, checked first
-        write_json_atomic(target, acq.profile.to_json(), indent=1)
-        if args.report:
-            report = Path(args.report) / acq.profile.name if many else Path(args.report)
-        else:
-            report = target.parent / f"{target.stem}_report"
-        plot_regions(acq, report / "regions.png")
-        plot_reach(acq.profile, acq.job.body, report / "reach.png")
-        if not args.no_limit_pictures:
-            plot_limits(acq, report / "limits.png", settings=settings)
-        e = {lv: acq.profile.level(lv).E_m for lv in ("knee", "ankle")}
-        print(f"{acq.profile.name}: knees E {min(e['knee']) * 100:.1f}-{max(e['knee']) * 100:.1f} cm, "
-              f"ankles E {min(e['ankle']) * 100:.1f}-{max(e['ankle']) * 100:.1f} cm, "
-              f"{acq.profile.provenance['time_s']} s ({acq.profile.provenance['executor']}); wrote {target}, {report}/")
+    folder = out if many else out.parent
+    lines = []
+    with contextlib.ExitStack() as stack:  # every profile and picture of the run, or none of them
+        stage = stack.enter_context(staged_folder(folder))
+        report_stage = stack.enter_context(staged_folder(args.report)) if args.report else None
+        for acq in results:
+            name = acq.profile.name
+            target = out / f"{name}.json" if many else out
+            profile_from_json(acq.profile.to_json(), str(target))  # what the corrector will read, checked first
+            write_json_atomic(stage / target.relative_to(folder), acq.profile.to_json(), indent=1)
+            if report_stage is not None:
+                report, staged = (Path(args.report) / name, report_stage / name) if many else (Path(args.report), report_stage)
+            else:
+                report = target.parent / f"{target.stem}_report"
+                staged = stage / report.relative_to(folder)
+            plot_regions(acq, staged / "regions.png")
+            plot_reach(acq.profile, acq.job.body, staged / "reach.png")
+            if not args.no_limit_pictures:
+                plot_limits(acq, staged / "limits.png", settings=settings)
+            e = {lv: acq.profile.level(lv).E_m for lv in ("knee", "ankle")}
+            lines.append(f"{name}: knees E {min(e['knee']) * 100:.1f}-{max(e['knee']) * 100:.1f} cm, "
+                         f"ankles E {min(e['ankle']) * 100:.1f}-{max(e['ankle']) * 100:.1f} cm; wrote {target}, {report}/")
+    batch = results[0].profile.provenance
+    print("\n".join(lines))
+    print(f"{len(results)} profile{'s' if len(results) > 1 else ''} in {batch['time_s']} s of sweeps ({batch['executor']})")
     return 0
 
 
@@ -547,7 +559,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--body", default="M", help="body preset(s): S, M, L, or a list such as S,M,L")
     sp.add_argument("--catalog", help="a folder of garment TOML files: one profile per garment and body")
     sp.add_argument("-o", "--output", required=True, help="profile JSON (a folder with --catalog or several bodies)")
-    sp.add_argument("--report", help="folder for the report pictures (one subfolder per profile when several; default: beside the profile)")
+    sp.add_argument("--report", help="folder for the report pictures (one subfolder per profile when several; default: PROFILE_report/ beside the profile, or NAME_report/ beside each in a folder of profiles)")
     sp.add_argument("--step-deg", type=float, default=5.0, help="θ step over [0°, 180°)")
     sp.add_argument("--bisection-steps", type=int, default=7, help="halvings of each search interval")
     sp.add_argument("--workers", type=int, help="local processes (default: every core)")
