@@ -479,3 +479,21 @@ def test_correct_says_when_it_raised_the_clip_above_the_floor(tmp_path):
     assert "raised on 1053 frames, by up to 12.6 cm" in r.stdout
     r = run("correct", MOCAP / "bandai_bow_normal_001.bvh", "-o", tmp_path / "b.bvh")
     assert r.returncode == 0 and "raised" not in r.stdout
+
+
+@pytest.mark.parametrize("signal_exc, code", [(KeyboardInterrupt(), 130), (SystemExit(143), 143)])
+def test_a_signal_raised_inside_compiled_code_exits_as_the_signal(monkeypatch, capsys, signal_exc, code):
+    """Ctrl-C (or SIGTERM) landing inside a numba call reaches Python as a SystemError whose
+    cause is the signal's exception: it exits 130 (143) with one line, not a traceback."""
+    from kitsuke import cli
+
+    def interrupted(args):
+        try:
+            raise signal_exc
+        except BaseException as exc:
+            raise SystemError("CPUDispatcher(<function outside_skirt>) returned a result with an exception set") from exc
+
+    monkeypatch.setattr(cli, "cmd_inspect", interrupted)
+    assert cli.main(["inspect", str(KICK)]) == code
+    err = capsys.readouterr().err
+    assert err == ("kitsuke: interrupted; nothing half-written was kept\n" if code == 130 else "")

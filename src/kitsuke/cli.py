@@ -676,6 +676,14 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("kitsuke: interrupted; nothing half-written was kept", file=sys.stderr)
         return 130
+    except SystemError as exc:  # a signal's exception raised inside a compiled call (numba) comes wrapped
+        cause = exc.__cause__ or exc.__context__
+        if isinstance(cause, KeyboardInterrupt):
+            print("kitsuke: interrupted; nothing half-written was kept", file=sys.stderr)
+            return 130
+        if isinstance(cause, SystemExit) and isinstance(cause.code, int):
+            return cause.code
+        raise
     except OSError as exc:  # reading or writing a file the checks above could not foresee
         where = f"{exc.filename}: " if exc.filename else ""
         print(f"kitsuke: {where}{exc.strerror or exc}", file=sys.stderr)
