@@ -164,8 +164,9 @@ def test_simulate_writes_vertices_meshes_and_preview(tmp_path):
     data = np.load(out / "vertices.npz", allow_pickle=False)
     assert data["positions_m"].shape[0] == 12 and data["positions_m"].shape[2] == 3
     assert np.isfinite(data["positions_m"]).all()
-    mesh = trimesh.load(out / "frame_00011.obj", process=False)
+    mesh = trimesh.load(out / "frame_00011.obj", process=False, force="mesh")
     assert len(mesh.vertices) == data["positions_m"].shape[1]
+    assert {"frame_00011.mtl", "kimono.png", "obi.png"} <= {p.name for p in out.iterdir()}  # textured
     assert (out / "preview.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert json.loads((out / "summary.json").read_text())["frames"] == 12
 
@@ -243,7 +244,7 @@ def _catalogue(folder, **garments):
     for file_name, (name, measures) in garments.items():
         text = base.replace('name = "komon"', f'name = "{name}"')
         for key, value in measures.items():
-            text = re.sub(rf"^{key} = \S+", f"{key} = {value}", text, flags=re.M)
+            text = re.sub(rf"^{key} = \S+", f"{key} = {value}", text, flags=re.MULTILINE)
         (folder / f"{file_name}.toml").write_text(text, encoding="utf-8")
     return folder
 

@@ -10,6 +10,7 @@ import imageio.v3 as iio
 import numpy as np
 import pytest
 import trimesh
+from PIL import Image
 
 from kitsuke.cloth.garment import load_garment
 from kitsuke.cloth.mesh import PIECE_NAMES
@@ -72,15 +73,56 @@ def test_npz_failing_midway_leaves_the_old_file(run, tmp_path):
     assert [p.name for p in tmp_path.iterdir()] == ["v.npz"]
 
 
-@pytest.mark.parametrize("suffix", ["obj", "ply", "glb"])
-def test_mesh_is_that_frames_vertices_and_faces(run, tmp_path, suffix):
-    path = tmp_path / f"frame_1.{suffix}"
-    write_mesh(run, 1, path)
+def test_ply_is_that_frames_vertices_and_faces(run, tmp_path):
+    path = tmp_path / "frame_1.ply"
+    assert write_mesh(run, 1, path) == [path]
     loaded = trimesh.load(path, process=False, force="mesh")
-    tol = 1e-7 if suffix == "obj" else 0.0  # OBJ is text with 8 decimals
-    np.testing.assert_allclose(loaded.vertices, run.positions_m[1], rtol=0, atol=tol)
+    np.testing.assert_array_equal(loaded.vertices, run.positions_m[1])
     np.testing.assert_array_equal(loaded.faces, run.sim.mesh.faces())
     assert not np.allclose(run.positions_m[1], run.positions_m[0], atol=1e-6)  # a frame of its own
+
+
+@pytest.mark.parametrize("suffix", ["obj", "glb"])
+def test_mesh_has_each_piece_with_its_frames_vertices_uvs_and_texture(run, tmp_path, suffix):
+    """One object per piece, its vertices and faces those of the frame, its UVs the fabric's
+    coordinates in pattern tiles, textured with the renderer's pattern; an OBJ's material file
+    and textures beside it."""
+    from kitsuke.render.scene import PATTERN_TILE_M
+
+    path = tmp_path / f"frame_1.{suffix}"
+    written = write_mesh(run, 1, path)
+    expect = {path.name} | ({"frame_1.mtl", "kimono.png", "obi.png"} if suffix == "obj" else set())
+    assert {p.name for p in written} == expect == {p.name for p in tmp_path.iterdir()}
+    m = run.sim.mesh
+    if suffix == "obj":  # read as written: trimesh's OBJ loader renames and reorders the objects
+        blocks = path.read_text().split("\no ")[1:]
+        pieces = {}
+        for block in blocks:
+            lines = block.splitlines()
+            rows = {k: np.array([ln.split()[1:] for ln in lines if ln.startswith(k + " ")], dtype=float)
+                    for k in ("v", "vt", "vn")}
+            pieces[lines[0]] = (rows, next(ln.split()[1] for ln in lines if ln.startswith("usemtl")))
+        assert list(pieces) == list(m.pieces)
+        images = {n: Image.open(tmp_path / f"{n}.png") for n in ("kimono", "obi")}
+    else:
+        scene = trimesh.load(path, process=False)
+        assert list(scene.geometry) == list(m.pieces)
+    for name, piece in m.pieces.items():
+        per_m = 1.0 / 0.08 if name == "obi" else 1.0 / PATTERN_TILE_M
+        uv = m.uv_m[piece.start:piece.stop] * per_m
+        if suffix == "obj":
+            rows, material = pieces[name]
+            assert material == ("obi" if name == "obi" else "kimono") and len(rows["vn"]) == len(rows["v"])
+            vertices, uv_read, image = rows["v"], rows["vt"], images[material]
+            tol = 1e-7  # text with 8 decimals
+        else:
+            g = scene.geometry[name]
+            np.testing.assert_array_equal(g.faces, piece.faces - piece.start)
+            vertices, uv_read, image = g.vertices, g.visual.uv, g.visual.material.baseColorTexture
+            tol = 1e-6  # float32
+        np.testing.assert_allclose(vertices, run.positions_m[1, piece.start:piece.stop], rtol=0, atol=tol)
+        np.testing.assert_allclose(uv_read[:, 0], uv[:, 0], rtol=0, atol=1e-5)  # u: v is flipped by some formats
+        assert image is not None and min(image.size) > 1  # the komon's patterns, not a flat colour
 
 
 def test_mesh_in_an_unknown_format_leaves_nothing(run, tmp_path):

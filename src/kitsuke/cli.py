@@ -255,6 +255,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     """``kitsuke simulate``: the kimono's cloth over a (corrected) clip, as npz, meshes and a preview; exit status."""
     from kitsuke.cloth.garment import load_garment
     from kitsuke.cloth.run import corrected_pose, simulate_pose, solver_frames
+    from kitsuke.render.scene import Look
     from kitsuke.sink.atomic import staged_folder
     from kitsuke.sink.cloth_files import write_mesh, write_npz, write_preview, write_summary
 
@@ -270,10 +271,11 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     run = simulate_pose(garment, pose, body=args.body, max_frames=args.max_frames, progress=True, tailor=args.tailor)
     garment = run.sim.garment
     # all the files, or none of them; an earlier run's meshes in the folder go
-    with staged_folder(args.output, replaces=("frame_*.obj", "frame_*.glb", "frame_*.ply")) as stage:
+    look = Look.of(garment)  # the meshes' textures, made once
+    with staged_folder(args.output, replaces=("frame_*.obj", "frame_*.mtl", "frame_*.glb", "frame_*.ply")) as stage:
         write_npz(run, stage / "vertices.npz")
         for k in picks:
-            write_mesh(run, k, stage / f"frame_{k:05d}.{args.mesh_format}")
+            write_mesh(run, k, stage / f"frame_{k:05d}.{args.mesh_format}", look)
         write_preview(run, stage / "preview.png", picks=preview, keypoints_m=pose.keypoints_m)
         write_summary(run, stage / "summary.json", {"input": args.input, "garment": garment.name, "method": args.method})
     out = Path(args.output)

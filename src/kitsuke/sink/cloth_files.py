@@ -1,4 +1,4 @@
-"""Write a simulated clip: vertices per frame (.npz), meshes (OBJ or glTF), a preview PNG.
+"""Write a simulated clip: vertices per frame (.npz), textured meshes (OBJ or glTF; PLY bare), a preview PNG.
 
 Every file is written to a temporary name and renamed when complete.
 """
@@ -6,12 +6,16 @@ Every file is written to a temporary name and renamed when complete.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from kitsuke.cloth.mesh import PIECE_NAMES
 from kitsuke.cloth.run import ClothRun
 from kitsuke.sink.atomic import atomic_path, write_json_atomic
+
+if TYPE_CHECKING:
+    from kitsuke.render.scene import Look
 
 
 def write_npz(run: ClothRun, path: str | Path) -> None:
@@ -34,15 +38,64 @@ def write_npz(run: ClothRun, path: str | Path) -> None:
         )
 
 
-def write_mesh(run: ClothRun, index: int, path: str | Path) -> None:
-    """Frame ``index`` of the run as a mesh (trimesh; format from the suffix: .obj, .glb, .ply)."""
+def mesh_scene(run: ClothRun, index: int, look: Look | None = None):
+    """Frame ``index`` of the run as a ``trimesh.Scene``: one geometry per piece (``PIECE_NAMES``),
+    each with its normals and UVs, textured as the renderer draws it (one pattern tile per
+    ``PATTERN_TILE_M`` of fabric; a plain garment a one-pixel texture of its colour).
+
+    ``look``: the garment's (``render.scene.Look.of``), made here when None.
+    """
     import trimesh
+    from PIL import Image
+    from trimesh.visual import TextureVisuals
+    from trimesh.visual.material import SimpleMaterial
+
+    from kitsuke.render.patterns import parse_colour
+    from kitsuke.render.scene import Look
 
     m = run.sim.mesh
-    mesh = trimesh.Trimesh(run.positions_m[index], m.faces(), process=False)
+    look = look or Look.of(run.sim.garment)
+    materials = {}
+    for key, mat in (("kimono", look.kimono), ("obi", look.obi)):
+        image = mat.pattern if mat.pattern is not None else np.array([[parse_colour(mat.colour)]], dtype=np.uint8)
+        materials[key] = (SimpleMaterial(image=Image.fromarray(image), diffuse=(255, 255, 255, 255), name=key), mat.uv_scale)
+    geometry = {}
+    for name, piece in m.pieces.items():
+        material, per_m = materials["obi" if name == "obi" else "kimono"]
+        uv = m.uv_m[piece.start:piece.stop] * np.asarray(per_m)
+        geometry[name] = trimesh.Trimesh(run.positions_m[index, piece.start:piece.stop], piece.faces - piece.start,
+                                         visual=TextureVisuals(uv=uv, material=material), process=False)
+    return trimesh.Scene(geometry)
+
+
+def write_mesh(run: ClothRun, index: int, path: str | Path, look: Look | None = None) -> list[Path]:
+    """Frame ``index`` of the run as a mesh file (format from the suffix); the files written.
+
+    ``.obj``: one object per piece with normals and UVs, its ``.mtl`` and the textures
+    (``kimono.png``, ``obi.png``) beside it; ``.glb``: the same, textures inside; ``.ply``:
+    the whole garment as one mesh, positions and faces only (PLY has no materials).
+    """
+    import trimesh
+    from trimesh.exchange.obj import export_obj
+
     path = Path(path)
-    with atomic_path(path) as tmp:
-        mesh.export(tmp, file_type=path.suffix.lstrip("."))
+    suffix = path.suffix.lstrip(".").lower()
+    if suffix == "ply":
+        m = run.sim.mesh
+        data = trimesh.Trimesh(run.positions_m[index], m.faces(), process=False).export(file_type="ply")
+        files = {path.name: data}
+    elif suffix == "obj":
+        text, textures = export_obj(mesh_scene(run, index, look), include_normals=True, return_texture=True,
+                                    mtl_name=f"{path.stem}.mtl")
+        files = {path.name: text.encode("utf-8"), **textures}
+    else:
+        files = {path.name: mesh_scene(run, index, look).export(file_type=suffix)}
+    written = []
+    for name, data in files.items():
+        with atomic_path(path.parent / name) as tmp:
+            Path(tmp).write_bytes(data)
+        written.append(path.parent / name)
+    return written
 
 
 _LEGS = {"l": ("hip_l", "knee_l", "ankle_l", "toe_l"), "r": ("hip_r", "knee_r", "ankle_r", "toe_r")}
