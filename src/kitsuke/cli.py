@@ -10,6 +10,8 @@ import argparse
 import contextlib
 import re
 import sys
+from dataclasses import asdict
+from datetime import UTC, datetime
 from pathlib import Path
 
 from tqdm import tqdm
@@ -251,8 +253,24 @@ def _demo_video(profile, garment_name: str, video_path: Path, out: Path) -> dict
     return figures
 
 
+def _note_profile_garment(profile, garment, body: str) -> None:
+    """Say on stderr when the profile correcting the motion was acquired for another garment or
+    body than the one dressed (the corrector then keeps the legs within that one's regions)."""
+    made = profile.provenance.get("garment", {}) if isinstance(profile.provenance, dict) else {}
+    made_body = profile.provenance.get("body", {}) if isinstance(profile.provenance, dict) else {}
+    if profile.provisional or not made:
+        return
+    from kitsuke.cloth.body import body_measures
+
+    if made.get("sha256") != garment.sha256 or made_body != asdict(body_measures(body)):
+        print(f"kitsuke: note: the correction keeps to profile {profile.name}, acquired for {made.get('name', '?')}; "
+              f"this run dresses {garment.name} on body {body} (kitsuke acquire measures that one's own)",
+              file=sys.stderr)
+
+
 def cmd_simulate(args: argparse.Namespace) -> int:
     """``kitsuke simulate``: the kimono's cloth over a (corrected) clip, as npz, meshes and a preview; exit status."""
+    from kitsuke import __version__
     from kitsuke.cloth.garment import load_garment
     from kitsuke.cloth.run import corrected_pose, simulate_pose, solver_frames
     from kitsuke.render.scene import Look
@@ -264,6 +282,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     clip, profile = _load_common(args)
     garment = load_garment(args.garment)
     method = None if args.method == "none" else args.method
+    if method:
+        _note_profile_garment(profile, garment, args.body)
     pose = corrected_pose(clip.motion, clip.mapping, method, profile)
     n = len(solver_frames(pose, args.max_frames))  # both frame lists checked before anything runs
     picks = _frame_list(args.mesh_frames, "--mesh-frames", n) or [0, n // 2]
@@ -277,7 +297,11 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         for k in picks:
             write_mesh(run, k, stage / f"frame_{k:05d}.{args.mesh_format}", look)
         write_preview(run, stage / "preview.png", picks=preview, keypoints_m=pose.keypoints_m)
-        write_summary(run, stage / "summary.json", {"input": args.input, "garment": garment.name, "method": args.method})
+        write_summary(run, stage / "summary.json", {
+            "input": args.input, "garment": garment.name, "garment_source": garment.source,
+            "garment_sha256": garment.sha256, "body": args.body, "tailored": bool(args.tailor),
+            "method": args.method, "profile": profile.name, "kitsuke_version": __version__,
+            "date": datetime.now(UTC).isoformat(timespec="seconds")})
     out = Path(args.output)
     s = run.summary()
     print(
@@ -351,6 +375,7 @@ def cmd_render(args: argparse.Namespace) -> int:
         variants.append(Variant("uncorrected", raw, ClothSimulation.build(garment, raw, body=args.body,
                                                                           tailor=args.tailor)))
     if args.method != "none":
+        _note_profile_garment(profile, garment, args.body)
         cor, result = corrected_run(clip.motion, clip.mapping, args.method, profile)
         cor, needed = at_30fps(cor), result.needed
         sim = ClothSimulation.build(garment, cor, body=args.body, tailor=args.tailor)
