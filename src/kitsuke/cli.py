@@ -296,7 +296,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         write_npz(run, stage / "vertices.npz")
         for k in picks:
             write_mesh(run, k, stage / f"frame_{k:05d}.{args.mesh_format}", look)
-        write_preview(run, stage / "preview.png", picks=preview, keypoints_m=pose.keypoints_m)
+        write_preview(run, stage / "preview.png", picks=preview, keypoints_m=pose.keypoints_m,
+                      title=f"{Path(args.input).name}, {args.method}")
         write_summary(run, stage / "summary.json", {
             "input": args.input, "garment": garment.name, "garment_source": garment.source,
             "garment_sha256": garment.sha256, "body": args.body, "tailored": bool(args.tailor),

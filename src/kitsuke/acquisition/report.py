@@ -69,9 +69,11 @@ def plot_regions(acq: Acquired, path: str | Path) -> None:
             ax.set_ylabel("forward (m)")
             ax.set_title(f"{level}s: E(θ) {e.min() * 100:.0f}-{e.max() * 100:.0f} cm (right joint about the left)",
                          fontsize=9)
-            ax.legend(fontsize=7, loc="lower left")
+            ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2)  # below: not over the points
+        batch = acq.profile.provenance.get("jobs_in_batch", 1)
         suptitle(fig, f"{acq.profile.name}: constraint regions acquired from the cloth "
-                 f"({acq.profile.provenance.get('time_s', '?')} s)")
+                 f"({acq.profile.provenance.get('time_s', '?')} s of sweeps"
+                 f"{f', a batch of {batch} profiles' if batch > 1 else ''})")
         fig.tight_layout()
         save_png(fig, Path(path), dpi=100)
 
@@ -123,7 +125,8 @@ def plot_limits(acq: Acquired, path: str | Path, phis_deg: tuple[float, ...] = (
 
     In each direction the leg shown is the one that may move less far there.
     """
-    from kitsuke.viz.plots import cloth_panel, new_figure, save_png
+    from kitsuke.acquisition.sweep import posed
+    from kitsuke.viz.plots import cloth_panel, draw_legs, new_figure, save_png, suptitle
 
     garment = load_garment(acq.job.garment)
     stand = standing_keypoints(body_measures(acq.job.body).leg_length_m)
@@ -136,9 +139,13 @@ def plot_limits(acq: Acquired, path: str | Path, phis_deg: tuple[float, ...] = (
             rot = displacement_rotation(stand, "ankle", math.radians(d.phi_deg), d.distance_m, d.side)
             verdict, x = judge(garment, stand, "ankle", rot, settings, acq.job.body, keep=True, label_m=d.distance_m,
                                side=d.side, dressed=dressed)
-            for row, (a, label) in enumerate(((0, "front"), (2, "side"))):
+            pose = posed(stand, "ankle", rot, 1.0, d.side) if rot is not None else stand
+            for row, (a, label, across) in enumerate(((0, "front", "lateral X (m)"), (2, "side", "forward Z (m)"))):
                 title = (f"{names[d.side]} ankle moved {d.distance_m * 100:.1f} cm at φ={d.phi_deg:g}° ({label})\n"
                          f"out {verdict.leg_outside_m * 100:.1f} cm, strain {verdict.max_strain * 100:.1f} %")
-                cloth_panel(axes[row, j], x[:, a] - stand[0, a], x[:, 1], "#2b4c7e", title, 0.6, 1.55, 7)
+                cloth_panel(axes[row, j], x[:, a] - stand[0, a], x[:, 1], "#2b4c7e", title, 0.6, 1.55, 7, across)
+                draw_legs(axes[row, j], pose, a, stand[0, a], legend=(row, j) == (0, 0))
+        suptitle(fig, f"{acq.profile.name}: the cloth at the ankles' limit, the leg that may move less far in each "
+                      f"direction φ (90° forward, 180° out to its own side, 270° back)")
         fig.tight_layout()
         save_png(fig, Path(path), dpi=100)

@@ -98,15 +98,13 @@ def write_mesh(run: ClothRun, index: int, path: str | Path, look: Look | None = 
     return written
 
 
-_LEGS = {"l": ("hip_l", "knee_l", "ankle_l", "toe_l"), "r": ("hip_r", "knee_r", "ankle_r", "toe_r")}
-_LEG_COLOURS = {"l": "#27ae60", "r": "#c0392b"}  # green and red: apart from the cloth's blues
-
-
 def write_preview(
     run: ClothRun, path: str | Path, n: int = 4, picks: list[int] | None = None,
-    keypoints_m: np.ndarray | None = None,
+    keypoints_m: np.ndarray | None = None, title: str = "",
 ) -> None:
     """Front and side views of simulated frames, each titled with its strain and legs outside.
+
+    ``title`` heads the picture (the clip and method), after the garment's name.
 
     Parameters
     ----------
@@ -122,8 +120,7 @@ def write_preview(
         (F, 17, 3) the dressed pose's keypoints by source frame, metres: each leg is drawn
         over the cloth (left green, right red), hip to toe.
     """
-    from kitsuke.core.body_pose import KP
-    from kitsuke.viz.plots import cloth_panel, new_figure, save_png
+    from kitsuke.viz.plots import cloth_panel, draw_legs, new_figure, save_png, suptitle
 
     m = run.sim.mesh
     if picks is None:
@@ -137,16 +134,15 @@ def write_preview(
             x = run.positions_m[k]
             d = run.diagnostics[k]
             centre = x.mean(axis=0)
-            for row, (a, label) in enumerate(((0, "front (X-Y)"), (2, "side (Z-Y)"))):
+            for row, (a, label, across) in enumerate(((0, "front", "X (m)"), (2, "side", "Z (m)"))):
                 ax = axes[row, j]
-                title = (f"frame {k} (source {run.frames[k]}) {label}\n"
-                         f"strain {d.max_strain:.3f} out {d.leg_outside_m * 100:.1f} cm")
-                cloth_panel(ax, x[:, a] - centre[a], x[:, 1], colours, title, 0.7, 1.7, 8)
+                panel = (f"frame {k} (source {run.frames[k]}), {label}\n"
+                         f"strain {d.max_strain * 100:.1f} %, legs out {d.leg_outside_m * 100:.1f} cm")
+                cloth_panel(ax, x[:, a] - centre[a], x[:, 1], colours, panel, 0.7, 1.7, 8, across)
                 if keypoints_m is not None:
-                    kp = keypoints_m[run.frames[k]]
-                    for side, names in _LEGS.items():
-                        leg = kp[[KP[nm] for nm in names]]
-                        ax.plot(leg[:, a] - centre[a], leg[:, 1], "-o", color=_LEG_COLOURS[side], lw=1.5, ms=2)
+                    draw_legs(ax, keypoints_m[run.frames[k]], a, centre[a], legend=(row, j) == (0, 0))
+        g = run.sim.garment
+        suptitle(fig, f"{g.name}{': ' + title if title else ''} (fabric strain limit {g.stretch_limit * 100:.0f} %)")
         fig.tight_layout()
         save_png(fig, path, dpi=90)
 

@@ -53,16 +53,37 @@ def suptitle(fig, text: str) -> None:
     fig.suptitle(text, parse_math=False)
 
 
+LEG_JOINTS = {"l": ("hip_l", "knee_l", "ankle_l", "toe_l"), "r": ("hip_r", "knee_r", "ankle_r", "toe_r")}
+LEG_COLOURS = {"l": "#27ae60", "r": "#c0392b"}  # green and red: apart from the cloth's blues
+
+
 def cloth_panel(ax, horizontal_m: np.ndarray, height_m: np.ndarray, colour, title: str, half_width_m: float,
-                top_m: float, fontsize: float) -> None:
+                top_m: float, fontsize: float, xlabel: str = "") -> None:
     """One view of a garment's vertices (N,) across and (N,) up, metres: dots, equal axes from
-    ``-half_width_m`` to ``half_width_m`` and from just under the floor to ``top_m``."""
+    ``-half_width_m`` to ``half_width_m`` and from just under the floor to ``top_m``; ``xlabel``
+    names the horizontal axis (the vertical is the height above the floor, m)."""
     ax.scatter(horizontal_m, height_m, s=0.3, c=colour)
     ax.set_aspect("equal")
     ax.set_xlim(-half_width_m, half_width_m)
     ax.set_ylim(-0.05, top_m)
     ax.set_title(title, fontsize=fontsize)
     ax.tick_params(labelsize=6)
+    if xlabel:
+        ax.set_xlabel(xlabel, fontsize=6)
+    ax.set_ylabel("height (m)", fontsize=6)
+
+
+def draw_legs(ax, keypoints_m: np.ndarray, axis: int, centre_m: float, legend: bool = False) -> None:
+    """Each leg of one pose (17, 3) drawn hip to toe over a ``cloth_panel``: world ``axis`` (0 X,
+    2 Z) across, less ``centre_m``; left green, right red (labelled when ``legend``)."""
+    from kitsuke.core.body_pose import KP
+
+    for side, names in LEG_JOINTS.items():
+        leg = keypoints_m[[KP[nm] for nm in names]]
+        ax.plot(leg[:, axis] - centre_m, leg[:, 1], "-o", color=LEG_COLOURS[side], lw=1.5, ms=2,
+                label=f"{'left' if side == 'l' else 'right'} leg" if legend else None)
+    if legend:
+        ax.legend(fontsize=6, loc="upper right")
 
 
 def save_png(fig, path: str | os.PathLike, dpi: int = 110) -> None:
