@@ -3,12 +3,19 @@
 from __future__ import annotations
 
 import json
+import multiprocessing
+import os
+import signal
+import time
+from concurrent.futures.process import BrokenProcessPool
 
 import numpy as np
 import pytest
+from tqdm import tqdm
 
 from kitsuke.acquisition.acquire import Job, acquire_many
 from kitsuke.correction.profile import load_profile, profile_from_json
+from kitsuke.errors import KitsukeInputError
 from tests.test_acquisition_sweep import COARSE
 
 
@@ -84,3 +91,31 @@ def test_profile_json_validates_and_round_trips(coarse_local):
         np.testing.assert_allclose(b.reach.phi_deg, a.reach.phi_deg, **same)
         for side in "lr":
             np.testing.assert_allclose(b.reach.R_m[side], a.reach.R_m[side], **same)
+
+
+def _dies_on_3(task):
+    if task == 3:
+        os.kill(os.getpid(), signal.SIGKILL)  # as the out-of-memory killer would
+    time.sleep(0.05)
+    return task
+
+
+def _refuses_2(task):
+    if task == 2:
+        raise KitsukeInputError("g/small.toml", "garment too small for the body")
+    return task
+
+
+@pytest.mark.parametrize("task_fn, error", [(_dies_on_3, BrokenProcessPool), (_refuses_2, KitsukeInputError)])
+def test_the_local_pool_ends_on_a_dead_worker_or_a_tasks_error(monkeypatch, task_fn, error):
+    """A worker killed mid-run ends the run (it had waited for that sweep forever), and a
+    task's bad-input error reaches the caller as itself; no worker is left running."""
+    from kitsuke.acquisition import acquire as acq
+
+    monkeypatch.setattr(acq, "_sweep_task", task_fn)  # the workers are forked after this
+    before = set(multiprocessing.active_children())
+    t0 = time.perf_counter()
+    with pytest.raises(error):
+        acq._pooled(list(range(8)), 2, tqdm(disable=True))
+    assert time.perf_counter() - t0 < 20
+    assert not set(multiprocessing.active_children()) - before

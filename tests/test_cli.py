@@ -226,6 +226,14 @@ def test_acquire_writes_a_profile_the_corrector_takes_and_its_report(tmp_path):
     assert r.returncode == 0, r.stderr
 
 
+def test_acquire_checks_every_file_it_will_write_before_the_sweeps(tmp_path):
+    """A picture's place taken by a folder is refused at once, not after minutes of sweeps."""
+    (tmp_path / "p_report" / "reach.png").mkdir(parents=True)
+    r = run("acquire", "--garment", "komon", "-o", tmp_path / "p.json", "--coarse", "--step-deg", "90")
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "reach.png" in r.stderr, r.stderr
+    assert sorted(p.name for p in tmp_path.rglob("*")) == ["p_report", "reach.png"]
+
+
 def test_acquire_empty_catalogue_one_line(tmp_path):
     r = run("acquire", "--catalog", tmp_path, "-o", tmp_path / "out")
     assert r.returncode == 2 and "no garment *.toml files" in r.stderr
@@ -383,6 +391,7 @@ def test_correct_refuses_a_hip_it_could_not_write_before_correcting(tmp_path):
     (("--body", "M,XL"), "--body XL: unknown body preset"),
     (("--scheduler", "bogus"), "--scheduler bogus: must be a Dask address"),
     (("--workers", "0"), "--workers 0: must be at least 1"),
+    (("--body", "M,M"), "--body M,M: names a body twice"),
 ])
 def test_acquire_bad_argument_is_one_line_before_the_sweep(tmp_path, args, expect):
     out = tmp_path / "p.json"

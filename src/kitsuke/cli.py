@@ -398,13 +398,15 @@ def cmd_acquire(args: argparse.Namespace) -> int:
     from kitsuke.acquisition.sweep import SweepSettings
     from kitsuke.cloth.body import body_measures
     from kitsuke.correction.profile import profile_from_json
-    from kitsuke.sink.atomic import staged_folder, write_json_atomic
+    from kitsuke.sink.atomic import check_output, staged_folder, write_json_atomic
 
     bodies = [b.strip() for b in args.body.split(",") if b.strip()]
     if not bodies:
         raise KitsukeInputError(f"--body {args.body!r}", "names no body (S, M or L, comma-separated)")
     for b in bodies:
         body_measures(b)  # an unknown preset is one line before the sweep
+    if len(set(bodies)) < len(bodies):
+        raise KitsukeInputError(f"--body {args.body}", "names a body twice")
     n_steps = 180.0 / args.step_deg if args.step_deg > 0 else 0.0
     if not (args.step_deg >= 0.5 and abs(n_steps - round(n_steps)) < 1e-9 and round(n_steps) >= 2):
         raise KitsukeInputError(f"--step-deg {args.step_deg:g}", "must divide 180° into 2 or more steps of at least 0.5°")
@@ -428,25 +430,34 @@ def cmd_acquire(args: argparse.Namespace) -> int:
         jobs = [Job(args.garment, b) for b in bodies]
     mesh = (("skirt_rows", 16), ("skirt_cols", 36), ("sleeve_cols", 5), ("sleeve_drop_rows", 5)) if args.coarse else ()
     settings = SweepSettings(bisection_steps=args.bisection_steps, mesh=mesh)
+    out = Path(args.output)
+    many = bool(args.catalog) or len(jobs) > 1  # a folder of profiles, as check_outputs checked it
+    folder = out if many else out.parent
+    pictures = ("regions.png", "reach.png") + (() if args.no_limit_pictures else ("limits.png",))
+
+    def outputs(name: str) -> tuple[Path, Path]:  # a profile's file and its pictures' folder
+        target = out / f"{name}.json" if many else out
+        if args.report:
+            return target, Path(args.report) / name if many else Path(args.report)
+        return target, target.parent / f"{target.stem}_report"
+
+    for job in jobs:  # every file the run will write, checked before the sweeps
+        target, report = outputs(job.name)
+        for path in (target, *(report / f for f in pictures)):
+            check_output(path)
     results = acquire_many(jobs, step_deg=args.step_deg, settings=settings, workers=args.workers,
                            scheduler=args.scheduler, progress=True)
-    out = Path(args.output)
-    many = bool(args.catalog) or len(results) > 1  # a folder of profiles, as check_outputs checked it
-    folder = out if many else out.parent
     lines = []
-    with contextlib.ExitStack() as stack:  # every profile and picture of the run, or none of them
+    with contextlib.ExitStack() as stack:  # every profile and picture of the run, moved in at the end
         stage = stack.enter_context(staged_folder(folder))
         report_stage = stack.enter_context(staged_folder(args.report)) if args.report else None
         for acq in results:
             name = acq.profile.name
-            target = out / f"{name}.json" if many else out
+            target, report = outputs(name)
             profile_from_json(acq.profile.to_json(), str(target))  # what the corrector will read, checked first
             write_json_atomic(stage / target.relative_to(folder), acq.profile.to_json(), indent=1)
-            if report_stage is not None:
-                report, staged = (Path(args.report) / name, report_stage / name) if many else (Path(args.report), report_stage)
-            else:
-                report = target.parent / f"{target.stem}_report"
-                staged = stage / report.relative_to(folder)
+            staged = (report_stage / report.relative_to(args.report) if report_stage is not None
+                      else stage / report.relative_to(folder))
             plot_regions(acq, staged / "regions.png")
             plot_reach(acq.profile, acq.job.body, staged / "reach.png")
             if not args.no_limit_pictures:

@@ -14,6 +14,7 @@ import multiprocessing
 import os
 import signal
 import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass
 from datetime import UTC, datetime
 from importlib.metadata import PackageNotFoundError, version
@@ -78,6 +79,9 @@ class Acquired:
         Level -> the fitted rest ellipse.
     rest_grid_m
         (rows, cols, 3) the settled skirt in the rest pose.
+    garment
+        The garment as read and hashed for the sweeps (the report draws it without reading
+        its file again).
     """
 
     job: Job
@@ -86,6 +90,7 @@ class Acquired:
     E_by_side: dict[str, dict[str, np.ndarray]]
     k_fits: dict[str, EllipseFit]
     rest_grid_m: np.ndarray
+    garment: Garment
 
 
 def _sweep_task(
@@ -102,6 +107,28 @@ def _quiet_worker() -> None:
     """A pool worker leaves Ctrl-C and SIGTERM to the parent, which ends the pool."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
+def _pooled(tasks: list, workers: int, bar: tqdm) -> list:
+    """``_sweep_task`` over ``tasks`` in a local process pool. Any exception here (Ctrl-C, SIGTERM,
+    a task's error) terminates the workers before it goes on: the executor alone waits for every
+    sweep still queued. A worker that dies (killed, out of memory) ends it as BrokenProcessPool."""
+    pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork"), initializer=_quiet_worker)
+    out = []
+    try:
+        for fut in as_completed([pool.submit(_sweep_task, t) for t in tasks]):
+            out.append(fut.result())
+            bar.update()
+    except BaseException:
+        procs = list((pool._processes or {}).values())  # private, but the executor has no terminate
+        for proc in procs:
+            proc.terminate()
+        pool.shutdown(wait=False, cancel_futures=True)
+        for proc in procs:
+            proc.join(timeout=5.0)
+        raise
+    pool.shutdown()
+    return out
 
 
 def check_dressable(garment: Garment, body: str) -> None:
@@ -159,12 +186,7 @@ def _run_tasks(tasks: list, workers: int, scheduler: str | None, progress: bool)
                 out.append(_sweep_task(t))
                 bar.update()
         else:
-            # Pool's exit terminates its workers: Ctrl-C or SIGTERM (or a task's error) ends the
-            # run at once. concurrent.futures' pool waited for every sweep still queued.
-            with multiprocessing.get_context("fork").Pool(workers, initializer=_quiet_worker) as pool:
-                for res in pool.imap_unordered(_sweep_task, tasks):
-                    out.append(res)
-                    bar.update()
+            out.extend(_pooled(tasks, workers, bar))
     finally:
         bar.close()
     return out
@@ -271,7 +293,7 @@ def acquire_many(
             "executor": _executor_label(workers, scheduler),
         }
         profile = ConstraintProfile(f"{g.name}-{job.body}", regions["knee"], regions["ankle"], False, provenance)
-        out.append(Acquired(job, profile, dirs, by_side, fits, grid))
+        out.append(Acquired(job, profile, dirs, by_side, fits, grid, g))
     return out
 
 

@@ -18,7 +18,6 @@ from kitsuke.acquisition.sweep import (
     theta_prime_rad,
 )
 from kitsuke.cloth.body import body_measures
-from kitsuke.cloth.garment import load_garment
 from kitsuke.core.body_pose import KP
 from kitsuke.correction.profile import LEVELS, ConstraintProfile
 
@@ -128,7 +127,7 @@ def plot_limits(acq: Acquired, path: str | Path, phis_deg: tuple[float, ...] = (
     from kitsuke.acquisition.sweep import posed
     from kitsuke.viz.plots import cloth_panel, draw_legs, new_figure, save_png, suptitle
 
-    garment = load_garment(acq.job.garment)
+    garment = acq.garment
     stand = standing_keypoints(body_measures(acq.job.body).leg_length_m)
     with new_figure(2, len(phis_deg), figsize=(3.0 * len(phis_deg), 6.4), squeeze=False) as (fig, axes):
         names = {"r": "right", "l": "left"}
