@@ -109,7 +109,6 @@ def test_mesh_has_each_piece_with_its_frames_vertices_uvs_and_texture(run, tmp_p
         assert list(scene.geometry) == list(m.pieces)
     for name, piece in m.pieces.items():
         per_m = 1.0 / 0.08 if name == "obi" else 1.0 / PATTERN_TILE_M
-        uv = m.uv_m[piece.start:piece.stop] * per_m
         if suffix == "obj":
             rows, material = pieces[name]
             assert material == ("obi" if name == "obi" else "kimono") and len(rows["vn"]) == len(rows["v"])
@@ -118,11 +117,18 @@ def test_mesh_has_each_piece_with_its_frames_vertices_uvs_and_texture(run, tmp_p
         else:
             g = scene.geometry[name]
             np.testing.assert_array_equal(g.faces, piece.faces - piece.start)
-            vertices, uv_read, image = g.vertices, g.visual.uv, g.visual.material.baseColorTexture
+            mat = g.visual.material
+            vertices, uv_read, image = g.vertices, g.visual.uv, mat.baseColorTexture
+            assert (mat.metallicFactor, mat.doubleSided) == (0.0, True)  # cloth, both sides, as rendered
             tol = 1e-6  # float32
         np.testing.assert_allclose(vertices, run.positions_m[1, piece.start:piece.stop], rtol=0, atol=tol)
-        np.testing.assert_allclose(uv_read[:, 0], uv[:, 0], rtol=0, atol=1e-5)  # u: v is flipped by some formats
         assert image is not None and min(image.size) > 1  # the komon's patterns, not a flat colour
+        # the renderer's tiling: u times the tiles per metre, v that times the image's width over its
+        # height, and v negated (the renderer's v = 0 is the image's top row, OBJ's its bottom)
+        w, h = image.size
+        fabric = m.uv_m[piece.start:piece.stop]
+        np.testing.assert_allclose(uv_read, np.stack([fabric[:, 0] * per_m, -fabric[:, 1] * per_m * w / h], 1),
+                                   rtol=0, atol=1e-5)
 
 
 def test_mesh_in_an_unknown_format_leaves_nothing(run, tmp_path):

@@ -288,11 +288,12 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     n = len(solver_frames(pose, args.max_frames))  # both frame lists checked before anything runs
     picks = _frame_list(args.mesh_frames, "--mesh-frames", n) or [0, n // 2]
     preview = _frame_list(args.preview_frames, "--preview-frames", n)
+    look = Look.of(garment) if args.mesh_format in ("obj", "glb") else None  # its pattern read before the run
     run = simulate_pose(garment, pose, body=args.body, max_frames=args.max_frames, progress=True, tailor=args.tailor)
     garment = run.sim.garment
     # all the files, or none of them; an earlier run's meshes in the folder go
-    look = Look.of(garment)  # the meshes' textures, made once
-    with staged_folder(args.output, replaces=("frame_*.obj", "frame_*.mtl", "frame_*.glb", "frame_*.ply")) as stage:
+    meshes = ("frame_*.obj", "frame_*.mtl", "frame_*.glb", "frame_*.ply", "kimono.png", "obi.png")
+    with staged_folder(args.output, replaces=meshes) as stage:
         write_npz(run, stage / "vertices.npz")
         for k in picks:
             write_mesh(run, k, stage / f"frame_{k:05d}.{args.mesh_format}", look)
@@ -301,7 +302,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         write_summary(run, stage / "summary.json", {
             "input": args.input, "garment": garment.name, "garment_source": garment.source,
             "garment_sha256": garment.sha256, "body": args.body, "tailored": bool(args.tailor),
-            "method": args.method, "profile": profile.name, "kitsuke_version": __version__,
+            "method": args.method, "profile": profile.name if method else None, "kitsuke_version": __version__,
             "date": datetime.now(UTC).isoformat(timespec="seconds")})
     out = Path(args.output)
     s = run.summary()

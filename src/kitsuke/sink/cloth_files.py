@@ -38,17 +38,29 @@ def write_npz(run: ClothRun, path: str | Path) -> None:
         )
 
 
-def mesh_scene(run: ClothRun, index: int, look: Look | None = None):
-    """Frame ``index`` of the run as a ``trimesh.Scene``: one geometry per piece (``PIECE_NAMES``),
-    each with its normals and UVs, textured as the renderer draws it (one pattern tile per
-    ``PATTERN_TILE_M`` of fabric; a plain garment a one-pixel texture of its colour).
+def texture_uv(uv_m: np.ndarray, uv_scale: float | tuple[float, float], image_shape: tuple[int, ...]) -> np.ndarray:
+    """(N, 2) fabric coordinates (metres) as texture coordinates the renderer's way: times the
+    material's ``uv_scale`` (tiles per metre), v also times the image's width over its height
+    (a tile's texels square on the cloth), and v negated: the renderer puts the image's top row
+    at v = 0, OBJ and trimesh its bottom row (the pattern repeats, so -v is 1 - v)."""
+    h, w = image_shape[:2]
+    su, sv = np.broadcast_to(np.asarray(uv_scale, dtype=float), (2,))
+    return np.stack([uv_m[:, 0] * su, -uv_m[:, 1] * sv * w / h], axis=1)
 
-    ``look``: the garment's (``render.scene.Look.of``), made here when None.
+
+def mesh_scene(run: ClothRun, index: int, look: Look | None = None, pbr: bool = False):
+    """Frame ``index`` of the run as a ``trimesh.Scene``: one geometry per piece (``PIECE_NAMES``),
+    each with its UVs, textured as the renderer draws it (``texture_uv``; a plain garment a
+    one-pixel texture of its colour).
+
+    ``look``: the garment's (``render.scene.Look.of``), made here when None. ``pbr``: glTF's
+    material (cloth: not metallic, fully rough, both sides drawn, as the renderer draws them),
+    else a plain diffuse one (OBJ's).
     """
     import trimesh
     from PIL import Image
     from trimesh.visual import TextureVisuals
-    from trimesh.visual.material import SimpleMaterial
+    from trimesh.visual.material import PBRMaterial, SimpleMaterial
 
     from kitsuke.render.patterns import parse_colour
     from kitsuke.render.scene import Look
@@ -58,11 +70,15 @@ def mesh_scene(run: ClothRun, index: int, look: Look | None = None):
     materials = {}
     for key, mat in (("kimono", look.kimono), ("obi", look.obi)):
         image = mat.pattern if mat.pattern is not None else np.array([[parse_colour(mat.colour)]], dtype=np.uint8)
-        materials[key] = (SimpleMaterial(image=Image.fromarray(image), diffuse=(255, 255, 255, 255), name=key), mat.uv_scale)
+        texture = Image.fromarray(image)
+        made = (PBRMaterial(name=key, baseColorTexture=texture, metallicFactor=0.0, roughnessFactor=1.0,
+                            doubleSided=True) if pbr
+                else SimpleMaterial(image=texture, diffuse=(255, 255, 255, 255), name=key))
+        materials[key] = (made, mat.uv_scale, image.shape)
     geometry = {}
     for name, piece in m.pieces.items():
-        material, per_m = materials["obi" if name == "obi" else "kimono"]
-        uv = m.uv_m[piece.start:piece.stop] * np.asarray(per_m)
+        material, uv_scale, shape = materials["obi" if name == "obi" else "kimono"]
+        uv = texture_uv(m.uv_m[piece.start:piece.stop], uv_scale, shape)
         geometry[name] = trimesh.Trimesh(run.positions_m[index, piece.start:piece.stop], piece.faces - piece.start,
                                          visual=TextureVisuals(uv=uv, material=material), process=False)
     return trimesh.Scene(geometry)
@@ -89,7 +105,7 @@ def write_mesh(run: ClothRun, index: int, path: str | Path, look: Look | None = 
                                     mtl_name=f"{path.stem}.mtl")
         files = {path.name: text.encode("utf-8"), **textures}
     else:
-        files = {path.name: mesh_scene(run, index, look).export(file_type=suffix)}
+        files = {path.name: mesh_scene(run, index, look, pbr=True).export(file_type=suffix)}
     written = []
     for name, data in files.items():
         with atomic_path(path.parent / name) as tmp:
