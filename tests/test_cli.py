@@ -516,7 +516,7 @@ def test_simulate_notes_a_profile_of_another_garment_and_records_its_inputs(tmp_
     bow = MOCAP / "bandai_bow_normal_001.bvh"
     r = run("simulate", bow, "-o", out, "--max-frames", "3", "--garment", "furisode", "--mesh-frames", "0")
     assert r.returncode == 0, r.stderr
-    assert r.stderr.count("kitsuke: note: the correction keeps to profile komon-M, acquired for komon; "
+    assert r.stderr.count("kitsuke: note: the correction keeps to profile komon-M, acquired for komon on body M; "
                           "this run dresses furisode on body M") == 1, r.stderr
     summary = json.loads((out / "summary.json").read_text())
     assert {k: summary[k] for k in ("garment", "garment_source", "body", "profile", "tailored")} == {
@@ -524,3 +524,8 @@ def test_simulate_notes_a_profile_of_another_garment_and_records_its_inputs(tmp_
     assert len(summary["garment_sha256"]) == 64 and summary["kitsuke_version"] and summary["date"].startswith("20")
     r = run("simulate", bow, "-o", tmp_path / "sim2", "--max-frames", "3", "--mesh-frames", "0")
     assert r.returncode == 0 and "note:" not in r.stderr, r.stderr
+    copy = _catalogue(tmp_path / "own", komon=("komon", {}))/ "komon.toml"  # the same cut, a new look
+    copy.write_text(copy.read_text(encoding="utf-8").replace('pattern = "asanoha"', 'pattern = "seigaiha"'), encoding="utf-8")
+    r = run("simulate", bow, "-o", tmp_path / "sim3", "--max-frames", "3", "--mesh-format", "ply", "--garment", copy)
+    assert r.returncode == 0 and "note:" not in r.stderr, r.stderr
+    assert json.loads((tmp_path / "sim3" / "summary.json").read_text())["garment_source"] == str(copy)

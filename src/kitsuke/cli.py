@@ -254,18 +254,21 @@ def _demo_video(profile, garment_name: str, video_path: Path, out: Path) -> dict
 
 
 def _note_profile_garment(profile, garment, body: str) -> None:
-    """Say on stderr when the profile correcting the motion was acquired for another garment or
-    body than the one dressed (the corrector then keeps the legs within that one's regions)."""
-    made = profile.provenance.get("garment", {}) if isinstance(profile.provenance, dict) else {}
-    made_body = profile.provenance.get("body", {}) if isinstance(profile.provenance, dict) else {}
+    """Say on stderr when the profile correcting the motion was acquired for another garment (by
+    its ``[garment] name``) or another body than the one dressed: the corrector then keeps the
+    legs within that one's regions. (By name, not by file hash: a copy with a new pattern or a
+    comment is the same cut.)"""
+    from kitsuke.cloth.body import BODY_PRESETS, body_measures
+
+    prov = profile.provenance if isinstance(profile.provenance, dict) else {}
+    made, made_body = prov.get("garment", {}).get("name"), prov.get("body")
     if profile.provisional or not made:
         return
-    from kitsuke.cloth.body import body_measures
-
-    if made.get("sha256") != garment.sha256 or made_body != asdict(body_measures(body)):
-        print(f"kitsuke: note: the correction keeps to profile {profile.name}, acquired for {made.get('name', '?')}; "
-              f"this run dresses {garment.name} on body {body} (kitsuke acquire measures that one's own)",
-              file=sys.stderr)
+    body_name = next((b for b in BODY_PRESETS if asdict(body_measures(b)) == made_body), "another body")
+    if made != garment.name or body_name != body:
+        print(f"kitsuke: note: the correction keeps to profile {profile.name}, acquired for {made} on body "
+              f"{body_name}; this run dresses {garment.name} on body {body} (kitsuke acquire measures that "
+              "one's own)", file=sys.stderr)
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
