@@ -302,8 +302,9 @@ class ClothSimulation:
         rest = rest_body_from_pose(pose, cbody)
         if tailor:
             garment = tailored(garment, cbody.measures.height_m)
-        hint = ("(cut to the body's height already: --tailor scales every measurement by height, "
-                "not to these hips)" if tailor else "(--tailor cuts it to the body's height)")
+        hint = ("(cut to the body's height already: tailoring scales every measurement by height, "
+                "not to these hips)" if tailor
+                else "(simulate's and render's --tailor, tailor=True here, cut it to the body's height)")
         check_fit(garment, cbody, rest, hint)
         mesh = build_garment_mesh(garment, rest, **mesh_options)
         sim = cls(garment, cbody, rest, mesh, settings)

@@ -52,12 +52,13 @@ def headless_context(**backend_kwargs: str) -> moderngl.Context:
     return ctx
 
 
-def window_context() -> moderngl.Context:
+def window_context(advice: str = "open the window first, or use headless_context()") -> moderngl.Context:
     """Wrap the OpenGL context already current in a window (glfw, pyglet, Qt).
 
     The live mirror's window (``render/window.MirrorWindow``, glfw) makes its
     context current, then wraps it here and draws each composited frame as a
-    texture on a full-window quad.
+    texture on a full-window quad. ``advice`` ends the error's line (what the
+    caller's user can do).
 
     Raises
     ------
@@ -69,6 +70,5 @@ def window_context() -> moderngl.Context:
     except Exception as exc:  # noqa: BLE001 - as above, per window backend
         raise KitsukeInputError(
             "OpenGL (window)",
-            f"no current OpenGL context to attach to ({first_line(exc)}); "
-            "open the window first, or use headless_context()",
+            f"no current OpenGL context to attach to ({first_line(exc)}); {advice}",
         ) from None

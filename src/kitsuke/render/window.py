@@ -88,11 +88,12 @@ class MirrorWindow:
         glfw.make_context_current(self._win)
         glfw.swap_interval(0)  # latency over tearing: never wait for vsync
         try:
-            self.context = window_context()
+            self.context = window_context(advice="this display gives no OpenGL 3.3 context")
             self._prog = self.context.program(vertex_shader=_VERTEX, fragment_shader=_FRAGMENT)
         except Exception as exc:  # noqa: BLE001 - any GL failure: the window goes, one line
             self.close()
-            raise KitsukeInputError("display", f"cannot draw in the window: {first_line(exc)}") from None
+            why = exc.problem if isinstance(exc, KitsukeInputError) else first_line(exc)
+            raise KitsukeInputError("display", f"cannot draw in the window: {why}") from None
         self.width_px, self.height_px = int(width_px), int(height_px)
         quad = np.array([-1, -1, 1, -1, -1, 1, 1, 1], dtype="f4")
         self._vbo = self.context.buffer(quad.tobytes())
