@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import imageio.v3 as iio
-import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
@@ -33,13 +32,27 @@ def _pixels(path, rgb) -> int:
 
 def test_floor_and_heights_pictures_size_and_no_leftovers(lifted, profile, tmp_path):
     lower, result = lifted
-    open_before = plt.get_fignums()
     plots.plot_floor(lower, [result], profile, tmp_path / "out" / "floor.png", title="front lift")
     plots.plot_heights(lower, [result], tmp_path / "out" / "heights.png", title="front lift")
     assert iio.imread(tmp_path / "out" / "floor.png").shape[:2] == (1045, 1100)  # 10 x 9.5 in at 110 dpi
     assert iio.imread(tmp_path / "out" / "heights.png").shape[:2] == (660, 1100)  # 10 x 6 in
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["floor.png", "heights.png"]
-    assert plt.get_fignums() == open_before  # each figure closed once saved
+
+
+def test_importing_and_drawing_leave_the_process_backend_alone():
+    """The pictures are drawn on matplotlib's Figure: importing the module and drawing loads no
+    pyplot (which keeps every figure open and would pick a backend for the whole process, as the
+    module's matplotlib.use("Agg") did)."""
+    import subprocess
+    import sys
+
+    code = ("import sys, tempfile, pathlib; import kitsuke.viz.plots as p; "
+            "d = pathlib.Path(tempfile.mkdtemp()); "
+            "from kitsuke.viz.plots import new_figure, save_png\n"
+            "with new_figure(1, 1, figsize=(2, 2)) as (fig, ax): ax.plot([0, 1]); save_png(fig, d / 'x.png')\n"
+            "print('matplotlib.pyplot' in sys.modules, (d / 'x.png').stat().st_size > 0)")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert r.stdout.split() == ["False", "True"], r.stderr
 
 
 @pytest.mark.parametrize("method, colour, absent", [("paper", RED, BLUE), ("my-method", BLUE, RED)])
@@ -78,12 +91,10 @@ def test_a_file_name_with_dollars_is_a_title_not_maths(lifted, profile, tmp_path
     assert sorted(p.name for p in tmp_path.iterdir()) == ["f.png", "h.png"]
 
 
-def test_a_picture_that_fails_to_draw_writes_nothing_and_closes_its_figure(lifted, tmp_path):
+def test_a_picture_that_fails_to_draw_writes_nothing(lifted, tmp_path):
     lower, result = lifted
-    open_before = plt.get_fignums()
     broken = CorrectionResult(result.method, result.positions_m[:, :3], result.rotvec_rad, result.needed,
                               result.unreachable)  # too few joints to draw
     with pytest.raises(IndexError):
         plots.plot_heights(lower, [broken], tmp_path / "h.png")
     assert list(tmp_path.iterdir()) == []
-    assert plt.get_fignums() == open_before
