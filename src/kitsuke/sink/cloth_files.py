@@ -12,6 +12,7 @@ import numpy as np
 
 from kitsuke.cloth.mesh import PIECE_NAMES
 from kitsuke.cloth.run import ClothRun
+from kitsuke.signals import held
 from kitsuke.sink.atomic import atomic_path, write_json_atomic
 
 if TYPE_CHECKING:
@@ -22,7 +23,9 @@ def write_npz(run: ClothRun, path: str | Path) -> None:
     """Vertices (F, N, 3) float32, faces, UVs, piece per vertex and diagnostics; no pickles."""
     m = run.sim.mesh
     d = run.diagnostics
-    with atomic_path(path) as tmp, open(tmp, "wb") as fh:
+    # a signal waits for the archive to close (cut inside savez, zipfile's finaliser then wrote on
+    # a closed file and said so); the temporary file goes all the same
+    with atomic_path(path) as tmp, held(), open(tmp, "wb") as fh:
         np.savez_compressed(
             fh,
             positions_m=run.positions_m,
