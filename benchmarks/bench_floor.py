@@ -8,7 +8,10 @@ a low pelvis, and the ankles end below the lowest the raw ankles have been
 corrected by ``paper``: the frames more than 1 cm under it and the deepest,
 from the corrector alone; the lift that the clip outputs (BVH, cloth,
 renders) are raised by; and, after it, the frames under the floor and the
-frames outside K (the lift moves nothing across the floor, so K holds).
+frames outside K (the lift moves nothing across the floor, so K holds);
+the raised pelvis's largest step against the raw pelvis's, with the lift's
+rate limit and with the need alone; how far above their floor the feet are
+while the lift rises ahead of a frame that needs it.
 Seconds; prints a table, writes JSON.
 
     .venv/bin/python -m benchmarks.bench_floor --out out/bench
@@ -22,12 +25,18 @@ from pathlib import Path
 import numpy as np
 
 from benchmarks.bench_cloth import motions
-from kitsuke.core.lower_body import ANKLE, lower_body_from_motion
+from kitsuke.core.lower_body import ANKLE, PELVIS, lower_body_from_motion
 from kitsuke.correction.floor import ankle_floor_m, floor_lift_m
 from kitsuke.correction.metrics import VIOLATION_TOL_M, outside_m
 from kitsuke.correction.paper import PaperCorrector
 from kitsuke.correction.profile import load_profile
 from kitsuke.sink.atomic import write_json_atomic
+
+
+def _pelvis_step(pelvis_m: np.ndarray, lift_m: np.ndarray) -> float:
+    """The largest one-frame move of the (F, 3) pelvis raised by the (F,) lift, metres."""
+    raised = pelvis_m + lift_m[:, None] * np.array([0.0, 1.0, 0.0])
+    return float(np.linalg.norm(np.diff(raised, axis=0), axis=1).max())
 
 
 def main(argv=None) -> int:
@@ -37,8 +46,9 @@ def main(argv=None) -> int:
     profile = load_profile()
     rows = []
     print("| motion | corrector alone: frames > 1 cm under the floor | deepest cm | lifted frames | "
-          "lift max / median cm | after the lift: frames under | frames outside K |")
-    print("|---|---|---|---|---|---|---|")
+          "lift max / median cm | after the lift: frames under | frames outside K | pelvis's largest step, "
+          "lifted / raw (need alone) | feet above their floor while the lift rises, cm |")
+    print("|---|---|---|---|---|---|---|---|---|")
     ankles = [ANKLE["l"], ANKLE["r"]]
     for name, motion, mapping in motions():
         lower = lower_body_from_motion(motion, mapping)
@@ -46,7 +56,10 @@ def main(argv=None) -> int:
         floor_m = ankle_floor_m(lower.positions_m)
         below_m = floor_m - corrected[:, ankles, 1].min(axis=1)
         lift_m = floor_lift_m(lower.positions_m, corrected)
+        need_m = floor_lift_m(lower.positions_m, corrected, rate_share=None)
         lifted = corrected + lift_m[:, None, None] * np.array([0.0, 1.0, 0.0])
+        raw_pelvis = lower.positions_m[:, PELVIS]
+        raw_step = _pelvis_step(raw_pelvis, np.zeros(len(lift_m)))
         after_m = floor_m - lifted[:, ankles, 1].min(axis=1)
         on = lift_m > 0
         row = {"motion": name, "frames": len(lift_m),
@@ -54,11 +67,16 @@ def main(argv=None) -> int:
                "lifted_frames": int(on.sum()), "lift_max_m": round(float(lift_m.max()), 4),
                "lift_median_m": round(float(np.median(lift_m[on])) if on.any() else 0.0, 4),
                "frames_below_after_lift": int((after_m > 1e-9).sum()),
-               "frames_outside_K_after_lift": int((outside_m(lifted, profile) > VIOLATION_TOL_M).sum())}
+               "frames_outside_K_after_lift": int((outside_m(lifted, profile) > VIOLATION_TOL_M).sum()),
+               "pelvis_step_ratio": round(_pelvis_step(raw_pelvis, lift_m) / raw_step, 3) if raw_step > 0 else 1.0,
+               "pelvis_step_ratio_need_alone": round(_pelvis_step(raw_pelvis, need_m) / raw_step, 3) if raw_step > 0 else 1.0,
+               "float_above_need_max_m": round(float((lift_m - need_m).max()), 4)}
         rows.append(row)
         print(f"| {name} | {row['frames_over_1cm_below']}/{row['frames']} | {row['deepest_below_m'] * 100:.1f} | "
               f"{row['lifted_frames']} | {row['lift_max_m'] * 100:.1f} / {row['lift_median_m'] * 100:.1f} | "
-              f"{row['frames_below_after_lift']} | {row['frames_outside_K_after_lift']} |")
+              f"{row['frames_below_after_lift']} | {row['frames_outside_K_after_lift']} | "
+              f"{row['pelvis_step_ratio']:.2f} ({row['pelvis_step_ratio_need_alone']:.2f}) | "
+              f"{row['float_above_need_max_m'] * 100:.1f} |")
     out = Path(args.out) / "floor.json"
     write_json_atomic(out, {"rows": rows})
     print(f"wrote {out}")

@@ -6,7 +6,12 @@ import numpy as np
 import pytest
 
 from kitsuke.core.lower_body import ANKLE, HEEL, HIP, KNEE, PELVIS, TOE
-from kitsuke.correction.floor import ankle_floor_m, floor_lift_m, keep_feet_above_floor
+from kitsuke.correction.floor import (
+    ankle_floor_m,
+    floor_lift_m,
+    keep_feet_above_floor,
+    rate_limited,
+)
 
 
 def _pose(pelvis_y: float, ankle_drop: float = 0.42) -> np.ndarray:
@@ -64,5 +69,18 @@ def test_floor_lift_raises_a_frame_to_the_lowest_the_raw_ankles_have_been_so_far
     cor = raw.copy()
     cor[:, ANKLE["r"], 1] = [0.04, 0.10, 0.30, 0.09]  # frame 0: 6 cm under its floor; the rest not
     cor[2, ANKLE["l"], 1] = -0.02
-    np.testing.assert_allclose(floor_lift_m(raw, cor), [0.06, 0.0, 0.10, 0.0])
+    np.testing.assert_allclose(floor_lift_m(raw, cor, rate_share=None), [0.06, 0.0, 0.10, 0.0])  # the need
     assert not floor_lift_m(raw, raw).any()  # the raw motion is never raised
+    # the raw pelvis moves 2 cm a frame at most: the lift changes by at most 1 cm a frame
+    raw[:, PELVIS, 0] = [0.0, 0.02, 0.03, 0.03]
+    np.testing.assert_allclose(floor_lift_m(raw, cor), [0.08, 0.09, 0.10, 0.09])
+
+
+def test_rate_limited_is_the_least_lift_of_bounded_slope():
+    rng = np.random.default_rng(3)
+    need = np.where(rng.random(200) < 0.1, rng.random(200) * 0.2, 0.0)
+    lift = rate_limited(need, 0.01)
+    assert (lift >= need - 1e-12).all() and np.abs(np.diff(lift)).max() <= 0.01 + 1e-12
+    brute = np.array([max(need[s] - 0.01 * abs(t - s) for s in range(200)) for t in range(200)])
+    np.testing.assert_allclose(lift, brute, atol=1e-12)  # the least such: the need's cones
+    np.testing.assert_array_equal(rate_limited(need, 0.0), np.full(200, need.max()))

@@ -2,7 +2,8 @@
 
 Offline (a clip: BVH, the cloth, the renders), ``floor_lift_m``: the whole
 corrected body is raised, frame by frame, so that its lower ankle is no
-lower than the raw ankles have been so far. The corrector swings thighs and
+lower than the raw ankles have been so far, the lift rising and falling no
+faster than half the raw pelvis's fastest move. The corrector swings thighs and
 shanks about their pivots with the pelvis where it is; a wide, low stance
 brought inside K straightens its knees, and the feet went under the floor
 (the Daz kick 12.6 cm, on 1,031 of its 1,317 frames). Raising the body moves
@@ -30,10 +31,11 @@ import math
 
 import numpy as np
 
-from kitsuke.core.lower_body import ANKLE, BELOW_KNEE, KNEE, heading_frames
+from kitsuke.core.lower_body import ANKLE, BELOW_KNEE, KNEE, PELVIS, heading_frames
 from kitsuke.correction.paper import _rotate_about
 
 ANKLE_HEIGHT_M = 0.07  # the ankle joint above the sole of a standing foot
+LIFT_RATE_SHARE = 0.5  # the lift changes per frame by at most this share of the raw pelvis's largest step
 
 
 def ankle_floor_m(raw_positions_m: np.ndarray) -> np.ndarray:
@@ -48,9 +50,19 @@ def ankle_floor_m(raw_positions_m: np.ndarray) -> np.ndarray:
     return np.minimum.accumulate(np.asarray(raw_positions_m)[:, [ANKLE["l"], ANKLE["r"]], 1].min(axis=1))
 
 
-def floor_lift_m(raw_positions_m: np.ndarray, corrected_positions_m: np.ndarray) -> np.ndarray:
-    """(F,) how far to raise each corrected frame (metres, up; 0 where the feet are not low):
-    until its lower corrected ankle is at ``ankle_floor_m``.
+def floor_lift_m(
+    raw_positions_m: np.ndarray, corrected_positions_m: np.ndarray, rate_share: float | None = LIFT_RATE_SHARE
+) -> np.ndarray:
+    """(F,) how far to raise each corrected frame (metres, up; 0 where the feet are not low): at
+    least until its lower corrected ankle is at ``ankle_floor_m``, changing by no more per frame
+    than ``rate_share`` times the raw pelvis's largest move in one frame.
+
+    The least such lift (``rate_limited``): it starts to rise before a frame that needs it and
+    comes down after, instead of jumping. Raised by the need alone, the jete's pelvis moved 5.3 cm
+    in one frame, 1.79x the most the raw pelvis ever moves; the arabesque's 1.08x. With the
+    share at 0.5: 0.94x and 1.05x, the feet then up to 3.8 cm above their floor while the lift
+    rises (``benchmarks/bench_floor.py``). Offline only (it looks ahead); ``rate_share`` None:
+    the need itself, frame by frame.
 
     Parameters
     ----------
@@ -58,7 +70,23 @@ def floor_lift_m(raw_positions_m: np.ndarray, corrected_positions_m: np.ndarray)
         (F, 11, 3) canonical lower bodies (``LOWER_JOINTS``), metres, Y up.
     """
     lowest_m = np.asarray(corrected_positions_m)[:, [ANKLE["l"], ANKLE["r"]], 1].min(axis=1)
-    return np.maximum(0.0, ankle_floor_m(raw_positions_m) - lowest_m)
+    need_m = np.maximum(0.0, ankle_floor_m(raw_positions_m) - lowest_m)
+    if rate_share is None or not need_m.any():
+        return need_m
+    pelvis = np.asarray(raw_positions_m)[:, PELVIS]
+    step_m = float(np.linalg.norm(np.diff(pelvis, axis=0), axis=1).max()) if len(pelvis) > 1 else 0.0
+    return rate_limited(need_m, rate_share * step_m)
+
+
+def rate_limited(need: np.ndarray, rate: float) -> np.ndarray:
+    """(F,) the least ``L >= need`` whose change from one frame to the next is at most ``rate``:
+    ``L[t] = max_s need[s] - rate |t - s|`` (the need spread both ways along cones of that slope;
+    two running maxima). ``rate`` 0: the need's largest, throughout."""
+    need = np.asarray(need, dtype=float)
+    t = np.arange(len(need), dtype=float)
+    ahead = np.maximum.accumulate(need + rate * t) - rate * t  # from frames before
+    behind = (np.maximum.accumulate((need - rate * t)[::-1]) + rate * t[::-1])[::-1]  # from frames after
+    return np.maximum(ahead, behind)
 
 
 def keep_feet_above_floor(positions_m: np.ndarray, floor_y_m: float = 0.0,
