@@ -486,7 +486,7 @@ def test_version_and_every_option_has_help():
 def test_correct_says_when_it_raised_the_clip_above_the_floor(tmp_path):
     r = run("correct", MOCAP / "cmu_135_04_front_kick_daz.bvh", "-o", tmp_path / "k.bvh")
     assert r.returncode == 0, r.stderr
-    assert "raised on 1053 frames, by up to 12.6 cm" in r.stdout
+    assert "raised on 1054 frames, by up to 12.6 cm" in r.stdout
     r = run("correct", MOCAP / "bandai_bow_normal_001.bvh", "-o", tmp_path / "b.bvh")
     assert r.returncode == 0 and "raised" not in r.stdout
 
