@@ -118,4 +118,7 @@ def test_the_local_pool_ends_on_a_dead_worker_or_a_tasks_error(monkeypatch, task
     with pytest.raises(error):
         acq._pooled(list(range(8)), 2, tqdm(disable=True))
     assert time.perf_counter() - t0 < 20
+    deadline = time.perf_counter() + 10.0  # a terminated worker is reaped once it has exited
+    while set(multiprocessing.active_children()) - before and time.perf_counter() < deadline:
+        time.sleep(0.1)
     assert not set(multiprocessing.active_children()) - before

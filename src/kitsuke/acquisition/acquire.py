@@ -115,12 +115,15 @@ def _pooled(tasks: list, workers: int, bar: tqdm) -> list:
     sweep still queued. A worker that dies (killed, out of memory) ends it as BrokenProcessPool."""
     pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork"), initializer=_quiet_worker)
     out = []
+    procs = []
     try:
-        for fut in as_completed([pool.submit(_sweep_task, t) for t in tasks]):
+        futures = [pool.submit(_sweep_task, t) for t in tasks]
+        procs = list((pool._processes or {}).values())  # private, but the executor has no terminate
+        for fut in as_completed(futures):
             out.append(fut.result())
             bar.update()
     except BaseException:
-        procs = list((pool._processes or {}).values())  # private, but the executor has no terminate
+        procs += [p for p in (pool._processes or {}).values() if p not in procs]
         for proc in procs:
             proc.terminate()
         pool.shutdown(wait=False, cancel_futures=True)
