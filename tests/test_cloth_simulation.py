@@ -101,7 +101,8 @@ def test_bow_keeps_the_legs_inside(komon, read_clip):
 @pytest.mark.parametrize("name", ["cmu_02_01_walk", "bandai_walk_feminine_001"])
 def test_corrected_walks_keep_the_legs_inside(komon, read_clip, name):
     # Issue 3: no leg point more than 5 mm outside on the corrected walks. Measured
-    # 0.4 (CMU) and 0.2 cm (Bandai) at worst with each leg's reach; 1.6 and 1.0 cm
+    # 0.3 (CMU) and 0.3 cm (Bandai) at worst with each leg's reach and the rate-limited
+    # floor lift (0.1 and 0.3 with the lift by the need alone); 1.6 and 1.0 cm
     # (4 and 3 frames over 5 mm) with E alone, 15 and 11 cm before the lifted-hem
     # measure and the stepped-in first pose.
     clip = read_clip(name)
