@@ -56,7 +56,13 @@ class Job:
 
     @property
     def name(self) -> str:
-        return f"{load_garment(self.garment).name}-{self.body}"
+        """The profile's name (``profile_name``), the garment file read for it."""
+        return profile_name(load_garment(self.garment), self.body)
+
+
+def profile_name(garment: Garment, body: str) -> str:
+    """An acquired profile's name, and its file's stem: ``{[garment] name}-{body}``."""
+    return f"{garment.name}-{body}"
 
 
 @dataclass
@@ -235,7 +241,7 @@ def acquire_many(
     named: dict[str, Job] = {}
     for j in jobs:
         check_dressable(garments[j.garment], j.body)
-        name = f"{garments[j.garment].name}-{j.body}"
+        name = profile_name(garments[j.garment], j.body)
         if name in named:
             raise KitsukeInputError(garments[j.garment].source, f"its profile would be {name}, as "
                                     f"{garments[named[name].garment].source}'s is: give it its own [garment] name")
@@ -295,7 +301,7 @@ def acquire_many(
             "jobs_in_batch": len(jobs),
             "executor": _executor_label(workers, scheduler),
         }
-        profile = ConstraintProfile(f"{g.name}-{job.body}", regions["knee"], regions["ankle"], False, provenance)
+        profile = ConstraintProfile(profile_name(g, job.body), regions["knee"], regions["ankle"], False, provenance)
         out.append(Acquired(job, profile, dirs, by_side, fits, grid, g))
     return out
 
