@@ -63,8 +63,7 @@ def patched_document(
     if idx.size:
         tokens = {i: lines[i].split() for i in idx.tolist()}
         if lift_units is not None:
-            y_cols = [col for root in np.flatnonzero(motion.skeleton.parents < 0)
-                      for col, axis in doc.channels[root].position_columns if axis == 1]
+            y_cols = [col for cols in _root_y_columns(doc, motion) for col in cols]
             for i in idx[lift_units[idx] != 0.0].tolist():
                 for col in y_cols:
                     tokens[i][col] = POSITION_FORMAT.format(doc.values[i, col] + lift_units[i])
@@ -121,10 +120,15 @@ def corrected_document(
     return patched_document(doc, fixed, list(corrected_joints(mapping).values()), result.changed, lift / scale_m)
 
 
+def _root_y_columns(doc: BvhDocument, motion: Motion) -> list[list[int]]:
+    """Per root joint, the frame-line columns of its Y position channel (none, or one)."""
+    return [[col for col, axis in doc.channels[root].position_columns if axis == 1]
+            for root in np.flatnonzero(motion.skeleton.parents < 0)]
+
+
 def can_lift(doc: BvhDocument, motion: Motion) -> bool:
     """Whether every root of ``doc`` has a Y position channel, where the floor lift is written."""
-    return all(any(axis == 1 for _, axis in doc.channels[r].position_columns)
-               for r in np.flatnonzero(motion.skeleton.parents < 0))
+    return all(_root_y_columns(doc, motion))
 
 
 def written_lift_m(doc: BvhDocument, motion: Motion, mapping: LowerBodyMapping, result: CorrectionResult) -> np.ndarray:
