@@ -25,8 +25,8 @@ from pathlib import Path
 import numpy as np
 
 from benchmarks.bench_cloth import motions
-from kitsuke.core.lower_body import ANKLE, PELVIS, lower_body_from_motion
-from kitsuke.correction.floor import ankle_floor_m, floor_lift_m
+from kitsuke.core.lower_body import PELVIS, lower_body_from_motion
+from kitsuke.correction.floor import ankle_floor_m, floor_lift_m, lower_ankle_y_m
 from kitsuke.correction.metrics import VIOLATION_TOL_M, outside_m
 from kitsuke.correction.paper import PaperCorrector
 from kitsuke.correction.profile import load_profile
@@ -49,18 +49,17 @@ def main(argv=None) -> int:
           "lift max / median cm | after the lift: frames under | frames outside K | pelvis's largest step, "
           "lifted / raw (need alone) | feet above their floor while the lift rises, cm |")
     print("|---|---|---|---|---|---|---|---|---|")
-    ankles = [ANKLE["l"], ANKLE["r"]]
     for name, motion, mapping in motions():
         lower = lower_body_from_motion(motion, mapping)
         corrected = PaperCorrector(profile).correct(lower).positions_m
         floor_m = ankle_floor_m(lower.positions_m)
-        below_m = floor_m - corrected[:, ankles, 1].min(axis=1)
+        below_m = floor_m - lower_ankle_y_m(corrected)
         lift_m = floor_lift_m(lower.positions_m, corrected)
         need_m = floor_lift_m(lower.positions_m, corrected, rate_share=None)
         lifted = corrected + lift_m[:, None, None] * np.array([0.0, 1.0, 0.0])
         raw_pelvis = lower.positions_m[:, PELVIS]
         raw_step = _pelvis_step(raw_pelvis, np.zeros(len(lift_m)))
-        after_m = floor_m - lifted[:, ankles, 1].min(axis=1)
+        after_m = floor_m - lower_ankle_y_m(lifted)
         on = lift_m > 0
         row = {"motion": name, "frames": len(lift_m),
                "frames_over_1cm_below": int((below_m > 0.01).sum()), "deepest_below_m": round(float(max(0.0, below_m.max())), 4),

@@ -38,6 +38,11 @@ ANKLE_HEIGHT_M = 0.07  # the ankle joint above the sole of a standing foot
 LIFT_RATE_SHARE = 0.5  # the lift changes per frame by at most this share of the raw pelvis's largest step
 
 
+def lower_ankle_y_m(positions_m: np.ndarray) -> np.ndarray:
+    """(F,) the height of the lower of the two ankles of (F, 11, 3) canonical positions, metres."""
+    return np.asarray(positions_m)[:, [ANKLE["l"], ANKLE["r"]], 1].min(axis=1)
+
+
 def ankle_floor_m(raw_positions_m: np.ndarray) -> np.ndarray:
     """(F,) the lowest either raw ankle has been in frames 0..f, metres: the height a
     corrected ankle is kept at or above. Causal, so a stream can keep it the same way.
@@ -47,7 +52,7 @@ def ankle_floor_m(raw_positions_m: np.ndarray) -> np.ndarray:
     raw_positions_m
         (F, 11, 3) canonical lower body (``LOWER_JOINTS``), metres, Y up.
     """
-    return np.minimum.accumulate(np.asarray(raw_positions_m)[:, [ANKLE["l"], ANKLE["r"]], 1].min(axis=1))
+    return np.minimum.accumulate(lower_ankle_y_m(raw_positions_m))
 
 
 def floor_lift_m(
@@ -69,8 +74,7 @@ def floor_lift_m(
     raw_positions_m, corrected_positions_m
         (F, 11, 3) canonical lower bodies (``LOWER_JOINTS``), metres, Y up.
     """
-    lowest_m = np.asarray(corrected_positions_m)[:, [ANKLE["l"], ANKLE["r"]], 1].min(axis=1)
-    need_m = np.maximum(0.0, ankle_floor_m(raw_positions_m) - lowest_m)
+    need_m = np.maximum(0.0, ankle_floor_m(raw_positions_m) - lower_ankle_y_m(corrected_positions_m))
     if rate_share is None or not need_m.any():
         return need_m
     pelvis = np.asarray(raw_positions_m)[:, PELVIS]
