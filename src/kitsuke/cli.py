@@ -13,11 +13,18 @@ import sys
 from dataclasses import asdict
 from datetime import UTC, datetime
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from tqdm import tqdm
 
 from kitsuke.errors import KitsukeInputError, parse_json, read_text_file
 from kitsuke.sink.video import IMAGE_SUFFIXES
+
+if TYPE_CHECKING:
+    from kitsuke.core.lower_body import LowerBody
+    from kitsuke.correction.metrics import Report
+    from kitsuke.correction.profile import ConstraintProfile
+    from kitsuke.correction.result import CorrectionResult
 
 EXIT_BAD_INPUT = 2
 MAX_SIZE_PX = 4096  # a view's width or height, pixels: llvmpipe refuses frame buffers far past it
@@ -114,8 +121,10 @@ def _write_plots(lower, results, profile, folder, title: str) -> None:
     plot_heights(lower, shown, Path(folder) / "heights.png", title=title)
 
 
-def compare_reports(lower, profile, methods: tuple[str, ...]) -> tuple[list, list]:
-    """Each method in ``methods`` over ``lower`` (a LowerBody): its CorrectionResult and its report, in order."""
+def compare_reports(
+    lower: LowerBody, profile: ConstraintProfile, methods: tuple[str, ...]
+) -> tuple[list[CorrectionResult], list[Report]]:
+    """Each method in ``methods`` over ``lower``: its correction and its report, in order."""
     from kitsuke.correction.baselines import make_corrector
     from kitsuke.correction.metrics import evaluate
 
@@ -540,7 +549,7 @@ def build_parser() -> argparse.ArgumentParser:
     profile_help = "constraint profile JSON (default: the packaged komon M)"
     body_help = "body size the kimono is dressed on"
 
-    def clip_args(sp):
+    def clip_args(sp: argparse.ArgumentParser) -> None:
         sp.add_argument("input", help="BVH file")
         sp.add_argument("--units", help="force units: m cm mm in cmu ft (default: from the leg length)")
         sp.add_argument("--map", help="joint map: role=Joint,... or a JSON file {role: joint}")
@@ -619,7 +628,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--photos", help="also dress every photo (PNG, JPEG) in this folder: OUTPUT/tryon/")
     sp.set_defaults(func=cmd_demo)
 
-    def tryon_args(sp, mirror: bool):
+    def tryon_args(sp: argparse.ArgumentParser, mirror: bool) -> None:
         sp.add_argument("--garment", default="komon", help="komon, furisode, yukata or a garment TOML file")
         sp.add_argument("--pattern", help="asanoha, seigaiha, ichimatsu, yagasuri, plain, or an image file")
         sp.add_argument("--body", default="M", choices=("S", "M", "L"), help=body_help)

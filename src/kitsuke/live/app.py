@@ -20,6 +20,7 @@ from collections import deque
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from tqdm import tqdm
@@ -29,10 +30,13 @@ from kitsuke.cloth.garment import PRESETS
 from kitsuke.errors import KitsukeInputError
 from kitsuke.live.pipeline import Stepped, TryOn, TryOnFrame
 from kitsuke.live.threads import RunStats, run_pipeline
-from kitsuke.pose.mediapipe_pose import PoseEstimator
+from kitsuke.pose.mediapipe_pose import PoseEstimator, PoseObservation
 from kitsuke.render.clip import label
 from kitsuke.signals import handling
 from kitsuke.sink.video import VideoWriter, check_image_suffix, write_image, write_png
+
+if TYPE_CHECKING:
+    from kitsuke.source.frames import Frame
 
 GARMENTS = PRESETS  # what the g key cycles through
 PATTERNS = (None, *GARMENT_PATTERNS)  # what the p key cycles through; None: the garment's own
@@ -112,7 +116,7 @@ class Dresser:
         """
         return self.draw(self.step(image, t_s, obs))
 
-    def step(self, image: np.ndarray, t_s: float, obs) -> list[Stepped]:
+    def step(self, image: np.ndarray, t_s: float, obs: PoseObservation | None) -> list[Stepped]:
         """The first half for every variant (correction, cloth): any thread."""
         return [t.step(image, t_s, obs) for t in self.tryons()]
 
@@ -215,7 +219,7 @@ def dress_video(path: str | Path, out: str | Path, options: TryOnOptions, progre
 
         people = [0]  # frames with a person in view
 
-        def stage_b(frame, obs) -> None:
+        def stage_b(frame: Frame, obs: PoseObservation | None) -> None:
             writer.write(dresser(frame.image, frame.t_s, obs))
             people[0] += obs is not None
             bar.update()
@@ -267,7 +271,7 @@ def run_live(camera: int | str, options: TryOnOptions, fullscreen: bool = False,
             writer = stack.enter_context(VideoWriter(record, source.fps or 30.0, dresser.size_px(w, h)))
         last_index = [-1]
 
-        def stage_b(frame, obs) -> bool:
+        def stage_b(frame: Frame, obs: PoseObservation | None) -> bool:
             image = dresser(frame.image, frame.t_s, obs)
             now = time.perf_counter()
             times.append(now)

@@ -16,6 +16,8 @@ from kitsuke.signals import held
 from kitsuke.sink.atomic import atomic_path, write_json_atomic
 
 if TYPE_CHECKING:
+    import trimesh
+
     from kitsuke.render.scene import Look
 
 
@@ -51,7 +53,7 @@ def texture_uv(uv_m: np.ndarray, uv_scale: float | tuple[float, float], image_sh
     return np.stack([uv_m[:, 0] * su, -uv_m[:, 1] * sv * w / h], axis=1)
 
 
-def mesh_scene(run: ClothRun, index: int, look: Look | None = None, pbr: bool = False):
+def mesh_scene(run: ClothRun, index: int, look: Look | None = None, pbr: bool = False) -> trimesh.Scene:
     """Frame ``index`` of the run as a ``trimesh.Scene``: one geometry per piece (``PIECE_NAMES``),
     each with its UVs, textured as the renderer draws it (``texture_uv``; a plain garment a
     one-pixel texture of its colour).
