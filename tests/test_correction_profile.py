@@ -304,6 +304,18 @@ def test_wrongly_typed_fields_get_one_message_each(tmp_path):
     _bad(tmp_path, lambda d: d.update(provenance="acquired"), "provenance must be an object")
     _bad(tmp_path, lambda d: d.update(name={"first": "komon"}), "name must be a non-empty string")
     _bad(tmp_path, lambda d: d.update(provisional="yes"), "provisional must be true or false")
+    _bad(tmp_path, lambda d: d["levels"]["ankle"]["E_m"].__setitem__(1, True), "levels.ankle.E_m[1] must be a number, got true")
+
+
+def test_an_area_that_disagrees_with_the_semi_axes_is_refused(tmp_path):
+    # the file's area_m2 is derived from the semi-axes and not read: an edit to it alone would be ignored
+    _bad(tmp_path, lambda d: d["levels"]["ankle"]["rest_ellipse"].update(area_m2=float("nan")),
+         "levels.ankle.rest_ellipse.area_m2 must be finite")
+    _bad(tmp_path, lambda d: d["levels"]["knee"]["rest_ellipse"].update(area_m2=0.5),
+         "levels.knee.rest_ellipse.area_m2 is 0.5 but the semi-axes give")
+    data = copy.deepcopy(_shipped())
+    del data["levels"]["knee"]["rest_ellipse"]["area_m2"]  # absent: nothing to disagree
+    assert load_profile(_write(tmp_path, data)).knee.area_m2 > 0
 
 
 def test_a_file_that_is_not_utf8_or_nests_too_deep_is_one_line(tmp_path):

@@ -14,6 +14,7 @@ the pelvis, from which the skirt hangs (kitsuke's addition, README "Correction")
 
 from __future__ import annotations
 
+import json
 import math
 import os
 from dataclasses import dataclass, field
@@ -202,6 +203,8 @@ def _reach_from_json(d, where: str, lv: str) -> Reach:
 
 
 def _finite(value, where: str, field_name: str) -> float:
+    if isinstance(value, bool):  # JSON's true would read as 1 (a 1 m region)
+        raise KitsukeInputError(where, f"{field_name} must be a number, got {json.dumps(value)}")
     try:
         v = float(value)
     except (TypeError, ValueError):
@@ -265,6 +268,13 @@ def profile_from_json(data: dict, where: str) -> ConstraintProfile:
                 for k in ("semi_axis_lateral_m", "semi_axis_forward_m")
             ]
         )
+        if "area_m2" in ell:  # written for readers, derived from the semi-axes: an edit to it alone would be ignored
+            area = _finite(ell["area_m2"], where, f"levels.{lv}.rest_ellipse.area_m2")
+            derived = math.pi * axes[0] * axes[1]
+            if not math.isclose(area, derived, rel_tol=1e-6, abs_tol=1e-8):
+                raise KitsukeInputError(
+                    where, f"levels.{lv}.rest_ellipse.area_m2 is {area!r} but the semi-axes give π a b = "
+                           f"{derived:.9f} (it is derived from them: change the semi-axes, or remove it)")
         reach = _reach_from_json(d["reach"], where, lv) if "reach" in d else None
         built[lv] = LevelRegion(e_m, axes, reach)
     name = data.get("name", Path(where).stem)
