@@ -175,6 +175,23 @@ def test_video_with_no_person_on_any_frame_is_one_line_and_no_file(tmp_path):
     assert not out.exists() and not list(tmp_path.glob(".*.part"))
 
 
+def test_a_truncated_video_is_refused_unless_partial(tmp_path, person_video):
+    src, _ = person_video
+    data = src.read_bytes()
+    cut = tmp_path / "cut.mp4"
+    cut.write_bytes(data[: len(data) * 6 // 10])  # the index is at the front: the first frames decode
+    out = tmp_path / "dressed.mp4"
+    r = _kitsuke("video", cut, "-o", out)
+    assert r.returncode == 2, (r.stdout, r.stderr)
+    line = r.stderr.strip().splitlines()[-1]
+    assert line.startswith(f"kitsuke: {cut}: video ended early after ") and "nothing written (--partial" in line, line
+    assert not out.exists() and not list(tmp_path.glob(".*.part"))
+    r = _kitsuke("video", cut, "-o", out, "--partial")
+    assert r.returncode == 0, r.stderr
+    n = probe_video(out).n_frames
+    assert 0 < n < 40 and f"video ended early after {n} of 40 frames" in r.stderr, (n, r.stderr)
+
+
 @pytest.mark.parametrize("args, expect", [
     (("--fov-deg", "0"), "--fov-deg 0: the field of view must be 10-150 degrees"),
     (("--pattern", "paisley"), "pattern paisley: not a pattern"),

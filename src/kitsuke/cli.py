@@ -507,7 +507,7 @@ def cmd_video(args: argparse.Namespace) -> int:
     """``kitsuke video``: a video file dressed frame by frame, to MP4; exit status."""
     from kitsuke.live.app import dress_video
 
-    stats = dress_video(args.input, args.output, _tryon_options(args))
+    stats = dress_video(args.input, args.output, _tryon_options(args), partial=args.partial)
     s = stats.summary()
     print(f"{args.input}: {stats.frames_out} frames at {s['fps']:.1f} fps "
           f"(latency median {_ms(s['latency_ms_median'])}); wrote {args.output}")
@@ -650,6 +650,8 @@ def build_parser() -> argparse.ArgumentParser:
     sp = sub.add_parser("video", help="dress the person in a video file (MP4 out, every frame)")
     sp.add_argument("input", help="a video file ffmpeg reads")
     sp.add_argument("-o", "--output", required=True, help="MP4 file")
+    sp.add_argument("--partial", action="store_true",
+                    help="a video that ends early (truncated): write the frames before it (default: refuse, write nothing)")
     tryon_args(sp, mirror=False)
     sp.set_defaults(func=cmd_video)
 

@@ -194,15 +194,21 @@ def _check_options(options: TryOnOptions) -> None:
     Look.of(load_garment(options.garment), options.pattern)
 
 
-def dress_video(path: str | Path, out: str | Path, options: TryOnOptions, progress: bool = True) -> RunStats:
+def dress_video(
+    path: str | Path, out: str | Path, options: TryOnOptions, progress: bool = True, partial: bool = False,
+) -> RunStats:
     """Dress every frame of video ``path`` into MP4 ``out`` (one output frame per input frame).
 
     The MP4 appears only when complete; on any error nothing is left behind.
+    ``partial``: a video that ends early (truncated, a frame that does not
+    decode) gives the MP4 of the frames before it, and ``RunStats.stop_reason``
+    says why, instead of an error.
 
     Raises
     ------
     KitsukeInputError
-        An unreadable video, or one with no person in view on any frame.
+        An unreadable video, one that ends early (unless ``partial``), or one
+        with no person in view on any frame.
     """
     from kitsuke.source.frames import VideoFileSource
 
@@ -225,7 +231,10 @@ def dress_video(path: str | Path, out: str | Path, options: TryOnOptions, progre
             bar.update()
 
         stats = run_pipeline(source, lambda f: est.estimate(f.image), stage_b, drop=False)
-        if stats.frames_out and not people[0]:  # raised inside the writer: no MP4 is left
+        if source.ended_early and not partial:  # raised inside the writer: no MP4 is left
+            raise KitsukeInputError(str(path), f"{source.stop_reason}; nothing written "
+                                               f"(--partial keeps the {stats.frames_out} frames before it)")
+        if stats.frames_out and not people[0]:
             raise KitsukeInputError(str(path), f"no person in view in any of its {stats.frames_out} frames")
         return stats
 
