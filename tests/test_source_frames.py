@@ -170,12 +170,12 @@ def test_truncated_video_without_index_is_refused(clip, tmp_path):
     assert str(cut) in str(err.value) and "\n" not in str(err.value)
 
 
-@pytest.mark.parametrize("content", [None, b"garbage" * 100])
-def test_bad_video_file_names_it(tmp_path, content):
+@pytest.mark.parametrize("content, why", [(None, "no such file"), (b"garbage" * 100, ""), (b"", "empty file")])
+def test_bad_video_file_names_it(tmp_path, content, why):
     path = tmp_path / "bad.mp4"
     if content is not None:
         path.write_bytes(content)
-    with pytest.raises(KitsukeInputError, match="cannot read as video") as err:
+    with pytest.raises(KitsukeInputError, match=f"cannot read as video \\({why}") as err:
         VideoFileSource(path)
     assert str(path) in str(err.value) and "\n" not in str(err.value)
 

@@ -188,6 +188,8 @@ class VideoFileSource(_ClosedOnExit):
         p = str(path)
         if not self.path.is_file():
             raise KitsukeInputError(p, "cannot read as video (no such file)")
+        if self.path.stat().st_size == 0:
+            raise KitsukeInputError(p, "cannot read as video (empty file)")
         try:
             reader = imageio_ffmpeg.read_frames(p, pix_fmt="rgb24")
             meta = reader.__next__()
