@@ -41,6 +41,19 @@ def test_correct_writes_bvh_report_and_plots(tmp_path):
     assert "| paper |" in r.stdout
 
 
+def test_correct_writes_full_translations_when_asked(tmp_path):
+    from kitsuke.source.bvh import read_bvh
+
+    cc = MOCAP / "cmu_05_03_side_arabesque_cc.bvh"
+    r = run("inspect", cc)
+    assert "positions   added to OFFSET for CC_Base_Hip" in r.stdout, r.stdout
+    for how in ("as-read", "full"):
+        assert run("correct", cc, "-o", tmp_path / f"{how}.bvh", "--positions", how).returncode == 0
+    as_read, full = (read_bvh(tmp_path / f"{how}.bvh") for how in ("as-read", "full"))
+    assert as_read.additive_positions.any() and not full.additive_positions.any()
+    assert np.abs(full.motion.positions_m() - as_read.motion.positions_m()).max() < 5e-8
+
+
 def test_compare_has_every_method():
     r = run("compare", KICK)
     assert r.returncode == 0, r.stderr

@@ -9,7 +9,13 @@ from kitsuke.correction.apply import apply_to_motion, corrected_joints, lift_for
 from kitsuke.correction.paper import PaperCorrector
 from kitsuke.correction.profile import load_profile
 from kitsuke.experiment.paper_motions import paper_motion
-from kitsuke.sink.bvh import bvh_text, corrected_document, document_for, write_bvh
+from kitsuke.sink.bvh import (
+    bvh_text,
+    corrected_document,
+    document_for,
+    full_translations,
+    write_bvh,
+)
 from kitsuke.source.bvh import read_bvh
 from tests.paths import CLIPS
 
@@ -38,6 +44,27 @@ def test_round_trip_within_50_nm(path, tmp_path):
     lines = back.document.frame_lines
     for i in np.flatnonzero(~result.changed)[:50]:
         assert lines[i] == clip.document.frame_lines[i]
+
+
+@pytest.mark.parametrize("path", CLIPS, ids=lambda p: p.stem)
+def test_positions_written_as_full_translations_read_back_the_same(path, tmp_path):
+    """For Blender and most tools: a Character Creator root's displacements written as OFFSET plus them."""
+    clip = read_bvh(path)
+    _, fixed, doc = _corrected(clip)
+    full = full_translations(doc, clip.motion.skeleton.offsets_m / clip.scale_m, clip.additive_positions)
+    write_bvh(tmp_path / "full.bvh", full)
+    back = read_bvh(tmp_path / "full.bvh", units=clip.units)
+    assert not back.additive_positions.any()  # now read as full translations, as the other tools do
+    assert np.abs(back.motion.positions_m() - fixed.positions_m()).max() < 5e-8
+    if not clip.additive_positions.any():
+        assert full is doc
+    else:  # only the position columns of those joints changed, and by their OFFSET
+        j = int(np.flatnonzero(clip.additive_positions)[0])
+        col, axis = clip.document.channels[j].position_columns[1]
+        written = np.array([float(line.split()[col]) for line in doc.frame_lines])  # lifted where raised
+        delta = back.document.values[:, col] - written
+        assert np.allclose(delta, clip.motion.skeleton.offsets_m[j, axis] / clip.scale_m, atol=2e-6)
+        assert back.document.hierarchy_lines == clip.document.hierarchy_lines
 
 
 @pytest.mark.parametrize("path", CLIPS, ids=lambda p: p.stem)

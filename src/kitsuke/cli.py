@@ -82,7 +82,13 @@ def cmd_correct(args: argparse.Namespace) -> int:
     """``kitsuke correct``: one method over a clip, written as BVH on the source's skeleton (plots, report); exit status."""
     from kitsuke.correction.floor import floor_lift_m
     from kitsuke.correction.metrics import evaluate, format_table
-    from kitsuke.sink.bvh import can_lift, check_exportable, corrected_document, write_bvh
+    from kitsuke.sink.bvh import (
+        can_lift,
+        check_exportable,
+        corrected_document,
+        full_translations,
+        write_bvh,
+    )
     from kitsuke.sink.report import report_json, write_report
 
     steps = ["read", "correct"] + (["plot"] if args.plot else []) + (["report"] if args.report else []) + ["write"]
@@ -92,6 +98,8 @@ def cmd_correct(args: argparse.Namespace) -> int:
     bar.update()
     lower, result = _correct_clip(clip, profile, args.method)
     doc = corrected_document(clip.document, clip.motion, clip.mapping, result, clip.scale_m)
+    if args.positions == "full":
+        doc = full_translations(doc, clip.motion.skeleton.offsets_m / clip.scale_m, clip.additive_positions)
     report = evaluate(lower, result, profile)
     bar.update()
     if args.plot:  # the pictures first, the BVH (what the user asked for above all) last
@@ -565,6 +573,9 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--report", help="write figures of merit as JSON")
     sp.add_argument("--plot", help="write floor.png and heights.png into this folder")
     sp.add_argument("--method", default="paper", choices=METHODS, help=method_help)
+    sp.add_argument("--positions", default="as-read", choices=("as-read", "full"),
+                    help="position channels as the source wrote them (Character Creator's roots: a displacement "
+                         "from OFFSET), or as full translations, the way Blender and most tools read them")
     sp.set_defaults(func=cmd_correct)
 
     sp = sub.add_parser("compare", help="all methods side by side in one table")

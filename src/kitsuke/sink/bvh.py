@@ -80,6 +80,38 @@ def patched_document(
     return replace(doc, frame_lines=lines)
 
 
+def full_translations(doc: BvhDocument, offsets_units: np.ndarray, additive: np.ndarray) -> BvhDocument:
+    """``doc`` with the position channels of the ``additive`` joints written as full translations.
+
+    Character Creator's exports write a root's position channels as a
+    displacement from its OFFSET; Blender's importer, like most tools, reads
+    them as the full translation and puts such a clip a metre under the floor
+    (``benchmarks/blender_check.py``). Here every frame's value becomes OFFSET
+    plus displacement, which both readings agree on (kitsuke's, from the
+    data, then finds the channels full); the hierarchy is unchanged.
+
+    Parameters
+    ----------
+    doc
+        The document to write (its frame lines may already be patched).
+    offsets_units
+        (J, 3) each joint's OFFSET, in file units.
+    additive
+        (J,) bool, the joints whose channels are displacements (``BvhClip.additive_positions``).
+    """
+    cols = [(col, float(offsets_units[j, axis])) for j in np.flatnonzero(additive)
+            for col, axis in doc.channels[j].position_columns]
+    if not cols:
+        return doc
+    lines = []
+    for line in doc.frame_lines:
+        toks = line.split()
+        for col, off in cols:
+            toks[col] = POSITION_FORMAT.format(float(toks[col]) + off)
+        lines.append(" ".join(toks))
+    return replace(doc, frame_lines=lines)
+
+
 def check_exportable(doc: BvhDocument, skeleton_names: Sequence[str], mapping: LowerBodyMapping) -> None:
     """Refuse, before correcting, a file whose hips or knees cannot take the corrected rotations.
 
