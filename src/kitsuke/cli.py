@@ -63,7 +63,8 @@ def cmd_inspect(args: argparse.Namespace) -> int:
     print(f"leg length  {leg_length_m(m.skeleton, clip.mapping.joints):.3f} m (hip to ankle)")
     added = [m.skeleton.names[j] for j in clip.additive_positions.nonzero()[0]]
     if added:
-        print(f"positions   added to OFFSET for {', '.join(added)}")
+        print(f"positions   added to OFFSET for {', '.join(added)} (Blender reads them as the full translation: "
+              f"correct --positions full writes them so)")
     print(f"mapping     {clip.mapping.family}")
     for role, name in sorted(clip.mapping.names(m.skeleton).items()):
         print(f"  {role:8s} {name}")
