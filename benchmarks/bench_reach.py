@@ -25,6 +25,7 @@ os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 
 import argparse
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -39,12 +40,21 @@ from kitsuke.correction.profile import load_profile
 from kitsuke.sink.atomic import write_json_atomic
 
 
-def measure(name: str, motion, mapping, method: str, garment, profile, body: str = "M") -> dict:
-    """One motion, one method: the row the README's reach table gives."""
+def measure(name: str, motion, mapping, method: str, garment, profile, body: str = "M",
+            jitter_m: float = 0.0, seed: int = 0) -> dict:
+    """One motion, one method: the row the README's reach table gives.
+
+    ``jitter_m`` > 0 adds Gaussian noise of that standard deviation (metres,
+    seeded by ``seed``) to every keypoint the cloth is driven by: how much the
+    cloth's figures move for a change of the input nobody could see.
+    """
     lower = lower_body_from_motion(motion, mapping)
     result = make_corrector(method, profile).correct(lower)
     merit = evaluate(lower, result, profile)
     pose = lifted_pose(motion, lower, result.positions_m)  # as kitsuke simulate dresses it
+    if jitter_m > 0.0:
+        noise = np.random.default_rng(seed).normal(0.0, jitter_m, pose.keypoints_m.shape)
+        pose = replace(pose, keypoints_m=pose.keypoints_m + noise)
     run = simulate_pose(garment, pose, body=body, keep_positions=False, tailor=name.endswith("_cc"))
     out = np.array([d.leg_outside_m for d in run.diagnostics])
     strain = np.array([d.max_strain for d in run.diagnostics])
@@ -68,6 +78,9 @@ def main(argv=None) -> int:
     ap.add_argument("--body", default="M", help="body preset the garment is dressed on: S, M or L")
     ap.add_argument("--profile", help="a constraint profile JSON (default: the shipped komon M)")
     ap.add_argument("--clips", help="only these motions, comma-separated (default: all)")
+    ap.add_argument("--jitter-m", type=float, default=0.0,
+                    help="Gaussian noise (metres, standard deviation) on the keypoints driving the cloth")
+    ap.add_argument("--seed", type=int, default=0, help="the noise's seed")
     args = ap.parse_args(argv)
     only = set(args.clips.split(",")) if args.clips else None
     garment, profile = load_garment(args.garment), load_profile(args.profile)
@@ -84,14 +97,15 @@ def main(argv=None) -> int:
         if only is not None and name not in only:
             continue
         for method in args.methods.split(","):
-            r = measure(name, motion, mapping, method, garment, profile, args.body)
+            r = measure(name, motion, mapping, method, garment, profile, args.body, args.jitter_m, args.seed)
             rows.append(r)
             print(f"| {name} | {method} | {100 * r['leg_outside_max_m']:.1f} | {r['frames_over_1cm']}/{r['frames']} "
                   f"| {r['frames_over_5mm']}/{r['frames']} | {100 * r['strain_median']:.1f} / "
                   f"{100 * r['strain_max']:.1f} % | {r['step_ratio']:.2f} | {100 * r['corrected_share']:.0f} % "
                   f"| {100 * max(r['reach_excess_m'], 0.0):.1f} |", flush=True)
     out = Path(args.out) / "reach.json"
-    write_json_atomic(out, {"profile": profile.name, "garment": args.garment, "body": args.body, "rows": rows})
+    write_json_atomic(out, {"profile": profile.name, "garment": args.garment, "body": args.body,
+                            "jitter_m": args.jitter_m, "seed": args.seed, "rows": rows})
     print(f"wrote {out}")
     return 0
 
