@@ -73,12 +73,12 @@ def skirt_solver_ms(garment, pose, n_frames: int) -> float:
     stride = solver_stride(pose)
     times = []
     for f in range(0, min(pose.n_frames, n_frames * stride), stride):
-        kp = pose.keypoints_m[f]
+        kp, up = pose.keypoints_m[f], pose.up_at(f)
         caps0 = sim._caps_prev.copy()
-        sim.step(kp, 1 / 30)
+        sim.step(kp, 1 / 30, pelvis_up=up)
         x, v, p = sim._x[:n].copy(), sim._v[:n].copy(), np.empty((n, 3))
-        caps1 = sim.body.endpoints_m(kp)
-        target = sim._targets(kp)[: len(pins)]
+        caps1 = sim.body.endpoints_m(kp, up)
+        target = sim._targets(kp, up)[: len(pins)]
         axis = np.array([kp[0], [0.0, 1.0, 0.0]])
         h = 1 / 30 / st.substeps
         t0 = time.perf_counter()
@@ -114,7 +114,7 @@ def soak(garment, minutes: float) -> dict:
             total["tailored"].append(path.stem)
         share = min(frames_left, int(minutes * 60 * 30 / 8) + 1)
         for k in range(share):
-            d = sim.step(pose.keypoints_m[order[k % len(order)]], 1 / 30)
+            d = sim.step_frame(pose, order[k % len(order)], 1 / 30)
             total["unstable"] += not d.stable
         total["frames"] += share
         total["resets"] += sim.resets

@@ -51,7 +51,7 @@ def measure(name: str, motion, mapping, method: str, garment, profile, body: str
     lower = lower_body_from_motion(motion, mapping)
     result = make_corrector(method, profile).correct(lower)
     merit = evaluate(lower, result, profile)
-    pose = lifted_pose(motion, lower, result.positions_m)  # as kitsuke simulate dresses it
+    pose = lifted_pose(motion, lower, result.positions_m, mapping)  # as kitsuke simulate dresses it
     if jitter_m > 0.0:
         noise = np.random.default_rng(seed).normal(0.0, jitter_m, pose.keypoints_m.shape)
         pose = replace(pose, keypoints_m=pose.keypoints_m + noise)

@@ -129,7 +129,7 @@ def test_run_is_a_simulation_stepped_at_30_fps(komon, walk, walk_run):
     """The same vertices, bit for bit, as building the simulation by hand and stepping frames 0, 4, 8 by 4/120 s."""
     sim = ClothSimulation.build(komon, walk, **COARSE)
     for i, f in enumerate((0, 4, 8)):
-        d = sim.step(walk.keypoints_m[f], 4 * walk.frame_time_s)
+        d = sim.step_frame(walk, f, 4 * walk.frame_time_s)
         assert d == walk_run.diagnostics[i]
         np.testing.assert_array_equal(sim.positions_m.astype(np.float32), walk_run.positions_m[i])
 

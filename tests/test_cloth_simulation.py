@@ -28,8 +28,8 @@ def test_same_input_same_vertices_bit_for_bit(komon, standing):
     a = ClothSimulation.build(komon, standing)
     b = ClothSimulation.build(komon, standing)
     for f in range(0, 40, 2):
-        a.step(standing.keypoints_m[f], 1 / 30)
-        b.step(standing.keypoints_m[f], 1 / 30)
+        a.step_frame(standing, f, 1 / 30)
+        b.step_frame(standing, f, 1 / 30)
     assert np.array_equal(a.positions_m, b.positions_m)
 
 
@@ -37,12 +37,12 @@ def test_restoring_a_snapshot_steps_on_as_before(komon, standing):
     sim = ClothSimulation.build(komon, standing)
     state = sim.snapshot()
     frames = range(0, 60, 4)  # the leg spreads out: the cloth moves
-    first = [sim.step(standing.keypoints_m[f], 1 / 30) for f in frames]
+    first = [sim.step_frame(standing, f, 1 / 30) for f in frames]
     after = sim.positions_m.copy()
     assert not np.array_equal(after, state.all_m)
     sim.restore(state)
     assert np.array_equal(sim.positions_m, state.all_m) and sim.frames == state.frames
-    again = [sim.step(standing.keypoints_m[f], 1 / 30) for f in frames]
+    again = [sim.step_frame(standing, f, 1 / 30) for f in frames]
     assert np.array_equal(sim.positions_m, after)
     assert again == first
     with pytest.raises(ValueError):  # the snapshot itself stays as taken
@@ -55,7 +55,7 @@ def test_restoring_a_snapshot_steps_on_as_before(komon, standing):
 def test_standing_cloth_within_the_fabric_limit_and_covering_the_legs(komon, standing):
     sim = ClothSimulation.build(komon, standing)
     for _ in range(10):
-        d = sim.step(standing.keypoints_m[0], 1 / 30)
+        d = sim.step_frame(standing, 0, 1 / 30)
     assert d.stable and not d.reset
     assert d.max_strain <= komon.stretch_limit
     assert d.leg_outside_m == 0.0
@@ -243,7 +243,7 @@ def test_one_minute_looped_without_nan_or_reset(komon, read_clip):
     sim = ClothSimulation.build(komon, pose)
     frames = np.concatenate([np.arange(pose.n_frames), np.arange(pose.n_frames)[::-1]])
     for k in range(1800):
-        d = sim.step(pose.keypoints_m[frames[k % len(frames)]], 1 / 30)
+        d = sim.step_frame(pose, frames[k % len(frames)], 1 / 30)
         assert d.stable, k
     assert sim.resets == 0 and np.isfinite(sim.positions_m).all()
 
@@ -259,7 +259,7 @@ def test_a_hem_whipped_by_a_kick_is_capped_not_reset(komon, read_clip):
     sim = ClothSimulation.build(komon, pose)
     fastest = 0.0
     for f in range(0, 700, 4):
-        d = sim.step(pose.keypoints_m[f], 1 / 30)
+        d = sim.step_frame(pose, f, 1 / 30)
         fastest = max(fastest, d.max_speed_m_s)
     assert sim.resets == 0
     assert fastest <= sim.settings.speed_cap_m_s + 1e-9
@@ -270,8 +270,8 @@ def test_skipping_the_leg_measure_changes_no_vertex(komon):
     pose = _paper_pose("front_lift", None)
     a, b = ClothSimulation.build(komon, pose), ClothSimulation.build(komon, pose)
     for f in range(0, 60, 6):
-        da = a.step(pose.keypoints_m[f], 1 / 30)
-        db = b.step(pose.keypoints_m[f], 1 / 30, measure_legs=False)
+        da = a.step_frame(pose, f, 1 / 30)
+        db = b.step_frame(pose, f, 1 / 30, measure_legs=False)
         assert np.isnan(db.leg_outside_m) and np.isfinite(da.leg_outside_m)
         assert db.max_strain == da.max_strain
     np.testing.assert_array_equal(a.positions_m, b.positions_m)
@@ -300,7 +300,7 @@ def test_air_drag_keeps_a_kicked_hem_down(komon, read_clip, profile):
         sim = ClothSimulation.build(komon, pose, settings=replace(SolverSettings(), air_drag_cd=cd))
         top = 0.0
         for f in range(0, 150 * stride, stride):
-            sim.step(pose.keypoints_m[f], 1 / 30)
+            sim.step_frame(pose, f, 1 / 30)
             top = max(top, float(sim.skirt_grid_m[-1, :, 1].max() - pose.keypoints_m[f][:, 1].min()))
         highest[cd] = top
     assert highest[0.0] > 0.7, highest

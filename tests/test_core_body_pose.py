@@ -3,8 +3,16 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
-from kitsuke.core.body_pose import KP, legs_straightened
+from kitsuke.core.body_pose import (
+    KP,
+    UPRIGHT_DEG,
+    BodyPose,
+    legs_straightened,
+    pelvis_joint,
+    waist_frames,
+)
 
 
 def _bone(kp, a, b):
@@ -35,3 +43,60 @@ def test_legs_straightened_take_given_lengths(read_clip):
     stand = legs_straightened(kp, {("hip_l", "knee_l"): 0.5})
     assert abs(_bone(stand, "hip_l", "knee_l") - 0.5) < 1e-12
     assert abs(_bone(stand, "hip_r", "knee_r") - _bone(kp, "hip_r", "knee_r")) < 1e-12
+
+
+def _pitch_deg(v, fwd):
+    """Angle of (F, 3) ``v`` from vertical toward ``fwd`` (F, 3), degrees."""
+    return np.degrees(np.arctan2((v * fwd).sum(axis=1), v[:, 1]))
+
+
+@pytest.mark.parametrize("stem, joint", [
+    ("cmu_02_01_walk", "Hips"), ("bandai_walk_feminine_001", "Hips"),
+    ("cmu_135_04_front_kick_daz", "hip"), ("cmu_05_03_side_arabesque_cc", "CC_Base_Pelvis"),
+])
+def test_the_pelvis_joint_is_the_thighs_common_parent(read_clip, stem, joint):
+    clip = read_clip(stem)
+    assert clip.motion.skeleton.names[pelvis_joint(clip.motion.skeleton, clip.mapping)] == joint
+
+
+def test_the_pelvis_up_is_the_trunk_when_upright_and_pitches_less_when_the_spine_bends(read_clip):
+    """The side arabesque: the trunk pitches 34° forward, its pelvis joint about 9°."""
+    from kitsuke.cloth.run import corrected_pose
+
+    clip = read_clip("cmu_05_03_side_arabesque_cc")
+    pose = corrected_pose(clip.motion, clip.mapping, None)
+    up = pose.pelvis_up
+    assert up.shape == (pose.n_frames, 3)
+    np.testing.assert_allclose(np.linalg.norm(up, axis=1), 1.0, atol=1e-12)
+    k = pose.keypoints_m
+    trunk = k[:, KP["neck"]] - k[:, KP["pelvis"]]
+    trunk /= np.linalg.norm(trunk, axis=1, keepdims=True)
+    upright = trunk[:, 1] >= np.cos(np.radians(UPRIGHT_DEG))
+    apart_deg = np.degrees(np.arccos(np.clip((up * trunk).sum(axis=1), -1, 1)))
+    assert np.median(apart_deg[upright]) < 8.0  # measured 6.2 (the bow 0.9, the CMU walk 1.5)
+    assert apart_deg.max() > 20.0  # measured 28.5: where the spine bends, the pelvis does not follow
+    fwd = waist_frames(k)[:, :, 2]
+    i = int(np.argmax(_pitch_deg(trunk, fwd)))
+    assert _pitch_deg(trunk, fwd)[i] - _pitch_deg(up, fwd)[i] > 15.0  # measured 34 against 9-ish
+    # the skirt's frame follows it; without it, the trunk's
+    assert not np.allclose(waist_frames(k, up)[i], waist_frames(k)[i], atol=0.05)
+
+
+def test_waist_frames_given_the_trunk_as_the_pelvis_up_are_the_trunks(read_clip):
+    from kitsuke.cloth.run import corrected_pose
+
+    clip = read_clip("bandai_kick_normal_001")
+    k = corrected_pose(clip.motion, clip.mapping, None).keypoints_m
+    np.testing.assert_array_equal(waist_frames(k, k[:, KP["neck"]] - k[:, KP["pelvis"]]), waist_frames(k))
+
+
+def test_a_pose_keeps_its_pelvis_up_when_thinned_and_refuses_a_wrong_shape():
+    kp = np.zeros((6, len(KP), 3))
+    up = np.tile([0.0, 1.0, 0.0], (6, 1)) + np.arange(6)[:, None] * 1e-3
+    pose = BodyPose(kp, np.ones(len(KP), bool), 1 / 120, up)
+    half = pose.every(2)
+    assert half.n_frames == 3 and half.frame_time_s == pytest.approx(1 / 60)
+    np.testing.assert_array_equal(half.pelvis_up, up[::2])
+    assert half.up_at(1) is not None and BodyPose(kp, pose.present, 1 / 120).up_at(0) is None
+    with pytest.raises(ValueError, match=r"pelvis_up must be \(6, 3\)"):
+        BodyPose(kp, pose.present, 1 / 120, up[:5])

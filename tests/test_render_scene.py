@@ -35,7 +35,7 @@ def lifted():
         sim = ClothSimulation.build(garment, pose)
         peak = pose.n_frames // 2
         for f in range(peak + 1):
-            sim.step(pose.keypoints_m[f], pose.frame_time_s)
+            sim.step_frame(pose, f, pose.frame_time_s)
         out[method or "raw"] = (pose.keypoints_m[peak], sim)
     return garment, out
 

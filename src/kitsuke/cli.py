@@ -390,7 +390,7 @@ def cmd_render(args: argparse.Namespace) -> int:
     stride = stride_for(clip.motion.frame_time_s)
 
     def at_30fps(pose: BodyPose) -> BodyPose:
-        return BodyPose(pose.keypoints_m[::stride], pose.present, pose.frame_time_s * stride)
+        return pose.every(stride)
 
     raw = at_30fps(corrected_pose(clip.motion, clip.mapping, None))
     variants = []

@@ -70,7 +70,7 @@ def corrected_pose(
     """The motion's BodyPose, with its lower body corrected by ``method`` (None: raw), raised
     where the corrected feet would go under the floor (``correction.floor.floor_lift_m``)."""
     if not method:
-        return body_pose_from_motion(motion, lower_body_from_motion(motion, mapping))
+        return body_pose_from_motion(motion, lower_body_from_motion(motion, mapping), mapping)
     return corrected_run(motion, mapping, method, profile)[0]
 
 
@@ -84,16 +84,19 @@ def corrected_run(
 
     lower = lower_body_from_motion(motion, mapping)
     result = make_corrector(method, profile or load_profile()).correct(lower)
-    return lifted_pose(motion, lower, result.positions_m), result
+    return lifted_pose(motion, lower, result.positions_m, mapping), result
 
 
-def lifted_pose(motion: Motion, raw: LowerBody, corrected_positions_m: np.ndarray) -> BodyPose:
+def lifted_pose(
+    motion: Motion, raw: LowerBody, corrected_positions_m: np.ndarray, mapping: LowerBodyMapping | None = None,
+) -> BodyPose:
     """The BodyPose of ``motion`` with the corrected lower body, the whole body raised by the
-    floor lift (metres, per frame), so that its ankles stay above the floor the raw ankles stood on."""
+    floor lift (metres, per frame), so that its ankles stay above the floor the raw ankles stood on;
+    with the pelvis's up given ``mapping`` (``body_pose_from_motion``)."""
     from kitsuke.correction.floor import floor_lift_m
 
     lift = floor_lift_m(raw.positions_m, corrected_positions_m)
-    pose = body_pose_from_motion(motion, LowerBody(corrected_positions_m, raw.present, raw.frame_time_s))
+    pose = body_pose_from_motion(motion, LowerBody(corrected_positions_m, raw.present, raw.frame_time_s), mapping)
     if not lift.any():
         return pose
     return replace(pose, keypoints_m=pose.keypoints_m + lift[:, None, None] * np.array([0.0, 1.0, 0.0]))
@@ -143,7 +146,7 @@ def simulate_pose(
     bar = tqdm(frames, desc="kitsuke simulate", unit="frame", disable=None if progress else True, leave=False)
     for i, f in enumerate(bar):
         t0 = time.perf_counter()
-        diags.append(sim.step(pose.keypoints_m[f], dt))
+        diags.append(sim.step_frame(pose, f, dt))
         times[i] = (time.perf_counter() - t0) * 1000.0
         if keep_positions:
             positions[i] = sim.positions_m

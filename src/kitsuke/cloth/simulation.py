@@ -2,8 +2,13 @@
 
     sim = ClothSimulation.build(garment, pose)        # pose: BodyPose
     for f in range(pose.n_frames):
-        diag = sim.step(pose.keypoints_m[f], pose.frame_time_s)
+        diag = sim.step_frame(pose, f, pose.frame_time_s)
         vertices = sim.positions_m                     # (N, 3), all pieces
+
+``step_frame`` passes the pose's pelvis up (``BodyPose.pelvis_up``, where the
+source has a pelvis joint: a BVH), which the obi line and the skirt hang
+from; ``step(keypoints, dt, pelvis_up=None)`` takes one pose, and without
+it the trunk's axis stands in (MediaPipe's landmarks, the live mirror).
 
 The same object serves the live mirror (one pose at a time) and offline work
 (acquisition, ``kitsuke simulate``). Fixed substeps, deterministic: the same
@@ -139,7 +144,7 @@ class FrameDiagnostics:
 def rest_body_from_pose(pose: BodyPose, body: CollisionBody) -> RestBody:
     """The standing body in the waist frame (``waist_frames``): median keypoints of the pose's frames."""
     k = pose.keypoints_m
-    frames = waist_frames(k)
+    frames = waist_frames(k, pose.pelvis_up)
     local = np.einsum("fji,fkj->fki", frames, k - k[:, :1])  # R^T (k - pelvis)
     med = np.median(local, axis=0)
     hip_half = float(np.median(np.linalg.norm(k[:, KP["hip_l"]] - k[:, KP["hip_r"]], axis=1)) / 2)
@@ -178,14 +183,15 @@ def check_fit(garment: Garment, body: CollisionBody, rest: RestBody, hint: str =
         )
 
 
-def _frame_of(kp: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Waist frame (origin, R) and chest frame (origin, R) of one pose (17, 3).
+def _frame_of(kp: np.ndarray, up: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Waist frame (origin, R) and chest frame (origin, R) of one pose (17, 3); ``up`` (3,) the
+    pelvis's own up where the source knows it (``BodyPose.pelvis_up``).
 
     The waist's up is the trunk's whole axis (``waist_frames``): with it from pelvis to chest
     the Character Creator clips were 17-31 cm outside the cloth on 107-229 frames, with it to
     the neck 2.5-24 cm on 5-130 (README, "Cloth").
     """
-    w = waist_frames(kp)
+    w = waist_frames(kp, up)
     c = pelvis_frames(kp[None, KP["shoulder_l"]], kp[None, KP["shoulder_r"]], (kp[KP["neck"]] - kp[KP["chest"]])[None])[0]
     return kp[0], w, kp[KP["chest"]], c
 
@@ -311,12 +317,13 @@ class ClothSimulation:
         first = pose.keypoints_m[0]
         stand = legs_straightened(first)
         legs = [KP[f"{j}_{s}"] for j in ("knee", "ankle") for s in "lr"]
+        up = pose.up_at(0)
         if np.linalg.norm(stand[legs] - first[legs], axis=1).max() > STEP_IN_M:  # dressed standing, then stepped in
-            sim.reset(stand)
-            sim.settle(stand, settings.settle_s, then=first)
+            sim.reset(stand, up)
+            sim.settle(stand, settings.settle_s, then=first, pelvis_up=up)
         else:
-            sim.reset(first)
-            sim.settle(first, settings.settle_s)
+            sim.reset(first, up)
+            sim.settle(first, settings.settle_s, pelvis_up=up)
         return sim
 
     # ------------------------------------------------------------------ state
@@ -366,14 +373,14 @@ class ClothSimulation:
                 out[i] += over[:, None] * d
         return out
 
-    def _sleeve_axes(self, kp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _sleeve_axes(self, kp: np.ndarray, up: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
         """(2, 3) drop and front directions of each sleeve on pose ``kp``.
 
         The drop is world down made perpendicular to the arm (leaning a
         little backward, and wholly backward for an arm hanging straight
         down); front completes the frame, on the body's front side.
         """
-        _, rw, _, _ = _frame_of(kp)
+        _, rw, _, _ = _frame_of(kp, up)
         fwd = rw[:, 2]
         drop, front = np.empty((2, 3)), np.empty((2, 3))
         for i, s in enumerate("lr"):
@@ -391,36 +398,36 @@ class ClothSimulation:
             drop[i], front[i] = d, f
         return drop, front
 
-    def _targets(self, kp: np.ndarray) -> np.ndarray:
+    def _targets(self, kp: np.ndarray, up: np.ndarray | None) -> np.ndarray:
         """(P, 3) pin targets for pose ``kp``: the obi line and the sleeves' attach lines."""
-        o, rw, _, _ = _frame_of(kp)
+        o, rw, _, _ = _frame_of(kp, up)
         m = self.mesh
         skirt = o + m.rest_m[m.skirt_pins] @ rw.T
         attach = self._sleeve_attach(kp)
-        _, front = self._sleeve_axes(kp)
+        _, front = self._sleeve_axes(kp, up)
         sp = m.sleeve_pins
         sleeve = attach[sp[:, 1], sp[:, 2]] + (sp[:, 3] * SLEEVE_GAP_M)[:, None] * front[sp[:, 1]]
         return np.concatenate([skirt, sleeve])
 
-    def _skinned(self, kp: np.ndarray) -> np.ndarray:
+    def _skinned(self, kp: np.ndarray, up: np.ndarray | None) -> np.ndarray:
         """(n_skinned, 3) upper body and obi on pose ``kp``."""
         m = self.mesh
-        o, rw, oc, rc = _frame_of(kp)
+        o, rw, oc, rc = _frame_of(kp, up)
         rest = m.rest_m[m.n_sim:]
         w = m.skin_weight_chest[m.n_sim:, None]
         by_waist = o + rest @ rw.T
         by_chest = oc + (rest - self.rest.chest_m) @ rc.T
         return (1.0 - w) * by_waist + w * by_chest
 
-    def _rest_shape(self, kp: np.ndarray) -> np.ndarray:
+    def _rest_shape(self, kp: np.ndarray, up: np.ndarray | None) -> np.ndarray:
         """(n_sim, 3) the simulated pieces' rest shape on pose ``kp``: skirt skinned, sleeves hanging."""
         m = self.mesh
-        o, rw, _, _ = _frame_of(kp)
+        o, rw, _, _ = _frame_of(kp, up)
         out = np.empty((m.n_sim, 3))
         sk = m.pieces["skirt"]
         out[sk.start:sk.stop] = o + m.rest_m[sk.start:sk.stop] @ rw.T
         attach = self._sleeve_attach(kp)
-        drop, front = self._sleeve_axes(kp)
+        drop, front = self._sleeve_axes(kp, up)
         cols = m.sleeve_cols
         for i, name in enumerate(("sleeve_l", "sleeve_r")):
             pc = m.pieces[name]
@@ -431,16 +438,18 @@ class ClothSimulation:
             )
         return out
 
-    def reset(self, kp: np.ndarray) -> None:
-        """Put the cloth in its rest shape on pose ``kp`` (17, 3), at rest."""
-        self._x[:] = self._rest_shape(kp)
+    def reset(self, kp: np.ndarray, pelvis_up: np.ndarray | None = None) -> None:
+        """Put the cloth in its rest shape on pose ``kp`` (17, 3), at rest; ``pelvis_up`` as ``step``'s."""
+        self._x[:] = self._rest_shape(kp, pelvis_up)
         self._v[:] = 0.0
-        self._caps_prev = self.body.endpoints_m(kp)
-        self._pins_prev = self._targets(kp)
+        self._caps_prev = self.body.endpoints_m(kp, pelvis_up)
+        self._pins_prev = self._targets(kp, pelvis_up)
         self._all[: self.mesh.n_sim] = self._x
-        self._all[self.mesh.n_sim:] = self._skinned(kp)
+        self._all[self.mesh.n_sim:] = self._skinned(kp, pelvis_up)
 
-    def settle(self, kp: np.ndarray, seconds: float, then: np.ndarray | None = None) -> None:
+    def settle(
+        self, kp: np.ndarray, seconds: float, then: np.ndarray | None = None, pelvis_up: np.ndarray | None = None,
+    ) -> None:
         """Let the cloth hang on a still pose ``kp`` (17, 3) for ``seconds`` (not counted as frames).
 
         Quasi-static: velocities are cleared after every step, so a rest
@@ -448,19 +457,19 @@ class ClothSimulation:
         thrown. ``then``: afterwards move the body from ``kp`` into this
         pose over the same time (every keypoint on a straight line, so the
         bones shorten on the way: the capsules only carry the cloth) and
-        hold it as long again, velocities cleared.
+        hold it as long again, velocities cleared. ``pelvis_up`` as ``step``'s, for both poses.
         """
         frames, resets = self.frames, self.resets
         n = round(seconds * 30)
         for _ in range(n):
-            self.step(kp, SOLVER_FRAME_S)
+            self.step(kp, SOLVER_FRAME_S, pelvis_up=pelvis_up)
             self._v[:] = 0.0
         if then is not None:
             for a in np.linspace(0.0, 1.0, n + 1)[1:]:
-                self.step(kp + a * (then - kp), SOLVER_FRAME_S)
+                self.step(kp + a * (then - kp), SOLVER_FRAME_S, pelvis_up=pelvis_up)
                 self._v[:] = 0.0
             for _ in range(n):
-                self.step(then, SOLVER_FRAME_S)
+                self.step(then, SOLVER_FRAME_S, pelvis_up=pelvis_up)
                 self._v[:] = 0.0
         self.frames, self.resets = frames, resets
 
@@ -484,24 +493,35 @@ class ClothSimulation:
 
     # ------------------------------------------------------------------ stepping
 
-    def step(self, keypoints_m: np.ndarray, dt_s: float, measure_legs: bool = True) -> FrameDiagnostics:
+    def step_frame(self, pose: BodyPose, frame: int, dt_s: float, measure_legs: bool = True) -> FrameDiagnostics:
+        """``step`` to frame ``frame`` of ``pose``, with its pelvis's up where it has one."""
+        return self.step(pose.keypoints_m[frame], dt_s, measure_legs, pose.up_at(frame))
+
+    def step(
+        self, keypoints_m: np.ndarray, dt_s: float, measure_legs: bool = True, pelvis_up: np.ndarray | None = None,
+    ) -> FrameDiagnostics:
         """Advance to pose ``keypoints_m`` (17, 3) over ``dt_s`` seconds; returns diagnostics.
 
         ``measure_legs=False`` skips the leg-outside measure (0.7 ms; NaN in
         the diagnostics), for a live mirror that does not show it.
+        ``pelvis_up`` (3,): the pelvis's own up where the source knows it
+        (``BodyPose.up_at``), which the obi line and the skirt hang from;
+        None: the trunk's axis (``waist_frames``).
         """
         kp = np.asarray(keypoints_m, dtype=float)
         if kp.shape != (len(KP), 3) or not np.isfinite(kp).all():
             raise KitsukeInputError("pose", f"keypoints must be finite ({len(KP)}, 3), got shape {kp.shape}")
+        if pelvis_up is not None and (np.shape(pelvis_up) != (3,) or not np.isfinite(pelvis_up).all()):
+            raise KitsukeInputError("pose", f"pelvis_up must be a finite (3,) vector, got {np.shape(pelvis_up)}")
         s = self.settings
         n_sub = max(1, round(s.substeps * dt_s * SOLVER_FPS))
         h = dt_s / n_sub
-        caps1 = self.body.endpoints_m(kp)
+        caps1 = self.body.endpoints_m(kp, pelvis_up)
         jump = float(np.abs(caps1 - self._caps_prev).max()) / dt_s > s.max_body_speed_m_s
         if jump:  # the cloth cannot follow a teleport: start again on the new pose
-            self.reset(kp)
+            self.reset(kp, pelvis_up)
         caps0, pins0 = self._caps_prev, self._pins_prev
-        pins1 = self._targets(kp)
+        pins1 = self._targets(kp, pelvis_up)
         axis = np.array([kp[0], [0.0, 1.0, 0.0]])
         m = self.mesh
         drag = s.drag_per_m(self.garment.mass_kg_m2)
@@ -525,10 +545,10 @@ class ClothSimulation:
         if reset:
             self.resets += 1
             if not jump:
-                self.reset(kp)
+                self.reset(kp, pelvis_up)
         self._caps_prev, self._pins_prev = caps1, pins1
         self._all[: m.n_sim] = self._x
-        self._all[m.n_sim:] = self._skinned(kp)
+        self._all[m.n_sim:] = self._skinned(kp, pelvis_up)
         self.frames += 1
         return FrameDiagnostics(
             max_strain=float(xpbd.max_strain(self._x, m.edges, m.edge_rest_m, self._skirt_edges)),

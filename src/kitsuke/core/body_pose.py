@@ -6,16 +6,19 @@ also needs the torso and the arms (the obi, the collar, the sleeves). A
 Any source produces it: a BVH through the naming families below, or, in the
 live issue, image landmarks. Upper-body joints a skeleton lacks are placed
 from the pelvis frame (arms hanging), and marked absent in ``present``.
+Where the source knows the pelvis's own orientation (a BVH's pelvis joint),
+the pose carries its up (``pelvis_up``): the skirt hangs from the obi at the
+pelvis, which pitches less than the trunk when the spine bends.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from kitsuke.core.lower_body import ANKLE, HIP, KNEE, TOE, LowerBody
-from kitsuke.core.mapping import _SIDES, _key
+from kitsuke.core.mapping import _SIDES, LowerBodyMapping, _key
 from kitsuke.core.motion import Motion
 from kitsuke.core.skeleton import Skeleton
 
@@ -64,19 +67,36 @@ class BodyPose:
         (17,) bool: which keypoints the source really has (others placed).
     frame_time_s
         Seconds between frames.
+    pelvis_up
+        (F, 3) unit vectors, the pelvis's own up (``pelvis_up_from_motion``),
+        or None where the source does not know it: then the trunk's axis,
+        pelvis to neck, stands for it (``waist_frames``).
     """
 
     keypoints_m: np.ndarray
     present: np.ndarray
     frame_time_s: float
+    pelvis_up: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         if self.keypoints_m.ndim != 3 or self.keypoints_m.shape[1:] != (len(KEYPOINTS), 3):
             raise ValueError(f"keypoints_m must be (F, {len(KEYPOINTS)}, 3), got {self.keypoints_m.shape}")
+        if self.pelvis_up is not None and self.pelvis_up.shape != (self.keypoints_m.shape[0], 3):
+            raise ValueError(f"pelvis_up must be ({self.keypoints_m.shape[0]}, 3), got {self.pelvis_up.shape}")
 
     @property
     def n_frames(self) -> int:
         return self.keypoints_m.shape[0]
+
+    def up_at(self, frame: int) -> np.ndarray | None:
+        """(3,) the pelvis's up on ``frame``, or None (the trunk's axis stands for it)."""
+        return None if self.pelvis_up is None else self.pelvis_up[frame]
+
+    def every(self, stride: int) -> BodyPose:
+        """Every ``stride``-th frame (the first kept), its frame time ``stride`` times as long."""
+        up = None if self.pelvis_up is None else self.pelvis_up[::stride]
+        return replace(self, keypoints_m=self.keypoints_m[::stride], frame_time_s=self.frame_time_s * stride,
+                       pelvis_up=up)
 
 
 def find_upper_joints(skeleton: Skeleton) -> dict[str, int]:
@@ -118,19 +138,65 @@ def pelvis_frames(hip_l_m: np.ndarray, hip_r_m: np.ndarray, up_hint: np.ndarray 
     return np.stack([lat, up, fwd], axis=-1)
 
 
-def waist_frames(keypoints_m: np.ndarray) -> np.ndarray:
+def waist_frames(keypoints_m: np.ndarray, pelvis_up: np.ndarray | None = None) -> np.ndarray:
     """(..., 3, 3) the waist frame of poses (..., 17, 3): columns (lateral, up, forward), the
-    lateral from the right hip to the left, the up along the whole trunk, pelvis to neck.
+    lateral from the right hip to the left, the up along ``pelvis_up`` (..., 3) where the
+    source knows it (``BodyPose.pelvis_up``), else along the whole trunk, pelvis to neck.
 
-    Not pelvis to chest: the chest keypoint follows the spine's curve, which on the Character
-    Creator rig leans 17° forward of the hips while the neck is 5° forward (the arabesque's
-    first frame); an obi ring tilted with it held the skirt slanting back off the shins
-    (README, "Cloth").
+    The pelvis's own up where known: in a side arabesque the trunk pitches 34° forward and
+    the CC rig's pelvis joint 9°; an obi ring pitched with the trunk lifted the back hem off
+    the standing calf, 5 cm on every seed of input noise (docs/NOTEBOOK.md, "How far the
+    cloth's figures move"). Else pelvis to neck, not to chest: the chest keypoint follows the
+    spine's curve, which on the Character Creator rig leans 17° forward of the hips while the
+    neck is 5° forward (the arabesque's first frame); an obi ring tilted with it held the
+    skirt slanting back off the shins (README, "Cloth").
     """
     k = np.asarray(keypoints_m, dtype=float)
     flat = k.reshape(-1, k.shape[-2], 3)
-    frames = pelvis_frames(flat[:, KP["hip_l"]], flat[:, KP["hip_r"]], flat[:, KP["neck"]] - flat[:, KP["pelvis"]])
+    if pelvis_up is None:
+        hint = flat[:, KP["neck"]] - flat[:, KP["pelvis"]]
+    else:
+        hint = np.asarray(pelvis_up, dtype=float).reshape(-1, 3)
+    frames = pelvis_frames(flat[:, KP["hip_l"]], flat[:, KP["hip_r"]], hint)
     return frames.reshape(k.shape[:-2] + (3, 3))
+
+
+#: Frames with the trunk within this of vertical calibrate the pelvis joint's up, degrees.
+UPRIGHT_DEG = 15.0
+
+
+def pelvis_joint(skeleton: Skeleton, mapping: LowerBodyMapping) -> int:
+    """The pelvis joint: the nearest common ancestor of the two hip (thigh) joints."""
+    def chain(j: int) -> list[int]:
+        out = []
+        while j >= 0:
+            out.append(j)
+            j = int(skeleton.parents[j])
+        return out
+
+    left = chain(int(skeleton.parents[mapping.joints["hip_l"]]))
+    right = set(chain(int(skeleton.parents[mapping.joints["hip_r"]])))
+    return next((j for j in left if j in right), left[-1])
+
+
+def pelvis_up_from_motion(motion: Motion, mapping: LowerBodyMapping, keypoints_m: np.ndarray) -> np.ndarray:
+    """(F, 3) the pelvis joint's up: the direction, fixed in the joint's own frame, that the
+    trunk (pelvis to neck of ``keypoints_m`` (F, 17, 3)) takes on the frames where it stands
+    within ``UPRIGHT_DEG`` of vertical (median; every frame if none does), carried by the
+    joint's world rotation. On upright frames it stays near the trunk's axis (a median 0.9°
+    apart on the bow, 6.2° on the side arabesque); where the spine bends, it follows the pelvis (the thighs' common parent: CMU and Bandai ``Hips``, Daz ``hip``,
+    Character Creator ``CC_Base_Pelvis``).
+    """
+    rot, _ = motion.world_transforms()
+    r = rot[:, pelvis_joint(motion.skeleton, mapping)]  # (F, 3, 3)
+    trunk = keypoints_m[:, KP["neck"]] - keypoints_m[:, KP["pelvis"]]
+    trunk = trunk / np.maximum(np.linalg.norm(trunk, axis=1, keepdims=True), 1e-9)
+    upright = trunk[:, 1] >= np.cos(np.radians(UPRIGHT_DEG))
+    if not upright.any():
+        upright[:] = True
+    local = np.median(np.einsum("fji,fj->fi", r[upright], trunk[upright]), axis=0)  # R^T trunk
+    local /= max(float(np.linalg.norm(local)), 1e-9)
+    return np.einsum("fij,j->fi", r, local)
 
 
 # Placement of absent upper keypoints in the pelvis frame (lateral, up, forward),
@@ -176,12 +242,17 @@ def body_pose_from_lower(lower: LowerBody, upper_m: dict[str, np.ndarray] | None
     return BodyPose(kp, present, lower.frame_time_s)
 
 
-def body_pose_from_motion(motion: Motion, lower: LowerBody) -> BodyPose:
-    """Whole-body keypoints: ``lower`` (raw or corrected) plus the motion's upper joints."""
+def body_pose_from_motion(motion: Motion, lower: LowerBody, mapping: LowerBodyMapping | None = None) -> BodyPose:
+    """Whole-body keypoints: ``lower`` (raw or corrected) plus the motion's upper joints, and,
+    given the motion's ``mapping``, its pelvis joint's up (``pelvis_up_from_motion``; the
+    correction rotates the thighs only, so the raw pelvis is the corrected one's)."""
     joints = find_upper_joints(motion.skeleton)
     pos = motion.positions_m() if joints else None
     upper = {role: pos[:, j] for role, j in joints.items()} if pos is not None else {}
-    return body_pose_from_lower(lower, upper)
+    pose = body_pose_from_lower(lower, upper)
+    if mapping is None:
+        return pose
+    return replace(pose, pelvis_up=pelvis_up_from_motion(motion, mapping, pose.keypoints_m))
 
 
 def legs_straightened(keypoints_m: np.ndarray, bone_lengths_m: dict[tuple[str, str], float] | None = None) -> np.ndarray:

@@ -184,7 +184,7 @@ def render_clip(
             for f in tqdm(range(n), desc="kitsuke render", unit="frame", disable=None if progress else True, leave=False):
                 rows = []
                 for v in variants:
-                    d = v.sim.step(v.pose.keypoints_m[f], v.pose.frame_time_s)
+                    d = v.sim.step_frame(v.pose, f, v.pose.frame_time_s)
                     worst[v.label] = max(worst[v.label], d.leg_outside_m)
                 for view in views:
                     panels = [label(render_panel(renderer, v, f, view, look, feedback, debug_profile, f / fps, skeleton,
