@@ -187,9 +187,9 @@ def _frame_of(kp: np.ndarray, up: np.ndarray | None = None) -> tuple[np.ndarray,
     """Waist frame (origin, R) and chest frame (origin, R) of one pose (17, 3); ``up`` (3,) the
     pelvis's own up where the source knows it (``BodyPose.pelvis_up``).
 
-    The waist's up is the trunk's whole axis (``waist_frames``): with it from pelvis to chest
-    the Character Creator clips were 17-31 cm outside the cloth on 107-229 frames, with it to
-    the neck 2.5-24 cm on 5-130 (README, "Cloth").
+    The waist's up is ``up`` where given, else the trunk's whole axis (``waist_frames``): with
+    it from pelvis to chest the Character Creator clips were 17-31 cm outside the cloth on
+    107-229 frames, with it to the neck 2.5-24 cm on 5-130 (README, "Cloth").
     """
     w = waist_frames(kp, up)
     c = pelvis_frames(kp[None, KP["shoulder_l"]], kp[None, KP["shoulder_r"]], (kp[KP["neck"]] - kp[KP["chest"]])[None])[0]
