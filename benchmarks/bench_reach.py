@@ -10,6 +10,13 @@ about 2 minutes a method.
 
     .venv/bin/python -m benchmarks.bench_reach --out out/bench [--methods paper,paper-no-reach]
 
+The spread over invisible input noise (the run without, then seeds 1..N of
+0.1 mm Gaussian noise on every keypoint driving the cloth; a summary of the
+range per motion at the end): which differences between two changes are
+the change, and which the cloth's path:
+
+    .venv/bin/python -m benchmarks.bench_reach --out /tmp/r --methods paper --seeds 4 [--jitter-m 1e-4]
+
 Another garment and body with its own profile, some motions only:
 
     .venv/bin/python -m benchmarks.bench_reach --out /tmp/r --methods paper --garment furisode --body M \
@@ -81,7 +88,14 @@ def main(argv=None) -> int:
     ap.add_argument("--jitter-m", type=float, default=0.0,
                     help="Gaussian noise (metres, standard deviation) on the keypoints driving the cloth")
     ap.add_argument("--seed", type=int, default=0, help="the noise's seed")
+    ap.add_argument("--seeds", type=int, default=0,
+                    help="also seeds 1..N of --jitter-m noise (1e-4 m if not given) after the run without, "
+                         "and the range per motion")
     args = ap.parse_args(argv)
+    runs = [(args.jitter_m, args.seed)]
+    if args.seeds > 0:
+        jitter = args.jitter_m or 1e-4
+        runs = [(0.0, 0)] + [(jitter, k) for k in range(1, args.seeds + 1)]
     only = set(args.clips.split(",")) if args.clips else None
     garment, profile = load_garment(args.garment), load_profile(args.profile)
     all_motions = list(motions())
@@ -90,24 +104,44 @@ def main(argv=None) -> int:
         raise SystemExit(f"bench_reach: no motion named {', '.join(unknown)}; "
                          f"there are {', '.join(name for name, _, _ in all_motions)}")
     rows = []
-    print("| motion | method | leg outside cm | frames > 1 cm | > 5 mm | strain median / max | step x | corrected "
-          "| beyond reach cm |")
-    print("|---|---|---|---|---|---|---|---|---|")
+    print("| motion | method | noise mm, seed | leg outside cm | frames > 1 cm | > 5 mm | strain median / max "
+          "| step x | corrected | beyond reach cm |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for name, motion, mapping in all_motions:
         if only is not None and name not in only:
             continue
         for method in args.methods.split(","):
-            r = measure(name, motion, mapping, method, garment, profile, args.body, args.jitter_m, args.seed)
-            rows.append(r)
-            print(f"| {name} | {method} | {100 * r['leg_outside_max_m']:.1f} | {r['frames_over_1cm']}/{r['frames']} "
-                  f"| {r['frames_over_5mm']}/{r['frames']} | {100 * r['strain_median']:.1f} / "
-                  f"{100 * r['strain_max']:.1f} % | {r['step_ratio']:.2f} | {100 * r['corrected_share']:.0f} % "
-                  f"| {100 * max(r['reach_excess_m'], 0.0):.1f} |", flush=True)
+            for jitter_m, seed in runs:
+                r = measure(name, motion, mapping, method, garment, profile, args.body, jitter_m, seed)
+                r.update(jitter_m=jitter_m, seed=seed)
+                rows.append(r)
+                print(f"| {name} | {method} | {1e3 * jitter_m:g}, {seed} | {100 * r['leg_outside_max_m']:.1f} "
+                      f"| {r['frames_over_1cm']}/{r['frames']} | {r['frames_over_5mm']}/{r['frames']} "
+                      f"| {100 * r['strain_median']:.1f} / {100 * r['strain_max']:.1f} % | {r['step_ratio']:.2f} "
+                      f"| {100 * r['corrected_share']:.0f} % | {100 * max(r['reach_excess_m'], 0.0):.1f} |", flush=True)
+    if len(runs) > 1:
+        print(f"\nover {len(runs)} runs (no noise, then {len(runs) - 1} seeds):")
+        print("| motion | method | leg outside cm | frames > 1 cm | worst strain % |")
+        print("|---|---|---|---|---|")
+        for (name, method), group in _grouped(rows).items():
+            out_cm = [100 * r["leg_outside_max_m"] for r in group]
+            over = [r["frames_over_1cm"] for r in group]
+            strain = [100 * r["strain_max"] for r in group]
+            print(f"| {name} | {method} | {min(out_cm):.1f}-{max(out_cm):.1f} | {min(over)}-{max(over)} "
+                  f"| {min(strain):.1f}-{max(strain):.1f} |")
     out = Path(args.out) / "reach.json"
     write_json_atomic(out, {"profile": profile.name, "garment": args.garment, "body": args.body,
-                            "jitter_m": args.jitter_m, "seed": args.seed, "rows": rows})
+                            "runs": [{"jitter_m": j, "seed": k} for j, k in runs], "rows": rows})
     print(f"wrote {out}")
     return 0
+
+
+def _grouped(rows: list[dict]) -> dict[tuple[str, str], list[dict]]:
+    """Rows by (motion, method), in order."""
+    out: dict[tuple[str, str], list[dict]] = {}
+    for r in rows:
+        out.setdefault((r["motion"], r["method"]), []).append(r)
+    return out
 
 
 if __name__ == "__main__":
