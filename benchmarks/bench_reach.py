@@ -53,7 +53,8 @@ def measure(name: str, motion, mapping, method: str, garment, profile, body: str
 
     ``jitter_m`` > 0 adds Gaussian noise of that standard deviation (metres,
     seeded by ``seed``) to every keypoint the cloth is driven by: how much the
-    cloth's figures move for a change of the input nobody could see.
+    cloth's figures move for a change of the input nobody could see. The
+    pelvis's up is left as it is (0.1 mm at a hip is 2e-4 rad).
     """
     lower = lower_body_from_motion(motion, mapping)
     result = make_corrector(method, profile).correct(lower)
@@ -92,6 +93,11 @@ def main(argv=None) -> int:
                     help="also seeds 1..N of --jitter-m noise (1e-4 m if not given) after the run without, "
                          "and the range per motion")
     args = ap.parse_args(argv)
+    if not args.jitter_m >= 0.0:  # NaN fails too
+        ap.error(f"--jitter-m must be a length of 0 m or more, got {args.jitter_m}")
+    if args.seeds < 0 or (args.seeds and args.seed):
+        ap.error("--seeds N runs seeds 1..N itself: give it alone, N at least 1" if args.seeds > 0
+                 else f"--seeds must be 0 or more, got {args.seeds}")
     runs = [(args.jitter_m, args.seed)]
     if args.seeds > 0:
         jitter = args.jitter_m or 1e-4

@@ -156,6 +156,27 @@ def test_a_character_creator_dancer_starts_covered(komon, read_clip):
     assert run.summary()["max_leg_outside_m"] <= 0.01, run.summary()
 
 
+def test_the_skirt_hangs_from_the_pelvis_joint_where_the_clip_has_one(komon, read_clip):
+    """The side arabesque's trunk pitches 34° forward, its pelvis joint about 9°: the obi line
+    (the skirt's pinned top row) follows the pelvis, not the trunk."""
+    from kitsuke.core.body_pose import KP, waist_frames
+
+    clip = read_clip("cmu_05_03_side_arabesque_cc")
+    pose = corrected_pose(clip.motion, clip.mapping, "paper")
+    assert pose.pelvis_up is not None
+    k = pose.keypoints_m
+    trunk = k[:, KP["neck"]] - k[:, KP["pelvis"]]
+    f = int(np.argmin(trunk[:, 1] / np.linalg.norm(trunk, axis=1)))  # the trunk's deepest pitch
+    sim = ClothSimulation.build(komon, pose, tailor=True)
+    sim.step_frame(pose, f, 1 / 30)
+    m = sim.mesh
+    pins = sim._pins_prev[: len(m.skirt_pins)]
+    by = {name: k[f, 0] + m.rest_m[m.skirt_pins] @ w.T
+          for name, w in (("pelvis", waist_frames(k[f], pose.up_at(f))), ("trunk", waist_frames(k[f])))}
+    np.testing.assert_allclose(pins, by["pelvis"], atol=1e-12)
+    assert np.abs(pins - by["trunk"]).max() > 0.02  # the two frames part by centimetres here
+
+
 def test_a_first_pose_in_mid_stride_is_stepped_into(komon, read_clip):
     """The Bandai walk begins mid-stride: dressed in place, the cloth's rest shape starts with
     the forward knee through the skirt and keeps it there; dressed standing and stepped into
@@ -168,8 +189,8 @@ def test_a_first_pose_in_mid_stride_is_stepped_into(komon, read_clip):
     stepped = ClothSimulation.build(komon, pose)
     assert stepped.leg_outside_m() <= 0.005
     in_place = ClothSimulation(stepped.garment, stepped.body, stepped.rest, stepped.mesh, stepped.settings)
-    in_place.reset(first)
-    in_place.settle(first, in_place.settings.settle_s)
+    in_place.reset(first, pose.up_at(0))
+    in_place.settle(first, in_place.settings.settle_s, pelvis_up=pose.up_at(0))
     assert in_place.leg_outside_m() > 0.05
 
 
@@ -279,10 +300,11 @@ def test_skipping_the_leg_measure_changes_no_vertex(komon):
 
 def test_air_drag_keeps_a_kicked_hem_down(komon, read_clip, profile):
     """The Bandai kick corrected (its first 150 frames at 30 fps), left where the corrector puts
-    it, feet under the floor: without air drag the hem is whipped up to 0.94 m above the feet;
-    with it, to 0.38 m. (Raised by the floor lift, as kitsuke dresses it, the kick whips it no
-    higher than 0.60 and 0.46 m over the whole clip. The Daz kick whipped it to 0.63 and 0.50 m
-    before the waist frame followed the whole trunk, 0.32 and 0.29 m since.)"""
+    it, feet under the floor, the skirt on the trunk's axis (no mapping: no pelvis joint's up):
+    without air drag the hem is whipped up to 0.94 m above the feet; with it, to 0.38 m. (As
+    kitsuke dresses it, raised by the floor lift and hung from the pelvis joint, the kick whips
+    it no higher than 0.58 and 0.44 m over the whole clip, the Daz kick 0.34 and 0.31 m. The
+    Daz kick whipped it to 0.63 and 0.50 m before the waist frame followed the whole trunk.)"""
     from dataclasses import replace
 
     from kitsuke.cloth.simulation import SolverSettings

@@ -82,6 +82,16 @@ def test_the_pelvis_up_is_the_trunk_when_upright_and_pitches_less_when_the_spine
     assert not np.allclose(waist_frames(k, up)[i], waist_frames(k)[i], atol=0.05)
 
 
+def test_a_hip_mapped_to_the_root_has_no_pelvis_joint_and_keeps_the_trunk(read_clip):
+    from kitsuke.cloth.run import corrected_pose
+    from kitsuke.core.mapping import find_mapping
+
+    clip = read_clip("cmu_02_01_walk")
+    mapping = find_mapping(clip.motion.skeleton, "walk", {"hip_l": "Hips", "knee_l": "LeftLeg", "ankle_l": "LeftFoot"})
+    assert pelvis_joint(clip.motion.skeleton, mapping) is None
+    assert corrected_pose(clip.motion, mapping, None).pelvis_up is None
+
+
 def test_waist_frames_given_the_trunk_as_the_pelvis_up_are_the_trunks(read_clip):
     from kitsuke.cloth.run import corrected_pose
 

@@ -505,7 +505,8 @@ class ClothSimulation:
         ``measure_legs=False`` skips the leg-outside measure (0.7 ms; NaN in
         the diagnostics), for a live mirror that does not show it.
         ``pelvis_up`` (3,): the pelvis's own up where the source knows it
-        (``BodyPose.up_at``), which the obi line and the skirt hang from;
+        (``BodyPose.up_at``), which the obi line and the skirt hang from (and
+        the waist frame the sleeves' front side and the skinned obi take);
         None: the trunk's axis (``waist_frames``).
         """
         kp = np.asarray(keypoints_m, dtype=float)

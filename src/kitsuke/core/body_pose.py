@@ -8,7 +8,8 @@ live issue, image landmarks. Upper-body joints a skeleton lacks are placed
 from the pelvis frame (arms hanging), and marked absent in ``present``.
 Where the source knows the pelvis's own orientation (a BVH's pelvis joint),
 the pose carries its up (``pelvis_up``): the skirt hangs from the obi at the
-pelvis, which pitches less than the trunk when the spine bends.
+pelvis, which pitches less than the trunk when the spine bends forward, and
+more when a high kick tilts it back under an upright trunk.
 """
 
 from __future__ import annotations
@@ -165,8 +166,9 @@ def waist_frames(keypoints_m: np.ndarray, pelvis_up: np.ndarray | None = None) -
 UPRIGHT_DEG = 15.0
 
 
-def pelvis_joint(skeleton: Skeleton, mapping: LowerBodyMapping) -> int:
-    """The pelvis joint: the nearest common ancestor of the two hip (thigh) joints."""
+def pelvis_joint(skeleton: Skeleton, mapping: LowerBodyMapping) -> int | None:
+    """The pelvis joint: the nearest common ancestor of the two hip (thigh) joints; None when
+    they have none (a user's map that puts a hip on the root)."""
     def chain(j: int) -> list[int]:
         out = []
         while j >= 0:
@@ -176,19 +178,26 @@ def pelvis_joint(skeleton: Skeleton, mapping: LowerBodyMapping) -> int:
 
     left = chain(int(skeleton.parents[mapping.joints["hip_l"]]))
     right = set(chain(int(skeleton.parents[mapping.joints["hip_r"]])))
-    return next((j for j in left if j in right), left[-1])
+    return next((j for j in left if j in right), None)
 
 
-def pelvis_up_from_motion(motion: Motion, mapping: LowerBodyMapping, keypoints_m: np.ndarray) -> np.ndarray:
-    """(F, 3) the pelvis joint's up: the direction, fixed in the joint's own frame, that the
-    trunk (pelvis to neck of ``keypoints_m`` (F, 17, 3)) takes on the frames where it stands
-    within ``UPRIGHT_DEG`` of vertical (median; every frame if none does), carried by the
-    joint's world rotation. On upright frames it stays near the trunk's axis (a median 0.9°
-    apart on the bow, 6.2° on the side arabesque); where the spine bends, it follows the pelvis (the thighs' common parent: CMU and Bandai ``Hips``, Daz ``hip``,
-    Character Creator ``CC_Base_Pelvis``).
+def pelvis_up_from_motion(motion: Motion, mapping: LowerBodyMapping, keypoints_m: np.ndarray) -> np.ndarray | None:
+    """(F, 3) the pelvis joint's up (None without a pelvis joint: ``pelvis_joint``).
+
+    The direction, fixed in the joint's own frame, that the trunk (pelvis to neck of
+    ``keypoints_m`` (F, 17, 3)) takes on the frames where it stands within ``UPRIGHT_DEG``
+    of vertical (median; every frame if none does), carried by the joint's world rotation.
+    On upright frames it stays near the trunk's axis (a median 0.9° apart on the bow, 6.2°
+    on the side arabesque). Where the spine bends it follows the pelvis (the thighs' common
+    parent: CMU and Bandai ``Hips``, Daz ``hip``, Character Creator ``CC_Base_Pelvis``):
+    forward less than the trunk in a bow or an arabesque, back more than it in a high kick
+    (the leg-above-hip clip's pelvis 37° back while its trunk stands 3° back).
     """
+    joint = pelvis_joint(motion.skeleton, mapping)
+    if joint is None:
+        return None
     rot, _ = motion.world_transforms()
-    r = rot[:, pelvis_joint(motion.skeleton, mapping)]  # (F, 3, 3)
+    r = rot[:, joint]  # (F, 3, 3)
     trunk = keypoints_m[:, KP["neck"]] - keypoints_m[:, KP["pelvis"]]
     trunk = trunk / np.maximum(np.linalg.norm(trunk, axis=1, keepdims=True), 1e-9)
     upright = trunk[:, 1] >= np.cos(np.radians(UPRIGHT_DEG))

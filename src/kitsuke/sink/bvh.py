@@ -4,7 +4,7 @@ Only the rotation channels of the joints the correction rotated (the hips'
 and knees' joints), and only on the frames it changed, are rewritten, with
 the root's Y position where the floor lift raised the frame
 (``correction.floor``); every other byte of the hierarchy and of the frame
-lines is copied as read, line endings too (blank lines after the last frame
+lines is copied as read (but by ``full_translations``, below, on request), line endings too (blank lines after the last frame
 are dropped). On request (``full_translations``) the position channels that
 the source wrote as a displacement from OFFSET are written as full
 translations, the way Blender reads them. A motion that was not read from a file (the paper's generated
