@@ -532,8 +532,9 @@ def test_simulate_notes_a_profile_of_another_garment_and_records_its_inputs(tmp_
     assert r.stderr.count("kitsuke: note: the correction keeps to profile komon-M, acquired for komon on body M; "
                           "this run dresses furisode on body M") == 1, r.stderr
     summary = json.loads((out / "summary.json").read_text())
-    assert {k: summary[k] for k in ("garment", "garment_source", "body", "profile", "tailored")} == {
-        "garment": "furisode", "garment_source": "furisode (preset)", "body": "M", "profile": "komon-M", "tailored": False}
+    assert {k: summary[k] for k in ("garment", "garment_source", "body", "profile", "tailored", "waist_up")} == {
+        "garment": "furisode", "garment_source": "furisode (preset)", "body": "M", "profile": "komon-M", "tailored": False,
+        "waist_up": "pelvis joint Hips"}  # the skirt hangs from the clip's own pelvis
     assert len(summary["garment_sha256"]) == 64 and summary["kitsuke_version"] and summary["date"].startswith("20")
     r = run("simulate", bow, "-o", tmp_path / "sim2", "--max-frames", "3", "--mesh-frames", "0")
     assert r.returncode == 0 and "note:" not in r.stderr, r.stderr

@@ -294,6 +294,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     from kitsuke import __version__
     from kitsuke.cloth.garment import load_garment
     from kitsuke.cloth.run import corrected_pose, simulate_pose, solver_frames
+    from kitsuke.core.body_pose import pelvis_joint
     from kitsuke.render.scene import Look
     from kitsuke.sink.atomic import staged_folder
     from kitsuke.sink.cloth_files import write_mesh, write_npz, write_preview, write_summary
@@ -306,6 +307,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     if method:
         _note_profile_garment(profile, garment, args.body)
     pose = corrected_pose(clip.motion, clip.mapping, method, profile)
+    joint = pelvis_joint(clip.motion.skeleton, clip.mapping) if pose.pelvis_up is not None else None
+    waist_up = "trunk axis, pelvis to neck" if joint is None else f"pelvis joint {clip.motion.skeleton.names[joint]}"
     n = len(solver_frames(pose, args.max_frames))  # both frame lists checked before anything runs
     picks = _frame_list(args.mesh_frames, "--mesh-frames", n) or [0, n // 2]
     preview = _frame_list(args.preview_frames, "--preview-frames", n)
@@ -323,7 +326,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         write_summary(run, stage / "summary.json", {
             "input": args.input, "garment": garment.name, "garment_source": garment.source,
             "garment_sha256": garment.sha256, "body": args.body, "tailored": bool(args.tailor),
-            "method": args.method, "profile": profile.name if method else None, "kitsuke_version": __version__,
+            "waist_up": waist_up, "method": args.method, "profile": profile.name if method else None, "kitsuke_version": __version__,
             "date": datetime.now(UTC).isoformat(timespec="seconds")})
     out = Path(args.output)
     s = run.summary()
