@@ -194,6 +194,7 @@ def main(argv: list[str] | None = None) -> int:
     blender_positions(args.bpy, jobs, work)
 
     rows = []
+    raw_m = np.empty(0)  # the raw file's joint positions, read before its corrected file's row
     for (name, kind, path, c), job in zip(files + full_rows, jobs):
         with np.load(job["out"]) as z:
             blender = {k: z[k] for k in z.files}
@@ -207,12 +208,10 @@ def main(argv: list[str] | None = None) -> int:
             full = compare(full_translation_positions_m(c), m.skeleton.names, blender)
             row["additive_joints"] = added
             row["as_full_translation"] = {k: full[k] for k in ("max_m", "median_m", "worst_joint", "worst_frame")}
-        if kind == "corrected":  # how far the correction moved joints (kitsuke's FK), for scale
-            moved = np.linalg.norm(m.positions_m() - rows[-1]["_positions_m"], axis=2)
-            row["corrected_moved_max_m"] = float(moved.max())
-            del rows[-1]["_positions_m"]
-        elif kind == "raw":
-            row["_positions_m"] = m.positions_m()
+        if kind == "raw":
+            raw_m = m.positions_m()
+        elif kind == "corrected":  # how far the correction moved joints (kitsuke's FK), for scale
+            row["corrected_moved_max_m"] = float(np.linalg.norm(m.positions_m() - raw_m, axis=2).max())
         rows.append(row)
     full = rows[2 * len(clips):]
     rows = rows[: 2 * len(clips)]
