@@ -361,18 +361,14 @@ def test_property_bones_and_untouched_frames(synth, seed):
     _check_untouched(lower.positions_m, result)
 
 
-@PROPS
-@given(seeds)
-def test_property_stream_equals_batch(synth, seed):
-    lower, prof = _case(synth, seed, _jagged_level)
-    corrector = PaperCorrector(prof)
-    _check_stream_equals_batch(corrector, lower, corrector.correct(lower))
+EACH_PROFILE_KIND = pytest.mark.parametrize("level", [_jagged_level, _smooth_level], ids=["jagged", "smooth"])
 
 
+@EACH_PROFILE_KIND
 @PROPS
 @given(seeds)
-def test_property_stream_equals_batch_smooth_profiles(synth, seed):
-    lower, prof = _case(synth, seed, _smooth_level)
+def test_property_stream_equals_batch(synth, level, seed):
+    lower, prof = _case(synth, seed, level)
     corrector = PaperCorrector(prof)
     _check_stream_equals_batch(corrector, lower, corrector.correct(lower))
 
@@ -388,16 +384,11 @@ def _check_inside_when_reachable(lower, prof):
         )
 
 
+@EACH_PROFILE_KIND
 @PROPS
 @given(seeds)
-def test_property_inside_K_when_reachable(synth, seed):
-    _check_inside_when_reachable(*_case(synth, seed, _jagged_level))
-
-
-@PROPS
-@given(seeds)
-def test_property_inside_K_when_reachable_smooth_profiles(synth, seed):
-    _check_inside_when_reachable(*_case(synth, seed, _smooth_level))
+def test_property_inside_K_when_reachable(synth, level, seed):
+    _check_inside_when_reachable(*_case(synth, seed, level))
 
 
 @PROPS

@@ -46,6 +46,12 @@ def _inside(e: Ellipse, x: float, z: float) -> float:
     return (u / e.a) ** 2 + (v / e.b) ** 2
 
 
+def _outside(e: Ellipse, ang: float, scale: float) -> tuple[float, float]:
+    """A point on the ray at angle ``ang`` of the ellipse's frame, ``scale`` times its boundary's distance."""
+    u, v = scale * e.a * math.cos(ang), scale * e.b * math.sin(ang)
+    return e.cx + u * e.ux - v * e.uz, e.cz + u * e.uz + v * e.ux
+
+
 def _ellipses(max_aspect: float):
     return st.builds(
         lambda cx, cz, ang, a, log_ratio: Ellipse(
@@ -69,10 +75,7 @@ eccentric = _ellipses(8.0)
 @SETTINGS
 @given(ellipses, st.floats(-math.pi, math.pi, **fin), st.floats(1.0001, 4.0, **fin))
 def test_nearest_point_matches_dense_sampling(e, ang, scale):
-    # a point outside: on the ray at angle ang, beyond the boundary by a factor
-    u, v = scale * e.a * math.cos(ang), scale * e.b * math.sin(ang)
-    x = e.cx + u * e.ux - v * e.uz
-    z = e.cz + u * e.uz + v * e.ux
+    x, z = _outside(e, ang, scale)
     qx, qz, dist = nearest_point(e, x, z)
     sx, sz, sd = _dense(e, x, z)
     assert abs(dist - sd) < 1e-6
@@ -96,9 +99,7 @@ def test_nearest_point_random_points(e, x, z):
 @SETTINGS
 @given(eccentric, st.floats(-math.pi, math.pi, **fin), st.floats(1.0001, 4.0, **fin))
 def test_nearest_point_eccentric_ellipses_within_a_tenth_of_a_millimetre(e, ang, scale):
-    u, v = scale * e.a * math.cos(ang), scale * e.b * math.sin(ang)
-    x = e.cx + u * e.ux - v * e.uz
-    z = e.cz + u * e.uz + v * e.ux
+    x, z = _outside(e, ang, scale)
     qx, qz, dist = nearest_point(e, x, z)
     _, _, sd = _dense(e, x, z)
     assert -1e-9 < dist - sd < 2e-4  # never nearer than the true nearest point
