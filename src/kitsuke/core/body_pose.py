@@ -169,16 +169,11 @@ UPRIGHT_DEG = 15.0
 def pelvis_joint(skeleton: Skeleton, mapping: LowerBodyMapping) -> int | None:
     """The pelvis joint: the nearest common ancestor of the two hip (thigh) joints; None when
     they have none (a user's map that puts a hip on the root)."""
-    def chain(j: int) -> list[int]:
-        out = []
-        while j >= 0:
-            out.append(j)
-            j = int(skeleton.parents[j])
-        return out
-
-    left = chain(int(skeleton.parents[mapping.joints["hip_l"]]))
-    right = set(chain(int(skeleton.parents[mapping.joints["hip_r"]])))
-    return next((j for j in left if j in right), None)
+    right = int(skeleton.parents[mapping.joints["hip_r"]])
+    j = int(skeleton.parents[mapping.joints["hip_l"]])
+    while j >= 0 and not skeleton.is_ancestor(j, right):
+        j = int(skeleton.parents[j])
+    return j if j >= 0 else None
 
 
 def pelvis_up_from_motion(motion: Motion, mapping: LowerBodyMapping, keypoints_m: np.ndarray) -> np.ndarray | None:
