@@ -383,7 +383,6 @@ def cmd_render(args: argparse.Namespace) -> int:
     from kitsuke.cloth.garment import load_garment
     from kitsuke.cloth.run import corrected_pose, corrected_run, stride_for
     from kitsuke.cloth.simulation import ClothSimulation
-    from kitsuke.core.body_pose import BodyPose
     from kitsuke.render.clip import Variant, render_clip
 
     size = _size(args.size)
@@ -392,10 +391,7 @@ def cmd_render(args: argparse.Namespace) -> int:
     garment = load_garment(args.garment)
     stride = stride_for(clip.motion.frame_time_s)
 
-    def at_30fps(pose: BodyPose) -> BodyPose:
-        return pose.every(stride)
-
-    raw = at_30fps(corrected_pose(clip.motion, clip.mapping, None))
+    raw = corrected_pose(clip.motion, clip.mapping, None).every(stride)
     variants = []
     if args.compare or args.method == "none":
         variants.append(Variant("uncorrected", raw, ClothSimulation.build(garment, raw, body=args.body,
@@ -403,7 +399,7 @@ def cmd_render(args: argparse.Namespace) -> int:
     if args.method != "none":
         _note_profile_garment(profile, garment, args.body)
         cor, result = corrected_run(clip.motion, clip.mapping, args.method, profile)
-        cor, needed = at_30fps(cor), result.needed
+        cor, needed = cor.every(stride), result.needed
         sim = ClothSimulation.build(garment, cor, body=args.body, tailor=args.tailor)
         variants.append(Variant(f"corrected ({args.method})", cor, sim, needed[::stride], raw))
     stats = render_clip(variants, garment, args.output, views=views, size_px=size,
