@@ -237,7 +237,9 @@ class ClothSimulation:
         self._v = np.zeros((n, 3))
         self._p = np.zeros((n, 3))
         self._all = mesh.rest_m.copy()
-        # masses from triangle areas of the simulated pieces
+        # Masses from triangle areas of the simulated pieces. On these grids,
+        # whose diagonals alternate, the thirds make interior masses alternate
+        # 2:1; even masses were measured and not kept (NOTEBOOK, "Even vertex masses").
         mass = np.zeros(n)
         for name in ("skirt", "sleeve_l", "sleeve_r"):
             f = mesh.pieces[name].faces
