@@ -18,6 +18,7 @@ from kitsuke.core.lower_body import (
     KNEE,
     PELVIS,
     TOE,
+    LowerBody,
     heading_frames,
     lower_body_from_motion,
 )
@@ -122,6 +123,20 @@ def test_clip_untouched_frames_equal_raw(corrected, clip_stem):
 def test_clip_stream_equals_batch(corrected, clip_stem):
     lower, corrector, result = corrected(clip_stem)
     _check_stream_equals_batch(corrector, lower, result)
+
+
+def test_a_corrected_clip_corrected_again_is_left_as_it_is(corrected, profile, clip_stem):
+    """A second pass starts a correction only where the first left a joint past its reach,
+    which it does where taking it in would outrun the raw motion (``_frame_steady``); a clip
+    with no such frame comes back exactly. (Before the start's own slack, START_TOL_M, the
+    second pass moved the Bandai kick again on 148 frames, by up to 8.3 cm.)"""
+    lower, _, result = corrected(clip_stem)
+    again = PaperCorrector(profile).correct(LowerBody(result.positions_m, lower.present, lower.frame_time_s))
+    past = beyond_reach_m(result.positions_m, profile) > 1e-5
+    starts = np.flatnonzero(again.needed & ~np.r_[False, again.needed[:-1]])
+    assert past[starts].all(), (starts, np.flatnonzero(past))
+    if not past.any():
+        assert np.array_equal(again.positions_m, result.positions_m)
 
 
 def test_clip_knees_not_left_above_hips(corrected, clip_stem):

@@ -81,6 +81,14 @@ from kitsuke.correction.result import CorrectionResult, FrameCorrection
 
 _TWO_PI = 2.0 * math.pi
 MIN_HIP_WIDTH_M = 1e-4
+# A swing ends with its joint at most INSIDE_TOL_M past a region's edge (E, K, the reach),
+# metres; a correction starts only for a joint more than START_TOL_M past one (or above its
+# pivot). With the start strict, a corrected clip corrected again was not left as it is: a
+# joint a swing had left 1e-9 m past E, or 1 um past its reach, restarted the sticky
+# correction, and the Bandai kick moved again on 148 frames, by up to 8.3 cm. Ten times the
+# end's slack also covers a clip read back from BVH (angles to 1e-6 degree, 2e-8 m).
+INSIDE_TOL_M = 1e-6
+START_TOL_M = 1e-5
 
 # (pivot slot, joint slot, moved slots, rotvec row) per level and side.
 _Side = tuple[int, int, tuple[int, ...], int]
@@ -616,7 +624,7 @@ class PaperCorrector:
     def _inside_own(a: list[float], b: list[float], table: ETable, latx: float, latz: float) -> bool:
         """Both joints inside their own frame's K (separation within E(θ) + 1 µm)."""
         dx, dz = a[0] - b[0], a[2] - b[2]
-        return math.hypot(dx, dz) <= table(body_theta(dx, dz, latx, latz)) + 1e-6
+        return math.hypot(dx, dz) <= table(body_theta(dx, dz, latx, latz)) + INSIDE_TOL_M
 
     def _swing_level(
         self, pts: list[list[float]], li: int, side: str, region: Ellipse, lat: tuple[float, float]
@@ -702,7 +710,7 @@ class PaperCorrector:
             reach = self._reach_now[li][s]
             assert reach is not None  # called only with the reach on
             joint = pts[joint_slot]
-            if _reach_excess(joint, reach) <= 0.0:
+            if _reach_excess(joint, reach) <= START_TOL_M:
                 continue
             phi, kx, kz, short = self._toward_hip(pts[pivot_slot], joint, reach)
             whole = phi * self._reach_share
@@ -853,8 +861,8 @@ class PaperCorrector:
                 needed = needed or bool(clamped)
             jl, jr = pts[j_l], pts[j_r]
             dx, dz = jl[0] - jr[0], jl[2] - jr[2]
-            above_l, above_r = jl[1] > pts[pv_l][1], jr[1] > pts[pv_r][1]
-            outside = above_l or above_r or math.hypot(dx, dz) > table(body_theta(dx, dz, latx, latz))
+            above_l, above_r = jl[1] > pts[pv_l][1] + START_TOL_M, jr[1] > pts[pv_r][1] + START_TOL_M
+            outside = above_l or above_r or math.hypot(dx, dz) > table(body_theta(dx, dz, latx, latz)) + START_TOL_M
             side = self._target[li]
             carry = self._carry[li]
             if not outside and (side is None or prev is None) and not carry:
