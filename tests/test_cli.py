@@ -124,7 +124,12 @@ FIRST = GOOD.count("\n") + 1  # line number of the first frame line
     [
         ("truncated.bvh", GOOD + ROW + "\n", f":{FIRST}: truncated: 2 frames declared, 1 found"),
         ("channels.bvh", GOOD + ROW + "\n" + ROW + " 0\n", f":{FIRST + 1}: 25 values, expected 24 channels"),
-        ("nan.bvh", GOOD + ROW + "\n" + ROW.replace("92", "nan", 1) + "\n", f":{FIRST + 1}: non-finite value"),
+        ("nan.bvh", GOOD + ROW + "\n" + ROW.replace("92", "nan", 1) + "\n",
+         f":{FIRST + 1}: non-finite value 'nan' in column 2"),
+        ("inf.bvh", GOOD.replace("OFFSET 9 -5 0", "OFFSET 9 inf 0", 1) + ROW + "\n" + ROW + "\n",
+         ":8: non-finite number 'inf' in the hierarchy"),
+        ("count.bvh", GOOD.replace("CHANNELS 3", "CHANNELS 4", 1) + ROW + "\n" + ROW + "\n",
+         ":9: CHANNELS 4 but 3 channel names before 'JOINT'"),
         ("nolegs.bvh", GOOD.replace("LeftUpLeg", "Thing1").replace("RightUpLeg", "Thing2") + ROW + "\n" + ROW + "\n",
          "no leg joints found"),
         ("zero.bvh", GOOD.replace("OFFSET 0 -42 0", "OFFSET 0 0 0", 1) + ROW + "\n" + ROW + "\n",
@@ -141,6 +146,23 @@ def test_bad_input_gives_one_line_exit_2_and_no_output(tmp_path, name, text, exp
     assert str(src) in lines[0] and expect in lines[0], lines[0]
     assert "Traceback" not in r.stderr
     assert not out.exists() and not (tmp_path / "out" / "r.json").exists()
+
+
+def test_a_clip_corrected_twice_is_written_the_same(tmp_path):
+    # The written BVH read back (angles to 1e-6 degree) starts no new correction, nor a lift.
+    once, twice = tmp_path / "once.bvh", tmp_path / "twice.bvh"
+    assert run("correct", KICK, "-o", once).returncode == 0
+    r = run("correct", once, "-o", twice)
+    assert r.returncode == 0 and "raised" not in r.stdout, r.stdout
+    assert twice.read_bytes() == once.read_bytes()
+
+
+def test_a_binary_file_is_not_quoted_back(tmp_path):
+    src = tmp_path / "bin.bvh"
+    src.write_bytes(bytes(range(256)) * 4)
+    r = run("inspect", src)
+    assert r.returncode == 2
+    assert r.stderr.strip() == f"kitsuke: {src}:1: not a BVH file: it starts with binary data, not HIERARCHY"
 
 
 def test_good_minimal_file_corrects(tmp_path):
@@ -519,7 +541,19 @@ def test_a_signal_raised_inside_compiled_code_exits_as_the_signal(monkeypatch, c
     monkeypatch.setattr(cli, "cmd_inspect", interrupted)
     assert cli.main(["inspect", str(KICK)]) == code
     err = capsys.readouterr().err
-    assert err == ("kitsuke: interrupted; nothing half-written was kept\n" if code == 130 else "")
+    said = "interrupted" if code == 130 else "terminated"
+    assert err == f"kitsuke: {said}; nothing half-written was kept\n"
+
+
+def test_sigterm_outside_compiled_code_says_so_in_one_line(monkeypatch, capsys):
+    from kitsuke import cli
+
+    def terminated(args):
+        raise SystemExit(143)  # what signals.py raises for SIGTERM
+
+    monkeypatch.setattr(cli, "cmd_inspect", terminated)
+    assert cli.main(["inspect", str(KICK)]) == 143
+    assert capsys.readouterr().err == "kitsuke: terminated; nothing half-written was kept\n"
 
 
 def test_simulate_notes_a_profile_of_another_garment_and_records_its_inputs(tmp_path):

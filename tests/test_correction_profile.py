@@ -149,7 +149,8 @@ def _bad(tmp_path, mutate, *needles):
 def test_wrong_schema(tmp_path):
     _bad(tmp_path, lambda d: d.update(schema="something/else"), "schema")
     _bad(tmp_path, lambda d: d.pop("schema"), "schema")
-    _bad(tmp_path, lambda d: d.update(schema_version=3), "schema_version")
+    _bad(tmp_path, lambda d: d.update(schema_version=3), "schema_version 3 unsupported (this kitsuke reads 1 or 2)")
+    _bad(tmp_path, lambda d: d.pop("schema_version"), "no schema_version (this kitsuke reads 1 or 2)")
 
 
 def test_wrong_E_length(tmp_path):

@@ -168,6 +168,7 @@ def test_truncated_video_without_index_is_refused(clip, tmp_path):
     with pytest.raises(KitsukeInputError, match="cannot read as video") as err:
         VideoFileSource(cut)
     assert str(cut) in str(err.value) and "\n" not in str(err.value)
+    assert "a truncated file, or not a video" in str(err.value)  # said in kitsuke's words, not only imageio's
 
 
 @pytest.mark.parametrize("content, why", [(None, "no such file"), (b"garbage" * 100, ""), (b"", "empty file")])

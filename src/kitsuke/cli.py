@@ -27,6 +27,7 @@ if TYPE_CHECKING:
     from kitsuke.correction.result import CorrectionResult
 
 EXIT_BAD_INPUT = 2
+EXIT_TERMINATED = 128 + 15  # SIGTERM, as signals.py raises it
 MAX_SIZE_PX = 4096  # a view's width or height, pixels: llvmpipe refuses frame buffers far past it
 MIN_SIZE_PX = 64  # and at least: a 10x10 view shows nothing of the kimono
 TAILOR_HELP = "cut the garment to the clip's body: every measurement times its height / 1.60 m (for a body the garment as written is too small for)"
@@ -724,6 +725,13 @@ def check_outputs(args: argparse.Namespace) -> None:
             check_output(target.parent / f"{target.stem}_report", folder=True)
 
 
+def _terminated(code: int) -> int:
+    """The exit status for a run ended by a signal's ``SystemExit(code)``; SIGTERM says so as Ctrl-C does."""
+    if code == EXIT_TERMINATED:
+        print("kitsuke: terminated; nothing half-written was kept", file=sys.stderr)
+    return code
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run ``kitsuke`` with ``argv`` (default: the process's); exit status, 2 for bad input, one line on stderr."""
     from kitsuke.signals import exceptions_on_signals
@@ -747,7 +755,11 @@ def main(argv: list[str] | None = None) -> int:
             print("kitsuke: interrupted; nothing half-written was kept", file=sys.stderr)
             return 130
         if isinstance(cause, SystemExit) and isinstance(cause.code, int):
-            return cause.code
+            return _terminated(cause.code)
+        raise
+    except SystemExit as exc:  # SIGTERM (signals.py) as well as argparse's own exits
+        if exc.code == EXIT_TERMINATED:
+            return _terminated(exc.code)
         raise
     except OSError as exc:  # reading or writing a file the checks above could not foresee
         where = f"{exc.filename}: " if exc.filename else ""

@@ -50,6 +50,14 @@ def first_line(exc: BaseException, limit: int = 200) -> str:
     return type(exc).__name__
 
 
+def video_read_error(exc: BaseException) -> str:
+    """One line for ffmpeg failing to open a video: its own words, and what they usually mean."""
+    why = first_line(exc)
+    if "meta information" in why:  # imageio-ffmpeg's words when ffmpeg printed no stream header
+        return f"cannot read as video (no stream found: a truncated file, or not a video; ffmpeg: {why})"
+    return f"cannot read as video ({why})"
+
+
 def read_text_file(path: str | os.PathLike, what: str) -> str:
     """The UTF-8 text of ``path`` (a leading byte-order mark dropped).
 

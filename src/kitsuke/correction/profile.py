@@ -237,7 +237,9 @@ def profile_from_json(data: dict, where: str) -> ConstraintProfile:
     if data.get("schema_version") not in READABLE_VERSIONS:
         raise KitsukeInputError(
             where,
-            f"schema_version {data.get('schema_version')!r} unsupported (expected one of {READABLE_VERSIONS})",
+            f"schema_version {data.get('schema_version')!r} unsupported (this kitsuke reads "
+            f"{' or '.join(str(v) for v in READABLE_VERSIONS)})" if "schema_version" in data
+            else f"no schema_version (this kitsuke reads {' or '.join(str(v) for v in READABLE_VERSIONS)})",
         )
     theta = data.get("theta_deg")
     if not isinstance(theta, list) or len(theta) < 2:

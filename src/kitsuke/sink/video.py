@@ -18,7 +18,7 @@ from typing import Self
 
 import numpy as np
 
-from kitsuke.errors import KitsukeInputError, first_line
+from kitsuke.errors import KitsukeInputError, video_read_error
 from kitsuke.signals import held
 from kitsuke.sink.atomic import atomic_path
 
@@ -259,7 +259,7 @@ def probe_video(path: str | os.PathLike) -> VideoInfo:
         reader.close()
         n_frames, _ = imageio_ffmpeg.count_frames_and_secs(p)
     except (OSError, RuntimeError) as exc:
-        raise KitsukeInputError(p, f"cannot read as video ({first_line(exc)})") from None
+        raise KitsukeInputError(p, video_read_error(exc)) from None
     w, h = meta["size"]
     codec = str(meta.get("codec", "")).split()[0] if meta.get("codec") else ""
     pix_fmt = str(meta.get("pix_fmt", "")).split("(")[0]

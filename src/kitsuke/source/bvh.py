@@ -21,6 +21,8 @@ from kitsuke.core.units import check_given_units, infer_units, scale_for
 from kitsuke.errors import KitsukeInputError
 
 _AXES = {"x": 0, "y": 1, "z": 2}
+CHANNEL_NAMES = frozenset(f"{a}{k}" for a in "xyz" for k in ("position", "rotation"))
+HIERARCHY_WORDS = frozenset({"ROOT", "JOINT", "END", "OFFSET", "CHANNELS", "{", "}", "MOTION"})
 # A frame rate outside 1 to 10,000 frames a second is a wrong header: past 1 s a frame the
 # cloth would take minutes a frame (its substeps follow the frame time).
 MIN_FRAME_TIME_S = 1e-4
@@ -166,7 +168,7 @@ def _parse_hierarchy(lines: list[str], motion_at: int, where: str):
         except ValueError:
             raise KitsukeInputError(f"{where}:{line}", f"expected a number, got {tok!r}") from None
         if not math.isfinite(v):
-            raise KitsukeInputError(f"{where}:{line}", f"non-finite value {tok!r}")
+            raise KitsukeInputError(f"{where}:{line}", f"non-finite number {tok!r} in the hierarchy")
         return v
 
     last_line = 1
@@ -223,9 +225,11 @@ def _parse_hierarchy(lines: list[str], motion_at: int, where: str):
             except ValueError:
                 raise KitsukeInputError(f"{where}:{line}", f"bad channel count {count!r}") from None
             chan = tuple(need(n, line))
-            for c in chan:
-                if c.lower() not in {f"{a}{k}" for a in "xyz" for k in ("position", "rotation")}:
-                    raise KitsukeInputError(f"{where}:{line}", f"unknown channel {c!r}")
+            for k, c in enumerate(chan):
+                if c.lower() not in CHANNEL_NAMES:
+                    short = c.upper() in HIERARCHY_WORDS  # the count ran past the names into the next statement
+                    raise KitsukeInputError(f"{where}:{line}", f"CHANNELS {n} but {k} channel names before {c!r}"
+                                            if short else f"unknown channel {c!r}")
             for kind in ("position", "rotation"):
                 axes = [c[0].lower() for c in chan if c.lower().endswith(kind)]
                 if len(axes) != len(set(axes)):
@@ -263,7 +267,9 @@ def parse_bvh(path: str | os.PathLike) -> tuple[BvhDocument, Skeleton]:
     if start is None:
         raise KitsukeInputError(where, "empty file, not a BVH")
     if lines[start].split()[0].upper() != "HIERARCHY":
-        raise KitsukeInputError(f"{where}:{start + 1}", f"not a BVH file: it starts {lines[start].strip()[:40]!r}, not HIERARCHY")
+        head = lines[start].strip()[:40]
+        seen = repr(head) if head.isprintable() else "with binary data"
+        raise KitsukeInputError(f"{where}:{start + 1}", f"not a BVH file: it starts {seen}, not HIERARCHY")
     motion_at = next((i for i, l in enumerate(lines) if l.strip().upper() == "MOTION"), None)
     if motion_at is None:
         raise KitsukeInputError(where, "no MOTION section (truncated?)")
@@ -328,7 +334,7 @@ def parse_bvh(path: str | os.PathLike) -> tuple[BvhDocument, Skeleton]:
     bad = ~np.isfinite(values)
     if bad.any():
         i, c = np.argwhere(bad)[0]
-        raise KitsukeInputError(f"{where}:{first + i + 1}", f"non-finite value in column {c + 1}")
+        raise KitsukeInputError(f"{where}:{first + i + 1}", f"non-finite value {split[i][c]!r} in column {c + 1}")
     doc = BvhDocument(
         path=where,
         hierarchy_lines=lines[:motion_at],

@@ -25,7 +25,7 @@ from typing import Self
 
 import numpy as np
 
-from kitsuke.errors import KitsukeInputError, first_line
+from kitsuke.errors import KitsukeInputError, first_line, video_read_error
 
 
 def _cv2():
@@ -194,7 +194,7 @@ class VideoFileSource(_ClosedOnExit):
             reader = imageio_ffmpeg.read_frames(p, pix_fmt="rgb24")
             meta = reader.__next__()
         except (OSError, RuntimeError, StopIteration) as exc:
-            raise KitsukeInputError(p, f"cannot read as video ({first_line(exc)})") from None
+            raise KitsukeInputError(p, video_read_error(exc)) from None
         self._reader = reader
         w, h = (int(s) for s in meta["size"])
         if w <= 0 or h <= 0:
