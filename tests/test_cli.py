@@ -352,6 +352,18 @@ def test_render_writes_an_mp4_with_one_frame_per_30fps_frame(tmp_path):
     assert "leg point outside the kimono" in r.stdout
 
 
+def test_render_max_frames_renders_the_first_frames_at_30fps(tmp_path):
+    # The CMU walk is 120 fps: 12 frames at 30 fps are its first 45 source frames, both variants.
+    from kitsuke.sink.video import probe_video
+
+    out = tmp_path / "walk.mp4"
+    r = run("render", MOCAP / "cmu_02_01_walk.bvh", "-o", out, "--compare", "--size", "96x128", "--max-frames", "12")
+    assert r.returncode == 0, r.stderr
+    assert probe_video(out).n_frames == 12
+    r = run("render", MOCAP / "cmu_02_01_walk.bvh", "-o", tmp_path / "no.mp4", "--max-frames", "0")
+    assert r.returncode == 2 and "--max-frames 0" in r.stderr and not (tmp_path / "no.mp4").exists()
+
+
 def test_render_bad_size_one_line(tmp_path):
     out = tmp_path / "x.mp4"
     r = run("render", MOCAP / "bandai_bow_normal_001.bvh", "-o", out, "--size", "161x200")

@@ -388,11 +388,14 @@ def cmd_render(args: argparse.Namespace) -> int:
 
     size = _size(args.size)
     views = _views(args.view)
+    if args.max_frames is not None and args.max_frames < 1:
+        raise KitsukeInputError(f"--max-frames {args.max_frames}", "must be at least 1")
     clip, profile = _load_common(args)
     garment = load_garment(args.garment)
     stride = stride_for(clip.motion.frame_time_s)
+    n = args.max_frames
 
-    raw = corrected_pose(clip.motion, clip.mapping, None).every(stride)
+    raw = corrected_pose(clip.motion, clip.mapping, None).every(stride).first(n)
     variants = []
     if args.compare or args.method == "none":
         variants.append(Variant("uncorrected", raw, ClothSimulation.build(garment, raw, body=args.body,
@@ -400,9 +403,9 @@ def cmd_render(args: argparse.Namespace) -> int:
     if args.method != "none":
         _note_profile_garment(profile, garment, args.body)
         cor, result = corrected_run(clip.motion, clip.mapping, args.method, profile)
-        cor, needed = cor.every(stride), result.needed
+        cor, needed = cor.every(stride).first(n), result.needed[::stride][:n]
         sim = ClothSimulation.build(garment, cor, body=args.body, tailor=args.tailor)
-        variants.append(Variant(f"corrected ({args.method})", cor, sim, needed[::stride], raw))
+        variants.append(Variant(f"corrected ({args.method})", cor, sim, needed, raw))
     stats = render_clip(variants, garment, args.output, views=views, size_px=size,
                         pattern=args.pattern, feedback=args.feedback,
                         debug_profile=profile if args.debug else None, fps=1.0 / raw.frame_time_s, progress=True,
@@ -616,6 +619,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="show the restriction: the raw leg as a ghost, a tint, or nothing")
     sp.add_argument("--debug", action="store_true", help="draw K and E(θ) at knee and ankle level on the floor")
     sp.add_argument("--skeleton", action="store_true", help="draw the body's keypoints and bones over the picture")
+    sp.add_argument("--max-frames", type=int, help="render only the first N frames (at 30 fps)")
     sp.set_defaults(func=cmd_render)
 
     sp = sub.add_parser("acquire", help="measure E and K from the cloth simulation (offline)")

@@ -99,6 +99,13 @@ class BodyPose:
         return replace(self, keypoints_m=self.keypoints_m[::stride], frame_time_s=self.frame_time_s * stride,
                        pelvis_up=up)
 
+    def first(self, n_frames: int | None) -> BodyPose:
+        """The first ``n_frames`` frames (all of them for None)."""
+        if n_frames is None:
+            return self
+        up = None if self.pelvis_up is None else self.pelvis_up[:n_frames]
+        return replace(self, keypoints_m=self.keypoints_m[:n_frames], pelvis_up=up)
+
 
 def find_upper_joints(skeleton: Skeleton) -> dict[str, int]:
     """Role (``chest``, ``neck``, ``shoulder_l`` ...) -> joint index, best family; may be partial."""
