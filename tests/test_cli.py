@@ -158,11 +158,14 @@ def test_a_clip_corrected_twice_is_written_the_same(tmp_path):
 
 
 def test_a_binary_file_is_not_quoted_back(tmp_path):
-    src = tmp_path / "bin.bvh"
-    src.write_bytes(bytes(range(256)) * 4)
-    r = run("inspect", src)
-    assert r.returncode == 2
-    assert r.stderr.strip() == f"kitsuke: {src}:1: not a BVH file: it starts with binary data, not HIERARCHY"
+    for name, content in (("bin.bvh", bytes(range(256)) * 4), ("png.bvh", b"\x89PNG\r\n\x1a\n" + bytes(64))):
+        src = tmp_path / name
+        src.write_bytes(content)
+        r = run("inspect", src)
+        assert r.returncode == 2
+        assert r.stderr.strip() == f"kitsuke: {src}:1: not a BVH file: it starts with binary data, not HIERARCHY"
+    src = _write(tmp_path, "tabs.bvh", "frame\tx\ty\n1\t2\t3\n")  # text, with tabs: quoted
+    assert "it starts 'frame\\tx\\ty', not HIERARCHY" in run("inspect", src).stderr
 
 
 def test_good_minimal_file_corrects(tmp_path):

@@ -24,7 +24,7 @@ from kitsuke.core.lower_body import (
 )
 from kitsuke.core.mapping import find_mapping
 from kitsuke.correction.metrics import beyond_reach_m
-from kitsuke.correction.paper import PaperCorrector, _swing_along, swing_angle
+from kitsuke.correction.paper import START_TOL_M, PaperCorrector, _swing_along, swing_angle
 from kitsuke.correction.profile import ConstraintProfile, LevelRegion
 from kitsuke.correction.region import (
     Ellipse,
@@ -162,7 +162,7 @@ def test_bow_is_left_alone(corrected):
 @pytest.mark.parametrize("stem", ["cmu_02_01_walk", "bandai_walk_feminine_001"])
 def test_walks_are_corrected_where_they_stride_past_the_kimono(corrected, profile, stem, record_property):
     # Acquired komon M: E alone corrected 82 % of both walks' frames; with each
-    # leg's reach (a foot about 8-20 cm from below its hip), 98-99 %: both walks
+    # leg's reach (a foot about 7-20 cm from below its hip), 98-99 %: both walks
     # stride farther than the kimono lets a foot go on almost every frame. The
     # frames left alone are inside every region and untouched (checked above);
     # here: the correction is not applied where nothing is outside.
@@ -174,9 +174,9 @@ def test_walks_are_corrected_where_they_stride_past_the_kimono(corrected, profil
     lateral, _ = heading_frames(lower.positions_m)
     inside = np.ones(len(lower.positions_m), dtype=bool)
     for lv, l, r, _ in LEVELS:
-        inside &= separation_excess_batch(lower.positions_m, l, r, lateral, profile.level(lv)) <= 0.0
+        inside &= separation_excess_batch(lower.positions_m, l, r, lateral, profile.level(lv)) <= START_TOL_M
         for s, j in (("l", l), ("r", r)):
-            inside &= reach_excess_batch(lower.positions_m, j, HIP[s], lateral, profile.level(lv).reach, s) <= 0.0
+            inside &= reach_excess_batch(lower.positions_m, j, HIP[s], lateral, profile.level(lv).reach, s) <= START_TOL_M
     first = ~np.r_[False, result.changed[:-1]]  # no correction running on from the frame before
     assert not result.changed[inside & first].any()
     # and a frame with a joint beyond its reach or the pair outside K is corrected

@@ -761,7 +761,7 @@ def main(argv: list[str] | None = None) -> int:
         if isinstance(cause, SystemExit) and isinstance(cause.code, int):
             return _terminated(cause.code)
         raise
-    except SystemExit as exc:  # SIGTERM (signals.py) as well as argparse's own exits
+    except SystemExit as exc:  # SIGTERM (signals.py: 143); any other exit passes on
         if exc.code == EXIT_TERMINATED:
             return _terminated(exc.code)
         raise

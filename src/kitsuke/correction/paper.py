@@ -83,10 +83,11 @@ _TWO_PI = 2.0 * math.pi
 MIN_HIP_WIDTH_M = 1e-4
 # A swing ends with its joint at most INSIDE_TOL_M past a region's edge (E, K, the reach),
 # metres; a correction starts only for a joint more than START_TOL_M past one (or above its
-# pivot). With the start strict, a corrected clip corrected again was not left as it is: a
-# joint a swing had left 1e-9 m past E, or 1 um past its reach, restarted the sticky
-# correction, and the Bandai kick moved again on 148 frames, by up to 8.3 cm. Ten times the
-# end's slack also covers a clip read back from BVH (angles to 1e-6 degree, 2e-8 m).
+# pivot). With the start strict, a joint a swing had left on the edge (1e-9 m past E, 1 um
+# past its reach) restarted the sticky correction on a second pass, and the Bandai kick
+# moved again on 148 frames, by up to 8.3 cm. Ten times the end's slack also covers a clip
+# read back from BVH (angles to 1e-6 degree, 2e-8 m). A second pass still moves the frames
+# where the first left a joint past its reach for continuity (``_frame_steady``).
 INSIDE_TOL_M = 1e-6
 START_TOL_M = 1e-5
 
@@ -127,7 +128,7 @@ def _own_region_s(
             s = enter
     tx, tz = wx + s * dx, wz + s * dz
     e = table(math.atan2(-tx * latz + tz * latx, tx * latx + tz * latz))  # body_theta
-    return s, (exit_s if exit_s > s else s), tx * tx + tz * tz <= (e + 1e-6) ** 2
+    return s, (exit_s if exit_s > s else s), tx * tx + tz * tz <= (e + INSIDE_TOL_M) ** 2
 
 
 def _ellipse_exit(e: Ellipse, x: float, z: float, dx: float, dz: float) -> float:
@@ -330,9 +331,9 @@ def _arc_swing(
             px, pz = joint[0] + s_t * dx, joint[2] + s_t * dz
             if own is not None:
                 ox, oz = px - own[0][0], pz - own[0][2]
-                if math.hypot(ox, oz) > own[1](body_theta(ox, oz, own[2], own[3])) + 1e-6:
+                if math.hypot(ox, oz) > own[1](body_theta(ox, oz, own[2], own[3])) + INSIDE_TOL_M:
                     return False
-            return reach is None or _reach_excess([px, 0.0, pz], reach) <= 1e-6
+            return reach is None or _reach_excess([px, 0.0, pz], reach) <= INSIDE_TOL_M
 
         if not inside(hi):
             a, b = lo, hi
@@ -723,7 +724,7 @@ class PaperCorrector:
                 ops.append((row, [kx * phi, 0.0, kz * phi]))
             self._reach_swung = True
             # cut short (straight knee, or a share): what is still lacking, at the hip
-            if li == 1 and (short or phi != whole or self._reach_share < 1.0) and _reach_excess(joint, reach) > 1e-6:
+            if li == 1 and (short or phi != whole or self._reach_share < 1.0) and _reach_excess(joint, reach) > INSIDE_TOL_M:
                 # the knee went straight first: swing the whole leg at the hip
                 hip_moved, hip_row = _LEVELS[0][1][s][2], _LEVELS[0][1][s][3]
                 phi, kx, kz, _ = self._toward_hip(pts[HIP[s]], joint, reach)

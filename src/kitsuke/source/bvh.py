@@ -268,7 +268,8 @@ def parse_bvh(path: str | os.PathLike) -> tuple[BvhDocument, Skeleton]:
         raise KitsukeInputError(where, "empty file, not a BVH")
     if lines[start].split()[0].upper() != "HIERARCHY":
         head = lines[start].strip()[:40]
-        seen = repr(head) if head.isprintable() else "with binary data"
+        text_like = head.replace("\t", " ").isprintable() and "\ufffd" not in head  # not undecodable bytes
+        seen = repr(head) if text_like else "with binary data"
         raise KitsukeInputError(f"{where}:{start + 1}", f"not a BVH file: it starts {seen}, not HIERARCHY")
     motion_at = next((i for i, l in enumerate(lines) if l.strip().upper() == "MOTION"), None)
     if motion_at is None:
