@@ -54,6 +54,7 @@ session on a stale build stops) for the edit to count.
 from __future__ import annotations
 
 import math
+from typing import Final
 
 import numpy as np
 
@@ -88,8 +89,8 @@ MIN_HIP_WIDTH_M = 1e-4
 # moved again on 148 frames, by up to 8.3 cm. Ten times the end's slack also covers a clip
 # read back from BVH (angles to 1e-6 degree, 2e-8 m). A second pass still moves the frames
 # where the first left a joint past its reach for continuity (``_frame_steady``).
-INSIDE_TOL_M = 1e-6
-START_TOL_M = 1e-5
+INSIDE_TOL_M: Final = 1e-6  # Final: a constant to mypyc as well
+START_TOL_M: Final = 1e-5
 
 # (pivot slot, joint slot, moved slots, rotvec row) per level and side.
 _Side = tuple[int, int, tuple[int, ...], int]
