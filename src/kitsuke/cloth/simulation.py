@@ -375,15 +375,15 @@ class ClothSimulation:
                 out[i] += over[:, None] * d
         return out
 
-    def _sleeve_axes(self, kp: np.ndarray, up: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
-        """(2, 3) drop and front directions of each sleeve on pose ``kp``.
+    @staticmethod
+    def _sleeve_axes(kp: np.ndarray, fwd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(2, 3) drop and front directions of each sleeve on pose ``kp``, given the waist
+        frame's forward ``fwd`` (3,) (``_frame_of``, which its callers have already built).
 
         The drop is world down made perpendicular to the arm (leaning a
         little backward, and wholly backward for an arm hanging straight
         down); front completes the frame, on the body's front side.
         """
-        _, rw, _, _ = _frame_of(kp, up)
-        fwd = rw[:, 2]
         drop, front = np.empty((2, 3)), np.empty((2, 3))
         for i, s in enumerate("lr"):
             arm = kp[KP[f"wrist_{s}"]] - kp[KP[f"shoulder_{s}"]]
@@ -406,7 +406,7 @@ class ClothSimulation:
         m = self.mesh
         skirt = o + m.rest_m[m.skirt_pins] @ rw.T
         attach = self._sleeve_attach(kp)
-        _, front = self._sleeve_axes(kp, up)
+        _, front = self._sleeve_axes(kp, rw[:, 2])
         sp = m.sleeve_pins
         sleeve = attach[sp[:, 1], sp[:, 2]] + (sp[:, 3] * SLEEVE_GAP_M)[:, None] * front[sp[:, 1]]
         return np.concatenate([skirt, sleeve])
@@ -429,7 +429,7 @@ class ClothSimulation:
         sk = m.pieces["skirt"]
         out[sk.start:sk.stop] = o + m.rest_m[sk.start:sk.stop] @ rw.T
         attach = self._sleeve_attach(kp)
-        drop, front = self._sleeve_axes(kp, up)
+        drop, front = self._sleeve_axes(kp, rw[:, 2])
         cols = m.sleeve_cols
         for i, name in enumerate(("sleeve_l", "sleeve_r")):
             pc = m.pieces[name]
