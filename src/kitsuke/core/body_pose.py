@@ -93,18 +93,18 @@ class BodyPose:
         """(3,) the pelvis's up on ``frame``, or None (the trunk's axis stands for it)."""
         return None if self.pelvis_up is None else self.pelvis_up[frame]
 
+    def _frames(self, which: slice, frame_time_s: float) -> BodyPose:
+        """The frames ``which`` of every per-frame field, ``frame_time_s`` apart."""
+        up = None if self.pelvis_up is None else self.pelvis_up[which]
+        return replace(self, keypoints_m=self.keypoints_m[which], frame_time_s=frame_time_s, pelvis_up=up)
+
     def every(self, stride: int) -> BodyPose:
         """Every ``stride``-th frame (the first kept), its frame time ``stride`` times as long."""
-        up = None if self.pelvis_up is None else self.pelvis_up[::stride]
-        return replace(self, keypoints_m=self.keypoints_m[::stride], frame_time_s=self.frame_time_s * stride,
-                       pelvis_up=up)
+        return self._frames(slice(None, None, stride), self.frame_time_s * stride)
 
     def first(self, n_frames: int | None) -> BodyPose:
         """The first ``n_frames`` frames (all of them for None)."""
-        if n_frames is None:
-            return self
-        up = None if self.pelvis_up is None else self.pelvis_up[:n_frames]
-        return replace(self, keypoints_m=self.keypoints_m[:n_frames], pelvis_up=up)
+        return self if n_frames is None else self._frames(slice(None, n_frames), self.frame_time_s)
 
 
 def find_upper_joints(skeleton: Skeleton) -> dict[str, int]:
