@@ -32,7 +32,7 @@ import math
 import threading
 import time
 from dataclasses import dataclass, field
-from typing import Self
+from typing import TYPE_CHECKING, Self
 
 import cv2
 import numpy as np
@@ -53,6 +53,9 @@ from kitsuke.render.composite import composite_over
 from kitsuke.render.erase import BackgroundPlate, erase
 from kitsuke.render.renderer import Renderer
 from kitsuke.render.scene import Look, body_layers, kimono_layers, skeleton_layer
+
+if TYPE_CHECKING:
+    import moderngl
 
 # Joints placed by their own landmark (the rest are derived): used to place the body.
 _PLACED = [n for n in LM if n in J]
@@ -92,7 +95,8 @@ class TryOnFrame:
         visible pixels.
     leg_outside_m
         The cloth's diagnostic: deepest leg point outside the kimono, metres
-        (measured for photos, with ``keep_masks`` or ``debug``; NaN otherwise).
+        (measured for photos, with ``keep_masks`` or ``debug``; NaN otherwise,
+        and on a frame nobody is dressed in).
     legs_outside_m
         The same per leg (left, right), metres; photos only (NaN in a stream).
     timings_ms
@@ -105,8 +109,8 @@ class TryOnFrame:
     raw_keypoints_m: np.ndarray | None = None
     keypoints_m: np.ndarray | None = None
     masks: dict[str, np.ndarray] = field(default_factory=dict)
-    leg_outside_m: float = 0.0
-    legs_outside_m: tuple[float, float] = (0.0, 0.0)
+    leg_outside_m: float = float("nan")
+    legs_outside_m: tuple[float, float] = (float("nan"), float("nan"))
     timings_ms: dict[str, float] = field(default_factory=dict)
 
 
@@ -145,7 +149,7 @@ class Stepped:
     sim: ClothSimulation | None = None
     rig: CameraRig | None = None
     positions_m: np.ndarray | None = None
-    leg_outside_m: float = 0.0
+    leg_outside_m: float = float("nan")
     legs_outside_m: tuple[float, float] = (float("nan"), float("nan"))
     timings_ms: dict[str, float] = field(default_factory=dict)
 
@@ -192,7 +196,8 @@ class TryOn:
         self, garment: str | Garment = "komon", pattern: str | None = None, body: str = "M",
         correct: bool = True, profile: ConstraintProfile | None = None, fov_y_deg: float = 55.0,
         mirror: bool = False, erase_raw: bool = True, static: bool = False,
-        calibration_frames: int = 15, debug: bool = False, keep_masks: bool = False, ctx=None,
+        calibration_frames: int = 15, debug: bool = False, keep_masks: bool = False,
+        ctx: moderngl.Context | None = None,
     ) -> None:
         self.garment = garment if isinstance(garment, Garment) else load_garment(garment)
         self.look = Look.of(self.garment, pattern)
