@@ -588,7 +588,7 @@ def test_swing_into_own_region_regression():
 # ---------------------------------------------------------------- the reach
 
 def test_straight_limit_stops_a_shank_at_a_straight_knee():
-    from kitsuke.correction.paper import _rotate_about, _straight_limit
+    from kitsuke.correction.paper import rotate_about, _straight_limit
 
     lat = (0.0, 1.0)  # the knee faces +Z (its lateral is +X)
     hip, knee = [0.0, 0.9, 0.0], [0.0, 0.5, 0.0]
@@ -597,7 +597,7 @@ def test_straight_limit_stops_a_shank_at_a_straight_knee():
     phi = _straight_limit(hip, knee, bent, 1.0, 0.0, -0.8, lat)
     assert phi == pytest.approx(-0.5, abs=1e-12)
     moved = [list(bent)]
-    _rotate_about(moved, (0,), knee, 1.0, 0.0, phi)
+    rotate_about(moved, (0,), knee, 1.0, 0.0, phi)
     assert moved[0][2] == pytest.approx(0.0, abs=1e-12)  # straight below the knee, not past it
     # short of straight, bending further, or a swing across the sagittal plane: not cut
     assert _straight_limit(hip, knee, bent, 1.0, 0.0, -0.3, lat) == -0.3
@@ -618,7 +618,7 @@ def test_canonical_rows_equal_the_rotations_applied_in_order():
     # thigh, then shank, then thigh again (the ankle's reach swinging a
     # straight leg at the hip): the rows a BVH export applies (a thigh's
     # rotation at the hip, then the shank's at the moved knee) give the same pose.
-    from kitsuke.correction.paper import _canonical_rows, _rotate_about, _rotate_rotvec
+    from kitsuke.correction.paper import _canonical_rows, rotate_about, _rotate_rotvec
 
     rng = np.random.default_rng(3)
     hip, knee, ankle = np.array([0.1, 0.9, 0.0]), np.array([0.12, 0.5, 0.05]), np.array([0.1, 0.1, -0.02])
@@ -629,7 +629,7 @@ def test_canonical_rows_equal_the_rotations_applied_in_order():
         axis[1] = 0.0
         axis /= np.linalg.norm(axis)
         phi = float(rng.uniform(-0.6, 0.6))
-        _rotate_about(pts, (1, 2) if pivot == 0 else (2,), pts[pivot], axis[0], axis[2], phi)
+        rotate_about(pts, (1, 2) if pivot == 0 else (2,), pts[pivot], axis[0], axis[2], phi)
         ops.append((row, [axis[0] * phi, 0.0, axis[2] * phi]))
     rows = _canonical_rows(ops)
     again = [list(hip), list(knee), list(ankle)]

@@ -19,7 +19,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from kitsuke.core.lower_body import ANKLE, HIP, KNEE, TOE, LowerBody
-from kitsuke.core.mapping import _SIDES, LowerBodyMapping, _key
+from kitsuke.core.mapping import SIDE_SPELLINGS, LowerBodyMapping, name_key
 from kitsuke.core.motion import Motion
 from kitsuke.core.skeleton import Skeleton
 
@@ -87,6 +87,7 @@ class BodyPose:
 
     @property
     def n_frames(self) -> int:
+        """Number of frames F."""
         return self.keypoints_m.shape[0]
 
     def up_at(self, frame: int) -> np.ndarray | None:
@@ -109,12 +110,12 @@ class BodyPose:
 
 def find_upper_joints(skeleton: Skeleton) -> dict[str, int]:
     """Role (``chest``, ``neck``, ``shoulder_l`` ...) -> joint index, best family; may be partial."""
-    index = {_key(n): i for i, n in enumerate(skeleton.names)}
+    index = {name_key(n): i for i, n in enumerate(skeleton.names)}
     best: dict[str, int] = {}
     for patterns in UPPER_FAMILIES.values():
         found: dict[str, int] = {}
         for part, candidates in patterns.items():
-            sides = _SIDES.items() if part in SIDED else [("", {"Side": "", "S": "", "s": ""})]
+            sides = SIDE_SPELLINGS.items() if part in SIDED else [("", {"Side": "", "S": "", "s": ""})]
             for side, subs in sides:
                 for pattern in candidates:
                     j = index.get(pattern.format(**subs).lower())

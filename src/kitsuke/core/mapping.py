@@ -60,10 +60,12 @@ FAMILIES: dict[str, dict[str, tuple[str, ...]]] = {
     },
 }
 
-_SIDES = {"l": {"Side": "Left", "S": "L", "s": "l"}, "r": {"Side": "Right", "S": "R", "s": "r"}}
+# How each naming family spells a side: the patterns' {Side}, {S} and {s} per side.
+SIDE_SPELLINGS = {"l": {"Side": "Left", "S": "L", "s": "l"}, "r": {"Side": "Right", "S": "R", "s": "r"}}
 
 
-def _key(name: str) -> str:
+def name_key(name: str) -> str:
+    """A joint name as the patterns match it: namespace (``mixamorig:``) dropped, lower case."""
     return name.rsplit(":", 1)[-1].lower()
 
 
@@ -83,13 +85,14 @@ class LowerBodyMapping:
     joints: dict[str, int]
 
     def names(self, skeleton: Skeleton) -> dict[str, str]:
+        """Role -> the mapped joint's name in ``skeleton``."""
         return {role: skeleton.names[j] for role, j in self.joints.items()}
 
 
 def _match_family(skeleton: Skeleton, patterns: dict[str, tuple[str, ...]]) -> dict[str, int]:
-    index = {_key(n): i for i, n in enumerate(skeleton.names)}
+    index = {name_key(n): i for i, n in enumerate(skeleton.names)}
     found: dict[str, int] = {}
-    for side, subs in _SIDES.items():
+    for side, subs in SIDE_SPELLINGS.items():
         for part, candidates in patterns.items():
             for pattern in candidates:
                 j = index.get(pattern.format(**subs).lower())

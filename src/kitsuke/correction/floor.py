@@ -32,7 +32,7 @@ import math
 import numpy as np
 
 from kitsuke.core.lower_body import ANKLE, BELOW_KNEE, KNEE, PELVIS, heading_frames
-from kitsuke.correction.paper import _rotate_about
+from kitsuke.correction.paper import rotate_about
 
 ANKLE_HEIGHT_M = 0.07  # the ankle joint above the sole of a standing foot
 LIFT_RATE_SHARE = 0.5  # the lift changes per frame by at most this share of the raw pelvis's largest step
@@ -82,11 +82,12 @@ def floor_lift_m(
     return rate_limited(need_m, rate_share * step_m)
 
 
-def rate_limited(need: np.ndarray, rate: float) -> np.ndarray:
-    """(F,) the least ``L >= need`` whose change from one frame to the next is at most ``rate``:
-    ``L[t] = max_s need[s] - rate |t - s|`` (the need spread both ways along cones of that slope;
-    two running maxima). ``rate`` 0: the need's largest, throughout."""
-    need = np.asarray(need, dtype=float)
+def rate_limited(need_m: np.ndarray, rate_m_per_frame: float) -> np.ndarray:
+    """(F,) metres: the least ``L >= need_m`` (F,) whose change from one frame to the next is at
+    most ``rate_m_per_frame``: ``L[t] = max_s need[s] - rate |t - s|`` (the need spread both ways
+    along cones of that slope; two running maxima). Rate 0: the need's largest, throughout."""
+    need = np.asarray(need_m, dtype=float)
+    rate = rate_m_per_frame
     t = np.arange(len(need), dtype=float)
     ahead = np.maximum.accumulate(need + rate * t) - rate * t  # from frames before
     behind = (np.maximum.accumulate((need - rate * t)[::-1]) + rate * t[::-1])[::-1]  # from frames after
@@ -132,6 +133,6 @@ def keep_feet_above_floor(positions_m: np.ndarray, floor_y_m: float = 0.0,
             d = math.acos(max(-1.0, rhs))
             # the smallest turn that bends the knee (foot backwards, as in kneeling): phi > 0
             phi = min((base + d) % (2 * math.pi), (base - d) % (2 * math.pi))
-        _rotate_about(pts, BELOW_KNEE[s], knee, kx, kz, phi)
+        rotate_about(pts, BELOW_KNEE[s], knee, kx, kz, phi)
         changed = True
     return np.array(pts), changed

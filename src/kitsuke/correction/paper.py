@@ -242,7 +242,7 @@ def swing_angle(
             # kept only if the joint really ends inside K_{τ−1} too (within E
             # of the other joint may lie past where that way leaves it)
             moved = [list(joint)]
-            _rotate_about(moved, (0,), pivot, other_way[1], other_way[2], other_way[0])
+            rotate_about(moved, (0,), pivot, other_way[1], other_way[2], other_way[0])
             if nearest_point(region, moved[0][0], moved[0][2])[2] <= 1e-9:
                 return other_way
     return found
@@ -429,6 +429,8 @@ def _canonical_rows(ops: list[tuple[int, list[float]]]) -> list[list[float]]:
             _rotvec_from_quat(knee["r"])]
 
 
+# Scalar quaternion and rotation-vector maths on lists, not scipy's Rotation: composing two
+# rotation vectors takes 57 us through Rotation, 1 us here, and a whole frame about 42 us.
 def _quat_from_rotvec(rv: list[float]) -> tuple[float, float, float, float]:
     """Unit quaternion (w, x, y, z) of a rotation vector (rad)."""
     ang = math.sqrt(rv[0] * rv[0] + rv[1] * rv[1] + rv[2] * rv[2])
@@ -468,8 +470,9 @@ def _copy_below(pts: list[list[float]], slots) -> list[list[float]]:
     return trial
 
 
-def _rotate_about(points: list[list[float]], slots, pivot: list[float], kx: float, kz: float, phi: float) -> None:
-    """Rotate ``points[slots]`` in place about the horizontal unit axis (kx, 0, kz) through ``pivot``."""
+def rotate_about(points: list[list[float]], slots, pivot: list[float], kx: float, kz: float, phi: float) -> None:
+    """Rotate ``points[slots]`` (metres) in place by ``phi`` radians about the horizontal unit axis
+    (kx, 0, kz) through ``pivot`` (right-handed)."""
     c, s = math.cos(phi), math.sin(phi)
     px, py, pz = pivot
     for k in slots:
@@ -614,6 +617,7 @@ class PaperCorrector:
         self.reset()
 
     def reset(self) -> None:
+        """Forget the stream: the next pose is a first frame (corrected into its own K_τ)."""
         self._prev: list[list[float]] | None = None
         self._prev_lat: tuple[float, float] = (1.0, 0.0)
         self._target: list[str | None] = [None, None]  # per level, side corrected last frame
@@ -655,7 +659,7 @@ class PaperCorrector:
             if not free[3]:
                 phi, kx, kz, unreach = free
         if phi != 0.0:
-            _rotate_about(pts, moved, pts[pivot_slot], kx, kz, phi)
+            rotate_about(pts, moved, pts[pivot_slot], kx, kz, phi)
             rows[row] = [kx * phi, 0.0, kz * phi]
         o_reach = reach[other_side]
         if self._own_region and (
@@ -669,7 +673,7 @@ class PaperCorrector:
             prefer = prev[o_joint] if prev is not None else None
             phi, kx, kz, _ = swing_angle(pts[o_pivot], pts[o_joint], region, own, prefer, o_reach)
             if phi != 0.0:
-                _rotate_about(pts, o_moved, pts[o_pivot], kx, kz, phi)
+                rotate_about(pts, o_moved, pts[o_pivot], kx, kz, phi)
                 rows[o_row] = [kx * phi, 0.0, kz * phi]
             unreach = not self._inside_own(pts[joint_slot], pts[o_joint], table, latx, latz)
             # Still apart (both legs at the end of their swing, e.g. a leap):
@@ -684,7 +688,7 @@ class PaperCorrector:
                 pv, jt, mv, rw, toward, rch = legs[k % 2]
                 phi, kx, kz, _ = swing_angle(pts[pv], pts[jt], region, (pts[toward], table, latx, latz), None, rch)
                 if phi != 0.0:
-                    _rotate_about(pts, mv, pts[pv], kx, kz, phi)
+                    rotate_about(pts, mv, pts[pv], kx, kz, phi)
                     rows[rw] = _compose_rotvec([kx * phi, 0.0, kz * phi], rows.get(rw))
                 unreach = not self._inside_own(pts[joint_slot], pts[o_joint], table, latx, latz)
         return rows, unreach
@@ -721,7 +725,7 @@ class PaperCorrector:
             else:
                 phi = whole
             if phi != 0.0:
-                _rotate_about(pts, moved, pts[pivot_slot], kx, kz, phi)
+                rotate_about(pts, moved, pts[pivot_slot], kx, kz, phi)
                 ops.append((row, [kx * phi, 0.0, kz * phi]))
             self._reach_swung = True
             # cut short (straight knee, or a share): what is still lacking, at the hip
@@ -733,7 +737,7 @@ class PaperCorrector:
                 if phi != 0.0:
                     phi = self._keep_knees_in(pts, s, kx, kz, phi, lat)
                 if phi != 0.0:
-                    _rotate_about(pts, hip_moved, pts[HIP[s]], kx, kz, phi)
+                    rotate_about(pts, hip_moved, pts[HIP[s]], kx, kz, phi)
                     ops.append((hip_row, [kx * phi, 0.0, kz * phi]))
         return ops
 
@@ -745,7 +749,7 @@ class PaperCorrector:
 
         def inside(angle: float) -> bool:
             knee = [pts[KNEE[side]][:]]
-            _rotate_about(knee, (0,), pts[HIP[side]], kx, kz, angle)
+            rotate_about(knee, (0,), pts[HIP[side]], kx, kz, angle)
             return self._inside_own(knee[0], other, table, lat[0], lat[1])
 
         if inside(phi) or not inside(0.0):
