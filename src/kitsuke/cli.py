@@ -124,6 +124,8 @@ def cmd_correct(args: argparse.Namespace) -> int:
 
 
 def _write_plots(lower, results, profile, folder, title: str) -> None:
+    """floor.png and heights.png in ``folder``: raw, and of ``results`` the paper's and clamp's
+    (``compare``'s six paths in one panel hide each other; the API plots any list)."""
     from kitsuke.viz.plots import plot_floor, plot_heights
 
     shown = [r for r in results if r.method in ("paper", "clamp")] or results
@@ -586,7 +588,8 @@ def build_parser() -> argparse.ArgumentParser:
     clip_args(sp)
     sp.add_argument("--profile", help=profile_help)
     sp.add_argument("--report", help="write every method's figures of merit as JSON")
-    sp.add_argument("--plot", help="write floor.png and heights.png (every method) into this folder")
+    sp.add_argument("--plot", help="write floor.png and heights.png (raw, paper and clamp; six paths "
+                    "in one panel hide each other) into this folder")
     sp.set_defaults(func=cmd_compare)
 
     sp = sub.add_parser("simulate", help="dress a clip in the kimono; vertices per frame, meshes, preview")

@@ -151,7 +151,8 @@ def check_dressable(garment: Garment, body: str) -> None:
 
 
 def rest_fits(garment: Garment, body: str, settings: SweepSettings) -> tuple[dict[str, EllipseFit], np.ndarray]:
-    """K at knee and ankle height from the kimono settled on the standing body.
+    """K at knee and ankle height from the kimono settled on the standing body; per level its
+    ellipse fit, and the settled skirt's grid (rows, cols, 3), metres.
 
     The ankles' slice is taken just above the hem when the hem ends above
     the ankle joints (it does by 3 cm: the ankle bone shows).

@@ -40,6 +40,7 @@ class EllipseFit:
     hull_area_m2: float
 
     def to_dict(self) -> dict:
+        """The fit as JSON: metres, square metres, the angle in degrees."""
         return {
             "centre_m": [round(float(v), 6) for v in self.centre_m],
             "semi_axes_m": [round(float(v), 6) for v in self.semi_axes_m],

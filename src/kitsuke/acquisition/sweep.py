@@ -84,6 +84,7 @@ class SweepSettings:
     mesh: tuple[tuple[str, int], ...] = ()
 
     def to_dict(self) -> dict:
+        """The settings as JSON, as recorded in a profile's provenance."""
         d = asdict(self)
         d["mesh"] = dict(self.mesh)
         return d
@@ -213,7 +214,10 @@ def judge(
     dressed: Dressed | None = None,
 ) -> tuple[Judgement, np.ndarray | None]:
     """Simulate the move to the pose ``rot`` gives ``side``'s leg and judge the hold; the last
-    vertices too if ``keep``.
+    vertices too if ``keep`` ((N, 3) metres, else None).
+
+    ``stand`` is the standing body's keypoints (17, 3), metres; ``rot`` the
+    leg's rotation (about the hip for ``level`` "knee", the knee for "ankle").
 
     ``label_m`` is recorded as the judgement's distance (the separation or
     displacement the caller asked for); None (out of reach) breaks.

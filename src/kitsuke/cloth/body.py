@@ -132,6 +132,7 @@ class CollisionBody:
 
     @classmethod
     def from_measures(cls, measures: BodyMeasures) -> CollisionBody:
+        """The capsules of ``measures``, each radius from its girth."""
         r = measures.radii_m()
         return cls(measures, np.array([r[c[3]] for c in CAPSULES]))
 

@@ -63,6 +63,7 @@ class RestBody:
 
     @classmethod
     def standard(cls, measures: BodyMeasures) -> RestBody:
+        """The rest body of ``measures``: a 1.6 m adult's trunk proportions scaled by height."""
         s = measures.height_m / 1.6
         return cls(
             0.09 * s, measures.leg_length_m,
@@ -149,6 +150,7 @@ class GarmentMesh:
 
     @property
     def n_vertices(self) -> int:
+        """Number of vertices N over every piece."""
         return int(self.rest_m.shape[0])
 
     def faces(self, names: tuple[str, ...] | None = None) -> np.ndarray:
@@ -303,7 +305,8 @@ def upper_and_obi(
 ) -> tuple[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray]]:
     """Skinned pieces: the upper body with its collar, and the obi.
 
-    Returns (upper vertices, faces, uv, chest weights), (obi vertices, faces, uv).
+    Returns (upper vertices (U, 3) m, faces (F, 3), uv (U, 2), chest weights (U,)), and
+    (obi vertices (B, 3) m, faces (G, 3), uv (B, 2)), in the rest body's frame.
     """
     y0 = garment.obi_height_m + garment.obi_width_m
     y_sh = float(body.shoulder_l_m[1])

@@ -7,7 +7,7 @@
 
 ``step_frame`` passes the pose's pelvis up (``BodyPose.pelvis_up``, where the
 source has a pelvis joint: a BVH), which the obi line and the skirt hang
-from; ``step(keypoints, dt, pelvis_up=None)`` takes one pose, and without
+from; ``step(keypoints_m, dt_s, pelvis_up=up)`` takes one pose, and without
 it the trunk's axis stands in (MediaPipe's landmarks, the live mirror).
 
 The same object serves the live mirror (one pose at a time) and offline work

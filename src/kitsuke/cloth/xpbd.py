@@ -28,6 +28,8 @@ Units: metres, seconds, kilograms; arrays float64.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from typing import Any
 
 import numba as nb
 import numpy as np
@@ -35,7 +37,7 @@ import numpy as np
 STRAIN_SWEEPS = 12  # Gauss-Seidel sweeps of strain limiting per substep
 
 
-def jit(**options):
+def jit(**options: Any) -> Callable[[Callable[..., Any]], Any]:
     """``numba.njit`` with its on-disk cache where numba finds a folder to write it.
 
     numba looks beside the source, then in the user's cache folder; where it
@@ -45,7 +47,7 @@ def jit(**options):
     on this machine); ``NUMBA_CACHE_DIR`` names a folder to keep them in.
     """
 
-    def wrap(func):
+    def wrap(func: Callable[..., Any]) -> Any:
         try:
             return nb.njit(cache=True, **options)(func)
         except RuntimeError as err:

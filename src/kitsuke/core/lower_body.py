@@ -58,6 +58,7 @@ class LowerBody:
 
     @property
     def n_frames(self) -> int:
+        """Number of frames F."""
         return int(self.positions_m.shape[0])
 
     def joint(self, name: str) -> np.ndarray:

@@ -52,10 +52,12 @@ class Motion:
 
     @property
     def n_frames(self) -> int:
+        """Number of frames F."""
         return int(self.local_rotations.shape[0])
 
     @property
     def fps(self) -> float:
+        """Frames per second, 1 / ``frame_time_s``."""
         return 1.0 / self.frame_time_s
 
     def world_transforms(self) -> tuple[np.ndarray, np.ndarray]:

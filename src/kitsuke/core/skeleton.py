@@ -47,6 +47,7 @@ class Skeleton:
 
     @property
     def n_joints(self) -> int:
+        """Number of joints J."""
         return len(self.names)
 
     def index(self, name: str) -> int:
@@ -57,6 +58,7 @@ class Skeleton:
             raise KeyError(name) from None
 
     def children(self, j: int) -> list[int]:
+        """Indices of joint ``j``'s children, in order."""
         return [int(c) for c in np.flatnonzero(self.parents == j)]
 
     def is_ancestor(self, a: int, b: int) -> bool:

@@ -25,12 +25,14 @@ class NoCorrection:
     name = "none"
 
     def reset(self) -> None:
-        pass
+        """Nothing to forget: no state."""
 
     def step(self, positions_m: np.ndarray) -> FrameCorrection:
+        """The pose (11, 3), metres, as it is (a copy); nothing needed."""
         return FrameCorrection(positions_m.copy(), np.zeros((4, 3)), False, np.zeros(2, dtype=bool))
 
     def correct(self, lower: LowerBody) -> CorrectionResult:
+        """The clip's positions (F, 11, 3), metres, as they are (a copy); no frame needed."""
         f = lower.n_frames
         return CorrectionResult(
             self.name,
@@ -68,13 +70,16 @@ class HipClampCorrector:
         self.limits = (flexion_max_rad, extension_max_rad, abduction_max_rad, adduction_max_rad)
 
     def reset(self) -> None:
-        pass
+        """Nothing to forget: each pose is clamped on its own."""
 
     def step(self, positions_m: np.ndarray) -> FrameCorrection:
+        """One pose (11, 3), metres, clamped (``correct`` on one frame)."""
         res = self.correct(LowerBody(positions_m[None], np.ones(11, dtype=bool), 1.0))
         return FrameCorrection(res.positions_m[0], res.rotvec_rad[0], bool(res.needed[0]), res.unreachable[0])
 
     def correct(self, lower: LowerBody) -> CorrectionResult:
+        """Each frame's thighs (F, 11, 3 positions, metres) clamped to the limits, the shank
+        and foot turned rigidly with them; frames within the limits copied."""
         flex_max, ext_max, abd_max, add_max = self.limits
         pos = lower.positions_m.copy()
         f = pos.shape[0]

@@ -50,6 +50,7 @@ class Report:
     unreachable_frames: int
 
     def to_dict(self) -> dict:
+        """The report as JSON, floats to 6 decimals."""
         return {k: (round(v, 6) if isinstance(v, float) else v) for k, v in asdict(self).items()}
 
 

@@ -101,6 +101,7 @@ class LevelRegion:
 
     @property
     def step_rad(self) -> float:
+        """Spacing of the E samples over the half turn, radians (E is symmetric: θ and θ + π share a value)."""
         return math.pi / len(self.E_m)
 
     def E(self, theta_rad: np.ndarray | float) -> np.ndarray:
@@ -135,11 +136,13 @@ class ConstraintProfile:
     provenance: dict = field(default_factory=dict)
 
     def level(self, name: str) -> LevelRegion:
+        """The region of ``name``, "knee" or "ankle" (KeyError otherwise)."""
         if name not in LEVELS:
             raise KeyError(name)
         return self.knee if name == "knee" else self.ankle
 
     def to_json(self) -> dict:
+        """The profile as the JSON object ``load_profile`` reads (schema ``SCHEMA``)."""
         n = len(self.knee.E_m)
         return {
             "schema": SCHEMA,

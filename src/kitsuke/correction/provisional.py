@@ -45,6 +45,7 @@ class KimonoMeasures:
 
     @property
     def sewn_hem_m(self) -> float:
+        """The hem as sewn, all panels laid flat: twice back, front and overlap widths, metres."""
         return 2.0 * (self.back_width_m + self.front_width_m + self.overlap_panel_m)
 
 

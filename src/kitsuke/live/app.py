@@ -36,6 +36,8 @@ from kitsuke.signals import handling
 from kitsuke.sink.video import VideoWriter, check_image_suffix, write_image, write_png
 
 if TYPE_CHECKING:
+    import moderngl
+
     from kitsuke.source.frames import Frame
 
 GARMENTS = PRESETS  # what the g key cycles through
@@ -89,7 +91,7 @@ class TryOnOptions:
 class Dresser:
     """Stage B for one or two variants (corrected; raw beside it when comparing)."""
 
-    def __init__(self, options: TryOnOptions, static: bool = False, ctx=None) -> None:
+    def __init__(self, options: TryOnOptions, static: bool = False, ctx: moderngl.Context | None = None) -> None:
         if ctx is None:
             from kitsuke.render.context import headless_context
 
@@ -109,7 +111,7 @@ class Dresser:
             raise
         self.last: TryOnFrame | None = None
 
-    def __call__(self, image: np.ndarray, t_s: float, obs) -> np.ndarray:
+    def __call__(self, image: np.ndarray, t_s: float, obs: PoseObservation | None) -> np.ndarray:
         """(H', W', 3) the dressed frame, labelled; uncorrected | corrected when comparing.
 
         Each panel is cropped to even width and height (H.264 yuv420p).
@@ -135,9 +137,11 @@ class Dresser:
         return (len(self.tryons()) * (width_px - width_px % 2), height_px - height_px % 2)
 
     def tryons(self) -> list[TryOn]:
+        """The pipelines in use: corrected, and raw when comparing."""
         return [t for t in (self.corrected, self.raw) if t is not None]
 
     def close(self) -> None:
+        """Release every pipeline and the headless context this made."""
         for t in self.tryons():
             t.close()
         if self._own_ctx is not None:

@@ -78,7 +78,7 @@ def solve_translation_m(
 class CameraRig:
     """The camera in kitsuke's world.
 
-    ``x_world = TO_WORLD · level · x_cam + (0, height_m, 0)``.
+    ``x_world = _TO_WORLD · level · x_cam + (0, height_m, 0)``.
 
     Attributes
     ----------

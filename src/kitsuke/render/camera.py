@@ -90,7 +90,7 @@ class Camera:
         intrinsics: Intrinsics,
         eye_m: np.ndarray,
         target_m: np.ndarray,
-        up: np.ndarray = (0.0, 1.0, 0.0),
+        up: np.ndarray | tuple[float, float, float] = (0.0, 1.0, 0.0),
         near_m: float = 0.05,
         far_m: float = 50.0,
     ) -> Camera:
@@ -117,10 +117,12 @@ class Camera:
 
     @property
     def width_px(self) -> int:
+        """Image width, pixels (the intrinsics')."""
         return self.intrinsics.width_px
 
     @property
     def height_px(self) -> int:
+        """Image height, pixels (the intrinsics')."""
         return self.intrinsics.height_px
 
     @property

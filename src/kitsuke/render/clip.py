@@ -91,7 +91,7 @@ def _label_mask(text: str, size_px: int) -> tuple[np.ndarray, int, int]:
 
 
 def label(img: np.ndarray, text: str) -> np.ndarray:
-    """Write ``text`` at the panel's top left: white on a 60 % black box, so that it reads on a
+    """Write ``text`` at the top left of ``img`` (H, W, 3) uint8: white on a 60 % black box, so that it reads on a
     photo's dark crowd as on the light studio background; the letters a 32nd of the panel's
     height (at least 11 px). Returns a copy."""
     out = np.array(img, dtype=np.uint8, copy=True)

@@ -122,6 +122,7 @@ class MirrorWindow:
         return keys
 
     def is_open(self) -> bool:
+        """False once the user has closed the window."""
         return not self._glfw.window_should_close(self._win)
 
     def show(self, frame: np.ndarray, swap: bool = True) -> None:
@@ -149,6 +150,7 @@ class MirrorWindow:
         return np.frombuffer(data, np.uint8).reshape(h, w, 3)[::-1]
 
     def close(self) -> None:
+        """Destroy the window and end GLFW; safe to call twice."""
         if self._win is not None:
             self._glfw.destroy_window(self._win)
             self._win = None

@@ -210,6 +210,7 @@ class PngFrameWriter:
         return self
 
     def write(self, frame: np.ndarray) -> Path:
+        """Write the next (H, W, 3) uint8 frame as its own PNG; its path."""
         path = write_png(self.folder / self.name.format(self.n_frames), frame)
         self.n_frames += 1
         return path

@@ -2,7 +2,7 @@
 
 Written here rather than taken from a library: on the shared clips bvhio 1.5.4
 needs 1.2 s for the 1,317-frame Daz clip and `bvh` 0.3 needs 3.9 s for 200 of
-its frames, against ~0.1 s for this numpy parser (see README, "BVH").
+its frames, against ~0.1 s for this numpy parser (see README, "Motion model and BVH").
 """
 
 from __future__ import annotations
@@ -47,6 +47,7 @@ class JointChannels:
 
     @property
     def rotation_columns(self) -> list[int]:
+        """MOTION columns of this joint's rotation channels, in file order."""
         return [self.start + i for i, n in enumerate(self.names) if n.lower().endswith("rotation")]
 
     @property
@@ -102,6 +103,7 @@ class BvhDocument:
 
     @property
     def n_channels(self) -> int:
+        """Channels per MOTION line, over every joint."""
         return sum(len(c.names) for c in self.channels)
 
 

@@ -5,8 +5,10 @@ from __future__ import annotations
 import os
 from collections.abc import Iterator
 from contextlib import contextmanager
+from typing import Any
 
 import numpy as np
+from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from kitsuke.core.lower_body import ANKLE, KNEE, PELVIS, LowerBody, heading_frames
@@ -40,7 +42,7 @@ def _body(positions_m: np.ndarray, vec: np.ndarray) -> np.ndarray:
 
 
 @contextmanager
-def new_figure(*args, **kwargs) -> Iterator[tuple]:
+def new_figure(*args: Any, **kwargs: Any) -> Iterator[tuple[Figure, Any]]:
     """A figure and its axes, as ``pyplot.subplots(*args, **kwargs)`` gives them, but made
     without pyplot: no backend is chosen for the process and no figure is kept open (a
     notebook's inline plots stay as they were). ``figsize`` and ``dpi`` go to the figure."""
@@ -48,7 +50,7 @@ def new_figure(*args, **kwargs) -> Iterator[tuple]:
     yield fig, fig.subplots(*args, **kwargs)
 
 
-def suptitle(fig, text: str) -> None:
+def suptitle(fig: Figure, text: str) -> None:
     """``fig.suptitle`` taking ``text`` as it is: a file name's ``$`` is not maths markup."""
     fig.suptitle(text, parse_math=False)
 
@@ -57,8 +59,8 @@ LEG_JOINTS = {"l": ("hip_l", "knee_l", "ankle_l", "toe_l"), "r": ("hip_r", "knee
 LEG_COLOURS = {"l": "#27ae60", "r": "#c0392b"}  # green and red: apart from the cloth's blues
 
 
-def cloth_panel(ax, horizontal_m: np.ndarray, height_m: np.ndarray, colour, title: str, half_width_m: float,
-                top_m: float, fontsize: float, xlabel: str = "") -> None:
+def cloth_panel(ax: Axes, horizontal_m: np.ndarray, height_m: np.ndarray, colour: Any, title: str,
+                half_width_m: float, top_m: float, fontsize: float, xlabel: str = "") -> None:
     """One view of a garment's vertices (N,) across and (N,) up, metres: dots, equal axes from
     ``-half_width_m`` to ``half_width_m`` and from just under the floor to ``top_m``; ``xlabel``
     names the horizontal axis (the vertical is the height above the floor, m)."""
@@ -73,7 +75,7 @@ def cloth_panel(ax, horizontal_m: np.ndarray, height_m: np.ndarray, colour, titl
     ax.set_ylabel("height (m)", fontsize=6)
 
 
-def draw_legs(ax, keypoints_m: np.ndarray, axis: int, centre_m: float, legend: bool = False) -> None:
+def draw_legs(ax: Axes, keypoints_m: np.ndarray, axis: int, centre_m: float, legend: bool = False) -> None:
     """Each leg of one pose (17, 3) drawn hip to toe over a ``cloth_panel``: world ``axis`` (0 X,
     2 Z) across, less ``centre_m``; left green, right red (labelled when ``legend``)."""
     from kitsuke.core.body_pose import KP
@@ -86,7 +88,7 @@ def draw_legs(ax, keypoints_m: np.ndarray, axis: int, centre_m: float, legend: b
         ax.legend(fontsize=6, loc="upper right")
 
 
-def save_png(fig, path: str | os.PathLike, dpi: int = 110) -> None:
+def save_png(fig: Figure, path: str | os.PathLike, dpi: int = 110) -> None:
     """``fig`` as a PNG at ``path``, written to a temporary name and renamed."""
     with atomic_path(path) as tmp:
         fig.savefig(tmp, format="png", dpi=dpi)
