@@ -99,6 +99,23 @@ def test_missing_folders_are_made_and_text_is_utf8(tmp_path):
     assert target.read_text(encoding="utf-8") == "second"
 
 
+def test_a_failed_write_removes_the_folders_made_for_it_and_no_others(tmp_path):
+    with pytest.raises(RuntimeError), atomic_path(tmp_path / "a" / "b" / "out.mp4"):
+        raise RuntimeError("no person in view")
+    assert list(tmp_path.iterdir()) == []  # not a/b/ left behind
+    (tmp_path / "a").mkdir()
+    (tmp_path / "a" / "mine.txt").write_text("kept")
+    with pytest.raises(RuntimeError), atomic_path(tmp_path / "a" / "b" / "c" / "out.mp4"):
+        raise RuntimeError("interrupted")
+    assert [p.name for p in tmp_path.rglob("*")] == ["a", "mine.txt"]  # a/ was there before
+
+
+def test_a_staged_folder_that_fails_removes_the_folders_made_above_it(tmp_path):
+    with pytest.raises(RuntimeError), staged_folder(tmp_path / "x" / "y" / "run"):
+        raise RuntimeError("the preview failed")
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_json_is_strict_with_non_finite_numpy_floats_as_null(tmp_path):
     """The benchmarks' figures are numpy floats; a NaN among them must not make the file unreadable."""
     path = tmp_path / "bench.json"
@@ -144,6 +161,19 @@ def test_a_staged_folder_replaces_an_earlier_runs_files_by_their_names_only(tmp_
     with pytest.raises(RuntimeError), staged_folder(out, replaces=("frame_*.obj",)):
         raise RuntimeError("a failed run replaces nothing")
     assert (out / "frame_00000.obj").read_text() == "v 0 0 0"
+
+
+def test_a_staged_folder_removes_a_subfolder_its_replacing_emptied(tmp_path):
+    """demo's tryon/ of a run with photos is not left, empty or not, after a run without."""
+    out = tmp_path / "demo"
+    (out / "tryon").mkdir(parents=True)
+    (out / "tryon" / "messi5.png").write_text("before")
+    (out / "keyframes").mkdir()
+    (out / "keyframes" / "mine.txt").write_text("the user's")
+    (out / "keyframes" / "front_lift_00090.png").write_text("before")
+    with staged_folder(out, replaces=("keyframes/*.png", "tryon/*")) as stage:
+        write_text_atomic(stage / "report.json", "{}")
+    assert sorted(str(p.relative_to(out)) for p in out.rglob("*")) == ["keyframes", "keyframes/mine.txt", "report.json"]
 
 
 def test_a_staged_folder_that_fails_leaves_nothing_of_the_run(tmp_path):

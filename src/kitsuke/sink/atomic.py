@@ -52,19 +52,37 @@ def check_output(path: str | os.PathLike, folder: bool = False) -> Path:
     return target
 
 
+def _missing_folders(folder: Path) -> list[Path]:
+    """``folder`` and those above it that do not exist yet, deepest first: what ``mkdir -p`` makes."""
+    missing = []
+    while not folder.exists() and folder != folder.parent:
+        missing.append(folder)
+        folder = folder.parent
+    return missing
+
+
+def _remove_empty(folders: list[Path]) -> None:
+    """Remove each of ``folders`` (deepest first) that is empty; anything with a file in it stays."""
+    for folder in folders:
+        with contextlib.suppress(OSError):
+            folder.rmdir()
+
+
 @contextlib.contextmanager
 def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
     """Yield a temporary path beside ``path``; rename it over ``path`` on success.
 
-    On any exception the temporary file is removed and ``path`` is untouched. A
-    ``path`` that is a device or a folder is refused (``check_output``): renamed over,
-    ``/dev/null`` would become a file.
+    On any exception the temporary file is removed, ``path`` is untouched, and the
+    folders made for it are removed again. A ``path`` that is a device or a folder is
+    refused (``check_output``): renamed over, ``/dev/null`` would become a file.
     """
     target = check_output(path)  # never renamed over a device or a folder
+    made = _missing_folders(target.parent)
     try:
         target.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".part", dir=target.parent)
     except OSError as exc:
+        _remove_empty(made)
         raise KitsukeInputError(str(target), f"cannot write here ({exc.strerror or exc})") from None
     os.close(fd)
     tmp_path = Path(tmp)
@@ -75,9 +93,11 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
             os.replace(tmp_path, target)
         except OSError as exc:
             raise KitsukeInputError(str(target), f"cannot write here ({exc.strerror or exc})") from None
+        made = []  # written: its folders stay
     finally:
         if tmp_path.exists():
             tmp_path.unlink()
+        _remove_empty(made)
 
 
 @contextlib.contextmanager
@@ -87,18 +107,19 @@ def staged_folder(path: str | os.PathLike, replaces: tuple[str, ...] = ()) -> It
 
     A command with several outputs (``simulate``, ``demo``) writes them all here: on any
     exception the temporary folder is removed, and ``path`` holds none of this run's files
-    (a ``path`` made for the run is removed again). Files already in ``path`` that this run
+    (a ``path`` made for the run, and the folders made above it, are removed again). Files already in ``path`` that this run
     does not write are kept, except those matching a ``replaces`` glob (the command's own
     names, ``frame_*.obj``): an earlier run's, which would otherwise stand among this run's
     as if of it. Inside, not beside: the renames stay on one file system (a symlinked or
     mounted ``path``) and need no right to write in ``path``'s parent.
     """
     target = check_output(path, folder=True)
-    made = not target.exists()
+    made = _missing_folders(target)
     try:
         target.mkdir(parents=True, exist_ok=True)
         tmp = Path(tempfile.mkdtemp(prefix=".kitsuke-stage.", dir=target))
     except OSError as exc:
+        _remove_empty(made)
         raise KitsukeInputError(str(target), f"cannot write here ({exc.strerror or exc})") from None
     try:
         yield tmp
@@ -113,16 +134,17 @@ def staged_folder(path: str | os.PathLike, replaces: tuple[str, ...] = ()) -> It
             except OSError as exc:
                 raise KitsukeInputError(str(dest), f"cannot write here ({exc.strerror or exc})") from None
         written = {target / f.relative_to(tmp) for f in files}
+        emptied = set()
         for pattern in replaces:
             for old in target.glob(pattern):
                 if old.is_file() and old not in written:
                     old.unlink()
-        made = False  # the run's folder stays
+                    emptied.add(old.parent)
+        _remove_empty(sorted(emptied - {target}, key=lambda p: -len(p.parts)))  # tryon/ with none left
+        made = []  # the run's folder stays
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
-        if made:
-            with contextlib.suppress(OSError):
-                target.rmdir()  # only if empty: nothing of anyone else's is removed
+        _remove_empty(made)  # only if empty: nothing of anyone else's is removed
 
 
 def write_text_atomic(path: str | os.PathLike, text: str) -> None:
