@@ -13,6 +13,8 @@ with the new profile and with the shipped one.
 from __future__ import annotations
 
 import argparse
+import math
+import sys
 from pathlib import Path
 
 import kitsuke
@@ -32,7 +34,17 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--fine", action="store_true", help="the default mesh and 7 bisection steps")
     parser.add_argument("-o", "--output", default="out/example_acquire", help="folder for the profile and picture")
     args = parser.parse_args(argv)
+    steps = 180.0 / args.step_deg if args.step_deg > 0 else 0.0
+    if not (steps >= 2 and math.isclose(steps, round(steps))):
+        parser.error(f"--step-deg {args.step_deg:g}: must divide 180 into 2 or more steps")
+    try:
+        return run(args)
+    except kitsuke.KitsukeInputError as exc:  # an unknown body or garment, an unwritable output: one line
+        print(f"acquire_profile: {exc}", file=sys.stderr)
+        return 2
 
+
+def run(args: argparse.Namespace) -> int:
     settings = SweepSettings() if args.fine else SweepSettings(bisection_steps=4, mesh=COARSE_MESH)
     acq = acquire_many([Job(args.garment, args.body)], step_deg=args.step_deg, settings=settings, progress=True)[0]
     out = Path(args.output)

@@ -11,6 +11,7 @@ beside no correction.
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 import kitsuke
@@ -21,7 +22,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("input", nargs="?", help="a BVH file (default: the paper's front lift, generated)")
     parser.add_argument("-o", "--output", default="out/example_correct", help="folder for corrected.bvh")
     args = parser.parse_args(argv)
+    try:
+        return run(args)
+    except kitsuke.KitsukeInputError as exc:  # an unreadable or malformed file, an unwritable output: one line
+        print(f"correct_bvh: {exc}", file=sys.stderr)
+        return 2
 
+
+def run(args: argparse.Namespace) -> int:
     # A file read (units found from the leg length, metres out), or the paper's motion as a clip.
     clip = kitsuke.read_bvh(args.input) if args.input else kitsuke.paper_clip("front_lift")
     motion, mapping = clip.motion, clip.mapping

@@ -11,6 +11,7 @@ frames, the legs drawn over the cloth).
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 import kitsuke
@@ -24,7 +25,16 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--frames", type=int, default=None, help="simulate at most this many 30 fps frames")
     parser.add_argument("-o", "--output", default="out/example_dress", help="folder for the preview PNGs")
     args = parser.parse_args(argv)
+    if args.frames is not None and args.frames < 1:
+        parser.error(f"--frames {args.frames}: must be at least 1")
+    try:
+        return run(args)
+    except kitsuke.KitsukeInputError as exc:  # an unreadable clip or garment, an unwritable output: one line
+        print(f"dress_clip: {exc}", file=sys.stderr)
+        return 2
 
+
+def run(args: argparse.Namespace) -> int:
     clip = kitsuke.read_bvh(args.input) if args.input else kitsuke.paper_clip("front_lift")
     motion, mapping = clip.motion, clip.mapping
     garment = kitsuke.load_garment(args.garment)

@@ -11,6 +11,7 @@ script checks that too.
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 
 import numpy as np
@@ -22,8 +23,11 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("input", nargs="?", help="a BVH file (default: the paper's side spread, generated)")
     args = parser.parse_args(argv)
-
-    clip = kitsuke.read_bvh(args.input) if args.input else kitsuke.paper_clip("side_spread")
+    try:
+        clip = kitsuke.read_bvh(args.input) if args.input else kitsuke.paper_clip("side_spread")
+    except kitsuke.KitsukeInputError as exc:  # an unreadable or malformed file: one line
+        print(f"stream: {exc}", file=sys.stderr)
+        return 2
     motion, mapping = clip.motion, clip.mapping
     lower = kitsuke.lower_body_from_motion(motion, mapping)
     corrector = kitsuke.make_corrector("paper", kitsuke.load_profile())

@@ -61,6 +61,8 @@ def test_solver_frames_by_hand(walk):
     np.testing.assert_array_equal(solver_frames(pose), [0, 4, 8])
     np.testing.assert_array_equal(solver_frames(pose, max_frames=2), [0, 4])
     np.testing.assert_array_equal(solver_frames(pose, max_frames=50), [0, 4, 8])
+    with pytest.raises(ValueError, match="max_frames must be 0 or more, got -4"):
+        solver_frames(pose, max_frames=-4)  # not the last frames but 4, as a slice would read it
     frames = solver_frames(walk)
     assert len(frames) == 86 and frames[-1] == 340  # ceil(343 / 4); the last a multiple of 4 below 343
     np.testing.assert_array_equal(solver_frames(still_pose(7, 30)), np.arange(7))

@@ -82,3 +82,16 @@ def test_acquire_profile_measures_a_profile_the_corrector_takes(tmp_path):
 def test_every_example_says_what_it_does(script):
     proc = _start(script, "--help")
     assert proc.returncode == 0 and "usage:" in proc.stdout
+
+
+@pytest.mark.parametrize("script, args", [
+    ("correct_bvh.py", ("README.md",)),
+    ("stream.py", ("README.md",)),
+    ("dress_clip.py", ("README.md",)),
+    ("acquire_profile.py", ("--body", "Q")),
+])
+def test_every_example_answers_bad_input_in_one_line(tmp_path, script, args):
+    proc = _start(script, *args, "-o", str(tmp_path / "out")) if script != "stream.py" else _start(script, *args)
+    assert proc.returncode == 2 and proc.stdout == "" and proc.stderr.count("\n") == 1, proc.stderr
+    assert proc.stderr.startswith(script.removesuffix(".py") + ": ")
+    assert not (tmp_path / "out").exists()
