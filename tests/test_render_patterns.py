@@ -95,6 +95,7 @@ def test_load_pattern_bad_file_is_one_line(tmp_path):
         with pytest.raises(KitsukeInputError) as e:
             load_pattern(p)
         assert str(p) in str(e.value) and "\n" not in str(e.value)
+        assert "backend" not in str(e.value)  # imageio's inner words ("Could not find a backend") are not quoted
 
 
 def test_every_garment_pattern_but_plain_is_drawn():

@@ -113,6 +113,13 @@ def test_a_file_no_image_plugin_knows_is_named_in_plain_words(tmp_path):
         read_image(path)
 
 
+def test_a_folder_given_as_an_image_or_a_video_is_called_a_folder(tmp_path):
+    with pytest.raises(KitsukeInputError, match="is a folder, not an image$"):
+        read_image(tmp_path)
+    with pytest.raises(KitsukeInputError, match="is a folder, not a video$"):
+        VideoFileSource(tmp_path)
+
+
 # ----- video files
 
 
@@ -168,7 +175,8 @@ def test_truncated_video_without_index_is_refused(clip, tmp_path):
     with pytest.raises(KitsukeInputError, match="cannot read as video") as err:
         VideoFileSource(cut)
     assert str(cut) in str(err.value) and "\n" not in str(err.value)
-    assert "a truncated file, or not a video" in str(err.value)  # said in kitsuke's words, not only imageio's
+    assert "an MP4 cut off before its end, or not an MP4" in str(err.value)  # said in kitsuke's words
+    assert "probably interrupted" not in str(err.value)  # not imageio-ffmpeg's paragraph on recordings
 
 
 @pytest.mark.parametrize("content, why", [(None, "no such file"), (b"garbage" * 100, ""), (b"", "empty file")])
@@ -203,6 +211,14 @@ def test_missing_camera_raises_promptly():
     assert time.perf_counter() - start < 3.0
     assert err.value.where == "camera 99"
     assert str(err.value).startswith("camera 99: no camera found")
+
+
+def test_a_file_that_is_not_a_video_is_no_camera_and_says_so(tmp_path):
+    path = tmp_path / "notes.mp4"
+    path.write_text("not a video\n")
+    with pytest.raises(KitsukeInputError, match="not a video OpenCV can read") as err:
+        CameraSource(str(path))
+    assert err.value.where == f"camera {path}"
 
 
 def test_camera_over_a_video_file_yields_frames_then_stops(clip):

@@ -53,9 +53,19 @@ def first_line(exc: BaseException, limit: int = 200) -> str:
 def video_read_error(exc: BaseException) -> str:
     """One line for ffmpeg failing to open a video: its own words, and what they usually mean."""
     why = first_line(exc)
+    if "no moov atom" in why:  # imageio-ffmpeg's guess ("probably interrupted") fits a text file too
+        return "cannot read as video (no MP4 index, its moov atom: an MP4 cut off before its end, or not an MP4)"
     if "meta information" in why:  # imageio-ffmpeg's words when ffmpeg printed no stream header
-        return f"cannot read as video (no stream found: a truncated file, or not a video; ffmpeg: {why})"
+        return "cannot read as video (no stream found: a truncated file, or not a video)"
     return f"cannot read as video ({why})"
+
+
+def image_read_error(exc: BaseException) -> str:
+    """One line for imageio failing to read a picture: its own words, or what they mean."""
+    why = first_line(exc)
+    if "Could not find a backend" in why:  # imageio's words for bytes no plugin knows
+        why = "not a picture format imageio knows: PNG, JPEG, ..."
+    return f"cannot read as an image ({why})"
 
 
 def read_text_file(path: str | os.PathLike, what: str) -> str:

@@ -19,7 +19,7 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from kitsuke.errors import KitsukeInputError, first_line
+from kitsuke.errors import KitsukeInputError, image_read_error
 
 Colour = str | Sequence[float]
 
@@ -278,7 +278,7 @@ def load_pattern(path: str | os.PathLike) -> np.ndarray:
             warnings.simplefilter("ignore", DeprecationWarning)
             img = np.asarray(iio.imread(path))
     except Exception as exc:  # noqa: BLE001 - imageio's plugins raise their own types
-        raise KitsukeInputError(str(path), f"cannot read as an image ({first_line(exc)})") from None
+        raise KitsukeInputError(str(path), image_read_error(exc)) from None
     if img.ndim == 3 and img.shape[-1] not in (1, 2, 3, 4) or img.ndim not in (2, 3):
         raise KitsukeInputError(str(path), f"not a single 2-D image (shape {img.shape})")
     if img.dtype == np.uint16:

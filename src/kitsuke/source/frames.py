@@ -25,13 +25,15 @@ from typing import Self
 
 import numpy as np
 
-from kitsuke.errors import KitsukeInputError, first_line, video_read_error
+from kitsuke.errors import KitsukeInputError, first_line, image_read_error, video_read_error
 
 
 def _cv2():
     """OpenCV, with its own logging off: a missing camera is reported in one line of ours,
-    not beside V4L2 and Orbbec-probe warnings (the obsensor backend is skipped too)."""
+    not beside V4L2 and Orbbec-probe warnings (the obsensor backend is skipped too), nor
+    beside FFmpeg's own lines on a file that is not a video ("moov atom not found")."""
     os.environ.setdefault("OPENCV_VIDEOIO_PRIORITY_OBSENSOR", "0")  # read when videoio starts
+    os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "-8")  # AV_LOG_QUIET; read when FFmpeg is first used
     import cv2
 
     cv2.setLogLevel(0)  # 0: silent
@@ -106,6 +108,8 @@ def read_image(path: str | os.PathLike) -> Frame:
     import imageio.v3 as iio
 
     p = str(path)
+    if Path(p).is_dir():
+        raise KitsukeInputError(p, "is a folder, not an image")
     if not Path(p).is_file():
         raise KitsukeInputError(p, "cannot read as an image (no such file)")
     if Path(p).stat().st_size == 0:
@@ -115,10 +119,7 @@ def read_image(path: str | os.PathLike) -> Frame:
             warnings.simplefilter("ignore", DeprecationWarning)
             a = np.asarray(iio.imread(p))
     except Exception as exc:  # noqa: BLE001 - imageio's plugins raise their own types
-        why = first_line(exc)
-        if "Could not find a backend" in why:  # imageio's words for bytes no plugin knows
-            why = "not a picture format imageio knows: PNG, JPEG, ..."
-        raise KitsukeInputError(p, f"cannot read as an image ({why})") from None
+        raise KitsukeInputError(p, image_read_error(exc)) from None
     captured_s = time.perf_counter()
     if a.dtype == np.uint16:
         a = (a >> 8).astype(np.uint8)
@@ -186,6 +187,8 @@ class VideoFileSource(_ClosedOnExit):
 
         self.path = Path(path)
         p = str(path)
+        if self.path.is_dir():
+            raise KitsukeInputError(p, "is a folder, not a video")
         if not self.path.is_file():
             raise KitsukeInputError(p, "cannot read as video (no such file)")
         if self.path.stat().st_size == 0:
@@ -344,7 +347,8 @@ class CameraSource(_ClosedOnExit):
     ------
     KitsukeInputError
         ``KitsukeInputError(f"camera {device}", "no camera found (...)")``
-        when the device cannot be opened within ``open_timeout_s``.
+        when the device cannot be opened within ``open_timeout_s``; "not a
+        video OpenCV can read (...)" for a file that opens as none.
     """
 
     def __init__(
@@ -384,7 +388,10 @@ class CameraSource(_ClosedOnExit):
         if "error" in self._open_info:
             self._stop.set()
             self._thread.join(1.0)
-            raise KitsukeInputError(self.where, f"no camera found ({self._open_info['error']})")
+            reason = self._open_info["error"]
+            if isinstance(self.device, str) and Path(self.device).is_file():
+                raise KitsukeInputError(self.where, f"not a video OpenCV can read ({reason})")
+            raise KitsukeInputError(self.where, f"no camera found ({reason})")
         self.size_px: tuple[int, int] = self._open_info["size_px"]
         self.fps: float = self._open_info["fps"]
 
