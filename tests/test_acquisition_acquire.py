@@ -72,9 +72,10 @@ def test_dask_cluster_gives_the_local_result(coarse_local):
     assert remote.profile.provenance["executor"].startswith("dask distributed")
 
 
-def test_bad_step_is_refused():
-    with pytest.raises(ValueError, match="divide 180"):
-        acquire_many([Job("komon", "M")], step_deg=7.0)
+@pytest.mark.parametrize("step_deg", [7.0, 0.0, -30.0, float("nan")])
+def test_bad_step_is_refused(step_deg):
+    with pytest.raises(ValueError, match="divide 180"):  # 0 raised ZeroDivisionError
+        acquire_many([Job("komon", "M")], step_deg=step_deg)
 
 
 def test_profile_json_validates_and_round_trips(coarse_local):

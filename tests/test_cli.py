@@ -380,6 +380,9 @@ def test_render_bad_view_one_line(tmp_path):
     assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
     assert "--view front,top" in r.stderr and "'top' is not a view" in r.stderr
     assert not out.exists()
+    r = run("render", MOCAP / "bandai_bow_normal_001.bvh", "-o", out, "--view", "front,front")
+    assert r.returncode == 2 and r.stderr.strip() == "kitsuke: --view front,front: names a view twice", r.stderr
+    assert not out.exists()
 
 
 @pytest.mark.parametrize("command, flag", [("correct", "-o"), ("correct", "--report"), ("compare", "--report"),
@@ -436,7 +439,9 @@ def test_correct_refuses_a_hip_it_could_not_write_before_correcting(tmp_path):
 @pytest.mark.parametrize("args, expect", [
     (("--step-deg", "7"), "--step-deg 7: must divide 180"),
     (("--step-deg", "0"), "--step-deg 0: must divide 180"),
-    (("--bisection-steps", "0"), "--bisection-steps 0: must be at least 1"),
+    (("--bisection-steps", "0"), "--bisection-steps 0: must be 1 to 30"),
+    (("--bisection-steps", "31"), "--bisection-steps 31: must be 1 to 30"),
+    (("--body", "S,L"), "2 profiles go into a folder; give a folder name"),
     (("--body", ",,"), "names no body"),
     (("--body", "M,XL"), "--body XL: unknown body preset"),
     (("--scheduler", "bogus"), "--scheduler bogus: must be a Dask address"),
@@ -447,6 +452,13 @@ def test_acquire_bad_argument_is_one_line_before_the_sweep(tmp_path, args, expec
     out = tmp_path / "p.json"
     r = run("acquire", "--garment", "komon", "-o", out, *args)
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and expect in r.stderr, r.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_acquire_names_a_profile_that_is_not_json(tmp_path):
+    r = run("acquire", "--garment", "komon", "-o", tmp_path / "p.txt")
+    assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
+    assert "p.txt: a profile is written as .json; name it so" in r.stderr
     assert list(tmp_path.iterdir()) == []
 
 
@@ -487,6 +499,16 @@ def test_demo_names_a_photo_it_cannot_dress_and_goes_on(tmp_path):
     assert rep["tryon"]["empty_room.png"] == {"not_dressed": "no person found in the image"}
     assert set(rep["tryon"]["basketball1.png"]["leg_outside_m"]) == {"left", "right"} and (tmp_path / "d" / "tryon" / "basketball1.png").exists()
     assert "1 of 2 photos dressed in" in r.stdout
+    (tmp_path / "d" / "mine.txt").write_text("the user's")
+    r = run("demo", "-o", tmp_path / "d", "--no-video")  # again, without photos: none of the first run's left
+    assert r.returncode == 0, r.stderr
+    assert not (tmp_path / "d" / "tryon").exists() and (tmp_path / "d" / "mine.txt").exists()
+
+
+def test_demo_refuses_a_bad_garment_even_without_video(tmp_path):
+    r = run("demo", "-o", tmp_path / "d", "--no-video", "--garment", "nope")
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "nope: no such garment" in r.stderr, r.stderr
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_demo_refuses_a_folder_with_no_photos_before_any_work(tmp_path):

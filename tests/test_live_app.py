@@ -76,6 +76,30 @@ def test_live_without_a_camera_is_one_line():
     assert r.stderr.startswith("kitsuke: camera 7: no camera found") and r.stderr.count("\n") == 1, r.stderr
 
 
+def test_live_on_a_file_that_is_not_a_video_is_one_line_without_ffmpegs_own(tmp_path):
+    src = tmp_path / "notes.mp4"
+    src.write_text("not a video\n")
+    r = _kitsuke("live", "--camera", src, timeout=60)
+    assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr  # no "[mov,mp4,...] moov atom not found"
+    assert f"camera {src}: not a video OpenCV can read" in r.stderr
+
+
+def test_live_does_not_record_over_the_file_it_plays(tmp_path, person_video):
+    import shutil
+
+    src = tmp_path / "in.mp4"
+    shutil.copy(person_video[0], src)
+    before = src.read_bytes()
+    r = _kitsuke("live", "--camera", src, "--record", tmp_path / "." / "in.mp4", timeout=60)
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "is the input itself" in r.stderr, r.stderr
+    assert src.read_bytes() == before and [p.name for p in tmp_path.iterdir()] == ["in.mp4"]
+
+
+def test_live_refuses_a_negative_camera_index():
+    r = _kitsuke("live", "--camera=-1", timeout=60)
+    assert r.returncode == 2 and r.stderr.strip() == "kitsuke: --camera -1: a camera index is 0 or more", r.stderr
+
+
 _LIVE = """
 import sys
 from kitsuke.live.app import TryOnOptions, run_live

@@ -175,15 +175,15 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
     final = Path(args.output)
     profile = load_profile(args.profile)
-    if not args.no_video or args.photos:
-        from kitsuke.cloth.garment import load_garment
+    from kitsuke.cloth.garment import load_garment
 
-        load_garment(args.garment)  # a bad garment is refused before anything is written
+    load_garment(args.garment)  # a bad garment is refused before anything is written, even if unused
     if args.photos and not Path(args.photos).is_dir():
         raise KitsukeInputError(str(args.photos), "no such folder of photos")
     if args.photos and not _photos_in(Path(args.photos)):
         raise KitsukeInputError(str(args.photos), f"no photos ({', '.join(IMAGE_SUFFIXES)}) in this folder")
-    with staged_folder(final) as stage:  # every file of the run appears at the end, or none
+    # every file of the run appears at the end, or none; an earlier run's key frames and photos go
+    with staged_folder(final, replaces=("keyframes/*/frame_*.png", "tryon/*.png")) as stage:
         summary = {}
         for name in tqdm(PAPER_MOTIONS, desc="kitsuke demo", unit="motion", disable=None):
             clip = paper_clip(name)
@@ -378,6 +378,8 @@ def _views(text: str) -> tuple[str, ...]:
     for v in views:
         if v not in VIEWS:
             raise KitsukeInputError(f"--view {text}", f"{v!r} is not a view; use {', '.join(VIEWS)} or several: front,side")
+    if len(set(views)) < len(views):
+        raise KitsukeInputError(f"--view {text}", "names a view twice")
     return views
 
 
@@ -437,8 +439,9 @@ def cmd_acquire(args: argparse.Namespace) -> int:
     n_steps = 180.0 / args.step_deg if args.step_deg > 0 else 0.0
     if not (args.step_deg >= 0.5 and abs(n_steps - round(n_steps)) < 1e-9 and round(n_steps) >= 2):
         raise KitsukeInputError(f"--step-deg {args.step_deg:g}", "must divide 180° into 2 or more steps of at least 0.5°")
-    if args.bisection_steps < 1:
-        raise KitsukeInputError(f"--bisection-steps {args.bisection_steps}", "must be at least 1")
+    if not 1 <= args.bisection_steps <= MAX_BISECTION_STEPS:
+        raise KitsukeInputError(f"--bisection-steps {args.bisection_steps}",
+                                f"must be 1 to {MAX_BISECTION_STEPS} (each halves the tolerance; 7 gives 3 mm)")
     if args.workers is not None and args.workers < 1:
         raise KitsukeInputError(f"--workers {args.workers}", "must be at least 1")
     if args.scheduler is not None and not re.fullmatch(
@@ -459,6 +462,10 @@ def cmd_acquire(args: argparse.Namespace) -> int:
     settings = SweepSettings(bisection_steps=args.bisection_steps, mesh=mesh)
     out = Path(args.output)
     many = bool(args.catalog) or len(jobs) > 1  # a folder of profiles, as check_outputs checked it
+    if many and out.suffix.lower() == ".json":
+        raise KitsukeInputError(f"-o {args.output}", f"{len(jobs)} profiles go into a folder; give a folder name")
+    if not many and out.suffix.lower() != ".json":
+        raise KitsukeInputError(f"-o {args.output}", "a profile is written as .json; name it so")
     folder = out if many else out.parent
     pictures = ("regions.png", "reach.png") + (() if args.no_limit_pictures else ("limits.png",))
 
@@ -472,12 +479,13 @@ def cmd_acquire(args: argparse.Namespace) -> int:
         target, report = outputs(job.name)
         for path in (target, *(report / f for f in pictures)):
             check_output(path)
-    results = acquire_many(jobs, step_deg=args.step_deg, settings=settings, workers=args.workers,
-                           scheduler=args.scheduler, progress=True)
     lines = []
     with contextlib.ExitStack() as stack:  # every profile and picture of the run, moved in at the end
+        # staged before the sweeps: a folder that takes no file (as root, /proc) fails now, not after them
         stage = stack.enter_context(staged_folder(folder))
         report_stage = stack.enter_context(staged_folder(args.report)) if args.report else None
+        results = acquire_many(jobs, step_deg=args.step_deg, settings=settings, workers=args.workers,
+                               scheduler=args.scheduler, progress=True)
         for acq in results:
             name = acq.profile.name
             target, report = outputs(name)
@@ -538,6 +546,8 @@ def cmd_live(args: argparse.Namespace) -> int:
     """``kitsuke live``: the mirror, from a camera (or a file played as one); exit status."""
     from kitsuke.live.app import run_live
 
+    if re.fullmatch(r"-[0-9]+", str(args.camera)):
+        raise KitsukeInputError(f"--camera {args.camera}", "a camera index is 0 or more")
     camera = int(args.camera) if re.fullmatch(r"[0-9]+", str(args.camera)) else args.camera
     if args.max_frames is not None and args.max_frames < 1:
         raise KitsukeInputError(f"--max-frames {args.max_frames}", "must be at least 1")
@@ -685,6 +695,8 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+MAX_BISECTION_STEPS = 30  # acquire: 30 halvings of a 0.4 m bone bring the tolerance under a nanometre
+
 #: Per command, its output arguments: (attribute, a folder?, the suffixes a file may have: what is
 #: written in it, as an MP4 named .avi misleads players). Checked before any work.
 OUTPUTS = {
@@ -711,7 +723,7 @@ def check_outputs(args: argparse.Namespace) -> None:
     """
     from kitsuke.sink.atomic import check_output
 
-    source = getattr(args, "input", None)
+    source = args.camera if args.command == "live" else getattr(args, "input", None)  # a file played as the camera
     for attr, folder, want in OUTPUTS.get(args.command, ()):
         value = getattr(args, attr, None)
         if value is not None:

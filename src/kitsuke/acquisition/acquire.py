@@ -44,7 +44,7 @@ from kitsuke.cloth.simulation import (
 )
 from kitsuke.core.body_pose import KP, BodyPose
 from kitsuke.correction.profile import LEVELS, ConstraintProfile, LevelRegion, Reach
-from kitsuke.errors import KitsukeInputError
+from kitsuke.errors import KitsukeInputError, first_line
 
 
 @dataclass(frozen=True)
@@ -186,7 +186,11 @@ def _run_tasks(tasks: list, workers: int, scheduler: str | None, progress: bool)
             from distributed import Client
             from distributed import as_completed as dask_completed
 
-            with Client(scheduler) as client:
+            try:
+                client = Client(scheduler)
+            except OSError as exc:  # Dask's TimeoutError too: nothing at that address answered
+                raise KitsukeInputError(f"scheduler {scheduler}", f"no Dask scheduler answered ({first_line(exc)})") from None
+            with client:
                 futures = client.map(_sweep_task, tasks, pure=False)
                 for fut in dask_completed(futures):
                     out.append(fut.result())
@@ -233,7 +237,7 @@ def acquire_many(
     scheduler
         A Dask distributed scheduler address, e.g. ``tcp://host:8786``.
     """
-    n = round(180.0 / step_deg)
+    n = round(180.0 / step_deg) if step_deg > 0 else 0  # 0 and NaN: refused below
     if n < 2 or not math.isclose(n * step_deg, 180.0, abs_tol=1e-9):
         raise ValueError(f"step_deg must divide 180 into at least 2 steps, got {step_deg}")
     phis = sweep_directions_deg(step_deg)
