@@ -6,8 +6,8 @@ same frames, so a noisy machine still gives stable ratios:
 
 * ``serial``: one thread, pose then dressing, frame after frame (the peer);
 * ``pipelined``: no frame dropped (as ``kitsuke video``): the throughput the
-  two cores give, with two stages (pose | correction, cloth, render) and
-  with three (pose | correction, cloth | render: what the commands use);
+  two cores give, with two stages (pose | correction, cloth, render: what
+  the commands use) and with three (pose | correction, cloth | render);
 * ``live``: the file paced at its 30 fps as a camera delivers, newest frame
   only (as ``kitsuke live``), two and three stages: output frame rate,
   dropped frames, and latency from capture to the composited frame.

@@ -588,7 +588,7 @@ def test_swing_into_own_region_regression():
 # ---------------------------------------------------------------- the reach
 
 def test_straight_limit_stops_a_shank_at_a_straight_knee():
-    from kitsuke.correction.paper import rotate_about, _straight_limit
+    from kitsuke.correction.paper import _straight_limit, rotate_about
 
     lat = (0.0, 1.0)  # the knee faces +Z (its lateral is +X)
     hip, knee = [0.0, 0.9, 0.0], [0.0, 0.5, 0.0]
@@ -618,7 +618,7 @@ def test_canonical_rows_equal_the_rotations_applied_in_order():
     # thigh, then shank, then thigh again (the ankle's reach swinging a
     # straight leg at the hip): the rows a BVH export applies (a thigh's
     # rotation at the hip, then the shank's at the moved knee) give the same pose.
-    from kitsuke.correction.paper import _canonical_rows, rotate_about, _rotate_rotvec
+    from kitsuke.correction.paper import _canonical_rows, _rotate_rotvec, rotate_about
 
     rng = np.random.default_rng(3)
     hip, knee, ankle = np.array([0.1, 0.9, 0.0]), np.array([0.12, 0.5, 0.05]), np.array([0.1, 0.1, -0.02])
