@@ -76,12 +76,12 @@ def test_live_without_a_camera_is_one_line():
     assert r.stderr.startswith("kitsuke: camera 7: no camera found") and r.stderr.count("\n") == 1, r.stderr
 
 
-def test_live_on_a_file_that_is_not_a_video_is_one_line_without_ffmpegs_own(tmp_path):
+def test_live_on_a_file_that_is_not_a_video_is_one_line(tmp_path):
     src = tmp_path / "notes.mp4"
     src.write_text("not a video\n")
     r = _kitsuke("live", "--camera", src, timeout=60)
     assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr  # no "[mov,mp4,...] moov atom not found"
-    assert f"camera {src}: not a video OpenCV can read" in r.stderr
+    assert f"{src}: cannot read as video" in r.stderr
 
 
 def test_live_does_not_record_over_the_file_it_plays(tmp_path, person_video):
@@ -110,8 +110,8 @@ print(stats.frames_in, stats.frames_out, stats.dropped, stats.stop_reason)
 
 
 def test_live_mirror_runs_until_the_camera_stops(tmp_path, person_video, display):
-    """A video file stands in for the camera; it ends (the camera stops): the run ends cleanly,
-    the recording is complete, the keys did what they say."""
+    """A video file stands in for the camera, played at its own rate; it ends (the camera stops):
+    the run ends cleanly, the recording is complete, the keys did what they say."""
     src, _ = person_video
     rec = tmp_path / "rec.mp4"
     r = subprocess.run([sys.executable, "-c", _LIVE, str(src), str(rec), str(tmp_path)], capture_output=True,
@@ -119,7 +119,7 @@ def test_live_mirror_runs_until_the_camera_stops(tmp_path, person_video, display
     assert r.returncode == 0, r.stderr[-3000:]
     frames_in, frames_out, dropped, *reason = r.stdout.split()
     assert int(frames_in) == 40 and int(frames_out) + int(dropped) == 40 and int(frames_out) > 0
-    assert "camera stopped" in " ".join(reason)
+    assert " ".join(reason) == "source ended"  # the file played to its end, at its own rate
     # capture time kept: a dropped frame repeats the one before, up to the last frame shown
     assert int(frames_out) <= probe_video(rec).n_frames <= 40
     assert len(list(tmp_path.glob("kitsuke_*.png"))) == 1  # the screenshot key

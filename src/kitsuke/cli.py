@@ -685,7 +685,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp.set_defaults(func=cmd_video)
 
     sp = sub.add_parser("live", help="the mirror: camera in, dressed and corrected, in a window")
-    sp.add_argument("--camera", default="0", help="camera index, or a video file / URL standing in for one")
+    sp.add_argument("--camera", default="0", help="camera index, or a video file (played at its own rate) / URL standing in for one")
     sp.add_argument("--fullscreen", action="store_true", help="fill the screen with the mirror")
     sp.add_argument("--stats", action="store_true", help="show frames per second and latency (key f)")
     sp.add_argument("--record", help="also write what the window shows to this MP4")

@@ -262,12 +262,17 @@ def run_live(camera: int | str, options: TryOnOptions, fullscreen: bool = False,
         opened but delivered no frame.
     """
     from kitsuke.render.window import MirrorWindow
-    from kitsuke.source.frames import CameraSource
+    from kitsuke.source.frames import CameraSource, VideoFileSource
 
     _check_options(options)
     stop = threading.Event()
     with contextlib.ExitStack() as stack:
-        source = stack.enter_context(CameraSource(camera))
+        if isinstance(camera, str) and Path(camera).is_file():
+            # a file stands in for a camera as one delivers: at its own rate, the pipeline taking the
+            # newest frame (read as fast as it was taken, frames waited in the reader's queue: 348 ms)
+            source = stack.enter_context(VideoFileSource(camera, realtime=True))
+        else:
+            source = stack.enter_context(CameraSource(camera))
         w, h = source.size_px
         est = stack.enter_context(PoseEstimator(static_image=False))
         win = stack.enter_context(MirrorWindow((2 if options.compare else 1) * w, h, "kitsuke",
