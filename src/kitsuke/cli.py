@@ -30,6 +30,7 @@ EXIT_BAD_INPUT = 2
 EXIT_TERMINATED = 128 + 15  # SIGTERM, as signals.py raises it
 MAX_SIZE_PX = 4096  # a view's width or height, pixels: llvmpipe refuses frame buffers far past it
 MIN_SIZE_PX = 64  # and at least: a 10x10 view shows nothing of the kimono
+MAX_BISECTION_STEPS = 30  # acquire: 30 halvings of a 0.4 m bone bring the tolerance under a nanometre
 TAILOR_HELP = "cut the garment to the clip's body: every measurement times its height / 1.60 m (for a body the garment as written is too small for)"
 
 
@@ -694,8 +695,6 @@ def build_parser() -> argparse.ArgumentParser:
     sp.set_defaults(func=cmd_live)
     return p
 
-
-MAX_BISECTION_STEPS = 30  # acquire: 30 halvings of a 0.4 m bone bring the tolerance under a nanometre
 
 #: Per command, its output arguments: (attribute, a folder?, the suffixes a file may have: what is
 #: written in it, as an MP4 named .avi misleads players). Checked before any work.
