@@ -172,6 +172,9 @@ def test_good_minimal_file_corrects(tmp_path):
     src = _write(tmp_path, "ok.bvh", GOOD + ROW + "\n" + ROW + "\n")
     r = run("correct", src, "-o", tmp_path / "ok_out.bvh")
     assert r.returncode == 0, r.stderr
+    from kitsuke.source.bvh import read_bvh
+
+    assert read_bvh(tmp_path / "ok_out.bvh").motion.n_frames == 2
 
 
 def test_missing_file(tmp_path):
@@ -423,6 +426,7 @@ def test_sigterm_removes_the_half_written_video(tmp_path):
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 128 + signal.SIGTERM and b"Traceback" not in err
+    assert err.decode().endswith("kitsuke: terminated; nothing half-written was kept\n"), err
     assert list(tmp_path.iterdir()) == []
 
 
@@ -556,9 +560,20 @@ def test_version_and_every_option_has_help():
 
 
 def test_correct_says_when_it_raised_the_clip_above_the_floor(tmp_path):
-    r = run("correct", MOCAP / "cmu_135_04_front_kick_daz.bvh", "-o", tmp_path / "k.bvh")
+    import re
+
+    from kitsuke.source.bvh import read_bvh
+
+    src = MOCAP / "cmu_135_04_front_kick_daz.bvh"
+    r = run("correct", src, "-o", tmp_path / "k.bvh")
     assert r.returncode == 0, r.stderr
-    assert "raised on 1054 frames, by up to 12.6 cm" in r.stdout
+    said = re.search(r"raised on (\d+) frames, by up to ([0-9.]+) cm", r.stdout)
+    assert said, r.stdout
+    # what it says is what the written root carries: its height above the raw root's, frame by frame
+    lift_m = (read_bvh(tmp_path / "k.bvh").motion.local_translations_m[:, 0, 1]
+              - read_bvh(src).motion.local_translations_m[:, 0, 1])
+    assert lift_m.min() > -1e-6 and int(said.group(1)) == int((lift_m > 1e-6).sum()) > 100
+    assert float(said.group(2)) == pytest.approx(100 * lift_m.max(), abs=0.051)
     r = run("correct", MOCAP / "bandai_bow_normal_001.bvh", "-o", tmp_path / "b.bvh")
     assert r.returncode == 0 and "raised" not in r.stdout
 
@@ -580,17 +595,6 @@ def test_a_signal_raised_inside_compiled_code_exits_as_the_signal(monkeypatch, c
     err = capsys.readouterr().err
     said = "interrupted" if code == 130 else "terminated"
     assert err == f"kitsuke: {said}; nothing half-written was kept\n"
-
-
-def test_sigterm_outside_compiled_code_says_so_in_one_line(monkeypatch, capsys):
-    from kitsuke import cli
-
-    def terminated(args):
-        raise SystemExit(143)  # what signals.py raises for SIGTERM
-
-    monkeypatch.setattr(cli, "cmd_inspect", terminated)
-    assert cli.main(["inspect", str(KICK)]) == 143
-    assert capsys.readouterr().err == "kitsuke: terminated; nothing half-written was kept\n"
 
 
 def test_simulate_notes_a_profile_of_another_garment_and_records_its_inputs(tmp_path):

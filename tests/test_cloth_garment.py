@@ -23,7 +23,12 @@ from kitsuke.errors import KitsukeInputError
 def test_presets_load_in_si_units(name):
     g = load_garment(name)
     assert g.name == name
-    assert 0.2 < g.sode_take_m < 1.2 and 0.1 < g.mass_kg_m2 * 1000 / 1000 < 1.0
+    assert 0.2 < g.sode_take_m < 1.2 and 0.1 < g.mass_kg_m2 < 1.0
+    import tomllib
+    from importlib import resources
+
+    written = tomllib.loads(resources.files("kitsuke.cloth").joinpath(f"data/{name}.toml").read_text(encoding="utf-8"))
+    assert g.mass_kg_m2 == pytest.approx(_find(written, "mass_g_m2") / 1000)  # g/m² as written, kg/m² read
     assert len(g.sha256) == 64
 
 
@@ -138,3 +143,13 @@ def test_the_recorded_hash_is_the_files_own(tmp_path):
     g = load_garment(path)
     assert g.sha256 == hashlib.sha256(path.read_bytes()).hexdigest()
     assert g.mitake_m == load_garment("komon").mitake_m
+
+
+def _find(table: dict, key: str):
+    """``key``'s value wherever it sits in a parsed TOML document."""
+    for k, v in table.items():
+        if k == key:
+            return v
+        if isinstance(v, dict) and (found := _find(v, key)) is not None:
+            return found
+    return None

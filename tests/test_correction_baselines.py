@@ -51,5 +51,6 @@ def test_clamp_keeps_thigh_within_limits():
 
 
 def test_unknown_method():
-    with pytest.raises(ValueError):
-        make_corrector("magic", load_profile())
+    profile = load_profile()
+    with pytest.raises(ValueError, match="unknown method 'magic'"):
+        make_corrector("magic", profile)

@@ -4,6 +4,7 @@ as its source."""
 from __future__ import annotations
 
 import hashlib
+import os
 import sys
 import threading
 from pathlib import Path
@@ -22,6 +23,7 @@ def test_the_build_is_what_its_record_says():
     record = compiled.build_record()
     assert record is not None, f"no build record at {compiled.RECORD}: build with `make` (setup.py)"
     assert set(record["sources"]) == {"paper.py", "region.py"}
+    assert record["compiled"] or os.environ.get("KITSUKE_PURE") == "1", "built as Python unasked"
     assert compiled.is_compiled() == record["compiled"]
     if record["compiled"]:
         for module in (paper, region):
@@ -29,15 +31,13 @@ def test_the_build_is_what_its_record_says():
 
 
 def test_stale_sources_names_an_edited_source(tmp_path, monkeypatch):
-    """A source whose sha256 differs from the record is named; the real ones are current."""
-    assert compiled.stale_sources() == []
-    if not compiled.is_compiled():
-        return  # running as Python: nothing can be stale
+    """A source whose sha256 differs from the record is named (the real ones are current: the
+    session would not have started otherwise); running as Python, nothing is stale."""
     for name in ("paper.py", "region.py"):
         (tmp_path / name).write_bytes((compiled.FOLDER / name).read_bytes())
     (tmp_path / "region.py").write_bytes(b"# edited\n" + (tmp_path / "region.py").read_bytes())
     monkeypatch.setattr(compiled, "FOLDER", tmp_path)
-    assert compiled.stale_sources() == ["region.py"]
+    assert compiled.stale_sources() == (["region.py"] if compiled.is_compiled() else [])
 
 
 def test_source_paper_is_python_and_separate():

@@ -40,7 +40,7 @@ def test_outside_is_half_the_excess_separation():
     out = outside_m(lower.positions_m, prof)
     assert out[0] < 0  # standing: inside
     assert np.isclose(out.max(), (0.5 * (np.linalg.norm((lower.positions_m[:, 3] - lower.positions_m[:, 8])[:, [0, 2]], axis=1)
-                                         - prof.ankle.E(0.0))).max(), atol=0.02)
+                                         - prof.ankle.E(0.0))).max(), rtol=0, atol=1e-9)  # the spread is straight out
 
 
 def test_table_has_a_row_per_report():

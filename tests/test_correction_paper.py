@@ -538,9 +538,11 @@ def test_swing_other_way_must_end_inside_the_previous_region():
     hip, knee, other = [0.35, 0.9, 0.0], [0.0, 0.5, 0.0], [1.0, 0.5, 0.0]
     phi, kx, kz, unreachable = swing_angle(hip, knee, region, (other, table, 1.0, 0.0))
     new = _swing(hip, knee, phi, kx, kz)
-    ends_inside = nearest_point(region, new[0], new[2])[2] <= 1e-9 and math.hypot(
-        new[0] - other[0], new[2] - other[2]) <= 0.3 + 1e-6
-    assert unreachable or ends_inside
+    # no angle ends inside both (the other knee is 0.9 m off, E 0.3 m): said so, and the swing
+    # taken is the one into K_{τ−1}, not the one toward the other knee that ends outside it
+    assert unreachable
+    assert nearest_point(region, new[0], new[2])[2] <= 1e-9
+    assert math.hypot(new[0] - other[0], new[2] - other[2]) > 0.3
 
 
 def test_swing_unreachable_is_reported():

@@ -182,14 +182,25 @@ def test_generator_that_ends_early_says_source_ended():
     assert stats.stop_reason == "source ended"
 
 
-def test_stages_overlap_in_time():
-    def a(frame):
-        time.sleep(0.020)
-        return frame.index
+def _timed(spans: list, stage: str, seconds: float):
+    """A stage that sleeps ``seconds`` and records when it ran: (stage, start, end)."""
+    def run(*_):
+        t0 = time.perf_counter()
+        time.sleep(seconds)
+        spans.append((stage, t0, time.perf_counter()))
+    return run
 
-    stats = run_pipeline(frames(20), a, lambda f, r: time.sleep(0.020), drop=False)
-    assert stats.frames_out == 20
-    assert stats.wall_s < 0.720  # serial would be 20 * 40 ms = 800 ms; overlapped about 420 ms
+
+def _overlap(spans: list, a: str, b: str) -> bool:
+    """Whether some call of stage ``a`` ran while some call of ``b`` did."""
+    return any(s0 < e1 and s1 < e0 for x, s0, e0 in spans if x == a for y, s1, e1 in spans if y == b)
+
+
+def test_stages_overlap_in_time():
+    spans: list = []
+    stats = run_pipeline(frames(20), _timed(spans, "a", 0.020), _timed(spans, "b", 0.020), drop=False)
+    assert stats.frames_out == 20 and len(spans) == 40
+    assert _overlap(spans, "a", "b")  # run one after the other, no two calls would meet
     assert stats.wall_s > 0.400  # and it cannot beat one stage's total
 
 
@@ -276,12 +287,11 @@ def test_three_stages_in_order_one_output_per_input():
 def test_three_stages_overlap_in_time():
     from kitsuke.live.threads import run_stages
 
-    def sleep(*_):
-        time.sleep(0.020)
-
-    stats = run_stages(frames(20), [sleep, sleep], sleep, drop=False)
-    assert stats.frames_out == 20
-    assert stats.wall_s < 0.900  # serial would be 20 * 60 ms = 1200 ms; overlapped about 440 ms
+    spans: list = []
+    stats = run_stages(frames(20), [_timed(spans, "a", 0.020), _timed(spans, "b", 0.020)],
+                       _timed(spans, "c", 0.020), drop=False)
+    assert stats.frames_out == 20 and len(spans) == 60
+    assert _overlap(spans, "a", "b") and _overlap(spans, "b", "c") and _overlap(spans, "a", "c")
 
 
 def test_three_stages_drop_keeps_the_count_and_bounds_latency():

@@ -207,3 +207,21 @@ def test_mesh_layer_defaults():
     assert a.material.colour == "#d8d0c0" and a.material.pattern is None
     with pytest.raises(AttributeError):
         a.material.wrap = 1.0  # frozen: change a look by replacing it
+
+
+def test_vertex_normals_area_weighted_and_outward():
+    # a vertex shared by a large triangle in the XY plane and a small one in the YZ plane
+    v = np.array([[0, 0, 0], [2, 0, 0], [0, 2, 0], [0, 0, 0.1], [0, 0.1, 0]], np.float32)
+    f = np.array([[0, 1, 2], [0, 4, 3]], np.int32)
+    n = vertex_normals(v, f)
+    expected = np.array([0.1 * 0.1 / 2, 0, 2 * 2 / 2])  # area-weighted +X and +Z
+    np.testing.assert_allclose(n[0], expected / np.linalg.norm(expected), atol=1e-6)
+    np.testing.assert_allclose(np.linalg.norm(n, axis=1), 1.0, atol=1e-6)
+    # capsule along Y: normals on the cylinder point radially outwards
+    cv, cf = capsule_mesh([0, 0, 0], [0, 1, 0], 0.2, n_around=32, n_along=12)
+    cn = vertex_normals(cv, cf)
+    mid = (cv[:, 1] > -1e-6) & (cv[:, 1] < 1 + 1e-6)  # the rings where the cylinder starts, ends
+    radial = cv[mid] * [1, 0, 1]
+    radial /= np.linalg.norm(radial, axis=1, keepdims=True)
+    assert np.einsum("ij,ij->i", cn[mid], radial).min() > 0.95
+    assert grid_faces(3, 4).shape == (12, 3) and grid_faces(3, 4, wrap_cols=True).shape == (16, 3)

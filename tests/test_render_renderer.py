@@ -6,10 +6,8 @@ import numpy as np
 import pytest
 from matplotlib.path import Path as PolyPath
 
-from kitsuke.errors import KitsukeInputError
 from kitsuke.render.camera import Camera, Intrinsics
-from kitsuke.render.context import EGL_PACKAGES, headless_context
-from kitsuke.render.mesh import box_mesh, capsule_mesh, grid_faces, vertex_normals
+from kitsuke.render.mesh import box_mesh, capsule_mesh
 from kitsuke.render.patterns import ichimatsu
 from kitsuke.render.renderer import Material, MeshLayer, Renderer
 
@@ -180,24 +178,6 @@ def test_vertices_update_in_place_each_frame(renderer):
     assert renderer._buffers["moving"] is not buffers
 
 
-def test_vertex_normals_area_weighted_and_outward():
-    # a vertex shared by a large triangle in the XY plane and a small one in the YZ plane
-    v = np.array([[0, 0, 0], [2, 0, 0], [0, 2, 0], [0, 0, 0.1], [0, 0.1, 0]], np.float32)
-    f = np.array([[0, 1, 2], [0, 4, 3]], np.int32)
-    n = vertex_normals(v, f)
-    expected = np.array([0.1 * 0.1 / 2, 0, 2 * 2 / 2])  # area-weighted +X and +Z
-    np.testing.assert_allclose(n[0], expected / np.linalg.norm(expected), atol=1e-6)
-    np.testing.assert_allclose(np.linalg.norm(n, axis=1), 1.0, atol=1e-6)
-    # capsule along Y: normals on the cylinder point radially outwards
-    cv, cf = capsule_mesh([0, 0, 0], [0, 1, 0], 0.2, n_around=32, n_along=12)
-    cn = vertex_normals(cv, cf)
-    mid = (cv[:, 1] > -1e-6) & (cv[:, 1] < 1 + 1e-6)  # the rings where the cylinder starts, ends
-    radial = cv[mid] * [1, 0, 1]
-    radial /= np.linalg.norm(radial, axis=1, keepdims=True)
-    assert np.einsum("ij,ij->i", cn[mid], radial).min() > 0.95
-    assert grid_faces(3, 4).shape == (12, 3) and grid_faces(3, 4, wrap_cols=True).shape == (16, 3)
-
-
 def test_bad_input_is_refused(renderer):
     v, f = quad(0.5)
     small = Camera.look_at(Intrinsics.from_fov(100, 80, 1.0), [0, 0, 2], [0, 0, 0])
@@ -207,14 +187,6 @@ def test_bad_input_is_refused(renderer):
         renderer.render([MeshLayer("a", v, f), MeshLayer("a", v, f)], front_camera())
     with pytest.raises(ValueError, match="face indices"):
         renderer.render([MeshLayer("bad", v, f + 3)], front_camera())
-
-
-def test_missing_egl_is_one_line_naming_the_packages():
-    with pytest.raises(KitsukeInputError) as e:
-        headless_context(libegl="libEGL_not_installed.so.1")
-    msg = str(e.value)
-    assert "\n" not in msg and e.value.__suppress_context__
-    assert all(p in msg for p in EGL_PACKAGES)
 
 
 def test_read_back_of_a_box_equals_the_full_frame_crop(gl_context):

@@ -4,7 +4,6 @@ import numpy as np
 import pytest
 
 from kitsuke.core.lower_body import lower_body_from_motion
-from kitsuke.core.mapping import find_mapping
 from kitsuke.correction.apply import apply_to_motion, corrected_joints, lift_for
 from kitsuke.correction.paper import PaperCorrector
 from kitsuke.correction.profile import load_profile
@@ -136,9 +135,20 @@ def test_write_is_atomic_on_failure(tmp_path):
 
 
 def test_document_for_needs_depth_first_order():
-    motion = paper_motion("side_spread")
-    mapping = find_mapping(motion.skeleton, "gen")
-    assert mapping.family == "cgspeed/mixamo"
+    """BVH lists joints depth first; a skeleton in another order (parents still first) is refused,
+    not written with its channels under the wrong joints."""
+    from kitsuke.core.motion import Motion
+    from kitsuke.core.skeleton import Skeleton
+
+    offsets = np.array([[0, 1, 0], [0.1, 0, 0], [-0.1, 0, 0], [0, -0.4, 0]], dtype=float)
+    rot = np.broadcast_to(np.eye(3), (2, 4, 3, 3)).copy()
+    breadth = Skeleton(("root", "a", "b", "a_child"), np.array([-1, 0, 0, 1]), offsets)
+    moved = np.broadcast_to(offsets, (2, 4, 3)).copy()
+    with pytest.raises(ValueError, match="depth-first order"):
+        document_for(Motion(breadth, rot, moved, 1 / 30))
+    depth = Skeleton(("root", "a", "a_child", "b"), np.array([-1, 0, 1, 0]), offsets[[0, 1, 3, 2]])
+    doc = document_for(Motion(depth, rot, np.broadcast_to(depth.offsets_m, (2, 4, 3)).copy(), 1 / 30))
+    assert [ln.split()[-1] for ln in doc.hierarchy_lines if ln.split()[0] in ("ROOT", "JOINT")] == list(depth.names)
 
 
 def test_a_root_with_no_y_position_is_not_raised_and_correct_says_so(tmp_path):

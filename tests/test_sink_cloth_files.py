@@ -122,7 +122,8 @@ def test_mesh_has_each_piece_with_its_frames_vertices_uvs_and_texture(run, tmp_p
             assert (mat.metallicFactor, mat.doubleSided) == (0.0, True)  # cloth, both sides, as rendered
             tol = 1e-6  # float32
         np.testing.assert_allclose(vertices, run.positions_m[1, piece.start:piece.stop], rtol=0, atol=tol)
-        assert image is not None and min(image.size) > 1  # the komon's patterns, not a flat colour
+        assert image is not None and min(image.size) > 1
+        assert np.asarray(image.convert("RGB"), dtype=float).std() > 10  # the komon's patterns, not a flat colour
         # the renderer's tiling: u times the tiles per metre, v that times the image's width over its
         # height, and v negated (the renderer's v = 0 is the image's top row, OBJ's its bottom)
         w, h = image.size

@@ -213,6 +213,19 @@ def test_missing_camera_raises_promptly():
     assert str(err.value).startswith("camera 99: no camera found")
 
 
+def test_a_camera_that_never_finishes_opening_is_given_up_on(tmp_path):
+    """A device that blocks in open (here a FIFO nobody writes) ends after ``open_timeout_s``."""
+    import os
+
+    fifo = tmp_path / "stuck"
+    os.mkfifo(fifo)
+    start = time.perf_counter()
+    with pytest.raises(KitsukeInputError, match=r"no camera found \(opening did not finish within 1 s\)"):
+        CameraSource(str(fifo), open_timeout_s=1.0)
+    assert time.perf_counter() - start >= 1.0
+    os.close(os.open(fifo, os.O_WRONLY | os.O_NONBLOCK))  # the reader thread's open gets its EOF and ends
+
+
 def test_a_file_that_is_not_a_video_is_no_camera_and_says_so(tmp_path):
     path = tmp_path / "notes.mp4"
     path.write_text("not a video\n")
