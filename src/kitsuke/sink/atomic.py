@@ -107,11 +107,12 @@ def staged_folder(path: str | os.PathLike, replaces: tuple[str, ...] = ()) -> It
 
     A command with several outputs (``simulate``, ``demo``) writes them all here: on any
     exception the temporary folder is removed, and ``path`` holds none of this run's files
-    (a ``path`` made for the run, and the folders made above it, are removed again). Files already in ``path`` that this run
-    does not write are kept, except those matching a ``replaces`` glob (the command's own
-    names, ``frame_*.obj``): an earlier run's, which would otherwise stand among this run's
-    as if of it. Inside, not beside: the renames stay on one file system (a symlinked or
-    mounted ``path``) and need no right to write in ``path``'s parent.
+    (a ``path`` made for the run, and the folders made above it, are removed again). Files
+    already in ``path`` that this run does not write are kept, except those matching a
+    ``replaces`` glob (the command's own names, ``frame_*.obj``): an earlier run's, which
+    would otherwise stand among this run's as if of it; a subfolder that leaves empty goes
+    too. Inside, not beside: the renames stay on one file system (a symlinked or mounted
+    ``path``) and need no right to write in ``path``'s parent.
     """
     target = check_output(path, folder=True)
     made = _missing_folders(target)
