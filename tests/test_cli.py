@@ -509,6 +509,16 @@ def test_demo_names_a_photo_it_cannot_dress_and_goes_on(tmp_path):
     assert not (tmp_path / "d" / "tryon").exists() and (tmp_path / "d" / "mine.txt").exists()
 
 
+def test_demo_refuses_photos_from_inside_its_own_folder(tmp_path):
+    """The demo replaces its earlier run's tryon/*.png: photos taken from there would be lost."""
+    photos = tmp_path / "d" / "tryon"
+    photos.mkdir(parents=True)
+    (photos / "empty_room.png").write_bytes(b"kept")
+    r = run("demo", "-o", tmp_path / "d", "--no-video", "--photos", photos)
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "is inside the demo's folder" in r.stderr, r.stderr
+    assert (photos / "empty_room.png").read_bytes() == b"kept"
+
+
 def test_demo_refuses_a_bad_garment_even_without_video(tmp_path):
     r = run("demo", "-o", tmp_path / "d", "--no-video", "--garment", "nope")
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and "nope: no such garment" in r.stderr, r.stderr

@@ -105,7 +105,7 @@ import sys
 from kitsuke.live.app import TryOnOptions, run_live
 stats = run_live(sys.argv[1], TryOnOptions(mirror=True), show_stats=True, record=sys.argv[2], visible=False,
                  keys=["c", "c", "g", "p", "d", "f", "m", "s"], screenshot_dir=sys.argv[3])
-print(stats.frames_in, stats.frames_out, stats.dropped, stats.stop_reason)
+print(stats.frames_in, stats.frames_out, stats.dropped, round(stats.wall_s, 3), stats.stop_reason)
 """
 
 
@@ -117,9 +117,11 @@ def test_live_mirror_runs_until_the_camera_stops(tmp_path, person_video, display
     r = subprocess.run([sys.executable, "-c", _LIVE, str(src), str(rec), str(tmp_path)], capture_output=True,
                        text=True, timeout=300, env={**os.environ, "DISPLAY": display}, check=False)
     assert r.returncode == 0, r.stderr[-3000:]
-    frames_in, frames_out, dropped, *reason = r.stdout.split()
-    assert int(frames_in) == 40 and int(frames_out) + int(dropped) == 40 and int(frames_out) > 0
-    assert " ".join(reason) == "source ended"  # the file played to its end, at its own rate
+    frames_in, frames_out, dropped, wall_s, *reason = r.stdout.split()
+    # every frame taken or, late by a frame period, skipped as a camera's would be (none here, usually)
+    assert 30 <= int(frames_in) <= 40 and int(frames_out) + int(dropped) == int(frames_in) and int(frames_out) > 0
+    assert " ".join(reason) == "source ended"  # the file played to its end
+    assert float(wall_s) >= 39 / 30  # at its own rate: its last frame not before 1.3 s
     # capture time kept: a dropped frame repeats the one before, up to the last frame shown
     assert int(frames_out) <= probe_video(rec).n_frames <= 40
     assert len(list(tmp_path.glob("kitsuke_*.png"))) == 1  # the screenshot key

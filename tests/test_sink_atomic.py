@@ -110,6 +110,15 @@ def test_a_failed_write_removes_the_folders_made_for_it_and_no_others(tmp_path):
     assert [p.name for p in tmp_path.rglob("*")] == ["a", "mine.txt"]  # a/ was there before
 
 
+def test_a_failed_write_leaves_a_folder_that_was_there_under_another_spelling(tmp_path, monkeypatch):
+    """``a/../b/out.mp4``: only ``a`` is made (``b`` was there, empty); a failure removes ``a`` alone."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "b").mkdir()
+    with pytest.raises(RuntimeError), atomic_path("a/../b/out.mp4"):
+        raise RuntimeError("no person in view")
+    assert [p.name for p in tmp_path.iterdir()] == ["b"]
+
+
 def test_a_staged_folder_that_fails_removes_the_folders_made_above_it(tmp_path):
     with pytest.raises(RuntimeError), staged_folder(tmp_path / "x" / "y" / "run"):
         raise RuntimeError("the preview failed")
@@ -171,9 +180,29 @@ def test_a_staged_folder_removes_a_subfolder_its_replacing_emptied(tmp_path):
     (out / "keyframes").mkdir()
     (out / "keyframes" / "mine.txt").write_text("the user's")
     (out / "keyframes" / "front_lift_00090.png").write_text("before")
-    with staged_folder(out, replaces=("keyframes/*.png", "tryon/*")) as stage:
+    (out / "keyframes" / "side_spread").mkdir()
+    (out / "keyframes" / "side_spread" / "frame_00090.png").write_text("before")
+    with staged_folder(out, replaces=("keyframes/*.png", "keyframes/*/frame_*.png", "tryon/*")) as stage:
         write_text_atomic(stage / "report.json", "{}")
     assert sorted(str(p.relative_to(out)) for p in out.rglob("*")) == ["keyframes", "keyframes/mine.txt", "report.json"]
+    (out / "keyframes" / "mine.txt").unlink()
+    (out / "keyframes" / "side_spread").mkdir()
+    (out / "keyframes" / "side_spread" / "frame_00090.png").write_text("before")
+    with staged_folder(out, replaces=("keyframes/*/frame_*.png",)):
+        pass
+    assert [p.name for p in out.iterdir()] == ["report.json"]  # two levels emptied, both gone
+
+
+def test_a_staged_folder_replaces_nothing_through_a_symlink_out_of_it(tmp_path):
+    photos = tmp_path / "photos"
+    photos.mkdir()
+    (photos / "mine.png").write_text("the user's only copy")
+    out = tmp_path / "demo"
+    out.mkdir()
+    (out / "tryon").symlink_to(photos)
+    with staged_folder(out, replaces=("tryon/*.png",)):
+        pass
+    assert (photos / "mine.png").read_text() == "the user's only copy"
 
 
 def test_a_staged_folder_that_fails_leaves_nothing_of_the_run(tmp_path):

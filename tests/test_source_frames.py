@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import threading
 import time
 from pathlib import Path
@@ -152,6 +153,27 @@ def test_video_realtime_paces_at_fps(colour_clip):
     assert elapsed >= 7 / 25.0 - 0.01  # frame 7 not before 7/fps
 
 
+def test_video_realtime_skips_what_a_slow_consumer_would_have_missed(clip):
+    """Realtime, a consumer taking 3 frame periods a frame gets about every third frame, the clip
+    keeping its own length, each frame stamped when it was due; the rest counted as dropped."""
+    path, crops = clip
+    period_s = 1.0 / FPS
+    start = time.perf_counter()
+    with VideoFileSource(path, realtime=True) as video:
+        got = []
+        for f in video:
+            got.append(f)
+            time.sleep(3 * period_s)
+    elapsed = time.perf_counter() - start
+    index = [f.index for f in got]
+    assert index[0] == 0 and index == sorted(index) and len(got) + video.dropped == len(crops)
+    assert max(np.diff(index)) >= 2 and video.dropped >= len(crops) // 3  # frames were skipped
+    assert elapsed < len(crops) * period_s + 4 * period_s + 1.0  # not len(crops) * 3 periods
+    t0 = got[0].captured_s
+    assert all(abs(f.captured_s - (t0 + f.index * period_s)) < 1e-9 for f in got)  # stamped when due
+    assert video.stop_reason == "source ended" and not video.ended_early
+
+
 def test_truncated_video_ends_early_without_exception(clip, tmp_path):
     path, crops = clip
     data = path.read_bytes()
@@ -223,7 +245,8 @@ def test_a_camera_that_never_finishes_opening_is_given_up_on(tmp_path):
     with pytest.raises(KitsukeInputError, match=r"no camera found \(opening did not finish within 1 s\)"):
         CameraSource(str(fifo), open_timeout_s=1.0)
     assert time.perf_counter() - start >= 1.0
-    os.close(os.open(fifo, os.O_WRONLY | os.O_NONBLOCK))  # the reader thread's open gets its EOF and ends
+    with contextlib.suppress(OSError):  # ENXIO: the reader thread is not in its open yet
+        os.close(os.open(fifo, os.O_WRONLY | os.O_NONBLOCK))  # its open gets its EOF, and it ends
 
 
 def test_a_file_that_is_not_a_video_is_no_camera_and_says_so(tmp_path):

@@ -181,6 +181,9 @@ def cmd_demo(args: argparse.Namespace) -> int:
     load_garment(args.garment)  # a bad garment is refused before anything is written, even if unused
     if args.photos and not Path(args.photos).is_dir():
         raise KitsukeInputError(str(args.photos), "no such folder of photos")
+    if args.photos and Path(args.photos).resolve().is_relative_to(final.resolve()):
+        raise KitsukeInputError(f"--photos {args.photos}", f"is inside the demo's folder {final}, which "
+                                "the demo writes over; give photos from elsewhere")
     if args.photos and not _photos_in(Path(args.photos)):
         raise KitsukeInputError(str(args.photos), f"no photos ({', '.join(IMAGE_SUFFIXES)}) in this folder")
     # every file of the run appears at the end, or none; an earlier run's key frames and photos go
@@ -464,7 +467,8 @@ def cmd_acquire(args: argparse.Namespace) -> int:
     out = Path(args.output)
     many = bool(args.catalog) or len(jobs) > 1  # a folder of profiles, as check_outputs checked it
     if many and out.suffix.lower() == ".json":
-        raise KitsukeInputError(f"-o {args.output}", f"{len(jobs)} profiles go into a folder; give a folder name")
+        what = "a --catalog run writes a folder of profiles" if args.catalog else f"{len(jobs)} profiles go into a folder"
+        raise KitsukeInputError(f"-o {args.output}", f"{what}; give a folder name")
     if not many and out.suffix.lower() != ".json":
         raise KitsukeInputError(f"-o {args.output}", "a profile is written as .json; name it so")
     folder = out if many else out.parent

@@ -52,13 +52,28 @@ def check_output(path: str | os.PathLike, folder: bool = False) -> Path:
     return target
 
 
-def _missing_folders(folder: Path) -> list[Path]:
-    """``folder`` and those above it that do not exist yet, deepest first: what ``mkdir -p`` makes."""
-    missing = []
-    while not folder.exists() and folder != folder.parent:
-        missing.append(folder)
-        folder = folder.parent
-    return missing
+def _make_folders(folder: Path) -> list[Path]:
+    """``mkdir -p folder``; the folders this call made, deepest first (not one that was there
+    already under another spelling: in ``a/../b`` only ``a``). On failure, none is left made.
+
+    Raises
+    ------
+    OSError
+        A folder could not be made (a file in the way, no permission).
+    """
+    made: list[Path] = []
+    try:
+        for p in [*reversed(folder.parents), folder]:  # top down, as written
+            if not p.exists():
+                try:
+                    p.mkdir()
+                except FileExistsError:  # made meanwhile by someone else: theirs
+                    continue
+                made.append(p)
+    except OSError:
+        _remove_empty(made[::-1])
+        raise
+    return made[::-1]
 
 
 def _remove_empty(folders: list[Path]) -> None:
@@ -77,9 +92,9 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
     refused (``check_output``): renamed over, ``/dev/null`` would become a file.
     """
     target = check_output(path)  # never renamed over a device or a folder
-    made = _missing_folders(target.parent)
+    made: list[Path] = []
     try:
-        target.parent.mkdir(parents=True, exist_ok=True)
+        made = _make_folders(target.parent)
         fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".part", dir=target.parent)
     except OSError as exc:
         _remove_empty(made)
@@ -115,9 +130,9 @@ def staged_folder(path: str | os.PathLike, replaces: tuple[str, ...] = ()) -> It
     ``path``) and need no right to write in ``path``'s parent.
     """
     target = check_output(path, folder=True)
-    made = _missing_folders(target)
+    made: list[Path] = []
     try:
-        target.mkdir(parents=True, exist_ok=True)
+        made = _make_folders(target)
         tmp = Path(tempfile.mkdtemp(prefix=".kitsuke-stage.", dir=target))
     except OSError as exc:
         _remove_empty(made)
@@ -135,13 +150,15 @@ def staged_folder(path: str | os.PathLike, replaces: tuple[str, ...] = ()) -> It
             except OSError as exc:
                 raise KitsukeInputError(str(dest), f"cannot write here ({exc.strerror or exc})") from None
         written = {target / f.relative_to(tmp) for f in files}
+        inside = target.resolve()
         emptied = set()
         for pattern in replaces:
             for old in target.glob(pattern):
-                if old.is_file() and old not in written:
+                # not through a symlink out of the folder: only what a run of this command left here
+                if old.is_file() and old not in written and old.resolve().parent.is_relative_to(inside):
                     old.unlink()
-                    emptied.add(old.parent)
-        _remove_empty(sorted(emptied - {target}, key=lambda p: -len(p.parts)))  # tryon/ with none left
+                    emptied.update(p for p in old.parents if p.is_relative_to(target) and p != target)
+        _remove_empty(sorted(emptied, key=lambda p: -len(p.parts)))  # keyframes/front_lift/, then keyframes/
         made = []  # the run's folder stays
     finally:
         shutil.rmtree(tmp, ignore_errors=True)

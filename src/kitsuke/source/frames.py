@@ -151,8 +151,12 @@ class VideoFileSource(_ClosedOnExit):
     path
         The video file.
     realtime
-        Pace frames at the file's fps (frame n is not handed out before
-        n / fps seconds after the first), to stand in for a camera.
+        Pace frames at the file's fps, to stand in for a camera: frame n is
+        not handed out before n / fps seconds after the first, and a frame
+        decoded more than a frame period after that is skipped (counted in
+        :attr:`dropped`), as a camera's would be gone, so a slow consumer
+        does not slow the clip down. ``captured_s`` is then when the frame
+        was due.
 
     Attributes
     ----------
@@ -170,6 +174,8 @@ class VideoFileSource(_ClosedOnExit):
         what can be decoded.
     frames_read
         Frames handed out so far.
+    dropped
+        Frames skipped by ``realtime`` for being late (0 otherwise).
     ended_early
         True once iteration ended before the expected frame count (or on a
         decode error).
@@ -216,6 +222,8 @@ class VideoFileSource(_ClosedOnExit):
             self.n_frames = None
         self.realtime = bool(realtime)
         self.frames_read = 0
+        self.dropped = 0
+        self._decoded = 0  # frames taken from ffmpeg: handed out or dropped
         self.ended_early = False
         self.stop_reason = ""
         self._started = False
@@ -255,15 +263,20 @@ class VideoFileSource(_ClosedOnExit):
                         closed = self._closing
                 if closed:
                     break
-                i = self.frames_read
+                i = self._decoded  # the file's own frame number
+                self._decoded += 1
                 if self.realtime:
                     now = time.perf_counter()
                     if t0 is None:
                         t0 = now
-                    wait_s = t0 + i / fps - now
-                    if wait_s > 0:
-                        time.sleep(wait_s)
-                captured_s = time.perf_counter()
+                    captured_s = t0 + i / fps  # when a camera would have taken it
+                    if now - captured_s > 1.0 / fps:  # a frame late: a camera's would be gone
+                        self.dropped += 1
+                        continue
+                    if captured_s > now:
+                        time.sleep(captured_s - now)
+                else:
+                    captured_s = time.perf_counter()
                 image = np.frombuffer(bytearray(raw), np.uint8).reshape(h, w, 3)  # writable
                 self.frames_read += 1
                 yield Frame(image, i, i / fps, captured_s)
@@ -273,7 +286,7 @@ class VideoFileSource(_ClosedOnExit):
 
     def _set_stop(self, ended: str | None) -> None:
         """Why iteration ended: ``ended`` None = interrupted, "" = end of stream, else an error."""
-        n = self.frames_read
+        n = self._decoded
         expected = max(self.n_frames or 0, self.n_frames_declared or 0)
         if ended is None:
             self.stop_reason = "stopped"
