@@ -8,9 +8,10 @@ same frames, so a noisy machine still gives stable ratios:
 * ``pipelined``: no frame dropped (as ``kitsuke video``): the throughput the
   two cores give, with two stages (pose | correction, cloth, render: what
   the commands use) and with three (pose | correction, cloth | render);
-* ``live``: the file paced at its 30 fps as a camera delivers, newest frame
-  only (as ``kitsuke live``), two and three stages: output frame rate,
-  dropped frames, and latency from capture to the composited frame.
+* ``live``: the file paced at its 30 fps as a camera delivers (a frame
+  decoded a frame period late skipped), newest frame only (as ``kitsuke
+  live``), two and three stages: output frame rate, frames skipped and
+  dropped, and latency from when a frame was due to the composited frame.
 
 Goal (issue 6): at least 30 fps and at most 66 ms latency at 640x480 on 2 cores.
 
@@ -93,7 +94,7 @@ def run_threaded(video: Path, options: TryOnOptions, live: bool, stages: int) ->
                            lambda f, stepped: dresser.draw(stepped), drop=live)
     est.close()
     dresser.close()
-    return stats.summary()
+    return {**stats.summary(), "skipped_at_source": source.dropped}  # realtime: frames a frame period late
 
 
 def main() -> int:
@@ -123,7 +124,8 @@ def main() -> int:
         p, lv = runs[f"pipelined_{n}"], runs[f"live_{n}"]
         print(f"  pipelined {n}st {p['fps']:6.1f} fps  ({p['fps'] / serial['fps']:.2f}x serial), "
               f"latency median {p['latency_ms_median']:.0f} ms")
-        print(f"  live {n}st      {lv['fps']:6.1f} fps out, {lv['dropped']} of {lv['frames_in']} dropped, latency "
+        print(f"  live {n}st      {lv['fps']:6.1f} fps out, {lv['skipped_at_source']} skipped at the source, "
+              f"{lv['dropped']} of {lv['frames_in']} taken dropped, latency "
               f"median {lv['latency_ms_median']:.0f} ms, p95 {lv['latency_ms_p95']:.0f} ms, "
               f"max {lv['latency_ms_max']:.0f} ms")
     path = Path(args.out) / "live.json"
