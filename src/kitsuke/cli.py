@@ -306,8 +306,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     from kitsuke.sink.atomic import staged_folder
     from kitsuke.sink.cloth_files import write_mesh, write_npz, write_preview, write_summary
 
-    if args.max_frames is not None and args.max_frames < 1:
-        raise KitsukeInputError(f"--max-frames {args.max_frames}", "must be at least 1")
+    _at_least_one(args.max_frames, "--max-frames")
     clip, profile = _load_common(args)
     garment = load_garment(args.garment)
     method = None if args.method == "none" else args.method
@@ -396,8 +395,7 @@ def cmd_render(args: argparse.Namespace) -> int:
 
     size = _size(args.size)
     views = _views(args.view)
-    if args.max_frames is not None and args.max_frames < 1:
-        raise KitsukeInputError(f"--max-frames {args.max_frames}", "must be at least 1")
+    _at_least_one(args.max_frames, "--max-frames")
     clip, profile = _load_common(args)
     garment = load_garment(args.garment)
     stride = stride_for(clip.motion.frame_time_s)
@@ -446,8 +444,7 @@ def cmd_acquire(args: argparse.Namespace) -> int:
     if not 1 <= args.bisection_steps <= MAX_BISECTION_STEPS:
         raise KitsukeInputError(f"--bisection-steps {args.bisection_steps}",
                                 f"must be 1 to {MAX_BISECTION_STEPS} (each halves the tolerance; 7 gives 3 mm)")
-    if args.workers is not None and args.workers < 1:
-        raise KitsukeInputError(f"--workers {args.workers}", "must be at least 1")
+    _at_least_one(args.workers, "--workers")
     if args.scheduler is not None and not re.fullmatch(
             r"(tcp|tls|ws|wss|inproc|ucx)://\S+|[^\s/:\[\]]+:\d+|\[[0-9a-fA-F:.]+\]:\d+", args.scheduler):
         raise KitsukeInputError(f"--scheduler {args.scheduler}",
@@ -554,8 +551,7 @@ def cmd_live(args: argparse.Namespace) -> int:
     if re.fullmatch(r"-[0-9]+", str(args.camera)):
         raise KitsukeInputError(f"--camera {args.camera}", "a camera index is 0 or more")
     camera = int(args.camera) if re.fullmatch(r"[0-9]+", str(args.camera)) else args.camera
-    if args.max_frames is not None and args.max_frames < 1:
-        raise KitsukeInputError(f"--max-frames {args.max_frames}", "must be at least 1")
+    _at_least_one(args.max_frames, "--max-frames")
     stats = run_live(camera, _tryon_options(args), fullscreen=args.fullscreen, show_stats=args.stats,
                      record=args.record, max_frames=args.max_frames)
     s = stats.summary()
@@ -745,6 +741,12 @@ def check_outputs(args: argparse.Namespace) -> None:
         target = check_output(args.output, folder=several)
         if not several and not args.report:  # the pictures' default folder, beside the profile
             check_output(target.parent / f"{target.stem}_report", folder=True)
+
+
+def _at_least_one(value: int | None, flag: str) -> None:
+    """Refuse a count option given as 0 or less (None: not given), in one line naming it."""
+    if value is not None and value < 1:
+        raise KitsukeInputError(f"{flag} {value}", "must be at least 1")
 
 
 def _terminated(code: int) -> int:
