@@ -5,7 +5,10 @@ from __future__ import annotations
 import errno
 import json
 import os
+import signal
 import stat
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -227,3 +230,38 @@ def test_a_staged_folder_behind_a_symlink_stages_inside_it(tmp_path):
         assert stage.parent == tmp_path / "link"  # inside: the renames never cross file systems
         write_text_atomic(stage / "summary.json", "{}")
     assert [p.name for p in real.iterdir()] == ["summary.json"]
+
+
+_KILLED_MIDWAY = """
+import sys, time
+from pathlib import Path
+from kitsuke.sink.atomic import atomic_path, staged_folder
+out = Path(sys.argv[1])
+with staged_folder(out / "run") as stage, atomic_path(out / "clip.mp4") as tmp:
+    (stage / "vertices.npz").write_bytes(b"half of a run")
+    tmp.write_bytes(b"half of a video")
+    print("written", flush=True)
+    time.sleep(60)
+"""
+
+
+def test_what_a_killed_run_left_is_removed_by_the_next_and_nothing_else(tmp_path):
+    proc = subprocess.Popen([sys.executable, "-c", _KILLED_MIDWAY, str(tmp_path)], stdout=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout.readline().strip() == "written"
+    finally:
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+    left = [p.name for p in (tmp_path / "run").iterdir()]
+    assert len(left) == 1 and left[0].startswith(".kitsuke-stage.")  # SIGKILL: no clean-up ran
+    assert len(list(tmp_path.glob(".clip.mp4.*.part"))) == 1
+    others = [tmp_path / "run" / ".kitsuke-stage.another-host.1.abc", tmp_path / "run" / ".kitsuke-stage.notes"]
+    for p in others:
+        p.mkdir()
+    mine = tmp_path / "run" / left[0].replace(f".{proc.pid}.", f".{os.getpid()}.")
+    mine.mkdir()  # this (live) process's own
+    with staged_folder(tmp_path / "run") as stage:
+        (stage / "summary.json").write_text("{}")
+    assert sorted(p.name for p in (tmp_path / "run").iterdir()) == sorted([*(p.name for p in others), mine.name, "summary.json"])
+    write_text_atomic(tmp_path / "clip.mp4", "a whole video")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["clip.mp4", "run"]

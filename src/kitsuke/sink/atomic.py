@@ -2,16 +2,19 @@
 
 - ``check_output``: an output refused before any work (a device, a folder, no permission);
 - ``atomic_path``, ``write_text_atomic``, ``write_json_atomic``: one file;
-- ``staged_folder``: a run's several files, all moved in at the end or none.
+- ``staged_folder``: a run's several files, all moved in at the end or none;
+- ``remove_stale_temporaries``: what a killed run left of either.
 """
 
 from __future__ import annotations
 
 import contextlib
+import glob
 import json
 import math
 import os
 import shutil
+import socket
 import stat
 import tempfile
 from collections.abc import Iterator
@@ -88,14 +91,16 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
     """Yield a temporary path beside ``path``; rename it over ``path`` on success.
 
     On any exception the temporary file is removed, ``path`` is untouched, and the
-    folders made for it are removed again. A ``path`` that is a device or a folder is
+    folders made for it are removed again. A temporary of ``path`` that a killed run
+    left is removed first (``remove_stale_temporaries``). A ``path`` that is a device or a folder is
     refused (``check_output``): renamed over, ``/dev/null`` would become a file.
     """
     target = check_output(path)  # never renamed over a device or a folder
     made: list[Path] = []
     try:
         made = _make_folders(target.parent)
-        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".part", dir=target.parent)
+        remove_stale_temporaries(target.parent, target.name)
+        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.{_owner_tag()}", suffix=".part", dir=target.parent)
     except OSError as exc:
         _remove_empty(made)
         raise KitsukeInputError(str(target), f"cannot write here ({exc.strerror or exc})") from None
@@ -115,6 +120,61 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
         _remove_empty(made)
 
 
+_STAGE_PREFIX = ".kitsuke-stage."
+
+
+def _host() -> str:
+    """This machine's name as a temporary's name carries it (no dots)."""
+    return socket.gethostname().replace(".", "-") or "host"
+
+
+def _owner_tag() -> str:
+    """``<host>.<pid>.``: written into a temporary's name, so that a later run can tell
+    whether the run that made it is still alive."""
+    return f"{_host()}.{os.getpid()}."
+
+
+def _left_by_dead_run(rest: str) -> bool:
+    """Whether a temporary's name after its prefix (``<host>.<pid>.<random>...``) names a
+    process of this host that no longer exists. Another host's (a shared file system)
+    and a live process's (any user's) are not."""
+    host, _, rest = rest.partition(".")
+    pid, _, rest = rest.partition(".")
+    if host != _host() or not pid.isdigit() or not rest or int(pid) == os.getpid():
+        return False
+    try:
+        os.kill(int(pid), 0)
+    except ProcessLookupError:
+        return True
+    except (PermissionError, OverflowError):  # another user's process; no such pid number
+        return False
+    return False
+
+
+def remove_stale_temporaries(folder: Path, name: str | None = None) -> list[Path]:
+    """Remove what killed runs of this machine left in ``folder``: staging folders
+    (``.kitsuke-stage.<host>.<pid>.*``) and, when ``name`` is given, that file's
+    temporaries (``.<name>.<host>.<pid>.*.part``).
+
+    A run stopped by SIGKILL (or a power cut) never reaches its clean-up, so its
+    temporaries stay. Removed here: those whose process no longer exists. Returns the
+    paths removed.
+    """
+    removed = []
+    for stage in folder.glob(f"{_STAGE_PREFIX}*"):
+        if stage.is_dir() and not stage.is_symlink() and _left_by_dead_run(stage.name[len(_STAGE_PREFIX):]):
+            shutil.rmtree(stage, ignore_errors=True)
+            removed.append(stage)
+    if name is not None:
+        start = f".{name}."
+        for part in folder.glob(f"{glob.escape(start)}*.part"):
+            if part.is_file() and not part.is_symlink() and _left_by_dead_run(part.name[len(start):]):
+                with contextlib.suppress(OSError):
+                    part.unlink()
+                    removed.append(part)
+    return removed
+
+
 @contextlib.contextmanager
 def staged_folder(path: str | os.PathLike, replaces: tuple[str, ...] = ()) -> Iterator[Path]:
     """Yield a temporary folder inside ``path``; when the block ends without error, move every
@@ -127,13 +187,15 @@ def staged_folder(path: str | os.PathLike, replaces: tuple[str, ...] = ()) -> It
     ``replaces`` glob (the command's own names, ``frame_*.obj``): an earlier run's, which
     would otherwise stand among this run's as if of it; a subfolder that leaves empty goes
     too. Inside, not beside: the renames stay on one file system (a symlinked or mounted
-    ``path``) and need no right to write in ``path``'s parent.
+    ``path``) and need no right to write in ``path``'s parent. A staging folder that a
+    killed run left in ``path`` is removed first (``remove_stale_temporaries``).
     """
     target = check_output(path, folder=True)
     made: list[Path] = []
     try:
         made = _make_folders(target)
-        tmp = Path(tempfile.mkdtemp(prefix=".kitsuke-stage.", dir=target))
+        remove_stale_temporaries(target)
+        tmp = Path(tempfile.mkdtemp(prefix=_STAGE_PREFIX + _owner_tag(), dir=target))
     except OSError as exc:
         _remove_empty(made)
         raise KitsukeInputError(str(target), f"cannot write here ({exc.strerror or exc})") from None
