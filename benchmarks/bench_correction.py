@@ -33,6 +33,18 @@ from kitsuke.source.bvh import read_bvh
 MOCAP = Path(__file__).resolve().parents[2] / "shared" / "data" / "mocap"
 
 
+BVH03_FRAMES = 200  # the `bvh` package reads a frame's channels by searching the text: a share of the clip
+
+
+def _bvh03_read(bvh, path: Path, n_frames: int) -> None:
+    """Parse ``path`` with the ``bvh`` package (0.3) and read every joint's channels on its first frames."""
+    doc = bvh.Bvh(path.read_text())
+    names = doc.get_joints_names()
+    for f in range(min(n_frames, doc.nframes)):
+        for j in names:
+            doc.frame_joint_channels(f, j, doc.joint_channels(j))
+
+
 def best_of(fn, repeats: int) -> float:
     best = float("inf")
     for _ in range(repeats):
@@ -81,15 +93,21 @@ def main() -> int:
     # Stream: one pose at a time, the paper's method, over every clip.
     stream_us = stream_times_us(make_corrector("paper", profile), lowers)
     stream_python_us = stream_times_us(source, lowers)
-    bvhio_s = None
-    try:  # optional peer, not a dependency: `pip install bvhio`
+    big_path = max(clips, key=lambda p: p.stat().st_size)
+    bvhio_s = bvh03_s = None
+    try:  # the readers kitsuke's parser is measured against: the `peers` extra (`make bench` installs it)
         import bvhio
 
-        big = max(clips, key=lambda p: p.stat().st_size)
-        bvhio_s = best_of(lambda: bvhio.readAsHierarchy(str(big)), 2)
+        bvhio_s = best_of(lambda: bvhio.readAsHierarchy(str(big_path)), 2)
     except ImportError:
         pass
-    big = max(clips, key=lambda p: p.stat().st_size).name
+    try:
+        import bvh
+
+        bvh03_s = best_of(lambda: _bvh03_read(bvh, big_path, BVH03_FRAMES), 1)
+    except ImportError:
+        pass
+    big = big_path.name
     result = {
         "machine": platform.processor() or platform.machine(),
         "frames": total_frames,
@@ -112,6 +130,8 @@ def main() -> int:
         "read_bvh_s": read_s,
         "largest_clip": big,
         "bvhio_read_largest_s": bvhio_s,
+        "bvh03_read_largest_frames": BVH03_FRAMES,
+        "bvh03_read_largest_s": bvh03_s,
     }
     print(f"{total_frames} frames in {len(clips)} clips, batch (best of {args.repeats}), one core, "
           f"corrector {'compiled (mypyc)' if result['compiled'] else 'Python (not compiled)'}")
@@ -126,7 +146,8 @@ def main() -> int:
     print(f"time ratio paper / clamp {result['paper_vs_clamp_time_ratio']:.2f}, "
           f"paper / per-frame {result['paper_vs_per_frame_time_ratio']:.2f}")
     print(f"read_bvh {big}: {read_s[big] * 1e3:.0f} ms"
-          + (f"; bvhio {bvhio_s:.2f} s ({bvhio_s / read_s[big]:.0f}x)" if bvhio_s else ""))
+          + (f"; bvhio {bvhio_s:.2f} s ({bvhio_s / read_s[big]:.0f}x)" if bvhio_s else "")
+          + (f"; bvh 0.3 {bvh03_s:.1f} s for {BVH03_FRAMES} of its frames" if bvh03_s else ""))
     out = Path(args.out) / "bench_correction.json"
     write_json_atomic(out, result)
     print(f"wrote {out}")
