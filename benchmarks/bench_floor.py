@@ -12,7 +12,13 @@ frames outside K (the lift moves nothing across the floor, so K holds);
 the raised pelvis's largest step against the raw pelvis's, with the lift's
 rate limit and with the need alone; how far above their floor the feet are
 while the lift rises ahead of a frame that needs it.
-Seconds; prints a table, writes JSON.
+A second table, the toes (``foot_turn_rotvec_rad``): after the lift, the frames
+with a toe more than 1 cm under the lowest the raw toes have been and the
+deepest; the frames a foot is turned toe up, the largest turn, and after it
+the frames under; the largest frame-to-frame turn of a foot (ankle to toe),
+turned, lifted alone and raw, degrees a second; the toe's largest step, turned and lifted
+alone, against the raw toe's.
+Prints two tables, writes JSON.
 
     .venv/bin/python -m benchmarks.bench_floor --out out/bench
 """
@@ -25,8 +31,8 @@ from pathlib import Path
 import numpy as np
 
 from benchmarks.bench_cloth import motions
-from kitsuke.core.lower_body import PELVIS, lower_body_from_motion
-from kitsuke.correction.floor import ankle_floor_m, floor_lift_m, lower_ankle_y_m
+from kitsuke.core.lower_body import ANKLE, PELVIS, TOE, lower_body_from_motion
+from kitsuke.correction.floor import ankle_floor_m, floor_fix, floor_lift_m, lower_ankle_y_m
 from kitsuke.correction.metrics import VIOLATION_TOL_M, outside_m
 from kitsuke.correction.paper import PaperCorrector
 from kitsuke.correction.profile import load_profile
@@ -39,12 +45,49 @@ def _pelvis_step(pelvis_m: np.ndarray, lift_m: np.ndarray) -> float:
     return float(np.linalg.norm(np.diff(raised, axis=0), axis=1).max())
 
 
+def _foot_turn_deg_per_s(positions_m: np.ndarray, side: str, frame_time_s: float) -> float:
+    """The largest frame-to-frame turn of one (F, 11, 3) side's ankle-to-toe line, degrees a second."""
+    v = positions_m[:, TOE[side]] - positions_m[:, ANKLE[side]]
+    u = v / np.linalg.norm(v, axis=1, keepdims=True)
+    cos = np.clip(np.einsum("ij,ij->i", u[1:], u[:-1]), -1.0, 1.0)
+    return float(np.degrees(np.arccos(cos)).max(initial=0.0) / frame_time_s)
+
+
+def _toe_row(lower, corrected: np.ndarray) -> dict | None:
+    """The toes' figures of one corrected clip (None where the source has no toes)."""
+    sides = [s for s in "lr" if lower.present[TOE[s]]]
+    if not sides:
+        return None
+    toes = [TOE[s] for s in sides]
+    floor_m = np.minimum.accumulate(lower.positions_m[:, toes, 1].min(axis=1))
+    fix = floor_fix(lower, corrected)
+    lifted = corrected + fix.lift_m[:, None, None] * np.array([0.0, 1.0, 0.0])
+    turned = fix.apply(corrected)
+    under_m = floor_m - lifted[:, toes, 1].min(axis=1)
+    after_m = floor_m - turned[:, toes, 1].min(axis=1)
+
+    def step(p):
+        return max(float(np.linalg.norm(np.diff(p[:, t], axis=0), axis=1).max()) for t in toes)
+
+    raw_step = step(lower.positions_m)
+    dt = lower.frame_time_s
+    return {"frames_toe_over_1cm_below_after_lift": int((under_m > 0.01).sum()),
+            "deepest_toe_below_m": round(float(max(0.0, under_m.max())), 4),
+            "turned_frames": int(fix.turned.any(axis=1).sum()), "largest_turn_deg": round(fix.largest_turn_deg, 1),
+            "frames_toe_below_after_turn": int((after_m > 1e-6).sum()),
+            "foot_turn_deg_per_s": round(max(_foot_turn_deg_per_s(turned, s, dt) for s in sides), 0),
+            "foot_turn_deg_per_s_lifted_alone": round(max(_foot_turn_deg_per_s(lifted, s, dt) for s in sides), 0),
+            "raw_foot_turn_deg_per_s": round(max(_foot_turn_deg_per_s(lower.positions_m, s, dt) for s in sides), 0),
+            "toe_step_ratio": round(step(turned) / raw_step, 2),
+            "toe_step_ratio_lifted_alone": round(step(lifted) / raw_step, 2)}
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="out/bench")
     args = ap.parse_args(argv)
     profile = load_profile()
-    rows = []
+    rows, toe_rows = [], []
     print("| motion | corrector alone: frames > 1 cm under the floor | deepest cm | lifted frames | "
           "lift max / median cm | after the lift: frames under | frames outside K | pelvis's largest step, "
           "lifted / raw (need alone) | feet above their floor while the lift rises, cm |")
@@ -71,11 +114,25 @@ def main(argv=None) -> int:
                "pelvis_step_ratio_need_alone": round(_pelvis_step(raw_pelvis, need_m) / raw_step, 3) if raw_step > 0 else 1.0,
                "float_above_need_max_m": round(float((lift_m - need_m).max()), 4)}
         rows.append(row)
+        toes = _toe_row(lower, corrected)
+        if toes is not None:
+            toe_rows.append({"motion": name, "frames": len(lift_m), **toes})
+            row["toes"] = toes
         print(f"| {name} | {row['frames_over_1cm_below']}/{row['frames']} | {row['deepest_below_m'] * 100:.1f} | "
               f"{row['lifted_frames']} | {row['lift_max_m'] * 100:.1f} / {row['lift_median_m'] * 100:.1f} | "
               f"{row['frames_below_after_lift']} | {row['frames_outside_K_after_lift']} | "
               f"{row['pelvis_step_ratio']:.2f} ({row['pelvis_step_ratio_need_alone']:.2f}) | "
               f"{row['float_above_need_max_m'] * 100:.1f} |")
+    print("\n| motion | after the lift: frames with a toe > 1 cm under the raw toes' floor | deepest cm | "
+          "turned frames | largest turn deg | after the turn: frames under | foot's fastest turn, turned (lifted alone) / raw deg/s | "
+          "toe's largest step / raw's, turned (lifted alone) |")
+    print("|---|---|---|---|---|---|---|---|")
+    for t in toe_rows:
+        print(f"| {t['motion']} | {t['frames_toe_over_1cm_below_after_lift']}/{t['frames']} | "
+              f"{t['deepest_toe_below_m'] * 100:.1f} | {t['turned_frames']} | {t['largest_turn_deg']:.0f} | "
+              f"{t['frames_toe_below_after_turn']} | {t['foot_turn_deg_per_s']:,.0f} ({t['foot_turn_deg_per_s_lifted_alone']:,.0f}) / "
+              f"{t['raw_foot_turn_deg_per_s']:,.0f} | "
+              f"{t['toe_step_ratio']:.2f} ({t['toe_step_ratio_lifted_alone']:.2f}) |")
     out = Path(args.out) / "floor.json"
     write_json_atomic(out, {"rows": rows})
     print(f"wrote {out}")

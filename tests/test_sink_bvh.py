@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from kitsuke.core.lower_body import lower_body_from_motion
-from kitsuke.correction.apply import apply_to_motion, corrected_joints, lift_for
+from kitsuke.correction.apply import apply_to_motion, corrected_joints, floor_fix_for
 from kitsuke.correction.paper import PaperCorrector
 from kitsuke.correction.profile import load_profile
 from kitsuke.experiment.paper_motions import paper_motion
@@ -22,9 +22,15 @@ from tests.paths import CLIPS
 def _corrected(clip):
     lower = lower_body_from_motion(clip.motion, clip.mapping)
     result = PaperCorrector(load_profile()).correct(lower)
-    fixed = apply_to_motion(clip.motion, clip.mapping, result, lift_for(clip.motion, clip.mapping, result))
+    fixed = apply_to_motion(clip.motion, clip.mapping, result, floor_fix_for(clip.motion, clip.mapping, result))
     doc = corrected_document(clip.document, clip.motion, clip.mapping, result, clip.scale_m)
     return result, fixed, doc
+
+
+def _written(clip, result):
+    """(F,) bool: the frames the export may rewrite (corrected, raised or a foot turned)."""
+    fix = floor_fix_for(clip.motion, clip.mapping, result)
+    return result.changed | fix.lifted | fix.turned.any(axis=1)
 
 
 @pytest.mark.parametrize("path", CLIPS, ids=lambda p: p.stem)
@@ -41,7 +47,7 @@ def test_round_trip_within_50_nm(path, tmp_path):
     text = out.read_text().splitlines()
     assert text[: len(clip.document.hierarchy_lines)] == clip.document.hierarchy_lines
     lines = back.document.frame_lines
-    for i in np.flatnonzero(~result.changed)[:50]:
+    for i in np.flatnonzero(~_written(clip, result))[:50]:
         assert lines[i] == clip.document.frame_lines[i]
 
 
@@ -75,25 +81,30 @@ def test_a_clip_written_back_uncorrected_is_the_same_bytes(path, tmp_path):
 
 
 def test_only_hip_and_knee_rotation_tokens_change(tmp_path):
-    """And the root's height, where the corrected feet would go under the floor."""
+    """And the root's height, where the corrected feet would go under the floor, and an
+    ankle's rotation on the frames its foot is turned toe up."""
     clip = read_bvh(CLIPS[[p.name for p in CLIPS].index("bandai_kick_normal_001.bvh")])
     result, _fixed, doc = _corrected(clip)
+    turned = floor_fix_for(clip.motion, clip.mapping, result).turned
+    assert turned.any()  # this clip's pointed feet swing into the floor
     allowed = {col for col, axis in clip.document.channels[0].position_columns if axis == 1}
     for j in corrected_joints(clip.mapping).values():
         allowed |= set(clip.document.channels[j].rotation_columns)
-    for i in np.flatnonzero(result.changed):
+    ankles = [set(clip.document.channels[clip.mapping.joints[f"ankle_{s}"]].rotation_columns) for s in "lr"]
+    for i in np.flatnonzero(_written(clip, result)):
         a = clip.document.frame_lines[i].split()
         b = doc.frame_lines[i].split()
         diff = {c for c, (x, y) in enumerate(zip(a, b)) if x != y}
-        assert diff <= allowed
+        assert diff <= allowed.union(*(ankles[n] for n in range(2) if turned[i, n]))
 
 
 @pytest.mark.parametrize("stem", ["cmu_135_04_front_kick_daz", "cmu_05_05_leg_above_hip_cc", "bandai_walk_feminine_001"])
 def test_corrected_feet_stay_above_the_floor_and_inside_the_regions(stem, tmp_path):
     """The corrected stance's straightened legs under a low pelvis put the feet 4-17 cm under the
     floor; the written clip is raised instead, and its knees and ankles are where the corrector
-    put them across the floor (E, K and the reach unchanged)."""
-    from kitsuke.core.lower_body import ANKLE
+    put them across the floor (E, K and the reach unchanged). A toe the corrector swung into the
+    floor is turned up at the ankle: the written toes stay above the floor the raw toes stood on."""
+    from kitsuke.core.lower_body import ANKLE, HEEL, TOE
     from kitsuke.correction.floor import ankle_floor_m
     from kitsuke.correction.metrics import outside_m
 
@@ -109,7 +120,15 @@ def test_corrected_feet_stay_above_the_floor_and_inside_the_regions(stem, tmp_pa
     assert (result.positions_m[:, ankles, 1].min(axis=1) < floor_m - 0.03).any()  # the corrector alone: under
     assert got[:, ankles, 1].min(axis=1).min() > (floor_m - 1e-6).min()
     assert np.all(got[:, ankles, 1].min(axis=1) >= floor_m - 1e-6)
-    np.testing.assert_allclose(got[:, :, [0, 2]], result.positions_m[:, :, [0, 2]], atol=1e-6)
+    fix = floor_fix_for(clip.motion, clip.mapping, result)
+    np.testing.assert_allclose(got, fix.apply(result.positions_m), atol=1e-6)  # lifted and turned, nothing else
+    legs = [j for j in range(got.shape[1]) if j not in (HEEL["l"], HEEL["r"], TOE["l"], TOE["r"])]
+    np.testing.assert_allclose(got[:, legs][:, :, [0, 2]], result.positions_m[:, legs][:, :, [0, 2]], atol=1e-6)
+    toes = [TOE[s] for s in "lr" if f"toe_{s}" in clip.mapping.joints]
+    if toes:
+        toe_floor_m = np.minimum.accumulate(raw[:, toes, 1].min(axis=1))
+        assert (result.positions_m[:, toes, 1].min(axis=1) + fix.lift_m < toe_floor_m - 0.03).any()  # lifted alone: under
+        assert np.all(got[:, toes, 1].min(axis=1) >= toe_floor_m - 1e-6)
     assert outside_m(got, load_profile()).max() <= 0.01
 
 
@@ -157,7 +176,7 @@ def test_a_root_with_no_y_position_is_not_raised_and_correct_says_so(tmp_path):
     import subprocess
     import sys
 
-    from kitsuke.sink.bvh import can_lift, written_lift_m
+    from kitsuke.sink.bvh import can_lift, written_floor_fix
 
     src = next(p for p in CLIPS if p.stem == "cmu_135_04_front_kick_daz")
     lines = src.read_text().splitlines()
@@ -169,8 +188,9 @@ def test_a_root_with_no_y_position_is_not_raised_and_correct_says_so(tmp_path):
     path.write_text("\n".join([*head, *body, "MOTION", "Frames: 300", lines[m + 2], *("0 0 0 " + f for f in frames)]) + "\n")
     clip = read_bvh(path)
     result, _, _ = _corrected(clip)
-    assert not can_lift(clip.document, clip.motion) and not written_lift_m(clip.document, clip.motion, clip.mapping, result).any()
-    assert lift_for(clip.motion, clip.mapping, result).max() > 0.05  # it would have needed raising
+    assert not can_lift(clip.document, clip.motion)
+    assert not written_floor_fix(clip.document, clip.motion, clip.mapping, result).lifted.any()
+    assert floor_fix_for(clip.motion, clip.mapping, result).lift_m.max() > 0.05  # it would have needed raising
     r = subprocess.run([sys.executable, "-m", "kitsuke", "correct", str(path), "-o", str(tmp_path / "out.bvh")],
                        check=False, capture_output=True, text=True)
     assert r.returncode == 0 and "raised" not in r.stdout

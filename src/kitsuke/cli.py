@@ -83,7 +83,7 @@ def _correct_clip(clip, profile, method: str):
 
 def cmd_correct(args: argparse.Namespace) -> int:
     """``kitsuke correct``: one method over a clip, written as BVH on the source's skeleton (plots, report); exit status."""
-    from kitsuke.correction.floor import floor_lift_m
+    from kitsuke.correction.apply import floor_fix_for
     from kitsuke.correction.metrics import evaluate, format_table
     from kitsuke.sink.bvh import (
         can_lift,
@@ -91,6 +91,7 @@ def cmd_correct(args: argparse.Namespace) -> int:
         corrected_document,
         full_translations,
         write_bvh,
+        written_floor_fix,
     )
     from kitsuke.sink.report import report_json, write_report
 
@@ -114,13 +115,18 @@ def cmd_correct(args: argparse.Namespace) -> int:
     write_bvh(args.output, doc)
     bar.close()
     print(format_table([report], title=f"{args.input} ({profile.name}{', provisional' if profile.provisional else ''})"))
-    lift = floor_lift_m(lower.positions_m, result.positions_m)
+    needed = floor_fix_for(clip.motion, clip.mapping, result)
+    fix = written_floor_fix(clip.document, clip.motion, clip.mapping, result, needed)
+    lift = needed.lift_m
     if lift.any() and can_lift(clip.document, clip.motion):
         print(f"raised on {int((lift > 0).sum())} frames, by up to {lift.max() * 100:.1f} cm, so that the corrected "
               f"ankles stay above the floor the raw ankles stood on")
     elif lift.any():
         print(f"not raised: the root has no Y position channel, so the corrected ankles go up to "
               f"{lift.max() * 100:.1f} cm under the floor on {int((lift > 0).sum())} frames", file=sys.stderr)
+    if fix.turned.any():
+        print(f"feet turned toe up on {int(fix.turned.any(axis=1).sum())} frames, by up to {fix.largest_turn_deg:.0f}°, "
+              f"so that the corrected toes stay above the floor the raw toes stood on")
     return 0
 
 

@@ -92,7 +92,9 @@ def lifted_pose(
 ) -> BodyPose:
     """The BodyPose of ``motion`` with the corrected lower body, the whole body raised by the
     floor lift (metres, per frame), so that its ankles stay above the floor the raw ankles stood on;
-    with the pelvis's up given ``mapping`` (``body_pose_from_motion``)."""
+    with the pelvis's up given ``mapping`` (``body_pose_from_motion``). The feet are not turned
+    toe up as in the written BVH (``correction.floor.floor_fix``): dressed on the turned feet,
+    the cloth read further out (docs/NOTEBOOK.md, "The feet turned toe up")."""
     from kitsuke.correction.floor import floor_lift_m
 
     lift = floor_lift_m(raw.positions_m, corrected_positions_m)

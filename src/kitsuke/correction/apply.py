@@ -3,11 +3,12 @@
 The corrector works on canonical positions and returns, per frame, world
 rotations applied at each thigh (pivot: hip) and shank (pivot: knee, after
 the thigh's). On the source skeleton that is a change of the local rotation
-of the hip joint and the knee joint only (and, given a floor lift, of the
-root's height):
+of the hip joint and the knee joint only (and, given the floor fix, of the
+root's height and of the ankle joint of a foot turned toe up):
 
-    L_hip'  = P_hip^T  D_hip  P_hip  L_hip          (P: parent's world rotation)
-    L_knee' = P'_knee^T D_knee P'_knee L_knee,   P'_knee = D_hip P_knee
+    L_hip'   = P_hip^T  D_hip  P_hip  L_hip          (P: parent's world rotation)
+    L_knee'  = P'_knee^T D_knee P'_knee L_knee,    P'_knee = D_hip P_knee
+    L_ankle' = P'_ankle^T D_foot P'_ankle L_ankle,  P'_ankle = D_knee D_hip P_ankle
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from scipy.spatial.transform import Rotation
 
 from kitsuke.core.mapping import LowerBodyMapping
 from kitsuke.core.motion import Motion
+from kitsuke.correction.floor import FloorFix
 from kitsuke.correction.result import ROTATED, CorrectionResult
 
 
@@ -28,7 +30,7 @@ def corrected_joints(mapping: LowerBodyMapping) -> dict[str, int]:
 
 
 def apply_to_motion(
-    motion: Motion, mapping: LowerBodyMapping, result: CorrectionResult, lift_m: np.ndarray | None = None
+    motion: Motion, mapping: LowerBodyMapping, result: CorrectionResult, floor: FloorFix | None = None
 ) -> Motion:
     """The motion with the correction's rotations applied; other joints and frames untouched.
 
@@ -40,9 +42,9 @@ def apply_to_motion(
         Its lower-body mapping.
     result
         The correction (F frames, as the motion).
-    lift_m
-        (F,) metres to raise the root on each frame (``correction.floor.floor_lift_m``: the
-        corrected feet kept above the floor); None: not raised.
+    floor
+        The corrected feet kept above the floor (``floor_fix_for``): the root raised by its
+        ``lift_m``, each ankle joint turned by its ``foot_rotvec_rad``; None: neither.
     """
     if result.rotvec_rad.shape[0] != motion.n_frames:
         raise ValueError("correction and motion differ in frame count")
@@ -50,7 +52,7 @@ def apply_to_motion(
     parents = motion.skeleton.parents
     local = motion.local_rotations.copy()
     eye = np.eye(3)
-    for side in "lr":
+    for n, side in enumerate("lr"):
         h = mapping.joints[f"hip_{side}"]
         k = mapping.joints[f"knee_{side}"]
         rv_h = result.rotvec_rad[:, ROTATED.index(f"hip_{side}")]
@@ -62,22 +64,30 @@ def apply_to_motion(
         if on_h.any():
             p = world[on_h, parents[h]] if parents[h] >= 0 else np.broadcast_to(eye, (on_h.sum(), 3, 3))
             local[on_h, h] = np.swapaxes(p, 1, 2) @ d_h[on_h] @ p @ motion.local_rotations[on_h, h]
+        d_k = np.broadcast_to(eye, (motion.n_frames, 3, 3)).copy()
+        d_k[on_k] = Rotation.from_rotvec(rv_k[on_k]).as_matrix()
         if on_k.any():
             p = d_h[on_k] @ world[on_k, parents[k]]
-            d_k = Rotation.from_rotvec(rv_k[on_k]).as_matrix()
-            local[on_k, k] = np.swapaxes(p, 1, 2) @ d_k @ p @ motion.local_rotations[on_k, k]
+            local[on_k, k] = np.swapaxes(p, 1, 2) @ d_k[on_k] @ p @ motion.local_rotations[on_k, k]
+        on_a = floor.turned[:, n] if floor is not None else np.zeros(motion.n_frames, dtype=bool)
+        if on_a.any():
+            a = mapping.joints[f"ankle_{side}"]
+            p = d_k[on_a] @ d_h[on_a] @ world[on_a, parents[a]]  # the ankle's parent is below the knee
+            d_a = Rotation.from_rotvec(floor.foot_rotvec_rad[on_a, n]).as_matrix()
+            local[on_a, a] = np.swapaxes(p, 1, 2) @ d_a @ p @ motion.local_rotations[on_a, a]
     fixed = motion.with_rotations(local)
-    if lift_m is not None and np.any(lift_m):
+    if floor is not None and floor.lifted.any():
         trans = motion.local_translations_m.copy()
         for root in np.flatnonzero(parents < 0):
-            trans[:, root, 1] += lift_m
+            trans[:, root, 1] += floor.lift_m
         fixed = replace(fixed, local_translations_m=trans)
     return fixed
 
 
-def lift_for(motion: Motion, mapping: LowerBodyMapping, result: CorrectionResult) -> np.ndarray:
-    """(F,) the floor lift (metres) of ``result``, corrected from ``motion``: see ``floor_lift_m``."""
+def floor_fix_for(motion: Motion, mapping: LowerBodyMapping, result: CorrectionResult) -> FloorFix:
+    """The floor lift and the feet's turns of ``result``, corrected from ``motion``: see
+    ``correction.floor.floor_fix``."""
     from kitsuke.core.lower_body import lower_body_from_motion
-    from kitsuke.correction.floor import floor_lift_m
+    from kitsuke.correction.floor import floor_fix
 
-    return floor_lift_m(lower_body_from_motion(motion, mapping).positions_m, result.positions_m)
+    return floor_fix(lower_body_from_motion(motion, mapping), result.positions_m)

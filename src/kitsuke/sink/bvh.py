@@ -23,7 +23,8 @@ from scipy.spatial.transform import Rotation
 
 from kitsuke.core.mapping import LowerBodyMapping
 from kitsuke.core.motion import Motion
-from kitsuke.correction.apply import apply_to_motion, corrected_joints, lift_for
+from kitsuke.correction.apply import apply_to_motion, corrected_joints, floor_fix_for
+from kitsuke.correction.floor import FloorFix
 from kitsuke.correction.result import CorrectionResult
 from kitsuke.errors import KitsukeInputError
 from kitsuke.sink.atomic import write_text_atomic
@@ -133,9 +134,10 @@ def corrected_document(
     doc: BvhDocument, motion: Motion, mapping: LowerBodyMapping, result: CorrectionResult, scale_m: float
 ) -> BvhDocument:
     """``doc`` with ``result`` applied: the hips' and knees' rotations rewritten on the frames it
-    changed, and the root's height where the corrected ankles would go under the floor
-    (``correction.floor.floor_lift_m``; ``written_lift_m``: none for a root without a Y
-    position channel).
+    changed, the root's height where the corrected ankles would go under the floor, and the
+    ankles' rotations where a foot is turned toe up out of it (``correction.floor.floor_fix``;
+    ``written_floor_fix``: no lift for a root without a Y position channel, no turn for an
+    ankle without three rotation channels).
 
     Parameters
     ----------
@@ -149,9 +151,14 @@ def corrected_document(
         Metres per unit of ``doc``'s numbers: ``BvhClip.scale_m`` for the clip's own document,
         the ``scale_m`` given to ``document_for`` for a made one.
     """
-    lift = written_lift_m(doc, motion, mapping, result)
-    fixed = apply_to_motion(motion, mapping, result, lift)
-    return patched_document(doc, fixed, list(corrected_joints(mapping).values()), result.changed, lift / scale_m)
+    fix = written_floor_fix(doc, motion, mapping, result)
+    fixed = apply_to_motion(motion, mapping, result, fix)
+    out = patched_document(doc, fixed, list(corrected_joints(mapping).values()), result.changed | fix.lifted,
+                           fix.lift_m / scale_m)
+    for n, side in enumerate("lr"):  # an ankle on the frames its foot turned only
+        if fix.turned[:, n].any():
+            out = patched_document(out, fixed, [mapping.joints[f"ankle_{side}"]], fix.turned[:, n])
+    return out
 
 
 def _root_y_columns(doc: BvhDocument, motion: Motion) -> list[list[int]]:
@@ -165,11 +172,20 @@ def can_lift(doc: BvhDocument, motion: Motion) -> bool:
     return all(_root_y_columns(doc, motion))
 
 
-def written_lift_m(doc: BvhDocument, motion: Motion, mapping: LowerBodyMapping, result: CorrectionResult) -> np.ndarray:
-    """(F,) the floor lift ``corrected_document`` writes, metres: ``lift_for``'s, or none at all
-    for a root without a Y position channel (a skeleton under a rotation-only reference root)."""
-    lift = lift_for(motion, mapping, result)
-    return lift if can_lift(doc, motion) else np.zeros_like(lift)
+def written_floor_fix(
+    doc: BvhDocument, motion: Motion, mapping: LowerBodyMapping, result: CorrectionResult,
+    fix: FloorFix | None = None,
+) -> FloorFix:
+    """The floor fix ``corrected_document`` writes: ``fix`` (None: ``floor_fix_for``'s), without
+    the lift for a root without a Y position channel (a skeleton under a rotation-only
+    reference root) and without the turn of an ankle that has not three rotation channels."""
+    fix = fix if fix is not None else floor_fix_for(motion, mapping, result)
+    lift = fix.lift_m if can_lift(doc, motion) else np.zeros_like(fix.lift_m)
+    turns = fix.foot_rotvec_rad.copy()
+    for n, side in enumerate("lr"):
+        if len(doc.channels[mapping.joints[f"ankle_{side}"]].rotation_columns) != 3:
+            turns[:, n] = 0.0
+    return FloorFix(lift, turns)
 
 
 def document_for(motion: Motion, scale_m: float = 0.01, order: str = "ZXY") -> BvhDocument:
