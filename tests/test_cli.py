@@ -628,3 +628,21 @@ def test_simulate_notes_a_profile_of_another_garment_and_records_its_inputs(tmp_
     r = run("simulate", bow, "-o", tmp_path / "sim3", "--max-frames", "3", "--mesh-format", "ply", "--garment", copy)
     assert r.returncode == 0 and "note:" not in r.stderr, r.stderr
     assert json.loads((tmp_path / "sim3" / "summary.json").read_text())["garment_source"] == str(copy)
+
+
+def test_correct_says_when_it_turned_feet_toe_up_and_the_file_carries_it(tmp_path):
+    """The leg-above-hip clip's pointed right foot, swung in with its shank, goes toe into the
+    floor: ``correct`` turns it toe up, says on how many frames, and the written ankles carry it."""
+    from kitsuke.core.lower_body import TOE, lower_body_from_motion
+    from kitsuke.source.bvh import read_bvh
+
+    src = MOCAP / "cmu_05_05_leg_above_hip_cc.bvh"
+    r = run("correct", src, "-o", tmp_path / "t.bvh")
+    assert r.returncode == 0, r.stderr
+    said = re.search(r"feet turned toe up on (\d+) frames, by up to (\d+)°", r.stdout)
+    assert said and int(said.group(1)) > 100, r.stdout
+    raw, back = read_bvh(src), read_bvh(tmp_path / "t.bvh")
+    toes = [TOE["l"], TOE["r"]]
+    floor_m = np.minimum.accumulate(lower_body_from_motion(raw.motion, raw.mapping).positions_m[:, toes, 1].min(axis=1))
+    got = lower_body_from_motion(back.motion, back.mapping).positions_m[:, toes, 1].min(axis=1)
+    assert np.all(got >= floor_m - 1e-6)
