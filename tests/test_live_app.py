@@ -105,7 +105,7 @@ import sys
 from kitsuke.live.app import TryOnOptions, run_live
 stats = run_live(sys.argv[1], TryOnOptions(mirror=True), show_stats=True, record=sys.argv[2], visible=False,
                  keys=["c", "c", "g", "p", "d", "f", "m", "s"], screenshot_dir=sys.argv[3])
-print(stats.frames_in, stats.frames_out, stats.dropped, round(stats.wall_s, 3), stats.stop_reason)
+print(stats.frames_in, stats.frames_out, stats.dropped, stats.skipped_at_source, round(stats.wall_s, 3), stats.stop_reason)
 """
 
 
@@ -117,9 +117,11 @@ def test_live_mirror_runs_until_the_camera_stops(tmp_path, person_video, display
     r = subprocess.run([sys.executable, "-c", _LIVE, str(src), str(rec), str(tmp_path)], capture_output=True,
                        text=True, timeout=300, env={**os.environ, "DISPLAY": display}, check=False)
     assert r.returncode == 0, r.stderr[-3000:]
-    frames_in, frames_out, dropped, wall_s, *reason = r.stdout.split()
-    # every frame taken or, late by a frame period, skipped as a camera's would be (none here, usually)
-    assert 30 <= int(frames_in) <= 40 and int(frames_out) + int(dropped) == int(frames_in) and int(frames_out) > 0
+    frames_in, frames_out, dropped, skipped, wall_s, *reason = r.stdout.split()
+    # every frame taken or, late by a frame period, skipped as a camera's would be: how many
+    # is the machine's load (none here, usually; 11 of 40 once in a clean-clone CI run)
+    assert int(frames_in) + int(skipped) == 40 and int(frames_in) > 0
+    assert int(frames_out) + int(dropped) == int(frames_in) and int(frames_out) > 0
     assert " ".join(reason) == "source ended"  # the file played to its end
     assert float(wall_s) >= 39 / 30  # at its own rate: its last frame not before 1.3 s
     # capture time kept: a dropped frame repeats the one before, up to the last frame shown
@@ -240,3 +242,14 @@ def test_a_photo_cut_off_above_the_knees_is_refused_not_guessed(tmp_path):
     assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
     assert f"{src}: could not dress the person (the legs are not in view" in r.stderr
     assert not out.exists()
+
+
+def test_kitsuke_live_says_what_it_took_and_what_the_source_skipped(person_video, display):
+    """The closing line counts frames shown, dropped by the pipeline and skipped by the source."""
+    import re
+
+    r = _kitsuke("live", "--camera", person_video[0], "--max-frames", "5", env={"DISPLAY": display})
+    assert r.returncode == 0, r.stderr[-3000:]
+    said = re.search(r"kitsuke live: (\d+) frames, [0-9.]+ fps, (\d+) dropped, (\d+) skipped by the source", r.stdout)
+    assert said and int(said.group(1)) == 5, r.stdout
+    assert int(said.group(1)) + int(said.group(2)) + int(said.group(3)) <= 40

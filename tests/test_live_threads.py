@@ -213,7 +213,8 @@ def test_summary_numbers():
     assert s["latency_ms_max"] == 80.0
     assert (s["dropped"], s["frames_in"], s["stop_reason"]) == (2, 10, "stopped")
     empty = RunStats(0, 0, 0, np.zeros(0), 0.0, "source ended").summary()
-    assert empty["latency_ms_max"] is None and empty["fps"] == 0.0
+    assert empty["latency_ms_max"] is None and empty["fps"] == 0.0 and empty["skipped_at_source"] == 0
+    assert RunStats(10, 8, 2, np.zeros(8), 2.0, "stopped", skipped_at_source=3).summary()["skipped_at_source"] == 3
 
 
 def test_queue_size_must_be_positive():
@@ -330,3 +331,24 @@ def test_final_stage_stopping_stops_both_workers():
     assert stats.stop_reason == "stopped"
     assert stats.frames_out + stats.dropped == stats.frames_in
     assert _settled(before, 3.0)
+
+
+def test_the_frames_a_source_skipped_are_reported():
+    """A source that counts frames it skipped for being late (``dropped``: a realtime video
+    file, a keep-latest camera) has them in the run's stats, apart from the pipeline's own."""
+
+    class Skipping(list):
+        dropped = 0
+
+        def __iter__(self):
+            for i, f in enumerate(super().__iter__()):
+                if i % 3 == 2:
+                    self.dropped += 1
+                    continue
+                yield f
+
+    source = Skipping(frames(9))
+    stats = run_pipeline(source, lambda f: None, lambda f, r: None, drop=False)
+    assert (stats.frames_in, stats.skipped_at_source, stats.dropped) == (6, 3, 0)
+    assert stats.frames_in + stats.skipped_at_source == 9
+    assert run_pipeline(frames(4), lambda f: None, lambda f, r: None).skipped_at_source == 0

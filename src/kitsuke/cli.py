@@ -562,6 +562,7 @@ def cmd_live(args: argparse.Namespace) -> int:
                      record=args.record, max_frames=args.max_frames)
     s = stats.summary()
     print(f"kitsuke live: {stats.frames_out} frames, {s['fps']:.1f} fps, {stats.dropped} dropped, "
+          f"{stats.skipped_at_source} skipped by the source for being late, "
           f"latency median {_ms(s['latency_ms_median'])}; {stats.stop_reason}")
     return 0
 

@@ -54,6 +54,10 @@ class RunStats:
         "source ended", "stopped" (stage B returned False or ``stop`` was
         set), or the source's own ``stop_reason`` when it ended for a reason
         (e.g. "camera stopped delivering frames after 120 frames (...)").
+    skipped_at_source
+        Frames the source itself skipped for being late, never taken (the
+        ``dropped`` of a ``realtime`` video file or a keep-latest camera; 0 for a
+        source that does not count them).
     """
 
     frames_in: int
@@ -62,6 +66,7 @@ class RunStats:
     latency_ms: np.ndarray
     wall_s: float
     stop_reason: str
+    skipped_at_source: int = 0
 
     def summary(self) -> dict:
         """Plain numbers for reports: fps (frames_out / wall_s), latency median / p95 / max in ms.
@@ -74,6 +79,7 @@ class RunStats:
             "frames_in": self.frames_in,
             "frames_out": self.frames_out,
             "dropped": self.dropped,
+            "skipped_at_source": self.skipped_at_source,
             "fps": self.frames_out / self.wall_s if self.wall_s > 0 else 0.0,
             "latency_ms_median": float(np.median(lat)) if has else None,
             "latency_ms_p95": float(np.percentile(lat, 95)) if has else None,
@@ -330,4 +336,5 @@ def run_stages(
         latency_ms=np.asarray(latencies, float),
         wall_s=wall_s,
         stop_reason=reason,
+        skipped_at_source=int(getattr(source, "dropped", 0) or 0),
     )
