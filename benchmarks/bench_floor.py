@@ -32,7 +32,13 @@ import numpy as np
 
 from benchmarks.bench_cloth import motions
 from kitsuke.core.lower_body import ANKLE, PELVIS, TOE, lower_body_from_motion
-from kitsuke.correction.floor import ankle_floor_m, floor_fix, floor_lift_m, lower_ankle_y_m
+from kitsuke.correction.floor import (
+    ankle_floor_m,
+    floor_fix,
+    floor_lift_m,
+    lower_ankle_y_m,
+    toe_floor_m,
+)
 from kitsuke.correction.metrics import VIOLATION_TOL_M, outside_m
 from kitsuke.correction.paper import PaperCorrector
 from kitsuke.correction.profile import load_profile
@@ -59,7 +65,7 @@ def _toe_row(lower, corrected: np.ndarray) -> dict | None:
     if not sides:
         return None
     toes = [TOE[s] for s in sides]
-    floor_m = np.minimum.accumulate(lower.positions_m[:, toes, 1].min(axis=1))
+    floor_m = toe_floor_m(lower.positions_m, lower.present)
     fix = floor_fix(lower, corrected)
     lifted = corrected + fix.lift_m[:, None, None] * np.array([0.0, 1.0, 0.0])
     turned = fix.apply(corrected)

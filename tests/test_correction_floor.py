@@ -14,6 +14,7 @@ from kitsuke.correction.floor import (
     foot_turn_rotvec_rad,
     keep_feet_above_floor,
     rate_limited,
+    toe_floor_m,
     turn_feet,
 )
 
@@ -157,3 +158,15 @@ def test_floor_fix_lifts_then_turns():
     out = fix.apply(cor)
     np.testing.assert_allclose(out[30:35, PELVIS, 1], raw[30:35, PELVIS, 1], atol=1e-9)
     assert (out[:, TOE["r"], 1] >= raw[0, TOE["r"], 1] - 1e-9).all()
+
+
+def test_toe_floor_is_the_lowest_either_raw_toe_has_been_so_far():
+    raw = np.zeros((4, 11, 3))
+    raw[:, TOE["l"], 1] = [0.03, 0.05, 0.01, 0.04]
+    raw[:, TOE["r"], 1] = [0.04, 0.02, 0.06, 0.05]
+    present = np.ones(11, dtype=bool)
+    np.testing.assert_allclose(toe_floor_m(raw, present), [0.03, 0.02, 0.01, 0.01])
+    present[TOE["l"]] = False
+    np.testing.assert_allclose(toe_floor_m(raw, present), [0.04, 0.02, 0.02, 0.02])
+    present[TOE["r"]] = False
+    assert np.all(toe_floor_m(raw, present) == -np.inf)  # no toes: nothing to hold

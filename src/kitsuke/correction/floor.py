@@ -73,6 +73,23 @@ def ankle_floor_m(raw_positions_m: np.ndarray) -> np.ndarray:
     return np.minimum.accumulate(lower_ankle_y_m(raw_positions_m))
 
 
+def toe_floor_m(raw_positions_m: np.ndarray, present: np.ndarray) -> np.ndarray:
+    """(F,) the lowest either raw toe has been in frames 0..f, metres (``ankle_floor_m`` for
+    the toes); -inf on every frame where the source has no toe.
+
+    Parameters
+    ----------
+    raw_positions_m
+        (F, 11, 3) canonical lower body (``LOWER_JOINTS``), metres, Y up.
+    present
+        (11,) bool, the slots the source has (``LowerBody.present``).
+    """
+    toes = [TOE[s] for s in "lr" if present[TOE[s]]]
+    if not toes:
+        return np.full(len(raw_positions_m), -np.inf)
+    return np.minimum.accumulate(np.asarray(raw_positions_m, dtype=float)[:, toes, 1].min(axis=1))
+
+
 def floor_lift_m(
     raw_positions_m: np.ndarray, corrected_positions_m: np.ndarray, rate_share: float | None = LIFT_RATE_SHARE
 ) -> np.ndarray:
@@ -180,12 +197,11 @@ def foot_turn_rotvec_rad(
     raw = np.asarray(raw_positions_m, dtype=float)
     pos = np.asarray(positions_m, dtype=float)
     out = np.zeros((len(pos), 2, 3))
-    toes = [TOE[s] for s in "lr" if present[TOE[s]]]
-    if not toes or len(pos) == 0:
-        return out
-    floor = np.minimum.accumulate(raw[:, toes, 1].min(axis=1))
-    heading = foot_headings(raw, present)
     sides = [(k, s) for k, s in enumerate("lr") if present[TOE[s]]]
+    if not sides or len(pos) == 0:
+        return out
+    floor = toe_floor_m(raw, present)
+    heading = foot_headings(raw, present)
     rate = np.inf if rate_rad_per_s is None else rate_rad_per_s * frame_time_s
     for k, s in sides:
         ankle = pos[:, ANKLE[s]]
