@@ -37,6 +37,7 @@ from kitsuke.correction.floor import (
     floor_fix,
     floor_lift_m,
     lower_ankle_y_m,
+    raised,
     toe_floor_m,
 )
 from kitsuke.correction.metrics import VIOLATION_TOL_M, outside_m
@@ -67,7 +68,7 @@ def _toe_row(lower, corrected: np.ndarray) -> dict | None:
     toes = [TOE[s] for s in sides]
     floor_m = toe_floor_m(lower.positions_m, lower.present)
     fix = floor_fix(lower, corrected)
-    lifted = corrected + fix.lift_m[:, None, None] * np.array([0.0, 1.0, 0.0])
+    lifted = raised(corrected, fix.lift_m)
     turned = fix.apply(corrected)
     under_m = floor_m - lifted[:, toes, 1].min(axis=1)
     after_m = floor_m - turned[:, toes, 1].min(axis=1)
@@ -105,7 +106,7 @@ def main(argv=None) -> int:
         below_m = floor_m - lower_ankle_y_m(corrected)
         lift_m = floor_lift_m(lower.positions_m, corrected)
         need_m = floor_lift_m(lower.positions_m, corrected, rate_share=None)
-        lifted = corrected + lift_m[:, None, None] * np.array([0.0, 1.0, 0.0])
+        lifted = raised(corrected, lift_m)
         raw_pelvis = lower.positions_m[:, PELVIS]
         raw_step = _pelvis_step(raw_pelvis, np.zeros(len(lift_m)))
         after_m = floor_m - lower_ankle_y_m(lifted)

@@ -95,13 +95,13 @@ def lifted_pose(
     with the pelvis's up given ``mapping`` (``body_pose_from_motion``). The feet are not turned
     toe up as in the written BVH (``correction.floor.floor_fix``): dressed on the turned feet,
     the cloth read further out (docs/NOTEBOOK.md, "The feet turned toe up")."""
-    from kitsuke.correction.floor import floor_lift_m
+    from kitsuke.correction.floor import floor_lift_m, raised
 
     lift = floor_lift_m(raw.positions_m, corrected_positions_m)
     pose = body_pose_from_motion(motion, LowerBody(corrected_positions_m, raw.present, raw.frame_time_s), mapping)
     if not lift.any():
         return pose
-    return replace(pose, keypoints_m=pose.keypoints_m + lift[:, None, None] * np.array([0.0, 1.0, 0.0]))
+    return replace(pose, keypoints_m=raised(pose.keypoints_m, lift))
 
 
 def stride_for(frame_time_s: float) -> int:

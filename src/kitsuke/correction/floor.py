@@ -73,6 +73,11 @@ def ankle_floor_m(raw_positions_m: np.ndarray) -> np.ndarray:
     return np.minimum.accumulate(lower_ankle_y_m(raw_positions_m))
 
 
+def raised(points_m: np.ndarray, lift_m: np.ndarray) -> np.ndarray:
+    """(F, J, 3) a copy of ``points_m`` with frame f moved up by ``lift_m[f]`` metres (the floor lift)."""
+    return np.asarray(points_m, dtype=float) + np.asarray(lift_m, dtype=float)[:, None, None] * np.array([0.0, 1.0, 0.0])
+
+
 def toe_floor_m(raw_positions_m: np.ndarray, present: np.ndarray) -> np.ndarray:
     """(F,) the lowest either raw toe has been in frames 0..f, metres (``ankle_floor_m`` for
     the toes); -inf on every frame where the source has no toe.
@@ -313,8 +318,7 @@ class FloorFix:
 
     def apply(self, positions_m: np.ndarray) -> np.ndarray:
         """(F, 11, 3) a copy of the corrected ``positions_m`` raised and its feet turned, metres."""
-        lifted = np.asarray(positions_m, dtype=float) + self.lift_m[:, None, None] * np.array([0.0, 1.0, 0.0])
-        return turn_feet(lifted, self.foot_rotvec_rad)
+        return turn_feet(raised(positions_m, self.lift_m), self.foot_rotvec_rad)
 
 
 def floor_fix(raw: LowerBody, corrected_positions_m: np.ndarray) -> FloorFix:
@@ -328,8 +332,8 @@ def floor_fix(raw: LowerBody, corrected_positions_m: np.ndarray) -> FloorFix:
         (F, 11, 3) its correction (``CorrectionResult.positions_m``), metres, Y up.
     """
     lift = floor_lift_m(raw.positions_m, corrected_positions_m)
-    lifted = np.asarray(corrected_positions_m, dtype=float) + lift[:, None, None] * np.array([0.0, 1.0, 0.0])
-    return FloorFix(lift, foot_turn_rotvec_rad(raw.positions_m, lifted, raw.present, raw.frame_time_s))
+    return FloorFix(lift, foot_turn_rotvec_rad(raw.positions_m, raised(corrected_positions_m, lift), raw.present,
+                                               raw.frame_time_s))
 
 
 def keep_feet_above_floor(positions_m: np.ndarray, floor_y_m: float = 0.0,
