@@ -101,7 +101,8 @@ def cmd_correct(args: argparse.Namespace) -> int:
     check_exportable(clip.document, clip.motion.skeleton.names, clip.mapping)
     bar.update()
     lower, result = _correct_clip(clip, profile, args.method)
-    doc = corrected_document(clip.document, clip.motion, clip.mapping, result, clip.scale_m)
+    needed = floor_fix_for(clip.motion, clip.mapping, result)
+    doc = corrected_document(clip.document, clip.motion, clip.mapping, result, clip.scale_m, needed)
     if args.positions == "full":
         doc = full_translations(doc, clip.motion.skeleton.offsets_m / clip.scale_m, clip.additive_positions)
     report = evaluate(lower, result, profile)
@@ -115,7 +116,6 @@ def cmd_correct(args: argparse.Namespace) -> int:
     write_bvh(args.output, doc)
     bar.close()
     print(format_table([report], title=f"{args.input} ({profile.name}{', provisional' if profile.provisional else ''})"))
-    needed = floor_fix_for(clip.motion, clip.mapping, result)
     fix = written_floor_fix(clip.document, clip.motion, clip.mapping, result, needed)
     lift = needed.lift_m
     if lift.any() and can_lift(clip.document, clip.motion):

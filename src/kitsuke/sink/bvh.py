@@ -131,7 +131,8 @@ def check_exportable(doc: BvhDocument, skeleton_names: Sequence[str], mapping: L
 
 
 def corrected_document(
-    doc: BvhDocument, motion: Motion, mapping: LowerBodyMapping, result: CorrectionResult, scale_m: float
+    doc: BvhDocument, motion: Motion, mapping: LowerBodyMapping, result: CorrectionResult, scale_m: float,
+    fix: FloorFix | None = None,
 ) -> BvhDocument:
     """``doc`` with ``result`` applied: the hips' and knees' rotations rewritten on the frames it
     changed, the root's height where the corrected ankles would go under the floor, and the
@@ -150,8 +151,10 @@ def corrected_document(
     scale_m
         Metres per unit of ``doc``'s numbers: ``BvhClip.scale_m`` for the clip's own document,
         the ``scale_m`` given to ``document_for`` for a made one.
+    fix
+        The floor fix the clip needs (``floor_fix_for``), when the caller has it; None: computed.
     """
-    fix = written_floor_fix(doc, motion, mapping, result)
+    fix = written_floor_fix(doc, motion, mapping, result, fix)
     fixed = apply_to_motion(motion, mapping, result, fix)
     out = patched_document(doc, fixed, list(corrected_joints(mapping).values()), result.changed | fix.lifted,
                            fix.lift_m / scale_m)
