@@ -207,7 +207,6 @@ def foot_turn_rotvec_rad(
         return out
     floor = toe_floor_m(raw, present)
     heading = foot_headings(raw, present)
-    rate = np.inf if rate_rad_per_s is None else rate_rad_per_s * frame_time_s
     for k, s in sides:
         ankle = pos[:, ANKLE[s]]
         v = pos[:, TOE[s]] - ankle
@@ -223,7 +222,7 @@ def foot_turn_rotvec_rad(
         need = _signed_need(low, up, down)
         phi = need
         if rate_rad_per_s is not None and need.any():
-            phi = _signed_rate_limited(need, rate)
+            phi = _signed_rate_limited(need, rate_rad_per_s * frame_time_s)
             # where the spread turn leaves the toe low (past its highest, or where the two ways
             # overlap as a foot's way of turning changes), the frame's own need
             toe_y = ankle[:, 1] + a * np.cos(phi) + b * np.sin(phi)
@@ -257,8 +256,8 @@ def _signed_need(low: np.ndarray, up: np.ndarray, down: np.ndarray) -> np.ndarra
 
 def _signed_rate_limited(need_rad: np.ndarray, rate_rad_per_frame: float) -> np.ndarray:
     """``rate_limited`` for a signed angle: its positive and negative parts each, the larger kept."""
-    pos = rate_limited(np.maximum(need_rad, 0.0), rate_rad_per_frame) if (need_rad > 0).any() else 0.0 * need_rad
-    neg = rate_limited(np.maximum(-need_rad, 0.0), rate_rad_per_frame) if (need_rad < 0).any() else 0.0 * need_rad
+    pos = rate_limited(np.maximum(need_rad, 0.0), rate_rad_per_frame)
+    neg = rate_limited(np.maximum(-need_rad, 0.0), rate_rad_per_frame)
     return np.where(pos >= neg, pos, -neg)
 
 
