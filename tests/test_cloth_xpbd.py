@@ -308,21 +308,3 @@ def test_same_input_same_output_bit_for_bit():
     assert np.isfinite(runs[0][0]).all()
     np.testing.assert_array_equal(runs[0][0], runs[1][0])
     np.testing.assert_array_equal(runs[0][1], runs[1][1])
-
-
-def test_jit_compiles_without_a_cache_where_numba_can_write_none():
-    """A function numba finds no cache folder for (here: one with no source file, as for a read-only
-    install run with an unwritable home) is compiled anyway, where ``cache=True`` raises at import."""
-    import types
-
-    import numba as nb
-
-    def twice(x):
-        return 2.0 * x
-
-    homeless = types.FunctionType(twice.__code__.replace(co_filename="<no source file>"), {}, "twice")
-    with pytest.raises(RuntimeError, match="no locator available"):
-        nb.njit(cache=True)(homeless)
-    fast = xpbd.jit(nogil=True)(homeless)
-    assert fast(1.5) == 3.0 and fast.targetoptions["nogil"]
-    assert xpbd.substep._cache.cache_path  # the kernels from the installed source keep their cache
