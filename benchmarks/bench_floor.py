@@ -16,7 +16,8 @@ A second table, the toes (``foot_turn_rotvec_rad``): after the lift, the frames
 with a toe more than 1 cm under the lowest the raw toes have been and the
 deepest; the frames a foot is turned toe up, the largest turn, and after it
 the frames under; the largest frame-to-frame turn of a foot (ankle to toe),
-turned, lifted alone and raw, degrees a second; the toe's largest step, turned and lifted
+turned, lifted alone and raw, degrees a second, and the most the turn makes it turn
+faster than the lifted foot on the same frame; the toe's largest step, turned and lifted
 alone, against the raw toe's.
 Prints two tables, writes JSON.
 
@@ -32,14 +33,8 @@ import numpy as np
 
 from benchmarks.bench_cloth import motions
 from kitsuke.core.lower_body import ANKLE, PELVIS, TOE, lower_body_from_motion
-from kitsuke.correction.floor import (
-    ankle_floor_m,
-    floor_fix,
-    floor_lift_m,
-    lower_ankle_y_m,
-    raised,
-    toe_floor_m,
-)
+from kitsuke.correction.floor import ankle_floor_m, floor_fix, floor_lift_m, lower_ankle_y_m, raised
+from kitsuke.correction.foot_turn import toe_floor_m
 from kitsuke.correction.metrics import VIOLATION_TOL_M, outside_m
 from kitsuke.correction.paper import PaperCorrector
 from kitsuke.correction.profile import load_profile
@@ -52,12 +47,17 @@ def _pelvis_step(pelvis_m: np.ndarray, lift_m: np.ndarray) -> float:
     return float(np.linalg.norm(np.diff(raised, axis=0), axis=1).max())
 
 
-def _foot_turn_deg_per_s(positions_m: np.ndarray, side: str, frame_time_s: float) -> float:
-    """The largest frame-to-frame turn of one (F, 11, 3) side's ankle-to-toe line, degrees a second."""
+def _foot_turns_deg_per_s(positions_m: np.ndarray, side: str, frame_time_s: float) -> np.ndarray:
+    """(F - 1,) each frame-to-frame turn of one (F, 11, 3) side's ankle-to-toe line, degrees a second."""
     v = positions_m[:, TOE[side]] - positions_m[:, ANKLE[side]]
     u = v / np.linalg.norm(v, axis=1, keepdims=True)
     cos = np.clip(np.einsum("ij,ij->i", u[1:], u[:-1]), -1.0, 1.0)
-    return float(np.degrees(np.arccos(cos)).max(initial=0.0) / frame_time_s)
+    return np.degrees(np.arccos(cos)) / frame_time_s
+
+
+def _foot_turn_deg_per_s(positions_m: np.ndarray, side: str, frame_time_s: float) -> float:
+    """The largest frame-to-frame turn of one (F, 11, 3) side's ankle-to-toe line, degrees a second."""
+    return float(_foot_turns_deg_per_s(positions_m, side, frame_time_s).max(initial=0.0))
 
 
 def _toe_row(lower, corrected: np.ndarray) -> dict | None:
@@ -85,6 +85,9 @@ def _toe_row(lower, corrected: np.ndarray) -> dict | None:
             "foot_turn_deg_per_s": round(max(_foot_turn_deg_per_s(turned, s, dt) for s in sides), 0),
             "foot_turn_deg_per_s_lifted_alone": round(max(_foot_turn_deg_per_s(lifted, s, dt) for s in sides), 0),
             "raw_foot_turn_deg_per_s": round(max(_foot_turn_deg_per_s(lower.positions_m, s, dt) for s in sides), 0),
+            "foot_turn_beyond_lifted_deg_per_s": round(max(float(
+                (_foot_turns_deg_per_s(turned, s, dt) - _foot_turns_deg_per_s(lifted, s, dt)).max(initial=0.0))
+                for s in sides), 0),
             "toe_step_ratio": round(step(turned) / raw_step, 2),
             "toe_step_ratio_lifted_alone": round(step(lifted) / raw_step, 2)}
 
@@ -132,13 +135,13 @@ def main(argv=None) -> int:
               f"{row['float_above_need_max_m'] * 100:.1f} |")
     print("\n| motion | after the lift: frames with a toe > 1 cm under the raw toes' floor | deepest cm | "
           "turned frames | largest turn deg | after the turn: frames under | foot's fastest turn, turned (lifted alone) / raw deg/s | "
-          "toe's largest step / raw's, turned (lifted alone) |")
-    print("|---|---|---|---|---|---|---|---|")
+          "the turn's most beyond the lifted foot's, deg/s | toe's largest step / raw's, turned (lifted alone) |")
+    print("|---|---|---|---|---|---|---|---|---|")
     for t in toe_rows:
         print(f"| {t['motion']} | {t['frames_toe_over_1cm_below_after_lift']}/{t['frames']} | "
               f"{t['deepest_toe_below_m'] * 100:.1f} | {t['turned_frames']} | {t['largest_turn_deg']:.0f} | "
               f"{t['frames_toe_below_after_turn']} | {t['foot_turn_deg_per_s']:,.0f} ({t['foot_turn_deg_per_s_lifted_alone']:,.0f}) / "
-              f"{t['raw_foot_turn_deg_per_s']:,.0f} | "
+              f"{t['raw_foot_turn_deg_per_s']:,.0f} | {t['foot_turn_beyond_lifted_deg_per_s']:,.0f} | "
               f"{t['toe_step_ratio']:.2f} ({t['toe_step_ratio_lifted_alone']:.2f}) |")
     out = Path(args.out) / "floor.json"
     write_json_atomic(out, {"rows": rows})

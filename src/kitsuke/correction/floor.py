@@ -11,12 +11,11 @@ no joint across the floor, so E, K and the reach hold as before
 (``benchmarks/bench_floor.py``); refolding each knee instead took the knees
 out of K on 3-279 frames of the shared clips (docs/NOTEBOOK.md).
 
-Then ``foot_turn_rotvec_rad``: a foot the corrector swung down with its shank,
-its toe pointing into the floor, is turned toe up at the ankle, the least
-angle that puts the toe back where the raw toes stood (up to 10.8 cm under
-before, on the leg-above-hip clip). ``floor_fix`` gives both (``FloorFix``),
-which the BVH takes; the cloth and the renders take the lift alone (dressed
-on the turned feet, the cloth read further out: docs/NOTEBOOK.md).
+Then ``foot_turn.foot_turn_rotvec_rad``: a foot the corrector swung down with
+its shank, its toe pointing into the floor, is turned toe up at the ankle.
+``floor_fix`` gives both (``FloorFix``), which the BVH takes; the cloth and
+the renders take the lift alone (dressed on the turned feet, the cloth read
+further out: docs/NOTEBOOK.md).
 
 Live try-on, ``keep_feet_above_floor``:
 
@@ -38,18 +37,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
-from kitsuke.core.lower_body import (
-    ANKLE,
-    BELOW_KNEE,
-    HEEL,
-    KNEE,
-    PELVIS,
-    TOE,
-    LowerBody,
-    heading_frames,
-)
+from kitsuke.core.lower_body import ANKLE, BELOW_KNEE, KNEE, PELVIS, LowerBody, heading_frames
+from kitsuke.correction.foot_turn import foot_turn_rotvec_rad, turn_feet
 from kitsuke.correction.paper import rotate_about
 
 ANKLE_HEIGHT_M = 0.07  # the ankle joint above the sole of a standing foot
@@ -76,23 +66,6 @@ def ankle_floor_m(raw_positions_m: np.ndarray) -> np.ndarray:
 def raised(points_m: np.ndarray, lift_m: np.ndarray) -> np.ndarray:
     """(F, J, 3) a copy of ``points_m`` with frame f moved up by ``lift_m[f]`` metres (the floor lift)."""
     return np.asarray(points_m, dtype=float) + np.asarray(lift_m, dtype=float)[:, None, None] * np.array([0.0, 1.0, 0.0])
-
-
-def toe_floor_m(raw_positions_m: np.ndarray, present: np.ndarray) -> np.ndarray:
-    """(F,) the lowest either raw toe has been in frames 0..f, metres (``ankle_floor_m`` for
-    the toes); -inf on every frame where the source has no toe.
-
-    Parameters
-    ----------
-    raw_positions_m
-        (F, 11, 3) canonical lower body (``LOWER_JOINTS``), metres, Y up.
-    present
-        (11,) bool, the slots the source has (``LowerBody.present``).
-    """
-    toes = [TOE[s] for s in "lr" if present[TOE[s]]]
-    if not toes:
-        return np.full(len(raw_positions_m), -np.inf)
-    return np.minimum.accumulate(np.asarray(raw_positions_m, dtype=float)[:, toes, 1].min(axis=1))
 
 
 def floor_lift_m(
@@ -132,156 +105,6 @@ def rate_limited(need_m: np.ndarray, rate_m_per_frame: float) -> np.ndarray:
     ahead = np.maximum.accumulate(need + rate * t) - rate * t  # from frames before
     behind = (np.maximum.accumulate((need - rate * t)[::-1]) + rate * t[::-1])[::-1]  # from frames after
     return np.maximum(ahead, behind)
-
-
-# Half the fastest the walks' raw feet turn (394-511 deg/s); the dances' raw feet flip in
-# single frames (up to 16,782 deg/s, their toe joints), so no share of their own.
-FOOT_TURN_RATE_RAD_PER_S = math.radians(200.0)
-_FLAT_FOOT = 0.3  # a foot whose floor-plane length is at least this share of its length shows its heading
-
-
-def foot_headings(raw_positions_m: np.ndarray, present: np.ndarray) -> np.ndarray:
-    """(F, 2, 3) floor-plane unit vectors, per frame, the way the left and right foot point:
-    the body's forward turned by that foot's mean turn-out over the raw clip (the circular
-    mean of the angle from forward to the ankle-to-toe line, over frames where the foot is
-    not near vertical).
-    A dancer's feet point out; the body turns smoothly where a near-vertical foot's own
-    heading jumps. Forward itself where the source has no toe.
-
-    Parameters
-    ----------
-    raw_positions_m
-        (F, 11, 3) the raw canonical lower body (``LOWER_JOINTS``), metres, Y up.
-    present
-        (11,) bool, the slots the source has (``LowerBody.present``).
-    """
-    raw = np.asarray(raw_positions_m, dtype=float)
-    lateral, forward = heading_frames(raw)
-    out = np.empty((len(raw), 2, 3))
-    for k, s in enumerate("lr"):
-        v = raw[:, TOE[s]] - raw[:, ANKLE[s]]
-        x, z = np.einsum("ij,ij->i", v, forward), np.einsum("ij,ij->i", v, lateral)
-        shows = np.hypot(x, z) >= _FLAT_FOOT * np.linalg.norm(v, axis=1)
-        turned_out = np.arctan2(z, x)[shows] if present[TOE[s]] else np.zeros(0)
-        out_rad = math.atan2(np.sin(turned_out).sum(), np.cos(turned_out).sum()) if turned_out.size else 0.0
-        out[:, k] = math.cos(out_rad) * forward + math.sin(out_rad) * lateral
-    return out
-
-
-def foot_turn_rotvec_rad(
-    raw_positions_m: np.ndarray, positions_m: np.ndarray, present: np.ndarray, frame_time_s: float,
-    rate_rad_per_s: float | None = FOOT_TURN_RATE_RAD_PER_S,
-) -> np.ndarray:
-    """(F, 2, 3) world rotation vectors (radians) at the left and right ankle that lift a corrected
-    toe back to the floor the raw toes stood on; zero where the toe is not low.
-
-    The corrector turns each foot with its shank: a pointed or toe-down foot swung in under
-    the hip points into the floor (up to 10.8 cm under the raw toes on the leg-above-hip
-    clip, after the floor lift; ``benchmarks/bench_floor.py``). Such a foot is turned toe up
-    about the floor-plane axis across it (``foot_headings``) through the ankle, by the least
-    angle that puts the toe at the lowest the raw toes have been so far (causal, as
-    ``ankle_floor_m``): toe forward and up, or back and up for a foot pointing back, the
-    shorter way (``_signed_need``). The turn changes by at most ``rate_rad_per_s`` (the
-    least such turn at or above the need, ``rate_limited``; None: the need alone), except on
-    a frame where the spread turn would leave the toe low, which takes its own need. The
-    heel is not held: no shared clip has one.
-
-    Parameters
-    ----------
-    raw_positions_m
-        (F, 11, 3) the raw canonical lower body (``LOWER_JOINTS``), metres, Y up.
-    positions_m
-        (F, 11, 3) the corrected one, raised by the floor lift (``floor_lift_m``), metres.
-    present
-        (11,) bool, the slots the source has (``LowerBody.present``): no toe, no turn.
-    frame_time_s
-        Seconds per frame.
-    rate_rad_per_s
-        The turn's largest change, radians a second; None: not limited.
-    """
-    raw = np.asarray(raw_positions_m, dtype=float)
-    pos = np.asarray(positions_m, dtype=float)
-    out = np.zeros((len(pos), 2, 3))
-    sides = [(k, s) for k, s in enumerate("lr") if present[TOE[s]]]
-    if not sides or len(pos) == 0:
-        return out
-    floor = toe_floor_m(raw, present)
-    heading = foot_headings(raw, present)
-    for k, s in sides:
-        ankle = pos[:, ANKLE[s]]
-        v = pos[:, TOE[s]] - ankle
-        axis = np.stack([-heading[:, k, 2], np.zeros(len(pos)), heading[:, k, 0]], axis=1)  # heading x up
-        a = v[:, 1]  # the toe above the ankle after a turn phi: a cos(phi) + b sin(phi) = r cos(phi - top)
-        b = axis[:, 2] * v[:, 0] - axis[:, 0] * v[:, 2]  # (axis x v)_y
-        r = np.hypot(a, b)
-        top = np.arctan2(b, a)
-        half = np.arccos(np.clip((floor - ankle[:, 1]) / np.maximum(r, 1e-12), -1.0, 1.0))
-        low = (pos[:, TOE[s], 1] < floor) & (r > 1e-9)
-        up = np.mod(top - half, 2 * np.pi)  # the least turn toe-forward-up that is enough (or the highest)
-        down = np.mod(top + half, 2 * np.pi) - 2 * np.pi  # the least the other way (negative)
-        need = _signed_need(low, up, down)
-        phi = need
-        if rate_rad_per_s is not None and need.any():
-            phi = _signed_rate_limited(need, rate_rad_per_s * frame_time_s)
-            # where the spread turn leaves the toe low (past its highest, or where the two ways
-            # overlap as a foot's way of turning changes), the frame's own need
-            toe_y = ankle[:, 1] + a * np.cos(phi) + b * np.sin(phi)
-            phi = np.where(toe_y >= floor - 1e-9, phi, need)
-        out[:, k] = axis * phi[:, None]
-    return out
-
-
-# A foot keeps its way of turning unless the other is this much shorter. Measured over the six
-# clips that need turns (rate-limited toe turn, largest frame-to-frame turn): 0 flipped the
-# arabesque's foot (8,818 deg/s), 40 and 60 kept the jete's the long way round (5,728 deg/s).
-_SWITCH_RAD = math.radians(20.0)
-
-
-def _signed_need(low: np.ndarray, up: np.ndarray, down: np.ndarray) -> np.ndarray:
-    """(F,) radians: per frame where ``low``, the positive turn ``up`` or the negative ``down``.
-    The shorter, except that a foot keeps the way it turned last unless the other way is
-    ``_SWITCH_RAD`` shorter: a foot pointing straight down turns as far either way, and
-    choosing afresh each frame would flip it across the vertical. A loop over the low
-    frames: each choice depends on the one before."""
-    need = np.zeros(len(low))
-    way = 0.0
-    for f in np.flatnonzero(low):
-        short = 1.0 if up[f] <= -down[f] else -1.0
-        long_by = abs(up[f] + down[f])  # |(up) - (-down)|
-        if way == 0.0 or (way != short and long_by > _SWITCH_RAD):
-            way = short
-        need[f] = up[f] if way > 0 else down[f]
-    return need
-
-
-def _signed_rate_limited(need_rad: np.ndarray, rate_rad_per_frame: float) -> np.ndarray:
-    """``rate_limited`` for a signed angle: its positive and negative parts each, the larger kept."""
-    pos = rate_limited(np.maximum(need_rad, 0.0), rate_rad_per_frame)
-    neg = rate_limited(np.maximum(-need_rad, 0.0), rate_rad_per_frame)
-    return np.where(pos >= neg, pos, -neg)
-
-
-def turn_feet(positions_m: np.ndarray, foot_rotvec_rad: np.ndarray) -> np.ndarray:
-    """(F, 11, 3) a copy of ``positions_m`` with each side's heel and toe turned about its ankle.
-
-    Parameters
-    ----------
-    positions_m
-        (F, 11, 3) canonical lower body (``LOWER_JOINTS``), metres.
-    foot_rotvec_rad
-        (F, 2, 3) world rotation vectors at the left and right ankle, radians
-        (``foot_turn_rotvec_rad``).
-    """
-    out = np.array(positions_m, dtype=float)
-    for k, s in enumerate("lr"):
-        on = np.any(foot_rotvec_rad[:, k] != 0.0, axis=1)
-        if not on.any():
-            continue
-        turn = Rotation.from_rotvec(foot_rotvec_rad[on, k])
-        ankle = out[on, ANKLE[s]]
-        for slot in (HEEL[s], TOE[s]):
-            out[on, slot] = ankle + turn.apply(out[on, slot] - ankle)
-    return out
 
 
 @dataclass(frozen=True)
