@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import TypedDict
 
 import numpy as np
 
@@ -353,6 +354,16 @@ def _column_tethers(
             pairs.append(np.stack([idx[r], idx[-1]], 1))
             lengths.append(down[-1] - down[r])
     return np.concatenate(pairs).astype(np.int32), np.concatenate(lengths)
+
+
+class MeshResolution(TypedDict, total=False):
+    """``build_garment_mesh``'s resolution, as keyword arguments passed through
+    ``ClothSimulation.build`` and ``simulate_pose`` (the acquisition's coarse settings)."""
+
+    skirt_rows: int
+    skirt_cols: int
+    sleeve_cols: int
+    sleeve_drop_rows: int | None
 
 
 def build_garment_mesh(

@@ -9,11 +9,13 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, replace
+from typing import Unpack
 
 import numpy as np
 from tqdm import tqdm
 
 from kitsuke.cloth.garment import Garment
+from kitsuke.cloth.mesh import MeshResolution
 from kitsuke.cloth.simulation import SOLVER_FPS, ClothSimulation, FrameDiagnostics, SolverSettings
 from kitsuke.core.body_pose import BodyPose, body_pose_from_motion
 from kitsuke.core.lower_body import LowerBody, lower_body_from_motion
@@ -135,11 +137,12 @@ def simulate_pose(
     progress: bool = False,
     keep_positions: bool = True,
     tailor: bool = False,
-    **mesh_options,
+    **mesh_options: Unpack[MeshResolution],
 ) -> ClothRun:
     """Simulate ``garment`` on ``pose`` at 30 fps; every frame's vertices and diagnostics.
 
-    ``tailor`` cuts the garment to the body's height first (``ClothSimulation.build``).
+    ``tailor`` cuts the garment to the body's height first (``ClothSimulation.build``);
+    ``mesh_options``, the mesh's resolution (``MeshResolution``).
     """
     frames = solver_frames(pose, max_frames)
     stride = solver_stride(pose)

@@ -21,6 +21,7 @@ jumps faster than a body can move.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Unpack
 
 import numpy as np
 
@@ -32,6 +33,7 @@ from kitsuke.cloth.mesh import (
     SLEEVE_GAP_M,
     THICKNESS_M,
     GarmentMesh,
+    MeshResolution,
     RestBody,
     build_garment_mesh,
 )
@@ -288,7 +290,7 @@ class ClothSimulation:
     @classmethod
     def build(
         cls, garment: Garment, pose: BodyPose, body: str | CollisionBody = "M",
-        settings: SolverSettings = SolverSettings(), tailor: bool = False, **mesh_options,
+        settings: SolverSettings = SolverSettings(), tailor: bool = False, **mesh_options: Unpack[MeshResolution],
     ) -> ClothSimulation:
         """Cut ``garment`` for the body of ``pose`` and dress its first frame.
 
@@ -304,7 +306,7 @@ class ClothSimulation:
             Cut the garment to the body's height first (``garment.tailored``),
             instead of refusing a body it is too small for.
         mesh_options
-            Passed to ``build_garment_mesh`` (resolution).
+            The mesh's resolution (``MeshResolution``), passed to ``build_garment_mesh``.
         """
         cbody = body if isinstance(body, CollisionBody) else CollisionBody.for_pose(pose, body)
         rest = rest_body_from_pose(pose, cbody)
