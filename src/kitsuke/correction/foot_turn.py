@@ -15,7 +15,7 @@ back and up) with the frames ahead in view. Chosen frame by frame, the
 shorter way and spread at 200 deg/s, a foot near vertical turned one way
 and then, where the spread turn would have left its toe low, snapped the
 other: 2,900 deg/s on the Bandai kick, 5,842 deg/s faster than the un-turned
-foot on the leg-above-hip clip; planned, 876 and 154 (docs/NOTEBOOK.md,
+foot on the leg-above-hip clip; planned, 891 and 154 (docs/NOTEBOOK.md,
 "The feet turned toe up").
 """
 
@@ -24,6 +24,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from scipy.ndimage import binary_dilation
 from scipy.spatial.transform import Rotation
 
 from kitsuke.core.lower_body import ANKLE, HEEL, TOE, heading_frames
@@ -32,13 +33,13 @@ from kitsuke.jit import jit
 # Half the fastest the walks' raw feet turn (394-511 deg/s); the dances' raw feet flip in
 # single frames (up to 16,782 deg/s, their toe joints), so no share of their own.
 FOOT_TURN_RATE_RAD_PER_S = math.radians(200.0)
-TURN_STEP_RAD = math.radians(0.5)  # the plan's grid of foot angles (1 deg: the same figures within 1.5 deg, 4x faster)
+TURN_STEP_RAD = math.radians(0.5)  # the plan's grid of foot angles (1 deg: 2-3x faster, the largest turns up to 1.6 deg more)
 # The plan's price of turning faster than allowed, per (rad/s over it)^2 per second, against 1 per
 # radian of turn per second. Over the six clips that need turns, the fastest the turn made a foot
-# go beyond the un-turned foot, deg/s: 0.01 -> 248-421, 0.1 -> 155-291, 1 -> 135-291.
+# go beyond the un-turned foot, deg/s: 0.01 -> 163-415, 0.1 -> 154-288, 1 -> 135-288.
 RATE_COST = 1.0
 PLAN_MARGIN_S = 1.0  # a plan starts this long before the first frame that needs a turn and ends as long after
-_UNDER_COST = 1e3  # per frame a toe is left under the floor (only where no angle lifts it)
+_UNDER_COST = 1e3  # per second a toe is left under the floor (only where no angle lifts it)
 _UNDER_COST_PER_M = 1e6
 _FLAT_FOOT = 0.3  # a foot whose floor-plane length is at least this share of its length shows its heading
 
@@ -102,9 +103,11 @@ def foot_turn_rotvec_rad(
     turns faster than ``rate_rad_per_s`` or than the un-turned foot on that frame, whichever is
     faster; a toe under the floor only where no turn lifts it (then turned to its highest).
     The turn eases in before the frames that need it and out after, and keeps one way
-    (forward-up or back-up) where switching would flip the foot. The least turn to within
-    ``TURN_STEP_RAD``, exactly the least where the path runs along the floor. None: the least
-    turn on each frame alone, the shorter way. The heel is not held: no shared clip has one.
+    (forward-up or back-up) where switching would flip the foot: at least the least turn on
+    every frame, exactly the least its way where the path runs along the floor, and more
+    where easing or keeping its way asks (the leg above hip: up to 125 deg, the long way
+    round). None: the least turn on each frame alone, the shorter way. The heel is not held:
+    no shared clip has one.
 
     Parameters
     ----------
@@ -174,26 +177,23 @@ def _planned_turn(
     n_frames = len(low)
     dt = frame_time_s
     n = round(2.0 * math.pi / TURN_STEP_RAD)
-    psi = np.arange(n) * (2.0 * math.pi / n) - math.pi
+    step = 2.0 * math.pi / n
     margin = math.ceil(PLAN_MARGIN_S / dt)
-    near = np.convolve(low.astype(float), np.ones(2 * margin + 1), mode="same") > 0.5
+    near = binary_dilation(low, structure=np.ones(2 * margin + 1, dtype=bool))
     phi = np.zeros(n_frames)
     for start, stop in _runs(near):
         lo, hi = max(0, start - 1), min(n_frames, stop + 1)
         f = np.arange(lo, hi)
-        toe_m = ankle_y_m[f, None] + r_m[f, None] * np.cos(psi)[None]
-        turn = np.abs(_wrap(psi[None] + top_rad[f, None]))
-        unary = dt * (turn + _under_cost(floor_m[f, None] - toe_m))
-        still = dt * _under_cost(floor_m[f] - ankle_y_m[f] - r_m[f] * np.cos(top_rad[f]))
-        unary[(f < start) | (f >= stop)] = np.inf  # the frames just outside: un-turned
+        fixed = (f < start) | (f >= stop)  # the frames just outside: un-turned
         allow = np.full(len(f), rate_rad_per_s)
         allow[1:] = np.maximum(rate_rad_per_s, np.abs(_wrap(np.diff(top_rad[f]))) / dt)
-        cost, back = _cheapest_path(unary, still, top_rad[f], allow, RATE_COST, dt, 2.0 * math.pi / n)
+        cost, back = _cheapest_path(ankle_y_m[f], r_m[f], top_rad[f], floor_m[f], fixed, allow, RATE_COST, dt, n,
+                                    _UNDER_COST, _UNDER_COST_PER_M)
         j = int(np.argmin(cost))
         for i in range(len(f) - 1, -1, -1):
-            phi[f[i]] = 0.0 if j == n else float(_wrap(psi[j] + top_rad[f[i]]))
+            phi[f[i]] = 0.0 if j == n else float(_wrap(j * step - math.pi + top_rad[f[i]]))
             j = back[i, j]
-    # along the floor, the grid's angle is up to a step past the least: the floor's own angle
+    # along the floor, the grid's angle is up to a step past the least its way: the floor's own angle
     near_end = np.abs(_wrap(phi[:, None] - ends_rad)) < TURN_STEP_RAD
     nearer = near_end & (np.abs(ends_rad) < np.abs(phi)[:, None]) & (np.sign(ends_rad) == np.sign(phi)[:, None])
     snap = low & nearer.any(axis=1)
@@ -201,111 +201,136 @@ def _planned_turn(
     return phi
 
 
-def _under_cost(under_m: np.ndarray) -> np.ndarray:
-    """The plan's price, per second, of a toe ``under_m`` metres under its floor (0 where above)."""
-    under = np.asarray(under_m)
-    return np.where(under > 1e-9, _UNDER_COST + _UNDER_COST_PER_M * under, 0.0)
+@jit()
+def _frame_costs(ankle_y, reach, top, floor, fixed, dt, n, under_cost, under_cost_per_m, out):  # pragma: no cover
+    """One frame's price of each grid angle (out[:n]) and of the un-turned foot (out[n]): dt times
+    the turn (radians) and, where the toe is under its floor, under_cost + under_cost_per_m x
+    how far (metres); the grid angles inf on a frame ``fixed`` un-turned."""
+    step = 2.0 * math.pi / n
+    for j in range(n):
+        psi = j * step - math.pi
+        if fixed:
+            out[j] = np.inf
+            continue
+        turn = abs((psi + top + math.pi) % (2.0 * math.pi) - math.pi)
+        under = floor - ankle_y - reach * math.cos(psi)
+        out[j] = dt * (turn + (under_cost + under_cost_per_m * under if under > 1e-9 else 0.0))
+    under = floor - ankle_y - reach * math.cos(top)
+    out[n] = dt * (under_cost + under_cost_per_m * under if under > 1e-9 else 0.0)
 
 
 @jit()
-def _cheapest_path(unary, still, top, allow, rate_cost, dt, step):  # pragma: no cover - compiled
-    """Viterbi over foot angles. unary (T, n): each grid angle's cost per frame; still (T,): the
-    un-turned foot's (state n); top (T,) rad; allow (T,) rad/s. Returns the final costs (n + 1,)
-    and the back pointers (T, n + 1).
+def _envelope(flat, flat_arg, shift, c, env, pos, cut, new, back_row):  # pragma: no cover - compiled
+    """new[j] = min(new[j], min_q flat[q] + c (j - q - shift)^2) over the circle's n angles unrolled
+    three times, the lower envelope of parabolas (Felzenszwalb and Huttenlocher 2012); back_row
+    takes flat_arg of the source where it improves."""
+    n = len(flat)
+    k = -1
+    for q in range(3 * n):
+        g = flat[q % n]
+        if g == np.inf:
+            continue
+        x = q + shift
+        while k >= 0:
+            p = pos[k]
+            s = ((g + c * x * x) - (flat[env[k] % n] + c * p * p)) / (2.0 * c * (x - p))
+            if s <= cut[k]:
+                k -= 1
+            else:
+                break
+        k += 1
+        env[k] = q
+        pos[k] = x
+        cut[k] = -np.inf if k == 0 else s
+    if k < 0:
+        return
+    top_k = k
+    k = 0
+    for q in range(n, 2 * n):
+        while k < top_k and cut[k + 1] < q:
+            k += 1
+        d = q - pos[k]
+        v = c * d * d + flat[env[k] % n]
+        if v < new[q - n]:
+            new[q - n] = v
+            back_row[q - n] = flat_arg[env[k] % n]
 
-    A step of d grid angles costs ``rate_cost / dt * step^2 * max(0, |d| - w)^2`` with w the
-    allowed step in whole grid angles: a running minimum over +-w, then the lower envelope of
-    parabolas (Felzenszwalb and Huttenlocher 2012) on the circle unrolled three times: O(n w) a
-    frame where every pair is n^2 (``floor_fix`` on the Bandai kick 68 ms against 415, the same
-    turns to within a grid angle)."""
-    n_t, n = unary.shape
+
+@jit()
+def _cheapest_path(ankle_y, reach, top, floor, fixed, allow, rate_cost, dt, n,
+                   under_cost, under_cost_per_m):  # pragma: no cover - compiled
+    """Viterbi over one foot's angles on a run of T frames: per frame (T,) the ankle's height,
+    the toe's reach in the plane across the axis, ``top`` (rad), the toe's floor (metres), whether
+    it is held un-turned, and the free turn speed ``allow`` (rad/s). States: n grid angles
+    psi = j 2 pi / n - pi, and n, the un-turned foot (psi = -top). A step of d radians costs
+    ``rate_cost dt max(0, |d| / dt - allow)^2``. Returns the final costs (n + 1,) and the back
+    pointers (T, n + 1).
+
+    Between grid angles, max(0, |k| - w)^2 (w = allow dt in grid steps, W its whole part) is the
+    least over |e| <= W of max(0, |k - e| - (w - W))^2: a running minimum over +-W, then two
+    envelopes of parabolas shifted by +-(w - W) (exact for the integer k): O(n W) a frame where
+    every pair is n^2 (``floor_fix`` on the Bandai kick 50 ms against 415; tested against the
+    all-pairs pass in tests/test_correction_foot_turn.py)."""
+    n_t = len(top)
     two_pi = 2.0 * math.pi
-    c = rate_cost / dt * step * step  # per grid angle squared
+    step = two_pi / n
+    c = rate_cost / dt * step * step  # per grid step squared
     cost = np.empty(n + 1)
-    cost[:n] = unary[0]
-    cost[n] = still[0]
-    back = np.zeros((n_t, n + 1), np.int32)
-    flat = np.empty(n)
-    ring = np.empty(2 * n)
-    flat_arg = np.empty(n, np.int64)
-    env = np.empty(3 * n, np.int64)
-    cut = np.empty(3 * n + 1)
+    _frame_costs(ankle_y[0], reach[0], top[0], floor[0], fixed[0], dt, n, under_cost, under_cost_per_m, cost)
+    back = np.zeros((n_t, n + 1), np.int16)
+    here = np.empty(n + 1)
     new = np.empty(n + 1)
+    flat = np.empty(n)
+    flat_arg = np.empty(n, np.int64)
+    ring = np.empty(2 * n)
+    env = np.empty(3 * n, np.int64)
+    pos = np.empty(3 * n)
+    cut = np.empty(3 * n)
     for t in range(1, n_t):
-        w = int(allow[t] * dt / step)
-        if 2 * w + 1 >= n:  # any step free: the cheapest anywhere
+        w = allow[t] * dt / step
+        whole = int(w)
+        if 2 * whole + 1 >= n:  # any step free: the cheapest anywhere
             i_min = int(np.argmin(cost[:n]))
             for j in range(n):
                 flat[j] = cost[i_min]
                 flat_arg[j] = i_min
         else:
-            for m in range(n + 2 * w):  # the circle's costs, w either side
-                ring[m] = cost[(m - w) % n]
-            for j in range(n):  # the least over the allowed steps
+            for m in range(n + 2 * whole):  # the circle's costs, whole steps either side
+                ring[m] = cost[(m - whole) % n]
+            for j in range(n):  # the least over the free whole steps
                 best = np.inf
                 arg = j
-                for m in range(j, j + 2 * w + 1):
+                for m in range(j, j + 2 * whole + 1):
                     if ring[m] < best:
                         best, arg = ring[m], m
                 flat[j] = best
-                flat_arg[j] = (arg - w) % n
-        # then the parabolas, over three turns of the circle
-        k = -1
-        for q in range(3 * n):
-            g = flat[q % n]
-            if g == np.inf:
-                continue
-            while k >= 0:
-                p = env[k]
-                s = ((g + c * q * q) - (flat[p % n] + c * p * p)) / (2.0 * c * (q - p))
-                if s <= cut[k]:
-                    k -= 1
-                else:
-                    break
-            if k < 0:
-                k = 0
-                env[0] = q
-                cut[0] = -np.inf
-            else:
-                k += 1
-                env[k] = q
-                cut[k] = s
-        top_k = k
-        k = 0
-        for q in range(n, 2 * n):
-            j = q - n
-            if top_k < 0:
-                new[j] = np.inf
-                back[t, j] = 0
-                continue
-            while k < top_k and cut[k + 1] < q:
-                k += 1
-            p = env[k]
-            new[j] = c * (q - p) * (q - p) + flat[p % n]
-            back[t, j] = flat_arg[p % n]
+                flat_arg[j] = (arg - whole) % n
+        for j in range(n):
+            new[j] = flat[j]
+            back[t, j] = flat_arg[j]
+        frac = w - whole
+        if 2 * whole + 1 < n:
+            _envelope(flat, flat_arg, frac, c, env, pos, cut, new, back[t])
+            _envelope(flat, flat_arg, -frac, c, env, pos, cut, new, back[t])
+        new[n] = np.inf
         for j in range(n + 1):  # to and from the un-turned foot
             psi_j = -top[t] if j == n else j * step - math.pi
             x = (psi_j + top[t - 1] + math.pi) % two_pi - math.pi
             e = abs(x) / dt - allow[t]
             via = cost[n] + (rate_cost * e * e * dt if e > 0.0 else 0.0)
-            if j == n:
-                best = np.inf
-                arg = 0
-                for i in range(n):
-                    x = (psi_j - (i * step - math.pi) + math.pi) % two_pi - math.pi
-                    e = abs(x) / dt - allow[t]
-                    v = cost[i] + (rate_cost * e * e * dt if e > 0.0 else 0.0)
-                    if v < best:
-                        best, arg = v, i
-                new[n] = best
-                back[t, n] = arg
             if via < new[j]:
                 new[j] = via
                 back[t, j] = n
-        for j in range(n):
-            new[j] += unary[t, j]
-        new[n] += still[t]
-        cost[:] = new
+        for i in range(n):
+            x = (-top[t] - (i * step - math.pi) + math.pi) % two_pi - math.pi
+            e = abs(x) / dt - allow[t]
+            via = cost[i] + (rate_cost * e * e * dt if e > 0.0 else 0.0)
+            if via < new[n]:
+                new[n] = via
+                back[t, n] = i
+        _frame_costs(ankle_y[t], reach[t], top[t], floor[t], fixed[t], dt, n, under_cost, under_cost_per_m, here)
+        for j in range(n + 1):
+            cost[j] = new[j] + here[j]
     return cost, back
 
 
