@@ -35,7 +35,7 @@ def test_floor_and_heights_pictures_size_and_no_leftovers(lifted, profile, tmp_p
     plots.plot_floor(lower, [result], profile, tmp_path / "out" / "floor.png", title="front lift")
     plots.plot_heights(lower, [result], tmp_path / "out" / "heights.png", title="front lift")
     assert iio.imread(tmp_path / "out" / "floor.png").shape[:2] == (1045, 1100)  # 10 x 9.5 in at 110 dpi
-    assert iio.imread(tmp_path / "out" / "heights.png").shape[:2] == (660, 1100)  # 10 x 6 in
+    assert iio.imread(tmp_path / "out" / "heights.png").shape[:2] == (990, 1100)  # 10 x 9 in: knee, ankle, toe
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["floor.png", "heights.png"]
 
 
@@ -98,3 +98,31 @@ def test_a_picture_that_fails_to_draw_writes_nothing(lifted, tmp_path):
     with pytest.raises(IndexError):
         plots.plot_heights(lower, [broken], tmp_path / "h.png")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_heights_drawn_as_written_are_raised_and_turned_above_their_floors(lifted):
+    """With each result's floor fix (``kitsuke correct --plot``), the corrected lines are the
+    written BVH's: the toes, which the corrector alone leaves under the raw toes' floor on the
+    front lift, over it; without, the corrector's own."""
+    from matplotlib.figure import Figure
+
+    from kitsuke.core.lower_body import TOE
+    from kitsuke.correction.floor import floor_fix
+
+    lower, result = lifted
+    fix = floor_fix(lower, result.positions_m)
+    assert fix.turned.any()
+
+    def toe_lines(fixes):
+        fig = Figure()
+        axes = fig.subplots(3, 1)
+        plots._draw_heights(fig, axes, lower, [result], "", fixes)
+        return {line.get_label(): np.asarray(line.get_ydata()) for line in axes[2].lines}
+
+    written, alone = toe_lines([fix]), toe_lines(None)
+    floor = written["floor: raw toes' lowest so far"]
+    np.testing.assert_array_equal(written["paper r, as written"], fix.apply(result.positions_m)[:, TOE["r"], 1])
+    assert (written["paper r, as written"] >= floor - 1e-9).all() and (written["paper l, as written"] >= floor - 1e-9).all()
+    assert (np.minimum(alone["paper r"], alone["paper l"]) < floor - 1e-4).any()  # the corrector's own toe dips under
+    with pytest.raises(ValueError, match="2 floor fixes for 1 results"):
+        plots.plot_heights(lower, [result], "never.png", fixes=[fix, fix])

@@ -105,10 +105,11 @@ def cmd_correct(args: argparse.Namespace) -> int:
     doc = corrected_document(clip.document, clip.motion, clip.mapping, result, clip.scale_m, needed)
     if args.positions == "full":
         doc = full_translations(doc, clip.motion.skeleton.offsets_m / clip.scale_m, clip.additive_positions)
+    fix = written_floor_fix(clip.document, clip.motion, clip.mapping, result, needed)
     report = evaluate(lower, result, profile)
     bar.update()
     if args.plot:  # the pictures first, the BVH (what the user asked for above all) last
-        _write_plots(lower, [result], profile, args.plot, Path(args.input).name)
+        _write_plots(lower, [result], profile, args.plot, Path(args.input).name, fixes=[fix])
         bar.update()
     if args.report:
         write_report(args.report, report_json(str(args.input), profile, [report]))
@@ -116,7 +117,6 @@ def cmd_correct(args: argparse.Namespace) -> int:
     write_bvh(args.output, doc)
     bar.close()
     print(format_table([report], title=f"{args.input} ({profile.name}{', provisional' if profile.provisional else ''})"))
-    fix = written_floor_fix(clip.document, clip.motion, clip.mapping, result, needed)
     lift = needed.lift_m
     if lift.any() and can_lift(clip.document, clip.motion):
         print(f"raised on {int((lift > 0).sum())} frames, by up to {lift.max() * 100:.1f} cm, so that the corrected "
@@ -130,14 +130,18 @@ def cmd_correct(args: argparse.Namespace) -> int:
     return 0
 
 
-def _write_plots(lower, results, profile, folder, title: str) -> None:
+def _write_plots(lower, results, profile, folder, title: str, fixes=None) -> None:
     """floor.png and heights.png in ``folder``: raw, and of ``results`` the paper's and clamp's
-    (``compare``'s six paths in one panel hide each other; the API plots any list)."""
+    (``compare``'s six paths in one panel hide each other; the API plots any list). ``fixes``:
+    one ``FloorFix`` per result, its heights drawn as written (``correct``); None: as the
+    corrector left them, before the floor lift (``compare``)."""
     from kitsuke.viz.plots import plot_floor, plot_heights
 
-    shown = [r for r in results if r.method in ("paper", "clamp")] or results
+    keep = [i for i, r in enumerate(results) if r.method in ("paper", "clamp")] or list(range(len(results)))
+    shown = [results[i] for i in keep]
     plot_floor(lower, shown, profile, Path(folder) / "floor.png", title=title)
-    plot_heights(lower, shown, Path(folder) / "heights.png", title=title)
+    plot_heights(lower, shown, Path(folder) / "heights.png", title=title,
+                 fixes=None if fixes is None else [fixes[i] for i in keep])
 
 
 def compare_reports(

@@ -11,7 +11,9 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
-from kitsuke.core.lower_body import ANKLE, KNEE, PELVIS, LowerBody, heading_frames
+from kitsuke.core.lower_body import ANKLE, KNEE, PELVIS, TOE, LowerBody, heading_frames
+from kitsuke.correction.floor import FloorFix, ankle_floor_m
+from kitsuke.correction.foot_turn import toe_floor_m
 from kitsuke.correction.profile import ConstraintProfile
 from kitsuke.correction.result import CorrectionResult
 from kitsuke.sink.atomic import atomic_path
@@ -154,25 +156,53 @@ def _draw_floor(fig, axes, raw: LowerBody, results: list[CorrectionResult], prof
 
 
 def plot_heights(
-    raw: LowerBody, results: list[CorrectionResult], path: str | os.PathLike, title: str = ""
+    raw: LowerBody, results: list[CorrectionResult], path: str | os.PathLike, title: str = "",
+    fixes: list[FloorFix] | None = None,
 ) -> None:
-    """Knee and ankle heights over time, raw (dashed) and corrected."""
-    t = np.arange(raw.n_frames) * raw.frame_time_s
-    with new_figure(2, 1, figsize=(10, 6), sharex=True) as (fig, axes):
-        _draw_heights(fig, axes, t, raw, results, title)
+    """Knee, ankle and (where the source has them) toe heights over time, raw (grey, dashed)
+    and corrected, with the floor each is kept above (black: the lowest the raw ankles, and
+    toes, have been so far).
+
+    Parameters
+    ----------
+    fixes
+        None: each result as the corrector left it (before the floor lift). Else one
+        ``FloorFix`` per result: drawn as written (``kitsuke correct``'s BVH), the body raised
+        and the feet turned toe up.
+    """
+    if fixes is not None and len(fixes) != len(results):
+        raise ValueError(f"{len(fixes)} floor fixes for {len(results)} results")
+    panels = len(_height_levels(raw))
+    with new_figure(panels, 1, figsize=(10, 3 * panels), sharex=True) as (fig, axes):
+        _draw_heights(fig, axes, raw, results, title, fixes)
         save_png(fig, path)
 
 
-def _draw_heights(fig, axes, t: np.ndarray, raw: LowerBody, results: list[CorrectionResult], title: str) -> None:
-    for ax, (level, slots) in zip(axes, _LEVELS):
+def _height_levels(raw: LowerBody) -> tuple[tuple[str, dict[str, int]], ...]:
+    """The heights panels' joints: knee, ankle, and toe where the source has toes."""
+    return _LEVELS + ((("toe", TOE),) if raw.present[TOE["l"]] or raw.present[TOE["r"]] else ())
+
+
+def _draw_heights(fig, axes, raw: LowerBody, results: list[CorrectionResult], title: str,
+                  fixes: list[FloorFix] | None) -> None:
+    t = np.arange(raw.n_frames) * raw.frame_time_s
+    pairs = sorted(zip(results, fixes or [None] * len(results)), key=lambda pair: pair[0].method == "paper")
+    shown = [(res, res.positions_m if fix is None else fix.apply(res.positions_m)) for res, fix in pairs]
+    floors = {"ankle": ankle_floor_m(raw.positions_m), "toe": toe_floor_m(raw.positions_m, raw.present)}
+    for ax, (level, slots) in zip(axes, _height_levels(raw)):
+        if level in floors:
+            ax.plot(t, floors[level], color="black", lw=0.8, label=f"floor: raw {level}s' lowest so far")
         for side, shade in (("l", 0.0), ("r", 1.0)):
+            if not raw.present[slots[side]]:
+                continue
             ax.plot(t, raw.positions_m[:, slots[side], 1], color="0.55", ls="--" if side == "r" else ":",
                     lw=1, label=f"raw {side}")
-            for res in _paper_last(results):
+            for res, positions in shown:
                 paper = res.method == "paper"
-                ax.plot(t, res.positions_m[:, slots[side], 1], color=COLOURS.get(res.method, "tab:blue"),
+                ax.plot(t, positions[:, slots[side], 1], color=COLOURS.get(res.method, "tab:blue"),
                         ls="-" if side == "r" else "-.", lw=2.0 if paper else 1.2, alpha=0.6 + 0.4 * shade,
-                        zorder=4 if paper else 3, label=f"{res.method} {side}")
+                        zorder=4 if paper else 3,
+                        label=f"{res.method} {side}" + ("" if fixes is None else ", as written"))
         ax.set_ylabel(f"{level} height (m)")
         ax.legend(loc="upper right", fontsize=8, ncol=2)
     axes[-1].set_xlabel("time (s)")
