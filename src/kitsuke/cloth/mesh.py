@@ -32,6 +32,7 @@ import numpy as np
 
 from kitsuke.cloth.body import BodyMeasures
 from kitsuke.cloth.garment import Garment
+from kitsuke.ellipse import semi_axes_m
 
 THICKNESS_M = 0.008  # spacing of wrapped layers (two silk layers with lining)
 SLEEVE_GAP_M = 0.02  # half the opening of a sleeve bag at the arm
@@ -199,15 +200,6 @@ def _ellipse_arc_table(a: float, b: float, n: int = 720) -> tuple[np.ndarray, np
     return t, s
 
 
-def _ellipse_axes(perimeter_m: float, aspect: float) -> tuple[float, float]:
-    """Semi-axes (lateral a, forward b = a / aspect) of an ellipse of given perimeter (Ramanujan)."""
-    b = 1.0
-    a = aspect
-    p = math.pi * (3 * (a + b) - math.sqrt((3 * a + b) * (a + 3 * b)))
-    k = perimeter_m / p
-    return a * k, b * k
-
-
 def skirt_grid(
     garment: Garment, body: RestBody, rows: int, cols: int
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -229,7 +221,7 @@ def skirt_grid(
     for r in range(rows):
         h = r / (rows - 1)
         circ = c_top * (1.0 - 0.12 * h)
-        a, b = _ellipse_axes(circ, 1.3)
+        a, b = semi_axes_m(circ, 1.3)
         t_tab, s_tab = _ellipse_arc_table(a, b)
         perim = s_tab[-1]
         # Arc from the under-front edge; the overlap centred on the front.
@@ -312,8 +304,8 @@ def upper_and_obi(
     y0 = garment.obi_height_m + garment.obi_width_m
     y_sh = float(body.shoulder_l_m[1])
     y_neck = float(body.neck_m[1])
-    wa, wb = _ellipse_axes(1.02 * body.waist_girth_m, 1.35)
-    ca, cb = _ellipse_axes(1.08 * body.hip_girth_m, 1.35)
+    wa, wb = semi_axes_m(1.02 * body.waist_girth_m, 1.35)
+    ca, cb = semi_axes_m(1.08 * body.hip_girth_m, 1.35)
     sh = float(body.shoulder_l_m[0]) + 0.03
     rings = []
     for y in np.linspace(y0 - 0.02, y_sh, 8):
@@ -330,7 +322,7 @@ def upper_and_obi(
     upper[last, 1] -= v_depth * 0.16
     upper[prev, 1] -= v_depth * 0.10
     weight = np.clip((upper[:, 1] - y0) / max(y_sh - y0, 1e-6), 0.0, 1.0)
-    oa, ob = _ellipse_axes(1.10 * body.waist_girth_m + 0.05, 1.35)
+    oa, ob = semi_axes_m(1.10 * body.waist_girth_m + 0.05, 1.35)
     obi_rings = [(y, oa, ob, -0.01) for y in (garment.obi_height_m - 0.005, garment.obi_height_m + garment.obi_width_m + 0.005)]
     obi, obi_faces, obi_uv = _tube(obi_rings, n_around)
     return (upper, faces, uv, weight), (obi, obi_faces, obi_uv)

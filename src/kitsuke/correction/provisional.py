@@ -22,9 +22,9 @@ import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
-from scipy.optimize import brentq
 
 from kitsuke.correction.profile import ConstraintProfile, LevelRegion
+from kitsuke.ellipse import semi_axes_m
 
 
 @dataclass(frozen=True)
@@ -49,15 +49,6 @@ class KimonoMeasures:
         return 2.0 * (self.back_width_m + self.front_width_m + self.overlap_panel_m)
 
 
-def _ellipse_semi_axes(perimeter_m: float, aspect: float) -> tuple[float, float]:
-    def ramanujan(a: float) -> float:
-        b = aspect * a
-        return math.pi * (3 * (a + b) - math.sqrt((3 * a + b) * (a + 3 * b))) - perimeter_m
-
-    a = brentq(ramanujan, 1e-3, perimeter_m)
-    return a, aspect * a
-
-
 def provisional_profile(m: KimonoMeasures = KimonoMeasures(), n_theta: int = 36) -> ConstraintProfile:
     """Profile from the tube model above, E on ``n_theta`` directions over [0, π)."""
     theta = np.arange(n_theta) * math.pi / n_theta
@@ -74,7 +65,7 @@ def provisional_profile(m: KimonoMeasures = KimonoMeasures(), n_theta: int = 36)
         parting = m.part_fraction * (m.sewn_hem_m - perim) if name == "ankle" else 0.0
         e_fwd = e_lat + parting
         e = 1.0 / np.sqrt(np.cos(theta) ** 2 / e_lat**2 + np.sin(theta) ** 2 / e_fwd**2)
-        levels[name] = LevelRegion(e, np.array(_ellipse_semi_axes(perim, m.aspect)))
+        levels[name] = LevelRegion(e, np.array(semi_axes_m(perim, 1.0 / m.aspect)))
     return ConstraintProfile(
         name="komon-M-provisional",
         knee=levels["knee"],
