@@ -8,6 +8,7 @@ import pytest
 from kitsuke.cloth.garment import load_garment
 from kitsuke.cloth.run import corrected_pose
 from kitsuke.cloth.simulation import ClothSimulation
+from kitsuke.core.body_pose import KP
 from kitsuke.core.mapping import find_mapping
 from kitsuke.experiment.paper_motions import paper_motion
 from kitsuke.render.renderer import Renderer
@@ -97,3 +98,20 @@ def test_a_tall_body_is_framed_floor_to_head_and_a_usual_one_as_before(view):
     assert v_default[1] < 0  # cut off by the default frame
     v_tall = view_camera(view, k0, W, H, top_m=2.05).project(floor_and_head)[:, 1]
     assert 0 <= v_tall[1] < 0.05 * H and 0.9 * H < v_tall[0] <= H  # head at the top, floor at the bottom
+
+
+@pytest.mark.parametrize("view", ["front", "side", "orbit"])
+def test_the_view_cameras_keep_their_height_and_distance_when_the_hips_roll(view):
+    """The leg-above-hip clip rolls its hips 35°: the side camera's eye rose from 0.97 to 2.92 m
+    with them (it followed the hips' own axis, as the orbit did part of its way round)."""
+    from scipy.spatial.transform import Rotation
+
+    kp = corrected_pose(paper_motion("front_lift"), find_mapping(paper_motion("front_lift").skeleton, "x"), None)
+    level = kp.keypoints_m[0].copy()
+    rolled = level.copy()
+    pelvis = level[KP["pelvis"]]
+    rolled[[KP["hip_l"], KP["hip_r"]]] = pelvis + Rotation.from_euler("z", 35, degrees=True).apply(
+        level[[KP["hip_l"], KP["hip_r"]]] - pelvis)  # rolled about the forward axis (+Z here)
+    for t_s in (0.0, 2.0):
+        a, b = view_camera(view, level, W, H, t_s=t_s), view_camera(view, rolled, W, H, t_s=t_s)
+        np.testing.assert_allclose(a.view_matrix(), b.view_matrix(), atol=1e-9)

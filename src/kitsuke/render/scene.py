@@ -22,7 +22,7 @@ import numpy as np
 from kitsuke.cloth.body import CAPSULE, CollisionBody
 from kitsuke.cloth.garment import Garment
 from kitsuke.cloth.mesh import GarmentMesh
-from kitsuke.core.body_pose import KP, BodyPose, pelvis_frames, waist_frames
+from kitsuke.core.body_pose import KP, BodyPose, waist_frames
 from kitsuke.errors import KitsukeInputError
 from kitsuke.render.camera import Camera, Intrinsics
 from kitsuke.render.mesh import Material, MeshLayer, capsule_mesh
@@ -214,15 +214,20 @@ def frame_top_m(pose: BodyPose) -> float:
 
 def view_camera(view: str, keypoints_m: np.ndarray, width_px: int, height_px: int, t_s: float = 0.0,
                 distance_m: float = 3.4, fov_deg: float = 32.0, top_m: float = VIEW_TOP_M) -> Camera:
-    """A camera on the body: ``front`` (facing it), ``side`` (from its right) or ``orbit`` (turning 20°/s).
+    """A camera on the body: ``front`` (facing it), ``side`` (from its right) or ``orbit`` (turning 20°/s),
+    about the body's heading in the floor plane (the eye at one height whatever the hips' roll).
 
     ``top_m``: the highest point to keep in view (``frame_top_m``). A body taller than the
     default view (``VIEW_TOP_M``, a 1.8 m head) is framed floor to head by moving back; the
     frame of a shorter one is the default.
     """
     kp = keypoints_m
-    frame = pelvis_frames(kp[None, KP["hip_l"]], kp[None, KP["hip_r"]], None)[0]
-    lat, fwd = frame[:, 0], frame[:, 2]
+    # the body's heading in the floor plane: the hips' own axis rolls (35 deg on the leg above hip),
+    # and the side camera's eye went up and down with it, from -2.6 to 3.0 m over the shared clips
+    lat = (kp[KP["hip_l"]] - kp[KP["hip_r"]]) * np.array([1.0, 0.0, 1.0])
+    n = float(np.linalg.norm(lat))
+    lat = lat / n if n > 1e-9 else np.array([1.0, 0.0, 0.0])
+    fwd = np.cross(lat, [0.0, 1.0, 0.0])
     centre_y = 0.82
     if top_m > VIEW_TOP_M:
         centre_y = 0.5 * (top_m + VIEW_BOTTOM_M)
