@@ -3,8 +3,8 @@
 The corrector swings thighs and shanks about their pivots, keeping the
 pelvis where it is. A wide, low stance (the kicks' fighting stance, the
 Character Creator clips) brought inside K then straightens the knees under
-a low pelvis, and the ankles end below the lowest the raw ankles have been
-(the causal floor of ``correction.floor.floor_lift_m``). For each motion,
+a low pelvis, and the ankles end below the floor the raw ankles stood on
+(``correction.ground.stood_floor_m``). For each motion,
 corrected by ``paper``: the frames more than 1 cm under it and the deepest,
 from the corrector alone; the lift that the clip outputs (BVH, cloth,
 renders) are raised by; and, after it, the frames under the floor and the
@@ -13,7 +13,7 @@ the raised pelvis's largest step against the raw pelvis's, with the lift's
 rate limit and with the need alone; how far above their floor the feet are
 while the lift rises ahead of a frame that needs it.
 A second table, the toes (``foot_turn_rotvec_rad``): after the lift, the frames
-with a toe more than 1 cm under the lowest the raw toes have been and the
+with a toe more than 1 cm under the floor the raw toes stood on and the
 deepest; the frames a foot is turned toe up, the largest turn, and after it
 the frames under; the largest frame-to-frame turn of a foot (ankle to toe),
 turned, lifted alone and raw, degrees a second, and the most the turn makes it turn
@@ -66,7 +66,7 @@ def _toe_row(lower, corrected: np.ndarray) -> dict | None:
     if not sides:
         return None
     toes = [TOE[s] for s in sides]
-    floor_m = toe_floor_m(lower.positions_m, lower.present)
+    floor_m = toe_floor_m(lower.positions_m, lower.present, lower.frame_time_s)
     fix = floor_fix(lower, corrected)
     lifted = raised(corrected, fix.lift_m)
     turned = fix.apply(corrected)
@@ -105,10 +105,10 @@ def main(argv=None) -> int:
     for name, motion, mapping in motions():
         lower = lower_body_from_motion(motion, mapping)
         corrected = PaperCorrector(profile).correct(lower).positions_m
-        floor_m = ankle_floor_m(lower.positions_m)
+        floor_m = ankle_floor_m(lower.positions_m, lower.frame_time_s)
         below_m = floor_m - lower_ankle_y_m(corrected)
-        lift_m = floor_lift_m(lower.positions_m, corrected)
-        need_m = floor_lift_m(lower.positions_m, corrected, rate_share=None)
+        lift_m = floor_lift_m(lower.positions_m, corrected, lower.frame_time_s)
+        need_m = floor_lift_m(lower.positions_m, corrected, lower.frame_time_s, rate_share=None)
         lifted = raised(corrected, lift_m)
         raw_pelvis = lower.positions_m[:, PELVIS]
         raw_step = _pelvis_step(raw_pelvis, np.zeros(len(lift_m)))

@@ -4,10 +4,12 @@ import json
 import re
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 
+import kitsuke
 from tests.paths import MOCAP
 
 KICK = MOCAP / "bandai_kick_normal_001.bvh"
@@ -59,6 +61,16 @@ def test_compare_has_every_method():
     assert r.returncode == 0, r.stderr
     for m in ("paper", "paper-no-reach", "paper-literal", "per-frame", "clamp", "none"):
         assert f"| {m} |" in r.stdout
+
+
+def test_compare_with_a_profile_without_reach_lists_paper_once(tmp_path):
+    """The provisional profile has no reach: paper-no-reach is paper there, and was a second 'paper' row."""
+    provisional = Path(kitsuke.__file__).parent / "correction" / "data" / "provisional_komon_M.json"
+    r = run("compare", KICK, "--profile", provisional, "--report", tmp_path / "r.json")
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.count("| paper |") == 1 and "(no reach: paper-no-reach is paper)" in r.stdout
+    names = [m["method"] for m in json.loads((tmp_path / "r.json").read_text())["methods"]]
+    assert names == ["paper", "paper-literal", "per-frame", "clamp", "none"]
 
 
 def _write(tmp_path, name, text):
@@ -634,6 +646,7 @@ def test_correct_says_when_it_turned_feet_toe_up_and_the_file_carries_it(tmp_pat
     """The leg-above-hip clip's pointed right foot, swung in with its shank, goes toe into the
     floor: ``correct`` turns it toe up, says on how many frames, and the written ankles carry it."""
     from kitsuke.core.lower_body import TOE, lower_body_from_motion
+    from kitsuke.correction.foot_turn import toe_floor_m
     from kitsuke.source.bvh import read_bvh
 
     src = MOCAP / "cmu_05_05_leg_above_hip_cc.bvh"
@@ -643,6 +656,7 @@ def test_correct_says_when_it_turned_feet_toe_up_and_the_file_carries_it(tmp_pat
     assert said and int(said.group(1)) > 100, r.stdout
     raw, back = read_bvh(src), read_bvh(tmp_path / "t.bvh")
     toes = [TOE["l"], TOE["r"]]
-    floor_m = np.minimum.accumulate(lower_body_from_motion(raw.motion, raw.mapping).positions_m[:, toes, 1].min(axis=1))
+    lower = lower_body_from_motion(raw.motion, raw.mapping)
+    floor_m = toe_floor_m(lower.positions_m, lower.present, lower.frame_time_s)
     got = lower_body_from_motion(back.motion, back.mapping).positions_m[:, toes, 1].min(axis=1)
     assert np.all(got >= floor_m - 1e-6)

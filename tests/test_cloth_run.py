@@ -106,14 +106,14 @@ def test_corrected_pose_is_the_correctors_lower_body(profile):
 
 def test_corrected_pose_is_raised_where_the_corrected_feet_would_go_under_the_floor(read_clip, profile):
     """The Daz kick, corrected: every keypoint is the corrector's (or the raw upper body's) raised by
-    ``floor_lift_m`` on that frame, and the lower corrected ankle is then never below the lowest the
-    raw ankles had been (``ankle_floor_m``)."""
+    ``floor_lift_m`` on that frame, and the lower corrected ankle is then never below the floor the
+    raw ankles stood on (``ankle_floor_m``)."""
     from kitsuke.correction.floor import ankle_floor_m, floor_lift_m, lower_ankle_y_m
 
     clip = read_clip("cmu_135_04_front_kick_daz")
     raw = lower_body_from_motion(clip.motion, clip.mapping)
     expected = make_corrector("paper", profile).correct(raw).positions_m
-    lift = floor_lift_m(raw.positions_m, expected)
+    lift = floor_lift_m(raw.positions_m, expected, raw.frame_time_s)
     assert (lift > 0.01).sum() > 100  # a clip the lift acts on
     cor = corrected_pose(clip.motion, clip.mapping, "paper", profile)
     for name, slot in LOWER_SLOTS.items():
@@ -121,7 +121,7 @@ def test_corrected_pose_is_raised_where_the_corrected_feet_would_go_under_the_fl
         np.testing.assert_array_equal(cor.keypoints_m[:, KP[name], [0, 2]], expected[:, slot][:, [0, 2]], err_msg=name)
     raised = expected.copy()
     raised[..., 1] += lift[:, None]
-    assert (lower_ankle_y_m(raised) >= ankle_floor_m(raw.positions_m) - 1e-9).all()
+    assert (lower_ankle_y_m(raised) >= ankle_floor_m(raw.positions_m, raw.frame_time_s) - 1e-9).all()
 
 
 def test_unknown_method_names_it():

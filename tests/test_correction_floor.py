@@ -51,19 +51,20 @@ def test_the_knee_bends_backwards_as_in_kneeling():
         assert out[ANKLE[s], 2] < p[ANKLE[s], 2] - 0.1
 
 
-def test_floor_lift_raises_a_frame_to_the_lowest_the_raw_ankles_have_been_so_far():
+def test_floor_lift_raises_a_frame_to_the_floor_the_raw_ankles_stood_on():
     raw = np.zeros((4, 11, 3))
     raw[:, ANKLE["l"], 1] = [0.10, 0.12, 0.08, 0.09]
-    raw[:, ANKLE["r"], 1] = [0.11, 0.10, 0.30, 0.09]
-    np.testing.assert_allclose(ankle_floor_m(raw), [0.10, 0.10, 0.08, 0.08])  # causal: frame 0 knows only itself
+    raw[:, ANKLE["r"], 1] = [0.11, 0.13, 0.30, 0.09]
+    # a frame a second: no dip is brief, the floor is the lowest stood within a frame either side
+    np.testing.assert_allclose(ankle_floor_m(raw, 1.0), [0.10, 0.08, 0.08, 0.08])
     cor = raw.copy()
-    cor[:, ANKLE["r"], 1] = [0.04, 0.10, 0.30, 0.09]  # frame 0: 6 cm under its floor; the rest not
+    cor[:, ANKLE["r"], 1] = [0.04, 0.13, 0.30, 0.09]  # frame 0: 6 cm under its floor; the rest not
     cor[2, ANKLE["l"], 1] = -0.02
-    np.testing.assert_allclose(floor_lift_m(raw, cor, rate_share=None), [0.06, 0.0, 0.10, 0.0])  # the need
-    assert not floor_lift_m(raw, raw).any()  # the raw motion is never raised
+    np.testing.assert_allclose(floor_lift_m(raw, cor, 1.0, rate_share=None), [0.06, 0.0, 0.10, 0.0])  # the need
+    assert not floor_lift_m(raw, raw, 1.0).any()  # the raw motion is never raised
     # the raw pelvis moves 2 cm a frame at most: the lift changes by at most 1 cm a frame
     raw[:, PELVIS, 0] = [0.0, 0.02, 0.03, 0.03]
-    np.testing.assert_allclose(floor_lift_m(raw, cor), [0.08, 0.09, 0.10, 0.09])
+    np.testing.assert_allclose(floor_lift_m(raw, cor, 1.0), [0.08, 0.09, 0.10, 0.09])
 
 
 def test_rate_limited_is_the_least_lift_of_bounded_slope():

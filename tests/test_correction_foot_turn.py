@@ -132,16 +132,16 @@ def test_foot_headings_follow_each_foots_turn_out():
                                atol=1e-12)
 
 
-def test_toe_floor_is_the_lowest_either_raw_toe_has_been_so_far():
+def test_toe_floor_is_where_the_lower_raw_toe_stood():
     raw = np.zeros((4, 11, 3))
     raw[:, TOE["l"], 1] = [0.03, 0.05, 0.01, 0.04]
     raw[:, TOE["r"], 1] = [0.04, 0.02, 0.06, 0.05]
     present = PRESENT.copy()
-    np.testing.assert_allclose(toe_floor_m(raw, present), [0.03, 0.02, 0.01, 0.01])
+    np.testing.assert_allclose(toe_floor_m(raw, present, 1.0), [0.02, 0.01, 0.01, 0.01])  # a frame either side
     present[TOE["l"]] = False
-    np.testing.assert_allclose(toe_floor_m(raw, present), [0.04, 0.02, 0.02, 0.02])
+    np.testing.assert_allclose(toe_floor_m(raw, present, 1.0), [0.02, 0.02, 0.02, 0.05])
     present[TOE["r"]] = False
-    assert np.all(toe_floor_m(raw, present) == -np.inf)  # no toes: nothing to hold
+    assert np.all(toe_floor_m(raw, present, 1.0) == -np.inf)  # no toes: nothing to hold
 
 
 class _AllPairs:

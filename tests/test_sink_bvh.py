@@ -106,6 +106,7 @@ def test_corrected_feet_stay_above_the_floor_and_inside_the_regions(stem, tmp_pa
     floor is turned up at the ankle: the written toes stay above the floor the raw toes stood on."""
     from kitsuke.core.lower_body import ANKLE, HEEL, TOE
     from kitsuke.correction.floor import ankle_floor_m
+    from kitsuke.correction.foot_turn import toe_floor_m as floor_for_toes
     from kitsuke.correction.metrics import outside_m
 
     path = next(p for p in CLIPS if p.stem == stem)
@@ -116,7 +117,7 @@ def test_corrected_feet_stay_above_the_floor_and_inside_the_regions(stem, tmp_pa
     raw = lower_body_from_motion(clip.motion, clip.mapping).positions_m
     got = lower_body_from_motion(back.motion, back.mapping).positions_m
     ankles = [ANKLE["l"], ANKLE["r"]]
-    floor_m = ankle_floor_m(raw)
+    floor_m = ankle_floor_m(raw, clip.motion.frame_time_s)
     assert (result.positions_m[:, ankles, 1].min(axis=1) < floor_m - 0.03).any()  # the corrector alone: under
     assert got[:, ankles, 1].min(axis=1).min() > (floor_m - 1e-6).min()
     assert np.all(got[:, ankles, 1].min(axis=1) >= floor_m - 1e-6)
@@ -126,7 +127,7 @@ def test_corrected_feet_stay_above_the_floor_and_inside_the_regions(stem, tmp_pa
     np.testing.assert_allclose(got[:, legs][:, :, [0, 2]], result.positions_m[:, legs][:, :, [0, 2]], atol=1e-6)
     toes = [TOE[s] for s in "lr" if f"toe_{s}" in clip.mapping.joints]
     if toes:
-        toe_floor_m = np.minimum.accumulate(raw[:, toes, 1].min(axis=1))
+        toe_floor_m = floor_for_toes(raw, lower_body_from_motion(clip.motion, clip.mapping).present, clip.motion.frame_time_s)
         assert (result.positions_m[:, toes, 1].min(axis=1) + fix.lift_m < toe_floor_m - 0.03).any()  # lifted alone: under
         assert np.all(got[:, toes, 1].min(axis=1) >= toe_floor_m - 1e-6)
     assert outside_m(got, load_profile()).max() <= 0.01

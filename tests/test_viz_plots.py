@@ -120,7 +120,7 @@ def test_heights_drawn_as_written_are_raised_and_turned_above_their_floors(lifte
         return {line.get_label(): np.asarray(line.get_ydata()) for line in axes[2].lines}
 
     written, alone = toe_lines([fix]), toe_lines(None)
-    floor = written["floor: raw toes' lowest so far"]
+    floor = written["floor: where the raw toes stood"]
     np.testing.assert_array_equal(written["paper r, as written"], fix.apply(result.positions_m)[:, TOE["r"], 1])
     assert (written["paper r, as written"] >= floor - 1e-9).all() and (written["paper l, as written"] >= floor - 1e-9).all()
     assert (np.minimum(alone["paper r"], alone["paper l"]) < floor - 1e-4).any()  # the corrector's own toe dips under

@@ -119,15 +119,20 @@ def cmd_correct(args: argparse.Namespace) -> int:
     print(format_table([report], title=f"{args.input} ({profile.name}{', provisional' if profile.provisional else ''})"))
     lift = needed.lift_m
     if lift.any() and can_lift(clip.document, clip.motion):
-        print(f"raised on {int((lift > 0).sum())} frames, by up to {lift.max() * 100:.1f} cm, so that the corrected "
+        print(f"raised on {_frames(int((lift > 0).sum()))}, by up to {lift.max() * 100:.1f} cm, so that the corrected "
               f"ankles stay above the floor the raw ankles stood on")
     elif lift.any():
-        print(f"not raised: the root has no Y position channel, so the corrected ankles go up to "
-              f"{lift.max() * 100:.1f} cm under the floor on {int((lift > 0).sum())} frames", file=sys.stderr)
+        print(f"kitsuke: {args.input}: not raised: the root has no Y position channel, so the corrected ankles go up "
+              f"to {lift.max() * 100:.1f} cm under the floor on {_frames(int((lift > 0).sum()))}", file=sys.stderr)
     if fix.turned.any():
-        print(f"feet turned toe up on {int(fix.turned.any(axis=1).sum())} frames, by up to {fix.largest_turn_deg:.0f}°, "
-              f"so that the corrected toes stay above the floor the raw toes stood on")
+        print(f"feet turned toe up on {_frames(int(fix.turned.any(axis=1).sum()))}, by up to "
+              f"{fix.largest_turn_deg:.0f}°, so that the corrected toes stay above the floor the raw toes stood on")
     return 0
+
+
+def _frames(n: int) -> str:
+    """'1 frame', 'n frames'."""
+    return f"{n} frame" + ("" if n == 1 else "s")
 
 
 def _write_plots(lower, results, profile, folder, title: str, fixes=None) -> None:
@@ -164,8 +169,11 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
     clip, profile = _load_common(args)
     lower = lower_body_from_motion(clip.motion, clip.mapping)
-    results, reports = compare_reports(lower, profile, METHODS)
-    print(format_table(reports, title=f"{Path(args.input).name}: {lower.n_frames} frames, profile {profile.name}"))
+    reach = profile.knee.reach is not None and profile.ankle.reach is not None
+    methods = METHODS if reach else tuple(m for m in METHODS if m != "paper-no-reach")  # else the same as paper
+    results, reports = compare_reports(lower, profile, methods)
+    print(format_table(reports, title=f"{Path(args.input).name}: {lower.n_frames} frames, profile {profile.name}"
+                                      + ("" if reach else " (no reach: paper-no-reach is paper)")))
     if args.report:
         write_report(args.report, report_json(str(args.input), profile, reports))
     if args.plot:

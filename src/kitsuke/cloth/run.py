@@ -99,7 +99,7 @@ def lifted_pose(
     the cloth read further out (docs/NOTEBOOK.md, "The feet turned toe up")."""
     from kitsuke.correction.floor import floor_lift_m, raised
 
-    lift = floor_lift_m(raw.positions_m, corrected_positions_m)
+    lift = floor_lift_m(raw.positions_m, corrected_positions_m, raw.frame_time_s)
     pose = body_pose_from_motion(motion, LowerBody(corrected_positions_m, raw.present, raw.frame_time_s), mapping)
     if not lift.any():
         return pose

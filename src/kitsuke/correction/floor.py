@@ -2,11 +2,11 @@
 
 Offline (a clip: BVH, the cloth, the renders), ``floor_lift_m``: the whole
 corrected body is raised, frame by frame, so that its lower ankle is no
-lower than the raw ankles have been so far, the lift rising and falling no
+lower than the floor the raw ankles stood on (``ground.stood_floor_m``), the lift rising and falling no
 faster than half the raw pelvis's fastest move. The corrector swings thighs and
 shanks about their pivots with the pelvis where it is; a wide, low stance
 brought inside K straightens its knees, and the feet went under the floor
-(the Daz kick 12.6 cm, on 1,031 of its 1,317 frames). Raising the body moves
+(the Daz kick 19.9 cm, on 1,218 of its 1,317 frames). Raising the body moves
 no joint across the floor, so E, K and the reach hold as before
 (``benchmarks/bench_floor.py``); refolding each knee instead took the knees
 out of K on 3-279 frames of the shared clips (docs/NOTEBOOK.md).
@@ -40,6 +40,7 @@ import numpy as np
 
 from kitsuke.core.lower_body import ANKLE, BELOW_KNEE, KNEE, PELVIS, LowerBody, heading_frames
 from kitsuke.correction.foot_turn import foot_turn_rotvec_rad, turn_feet
+from kitsuke.correction.ground import stood_floor_m
 from kitsuke.correction.paper import rotate_about
 
 ANKLE_HEIGHT_M = 0.07  # the ankle joint above the sole of a standing foot
@@ -51,16 +52,18 @@ def lower_ankle_y_m(positions_m: np.ndarray) -> np.ndarray:
     return np.asarray(positions_m)[:, [ANKLE["l"], ANKLE["r"]], 1].min(axis=1)
 
 
-def ankle_floor_m(raw_positions_m: np.ndarray) -> np.ndarray:
-    """(F,) the lowest either raw ankle has been in frames 0..f, metres: the height a
-    corrected ankle is kept at or above. Causal, so a stream can keep it the same way.
+def ankle_floor_m(raw_positions_m: np.ndarray, frame_time_s: float) -> np.ndarray:
+    """(F,) the floor the raw ankles stood on at each frame, metres (``ground.stood_floor_m`` of
+    the lower raw ankle): the height a corrected ankle is kept at or above.
 
     Parameters
     ----------
     raw_positions_m
         (F, 11, 3) canonical lower body (``LOWER_JOINTS``), metres, Y up.
+    frame_time_s
+        Seconds per frame.
     """
-    return np.minimum.accumulate(lower_ankle_y_m(raw_positions_m))
+    return stood_floor_m(lower_ankle_y_m(raw_positions_m), frame_time_s)
 
 
 def raised(points_m: np.ndarray, lift_m: np.ndarray) -> np.ndarray:
@@ -69,7 +72,8 @@ def raised(points_m: np.ndarray, lift_m: np.ndarray) -> np.ndarray:
 
 
 def floor_lift_m(
-    raw_positions_m: np.ndarray, corrected_positions_m: np.ndarray, rate_share: float | None = LIFT_RATE_SHARE
+    raw_positions_m: np.ndarray, corrected_positions_m: np.ndarray, frame_time_s: float,
+    rate_share: float | None = LIFT_RATE_SHARE,
 ) -> np.ndarray:
     """(F,) how far to raise each corrected frame (metres, up; 0 where the feet are not low): at
     least until its lower corrected ankle is at ``ankle_floor_m``, changing by no more per frame
@@ -77,8 +81,8 @@ def floor_lift_m(
 
     The least such lift (``rate_limited``): it starts to rise before a frame that needs it and
     comes down after, instead of jumping. Raised by the need alone, the jete's pelvis moved 5.3 cm
-    in one frame, 1.79x the most the raw pelvis ever moves; the arabesque's 1.08x. With the
-    share at 0.5: 0.94x and 1.05x, the feet then up to 3.8 cm above their floor while the lift
+    in one frame, 1.79x the most the raw pelvis ever moves; the arabesque's 1.05x. With the
+    share at 0.5: 0.96x and 1.05x, the feet then up to 3.8 cm above their floor while the lift
     rises (``benchmarks/bench_floor.py``). Offline only (it looks ahead); ``rate_share`` None:
     the need itself, frame by frame.
 
@@ -86,8 +90,11 @@ def floor_lift_m(
     ----------
     raw_positions_m, corrected_positions_m
         (F, 11, 3) canonical lower bodies (``LOWER_JOINTS``), metres, Y up.
+    frame_time_s
+        Seconds per frame.
     """
-    need_m = np.maximum(0.0, ankle_floor_m(raw_positions_m) - lower_ankle_y_m(corrected_positions_m))
+    floor = ankle_floor_m(raw_positions_m, frame_time_s)
+    need_m = np.maximum(0.0, floor - lower_ankle_y_m(corrected_positions_m))
     if rate_share is None or not need_m.any():
         return need_m
     pelvis = np.asarray(raw_positions_m)[:, PELVIS]
@@ -153,7 +160,7 @@ def floor_fix(raw: LowerBody, corrected_positions_m: np.ndarray) -> FloorFix:
     corrected_positions_m
         (F, 11, 3) its correction (``CorrectionResult.positions_m``), metres, Y up.
     """
-    lift = floor_lift_m(raw.positions_m, corrected_positions_m)
+    lift = floor_lift_m(raw.positions_m, corrected_positions_m, raw.frame_time_s)
     return FloorFix(lift, foot_turn_rotvec_rad(raw.positions_m, raised(corrected_positions_m, lift), raw.present,
                                                raw.frame_time_s))
 

@@ -2,7 +2,7 @@
 
 The corrector turns each foot with its shank: a pointed or toe-down foot
 swung in under the hip points into the floor (after the floor lift, up to
-10.8 cm under the raw toes on the leg-above-hip clip;
+14.3 cm under the raw toes on the leg-above-hip clip;
 ``benchmarks/bench_floor.py``). ``foot_turn_rotvec_rad`` turns such a foot
 about the floor-plane axis across it (``foot_headings``) through the ankle.
 
@@ -15,7 +15,7 @@ back and up) with the frames ahead in view. Chosen frame by frame, the
 shorter way and spread at 200 deg/s, a foot near vertical turned one way
 and then, where the spread turn would have left its toe low, snapped the
 other: 2,900 deg/s on the Bandai kick, 5,842 deg/s faster than the un-turned
-foot on the leg-above-hip clip; planned, 891 and 154 (docs/NOTEBOOK.md,
+foot on the leg-above-hip clip; planned, 893 and 171 (docs/NOTEBOOK.md,
 "The feet turned toe up").
 """
 
@@ -28,15 +28,16 @@ from scipy.ndimage import binary_dilation
 from scipy.spatial.transform import Rotation
 
 from kitsuke.core.lower_body import ANKLE, HEEL, TOE, heading_frames
+from kitsuke.correction.ground import stood_floor_m
 from kitsuke.jit import jit
 
 # Half the fastest the walks' raw feet turn (394-511 deg/s); the dances' raw feet flip in
 # single frames (up to 16,782 deg/s, their toe joints), so no share of their own.
 FOOT_TURN_RATE_RAD_PER_S = math.radians(200.0)
-TURN_STEP_RAD = math.radians(0.5)  # the plan's grid of foot angles (1 deg: 2-3x faster, the largest turns up to 1.6 deg more)
+TURN_STEP_RAD = math.radians(0.5)  # the plan's grid of foot angles (1 deg: 3x faster, the largest turns up to 1.7 deg more)
 # The plan's price of turning faster than allowed, per (rad/s over it)^2 per second, against 1 per
 # radian of turn per second. Over the six clips that need turns, the fastest the turn made a foot
-# go beyond the un-turned foot, deg/s: 0.01 -> 163-415, 0.1 -> 154-288, 1 -> 135-288.
+# go beyond the un-turned foot, deg/s: 0.01 -> 181-410, 0.1 -> 160-288, 1 -> 145-288.
 RATE_COST = 1.0
 PLAN_MARGIN_S = 1.0  # a plan starts this long before the first frame that needs a turn and ends as long after
 _UNDER_COST = 1e3  # per second a toe is left under the floor (only where no angle lifts it)
@@ -44,9 +45,10 @@ _UNDER_COST_PER_M = 1e6
 _FLAT_FOOT = 0.3  # a foot whose floor-plane length is at least this share of its length shows its heading
 
 
-def toe_floor_m(raw_positions_m: np.ndarray, present: np.ndarray) -> np.ndarray:
-    """(F,) the lowest either raw toe has been in frames 0..f, metres (``floor.ankle_floor_m`` for
-    the toes); -inf on every frame where the source has no toe.
+def toe_floor_m(raw_positions_m: np.ndarray, present: np.ndarray, frame_time_s: float) -> np.ndarray:
+    """(F,) the floor the raw toes stood on at each frame, metres (``ground.stood_floor_m`` of the
+    lower raw toe; ``floor.ankle_floor_m`` for the toes); -inf on every frame where the source
+    has no toe.
 
     Parameters
     ----------
@@ -54,11 +56,13 @@ def toe_floor_m(raw_positions_m: np.ndarray, present: np.ndarray) -> np.ndarray:
         (F, 11, 3) canonical lower body (``LOWER_JOINTS``), metres, Y up.
     present
         (11,) bool, the slots the source has (``LowerBody.present``).
+    frame_time_s
+        Seconds per frame.
     """
     toes = [TOE[s] for s in "lr" if present[TOE[s]]]
     if not toes:
         return np.full(len(raw_positions_m), -np.inf)
-    return np.minimum.accumulate(np.asarray(raw_positions_m, dtype=float)[:, toes, 1].min(axis=1))
+    return stood_floor_m(np.asarray(raw_positions_m, dtype=float)[:, toes, 1].min(axis=1), frame_time_s)
 
 
 def foot_headings(raw_positions_m: np.ndarray, present: np.ndarray) -> np.ndarray:
@@ -94,7 +98,7 @@ def foot_turn_rotvec_rad(
     rate_rad_per_s: float | None = FOOT_TURN_RATE_RAD_PER_S,
 ) -> np.ndarray:
     """(F, 2, 3) world rotation vectors (radians) at the left and right ankle that keep a corrected
-    toe at or above the lowest the raw toes have been so far (causal, as ``floor.ankle_floor_m``);
+    toe at or above the floor the raw toes stood on (``toe_floor_m``);
     zero on frames that need no turn and are not part of one's easing in or out.
 
     Each foot turns about the floor-plane axis across it (``foot_headings``) through the ankle.
@@ -105,7 +109,7 @@ def foot_turn_rotvec_rad(
     The turn eases in before the frames that need it and out after, and keeps one way
     (forward-up or back-up) where switching would flip the foot: at least the least turn on
     every frame, exactly the least its way where the path runs along the floor, and more
-    where easing or keeping its way asks (the leg above hip: up to 125 deg, the long way
+    where easing or keeping its way asks (the leg above hip: up to 122 deg, the long way
     round). None: the least turn on each frame alone, the shorter way. The heel is not held:
     no shared clip has one.
 
@@ -128,7 +132,7 @@ def foot_turn_rotvec_rad(
     sides = [(k, s) for k, s in enumerate("lr") if present[TOE[s]]]
     if not sides or len(pos) == 0:
         return out
-    floor = toe_floor_m(raw, present)
+    floor = toe_floor_m(raw, present, frame_time_s)
     heading = foot_headings(raw, present)
     for k, s in sides:
         ankle_y = pos[:, ANKLE[s], 1]

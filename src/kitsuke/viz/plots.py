@@ -160,8 +160,8 @@ def plot_heights(
     fixes: list[FloorFix] | None = None,
 ) -> None:
     """Knee, ankle and (where the source has them) toe heights over time, raw (grey, dashed)
-    and corrected, with the floor each is kept above (black: the lowest the raw ankles, and
-    toes, have been so far).
+    and corrected, with the floor each is kept above (black: where the raw ankles, and toes,
+    stood; ``correction.ground.stood_floor_m``).
 
     Parameters
     ----------
@@ -188,10 +188,11 @@ def _draw_heights(fig, axes, raw: LowerBody, results: list[CorrectionResult], ti
     t = np.arange(raw.n_frames) * raw.frame_time_s
     pairs = sorted(zip(results, fixes or [None] * len(results)), key=lambda pair: pair[0].method == "paper")
     shown = [(res, res.positions_m if fix is None else fix.apply(res.positions_m)) for res, fix in pairs]
-    floors = {"ankle": ankle_floor_m(raw.positions_m), "toe": toe_floor_m(raw.positions_m, raw.present)}
+    floors = {"ankle": ankle_floor_m(raw.positions_m, raw.frame_time_s),
+              "toe": toe_floor_m(raw.positions_m, raw.present, raw.frame_time_s)}
     for ax, (level, slots) in zip(axes, _height_levels(raw)):
         if level in floors:
-            ax.plot(t, floors[level], color="black", lw=0.8, label=f"floor: raw {level}s' lowest so far")
+            ax.plot(t, floors[level], color="black", lw=0.8, label=f"floor: where the raw {level}s stood")
         for side, shade in (("l", 0.0), ("r", 1.0)):
             if not raw.present[slots[side]]:
                 continue
@@ -206,6 +207,7 @@ def _draw_heights(fig, axes, raw: LowerBody, results: list[CorrectionResult], ti
         ax.set_ylabel(f"{level} height (m)")
         ax.legend(loc="upper right", fontsize=8, ncol=2)
     axes[-1].set_xlabel("time (s)")
-    if title:
-        suptitle(fig, title)
+    note = "corrected as the corrector left them, before the floor lift" if fixes is None and results else ""
+    if title or note:
+        suptitle(fig, f"{title}: {note}" if title and note else title or note)
     fig.tight_layout()

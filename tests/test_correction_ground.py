@@ -1,0 +1,46 @@
+"""The floor the raw feet stood on: brief dips ignored, a floor that is not level followed, a jump kept."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from kitsuke.correction.ground import FLOOR_HOLD_S, FLOOR_WINDOW_S, stood_floor_m
+
+FPS = 120
+
+
+def test_a_dip_briefer_than_the_hold_is_not_stood_on_even_at_the_clips_start():
+    """The Daz kick's first frames (its T-pose ramp) as they are: 3.3, 2.3, 4.5, 8.3, 11.9 cm,
+    then standing at 12 cm; and the same 4-frame dip in the middle of a clip."""
+    h = np.concatenate([[0.033, 0.023, 0.045, 0.083, 0.119], np.full(600, 0.12)])
+    floor = stood_floor_m(h, 1 / FPS)
+    np.testing.assert_allclose(floor[:4], h[:4])  # never above the raw foot itself
+    assert (floor[4:] >= 0.119 - 1e-12).all()  # the dip to 2.3 cm is not the floor
+    mid = np.full(600, 0.12)
+    mid[300:304] = 0.02
+    floor = stood_floor_m(mid, 1 / FPS)
+    np.testing.assert_allclose(np.delete(floor, range(300, 304)), 0.12)
+
+
+def test_a_foot_held_low_sets_the_floor_within_the_window_either_side():
+    h = np.full(1000, 0.12)
+    held = int(2 * FLOOR_HOLD_S * FPS)  # twice the hold
+    h[500:500 + held] = 0.09
+    floor = stood_floor_m(h, 1 / FPS)
+    window = int(np.ceil(FLOOR_WINDOW_S * FPS))
+    np.testing.assert_allclose(floor[500 - window:500 + held + window], 0.09)
+    np.testing.assert_allclose(floor[:500 - window - 1], 0.12)
+    np.testing.assert_allclose(floor[500 + held + window + 1:], 0.12)
+
+
+def test_a_floor_that_is_not_level_is_followed_and_a_jump_is_not():
+    t = np.arange(6 * FPS) / FPS
+    stance = 0.095 + 0.01 * t  # the CMU walk's raw ankles rise about 1 cm a second
+    h = stance.copy()
+    jump = (t > 3.0) & (t < 3.5)
+    h[jump] += 0.3  # both feet half a second in the air
+    floor = stood_floor_m(h, 1 / FPS)
+    assert (floor <= h + 1e-12).all()
+    assert floor[-1] > stance[0] + 0.04  # followed up the slope
+    assert (stance - floor).max() <= 0.01 * (FLOOR_WINDOW_S + FLOOR_HOLD_S) + 1e-9  # at most a window's rise behind
+    assert (floor[jump] <= stance[jump] + 1e-9).all()  # in the air: the floor stays where the feet stood
