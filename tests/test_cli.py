@@ -660,3 +660,17 @@ def test_correct_says_when_it_turned_feet_toe_up_and_the_file_carries_it(tmp_pat
     floor_m = toe_floor_m(lower.positions_m, lower.present, lower.frame_time_s)
     got = lower_body_from_motion(back.motion, back.mapping).positions_m[:, toes, 1].min(axis=1)
     assert np.all(got >= floor_m - 1e-6)
+
+
+@pytest.mark.parametrize("argv, expect", [
+    (["correct", KICK, "-o", "never.bvh", "--method", "foo"], "kitsuke correct: argument --method: invalid choice: 'foo'"),
+    (["simulate", KICK, "-o", "never", "--body", "XL"], "kitsuke simulate: argument --body: invalid choice: 'XL'"),
+    (["render", KICK, "-o", "never.mp4", "--max-frames", "1.5"], "kitsuke render: argument --max-frames: invalid int"),
+    (["correct"], "kitsuke correct: the following arguments are required: input"),
+    ([], "kitsuke: the following arguments are required: command"),
+])
+def test_a_bad_option_is_one_line_naming_the_command_and_option(argv, expect, tmp_path):
+    """argparse's own errors (a choice, a type, a missing argument) came after its usage block."""
+    r = run(*argv, cwd=tmp_path)
+    assert r.returncode == 2 and r.stderr.strip().count("\n") == 0 and r.stderr.startswith(expect), r.stderr
+    assert "--help)" in r.stderr and list(tmp_path.iterdir()) == []

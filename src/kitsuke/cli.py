@@ -13,7 +13,7 @@ import sys
 from dataclasses import asdict
 from datetime import UTC, datetime
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NoReturn
 
 from tqdm import tqdm
 
@@ -579,12 +579,20 @@ def cmd_live(args: argparse.Namespace) -> int:
     return 0
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """argparse's parser, its usage errors one line on stderr (exit 2) instead of the usage block
+    and the message: ``kitsuke correct: argument --method: invalid choice: 'foo' (...)``."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``kitsuke`` argument parser: one sub-command per job, each bound to its ``cmd_*``."""
     from kitsuke import __version__
     from kitsuke.correction.baselines import METHODS
 
-    p = argparse.ArgumentParser(prog="kitsuke", description="Kimono virtual try-on: posture correction.")
+    p = OneLineParser(prog="kitsuke", description="Kimono virtual try-on: posture correction.")
     p.add_argument("--version", action="version", version=f"kitsuke {__version__}")
     sub = p.add_subparsers(dest="command", required=True)
     method_help = ("paper: the paper's §3.2 with kitsuke's refinements and each leg's reach; paper-no-reach: "
