@@ -38,6 +38,11 @@ def test_correct_writes_bvh_report_and_plots(tmp_path):
     assert rep["methods"][0]["method"] == "paper"
     assert rep["methods"][0]["violation_frames"] == 0
     assert rep["methods"][0]["raw_violation_frames"] > 100
+    floor = rep["floor"]  # what the written BVH carries: the kick raised and its feet turned toe up
+    assert floor["raised_frames"] > 100 and 0.05 < floor["largest_lift_m"] < 0.2
+    assert floor["turned_frames"] > 100 and 10.0 < floor["largest_turn_deg"] < 90.0
+    said = re.search(r"raised on (\d+) frames, by up to ([0-9.]+) cm", r.stdout)
+    assert int(said.group(1)) == floor["raised_frames"]
     for png in ("floor.png", "heights.png"):
         assert (tmp_path / "plots" / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "| paper |" in r.stdout

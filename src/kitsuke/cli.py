@@ -112,7 +112,7 @@ def cmd_correct(args: argparse.Namespace) -> int:
         _write_plots(lower, [result], profile, args.plot, Path(args.input).name, fixes=[fix])
         bar.update()
     if args.report:
-        write_report(args.report, report_json(str(args.input), profile, [report]))
+        write_report(args.report, report_json(str(args.input), profile, [report], extra={"floor": fix.to_dict()}))
         bar.update()
     write_bvh(args.output, doc)
     bar.close()

@@ -149,6 +149,12 @@ class FloorFix:
         """(F, 11, 3) a copy of the corrected ``positions_m`` raised and its feet turned, metres."""
         return turn_feet(raised(positions_m, self.lift_m), self.foot_rotvec_rad)
 
+    def to_dict(self) -> dict:
+        """The fix's figures for a report: frames raised, the largest lift (metres), frames with a
+        foot turned toe up, the largest turn (degrees)."""
+        return {"raised_frames": int(self.lifted.sum()), "largest_lift_m": round(float(self.lift_m.max(initial=0.0)), 4),
+                "turned_frames": int(self.turned.any(axis=1).sum()), "largest_turn_deg": round(self.largest_turn_deg, 1)}
+
 
 def floor_fix(raw: LowerBody, corrected_positions_m: np.ndarray) -> FloorFix:
     """The floor lift and the feet's turns of a corrected clip (offline: both look ahead).
