@@ -328,3 +328,19 @@ def test_a_file_that_is_not_utf8_or_nests_too_deep_is_one_line(tmp_path):
     p.write_text("[" * 100_000 + "]" * 100_000)
     with pytest.raises(KitsukeInputError, match="deep.json: JSON nested too deep"):
         load_profile(p)
+
+
+def test_a_shipped_profile_loads_by_name_and_an_unknown_name_lists_them(tmp_path, monkeypatch):
+    from kitsuke.correction.profile import shipped_profiles
+
+    assert {"komon-M", "komon-S", "komon-L", "furisode-M", "yukata-M", "provisional_komon_M"} <= set(shipped_profiles())
+    by_name = load_profile("komon-L")
+    by_path = load_profile(resources.files("kitsuke.correction").joinpath("data", "komon-L.json"))
+    np.testing.assert_array_equal(by_name.knee.E_m, by_path.knee.E_m)
+    assert load_profile().name == load_profile("komon-M").name
+    with pytest.raises(KitsukeInputError, match=r"komon-XL: no such profile file or shipped profile \(shipped: .*komon-L"):
+        load_profile("komon-XL")
+    monkeypatch.chdir(tmp_path)  # a file of that name in the working folder is the file, not the shipped one
+    (tmp_path / "komon-L").write_text("not json")
+    with pytest.raises(KitsukeInputError, match="komon-L"):
+        load_profile("komon-L")

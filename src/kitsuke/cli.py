@@ -598,7 +598,7 @@ def build_parser() -> argparse.ArgumentParser:
     method_help = ("paper: the paper's §3.2 with kitsuke's refinements and each leg's reach; paper-no-reach: "
                    "without the reach; paper-literal: the text as written; per-frame: into K of the same frame; "
                    "clamp: hip flexion and abduction clamped, as games do; none: left as it is")
-    profile_help = "constraint profile JSON (default: the packaged komon M)"
+    profile_help = "constraint profile: a JSON file, or a shipped one by name (komon-S, komon-L, furisode-M, ...; default: komon-M)"
     body_help = "body size the kimono is dressed on"
 
     def clip_args(sp: argparse.ArgumentParser) -> None:

@@ -299,12 +299,23 @@ def profile_from_json(data: dict, where: str) -> ConstraintProfile:
     )
 
 
+def shipped_profiles() -> tuple[str, ...]:
+    """The names of the profiles shipped with kitsuke (``komon-M``, ..., ``provisional_komon_M``)."""
+    data = resources.files("kitsuke.correction").joinpath("data")
+    return tuple(sorted(p.name.removesuffix(".json") for p in data.iterdir() if p.name.endswith(".json")))
+
+
 def load_profile(path: str | os.PathLike | None = None) -> ConstraintProfile:
-    """Load a profile JSON file; the packaged default when ``path`` is None."""
-    if path is None:
-        ref = resources.files("kitsuke.correction").joinpath("data", DEFAULT_PROFILE)
-        where, text = f"kitsuke:{DEFAULT_PROFILE}", ref.read_text(encoding="utf-8")
+    """Load a profile: a JSON file by path, or a shipped one by name (``komon-L``:
+    ``shipped_profiles``); the packaged default (komon M) when ``path`` is None."""
+    name = DEFAULT_PROFILE.removesuffix(".json") if path is None else str(path)
+    if name in shipped_profiles() and (path is None or not Path(name).exists()):
+        ref = resources.files("kitsuke.correction").joinpath("data", f"{name}.json")
+        where, text = f"kitsuke:{name}.json", ref.read_text(encoding="utf-8")
     else:
         where = str(path)
-        text = read_text_file(path, "profile")
+        if not Path(where).exists() and not Path(where).suffix:
+            raise KitsukeInputError(where, f"no such profile file or shipped profile (shipped: "
+                                           f"{', '.join(shipped_profiles())})")
+        text = read_text_file(where, "profile")
     return profile_from_json(parse_json(text, where), where)
