@@ -126,6 +126,15 @@ def test_more_frame_lines_than_declared(tmp_path):
     assert err.where == f"{p}:{motion_line + 5}"  # the first line past the declared frames
 
 
+def test_a_blank_line_inside_the_motion_is_named_where_it_is(tmp_path):
+    """It made the frame lines one more than declared, named at the last line of the file."""
+    frame = " ".join(["0"] * N)
+    lines = _bvh(frames=3, frame_lines=[frame, "", frame, frame])
+    p = _write(tmp_path, lines)
+    err = _raises(p, "a blank line inside the motion data")
+    assert err.where == f"{p}:{_line_of(lines, 'MOTION') + 4}"  # the blank line, after the first frame
+
+
 def test_frame_line_with_wrong_value_count(tmp_path):
     fl = [" ".join(["0"] * N)] * 4
     fl[2] = " ".join(["0"] * (N - 1))

@@ -310,6 +310,9 @@ def parse_bvh(path: str | os.PathLike) -> tuple[BvhDocument, Skeleton]:
     body = lines[first:]
     while body and not body[-1].strip():
         body.pop()
+    blank = next((i for i, line in enumerate(body) if not line.strip()), None)
+    if blank is not None:  # else the frame count is off by one, named at the last line
+        raise KitsukeInputError(f"{where}:{first + blank + 1}", "a blank line inside the motion data")
     if len(body) < n_frames:
         raise KitsukeInputError(
             f"{where}:{first + len(body)}", f"truncated: {n_frames} frames declared, {len(body)} found"
