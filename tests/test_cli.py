@@ -672,6 +672,7 @@ def test_correct_says_when_it_turned_feet_toe_up_and_the_file_carries_it(tmp_pat
     (["simulate", KICK, "-o", "never", "--body", "XL"], "kitsuke simulate: argument --body: invalid choice: 'XL'"),
     (["render", KICK, "-o", "never.mp4", "--max-frames", "1.5"], "kitsuke render: argument --max-frames: invalid int"),
     (["correct"], "kitsuke correct: the following arguments are required: input"),
+    (["correct", KICK, "-o", "never.bvh", "--bogus"], "kitsuke correct: unrecognized arguments: --bogus"),
     ([], "kitsuke: the following arguments are required: command"),
 ])
 def test_a_bad_option_is_one_line_naming_the_command_and_option(argv, expect, tmp_path):
@@ -679,3 +680,16 @@ def test_a_bad_option_is_one_line_naming_the_command_and_option(argv, expect, tm
     r = run(*argv, cwd=tmp_path)
     assert r.returncode == 2 and r.stderr.strip().count("\n") == 0 and r.stderr.startswith(expect), r.stderr
     assert "--help)" in r.stderr and list(tmp_path.iterdir()) == []
+
+
+def test_the_provisional_profile_is_no_note_about_another_garment(capsys):
+    """Its provenance names the garment as a bare string; the note read it as a table and crashed
+    ``kitsuke simulate --profile provisional_komon_M``."""
+    from kitsuke.cli import _note_profile_garment
+    from kitsuke.cloth.garment import load_garment
+    from kitsuke.correction.profile import load_profile
+
+    _note_profile_garment(load_profile("provisional_komon_M"), load_garment("komon"), "M")
+    _note_profile_garment(load_profile("komon-L"), load_garment("komon"), "M")
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "acquired for komon on body L; this run dresses komon on body M" in err

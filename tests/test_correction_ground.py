@@ -44,3 +44,18 @@ def test_a_floor_that_is_not_level_is_followed_and_a_jump_is_not():
     assert floor[-1] > stance[0] + 0.04  # followed up the slope
     assert (stance - floor).max() <= 0.01 * (FLOOR_WINDOW_S + FLOOR_HOLD_S) + 1e-9  # at most a window's rise behind
     assert (floor[jump] <= stance[jump] + 1e-9).all()  # in the air: the floor stays where the feet stood
+
+
+def test_a_dip_at_the_clips_start_is_filled_as_one_inside():
+    """With the clip's ends padded low for the closing, a dip at the start was filled only to half
+    the hold: 6 frames at 60 fps (0.1 s) were taken for the floor, where 6 inside are not."""
+    h = np.full(300, 0.12)
+    h[:6] = 0.02  # at the start
+    h[150:156] = 0.02  # inside
+    floor = stood_floor_m(h, 1 / 60)
+    np.testing.assert_allclose(floor[6:150], 0.12)
+    np.testing.assert_allclose(floor[156:], 0.12)
+    np.testing.assert_allclose(floor[:6], 0.02)  # the raw foot itself, never more
+    held = h.copy()
+    held[150:158] = 0.02  # 8 frames at 60 fps: held longer than the hold (7), so stood on
+    assert stood_floor_m(held, 1 / 60)[100] == 0.02

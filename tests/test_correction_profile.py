@@ -205,8 +205,11 @@ def test_invalid_json_names_line(tmp_path):
 
 def test_missing_file(tmp_path):
     p = tmp_path / "nope.json"
-    with pytest.raises(KitsukeInputError, match="cannot read profile"):
+    with pytest.raises(KitsukeInputError, match=r"nope.json: no such profile file or shipped profile \(shipped: "):
         load_profile(p)
+    (tmp_path / "folder.json").mkdir()
+    with pytest.raises(KitsukeInputError, match="cannot read profile"):  # there, but not a file
+        load_profile(tmp_path / "folder.json")
 
 
 def test_profile_from_json_rejects_non_object():
@@ -340,7 +343,14 @@ def test_a_shipped_profile_loads_by_name_and_an_unknown_name_lists_them(tmp_path
     assert load_profile().name == load_profile("komon-M").name
     with pytest.raises(KitsukeInputError, match=r"komon-XL: no such profile file or shipped profile \(shipped: .*komon-L"):
         load_profile("komon-XL")
-    monkeypatch.chdir(tmp_path)  # a file of that name in the working folder is the file, not the shipped one
+    assert load_profile("komon-L.json").name == by_name.name  # the shipped file's own name, too
+    with pytest.raises(KitsukeInputError, match=r"komon-XL.json: no such profile file or shipped profile"):
+        load_profile("komon-XL.json")
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "komon-S").mkdir()  # a folder of that name does not hide the shipped profile
+    assert load_profile("komon-S").name == load_profile(resources.files("kitsuke.correction").joinpath(
+        "data", "komon-S.json")).name
+    # a file of that name in the working folder is the file, not the shipped one
     (tmp_path / "komon-L").write_text("not json")
     with pytest.raises(KitsukeInputError, match="komon-L"):
         load_profile("komon-L")

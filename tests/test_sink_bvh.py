@@ -1,5 +1,7 @@
 """BVH export: round trip, only corrected channels rewritten, atomic writes."""
 
+import json
+
 import numpy as np
 import pytest
 
@@ -192,7 +194,9 @@ def test_a_root_with_no_y_position_is_not_raised_and_correct_says_so(tmp_path):
     assert not can_lift(clip.document, clip.motion)
     assert not written_floor_fix(clip.document, clip.motion, clip.mapping, result).lifted.any()
     assert floor_fix_for(clip.motion, clip.mapping, result).lift_m.max() > 0.05  # it would have needed raising
-    r = subprocess.run([sys.executable, "-m", "kitsuke", "correct", str(path), "-o", str(tmp_path / "out.bvh")],
-                       check=False, capture_output=True, text=True)
+    r = subprocess.run([sys.executable, "-m", "kitsuke", "correct", str(path), "-o", str(tmp_path / "out.bvh"),
+                        "--report", str(tmp_path / "r.json")], check=False, capture_output=True, text=True)
     assert r.returncode == 0 and "raised" not in r.stdout
     assert "not raised: the root has no Y position channel, so the corrected ankles go up to" in r.stderr
+    floor = json.loads((tmp_path / "r.json").read_text())["floor"]  # the report says so too
+    assert floor["raised_frames"] == 0 and floor["not_raised_largest_m"] > 0.05

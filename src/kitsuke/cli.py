@@ -112,7 +112,10 @@ def cmd_correct(args: argparse.Namespace) -> int:
         _write_plots(lower, [result], profile, args.plot, Path(args.input).name, fixes=[fix])
         bar.update()
     if args.report:
-        write_report(args.report, report_json(str(args.input), profile, [report], extra={"floor": fix.to_dict()}))
+        floor = fix.to_dict()
+        if needed.lifted.any() and not fix.lifted.any():  # a root without a Y position channel
+            floor["not_raised_largest_m"] = round(float(needed.lift_m.max()), 4)
+        write_report(args.report, report_json(str(args.input), profile, [report], extra={"floor": floor}))
         bar.update()
     write_bvh(args.output, doc)
     bar.close()
@@ -304,7 +307,8 @@ def _note_profile_garment(profile, garment, body: str) -> None:
     from kitsuke.cloth.body import BODY_PRESETS, body_measures
 
     prov = profile.provenance if isinstance(profile.provenance, dict) else {}
-    made, made_body = prov.get("garment", {}).get("name"), prov.get("body")
+    garment_of = prov.get("garment")  # the provisional profile's is a bare name, an acquired one's a table
+    made, made_body = (garment_of.get("name") if isinstance(garment_of, dict) else None), prov.get("body")
     if profile.provisional or not made:
         return
     body_name = next((b for b in BODY_PRESETS if asdict(body_measures(b)) == made_body), "another body")
@@ -787,7 +791,11 @@ def main(argv: list[str] | None = None) -> int:
     """Run ``kitsuke`` with ``argv`` (default: the process's); exit status, 2 for bad input, one line on stderr."""
     from kitsuke.signals import exceptions_on_signals
 
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args, extra = parser.parse_known_args(argv)
+    if extra:  # named by the sub-command they came after, as its other errors are
+        sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+        sub.choices[args.command].error(f"unrecognized arguments: {' '.join(extra)}")
     try:
         with exceptions_on_signals():  # SIGTERM unwinds like an error: temporary files are removed
             check_outputs(args)

@@ -72,7 +72,7 @@ def raised(points_m: np.ndarray, lift_m: np.ndarray) -> np.ndarray:
 
 
 def floor_lift_m(
-    raw_positions_m: np.ndarray, corrected_positions_m: np.ndarray, frame_time_s: float,
+    raw_positions_m: np.ndarray, corrected_positions_m: np.ndarray, frame_time_s: float, *,
     rate_share: float | None = LIFT_RATE_SHARE,
 ) -> np.ndarray:
     """(F,) how far to raise each corrected frame (metres, up; 0 where the feet are not low): at

@@ -2,8 +2,8 @@
 
 The lowest the raw feet have ever been was taken for it at first; a clip's first frames
 (the Daz kick's T-pose ramp: its lower ankle at 3.3, 2.3, 4.5 cm for 30 ms, then never under
-8.8 cm) set it for the whole clip, and its corrected ankles stood 6.5 cm into the floor the
-performer stood on (median, on 1,141 of 1,309 frames; found by a new-user walkthrough). A
+8.8 cm) set it for the whole clip, and its corrected ankles stood a median 6.5 cm under that
+8.8 cm (on 1,141 of 1,309 frames; found by a new-user walkthrough). A
 capture floor that is not level moves too: the CMU walk's raw ankles rise from 9.5 to
 12.5 cm over its three seconds. So the floor is the lowest the raw feet *stood*: held for
 ``FLOOR_HOLD_S`` at least (a morphological closing fills shorter dips), within
@@ -39,7 +39,7 @@ def stood_floor_m(heights_m: np.ndarray, frame_time_s: float) -> np.ndarray:
         return h.copy()
     hold = 2 * math.floor(FLOOR_HOLD_S / (2.0 * frame_time_s)) + 1  # frames, odd so the filters are centred
     window = 2 * math.ceil(FLOOR_WINDOW_S / frame_time_s) + 1
-    # past the clip's ends nothing raises or lowers it: a dip at an end is as brief as its frames
-    raised_ = maximum_filter1d(h, hold, mode="constant", cval=-np.inf)
+    # past the clip's ends the closing sees no floor: a dip at an end is filled as one inside
+    raised_ = maximum_filter1d(h, hold, mode="constant", cval=np.inf)
     closed = minimum_filter1d(raised_, hold, mode="constant", cval=np.inf)
     return np.minimum(minimum_filter1d(closed, window, mode="constant", cval=np.inf), h)

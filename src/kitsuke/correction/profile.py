@@ -308,13 +308,13 @@ def shipped_profiles() -> tuple[str, ...]:
 def load_profile(path: str | os.PathLike | None = None) -> ConstraintProfile:
     """Load a profile: a JSON file by path, or a shipped one by name (``komon-L``:
     ``shipped_profiles``); the packaged default (komon M) when ``path`` is None."""
-    name = DEFAULT_PROFILE.removesuffix(".json") if path is None else str(path)
-    if name in shipped_profiles() and (path is None or not Path(name).exists()):
+    name = DEFAULT_PROFILE.removesuffix(".json") if path is None else str(path).removesuffix(".json")
+    if name in shipped_profiles() and (path is None or not Path(path).is_file()):
         ref = resources.files("kitsuke.correction").joinpath("data", f"{name}.json")
         where, text = f"kitsuke:{name}.json", ref.read_text(encoding="utf-8")
     else:
         where = str(path)
-        if not Path(where).exists() and not Path(where).suffix:
+        if not Path(where).exists():
             raise KitsukeInputError(where, f"no such profile file or shipped profile (shipped: "
                                            f"{', '.join(shipped_profiles())})")
         text = read_text_file(where, "profile")
