@@ -206,6 +206,20 @@ def _planned_turn(
 
 
 @jit()
+def _under_price(under_m, under_cost, under_cost_per_m):  # pragma: no cover - compiled
+    """The plan's price per second of a toe ``under_m`` metres under its floor (0 where not under)."""
+    return under_cost + under_cost_per_m * under_m if under_m > 1e-9 else 0.0
+
+
+@jit()
+def _step_price(d_rad, dt, allow, rate_cost):  # pragma: no cover - compiled
+    """The plan's price of the foot turning ``d_rad`` (wrapped) in one frame of ``dt`` seconds:
+    ``rate_cost dt max(0, |d| / dt - allow)^2``."""
+    e = abs((d_rad + math.pi) % (2.0 * math.pi) - math.pi) / dt - allow
+    return rate_cost * e * e * dt if e > 0.0 else 0.0
+
+
+@jit()
 def _frame_costs(ankle_y, reach, top, floor, fixed, dt, n, under_cost, under_cost_per_m, out):  # pragma: no cover
     """One frame's price of each grid angle (out[:n]) and of the un-turned foot (out[n]): dt times
     the turn (radians) and, where the toe is under its floor, under_cost + under_cost_per_m x
@@ -217,10 +231,8 @@ def _frame_costs(ankle_y, reach, top, floor, fixed, dt, n, under_cost, under_cos
             out[j] = np.inf
             continue
         turn = abs((psi + top + math.pi) % (2.0 * math.pi) - math.pi)
-        under = floor - ankle_y - reach * math.cos(psi)
-        out[j] = dt * (turn + (under_cost + under_cost_per_m * under if under > 1e-9 else 0.0))
-    under = floor - ankle_y - reach * math.cos(top)
-    out[n] = dt * (under_cost + under_cost_per_m * under if under > 1e-9 else 0.0)
+        out[j] = dt * (turn + _under_price(floor - ankle_y - reach * math.cos(psi), under_cost, under_cost_per_m))
+    out[n] = dt * _under_price(floor - ankle_y - reach * math.cos(top), under_cost, under_cost_per_m)
 
 
 @jit()
@@ -276,8 +288,7 @@ def _cheapest_path(ankle_y, reach, top, floor, fixed, allow, rate_cost, dt, n,
     every pair is n^2 (``floor_fix`` on the Bandai kick 50 ms against 415; tested against the
     all-pairs pass in tests/test_correction_foot_turn.py)."""
     n_t = len(top)
-    two_pi = 2.0 * math.pi
-    step = two_pi / n
+    step = 2.0 * math.pi / n
     c = rate_cost / dt * step * step  # per grid step squared
     cost = np.empty(n + 1)
     _frame_costs(ankle_y[0], reach[0], top[0], floor[0], fixed[0], dt, n, under_cost, under_cost_per_m, cost)
@@ -319,16 +330,12 @@ def _cheapest_path(ankle_y, reach, top, floor, fixed, allow, rate_cost, dt, n,
         new[n] = np.inf
         for j in range(n + 1):  # to and from the un-turned foot
             psi_j = -top[t] if j == n else j * step - math.pi
-            x = (psi_j + top[t - 1] + math.pi) % two_pi - math.pi
-            e = abs(x) / dt - allow[t]
-            via = cost[n] + (rate_cost * e * e * dt if e > 0.0 else 0.0)
+            via = cost[n] + _step_price(psi_j + top[t - 1], dt, allow[t], rate_cost)
             if via < new[j]:
                 new[j] = via
                 back[t, j] = n
         for i in range(n):
-            x = (-top[t] - (i * step - math.pi) + math.pi) % two_pi - math.pi
-            e = abs(x) / dt - allow[t]
-            via = cost[i] + (rate_cost * e * e * dt if e > 0.0 else 0.0)
+            via = cost[i] + _step_price(-top[t] - (i * step - math.pi), dt, allow[t], rate_cost)
             if via < new[n]:
                 new[n] = via
                 back[t, n] = i
