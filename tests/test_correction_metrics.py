@@ -1,6 +1,7 @@
 """Figures of merit."""
 
 import numpy as np
+import pytest
 
 from kitsuke.core.lower_body import lower_body_from_motion
 from kitsuke.core.mapping import find_mapping
@@ -66,3 +67,37 @@ def test_beyond_reach_is_the_farthest_joint_and_none_without_reach(profile):
     assert worst.shape == (lower.positions_m.shape[0],) and np.all(worst >= right_knee)
     assert worst.max() > 0.1  # the lifted knee, far out of its reach raw
     assert beyond_reach_m(lower.positions_m, provisional_profile()) is None
+
+
+def test_a_jump_where_the_raw_motion_is_slow_reads_locally_not_over_the_clip():
+    """A corrected 6 cm step while the raw joints creep, with a raw glitch of 20 cm at frame 1
+    (the Daz kick's T-pose ramp): the whole clip's step ratio reads 1.0, the local one 60."""
+    from kitsuke.correction.metrics import LOCAL_FLOOR_M_S, local_step_ratio
+
+    dt = 1 / 120
+    f = 240
+    raw = np.zeros((f, 4, 3))
+    raw[:, :, 0] = np.arange(f)[:, None] * 0.001  # 1 mm a frame: 0.12 m/s
+    raw[0, :, 1] = -0.2  # the glitch: 20 cm from frame 0 to 1
+    cor = raw.copy()
+    cor[150:, 2, 2] += 0.06  # from frame 150 on, one joint 6 cm aside
+    ratio, at = local_step_ratio(raw, cor, dt)
+    assert at == 150 and ratio == pytest.approx(np.hypot(0.06, 0.001) / 0.001, rel=1e-9)
+    whole = np.linalg.norm(np.diff(cor, axis=0), axis=2).max() / np.linalg.norm(np.diff(raw, axis=0), axis=2).max()
+    assert whole == pytest.approx(1.0)  # the issue's ratio: the glitch is the largest step of both
+    assert local_step_ratio(raw, raw, dt) == (1.0, 1)  # untouched: no step beyond the raw's own
+    still = np.zeros((f, 4, 3))
+    moved = still.copy()
+    moved[100:, 0, 0] = 0.002  # 2 mm while the raw stands: against the floor speed, not against 0
+    assert local_step_ratio(still, moved, dt)[0] == pytest.approx(0.002 / (LOCAL_FLOOR_M_S * dt))
+    assert local_step_ratio(raw[:1], cor[:1], dt) == (1.0, 0)
+
+
+def test_the_report_carries_the_local_step_ratio():
+    lower, prof = _lower("front_lift"), load_profile()
+    none = evaluate(lower, make_corrector("none", prof).correct(lower), prof)
+    paper = evaluate(lower, make_corrector("paper", prof).correct(lower), prof)
+    assert none.local_step_ratio <= 1.0 + 1e-12
+    assert paper.local_step_ratio >= paper.step_ratio - 1e-12  # never under the whole clip's
+    assert 1 <= paper.local_step_frame < lower.n_frames
+    assert "local x" in format_table([none, paper])

@@ -3,7 +3,11 @@
 - violations: frames where a knee or ankle lies outside its own frame's K by
   more than a tolerance (default 1 cm);
 - continuity: the largest per-frame displacement and acceleration of the
-  knees and ankles, and their ratios to the raw motion's;
+  knees and ankles, and their ratios to the raw motion's; and the largest
+  ratio of a corrected step to the raw motion's largest within
+  ``LOCAL_WINDOW_S`` either side (a jump where the raw motion is slow, which
+  the whole clip's ratio hides behind a raw glitch elsewhere: the Daz kick's
+  T-pose ramp at frame 0);
 - linkage (連動性): correlation of corrected with raw joint velocities, and
   the mean deviation on frames that needed no correction (should be 0);
 - amount: share of frames corrected, mean and largest rotation angle.
@@ -15,6 +19,7 @@ import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
+from scipy.ndimage import maximum_filter1d
 
 from kitsuke.core.lower_body import ANKLE, HIP, KNEE, LowerBody, heading_frames
 from kitsuke.correction.profile import ConstraintProfile
@@ -23,6 +28,8 @@ from kitsuke.correction.result import CorrectionResult
 
 TRACKED = (KNEE["l"], KNEE["r"], ANKLE["l"], ANKLE["r"])
 VIOLATION_TOL_M = 0.01
+LOCAL_WINDOW_S = 0.5  # the raw steps a corrected step is held against: within this either side
+LOCAL_FLOOR_M_S = 0.1  # a raw joint slower than this counts as this fast (capture noise is not motion)
 
 
 @dataclass(frozen=True)
@@ -39,6 +46,8 @@ class Report:
     max_step_m: float
     raw_max_step_m: float
     step_ratio: float
+    local_step_ratio: float
+    local_step_frame: int
     max_accel_m_s2: float
     raw_max_accel_m_s2: float
     accel_ratio: float
@@ -83,6 +92,35 @@ def _steps(p: np.ndarray, dt: float) -> tuple[float, float]:
     return float(step), float(acc)
 
 
+def local_step_ratio(raw_m: np.ndarray, corrected_m: np.ndarray, frame_time_s: float) -> tuple[float, int]:
+    """The largest ratio of a corrected step to the raw motion's around it, and its frame.
+
+    Parameters
+    ----------
+    raw_m, corrected_m
+        (F, J, 3) the same joints, raw and corrected, metres.
+    frame_time_s
+        Seconds per frame.
+
+    Returns
+    -------
+    ratio, frame
+        Over the frames f >= 1: the largest step of any joint from f - 1 to f, corrected,
+        over the largest raw step within ``LOCAL_WINDOW_S`` either side (at least
+        ``LOCAL_FLOOR_M_S`` times ``frame_time_s``); 1.0 and 0 for fewer than two frames.
+        A frame the correction left as raw, with its neighbours, reads at most 1.
+    """
+    if len(raw_m) < 2:
+        return 1.0, 0
+    step_r = np.linalg.norm(np.diff(raw_m, axis=0), axis=2).max(axis=1)
+    step_c = np.linalg.norm(np.diff(corrected_m, axis=0), axis=2).max(axis=1)
+    half = max(1, round(LOCAL_WINDOW_S / frame_time_s))
+    around = np.maximum(maximum_filter1d(step_r, 2 * half + 1, mode="nearest"), LOCAL_FLOOR_M_S * frame_time_s)
+    ratio = step_c / around
+    i = int(np.argmax(ratio))
+    return float(ratio[i]), i + 1
+
+
 def _ratio(a: float, b: float) -> float:
     return a / b if b > 0 else (1.0 if a == 0 else math.inf)
 
@@ -101,6 +139,7 @@ def evaluate(
         above |= result.positions_m[:, ANKLE[s], 1] > result.positions_m[:, KNEE[s], 1] + tol_m
     step_c, acc_c = _steps(p_cor, raw.frame_time_s)
     step_r, acc_r = _steps(p_raw, raw.frame_time_s)
+    local, local_at = local_step_ratio(p_raw, p_cor, raw.frame_time_s)
     v_raw = np.diff(p_raw, axis=0).ravel()
     v_cor = np.diff(p_cor, axis=0).ravel()
     if v_raw.size > 1 and v_raw.std() > 0 and v_cor.std() > 0:
@@ -127,6 +166,8 @@ def evaluate(
         max_step_m=step_c,
         raw_max_step_m=step_r,
         step_ratio=_ratio(step_c, step_r),
+        local_step_ratio=local,
+        local_step_frame=local_at,
         max_accel_m_s2=acc_c,
         raw_max_accel_m_s2=acc_r,
         accel_ratio=_ratio(acc_c, acc_r),
@@ -145,6 +186,7 @@ COLUMNS = (
     ("max_outside_m", "out m", "{:.3f}"),
     ("step_ratio", "step x", "{:.2f}"),
     ("accel_ratio", "acc x", "{:.2f}"),
+    ("local_step_ratio", "local x", "{:.2f}"),
     ("velocity_correlation", "v corr", "{:.3f}"),
     ("untouched_deviation_m", "dev m", "{:.1e}"),
     ("corrected_share", "corr %", "{:.0%}"),
