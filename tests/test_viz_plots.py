@@ -36,7 +36,37 @@ def test_floor_and_heights_pictures_size_and_no_leftovers(lifted, profile, tmp_p
     plots.plot_heights(lower, [result], tmp_path / "out" / "heights.png", title="front lift")
     assert iio.imread(tmp_path / "out" / "floor.png").shape[:2] == (1045, 1100)  # 10 x 9.5 in at 110 dpi
     assert iio.imread(tmp_path / "out" / "heights.png").shape[:2] == (990, 1100)  # 10 x 9 in: knee, ankle, toe
-    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["floor.png", "heights.png"]
+    plots.plot_steps(lower, [result], tmp_path / "out" / "steps.png", title="front lift")
+    assert iio.imread(tmp_path / "out" / "steps.png").shape[:2] == (396, 1100)  # 10 x 3.6 in
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["floor.png", "heights.png", "steps.png"]
+
+
+def test_steps_picture_marks_a_corrected_jump_the_raw_motion_does_not_make(lifted, tmp_path):
+    """A corrected path that jumps 30 cm in one frame of the slow front lift: its line, in m/s,
+    rises above the raw's band there, and that frame is marked and named with its ratio."""
+    from matplotlib.figure import Figure
+
+    lower, result = lifted
+    jumped = result.positions_m.copy()
+    jumped[100:, LOWER_JOINTS.index("ankle_r"), 0] += 0.3
+    pop = CorrectionResult("paper", jumped, result.rotvec_rad, result.needed, result.unreachable)
+    dt = lower.frame_time_s
+    fig = Figure()
+    ax = fig.subplots()
+    plots._draw_steps(ax, lower, [pop])
+    from kitsuke.correction.metrics import TRACKED, largest_steps_m, local_budget_m
+
+    lines = {line.get_label(): np.asarray(line.get_ydata()) for line in ax.lines}
+    band_m_s = local_budget_m(largest_steps_m(lower.positions_m[:, TRACKED]), dt) / dt
+    assert lines["paper"][99] > 0.3 / dt - 1.0 > 10 * band_m_s[99]  # the frame-100 step, far above the band
+    assert ax.collections[0].get_paths()[0].vertices[:, 1].max() == pytest.approx(band_m_s.max())
+    assert [a.get_text() for a in ax.texts] == [f"paper: frame 100, {lines['paper'][99] / band_m_s[99]:.2f}x"]
+    fig = Figure()
+    ax = fig.subplots()
+    plots._draw_steps(ax, lower, [])  # the raw alone: no mark
+    assert [line.get_label() for line in ax.lines] == ["raw"] and not ax.texts
+    plots.plot_steps(lower, [pop], tmp_path / "pop.png")
+    assert _pixels(tmp_path / "pop.png", RED) > 100 and _pixels(tmp_path / "pop.png", GREY) > 100
 
 
 def test_importing_and_drawing_leave_the_process_backend_alone():

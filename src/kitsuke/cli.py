@@ -139,17 +139,18 @@ def _frames(n: int) -> str:
 
 
 def _write_plots(lower, results, profile, folder, title: str, fixes=None) -> None:
-    """floor.png and heights.png in ``folder``: raw, and of ``results`` the paper's and clamp's
-    (``compare``'s six paths in one panel hide each other; the API plots any list). ``fixes``:
-    one ``FloorFix`` per result, its heights drawn as written (``correct``); None: as the
-    corrector left them, before the floor lift (``compare``)."""
-    from kitsuke.viz.plots import plot_floor, plot_heights
+    """floor.png, heights.png and steps.png in ``folder``: raw, and of ``results`` the paper's and
+    clamp's (``compare``'s six paths in one panel hide each other; the API plots any list).
+    ``fixes``: one ``FloorFix`` per result, its heights drawn as written (``correct``); None: as
+    the corrector left them, before the floor lift (``compare``)."""
+    from kitsuke.viz.plots import plot_floor, plot_heights, plot_steps
 
     keep = [i for i, r in enumerate(results) if r.method in ("paper", "clamp")] or list(range(len(results)))
     shown = [results[i] for i in keep]
     plot_floor(lower, shown, profile, Path(folder) / "floor.png", title=title)
     plot_heights(lower, shown, Path(folder) / "heights.png", title=title,
                  fixes=None if fixes is None else [fixes[i] for i in keep])
+    plot_steps(lower, shown, Path(folder) / "steps.png", title=title)
 
 
 def compare_reports(
@@ -619,7 +620,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("-o", "--output", required=True, help="corrected BVH")
     sp.add_argument("--profile", help="constraint profile JSON (default: packaged)")
     sp.add_argument("--report", help="write figures of merit as JSON")
-    sp.add_argument("--plot", help="write floor.png and heights.png into this folder")
+    sp.add_argument("--plot", help="write floor.png, heights.png and steps.png into this folder")
     sp.add_argument("--method", default="paper", choices=METHODS, help=method_help)
     sp.add_argument("--positions", default="as-read", choices=("as-read", "full"),
                     help="position channels as the source wrote them (Character Creator's roots: a displacement "
@@ -630,7 +631,7 @@ def build_parser() -> argparse.ArgumentParser:
     clip_args(sp)
     sp.add_argument("--profile", help=profile_help)
     sp.add_argument("--report", help="write every method's figures of merit as JSON")
-    sp.add_argument("--plot", help="write floor.png and heights.png (raw, paper and clamp; six paths "
+    sp.add_argument("--plot", help="write floor.png, heights.png and steps.png (raw, paper and clamp; six paths "
                     "in one panel hide each other) into this folder")
     sp.set_defaults(func=cmd_compare)
 

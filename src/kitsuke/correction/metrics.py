@@ -92,6 +92,20 @@ def _steps(p: np.ndarray, dt: float) -> tuple[float, float]:
     return float(step), float(acc)
 
 
+def largest_steps_m(positions_m: np.ndarray) -> np.ndarray:
+    """(F - 1,) the largest move of any of the (F, J, 3) joints from each frame to the next, metres."""
+    return np.linalg.norm(np.diff(positions_m, axis=0), axis=2).max(axis=1)
+
+
+def local_budget_m(raw_steps_m: np.ndarray, frame_time_s: float) -> np.ndarray:
+    """(F - 1,) what a corrected step is held against: the largest of ``raw_steps_m``
+    (``largest_steps_m`` of the raw joints) within ``LOCAL_WINDOW_S`` either side, at least
+    ``LOCAL_FLOOR_M_S`` times ``frame_time_s``, metres."""
+    half = max(1, round(LOCAL_WINDOW_S / frame_time_s))
+    around = maximum_filter1d(raw_steps_m, 2 * half + 1, mode="nearest") if len(raw_steps_m) else raw_steps_m
+    return np.maximum(around, LOCAL_FLOOR_M_S * frame_time_s)
+
+
 def local_step_ratio(raw_m: np.ndarray, corrected_m: np.ndarray, frame_time_s: float) -> tuple[float, int]:
     """The largest ratio of a corrected step to the raw motion's around it, and its frame.
 
@@ -106,17 +120,12 @@ def local_step_ratio(raw_m: np.ndarray, corrected_m: np.ndarray, frame_time_s: f
     -------
     ratio, frame
         Over the frames f >= 1: the largest step of any joint from f - 1 to f, corrected,
-        over the largest raw step within ``LOCAL_WINDOW_S`` either side (at least
-        ``LOCAL_FLOOR_M_S`` times ``frame_time_s``); 1.0 and 0 for fewer than two frames.
-        A frame the correction left as raw, with its neighbours, reads at most 1.
+        over ``local_budget_m`` there; 1.0 and 0 for fewer than two frames. A frame the
+        correction left as raw, with its neighbours, reads at most 1.
     """
     if len(raw_m) < 2:
         return 1.0, 0
-    step_r = np.linalg.norm(np.diff(raw_m, axis=0), axis=2).max(axis=1)
-    step_c = np.linalg.norm(np.diff(corrected_m, axis=0), axis=2).max(axis=1)
-    half = max(1, round(LOCAL_WINDOW_S / frame_time_s))
-    around = np.maximum(maximum_filter1d(step_r, 2 * half + 1, mode="nearest"), LOCAL_FLOOR_M_S * frame_time_s)
-    ratio = step_c / around
+    ratio = largest_steps_m(corrected_m) / local_budget_m(largest_steps_m(raw_m), frame_time_s)
     i = int(np.argmax(ratio))
     return float(ratio[i]), i + 1
 

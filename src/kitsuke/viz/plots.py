@@ -14,6 +14,7 @@ from matplotlib.figure import Figure
 from kitsuke.core.lower_body import ANKLE, KNEE, PELVIS, TOE, LowerBody, heading_frames
 from kitsuke.correction.floor import FloorFix, ankle_floor_m
 from kitsuke.correction.foot_turn import toe_floor_m
+from kitsuke.correction.metrics import TRACKED, largest_steps_m, local_budget_m, local_step_ratio
 from kitsuke.correction.profile import ConstraintProfile
 from kitsuke.correction.result import CorrectionResult
 from kitsuke.sink.atomic import atomic_path
@@ -176,6 +177,40 @@ def plot_heights(
     with new_figure(panels, 1, figsize=(10, 3 * panels), sharex=True) as (fig, axes):
         _draw_heights(fig, axes, raw, results, title, fixes)
         save_png(fig, path)
+
+
+def plot_steps(raw: LowerBody, results: list[CorrectionResult], path: str | os.PathLike, title: str = "") -> None:
+    """The knees' and ankles' fastest move per frame, raw (grey, dashed) and corrected, over the
+    band the corrected one is held against (``metrics.local_budget_m``: the raw's fastest within
+    0.5 s either side), in m/s; each result's worst frame by ``metrics.local_step_ratio`` marked
+    and named. A corrected line above the band is a jump the raw motion does not make there."""
+    with new_figure(1, 1, figsize=(10, 3.6)) as (fig, ax):
+        _draw_steps(ax, raw, results)
+        if title:
+            suptitle(fig, title)
+        fig.tight_layout()
+        save_png(fig, path)
+
+
+def _draw_steps(ax: Axes, raw: LowerBody, results: list[CorrectionResult]) -> None:
+    dt = raw.frame_time_s
+    if raw.n_frames >= 2:
+        t = np.arange(1, raw.n_frames) * dt
+        steps = largest_steps_m(raw.positions_m[:, TRACKED])
+        ax.fill_between(t, 0.0, local_budget_m(steps, dt) / dt, color="0.85", lw=0, label="raw's fastest within 0.5 s")
+        ax.plot(t, steps / dt, color="0.55", ls="--", lw=1, label="raw")
+        for res in _paper_last(results):
+            speed = largest_steps_m(res.positions_m[:, TRACKED]) / dt
+            ax.plot(t, speed, label=res.method, **_method_style(res.method))
+            ratio, at = local_step_ratio(raw.positions_m[:, TRACKED], res.positions_m[:, TRACKED], dt)
+            if ratio > 1.0:
+                colour = _method_style(res.method)["color"]
+                ax.plot([at * dt], [speed[at - 1]], "o", color=colour, ms=6, zorder=5)
+                ax.annotate(f"{res.method}: frame {at}, {ratio:.2f}x", (at * dt, speed[at - 1]), xytext=(6, -12),
+                            textcoords="offset points", fontsize=8)
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("fastest knee or ankle (m/s)")
+    ax.legend(loc="upper right", fontsize=8)
 
 
 def _height_levels(raw: LowerBody) -> tuple[tuple[str, dict[str, int]], ...]:
