@@ -114,14 +114,16 @@ def test_corrected_walks_keep_the_legs_inside(komon, read_clip, name):
 
 def test_each_legs_reach_keeps_a_corrected_kick_nearly_covered(komon, read_clip):
     # Issue 4's line (1 cm) is not met on the kicks: measured on the whole Bandai kick,
-    # raised onto the floor its raw feet stood on, 6.0 cm at worst (15 of 358 frames over
-    # 1 cm) with the reach, 12.4 cm (49 frames) with E and K alone, every knee and ankle
+    # raised onto the floor its raw feet stood on, 2.6 cm at worst (8 of 358 frames over
+    # 1 cm) with the reach, 11.5 cm (49 frames) with E and K alone, every knee and ankle
     # inside its K in both. (With the lift by the need alone 3.6 and 14.0 cm; before any
     # lift 2.9 and 24.7; the rate-limited lift 5.2 and 14.8; the skirt on the pelvis's up
-    # 3.7 and 15.7: which frames come out is the cloth's path, and the floor moved this
-    # clip's lift by under a millimetre. The bounds were 5 cm and 0.3x until the rate
-    # limit, 6 cm and 0.4x until the floor, each re-set to the figures with a margin of
-    # about 15 %.)
+    # 3.7 and 15.7; the floor where the raw feet stood 6.0 and 12.4, before a let-go leg
+    # eased out where a swing drops it: which frames come out is the cloth's path, and
+    # the floor moved this clip's lift by under a millimetre. The bounds were 5 cm and
+    # 0.3x until the rate limit, 6 cm and 0.4x until the floor, each re-set to the
+    # figures with a margin of about 15 %; over 25 runs with input noise this clip reads
+    # 1.9-16.4 cm, median 4.5.)
     clip = read_clip("bandai_kick_normal_001")
     worst = {}
     for method in ("paper", "paper-no-reach"):
@@ -304,7 +306,9 @@ def test_skipping_the_leg_measure_changes_no_vertex(komon):
 def test_air_drag_keeps_a_kicked_hem_down(komon, read_clip, profile):
     """The Bandai kick corrected (its first 150 frames at 30 fps), left where the corrector puts
     it, feet under the floor, the skirt on the trunk's axis (no mapping: no pelvis joint's up):
-    without air drag the hem is whipped up to 0.94 m above the feet; with it, to 0.38 m. (As
+    without air drag the hem is whipped up to 0.66 m above the feet; with it, to 0.36 m (0.94
+    and 0.38 before a let-go leg's rotation eased out where a level's swing dropped it,
+    ``PaperCorrector.ease_release``). (As
     kitsuke dresses it, raised by the floor lift and hung from the pelvis joint, the kick whips
     it no higher than 0.58 and 0.44 m over the whole clip, the Daz kick 0.34 and 0.31 m. The
     Daz kick whipped it to 0.63 and 0.50 m before the waist frame followed the whole trunk.)"""
@@ -328,5 +332,5 @@ def test_air_drag_keeps_a_kicked_hem_down(komon, read_clip, profile):
             sim.step_frame(pose, f, 1 / 30)
             top = max(top, float(sim.skirt_grid_m[-1, :, 1].max() - pose.keypoints_m[f][:, 1].min()))
         highest[cd] = top
-    assert highest[0.0] > 0.7, highest
+    assert highest[0.0] > 0.55, highest
     assert highest[SolverSettings().air_drag_cd] < 0.6 * highest[0.0], highest

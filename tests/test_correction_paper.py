@@ -125,6 +125,21 @@ def test_clip_stream_equals_batch(corrected, clip_stem):
     _check_stream_equals_batch(corrector, lower, result)
 
 
+def test_a_leg_a_swing_lets_go_eases_out(corrected, profile):
+    """The leg-above-hip clip's frame 313: the knee level's target goes from the right leg to
+    the left. Let go at once (``ease_release=False``) the right leg is back at its raw pose in
+    that frame, its knee 16.7 cm from where it was; eased out as a let-go leg is, 3.9 cm."""
+    from kitsuke.correction.metrics import TRACKED, largest_steps_m
+
+    lower, _, eased = corrected("cmu_05_05_leg_above_hip_cc")
+    at_once = PaperCorrector(profile, ease_release=False).correct(lower)
+    assert largest_steps_m(at_once.positions_m[:, TRACKED])[312] > 0.15
+    assert largest_steps_m(eased.positions_m[:, TRACKED])[312] < 0.05
+    assert not np.array_equal(at_once.positions_m[:313], eased.positions_m[:313])  # and earlier, from frame 241
+    for result in (at_once, eased):
+        assert max(float(ex.max()) for ex in _excess(result.positions_m, profile).values()) <= TOL_M
+
+
 def test_a_corrected_clip_corrected_again_is_left_as_it_is(corrected, profile, clip_stem):
     """A second pass starts a correction only where the first left a joint past its reach,
     which it does where taking it in would outrun the raw motion (``_frame_steady``); a clip

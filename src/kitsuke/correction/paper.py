@@ -32,7 +32,9 @@ back to its raw pose; an allowed arc whose far end is outside K_τ is
 shortened to where it is inside rather than left for the other way round;
 and when the swing toward K_{τ−1}'s nearest point cannot also end within E
 of the other joint, the target swings toward the other joint instead (if
-it then ends inside both) before the other leg is moved.
+it then ends inside both) before the other leg is moved; and a leg whose
+rotation a level's swing drops from one frame to the next (its target
+switched, or the carried leg now brings the pair in) eases out too.
 
 And one region the paper does not have: each joint is kept within its own
 leg's reach from its hip (the profile's ``reach``, measured by the same
@@ -575,6 +577,15 @@ class PaperCorrector:
         kicking one (lifted 0.48 m; step ratio 1.29); with it every clip
         stays at or under the raw motion's largest step, on all six shipped
         profiles (README, "Correction").
+    ease_release
+        A leg whose rotation a level's swing had on the frame before and has
+        no more (the target switched to the other leg, or the other leg's
+        carried rotation now brings the pair in) eases out as a let-go leg
+        does (``HANDOFF_SHARE``), where that leaves the pair no further from
+        inside. Without it that leg is back at its raw pose in one frame: the
+        leg-above-hip clip's knees step 8.7 and 16.7 cm at frame 313, 2.25x
+        the raw motion's fastest within 0.5 s (``metrics.local_step_ratio``);
+        the Daz kick 18.5x on komon S (README, "Correction").
     """
 
     def __init__(
@@ -589,6 +600,7 @@ class PaperCorrector:
         lift_margin_m: float = 0.03,
         lift_handoff: bool = True,
         reach: bool = True,
+        ease_release: bool = True,
     ) -> None:
         if region not in ("previous", "current"):
             raise ValueError(f"region must be 'previous' or 'current', got {region!r}")
@@ -601,6 +613,7 @@ class PaperCorrector:
         self.lifted_first = lifted_first and own_region and sticky_target
         self.lift_margin_m = lift_margin_m
         self.lift_handoff = lift_handoff and self._switch_target and region == "previous"
+        self.ease_release = ease_release and self._switch_target and region == "previous"
         self._tables = {"knee": ETable(profile.knee), "ankle": ETable(profile.ankle)}
         use_reach = reach and self._switch_target and all(profile.level(lv).reach is not None for lv, _ in _LEVELS)
         self._reach = _reach_tables(profile) if use_reach else None
@@ -846,6 +859,32 @@ class PaperCorrector:
         self._carry[li] = {r: rows[r] for r in carry if r in rows}
         return trial, rows, unreach
 
+    def _ease_dropped(
+        self,
+        pts: list[list[float]],
+        raw: list[list[float]],
+        li: int,
+        side: str,
+        region: Ellipse,
+        lat: tuple[float, float],
+        carry: dict[int, list[float]],
+        trial: list[list[float]],
+        rows: dict[int, list[float]],
+        unreach: bool,
+    ) -> tuple[list[list[float]], dict[int, list[float]], bool]:
+        """``ease_release``: the level's swing (``trial``, ``rows``, ``unreach``) again as a hand-off
+        (``_handoff``) carrying, besides ``carry``, each row the previous frame's swing had and
+        ``rows`` lacks, where that ends no less inside; else the swing as it was (and the carry)."""
+        dropped = {r: v for r, v in self._rows[li].items() if r not in rows and r not in carry}
+        if not dropped:
+            return trial, rows, unreach
+        kept_carry = self._carry[li]
+        eased = self._handoff(pts, raw, li, side, region, lat, {**carry, **dropped})
+        if eased[2] <= unreach:
+            return eased
+        self._carry[li] = kept_carry
+        return trial, rows, unreach
+
     def _frame(self, pts: list[list[float]], lat: tuple[float, float], raw: list[list[float]]):
         """Correct ``pts`` (11 [x, y, z] lists, a copy of ``raw``) in place; returns rotvecs, needed, unreachable."""
         latx, latz = lat
@@ -913,6 +952,8 @@ class PaperCorrector:
                     alt_rows, alt_unreach = self._swing_level(alt, li, other, region, lat)
                     if (alt_unreach, self._jump_m(alt, pts, both)) < (unreach, jump):
                         trial, rows, unreach, side = alt, alt_rows, alt_unreach, other
+            if self.ease_release and prev is not None:
+                trial, rows, unreach = self._ease_dropped(pts, raw, li, side, region, lat, carry, trial, rows, unreach)
             self._rows[li] = rows
             if not outside and not rows:  # a continued correction has let go
                 self._target[li] = None
