@@ -860,17 +860,9 @@ class PaperCorrector:
         return trial, rows, unreach
 
     def _ease_dropped(
-        self,
-        pts: list[list[float]],
-        raw: list[list[float]],
-        li: int,
-        side: str,
-        region: Ellipse,
-        lat: tuple[float, float],
-        carry: dict[int, list[float]],
-        trial: list[list[float]],
-        rows: dict[int, list[float]],
-        unreach: bool,
+        self, pts: list[list[float]], raw: list[list[float]], li: int, side: str, region: Ellipse,
+        lat: tuple[float, float], carry: dict[int, list[float]],
+        trial: list[list[float]], rows: dict[int, list[float]], unreach: bool,
     ) -> tuple[list[list[float]], dict[int, list[float]], bool]:
         """``ease_release``: the level's swing (``trial``, ``rows``, ``unreach``) again as a hand-off
         (``_handoff``) carrying, besides ``carry``, each row the previous frame's swing had and
