@@ -87,7 +87,7 @@ def beyond_reach_m(positions_m: np.ndarray, profile: ConstraintProfile) -> np.nd
 def _steps(p: np.ndarray, dt: float) -> tuple[float, float]:
     if p.shape[0] < 3:
         return 0.0, 0.0
-    step = np.linalg.norm(np.diff(p, axis=0), axis=2).max()
+    step = largest_steps_m(p).max()
     acc = np.linalg.norm(p[2:] - 2 * p[1:-1] + p[:-2], axis=2).max() / dt**2
     return float(step), float(acc)
 
