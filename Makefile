@@ -6,10 +6,13 @@ PYTHON ?= python3.11
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
-# Headless OpenGL for the renderer (EGL + Mesa's software driver, llvmpipe) and an
-# X server for the window's tests (Xvfb): system packages, installed by
-# `make test`/`make bench` when missing and run as root.
+# Headless OpenGL for the renderer (EGL + Mesa's software driver, llvmpipe), an
+# X server for the window's tests (Xvfb) and a Japanese font for the plots' titles
+# (a file named in kanji; matplotlib's own DejaVu Sans has no CJK): system packages,
+# installed by `make demo`/`make test`/`make bench` when missing and run as root.
 GL_PACKAGES := libegl1 libgl1 libegl-mesa0 libgl1-mesa-dri xvfb
+FONT_PACKAGES := fonts-ipafont-gothic
+JP_FONT := /usr/share/fonts/opentype/ipafont-gothic/ipagp.ttf
 GLSTAMP := $(VENV)/.system-gl
 PEERS_STAMP := $(VENV)/.peers-installed
 
@@ -26,12 +29,12 @@ $(STAMP): pyproject.toml setup.py $(COMPILED)
 
 $(GLSTAMP): $(STAMP) Makefile
 	@if /sbin/ldconfig -p | grep -q 'libEGL\.so\.1 ' && /sbin/ldconfig -p | grep -q 'libEGL_mesa\.so\.0 ' \
-	    && ls /usr/lib/*/dri/swrast_dri.so >/dev/null 2>&1 && command -v Xvfb >/dev/null; then touch $@; \
+	    && ls /usr/lib/*/dri/swrast_dri.so >/dev/null 2>&1 && command -v Xvfb >/dev/null && [ -f $(JP_FONT) ]; then touch $@; \
 	elif [ "$$(id -u)" = 0 ]; then \
 	    DEBIAN_FRONTEND=noninteractive apt-get update -qq \
-	    && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends $(GL_PACKAGES) \
+	    && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends $(GL_PACKAGES) $(FONT_PACKAGES) \
 	    && touch $@; \
-	else echo "kitsuke: headless OpenGL missing; as root run: apt-get install -y $(GL_PACKAGES)"; fi
+	else echo "kitsuke: headless OpenGL or the Japanese font missing; as root run: apt-get install -y $(GL_PACKAGES) $(FONT_PACKAGES)"; fi
 
 # The shared photographs (beside the repository, as in CI) are dressed too when present.
 PHOTOS := $(wildcard ../shared/data/images)

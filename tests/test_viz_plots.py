@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import warnings
+
 import imageio.v3 as iio
 import numpy as np
 import pytest
@@ -119,6 +121,22 @@ def test_a_file_name_with_dollars_is_a_title_not_maths(lifted, profile, tmp_path
     plots.plot_heights(lower, [result], tmp_path / "h.png", title=r"bow_$\nosuchsymbol$.bvh")
     plots.plot_floor(lower, [result], profile, tmp_path / "f.png", title="a$b$.bvh")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["f.png", "h.png"]
+
+
+def test_a_file_name_in_japanese_is_drawn_in_a_japanese_font(lifted, profile, tmp_path):
+    """A kimono clip's name in kanji and kana: DejaVu Sans (matplotlib's own) has none of them
+    and drew each as an empty box; the Makefile's IPA font draws them."""
+    import matplotlib
+
+    lower, result = lifted
+    assert plots.font_families()[1:] and plots.font_families()[1] in plots.JP_FONT_FAMILIES
+    before = list(matplotlib.rcParams["font.family"])
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        plots.plot_floor(lower, [result], profile, tmp_path / "f.png", title="小紋_すり足.bvh")
+    assert not [w for w in caught if "missing from font" in str(w.message)]
+    assert (tmp_path / "f.png").stat().st_size > 0
+    assert matplotlib.rcParams["font.family"] == before  # the process's settings as they were
 
 
 def test_a_picture_that_fails_to_draw_writes_nothing(lifted, tmp_path):

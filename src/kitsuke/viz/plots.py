@@ -8,6 +8,7 @@ from contextlib import contextmanager
 from typing import Any
 
 import numpy as np
+from matplotlib import font_manager, rc_context
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
@@ -44,13 +45,34 @@ def _body(positions_m: np.ndarray, vec: np.ndarray) -> np.ndarray:
     return np.stack([np.einsum("fi,fi->f", vec, lat), np.einsum("fi,fi->f", vec, fwd)], axis=1)
 
 
+# A Japanese font for what DejaVu Sans (matplotlib's own) has no glyph for: a file named in kanji
+# in a title. The Makefile installs IPA P Gothic; matplotlib's font cache may predate it.
+JP_FONT_FAMILIES = ("IPAPGothic", "IPAGothic", "Noto Sans CJK JP")
+JP_FONT_FILES = ("/usr/share/fonts/opentype/ipafont-gothic/ipagp.ttf",)
+
+
+def font_families() -> list[str]:
+    """The families a figure's text is drawn in, in order of preference: DejaVu Sans, then the
+    first Japanese one the system has (for the glyphs DejaVu lacks), if any."""
+    known = {f.name for f in font_manager.fontManager.ttflist}
+    if not known.intersection(JP_FONT_FAMILIES):
+        for path in JP_FONT_FILES:
+            if os.path.isfile(path):
+                font_manager.fontManager.addfont(path)
+        known = {f.name for f in font_manager.fontManager.ttflist}
+    return ["DejaVu Sans", *[f for f in JP_FONT_FAMILIES if f in known][:1]]
+
+
 @contextmanager
 def new_figure(*args: Any, **kwargs: Any) -> Iterator[tuple[Figure, Any]]:
     """A figure and its axes, as ``pyplot.subplots(*args, **kwargs)`` gives them, but made
     without pyplot: no backend is chosen for the process and no figure is kept open (a
-    notebook's inline plots stay as they were). ``figsize`` and ``dpi`` go to the figure."""
-    fig = Figure(**{k: kwargs.pop(k) for k in ("figsize", "dpi") if k in kwargs})
-    yield fig, fig.subplots(*args, **kwargs)
+    notebook's inline plots stay as they were). ``figsize`` and ``dpi`` go to the figure.
+    Text made, laid out and saved within is in ``font_families()`` (matplotlib's settings are
+    as they were after), so a Japanese title is not drawn as empty boxes."""
+    with rc_context({"font.family": font_families()}):
+        fig = Figure(**{k: kwargs.pop(k) for k in ("figsize", "dpi") if k in kwargs})
+        yield fig, fig.subplots(*args, **kwargs)
 
 
 def suptitle(fig: Figure, text: str) -> None:
