@@ -118,6 +118,40 @@ def test_truncated_real_clip(tmp_path, mocap_dir):
     assert err.where == f"{p}:300"
 
 
+def test_a_clip_cut_inside_its_last_number_is_refused(tmp_path, mocap_dir):
+    """Cut one digit into its last value, the CMU walk had every frame and every value, and read
+    as a clip whose last frame's right toe was 3.3779 where the capture wrote 3.377900."""
+    text = (mocap_dir / "cmu_02_01_walk.bvh").read_bytes().rstrip()  # ends "... 3.377900 \r\n"
+    assert text.endswith(b"3.377900")
+    p = tmp_path / "cut.bvh"
+    p.write_bytes(text[:-2])
+    err = _raises(p, "truncated in its last value '3.3779'", "6 decimals on every other frame")
+    assert err.where == f"{p}:530"
+    whole = tmp_path / "whole.bvh"  # the same clip ended without a line break is whole, and reads
+    whole.write_bytes(text)
+    np.testing.assert_array_equal(read_bvh(whole).document.values,
+                                  read_bvh(mocap_dir / "cmu_02_01_walk.bvh").document.values)
+
+
+def test_a_clip_written_as_g_ends_where_it_ends(tmp_path, mocap_dir):
+    """Bandai writes its values as %g (8.58687e-06, -16.5852): a shorter last value is no sign of
+    a cut, and the clip ended without a line break reads as it is."""
+    text = (mocap_dir / "bandai_bow_normal_001.bvh").read_bytes().rstrip()
+    p = tmp_path / "bow.bvh"
+    p.write_bytes(text[:-1])
+    assert read_bvh(p).document.values[-1, -1] == pytest.approx(-16.585)
+
+
+def test_an_underscore_in_a_number_is_not_a_number(tmp_path):
+    """Python's float reads 1_0 as 10; no BVH writer writes it."""
+    fl = [" ".join(["0"] * N)] * 3
+    fl[1] = " ".join(["0"] * (N - 1) + ["1_0"])
+    lines = _bvh(frames=3, frame_lines=fl)
+    p = _write(tmp_path, lines)
+    err = _raises(p, "not a number: '1_0'")
+    assert err.where == f"{p}:{_line_of(lines, 'MOTION') + 4}"  # the second frame
+
+
 def test_more_frame_lines_than_declared(tmp_path):
     lines = _bvh(frames=2, frame_lines=[" ".join(["0"] * N)] * 4)
     p = _write(tmp_path, lines)

@@ -248,6 +248,22 @@ def _parse_hierarchy(lines: list[str], motion_at: int, where: str):
     return names, parents, offsets, channels, end_sites, column
 
 
+def _decimals(token: str) -> int:
+    """Digits after the point in ``token`` (a number as written), before any exponent."""
+    mantissa = token.lower().split("e")[0]
+    return len(mantissa) - mantissa.index(".") - 1 if "." in mantissa else 0
+
+
+def _cut_short(split: list[list[str]]) -> bool:
+    """Whether the last frame's last value has fewer decimals than that column's value on each
+    other frame, which all have the same number: a file written in a fixed format (CMU's six
+    decimals) and cut inside its last number. Files written as ``%g`` (Bandai) never are."""
+    if len(split) < 2:
+        return False
+    written = {_decimals(toks[-1]) for toks in split[:-1]}
+    return len(written) == 1 and _decimals(split[-1][-1]) < written.pop()
+
+
 def parse_bvh(path: str | os.PathLike) -> tuple[BvhDocument, Skeleton]:
     """Read a BVH file's structure and values (file units, not yet scaled).
 
@@ -327,6 +343,16 @@ def parse_bvh(path: str | os.PathLike) -> tuple[BvhDocument, Skeleton]:
             raise KitsukeInputError(
                 f"{where}:{first + i + 1}", f"{len(toks)} values, expected {n_channels} channels"
             )
+    under = next((i for i, line in enumerate(body) if "_" in line), None)
+    if under is not None:  # Python's float reads 1_000 as 1000; no BVH writer puts _ in a number
+        tok = next(t for t in split[under] if "_" in t)
+        raise KitsukeInputError(f"{where}:{first + under + 1}", f"not a number: {tok!r}")
+    if len(pieces) == first + len(body) and not pieces[-1][len(body[-1]):] and _cut_short(split):
+        raise KitsukeInputError(
+            f"{where}:{first + len(body)}",
+            f"truncated in its last value {split[-1][-1]!r}: the file ends there, with no line break, "
+            f"and that column has {_decimals(split[0][-1])} decimals on every other frame",
+        )
     try:
         values = np.array(split, dtype=np.float64).reshape(n_frames, n_channels)
     except ValueError:
