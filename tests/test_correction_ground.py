@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from kitsuke.correction.ground import FLOOR_HOLD_S, FLOOR_WINDOW_S, stood_floor_m
 
@@ -59,3 +60,13 @@ def test_a_dip_at_the_clips_start_is_filled_as_one_inside():
     held = h.copy()
     held[150:158] = 0.02  # 8 frames at 60 fps: held longer than the hold (7), so stood on
     assert stood_floor_m(held, 1 / 60)[100] == 0.02
+
+
+@pytest.mark.parametrize(("written_s", "fps"), [(0.008333, 120), (0.016667, 60), (0.0333333, 30)])
+def test_the_floor_is_the_same_for_a_frame_time_written_to_six_digits(written_s, fps):
+    """BVH writes 1/120 s as 0.008333: one second was 120.0048 of its frames, and the window one
+    frame wider either side (ceil); at 60 fps (0.016667) the hold was 5 frames where 7 is meant
+    (2 floor(2.99994) + 1)."""
+    rng = np.random.default_rng(3)
+    h = 0.1 + 0.02 * rng.random(8 * fps)
+    np.testing.assert_array_equal(stood_floor_m(h, written_s), stood_floor_m(h, 1 / fps))

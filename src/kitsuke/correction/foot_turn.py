@@ -28,6 +28,7 @@ from scipy.ndimage import binary_dilation
 from scipy.spatial.transform import Rotation
 
 from kitsuke.core.lower_body import ANKLE, HEEL, TOE, heading_frames
+from kitsuke.core.timing import frames_in
 from kitsuke.correction.ground import stood_floor_m
 from kitsuke.jit import jit
 
@@ -182,7 +183,7 @@ def _planned_turn(
     dt = frame_time_s
     n = round(2.0 * math.pi / TURN_STEP_RAD)
     step = 2.0 * math.pi / n
-    margin = math.ceil(PLAN_MARGIN_S / dt)
+    margin = math.ceil(frames_in(PLAN_MARGIN_S, dt))
     near = binary_dilation(low, structure=np.ones(2 * margin + 1, dtype=bool))
     phi = np.zeros(n_frames)
     for start, stop in _runs(near):

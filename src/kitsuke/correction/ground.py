@@ -18,6 +18,8 @@ import math
 import numpy as np
 from scipy.ndimage import maximum_filter1d, minimum_filter1d
 
+from kitsuke.core.timing import frames_in
+
 FLOOR_HOLD_S = 0.1  # a foot lower than this briefly (a glitch, a T-pose ramp) did not stand there
 FLOOR_WINDOW_S = 1.0  # the floor at a frame: the lowest stood within this either side
 
@@ -37,8 +39,8 @@ def stood_floor_m(heights_m: np.ndarray, frame_time_s: float) -> np.ndarray:
     h = np.asarray(heights_m, dtype=float)
     if h.size == 0:
         return h.copy()
-    hold = 2 * math.floor(FLOOR_HOLD_S / (2.0 * frame_time_s)) + 1  # frames, odd so the filters are centred
-    window = 2 * math.ceil(FLOOR_WINDOW_S / frame_time_s) + 1
+    hold = 2 * math.floor(frames_in(FLOOR_HOLD_S / 2.0, frame_time_s)) + 1  # frames, odd so the filters are centred
+    window = 2 * math.ceil(frames_in(FLOOR_WINDOW_S, frame_time_s)) + 1
     # past the clip's ends the closing sees no floor: a dip at an end is filled as one inside
     raised_ = maximum_filter1d(h, hold, mode="constant", cval=np.inf)
     closed = minimum_filter1d(raised_, hold, mode="constant", cval=np.inf)

@@ -1,0 +1,29 @@
+"""Durations in frames, for a frame time written to a few digits.
+
+A BVH file writes 1/120 s as ``Frame Time: 0.008333``, so one second is 120.0048 of its
+frames and ``math.ceil`` makes it 121. A ratio this close to a whole number is that number.
+"""
+
+from __future__ import annotations
+
+FRAMES_REL_TOL = 1e-4  # six significant digits of a frame time are off by 4e-5 at worst (0.008333)
+
+
+def frames_in(duration_s: float, frame_time_s: float) -> float:
+    """How many frames of ``frame_time_s`` seconds make ``duration_s`` seconds.
+
+    Parameters
+    ----------
+    duration_s, frame_time_s
+        Seconds; ``frame_time_s`` > 0.
+
+    Returns
+    -------
+    float
+        ``duration_s / frame_time_s``, or the whole number nearest it where that is within
+        ``FRAMES_REL_TOL`` of it (relative), so that ``math.floor`` and ``math.ceil`` of it
+        count the frames the capture meant.
+    """
+    n = duration_s / frame_time_s
+    whole = round(n)
+    return float(whole) if abs(n - whole) <= FRAMES_REL_TOL * abs(n) else n

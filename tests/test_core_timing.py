@@ -1,0 +1,23 @@
+"""Durations in frames: a frame time written to six digits counts the frames the capture meant."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from kitsuke.core.timing import frames_in
+
+
+@pytest.mark.parametrize(("written_s", "fps"), [(0.008333, 120), (0.00833333, 120), (0.016667, 60),
+                                                  (0.0333333, 30), (1 / 120, 120)])
+def test_a_second_is_the_captures_frames_however_the_frame_time_was_written(written_s, fps):
+    assert math.ceil(frames_in(1.0, written_s)) == fps
+    assert math.floor(frames_in(1.0, written_s)) == fps
+    assert math.floor(frames_in(0.05, written_s)) == math.floor(0.05 * fps + 1e-9)
+
+
+def test_a_duration_not_a_whole_number_of_frames_is_left_as_it_is():
+    assert frames_in(0.05, 1 / 30) == pytest.approx(1.5)
+    assert frames_in(1.0, 0.0083) == pytest.approx(120.4819, rel=1e-6)  # 0.0083 s is 120.48 fps
+    assert math.ceil(frames_in(1.0, 0.0083)) == 121
