@@ -442,7 +442,7 @@ def test_sigterm_removes_the_half_written_video(tmp_path):
     assert proc.poll() is None, "render ended before its video was begun"
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 128 + signal.SIGTERM and b"Traceback" not in err
+    assert proc.returncode == 128 + signal.SIGTERM and b"Traceback" not in err, (proc.returncode, err.decode()[-3000:])
     assert err.decode().endswith("kitsuke: terminated; nothing half-written was kept\n"), err
     assert list(tmp_path.iterdir()) == []
 
