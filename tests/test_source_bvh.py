@@ -305,6 +305,21 @@ def test_a_root_a_kilometre_away_names_its_frame_line(tmp_path):
     assert _raises(p, "a position 1e+07 m from the origin").where == f"{p}:{first + 2}"
 
 
+def test_a_position_near_the_float_limit_is_one_line_and_no_warning(tmp_path):
+    """1e308 cm: squaring it for its length overflowed, and numpy's RuntimeWarning came before
+    the one line."""
+    import warnings
+
+    lines = _bvh()
+    lines[3] = "  OFFSET 0.0 90.0 0.0"  # a root with an OFFSET: its channels are weighed against it
+    first = _line_of(lines, "Frame Time")
+    lines[first + 1] = lines[first + 1].replace("0.0 90.0", "0.0 1e308", 1)
+    p = _write(tmp_path, lines)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert _raises(p, "a position 1e+306 m from the origin").where == f"{p}:{first + 2}"
+
+
 def test_a_byte_order_mark_is_not_content(tmp_path):
     p = tmp_path / "bom.bvh"
     p.write_bytes("\ufeff".encode() + ("\n".join(_bvh()) + "\n").encode())

@@ -436,8 +436,9 @@ def position_channels_add(skeleton: Skeleton, channels: list[JointChannels], val
         for col, axis in cols:
             v[:, axis] = values[:, col]
         off = skeleton.offsets_m[k]
-        to_offset = np.median(np.linalg.norm(v - off, axis=1))
-        to_zero = np.median(np.linalg.norm(v, axis=1))
+        with np.errstate(over="ignore"):  # a broken 1e308 reads as inf here; read_bvh names it after
+            to_offset = np.median(np.linalg.norm(v - off, axis=1))
+            to_zero = np.median(np.linalg.norm(v, axis=1))
         out[k] = to_zero < to_offset
     return out
 
