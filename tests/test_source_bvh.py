@@ -142,16 +142,6 @@ def test_a_clip_written_as_g_ends_where_it_ends(tmp_path, mocap_dir):
     assert read_bvh(p).document.values[-1, -1] == pytest.approx(-16.585)
 
 
-def test_an_underscore_in_a_number_is_not_a_number(tmp_path):
-    """Python's float reads 1_0 as 10; no BVH writer writes it."""
-    fl = [" ".join(["0"] * N)] * 3
-    fl[1] = " ".join(["0"] * (N - 1) + ["1_0"])
-    lines = _bvh(frames=3, frame_lines=fl)
-    p = _write(tmp_path, lines)
-    err = _raises(p, "not a number: '1_0'")
-    assert err.where == f"{p}:{_line_of(lines, 'MOTION') + 4}"  # the second frame
-
-
 def test_more_frame_lines_than_declared(tmp_path):
     lines = _bvh(frames=2, frame_lines=[" ".join(["0"] * N)] * 4)
     p = _write(tmp_path, lines)
@@ -189,13 +179,14 @@ def test_non_finite_value(tmp_path, token):
     assert err.where == f"{p}:{_line_of(lines, 'Frame Time') + 2}"
 
 
-def test_non_numeric_value(tmp_path):
+@pytest.mark.parametrize(("value", "frame"), [("x1", 0), ("1_0", 1)])  # Python's float reads 1_0 as 10
+def test_non_numeric_value(tmp_path, value, frame):
     fl = [" ".join(["0"] * N)] * 3
-    fl[0] = " ".join(["0"] * (N - 1) + ["x1"])
+    fl[frame] = " ".join(["0"] * (N - 1) + [value])
     lines = _bvh(frames=3, frame_lines=fl)
     p = _write(tmp_path, lines)
-    err = _raises(p, "'x1'")
-    assert err.where == f"{p}:{_line_of(lines, 'Frame Time') + 1}"
+    err = _raises(p, f"not a number: {value!r}")
+    assert err.where == f"{p}:{_line_of(lines, 'Frame Time') + 1 + frame}"
 
 
 def test_bad_number_in_offset_names_line(tmp_path):
