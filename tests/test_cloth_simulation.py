@@ -130,13 +130,18 @@ def test_each_legs_reach_keeps_a_corrected_kick_nearly_covered(komon, read_clip)
     # 0.3x until the rate limit, 6 cm and 0.4x until the floor, 0.55x until the window,
     # each re-set to the figures with a margin of about 15 %; over 25 runs with input
     # noise this clip reads 2.5-17.4 cm, median 5.4 (1.9-16.4, median 4.5, before the
-    # window; Mann-Whitney p = 0.57).)
+    # window; Mann-Whitney p = 0.57).) The worst point is the fragile figure: over nine
+    # runs (`bench_reach --clips bandai_kick_normal_001 --seeds 8`) its ratio to the
+    # no-reach run's is 0.26-0.82, where the frames over 1 cm read 4-19 against 44-51
+    # (0.09-0.39): the second assertion holds the reach's effect on every one of them.
     clip = read_clip("bandai_kick_normal_001")
-    worst = {}
+    worst, frames_out = {}, {}
     for method in ("paper", "paper-no-reach"):
         run = simulate_pose(komon, corrected_pose(clip.motion, clip.mapping, method), keep_positions=False)
         worst[method] = run.summary()["max_leg_outside_m"]
+        frames_out[method] = sum(d.leg_outside_m > 0.01 for d in run.diagnostics)
     assert worst["paper"] <= 0.075 and worst["paper"] < 0.66 * worst["paper-no-reach"], worst
+    assert frames_out["paper"] < 0.5 * frames_out["paper-no-reach"], frames_out
 
 
 def test_the_waist_turns_with_the_whole_trunk_not_the_spines_curve():
