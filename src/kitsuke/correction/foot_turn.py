@@ -2,7 +2,7 @@
 
 The corrector turns each foot with its shank: a pointed or toe-down foot
 swung in under the hip points into the floor (after the floor lift, up to
-14.3 cm under the raw toes on the leg-above-hip clip;
+14.8 cm under the raw toes on the leg-above-hip clip;
 ``benchmarks/bench_floor.py``). ``foot_turn_rotvec_rad`` turns such a foot
 about the floor-plane axis across it (``foot_headings``) through the ankle.
 
