@@ -196,6 +196,34 @@ def test_bad_number_in_offset_names_line(tmp_path):
     assert err.where == f"{p}:{_line_of(lines, 'OFFSET 0.0 -4x2')}"
 
 
+@pytest.mark.parametrize(("find", "bad", "expect"), [
+    ("OFFSET 0.0 -42.0", "OFFSET 0.0 -4_2.0 0.0", "expected a number, got '-4_2.0'"),  # float(): -42.0
+    ("OFFSET 0.0 -42.0", "OFFSET 0.0 -\u0664\u0662 0.0", "expected a number, got '-\u0664\u0662'"),  # Arabic-Indic 42
+    ("Frames:", "Frames: 1_0", "bad Frames value '1_0'"),
+    ("Frame Time", "Frame Time: 0.033_3", "bad Frame Time value '0.033_3'"),
+    ("CHANNELS 3", "CHANNELS 0_3 Zrotation Xrotation Yrotation", "bad channel count '0_3'"),
+    ("CHANNELS 3", "CHANNELS -3 Zrotation Xrotation Yrotation", "bad channel count '-3'"),  # ran columns back
+    ("CHANNELS 3", "CHANNELS +3 Zrotation Xrotation Yrotation", "bad channel count '+3'"),
+])
+def test_a_header_number_not_as_bvh_writes_it_names_its_line(tmp_path, find, bad, expect):
+    """Python's float and int take 1_0, other scripts' digits and a sign on a count; no BVH
+    writer prints them, and read as Python does they made a different file."""
+    lines = _bvh()
+    i = _line_of(lines, find) - 1
+    lines[i] = lines[i][: len(lines[i]) - len(lines[i].lstrip())] + bad
+    p = _write(tmp_path, lines)
+    assert _raises(p, expect).where == f"{p}:{i + 1}"
+
+
+@pytest.mark.parametrize("key", ["Frame\tTime", "Frame  Time", "frame time"])
+def test_the_frame_time_key_reads_with_any_spacing(tmp_path, key):
+    lines = _bvh()
+    i = _line_of(lines, "Frame Time") - 1
+    lines[i] = lines[i].replace("Frame Time", key)
+    clip = read_bvh(_write(tmp_path, lines))
+    assert clip.motion.n_frames == 3 and clip.motion.frame_time_s > 0
+
+
 def test_no_leg_joints(tmp_path):
     names = ("Hips", "Spine", "Chest", "Neck", "LeftArm", "LeftForeArm", "LeftHand")
     p = _write(tmp_path, _bvh(names=names))

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -28,6 +29,20 @@ HIERARCHY_WORDS = frozenset({"ROOT", "JOINT", "END", "OFFSET", "CHANNELS", "{", 
 MIN_FRAME_TIME_S = 1e-4
 MAX_FRAME_TIME_S = 1.0
 MAX_POSITION_M = 1000.0  # a root further than this from the origin is a broken value, not a motion
+# Numbers as BVH writers print them: Python's float and int also take 1_0 (as 10), '٣' and
+# 'infinity', and int a sign on a channel count (CHANNELS -6 ran the columns backwards)
+_DECIMAL = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?", re.ASCII)
+_NON_FINITE = frozenset({"nan", "inf", "infinity"})  # read, to be refused as non-finite by name
+_WHOLE = re.compile(r"[+-]?\d+", re.ASCII)
+_COUNT = re.compile(r"\d+", re.ASCII)
+
+
+def _header_float(token: str) -> float:
+    """A header number (OFFSET, Frame Time) as BVH writes it: decimal, optional exponent, or a
+    spelt-out nan/inf (returned, for the caller to refuse as non-finite); ValueError otherwise."""
+    if _DECIMAL.fullmatch(token) or token.lower().lstrip("+-") in _NON_FINITE:
+        return float(token)
+    raise ValueError(f"not a number: {token!r}")
 
 
 @dataclass(frozen=True)
@@ -166,7 +181,7 @@ def _parse_hierarchy(lines: list[str], motion_at: int, where: str):
 
     def number(tok: str, line: int) -> float:
         try:
-            v = float(tok)
+            v = _header_float(tok)
         except ValueError:
             raise KitsukeInputError(f"{where}:{line}", f"expected a number, got {tok!r}") from None
         if not math.isfinite(v):
@@ -222,10 +237,9 @@ def _parse_hierarchy(lines: list[str], motion_at: int, where: str):
             if not stack or stack[-1] < 0:
                 raise KitsukeInputError(f"{where}:{line}", "CHANNELS outside a joint")
             (count,) = need(1, line)
-            try:
-                n = int(count)
-            except ValueError:
-                raise KitsukeInputError(f"{where}:{line}", f"bad channel count {count!r}") from None
+            if not _COUNT.fullmatch(count):
+                raise KitsukeInputError(f"{where}:{line}", f"bad channel count {count!r}")
+            n = int(count)
             chan = tuple(need(n, line))
             for k, c in enumerate(chan):
                 if c.lower() not in CHANNEL_NAMES:
@@ -298,18 +312,17 @@ def parse_bvh(path: str | os.PathLike) -> tuple[BvhDocument, Skeleton]:
         if i >= len(lines):
             raise KitsukeInputError(f"{where}:{i + 1}", f"missing '{key}' (truncated?)")
         k, sep, v = lines[i].partition(":")
-        if not sep or k.strip().lower() != key.lower() or not v.strip():
+        if not sep or " ".join(k.split()).lower() != key.lower() or not v.strip():
             raise KitsukeInputError(f"{where}:{i + 1}", f"expected '{key}: value', got {lines[i].strip()!r}")
         return v.strip()
 
     frames_tok = header_value(motion_at + 1, "Frames")
     time_tok = header_value(motion_at + 2, "Frame Time")
+    if not _WHOLE.fullmatch(frames_tok):
+        raise KitsukeInputError(f"{where}:{motion_at + 2}", f"bad Frames value {frames_tok!r}")
+    n_frames = int(frames_tok)
     try:
-        n_frames = int(frames_tok)
-    except ValueError:
-        raise KitsukeInputError(f"{where}:{motion_at + 2}", f"bad Frames value {frames_tok!r}") from None
-    try:
-        frame_time = float(time_tok)
+        frame_time = _header_float(time_tok)
     except ValueError:
         raise KitsukeInputError(f"{where}:{motion_at + 3}", f"bad Frame Time value {time_tok!r}") from None
     if n_frames < 1:
