@@ -51,6 +51,13 @@ def _komon_text() -> str:
         ("yuki_cm = 65", "", "[measures] yuki_cm: missing"),
         ("stretch_limit = 0.03", "stretch_limit = 0.9", "[fabric] stretch_limit"),
         ('ground = "#2b4c7e"', 'ground = "blue"', "[look] ground: must be a colour"),
+        # int(s, 16) reads each of these: a traceback in the renderer, or another colour
+        ('ground = "#2b4c7e"', 'ground = "#2b4c7 "', "[look] ground: must be a colour '#rrggbb', got '#2b4c7 '"),
+        ('ground = "#2b4c7e"', 'ground = "# 2b4c7"', "[look] ground: must be a colour"),
+        ('ground = "#2b4c7e"', 'ground = "#-2b4c7"', "[look] ground: must be a colour"),
+        ('ground = "#2b4c7e"', 'ground = "#2b_4c7"', "[look] ground: must be a colour"),
+        ('kind = "komon"', 'kind = ["a", "b"]', "[garment] kind: must be a word"),
+        ('kind = "komon"', 'kind = ""', "[garment] kind: must be a word"),
         ('pattern = "asanoha"', 'pattern = "paisley"', "[look] pattern"),
         ("[fabric]", "[fabrik]", "[fabric]: section missing"),
         ("mitake_cm = 160", "mitake_cm = = 160", "not valid TOML"),

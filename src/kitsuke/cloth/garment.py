@@ -129,13 +129,7 @@ def _number(table: dict, section: str, key: str, bounds: tuple[float, float], wh
 
 def _colour(table: dict, key: str, default: str, where: str) -> str:
     value = table.get(key, default)
-    ok = isinstance(value, str) and len(value) == 7 and value[0] == "#"
-    if ok:
-        try:
-            int(value[1:], 16)
-        except ValueError:
-            ok = False
-    if not ok:
+    if not (isinstance(value, str) and re.fullmatch(r"#[0-9a-fA-F]{6}", value)):  # int(, 16) took ' ', '-', '_'
         raise KitsukeInputError(where, f"[look] {key}: must be a colour '#rrggbb', got {value!r}")
     return value
 
@@ -183,6 +177,9 @@ def garment_from_toml(text: str, where: str, sha256: str | None = None) -> Garme
         raise KitsukeInputError(
             where, f"[measures] sode_haba_cm: {m['sode_haba_cm']} leaves no shoulder inside yuki_cm {m['yuki_cm']}"
         )
+    kind = g.get("kind", name)
+    if not isinstance(kind, str) or not kind.strip():
+        raise KitsukeInputError(where, f"[garment] kind: must be a word such as 'komon', got {kind!r}")
     pattern = look.get("pattern", "plain")
     if not isinstance(pattern, str) or not (pattern in PATTERNS or Path(pattern).suffix):
         raise KitsukeInputError(where, f"[look] pattern: one of {', '.join(PATTERNS)} or an image file, got {pattern!r}")
@@ -191,7 +188,7 @@ def garment_from_toml(text: str, where: str, sha256: str | None = None) -> Garme
         raise KitsukeInputError(where, f"[look] obi_pattern: one of {', '.join(PATTERNS)}, got {obi_pattern!r}")
     return Garment(
         name=name,
-        kind=str(g.get("kind", name)),
+        kind=kind,
         mitake_m=metres["mitake_cm"],
         ushiro_haba_m=metres["ushiro_haba_cm"],
         mae_haba_m=metres["mae_haba_cm"],
