@@ -311,6 +311,35 @@ def test_wrongly_typed_fields_get_one_message_each(tmp_path):
     _bad(tmp_path, lambda d: d["levels"]["ankle"]["E_m"].__setitem__(1, True), "levels.ankle.E_m[1] must be a number, got true")
 
 
+def test_a_number_written_as_a_string_or_a_version_as_true_is_refused(tmp_path):
+    _bad(tmp_path, lambda d: d["levels"]["knee"]["E_m"].__setitem__(0, "0.3"),
+         'levels.knee.E_m[0] must be a number, got "0.3"')
+    _bad(tmp_path, lambda d: d.update(schema_version=True), "schema_version true unsupported")
+
+
+def _rename(obj, old, new):
+    obj[new] = obj.pop(old)
+
+
+@pytest.mark.parametrize(("mutate", "expect"), [
+    # without its reach the Bandai kick corrected quietly to step x 0.89, against 0.55
+    (lambda d: _rename(d["levels"]["knee"], "reach", "rech"),
+     "levels.knee.rech: not a field of a constraint profile (did you mean reach?)"),
+    (lambda d: d.update(provisonal=False), "provisonal: not a field of a constraint profile (did you mean provisional?)"),
+    (lambda d: _rename(d["levels"], "ankle", "ankles"), "levels.ankles: not a field"),
+    (lambda d: d["levels"]["knee"]["rest_ellipse"].update(angle_deg=0), "levels.knee.rest_ellipse.angle_deg: not a field"),
+    (lambda d: d["levels"]["ankle"]["reach"].update(R=1), "levels.ankle.reach.R: not a field"),
+    (lambda d: _rename(d["levels"]["ankle"]["reach"]["R_m"], "l", "left"), "levels.ankle.reach.R_m.left: not a field"),
+])
+def test_a_field_a_profile_does_not_have_is_refused(tmp_path, mutate, expect):
+    data = _acquired_json()
+    mutate(data)
+    p = _write(tmp_path, data)
+    with pytest.raises(KitsukeInputError) as e:
+        load_profile(p)
+    assert str(e.value).startswith(f"{p}: {expect}"), str(e.value)
+
+
 def test_an_area_that_disagrees_with_the_semi_axes_is_refused(tmp_path):
     # the file's area_m2 is derived from the semi-axes and not read: an edit to it alone would be ignored
     _bad(tmp_path, lambda d: d["levels"]["ankle"]["rest_ellipse"].update(area_m2=float("nan")),

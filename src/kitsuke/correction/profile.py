@@ -14,6 +14,7 @@ the pelvis, from which the skirt hangs (kitsuke's addition, README "Correction")
 
 from __future__ import annotations
 
+import difflib
 import json
 import math
 import os
@@ -186,6 +187,7 @@ def reach_grid_problem(phi_deg: np.ndarray) -> str | None:
 def _reach_from_json(d, where: str, lv: str) -> Reach:
     if not isinstance(d, dict):
         raise KitsukeInputError(where, f"levels.{lv}.reach must be an object")
+    _known_fields(d, "reach", where, f"levels.{lv}.reach.")
     phi = d.get("phi_deg")
     if not isinstance(phi, list) or len(phi) < 2:
         raise KitsukeInputError(where, f"levels.{lv}.reach.phi_deg must be a list of at least 2 angles")
@@ -196,6 +198,7 @@ def _reach_from_json(d, where: str, lv: str) -> Reach:
     r = d.get("R_m")
     if not isinstance(r, dict):
         raise KitsukeInputError(where, f"levels.{lv}.reach.R_m missing")
+    _known_fields(r, "R_m", where, f"levels.{lv}.reach.R_m.")
     R_m = {}
     for sd in SIDES:
         vals = r.get(sd)
@@ -205,13 +208,31 @@ def _reach_from_json(d, where: str, lv: str) -> Reach:
     return Reach(phi_deg, R_m)
 
 
+#: The fields each object of a profile has (provenance is free-form): a misspelt one, read as
+#: absent, made a profile without its reach that corrected quietly to other figures.
+_FIELDS = {
+    "": ("schema", "schema_version", "name", "provisional", "theta_deg", "levels", "provenance"),
+    "levels": LEVELS,
+    "level": ("E_m", "rest_ellipse", "reach"),
+    "rest_ellipse": ("semi_axis_lateral_m", "semi_axis_forward_m", "area_m2"),
+    "reach": ("phi_deg", "R_m"),
+    "R_m": SIDES,
+}
+
+
+def _known_fields(obj: dict, kind: str, where: str, path: str) -> None:
+    """Refuse a key of ``obj`` (at ``path``, dotted) that a profile's ``kind`` of object does not have."""
+    for key in obj:
+        if key not in _FIELDS[kind]:
+            near = difflib.get_close_matches(str(key), _FIELDS[kind], n=1)
+            hint = f"did you mean {near[0]}?" if near else f"the fields are {', '.join(_FIELDS[kind])}"
+            raise KitsukeInputError(where, f"{path}{key}: not a field of a constraint profile ({hint})")
+
+
 def _finite(value, where: str, field_name: str) -> float:
-    if isinstance(value, bool):  # JSON's true would read as 1 (a 1 m region)
+    if isinstance(value, bool) or not isinstance(value, (int, float)):  # true read as 1 (a 1 m region), "0.3" as 0.3
         raise KitsukeInputError(where, f"{field_name} must be a number, got {json.dumps(value)}")
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise KitsukeInputError(where, f"{field_name} must be a number, got {value!r}") from None
+    v = float(value)
     if not math.isfinite(v):
         raise KitsukeInputError(where, f"{field_name} must be finite, got {value!r}")
     return v
@@ -237,13 +258,15 @@ def profile_from_json(data: dict, where: str) -> ConstraintProfile:
     """Validate and build a profile from its JSON object; one clear error per bad field."""
     if not isinstance(data, dict) or data.get("schema") != SCHEMA:
         raise KitsukeInputError(where, f"not a kitsuke constraint profile (schema must be {SCHEMA!r})")
-    if data.get("schema_version") not in READABLE_VERSIONS:
+    version = data.get("schema_version")
+    if isinstance(version, bool) or version not in READABLE_VERSIONS:  # true == 1
         raise KitsukeInputError(
             where,
-            f"schema_version {data.get('schema_version')!r} unsupported (this kitsuke reads "
+            f"schema_version {json.dumps(version)} unsupported (this kitsuke reads "
             f"{' or '.join(str(v) for v in READABLE_VERSIONS)})" if "schema_version" in data
             else f"no schema_version (this kitsuke reads {' or '.join(str(v) for v in READABLE_VERSIONS)})",
         )
+    _known_fields(data, "", where, "")
     theta = data.get("theta_deg")
     if not isinstance(theta, list) or len(theta) < 2:
         raise KitsukeInputError(where, "theta_deg must be a list of at least 2 angles")
@@ -255,11 +278,13 @@ def profile_from_json(data: dict, where: str) -> ConstraintProfile:
     levels = data.get("levels")
     if not isinstance(levels, dict):
         raise KitsukeInputError(where, "levels missing")
+    _known_fields(levels, "levels", where, "levels.")
     built = {}
     for lv in LEVELS:
         d = levels.get(lv)
         if not isinstance(d, dict):
             raise KitsukeInputError(where, f"levels.{lv} missing")
+        _known_fields(d, "level", where, f"levels.{lv}.")
         e = d.get("E_m")
         if not isinstance(e, list) or len(e) != n:
             raise KitsukeInputError(where, f"levels.{lv}.E_m must list {n} values, one per theta_deg")
@@ -267,6 +292,7 @@ def profile_from_json(data: dict, where: str) -> ConstraintProfile:
         ell = d.get("rest_ellipse")
         if not isinstance(ell, dict):
             raise KitsukeInputError(where, f"levels.{lv}.rest_ellipse missing")
+        _known_fields(ell, "rest_ellipse", where, f"levels.{lv}.rest_ellipse.")
         axes = np.array(
             [
                 _positive(ell.get(k), where, f"levels.{lv}.rest_ellipse.{k}")
