@@ -154,6 +154,19 @@ def test_a_corrected_clip_corrected_again_is_left_as_it_is(corrected, profile, c
         assert np.array_equal(again.positions_m, result.positions_m)
 
 
+def test_a_nanometre_on_the_input_moves_the_output_by_no_more_than_a_micrometre(corrected, profile, clip_stem):
+    """Input that differs by rounding (a clip written by another tool, 2e-8 m) corrects to the
+    same motion. A joint that the last frame's swing left on its reach read 1.4e-17 m past it
+    or 0.0, and the swing then took another direction: 1e-9 m of noise moved the Bandai
+    kick's output 6.7 cm and the jete's 23 cm. Now 0.34 um at most, on the CMU walk."""
+    lower, _, result = corrected(clip_stem)
+    rng = np.random.default_rng(0)
+    noisy = lower.positions_m + rng.normal(0.0, 1e-9, lower.positions_m.shape)
+    again = PaperCorrector(profile).correct(LowerBody(noisy, lower.present, lower.frame_time_s))
+    moved = np.linalg.norm(again.positions_m - result.positions_m, axis=2)
+    assert moved.max() < 1e-6, (moved.max(), np.flatnonzero(moved.max(axis=1) >= 1e-6)[:5])
+
+
 def test_clip_knees_not_left_above_hips(corrected, clip_stem):
     # the swing goes down: a corrected knee ends at or below its hip unless reported unreachable
     _, _, result = corrected(clip_stem)

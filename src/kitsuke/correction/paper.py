@@ -208,7 +208,11 @@ def swing_angle(
     else:
         # Inside K_{τ−1} already: move toward the hip (reach), the other joint
         # (own region) or the pivot (height bound), if anything needs to move.
-        if reach is not None and _reach_excess(joint, reach) > 0.0:
+        # Past its reach by more than a swing's end may leave it: a joint the last
+        # frame's swing left on its reach read 1.4e-17 m past or 0.0 by rounding,
+        # and 1e-9 m of noise on the input moved the Bandai kick's output 6.7 cm,
+        # the jete's 23 cm (now under 1 um: tests/test_correction_paper.py).
+        if reach is not None and _reach_excess(joint, reach) > INSIDE_TOL_M:
             tx, tz = reach[0], reach[1]
         else:
             tx, tz = (own[0][0], own[0][2]) if own is not None else (pivot[0], pivot[2])
