@@ -2,10 +2,15 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
+import textwrap
+
 import numpy as np
 import pytest
 
 from kitsuke.errors import KitsukeInputError
+from kitsuke.mp4 import problem as mp4_problem
 from kitsuke.sink.video import (
     PngFrameWriter,
     VideoWriter,
@@ -69,6 +74,46 @@ def test_exception_mid_write_leaves_no_file_and_keeps_an_old_one(tmp_path):
         video.write(np.zeros((10, 10, 3), np.uint8))  # wrong size
     assert path.read_bytes() == b"old"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["clip.mp4"]
+
+
+def test_an_mp4_cut_short_is_told_from_a_whole_one(tmp_path):
+    path = tmp_path / "clip.mp4"
+    with VideoWriter(path, fps=24, size=(96, 64)) as video:
+        for f in frames(12):
+            video.write(f)
+    assert mp4_problem(path) is None
+    data = path.read_bytes()
+    cut = tmp_path / "cut.mp4"
+    cut.write_bytes(data[: len(data) // 2])
+    assert "box runs past its end" in mp4_problem(cut)
+    cut.write_bytes(data[:4])
+    assert "ends inside a box header at byte 0" in mp4_problem(cut)
+
+
+def test_ffmpeg_stopped_by_a_full_disk_leaves_no_file_and_says_so(tmp_path):
+    """imageio-ffmpeg does not read ffmpeg's exit status: on a full disk (here a file-size
+    limit, which ffmpeg meets as the same failed write) the video was renamed into place
+    without its index and the command said "wrote", exit 0."""
+    code = textwrap.dedent(f"""
+        import resource, signal, sys
+        import numpy as np
+        from kitsuke.errors import KitsukeInputError
+        from kitsuke.sink.video import VideoWriter
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # inherited by ffmpeg: a failed write, not a kill
+        resource.setrlimit(resource.RLIMIT_FSIZE, (20_000, resource.getrlimit(resource.RLIMIT_FSIZE)[1]))
+        rng = np.random.default_rng(0)
+        try:
+            with VideoWriter({str(tmp_path / "clip.mp4")!r}, fps=30, size=(64, 48)) as video:
+                for _ in range(30):  # noise: about 2 kB a frame, past the limit by frame 10
+                    video.write(rng.integers(0, 255, (48, 64, 3), dtype=np.uint8))
+        except KitsukeInputError as err:
+            print(err)
+            sys.exit(2)
+    """)
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert run.returncode == 2, (run.returncode, run.stdout, run.stderr)
+    assert "clip.mp4: ffmpeg did not finish the video (it has no moov box" in run.stdout
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_bad_sizes_and_empty_video_are_refused(tmp_path):

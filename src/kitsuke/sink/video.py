@@ -18,6 +18,7 @@ from typing import Self
 
 import numpy as np
 
+from kitsuke import mp4
 from kitsuke.errors import KitsukeInputError, video_read_error
 from kitsuke.signals import held
 from kitsuke.sink.atomic import atomic_path
@@ -86,6 +87,7 @@ class VideoWriter:
         self.n_frames = 0
         self._stack: contextlib.ExitStack | None = None
         self._encoder = None
+        self._tmp: Path | None = None
 
     def __enter__(self) -> Self:
         import imageio_ffmpeg
@@ -109,7 +111,7 @@ class VideoWriter:
                 except BaseException as err:
                     stack.__exit__(type(err), err, err.__traceback__)  # the temporary file goes
                     raise
-                self._stack, self._encoder = stack, encoder
+                self._stack, self._encoder, self._tmp = stack, encoder, Path(tmp)
         except BaseException as err:  # a signal held back above, raised on its release
             self.__exit__(type(err), err, err.__traceback__)
             raise
@@ -145,6 +147,12 @@ class VideoWriter:
         if exc_type is None:
             try:
                 encoder.close()  # flushes and waits for ffmpeg
+                problem = mp4.problem(self._tmp) if self._tmp is not None else None  # ffmpeg's status is not read
+                if problem is not None:
+                    free = _free_bytes(self.path)
+                    raise KitsukeInputError(str(self.path), f"ffmpeg did not finish the video ({problem}"
+                                            + ("; the disk is full" if free < 1 << 20 else "")
+                                            + "); nothing written")
             except BaseException as err:
                 stack.__exit__(type(err), err, err.__traceback__)
                 raise
@@ -153,6 +161,15 @@ class VideoWriter:
             with contextlib.suppress(Exception), _imageio_quiet():  # ffmpeg ends; its file is thrown away
                 encoder.close()
             stack.__exit__(exc_type, exc, tb)  # removes the temporary file
+
+
+def _free_bytes(path: Path) -> int:
+    """Bytes free to this user on the file system that holds ``path``'s folder."""
+    try:
+        st = os.statvfs(path.parent)
+    except OSError:
+        return 1 << 62
+    return st.f_bavail * st.f_frsize
 
 
 def write_png(path: str | os.PathLike, image: np.ndarray) -> Path:
