@@ -693,3 +693,19 @@ def test_the_provisional_profile_is_no_note_about_another_garment(capsys):
     _note_profile_garment(load_profile("komon-L"), load_garment("komon"), "M")
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "acquired for komon on body L; this run dresses komon on body M" in err
+
+
+def test_a_full_disk_names_the_output_it_could_not_write(tmp_path):
+    """An encoder's failed write carries no file name: the line read "kitsuke: No space left on
+    device", naming nothing. A file-size limit fails the write the same way (EFBIG)."""
+    from tests.paths import IMAGES
+
+    out = tmp_path / "dressed.png"
+    code = ("import resource, signal, sys; signal.signal(signal.SIGXFSZ, signal.SIG_IGN); "
+            "resource.setrlimit(resource.RLIMIT_FSIZE, (100_000, resource.getrlimit(resource.RLIMIT_FSIZE)[1])); "
+            "from kitsuke.cli import main; sys.exit(main(sys.argv[1:]))")
+    proc = subprocess.run([sys.executable, "-c", code, "image", str(IMAGES / "messi5.jpg"), "-o", str(out)],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stderr.strip().splitlines()[-1] == f"kitsuke: {out}: File too large"
+    assert list(tmp_path.iterdir()) == []

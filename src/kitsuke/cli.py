@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import errno
 import re
 import sys
 from dataclasses import asdict
@@ -822,6 +823,15 @@ def main(argv: list[str] | None = None) -> int:
             return _terminated(exc.code)
         raise
     except OSError as exc:  # reading or writing a file the checks above could not foresee
-        where = f"{exc.filename}: " if exc.filename else ""
-        print(f"kitsuke: {where}{exc.strerror or exc}", file=sys.stderr)
+        where = exc.filename or _outputs_named(args, exc)
+        print(f"kitsuke: {f'{where}: ' if where else ''}{exc.strerror or exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
+
+
+def _outputs_named(args: argparse.Namespace, exc: OSError) -> str:
+    """The command's outputs, for a write that failed without naming its file (a full disk
+    while an encoder flushes its buffers); empty for any other error."""
+    if exc.errno not in (errno.ENOSPC, errno.EDQUOT, errno.EFBIG):
+        return ""
+    named = [str(getattr(args, attr)) for attr, _, _ in OUTPUTS.get(args.command, ()) if getattr(args, attr, None)]
+    return ", ".join(named)
