@@ -107,6 +107,24 @@ def test_read_image_bad_file_names_it(tmp_path, content):
     assert str(path) in str(err.value)
 
 
+def test_a_photo_is_turned_as_its_exif_says_and_cmyk_is_converted(tmp_path):
+    """A phone stores a portrait's pixels on their side with an EXIF orientation, which every
+    viewer applies: read without it, the kimono was drawn on a lying figure. A CMYK JPEG's
+    four channels were taken for RGBA, and it came out a colour negative."""
+    from PIL import Image
+
+    upright = read_image(MESSI).image.astype(int)
+    photo = Image.open(MESSI)
+    exif = Image.Exif()
+    exif[0x0112] = 6  # Orientation: the stored picture is to be turned 90° clockwise to view it
+    photo.transpose(Image.Transpose.ROTATE_90).save(tmp_path / "portrait.jpg", exif=exif, quality=95)
+    photo.convert("CMYK").save(tmp_path / "cmyk.jpg", quality=95)
+    for name in ("portrait.jpg", "cmyk.jpg"):
+        image = read_image(tmp_path / name).image
+        assert image.shape == upright.shape, name
+        assert np.abs(image.astype(int) - upright).mean() < 3.0, name
+
+
 def test_a_file_no_image_plugin_knows_is_named_in_plain_words(tmp_path):
     path = tmp_path / "notes.txt"
     path.write_text("hello world\n")
@@ -186,6 +204,40 @@ def test_truncated_video_ends_early_without_exception(clip, tmp_path):
     assert f"of {N} frames" in video.stop_reason
     for f in frames:  # what came is right
         assert _diff(f.image, crops[f.index]) < 4.0
+
+
+def _with_audio(video: Path, out: Path, audio_s: float, container_args: tuple[str, ...] = ()) -> Path:
+    """``video`` with a silent AAC track of ``audio_s`` seconds muxed in (the picture copied)."""
+    import subprocess
+
+    subprocess.run([imageio_ffmpeg.get_ffmpeg_exe(), "-v", "error", "-y", "-i", str(video), "-f", "lavfi",
+                    "-i", f"anullsrc=r=44100:cl=mono:d={audio_s}", "-map", "0:v", "-map", "1:a", "-c:v", "copy",
+                    "-c:a", "aac", *container_args, str(out)], check=True, capture_output=True, timeout=60)
+    return out
+
+
+@pytest.mark.parametrize("name", ["phone.mp4", "phone.mkv"])
+def test_a_video_whose_audio_runs_on_past_the_picture_is_read_whole(clip, tmp_path, name):
+    """The container's duration is its longest stream's: 2 s of picture with 2.5 s of sound
+    read as 25 frames declared, and the 20 there as a file cut short ("video ended early
+    after 20 of 25 frames"). An MP4's index gives its video track's own frame count; other
+    containers with sound are held to what decodes."""
+    path, _ = clip
+    av = _with_audio(path, tmp_path / name, (N + 5) / FPS)
+    with VideoFileSource(av) as video:
+        assert video.n_frames_declared == (N if name.endswith(".mp4") else None)
+        frames = list(video)
+    assert len(frames) == N
+    assert not video.ended_early and video.stop_reason == "source ended"
+
+
+def test_mp4_video_frames_reads_the_index(clip, tmp_path):
+    from kitsuke import mp4
+
+    path, _ = clip
+    assert mp4.video_frames(path) == N
+    assert mp4.video_frames(_with_audio(path, tmp_path / "av.mp4", 0.5)) == N  # audio shorter: as before
+    assert mp4.video_frames(BASKETBALL) is None  # not an MP4
 
 
 def test_truncated_video_without_index_is_refused(clip, tmp_path):

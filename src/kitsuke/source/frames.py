@@ -25,6 +25,7 @@ from typing import Self
 
 import numpy as np
 
+from kitsuke import mp4
 from kitsuke.errors import KitsukeInputError, first_line, image_read_error, video_read_error
 
 
@@ -94,11 +95,17 @@ def _to_rgb(image: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(a)
 
 
+#: Pillow's modes that are not gray, RGB or their alpha: converted to RGB (a CMYK JPEG's four
+#: channels were taken for RGBA, and it came out a colour negative).
+_CONVERTED_MODES = frozenset({"CMYK", "YCbCr", "LAB", "HSV"})
+
+
 def read_image(path: str | os.PathLike) -> Frame:
     """A photograph as a single Frame (index 0, t_s 0).
 
-    Grayscale becomes three equal channels, RGBA loses its alpha; 16-bit
-    images are scaled to 8 bits.
+    Grayscale becomes three equal channels, RGBA loses its alpha, CMYK is
+    converted; 16-bit images are scaled to 8 bits. A photo is turned upright as
+    its EXIF orientation says.
 
     Raises
     ------
@@ -117,7 +124,11 @@ def read_image(path: str | os.PathLike) -> Frame:
     try:
         with warnings.catch_warnings():  # a non-image makes imageio try its deprecated plugins
             warnings.simplefilter("ignore", DeprecationWarning)
-            a = np.asarray(iio.imread(p))
+            mode = iio.immeta(p).get("mode")  # Pillow's: other plugins take no rotate or mode
+            if mode is None:
+                a = np.asarray(iio.imread(p))
+            else:  # turned as its EXIF says (a phone's portrait lay on its side); CMYK read as RGB, not RGBA
+                a = np.asarray(iio.imread(p, rotate=True, mode="RGB" if mode in _CONVERTED_MODES else None))
     except Exception as exc:  # noqa: BLE001 - imageio's plugins raise their own types
         raise KitsukeInputError(p, image_read_error(exc)) from None
     captured_s = time.perf_counter()
@@ -132,6 +143,19 @@ def read_image(path: str | os.PathLike) -> Frame:
     except ValueError as exc:
         raise KitsukeInputError(p, f"cannot read as an image ({exc})") from None
     return Frame(rgb, 0, 0.0, captured_s)
+
+
+def _frames_declared(path: Path, meta: dict, fps: float) -> int | None:
+    """The frames a video file says it holds: its MP4 index's count for the video track, else
+    its duration times its frame rate when it has no audio (the container's duration is the
+    longest stream's: a phone clip's audio runs on past the picture); None when unknown."""
+    n = mp4.video_frames(path)
+    if n is not None:
+        return n
+    duration_s = float(meta.get("duration") or 0.0)
+    if duration_s > 0 and fps > 0 and not meta.get("audio_codec"):
+        return round(duration_s * fps)
+    return None
 
 
 class VideoFileSource(_ClosedOnExit):
@@ -169,9 +193,10 @@ class VideoFileSource(_ClosedOnExit):
         them (ffmpeg reads every packet, without decoding); None when the count failed. May be
         approximate for some containers.
     n_frames_declared
-        round(duration * fps) from the container header, None if unknown.
-        For a truncated file with its index up front this is larger than
-        what can be decoded.
+        The video track's frame count from an MP4's index, else round(duration
+        * fps) from the container header for a file without sound; None if
+        unknown. For a truncated file with its index up front this is larger
+        than what can be decoded.
     frames_read
         Frames handed out so far.
     dropped
@@ -211,10 +236,7 @@ class VideoFileSource(_ClosedOnExit):
             raise KitsukeInputError(p, f"cannot read as video (frame size {w}x{h})")
         self.size_px: tuple[int, int] = (w, h)
         self.fps = float(meta.get("fps") or 0.0)
-        duration_s = float(meta.get("duration") or 0.0)
-        self.n_frames_declared: int | None = (
-            round(duration_s * self.fps) if duration_s > 0 and self.fps > 0 else None
-        )
+        self.n_frames_declared: int | None = _frames_declared(self.path, meta, self.fps)
         try:
             n, _ = imageio_ffmpeg.count_frames_and_secs(p)
             self.n_frames: int | None = int(n) if n is not None else None
