@@ -203,6 +203,40 @@ def test_video_with_no_person_on_any_frame_is_one_line_and_no_file(tmp_path):
     assert not out.exists() and not list(tmp_path.glob(".*.part"))
 
 
+def test_a_video_too_short_to_dress_anyone_in_is_one_line_and_no_file(tmp_path, person_video):
+    """The standing man's first 10 frames: in view on each, but calibration takes 15, so no
+    frame is dressed; the command wrote the undressed clip and said "wrote", exit 0."""
+    from kitsuke.sink.video import VideoWriter
+
+    _, decoded = person_video
+    src = tmp_path / "short.mp4"
+    with VideoWriter(src, 30.0, (240, 240)) as w:
+        for f in decoded[:10]:
+            w.write(f)
+    out = tmp_path / "dressed.mp4"
+    r = _kitsuke("video", src, "-o", out)
+    assert r.returncode == 2, (r.stdout, r.stderr)
+    assert r.stderr.strip().splitlines()[-1] == (
+        f"kitsuke: {src}: could not dress the person on any of its 10 frames "
+        "(calibrating: stand still, whole body in view, on 10); nothing written")
+    assert not out.exists() and not list(tmp_path.glob(".*.part"))
+
+
+def test_a_recording_holds_the_frame_before_over_dropped_frames(tmp_path):
+    """Frames 2 and 3 dropped: the recording shows frame 1 there, then frame 4 at its own
+    time (the new frame was repeated over the gap, shown before it was captured)."""
+    from kitsuke.live.app import _CaptureTimeRecording
+    from kitsuke.sink.video import VideoWriter
+
+    path = tmp_path / "rec.mp4"
+    with VideoWriter(path, 30.0, (32, 32)) as writer:
+        recording = _CaptureTimeRecording(writer)
+        for index in (1, 4, 5):  # frame 0 dropped too: the first held before it
+            recording.add(index, np.full((32, 32, 3), 40 * index, np.uint8))
+    grey = read_video_frames(path).reshape(6, -1).mean(axis=1)
+    np.testing.assert_allclose(grey, [40, 40, 40, 40, 160, 200], atol=3)
+
+
 def test_a_truncated_video_is_refused_unless_partial(tmp_path, person_video):
     src, _ = person_video
     data = src.read_bytes()

@@ -228,10 +228,13 @@ def dress_video(
         writer = stack.enter_context(VideoWriter(out, fps, dresser.size_px(*source.size_px)))
 
         people = [0]  # frames with a person in view
+        dressed: dict[str, int] = {}  # how many frames ended in each status
 
         def stage_b(frame: Frame, obs: PoseObservation | None) -> None:
             writer.write(dresser(frame.image, frame.t_s, obs))
             people[0] += obs is not None
+            status = dresser.last.status if dresser.last is not None else "no person"
+            dressed[status] = dressed.get(status, 0) + 1
             bar.update()
 
         stats = run_pipeline(source, lambda f: est.estimate(f.image), stage_b, drop=False)
@@ -240,7 +243,30 @@ def dress_video(
                                                f"(--partial keeps the {stats.frames_out} frames before it)")
         if stats.frames_out and not people[0]:
             raise KitsukeInputError(str(path), f"no person in view in any of its {stats.frames_out} frames")
+        if stats.frames_out and not dressed.get("dressed"):  # as dress_image refuses a photo it cannot dress
+            most = max(dressed, key=dressed.__getitem__)
+            raise KitsukeInputError(str(path), f"could not dress the person on any of its {stats.frames_out} frames "
+                                               f"({STATUS_TEXT.get(most, most)}, on {dressed[most]}); nothing written")
         return stats
+
+
+class _CaptureTimeRecording:
+    """One video frame per captured frame: over frames dropped between two shown, the one
+    shown before is held (the new one repeated there ran up to 4 frames ahead of its capture)."""
+
+    def __init__(self, writer: VideoWriter) -> None:
+        self.writer = writer
+        self.last_index = -1
+        self.held: np.ndarray | None = None
+
+    def add(self, index: int, image: np.ndarray) -> None:
+        """Write ``image``, captured as frame ``index``, after the frames dropped since the last."""
+        fill = self.held if self.held is not None else image  # before the first: the first
+        for _ in range(index - self.last_index - 1):
+            self.writer.write(fill)
+        self.writer.write(image)
+        self.held = image.copy()  # a frame's image may be a buffer the next one reuses
+        self.last_index = index
 
 
 def run_live(camera: int | str, options: TryOnOptions, fullscreen: bool = False, show_stats: bool = False,
@@ -287,7 +313,7 @@ def run_live(camera: int | str, options: TryOnOptions, fullscreen: bool = False,
         writer = None
         if record:
             writer = stack.enter_context(VideoWriter(record, source.fps or 30.0, dresser.size_px(w, h)))
-        last_index = [-1]
+        recording = _CaptureTimeRecording(writer) if writer is not None else None
 
         def stage_b(frame: Frame, obs: PoseObservation | None) -> bool:
             image = dresser(frame.image, frame.t_s, obs)
@@ -296,10 +322,8 @@ def run_live(camera: int | str, options: TryOnOptions, fullscreen: bool = False,
             if state.stats and len(times) > 1:
                 fps = (len(times) - 1) / max(times[-1] - times[0], 1e-6)
                 image = _stats_overlay(image, fps, 1000.0 * (now - frame.captured_s))
-            if writer is not None:  # one video frame per captured frame: repeat over drops
-                for _ in range(max(frame.index - last_index[0], 1)):
-                    writer.write(image)
-                last_index[0] = frame.index
+            if recording is not None:
+                recording.add(frame.index, image)
             win.show(image)
             state.frames += 1
             for key in win.keys_pressed():
