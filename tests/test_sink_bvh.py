@@ -145,6 +145,15 @@ def test_generated_motion_document_reads_back(tmp_path):
     assert np.abs(back.motion.positions_m() - motion.positions_m()).max() < 1e-6
 
 
+@pytest.mark.parametrize(("scale_m", "units"), [(1.0, "m"), (0.0254, "in"), (0.001, "mm")])
+def test_generated_motion_in_other_units_reads_back_to_a_micrometre(tmp_path, read_clip, scale_m, units):
+    """Six decimals of the file's unit are 1e-6 m in metres: the CMU walk read back 1.6e-6 m off."""
+    motion = read_clip("cmu_02_01_walk").motion
+    write_bvh(tmp_path / "m.bvh", document_for(motion, scale_m=scale_m))
+    back = read_bvh(tmp_path / "m.bvh", units=units)
+    assert np.abs(back.motion.positions_m() - motion.positions_m()).max() < 1e-7
+
+
 def test_write_is_atomic_on_failure(tmp_path):
     motion = paper_motion("side_spread")
     doc = document_for(motion)

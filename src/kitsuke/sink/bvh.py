@@ -13,6 +13,7 @@ motions) gets a fresh document first (``document_for``).
 
 from __future__ import annotations
 
+import math
 import os
 import warnings
 from collections.abc import Sequence
@@ -194,8 +195,9 @@ def written_floor_fix(
 def document_for(motion: Motion, scale_m: float = 0.01, order: str = "ZXY") -> BvhDocument:
     """A fresh BVH document for ``motion``: root with 6 channels, others with 3 rotations.
 
-    Lengths are written in file units of ``scale_m`` metres (default cm).
-    Joints other than the root must keep their rest offsets.
+    Lengths are written in file units of ``scale_m`` metres (default cm), to 1e-8 m
+    (6 decimals of a centimetre, 8 of a metre), angles to 1e-6 degree. Joints other
+    than the root must keep their rest offsets.
     """
     sk = motion.skeleton
     rest = np.broadcast_to(sk.offsets_m, motion.local_translations_m.shape)
@@ -206,8 +208,11 @@ def document_for(motion: Motion, scale_m: float = 0.01, order: str = "ZXY") -> B
     channels: list[JointChannels] = []
     column = 0
 
+    # six decimals of metres were 1.6e-6 m off on read-back, over the 1e-6 m the round trip keeps
+    places = max(6, math.ceil(8.0 + math.log10(scale_m) - 1e-9))
+
     def fmt(v) -> str:
-        return " ".join(f"{x / scale_m:.6f}" for x in v)
+        return " ".join(f"{x / scale_m:.{places}f}" for x in v)
 
     def emit(j: int, depth: int) -> None:
         nonlocal column
@@ -233,12 +238,14 @@ def document_for(motion: Motion, scale_m: float = 0.01, order: str = "ZXY") -> B
     if len(channels) != sk.n_joints:
         raise ValueError("document_for needs a single-rooted skeleton")
     values = np.empty((motion.n_frames, column))
+    length = np.zeros(column, bool)
     for j, ch in enumerate(channels):
         cols = ch.rotation_columns
         values[:, cols] = euler_degrees(motion.local_rotations[:, j], order)
         for col, axis in ch.position_columns:
             values[:, col] = motion.local_translations_m[:, j, axis] / scale_m
-    lines = [" ".join(f"{v:.6f}" for v in row) for row in values]
+            length[col] = True
+    lines = [" ".join(f"{v:.{places if is_length else 6}f}" for v, is_length in zip(row, length)) for row in values]
     return BvhDocument("<generated>", hierarchy, channels, f"{motion.frame_time_s:.8f}", lines, values)
 
 
