@@ -705,7 +705,7 @@ def test_a_full_disk_names_the_output_it_could_not_write(tmp_path):
             "resource.setrlimit(resource.RLIMIT_FSIZE, (100_000, resource.getrlimit(resource.RLIMIT_FSIZE)[1])); "
             "from kitsuke.cli import main; sys.exit(main(sys.argv[1:]))")
     proc = subprocess.run([sys.executable, "-c", code, "image", str(IMAGES / "messi5.jpg"), "-o", str(out)],
-                          capture_output=True, text=True, timeout=300)
+                          capture_output=True, text=True, timeout=300, check=False)
     assert proc.returncode == 2, proc.stderr
     assert proc.stderr.strip().splitlines()[-1] == f"kitsuke: {out}: File too large"
     assert list(tmp_path.iterdir()) == []

@@ -110,7 +110,7 @@ def test_ffmpeg_stopped_by_a_full_disk_leaves_no_file_and_says_so(tmp_path):
             print(err)
             sys.exit(2)
     """)
-    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=False)
     assert run.returncode == 2, (run.returncode, run.stdout, run.stderr)
     assert "clip.mp4: ffmpeg did not finish the video (it has no moov box" in run.stdout
     assert list(tmp_path.iterdir()) == []
