@@ -98,8 +98,8 @@ def test_bow_keeps_the_legs_inside(komon, read_clip):
     assert s["resets"] == 0 and s["unstable_frames"] == 0
 
 
-@pytest.mark.parametrize(("name", "frames_over"), [("cmu_02_01_walk", 0), ("bandai_walk_feminine_001", 1)])
-def test_corrected_walks_keep_the_legs_inside(komon, read_clip, name, frames_over):
+@pytest.mark.parametrize("name", ["cmu_02_01_walk", "bandai_walk_feminine_001"])
+def test_corrected_walks_keep_the_legs_inside(komon, read_clip, name):
     # Issue 3: no leg point more than 5 mm outside on the corrected walks. Measured
     # 0.3 (CMU) and 0.3 cm (Bandai) at worst with each leg's reach and the rate-limited
     # floor lift (0.1 and 0.3 with the lift by the need alone); 1.6 and 1.0 cm
@@ -107,20 +107,23 @@ def test_corrected_walks_keep_the_legs_inside(komon, read_clip, name, frames_ove
     # measure and the stepped-in first pose. The Bandai walk, with the floor's hold and
     # window counted in the frames its 0.0333333 s meant (the window was 31 frames
     # either side, not 30): 1.5 cm on one frame of 277 (178, the right ankle under the
-    # swinging hem, 10-18 cm up; 0.25 cm before). Over 25 runs with input noise
-    # (`bench_reach --seeds 24`) 2 have one frame over 5 mm (1 before); the CMU walk none.
+    # swinging hem, 10-18 cm up; 0.25 cm before), and this test let it have that frame.
+    # With the corrector's reach test at its tolerance (a joint on its reach by rounding no
+    # longer turns the swing) 0.1 and 0.2 cm again; over nine runs with input noise
+    # (`bench_reach --seeds 8`) the Bandai walk 0.2-0.8 cm, one run with one frame over 5 mm
+    # (2 of 25 before), the CMU walk 0.1-0.5 cm, none.
     clip = read_clip(name)
     run = simulate_pose(komon, corrected_pose(clip.motion, clip.mapping, "paper"), keep_positions=False)
     s = run.summary()
-    out = np.array([d.leg_outside_m for d in run.diagnostics])
-    assert (out > 0.005).sum() <= frames_over and s["max_leg_outside_m"] <= 0.02, s
+    assert s["max_leg_outside_m"] <= 0.005, s
     assert s["resets"] == 0 and s["unstable_frames"] == 0
 
 
 def test_each_legs_reach_keeps_a_corrected_kick_nearly_covered(komon, read_clip):
     # Issue 4's line (1 cm) is not met on the kicks: measured on the whole Bandai kick,
-    # raised onto the floor its raw feet stood on, 6.6 cm at worst (16 of 358 frames over
-    # 1 cm) with the reach, 11.5 cm (49 frames) with E and K alone, every knee and ankle
+    # raised onto the floor its raw feet stood on, 6.6 cm at worst (13 of 358 frames over
+    # 1 cm; 16 before the reach test's tolerance) with the reach, 11.5 cm (49 frames) with E
+    # and K alone, every knee and ankle
     # inside its K in both. (With the lift by the need alone 3.6 and 14.0 cm; before any
     # lift 2.9 and 24.7; the rate-limited lift 5.2 and 14.8; the skirt on the pelvis's up
     # 3.7 and 15.7; the floor where the raw feet stood 6.0 and 12.4, before a let-go leg
@@ -130,7 +133,8 @@ def test_each_legs_reach_keeps_a_corrected_kick_nearly_covered(komon, read_clip)
     # 0.3x until the rate limit, 6 cm and 0.4x until the floor, 0.55x until the window,
     # each re-set to the figures with a margin of about 15 %; over 25 runs with input
     # noise this clip reads 2.5-17.4 cm, median 5.4 (1.9-16.4, median 4.5, before the
-    # window; Mann-Whitney p = 0.57).) The worst point is the fragile figure: over nine
+    # window; Mann-Whitney p = 0.57); nine runs with the reach test at its tolerance
+    # 1.9-7.5 cm, 4-16 frames over 1 cm.) The worst point is the fragile figure: over nine
     # runs (`bench_reach --clips bandai_kick_normal_001 --seeds 8`) its ratio to the
     # no-reach run's is 0.26-0.82, where the frames over 1 cm read 4-19 against 44-51
     # (0.09-0.39): the second assertion holds the reach's effect on every one of them.
