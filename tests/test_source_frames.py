@@ -107,24 +107,6 @@ def test_read_image_bad_file_names_it(tmp_path, content):
     assert str(path) in str(err.value)
 
 
-def test_a_photo_is_turned_as_its_exif_says_and_cmyk_is_converted(tmp_path):
-    """A phone stores a portrait's pixels on their side with an EXIF orientation, which every
-    viewer applies: read without it, the kimono was drawn on a lying figure. A CMYK JPEG's
-    four channels were taken for RGBA, and it came out a colour negative."""
-    from PIL import Image
-
-    upright = read_image(MESSI).image.astype(int)
-    photo = Image.open(MESSI)
-    exif = Image.Exif()
-    exif[0x0112] = 6  # Orientation: the stored picture is to be turned 90° clockwise to view it
-    photo.transpose(Image.Transpose.ROTATE_90).save(tmp_path / "portrait.jpg", exif=exif, quality=95)
-    photo.convert("CMYK").save(tmp_path / "cmyk.jpg", quality=95)
-    for name in ("portrait.jpg", "cmyk.jpg"):
-        image = read_image(tmp_path / name).image
-        assert image.shape == upright.shape, name
-        assert np.abs(image.astype(int) - upright).mean() < 3.0, name
-
-
 def test_a_file_no_image_plugin_knows_is_named_in_plain_words(tmp_path):
     path = tmp_path / "notes.txt"
     path.write_text("hello world\n")
@@ -216,28 +198,63 @@ def _with_audio(video: Path, out: Path, audio_s: float, container_args: tuple[st
     return out
 
 
-@pytest.mark.parametrize("name", ["phone.mp4", "phone.mkv"])
-def test_a_video_whose_audio_runs_on_past_the_picture_is_read_whole(clip, tmp_path, name):
+def test_a_video_whose_audio_runs_on_past_the_picture_is_read_whole(clip, tmp_path):
     """The container's duration is its longest stream's: 2 s of picture with 2.5 s of sound
     read as 25 frames declared, and the 20 there as a file cut short ("video ended early
-    after 20 of 25 frames"). An MP4's index gives its video track's own frame count; other
-    containers with sound are held to what decodes."""
+    after 20 of 25 frames"). An MP4's index gives its video track's own."""
     path, _ = clip
-    av = _with_audio(path, tmp_path / name, (N + 5) / FPS)
+    av = _with_audio(path, tmp_path / "phone.mp4", (N + 5) / FPS)
     with VideoFileSource(av) as video:
-        assert video.n_frames_declared == (N if name.endswith(".mp4") else None)
+        assert video.n_frames_declared == N
         frames = list(video)
     assert len(frames) == N
     assert not video.ended_early and video.stop_reason == "source ended"
 
 
-def test_mp4_video_frames_reads_the_index(clip, tmp_path):
+def test_an_mp4_trimmed_without_reencoding_is_read_whole(tmp_path):
+    """``ffmpeg -ss 1.3 -c copy`` keeps every sample from the key frame before the cut and hides
+    those before it with an edit list, which the decoder follows: the samples stored (20) are
+    not the frames there (7)."""
+    import subprocess
+
+    from kitsuke import mp4
+    from kitsuke.sink.video import VideoWriter
+
+    whole = tmp_path / "whole.mp4"
+    with VideoWriter(whole, FPS, (W, H)) as video:  # x264's default: one key frame, at the start
+        for crop in _pan(iio.imread(BASKETBALL)):
+            video.write(np.ascontiguousarray(crop))
+    trimmed = tmp_path / "trimmed.mp4"
+    subprocess.run([imageio_ffmpeg.get_ffmpeg_exe(), "-v", "error", "-y", "-ss", "1.3", "-i", str(whole),
+                    "-c", "copy", str(trimmed)], check=True, capture_output=True, timeout=60)
+    track = mp4.video_track(trimmed)
+    assert track.samples == N and track.duration_s == pytest.approx(0.7, abs=0.05)
+    with VideoFileSource(trimmed) as video:
+        frames = list(video)
+    assert video.n_frames_declared == len(frames) == 7
+    assert not video.ended_early
+
+
+def test_a_matroska_file_with_sound_cut_short_ends_early(clip, tmp_path):
+    """Matroska has no index of frames here: its duration (the longest stream's) is what a cut
+    file is held to, sound or no sound."""
+    path, _ = clip
+    av = _with_audio(path, tmp_path / "av.mkv", N / FPS)
+    cut = tmp_path / "cut.mkv"
+    cut.write_bytes(av.read_bytes()[: av.stat().st_size * 6 // 10])
+    with VideoFileSource(cut) as video:
+        frames = list(video)
+    assert 0 < len(frames) < N - 2
+    assert video.ended_early and f"of {N} frames" in video.stop_reason
+
+
+def test_mp4_video_track_reads_the_index(clip, tmp_path):
     from kitsuke import mp4
 
     path, _ = clip
-    assert mp4.video_frames(path) == N
-    assert mp4.video_frames(_with_audio(path, tmp_path / "av.mp4", 0.5)) == N  # audio shorter: as before
-    assert mp4.video_frames(BASKETBALL) is None  # not an MP4
+    assert mp4.video_track(path) == mp4.VideoTrack(N, pytest.approx(N / FPS))
+    assert mp4.video_track(_with_audio(path, tmp_path / "av.mp4", 0.5)).samples == N  # audio shorter
+    assert mp4.video_track(BASKETBALL) is None  # not an MP4
 
 
 def test_truncated_video_without_index_is_refused(clip, tmp_path):

@@ -1,4 +1,4 @@
-"""MP4 (ISO base media file format) boxes: whether a file is whole, and its video's frame count.
+"""MP4 (ISO base media file format) boxes: whether a file is whole, and its video track's frames.
 
 Read here because imageio-ffmpeg gives neither: it does not look at ffmpeg's exit
 status (a video left without its index on a full disk was renamed into place), and
@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Iterator
+from dataclasses import dataclass
 from pathlib import Path
 from typing import BinaryIO
 
@@ -74,12 +75,40 @@ def _path(f: BinaryIO, span: tuple[int, int] | None, *kinds: bytes) -> tuple[int
     return span
 
 
-def video_frames(path: str | os.PathLike) -> int | None:
-    """How many frames the index (moov) of an MP4 or MOV gives its first video track.
+@dataclass(frozen=True)
+class VideoTrack:
+    """What an MP4's index (moov) says of its first video track.
 
-    The sum of the track's sample counts (its ``stts`` table). None when the file
-    is not one (no ``ftyp`` first), has no video track or index there (a fragmented
-    MP4), or its boxes do not read.
+    Attributes
+    ----------
+    samples
+        The frames stored: the sum of the track's ``stts`` sample counts.
+    duration_s
+        How long the track plays (its ``tkhd`` duration over the movie's
+        ``mvhd`` timescale): the edit list's length where it has one (a clip
+        trimmed without re-encoding keeps every sample and hides the cut part);
+        None when the header gives none.
+    """
+
+    samples: int
+    duration_s: float | None
+
+
+def _full_box_field(f: BinaryIO, payload: int, v0: tuple[int, int], v1: tuple[int, int]) -> int:
+    """A field of a full box (version and flags first) at byte offset and size ``v0`` in version 0,
+    ``v1`` in version 1, counted from the end of the version and flags."""
+    f.seek(payload)
+    version = f.read(1)[0]
+    at, size = v1 if version == 1 else v0
+    f.seek(payload + 4 + at)
+    return int.from_bytes(f.read(size), "big")
+
+
+def video_track(path: str | os.PathLike) -> VideoTrack | None:
+    """The first video track of an MP4 or MOV, as its index gives it.
+
+    None when the file is not one (no ``ftyp`` first), has no video track or
+    sample table there (a fragmented MP4), or its boxes do not read.
     """
     p = Path(path)
     try:
@@ -89,7 +118,12 @@ def video_frames(path: str | os.PathLike) -> int | None:
             if first is None or first[0] != b"ftyp":
                 return None
             moov = _child(f, 0, size, b"moov")
-            for kind, a, b in boxes(f, *moov) if moov else ():
+            if moov is None:
+                return None
+            mvhd = _child(f, *moov, b"mvhd")
+            # mvhd: creation, modification times (4 or 8 bytes each), then the timescale (4)
+            timescale = _full_box_field(f, mvhd[0], (8, 4), (16, 4)) if mvhd else 0
+            for kind, a, b in boxes(f, *moov):
                 if kind != b"trak":
                     continue
                 hdlr = _path(f, (a, b), b"mdia", b"hdlr")
@@ -106,8 +140,14 @@ def video_frames(path: str | os.PathLike) -> int | None:
                 if stts[0] + 8 + 8 * count > stts[1]:
                     return None
                 table = f.read(8 * count)
-                frames = sum(int.from_bytes(table[i : i + 4], "big") for i in range(0, len(table), 8))
-                return frames or None
-    except (BoxError, OSError):
+                samples = sum(int.from_bytes(table[i : i + 4], "big") for i in range(0, len(table), 8))
+                if not samples:
+                    return None
+                tkhd = _child(f, a, b, b"tkhd")
+                # tkhd: the two times, track ID, 4 reserved bytes, then the duration (4 or 8)
+                ticks = _full_box_field(f, tkhd[0], (16, 4), (24, 8)) if tkhd else 0
+                known = timescale > 0 and ticks > 0 and ticks not in ((1 << 32) - 1, (1 << 64) - 1)  # all ones: unknown
+                return VideoTrack(samples, ticks / timescale if known else None)
+    except (BoxError, OSError, IndexError):
         return None
     return None

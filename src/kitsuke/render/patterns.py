@@ -14,12 +14,12 @@ uint8. ``load_pattern`` reads any image as a pattern.
 from __future__ import annotations
 
 import os
-import warnings
 from collections.abc import Callable, Sequence
 
 import numpy as np
 
 from kitsuke.errors import KitsukeInputError, image_read_error
+from kitsuke.source.picture import read_picture
 
 Colour = str | Sequence[float]
 
@@ -264,19 +264,16 @@ def load_pattern(path: str | os.PathLike) -> np.ndarray:
     """Any image imageio reads -> (H, W, 3) uint8 pattern.
 
     Grey images are spread to RGB, alpha is composited over white, 16-bit and
-    float images are scaled to 8 bits.
+    float images are scaled to 8 bits; a photo is turned as its EXIF says and
+    CMYK read as RGB (``source.picture.read_picture``).
 
     Raises
     ------
     KitsukeInputError
         When the file is missing or not an image.
     """
-    import imageio.v3 as iio
-
     try:
-        with warnings.catch_warnings():  # a non-image makes imageio try its deprecated plugins
-            warnings.simplefilter("ignore", DeprecationWarning)
-            img = np.asarray(iio.imread(path))
+        img = read_picture(path)  # a phone's photo of the fabric turned upright, CMYK as RGB
     except Exception as exc:  # noqa: BLE001 - imageio's plugins raise their own types
         raise KitsukeInputError(str(path), image_read_error(exc)) from None
     if img.ndim == 3 and img.shape[-1] not in (1, 2, 3, 4) or img.ndim not in (2, 3):

@@ -16,7 +16,6 @@ import os
 import queue
 import threading
 import time
-import warnings
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -27,6 +26,7 @@ import numpy as np
 
 from kitsuke import mp4
 from kitsuke.errors import KitsukeInputError, first_line, image_read_error, video_read_error
+from kitsuke.source.picture import read_picture
 
 
 def _cv2():
@@ -95,11 +95,6 @@ def _to_rgb(image: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(a)
 
 
-#: Pillow's modes that are not gray, RGB or their alpha: converted to RGB (a CMYK JPEG's four
-#: channels were taken for RGBA, and it came out a colour negative).
-_CONVERTED_MODES = frozenset({"CMYK", "YCbCr", "LAB", "HSV"})
-
-
 def read_image(path: str | os.PathLike) -> Frame:
     """A photograph as a single Frame (index 0, t_s 0).
 
@@ -112,7 +107,6 @@ def read_image(path: str | os.PathLike) -> Frame:
     KitsukeInputError
         When the file is missing, empty or not an image.
     """
-    import imageio.v3 as iio
 
     p = str(path)
     if Path(p).is_dir():
@@ -122,13 +116,7 @@ def read_image(path: str | os.PathLike) -> Frame:
     if Path(p).stat().st_size == 0:
         raise KitsukeInputError(p, "cannot read as an image (empty file)")
     try:
-        with warnings.catch_warnings():  # a non-image makes imageio try its deprecated plugins
-            warnings.simplefilter("ignore", DeprecationWarning)
-            mode = iio.immeta(p).get("mode")  # Pillow's: other plugins take no rotate or mode
-            if mode is None:
-                a = np.asarray(iio.imread(p))
-            else:  # turned as its EXIF says (a phone's portrait lay on its side); CMYK read as RGB, not RGBA
-                a = np.asarray(iio.imread(p, rotate=True, mode="RGB" if mode in _CONVERTED_MODES else None))
+        a = read_picture(p)  # turned as its EXIF says, CMYK as RGB
     except Exception as exc:  # noqa: BLE001 - imageio's plugins raise their own types
         raise KitsukeInputError(p, image_read_error(exc)) from None
     captured_s = time.perf_counter()
@@ -146,16 +134,22 @@ def read_image(path: str | os.PathLike) -> Frame:
 
 
 def _frames_declared(path: Path, meta: dict, fps: float) -> int | None:
-    """The frames a video file says it holds: its MP4 index's count for the video track, else
-    its duration times its frame rate when it has no audio (the container's duration is the
-    longest stream's: a phone clip's audio runs on past the picture); None when unknown."""
-    n = mp4.video_frames(path)
-    if n is not None:
-        return n
+    """The frames a video file says it holds; None when unknown.
+
+    An MP4 or MOV's index gives its video track's: the samples stored, or fewer
+    where the track plays shorter (an edit list: a clip trimmed without
+    re-encoding). Any other container, its duration times the frame rate: the
+    duration is the longest stream's, so a Matroska file whose sound runs on
+    past its picture reads as ending early (``--partial`` keeps its frames),
+    where a phone's MP4 with the same sound is read whole.
+    """
+    track = mp4.video_track(path)
+    if track is not None:
+        if track.duration_s is not None and fps > 0:
+            return min(track.samples, round(track.duration_s * fps))
+        return track.samples
     duration_s = float(meta.get("duration") or 0.0)
-    if duration_s > 0 and fps > 0 and not meta.get("audio_codec"):
-        return round(duration_s * fps)
-    return None
+    return round(duration_s * fps) if duration_s > 0 and fps > 0 else None
 
 
 class VideoFileSource(_ClosedOnExit):
@@ -193,10 +187,10 @@ class VideoFileSource(_ClosedOnExit):
         them (ffmpeg reads every packet, without decoding); None when the count failed. May be
         approximate for some containers.
     n_frames_declared
-        The video track's frame count from an MP4's index, else round(duration
-        * fps) from the container header for a file without sound; None if
-        unknown. For a truncated file with its index up front this is larger
-        than what can be decoded.
+        The video track's frame count from an MP4's index (``_frames_declared``),
+        else round(duration * fps) from the container header; None if unknown.
+        For a truncated file with its index up front this is larger than what
+        can be decoded.
     frames_read
         Frames handed out so far.
     dropped
