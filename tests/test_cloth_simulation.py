@@ -33,6 +33,31 @@ def test_same_input_same_vertices_bit_for_bit(komon, standing):
     assert np.array_equal(a.positions_m, b.positions_m)
 
 
+@pytest.mark.parametrize("name", ["komon", "furisode", "yukata"])
+def test_the_skirt_upper_body_and_obi_face_out_of_the_body(standing, name):
+    """The normals a viewer takes from the winding (OBJ, PLY, ``normals``) point outward: each
+    piece, as dressed, encloses a positive volume about its own centre by the right-hand rule.
+    They faced inward (0 of the skirt's 5,538 faces out: an exported mesh lit from inside in
+    Blender). The sleeves' way out depends on how the arm places them (``mesh.py``)."""
+    from kitsuke.cloth.garment import load_garment
+
+    sim = ClothSimulation.build(load_garment(name), standing)
+    sim.step_frame(standing, 0, 1 / 30)
+    x = sim.positions_m
+    for piece_name in ("skirt", "upper", "obi"):
+        piece = sim.mesh.pieces[piece_name]
+        tri = x[piece.faces]
+        normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+        centre = x[piece.start:piece.stop].mean(axis=0)
+        volume = np.einsum("ij,ij->", normal, tri.mean(axis=1) - centre) / 6.0
+        assert volume > 0, (piece_name, volume)
+    skirt = sim.mesh.pieces["skirt"]
+    n = sim.normals()[skirt.start:skirt.stop]
+    away = x[skirt.start:skirt.stop] - x[skirt.start:skirt.stop].mean(axis=0)
+    away[:, 1] = 0.0
+    assert (np.einsum("ij,ij->i", n, away) > 0).mean() > 0.95
+
+
 def test_restoring_a_snapshot_steps_on_as_before(komon, standing):
     sim = ClothSimulation.build(komon, standing)
     state = sim.snapshot()

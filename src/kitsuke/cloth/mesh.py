@@ -164,6 +164,16 @@ class GarmentMesh:
 PIECE_NAMES = ("skirt", "sleeve_l", "sleeve_r", "upper", "obi")
 
 
+def _turned(faces: np.ndarray) -> np.ndarray:
+    """The same (T, 3) triangles wound the other way: (a, b, c) -> (a, c, b).
+
+    Each normal is exactly the negative of the other winding's (a cross product's
+    operands swapped), and each area the same to the bit, so the masses and the
+    simulation do not change with it.
+    """
+    return np.ascontiguousarray(faces[:, [0, 2, 1]])
+
+
 def _grid_faces(rows: int, cols: int, offset: int) -> np.ndarray:
     """Triangles of a rows x cols grid, diagonals alternating for isotropy."""
     r, c = np.meshgrid(np.arange(rows - 1), np.arange(cols - 1), indexing="ij")
@@ -382,7 +392,12 @@ def build_garment_mesh(
     skirt, skirt_uv, layer_pairs = skirt_grid(garment, body, skirt_rows, skirt_cols)
     n_skirt = len(skirt)
     parts_v, parts_uv, pieces = [skirt], [skirt_uv], {}
-    pieces["skirt"] = ClothPiece("skirt", 0, n_skirt, _grid_faces(skirt_rows, skirt_cols, 0), True)
+    # The skirt, upper body and obi are wound so that their right-hand normals point out
+    # of the body, which OBJ and PLY viewers and ClothSimulation.normals take as they are
+    # (the renderer shades both sides); as laid out they ran inward. A sleeve's way out
+    # depends on how the arm places it (both out on the paper's skeleton, the right one
+    # in on the Bandai bow's), so the sleeves keep their layout's winding.
+    pieces["skirt"] = ClothPiece("skirt", 0, n_skirt, _turned(_grid_faces(skirt_rows, skirt_cols, 0)), True)
     e, k = _grid_edges(skirt_rows, skirt_cols, 0)
     edges, kinds = [e], [k]
     sleeve_pins = []
@@ -410,9 +425,9 @@ def build_garment_mesh(
         start += n
     n_sim = start
     (upper, ufaces, uuv, uweight), (obi, ofaces, ouv) = upper_and_obi(garment, body)
-    pieces["upper"] = ClothPiece("upper", start, start + len(upper), ufaces + start, False)
+    pieces["upper"] = ClothPiece("upper", start, start + len(upper), _turned(ufaces + start), False)
     start += len(upper)
-    pieces["obi"] = ClothPiece("obi", start, start + len(obi), ofaces + start, False)
+    pieces["obi"] = ClothPiece("obi", start, start + len(obi), _turned(ofaces + start), False)
     start += len(obi)
     rest = np.concatenate(parts_v + [upper, obi])
     uv = np.concatenate(parts_uv + [uuv, ouv])
