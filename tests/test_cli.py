@@ -209,6 +209,8 @@ def test_demo_writes_the_experiment(tmp_path):
         assert paper["method"] == "paper" and paper["violation_frames"] == 0
         assert (tmp_path / "demo" / name / "floor.png").exists()
         assert (tmp_path / "demo" / name / "corrected.bvh").exists()
+    # the video, staged in the folder with the rest, is put beside it once the folder is in place
+    assert (tmp_path / "demo.mp4").stat().st_size > 0 and not (tmp_path / "demo" / ".demo_video.mp4").exists()
 
 
 def test_simulate_writes_vertices_meshes_and_preview(tmp_path):
@@ -550,7 +552,7 @@ def test_demo_refuses_a_folder_with_no_photos_before_any_work(tmp_path):
     assert "no photos (.png, .jpg, .jpeg) in this folder" in r.stderr and not (tmp_path / "d").exists()
 
 
-@pytest.mark.parametrize("out", [".", ".."])
+@pytest.mark.parametrize("out", [".", "..", "x.mp4"])  # x.mp4: the folder and its video one path
 def test_demo_needs_a_folder_name_for_its_video_beside_it(tmp_path, out):
     r = run("demo", "-o", out, cwd=tmp_path)
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and "give the demo a folder name" in r.stderr

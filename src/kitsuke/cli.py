@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import errno
+import os
 import re
 import sys
 from dataclasses import asdict
@@ -224,17 +225,40 @@ def cmd_demo(args: argparse.Namespace) -> int:
             summary[name] = [r.to_dict() for r in reports]
             tqdm.write(format_table(reports, title=f"\n{name} ({lower.n_frames} frames, {profile.name})"))
         video_note, doc = "", {"profile": profile.name, "motions": summary}
-        if not args.no_video:
-            video_path = final.with_suffix(".mp4")
-            doc["cloth_and_render"] = _demo_video(profile, args.garment, video_path, stage)
+        video_path = final.with_suffix(".mp4")
+        if not args.no_video:  # staged with the rest, then put beside the folder once that is in place
+            doc["cloth_and_render"] = _demo_video(profile, args.garment, stage / _DEMO_VIDEO, stage)
             video_note = f", {video_path} and key frames in {final}/keyframes/"
         if args.photos:
             doc["tryon"] = _demo_photos(Path(args.photos), stage / "tryon", args.garment)
             dressed = sum("not_dressed" not in v for v in doc["tryon"].values())
             video_note += f", {dressed} of {len(doc['tryon'])} photos dressed in {final}/tryon/"
         write_report(stage / "report.json", doc)
+    if not args.no_video:
+        _move_beside(final / _DEMO_VIDEO, video_path)
     print(f"\nwrote {final}/report.json and, per motion, raw/corrected BVH, floor.png, heights.png{video_note}")
     return 0
+
+
+_DEMO_VIDEO = ".demo_video.mp4"  # the demo's video while it is staged in its folder
+
+
+def _move_beside(staged: Path, target: Path) -> None:
+    """Rename ``staged`` to ``target``; across file systems (a folder mounted apart from its
+    parent), copy it there under a temporary name first, then rename."""
+    import shutil
+
+    from kitsuke.sink.atomic import atomic_path
+
+    try:
+        os.replace(staged, target)
+    except OSError as exc:
+        if exc.errno != errno.EXDEV:
+            staged.unlink(missing_ok=True)
+            raise KitsukeInputError(str(target), f"cannot write here ({exc.strerror or exc})") from None
+        with atomic_path(target) as tmp:
+            shutil.copyfile(staged, tmp)
+        staged.unlink()
 
 
 def _photos_in(folder: Path) -> list[Path]:
@@ -768,6 +792,9 @@ def check_outputs(args: argparse.Namespace) -> None:
         if Path(args.output).name in ("", ".", ".."):
             raise KitsukeInputError(f"-o {args.output}", "give the demo a folder name (its video goes beside it, NAME.mp4)")
         if not args.no_video:
+            if Path(args.output).suffix.lower() == ".mp4":  # the folder and its video would be one path
+                raise KitsukeInputError(f"-o {args.output}", "give the demo a folder name, not NAME.mp4 "
+                                        "(its video goes beside the folder, as NAME.mp4)")
             check_output(Path(args.output).with_suffix(".mp4"))
     if args.command == "acquire":
         several = bool(args.catalog) or len([b for b in args.body.split(",") if b.strip()]) > 1
