@@ -244,6 +244,8 @@ def test_simulate_previews_the_frames_asked_for(tmp_path):
 @pytest.mark.parametrize("flag, value, expect", [("--preview-frames", "1,x", "frame numbers"),
                                                   ("--preview-frames", "9", "outside 0..5"),
                                                   ("--mesh-frames", "0,6", "outside 0..5"),
+                                                  ("--mesh-frames", "0,2,0", "--mesh-frames 0,2,0: names frame 0 twice"),
+                                                  ("--preview-frames", "2,2", "names frame 2 twice"),
                                                   ("--max-frames", "0", "at least 1")])
 def test_simulate_bad_frame_list_one_line_and_nothing_written(tmp_path, flag, value, expect):
     out = tmp_path / "sim"

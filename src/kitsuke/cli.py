@@ -404,6 +404,9 @@ def _frame_list(text: str | None, flag: str, n_frames: int) -> list[int] | None:
     for k in picks:
         if not 0 <= k < n_frames:
             raise KitsukeInputError(flag, f"frame {k} is outside 0..{n_frames - 1}")
+    twice = sorted({k for k in picks if picks.count(k) > 1})
+    if twice:  # as --view refuses a view named twice: one mesh file written twice, one preview column drawn twice
+        raise KitsukeInputError(f"{flag} {text}", f"names frame {', '.join(map(str, twice))} twice")
     return picks
 
 
