@@ -72,6 +72,28 @@ def test_dask_cluster_gives_the_local_result(coarse_local):
     assert remote.profile.provenance["executor"].startswith("dask distributed")
 
 
+def test_a_scheduler_address_where_something_else_listens_is_one_line():
+    """Dask's Client timed out on the connection but not on the handshake: a web server at
+    the address (here a socket that accepts and never answers) kept the run waiting for ever."""
+    import socket
+
+    from kitsuke.acquisition.acquire import _dask_client
+
+    with socket.socket() as silent:
+        silent.bind(("127.0.0.1", 0))
+        silent.listen()
+        address = f"tcp://127.0.0.1:{silent.getsockname()[1]}"
+        t0 = time.perf_counter()
+        with pytest.raises(KitsukeInputError, match=r"no Dask scheduler answered in 2 s"):
+            _dask_client(address, timeout_s=2.0)
+        assert time.perf_counter() - t0 < 30
+    with socket.socket() as closed:  # a port nothing listens on: refused at once
+        closed.bind(("127.0.0.1", 0))
+        address = f"tcp://127.0.0.1:{closed.getsockname()[1]}"
+    with pytest.raises(KitsukeInputError, match=r"no Dask scheduler answered \("):
+        _dask_client(address, timeout_s=2.0)
+
+
 @pytest.mark.parametrize("step_deg", [7.0, 0.0, -30.0, float("nan")])
 def test_bad_step_is_refused(step_deg):
     with pytest.raises(ValueError, match="divide 180"):  # 0 raised ZeroDivisionError
@@ -123,3 +145,12 @@ def test_the_local_pool_ends_on_a_dead_worker_or_a_tasks_error(monkeypatch, task
     while set(multiprocessing.active_children()) - before and time.perf_counter() < deadline:
         time.sleep(0.1)
     assert not set(multiprocessing.active_children()) - before
+
+
+def test_a_dead_worker_is_one_line(monkeypatch):
+    """The run a killed worker ended printed BrokenProcessPool's traceback, exit 1."""
+    from kitsuke.acquisition import acquire as acq
+
+    monkeypatch.setattr(acq, "_sweep_task", _dies_on_3)
+    with pytest.raises(KitsukeInputError, match=r"^--workers 2: a sweep worker died \(killed, or out of memory\)"):
+        acq._run_tasks(list(range(8)), 2, None, progress=False)

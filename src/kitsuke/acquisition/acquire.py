@@ -13,8 +13,10 @@ import math
 import multiprocessing
 import os
 import signal
+import threading
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import asdict, dataclass
 from datetime import UTC, datetime
 from importlib.metadata import PackageNotFoundError, version
@@ -177,20 +179,51 @@ def _executor_label(workers: int, scheduler: str | None) -> str:
     return f"dask distributed at {scheduler}" if scheduler else f"local process pool, {workers} workers"
 
 
+#: How long a Dask scheduler has to answer, seconds.
+SCHEDULER_TIMEOUT_S = 30.0
+
+
+def _dask_client(scheduler: str, timeout_s: float = SCHEDULER_TIMEOUT_S):
+    """A Dask ``Client`` on ``scheduler``, or one line after ``timeout_s``.
+
+    Client's own timeout covers the connection, not the handshake's reply: a web server
+    at the address answered the handshake with a 400 and Client waited for ever. So it
+    connects in a thread of its own (a daemon: one that never answers is left behind).
+    """
+    from distributed import Client
+
+    done: dict = {}
+
+    def connect() -> None:
+        try:
+            done["client"] = Client(scheduler, timeout=timeout_s)
+        except BaseException as exc:  # noqa: BLE001 - handed to the caller's thread
+            done["error"] = exc
+
+    thread = threading.Thread(target=connect, name="kitsuke-dask-connect", daemon=True)
+    thread.start()
+    thread.join(timeout_s + 5.0)
+    where = f"scheduler {scheduler}"
+    if thread.is_alive():
+        raise KitsukeInputError(where, f"no Dask scheduler answered in {timeout_s:.0f} s "
+                                       "(something else listens there, or nothing answers)")
+    error = done.get("error")
+    if isinstance(error, OSError):  # Dask's TimeoutError too: nothing at that address answered
+        raise KitsukeInputError(where, f"no Dask scheduler answered ({first_line(error)})") from None
+    if error is not None:
+        raise error
+    return done["client"]
+
+
 def _run_tasks(tasks: list, workers: int, scheduler: str | None, progress: bool) -> list:
     """Run ``_sweep_task`` over ``tasks``; results in completion order, with a progress bar."""
     bar = tqdm(total=len(tasks), desc="kitsuke acquire", unit="direction", disable=None if progress else True)
     out = []
     try:
         if scheduler:
-            from distributed import Client
             from distributed import as_completed as dask_completed
 
-            try:
-                client = Client(scheduler)
-            except OSError as exc:  # Dask's TimeoutError too: nothing at that address answered
-                raise KitsukeInputError(f"scheduler {scheduler}", f"no Dask scheduler answered ({first_line(exc)})") from None
-            with client:
+            with _dask_client(scheduler) as client:
                 futures = client.map(_sweep_task, tasks, pure=False)
                 for fut in dask_completed(futures):
                     out.append(fut.result())
@@ -200,7 +233,11 @@ def _run_tasks(tasks: list, workers: int, scheduler: str | None, progress: bool)
                 out.append(_sweep_task(t))
                 bar.update()
         else:
-            out.extend(_pooled(tasks, workers, bar))
+            try:
+                out.extend(_pooled(tasks, workers, bar))
+            except BrokenProcessPool:
+                raise KitsukeInputError(f"--workers {workers}", "a sweep worker died (killed, or out of memory); "
+                                                                "nothing written") from None
     finally:
         bar.close()
     return out
