@@ -154,3 +154,27 @@ def test_a_dead_worker_is_one_line(monkeypatch):
     monkeypatch.setattr(acq, "_sweep_task", _dies_on_3)
     with pytest.raises(KitsukeInputError, match=r"^--workers 2: a sweep worker died \(killed, or out of memory\)"):
         acq._run_tasks(list(range(8)), 2, None, progress=False)
+
+
+def test_a_direction_that_breaks_at_every_distance_tried_is_named():
+    """One bisection step tries only half the bone's reach, which breaks: the reach came out
+    0 m and the run ended after every sweep naming its own output as a bad profile."""
+    from dataclasses import replace
+
+    with pytest.raises(KitsukeInputError, match=r"^garment komon, body M: the (left|right) (knee|ankle) broke the "
+                                                r"kimono at every distance tried in direction \d+°, down to "):
+        acquire_many([Job("komon", "M")], step_deg=60.0, settings=replace(COARSE, bisection_steps=1), workers=1)
+
+
+def test_a_garment_file_is_recorded_by_its_absolute_path(tmp_path, monkeypatch):
+    """A catalog's garment was recorded as typed, relative to where the run was."""
+    from importlib import resources
+
+    from kitsuke.acquisition.acquire import _garment_source
+    from kitsuke.cloth.garment import load_garment
+
+    (tmp_path / "cat").mkdir()
+    (tmp_path / "cat" / "mine.toml").write_bytes(resources.files("kitsuke.cloth").joinpath("data/komon.toml").read_bytes())
+    monkeypatch.chdir(tmp_path)
+    assert _garment_source(load_garment("cat/mine.toml")) == str(tmp_path.resolve() / "cat" / "mine.toml")
+    assert _garment_source(load_garment("komon")) == "komon (preset)"

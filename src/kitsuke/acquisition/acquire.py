@@ -20,6 +20,7 @@ from concurrent.futures.process import BrokenProcessPool
 from dataclasses import asdict, dataclass
 from datetime import UTC, datetime
 from importlib.metadata import PackageNotFoundError, version
+from pathlib import Path
 
 import numpy as np
 from tqdm import tqdm
@@ -45,7 +46,7 @@ from kitsuke.cloth.simulation import (
     rest_body_from_pose,
 )
 from kitsuke.core.body_pose import KP, BodyPose
-from kitsuke.correction.profile import LEVELS, ConstraintProfile, LevelRegion, Reach
+from kitsuke.correction.profile import LENGTH_RANGE_M, LEVELS, ConstraintProfile, LevelRegion, Reach
 from kitsuke.errors import KitsukeInputError, first_line
 
 
@@ -179,6 +180,28 @@ def _executor_label(workers: int, scheduler: str | None) -> str:
     return f"dask distributed at {scheduler}" if scheduler else f"local process pool, {workers} workers"
 
 
+def _garment_source(garment: Garment) -> str:
+    """Where ``garment`` was read: a preset's name, or its file's absolute path."""
+    path = Path(garment.source)
+    return str(path.resolve()) if path.is_file() else garment.source
+
+
+def _check_some_reach(garment: Garment, body: str, dirs: dict, settings: SweepSettings) -> None:
+    """Refuse a sweep that broke at every distance it tried: its reach would be 0 m, which no
+    profile holds (a length of 1 mm at least), and the run ended naming its own output."""
+    for lv, by_side in dirs.items():
+        for sd, results in by_side.items():
+            for d in results:
+                if d.distance_m < LENGTH_RANGE_M[0]:
+                    nearest = min((j.distance_m for j in d.tried), default=0.0)
+                    raise KitsukeInputError(
+                        f"garment {garment.name}, body {body}",
+                        f"the {'left' if sd == 'l' else 'right'} {lv} broke the kimono at every distance tried in "
+                        f"direction {d.phi_deg:g}°, down to {nearest * 100:.1f} cm ({d.criterion}, with "
+                        f"--bisection-steps {settings.bisection_steps}): no reach to measure; more steps try "
+                        "nearer, or the garment is too small for the body")
+
+
 #: How long a Dask scheduler has to answer, seconds.
 SCHEDULER_TIMEOUT_S = 30.0
 
@@ -302,6 +325,7 @@ def acquire_many(
         fits, grid = rest_fits(g, job.body, settings)
         done = by_job[(job.garment, job.body)]
         dirs = {lv: {sd: [done[(lv, sd, phi)] for phi in phis] for sd in SIDES} for lv in LEVELS}
+        _check_some_reach(g, job.body, dirs, settings)
         cb = CollisionBody.from_measures(body_measures(job.body))
         floors = {lv: 2.0 * cb.radii_m[CAPSULE["thigh_r" if lv == "knee" else "shank_r"]] + settings.min_gap_m
                   for lv in LEVELS}
@@ -320,7 +344,8 @@ def acquire_many(
         provenance = {
             "method": "acquired: kitsuke's cloth simulation, bisection on each displacement direction of "
                       "each leg, E(θ) read off each leg's boundary, the smaller kept (kitsuke acquire)",
-            "garment": {"name": g.name, "source": g.source, "sha256": g.sha256},
+            # a file by its absolute path (a catalog's as typed was relative to where the run was)
+            "garment": {"name": g.name, "source": _garment_source(g), "sha256": g.sha256},
             "body": asdict(body_measures(job.body)),
             "solver": asdict(SolverSettings()),
             "sweep": settings.to_dict(),
