@@ -472,6 +472,7 @@ def test_correct_refuses_a_hip_it_could_not_write_before_correcting(tmp_path):
     (("--scheduler", "bogus"), "--scheduler bogus: must be a Dask address"),
     (("--workers", "0"), "--workers 0: must be at least 1"),
     (("--body", "M,M"), "--body M,M: names a body twice"),
+    (("--catalog", "."), "--garment komon: not with --catalog"),  # it was left unused, silently
 ])
 def test_acquire_bad_argument_is_one_line_before_the_sweep(tmp_path, args, expect):
     out = tmp_path / "p.json"

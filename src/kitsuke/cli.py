@@ -500,6 +500,8 @@ def cmd_acquire(args: argparse.Namespace) -> int:
             r"(tcp|tls|ws|wss|inproc|ucx)://\S+|[^\s/:\[\]]+:\d+|\[[0-9a-fA-F:.]+\]:\d+", args.scheduler):
         raise KitsukeInputError(f"--scheduler {args.scheduler}",
                                 "must be a Dask address such as tcp://host:8786 or host:8786")
+    if args.catalog and args.garment:  # the catalogue's garments are its files: --garment was left unused
+        raise KitsukeInputError(f"--garment {args.garment}", "not with --catalog, whose garments are its TOML files")
     if args.catalog:
         folder = Path(args.catalog)
         if not folder.is_dir():
@@ -509,7 +511,7 @@ def cmd_acquire(args: argparse.Namespace) -> int:
             raise KitsukeInputError(str(folder), "no garment *.toml files in this catalogue folder")
         jobs = [Job(str(f), b) for f in files for b in bodies]
     else:
-        jobs = [Job(args.garment, b) for b in bodies]
+        jobs = [Job(args.garment or "komon", b) for b in bodies]
     mesh = (("skirt_rows", 16), ("skirt_cols", 36), ("sleeve_cols", 5), ("sleeve_drop_rows", 5)) if args.coarse else ()
     settings = SweepSettings(bisection_steps=args.bisection_steps, mesh=mesh)
     out = Path(args.output)
@@ -697,7 +699,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp.set_defaults(func=cmd_render)
 
     sp = sub.add_parser("acquire", help="measure E and K from the cloth simulation (offline)")
-    sp.add_argument("--garment", default="komon", help="komon, furisode, yukata or a garment TOML file")
+    sp.add_argument("--garment", help="komon (default), furisode, yukata or a garment TOML file; not with --catalog")
     sp.add_argument("--body", default="M", help="body preset(s): S, M, L, or a list such as S,M,L")
     sp.add_argument("--catalog", help="a folder of garment TOML files: one profile per garment and body")
     sp.add_argument("-o", "--output", required=True, help="profile JSON (a folder with --catalog or several bodies)")
