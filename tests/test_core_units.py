@@ -91,3 +91,22 @@ def test_given_units_may_make_a_child_or_a_tall_rig_that_inference_refuses():
     check_given_units(30.0, "cm", "child.bvh")
     with pytest.raises(KitsukeInputError, match="makes the legs 0.03 m long"):
         check_given_units(30.0, "mm", "child.bvh")
+
+
+@pytest.mark.parametrize(("leg", "readings"), [
+    (48.0, "0.48 m in cm, 1.22 m in in"),  # a child in cm: it was read as an adult in inches, 1.22 m legs
+    (53.0, "0.53 m in cm, 1.35 m in in"),
+    (8.2, "0.208 m in in, 0.463 m in cmu"),  # an adult in decimetres: it was read as CMU units, 0.46 m
+])
+def test_a_leg_no_unit_makes_an_adults_is_refused_not_guessed(leg, readings):
+    with pytest.raises(KitsukeInputError, match=r"no unit makes it an adult's, 0.6-1.2 m; it reads .*give --units$") as e:
+        infer_units(leg, "child.bvh")
+    assert readings in str(e.value)
+
+
+def test_decimetres_are_given_not_guessed():
+    from kitsuke.core.units import check_given_units
+
+    check_given_units(8.2, "dm", "rig.bvh")  # 0.82 m legs
+    assert scale_for("dm") == 0.1
+    assert infer_units(0.65 / UNITS_M["cmu"], "short.bvh") == "cmu"  # a short adult's CMU clip: 1.15 m in dm

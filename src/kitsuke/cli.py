@@ -638,7 +638,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     def clip_args(sp: argparse.ArgumentParser) -> None:
         sp.add_argument("input", help="BVH file")
-        sp.add_argument("--units", help="force units: m cm mm in cmu ft (default: from the leg length)")
+        sp.add_argument("--units", help="force units: m dm cm mm in cmu ft (default: from the leg length)")
         sp.add_argument("--map", help="joint map: role=Joint,... or a JSON file {role: joint}")
 
     sp = sub.add_parser("inspect", help="frames, frame rate, units found, joint mapping")

@@ -9,33 +9,46 @@ from kitsuke.errors import KitsukeInputError
 # Metres per file unit. "cmu": the CMU/cgspeed unit, 1/0.45 inch.
 UNITS_M: dict[str, float] = {
     "m": 1.0,
+    "dm": 0.1,
     "cm": 0.01,
     "mm": 0.001,
     "in": 0.0254,
     "cmu": 0.0254 / 0.45,
     "ft": 0.3048,
 }
+#: The units inference picks from: not dm, only 1.77 times the CMU unit, so that an adult's CMU
+#: clip is never read as a decimetre rig (give --units dm for one).
+INFERRED_UNITS = tuple(u for u in UNITS_M if u != "dm")
 TYPICAL_LEG_M = 0.85  # hip to ankle of an adult, metres
-PLAUSIBLE_LEG_M = (0.35, 1.4)  # what inference accepts as an adult's leg
+# What inference takes for an adult's leg (hip to ankle), metres: narrower than the 2.22 times
+# between inches and CMU units and the 2.54 between centimetres and inches, so that at most
+# one unit lands in it. At 0.35-1.4 a child's clip in cm (a 48 cm leg) read as an adult's in
+# inches (1.22 m), silently.
+PLAUSIBLE_LEG_M = (0.6, 1.2)
 GIVEN_LEG_M = (0.1, 3.0)  # what --units may make of it: a child or a tall rig, not a slip of 10x or 100x
 
 
 def infer_units(leg_length: float, where: str) -> str:
     """Name of the unit that makes ``leg_length`` (file units) an adult's leg.
 
-    Picks the unit closest to ``TYPICAL_LEG_M`` in log ratio, and refuses when
-    even that lies outside ``PLAUSIBLE_LEG_M``.
+    The one unit of ``INFERRED_UNITS`` that puts the leg within
+    ``PLAUSIBLE_LEG_M``; refused when none does (a child's clip, a giant: give
+    --units). The leg alone cannot tell a small child in centimetres (a leg
+    under 0.47 m) from an adult in inches: such a clip must be given its units.
     """
     if not leg_length > 0 or not math.isfinite(leg_length):
         raise KitsukeInputError(where, f"leg length {leg_length} cannot give units")
-    name = min(UNITS_M, key=lambda u: abs(math.log(leg_length * UNITS_M[u] / TYPICAL_LEG_M)))
-    metres = leg_length * UNITS_M[name]
     lo, hi = PLAUSIBLE_LEG_M
-    if not lo <= metres <= hi:
+    fits = [u for u in INFERRED_UNITS if lo <= leg_length * UNITS_M[u] <= hi]
+    if len(fits) != 1:  # two cannot fit by the range's width; kept as a check
+        readings = ", ".join(f"{leg_length * UNITS_M[u]:.3g} m in {u}" for u in INFERRED_UNITS
+                             if 0.1 <= leg_length * UNITS_M[u] <= 3.0)
         raise KitsukeInputError(
-            where, f"cannot infer units from a leg length of {leg_length:g} file units; give --units"
+            where, f"cannot infer units from a leg length of {leg_length:g} file units (no unit makes it an "
+                   f"adult's, {lo:g}-{hi:g} m{'; it reads ' + readings if readings else ''}: a child's clip, "
+                   "or a giant's?); give --units"
         )
-    return name
+    return fits[0]
 
 
 def check_given_units(leg_length: float, units: str, where: str) -> None:

@@ -468,7 +468,7 @@ def read_bvh(
     path
         The file.
     units
-        Force a unit (``m cm mm in cmu ft``); by default found from the leg length.
+        Force a unit (``m dm cm mm in cmu ft``); by default found from the leg length.
     joint_map
         Role -> joint name overrides (see ``kitsuke.core.mapping``).
 
