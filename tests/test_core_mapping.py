@@ -56,6 +56,31 @@ def test_mixamo_namespaced_names(synth):
     assert m.names(sk)["toe_r"] == "mixamorig:RightToeBase"
 
 
+@pytest.mark.parametrize(("family", "left", "right"), [
+    ("blender", ("thigh.L", "shin.L", "foot.L", "toe.L"), ("thigh.R", "shin.R", "foot.R", "toe.R")),
+    ("unreal", ("thigh_l", "calf_l", "foot_l", "ball_l"), ("thigh_r", "calf_r", "foot_r", "ball_r")),
+    ("unity/xsens", ("LeftUpperLeg", "LeftLowerLeg", "LeftFoot", "LeftToes"),
+     ("RightUpperLeg", "RightLowerLeg", "RightFoot", "RightToes")),
+    ("daz-genesis9", ("l_thigh", "l_shin", "l_foot", "l_toes"), ("r_thigh", "r_shin", "r_foot", "r_toes")),
+    ("cmu-asf", ("lfemur", "ltibia", "lfoot", "ltoes"), ("rfemur", "rtibia", "rfoot", "rtoes")),
+    ("cgspeed/mixamo", tuple(f"mixamorig1_Left{p}" for p in ("UpLeg", "Leg", "Foot", "ToeBase")),
+     tuple(f"mixamorig1_Right{p}" for p in ("UpLeg", "Leg", "Foot", "ToeBase"))),
+])
+def test_other_common_rigs_map_by_their_names(synth, family, left, right):
+    """Each of these rigs was refused ("no leg joints found"), left to a hand-written --map."""
+    m = find_mapping(synth.skeleton(names=("pelvis", *left, *right)), "rig.bvh")
+    assert m.family == family
+    assert m.joints == {"hip_l": 1, "knee_l": 2, "ankle_l": 3, "toe_l": 4, "hip_r": 5, "knee_r": 6, "ankle_r": 7,
+                        "toe_r": 8}
+
+
+def test_a_user_map_names_a_joint_as_the_automatic_match_does(synth):
+    """``--map toe_l=LeftToeBase`` on a ``mixamorig1:`` rig was "not in the skeleton"."""
+    sk = synth.skeleton(prefix="mixamorig1:")
+    m = find_mapping(sk, "x.bvh", {"toe_l": "LeftToeBase", "toe_r": "mixamorig1:RightToeBase"})
+    assert m.joints["toe_l"] == 4 and m.joints["toe_r"] == 8
+
+
 def test_names_match_case_insensitively(synth):
     names = tuple(n.upper() for n in synth.names())
     m = find_mapping(synth.skeleton(names=names), "upper.bvh")
@@ -66,7 +91,7 @@ def test_names_match_case_insensitively(synth):
 def test_user_map_for_unknown_names(synth):
     names = ("root", "a1", "a2", "a3", "a4", "b1", "b2", "b3", "b4")
     sk = synth.skeleton(names=names)
-    with pytest.raises(KitsukeInputError, match="no leg joints"):
+    with pytest.raises(KitsukeInputError, match=r"no leg joints found for .* give them with --map hip_l=JointName"):
         find_mapping(sk, "odd.bvh")
     user = {"hip_l": "a1", "knee_l": "a2", "ankle_l": "a3", "hip_r": "b1", "knee_r": "b2", "ankle_r": "b3", "toe_l": "a4"}
     m = find_mapping(sk, "odd.bvh", user)

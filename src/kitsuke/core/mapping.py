@@ -3,12 +3,14 @@
 Roles (the subject's own left and right): ``hip_l knee_l ankle_l heel_l
 toe_l`` and the same with ``_r``. Hip, knee and ankle are required; heel and
 toe are used where present. Joint names are matched case-insensitively after
-dropping a namespace prefix (``mixamorig:LeftUpLeg`` -> ``leftupleg``).
+dropping a namespace prefix (``mixamorig:LeftUpLeg`` -> ``leftupleg``), per
+family (``FAMILIES``); a user's map names joints as written, or as matched so.
 """
 
 from __future__ import annotations
 
 import itertools
+import re
 from dataclasses import dataclass
 
 import numpy as np
@@ -51,6 +53,39 @@ FAMILIES: dict[str, dict[str, tuple[str, ...]]] = {
         "heel": ("Heel_{S}",),
         "toe": ("Toes_{S}",),
     },
+    # Blender's Rigify and MakeHuman (thigh.L), Unreal's mannequin (thigh_l), Unity's humanoid
+    # and Xsens (LeftUpperLeg), Daz Genesis 9 (l_thigh), the CMU ASF's own (lfemur)
+    "blender": {
+        "hip": ("thigh.{S}",),
+        "knee": ("shin.{S}",),
+        "ankle": ("foot.{S}",),
+        "heel": ("heel.{S}", "heel.02.{S}"),
+        "toe": ("toe.{S}",),
+    },
+    "unreal": {
+        "hip": ("thigh_{s}",),
+        "knee": ("calf_{s}",),
+        "ankle": ("foot_{s}",),
+        "toe": ("ball_{s}",),
+    },
+    "unity/xsens": {
+        "hip": ("{Side}UpperLeg",),
+        "knee": ("{Side}LowerLeg",),
+        "ankle": ("{Side}Foot",),
+        "toe": ("{Side}Toes", "{Side}Toe"),
+    },
+    "daz-genesis9": {
+        "hip": ("{s}_thigh",),
+        "knee": ("{s}_shin",),
+        "ankle": ("{s}_foot",),
+        "toe": ("{s}_toes",),
+    },
+    "cmu-asf": {
+        "hip": ("{s}femur",),
+        "knee": ("{s}tibia",),
+        "ankle": ("{s}foot",),
+        "toe": ("{s}toes",),
+    },
     "generic": {
         "hip": ("{S}_Hip", "{Side}Hip", "{Side}_Hip", "{s}_hip"),
         "knee": ("{S}_Knee", "{Side}Knee", "{Side}_Knee", "{s}_knee"),
@@ -64,9 +99,13 @@ FAMILIES: dict[str, dict[str, tuple[str, ...]]] = {
 SIDE_SPELLINGS = {"l": {"Side": "Left", "S": "L", "s": "l"}, "r": {"Side": "Right", "S": "R", "s": "r"}}
 
 
+_PREFIX = re.compile(r"^mixamorig\d*_", re.IGNORECASE)  # Mixamo's namespace as some exporters write it
+
+
 def name_key(name: str) -> str:
-    """A joint name as the patterns match it: namespace (``mixamorig:``) dropped, lower case."""
-    return name.rsplit(":", 1)[-1].lower()
+    """A joint name as the patterns match it: namespace (``mixamorig:``, ``mixamorig1_``) dropped,
+    lower case."""
+    return _PREFIX.sub("", name.rsplit(":", 1)[-1]).lower()
 
 
 @dataclass(frozen=True)
@@ -107,7 +146,8 @@ def check_mapping(skeleton: Skeleton, joints: dict[str, int], where: str) -> Non
     each joint's name used once."""
     missing = [r for r in REQUIRED_ROLES if r not in joints]
     if missing:
-        raise KitsukeInputError(where, f"no leg joints found for {', '.join(missing)}")
+        raise KitsukeInputError(where, f"no leg joints found for {', '.join(missing)} (no known rig's names; "
+                                       f"give them with --map {missing[0]}=JointName,...)")
     for role, j in joints.items():
         if skeleton.names.count(skeleton.names[j]) > 1:  # which of the two is the leg's, by name?
             raise KitsukeInputError(f"{where}: joint {skeleton.names[j]}",
@@ -166,13 +206,24 @@ def find_mapping(
         for role, name in user_map.items():
             if role not in ALL_ROLES:
                 raise KitsukeInputError(where, f"unknown role {role!r} in joint map (roles: {', '.join(ALL_ROLES)})")
-            try:
-                joints[role] = skeleton.index(name)
-            except KeyError:
-                raise KitsukeInputError(where, f"joint map names {name!r} for {role}, not in the skeleton") from None
+            joints[role] = _joint_named(skeleton, name, role, where)
         best_family = "user" if all(r in user_map for r in REQUIRED_ROLES) else f"{best_family}+user"
     check_mapping(skeleton, joints, where)
     return LowerBodyMapping(family=best_family, joints=joints)
+
+
+def _joint_named(skeleton: Skeleton, name: str, role: str, where: str) -> int:
+    """The joint a user's map names: by its name as written, else by the one name it matches as
+    the automatic mapping matches (``LeftToeBase`` for ``mixamorig1:LeftToeBase``)."""
+    try:
+        return skeleton.index(name)
+    except KeyError:
+        pass
+    same = [i for i, n in enumerate(skeleton.names) if name_key(n) == name_key(name)]
+    if len(same) == 1:
+        return same[0]
+    why = f"matches {len(same)} joints" if same else "not in the skeleton"
+    raise KitsukeInputError(where, f"joint map names {name!r} for {role}, {why}")
 
 
 def parse_map_argument(text: str) -> dict[str, str]:
