@@ -45,7 +45,7 @@ beyond its reach is swung straight toward its hip; the E/K swings then
 keep to the reach where they can, K first (README, "Each leg's reach").
 
 Compiled with mypyc at install (setup.py; ``compiled.py``): the same results
-to the bit, about 1.9x as fast. Keep it plain typed Python: mypyc holds every
+to the bit, about 1.6x as fast. Keep it plain typed Python: mypyc holds every
 annotation at run time (a tuple argument given None, or a numpy integer for
 an ``int``, is a TypeError), its classes take no subclasses or new
 attributes, and a monkeypatched function here does not reach its callers
