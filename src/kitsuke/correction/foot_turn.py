@@ -15,7 +15,7 @@ back and up) with the frames ahead in view. Chosen frame by frame, the
 shorter way and spread at 200 deg/s, a foot near vertical turned one way
 and then, where the spread turn would have left its toe low, snapped the
 other: 2,900 deg/s on the Bandai kick, 5,842 deg/s faster than the un-turned
-foot on the leg-above-hip clip; planned, 893 and 171 (docs/NOTEBOOK.md,
+foot on the leg-above-hip clip; planned, 932 and 172 (893 and 171 before the corrector's reach test took its tolerance; docs/NOTEBOOK.md,
 "The feet turned toe up").
 """
 
