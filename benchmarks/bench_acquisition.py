@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from benchmarks import positive_int
 from kitsuke.acquisition.acquire import Job, acquire_many
 from kitsuke.acquisition.sweep import DEFAULT_SWEEP
 from kitsuke.correction.profile import load_profile
@@ -29,7 +30,7 @@ SHIPPED = Path(__file__).resolve().parents[1] / "src" / "kitsuke" / "correction"
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="out/bench")
-    ap.add_argument("--workers", type=int, default=os.cpu_count())
+    ap.add_argument("--workers", type=positive_int, default=os.cpu_count())
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
     acq = acquire_many([Job("komon", "M")], settings=DEFAULT_SWEEP, workers=args.workers, progress=True)[0]
@@ -52,11 +53,15 @@ def main(argv=None) -> int:
         print(f"  {lv}: E {acq.profile.level(lv).E_m.min():.3f}-{acq.profile.level(lv).E_m.max():.3f} m, "
               f"largest difference from the shipped profile {diff[lv] * 1000:.2f} mm, reach "
               f"{reach_diff[lv] * 1000:.2f} mm (tolerance {tol[lv] * 1000:.1f} mm)")
+    same = {lv: diff[lv] <= tol[lv] and reach_diff[lv] <= tol[lv] for lv in diff}
+    for lv in (lv for lv, ok in same.items() if not ok):  # the exit status alone had said it (make bench stops)
+        print(f"  {lv}: differs from the shipped profile by more than the bisection tolerance")
     out = Path(args.out) / "bench_acquisition.json"
     write_json_atomic(out, {"wall_s": wall, "workers": args.workers, "diff_m": diff,
-                            "reach_diff_m": reach_diff, "tolerance_m": tol, "machine": platform.platform()})
+                            "reach_diff_m": reach_diff, "tolerance_m": tol, "same_within_tolerance": same,
+                            "machine": platform.platform()})
     print(f"wrote {out}")
-    return 0 if all(diff[lv] <= tol[lv] and reach_diff[lv] <= tol[lv] for lv in diff) else 1
+    return 0 if all(same.values()) else 1
 
 
 if __name__ == "__main__":

@@ -8,7 +8,7 @@ reference peers when ``kitsuke[peers]`` is installed. One core.
 Goal (issue 3): the skirt at most 8 ms a frame, the whole kimono within
 about 12 ms.
 
-    .venv/bin/python benchmarks/bench_cloth.py --out out/bench [--seconds 3] [--soak-minutes 10]
+    .venv/bin/python -m benchmarks.bench_cloth --out out/bench [--seconds 3] [--soak-minutes 10]
 """
 
 from __future__ import annotations
@@ -27,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
+from benchmarks import non_negative_float, positive_float
 from kitsuke.cloth.garment import load_garment
 from kitsuke.cloth.run import corrected_pose, simulate_pose, solver_stride
 from kitsuke.cloth.simulation import ClothSimulation
@@ -152,8 +153,8 @@ def tube_peers(seconds: float) -> list[dict]:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="out/bench")
-    ap.add_argument("--seconds", type=float, default=3.0, help="seconds of each motion (30 fps)")
-    ap.add_argument("--soak-minutes", type=float, default=1.0, help="looped simulated minutes (issue: 10)")
+    ap.add_argument("--seconds", type=positive_float, default=3.0, help="seconds of each motion (30 fps)")
+    ap.add_argument("--soak-minutes", type=non_negative_float, default=1.0, help="looped simulated minutes (issue: 10; 0: none)")
     ap.add_argument("--garment", default="komon")
     args = ap.parse_args(argv)
     garment = load_garment(args.garment)

@@ -71,6 +71,8 @@ def main() -> int:
     ap.add_argument("--out", default="out/bench")
     ap.add_argument("--repeats", type=int, default=5)
     args = ap.parse_args()
+    if args.repeats < 1:  # run as a file (make bench): no package import for a shared type
+        ap.error(f"--repeats must be 1 or more, got {args.repeats}")
     profile = load_profile()
     clips = sorted(MOCAP.glob("*.bvh"))
     if not clips:

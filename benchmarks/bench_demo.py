@@ -17,20 +17,28 @@ from pathlib import Path
 from kitsuke.cli import main as kitsuke_main
 from kitsuke.sink.atomic import write_json_atomic
 
+PHOTOS = Path(__file__).resolve().parents[2] / "shared" / "data" / "images"  # as the Makefile's PHOTOS
+
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="out/bench")
+    ap.add_argument("--photos", default=str(PHOTOS) if PHOTOS.is_dir() else None,
+                    help="photos to dress as `make demo` does (default: the shared ones, where present)")
     args = ap.parse_args(argv)
+    photos = ["--photos", args.photos] if args.photos else []
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
-        rc = kitsuke_main(["demo", "-o", str(Path(tmp) / "demo")])
+        rc = kitsuke_main(["demo", "-o", str(Path(tmp) / "demo"), *photos])
         wall = time.perf_counter() - t0
+        if rc != 0:  # its one line is on stderr already; no report to read
+            print(f"kitsuke demo failed (exit {rc}); nothing timed")
+            return rc
         report = json.loads((Path(tmp) / "demo" / "report.json").read_text())
     render = report.get("cloth_and_render", {})
     print(f"kitsuke demo: {wall:.1f} s in all (goal 120 s); video part {render.get('total_s')} s")
     out = Path(args.out) / "bench_demo.json"
-    write_json_atomic(out, {"wall_s": wall, "render": render, "machine": platform.platform()})
+    write_json_atomic(out, {"wall_s": wall, "render": render, "photos": args.photos, "machine": platform.platform()})
     print(f"wrote {out}")
     return rc
 

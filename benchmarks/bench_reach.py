@@ -93,6 +93,11 @@ def main(argv=None) -> int:
                     help="also seeds 1..N of --jitter-m noise (1e-4 m if not given) after the run without, "
                          "and the range per motion")
     args = ap.parse_args(argv)
+    from kitsuke.correction.baselines import METHODS
+
+    unknown_methods = [m for m in args.methods.split(",") if m not in METHODS]
+    if unknown_methods:  # refused before the first run, not after it
+        ap.error(f"--methods: no method {', '.join(map(repr, unknown_methods))} (methods: {', '.join(METHODS)})")
     if not args.jitter_m >= 0.0:  # NaN fails too
         ap.error(f"--jitter-m must be a length of 0 m or more, got {args.jitter_m}")
     if args.seeds < 0 or (args.seeds and args.seed):

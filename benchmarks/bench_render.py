@@ -145,6 +145,10 @@ def main() -> int:
     ap.add_argument("--repeats", type=int, default=9)
     ap.add_argument("--frames", type=int, default=12, help="frames per timed repeat")
     args = ap.parse_args()
+    if args.repeats < 1:  # run as a file (make bench): no package import for a shared type
+        ap.error(f"--repeats must be 1 or more, got {args.repeats}")
+    if args.frames < 1:  # run as a file (make bench): no package import for a shared type
+        ap.error(f"--frames must be 1 or more, got {args.frames}")
     poses, faces, uv = cloth_poses(N_POSES)
     ctx = headless_context()
     rows = [bench_size(ctx, w, h, poses, faces, uv, args.repeats, args.frames) for w, h in SIZES]
