@@ -526,9 +526,11 @@ def test_demo_names_a_photo_it_cannot_dress_and_goes_on(tmp_path):
     assert set(rep["tryon"]["basketball1.png"]["leg_outside_m"]) == {"left", "right"} and (tmp_path / "d" / "tryon" / "basketball1.png").exists()
     assert "1 of 2 photos dressed in" in r.stdout
     (tmp_path / "d" / "mine.txt").write_text("the user's")
+    (tmp_path / "d" / ".demo_video.mp4").write_bytes(b"a video a killed run left staged")
     r = run("demo", "-o", tmp_path / "d", "--no-video")  # again, without photos: none of the first run's left
     assert r.returncode == 0, r.stderr
     assert not (tmp_path / "d" / "tryon").exists() and (tmp_path / "d" / "mine.txt").exists()
+    assert not (tmp_path / "d" / ".demo_video.mp4").exists()
 
 
 def test_demo_refuses_photos_from_inside_its_own_folder(tmp_path):

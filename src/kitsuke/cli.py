@@ -211,7 +211,8 @@ def cmd_demo(args: argparse.Namespace) -> int:
     if args.photos and not _photos_in(Path(args.photos)):
         raise KitsukeInputError(str(args.photos), f"no photos ({', '.join(IMAGE_SUFFIXES)}) in this folder")
     # every file of the run appears at the end, or none; an earlier run's key frames and photos go
-    with staged_folder(final, replaces=("keyframes/*/frame_*.png", "tryon/*.png")) as stage:
+    # (and a video a run killed between its folder and its rename left in the folder)
+    with staged_folder(final, replaces=("keyframes/*/frame_*.png", "tryon/*.png", _DEMO_VIDEO)) as stage:
         summary = {}
         for name in tqdm(PAPER_MOTIONS, desc="kitsuke demo", unit="motion", disable=None):
             clip = paper_clip(name)
