@@ -58,6 +58,33 @@ def test_the_skirt_upper_body_and_obi_face_out_of_the_body(standing, name):
     assert (np.einsum("ij,ij->i", n, away) > 0).mean() > 0.95
 
 
+@pytest.mark.parametrize("clip_name", [None, "bandai_bow_normal_001"])
+def test_both_sleeves_face_out_however_the_arms_place_them(komon, standing, read_clip, clip_name):
+    """A sleeve's front panel faces forward, away from its back panel, in ``normals`` and in an
+    exported mesh: with the layout's winding the right sleeve faced in on the Bandai bow
+    (front normals against the panels' separation: -0.89) and out on the paper's skeleton."""
+    from kitsuke.cloth.run import corrected_pose
+
+    if clip_name is None:
+        pose = standing
+    else:
+        clip = read_clip(clip_name)
+        pose = corrected_pose(clip.motion, clip.mapping, None)
+    sim = ClothSimulation.build(komon, pose)
+    sim.step_frame(pose, 0, 1 / 30)
+    x, n = sim.positions_m, sim.normals()
+    for name in ("sleeve_l", "sleeve_r"):
+        piece, cols = sim.mesh.pieces[name], sim.mesh.sleeve_cols
+        rows = (piece.stop - piece.start) // cols
+        drop = rows // 2
+        v = x[piece.start:piece.stop].reshape(rows, cols, 3)
+        toward = v[:drop].reshape(-1, 3).mean(axis=0) - v[drop + 1:].reshape(-1, 3).mean(axis=0)
+        front_normals = n[piece.start:piece.stop].reshape(rows, cols, 3)[:drop].reshape(-1, 3)
+        assert front_normals.mean(axis=0) @ toward > 0, name
+        faces = sim.mesh.outward_faces(x, name)
+        assert np.array_equal(np.sort(faces, axis=1), np.sort(piece.faces, axis=1))  # the same triangles
+
+
 def test_restoring_a_snapshot_steps_on_as_before(komon, standing):
     sim = ClothSimulation.build(komon, standing)
     state = sim.snapshot()

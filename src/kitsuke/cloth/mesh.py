@@ -160,6 +160,30 @@ class GarmentMesh:
         names = names or tuple(self.pieces)
         return np.concatenate([self.pieces[n].faces for n in names])
 
+    def outward_faces(self, positions_m: np.ndarray, name: str | None = None) -> np.ndarray:
+        """(T, 3) triangles of piece ``name`` (all when None) wound to face out of the body at
+        ``positions_m`` (N, 3), for what takes the winding as it is (OBJ, PLY, normals).
+
+        The skirt, upper body and obi are built so. A sleeve hangs as a front and a back
+        panel from its arm, and which way its layout's winding faces depends on how the
+        arm places it (out on the paper's skeleton, the right sleeve in on the Bandai bow):
+        it is turned where its front panel's normals point toward its back panel.
+        """
+        if name is None:
+            return np.concatenate([self.outward_faces(positions_m, n) for n in self.pieces])
+        piece = self.pieces[name]
+        if not name.startswith("sleeve"):
+            return piece.faces
+        cols = self.sleeve_cols
+        rows = (piece.stop - piece.start) // cols
+        drop = rows // 2  # rows 0..drop the front panel, down to the fold; the back panel after
+        x = positions_m[piece.start:piece.stop].reshape(rows, cols, 3)
+        toward = x[:drop].reshape(-1, 3).mean(axis=0) - x[drop + 1:].reshape(-1, 3).mean(axis=0)
+        front = ((piece.faces - piece.start) // cols <= drop).all(axis=1)
+        tri = positions_m[piece.faces[front]]
+        facing = np.einsum("ij,j->", np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), toward)
+        return piece.faces if facing >= 0 else _turned(piece.faces)
+
 
 PIECE_NAMES = ("skirt", "sleeve_l", "sleeve_r", "upper", "obi")
 
@@ -395,8 +419,7 @@ def build_garment_mesh(
     # The skirt, upper body and obi are wound so that their right-hand normals point out
     # of the body, which OBJ and PLY viewers and ClothSimulation.normals take as they are
     # (the renderer shades both sides); as laid out they ran inward. A sleeve's way out
-    # depends on how the arm places it (both out on the paper's skeleton, the right one
-    # in on the Bandai bow's), so the sleeves keep their layout's winding.
+    # depends on how the arm places it: GarmentMesh.outward_faces turns it per pose.
     pieces["skirt"] = ClothPiece("skirt", 0, n_skirt, _turned(_grid_faces(skirt_rows, skirt_cols, 0)), True)
     e, k = _grid_edges(skirt_rows, skirt_cols, 0)
     edges, kinds = [e], [k]

@@ -344,9 +344,9 @@ class ClothSimulation:
         return self._x[: r * c].reshape(r, c, 3)
 
     def normals(self) -> np.ndarray:
-        """(N, 3) unit vertex normals (area-weighted) of the current shape."""
+        """(N, 3) unit vertex normals (area-weighted) of the current shape, out of the body."""
         x = self._all
-        f = self.mesh.faces()
+        f = self.mesh.outward_faces(x)
         fn = np.cross(x[f[:, 1]] - x[f[:, 0]], x[f[:, 2]] - x[f[:, 0]])
         n = np.zeros_like(x)
         for k in range(3):

@@ -84,7 +84,8 @@ def mesh_scene(run: ClothRun, index: int, look: Look | None = None, pbr: bool = 
     for name, piece in m.pieces.items():
         material, uv_scale, shape = materials["obi" if name == "obi" else "kimono"]
         uv = texture_uv(m.uv_m[piece.start:piece.stop], uv_scale, shape)
-        geometry[name] = trimesh.Trimesh(run.positions_m[index, piece.start:piece.stop], piece.faces - piece.start,
+        faces = m.outward_faces(run.positions_m[index], name)  # a sleeve's way out follows its pose
+        geometry[name] = trimesh.Trimesh(run.positions_m[index, piece.start:piece.stop], faces - piece.start,
                                          visual=TextureVisuals(uv=uv, material=material), process=False)
     return trimesh.Scene(geometry)
 
@@ -103,7 +104,8 @@ def write_mesh(run: ClothRun, index: int, path: str | Path, look: Look | None = 
     suffix = path.suffix.lstrip(".").lower()
     if suffix == "ply":
         m = run.sim.mesh
-        data = trimesh.Trimesh(run.positions_m[index], m.faces(), process=False).export(file_type="ply")
+        data = trimesh.Trimesh(run.positions_m[index], m.outward_faces(run.positions_m[index]),
+                               process=False).export(file_type="ply")
         files = {path.name: data}
     elif suffix == "obj":
         text, textures = export_obj(mesh_scene(run, index, look), include_normals=True, return_texture=True,
