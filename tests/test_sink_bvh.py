@@ -209,3 +209,30 @@ def test_a_root_with_no_y_position_is_not_raised_and_correct_says_so(tmp_path):
     assert "not raised: the root has no Y position channel, so the corrected ankles go up to" in r.stderr
     floor = json.loads((tmp_path / "r.json").read_text())["floor"]  # the report says so too
     assert floor["raised_frames"] == 0 and floor["not_raised_largest_m"] > 0.05
+
+
+def test_feet_turned_under_a_root_that_cannot_be_raised_keep_the_toes_above_the_floor(tmp_path):
+    """The Bandai kick under a rotation-only root: the feet's turns had been planned on the
+    lifted body, which is not what is written, and the written toes went 9.9 cm under the
+    floor the raw toes stood on (315 frames) while ``correct`` said they stayed above it."""
+    from kitsuke.core.lower_body import TOE
+    from kitsuke.correction.foot_turn import toe_floor_m
+    from kitsuke.sink.bvh import write_bvh
+
+    src = next(p for p in CLIPS if p.stem == "bandai_kick_normal_001")
+    lines = src.read_text().splitlines()
+    m = lines.index("MOTION")
+    head = ["HIERARCHY", "ROOT Reference", "{", "  OFFSET 0 0 0", "  CHANNELS 3 Zrotation Xrotation Yrotation"]
+    body = [line.replace("ROOT joint_Root", "JOINT joint_Root") for line in lines[1:m]] + ["}"]
+    frames = lines[m + 3:]
+    path = tmp_path / "reference_root.bvh"
+    path.write_text("\n".join([*head, *body, "MOTION", f"Frames: {len(frames)}", lines[m + 2],
+                               *("0 0 0 " + f for f in frames)]) + "\n")
+    clip = read_bvh(path)
+    result, _, _ = _corrected(clip)
+    write_bvh(tmp_path / "out.bvh", corrected_document(clip.document, clip.motion, clip.mapping, result, clip.scale_m))
+    raw = lower_body_from_motion(clip.motion, clip.mapping)
+    back = read_bvh(tmp_path / "out.bvh", units=clip.units)
+    written = lower_body_from_motion(back.motion, back.mapping).positions_m
+    toes = written[:, [TOE["l"], TOE["r"]], 1].min(axis=1)
+    assert (toe_floor_m(raw.positions_m, raw.present, raw.frame_time_s) - toes).max() < 1e-3

@@ -186,6 +186,14 @@ def written_floor_fix(
     fix = fix if fix is not None else floor_fix_for(motion, mapping, result)
     lift = fix.lift_m if can_lift(doc, motion) else np.zeros_like(fix.lift_m)
     turns = fix.foot_rotvec_rad.copy()
+    if lift is not fix.lift_m and fix.lifted.any():
+        # the turns were planned on the lifted body: on the body written, unlifted, they left
+        # toes under the floor (the Bandai kick under a rotation-only root: 315 frames, 9.9 cm)
+        from kitsuke.core.lower_body import lower_body_from_motion
+        from kitsuke.correction.foot_turn import foot_turn_rotvec_rad
+
+        raw = lower_body_from_motion(motion, mapping)
+        turns = foot_turn_rotvec_rad(raw.positions_m, result.positions_m, raw.present, raw.frame_time_s)
     for n, side in enumerate("lr"):
         if len(doc.channels[mapping.joints[f"ankle_{side}"]].rotation_columns) != 3:
             turns[:, n] = 0.0
