@@ -101,3 +101,28 @@ def test_the_report_carries_the_local_step_ratio():
     assert paper.local_step_ratio >= paper.step_ratio - 1e-12  # never under the whole clip's
     assert 1 <= paper.local_step_frame < lower.n_frames
     assert "local x" in format_table([none, paper])
+
+
+def test_a_two_frame_clip_has_a_step_and_a_still_one_no_false_figures():
+    """Two frames make a step (it read 0 and step x 1.00 on a 2-frame cut, local x 21); a raw
+    motion that never moves gives no velocity correlation with one that does (it read 1.000),
+    and a rounding-sized step (6e-17 m) no infinite step ratio."""
+    import math
+
+    from kitsuke.core.lower_body import LowerBody
+
+    lower, prof = _lower("side_spread"), load_profile()
+    peak = int(np.argmax(outside_m(lower.positions_m, prof)))
+    rising = peak // 2
+    two = LowerBody(lower.positions_m[rising:rising + 2], lower.present, lower.frame_time_s)
+    rep = evaluate(two, make_corrector("none", prof).correct(two), prof)
+    assert rep.raw_max_step_m > 0 and rep.max_step_m == rep.raw_max_step_m and rep.step_ratio == 1.0
+    assert rep.max_accel_m_s2 == 0.0  # three frames make an acceleration
+    still = LowerBody(np.repeat(lower.positions_m[peak:peak + 1], 10, axis=0), lower.present, lower.frame_time_s)
+    moved = evaluate(still, make_corrector("paper-literal", prof).correct(still), prof)
+    assert moved.max_step_m > 0.01 and math.isnan(moved.velocity_correlation) and moved.step_ratio == math.inf
+    kept = evaluate(still, make_corrector("none", prof).correct(still), prof)
+    assert kept.velocity_correlation == 1.0 and kept.step_ratio == 1.0 and kept.max_step_m == 0.0
+    wobble = 1e-13 * (-1.0) ** np.arange(10)[:, None, None]  # rounding-sized, not motion
+    noise = LowerBody(still.positions_m + wobble, still.present, still.frame_time_s)
+    assert evaluate(still, make_corrector("none", prof).correct(noise), prof).step_ratio == 1.0

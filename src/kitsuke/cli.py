@@ -115,13 +115,16 @@ def cmd_correct(args: argparse.Namespace) -> int:
         bar.update()
     if args.report:
         floor = fix.to_dict()
+        floor["figures"] = "the methods' figures are of the correction, before this lift and turn"
         if needed.lifted.any() and not fix.lifted.any():  # a root without a Y position channel
             floor["not_raised_largest_m"] = round(float(needed.lift_m.max()), 4)
         write_report(args.report, report_json(str(args.input), profile, [report], extra={"floor": floor}))
         bar.update()
     write_bvh(args.output, doc)
     bar.close()
-    print(format_table([report], title=f"{args.input} ({profile.name}{', provisional' if profile.provisional else ''})"))
+    lifted_or_turned = fix.lifted.any() or fix.turned.any()  # the BVH has them; the figures are the corrector's
+    print(format_table([report], title=f"{args.input} ({profile.name}{', provisional' if profile.provisional else ''}"
+                                       f"{'; figures before the floor fix below' if lifted_or_turned else ''})"))
     lift = needed.lift_m
     if lift.any() and can_lift(clip.document, clip.motion):
         print(f"raised on {_frames(int((lift > 0).sum()))}, by up to {lift.max() * 100:.1f} cm, so that the corrected "

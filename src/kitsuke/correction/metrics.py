@@ -8,8 +8,9 @@
   ``LOCAL_WINDOW_S`` either side (a jump where the raw motion is slow, which
   the whole clip's ratio hides behind a raw glitch elsewhere: the Daz kick's
   T-pose ramp at frame 0);
-- linkage (連動性): correlation of corrected with raw joint velocities, and
-  the mean deviation on frames that needed no correction (should be 0);
+- linkage (連動性): correlation of corrected with raw joint velocities (1 when
+  both are still, NaN, null in JSON, when only one is), and the mean deviation
+  on frames that needed no correction (should be 0);
 - amount: share of frames corrected, mean and largest rotation angle.
 """
 
@@ -84,12 +85,17 @@ def beyond_reach_m(positions_m: np.ndarray, profile: ConstraintProfile) -> np.nd
     ], axis=0)
 
 
+#: A step or acceleration below this is rounding, not motion (metres, metres per frame squared):
+#: a still raw clip's 6e-17 m made a method's step ratio infinite.
+ROUNDING_M = 1e-12
+
+
 def _steps(p: np.ndarray, dt: float) -> tuple[float, float]:
-    if p.shape[0] < 3:
-        return 0.0, 0.0
-    step = largest_steps_m(p).max()
-    acc = np.linalg.norm(p[2:] - 2 * p[1:-1] + p[:-2], axis=2).max() / dt**2
-    return float(step), float(acc)
+    """The largest step (two frames make one; a 2-frame clip's was read as none) and the largest
+    acceleration (three frames make one), each 0 where it is rounding (``ROUNDING_M``)."""
+    step = float(largest_steps_m(p).max()) if p.shape[0] >= 2 else 0.0
+    acc2 = float(np.linalg.norm(p[2:] - 2 * p[1:-1] + p[:-2], axis=2).max()) if p.shape[0] >= 3 else 0.0
+    return (step if step > ROUNDING_M else 0.0), (acc2 / dt**2 if acc2 > ROUNDING_M else 0.0)
 
 
 def largest_steps_m(positions_m: np.ndarray) -> np.ndarray:
@@ -151,10 +157,11 @@ def evaluate(
     local, local_at = local_step_ratio(p_raw, p_cor, raw.frame_time_s)
     v_raw = np.diff(p_raw, axis=0).ravel()
     v_cor = np.diff(p_cor, axis=0).ravel()
-    if v_raw.size > 1 and v_raw.std() > 0 and v_cor.std() > 0:
+    still_raw, still_cor = (v.size < 2 or v.std() <= ROUNDING_M for v in (v_raw, v_cor))
+    if not (still_raw or still_cor):
         corr = float(np.corrcoef(v_raw, v_cor)[0, 1])
-    else:
-        corr = 1.0
+    else:  # both still: they agree; one still and the other not: no correlation to speak of (was 1.0)
+        corr = 1.0 if still_raw and still_cor else math.nan
     changed = result.changed
     untouched = ~changed
     dev = (

@@ -232,7 +232,8 @@ def _draw_steps(ax: Axes, raw: LowerBody, results: list[CorrectionResult]) -> No
                             textcoords="offset points", fontsize=8)
     ax.set_xlabel("time (s)")
     ax.set_ylabel("fastest knee or ankle (m/s)")
-    ax.legend(loc="upper right", fontsize=8)
+    if ax.get_legend_handles_labels()[0]:  # a 1-frame clip has no step to draw (matplotlib warned)
+        ax.legend(loc="upper right", fontsize=8)
 
 
 def _height_levels(raw: LowerBody) -> tuple[tuple[str, dict[str, int]], ...]:
