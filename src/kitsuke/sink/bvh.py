@@ -184,9 +184,10 @@ def written_floor_fix(
     the lift for a root without a Y position channel (a skeleton under a rotation-only
     reference root) and without the turn of an ankle that has not three rotation channels."""
     fix = fix if fix is not None else floor_fix_for(motion, mapping, result)
-    lift = fix.lift_m if can_lift(doc, motion) else np.zeros_like(fix.lift_m)
+    liftable = can_lift(doc, motion)
+    lift = fix.lift_m if liftable else np.zeros_like(fix.lift_m)
     turns = fix.foot_rotvec_rad.copy()
-    if lift is not fix.lift_m and fix.lifted.any():
+    if not liftable and fix.lifted.any():
         # the turns were planned on the lifted body: on the body written, unlifted, they left
         # toes under the floor (the Bandai kick under a rotation-only root: 315 frames, 9.9 cm)
         from kitsuke.core.lower_body import lower_body_from_motion
