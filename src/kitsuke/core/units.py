@@ -19,7 +19,6 @@ UNITS_M: dict[str, float] = {
 #: The units inference picks from: not dm, only 1.77 times the CMU unit, so that an adult's CMU
 #: clip is never read as a decimetre rig (give --units dm for one).
 INFERRED_UNITS = tuple(u for u in UNITS_M if u != "dm")
-TYPICAL_LEG_M = 0.85  # hip to ankle of an adult, metres
 # What inference takes for an adult's leg (hip to ankle), metres: narrower than the 2.22 times
 # between inches and CMU units and the 2.54 between centimetres and inches, so that at most
 # one unit lands in it. At 0.35-1.4 a child's clip in cm (a 48 cm leg) read as an adult's in
