@@ -41,7 +41,7 @@ def infer_units(leg_length: float, where: str) -> str:
     fits = [u for u in INFERRED_UNITS if lo <= leg_length * UNITS_M[u] <= hi]
     if len(fits) != 1:  # two cannot fit by the range's width; kept as a check
         readings = ", ".join(f"{leg_length * UNITS_M[u]:.3g} m in {u}" for u in INFERRED_UNITS
-                             if 0.1 <= leg_length * UNITS_M[u] <= 3.0)
+                             if GIVEN_LEG_M[0] <= leg_length * UNITS_M[u] <= GIVEN_LEG_M[1])
         raise KitsukeInputError(
             where, f"cannot infer units from a leg length of {leg_length:g} file units (no unit makes it an "
                    f"adult's, {lo:g}-{hi:g} m{'; it reads ' + readings if readings else ''}: a child's clip, "
