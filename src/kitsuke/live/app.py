@@ -227,26 +227,24 @@ def dress_video(
         fps = source.fps if source.fps > 0 else 30.0  # as the source paces an unknown rate
         writer = stack.enter_context(VideoWriter(out, fps, dresser.size_px(*source.size_px)))
 
-        people = [0]  # frames with a person in view
-        dressed: dict[str, int] = {}  # how many frames ended in each status
+        statuses: dict[str, int] = {}  # how many frames ended in each status ("no person": no observation)
 
         def stage_b(frame: Frame, obs: PoseObservation | None) -> None:
             writer.write(dresser(frame.image, frame.t_s, obs))
-            people[0] += obs is not None
             status = dresser.last.status if dresser.last is not None else "no person"
-            dressed[status] = dressed.get(status, 0) + 1
+            statuses[status] = statuses.get(status, 0) + 1
             bar.update()
 
         stats = run_pipeline(source, lambda f: est.estimate(f.image), stage_b, drop=False)
         if source.ended_early and not partial:  # raised inside the writer: no MP4 is left
             raise KitsukeInputError(str(path), f"{source.stop_reason}; nothing written "
                                                f"(--partial keeps the {stats.frames_out} frames before it)")
-        if stats.frames_out and not people[0]:
+        if stats.frames_out and statuses.get("no person", 0) == stats.frames_out:
             raise KitsukeInputError(str(path), f"no person in view in any of its {stats.frames_out} frames")
-        if stats.frames_out and not dressed.get("dressed"):  # as dress_image refuses a photo it cannot dress
-            most = max(dressed, key=dressed.__getitem__)
+        if stats.frames_out and not statuses.get("dressed"):  # as dress_image refuses a photo it cannot dress
+            most = max(statuses, key=statuses.__getitem__)
             raise KitsukeInputError(str(path), f"could not dress the person on any of its {stats.frames_out} frames "
-                                               f"({STATUS_TEXT.get(most, most)}, on {dressed[most]}); nothing written")
+                                               f"({STATUS_TEXT.get(most, most)}, on {statuses[most]}); nothing written")
         return stats
 
 
