@@ -265,3 +265,24 @@ def test_what_a_killed_run_left_is_removed_by_the_next_and_nothing_else(tmp_path
     assert sorted(p.name for p in (tmp_path / "run").iterdir()) == sorted([*(p.name for p in others), mine.name, "summary.json"])
     write_text_atomic(tmp_path / "clip.mp4", "a whole video")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["clip.mp4", "run"]
+
+
+def test_a_full_disk_inside_a_write_names_the_output_not_its_temporary(tmp_path):
+    """A buffer flushed to a full disk raises with no file name, or the hidden temporary's,
+    which the user never gave; the error is re-raised naming the output, the file in a
+    staged folder by its place in the output folder. Other errors pass as they were."""
+    target = tmp_path / "out.png"
+    with pytest.raises(OSError) as caught, atomic_path(target):
+        raise OSError(errno.ENOSPC, "No space left on device")
+    assert caught.value.errno == errno.ENOSPC and caught.value.filename == str(target)
+    with pytest.raises(OSError) as caught, staged_folder(tmp_path / "plots") as stage:
+        raise OSError(errno.EFBIG, "File too large", str(stage / "deep" / "floor.png"))
+    assert caught.value.filename == str(tmp_path / "plots" / "deep" / "floor.png")
+    other = tmp_path / "elsewhere.bin"
+    with pytest.raises(OSError) as caught, atomic_path(target):
+        raise OSError(errno.ENOSPC, "No space left on device", str(other))
+    assert caught.value.filename == str(other)
+    with pytest.raises(PermissionError) as caught, atomic_path(target) as tmp:
+        raise PermissionError(errno.EACCES, "Permission denied", str(tmp))
+    assert caught.value.filename != str(target)
+    assert list(tmp_path.iterdir()) == []

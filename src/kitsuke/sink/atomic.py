@@ -9,6 +9,7 @@
 from __future__ import annotations
 
 import contextlib
+import errno
 import glob
 import json
 import math
@@ -107,7 +108,8 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
     os.close(fd)
     tmp_path = Path(tmp)
     try:
-        yield tmp_path
+        with _naming(target, tmp_path):
+            yield tmp_path
         os.chmod(tmp_path, 0o644)  # mkstemp makes 0600; outputs are for others to read
         try:
             os.replace(tmp_path, target)
@@ -121,6 +123,27 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
 
 
 _STAGE_PREFIX = ".kitsuke-stage."
+
+#: A write that fails with one of these names no file (a full disk while a buffer is flushed).
+_FULL = (errno.ENOSPC, errno.EDQUOT, errno.EFBIG)
+
+
+@contextlib.contextmanager
+def _naming(target: Path, tmp: Path) -> Iterator[None]:
+    """Re-raise a full disk's ``OSError`` from writing ``tmp`` (a temporary file, or a staging
+    folder and what is in it) as of ``target``, the output the user named: the error names no
+    file, or the temporary's hidden name, which the user never gave and which is removed."""
+    try:
+        yield
+    except OSError as exc:
+        if exc.errno not in _FULL:
+            raise
+        name = target
+        if exc.filename is not None:
+            if not Path(exc.filename).is_relative_to(tmp):
+                raise  # another file's error names that file
+            name = target / Path(exc.filename).relative_to(tmp)  # the target itself where it is tmp
+        raise OSError(exc.errno, exc.strerror or os.strerror(exc.errno), str(name)) from exc
 
 
 def _host() -> str:
@@ -200,7 +223,8 @@ def staged_folder(path: str | os.PathLike, replaces: tuple[str, ...] = ()) -> It
         _remove_empty(made)
         raise KitsukeInputError(str(target), f"cannot write here ({exc.strerror or exc})") from None
     try:
-        yield tmp
+        with _naming(target, tmp):
+            yield tmp
         files = sorted(f for f in tmp.rglob("*") if f.is_file())
         for f in files:  # every destination checked before the first file moves
             check_output(target / f.relative_to(tmp))
