@@ -90,10 +90,16 @@ def test_an_mp4_cut_short_is_told_from_a_whole_one(tmp_path):
     assert "ends inside a box header at byte 0" in mp4_problem(cut)
 
 
-def test_ffmpeg_stopped_by_a_full_disk_leaves_no_file_and_says_so(tmp_path):
+@pytest.mark.parametrize("frames, said", [
+    (30, "clip.mp4: ffmpeg did not finish the video (it has no moov box); nothing written"),
+    (2000, "clip.mp4: ffmpeg stopped at frame "),
+])
+def test_ffmpeg_stopped_by_a_full_disk_leaves_no_file_and_says_so(tmp_path, frames, said):
     """imageio-ffmpeg does not read ffmpeg's exit status: on a full disk (here a file-size
     limit, which ffmpeg meets as the same failed write) the video was renamed into place
-    without its index and the command said "wrote", exit 0."""
+    without its index and the command said "wrote", exit 0. Further on, ffmpeg gives up
+    mid-way, and imageio-ffmpeg's error was a page (the command, an empty "stderr" heading)
+    after a warning of its own."""
     code = textwrap.dedent(f"""
         import resource, signal, sys
         import numpy as np
@@ -104,7 +110,7 @@ def test_ffmpeg_stopped_by_a_full_disk_leaves_no_file_and_says_so(tmp_path):
         rng = np.random.default_rng(0)
         try:
             with VideoWriter({str(tmp_path / "clip.mp4")!r}, fps=30, size=(64, 48)) as video:
-                for _ in range(30):  # noise: about 2 kB a frame, past the limit by frame 10
+                for _ in range({frames}):  # noise: about 2 kB a frame, past the limit by frame 10
                     video.write(rng.integers(0, 255, (48, 64, 3), dtype=np.uint8))
         except KitsukeInputError as err:
             print(err)
@@ -112,8 +118,25 @@ def test_ffmpeg_stopped_by_a_full_disk_leaves_no_file_and_says_so(tmp_path):
     """)
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=False)
     assert run.returncode == 2, (run.returncode, run.stdout, run.stderr)
-    assert "clip.mp4: ffmpeg did not finish the video (it has no moov box" in run.stdout
+    assert said in run.stdout and run.stdout.count("\n") == 1 and run.stderr == "", (run.stdout, run.stderr)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_ffmpegs_own_error_lines_are_kept_for_kitsukes_line():
+    """ffmpeg writes to the standard error it inherits: on a full disk two lines of its own
+    ("[out#0/mp4 @ 0x...] Error closing file: No space left on device") stood above kitsuke's
+    (a tmpfs filled by hand; a file-size limit makes ffmpeg fail silently)."""
+    import tempfile
+
+    from kitsuke.sink.video import _last_line, _stderr_into
+
+    child = "import sys; sys.stderr.write('[out#0/mp4 @ 0x5a] Error writing trailer\\n[out#0/mp4 @ 0x5a] Error closing file: No space left on device\\n')"
+    with tempfile.TemporaryFile() as log:
+        with _stderr_into(log):
+            subprocess.run([sys.executable, "-c", child], check=True)
+        assert _last_line(log) == "Error closing file: No space left on device"
+    with tempfile.TemporaryFile() as log:
+        assert _last_line(log) == "" and _last_line(None) == ""
 
 
 def test_bad_sizes_and_empty_video_are_refused(tmp_path):

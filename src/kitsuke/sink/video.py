@@ -10,11 +10,14 @@ from __future__ import annotations
 import contextlib
 import logging
 import os
+import re
+import sys
+import tempfile
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from types import TracebackType
-from typing import Self
+from typing import BinaryIO, Self
 
 import numpy as np
 
@@ -46,6 +49,31 @@ def _imageio_quiet() -> Iterator[None]:
         yield
     finally:
         log.setLevel(level)
+
+
+@contextlib.contextmanager
+def _stderr_into(log: BinaryIO) -> Iterator[None]:
+    """This process's standard error (fd 2) pointed at ``log`` while a child starts, which
+    inherits it: ffmpeg's own error lines ("Error closing file: No space left on device") then
+    go to ``log``, for kitsuke's one line to quote, not to the terminal beside it. Anything
+    this process writes to fd 2 meanwhile goes there too; the start takes milliseconds."""
+    sys.stderr.flush()
+    saved = os.dup(2)
+    try:
+        os.dup2(log.fileno(), 2)
+        yield
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+
+
+def _last_line(log: BinaryIO | None) -> str:
+    """The last line ``log`` holds, less ffmpeg's ``[out#0/mp4 @ 0x...]`` prefix ('' if none)."""
+    if log is None:
+        return ""
+    log.seek(0)
+    lines = [ln.strip() for ln in log.read().decode("utf-8", "replace").splitlines() if ln.strip()]
+    return re.sub(r"^\[[^\]]*\]\s*", "", lines[-1]) if lines else ""
 
 
 class VideoWriter:
@@ -88,6 +116,7 @@ class VideoWriter:
         self._stack: contextlib.ExitStack | None = None
         self._encoder = None
         self._tmp: Path | None = None
+        self._log: BinaryIO | None = None  # ffmpeg's standard error
 
     def __enter__(self) -> Self:
         import imageio_ffmpeg
@@ -107,7 +136,9 @@ class VideoWriter:
                         ffmpeg_log_level="error",
                         output_params=["-crf", str(self.quality), "-movflags", "+faststart", "-f", "mp4"],
                     )
-                    encoder.send(None)  # start ffmpeg
+                    self._log = stack.enter_context(tempfile.TemporaryFile())
+                    with _stderr_into(self._log):
+                        encoder.send(None)  # start ffmpeg
                 except BaseException as err:
                     stack.__exit__(type(err), err, err.__traceback__)  # the temporary file goes
                     raise
@@ -121,7 +152,14 @@ class VideoWriter:
         """Append one (H, W, 3) uint8 frame (RGBA: alpha dropped), row 0 = top."""
         if self._encoder is None:
             raise RuntimeError("VideoWriter is not open; use it in a with statement")
-        self._encoder.send(_as_rgb(frame, self.size))
+        rgb = _as_rgb(frame, self.size)
+        try:
+            with _imageio_quiet():  # its warning that ffmpeg would not stop, as it has stopped
+                self._encoder.send(rgb)
+        except OSError:  # ffmpeg has gone (a disk full mid-way); imageio-ffmpeg's message is a page long
+            said = _last_line(self._log)
+            raise KitsukeInputError(str(self.path), f"ffmpeg stopped at frame {self.n_frames + 1}"
+                                    + (f" ({said})" if said else "") + "; nothing written") from None
         self.n_frames += 1
 
     def __exit__(
@@ -149,10 +187,11 @@ class VideoWriter:
                 encoder.close()  # flushes and waits for ffmpeg
                 problem = mp4.problem(self._tmp) if self._tmp is not None else None  # ffmpeg's status is not read
                 if problem is not None:
-                    free = _free_bytes(self.path)
-                    raise KitsukeInputError(str(self.path), f"ffmpeg did not finish the video ({problem}"
-                                            + ("; the disk is full" if free < 1 << 20 else "")
-                                            + "); nothing written")
+                    said = _last_line(self._log)
+                    why = f"; ffmpeg: {said}" if said else ("; the disk is full" if _free_bytes(self.path) < 1 << 20
+                                                             else "")
+                    raise KitsukeInputError(str(self.path), f"ffmpeg did not finish the video ({problem}{why}); "
+                                            "nothing written")
             except BaseException as err:
                 stack.__exit__(type(err), err, err.__traceback__)
                 raise
