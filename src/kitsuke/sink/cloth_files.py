@@ -5,6 +5,7 @@ Every file is written to a temporary name and renamed when complete.
 
 from __future__ import annotations
 
+import zipfile
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -25,22 +26,26 @@ def write_npz(run: ClothRun, path: str | Path) -> None:
     """Vertices (F, N, 3) float32, faces, UVs, piece per vertex and diagnostics; no pickles."""
     m = run.sim.mesh
     d = run.diagnostics
-    # a signal waits for the archive to close (cut inside savez, zipfile's finaliser then wrote on
-    # a closed file and said so); the temporary file goes all the same
-    with atomic_path(path) as tmp, held(), open(tmp, "wb") as fh:
-        np.savez_compressed(
-            fh,
-            positions_m=run.positions_m,
-            source_frames=run.frames,
-            faces=m.faces(),
-            uv_m=m.uv_m.astype(np.float32),
-            piece_of_vertex=m.piece_of_vertex,
-            piece_names=np.array(PIECE_NAMES),
-            max_strain=np.array([x.max_strain for x in d]),
-            sleeve_strain=np.array([x.sleeve_strain for x in d]),
-            leg_outside_m=np.array([x.leg_outside_m for x in d]),
-            reset=np.array([x.reset for x in d]),
-        )
+    arrays = {
+        "positions_m": run.positions_m,
+        "source_frames": run.frames,
+        "faces": m.faces(),
+        "uv_m": m.uv_m.astype(np.float32),
+        "piece_of_vertex": m.piece_of_vertex,
+        "piece_names": np.array(PIECE_NAMES),
+        "max_strain": np.array([x.max_strain for x in d]),
+        "sleeve_strain": np.array([x.sleeve_strain for x in d]),
+        "leg_outside_m": np.array([x.leg_outside_m for x in d]),
+        "reset": np.array([x.reset for x in d]),
+    }
+    # np.savez_compressed's archive, written member by member as it writes them (numpy's .npy
+    # format, deflated): savez leaves its ZipFile open when a write fails (a full disk), and the
+    # ZipFile's finaliser then wrote on the closed file, a traceback after kitsuke's line. A
+    # signal waits for the archive to close; the temporary file goes all the same.
+    with atomic_path(path) as tmp, held(), zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as archive:
+        for name, value in arrays.items():
+            with archive.open(f"{name}.npy", "w", force_zip64=True) as member:
+                np.lib.format.write_array(member, np.asanyarray(value), allow_pickle=False)
 
 
 def texture_uv(uv_m: np.ndarray, uv_scale: float | tuple[float, float], image_shape: tuple[int, ...]) -> np.ndarray:
