@@ -324,6 +324,19 @@ def test_a_root_a_kilometre_away_names_its_frame_line(tmp_path):
     assert _raises(p, "a position 1e+07 m from the origin").where == f"{p}:{first + 2}"
 
 
+@pytest.mark.parametrize("angle, said", [("1e300", "1e+300°"), ("-2e5", "2e+05°")])
+def test_a_rotation_past_any_motions_names_its_frame_line(tmp_path, angle, said):
+    """1e300° read as some angle and changed the figures (the kick's v corr 0.33 to 0.54);
+    the shared clips' largest is 861° (a Character Creator twist joint wound up)."""
+    lines = _bvh()
+    first = _line_of(lines, "Frame Time")
+    words = lines[first + 2].split()
+    words[7] = angle  # the third frame's left hip, about X
+    lines[first + 2] = " ".join(words)
+    p = _write(tmp_path, lines)
+    assert _raises(p, f"a rotation of {said} (more than 100,000°)").where == f"{p}:{first + 3}"
+
+
 def test_a_position_near_the_float_limit_is_one_line_and_no_warning(tmp_path):
     """1e308 cm: squaring it for its length overflowed, and numpy's RuntimeWarning came before
     the one line."""

@@ -29,6 +29,7 @@ HIERARCHY_WORDS = frozenset({"ROOT", "JOINT", "END", "OFFSET", "CHANNELS", "{", 
 MIN_FRAME_TIME_S = 1e-4
 MAX_FRAME_TIME_S = 1.0
 MAX_POSITION_M = 1000.0  # a root further than this from the origin is a broken value, not a motion
+MAX_ROTATION_DEG = 1e5  # an angle past this is a broken value: a spun root winds up a few thousand degrees
 # Numbers as BVH writers print them: Python's float and int also take 1_0 (as 10), '٣' and
 # 'infinity', and int a sign on a channel count (CHANNELS -6 ran the columns backwards)
 _DECIMAL = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?", re.ASCII)
@@ -485,6 +486,12 @@ def read_bvh(
         units_name, inferred = units, False
         check_given_units(leg_length_m(skel, mapping.joints), units, doc.path)
     scale = scale_for(units_name)
+    columns = [c for ch in doc.channels for c in ch.rotation_columns]
+    turned = np.abs(doc.values[:, columns]).max(axis=1) if columns and len(doc.values) else np.zeros(1)
+    if turned.max() > MAX_ROTATION_DEG:  # 1e300 degrees read as some angle, silently
+        i = int(np.argmax(turned > MAX_ROTATION_DEG))
+        raise KitsukeInputError(f"{doc.path}:{len(doc.hierarchy_lines) + 4 + i}",
+                                f"a rotation of {turned[i]:.3g}° (more than {MAX_ROTATION_DEG:,.0f}°)")
     additive = position_channels_add(skel, doc.channels, doc.values)
     motion = motion_from_values(
         skel, doc.channels, doc.values, float(doc.frame_time_token), scale, additive
