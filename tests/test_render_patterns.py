@@ -96,6 +96,9 @@ def test_load_pattern_bad_file_is_one_line(tmp_path):
             load_pattern(p)
         assert str(p) in str(e.value) and "\n" not in str(e.value)
         assert "backend" not in str(e.value)  # imageio's inner words ("Could not find a backend") are not quoted
+        assert str(e.value).count(str(p)) == 1  # a missing file's own error named the path a second time
+    with pytest.raises(KitsukeInputError, match=r"missing.png: cannot read as an image \(no such file\)$"):
+        load_pattern(tmp_path / "missing.png")
 
 
 def test_every_garment_pattern_but_plain_is_drawn():

@@ -65,6 +65,10 @@ def image_read_error(exc: BaseException) -> str:
     why = first_line(exc)
     if "Could not find a backend" in why:  # imageio's words for bytes no plugin knows
         why = "not a picture format imageio knows: PNG, JPEG, ..."
+    elif isinstance(exc, FileNotFoundError):  # its words name the path, which the line already names
+        why = "no such file"
+    elif isinstance(exc, OSError) and exc.strerror:
+        why = exc.strerror
     return f"cannot read as an image ({why})"
 
 
