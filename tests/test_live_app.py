@@ -222,6 +222,22 @@ def test_a_video_too_short_to_dress_anyone_in_is_one_line_and_no_file(tmp_path, 
     assert not out.exists() and not list(tmp_path.glob(".*.part"))
 
 
+def test_a_photo_given_to_video_is_pointed_to_image(tmp_path, person_video):
+    """A photo reads as a clip of one frame, which calibration never gets past: the line said
+    "on any of its 1 frames" and not what would dress it."""
+    import imageio.v3 as iio
+
+    _, decoded = person_video
+    src = tmp_path / "standing.png"
+    iio.imwrite(src, decoded[0])
+    r = _kitsuke("video", src, "-o", tmp_path / "dressed.mp4")
+    assert r.returncode == 2, (r.stdout, r.stderr)
+    assert r.stderr.strip().splitlines()[-1] == (
+        f"kitsuke: {src}: could not dress the person on its one frame (calibrating: stand still, whole body "
+        "in view, on 1); nothing written; a photo is dressed by `kitsuke image`")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["standing.png"]
+
+
 def test_a_recording_holds_the_frame_before_over_dropped_frames(tmp_path):
     """Frames 2 and 3 dropped: the recording shows frame 1 there, then frame 4 at its own
     time (the new frame was repeated over the gap, shown before it was captured)."""

@@ -33,7 +33,13 @@ from kitsuke.live.threads import RunStats, run_pipeline
 from kitsuke.pose.mediapipe_pose import PoseEstimator, PoseObservation
 from kitsuke.render.clip import label
 from kitsuke.signals import handling
-from kitsuke.sink.video import VideoWriter, check_image_suffix, write_image, write_png
+from kitsuke.sink.video import (
+    IMAGE_SUFFIXES,
+    VideoWriter,
+    check_image_suffix,
+    write_image,
+    write_png,
+)
 
 if TYPE_CHECKING:
     import moderngl
@@ -243,8 +249,11 @@ def dress_video(
             raise KitsukeInputError(str(path), f"no person in view in any of its {stats.frames_out} frames")
         if stats.frames_out and not statuses.get("dressed"):  # as dress_image refuses a photo it cannot dress
             most = max(statuses, key=statuses.__getitem__)
-            raise KitsukeInputError(str(path), f"could not dress the person on any of its {stats.frames_out} frames "
-                                               f"({STATUS_TEXT.get(most, most)}, on {statuses[most]}); nothing written")
+            photo = Path(path).suffix.lower() in IMAGE_SUFFIXES  # one frame: the calibration never ends
+            frames = "its one frame" if stats.frames_out == 1 else f"any of its {stats.frames_out} frames"
+            raise KitsukeInputError(str(path), f"could not dress the person on {frames} "
+                                               f"({STATUS_TEXT.get(most, most)}, on {statuses[most]}); nothing written"
+                                               + ("; a photo is dressed by `kitsuke image`" if photo else ""))
         return stats
 
 
