@@ -3,9 +3,10 @@
     .venv/bin/python examples/correct_bvh.py                      # the paper's front lift
     .venv/bin/python examples/correct_bvh.py IN.bvh -o out/example
 
-Writes ``corrected.bvh`` (the source's own skeleton, only the hips' and knees'
-rotations changed) and prints the figures of merit of the paper's corrector
-beside no correction.
+Writes ``corrected.bvh`` (the source's own skeleton: the hips' and knees'
+rotations the correction changed, and where the corrected feet would go under
+the floor the raw feet stood on, the root raised and the feet turned toe up)
+and prints the figures of merit of the paper's corrector beside no correction.
 """
 
 from __future__ import annotations
