@@ -286,8 +286,13 @@ def test_acquire_writes_a_profile_the_corrector_takes_and_its_report(tmp_path):
     assert r.returncode == 0, r.stderr
     assert json.loads(out.read_text())["provisional"] is False
     assert (tmp_path / "komon_report" / "regions.png").read_bytes()[:4] == b"\x89PNG"
-    r = run("correct", MOCAP / "bandai_bow_normal_001.bvh", "-o", tmp_path / "c.bvh", "--profile", out)
+    r = run("correct", MOCAP / "bandai_bow_normal_001.bvh", "-o", tmp_path / "c.bvh", "--profile", out,
+            "--report", tmp_path / "r.json")
     assert r.returncode == 0, r.stderr
+    # named as the shipped default is (komon-M), and told apart from it by its file
+    assert f"(komon-M from {out})" in r.stdout
+    rep = json.loads((tmp_path / "r.json").read_text())
+    assert rep["profile"] == "komon-M" and rep["profile_source"] == str(out)
 
 
 def test_acquire_checks_every_file_it_will_write_before_the_sweeps(tmp_path):
@@ -497,6 +502,9 @@ def test_acquire_names_a_profile_that_is_not_json(tmp_path):
     (("inspect", KICK, "--map", "OUT/map.json"), 'a joint map must be a non-empty JSON object'),
     (("inspect", KICK, "--map", ""), "--map: no role=JointName pairs in ''"),
     (("correct", KICK, "-o", "OUT/c.bvh", "--map", ",,,"), "--map: no role=JointName pairs in ',,,'"),
+    # a file that is not there was read as pairs: "expected role=JointName, got '.../none.json'"
+    (("inspect", KICK, "--map", "OUT/none.json"), "none.json: no such file, and not role=JointName pairs"),
+    (("inspect", KICK, "--map", "OUT/five.json"), "five.json: 'hip_l' maps to 5, not a joint's name (a string)"),
     (("correct", KICK, "-o", "OUT/c.txt"), "c.txt: this output is written as .bvh; name it so"),
     (("correct", KICK, "-o", "OUT/c.bvh", "--report", "OUT/r.csv"), "r.csv: this output is written as .json"),
     (("render", KICK, "-o", "OUT/x.avi"), "x.avi: this output is written as .mp4; name it so"),
@@ -504,9 +512,10 @@ def test_acquire_names_a_profile_that_is_not_json(tmp_path):
 ])
 def test_bad_arguments_elsewhere_are_one_line(tmp_path, args, expect):
     (tmp_path / "map.json").write_text('["hip_l"]')
+    (tmp_path / "five.json").write_text('{"hip_l": 5}')  # not empty: its value is what is wrong
     r = run(*[str(a).replace("OUT", str(tmp_path)) for a in args])
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and expect in r.stderr, r.stderr
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["map.json"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["five.json", "map.json"]
 
 
 def test_demo_names_a_photo_it_cannot_dress_and_goes_on(tmp_path):
@@ -717,4 +726,60 @@ def test_a_full_disk_names_the_output_it_could_not_write(tmp_path):
                           capture_output=True, text=True, timeout=300, check=False)
     assert proc.returncode == 2, proc.stderr
     assert proc.stderr.strip().splitlines()[-1] == f"kitsuke: {out}: File too large"
+    assert list(tmp_path.iterdir()) == []
+
+
+def _limited(limit_bytes: int, *args) -> subprocess.CompletedProcess:
+    """``kitsuke ARGS`` unable to write a file past ``limit_bytes`` (EFBIG, as a disk that fills)."""
+    code = ("import resource, signal, sys; signal.signal(signal.SIGXFSZ, signal.SIG_IGN); "
+            f"resource.setrlimit(resource.RLIMIT_FSIZE, ({limit_bytes}, resource.getrlimit(resource.RLIMIT_FSIZE)[1])); "
+            "from kitsuke.cli import main; sys.exit(main(sys.argv[1:]))")
+    return subprocess.run([sys.executable, "-c", code, *map(str, args)], capture_output=True, text=True,
+                          timeout=300, check=False)
+
+
+@pytest.mark.parametrize("limit_bytes, fails", [(60_000, "plots/floor.png"), (170_000, "b.bvh")])
+def test_correct_writes_its_bvh_report_and_plots_together_or_none(tmp_path, limit_bytes, fails):
+    """The bow's pictures are 38-164 kB and its BVH 177 kB. The pictures were written first,
+    each complete, and stayed, with the folder made for them, when a later one or the BVH
+    could not be written; the line named the BVH and the pictures' folder both."""
+    bow = MOCAP / "bandai_bow_normal_001.bvh"
+    proc = _limited(limit_bytes, "correct", bow, "-o", tmp_path / "b.bvh", "--report", tmp_path / "r.json",
+                    "--plot", tmp_path / "plots")
+    assert proc.returncode == 2 and proc.stderr == f"kitsuke: {tmp_path / fails}: File too large\n", proc.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_acquire_on_a_full_disk_names_the_file(tmp_path):
+    """The line read "kitsuke: No space left on device": the acquisition's outputs are not
+    options the command's checks name (-o is a file or a folder)."""
+    proc = _limited(20_000, "acquire", "--coarse", "--step-deg", 30, "--bisection-steps", 2, "-o", tmp_path / "p.json")
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stderr == f"kitsuke: {tmp_path / 'p_report' / 'regions.png'}: File too large\n"
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_simulate_on_a_full_disk_says_one_line(tmp_path):
+    """numpy's savez left its archive open when a write failed, and zipfile's finaliser then
+    wrote on the closed file: seven lines of "Exception ignored ... seek of closed file" after
+    kitsuke's."""
+    out = tmp_path / "sim"
+    proc = _limited(150_000, "simulate", MOCAP / "bandai_bow_normal_001.bvh", "--max-frames", 30, "-o", out)
+    assert proc.returncode == 2 and proc.stderr == f"kitsuke: {out / 'vertices.npz'}: File too large\n", proc.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("command, outputs", [
+    ("correct", ("-o", "x.bvh", "--plot", "x.bvh")),
+    ("correct", ("-o", "x.bvh", "--report", "r.json", "--plot", "r.json")),
+    ("compare", ("--report", "r.json", "--plot", "r.json")),
+])
+def test_one_path_given_for_two_outputs_is_refused_before_any_work(tmp_path, command, outputs):
+    """``--plot`` named as ``-o``: the pictures were written into a folder of that name, then
+    the BVH refused (a folder in the way), the pictures left; compare wrote its report, then
+    failed on the pictures."""
+    proc = run(command, MOCAP / "bandai_bow_normal_001.bvh", *outputs, cwd=tmp_path)
+    first, second = outputs[outputs.index(outputs[-1]) - 1], outputs[-2]
+    assert proc.returncode == 2 and proc.stdout == ""
+    assert proc.stderr == f"kitsuke: {outputs[-1]}: is given as both {first} and {second}; give each its own name\n"
     assert list(tmp_path.iterdir()) == []

@@ -31,6 +31,7 @@ def test_report_json_names_version_input_profile_and_every_method(profile):
     assert doc["kitsuke_version"] == importlib.metadata.version("kitsuke")  # the installed package's
     assert doc["input"] == "in/clip.bvh"
     assert doc["profile"] == profile.name and doc["profile_provisional"] is profile.provisional
+    assert doc["profile_source"] == profile.source == "kitsuke:komon-M.json"  # where it was read from
     assert doc["violation_tolerance_m"] == VIOLATION_TOL_M  # the tolerance evaluate() counts with
     assert [m["method"] for m in doc["methods"]] == ["paper", "clamp"]  # in the order given
     first = doc["methods"][0]

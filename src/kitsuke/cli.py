@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import errno
+import json
 import os
 import re
 import sys
@@ -23,6 +24,8 @@ from kitsuke.errors import KitsukeInputError, parse_json, read_text_file
 from kitsuke.sink.video import IMAGE_SUFFIXES
 
 if TYPE_CHECKING:
+    from collections.abc import Iterator
+
     from kitsuke.core.lower_body import LowerBody
     from kitsuke.correction.metrics import Report
     from kitsuke.correction.profile import ConstraintProfile
@@ -45,8 +48,13 @@ def _load_common(args):
     if getattr(args, "map", None) is not None:
         if Path(args.map).is_file():
             joint_map = parse_json(read_text_file(args.map, "joint map"), args.map)
-            if not isinstance(joint_map, dict) or not joint_map or not all(isinstance(v, str) for v in joint_map.values()):
+            if not isinstance(joint_map, dict) or not joint_map:
                 raise KitsukeInputError(args.map, 'a joint map must be a non-empty JSON object {"role": "joint name", ...}')
+            for role, name in joint_map.items():
+                if not isinstance(name, str):
+                    raise KitsukeInputError(args.map, f"{role!r} maps to {json.dumps(name)}, not a joint's name (a string)")
+        elif "=" not in args.map and args.map.strip(" ,"):  # neither a file nor role=Joint pairs: a file not there
+            raise KitsukeInputError(f"--map {args.map}", "no such file, and not role=JointName pairs")
         else:
             joint_map = parse_map_argument(args.map)
     clip = read_bvh(args.input, units=args.units, joint_map=joint_map)
@@ -110,20 +118,21 @@ def cmd_correct(args: argparse.Namespace) -> int:
     fix = written_floor_fix(clip.document, clip.motion, clip.mapping, result, needed)
     report = evaluate(lower, result, profile)
     bar.update()
-    if args.plot:  # the pictures first, the BVH (what the user asked for above all) last
-        _write_plots(lower, [result], profile, args.plot, Path(args.input).name, fixes=[fix])
-        bar.update()
-    if args.report:
-        floor = fix.to_dict()
-        floor["figures"] = "the methods' figures are of the correction, before this lift and turn"
-        if needed.lifted.any() and not fix.lifted.any():  # a root without a Y position channel
-            floor["not_raised_largest_m"] = round(float(needed.lift_m.max()), 4)
-        write_report(args.report, report_json(str(args.input), profile, [report], extra={"floor": floor}))
-        bar.update()
-    write_bvh(args.output, doc)
+    with _together(args.output, args.report, args.plot) as (bvh, report_file, plots):
+        if plots:
+            _write_plots(lower, [result], profile, plots, Path(args.input).name, fixes=[fix])
+            bar.update()
+        if report_file:
+            floor = fix.to_dict()
+            floor["figures"] = "the methods' figures are of the correction, before this lift and turn"
+            if needed.lifted.any() and not fix.lifted.any():  # a root without a Y position channel
+                floor["not_raised_largest_m"] = round(float(needed.lift_m.max()), 4)
+            write_report(report_file, report_json(str(args.input), profile, [report], extra={"floor": floor}))
+            bar.update()
+        write_bvh(bvh, doc)
     bar.close()
     lifted_or_turned = fix.lifted.any() or fix.turned.any()  # the BVH has them; the figures are the corrector's
-    print(format_table([report], title=f"{args.input} ({profile.name}{', provisional' if profile.provisional else ''}"
+    print(format_table([report], title=f"{args.input} ({profile.label}{', provisional' if profile.provisional else ''}"
                                        f"{'; figures before the floor fix below' if lifted_or_turned else ''})"))
     lift = needed.lift_m
     if lift.any() and can_lift(clip.document, clip.motion):
@@ -136,6 +145,21 @@ def cmd_correct(args: argparse.Namespace) -> int:
         print(f"feet turned toe up on {_frames(int(fix.turned.any(axis=1).sum()))}, by up to "
               f"{fix.largest_turn_deg:.0f}°, so that the corrected toes stay above the floor the raw toes stood on")
     return 0
+
+
+@contextlib.contextmanager
+def _together(output: str | None, report: str | None, plots: str | None) -> Iterator[tuple[Path | None, ...]]:
+    """Temporary places for a command's output file, report and pictures' folder (None where
+    not asked for), moved into place together when the block ends without error; on any error
+    none of them is written (``sink.atomic``)."""
+    from kitsuke.sink.atomic import atomic_path, staged_folder
+
+    with contextlib.ExitStack() as stack:
+        yield (
+            stack.enter_context(atomic_path(output)) if output else None,
+            stack.enter_context(atomic_path(report)) if report else None,
+            stack.enter_context(staged_folder(plots)) if plots else None,
+        )
 
 
 def _frames(n: int) -> str:
@@ -181,12 +205,13 @@ def cmd_compare(args: argparse.Namespace) -> int:
     reach = profile.knee.reach is not None and profile.ankle.reach is not None
     methods = METHODS if reach else tuple(m for m in METHODS if m != "paper-no-reach")  # else the same as paper
     results, reports = compare_reports(lower, profile, methods)
-    print(format_table(reports, title=f"{Path(args.input).name}: {lower.n_frames} frames, profile {profile.name}"
+    print(format_table(reports, title=f"{Path(args.input).name}: {lower.n_frames} frames, profile {profile.label}"
                                       + ("" if reach else " (no reach: paper-no-reach is paper)")))
-    if args.report:
-        write_report(args.report, report_json(str(args.input), profile, reports))
-    if args.plot:
-        _write_plots(lower, results, profile, args.plot, Path(args.input).name)
+    with _together(None, args.report, args.plot) as (_, report_file, plots):
+        if report_file:
+            write_report(report_file, report_json(str(args.input), profile, reports))
+        if plots:
+            _write_plots(lower, results, profile, plots, Path(args.input).name)
     return 0
 
 
@@ -384,7 +409,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         write_summary(run, stage / "summary.json", {
             "input": args.input, "garment": garment.name, "garment_source": garment.source,
             "garment_sha256": garment.sha256, "body": args.body, "tailored": bool(args.tailor),
-            "waist_up": waist_up, "method": args.method, "profile": profile.name if method else None, "kitsuke_version": __version__,
+            "waist_up": waist_up, "method": args.method, "profile": profile.name if method else None,
+            "profile_source": profile.source if method else None, "kitsuke_version": __version__,
             "date": datetime.now(UTC).isoformat(timespec="seconds")})
     out = Path(args.output)
     s = run.summary()
@@ -652,7 +678,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp = sub.add_parser("correct", help="correct a BVH clip into the kimono's region")
     clip_args(sp)
     sp.add_argument("-o", "--output", required=True, help="corrected BVH")
-    sp.add_argument("--profile", help="constraint profile JSON (default: packaged)")
+    sp.add_argument("--profile", help=profile_help)
     sp.add_argument("--report", help="write figures of merit as JSON")
     sp.add_argument("--plot", help="write floor.png, heights.png and steps.png into this folder")
     sp.add_argument("--method", default="paper", choices=METHODS, help=method_help)
@@ -789,9 +815,14 @@ def check_outputs(args: argparse.Namespace) -> None:
     from kitsuke.sink.atomic import check_output
 
     source = args.camera if args.command == "live" else getattr(args, "input", None)  # a file played as the camera
+    given: dict[Path, str] = {}
     for attr, folder, want in OUTPUTS.get(args.command, ()):
         value = getattr(args, attr, None)
         if value is not None:
+            flag = "-o" if attr == "output" else f"--{attr}"
+            same = given.setdefault(Path(value).resolve(), flag)
+            if same != flag:  # the run would write one over the other, or a file where its folder goes
+                raise KitsukeInputError(str(value), f"is given as both {same} and {flag}; give each its own name")
             check_output(value, folder=folder)
             if source is not None and Path(value).exists() and Path(value).resolve() == Path(source).resolve():
                 raise KitsukeInputError(str(value), "is the input itself; give the output another name")

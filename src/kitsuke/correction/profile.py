@@ -128,6 +128,9 @@ class ConstraintProfile:
         True for a profile not measured from the cloth simulation.
     provenance
         Free-form record of how it was made (method, garment, body, version, date).
+    source
+        Where it was read from: a file's path, ``kitsuke:NAME.json`` for a shipped one, empty
+        for one made in memory (not compared: the same profile read from two places is equal).
     """
 
     name: str
@@ -135,6 +138,14 @@ class ConstraintProfile:
     ankle: LevelRegion
     provisional: bool
     provenance: dict = field(default_factory=dict)
+    source: str = field(default="", compare=False)
+
+    @property
+    def label(self) -> str:
+        """Its name, and the file it came from where that is not a shipped one: an acquired
+        profile bears its garment's and body's name (``komon-M``), as the shipped one does."""
+        shipped = not self.source or self.source.startswith("kitsuke:")
+        return self.name if shipped else f"{self.name} from {self.source}"
 
     def level(self, name: str) -> LevelRegion:
         """The region of ``name``, "knee" or "ankle" (KeyError otherwise)."""
@@ -322,6 +333,7 @@ def profile_from_json(data: dict, where: str) -> ConstraintProfile:
         ankle=built["ankle"],
         provisional=data.get("provisional", False),
         provenance=dict(provenance),
+        source=where,
     )
 
 

@@ -19,6 +19,7 @@ def report_json(
         "kitsuke_version": __version__,
         "input": source,
         "profile": profile.name,
+        "profile_source": profile.source,
         "profile_provisional": profile.provisional,
         "violation_tolerance_m": tol_m,
         "methods": [r.to_dict() for r in reports],
