@@ -286,3 +286,20 @@ def test_a_full_disk_inside_a_write_names_the_output_not_its_temporary(tmp_path)
         raise PermissionError(errno.EACCES, "Permission denied", str(tmp))
     assert caught.value.filename != str(target)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_writers_own_temporary_inside_another_is_named_by_the_output(tmp_path):
+    """``correct`` writes its BVH with ``write_bvh`` onto a temporary of its own: where that
+    writer's temporary could not be made (no inode left), the line named the outer hidden
+    temporary, ``.b.bvh.<host>.<pid>.<random>.part``."""
+    target = tmp_path / "b.bvh"
+    with pytest.raises(KitsukeInputError) as caught, atomic_path(target) as tmp, atomic_path(tmp):
+        raise KitsukeInputError(str(tmp), "cannot write here (No space left on device)")
+    assert caught.value.where == str(target) and caught.value.problem == "cannot write here (No space left on device)"
+    with pytest.raises(KitsukeInputError) as caught, staged_folder(tmp_path / "plots") as stage:
+        raise KitsukeInputError(str(stage / "heights.png"), "cannot write here (No space left on device)")
+    assert caught.value.where == str(tmp_path / "plots" / "heights.png")
+    with pytest.raises(KitsukeInputError) as caught, atomic_path(target):
+        raise KitsukeInputError("in.bvh:12", "bad number")  # an input's error stays as it was
+    assert caught.value.where == "in.bvh:12"
+    assert list(tmp_path.iterdir()) == []

@@ -128,22 +128,33 @@ _STAGE_PREFIX = ".kitsuke-stage."
 _FULL = (errno.ENOSPC, errno.EDQUOT, errno.EFBIG)
 
 
+def _as_given(where: str, target: Path, tmp: Path) -> str | None:
+    """``where`` with ``tmp`` (a temporary file, or a staging folder) put back as ``target``, the
+    output the user named; None when ``where`` is not ``tmp`` or inside it."""
+    path = Path(where)
+    return str(target / path.relative_to(tmp)) if path.is_relative_to(tmp) else None
+
+
 @contextlib.contextmanager
 def _naming(target: Path, tmp: Path) -> Iterator[None]:
-    """Re-raise a full disk's ``OSError`` from writing ``tmp`` (a temporary file, or a staging
-    folder and what is in it) as of ``target``, the output the user named: the error names no
-    file, or the temporary's hidden name, which the user never gave and which is removed."""
+    """Re-raise an error about ``tmp`` or a file in it as about ``target``: the temporaries'
+    hidden names are not what the user gave, and they are removed. A full disk's ``OSError``
+    that names no file (a buffer flushed) is of ``target``; a ``KitsukeInputError`` of a
+    temporary written inside this one (a writer's own ``atomic_path`` on it) names it too."""
     try:
         yield
+    except KitsukeInputError as exc:
+        given = _as_given(exc.where, target, tmp)
+        if given is None:
+            raise
+        raise KitsukeInputError(given, exc.problem) from exc
     except OSError as exc:
         if exc.errno not in _FULL:
             raise
-        name = target
-        if exc.filename is not None:
-            if not Path(exc.filename).is_relative_to(tmp):
-                raise  # another file's error names that file
-            name = target / Path(exc.filename).relative_to(tmp)  # the target itself where it is tmp
-        raise OSError(exc.errno, exc.strerror or os.strerror(exc.errno), str(name)) from exc
+        name = str(target) if exc.filename is None else _as_given(str(exc.filename), target, tmp)
+        if name is None:
+            raise  # another file's error names that file
+        raise OSError(exc.errno, exc.strerror or os.strerror(exc.errno), name) from exc
 
 
 def _host() -> str:
