@@ -122,21 +122,41 @@ def test_ffmpeg_stopped_by_a_full_disk_leaves_no_file_and_says_so(tmp_path, fram
     assert list(tmp_path.iterdir()) == []
 
 
-def test_ffmpegs_own_error_lines_are_kept_for_kitsukes_line():
+def test_ffmpegs_own_error_lines_are_kept_for_kitsukes_line(tmp_path):
     """ffmpeg writes to the standard error it inherits: on a full disk two lines of its own
-    ("[out#0/mp4 @ 0x...] Error closing file: No space left on device") stood above kitsuke's
-    (a tmpfs filled by hand; a file-size limit makes ffmpeg fail silently)."""
+    ("[out#0/mp4 @ 0x...] Error writing trailer: No space left on device") stood above
+    kitsuke's (a tmpfs filled by hand; under a file-size limit ffmpeg fails silently). A
+    frame libx264 cannot take makes it say why, nine lines, the first the cause."""
     import tempfile
 
-    from kitsuke.sink.video import _last_line, _stderr_into
+    from kitsuke.sink.video import _first_line, _stderr_into
 
-    child = "import sys; sys.stderr.write('[out#0/mp4 @ 0x5a] Error writing trailer\\n[out#0/mp4 @ 0x5a] Error closing file: No space left on device\\n')"
+    child = ("import sys; sys.stderr.write('[out#0/mp4 @ 0x5a] Error writing trailer: No space left on device\\n"
+             "[out#0/mp4 @ 0x5a] Error closing file: No space left on device\\n')")
     with tempfile.TemporaryFile() as log:
         with _stderr_into(log):
             subprocess.run([sys.executable, "-c", child], check=True)
-        assert _last_line(log) == "Error closing file: No space left on device"
+        assert _first_line(log) == "Error writing trailer: No space left on device"
     with tempfile.TemporaryFile() as log:
-        assert _last_line(log) == "" and _last_line(None) == ""
+        assert _first_line(log) == "" and _first_line(None) == ""
+    code = textwrap.dedent(f"""
+        import sys
+        import numpy as np
+        from kitsuke.errors import KitsukeInputError
+        from kitsuke.sink.video import VideoWriter
+        try:
+            with VideoWriter({str(tmp_path / "wide.mp4")!r}, fps=30, size=(65536, 2)) as video:
+                for _ in range(5):
+                    video.write(np.zeros((2, 65536, 3), np.uint8))
+        except KitsukeInputError as err:
+            print(err)
+            sys.exit(2)
+    """)
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=False)
+    assert run.returncode == 2 and run.stderr == "", (run.stdout, run.stderr)
+    assert "wide.mp4: ffmpeg stopped at frame " in run.stdout
+    assert "; ffmpeg: invalid width x height (65536x2); nothing written" in run.stdout
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_bad_sizes_and_empty_video_are_refused(tmp_path):

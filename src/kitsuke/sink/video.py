@@ -57,7 +57,8 @@ def _stderr_into(log: BinaryIO) -> Iterator[None]:
     inherits it: ffmpeg's own error lines ("Error closing file: No space left on device") then
     go to ``log``, for kitsuke's one line to quote, not to the terminal beside it. Anything
     this process writes to fd 2 meanwhile goes there too; the start takes milliseconds."""
-    sys.stderr.flush()
+    if sys.stderr is not None:  # None where Python started without one (2>&-)
+        sys.stderr.flush()
     saved = os.dup(2)
     try:
         os.dup2(log.fileno(), 2)
@@ -67,13 +68,15 @@ def _stderr_into(log: BinaryIO) -> Iterator[None]:
         os.close(saved)
 
 
-def _last_line(log: BinaryIO | None) -> str:
-    """The last line ``log`` holds, less ffmpeg's ``[out#0/mp4 @ 0x...]`` prefix ('' if none)."""
+def _first_line(log: BinaryIO | None) -> str:
+    """The first line ``log`` holds, less ffmpeg's ``[out#0/mp4 @ 0x...]`` prefixes ('' if none):
+    the cause ("invalid width x height"; "Error writing trailer: No space left on device"),
+    where the lines after it are what followed from it."""
     if log is None:
         return ""
     log.seek(0)
     lines = [ln.strip() for ln in log.read().decode("utf-8", "replace").splitlines() if ln.strip()]
-    return re.sub(r"^\[[^\]]*\]\s*", "", lines[-1]) if lines else ""
+    return re.sub(r"^(\[[^\]]*\]\s*)+", "", lines[0]) if lines else ""
 
 
 class VideoWriter:
@@ -157,9 +160,8 @@ class VideoWriter:
             with _imageio_quiet():  # its warning that ffmpeg would not stop, as it has stopped
                 self._encoder.send(rgb)
         except OSError:  # ffmpeg has gone (a disk full mid-way); imageio-ffmpeg's message is a page long
-            said = _last_line(self._log)
-            raise KitsukeInputError(str(self.path), f"ffmpeg stopped at frame {self.n_frames + 1}"
-                                    + (f" ({said})" if said else "") + "; nothing written") from None
+            raise KitsukeInputError(str(self.path), f"ffmpeg stopped at frame {self.n_frames + 1}{self._why()}; "
+                                    "nothing written") from None
         self.n_frames += 1
 
     def __exit__(
@@ -175,6 +177,14 @@ class VideoWriter:
         with held():  # ffmpeg stopped and its file renamed or removed, then any signal
             self._close(encoder, stack, exc_type, exc, tb)
 
+    def _why(self) -> str:
+        """'; ffmpeg: ITS FIRST ERROR LINE', or '; the disk is full' where ffmpeg's log holds none (on a
+        full temporary folder it could not be written either) and the target's disk is, or ''."""
+        said = _first_line(self._log)
+        if said:
+            return f"; ffmpeg: {said}"
+        return "; the disk is full" if _free_bytes(self.path) < 1 << 20 else ""
+
     def _close(self, encoder, stack: contextlib.ExitStack, exc_type, exc, tb) -> None:
         if exc_type is None and self.n_frames == 0:
             err = KitsukeInputError(str(self.path), "no frames written; no video made")
@@ -187,11 +197,8 @@ class VideoWriter:
                 encoder.close()  # flushes and waits for ffmpeg
                 problem = mp4.problem(self._tmp) if self._tmp is not None else None  # ffmpeg's status is not read
                 if problem is not None:
-                    said = _last_line(self._log)
-                    why = f"; ffmpeg: {said}" if said else ("; the disk is full" if _free_bytes(self.path) < 1 << 20
-                                                             else "")
-                    raise KitsukeInputError(str(self.path), f"ffmpeg did not finish the video ({problem}{why}); "
-                                            "nothing written")
+                    raise KitsukeInputError(str(self.path), f"ffmpeg did not finish the video ({problem}"
+                                            f"{self._why()}); nothing written")
             except BaseException as err:
                 stack.__exit__(type(err), err, err.__traceback__)
                 raise
