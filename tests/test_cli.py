@@ -505,6 +505,7 @@ def test_acquire_names_a_profile_that_is_not_json(tmp_path):
     # a file that is not there was read as pairs: "expected role=JointName, got '.../none.json'"
     (("inspect", KICK, "--map", "OUT/none.json"), "none.json: no such file, and not role=JointName pairs"),
     (("inspect", KICK, "--map", "OUT/five.json"), "five.json: 'hip_l' maps to 5, not a joint's name (a string)"),
+    (("inspect", KICK, "--map", "OUT"), "a folder, not a joint map file, and not role=JointName pairs"),
     (("correct", KICK, "-o", "OUT/c.txt"), "c.txt: this output is written as .bvh; name it so"),
     (("correct", KICK, "-o", "OUT/c.bvh", "--report", "OUT/r.csv"), "r.csv: this output is written as .json"),
     (("render", KICK, "-o", "OUT/x.avi"), "x.avi: this output is written as .mp4; name it so"),
@@ -729,8 +730,16 @@ def test_a_full_disk_names_the_output_it_could_not_write(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
-def _limited(limit_bytes: int, *args) -> subprocess.CompletedProcess:
-    """``kitsuke ARGS`` unable to write a file past ``limit_bytes`` (EFBIG, as a disk that fills)."""
+def _limited(limit_bytes: int, tmp_path: Path, *args) -> subprocess.CompletedProcess:
+    """``kitsuke ARGS`` unable to write a file past ``limit_bytes`` (EFBIG, as a disk that fills).
+
+    The same command runs first without the limit, its outputs in a folder beside ``tmp_path``:
+    numba's cache files (240-300 kB) are written by the first run that compiles the kernels,
+    and under the limit that write would fail instead of the output's.
+    """
+    warm = tmp_path.with_name(tmp_path.name + "-warm")
+    r = run(*(str(a).replace(str(tmp_path), str(warm)) for a in args))
+    assert r.returncode == 0, r.stderr
     code = ("import resource, signal, sys; signal.signal(signal.SIGXFSZ, signal.SIG_IGN); "
             f"resource.setrlimit(resource.RLIMIT_FSIZE, ({limit_bytes}, resource.getrlimit(resource.RLIMIT_FSIZE)[1])); "
             "from kitsuke.cli import main; sys.exit(main(sys.argv[1:]))")
@@ -744,7 +753,7 @@ def test_correct_writes_its_bvh_report_and_plots_together_or_none(tmp_path, limi
     each complete, and stayed, with the folder made for them, when a later one or the BVH
     could not be written; the line named the BVH and the pictures' folder both."""
     bow = MOCAP / "bandai_bow_normal_001.bvh"
-    proc = _limited(limit_bytes, "correct", bow, "-o", tmp_path / "b.bvh", "--report", tmp_path / "r.json",
+    proc = _limited(limit_bytes, tmp_path, "correct", bow, "-o", tmp_path / "b.bvh", "--report", tmp_path / "r.json",
                     "--plot", tmp_path / "plots")
     assert proc.returncode == 2 and proc.stderr == f"kitsuke: {tmp_path / fails}: File too large\n", proc.stderr
     assert list(tmp_path.iterdir()) == []
@@ -753,7 +762,7 @@ def test_correct_writes_its_bvh_report_and_plots_together_or_none(tmp_path, limi
 def test_acquire_on_a_full_disk_names_the_file(tmp_path):
     """The line read "kitsuke: No space left on device": the acquisition's outputs are not
     options the command's checks name (-o is a file or a folder)."""
-    proc = _limited(20_000, "acquire", "--coarse", "--step-deg", 30, "--bisection-steps", 2, "-o", tmp_path / "p.json")
+    proc = _limited(20_000, tmp_path, "acquire", "--coarse", "--step-deg", 30, "--bisection-steps", 2, "-o", tmp_path / "p.json")
     assert proc.returncode == 2, proc.stderr
     assert proc.stderr == f"kitsuke: {tmp_path / 'p_report' / 'regions.png'}: File too large\n"
     assert list(tmp_path.iterdir()) == []
@@ -764,7 +773,7 @@ def test_simulate_on_a_full_disk_says_one_line(tmp_path):
     wrote on the closed file: seven lines of "Exception ignored ... seek of closed file" after
     kitsuke's."""
     out = tmp_path / "sim"
-    proc = _limited(150_000, "simulate", MOCAP / "bandai_bow_normal_001.bvh", "--max-frames", 30, "-o", out)
+    proc = _limited(150_000, tmp_path, "simulate", MOCAP / "bandai_bow_normal_001.bvh", "--max-frames", 30, "-o", out)
     assert proc.returncode == 2 and proc.stderr == f"kitsuke: {out / 'vertices.npz'}: File too large\n", proc.stderr
     assert list(tmp_path.iterdir()) == []
 
@@ -773,13 +782,36 @@ def test_simulate_on_a_full_disk_says_one_line(tmp_path):
     ("correct", ("-o", "x.bvh", "--plot", "x.bvh")),
     ("correct", ("-o", "x.bvh", "--report", "r.json", "--plot", "r.json")),
     ("compare", ("--report", "r.json", "--plot", "r.json")),
+    ("correct", ("-o", "x.bvh", "--plot", "./sub/../x.bvh/")),
 ])
 def test_one_path_given_for_two_outputs_is_refused_before_any_work(tmp_path, command, outputs):
     """``--plot`` named as ``-o``: the pictures were written into a folder of that name, then
     the BVH refused (a folder in the way), the pictures left; compare wrote its report, then
     failed on the pictures."""
     proc = run(command, MOCAP / "bandai_bow_normal_001.bvh", *outputs, cwd=tmp_path)
-    first, second = outputs[outputs.index(outputs[-1]) - 1], outputs[-2]
+    first, second = outputs[-4], outputs[-2]
     assert proc.returncode == 2 and proc.stdout == ""
     assert proc.stderr == f"kitsuke: {outputs[-1]}: is given as both {first} and {second}; give each its own name\n"
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("command, outputs", [
+    ("correct", ("-o", "x.bvh", "--plot", "x.bvh/sub")),
+    ("compare", ("--report", "r.json", "--plot", "r.json/p")),
+])
+def test_an_output_inside_a_file_output_is_refused_before_any_work(tmp_path, command, outputs):
+    """The pictures were written and moved into ``x.bvh/sub``, then the BVH could not be
+    renamed over the folder they made, and they stayed."""
+    proc = run(command, MOCAP / "bandai_bow_normal_001.bvh", *outputs, cwd=tmp_path)
+    assert proc.returncode == 2 and proc.stdout == ""
+    assert proc.stderr == (f"kitsuke: {outputs[-1]}: {outputs[-2]} and {outputs[-4]} are one inside the other; give "
+                           "each its own place\n")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_symlink_loop_as_an_output_is_written_over_as_before(tmp_path):
+    """Path.resolve raises on a loop in Python 3.11: the same-path check printed a traceback."""
+    (tmp_path / "loop.bvh").symlink_to("loop.bvh")
+    r = run("correct", MOCAP / "bandai_bow_normal_001.bvh", "-o", "loop.bvh", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert (tmp_path / "loop.bvh").is_file() and not (tmp_path / "loop.bvh").is_symlink()

@@ -54,7 +54,8 @@ def _load_common(args):
                 if not isinstance(name, str):
                     raise KitsukeInputError(args.map, f"{role!r} maps to {json.dumps(name)}, not a joint's name (a string)")
         elif "=" not in args.map and args.map.strip(" ,"):  # neither a file nor role=Joint pairs: a file not there
-            raise KitsukeInputError(f"--map {args.map}", "no such file, and not role=JointName pairs")
+            what = "a folder, not a joint map file" if Path(args.map).is_dir() else "no such file"
+            raise KitsukeInputError(f"--map {args.map}", f"{what}, and not role=JointName pairs")
         else:
             joint_map = parse_map_argument(args.map)
     clip = read_bvh(args.input, units=args.units, joint_map=joint_map)
@@ -152,6 +153,7 @@ def _together(output: str | None, report: str | None, plots: str | None) -> Iter
     """Temporary places for a command's output file, report and pictures' folder (None where
     not asked for), moved into place together when the block ends without error; on any error
     none of them is written (``sink.atomic``)."""
+    from kitsuke.signals import held
     from kitsuke.sink.atomic import atomic_path, staged_folder
 
     with contextlib.ExitStack() as stack:
@@ -160,6 +162,8 @@ def _together(output: str | None, report: str | None, plots: str | None) -> Iter
             stack.enter_context(atomic_path(report)) if report else None,
             stack.enter_context(staged_folder(plots)) if plots else None,
         )
+        with held():  # the renames, all of them, before a signal stops the run between two
+            stack.close()
 
 
 def _frames(n: int) -> str:
@@ -815,14 +819,22 @@ def check_outputs(args: argparse.Namespace) -> None:
     from kitsuke.sink.atomic import check_output
 
     source = args.camera if args.command == "live" else getattr(args, "input", None)  # a file played as the camera
-    given: dict[Path, str] = {}
+    given: dict[Path, tuple[str, bool]] = {}  # each output's real path: its flag, and whether a folder
     for attr, folder, want in OUTPUTS.get(args.command, ()):
         value = getattr(args, attr, None)
         if value is not None:
             flag = "-o" if attr == "output" else f"--{attr}"
-            same = given.setdefault(Path(value).resolve(), flag)
-            if same != flag:  # the run would write one over the other, or a file where its folder goes
-                raise KitsukeInputError(str(value), f"is given as both {same} and {flag}; give each its own name")
+            real = Path(os.path.realpath(value))  # not Path.resolve: a symlink loop raises there
+            for other, (other_flag, other_folder) in given.items():
+                if real == other:  # the run would write one over the other, or a file where its folder goes
+                    raise KitsukeInputError(str(value), f"is given as both {other_flag} and {flag}; give each its "
+                                                        "own name")
+                inside = (real, flag) if real.is_relative_to(other) and not other_folder else (
+                    (other, other_flag) if other.is_relative_to(real) and not folder else None)
+                if inside:  # a file that would have to be a folder for the other output
+                    raise KitsukeInputError(str(value), f"{flag} and {other_flag} are one inside the other; give "
+                                                        "each its own place")
+            given[real] = (flag, folder)
             check_output(value, folder=folder)
             if source is not None and Path(value).exists() and Path(value).resolve() == Path(source).resolve():
                 raise KitsukeInputError(str(value), "is the input itself; give the output another name")
