@@ -85,6 +85,24 @@ def test_both_sleeves_face_out_however_the_arms_place_them(komon, standing, read
         assert np.array_equal(np.sort(faces, axis=1), np.sort(piece.faces, axis=1))  # the same triangles
 
 
+def test_the_sleeves_hang_at_the_first_frame_and_the_skirt_is_not_moved_for_it(komon, standing):
+    """On arms hanging straight down the sleeves are cut standing out behind; settled as the
+    skirt is (velocities cleared every step) they were still 43 cm behind the back at frame 0,
+    a plank that fell over the first half second of every render."""
+    sim = ClothSimulation.build(komon, standing)
+    kp = standing.keypoints_m[0]
+    fwd = np.cross(kp[KP["hip_l"]] - kp[KP["hip_r"]], [0.0, 1.0, 0.0])
+    fwd /= np.linalg.norm(fwd)
+    for name in ("sleeve_l", "sleeve_r"):
+        pc = sim.mesh.pieces[name]
+        behind_m = -float(((sim.positions_m[pc.start:pc.stop] - kp[0]) @ fwd).min())
+        assert behind_m < 0.30, (name, behind_m)
+    skirt = sim.mesh.pieces["skirt"].stop
+    before = sim.positions_m[:skirt].copy()
+    sim.drape_sleeves(kp, standing.up_at(0), seconds=0.2)
+    assert np.array_equal(sim.positions_m[:skirt], before)  # put back to the bit after every step
+
+
 def test_restoring_a_snapshot_steps_on_as_before(komon, standing):
     sim = ClothSimulation.build(komon, standing)
     state = sim.snapshot()

@@ -54,6 +54,12 @@ LAYER_REACH_M = 0.03  # a front pair slid further apart than this across the rad
 # straight is dressed standing and stepped into: dressed in place, the Bandai walk's
 # forward knee began 9 cm outside the skirt and stayed there for 16 frames.
 STEP_IN_M = 0.02
+# After the settle the sleeves alone fall for this long, keeping this share of their velocity
+# each step (``ClothSimulation.drape_sleeves``): on arms hanging straight down they are cut
+# standing out behind (``_sleeve_axes``), and the quasi-static settle left them there, 43 cm
+# behind the back at frame 0, falling over the clip's first half second.
+SLEEVE_DRAPE_S = 1.0
+SLEEVE_DRAPE_KEEP = 0.9
 
 
 @dataclass(frozen=True)
@@ -328,6 +334,7 @@ class ClothSimulation:
         else:
             sim.reset(first, up)
             sim.settle(first, settings.settle_s, pelvis_up=up)
+        sim.drape_sleeves(first, up)
         return sim
 
     # ------------------------------------------------------------------ state
@@ -475,6 +482,22 @@ class ClothSimulation:
             for _ in range(n):
                 self.step(then, SOLVER_FRAME_S, pelvis_up=pelvis_up)
                 self._v[:] = 0.0
+        self.frames, self.resets = frames, resets
+
+    def drape_sleeves(self, kp: np.ndarray, pelvis_up: np.ndarray | None = None,
+                      seconds: float = SLEEVE_DRAPE_S) -> None:
+        """Let the sleeves fall on the still pose ``kp`` (17, 3) for ``seconds``, damped
+        (``SLEEVE_DRAPE_KEEP``), then come to rest; the skirt is put back after every step, as
+        it was to the bit: nothing joins it to the sleeves. Not counted as frames."""
+        skirt = self.mesh.pieces["skirt"].stop
+        x, v = self._x[:skirt].copy(), self._v[:skirt].copy()
+        frames, resets = self.frames, self.resets
+        for _ in range(round(seconds * SOLVER_FPS)):
+            self.step(kp, SOLVER_FRAME_S, measure_legs=False, pelvis_up=pelvis_up)
+            self._x[:skirt], self._v[:skirt] = x, v
+            self._v[skirt:] *= SLEEVE_DRAPE_KEEP
+        self._v[skirt:] = 0.0
+        self._all[:skirt] = x
         self.frames, self.resets = frames, resets
 
     def snapshot(self) -> ClothState:
