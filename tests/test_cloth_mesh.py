@@ -67,3 +67,42 @@ def test_edge_rest_lengths_match_rest_shape(mesh):
     d = np.linalg.norm(mesh.rest_m[e[:, 0]] - mesh.rest_m[e[:, 1]], axis=1)
     np.testing.assert_allclose(d, mesh.edge_rest_m)
     assert (mesh.edge_rest_m > 1e-4).all()
+
+
+def _reads_forward(mesh, positions_m: np.ndarray, name: str) -> float:
+    """Share of piece ``name``'s triangles on which, seen from outside, the image's right (u)
+    crossed with its down (v: the renderer puts its top row at v = 0) points into the cloth,
+    as on a page; triangles across a tube's seam (u wrapping round to 0) left out."""
+    faces = mesh.outward_faces(positions_m, name)
+    p0, p1, p2 = (positions_m[faces[:, k]] for k in range(3))
+    uv = mesh.outward_uv(positions_m)  # as the renderer and the mesh files take it
+    t0, t1, t2 = (uv[faces[:, k]] for k in range(3))
+    e1, e2, d1, d2 = p1 - p0, p2 - p0, t1 - t0, t2 - t0
+    det = d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]
+    keep = (np.abs(det) > 1e-12) & (np.maximum(np.abs(d1[:, 0]), np.abs(d2[:, 0])) < 0.1)
+    # the surface's gradients along u and v, per triangle (the usual tangent-space solve)
+    right = (e1 * d2[:, 1:2] - e2 * d1[:, 1:2])[keep] / det[keep, None]
+    down = (e2 * d1[:, 0:1] - e1 * d2[:, 0:1])[keep] / det[keep, None]
+    side = np.einsum("ij,ij->i", np.cross(right, down), np.cross(e1, e2)[keep])
+    return float((side < 0).mean())
+
+
+def test_a_pattern_reads_the_right_way_round_from_outside(mesh):
+    """The skirt's u ran round it toward the wearer's right: a pattern's "UP" read "qU" on the
+    skirt, and the right way on the sleeves and the upper body."""
+    from kitsuke.cloth.simulation import ClothSimulation
+    from kitsuke.core.body_pose import body_pose_from_motion
+    from kitsuke.core.lower_body import lower_body_from_motion
+    from kitsuke.core.mapping import find_mapping
+    from kitsuke.experiment.paper_motions import paper_motion
+
+    assert _reads_forward(mesh, mesh.rest_m, "skirt") == 1.0
+    assert _reads_forward(mesh, mesh.rest_m, "obi") == 1.0
+    assert _reads_forward(mesh, mesh.rest_m, "upper") > 0.95  # a few triangles fold at the collar
+    motion = paper_motion("front_lift")  # the sleeves' rest is a layout: read them as worn
+    mapping = find_mapping(motion.skeleton, "front_lift")
+    pose = body_pose_from_motion(motion, lower_body_from_motion(motion, mapping), mapping)
+    sim = ClothSimulation.build(load_garment("komon"), pose)
+    for name in ("sleeve_l", "sleeve_r"):  # the left sleeve's layout faces in on this skeleton: mirrored
+        assert _reads_forward(sim.mesh, sim.positions_m, name) > 0.9, name
+    assert not np.array_equal(sim.mesh.outward_uv(sim.positions_m), sim.mesh.uv_m)

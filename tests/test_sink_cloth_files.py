@@ -57,8 +57,6 @@ def test_npz_strain_is_that_of_its_own_frames_vertices(run, tmp_path):
         assert data["max_strain"][f] == pytest.approx(strain.max(), abs=1e-4)  # float32 vertices
 
 
-# numpy's own ZipFile, left open by the failed savez, complains when collected
-@pytest.mark.filterwarnings("ignore::pytest.PytestUnraisableExceptionWarning")
 def test_npz_failing_midway_leaves_the_old_file(run, tmp_path):
     # A diagnostic that cannot be pickled: savez fails after writing the arrays before it.
     path = tmp_path / "v.npz"
@@ -78,7 +76,7 @@ def test_ply_is_that_frames_vertices_and_faces(run, tmp_path):
     assert write_mesh(run, 1, path) == [path]
     loaded = trimesh.load(path, process=False, force="mesh")
     np.testing.assert_array_equal(loaded.vertices, run.positions_m[1])
-    np.testing.assert_array_equal(loaded.faces, run.sim.mesh.faces())
+    np.testing.assert_array_equal(loaded.faces, run.sim.mesh.outward_faces(run.positions_m[1]))
     assert not np.allclose(run.positions_m[1], run.positions_m[0], atol=1e-6)  # a frame of its own
 
 
@@ -116,7 +114,7 @@ def test_mesh_has_each_piece_with_its_frames_vertices_uvs_and_texture(run, tmp_p
             tol = 1e-7  # text with 8 decimals
         else:
             g = scene.geometry[name]
-            np.testing.assert_array_equal(g.faces, piece.faces - piece.start)
+            np.testing.assert_array_equal(g.faces, m.outward_faces(run.positions_m[1], name) - piece.start)
             mat = g.visual.material
             vertices, uv_read, image = g.vertices, g.visual.uv, mat.baseColorTexture
             assert (mat.metallicFactor, mat.doubleSided) == (0.0, True)  # cloth, both sides, as rendered
@@ -127,7 +125,7 @@ def test_mesh_has_each_piece_with_its_frames_vertices_uvs_and_texture(run, tmp_p
         # the renderer's tiling: u times the tiles per metre, v that times the image's width over its
         # height, and v negated (the renderer's v = 0 is the image's top row, OBJ's its bottom)
         w, h = image.size
-        fabric = m.uv_m[piece.start:piece.stop]
+        fabric = m.outward_uv(run.positions_m[1])[piece.start:piece.stop]  # a turned sleeve's mirrored
         np.testing.assert_allclose(uv_read, np.stack([fabric[:, 0] * per_m, -fabric[:, 1] * per_m * w / h], 1),
                                    rtol=0, atol=1e-5)
 

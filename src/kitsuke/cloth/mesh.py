@@ -172,8 +172,28 @@ class GarmentMesh:
         if name is None:
             return np.concatenate([self.outward_faces(positions_m, n) for n in self.pieces])
         piece = self.pieces[name]
+        return _turned(piece.faces) if self._sleeve_turned(positions_m, name) else piece.faces
+
+    def outward_uv(self, positions_m: np.ndarray) -> np.ndarray:
+        """(N, 2) ``uv_m``, with u mirrored on each sleeve that ``outward_faces`` turns at
+        ``positions_m`` (N, 3): a pattern then reads the right way round from outside on both
+        sleeves, whichever way the arms place them (one of the two read mirrored, the left on
+        the paper's skeleton, the right on the Bandai bow)."""
+        out = self.uv_m
+        for name in ("sleeve_l", "sleeve_r"):
+            if self._sleeve_turned(positions_m, name):
+                p = self.pieces[name]
+                out = out.copy() if out is self.uv_m else out
+                u = out[p.start:p.stop, 0]
+                out[p.start:p.stop, 0] = u.max() + u.min() - u
+        return out
+
+    def _sleeve_turned(self, positions_m: np.ndarray, name: str) -> bool:
+        """Whether piece ``name``'s layout faces into the body at ``positions_m``: a sleeve whose
+        front panel's normals point toward its back panel (never another piece)."""
         if not name.startswith("sleeve"):
-            return piece.faces
+            return False
+        piece = self.pieces[name]
         cols = self.sleeve_cols
         rows = (piece.stop - piece.start) // cols
         drop = rows // 2  # rows 0..drop the front panel, down to the fold; the back panel after
@@ -182,7 +202,7 @@ class GarmentMesh:
         front = ((piece.faces - piece.start) // cols <= drop).all(axis=1)
         tri = positions_m[piece.faces[front]]
         facing = np.einsum("ij,j->", np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), toward)
-        return piece.faces if facing >= 0 else _turned(piece.faces)
+        return bool(facing < 0)
 
 
 PIECE_NAMES = ("skirt", "sleeve_l", "sleeve_r", "upper", "obi")
@@ -271,7 +291,9 @@ def skirt_grid(
         pos[r, :, 2] = b * np.cos(t) * grow - 0.01
         pos[r, :, 1] = y_top + h * (y_hem - y_top)
         under_turn[r] = turns
-    uv = np.stack(np.meshgrid(u, np.linspace(0.0, y_top - y_hem, rows)), -1).reshape(-1, 2)
+    # u runs the other way from the columns, which go round toward the wearer's right: seen from
+    # outside, a pattern's right is then the viewer's right ("UP" on the fabric read "qU")
+    uv = np.stack(np.meshgrid(width - u, np.linspace(0.0, y_top - y_hem, rows)), -1).reshape(-1, 2)
     # Layer pairs: every over-layer vertex (second turn) with the under-layer
     # vertex of the same row closest in angle one turn earlier.
     pairs = []

@@ -140,7 +140,7 @@ def body_layers(keypoints_m: np.ndarray, body: CollisionBody, prefix: str = "",
 def kimono_layers(positions_m: np.ndarray, mesh: GarmentMesh, look: Look) -> list[MeshLayer]:
     """The garment's vertices (N, 3) as the ``kimono`` and ``obi`` layers."""
     x = positions_m.astype(np.float32)
-    uv = mesh.uv_m.astype(np.float32)
+    uv = mesh.outward_uv(positions_m).astype(np.float32)  # a turned sleeve's pattern mirrored back
     obi = mesh.pieces["obi"]  # the last piece: each layer gets only its own vertices
     main = [mesh.pieces[n].faces for n in ("skirt", "sleeve_l", "sleeve_r", "upper")]
     return [
