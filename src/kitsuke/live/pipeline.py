@@ -432,8 +432,9 @@ class TryOn:
             if self.keep_masks:
                 masks["erased"] = np.any(base != image, axis=2)
         out = composite_over(base, rgba, out=base if base is not image else None)  # erase made a copy
-        if self.debug:
-            for layer_kp, colour in ((raw_kp, (230, 60, 60)), (kp, (40, 200, 90))):
+        if self.debug:  # the uncorrected panel's skeleton is the raw one: drawn red, not the same again in green
+            shown = [(raw_kp, (230, 60, 60))] + ([] if np.array_equal(kp, raw_kp) else [(kp, (40, 200, 90))])
+            for layer_kp, colour in shown:
                 sk = self._renderer.render([skeleton_layer(layer_kp)], cam)
                 out[sk[:, :, 3] > 0] = colour
         return out, masks
