@@ -27,6 +27,7 @@ from tqdm import tqdm
 
 from kitsuke.cloth.garment import PATTERNS as GARMENT_PATTERNS
 from kitsuke.cloth.garment import PRESETS
+from kitsuke.correction.profile import load_profile
 from kitsuke.errors import KitsukeInputError
 from kitsuke.live.pipeline import Stepped, TryOn, TryOnFrame
 from kitsuke.live.threads import RunStats, run_pipeline
@@ -77,6 +78,8 @@ class TryOnOptions:
         Skeletons drawn over the frame.
     erase_raw
         Erase the raw legs the correction moved.
+    profile
+        The constraint profile: a JSON file or a shipped one's name (None: komon M).
     """
 
     garment: str = "komon"
@@ -87,6 +90,7 @@ class TryOnOptions:
     fov_y_deg: float = 55.0
     debug: bool = False
     erase_raw: bool = True
+    profile: str | None = None
 
     def __post_init__(self) -> None:
         lo, hi = FOV_RANGE_DEG
@@ -107,7 +111,7 @@ class Dresser:
             self._own_ctx = None
         common = {"garment": options.garment, "pattern": options.pattern, "body": options.body,
                   "fov_y_deg": options.fov_y_deg, "mirror": options.mirror, "static": static,
-                  "debug": options.debug, "ctx": ctx}
+                  "debug": options.debug, "ctx": ctx, "profile": load_profile(options.profile)}
         self.corrected = self.raw = None
         try:
             self.corrected = TryOn(correct=True, erase_raw=options.erase_raw, **common)
