@@ -31,6 +31,38 @@ def test_image_dresses_a_photo(tmp_path):
     assert np.abs(left - right).mean() > 1.0  # the two differ where the correction acted
 
 
+@pytest.mark.parametrize("args, note", [
+    (("--garment", "yukata", "--body", "L"), "acquired for komon on body M; this run dresses yukata on body L"),
+    (("--garment", "yukata", "--body", "M", "--profile", "yukata-M"), None),
+])
+def test_image_corrects_with_the_profile_asked_for_and_says_when_it_is_anothers(tmp_path, args, note):
+    """image, video and live corrected with komon M whatever was dressed, and said nothing
+    (render says so); they now take --profile, as render does."""
+    r = _kitsuke("image", IMAGES / "messi5.jpg", "-o", tmp_path / "y.png", *args)
+    assert r.returncode == 0, r.stderr
+    if note is None:
+        assert r.stderr.strip() == ""
+    else:
+        assert r.stderr.count("\n") == 1 and note in r.stderr and r.stderr.startswith("kitsuke: note: ")
+
+
+def test_debug_draws_the_uncorrected_panels_skeleton_red(tmp_path):
+    """The uncorrected panel's corrected skeleton is its raw one: drawn green over the red,
+    where the help says raw is red."""
+    out = tmp_path / "debug.png"
+    r = _kitsuke("image", IMAGES / "messi5.jpg", "-o", out, "--compare", "--debug")
+    assert r.returncode == 0, r.stderr
+    img = read_image(out).image.astype(int)
+    left, right = img[:, :548], img[:, 548:]
+
+    def count(panel, colour):
+        return int((np.abs(panel - np.array(colour)).max(axis=2) == 0).sum())
+
+    red, green = (230, 60, 60), (40, 200, 90)
+    assert count(left, red) > 200 and count(left, green) == 0
+    assert count(right, green) > 200 and count(right, red) > 0  # the raw legs beside the corrected
+
+
 @pytest.mark.parametrize("case", ["nobody", "missing", "garbage"])
 def test_image_bad_input_is_one_line_and_no_file(tmp_path, case):
     src = tmp_path / "in.png"
@@ -303,3 +335,4 @@ def test_kitsuke_live_says_what_it_took_and_what_the_source_skipped(person_video
     said = re.search(r"kitsuke live: (\d+) frames, [0-9.]+ fps, (\d+) dropped, (\d+) skipped by the source", r.stdout)
     assert said and int(said.group(1)) == 5, r.stdout
     assert int(said.group(1)) + int(said.group(2)) + int(said.group(3)) <= 40
+    assert r.stdout.rstrip().endswith("; stopped at --max-frames 5")  # was "; stopped", as by a key

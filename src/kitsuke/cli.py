@@ -481,6 +481,9 @@ def cmd_render(args: argparse.Namespace) -> int:
     size = _size(args.size)
     views = _views(args.view)
     _at_least_one(args.max_frames, "--max-frames")
+    if args.compare and args.method == "none":  # it drew the one panel and said nothing of --compare
+        raise KitsukeInputError("--compare --method none", "nothing to compare the uncorrected clip with; "
+                                "leave one out")
     clip, profile = _load_common(args)
     garment = load_garment(args.garment)
     stride = stride_for(clip.motion.frame_time_s)
@@ -502,7 +505,7 @@ def cmd_render(args: argparse.Namespace) -> int:
                         debug_profile=profile if args.debug else None, fps=1.0 / raw.frame_time_s, progress=True,
                         skeleton=args.skeleton)
     outside = ", ".join(f"{k} {v * 100:.1f} cm" for k, v in stats.leg_outside_m.items())
-    print(f"{args.output}: {stats.frames} frames {stats.size_px[0]}x{stats.size_px[1]} in {stats.seconds:.1f} s "
+    print(f"{args.output}: {_frames(stats.frames)} {stats.size_px[0]}x{stats.size_px[1]} in {stats.seconds:.1f} s "
           f"({stats.ms_per_frame:.0f} ms a frame); deepest leg point outside the kimono: {outside}")
     return 0
 
@@ -596,11 +599,18 @@ def cmd_acquire(args: argparse.Namespace) -> int:
 
 
 def _tryon_options(args):
+    """The try-on's options from ``image``'s, ``video``'s or ``live``'s flags; says, as ``render``
+    does, when the profile was acquired for another garment or body than the one dressed."""
+    from kitsuke.cloth.garment import load_garment
+    from kitsuke.correction.profile import load_profile
     from kitsuke.live.app import TryOnOptions
 
-    return TryOnOptions(garment=args.garment, pattern=args.pattern, body=args.body,
-                        compare=getattr(args, "compare", False), mirror=args.mirror,
-                        fov_y_deg=args.fov_deg, debug=args.debug, erase_raw=not args.no_erase)
+    options = TryOnOptions(garment=args.garment, pattern=args.pattern, body=args.body,
+                           compare=getattr(args, "compare", False), mirror=args.mirror,
+                           fov_y_deg=args.fov_deg, debug=args.debug, erase_raw=not args.no_erase,
+                           profile=args.profile)
+    _note_profile_garment(load_profile(args.profile), load_garment(args.garment), args.body)
+    return options
 
 
 def cmd_image(args: argparse.Namespace) -> int:
@@ -620,7 +630,7 @@ def cmd_video(args: argparse.Namespace) -> int:
 
     stats = dress_video(args.input, args.output, _tryon_options(args), partial=args.partial)
     s = stats.summary()
-    print(f"{args.input}: {stats.frames_out} frames at {s['fps']:.1f} fps "
+    print(f"{args.input}: {_frames(stats.frames_out)} at {s['fps']:.1f} fps "
           f"(latency median {_ms(s['latency_ms_median'])}); wrote {args.output}")
     if stats.stop_reason != "source ended":
         print(f"kitsuke: {args.input}: {stats.stop_reason}", file=sys.stderr)
@@ -642,9 +652,12 @@ def cmd_live(args: argparse.Namespace) -> int:
     stats = run_live(camera, _tryon_options(args), fullscreen=args.fullscreen, show_stats=args.stats,
                      record=args.record, max_frames=args.max_frames)
     s = stats.summary()
-    print(f"kitsuke live: {stats.frames_out} frames, {s['fps']:.1f} fps, {stats.dropped} dropped, "
+    reason = stats.stop_reason
+    if reason == "stopped" and args.max_frames is not None and stats.frames_out >= args.max_frames:
+        reason = f"stopped at --max-frames {args.max_frames}"
+    print(f"kitsuke live: {_frames(stats.frames_out)}, {s['fps']:.1f} fps, {stats.dropped} dropped, "
           f"{stats.skipped_at_source} skipped by the source for being late, "
-          f"latency median {_ms(s['latency_ms_median'])}; {stats.stop_reason}")
+          f"latency median {_ms(s['latency_ms_median'])}; {reason}")
     return 0
 
 
@@ -724,7 +737,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--tailor", action="store_true", help=TAILOR_HELP)
     sp.add_argument("--pattern", help="asanoha, seigaiha, ichimatsu, yagasuri, plain, or an image file")
     sp.add_argument("--view", default="front", help="front, side, orbit, or several: front,side")
-    sp.add_argument("--size", default="480x640", help="each panel, WIDTHxHEIGHT")
+    sp.add_argument("--size", default="480x640", help="each panel, WIDTHxHEIGHT (default 480x640)")
     sp.add_argument("--feedback", default="ghost", choices=("ghost", "tint", "none"),
                     help="show the restriction: the raw leg as a ghost, a tint, or nothing")
     sp.add_argument("--debug", action="store_true", help="draw K and E(θ) at knee and ankle level on the floor")
@@ -758,7 +771,8 @@ def build_parser() -> argparse.ArgumentParser:
         sp.add_argument("--garment", default="komon", help="komon, furisode, yukata or a garment TOML file")
         sp.add_argument("--pattern", help="asanoha, seigaiha, ichimatsu, yagasuri, plain, or an image file")
         sp.add_argument("--body", default="M", choices=("S", "M", "L"), help=body_help)
-        sp.add_argument("--fov-deg", type=float, default=55.0, help="the camera's vertical field of view")
+        sp.add_argument("--profile", help=profile_help)
+        sp.add_argument("--fov-deg", type=float, default=55.0, help="the camera's vertical field of view, degrees (default 55)")
         sp.add_argument("--debug", action="store_true", help="draw the raw (red) and corrected (green) skeletons")
         sp.add_argument("--no-erase", action="store_true", help="keep the raw legs the correction moved")
         sp.add_argument("--compare", action="store_true", help="uncorrected beside corrected")
