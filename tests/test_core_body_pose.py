@@ -9,6 +9,7 @@ from kitsuke.core.body_pose import (
     KP,
     UPRIGHT_DEG,
     BodyPose,
+    body_pose_from_motion,
     legs_straightened,
     pelvis_joint,
     waist_frames,
@@ -110,3 +111,38 @@ def test_a_pose_keeps_its_pelvis_up_when_thinned_and_refuses_a_wrong_shape():
     assert half.up_at(1) is not None and BodyPose(kp, pose.present, 1 / 120).up_at(0) is None
     with pytest.raises(ValueError, match=r"pelvis_up must be \(6, 3\)"):
         BodyPose(kp, pose.present, 1 / 120, up[:5])
+
+
+@pytest.mark.parametrize("names", [
+    # Rigify / MakeHuman, Unreal's UE5 mannequin, Unity's humanoid, Xsens MVN, Genesis 9, CMU's ASF
+    ("spine.003", "spine.004", "upper_arm.L", "upper_arm.R", "forearm.L", "forearm.R", "hand.L", "hand.R"),
+    ("spine_05", "neck_01", "upperarm_l", "upperarm_r", "lowerarm_l", "lowerarm_r", "hand_l", "hand_r"),
+    ("UpperChest", "Neck", "LeftUpperArm", "RightUpperArm", "LeftLowerArm", "RightLowerArm", "LeftHand", "RightHand"),
+    ("T8", "Neck", "LeftUpperArm", "RightUpperArm", "LeftForeArm", "RightForeArm", "LeftHand", "RightHand"),
+    ("spine4", "neck1", "l_upperarm", "r_upperarm", "l_forearm", "r_forearm", "l_hand", "r_hand"),
+    ("thorax", "lowerneck", "lhumerus", "rhumerus", "lradius", "rradius", "lwrist", "rwrist"),
+])
+def test_the_upper_body_is_found_in_the_leg_mappings_other_families(names):
+    """The legs were mapped in ten families, the trunk and arms in four: a Unity or Unreal rig's
+    chest, neck and arms were placed from the hips, and its bow stayed upright in the kimono."""
+    from kitsuke.core.body_pose import UPPER_KEYPOINTS, find_upper_joints
+    from kitsuke.core.skeleton import Skeleton
+
+    every = ("Hips",) + names + ("Head",)
+    skeleton = Skeleton(every, np.arange(-1, len(every) - 1), np.zeros((len(every), 3)))
+    found = find_upper_joints(skeleton)
+    assert {role: every[j] for role, j in found.items()} == dict(zip(UPPER_KEYPOINTS, names, strict=True))
+
+
+def test_cmus_neck_is_neck1_not_the_neck_joint_on_its_chest(read_clip):
+    """CMU's Neck has a zero OFFSET from Spine1: the neck keypoint sat at the chest, 7 cm under
+    the shoulders, and the collar came up to the mouth. Neck1 is 3-6 cm above the shoulders,
+    as the Bandai clips' Neck is."""
+    from kitsuke.core.lower_body import lower_body_from_motion
+
+    for stem in ("cmu_02_01_walk", "bandai_walk_feminine_001"):
+        clip = read_clip(stem)
+        pose = body_pose_from_motion(clip.motion, lower_body_from_motion(clip.motion, clip.mapping), clip.mapping)
+        kp = pose.keypoints_m
+        above = kp[:, KP["neck"], 1] - 0.5 * (kp[:, KP["shoulder_l"], 1] + kp[:, KP["shoulder_r"], 1])
+        assert 0.02 < float(np.median(above)) < 0.08, (stem, float(np.median(above)))

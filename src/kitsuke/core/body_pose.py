@@ -35,7 +35,8 @@ KP = {name: i for i, name in enumerate(KEYPOINTS)}
 # as in ``mapping.FAMILIES``). The first candidate present wins.
 UPPER_FAMILIES: dict[str, dict[str, tuple[str, ...]]] = {
     "cgspeed/mixamo": {
-        "chest": ("Spine2", "Spine1"), "neck": ("Neck",),
+        # CMU's (cgspeed) Neck sits on Spine1, at the chest (zero OFFSET): its Neck1 is the neck
+        "chest": ("Spine2", "Spine1"), "neck": ("Neck1", "Neck"),
         "shoulder": ("{Side}Arm",), "elbow": ("{Side}ForeArm",), "wrist": ("{Side}Hand",),
     },
     "daz": {
@@ -52,8 +53,31 @@ UPPER_FAMILIES: dict[str, dict[str, tuple[str, ...]]] = {
         "chest": ("Chest",), "neck": ("Neck",),
         "shoulder": ("UpperArm_{S}",), "elbow": ("LowerArm_{S}",), "wrist": ("Hand_{S}",),
     },
+    # the leg families mapping.FAMILIES has beyond these: Rigify and MakeHuman, Unreal's mannequin
+    # (UE5's spine_05, UE4's spine_03), Unity's humanoid and Xsens (T8), Genesis 9, CMU's ASF
+    "blender": {
+        "chest": ("spine.003", "chest"), "neck": ("spine.004", "neck"),
+        "shoulder": ("upper_arm.{S}",), "elbow": ("forearm.{S}",), "wrist": ("hand.{S}",),
+    },
+    "unreal": {
+        "chest": ("spine_05", "spine_03"), "neck": ("neck_01",),
+        "shoulder": ("upperarm_{s}",), "elbow": ("lowerarm_{s}",), "wrist": ("hand_{s}",),
+    },
+    "unity/xsens": {
+        "chest": ("UpperChest", "Chest", "T8"), "neck": ("Neck",),
+        "shoulder": ("{Side}UpperArm",), "elbow": ("{Side}LowerArm", "{Side}ForeArm"), "wrist": ("{Side}Hand",),
+    },
+    "daz-genesis9": {
+        "chest": ("spine4", "spine3"), "neck": ("neck1",),
+        "shoulder": ("{s}_upperarm",), "elbow": ("{s}_forearm",), "wrist": ("{s}_hand",),
+    },
+    "cmu-asf": {
+        "chest": ("thorax", "upperback"), "neck": ("lowerneck",),
+        "shoulder": ("{s}humerus",), "elbow": ("{s}radius",), "wrist": ("{s}wrist",),
+    },
 }
 SIDED = ("shoulder", "elbow", "wrist")
+UPPER_KEYPOINTS = ("chest", "neck") + tuple(f"{part}_{s}" for part in SIDED for s in "lr")  # what a source may give
 
 
 @dataclass(frozen=True)
