@@ -65,6 +65,7 @@ def _load_common(args):
 
 def cmd_inspect(args: argparse.Namespace) -> int:
     """``kitsuke inspect``: a clip's frames, frame rate, units found and joint mapping; exit status."""
+    from kitsuke.core.body_pose import UPPER_KEYPOINTS, find_upper_joints
     from kitsuke.core.mapping import leg_length_m
 
     clip, _ = _load_common(args)
@@ -81,6 +82,10 @@ def cmd_inspect(args: argparse.Namespace) -> int:
     print(f"mapping     {clip.mapping.family}")
     for role, name in sorted(clip.mapping.names(m.skeleton).items()):
         print(f"  {role:8s} {name}")
+    upper = find_upper_joints(m.skeleton)  # the kimono's top and sleeves follow these
+    print("upper body")
+    for role in UPPER_KEYPOINTS:
+        print(f"  {role:10s} {m.skeleton.names[upper[role]] if role in upper else '(none: placed from the hips)'}")
     return 0
 
 
