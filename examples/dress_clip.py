@@ -2,6 +2,7 @@
 
     .venv/bin/python examples/dress_clip.py                          # the paper's front lift
     .venv/bin/python examples/dress_clip.py IN.bvh --garment furisode --frames 90 -o out/example
+    .venv/bin/python examples/dress_clip.py ../shared/data/mocap/cmu_05_03_side_arabesque_cc.bvh --tailor --frames 30
 
 For each variant prints the skirt's worst strain and how far a leg came out
 through the cloth, and writes a preview PNG (front and side views of a few
@@ -23,6 +24,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("input", nargs="?", help="a BVH file (default: the paper's front lift, generated)")
     parser.add_argument("--garment", default="komon", help="komon, furisode, yukata or a TOML file")
     parser.add_argument("--frames", type=int, default=None, help="simulate at most this many 30 fps frames")
+    parser.add_argument("--tailor", action="store_true",
+                        help="cut the garment to the clip's body (its height over 1.60 m), as the Character "
+                             "Creator clips' 1.9 m rig needs")
     parser.add_argument("-o", "--output", default="out/example_dress", help="folder for the preview PNGs")
     args = parser.parse_args(argv)
     if args.frames is not None and args.frames < 1:
@@ -42,7 +46,7 @@ def run(args: argparse.Namespace) -> int:
 
     for method in (None, "paper"):
         pose = kitsuke.corrected_pose(motion, mapping, method, profile)  # whole body, the legs corrected
-        run = kitsuke.simulate_pose(garment, pose, body="M", max_frames=args.frames)
+        run = kitsuke.simulate_pose(garment, pose, body="M", max_frames=args.frames, tailor=args.tailor)
         s = run.summary()
         name = method or "uncorrected"
         out = Path(args.output) / f"{name}.png"

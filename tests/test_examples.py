@@ -9,7 +9,7 @@ import sys
 import imageio.v3 as iio
 import pytest
 
-from tests.paths import CLIPS, IMAGES, REPO
+from tests.paths import CLIPS, IMAGES, MOCAP, REPO
 
 
 def _start(script: str, *args: str) -> subprocess.CompletedProcess:
@@ -54,6 +54,14 @@ def test_dress_clip_shows_the_leg_out_raw_and_in_corrected(tmp_path):
     assert float(raw.group(1)) > 10.0 and float(fixed.group(1)) < 0.5  # the paper's figure 5, measured
     for name in ("uncorrected", "paper"):
         assert iio.imread(tmp_path / f"{name}.png").ndim == 3
+
+
+def test_dress_clip_tailors_the_kimono_to_a_tall_rig_when_asked(tmp_path):
+    """The Character Creator clips' 1.9 m rig is refused by the komon as written; the refusal
+    named tailor=True, which the script had no way to pass."""
+    out = _run("dress_clip.py", str(MOCAP / "cmu_05_03_side_arabesque_cc.bvh"), "--tailor", "--frames", "5",
+               "-o", str(tmp_path))
+    assert re.search(r"^paper\s*: 5 frames", out, re.MULTILINE), out
 
 
 def test_dress_photo_writes_the_comparison_and_refuses_a_file_that_is_no_image(tmp_path):
