@@ -108,6 +108,11 @@ def test_label_writes_white_text_on_a_dark_box_top_left_on_a_copy():
     assert (on_black.min(axis=2) > 200).sum() > 20  # still there on a dark photo
     np.testing.assert_array_equal(label(img, ""), img)
     assert not np.array_equal(label(img, "uncorrected - front"), out)
+    low = label(img, "corrected - front", bottom=True)  # live's frame rate: the bottom left, the same box
+    low_changed = np.argwhere((low != img).any(axis=2))
+    assert len(low_changed) == len(changed)  # the same text and box, moved down
+    assert low_changed[:, 0].max() <= img.shape[0] - 4 and low_changed[:, 0].min() >= img.shape[0] - 28
+    np.testing.assert_array_equal(np.sort(low_changed[:, 1]), np.sort(changed[:, 1]))
 
 
 # ---------------------------------------------------------------- render_panel

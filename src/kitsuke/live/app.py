@@ -385,11 +385,9 @@ class LiveState:
 
 
 def _stats_overlay(image: np.ndarray, fps: float, latency_ms: float) -> np.ndarray:
-    from PIL import Image, ImageDraw
-
-    im = Image.fromarray(image)
-    ImageDraw.Draw(im).text((10, image.shape[0] - 20), f"{fps:5.1f} fps  {latency_ms:5.0f} ms", fill=(255, 255, 0))
-    return np.asarray(im).copy()
+    """The frame rate and latency at the bottom left, as the panels' labels are drawn (bare yellow
+    10 px text was barely legible on a white shirt, and as small on a 1280-pixel frame)."""
+    return label(image, f"{fps:.1f} fps  {latency_ms:.0f} ms", bottom=True)
 
 
 def _on_key(key: str, dresser: Dresser, state: LiveState, image: np.ndarray) -> None:
