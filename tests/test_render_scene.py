@@ -115,3 +115,26 @@ def test_the_view_cameras_keep_their_height_and_distance_when_the_hips_roll(view
     for t_s in (0.0, 2.0):
         a, b = view_camera(view, level, W, H, t_s=t_s), view_camera(view, rolled, W, H, t_s=t_s)
         np.testing.assert_allclose(a.view_matrix(), b.view_matrix(), atol=1e-9)
+
+
+def test_the_kimono_covers_each_upper_arm_from_the_shoulder_to_its_sleeve(lifted):
+    """The sleeve is sewn on 裄 − 袖幅 from the neck: on raised arms it hung clear of the
+    shoulders and nothing drew the upper arm between (a new-user walkthrough on messi5)."""
+    from kitsuke.cloth.body import CAPSULE
+    from kitsuke.core.body_pose import KP
+
+    garment, states = lifted
+    kp, sim = states["paper"]
+    plain = kimono_layers(sim.positions_m, sim.mesh, Look.of(garment))[0]
+    radius = float(sim.body.radii_m[CAPSULE["upper_arm_l"]])
+    covered = kimono_layers(sim.positions_m, sim.mesh, Look.of(garment), kp, radius)[0]
+    np.testing.assert_array_equal(covered.vertices_m[: len(plain.vertices_m)], plain.vertices_m)
+    extra = covered.vertices_m[len(plain.vertices_m):]
+    assert len(extra) > 0 and covered.uv is not None and len(covered.uv) == len(covered.vertices_m)
+    pins = sim.mesh.sleeve_pins
+    for i, side in enumerate("lr"):
+        start = sim.positions_m[pins[(pins[:, 1] == i) & (pins[:, 2] == 0), 0]].mean(axis=0)
+        shoulder = kp[KP[f"shoulder_{side}"]]
+        # some cover vertex within the cover's radius of the shoulder and of the sleeve's start
+        for end in (shoulder, start):
+            assert np.linalg.norm(extra - end, axis=1).min() < radius + 0.02

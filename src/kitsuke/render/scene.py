@@ -137,15 +137,48 @@ def body_layers(keypoints_m: np.ndarray, body: CollisionBody, prefix: str = "",
     return [out[name] for name in BODY_PARTS if name in parts]
 
 
-def kimono_layers(positions_m: np.ndarray, mesh: GarmentMesh, look: Look) -> list[MeshLayer]:
-    """The garment's vertices (N, 3) as the ``kimono`` and ``obi`` layers."""
+ARM_COVER_M = 0.015  # the kimono's shoulder over the upper arm: this much outside the arm's capsule
+
+
+def _arm_covers(positions_m: np.ndarray, mesh: GarmentMesh, keypoints_m: np.ndarray, arm_radius_m: float,
+                first: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Each shoulder to its sleeve's attach line, where the kimono's body runs down the upper arm
+    (the sleeve is sewn on 裄 − 袖幅 from the neck): with the arms raised the sleeves hung clear of
+    the shoulders, the upper arm between them drawn by nothing. Capsules of the arm's radius plus
+    ``ARM_COVER_M``: vertices (V, 3) m, faces (F, 3) from vertex ``first``, UVs (V, 2) m along and
+    round them."""
+    verts, faces, uvs = [], [], []
+    pins = mesh.sleeve_pins
+    for i, side in enumerate("lr"):
+        start = positions_m[pins[(pins[:, 1] == i) & (pins[:, 2] == 0), 0]].mean(axis=0)
+        shoulder = keypoints_m[KP[f"shoulder_{side}"]]
+        v, f = capsule_mesh(shoulder, start, arm_radius_m + ARM_COVER_M, 16, 6)
+        axis = start - shoulder
+        along = (v - shoulder) @ (axis / max(float(np.linalg.norm(axis)), 1e-9))
+        ring = np.arange(len(v)) % 16 * (2 * math.pi / 16) * (arm_radius_m + ARM_COVER_M)
+        faces.append(f + first + sum(len(x) for x in verts))
+        verts.append(v)
+        uvs.append(np.stack([ring, along], 1))
+    return np.concatenate(verts), np.concatenate(faces), np.concatenate(uvs)
+
+
+def kimono_layers(positions_m: np.ndarray, mesh: GarmentMesh, look: Look, keypoints_m: np.ndarray | None = None,
+                  arm_radius_m: float | None = None) -> list[MeshLayer]:
+    """The garment's vertices (N, 3) as the ``kimono`` and ``obi`` layers; given the pose's
+    ``keypoints_m`` (17, 3) and the upper arm's capsule radius, the kimono also covers each upper
+    arm from the shoulder to its sleeve (``_arm_covers``)."""
     x = positions_m.astype(np.float32)
     uv = mesh.outward_uv(positions_m).astype(np.float32)  # a turned sleeve's pattern mirrored back
     obi = mesh.pieces["obi"]  # the last piece: each layer gets only its own vertices
-    main = [mesh.pieces[n].faces for n in ("skirt", "sleeve_l", "sleeve_r", "upper")]
+    main = np.concatenate([mesh.pieces[n].faces for n in ("skirt", "sleeve_l", "sleeve_r", "upper")])
+    x_main, uv_main = x[: obi.start], uv[: obi.start]
+    if keypoints_m is not None and arm_radius_m is not None:
+        cv, cf, cuv = _arm_covers(positions_m, mesh, keypoints_m, arm_radius_m, obi.start)
+        x_main = np.concatenate([x_main, cv.astype(np.float32)])
+        uv_main = np.concatenate([uv_main, cuv.astype(np.float32)])
+        main = np.concatenate([main, cf])
     return [
-        MeshLayer("kimono", x[: obi.start], np.concatenate(main).astype(np.int32), uv=uv[: obi.start],
-                  material=look.kimono),
+        MeshLayer("kimono", x_main, main.astype(np.int32), uv=uv_main, material=look.kimono),
         MeshLayer("obi", x[obi.start: obi.stop], (obi.faces - obi.start).astype(np.int32),
                   uv=uv[obi.start: obi.stop], material=look.obi),
     ]
