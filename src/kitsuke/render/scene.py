@@ -137,7 +137,7 @@ def body_layers(keypoints_m: np.ndarray, body: CollisionBody, prefix: str = "",
     return [out[name] for name in BODY_PARTS if name in parts]
 
 
-ARM_COVER_M = 0.015  # the kimono's shoulder over the upper arm: this much outside the arm's capsule
+ARM_COVER_M = 0.008  # the kimono's shoulder over the upper arm: this much outside the arm's capsule
 
 
 def _arm_covers(positions_m: np.ndarray, mesh: GarmentMesh, keypoints_m: np.ndarray, arm_radius_m: float,
@@ -151,7 +151,9 @@ def _arm_covers(positions_m: np.ndarray, mesh: GarmentMesh, keypoints_m: np.ndar
     pins = mesh.sleeve_pins
     for i, side in enumerate("lr"):
         start = positions_m[pins[(pins[:, 1] == i) & (pins[:, 2] == 0), 0]].mean(axis=0)
-        shoulder = keypoints_m[KP[f"shoulder_{side}"]]
+        joint = keypoints_m[KP[f"shoulder_{side}"]]
+        down = (start - joint) / max(float(np.linalg.norm(start - joint)), 1e-9)
+        shoulder = joint + arm_radius_m * down  # its round end not above the shoulder: the upper body's there
         v, f = capsule_mesh(shoulder, start, arm_radius_m + ARM_COVER_M, 16, 6)
         axis = start - shoulder
         along = (v - shoulder) @ (axis / max(float(np.linalg.norm(axis)), 1e-9))
