@@ -75,8 +75,7 @@ def _reads_forward(mesh, positions_m: np.ndarray, name: str) -> float:
     as on a page; triangles across a tube's seam (u wrapping round to 0) left out."""
     faces = mesh.outward_faces(positions_m, name)
     p0, p1, p2 = (positions_m[faces[:, k]] for k in range(3))
-    uv = mesh.outward_uv(positions_m)  # as the renderer and the mesh files take it
-    t0, t1, t2 = (uv[faces[:, k]] for k in range(3))
+    t0, t1, t2 = (mesh.uv_m[faces[:, k]] for k in range(3))  # as the renderer and the mesh files take them
     e1, e2, d1, d2 = p1 - p0, p2 - p0, t1 - t0, t2 - t0
     det = d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]
     keep = (np.abs(det) > 1e-12) & (np.maximum(np.abs(d1[:, 0]), np.abs(d2[:, 0])) < 0.1)
@@ -105,4 +104,26 @@ def test_a_pattern_reads_the_right_way_round_from_outside(mesh):
     sim = ClothSimulation.build(load_garment("komon"), pose)
     for name in ("sleeve_l", "sleeve_r"):  # the left sleeve's layout faces in on this skeleton: mirrored
         assert _reads_forward(sim.mesh, sim.positions_m, name) > 0.9, name
-    assert not np.array_equal(sim.mesh.outward_uv(sim.positions_m), sim.mesh.uv_m)
+    left, right = sim.mesh.pieces["sleeve_l"], sim.mesh.pieces["sleeve_r"]
+    assert not np.array_equal(sim.mesh.uv_m[left.start:left.stop], mesh.uv_m[left.start:left.stop])
+    np.testing.assert_array_equal(sim.mesh.uv_m[right.start:right.stop], mesh.uv_m[right.start:right.stop])
+
+
+def test_the_pattern_stays_on_the_fabric_as_the_sleeves_move():
+    """Decided per frame, a sleeve's mirror flipped whenever its panels' sense did in motion (the
+    CMU walk's right sleeve on frames 17-21), and its pattern jumped a sleeve's width (33 cm)
+    while the cloth moved 5-7 cm. It is decided once, when the kimono is dressed."""
+    from kitsuke.cloth.run import corrected_pose, simulate_pose
+    from kitsuke.render.scene import Look, kimono_layers
+    from kitsuke.source.bvh import read_bvh
+    from tests.paths import MOCAP
+
+    clip = read_bvh(MOCAP / "cmu_02_01_walk.bvh")
+    garment = load_garment("komon")
+    run = simulate_pose(garment, corrected_pose(clip.motion, clip.mapping, "paper"), max_frames=24)
+    m = run.sim.mesh
+    turned = {bool(m._sleeve_turned(run.positions_m[f], "sleeve_r")) for f in range(24)}
+    assert turned == {True, False}  # the panels' sense does flip in this walk
+    for f in (0, 17, 23):
+        layer = kimono_layers(run.positions_m[f], m, Look.of(garment))[0]
+        np.testing.assert_array_equal(layer.uv, m.uv_m[: len(layer.uv)].astype(np.float32))

@@ -125,7 +125,7 @@ def test_mesh_has_each_piece_with_its_frames_vertices_uvs_and_texture(run, tmp_p
         # the renderer's tiling: u times the tiles per metre, v that times the image's width over its
         # height, and v negated (the renderer's v = 0 is the image's top row, OBJ's its bottom)
         w, h = image.size
-        fabric = m.outward_uv(run.positions_m[1])[piece.start:piece.stop]  # a turned sleeve's mirrored
+        fabric = m.uv_m[piece.start:piece.stop]  # a sleeve whose layout faced in at build mirrored
         np.testing.assert_allclose(uv_read, np.stack([fabric[:, 0] * per_m, -fabric[:, 1] * per_m * w / h], 1),
                                    rtol=0, atol=1e-5)
 

@@ -178,7 +178,8 @@ class GarmentMesh:
         """(N, 2) ``uv_m``, with u mirrored on each sleeve that ``outward_faces`` turns at
         ``positions_m`` (N, 3): a pattern then reads the right way round from outside on both
         sleeves, whichever way the arms place them (one of the two read mirrored, the left on
-        the paper's skeleton, the right on the Bandai bow)."""
+        the paper's skeleton, the right on the Bandai bow). ``ClothSimulation.build`` takes it
+        once, on the dressed first pose: per frame, the pattern would jump with the panels' sense."""
         out = self.uv_m
         for name in ("sleeve_l", "sleeve_r"):
             if self._sleeve_turned(positions_m, name):

@@ -20,7 +20,7 @@ jumps faster than a body can move.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Unpack
 
 import numpy as np
@@ -335,6 +335,10 @@ class ClothSimulation:
             sim.reset(first, up)
             sim.settle(first, settings.settle_s, pelvis_up=up)
         sim.drape_sleeves(first, up)
+        # A sleeve whose layout faces in on this pose reads mirrored: its u turned once, here, so
+        # that the pattern stays on the fabric (decided per frame, it jumped a sleeve's width
+        # whenever the panels' sense flipped in motion, 6-24 times a clip).
+        sim.mesh = replace(mesh, uv_m=mesh.outward_uv(sim.positions_m))
         return sim
 
     # ------------------------------------------------------------------ state

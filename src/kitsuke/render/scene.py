@@ -170,7 +170,7 @@ def kimono_layers(positions_m: np.ndarray, mesh: GarmentMesh, look: Look, keypoi
     ``keypoints_m`` (17, 3) and the upper arm's capsule radius, the kimono also covers each upper
     arm from the shoulder to its sleeve (``_arm_covers``)."""
     x = positions_m.astype(np.float32)
-    uv = mesh.outward_uv(positions_m).astype(np.float32)  # a turned sleeve's pattern mirrored back
+    uv = mesh.uv_m.astype(np.float32)  # fixed on the fabric (a sleeve's mirrored at build: ClothSimulation.build)
     obi = mesh.pieces["obi"]  # the last piece: each layer gets only its own vertices
     main = np.concatenate([mesh.pieces[n].faces for n in ("skirt", "sleeve_l", "sleeve_r", "upper")])
     x_main, uv_main = x[: obi.start], uv[: obi.start]

@@ -86,10 +86,9 @@ def mesh_scene(run: ClothRun, index: int, look: Look | None = None, pbr: bool = 
                 else SimpleMaterial(image=texture, diffuse=(255, 255, 255, 255), name=key))
         materials[key] = (made, mat.uv_scale, image.shape)
     geometry = {}
-    uv_m = m.outward_uv(run.positions_m[index])  # a turned sleeve's pattern mirrored back, as drawn
     for name, piece in m.pieces.items():
         material, uv_scale, shape = materials["obi" if name == "obi" else "kimono"]
-        uv = texture_uv(uv_m[piece.start:piece.stop], uv_scale, shape)
+        uv = texture_uv(m.uv_m[piece.start:piece.stop], uv_scale, shape)
         faces = m.outward_faces(run.positions_m[index], name)  # a sleeve's way out follows its pose
         geometry[name] = trimesh.Trimesh(run.positions_m[index, piece.start:piece.stop], faces - piece.start,
                                          visual=TextureVisuals(uv=uv, material=material), process=False)
