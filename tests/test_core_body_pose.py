@@ -116,6 +116,8 @@ def test_a_pose_keeps_its_pelvis_up_when_thinned_and_refuses_a_wrong_shape():
 @pytest.mark.parametrize("names", [
     # Rigify / MakeHuman, Unreal's UE5 mannequin, Unity's humanoid, Xsens MVN, Genesis 9, CMU's ASF
     ("spine.003", "spine.004", "upper_arm.L", "upper_arm.R", "forearm.L", "forearm.R", "hand.L", "hand.R"),
+    ("DEF-spine.003", "DEF-spine.004", "DEF-upper_arm.L", "DEF-upper_arm.R", "DEF-forearm.L", "DEF-forearm.R",
+     "DEF-hand.L", "DEF-hand.R"),
     ("spine_05", "neck_01", "upperarm_l", "upperarm_r", "lowerarm_l", "lowerarm_r", "hand_l", "hand_r"),
     ("UpperChest", "Neck", "LeftUpperArm", "RightUpperArm", "LeftLowerArm", "RightLowerArm", "LeftHand", "RightHand"),
     ("T8", "Neck", "LeftUpperArm", "RightUpperArm", "LeftForeArm", "RightForeArm", "LeftHand", "RightHand"),

@@ -65,6 +65,9 @@ def test_mixamo_namespaced_names(synth):
     ("cmu-asf", ("lfemur", "ltibia", "lfoot", "ltoes"), ("rfemur", "rtibia", "rfoot", "rtoes")),
     ("cgspeed/mixamo", tuple(f"mixamorig1_Left{p}" for p in ("UpLeg", "Leg", "Foot", "ToeBase")),
      tuple(f"mixamorig1_Right{p}" for p in ("UpLeg", "Leg", "Foot", "ToeBase"))),
+    # a Rigify rig's deforming bones, as its BVH export names them
+    ("blender", ("DEF-thigh.L", "DEF-shin.L", "DEF-foot.L", "DEF-toe.L"),
+     ("DEF-thigh.R", "DEF-shin.R", "DEF-foot.R", "DEF-toe.R")),
 ])
 def test_other_common_rigs_map_by_their_names(synth, family, left, right):
     """Each of these rigs was refused ("no leg joints found"), left to a hand-written --map."""

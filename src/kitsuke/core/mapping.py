@@ -99,12 +99,13 @@ FAMILIES: dict[str, dict[str, tuple[str, ...]]] = {
 SIDE_SPELLINGS = {"l": {"Side": "Left", "S": "L", "s": "l"}, "r": {"Side": "Right", "S": "R", "s": "r"}}
 
 
-_PREFIX = re.compile(r"^mixamorig\d*_", re.IGNORECASE)  # Mixamo's namespace as some exporters write it
+# Mixamo's namespace as some exporters write it; a Rigify rig's deforming bones (DEF-thigh.L)
+_PREFIX = re.compile(r"^(mixamorig\d*_|DEF-)", re.IGNORECASE)
 
 
 def name_key(name: str) -> str:
-    """A joint name as the patterns match it: namespace (``mixamorig:``, ``mixamorig1_``) dropped,
-    lower case."""
+    """A joint name as the patterns match it: namespace (``mixamorig:``, ``mixamorig1_``) and
+    Rigify's ``DEF-`` dropped, lower case."""
     return _PREFIX.sub("", name.rsplit(":", 1)[-1]).lower()
 
 
