@@ -189,6 +189,22 @@ def test_video_failing_mid_stream_leaves_no_file(tmp_path, person_video):
     assert not out.exists() and not list(tmp_path.glob(".*.part"))
 
 
+def test_the_try_on_corrects_with_the_profile_it_is_given(gl_context):
+    """--profile reached only the note that names the profile; the corrector is what must take it."""
+    from kitsuke.live.app import Dresser, TryOnOptions
+
+    dresser = Dresser(TryOnOptions(compare=True, profile="komon-L"), ctx=gl_context)
+    try:
+        assert dresser.corrected.profile.name == "komon-L" and dresser.raw.profile.name == "komon-L"
+    finally:
+        dresser.close()
+    dresser = Dresser(TryOnOptions(), ctx=gl_context)
+    try:
+        assert dresser.corrected.profile.name == "komon-M"  # the default
+    finally:
+        dresser.close()
+
+
 def test_the_live_keys(tmp_path, gl_context, capsys):
     from kitsuke.live.app import Dresser, LiveState, TryOnOptions, _on_key
 
