@@ -105,6 +105,12 @@ def test_mesh_has_each_piece_with_its_frames_vertices_uvs_and_texture(run, tmp_p
     else:
         scene = trimesh.load(path, process=False)
         assert list(scene.geometry) == list(m.pieces)
+        import json
+        import struct
+
+        raw = path.read_bytes()  # the glTF JSON chunk: each mesh carries its normals (it had none)
+        gltf = json.loads(raw[20:20 + struct.unpack("<I", raw[12:16])[0]])
+        assert all("NORMAL" in prim["attributes"] for mesh in gltf["meshes"] for prim in mesh["primitives"])
     for name, piece in m.pieces.items():
         per_m = 1.0 / 0.08 if name == "obi" else 1.0 / PATTERN_TILE_M
         if suffix == "obj":

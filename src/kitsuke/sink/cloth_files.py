@@ -117,7 +117,8 @@ def write_mesh(run: ClothRun, index: int, path: str | Path, look: Look | None = 
                                     mtl_name=f"{path.stem}.mtl")
         files = {path.name: text.encode("utf-8"), **textures}
     else:
-        files = {path.name: mesh_scene(run, index, look, pbr=True).export(file_type=suffix)}
+        # glTF writes no normals unless asked: viewers then shade each face flat, or from its own guess
+        files = {path.name: mesh_scene(run, index, look, pbr=True).export(file_type=suffix, include_normals=True)}
     written = []
     for name, data in files.items():
         with atomic_path(path.parent / name) as tmp:
