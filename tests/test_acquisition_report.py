@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import imageio.v3 as iio
 
-from kitsuke.acquisition.report import plot_limits, plot_reach, plot_regions
+from kitsuke.acquisition.report import limit_directions, plot_limits, plot_reach, plot_regions
 from tests.test_acquisition_acquire import coarse_local  # noqa: F401 (fixture)
 from tests.test_acquisition_sweep import COARSE
 
@@ -27,3 +27,11 @@ def test_every_criterion_that_ends_a_direction_has_its_colour():
     from kitsuke.acquisition import report, sweep
 
     assert set(report._MODE_COLOURS) == set(sweep.CRITERIA)
+
+
+def test_the_limits_picture_shows_each_swept_direction_once(coarse_local):  # noqa: F811
+    """At 60° steps the five directions asked for (90-270°) fell on fewer swept ones: the
+    picture showed φ = 150° twice, each re-simulated."""
+    shown = limit_directions(coarse_local, (90.0, 135.0, 180.0, 225.0, 270.0))
+    keys = [(d.side, d.phi_deg) for d in shown]
+    assert len(keys) == len(set(keys)) and 1 < len(keys) < 5, keys

@@ -118,6 +118,19 @@ def plot_reach(profile: ConstraintProfile, body: str, path: str | Path) -> None:
         save_png(fig, Path(path), dpi=100)
 
 
+def limit_directions(acq: Acquired, phis_deg: tuple[float, ...]) -> list:
+    """Per direction asked for (degrees), the ankles' swept direction nearest it, of the leg that
+    may move less far there; each once, in order: a coarse sweep has fewer (at 60° steps the
+    picture showed φ = 150° twice, re-simulated)."""
+    shown: list = []
+    for phi in phis_deg:
+        nearest = [min(side, key=lambda r: abs(r.phi_deg - phi)) for side in acq.directions["ankle"].values()]
+        d = min(nearest, key=lambda r: r.distance_m)
+        if not any(c.side == d.side and c.phi_deg == d.phi_deg for c in shown):
+            shown.append(d)
+    return shown
+
+
 def plot_limits(acq: Acquired, path: str | Path, phis_deg: tuple[float, ...] = (90.0, 135.0, 180.0, 225.0, 270.0),
                 settings: SweepSettings = DEFAULT_SWEEP) -> None:
     """The cloth at the ankles' limit for a few displacement directions, front and side views.
@@ -129,12 +142,11 @@ def plot_limits(acq: Acquired, path: str | Path, phis_deg: tuple[float, ...] = (
 
     garment = acq.garment
     stand = standing_keypoints(body_measures(acq.job.body).leg_length_m)
-    with new_figure(2, len(phis_deg), figsize=(3.0 * len(phis_deg), 6.4), squeeze=False) as (fig, axes):
+    shown = limit_directions(acq, phis_deg)
+    with new_figure(2, len(shown), figsize=(3.0 * len(shown), 6.4), squeeze=False) as (fig, axes):
         names = {"r": "right", "l": "left"}
         dressed = dress_standing(garment, stand, settings, acq.job.body)  # every picture starts from it
-        for j, phi in enumerate(phis_deg):
-            nearest = [min(side, key=lambda r: abs(r.phi_deg - phi)) for side in acq.directions["ankle"].values()]
-            d = min(nearest, key=lambda r: r.distance_m)
+        for j, d in enumerate(shown):
             rot = displacement_rotation(stand, "ankle", math.radians(d.phi_deg), d.distance_m, d.side)
             verdict, x = judge(garment, stand, "ankle", rot, settings, acq.job.body, keep=True, label_m=d.distance_m,
                                side=d.side, dressed=dressed)
