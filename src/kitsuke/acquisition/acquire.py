@@ -177,7 +177,7 @@ def rest_fits(garment: Garment, body: str, settings: SweepSettings) -> tuple[dic
 
 
 def _executor_label(workers: int, scheduler: str | None) -> str:
-    return f"dask distributed at {scheduler}" if scheduler else f"local process pool, {workers} workers"
+    return f"dask distributed at {scheduler}" if scheduler else f"local process pool, {workers} worker{'' if workers == 1 else 's'}"
 
 
 def _garment_source(garment: Garment) -> str:
@@ -353,6 +353,8 @@ def acquire_many(
                 "outside": f"a thigh or shank point more than {settings.outside_tol_m} m outside the skirt",
                 "strain": f"skirt edge strain above {settings.strain_factor} x the fabric's limit {g.stretch_limit}",
                 "unstable": "a step with NaN or a runaway velocity",
+                # not a break: what ends a direction where none comes (a criterion it may record)
+                "reach": "none up to the moved bone's full length from its pivot: the direction ends there",
             },
             "sweep_phi_deg": phis,
             "criteria": {lv: {sd: [d.criterion for d in dirs[lv][sd]] for sd in SIDES} for lv in LEVELS},
