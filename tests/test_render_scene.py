@@ -127,7 +127,7 @@ def test_the_kimono_covers_each_upper_arm_from_the_shoulder_to_its_sleeve(lifted
     kp, sim = states["paper"]
     plain = kimono_layers(sim.positions_m, sim.mesh, Look.of(garment))[0]
     radius = float(sim.body.radii_m[CAPSULE["upper_arm_l"]])
-    covered = kimono_layers(sim.positions_m, sim.mesh, Look.of(garment), kp, radius)[0]
+    covered = kimono_layers(sim.positions_m, sim.mesh, Look.of(garment), kp, sim.body)[0]
     np.testing.assert_array_equal(covered.vertices_m[: len(plain.vertices_m)], plain.vertices_m)
     extra = covered.vertices_m[len(plain.vertices_m):]
     assert len(extra) > 0 and covered.uv is not None and len(covered.uv) == len(covered.vertices_m)

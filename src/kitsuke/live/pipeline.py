@@ -37,7 +37,6 @@ from typing import TYPE_CHECKING, Self
 import cv2
 import numpy as np
 
-from kitsuke.cloth.body import CAPSULE
 from kitsuke.cloth.garment import Garment, load_garment
 from kitsuke.cloth.simulation import SOLVER_FRAME_S, ClothSimulation
 from kitsuke.core.body_pose import KP, BodyPose, legs_straightened
@@ -401,7 +400,7 @@ class TryOn:
                 self._renderer.release()
             self._renderer = Renderer(self._ctx, w, h)
         cam = rig.camera()
-        layers = kimono_layers(stepped.positions_m, sim.mesh, self.look, kp, float(sim.body.radii_m[CAPSULE["upper_arm_l"]]))
+        layers = kimono_layers(stepped.positions_m, sim.mesh, self.look, kp, sim.body)
         layers += body_layers(kp, sim.body, parts=AVATAR_LAYERS)
         self._renderer.draw(layers, cam)
         if self.keep_masks:

@@ -18,7 +18,6 @@ from typing import TYPE_CHECKING
 import numpy as np
 from tqdm import tqdm
 
-from kitsuke.cloth.body import CAPSULE
 from kitsuke.cloth.garment import Garment
 from kitsuke.cloth.simulation import ClothSimulation
 from kitsuke.core.body_pose import KP, BodyPose
@@ -129,8 +128,7 @@ def render_panel(
     top_m = frame_top_m(variant.pose) if top_m is None else top_m
     cam = view_camera(view, kp, renderer.width_px, renderer.height_px, t_s, top_m=top_m)
     corrected_now = variant.needed is not None and bool(variant.needed[f])
-    layers = kimono_layers(variant.sim.positions_m, variant.sim.mesh, look, kp,
-                           float(variant.sim.body.radii_m[CAPSULE["upper_arm_l"]]))
+    layers = kimono_layers(variant.sim.positions_m, variant.sim.mesh, look, kp, variant.sim.body)
     if feedback == "tint" and corrected_now:
         from dataclasses import replace
 

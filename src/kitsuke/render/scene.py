@@ -165,16 +165,17 @@ def _arm_covers(positions_m: np.ndarray, mesh: GarmentMesh, keypoints_m: np.ndar
 
 
 def kimono_layers(positions_m: np.ndarray, mesh: GarmentMesh, look: Look, keypoints_m: np.ndarray | None = None,
-                  arm_radius_m: float | None = None) -> list[MeshLayer]:
+                  body: CollisionBody | None = None) -> list[MeshLayer]:
     """The garment's vertices (N, 3) as the ``kimono`` and ``obi`` layers; given the pose's
-    ``keypoints_m`` (17, 3) and the upper arm's capsule radius, the kimono also covers each upper
-    arm from the shoulder to its sleeve (``_arm_covers``)."""
+    ``keypoints_m`` (17, 3) and the collision ``body`` (its upper arms' radius), the kimono also
+    covers each upper arm from the shoulder to its sleeve (``_arm_covers``)."""
     x = positions_m.astype(np.float32)
     uv = mesh.uv_m.astype(np.float32)  # fixed on the fabric (a sleeve's mirrored at build: ClothSimulation.build)
     obi = mesh.pieces["obi"]  # the last piece: each layer gets only its own vertices
     main = np.concatenate([mesh.pieces[n].faces for n in ("skirt", "sleeve_l", "sleeve_r", "upper")])
     x_main, uv_main = x[: obi.start], uv[: obi.start]
-    if keypoints_m is not None and arm_radius_m is not None:
+    if keypoints_m is not None and body is not None:
+        arm_radius_m = float(body.radii_m[CAPSULE["upper_arm_l"]])
         cv, cf, cuv = _arm_covers(positions_m, mesh, keypoints_m, arm_radius_m, obi.start)
         x_main = np.concatenate([x_main, cv.astype(np.float32)])
         uv_main = np.concatenate([uv_main, cuv.astype(np.float32)])
