@@ -138,3 +138,26 @@ def test_the_kimono_covers_each_upper_arm_from_the_shoulder_to_its_sleeve(lifted
         # some cover vertex within the cover's radius of the shoulder and of the sleeve's start
         for end in (shoulder, start):
             assert np.linalg.norm(extra - end, axis=1).min() < radius + 0.02
+
+
+def test_the_side_view_keeps_a_leg_lifted_to_the_front_in_its_panel(read_clip):
+    """The front lift's foot and its ghost, 0.95 m ahead of the pelvis, ran off the side
+    panel's edge (the demo's picture). A clip that stays within 0.6 m is framed as before."""
+    from kitsuke.core.body_pose import KP
+    from kitsuke.render.scene import frame_ahead_m
+
+    motion = paper_motion("front_lift")
+    mapping = find_mapping(motion.skeleton, "front_lift")
+    raw, corrected = corrected_pose(motion, mapping, None), corrected_pose(motion, mapping, "paper")
+    ahead = frame_ahead_m([raw, corrected])
+    assert 0.3 < ahead < 0.6
+    f = int(np.argmax(raw.keypoints_m[:, KP["ankle_r"], 1]))  # the foot at its highest
+    kp = raw.keypoints_m[f]
+    w, h = 480, 640
+    foot = kp[None, KP["ankle_r"]]
+    assert not 0 <= view_camera("side", kp, w, h).project(foot)[0, 0] <= w  # off the panel, as it was
+    assert 0 <= view_camera("side", kp, w, h, ahead_m=ahead).project(foot)[0, 0] <= w
+    assert 0 <= view_camera("side", kp, w, h, ahead_m=ahead).project(kp[None, KP["pelvis"]])[0, 0] <= w
+    bow = read_clip("bandai_bow_normal_001")
+    pose = corrected_pose(bow.motion, bow.mapping, None)
+    assert frame_ahead_m([pose]) == 0.0

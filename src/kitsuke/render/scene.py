@@ -248,14 +248,35 @@ def frame_top_m(pose: BodyPose) -> float:
     return float(np.percentile(pose.keypoints_m[:, KP["neck"], 1], 95)) + HEAD_ABOVE_NECK_M
 
 
+SIDE_ROOM_M = 0.6  # how far ahead of or behind the pelvis a side view keeps in view unmoved, metres
+
+
+def frame_ahead_m(poses: list[BodyPose]) -> float:
+    """How far ahead of the pelvis a clip's side camera looks, metres along the body's heading:
+    0 where the keypoints stay within ``SIDE_ROOM_M`` of the pelvis on all but 1 % of frames,
+    else the middle of their extent (the front lift's foot, 0.95 m ahead, and its ghost ran off
+    the panel's edge). ``poses``: every body drawn in the clip's panels."""
+    lo, hi = 0.0, 0.0
+    for pose in poses:
+        kp = pose.keypoints_m
+        lat = (kp[:, KP["hip_l"]] - kp[:, KP["hip_r"]]) * np.array([1.0, 0.0, 1.0])
+        lat /= np.maximum(np.linalg.norm(lat, axis=1, keepdims=True), 1e-9)
+        ahead = np.einsum("fkj,fj->fk", kp - kp[:, :1], np.cross(lat, [0.0, 1.0, 0.0]))
+        lo = min(lo, float(np.percentile(ahead.min(axis=1), 1)))
+        hi = max(hi, float(np.percentile(ahead.max(axis=1), 99)))
+    return 0.0 if max(-lo, hi) <= SIDE_ROOM_M else 0.5 * (lo + hi)
+
+
 def view_camera(view: str, keypoints_m: np.ndarray, width_px: int, height_px: int, t_s: float = 0.0,
-                distance_m: float = 3.4, fov_deg: float = 32.0, top_m: float = VIEW_TOP_M) -> Camera:
+                distance_m: float = 3.4, fov_deg: float = 32.0, top_m: float = VIEW_TOP_M,
+                ahead_m: float = 0.0) -> Camera:
     """A camera on the body: ``front`` (facing it), ``side`` (from its right) or ``orbit`` (turning 20°/s),
     about the body's heading in the floor plane (the eye at one height whatever the hips' roll).
 
     ``top_m``: the highest point to keep in view (``frame_top_m``). A body taller than the
     default view (``VIEW_TOP_M``, a 1.8 m head) is framed floor to head by moving back; the
-    frame of a shorter one is the default.
+    frame of a shorter one is the default. ``ahead_m``: the side view looks this far ahead of
+    the pelvis (``frame_ahead_m``).
     """
     kp = keypoints_m
     # the body's heading in the floor plane: the hips' own axis rolls (35 deg on the leg above hip),
@@ -273,6 +294,7 @@ def view_camera(view: str, keypoints_m: np.ndarray, width_px: int, height_px: in
         d = fwd
     elif view == "side":
         d = -lat
+        target = target + ahead_m * fwd
     elif view == "orbit":
         ang = math.radians(20.0 * t_s)
         d = math.cos(ang) * fwd - math.sin(ang) * lat
