@@ -848,9 +848,8 @@ def check_outputs(args: argparse.Namespace) -> None:
                 if real == other:  # the run would write one over the other, or a file where its folder goes
                     raise KitsukeInputError(str(value), f"is given as both {other_flag} and {flag}; give each its "
                                                         "own name")
-                inside = (real, flag) if real.is_relative_to(other) and not other_folder else (
-                    (other, other_flag) if other.is_relative_to(real) and not folder else None)
-                if inside:  # a file that would have to be a folder for the other output
+                if (real.is_relative_to(other) and not other_folder) or (other.is_relative_to(real) and not folder):
+                    # a file that would have to be a folder for the other output
                     raise KitsukeInputError(str(value), f"{flag} and {other_flag} are one inside the other; give "
                                                         "each its own place")
             given[real] = (flag, folder)

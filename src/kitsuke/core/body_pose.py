@@ -77,7 +77,7 @@ UPPER_FAMILIES: dict[str, dict[str, tuple[str, ...]]] = {
     },
 }
 SIDED = ("shoulder", "elbow", "wrist")
-UPPER_KEYPOINTS = ("chest", "neck") + tuple(f"{part}_{s}" for part in SIDED for s in "lr")  # what a source may give
+UPPER_KEYPOINTS = KEYPOINTS[KP["chest"]:]  # the trunk and arms: what a source may give, else placed
 
 
 @dataclass(frozen=True)

@@ -155,8 +155,7 @@ def _arm_covers(positions_m: np.ndarray, mesh: GarmentMesh, keypoints_m: np.ndar
         down = (start - joint) / max(float(np.linalg.norm(start - joint)), 1e-9)
         shoulder = joint + arm_radius_m * down  # its round end not above the shoulder: the upper body's there
         v, f = capsule_mesh(shoulder, start, arm_radius_m + ARM_COVER_M, 16, 6)
-        axis = start - shoulder
-        along = (v - shoulder) @ (axis / max(float(np.linalg.norm(axis)), 1e-9))
+        along = (v - shoulder) @ down
         ring = np.arange(len(v)) % 16 * (2 * math.pi / 16) * (arm_radius_m + ARM_COVER_M)
         faces.append(f + first + sum(len(x) for x in verts))
         verts.append(v)
