@@ -250,6 +250,15 @@ def frame_top_m(pose: BodyPose) -> float:
 SIDE_ROOM_M = 0.6  # how far ahead of or behind the pelvis a side view keeps in view unmoved, metres
 
 
+def _floor_heading(keypoints_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(..., 3) lateral (right hip to left, unit, in the floor plane; +X where the hips are
+    level with each other in plan) and forward (lateral x up) of keypoints (..., 17, 3)."""
+    lat = (keypoints_m[..., KP["hip_l"], :] - keypoints_m[..., KP["hip_r"], :]) * np.array([1.0, 0.0, 1.0])
+    n = np.linalg.norm(lat, axis=-1, keepdims=True)
+    lat = np.where(n > 1e-9, lat / np.maximum(n, 1e-9), [1.0, 0.0, 0.0])
+    return lat, np.cross(lat, [0.0, 1.0, 0.0])
+
+
 def frame_ahead_m(poses: list[BodyPose]) -> float:
     """How far ahead of the pelvis a clip's side camera looks, metres along the body's heading:
     0 where the keypoints stay within ``SIDE_ROOM_M`` of the pelvis on all but 1 % of frames,
@@ -258,9 +267,7 @@ def frame_ahead_m(poses: list[BodyPose]) -> float:
     lo, hi = 0.0, 0.0
     for pose in poses:
         kp = pose.keypoints_m
-        lat = (kp[:, KP["hip_l"]] - kp[:, KP["hip_r"]]) * np.array([1.0, 0.0, 1.0])
-        lat /= np.maximum(np.linalg.norm(lat, axis=1, keepdims=True), 1e-9)
-        ahead = np.einsum("fkj,fj->fk", kp - kp[:, :1], np.cross(lat, [0.0, 1.0, 0.0]))
+        ahead = np.einsum("fkj,fj->fk", kp - kp[:, :1], _floor_heading(kp)[1])
         lo = min(lo, float(np.percentile(ahead.min(axis=1), 1)))
         hi = max(hi, float(np.percentile(ahead.max(axis=1), 99)))
     return 0.0 if max(-lo, hi) <= SIDE_ROOM_M else 0.5 * (lo + hi)
@@ -280,10 +287,7 @@ def view_camera(view: str, keypoints_m: np.ndarray, width_px: int, height_px: in
     kp = keypoints_m
     # the body's heading in the floor plane: the hips' own axis rolls (35 deg on the leg above hip),
     # and the side camera's eye went up and down with it, from -2.6 to 3.0 m over the shared clips
-    lat = (kp[KP["hip_l"]] - kp[KP["hip_r"]]) * np.array([1.0, 0.0, 1.0])
-    n = float(np.linalg.norm(lat))
-    lat = lat / n if n > 1e-9 else np.array([1.0, 0.0, 0.0])
-    fwd = np.cross(lat, [0.0, 1.0, 0.0])
+    lat, fwd = _floor_heading(kp)
     centre_y = 0.82
     if top_m > VIEW_TOP_M:
         centre_y = 0.5 * (top_m + VIEW_BOTTOM_M)
