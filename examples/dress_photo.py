@@ -30,8 +30,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f"dress_photo: {exc}", file=sys.stderr)
         return 2
     left, right = frame.legs_outside_m
+    raw_left, raw_right = frame.uncorrected_legs_outside_m
     print(f"{args.photo}: legs {'corrected' if frame.needed else 'left as they were'}; "
-          f"outside the kimono: left {left * 100:.1f} cm, right {right * 100:.1f} cm; wrote {args.output}")
+          f"outside the kimono: left {left * 100:.1f} cm, right {right * 100:.1f} cm "
+          f"(uncorrected: left {raw_left * 100:.1f} cm, right {raw_right * 100:.1f} cm); wrote {args.output}")
     return 0
 
 

@@ -539,6 +539,7 @@ def test_demo_names_a_photo_it_cannot_dress_and_goes_on(tmp_path):
     assert f"kitsuke demo: photo not dressed: {photos / 'empty_room.png'}: no person found" in r.stderr
     rep = json.loads((tmp_path / "d" / "report.json").read_text())
     assert rep["tryon"]["empty_room.png"] == {"not_dressed": "no person found in the image"}
+    assert set(rep["tryon"]["basketball1.png"]["uncorrected_leg_outside_m"]) == {"left", "right"}
     assert set(rep["tryon"]["basketball1.png"]["leg_outside_m"]) == {"left", "right"} and (tmp_path / "d" / "tryon" / "basketball1.png").exists()
     assert "1 of 2 photos dressed in" in r.stdout
     (tmp_path / "d" / "mine.txt").write_text("the user's")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import re
 import subprocess
 import sys
 
@@ -25,6 +26,10 @@ def test_image_dresses_a_photo(tmp_path):
     assert r.returncode == 0, r.stderr
     assert r.stderr.strip() == ""  # MediaPipe's start-up chatter is kept off the terminal
     assert "dressed (corrected;" in r.stdout
+    # Both panels' legs measured: the kicking (left) leg out of the uncorrected kimono only.
+    cm = [float(x) for x in re.findall(r"(?:left|right) ([0-9.]+) cm", r.stdout)]
+    assert len(cm) == 4 and "; uncorrected: left" in r.stdout, r.stdout
+    assert cm[0] < 1.0 < cm[2], r.stdout
     img = read_image(out).image
     assert img.shape == (342, 2 * 548, 3)  # uncorrected | corrected
     left, right = img[:, :548].astype(int), img[:, 548:].astype(int)

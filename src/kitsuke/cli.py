@@ -306,8 +306,8 @@ def _photos_in(folder: Path) -> list[Path]:
 def _demo_photos(folder: Path, out: Path, garment: str) -> dict:
     """Every photo in ``folder`` dressed, uncorrected beside corrected: ``out/NAME.png``; a photo
     that cannot be dressed (no person, legs not in view) is named on stderr and in the report.
-    Per photo: whether the legs were corrected, and how far each corrected leg (left, right) is
-    outside the kimono, metres."""
+    Per photo: whether the legs were corrected, and how far each leg (left, right) is outside
+    the kimono, metres, corrected and uncorrected."""
     from kitsuke.live.app import TryOnOptions, dress_image
 
     figures = {}
@@ -319,9 +319,14 @@ def _demo_photos(folder: Path, out: Path, garment: str) -> dict:
             tqdm.write(f"kitsuke demo: photo not dressed: {exc}", file=sys.stderr)
             figures[photo.name] = {"not_dressed": exc.problem}
             continue
-        left_m, right_m = (round(float(x), 4) for x in frame.legs_outside_m)
-        figures[photo.name] = {"corrected": frame.needed, "leg_outside_m": {"left": left_m, "right": right_m}}
+        figures[photo.name] = {"corrected": frame.needed, "leg_outside_m": _per_leg(frame.legs_outside_m),
+                               "uncorrected_leg_outside_m": _per_leg(frame.uncorrected_legs_outside_m)}
     return figures
+
+
+def _per_leg(legs_m: tuple[float, float]) -> dict:
+    """(left, right) metres as the report writes them, to 0.1 mm."""
+    return {"left": round(float(legs_m[0]), 4), "right": round(float(legs_m[1]), 4)}
 
 
 def _demo_video(profile, garment_name: str, video_path: Path, out: Path) -> dict:
@@ -624,8 +629,12 @@ def cmd_image(args: argparse.Namespace) -> int:
 
     frame = dress_image(args.input, args.output, _tryon_options(args))
     left, right = (100 * x for x in frame.legs_outside_m)
+    raw = ""
+    if args.compare:  # the panel beside it, measured the same way
+        raw_left, raw_right = (100 * x for x in frame.uncorrected_legs_outside_m)
+        raw = f"; uncorrected: left {raw_left:.1f} cm, right {raw_right:.1f} cm"
     print(f"{args.input}: dressed ({'corrected' if frame.needed else 'no correction needed'}; "
-          f"legs outside the kimono: left {left:.1f} cm, right {right:.1f} cm); wrote {args.output}")
+          f"legs outside the kimono: left {left:.1f} cm, right {right:.1f} cm{raw}); wrote {args.output}")
     return 0
 
 

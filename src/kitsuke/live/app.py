@@ -18,7 +18,7 @@ import threading
 import time
 from collections import deque
 from collections.abc import Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -138,6 +138,7 @@ class Dresser:
         self.last = frames[0]
         if self.raw is None:
             return _even(_labelled(frames[0], ""))
+        self.last = replace(frames[0], uncorrected_legs_outside_m=frames[1].legs_outside_m)
         name = "corrected" if self.corrected.correct else "correction off"
         panels = [_labelled(frames[1], "uncorrected"), _labelled(frames[0], name)]
         return np.concatenate([_even(p) for p in panels], axis=1)

@@ -101,6 +101,9 @@ class TryOnFrame:
         The same per leg (left, right), metres; photos only (NaN in a stream).
     timings_ms
         Stage -> milliseconds for this frame.
+    uncorrected_legs_outside_m
+        ``legs_outside_m`` of the uncorrected kimono beside it, metres: a photo dressed
+        with ``compare`` (``Dresser`` fills it in); NaN otherwise.
     """
 
     image: np.ndarray
@@ -112,6 +115,7 @@ class TryOnFrame:
     leg_outside_m: float = float("nan")
     legs_outside_m: tuple[float, float] = (float("nan"), float("nan"))
     timings_ms: dict[str, float] = field(default_factory=dict)
+    uncorrected_legs_outside_m: tuple[float, float] = (float("nan"), float("nan"))
 
 
 @dataclass
