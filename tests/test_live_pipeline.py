@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from scipy import ndimage
@@ -140,6 +142,21 @@ def test_a_stream_calibrates_then_dresses(photos, observations, gl_context):
         assert tryon._plate.known.all()
         back = tryon.process(img, 10 / 30, obs)
         assert back.status == "dressed"
+
+
+def test_a_failed_calibration_starts_again_and_then_dresses(photos, observations, gl_context):
+    """A calibration that fails after the skeleton is fitted (the body placed behind the camera)
+    left the fit set and the camera rig unset, and the next frame stopped on the rig: a traceback."""
+    img, obs = photos["basketball1"], observations["basketball1"]
+    h, w = img.shape[:2]
+    # The pixels turned through the image centre: only a body behind the camera projects so.
+    behind = replace(obs, image_px=np.array([w - 1.0, h - 1.0]) - obs.image_px)
+    with TryOn(calibration_frames=2, ctx=gl_context) as tryon:
+        statuses = [tryon.process(img, i / 30, behind).status for i in range(2)]
+        assert statuses == ["calibrating", "error: the fitted body lies behind the camera"], statuses
+        assert tryon.fit is None and tryon.rig is None
+        statuses = [tryon.process(img, i / 30, obs).status for i in range(2, 5)]
+        assert statuses == ["calibrating", "dressed", "dressed"], statuses
 
 
 def test_mirror_flips_image_and_scene_together(photos, observations, gl_context):

@@ -363,18 +363,19 @@ class TryOn:
         obs = self._calib
         # The raw landmarks: the filter's output is mostly the first frame again at rest.
         lms = np.stack([o.camera_m for o in obs])
-        self.fit = SkeletonFit.calibrate(lms)
+        fit = SkeletonFit.calibrate(lms)  # kept only with the rig: a failure below leaves neither set
         k = Intrinsics.from_fov(w, h, self.fov_y_rad)
         centres, soles = [], []
         for o, lm in zip(obs, lms):
-            joints = self.fit.follow(lm)
+            joints = fit.follow(lm)
             t = solve_translation_m(joints[_PLACED_J], o.image_px[_PLACED_LM], k, o.visibility[_PLACED_LM])
             p = joints + t
             centres.append([0.5 * (p[J["ankle_l"]] + p[J["ankle_r"]]), p[J["neck"]]])
             soles.append([p[J[n]] for n in ("heel_l", "heel_r", "toe_l", "toe_r")])
         # A photo of someone moving (knees bent): a level camera, the lower foot on the floor.
-        standing = not self.static or _straight_legs(self.fit.follow(lms[0]))
+        standing = not self.static or _straight_legs(fit.follow(lms[0]))
         self.rig = CameraRig.calibrate(k, np.array(centres), np.array(soles), standing=standing)
+        self.fit = fit
         self._calib = []
 
     def _step_cloth(self, kp: np.ndarray, t_s: float) -> float:
