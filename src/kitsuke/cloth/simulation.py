@@ -95,7 +95,7 @@ class SolverSettings:
         |v| v per area (ρ 1.2 kg/m³), over the fabric's mass per area. 0.6 is
         a flat plate's 1.2 face-on averaged over orientations. Without it the
         corrected Bandai kick (not raised by the floor lift) whips the hem up
-        to 0.94 m above the feet; with it, to 0.38 m
+        to 0.56 m above the feet; with it, to 0.42 m
         (``tests/test_cloth_simulation.py::test_air_drag_keeps_a_kicked_hem_down``).
     """
 
