@@ -126,3 +126,32 @@ def test_a_two_frame_clip_has_a_step_and_a_still_one_no_false_figures():
     wobble = 1e-13 * (-1.0) ** np.arange(10)[:, None, None]  # rounding-sized, not motion
     noise = LowerBody(still.positions_m + wobble, still.present, still.frame_time_s)
     assert evaluate(still, make_corrector("none", prof).correct(noise), prof).step_ratio == 1.0
+
+
+def test_the_mean_swing_is_the_same_whatever_units_the_file_is_written_in(tmp_path):
+    """Swings of rounding size (1e-19 rad) were counted in the mean, more of them in one unit
+    than another: the CMU walk read 12.2 degrees as shipped (its own units) and 12.4 rewritten
+    in metres, the corrected poses the same to 7 micrometres."""
+    import re
+
+    from kitsuke.source.bvh import read_bvh
+    from tests.paths import MOCAP
+
+    src = MOCAP / "cmu_02_01_walk.bvh"
+    text = src.read_text().replace("\r\n", "\n")
+    head, motion = text.split("MOTION\n", 1)
+    scale = 0.0564444  # CMU's unit in metres (1/0.45 in)
+    head = re.sub(r"OFFSET (\S+) (\S+) (\S+)",
+                  lambda m: "OFFSET " + " ".join(f"{float(v) * scale:.6f}" for v in m.groups()), head)
+    lines = motion.rstrip("\n").split("\n")
+    rows = [[float(v) for v in line.split()] for line in lines[2:]]
+    body = [" ".join(f"{v * scale if k < 3 else v:.6f}" for k, v in enumerate(row)) for row in rows]
+    metres = tmp_path / "walk_m.bvh"
+    metres.write_text(head + "MOTION\n" + "\n".join(lines[:2] + body) + "\n")
+    profile = load_profile()
+    means = []
+    for path in (src, metres):
+        clip = read_bvh(path)
+        lower = lower_body_from_motion(clip.motion, clip.mapping)
+        means.append(evaluate(lower, make_corrector("paper", profile).correct(lower), profile).mean_angle_deg)
+    assert means[0] > 5.0 and means[0] == pytest.approx(means[1], abs=0.01), means

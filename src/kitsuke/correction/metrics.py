@@ -88,6 +88,10 @@ def beyond_reach_m(positions_m: np.ndarray, profile: ConstraintProfile) -> np.nd
 #: A step or acceleration below this is rounding, not motion (metres, metres per frame squared):
 #: a still raw clip's 6e-17 m made a method's step ratio infinite.
 ROUNDING_M = 1e-12
+#: A swing below this is rounding (radians): the eight clips' swings are 1e-15 rad or under, or
+#: 1e-4 rad and over, and the smallest counted in the mean moved it with the file's units
+#: (the CMU walk's 12.2 degrees read in inches, 12.4 rewritten in metres; 12.7 without them).
+ANGLE_ROUNDING_RAD = 1e-9
 
 
 def _steps(p: np.ndarray, dt: float) -> tuple[float, float]:
@@ -170,7 +174,7 @@ def evaluate(
         else 0.0
     )
     ang = result.angles_rad[changed]
-    ang = ang[ang > 0]
+    ang = ang[ang > ANGLE_ROUNDING_RAD]
     return Report(
         method=result.method,
         frames=raw.n_frames,
