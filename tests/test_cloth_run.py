@@ -194,6 +194,8 @@ def test_summary_by_hand():
     assert run.summary() == {
         "frames": 4,
         "max_strain": 0.04,
+        "max_strain_frame": 1,
+        "frames_over_strain_limit": 1,  # 0.04 of the four is over the limit, 0.03
         "sleeve_strain": 0.009,
         "strain_limit": 0.03,
         "max_leg_outside_m": 0.006,
@@ -226,3 +228,4 @@ def test_summary_of_an_empty_run(komon, walk):
     assert s["frames"] == 0 and s["strain_limit"] is None
     assert s["max_strain"] == 0.0 and s["sleeve_strain"] == 0.0 and s["max_leg_outside_m"] == 0.0
     assert s["frames_outside_5mm"] == 0 and s["resets"] == 0 and s["ms_per_frame_median"] == 0.0
+    assert s["max_strain_frame"] is None and s["frames_over_strain_limit"] == 0

@@ -158,6 +158,8 @@ def test_parse_map_argument():
         parse_map_argument("hip_l")
     with pytest.raises(KitsukeInputError):
         parse_map_argument("hip_l=")
+    with pytest.raises(KitsukeInputError, match="hip_l given twice"):  # the last one won, unsaid
+        parse_map_argument("hip_l=A,knee_l=B,hip_l=C")
     for empty in ("", ",,,", " , "):  # a map that names nothing is a mistake, not the automatic mapping
         with pytest.raises(KitsukeInputError, match="no role=JointName pairs"):
             parse_map_argument(empty)

@@ -429,9 +429,10 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     out = Path(args.output)
     s = run.summary()
     print(
-        f"{args.input}: {s['frames']} frames, garment {garment.name}, method {args.method}: "
-        f"strain max {s['max_strain']:.3f} (limit {s['strain_limit']:.3f}), leg outside max "
-        f"{s['max_leg_outside_m'] * 100:.1f} cm ({s['frames_outside_5mm']} frames over 5 mm), "
+        f"{args.input}: {_frames(s['frames'])}, garment {garment.name}, method {args.method}: "
+        f"skirt strain max {s['max_strain'] * 100:.1f} % at frame {s['max_strain_frame']} (the fabric's limit "
+        f"{s['strain_limit'] * 100:.1f} %, over it on {_frames(s['frames_over_strain_limit'])}), leg outside max "
+        f"{s['max_leg_outside_m'] * 100:.1f} cm ({_frames(s['frames_outside_5mm'])} over 5 mm), "
         f"resets {s['resets']}, {s['ms_per_frame_median']:.1f} ms a frame; wrote {out}/"
     )
     return 0

@@ -53,9 +53,12 @@ class ClothRun:
         """Per-clip figures: worst strain, worst leg outside, resets, timing."""
         d = self.diagnostics
         out = np.array([x.leg_outside_m for x in d])
+        strain = np.array([x.max_strain for x in d])
         return {
             "frames": len(d),
-            "max_strain": float(max((x.max_strain for x in d), default=0.0)),
+            "max_strain": float(strain.max()) if len(d) else 0.0,
+            "max_strain_frame": int(strain.argmax()) if len(d) else None,  # a simulated-frame index
+            "frames_over_strain_limit": int(sum(x.max_strain > x.strain_limit for x in d)),
             "sleeve_strain": float(max((x.sleeve_strain for x in d), default=0.0)),
             "strain_limit": d[0].strain_limit if d else None,
             "max_leg_outside_m": float(out.max()) if len(d) else 0.0,

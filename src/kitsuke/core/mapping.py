@@ -234,6 +234,8 @@ def parse_map_argument(text: str) -> dict[str, str]:
         role, sep, name = item.partition("=")
         if not sep or not name:
             raise KitsukeInputError("--map", f"expected role=JointName, got {item!r}")
+        if role.strip() in out:  # the last one won, without a word
+            raise KitsukeInputError("--map", f"{role.strip()} given twice ({out[role.strip()]!r} and {name.strip()!r})")
         out[role.strip()] = name.strip()
     if not out:
         raise KitsukeInputError("--map", f"no role=JointName pairs in {text!r} (leave --map out for the automatic mapping)")
