@@ -352,6 +352,21 @@ def test_a_position_near_the_float_limit_is_one_line_and_no_warning(tmp_path):
         assert _raises(p, "a position 1e+306 m from the origin").where == f"{p}:{first + 2}"
 
 
+@pytest.mark.parametrize("root_turn, along", [("0.0 90.0 0.0", "-Z"), ("90.0 0.0 0.0", "+X"), ("0.0 180.0 0.0", "+Y")])
+def test_a_clip_that_is_not_y_up_is_refused(tmp_path, root_turn, along):
+    """A Z-up export (3ds Max's) was read as a body lying down: corrected on every frame,
+    raised 62 cm, dressed seen from above, exit 0. The root turned 90 degrees about X hangs the
+    legs along -Z; about Z, along +X; upside down, +Y."""
+    lines = _bvh(frame_lines=[f"0.0 0.0 90.0 {root_turn} " + " ".join(["0.0"] * 18)] * 3)
+    p = _write(tmp_path, lines)
+    err = _raises(p, f"the legs hang along {along} (hip to ankle, on most frames), not -Y")
+    assert ("a Z-up file?" in err.problem) == (along == "-Z")
+    upright = _bvh()[-1]  # on most frames upright (two lying down, as a fall would): read
+    turned = f"0.0 90.0 0.0 {root_turn} " + " ".join(["0.0"] * 18)
+    p = _write(tmp_path, _bvh(frames=5, frame_lines=[turned, turned, upright, upright, upright]), "most.bvh")
+    assert read_bvh(p).motion.n_frames == 5
+
+
 def test_a_byte_order_mark_is_not_content(tmp_path):
     p = tmp_path / "bom.bvh"
     p.write_bytes("\ufeff".encode() + ("\n".join(_bvh()) + "\n").encode())

@@ -30,6 +30,10 @@ MIN_FRAME_TIME_S = 1e-4
 MAX_FRAME_TIME_S = 1.0
 MAX_POSITION_M = 1000.0  # a root further than this from the origin is a broken value, not a motion
 MAX_ROTATION_DEG = 1e5  # an angle past this is a broken value: a spun root winds up a few thousand degrees
+# The legs' hip-to-ankle direction's median up share (its Y, unit length) below which the clip is not
+# Y up: the eight shared clips read 0.90-1.00 (a kick's or a leap's frames lower it), the CMU walk
+# turned Z up -0.09.
+MIN_LEG_UP = 0.5
 # Numbers as BVH writers print them: Python's float and int also take 1_0 (as 10), '٣' and
 # 'infinity', and int a sign on a channel count (CHANNELS -6 ran the columns backwards)
 _DECIMAL = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?", re.ASCII)
@@ -501,4 +505,22 @@ def read_bvh(
         i = int(np.argmax(far > MAX_POSITION_M))
         raise KitsukeInputError(f"{doc.path}:{len(doc.hierarchy_lines) + 4 + i}",
                                 f"a position {far[i]:.3g} m from the origin (more than {MAX_POSITION_M:g} m)")
+    _check_y_up(motion, mapping, doc.path)
     return BvhClip(motion, doc, mapping, units_name, scale, inferred, additive)
+
+
+def _check_y_up(motion: Motion, mapping: LowerBodyMapping, path: str) -> None:
+    """Refuse a clip whose legs do not hang along -Y on most frames (a Z-up export: it was read
+    as a body lying down, corrected on 100 % of its frames and dressed seen from above)."""
+    if motion.n_frames == 0:
+        return
+    p = motion.positions_m()
+    legs = np.concatenate([p[:, mapping.joints[f"hip_{s}"]] - p[:, mapping.joints[f"ankle_{s}"]] for s in "lr"])
+    n = np.linalg.norm(legs, axis=1)
+    up = np.median(legs[n > 0] / n[n > 0, None], axis=0)
+    if up[1] < MIN_LEG_UP:
+        k = int(np.argmax(np.abs(up)))
+        along = ("-" if up[k] > 0 else "+") + "XYZ"[k]
+        hint = "a Z-up file? " if along == "-Z" else ""
+        raise KitsukeInputError(path, f"the legs hang along {along} (hip to ankle, on most frames), not -Y: "
+                                      f"{hint}kitsuke reads BVH with Y up; turn the clip to Y up and try again")
