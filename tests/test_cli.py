@@ -649,18 +649,22 @@ def test_a_signal_raised_inside_compiled_code_exits_as_the_signal(monkeypatch, c
 
 
 def test_simulate_notes_a_profile_of_another_garment_and_records_its_inputs(tmp_path):
-    """The default profile (komon M) corrects a furisode's run: said in one note on stderr;
-    summary.json names the garment file, its hash, body, profile, version and date."""
+    """A furisode's run on body L, for which no profile ships, corrects with komon M: said in one
+    note on stderr; summary.json names the garment file, its hash, body, profile, version and
+    date. On body M it corrects with the shipped furisode-M (it took komon M, and said so)."""
     out = tmp_path / "sim"
     bow = MOCAP / "bandai_bow_normal_001.bvh"
-    r = run("simulate", bow, "-o", out, "--max-frames", "3", "--garment", "furisode", "--mesh-frames", "0")
+    r = run("simulate", bow, "-o", out, "--max-frames", "3", "--garment", "furisode", "--body", "L", "--mesh-frames", "0")
     assert r.returncode == 0, r.stderr
     assert r.stderr.count("kitsuke: note: the correction keeps to profile komon-M, acquired for komon on body M; "
-                          "this run dresses furisode on body M") == 1, r.stderr
+                          "this run dresses furisode on body L") == 1, r.stderr
     summary = json.loads((out / "summary.json").read_text())
     assert {k: summary[k] for k in ("garment", "garment_source", "body", "profile", "tailored", "waist_up")} == {
-        "garment": "furisode", "garment_source": "furisode (preset)", "body": "M", "profile": "komon-M", "tailored": False,
+        "garment": "furisode", "garment_source": "furisode (preset)", "body": "L", "profile": "komon-M", "tailored": False,
         "waist_up": "pelvis joint Hips"}  # the skirt hangs from the clip's own pelvis
+    r = run("simulate", bow, "-o", tmp_path / "simM", "--max-frames", "3", "--garment", "furisode", "--mesh-frames", "0")
+    assert r.returncode == 0 and "note:" not in r.stderr, r.stderr
+    assert json.loads((tmp_path / "simM" / "summary.json").read_text())["profile"] == "furisode-M"
     assert len(summary["garment_sha256"]) == 64 and summary["kitsuke_version"] and summary["date"].startswith("20")
     r = run("simulate", bow, "-o", tmp_path / "sim2", "--max-frames", "3", "--mesh-frames", "0")
     assert r.returncode == 0 and "note:" not in r.stderr, r.stderr

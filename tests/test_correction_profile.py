@@ -8,7 +8,7 @@ from importlib import resources
 import numpy as np
 import pytest
 
-from kitsuke.correction.profile import LEVELS, LevelRegion, load_profile, profile_from_json
+from kitsuke.correction.profile import LEVELS, LevelRegion, load_profile, profile_for, profile_from_json
 from kitsuke.correction.provisional import KimonoMeasures, provisional_profile
 from kitsuke.correction.region import ETable
 from kitsuke.errors import KitsukeInputError
@@ -39,6 +39,17 @@ def test_every_shipped_preset_profile_is_acquired(name):
     p = profile_from_json(json.loads(ref.read_text(encoding="utf-8")), name)
     assert p.name == name and not p.provisional
     assert len(p.provenance["garment"]["sha256"]) == 64 and p.provenance["time_s"] > 0
+
+
+@pytest.mark.parametrize("garment, body, path, expect", [
+    ("furisode", "M", None, "furisode-M"),  # shipped for it: taken
+    ("komon", "L", None, "komon-L"),
+    ("furisode", "L", None, "komon-M"),  # none shipped for the pair: the default
+    ("my-kimono", "M", None, "komon-M"),
+    ("furisode", "M", "komon-S", "komon-S"),  # asked for: that one, whatever is dressed
+])
+def test_a_dressed_garment_corrects_with_its_own_shipped_profile(garment, body, path, expect):
+    assert profile_for(garment, body, path).name == expect
 
 
 def test_packaged_provisional_profile_loads(provisional):

@@ -39,6 +39,8 @@ def test_image_dresses_a_photo(tmp_path):
 @pytest.mark.parametrize("args, note", [
     (("--garment", "yukata", "--body", "L"), "acquired for komon on body M; this run dresses yukata on body L"),
     (("--garment", "yukata", "--body", "M", "--profile", "yukata-M"), None),
+    (("--garment", "yukata"), None),  # yukata-M ships: it corrects with that one (it took komon M, and said so)
+    (("--garment", "yukata", "--profile", "komon-M"), "acquired for komon on body M; this run dresses yukata on body M"),
 ])
 def test_image_corrects_with_the_profile_asked_for_and_says_when_it_is_anothers(tmp_path, args, note):
     """image, video and live corrected with komon M whatever was dressed, and said nothing

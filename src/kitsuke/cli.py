@@ -41,7 +41,6 @@ TAILOR_HELP = "cut the garment to the clip's body: every measurement times its h
 
 def _load_common(args):
     from kitsuke.core.mapping import parse_map_argument
-    from kitsuke.correction.profile import load_profile
     from kitsuke.source.bvh import read_bvh
 
     joint_map = None
@@ -59,8 +58,19 @@ def _load_common(args):
         else:
             joint_map = parse_map_argument(args.map)
     clip = read_bvh(args.input, units=args.units, joint_map=joint_map)
-    profile = load_profile(getattr(args, "profile", None))
-    return clip, profile
+    return clip, _profile(args)
+
+
+def _profile(args: argparse.Namespace):
+    """``--profile``; without it, for a command that dresses a garment, the shipped profile acquired
+    for that garment and body where one ships (``--garment furisode``: furisode-M), else komon M."""
+    from kitsuke.cloth.garment import load_garment
+    from kitsuke.correction.profile import load_profile, profile_for
+
+    given = getattr(args, "profile", None)
+    if given is None and getattr(args, "garment", None) is not None:
+        return profile_for(load_garment(args.garment).name, getattr(args, "body", "M"))
+    return load_profile(given)
 
 
 def cmd_inspect(args: argparse.Namespace) -> int:
@@ -229,14 +239,13 @@ def cmd_demo(args: argparse.Namespace) -> int:
     from kitsuke.core.lower_body import lower_body_from_motion
     from kitsuke.correction.baselines import METHODS
     from kitsuke.correction.metrics import format_table
-    from kitsuke.correction.profile import load_profile
     from kitsuke.experiment.paper_motions import PAPER_MOTIONS, paper_clip
     from kitsuke.sink.atomic import staged_folder
     from kitsuke.sink.bvh import corrected_document, write_bvh
     from kitsuke.sink.report import report_json, write_report
 
     final = Path(args.output)
-    profile = load_profile(args.profile)
+    profile = _profile(args)
     from kitsuke.cloth.garment import load_garment
 
     load_garment(args.garment)  # a bad garment is refused before anything is written, even if unused
@@ -613,14 +622,13 @@ def _tryon_options(args):
     """The try-on's options from ``image``'s, ``video``'s or ``live``'s flags; says, as ``render``
     does, when the profile was acquired for another garment or body than the one dressed."""
     from kitsuke.cloth.garment import load_garment
-    from kitsuke.correction.profile import load_profile
     from kitsuke.live.app import TryOnOptions
 
     options = TryOnOptions(garment=args.garment, pattern=args.pattern, body=args.body,
                            compare=getattr(args, "compare", False), mirror=args.mirror,
                            fov_y_deg=args.fov_deg, debug=args.debug, erase_raw=not args.no_erase,
                            profile=args.profile)
-    _note_profile_garment(load_profile(args.profile), load_garment(args.garment), args.body)
+    _note_profile_garment(_profile(args), load_garment(args.garment), args.body)
     return options
 
 
@@ -696,6 +704,8 @@ def build_parser() -> argparse.ArgumentParser:
                    "without the reach; paper-literal: the text as written; per-frame: into K of the same frame; "
                    "clamp: hip flexion and abduction clamped, as games do; none: left as it is")
     profile_help = "constraint profile: a JSON file, or a shipped one by name (komon-S, komon-L, furisode-M, ...; default: komon-M)"
+    dressed_profile_help = ("constraint profile: a JSON file, or a shipped one by name (default: the one shipped for the "
+                            "garment and body dressed, furisode-M for furisode on M, else komon-M)")
     body_help = "body size the kimono is dressed on"
 
     def clip_args(sp: argparse.ArgumentParser) -> None:
@@ -734,7 +744,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--body", default="M", choices=("S", "M", "L"), help=body_help)
     sp.add_argument("--tailor", action="store_true", help=TAILOR_HELP)
     sp.add_argument("--method", default="paper", choices=METHODS, help="correction before dressing (none: raw)")
-    sp.add_argument("--profile", help=profile_help)
+    sp.add_argument("--profile", help=dressed_profile_help)
     sp.add_argument("--max-frames", type=int, help="simulate only the first N frames (at 30 fps)")
     sp.add_argument("--mesh-frames", help="frames (30 fps indices) to write as meshes, e.g. 0,30,60")
     sp.add_argument("--mesh-format", default="obj", choices=("obj", "glb", "ply"), help="mesh file format (trimesh)")
@@ -746,7 +756,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("-o", "--output", required=True, help="MP4 file")
     sp.add_argument("--compare", action="store_true", help="uncorrected beside corrected")
     sp.add_argument("--method", default="paper", choices=METHODS, help="correction before dressing (none: raw)")
-    sp.add_argument("--profile", help=profile_help)
+    sp.add_argument("--profile", help=dressed_profile_help)
     sp.add_argument("--garment", default="komon", help="komon, furisode, yukata or a garment TOML file")
     sp.add_argument("--body", default="M", choices=("S", "M", "L"), help=body_help)
     sp.add_argument("--tailor", action="store_true", help=TAILOR_HELP)
@@ -776,7 +786,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     sp = sub.add_parser("demo", help="the paper's experiment: two generated motions, all methods")
     sp.add_argument("-o", "--output", default="out/demo", help="folder; the video goes beside it (out/demo.mp4)")
-    sp.add_argument("--profile", help=profile_help)
+    sp.add_argument("--profile", help=dressed_profile_help)
     sp.add_argument("--garment", default="komon", help="komon, furisode, yukata or a garment TOML file")
     sp.add_argument("--no-video", action="store_true", help="the correction and its figures only")
     sp.add_argument("--photos", help="also dress every photo (PNG, JPEG) in this folder: OUTPUT/tryon/")
@@ -786,7 +796,7 @@ def build_parser() -> argparse.ArgumentParser:
         sp.add_argument("--garment", default="komon", help="komon, furisode, yukata or a garment TOML file")
         sp.add_argument("--pattern", help="asanoha, seigaiha, ichimatsu, yagasuri, plain, or an image file")
         sp.add_argument("--body", default="M", choices=("S", "M", "L"), help=body_help)
-        sp.add_argument("--profile", help=profile_help)
+        sp.add_argument("--profile", help=dressed_profile_help)
         sp.add_argument("--fov-deg", type=float, default=55.0, help="the camera's vertical field of view, degrees (default 55)")
         sp.add_argument("--debug", action="store_true", help="draw the raw (red) and corrected (green) skeletons")
         sp.add_argument("--no-erase", action="store_true", help="keep the raw legs the correction moved")

@@ -357,3 +357,13 @@ def load_profile(path: str | os.PathLike | None = None) -> ConstraintProfile:
                                            f"{', '.join(shipped_profiles())})")
         text = read_text_file(where, "profile")
     return profile_from_json(parse_json(text, where), where)
+
+
+def profile_for(garment: str, body: str = "M", path: str | os.PathLike | None = None) -> ConstraintProfile:
+    """The profile a run that dresses ``garment`` (its ``[garment] name``: ``furisode``) on ``body``
+    (S, M, L) corrects with: ``path`` when given (as ``load_profile``); else the shipped profile
+    acquired for that garment on that body (``furisode-M``) where one ships; else the default."""
+    if path is not None:
+        return load_profile(path)
+    own = f"{garment}-{body}"
+    return load_profile(own if own in shipped_profiles() else None)

@@ -27,7 +27,8 @@ from tqdm import tqdm
 
 from kitsuke.cloth.garment import PATTERNS as GARMENT_PATTERNS
 from kitsuke.cloth.garment import PRESETS
-from kitsuke.correction.profile import load_profile
+from kitsuke.cloth.garment import load_garment
+from kitsuke.correction.profile import profile_for
 from kitsuke.errors import KitsukeInputError
 from kitsuke.live.pipeline import Stepped, TryOn, TryOnFrame
 from kitsuke.live.threads import RunStats, run_pipeline
@@ -79,7 +80,8 @@ class TryOnOptions:
     erase_raw
         Erase the raw legs the correction moved.
     profile
-        The constraint profile: a JSON file or a shipped one's name (None: komon M).
+        The constraint profile: a JSON file or a shipped one's name (None: the one shipped for
+        this garment and body, ``furisode-M``, where there is one, else komon M).
     """
 
     garment: str = "komon"
@@ -111,7 +113,8 @@ class Dresser:
             self._own_ctx = None
         common = {"garment": options.garment, "pattern": options.pattern, "body": options.body,
                   "fov_y_deg": options.fov_y_deg, "mirror": options.mirror, "static": static,
-                  "debug": options.debug, "ctx": ctx, "profile": load_profile(options.profile)}
+                  "debug": options.debug, "ctx": ctx,
+                  "profile": profile_for(load_garment(options.garment).name, options.body, options.profile)}
         self.corrected = self.raw = None
         try:
             self.corrected = TryOn(correct=True, erase_raw=options.erase_raw, **common)
@@ -203,7 +206,6 @@ def dress_image(path: str | Path, out: str | Path, options: TryOnOptions) -> Try
 
 def _check_options(options: TryOnOptions) -> None:
     """Load the garment and pattern once, so that a bad one is one line before anything opens."""
-    from kitsuke.cloth.garment import load_garment
     from kitsuke.render.scene import Look
 
     Look.of(load_garment(options.garment), options.pattern)
