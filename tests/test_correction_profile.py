@@ -8,7 +8,13 @@ from importlib import resources
 import numpy as np
 import pytest
 
-from kitsuke.correction.profile import LEVELS, LevelRegion, load_profile, profile_for, profile_from_json
+from kitsuke.correction.profile import (
+    LEVELS,
+    LevelRegion,
+    load_profile,
+    profile_for,
+    profile_from_json,
+)
 from kitsuke.correction.provisional import KimonoMeasures, provisional_profile
 from kitsuke.correction.region import ETable
 from kitsuke.errors import KitsukeInputError

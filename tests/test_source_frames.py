@@ -12,6 +12,7 @@ import imageio_ffmpeg
 import numpy as np
 import pytest
 
+from kitsuke import mp4
 from kitsuke.errors import KitsukeInputError
 from kitsuke.source.frames import (
     CameraSource,
@@ -217,7 +218,6 @@ def test_an_mp4_trimmed_without_reencoding_is_read_whole(tmp_path):
     not the frames there (7)."""
     import subprocess
 
-    from kitsuke import mp4
     from kitsuke.sink.video import VideoWriter
 
     whole = tmp_path / "whole.mp4"
@@ -235,6 +235,26 @@ def test_an_mp4_trimmed_without_reencoding_is_read_whole(tmp_path):
     assert not video.ended_early
 
 
+def test_a_variable_rate_video_is_timed_at_the_rate_its_frames_come(tmp_path):
+    """A phone's variable-rate clip (here 1 s at 30 fps, then 2 s at 10): ffmpeg hands the frames
+    out at the stream's base rate (30), the slow part's repeated, and they were timed at the
+    average (17.4 fps), so the 3 s came out as 5.2 s, its first second played over 1.7."""
+    import subprocess
+
+    vfr = tmp_path / "vfr.mp4"
+    subprocess.run([imageio_ffmpeg.get_ffmpeg_exe(), "-v", "error", "-y",
+                    "-f", "lavfi", "-i", "testsrc=size=64x48:rate=30:duration=1",
+                    "-f", "lavfi", "-i", "testsrc=size=64x48:rate=10:duration=2",
+                    "-filter_complex", "[0][1]concat=n=2:v=1[v]", "-map", "[v]", "-fps_mode", "vfr",
+                    "-c:v", "libx264", "-pix_fmt", "yuv420p", str(vfr)], check=True, capture_output=True, timeout=60)
+    assert mp4.video_track(vfr).samples == 50  # 30 + 20 stored
+    with VideoFileSource(vfr) as video:
+        frames = list(video)
+    assert video.fps == 30.0 and len(frames) == 90
+    assert frames[-1].t_s + 1 / video.fps == pytest.approx(3.0, abs=1e-9)
+    assert not video.ended_early
+
+
 def test_a_matroska_file_with_sound_cut_short_ends_early(clip, tmp_path):
     """Matroska has no index of frames here: its duration (the longest stream's) is what a cut
     file is held to, sound or no sound."""
@@ -249,7 +269,6 @@ def test_a_matroska_file_with_sound_cut_short_ends_early(clip, tmp_path):
 
 
 def test_mp4_video_track_reads_the_index(clip, tmp_path):
-    from kitsuke import mp4
 
     path, _ = clip
     assert mp4.video_track(path) == mp4.VideoTrack(N, pytest.approx(N / FPS))

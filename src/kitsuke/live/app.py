@@ -26,8 +26,7 @@ import numpy as np
 from tqdm import tqdm
 
 from kitsuke.cloth.garment import PATTERNS as GARMENT_PATTERNS
-from kitsuke.cloth.garment import PRESETS
-from kitsuke.cloth.garment import load_garment
+from kitsuke.cloth.garment import PRESETS, load_garment
 from kitsuke.correction.profile import profile_for
 from kitsuke.errors import KitsukeInputError
 from kitsuke.live.pipeline import Stepped, TryOn, TryOnFrame

@@ -133,6 +133,36 @@ def read_image(path: str | os.PathLike) -> Frame:
     return Frame(rgb, 0, 0.0, captured_s)
 
 
+# ffmpeg hands frames out at the stream's base rate (its "tbr", r_frame_rate), repeating or dropping
+# frames to keep a variable-rate video's timing, unless that rate is over this and the average
+# under 70 (av_guess_frame_rate): then at the average.
+_TBR_TRUSTED_UP_TO = 210.0
+
+
+def _emitted_fps(path: str, average_fps: float) -> float:
+    """The rate ffmpeg decodes ``path``'s video at, frames a second: its stream's base rate.
+
+    imageio-ffmpeg's ``fps`` is the average (a phone's variable-rate clip, 30 fps then 10: 13.24),
+    and frames timed by it came out 2.3 times too slow, where ffmpeg gave them at 30 (repeated).
+    """
+    import re
+    import subprocess
+
+    import imageio_ffmpeg
+
+    try:
+        head = subprocess.run([imageio_ffmpeg.get_ffmpeg_exe(), "-hide_banner", "-i", path], capture_output=True,
+                              text=True, errors="replace", timeout=30, check=False).stderr
+    except (OSError, subprocess.TimeoutExpired):
+        return average_fps
+    stream = next((line for line in head.splitlines() if re.search(r"Stream #.*: Video:", line)), "")
+    tbr = re.search(r" ([0-9]+(?:\.[0-9]+)?) tbr", stream)
+    base = float(tbr.group(1)) if tbr else 0.0
+    if base <= 0.0 or (base > _TBR_TRUSTED_UP_TO and 0.0 < average_fps < 70.0):
+        return average_fps
+    return base
+
+
 def _frames_declared(path: Path, meta: dict, fps: float) -> int | None:
     """The frames a video file says it holds; None when unknown.
 
@@ -179,7 +209,8 @@ class VideoFileSource(_ClosedOnExit):
     Attributes
     ----------
     fps
-        Frames per second from the container (0 if unknown).
+        Frames per second the frames come at: the stream's base rate, at which ffmpeg
+        repeats a variable-rate video's frames (its average otherwise; 0 if unknown).
     size_px
         (width, height) of the frames.
     n_frames
@@ -229,7 +260,7 @@ class VideoFileSource(_ClosedOnExit):
             reader.close()
             raise KitsukeInputError(p, f"cannot read as video (frame size {w}x{h})")
         self.size_px: tuple[int, int] = (w, h)
-        self.fps = float(meta.get("fps") or 0.0)
+        self.fps = _emitted_fps(p, float(meta.get("fps") or 0.0))
         self.n_frames_declared: int | None = _frames_declared(self.path, meta, self.fps)
         try:
             n, _ = imageio_ffmpeg.count_frames_and_secs(p)
