@@ -97,13 +97,14 @@ def test_video_gives_one_frame_per_input_frame(tmp_path, person_video):
     info = probe_video(out)
     assert (info.n_frames, info.width_px, info.height_px) == (40, 240, 240)
     frames_out = read_video_frames(out)
-    # below the status label's box (top left, dark): the picture itself
-    diff = np.abs(frames_out[:, 32:].astype(int) - frames_in[:, 32:].astype(int)).mean(axis=(1, 2, 3))
-    # calibrating (the first 15 frames): plain video; then dressed; the bare wall: plain video
-    assert diff[:10].max() < 3.0, diff
-    assert diff[18:24].min() > 5.0, diff
-    assert diff[25:30].max() < 3.0, diff
+    diff = np.abs(frames_out.astype(int) - frames_in.astype(int)).mean(axis=(1, 2, 3))
+    # Dressed from the first frame: the calibration is done on the first frames, read ahead (it
+    # took the first 15 frames of the video, written undressed and labelled "calibrating").
+    assert diff[:24].min() > 5.0, diff
+    assert diff[25:30].max() < 3.0, diff  # the bare wall: the frame as it was, with no label on it
     assert diff[35:].min() > 5.0, diff  # MediaPipe finds him again within a few frames
+    undressed = int(re.search(r", ([0-9]+) not dressed \(no person in view: \1 frames\)", r.stdout).group(1))
+    assert 6 <= undressed <= 10, r.stdout
     r = _kitsuke("video", src, "-o", tmp_path / "compare.mp4", "--compare")
     assert r.returncode == 0, r.stderr
     assert probe_video(tmp_path / "compare.mp4").width_px == 480
@@ -258,39 +259,47 @@ def test_video_with_no_person_on_any_frame_is_one_line_and_no_file(tmp_path):
     assert not out.exists() and not list(tmp_path.glob(".*.part"))
 
 
-def test_a_video_too_short_to_dress_anyone_in_is_one_line_and_no_file(tmp_path, person_video):
-    """The standing man's first 10 frames: in view on each, but calibration takes 15, so no
-    frame is dressed; the command wrote the undressed clip and said "wrote", exit 0."""
+@pytest.mark.parametrize("n", [10, 1])
+def test_a_video_shorter_than_the_calibration_is_dressed_on_every_frame(tmp_path, person_video, n):
+    """The standing man's first 10 frames (or one): calibration takes 15 frames, so no frame was
+    dressed and the command refused the clip ("calibrating ..., on 10"); now it calibrates on
+    the frames the clip has, read ahead."""
     from kitsuke.sink.video import VideoWriter
 
     _, decoded = person_video
     src = tmp_path / "short.mp4"
     with VideoWriter(src, 30.0, (240, 240)) as w:
-        for f in decoded[:10]:
+        for f in decoded[:n]:
             w.write(f)
     out = tmp_path / "dressed.mp4"
     r = _kitsuke("video", src, "-o", out)
-    assert r.returncode == 2, (r.stdout, r.stderr)
-    assert r.stderr.strip().splitlines()[-1] == (
-        f"kitsuke: {src}: could not dress the person on any of its 10 frames "
-        "(calibrating: stand still, whole body in view, on 10); nothing written")
-    assert not out.exists() and not list(tmp_path.glob(".*.part"))
+    assert r.returncode == 0, (r.stdout, r.stderr)
+    assert "not dressed" not in r.stdout, r.stdout
+    diff = np.abs(read_video_frames(out).astype(int) - read_video_frames(src).astype(int)).mean(axis=(1, 2, 3))
+    assert diff.shape == (n,) and diff.min() > 5.0, diff
 
 
-def test_a_photo_given_to_video_is_pointed_to_image(tmp_path, person_video):
-    """A photo reads as a clip of one frame, which calibration never gets past: the line said
-    "on any of its 1 frames" and not what would dress it."""
+@pytest.mark.parametrize("name, command, said", [
+    ("standing.png", "video", "is a photo, not a video; `kitsuke image` dresses a photo"),
+    ("standing.mp4", "image", "is a video, not a photo; `kitsuke video` dresses a video"),
+])
+def test_a_photo_given_to_video_is_pointed_to_image_and_a_video_to_video(tmp_path, person_video, name, command, said):
+    """A photo read as a clip of one frame, which the calibration never got past ("on any of
+    its 1 frames"); a video given to ``image`` was read whole and called "not an image array"."""
+    import shutil
+
     import imageio.v3 as iio
 
-    _, decoded = person_video
-    src = tmp_path / "standing.png"
-    iio.imwrite(src, decoded[0])
-    r = _kitsuke("video", src, "-o", tmp_path / "dressed.mp4")
+    path, decoded = person_video
+    src = tmp_path / name
+    if name.endswith(".png"):
+        iio.imwrite(src, decoded[0])
+    else:
+        shutil.copy(path, src)
+    r = _kitsuke(command, src, "-o", tmp_path / ("dressed.mp4" if command == "video" else "dressed.png"))
     assert r.returncode == 2, (r.stdout, r.stderr)
-    assert r.stderr.strip().splitlines()[-1] == (
-        f"kitsuke: {src}: could not dress the person on its one frame (calibrating: stand still, whole body "
-        "in view, on 1); nothing written; a photo is dressed by `kitsuke image`")
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["standing.png"]
+    assert r.stderr.strip().splitlines()[-1] == f"kitsuke: {src}: {said}"
+    assert sorted(p.name for p in tmp_path.iterdir()) == [name]
 
 
 def test_a_recording_holds_the_frame_before_over_dropped_frames(tmp_path):

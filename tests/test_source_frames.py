@@ -92,6 +92,16 @@ def test_read_image_colour_keeps_rgb_order():
     assert g > r and g > b
 
 
+def test_an_animation_is_refused_and_one_frame_of_it_is_an_image(tmp_path):
+    """A stack of pictures read as "not an image array: shape (3, 20, 20, 3)"."""
+    frames = (np.arange(3)[:, None, None, None] * 80 + np.zeros((3, 20, 20, 3))).astype(np.uint8)
+    iio.imwrite(tmp_path / "three.gif", frames)
+    with pytest.raises(KitsukeInputError, match=r"3 pictures in one file, a video or an animation"):
+        read_image(tmp_path / "three.gif")
+    iio.imwrite(tmp_path / "one.gif", frames[1:2])
+    assert read_image(tmp_path / "one.gif").image.shape == (20, 20, 3)
+
+
 def test_read_image_rgba_drops_alpha(tmp_path):
     rgba = np.dstack([read_image(MESSI).image, np.full((342, 548), 7, np.uint8)])
     iio.imwrite(tmp_path / "a.png", rgba)

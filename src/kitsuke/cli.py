@@ -649,12 +649,15 @@ def cmd_image(args: argparse.Namespace) -> int:
 
 def cmd_video(args: argparse.Namespace) -> int:
     """``kitsuke video``: a video file dressed frame by frame, to MP4; exit status."""
-    from kitsuke.live.app import dress_video
+    from kitsuke.live.app import dress_video, not_dressed
 
     stats = dress_video(args.input, args.output, _tryon_options(args), partial=args.partial)
     s = stats.summary()
+    undressed = stats.frames_out - stats.statuses.get("dressed", 0)
     print(f"{args.input}: {_frames(stats.frames_out)} at {s['fps']:.1f} fps "
-          f"(latency median {_ms(s['latency_ms_median'])}); wrote {args.output}")
+          f"(latency median {_ms(s['latency_ms_median'])})"
+          + (f", {undressed} not dressed ({not_dressed(stats.statuses)})" if undressed else "")
+          + f"; wrote {args.output}")
     if stats.stop_reason != "source ended":
         print(f"kitsuke: {args.input}: {stats.stop_reason}", file=sys.stderr)
     return 0

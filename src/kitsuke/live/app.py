@@ -29,7 +29,7 @@ from kitsuke.cloth.garment import PATTERNS as GARMENT_PATTERNS
 from kitsuke.cloth.garment import PRESETS, load_garment
 from kitsuke.correction.profile import profile_for
 from kitsuke.errors import KitsukeInputError
-from kitsuke.live.pipeline import Stepped, TryOn, TryOnFrame
+from kitsuke.live.pipeline import Stepped, TryOn, TryOnFrame, legs_in_view
 from kitsuke.live.threads import RunStats, run_pipeline
 from kitsuke.pose.mediapipe_pose import PoseEstimator, PoseObservation
 from kitsuke.render.clip import label
@@ -102,7 +102,8 @@ class TryOnOptions:
 class Dresser:
     """Stage B for one or two variants (corrected; raw beside it when comparing)."""
 
-    def __init__(self, options: TryOnOptions, static: bool = False, ctx: moderngl.Context | None = None) -> None:
+    def __init__(self, options: TryOnOptions, static: bool = False, ctx: moderngl.Context | None = None,
+                 status_text: bool = True) -> None:
         if ctx is None:
             from kitsuke.render.context import headless_context
 
@@ -122,6 +123,13 @@ class Dresser:
             self.close()
             raise
         self.last: TryOnFrame | None = None
+        self.status_text = status_text  # a frame not dressed says why in its picture (the mirror's)
+
+    def calibrate(self, observations: list[PoseObservation], width_px: int, height_px: int,
+                  min_frames: int | None = None) -> bool:
+        """Every pipeline calibrated ahead of the stream (``TryOn.calibrate``); False if any was not."""
+        done = [t.calibrate(observations, width_px, height_px, min_frames) for t in self.tryons()]  # each tried
+        return all(done)
 
     def __call__(self, image: np.ndarray, t_s: float, obs: PoseObservation | None) -> np.ndarray:
         """(H', W', 3) the dressed frame, labelled; uncorrected | corrected when comparing.
@@ -139,10 +147,10 @@ class Dresser:
         frames = [t.draw(s) for t, s in zip(self.tryons(), stepped)]
         self.last = frames[0]
         if self.raw is None:
-            return _even(_labelled(frames[0], ""))
+            return _even(_labelled(frames[0], "", self.status_text))
         self.last = replace(frames[0], uncorrected_legs_outside_m=frames[1].legs_outside_m)
         name = "corrected" if self.corrected.correct else "correction off"
-        panels = [_labelled(frames[1], "uncorrected"), _labelled(frames[0], name)]
+        panels = [_labelled(frames[1], "uncorrected", self.status_text), _labelled(frames[0], name, self.status_text)]
         return np.concatenate([_even(p) for p in panels], axis=1)
 
     def size_px(self, width_px: int, height_px: int) -> tuple[int, int]:
@@ -162,8 +170,8 @@ class Dresser:
             self._own_ctx = None
 
 
-def _labelled(frame: TryOnFrame, name: str) -> np.ndarray:
-    text = STATUS_TEXT.get(frame.status, frame.status if frame.status != "dressed" else "")
+def _labelled(frame: TryOnFrame, name: str, status_text: bool = True) -> np.ndarray:
+    text = STATUS_TEXT.get(frame.status, frame.status if frame.status != "dressed" else "") if status_text else ""
     text = " - ".join(t for t in (name, text) if t)
     return label(frame.image, text) if text else frame.image
 
@@ -186,6 +194,8 @@ def dress_image(path: str | Path, out: str | Path, options: TryOnOptions) -> Try
 
     check_image_suffix(out)
     _check_options(options)
+    if Path(path).suffix.lower() in VIDEO_SUFFIXES:  # read whole as an image stack first, then refused
+        raise KitsukeInputError(str(path), "is a video, not a photo; `kitsuke video` dresses a video")
     frame = read_image(path)
     with PoseEstimator(static_image=True) as est:
         obs = est.estimate(frame.image)
@@ -229,11 +239,15 @@ def dress_video(
     from kitsuke.source.frames import VideoFileSource
 
     _check_options(options)
+    if Path(path).suffix.lower() in IMAGE_SUFFIXES:  # read as a clip of one frame
+        raise KitsukeInputError(str(path), "is a photo, not a video; `kitsuke image` dresses a photo")
     with contextlib.ExitStack() as stack:
         source = stack.enter_context(VideoFileSource(path))
         est = stack.enter_context(PoseEstimator(static_image=False))
-        dresser = Dresser(options)
+        dresser = Dresser(options, status_text=False)  # a file's frames undressed say nothing (counted instead)
         stack.callback(dresser.close)
+        ahead, whole = _read_ahead(path, dresser.corrected.calibration_frames)
+        dresser.calibrate(ahead, *source.size_px, min_frames=1 if whole else None)
         bar = stack.enter_context(tqdm(total=source.n_frames or None, desc="kitsuke video", unit="frame",
                                        disable=None if progress else True, leave=False))
         fps = source.fps if source.fps > 0 else 30.0  # as the source paces an unknown rate
@@ -248,19 +262,50 @@ def dress_video(
             bar.update()
 
         stats = run_pipeline(source, lambda f: est.estimate(f.image), stage_b, drop=False)
+        stats.statuses = statuses
         if source.ended_early and not partial:  # raised inside the writer: no MP4 is left
             raise KitsukeInputError(str(path), f"{source.stop_reason}; nothing written "
                                                f"(--partial keeps the {stats.frames_out} frames before it)")
         if stats.frames_out and statuses.get("no person", 0) == stats.frames_out:
             raise KitsukeInputError(str(path), f"no person in view in any of its {stats.frames_out} frames")
         if stats.frames_out and not statuses.get("dressed"):  # as dress_image refuses a photo it cannot dress
-            most = max(statuses, key=statuses.__getitem__)
-            photo = Path(path).suffix.lower() in IMAGE_SUFFIXES  # one frame: the calibration never ends
             frames = "its one frame" if stats.frames_out == 1 else f"any of its {stats.frames_out} frames"
-            raise KitsukeInputError(str(path), f"could not dress the person on {frames} "
-                                               f"({STATUS_TEXT.get(most, most)}, on {statuses[most]}); nothing written"
-                                               + ("; a photo is dressed by `kitsuke image`" if photo else ""))
+            raise KitsukeInputError(str(path), f"could not dress the person on {frames} ({not_dressed(statuses)}); "
+                                               "nothing written")
         return stats
+
+
+#: Files ``image`` refuses by name as videos (imageio reads them whole, as a stack of frames).
+VIDEO_SUFFIXES = (".mp4", ".m4v", ".mov", ".mkv", ".webm", ".avi", ".wmv", ".flv", ".mpg", ".mpeg", ".ts")
+
+#: How far into a video file its first frames are read ahead for the calibration, seconds.
+READ_AHEAD_S = 3.0
+
+
+def _read_ahead(path: str | Path, n: int) -> tuple[list[PoseObservation], bool]:
+    """The first ``n`` frames of video ``path`` whose person shows the legs (within its first
+    ``READ_AHEAD_S``), as MediaPipe sees them, and whether the whole video was read: the
+    calibration is done before the first frame is dressed, where the mirror spends its first
+    half second calibrating (written into the video as frames undressed, and labelled)."""
+    from kitsuke.source.frames import VideoFileSource
+
+    found: list[PoseObservation] = []
+    with VideoFileSource(path) as source, PoseEstimator(static_image=False) as est:
+        for frame in source:
+            if frame.t_s > READ_AHEAD_S:
+                return found, False
+            obs = est.estimate(frame.image)
+            if obs is not None and legs_in_view(obs):
+                found.append(obs)
+                if len(found) >= n:
+                    return found, False
+    return found, not source.ended_early
+
+
+def not_dressed(statuses: dict[str, int]) -> str:
+    """``no person in view: 12 frames, calibrating: 3 frames``: the frames not dressed, by why."""
+    return ", ".join(f"{STATUS_TEXT.get(k, k)}: {v} frame{'s' if v != 1 else ''}"
+                     for k, v in sorted(statuses.items(), key=lambda kv: -kv[1]) if k != "dressed")
 
 
 class _CaptureTimeRecording:

@@ -158,6 +158,11 @@ class Stepped:
     timings_ms: dict[str, float] = field(default_factory=dict)
 
 
+def legs_in_view(obs: PoseObservation) -> bool:
+    """Every leg landmark seen well enough to calibrate on (``MIN_LEG_VISIBILITY``)."""
+    return bool(np.all(obs.visibility[list(LEG_LANDMARKS)] >= MIN_LEG_VISIBILITY))
+
+
 def standing_keypoints(keypoints_m: np.ndarray, fit: SkeletonFit) -> np.ndarray:
     """(17, 3) the same body standing straight, with the calibrated bone lengths."""
     return legs_straightened(keypoints_m, dict(zip(BONES, fit.lengths_m)))
@@ -234,6 +239,27 @@ class TryOn:
             self.sim: ClothSimulation | None = None
             self._last_t: float | None = None
 
+    def calibrate(self, observations: list[PoseObservation], width_px: int, height_px: int,
+                  min_frames: int | None = None) -> bool:
+        """Calibrate ahead of the stream on ``observations`` (a video file's first frames, read
+        ahead), so that its first frame is dressed: on the first ``calibration_frames`` of them
+        with the legs in view, or as few as ``min_frames`` (a clip shorter than that).
+
+        Returns False, with nothing set, when too few show the legs or the calibration fails
+        (the stream then calibrates on its own frames, as a camera's does).
+        """
+        usable = [o for o in observations if legs_in_view(o)][: self.calibration_frames]
+        if not usable or len(usable) < (self.calibration_frames if min_frames is None else min_frames):
+            return False
+        with self._lock:
+            self._calib = usable
+            try:
+                self._calibrate(width_px, height_px)
+            except ValueError:
+                self._calib = []
+                return False
+        return True
+
     def set_garment(self, garment: str | Garment, pattern: str | None = None) -> None:
         """Dress another garment from the next frame (the cloth is cut again)."""
         g = garment if isinstance(garment, Garment) else load_garment(garment)
@@ -289,7 +315,7 @@ class TryOn:
         if self.static and np.any(obs.visibility[_KNEES_ANKLES] < MIN_LEG_VISIBILITY):
             return Stepped(image, t_s, obs, "legs not in view")  # a photo cut off above the feet: legs guessed
         if self.fit is None:
-            if np.all(obs.visibility[list(LEG_LANDMARKS)] >= MIN_LEG_VISIBILITY) or self.static:
+            if legs_in_view(obs) or self.static:
                 self._calib.append(obs)
             if len(self._calib) < self.calibration_frames:
                 return Stepped(image, t_s, obs, "calibrating")

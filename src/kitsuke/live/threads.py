@@ -58,6 +58,9 @@ class RunStats:
         Frames the source itself skipped for being late, never taken (the
         ``dropped`` of a ``realtime`` video file or a keep-latest camera; 0 for a
         source that does not count them).
+    statuses
+        What stage B made of its frames, frames by status (the try-on's ``dressed``,
+        ``no person``, ...; filled in by the caller, empty where it does not count them).
     """
 
     frames_in: int
@@ -67,6 +70,7 @@ class RunStats:
     wall_s: float
     stop_reason: str
     skipped_at_source: int = 0
+    statuses: dict[str, int] = field(default_factory=dict)
 
     def summary(self) -> dict:
         """Plain numbers for reports: fps (frames_out / wall_s), latency median / p95 / max in ms.
@@ -86,6 +90,7 @@ class RunStats:
             "latency_ms_max": float(lat.max()) if has else None,
             "wall_s": self.wall_s,
             "stop_reason": self.stop_reason,
+            "statuses": dict(self.statuses),
         }
 
 

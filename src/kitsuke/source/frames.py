@@ -86,6 +86,10 @@ def _to_rgb(image: np.ndarray) -> np.ndarray:
     a = np.asarray(image)
     if a.ndim == 2:
         a = a[..., None]
+    if a.ndim == 4 and a.shape[0] == 1:  # a one-frame stack (a GIF)
+        a = a[0]
+    if a.ndim == 4:
+        raise ValueError(f"{a.shape[0]} pictures in one file, a video or an animation")
     if a.ndim != 3 or a.shape[2] not in (1, 2, 3, 4):
         raise ValueError(f"not an image array: shape {a.shape}")
     if a.shape[2] in (1, 2):  # gray or gray + alpha
