@@ -6,9 +6,11 @@ import math
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 from kitsuke.acquisition.acquire import Job, acquire_many
 from kitsuke.acquisition.sweep import (
+    Dressed,
     E_from_boundary,
     SweepSettings,
     displacement_rotation,
@@ -22,7 +24,8 @@ from kitsuke.acquisition.sweep import (
     theta_prime_rad,
 )
 from kitsuke.cloth.garment import load_garment
-from kitsuke.core.body_pose import KP
+from kitsuke.cloth.simulation import SOLVER_FRAME_S, ClothSimulation, SolverSettings
+from kitsuke.core.body_pose import KP, BodyPose
 
 COARSE = SweepSettings(mesh=(("skirt_rows", 16), ("skirt_cols", 36), ("sleeve_cols", 5), ("sleeve_drop_rows", 5)))
 
@@ -97,6 +100,23 @@ def test_judging_from_one_dressing_equals_dressing_anew():
     rot = displacement_rotation(stand, "knee", math.radians(120.0), 0.05)
     with pytest.raises(ValueError, match="dressing"):  # a komon dressing does not judge a yukata
         judge(load_garment("yukata"), stand, "knee", rot, COARSE, dressed=dressed)
+
+
+def test_a_step_unstable_during_the_move_breaks_the_pose():
+    """Only the move's last step was judged for stability: a step mid-move that the guard reset
+    re-dressed the cloth round the moved leg unrecorded. Here the thigh swings 120 degrees in
+    three steps, the knee 13 m/s in the middle one and 6.5 m/s in the last, with the guard's
+    teleport speed (``max_body_speed_m_s``) set between them."""
+    garment, stand = load_garment("komon"), standing_keypoints(0.81)
+    quick = SweepSettings(mesh=COARSE.mesh, move_s=0.1)
+    pose = BodyPose(stand[None], np.ones(len(KP), dtype=bool), SOLVER_FRAME_S)
+    sim = ClothSimulation.build(garment, pose, settings=SolverSettings(max_body_speed_m_s=10.0), **dict(quick.mesh))
+    dressed = Dressed(sim, sim.snapshot())
+    resets = sim.resets
+    j, _ = judge(garment, stand, "knee", Rotation.from_rotvec([math.radians(120.0), 0.0, 0.0]), quick,
+                 dressed=dressed)
+    assert dressed.sim.resets > resets
+    assert j.broke and j.criterion == "unstable", j
 
 
 def test_E_from_a_circular_boundary():

@@ -40,7 +40,13 @@ from scipy.spatial.transform import Rotation
 
 from kitsuke.cloth.body import CollisionBody, body_measures
 from kitsuke.cloth.garment import Garment
-from kitsuke.cloth.simulation import SOLVER_FRAME_S, ClothSimulation, ClothState, SolverSettings
+from kitsuke.cloth.simulation import (
+    SOLVER_FPS,
+    SOLVER_FRAME_S,
+    ClothSimulation,
+    ClothState,
+    SolverSettings,
+)
 from kitsuke.core.body_pose import KP, BodyPose, body_pose_from_lower
 from kitsuke.core.lower_body import lower_body_from_motion
 from kitsuke.core.mapping import find_mapping
@@ -233,14 +239,15 @@ def judge(
         raise ValueError(f"judge: the dressing given is of {dressed.sim.garment.name!r}, not {garment.name!r}")
     sim = dressed.sim
     sim.restore(dressed.state)
-    n_move = max(1, round(settings.move_s * 30))
+    n_move = max(1, round(settings.move_s * SOLVER_FPS))
+    unstable = False  # any step of the move or the hold: a reset would re-dress the cloth round the moved leg
     for k in range(1, n_move + 1):
         share = 0.5 - 0.5 * math.cos(math.pi * k / n_move)
-        d = sim.step(posed(stand, level, rot, share, side), SOLVER_FRAME_S)
+        unstable |= not sim.step(posed(stand, level, rot, share, side), SOLVER_FRAME_S).stable
     final = posed(stand, level, rot, 1.0, side)
-    worst_out, worst_strain, unstable = 0.0, 0.0, not d.stable
-    n_hold = max(1, round(settings.hold_s * 30))
-    n_judge = min(n_hold, max(1, round(settings.judge_s * 30)))
+    worst_out, worst_strain = 0.0, 0.0
+    n_hold = max(1, round(settings.hold_s * SOLVER_FPS))
+    n_judge = min(n_hold, max(1, round(settings.judge_s * SOLVER_FPS)))
     for k in range(n_hold):
         d = sim.step(final, SOLVER_FRAME_S)
         unstable |= not d.stable
