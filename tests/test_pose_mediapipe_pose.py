@@ -40,6 +40,36 @@ def test_nobody_in_an_empty_frame():
         assert est.estimate(np.full((240, 320, 3), 128, np.uint8)) is None
 
 
+def test_an_empty_room_does_not_keep_stderr_closed():
+    """MediaPipe's start-up lines are kept off stderr over the first frames with a person, and
+    the process's stderr was closed on every frame until one came: a camera facing an empty room
+    lost every other thread's line (183 written, 1 seen). Now no longer than QUIET_CALLS frames."""
+    import subprocess
+    import sys
+
+    code = (
+        "import os, sys, threading, time, numpy as np\n"
+        "from kitsuke.pose.mediapipe_pose import PoseEstimator\n"
+        "est = PoseEstimator(static_image=False)\n"
+        "blank = np.full((240, 320, 3), 128, np.uint8)\n"
+        "for i in range(40):\n"
+        "    est.estimate(blank)\n"
+        "stop, written = threading.Event(), [0]\n"
+        "def other_thread():\n"
+        "    while not stop.is_set():\n"
+        "        os.write(2, b'line\\n'); written[0] += 1; time.sleep(0.001)\n"
+        "t = threading.Thread(target=other_thread); t.start()\n"
+        "for i in range(20):\n"
+        "    est.estimate(blank)\n"
+        "stop.set(); t.join(); est.close()\n"
+        "print(written[0])\n"
+    )
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=False)
+    assert r.returncode == 0, r.stderr
+    written = int(r.stdout.split()[-1])
+    assert written > 20 and r.stderr.count("line\n") == written, (written, r.stderr.count("line\n"))
+
+
 def test_bad_images_and_closed_estimator():
     est = PoseEstimator(static_image=True, segmentation=False)
     with pytest.raises(ValueError, match="uint8 RGB"):

@@ -70,6 +70,9 @@ class PoseObservation:
 
 
 QUIET_FRAMES = 3  # frames with a person: tracking mode starts its landmark model on the second or third
+# ... but no more calls than this: stderr is the whole process's, and a camera facing an empty room
+# kept it closed to every thread (the progress bar, the mirror's own lines) until someone came
+QUIET_CALLS = 30
 
 
 @contextlib.contextmanager
@@ -138,6 +141,7 @@ class PoseEstimator:
             self._pose.process(np.zeros((64, 64, 3), np.uint8))
         self._segmentation = segmentation
         self._quiet_left = QUIET_FRAMES
+        self._quiet_calls_left = QUIET_CALLS
 
     def __enter__(self) -> Self:
         return self
@@ -157,12 +161,13 @@ class PoseEstimator:
             raise ValueError(f"image must be (H, W, 3) uint8 RGB, got {image.shape} {image.dtype}")
         if self._pose is None:
             raise RuntimeError("PoseEstimator is closed")
-        if self._quiet_left <= 0:
+        if self._quiet_left <= 0 or self._quiet_calls_left <= 0:
             result = self._pose.process(np.ascontiguousarray(image))
         else:  # the graph's calculators start (and log) over the first images
             with _quiet_native_stderr():
                 result = self._pose.process(np.ascontiguousarray(image))
             self._quiet_left -= result.pose_landmarks is not None  # the landmark model starts on a person
+            self._quiet_calls_left -= 1
         if result.pose_landmarks is None or result.pose_world_landmarks is None:
             return None
         h, w = image.shape[:2]
