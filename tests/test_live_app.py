@@ -213,18 +213,20 @@ def test_the_try_on_corrects_with_the_profile_it_is_given(gl_context):
         dresser.close()
 
 
-def test_the_live_keys(tmp_path, gl_context, capsys):
+def test_the_live_keys(tmp_path, gl_context, capsys, photos, observations):
     from kitsuke.live.app import Dresser, LiveState, TryOnOptions, _on_key
 
     dresser = Dresser(TryOnOptions(compare=True), ctx=gl_context)
     state = LiveState(screenshot_dir=tmp_path)
     image = np.zeros((8, 8, 3), np.uint8)
     try:
-        look = dresser.corrected.look
         _on_key("c", dresser, state, image)
-        assert dresser.corrected.correct is False and dresser.raw.correct is False
+        assert dresser.corrected.correct is False and dresser.raw.correct is False  # the raw one stays raw
+        _on_key("c", dresser, state, image)
+        assert dresser.corrected.correct is True and dresser.raw.correct is False
         _on_key("g", dresser, state, image)
         assert dresser.corrected.garment.name == dresser.raw.garment.name == "furisode"
+        look = dresser.corrected.look
         _on_key("p", dresser, state, image)
         assert state.pattern == 1 and dresser.corrected.look is not look
         for key, flag in (("d", "debug"), ("m", "mirror")):
@@ -233,8 +235,11 @@ def test_the_live_keys(tmp_path, gl_context, capsys):
             assert getattr(dresser.corrected, flag) is not before and getattr(dresser.raw, flag) is not before
         _on_key("f", dresser, state, image)
         assert state.stats
+        h, w = photos["basketball1"].shape[:2]
+        assert dresser.calibrate([observations["basketball1"]] * 15, w, h)
+        assert dresser.corrected.fit is not None and dresser.raw.rig is not None
         _on_key("r", dresser, state, image)
-        assert dresser.corrected.fit is None
+        assert dresser.corrected.fit is None and dresser.raw.fit is None and dresser.raw.rig is None
         _on_key("s", dresser, state, image)
         assert len(list(tmp_path.glob("kitsuke_*.png"))) == 1
         state.screenshot_dir = tmp_path / "kitsuke_missing" / "deeper"

@@ -80,3 +80,8 @@ def test_from_fov_and_bad_arguments():
         Camera(K, near_m=0.0)
     with pytest.raises(ValueError, match="parallel"):
         Camera.look_at(K, [0, 2, 0], [0, 0, 0], up=[0, 1, 0])
+    with pytest.raises(ValueError, match="eye and target must differ"):  # was a division by zero, NaN
+        Camera.look_at(K, [0, 1, 2], [0, 1, 2])
+    for fov in (0.0, np.pi, -0.1):
+        with pytest.raises(ValueError, match="fov_y_rad"):
+            Intrinsics.from_fov(640, 480, fov)

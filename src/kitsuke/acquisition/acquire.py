@@ -336,8 +336,9 @@ def acquire_many(
         # The wrap is left over right, so the legs are not mirror images: E
         # holds for either leg moving only as the smaller of the two.
         E = {lv: np.minimum(by_side[lv]["r"], by_side[lv]["l"]) for lv in LEVELS}
-        # Each joint's own reach from below its hip (the standing joints are
-        # straight below their hips, so the displacement is that distance).
+        # Each joint's own reach from below its hip, as the corrector reads it (the standing
+        # joints are straight below their hips, so the displacement is that distance; an ankle,
+        # swung about its knee, from below the knee: the same point on the standing body).
         reach = {lv: Reach(np.array(phis, dtype=float), {sd: np.array([d.distance_m for d in dirs[lv][sd]])
                                                          for sd in SIDES}) for lv in LEVELS}
         regions = {lv: LevelRegion(E[lv], fits[lv].semi_axes_m.copy(), reach[lv]) for lv in LEVELS}

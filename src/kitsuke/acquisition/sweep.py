@@ -348,13 +348,14 @@ def E_from_boundary(boundary_m: np.ndarray, n_theta: int, floor_m: float) -> np.
     n_theta
         Directions in the profile.
     floor_m
-        E where the ray misses the boundary: at least the legs' touching
-        distance.
+        The least E anywhere (the legs' touching distance).
 
     Each line direction θ is taken uncrossed (θ'), and E is the farthest
     crossing of the ray from d = 0 along θ' with the boundary polyline. A
     ray that misses it (pointing more nearly straight ahead or behind than
-    any measured pose) takes the nearest end's length.
+    any measured pose) takes the length of the boundary point nearest it in
+    angle (an end of the polyline where the boundary's angles run in order).
+    Every E is at least ``floor_m``.
     """
     pts = np.asarray(boundary_m, dtype=float)
     out = np.empty(n_theta)

@@ -492,7 +492,7 @@ class TryOn:
 
 def _leg_corridor(cam, keypoints_m: np.ndarray, radius_m: float, h: int, w: int) -> np.ndarray:
     """(H, W) bool: the image of the legs of ``keypoints_m`` (17, 3), each bone drawn as a
-    band three capsule radii wide (the user's raw legs: only there is anything erased)."""
+    band six capsule radii wide, three either side of the bone (the user's raw legs: only there is anything erased)."""
     out = np.zeros((h, w), np.uint8)
     bones = [("pelvis", f"hip_{s}") for s in "lr"] + [
         (f"{a}_{s}", f"{b}_{s}") for s in "lr" for a, b in (("hip", "knee"), ("knee", "ankle"), ("ankle", "toe"))]

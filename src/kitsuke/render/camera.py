@@ -9,6 +9,7 @@ and row 0 at the top of the image.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -41,7 +42,9 @@ class Intrinsics:
 
     @classmethod
     def from_fov(cls, width_px: int, height_px: int, fov_y_rad: float) -> Intrinsics:
-        """Square pixels, principal point at the image centre, vertical field of view."""
+        """Square pixels, principal point at the image centre, vertical field of view (0 to π)."""
+        if not 0.0 < fov_y_rad < math.pi:
+            raise ValueError(f"fov_y_rad must be in (0, pi), got {fov_y_rad}")
         f = 0.5 * height_px / np.tan(0.5 * fov_y_rad)
         return cls(f, f, (width_px - 1) / 2, (height_px - 1) / 2, width_px, height_px)
 
@@ -105,6 +108,8 @@ class Camera:
         """
         eye = np.asarray(eye_m, dtype=float)
         forward = np.asarray(target_m, dtype=float) - eye
+        if not np.linalg.norm(forward) > 0.0:
+            raise ValueError(f"eye and target must differ, got {eye_m} for both")
         forward /= np.linalg.norm(forward)
         right = np.cross(forward, np.asarray(up, dtype=float))
         norm = np.linalg.norm(right)

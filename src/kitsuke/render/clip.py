@@ -178,7 +178,11 @@ def render_clip(
     w, h = size_px
     look = Look.of(garment, pattern)
     ctx = headless_context()
-    renderer = Renderer(ctx, w, h)
+    try:
+        renderer = Renderer(ctx, w, h)
+    except BaseException:  # the context too (the try below releases both)
+        ctx.release()
+        raise
     n = min(v.pose.n_frames for v in variants)
     top_m = max(frame_top_m(v.pose) for v in variants)  # one camera for every panel
     ahead_m = frame_ahead_m([v.pose for v in variants] + [v.ghost for v in variants if v.ghost is not None])

@@ -17,7 +17,7 @@ import numpy as np
 
 from kitsuke.render.composite import alpha_bbox
 
-# Inpaint at reduced resolution above this many hole pixels: a 60 x 200 px leg
+# Inpaint at reduced resolution above this many hole and person pixels: a 60 x 200 px leg
 # (13 600 px grown) goes at 1/2 scale, erase 3.0 ms instead of 8.0 ms at 640 x 480
 # (2-core CPU).
 _INPAINT_MAX_PX = 4000
@@ -186,7 +186,7 @@ class BackgroundPlate:
         (Telea) from the surrounding pixels that are neither in the region nor
         in ``person``, working only in the region's bounding box (plus an 8 px
         margin of sources; the whole frame if that has none) and at 1/s scale
-        when the unknown part is large (> 4000 px).
+        when the unknown part and the person round it are large (> 4000 px).
 
         Parameters
         ----------
