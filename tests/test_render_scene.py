@@ -161,3 +161,25 @@ def test_the_side_view_keeps_a_leg_lifted_to_the_front_in_its_panel(read_clip):
     bow = read_clip("bandai_bow_normal_001")
     pose = corrected_pose(bow.motion, bow.mapping, None)
     assert frame_ahead_m([pose]) == 0.0
+
+
+@pytest.mark.parametrize("view", ["front", "side"])
+def test_a_clip_whose_floor_is_not_at_zero_is_framed_on_its_own_floor(read_clip, view):
+    """A file with its origin at the hips (the CMU walk 1 m lower): the camera aimed at a floor at
+    Y = 0 and showed the head and the obi. Framed on the floor its feet stand on, it looks as
+    the clip does on Y = 0; the shared clips are framed on Y = 0 as before."""
+    from dataclasses import replace
+
+    from kitsuke.render.scene import frame_floor_m
+
+    walk = read_clip("cmu_02_01_walk")
+    pose = corrected_pose(walk.motion, walk.mapping, None)
+    assert frame_floor_m([pose]) == 0.0
+    low = replace(pose, keypoints_m=pose.keypoints_m - [0.0, 1.0, 0.0])
+    floor = frame_floor_m([low])
+    assert -1.0 < floor < -0.9
+    k, k_low = pose.keypoints_m[0], low.keypoints_m[0]
+    cam = view_camera(view, k, W, H)
+    cam_low = view_camera(view, k_low, W, H, floor_m=floor)
+    np.testing.assert_allclose(cam_low.project(k_low), cam.project(k + [0.0, -1.0 - floor, 0.0]), atol=1e-6)
+    assert (view_camera(view, k_low, W, H).project(k_low)[:, 1] > H).any()  # the feet below the panel, as it was

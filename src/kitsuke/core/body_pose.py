@@ -78,6 +78,18 @@ UPPER_FAMILIES: dict[str, dict[str, tuple[str, ...]]] = {
 }
 SIDED = ("shoulder", "elbow", "wrist")
 UPPER_KEYPOINTS = KEYPOINTS[KP["chest"]:]  # the trunk and arms: what a source may give, else placed
+# A clip's lowest foot point stands, on its median frame, 0.11 m above Y = 0 at most on the shared
+# clips (-0.01 on the paper's motions); further off than this, its floor is where it stands.
+FLOOR_OFF_M = 0.25
+
+
+def floor_framed_m(keypoints_m: np.ndarray) -> float:
+    """The floor a picture of a clip frames, metres up: Y = 0 (the project's floor), or where its
+    feet stand when that is more than ``FLOOR_OFF_M`` off it: the median over the frames of the
+    lowest toe or ankle of keypoints (F, 17, 3)."""
+    feet = [KP[f"{j}_{s}"] for j in ("toe", "ankle") for s in "lr"]
+    low = float(np.median(np.asarray(keypoints_m)[:, feet, 1].min(axis=1)))
+    return 0.0 if abs(low) <= FLOOR_OFF_M else low
 
 
 @dataclass(frozen=True)

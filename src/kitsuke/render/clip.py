@@ -29,6 +29,7 @@ from kitsuke.render.scene import (
     body_layers,
     floor_debug_layer,
     frame_ahead_m,
+    frame_floor_m,
     frame_top_m,
     kimono_layers,
     skeleton_layer,
@@ -119,17 +120,19 @@ def _blend(base: np.ndarray, layer_rgba: np.ndarray, alpha: float) -> None:
 def render_panel(
     renderer: Renderer, variant: Variant, f: int, view: str, look: Look, feedback: str,
     profile: ConstraintProfile | None = None, t_s: float = 0.0, skeleton: bool = False, top_m: float | None = None,
-    ahead_m: float = 0.0,
+    ahead_m: float = 0.0, floor_m: float = 0.0,
 ) -> np.ndarray:
     """(H, W, 3) one variant, one frame (its cloth as stepped last), one view.
 
     ``top_m``: the camera's top (``scene.frame_top_m``; default: this variant's own), the same
     for every panel of a clip so that uncorrected and corrected share one frame; ``ahead_m``
-    likewise, how far ahead of the pelvis the side view looks (``scene.frame_ahead_m``).
+    likewise, how far ahead of the pelvis the side view looks (``scene.frame_ahead_m``), and
+    ``floor_m`` the floor's height (``scene.frame_floor_m``).
     """
     kp = variant.pose.keypoints_m[f]
     top_m = frame_top_m(variant.pose) if top_m is None else top_m
-    cam = view_camera(view, kp, renderer.width_px, renderer.height_px, t_s, top_m=top_m, ahead_m=ahead_m)
+    cam = view_camera(view, kp, renderer.width_px, renderer.height_px, t_s, top_m=top_m, ahead_m=ahead_m,
+                      floor_m=floor_m)
     corrected_now = variant.needed is not None and bool(variant.needed[f])
     layers = kimono_layers(variant.sim.positions_m, variant.sim.mesh, look, kp, variant.sim.body)
     if feedback == "tint" and corrected_now:
@@ -138,7 +141,7 @@ def render_panel(
         layers[0] = replace(layers[0], material=replace(layers[0].material, tint="#ffc8bc"))
     layers += body_layers(kp, variant.sim.body)
     if profile is not None:
-        layers.append(floor_debug_layer(kp, profile))
+        layers.append(floor_debug_layer(kp, profile, floor_m + 0.004))
     img = background(renderer.width_px, renderer.height_px)
     composite_over(img, renderer.render(layers, cam), out=img)
     if feedback == "ghost" and variant.ghost is not None and corrected_now:
@@ -186,6 +189,7 @@ def render_clip(
     n = min(v.pose.n_frames for v in variants)
     top_m = max(frame_top_m(v.pose) for v in variants)  # one camera for every panel
     ahead_m = frame_ahead_m([v.pose for v in variants] + [v.ghost for v in variants if v.ghost is not None])
+    floor_m = frame_floor_m([v.pose for v in variants])
     worst = {v.label: 0.0 for v in variants}
     t0 = time.perf_counter()
     size = (w * len(variants), h * len(views))
@@ -198,7 +202,7 @@ def render_clip(
                     worst[v.label] = max(worst[v.label], d.leg_outside_m)
                 for view in views:
                     panels = [label(render_panel(renderer, v, f, view, look, feedback, debug_profile, f / fps, skeleton,
-                                                 top_m, ahead_m),
+                                                 top_m, ahead_m, floor_m),
                                     f"{v.label} - {view}") for v in variants]
                     rows.append(np.concatenate(panels, axis=1))
                 frame = np.concatenate(rows, axis=0)

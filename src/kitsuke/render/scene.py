@@ -22,7 +22,7 @@ import numpy as np
 from kitsuke.cloth.body import CAPSULE, CollisionBody
 from kitsuke.cloth.garment import Garment
 from kitsuke.cloth.mesh import GarmentMesh
-from kitsuke.core.body_pose import KP, BodyPose, waist_frames
+from kitsuke.core.body_pose import KP, BodyPose, floor_framed_m, waist_frames
 from kitsuke.errors import KitsukeInputError
 from kitsuke.render.camera import Camera, Intrinsics
 from kitsuke.render.mesh import Material, MeshLayer, capsule_mesh
@@ -250,6 +250,13 @@ def frame_top_m(pose: BodyPose) -> float:
 SIDE_ROOM_M = 0.6  # how far ahead of or behind the pelvis a side view keeps in view unmoved, metres
 
 
+def frame_floor_m(poses: list[BodyPose]) -> float:
+    """The floor a clip's cameras frame, metres up (``body_pose.floor_framed_m``), the lowest of
+    ``poses`` (every body drawn in the clip's panels): a file with its origin at the hips was framed
+    on Y = 0 and showed the head and the obi."""
+    return min(floor_framed_m(p.keypoints_m) for p in poses)
+
+
 def _floor_heading(keypoints_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(..., 3) lateral (right hip to left, unit, in the floor plane; +X where the hips are
     level with each other in plan) and forward (lateral x up) of keypoints (..., 17, 3)."""
@@ -274,25 +281,27 @@ def frame_ahead_m(poses: list[BodyPose]) -> float:
 
 
 def view_camera(view: str, keypoints_m: np.ndarray, width_px: int, height_px: int, t_s: float = 0.0,
-                distance_m: float = 3.4, fov_deg: float = 32.0, top_m: float = VIEW_TOP_M,
-                ahead_m: float = 0.0) -> Camera:
+                distance_m: float = 3.4, fov_deg: float = 32.0, top_m: float | None = None,
+                ahead_m: float = 0.0, floor_m: float = 0.0) -> Camera:
     """A camera on the body: ``front`` (facing it), ``side`` (from its right) or ``orbit`` (turning 20°/s),
     about the body's heading in the floor plane (the eye at one height whatever the hips' roll).
 
-    ``top_m``: the highest point to keep in view (``frame_top_m``). A body taller than the
-    default view (``VIEW_TOP_M``, a 1.8 m head) is framed floor to head by moving back; the
-    frame of a shorter one is the default. ``ahead_m``: the side view looks this far ahead of
-    the pelvis (``frame_ahead_m``).
+    ``top_m``: the highest point to keep in view (``frame_top_m``; None: ``VIEW_TOP_M`` above
+    the floor). A body taller than the default view (``VIEW_TOP_M``, a 1.8 m head) is framed
+    floor to head by moving back; the frame of a shorter one is the default. ``ahead_m``: the side view looks this far ahead of
+    the pelvis (``frame_ahead_m``). ``floor_m``: the height of the floor framed
+    (``frame_floor_m``); ``top_m`` is a height in the world, as the keypoints'.
     """
     kp = keypoints_m
     # the body's heading in the floor plane: the hips' own axis rolls (35 deg on the leg above hip),
     # and the side camera's eye went up and down with it, from -2.6 to 3.0 m over the shared clips
     lat, fwd = _floor_heading(kp)
     centre_y = 0.82
+    top_m = VIEW_TOP_M if top_m is None else top_m - floor_m  # above the floor
     if top_m > VIEW_TOP_M:
         centre_y = 0.5 * (top_m + VIEW_BOTTOM_M)
         distance_m *= (top_m - VIEW_BOTTOM_M) / (VIEW_TOP_M - VIEW_BOTTOM_M)
-    target = np.array([kp[0, 0], centre_y, kp[0, 2]])
+    target = np.array([kp[0, 0], floor_m + centre_y, kp[0, 2]])
     if view == "front":
         d = fwd
     elif view == "side":

@@ -13,6 +13,7 @@ import numpy as np
 
 from kitsuke.cloth.mesh import PIECE_NAMES
 from kitsuke.cloth.run import ClothRun
+from kitsuke.core.body_pose import floor_framed_m
 from kitsuke.signals import held
 from kitsuke.sink.atomic import atomic_path, write_json_atomic
 
@@ -152,6 +153,9 @@ def write_preview(
     from kitsuke.viz.plots import cloth_panel, draw_legs, new_figure, save_png, suptitle
 
     m = run.sim.mesh
+    # the floor the feet stand on, as a render frames it: a clip with its origin at the hips had
+    # its skirt squashed against the bottom of a 0-1.7 m axis
+    floor_m = 0.0 if keypoints_m is None else floor_framed_m(keypoints_m)
     if picks is None:
         picks = np.linspace(0, len(run.frames) - 1, min(n, len(run.frames))).round().astype(int).tolist()
     bad = [k for k in picks if not 0 <= k < len(run.frames)]
@@ -167,7 +171,7 @@ def write_preview(
                 ax = axes[row, j]
                 panel = (f"frame {k} (source {run.frames[k]}), {label}\n"
                          f"strain {d.max_strain * 100:.1f} %, legs out {d.leg_outside_m * 100:.1f} cm")
-                cloth_panel(ax, x[:, a] - centre[a], x[:, 1], colours, panel, 0.7, 1.7, 8, across)
+                cloth_panel(ax, x[:, a] - centre[a], x[:, 1], colours, panel, 0.7, 1.7, 8, across, floor_m)
                 if keypoints_m is not None:
                     draw_legs(ax, keypoints_m[run.frames[k]], a, centre[a], legend=(row, j) == (0, 0))
         g = run.sim.garment

@@ -85,14 +85,14 @@ LEG_COLOURS = {"l": "#27ae60", "r": "#c0392b"}  # green and red: apart from the 
 
 
 def cloth_panel(ax: Axes, horizontal_m: np.ndarray, height_m: np.ndarray, colour: Any, title: str,
-                half_width_m: float, top_m: float, fontsize: float, xlabel: str = "") -> None:
+                half_width_m: float, top_m: float, fontsize: float, xlabel: str = "", floor_m: float = 0.0) -> None:
     """One view of a garment's vertices (N,) across and (N,) up, metres: dots, equal axes from
-    ``-half_width_m`` to ``half_width_m`` and from just under the floor to ``top_m``; ``xlabel``
-    names the horizontal axis (the vertical is the height above the floor, m)."""
+    ``-half_width_m`` to ``half_width_m`` and from just under the floor (at height ``floor_m``)
+    to ``top_m`` above it; ``xlabel`` names the horizontal axis (the vertical is Y, m)."""
     ax.scatter(horizontal_m, height_m, s=0.3, c=colour)
     ax.set_aspect("equal")
     ax.set_xlim(-half_width_m, half_width_m)
-    ax.set_ylim(-0.05, top_m)
+    ax.set_ylim(floor_m - 0.05, floor_m + top_m)
     ax.set_title(title, fontsize=fontsize)
     ax.tick_params(labelsize=6)
     if xlabel:
