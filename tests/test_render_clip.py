@@ -257,3 +257,14 @@ def test_bad_view_leaves_no_video_and_releases_the_context(komon, lift, tmp_path
         render_clip(variants(komon, lift), komon, out, views=("front", "top"), size_px=(64, 80))
     assert not out.exists() and not list(tmp_path.iterdir())
     assert len(made) == 1 and type(made[0].mglo).__name__ == "InvalidObject"
+
+
+def test_a_label_longer_than_its_panel_is_made_smaller_to_fit():
+    """A portrait video's status ran off its panel: "calibrating: stand still, whole body in vie"."""
+    text = "uncorrected - calibrating: stand still, whole body in view"
+    wide, narrow = np.zeros((854, 1600, 3), np.uint8), np.zeros((854, 480, 3), np.uint8)
+    cols = np.argwhere(label(narrow, text).any(axis=2))[:, 1]
+    assert cols.max() < 480 - 4  # the whole line and its box inside, with the left margin's room
+    rows_wide = np.argwhere(label(wide, text).any(axis=2))[:, 0]
+    rows_narrow = np.argwhere(label(narrow, text).any(axis=2))[:, 0]
+    assert rows_narrow.max() < rows_wide.max()  # smaller letters; a line that fits keeps its size

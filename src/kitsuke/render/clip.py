@@ -95,11 +95,18 @@ def _label_mask(text: str, size_px: int) -> tuple[np.ndarray, int, int]:
 def label(img: np.ndarray, text: str, bottom: bool = False) -> np.ndarray:
     """Write ``text`` at the top left of ``img`` (H, W, 3) uint8 (``bottom``: the bottom left):
     white on a 60 % black box, so that it reads on a photo's dark crowd as on the light studio
-    background; the letters a 32nd of the panel's height (at least 11 px). Returns a copy."""
+    background; the letters a 32nd of the panel's height (at least 11 px), smaller where the
+    line would run off the panel's right edge (a portrait video's "calibrating: stand still,
+    whole body in vie"), down to 8 px. Returns a copy."""
     out = np.array(img, dtype=np.uint8, copy=True)
     if not text:
         return out
-    coverage, x0, y0 = _label_mask(text, max(11, out.shape[0] // 32))
+    size = max(11, out.shape[0] // 32)
+    coverage, x0, y0 = _label_mask(text, size)
+    room = out.shape[1] - 2 * x0
+    while coverage.shape[1] > room and size > 8:
+        size = max(8, min(size - 1, int(size * room / coverage.shape[1])))
+        coverage, x0, y0 = _label_mask(text, size)
     if bottom:  # as far from the bottom edge as the top label is from the top one
         y0 = max(0, out.shape[0] - coverage.shape[0] - y0)
     h = min(coverage.shape[0], out.shape[0] - y0)
