@@ -70,21 +70,26 @@ def test_debug_draws_the_uncorrected_panels_skeleton_red(tmp_path):
     assert count(right, green) > 200 and count(right, red) > 0  # the raw legs beside the corrected
 
 
-@pytest.mark.parametrize("case", ["nobody", "missing", "garbage"])
+@pytest.mark.parametrize("case", ["nobody", "missing", "garbage", "upside down", "turned"])
 def test_image_bad_input_is_one_line_and_no_file(tmp_path, case):
+    """A photo upside down or on its side was "dressed", the kimono across the body, exit 0."""
+    import imageio.v3 as iio
+
     src = tmp_path / "in.png"
     if case == "nobody":
-        import imageio.v3 as iio
-
         iio.imwrite(src, np.full((240, 320, 3), 128, np.uint8))
     elif case == "garbage":
         src.write_bytes(b"not an image at all")
+    elif case in ("upside down", "turned"):
+        photo = read_image(IMAGES / "basketball1.png").image
+        iio.imwrite(src, np.ascontiguousarray(photo[::-1, ::-1] if case == "upside down" else np.rot90(photo, -1)))
     out = tmp_path / "out.png"
     r = _kitsuke("image", src, "-o", out)
     assert r.returncode == 2, (r.stdout, r.stderr)
     assert r.stderr.count("\n") == 1 and str(src) in r.stderr, r.stderr
-    if case == "nobody":
-        assert "no person found" in r.stderr
+    said = {"nobody": "no person found", "upside down": "the person is upside down in the picture; turn the "
+            "picture upright first", "turned": "on their side in the picture (turned 90 degrees clockwise)"}
+    assert said.get(case, "") in r.stderr, r.stderr
     assert not out.exists() and not list(tmp_path.glob(".*.part"))
 
 

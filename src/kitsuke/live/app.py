@@ -13,6 +13,7 @@ OpenGL context, the correction, cloth, render, erase and composite
 from __future__ import annotations
 
 import contextlib
+import math
 import sys
 import threading
 import time
@@ -31,7 +32,7 @@ from kitsuke.correction.profile import profile_for
 from kitsuke.errors import KitsukeInputError
 from kitsuke.live.pipeline import Stepped, TryOn, TryOnFrame, legs_in_view
 from kitsuke.live.threads import RunStats, run_pipeline
-from kitsuke.pose.mediapipe_pose import PoseEstimator, PoseObservation
+from kitsuke.pose.mediapipe_pose import LM, PoseEstimator, PoseObservation
 from kitsuke.render.clip import label
 from kitsuke.signals import handling
 from kitsuke.sink.video import (
@@ -202,6 +203,9 @@ def dress_image(path: str | Path, out: str | Path, options: TryOnOptions) -> Try
         obs = est.estimate(frame.image)
     if obs is None:
         raise KitsukeInputError(str(path), "no person found in the image")
+    turned = _turned_deg(obs)
+    if turned is not None:  # dressed as found, the kimono hung across the body: said, exit 0
+        raise KitsukeInputError(str(path), f"the person is {turned}; turn the picture upright first")
     dresser = Dresser(options, static=True)
     try:
         image = dresser(frame.image, 0.0, obs)
@@ -212,6 +216,22 @@ def dress_image(path: str | Path, out: str | Path, options: TryOnOptions) -> Try
         raise KitsukeInputError(str(path), f"could not dress the person ({STATUS_TEXT.get(result.status, result.status)})")
     write_image(out, image)
     return result
+
+
+def _turned_deg(obs: PoseObservation) -> str | None:
+    """How a photo's person is turned, when their trunk (hips to shoulders, in the picture) points
+    more than 45 degrees from up: "upside down in the picture", "on their side in the picture
+    (turned 90 degrees clockwise)"; None when upright."""
+    lm = obs.image_px
+    hips = 0.5 * (lm[LM["hip_l"]] + lm[LM["hip_r"]])
+    shoulders = 0.5 * (lm[LM["shoulder_l"]] + lm[LM["shoulder_r"]])
+    dx, dy = shoulders - hips  # image pixels, y down: upright is (0, -1)
+    angle = math.degrees(math.atan2(dx, -dy))  # 0 upright, +90: the head to the right
+    if abs(angle) <= 45.0:
+        return None
+    if abs(angle) >= 135.0:
+        return "upside down in the picture"
+    return f"on their side in the picture (turned 90 degrees {'clockwise' if angle > 0 else 'anticlockwise'})"
 
 
 def _check_options(options: TryOnOptions) -> None:
