@@ -265,6 +265,24 @@ def test_a_variable_rate_video_is_timed_at_the_rate_its_frames_come(tmp_path):
     assert not video.ended_early
 
 
+def test_a_phone_clip_turned_by_its_metadata_is_read_turned_and_says_nothing(tmp_path, caplog):
+    """imageio-ffmpeg warned "The frame size for reading (64, 48) is different from the source
+    frame size (48, 64)." on every such clip: ffmpeg turns it upright, as it should."""
+    import logging
+    import subprocess
+
+    flat, turned = tmp_path / "flat.mp4", tmp_path / "turned.mp4"
+    ffmpeg = imageio_ffmpeg.get_ffmpeg_exe()
+    subprocess.run([ffmpeg, "-v", "error", "-y", "-f", "lavfi", "-i", "testsrc=size=64x48:rate=30:duration=0.2",
+                    "-c:v", "libx264", "-pix_fmt", "yuv420p", str(flat)], check=True, capture_output=True, timeout=60)
+    subprocess.run([ffmpeg, "-v", "error", "-y", "-display_rotation", "90", "-i", str(flat), "-c", "copy", str(turned)],
+                   check=True, capture_output=True, timeout=60)
+    with caplog.at_level(logging.WARNING), VideoFileSource(turned) as video:
+        frames = list(video)
+    assert video.size_px == (48, 64) and frames[0].image.shape == (64, 48, 3)
+    assert not [r for r in caplog.records if r.name == "imageio_ffmpeg"], caplog.text
+
+
 def test_a_matroska_file_with_sound_cut_short_ends_early(clip, tmp_path):
     """Matroska has no index of frames here: its duration (the longest stream's) is what a cut
     file is held to, sound or no sound."""

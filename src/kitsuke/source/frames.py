@@ -11,6 +11,7 @@ stops answering cannot hang the caller (each wait for a frame has a timeout).
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import queue
@@ -167,6 +168,20 @@ def _emitted_fps(path: str, average_fps: float) -> float:
     return base
 
 
+@contextlib.contextmanager
+def _library_notes_off(name: str) -> Iterator[None]:
+    """Logger ``name``'s warnings kept off the terminal for the block (its errors still shown)."""
+    import logging
+
+    logger = logging.getLogger(name)
+    level = logger.level
+    logger.setLevel(logging.ERROR)
+    try:
+        yield
+    finally:
+        logger.setLevel(level)
+
+
 def _frames_declared(path: Path, meta: dict, fps: float) -> int | None:
     """The frames a video file says it holds; None when unknown.
 
@@ -255,7 +270,8 @@ class VideoFileSource(_ClosedOnExit):
             raise KitsukeInputError(p, "cannot read as video (empty file)")
         try:
             reader = imageio_ffmpeg.read_frames(p, pix_fmt="rgb24")
-            meta = reader.__next__()
+            with _library_notes_off("imageio_ffmpeg"):  # a phone's rotated clip: "The frame size for
+                meta = reader.__next__()  # reading (640, 480) is different from the source ..." (ffmpeg turns it)
         except (OSError, RuntimeError, StopIteration) as exc:
             raise KitsukeInputError(p, video_read_error(exc)) from None
         self._reader = reader
