@@ -115,6 +115,28 @@ def test_video_gives_one_frame_per_input_frame(tmp_path, person_video):
     assert probe_video(tmp_path / "compare.mp4").width_px == 480
 
 
+def test_video_keeps_its_sound(tmp_path, person_video):
+    """The dressed video had no sound track, and nothing said so."""
+    import subprocess
+
+    import imageio_ffmpeg
+
+    from kitsuke.source.frames import VideoFileSource
+
+    src, frames_in = person_video
+    with_sound = tmp_path / "with_sound.mp4"
+    subprocess.run([imageio_ffmpeg.get_ffmpeg_exe(), "-v", "error", "-y", "-i", str(src), "-f", "lavfi",
+                    "-i", "sine=frequency=440:sample_rate=44100:duration=2", "-map", "0:v", "-map", "1:a",
+                    "-c:v", "copy", "-c:a", "aac", str(with_sound)], check=True, capture_output=True, timeout=60)
+    out = tmp_path / "dressed.mp4"
+    r = _kitsuke("video", with_sound, "-o", out)
+    assert r.returncode == 0, r.stderr
+    with VideoFileSource(out) as video:
+        assert video.has_audio and video.n_frames == len(frames_in)
+    with VideoFileSource(src) as video:  # the fixture's own has none, as a camera's recording
+        assert not video.has_audio
+
+
 def test_live_without_a_camera_is_one_line():
     r = _kitsuke("live", "--camera", "7", timeout=60)
     assert r.returncode == 2

@@ -272,7 +272,8 @@ def dress_video(
         bar = stack.enter_context(tqdm(total=source.n_frames or None, desc="kitsuke video", unit="frame",
                                        disable=None if progress else True, leave=False))
         fps = source.fps if source.fps > 0 else 30.0  # as the source paces an unknown rate
-        writer = stack.enter_context(VideoWriter(out, fps, dresser.size_px(*source.size_px)))
+        writer = stack.enter_context(VideoWriter(out, fps, dresser.size_px(*source.size_px),
+                                                 audio_from=path if source.has_audio else None))
 
         statuses: dict[str, int] = {}  # how many frames ended in each status ("no person": no observation)
 

@@ -99,10 +99,14 @@ class VideoWriter:
         (width, height) in pixels, both even (yuv420p halves the chroma).
     quality
         x264 CRF, 0 (lossless) to 51; 18 is visually lossless.
+    audio_from
+        A media file whose first sound track is carried into the video (as AAC, cut where
+        the picture ends): a dressed video keeps its source's sound. None: no sound.
     """
 
     def __init__(
-        self, path: str | os.PathLike, fps: float, size: tuple[int, int], quality: int = 18
+        self, path: str | os.PathLike, fps: float, size: tuple[int, int], quality: int = 18,
+        audio_from: str | os.PathLike | None = None,
     ) -> None:
         w, h = (int(s) for s in size)
         if w <= 0 or h <= 0 or w % 2 or h % 2:
@@ -115,6 +119,7 @@ class VideoWriter:
         self.fps = float(fps)
         self.size = (w, h)
         self.quality = int(quality)
+        self.audio_from = None if audio_from is None else str(audio_from)
         self.n_frames = 0
         self._stack: contextlib.ExitStack | None = None
         self._encoder = None
@@ -137,7 +142,9 @@ class VideoWriter:
                         pix_fmt_out="yuv420p",
                         macro_block_size=1,  # sizes are checked even above; never rescale
                         ffmpeg_log_level="error",
-                        output_params=["-crf", str(self.quality), "-movflags", "+faststart", "-f", "mp4"],
+                        output_params=["-crf", str(self.quality), "-movflags", "+faststart", "-f", "mp4"]
+                        + (["-shortest"] if self.audio_from else []),
+                        audio_path=self.audio_from, audio_codec="aac" if self.audio_from else None,
                     )
                     self._log = stack.enter_context(tempfile.TemporaryFile())
                     with _stderr_into(self._log):

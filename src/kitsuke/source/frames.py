@@ -232,6 +232,8 @@ class VideoFileSource(_ClosedOnExit):
         repeats a variable-rate video's frames (its average otherwise; 0 if unknown).
     size_px
         (width, height) of the frames.
+    has_audio
+        The file has a sound track.
     n_frames
         Frames in the file as ``imageio_ffmpeg.count_frames_and_secs`` counts
         them (ffmpeg reads every packet, without decoding); None when the count failed. May be
@@ -280,6 +282,7 @@ class VideoFileSource(_ClosedOnExit):
             reader.close()
             raise KitsukeInputError(p, f"cannot read as video (frame size {w}x{h})")
         self.size_px: tuple[int, int] = (w, h)
+        self.has_audio = bool(meta.get("audio_codec"))
         self.fps = _emitted_fps(p, float(meta.get("fps") or 0.0))
         self.n_frames_declared: int | None = _frames_declared(self.path, meta, self.fps)
         try:
