@@ -10,7 +10,7 @@ from scipy import ndimage
 
 from kitsuke.cloth.body import CAPSULE
 from kitsuke.core.body_pose import KP
-from kitsuke.live.pipeline import TryOn, standing_keypoints
+from kitsuke.live.pipeline import NO_PERSON_FRAMES, TryOn, standing_keypoints
 from kitsuke.pose.mediapipe_pose import PoseEstimator
 from kitsuke.render.mesh import Material, MeshLayer, capsule_mesh
 from kitsuke.render.scene import kimono_layers
@@ -135,12 +135,13 @@ def test_a_stream_calibrates_then_dresses(photos, observations, gl_context):
         assert statuses == ["calibrating"] * 3 + ["dressed"] * 3
         assert tryon.fit.frames == 4
         # nobody in view: the frame passes through; after a few such frames it is the background
-        for i in range(3):
+        for i in range(NO_PERSON_FRAMES):
+            assert not tryon._plate.known.all()  # a person lost for a moment is not taken in
             empty = tryon.process(img, (6 + i) / 30, None)
             assert empty.status == "no person"
             np.testing.assert_array_equal(empty.image, img)
         assert tryon._plate.known.all()
-        back = tryon.process(img, 10 / 30, obs)
+        back = tryon.process(img, (6 + NO_PERSON_FRAMES) / 30, obs)
         assert back.status == "dressed"
 
 

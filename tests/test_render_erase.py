@@ -273,3 +273,20 @@ def test_guesses_are_kept_until_the_real_background_shows(scene):
     forget.update(rgb, prob)
     erase(rgb, prob, drawn, waist, forget)
     assert not forget.known[region].any() and not forget.guessed.any()
+
+
+def test_a_cut_to_another_scene_forgets_the_plate(scene):
+    """A slideshow's cut from one photo to another: the first scene's wall was pasted over the
+    second's person where the plate knew it. A background seen again unlike the plate (88 levels
+    on average here, the largest channel's) starts the plate afresh; a light turned up 40 blends."""
+    rgb, prob, _ = scene
+    plate = BackgroundPlate(480, 640)
+    plate.update(rgb, prob)
+    other = _other_background((480, 640))
+    half = prob.copy()
+    half[:, 320:] = 1.0  # the new scene's right half behind someone: not learnt
+    plate.update(other, half)
+    assert not plate.known[:, 330:].any()  # forgotten, not kept from the first scene
+    seen = plate.known
+    assert seen[:, :300].mean() > 0.6  # the left half less the man
+    np.testing.assert_array_equal(plate.plate[seen], other[seen])  # first sight of the new scene: copied

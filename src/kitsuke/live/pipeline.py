@@ -69,7 +69,9 @@ HAND_RADIUS_M = 0.10
 # just at the edge, are not asked for).
 MIN_LEG_VISIBILITY = 0.5
 _KNEES_ANKLES = [LM[f"{j}_{s}"] for s in "lr" for j in ("knee", "ankle")]
-NO_PERSON_FRAMES = 3  # nobody in view this many frames in a row: the frame is background
+# nobody in view this many frames in a row: the frame is background (3, 0.1 s, took in a person
+# MediaPipe lost for a moment, who was then pasted back over their own erased legs)
+NO_PERSON_FRAMES = 10
 RAMP_FRAMES = 12  # a photo: frames from standing into its pose
 PLATE_EVERY = 3  # learn the background from every third frame with a person (1.9 ms an update)
 

@@ -77,6 +77,14 @@ def _first_row_below(waist: np.ndarray, height: int) -> int:
     return int(np.clip(np.floor(finite.min()) + 1, 0, height))
 
 
+# The plate is forgotten when the background seen again differs from it by more than this on
+# average (the largest channel's difference, 0-255): a cut to another scene, whose plate pasted the
+# first scene's wall over the second's person (basketball1 to messi5: 88). A still camera's frames
+# differ by a few levels; a light turned up 40 is blended in.
+SCENE_CHANGE_LEVELS = 60.0
+SCENE_SHARE = 0.05  # ... judged where at least this share of the frame is known background again
+
+
 class BackgroundPlate:
     """The scene behind the user, built up over time.
 
@@ -167,8 +175,14 @@ class BackgroundPlate:
             raise ValueError(f"image must be {self.shape + (3,)}, got shape {image.shape}")
         prob = _check_mask(person_prob, self.shape, "person_prob")
         background = ~_grow(prob >= self.person_threshold, self.dilate_px)
-        first = background & (~self.known | self.guessed)  # a guess gives way to the real thing
         again = background & self.known & ~self.guessed
+        if again.sum() >= SCENE_SHARE * again.size:  # another scene (a cut): what was learnt is not behind anyone
+            diff = np.abs(image[again].astype(np.int16) - self.plate[again].astype(np.int16)).max(axis=1)
+            if float(diff.mean()) > SCENE_CHANGE_LEVELS:
+                self.known[...] = False
+                self.guessed[...] = False
+                again[...] = False
+        first = background & (~self.known | self.guessed)  # a guess gives way to the real thing
         if again.any():
             cv2.accumulateWeighted(image, self._acc, self.rate, mask=again.view(np.uint8))
         if first.any():
