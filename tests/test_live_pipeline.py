@@ -206,3 +206,20 @@ def test_a_second_person_is_left_as_they_are(photos, gl_context):
     other = np.s_[:, 320:] if u < 320 else np.s_[:, :320]
     np.testing.assert_array_equal(frame.image[other], two[other])
     assert frame.masks["erased"].any()  # the dressed one's legs were erased where the kimono is not
+
+
+def test_a_larger_photo_has_as_much_of_its_raw_leg_erased(photos, gl_context):
+    """The person mask is MediaPipe's at 256 px, scaled up: its soft edge widens with the picture,
+    and with the person grown by a fixed 4 px the erased leg of messi5 at 4 times its size kept its
+    outline, a dark line round the fill (74 % of the area erased at its own size; now 93 %)."""
+    import cv2
+
+    img = photos["messi5"]
+    erased = {}
+    for scale in (1, 4):
+        big = cv2.resize(img, (img.shape[1] * scale, img.shape[0] * scale), interpolation=cv2.INTER_CUBIC)
+        with PoseEstimator(static_image=True) as est:
+            obs = est.estimate(big)
+        with TryOn(static=True, keep_masks=True, ctx=gl_context) as tryon:
+            erased[scale] = tryon.process(big, 0.0, obs).masks["erased"].sum() / scale**2
+    assert erased[1] > 1000 and erased[4] > 0.85 * erased[1], erased

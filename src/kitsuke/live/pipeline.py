@@ -160,6 +160,13 @@ class Stepped:
     timings_ms: dict[str, float] = field(default_factory=dict)
 
 
+def _edge_scale(height_px: int, width_px: int) -> float:
+    """How much wider the person mask's soft edge is than at 640 px (1 at most): MediaPipe
+    segments at 256 px and the mask is scaled up, so its edge widens with the picture, and a
+    2192 x 1368 photo kept its erased leg's outline, the person grown by 4 px."""
+    return max(1.0, max(height_px, width_px) / 640.0)
+
+
 def legs_in_view(obs: PoseObservation) -> bool:
     """Every leg landmark seen well enough to calibrate on (``MIN_LEG_VISIBILITY``)."""
     return bool(np.all(obs.visibility[list(LEG_LANDMARKS)] >= MIN_LEG_VISIBILITY))
@@ -362,7 +369,7 @@ class TryOn:
         image, obs = stepped.image, stepped.obs
         h, w = image.shape[:2]
         if self._plate is None or self._plate.shape != (h, w):
-            self._plate = BackgroundPlate(h, w)
+            self._plate = BackgroundPlate(h, w, dilate_px=round(6 * _edge_scale(h, w)))
         if obs is None:
             self._missing += 1
             if self._missing >= NO_PERSON_FRAMES:
@@ -461,7 +468,8 @@ class TryOn:
         if self.erase_raw and obs.person_prob is not None:
             waist = float(cam.project(kp[None, KP["pelvis"]])[0, 1])
             legs = _leg_corridor(cam, raw_kp, sim.body.radii_m.max(), h, w)
-            base = erase(image, obs.person_prob, drawn | near_hand, waist, self._plate, within=legs)
+            base = erase(image, obs.person_prob, drawn | near_hand, waist, self._plate, within=legs,
+                         grow_px=round(4 * _edge_scale(h, w)))
             if self.keep_masks:
                 masks["erased"] = np.any(base != image, axis=2)
         out = composite_over(base, rgba, out=base if base is not image else None)  # erase made a copy
