@@ -710,6 +710,8 @@ def build_parser() -> argparse.ArgumentParser:
     dressed_profile_help = ("constraint profile: a JSON file, or a shipped one by name (default: the one shipped for the "
                             "garment and body dressed, furisode-M for furisode on M, else komon-M)")
     body_help = "body size the kimono is dressed on"
+    clip_body_help = ("body size the kimono is dressed on, scaled to the clip's own leg length: S, M and L are "
+                      "proportioned alike, so on a clip they differ little (the profile shipped for it is used)")
 
     def clip_args(sp: argparse.ArgumentParser) -> None:
         sp.add_argument("input", help="BVH file")
@@ -744,7 +746,7 @@ def build_parser() -> argparse.ArgumentParser:
     clip_args(sp)
     sp.add_argument("-o", "--output", required=True, help="output folder")
     sp.add_argument("--garment", default="komon", help="komon, furisode, yukata or a garment TOML file")
-    sp.add_argument("--body", default="M", choices=("S", "M", "L"), help=body_help)
+    sp.add_argument("--body", default="M", choices=("S", "M", "L"), help=clip_body_help)
     sp.add_argument("--tailor", action="store_true", help=TAILOR_HELP)
     sp.add_argument("--method", default="paper", choices=METHODS, help="correction before dressing (none: raw)")
     sp.add_argument("--profile", help=dressed_profile_help)
@@ -761,7 +763,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--method", default="paper", choices=METHODS, help="correction before dressing (none: raw)")
     sp.add_argument("--profile", help=dressed_profile_help)
     sp.add_argument("--garment", default="komon", help="komon, furisode, yukata or a garment TOML file")
-    sp.add_argument("--body", default="M", choices=("S", "M", "L"), help=body_help)
+    sp.add_argument("--body", default="M", choices=("S", "M", "L"), help=clip_body_help)
     sp.add_argument("--tailor", action="store_true", help=TAILOR_HELP)
     sp.add_argument("--pattern", help="asanoha, seigaiha, ichimatsu, yagasuri, plain, or an image file")
     sp.add_argument("--view", default="front", help="front, side, orbit, or several: front,side")
