@@ -123,6 +123,8 @@ def test_a_pose_keeps_its_pelvis_up_when_thinned_and_refuses_a_wrong_shape():
     ("T8", "Neck", "LeftUpperArm", "RightUpperArm", "LeftForeArm", "RightForeArm", "LeftHand", "RightHand"),
     ("spine4", "neck1", "l_upperarm", "r_upperarm", "l_forearm", "r_forearm", "l_hand", "r_hand"),
     ("thorax", "lowerneck", "lhumerus", "rhumerus", "lradius", "rradius", "lwrist", "rwrist"),
+    ("Bip01 Spine2", "Bip01 Neck", "Bip01 L UpperArm", "Bip01 R UpperArm", "Bip01 L Forearm", "Bip01 R Forearm",
+     "Bip01 L Hand", "Bip01 R Hand"),  # 3ds Max's Biped
 ])
 def test_the_upper_body_is_found_in_the_leg_mappings_other_families(names):
     """The legs were mapped in ten families, the trunk and arms in four: a Unity or Unreal rig's

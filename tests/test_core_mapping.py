@@ -68,6 +68,13 @@ def test_mixamo_namespaced_names(synth):
     # a Rigify rig's deforming bones, as its BVH export names them
     ("blender", ("DEF-thigh.L", "DEF-shin.L", "DEF-foot.L", "DEF-toe.L"),
      ("DEF-thigh.R", "DEF-shin.R", "DEF-foot.R", "DEF-toe.R")),
+    # 3ds Max's Biped (names with spaces, or underscores), MotionBuilder's HumanIK character
+    ("3dsmax-biped", ("Bip01 L Thigh", "Bip01 L Calf", "Bip01 L Foot", "Bip01 L Toe0"),
+     ("Bip01 R Thigh", "Bip01 R Calf", "Bip01 R Foot", "Bip01 R Toe0")),
+    ("3dsmax-biped", ("Bip001_L_Thigh", "Bip001_L_Calf", "Bip001_L_Foot", "Bip001_L_Toe0"),
+     ("Bip001_R_Thigh", "Bip001_R_Calf", "Bip001_R_Foot", "Bip001_R_Toe0")),
+    ("cgspeed/mixamo", tuple(f"Character1_Left{p}" for p in ("UpLeg", "Leg", "Foot", "ToeBase")),
+     tuple(f"Character1_Right{p}" for p in ("UpLeg", "Leg", "Foot", "ToeBase"))),
 ])
 def test_other_common_rigs_map_by_their_names(synth, family, left, right):
     """Each of these rigs was refused ("no leg joints found"), left to a hand-written --map."""

@@ -367,6 +367,20 @@ def test_a_clip_that_is_not_y_up_is_refused(tmp_path, root_turn, along):
     assert read_bvh(p).motion.n_frames == 5
 
 
+def test_a_joint_name_with_spaces_is_the_rest_of_its_line(tmp_path):
+    """3ds Max's Biped writes "JOINT Bip01 L Thigh": read as a joint "Bip01" and then "unexpected
+    'L' in HIERARCHY". A brace on the same line ends the name."""
+    names = ("Bip01 Pelvis", "Bip01 L Thigh", "Bip01 L Calf", "Bip01 L Foot",
+             "Bip01 R Thigh", "Bip01 R Calf", "Bip01 R Foot")
+    lines = _bvh(names=names)
+    lines[lines.index("  JOINT Bip01 L Thigh") + 1] = "  {"
+    lines[lines.index("  JOINT Bip01 R Thigh")] = "  JOINT Bip01 R Thigh {"
+    del lines[lines.index("  JOINT Bip01 R Thigh {") + 1]
+    clip = read_bvh(_write(tmp_path, lines))
+    assert clip.motion.skeleton.names[:4] == names[:4] and clip.mapping.family == "3dsmax-biped"
+    assert clip.mapping.names(clip.motion.skeleton)["hip_r"] == "Bip01 R Thigh"
+
+
 def test_a_byte_order_mark_is_not_content(tmp_path):
     p = tmp_path / "bom.bvh"
     p.write_bytes("\ufeff".encode() + ("\n".join(_bvh()) + "\n").encode())

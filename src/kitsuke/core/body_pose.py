@@ -75,6 +75,11 @@ UPPER_FAMILIES: dict[str, dict[str, tuple[str, ...]]] = {
         "chest": ("thorax", "upperback"), "neck": ("lowerneck",),
         "shoulder": ("{s}humerus",), "elbow": ("{s}radius",), "wrist": ("{s}wrist",),
     },
+    "3dsmax-biped": {  # its Bip01 prefix dropped (mapping.name_key)
+        "chest": ("Spine2", "Spine1"), "neck": ("Neck",),
+        "shoulder": ("{S} UpperArm", "{S}_UpperArm"), "elbow": ("{S} Forearm", "{S}_Forearm"),
+        "wrist": ("{S} Hand", "{S}_Hand"),
+    },
 }
 SIDED = ("shoulder", "elbow", "wrist")
 UPPER_KEYPOINTS = KEYPOINTS[KP["chest"]:]  # the trunk and arms: what a source may give, else placed

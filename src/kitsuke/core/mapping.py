@@ -86,6 +86,12 @@ FAMILIES: dict[str, dict[str, tuple[str, ...]]] = {
         "ankle": ("{s}foot",),
         "toe": ("{s}toes",),
     },
+    "3dsmax-biped": {  # its Bip01 prefix dropped (name_key)
+        "hip": ("{S} Thigh", "{S}_Thigh"),
+        "knee": ("{S} Calf", "{S}_Calf"),
+        "ankle": ("{S} Foot", "{S}_Foot"),
+        "toe": ("{S} Toe0", "{S}_Toe0"),
+    },
     "generic": {
         "hip": ("{S}_Hip", "{Side}Hip", "{Side}_Hip", "{s}_hip"),
         "knee": ("{S}_Knee", "{Side}Knee", "{Side}_Knee", "{s}_knee"),
@@ -99,13 +105,14 @@ FAMILIES: dict[str, dict[str, tuple[str, ...]]] = {
 SIDE_SPELLINGS = {"l": {"Side": "Left", "S": "L", "s": "l"}, "r": {"Side": "Right", "S": "R", "s": "r"}}
 
 
-# Mixamo's namespace as some exporters write it; a Rigify rig's deforming bones (DEF-thigh.L)
-_PREFIX = re.compile(r"^(mixamorig\d*_|DEF-)", re.IGNORECASE)
+# Mixamo's namespace as some exporters write it; a Rigify rig's deforming bones (DEF-thigh.L);
+# MotionBuilder's HumanIK character (Character1_LeftUpLeg); 3ds Max's Biped (Bip01 L Thigh, Bip001_L_Thigh)
+_PREFIX = re.compile(r"^(mixamorig\d*_|DEF-|Character\d*_|Bip0*1[ _])", re.IGNORECASE)
 
 
 def name_key(name: str) -> str:
-    """A joint name as the patterns match it: namespace (``mixamorig:``, ``mixamorig1_``) and
-    Rigify's ``DEF-`` dropped, lower case."""
+    """A joint name as the patterns match it: namespace (``mixamorig:``, ``mixamorig1_``),
+    Rigify's ``DEF-``, HumanIK's ``Character1_`` and Biped's ``Bip01`` dropped, lower case."""
     return _PREFIX.sub("", name.rsplit(":", 1)[-1]).lower()
 
 

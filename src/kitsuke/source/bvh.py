@@ -158,10 +158,28 @@ class BvhClip:
     additive_positions: np.ndarray
 
 
-def _tokens_with_lines(lines: list[str], stop: int):
-    for no in range(stop):
-        for tok in lines[no].replace("{", " { ").replace("}", " } ").split():
-            yield no + 1, tok
+class _Tokens:
+    """(line number, token) of the hierarchy's lines, braces their own tokens; ``peek_line``: the
+    next token's line when it is a word (not a brace) on the same line, else None."""
+
+    def __init__(self, lines: list[str], stop: int) -> None:
+        self._items = [(no + 1, tok) for no in range(stop)
+                       for tok in lines[no].replace("{", " { ").replace("}", " } ").split()]
+        self._at = 0
+
+    def __iter__(self) -> _Tokens:
+        return self
+
+    def __next__(self) -> tuple[int, str]:
+        if self._at >= len(self._items):
+            raise StopIteration
+        self._at += 1
+        return self._items[self._at - 1]
+
+    def peek_line(self) -> int | None:
+        if self._at >= len(self._items) or self._items[self._at][1] in ("{", "}"):
+            return None
+        return self._items[self._at][0]
 
 
 def _parse_hierarchy(lines: list[str], motion_at: int, where: str):
@@ -173,7 +191,7 @@ def _parse_hierarchy(lines: list[str], motion_at: int, where: str):
     stack: list[int] = []  # joint indices; -2 marks an End Site block
     pending: str | None = None  # "joint" or "end" awaiting its '{'
     column = 0
-    toks = _tokens_with_lines(lines, motion_at)
+    toks = _Tokens(lines, motion_at)
 
     def need(n: int, line: int) -> list[str]:
         out = []
@@ -205,6 +223,8 @@ def _parse_hierarchy(lines: list[str], motion_at: int, where: str):
             if up == "JOINT" and (not stack or stack[-1] < 0):
                 raise KitsukeInputError(f"{where}:{line}", "JOINT outside a joint")
             (name,) = need(1, line)
+            while toks.peek_line() == line:  # the rest of the line: 3ds Max's "Bip01 L Thigh"
+                name += " " + next(toks)[1]
             if up == "ROOT" and names:
                 raise KitsukeInputError(f"{where}:{line}", "more than one ROOT is not supported")
             names.append(name)
