@@ -228,12 +228,16 @@ def _draw_steps(ax: Axes, raw: LowerBody, results: list[CorrectionResult]) -> No
             if ratio > 1.0:
                 colour = _method_style(res.method)["color"]
                 ax.plot([at * dt], [speed[at - 1]], "o", color=colour, ms=6, zorder=5)
-                ax.annotate(f"{res.method}: frame {at}, {ratio:.2f}x", (at * dt, speed[at - 1]), xytext=(6, -12),
-                            textcoords="offset points", fontsize=8)
+                late = at > 0.75 * raw.n_frames  # the name to the left of a mark near the right edge
+                ax.annotate(f"{res.method}: frame {at}, {ratio:.2f}x", (at * dt, speed[at - 1]),
+                            xytext=(-8 if late else 8, 6), textcoords="offset points", fontsize=8,
+                            ha="right" if late else "left", zorder=6,
+                            bbox={"boxstyle": "round,pad=0.2", "fc": "white", "ec": "none", "alpha": 0.85})
     ax.set_xlabel("time (s)")
     ax.set_ylabel("fastest knee or ankle (m/s)")
     if ax.get_legend_handles_labels()[0]:  # a 1-frame clip has no step to draw (matplotlib warned)
-        ax.legend(loc="upper right", fontsize=8)
+        # beside the plot: inside it hid a kick's third peak and the worst frame's name
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, fontsize=8)
 
 
 def _height_levels(raw: LowerBody) -> tuple[tuple[str, dict[str, int]], ...]:
