@@ -381,6 +381,19 @@ def test_a_joint_name_with_spaces_is_the_rest_of_its_line(tmp_path):
     assert clip.mapping.names(clip.motion.skeleton)["hip_r"] == "Bip01 R Thigh"
 
 
+def test_a_rig_with_left_and_right_swapped_is_read_with_a_note(tmp_path):
+    """The CMU walk with its Left and Right joints' names swapped was corrected differently (its
+    body read as facing back, E and the reach mirrored: step x 1.32 against 1.10) and said nothing."""
+    from tests.paths import MOCAP
+
+    text = (MOCAP / "cmu_02_01_walk.bvh").read_text()
+    swapped = tmp_path / "swapped.bvh"
+    swapped.write_text(text.replace("Left", "@").replace("Right", "Left").replace("@", "Right"))
+    (note,) = read_bvh(swapped).notes
+    assert note.startswith("both feet point backward on 8") and "left and right the other way round" in note
+    assert read_bvh(MOCAP / "cmu_02_01_walk.bvh").notes == ()
+
+
 def test_a_byte_order_mark_is_not_content(tmp_path):
     p = tmp_path / "bom.bvh"
     p.write_bytes("\ufeff".encode() + ("\n".join(_bvh()) + "\n").encode())

@@ -58,6 +58,8 @@ def _load_common(args):
         else:
             joint_map = parse_map_argument(args.map)
     clip = read_bvh(args.input, units=args.units, joint_map=joint_map)
+    for note in clip.notes:
+        print(f"kitsuke: note: {args.input}: {note}", file=sys.stderr)
     return clip, _profile(args)
 
 

@@ -34,6 +34,9 @@ MAX_ROTATION_DEG = 1e5  # an angle past this is a broken value: a spun root wind
 # Y up: the eight shared clips read 0.90-1.00 (a kick's or a leap's frames lower it), the CMU walk
 # turned Z up -0.09.
 MIN_LEG_UP = 0.5
+# Frames with both feet pointing backward of the body's forward, over which a clip is noted as
+# having its left and right the other way round: the shared clips 0-1.1 %, one with them swapped 86 %.
+BACKWARD_FEET_SHARE = 0.5
 # Numbers as BVH writers print them: Python's float and int also take 1_0 (as 10), '٣' and
 # 'infinity', and int a sign on a channel count (CHANNELS -6 ran the columns backwards)
 _DECIMAL = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?", re.ASCII)
@@ -147,6 +150,8 @@ class BvhClip:
         True when the unit came from the leg length, False when given.
     additive_positions
         (J,) bool, joints whose position channels add to their OFFSET.
+    notes
+        What the reader found doubtful but read (left and right seemingly swapped), one line each.
     """
 
     motion: Motion
@@ -156,6 +161,7 @@ class BvhClip:
     scale_m: float
     units_inferred: bool
     additive_positions: np.ndarray
+    notes: tuple[str, ...] = ()
 
 
 class _Tokens:
@@ -525,16 +531,36 @@ def read_bvh(
         i = int(np.argmax(far > MAX_POSITION_M))
         raise KitsukeInputError(f"{doc.path}:{len(doc.hierarchy_lines) + 4 + i}",
                                 f"a position {far[i]:.3g} m from the origin (more than {MAX_POSITION_M:g} m)")
-    _check_y_up(motion, mapping, doc.path)
-    return BvhClip(motion, doc, mapping, units_name, scale, inferred, additive)
+    p = motion.positions_m() if motion.n_frames else np.zeros((0, len(skel.names), 3))
+    _check_y_up(p, mapping, doc.path)
+    return BvhClip(motion, doc, mapping, units_name, scale, inferred, additive, _side_notes(p, mapping))
 
 
-def _check_y_up(motion: Motion, mapping: LowerBodyMapping, path: str) -> None:
-    """Refuse a clip whose legs do not hang along -Y on most frames (a Z-up export: it was read
-    as a body lying down, corrected on 100 % of its frames and dressed seen from above)."""
-    if motion.n_frames == 0:
+def _side_notes(p: np.ndarray, mapping: LowerBodyMapping) -> tuple[str, ...]:
+    """A note when both feet point backward on most frames, (F, J, 3) world joint positions: the
+    body's forward is (right hip to left hip) x up, so a rig whose Left and Right are the other
+    way round reads as facing back, and the directional E and reach are read mirrored."""
+    j = mapping.joints
+    if p.shape[0] == 0 or "toe_l" not in j or "toe_r" not in j:
+        return ()
+    lat = (p[:, j["hip_l"]] - p[:, j["hip_r"]]) * [1.0, 0.0, 1.0]
+    fwd = np.stack([-lat[:, 2], np.zeros(len(lat)), lat[:, 0]], axis=1)  # lateral x up
+    back = np.ones(len(p), bool)
+    for s in "lr":
+        back &= np.einsum("fj,fj->f", p[:, j[f"toe_{s}"]] - p[:, j[f"ankle_{s}"]], fwd) < 0.0
+    if back.mean() <= BACKWARD_FEET_SHARE:
+        return ()
+    note = (f"both feet point backward on {100 * back.mean():.0f} % of the frames (toe behind ankle, forward "
+            "being right hip to left hip x up): are the rig's left and right the other way round? (--map)")
+    return (note,)
+
+
+def _check_y_up(p: np.ndarray, mapping: LowerBodyMapping, path: str) -> None:
+    """Refuse a clip whose legs do not hang along -Y on most frames, (F, J, 3) world joint
+    positions (a Z-up export: it was read as a body lying down, corrected on 100 % of its frames
+    and dressed seen from above)."""
+    if p.shape[0] == 0:
         return
-    p = motion.positions_m()
     legs = np.concatenate([p[:, mapping.joints[f"hip_{s}"]] - p[:, mapping.joints[f"ankle_{s}"]] for s in "lr"])
     n = np.linalg.norm(legs, axis=1)
     up = np.median(legs[n > 0] / n[n > 0, None], axis=0)
