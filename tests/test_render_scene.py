@@ -183,3 +183,19 @@ def test_a_clip_whose_floor_is_not_at_zero_is_framed_on_its_own_floor(read_clip,
     cam_low = view_camera(view, k_low, W, H, floor_m=floor)
     np.testing.assert_allclose(cam_low.project(k_low), cam.project(k + [0.0, -1.0 - floor, 0.0]), atol=1e-6)
     assert (view_camera(view, k_low, W, H).project(k_low)[:, 1] > H).any()  # the feet below the panel, as it was
+
+
+def test_the_debug_floor_drawing_has_a_colour_per_level(renderer, lifted):
+    """--debug drew K and E for knees and ankles in one yellow, with no key to them: now the
+    knees yellow and the ankles cyan (the panel's key says so), each level its own layer."""
+    from kitsuke.correction.profile import load_profile
+    from kitsuke.render.scene import DEBUG_COLOURS, DEBUG_KEY, floor_debug_layers
+
+    _, out = lifted
+    kp, _ = out["paper"]
+    layers = floor_debug_layers(kp, load_profile())
+    assert [layer.name for layer in layers] == ["debug_knee", "debug_ankle"]
+    assert [layer.material.colour for layer in layers] == [DEBUG_COLOURS["knee"], DEBUG_COLOURS["ankle"]]
+    assert DEBUG_COLOURS["knee"] != DEBUG_COLOURS["ankle"] and "ankles cyan" in DEBUG_KEY
+    masks = renderer.render_masks(layers, view_camera("front", kp, W, H))
+    assert masks["debug_knee"].sum() > 50 and masks["debug_ankle"].sum() > 50  # both drawn, on the floor

@@ -25,9 +25,10 @@ from kitsuke.render.composite import composite_over
 from kitsuke.render.context import headless_context
 from kitsuke.render.renderer import Renderer
 from kitsuke.render.scene import (
+    DEBUG_KEY,
     Look,
     body_layers,
-    floor_debug_layer,
+    floor_debug_layers,
     frame_ahead_m,
     frame_floor_m,
     frame_top_m,
@@ -148,7 +149,7 @@ def render_panel(
         layers[0] = replace(layers[0], material=replace(layers[0].material, tint="#ffc8bc"))
     layers += body_layers(kp, variant.sim.body)
     if profile is not None:
-        layers.append(floor_debug_layer(kp, profile, floor_m + 0.004))
+        layers += floor_debug_layers(kp, profile, floor_m + 0.004)
     img = background(renderer.width_px, renderer.height_px)
     composite_over(img, renderer.render(layers, cam), out=img)
     if feedback == "ghost" and variant.ghost is not None and corrected_now:
@@ -158,6 +159,8 @@ def render_panel(
         _blend(img, renderer.render([ghost], cam), GHOST_ALPHA)
     if skeleton:
         _blend(img, renderer.render([skeleton_layer(kp)], cam), 1.0)
+    if profile is not None:  # the floor drawing's key, where the panel's name is at the top
+        img = label(img, DEBUG_KEY, bottom=True)
     return img
 
 

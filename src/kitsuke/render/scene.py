@@ -186,16 +186,22 @@ def kimono_layers(positions_m: np.ndarray, mesh: GarmentMesh, look: Look, keypoi
     ]
 
 
-def floor_debug_layer(keypoints_m: np.ndarray, profile: ConstraintProfile, y_m: float = 0.004) -> MeshLayer:
-    """K's ellipses at knee and ankle level and the E(θ) outline, drawn flat on the floor (thin capsules)."""
+DEBUG_COLOURS = {"knee": "#e0b020", "ankle": "#20b8e0"}  # the floor drawing's levels: yellow, cyan
+DEBUG_KEY = "floor: K (thick) and E (thin), knees yellow, ankles cyan"  # a panel's key to them
+
+
+def floor_debug_layers(keypoints_m: np.ndarray, profile: ConstraintProfile, y_m: float = 0.004) -> list[MeshLayer]:
+    """K's ellipses at knee and ankle level and the E(θ) outline, drawn flat on the floor at
+    height ``y_m`` (thin capsules), one layer per level in ``DEBUG_COLOURS``."""
     from kitsuke.correction.region import ETable, region_from_pair
 
     kp = keypoints_m
     lat = kp[KP["hip_l"]] - kp[KP["hip_r"]]
     lat[1] = 0.0
     lat /= max(np.linalg.norm(lat), 1e-9)
-    parts = []
+    layers = []
     for level in ("knee", "ankle"):
+        parts = []
         table = ETable(profile.level(level))
         a, b = kp[KP[f"{level}_l"]], kp[KP[f"{level}_r"]]
         e = region_from_pair(a[0], a[2], b[0], b[2], lat[0], lat[2], table)
@@ -215,7 +221,9 @@ def floor_debug_layer(keypoints_m: np.ndarray, profile: ConstraintProfile, y_m: 
         ring = a[None, :] - e_m[:, None] * (np.cos(tp)[:, None] * lat3 + np.sin(tp)[:, None] * fwd)
         ring[:, 1] = y_m
         parts += [capsule_mesh(p, q, 0.003, 6, 2) for p, q in itertools.pairwise(ring)]
-    return MeshLayer("debug", *_merge(parts), material=Material(colour="#e0b020", ambient=1.0, wrap=1.0))
+        layers.append(MeshLayer(f"debug_{level}", *_merge(parts),
+                                material=Material(colour=DEBUG_COLOURS[level], ambient=1.0, wrap=1.0)))
+    return layers
 
 
 SKELETON_BONES = (
