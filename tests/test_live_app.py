@@ -137,6 +137,23 @@ def test_video_keeps_its_sound(tmp_path, person_video):
         assert not video.has_audio
 
 
+def test_an_odd_sized_video_is_said_to_be_cropped(tmp_path, person_video):
+    """641 x 479 came out 640 x 478 without a word (here 239 x 239)."""
+    import subprocess
+
+    import imageio_ffmpeg
+
+    src, _ = person_video
+    odd = tmp_path / "odd.mp4"
+    subprocess.run([imageio_ffmpeg.get_ffmpeg_exe(), "-v", "error", "-y", "-i", str(src), "-vf", "format=yuv444p,crop=239:239:0:0",
+                    "-c:v", "libx264", "-pix_fmt", "yuv444p", str(odd)], check=True, capture_output=True, timeout=60)
+    r = _kitsuke("video", odd, "-o", tmp_path / "dressed.mp4")
+    assert r.returncode == 0, r.stderr
+    assert f"kitsuke: note: {odd}: 239x239 written as 238x238 (H.264 needs even sides" in r.stderr, r.stderr
+    r = _kitsuke("video", src, "-o", tmp_path / "even.mp4")
+    assert "note:" not in r.stderr, r.stderr
+
+
 def test_live_without_a_camera_is_one_line():
     r = _kitsuke("live", "--camera", "7", timeout=60)
     assert r.returncode == 2

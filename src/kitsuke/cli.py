@@ -662,7 +662,22 @@ def cmd_video(args: argparse.Namespace) -> int:
           + f"; wrote {args.output}")
     if stats.stop_reason != "source ended":
         print(f"kitsuke: {args.input}: {stats.stop_reason}", file=sys.stderr)
+    _note_cropped(args.input, args.output, 2 if args.compare else 1)
     return 0
+
+
+def _note_cropped(source: str, video: str, panels: int) -> None:
+    """Say when an odd-sized source was written a pixel smaller (H.264 yuv420p needs even sides)."""
+    from kitsuke.sink.video import probe_video
+    from kitsuke.source.frames import VideoFileSource
+
+    with VideoFileSource(source) as src:
+        w, h = src.size_px
+    out = probe_video(video)
+    if (out.width_px // panels, out.height_px) != (w, h):
+        print(f"kitsuke: note: {source}: {w}x{h} written as {out.width_px // panels}x{out.height_px}"
+              f"{' panels' if panels > 1 else ''} (H.264 needs even sides: an odd last column or row is left out)",
+              file=sys.stderr)
 
 
 def _ms(value: float | None) -> str:
