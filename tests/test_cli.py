@@ -824,3 +824,16 @@ def test_a_symlink_loop_as_an_output_is_written_over_as_before(tmp_path):
     r = run("correct", MOCAP / "bandai_bow_normal_001.bvh", "-o", "loop.bvh", cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     assert (tmp_path / "loop.bvh").is_file() and not (tmp_path / "loop.bvh").is_symlink()
+
+
+def test_plots_of_a_one_frame_clip_say_that_they_show_no_motion(tmp_path):
+    """A one-frame clip's plots came out empty (a blank steps.png, a time axis of +-0.04 s) and
+    nothing said why."""
+    head, motion = (MOCAP / "cmu_02_01_walk.bvh").read_text().split("MOTION", 1)
+    lines = motion.strip().splitlines()
+    one = tmp_path / "one.bvh"
+    one.write_text(head + "MOTION\nFrames: 1\n" + lines[1] + "\n" + lines[2] + "\n")
+    r = run("correct", one, "-o", tmp_path / "out.bvh", "--plot", tmp_path / "plots")
+    assert r.returncode == 0, r.stderr
+    assert "kitsuke: note: one.bvh: one frame, so the plots show its pose and no motion" in r.stderr
+    assert sorted(p.name for p in (tmp_path / "plots").iterdir()) == ["floor.png", "heights.png", "steps.png"]

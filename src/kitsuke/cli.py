@@ -195,6 +195,8 @@ def _write_plots(lower, results, profile, folder, title: str, fixes=None) -> Non
     the corrector left them, before the floor lift (``compare``)."""
     from kitsuke.viz.plots import plot_floor, plot_heights, plot_steps
 
+    if lower.n_frames < 2:  # drawn all the same: the pose on the floor, its heights as dots, no step
+        print(f"kitsuke: note: {title}: one frame, so the plots show its pose and no motion", file=sys.stderr)
     keep = [i for i, r in enumerate(results) if r.method in ("paper", "clamp")] or list(range(len(results)))
     shown = [results[i] for i in keep]
     plot_floor(lower, shown, profile, Path(folder) / "floor.png", title=title)
