@@ -159,6 +159,16 @@ def test_a_blank_line_inside_the_motion_is_named_where_it_is(tmp_path):
     assert err.where == f"{p}:{_line_of(lines, 'MOTION') + 4}"  # the blank line, after the first frame
 
 
+def test_a_blank_line_where_frames_goes_says_so(tmp_path):
+    """It read "expected 'Frames: value', got ''"."""
+    lines = _bvh()
+    at = _line_of(lines, "MOTION")
+    lines.insert(at, "")  # after MOTION (its 1-based line number is the blank's index)
+    p = _write(tmp_path, lines)
+    err = _raises(p, "a blank line where 'Frames: value' goes")
+    assert err.where == f"{p}:{at + 1}"
+
+
 def test_frame_line_with_wrong_value_count(tmp_path):
     fl = [" ".join(["0"] * N)] * 4
     fl[2] = " ".join(["0"] * (N - 1))

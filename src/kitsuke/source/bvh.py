@@ -343,6 +343,8 @@ def parse_bvh(path: str | os.PathLike) -> tuple[BvhDocument, Skeleton]:
         if i >= len(lines):
             raise KitsukeInputError(f"{where}:{i + 1}", f"missing '{key}' (truncated?)")
         k, sep, v = lines[i].partition(":")
+        if not lines[i].strip():  # said as "got ''"
+            raise KitsukeInputError(f"{where}:{i + 1}", f"a blank line where '{key}: value' goes")
         if not sep or " ".join(k.split()).lower() != key.lower() or not v.strip():
             raise KitsukeInputError(f"{where}:{i + 1}", f"expected '{key}: value', got {lines[i].strip()!r}")
         return v.strip()
