@@ -115,8 +115,11 @@ def test_video_gives_one_frame_per_input_frame(tmp_path, person_video):
     assert probe_video(tmp_path / "compare.mp4").width_px == 480
 
 
-def test_video_keeps_its_sound(tmp_path, person_video):
-    """The dressed video had no sound track, and nothing said so."""
+@pytest.mark.parametrize("sound_s", [2.0, 0.5])
+def test_video_keeps_its_sound(tmp_path, person_video, sound_s):
+    """The dressed video had no sound track, and nothing said so. Sound shorter than the picture
+    (1.33 s; phone clips' often ends a few ms first) is padded: cut at the shorter, it dropped
+    the last frames, or stopped ffmpeg."""
     import subprocess
 
     import imageio_ffmpeg
@@ -126,7 +129,7 @@ def test_video_keeps_its_sound(tmp_path, person_video):
     src, frames_in = person_video
     with_sound = tmp_path / "with_sound.mp4"
     subprocess.run([imageio_ffmpeg.get_ffmpeg_exe(), "-v", "error", "-y", "-i", str(src), "-f", "lavfi",
-                    "-i", "sine=frequency=440:sample_rate=44100:duration=2", "-map", "0:v", "-map", "1:a",
+                    "-i", f"sine=frequency=440:sample_rate=44100:duration={sound_s}", "-map", "0:v", "-map", "1:a",
                     "-c:v", "copy", "-c:a", "aac", str(with_sound)], check=True, capture_output=True, timeout=60)
     out = tmp_path / "dressed.mp4"
     r = _kitsuke("video", with_sound, "-o", out)

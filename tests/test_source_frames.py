@@ -265,6 +265,21 @@ def test_a_variable_rate_video_is_timed_at_the_rate_its_frames_come(tmp_path):
     assert not video.ended_early
 
 
+def test_an_interlaced_stream_is_timed_at_the_rate_it_is_decoded_at(tmp_path):
+    """A raw interlaced H.264 stream reads "25 fps, 50 tbr": timed at its base rate, 50, while
+    ffmpeg handed its 50 frames out at 25, it played twice as fast. The decoder is now told."""
+    import subprocess
+
+    stream = tmp_path / "interlaced.h264"
+    subprocess.run([imageio_ffmpeg.get_ffmpeg_exe(), "-v", "error", "-y", "-f", "lavfi",
+                    "-i", "testsrc=size=64x48:rate=25:duration=2", "-c:v", "libx264", "-pix_fmt", "yuv420p",
+                    "-flags", "+ildct+ilme", "-x264-params", "interlaced=1:tff=1", str(stream)],
+                   check=True, capture_output=True, timeout=60)
+    with VideoFileSource(stream) as video:
+        frames = list(video)
+    assert len(frames) / video.fps == pytest.approx(2.0, abs=0.05), (len(frames), video.fps)
+
+
 def test_a_phone_clip_turned_by_its_metadata_is_read_turned_and_says_nothing(tmp_path, caplog):
     """imageio-ffmpeg warned "The frame size for reading (64, 48) is different from the source
     frame size (48, 64)." on every such clip: ffmpeg turns it upright, as it should."""

@@ -101,7 +101,8 @@ class VideoWriter:
         x264 CRF, 0 (lossless) to 51; 18 is visually lossless.
     audio_from
         A media file whose first sound track is carried into the video (as AAC, cut where
-        the picture ends): a dressed video keeps its source's sound. None: no sound.
+        the picture ends, padded with silence where it ends first): a dressed video keeps its
+        source's sound. None: no sound.
     """
 
     def __init__(
@@ -142,8 +143,10 @@ class VideoWriter:
                         pix_fmt_out="yuv420p",
                         macro_block_size=1,  # sizes are checked even above; never rescale
                         ffmpeg_log_level="error",
+                        # the sound padded with silence and cut at the picture's end: -shortest alone
+                        # dropped the last frames of a clip whose sound ran a few ms short
                         output_params=["-crf", str(self.quality), "-movflags", "+faststart", "-f", "mp4"]
-                        + (["-shortest"] if self.audio_from else []),
+                        + (["-af", "apad", "-shortest"] if self.audio_from else []),
                         audio_path=self.audio_from, audio_codec="aac" if self.audio_from else None,
                     )
                     self._log = stack.enter_context(tempfile.TemporaryFile())

@@ -19,6 +19,7 @@ import threading
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass
+from fractions import Fraction
 from pathlib import Path
 from types import TracebackType
 from typing import Self
@@ -138,17 +139,22 @@ def read_image(path: str | os.PathLike) -> Frame:
     return Frame(rgb, 0, 0.0, captured_s)
 
 
-# ffmpeg hands frames out at the stream's base rate (its "tbr", r_frame_rate), repeating or dropping
-# frames to keep a variable-rate video's timing, unless that rate is over this and the average
-# under 70 (av_guess_frame_rate): then at the average.
+# The rate a video's frames are decoded at: the stream's base rate ("tbr"), which keeps a variable-
+# rate clip's timing (frames repeated), unless it is over this and the average under 70; then the
+# average (ffmpeg's own av_guess_frame_rate rule).
 _TBR_TRUSTED_UP_TO = 210.0
+# ffmpeg prints the NTSC rates to two decimals
+_NTSC = {"23.98": Fraction(24000, 1001), "29.97": Fraction(30000, 1001), "59.94": Fraction(60000, 1001),
+         "119.88": Fraction(120000, 1001)}
 
 
-def _emitted_fps(path: str, average_fps: float) -> float:
-    """The rate ffmpeg decodes ``path``'s video at, frames a second: its stream's base rate.
+def _decode_rate(path: str) -> Fraction | None:
+    """The rate ``path``'s video is decoded at, frames a second (the decoder is told it): the
+    stream's base rate; None where ffmpeg names none (its own rate is then used).
 
     imageio-ffmpeg's ``fps`` is the average (a phone's variable-rate clip, 30 fps then 10: 13.24),
-    and frames timed by it came out 2.3 times too slow, where ffmpeg gave them at 30 (repeated).
+    and frames timed by it came out 2.3 times too slow, where ffmpeg gave them at 30 (repeated); an
+    interlaced stream reads "25 fps, 50 tbr" and ffmpeg gave it at 25, so the rate is asked for.
     """
     import re
     import subprocess
@@ -159,13 +165,16 @@ def _emitted_fps(path: str, average_fps: float) -> float:
         head = subprocess.run([imageio_ffmpeg.get_ffmpeg_exe(), "-hide_banner", "-i", path], capture_output=True,
                               text=True, errors="replace", timeout=30, check=False).stderr
     except (OSError, subprocess.TimeoutExpired):
-        return average_fps
+        return None
     stream = next((line for line in head.splitlines() if re.search(r"Stream #.*: Video:", line)), "")
     tbr = re.search(r" ([0-9]+(?:\.[0-9]+)?) tbr", stream)
-    base = float(tbr.group(1)) if tbr else 0.0
-    if base <= 0.0 or (base > _TBR_TRUSTED_UP_TO and 0.0 < average_fps < 70.0):
-        return average_fps
-    return base
+    fps = re.search(r" ([0-9]+(?:\.[0-9]+)?) fps", stream)
+    average_fps = float(fps.group(1)) if fps else 0.0
+    if tbr is None or float(tbr.group(1)) <= 0.0:
+        return Fraction(average_fps).limit_denominator(1001) if average_fps > 0 else None
+    if float(tbr.group(1)) > _TBR_TRUSTED_UP_TO and 0.0 < average_fps < 70.0:
+        return Fraction(average_fps).limit_denominator(1001)
+    return _NTSC.get(tbr.group(1), Fraction(tbr.group(1)))
 
 
 @contextlib.contextmanager
@@ -270,8 +279,10 @@ class VideoFileSource(_ClosedOnExit):
             raise KitsukeInputError(p, "cannot read as video (no such file)")
         if self.path.stat().st_size == 0:
             raise KitsukeInputError(p, "cannot read as video (empty file)")
+        rate = _decode_rate(p)
         try:
-            reader = imageio_ffmpeg.read_frames(p, pix_fmt="rgb24")
+            reader = imageio_ffmpeg.read_frames(
+                p, pix_fmt="rgb24", output_params=[] if rate is None else ["-r", f"{rate.numerator}/{rate.denominator}"])
             with _library_notes_off("imageio_ffmpeg"):  # a phone's rotated clip: "The frame size for
                 meta = reader.__next__()  # reading (640, 480) is different from the source ..." (ffmpeg turns it)
         except (OSError, RuntimeError, StopIteration) as exc:
@@ -283,7 +294,7 @@ class VideoFileSource(_ClosedOnExit):
             raise KitsukeInputError(p, f"cannot read as video (frame size {w}x{h})")
         self.size_px: tuple[int, int] = (w, h)
         self.has_audio = bool(meta.get("audio_codec"))
-        self.fps = _emitted_fps(p, float(meta.get("fps") or 0.0))
+        self.fps = float(rate) if rate is not None else float(meta.get("fps") or 0.0)
         self.n_frames_declared: int | None = _frames_declared(self.path, meta, self.fps)
         try:
             n, _ = imageio_ffmpeg.count_frames_and_secs(p)
