@@ -282,6 +282,11 @@ def test_a_cut_to_another_scene_forgets_the_plate(scene):
     rgb, prob, _ = scene
     plate = BackgroundPlate(480, 640)
     plate.update(rgb, prob)
+    lit = BackgroundPlate(480, 640)  # the same scene with the light turned up: blended, not forgotten
+    lit.update(rgb, prob)
+    lit.update(np.clip(rgb.astype(np.int16) + 40, 0, 255).astype(np.uint8), prob)
+    assert lit.known.mean() > 0.85 and (lit.plate[lit.known] != rgb[lit.known]).any()
+    assert np.abs(lit.plate[lit.known].astype(int) - rgb[lit.known]).max() <= 11  # a quarter of the way
     other = _other_background((480, 640))
     half = prob.copy()
     half[:, 320:] = 1.0  # the new scene's right half behind someone: not learnt

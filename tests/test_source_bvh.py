@@ -377,6 +377,31 @@ def test_a_clip_that_is_not_y_up_is_refused(tmp_path, root_turn, along):
     assert read_bvh(p).motion.n_frames == 5
 
 
+def test_a_clip_sitting_with_its_legs_out_ahead_is_y_up_by_its_trunk(tmp_path):
+    """Judged by the legs alone, a Y-up clip sitting on the floor, legs straight out ahead, was
+    refused as not Y up; its trunk stands up. ``inspect`` reads a clip that is not, with a note."""
+    from kitsuke.cli import main
+
+    lines = _bvh(frames=1, frame_lines=[" ".join(["0.0"] * (N + 6))])
+    root_end = len(lines) - 1 - lines[::-1].index("}")  # the ROOT's closing brace
+    lines[root_end:root_end] = ["  JOINT Spine1", "  {", "    OFFSET 0.0 20.0 0.0",
+                                "    CHANNELS 3 Zrotation Xrotation Yrotation", "    JOINT Neck1", "    {",
+                                "      OFFSET 0.0 30.0 0.0", "      CHANNELS 3 Zrotation Xrotation Yrotation",
+                                "      End Site", "      {", "        OFFSET 0.0 10.0 0.0", "      }", "    }", "  }"]
+    sitting = ["0.0"] * (N + 6)
+    sitting[1], sitting[7], sitting[16] = "10.0", "-90.0", "-90.0"  # both thighs turned forward about X
+    lines[-1] = " ".join(sitting)
+    p = _write(tmp_path, lines, "sitting.bvh")
+    clip = read_bvh(p)
+    legs = clip.motion.positions_m()[0][[3, 0]]  # the left ankle ahead of the hips, at their height
+    assert abs(legs[0, 1] - legs[1, 1]) < 1e-9 and legs[0, 2] - legs[1, 2] > 0.5
+    assert clip.notes == ()
+    lying = _bvh(frame_lines=["0.0 0.0 90.0 0.0 90.0 0.0 " + " ".join(["0.0"] * 18)] * 3)
+    q = _write(tmp_path, lying, "lying.bvh")
+    assert "the legs hang along -Z" in read_bvh(q, require_y_up=False).notes[0]
+    assert main(["inspect", str(q)]) == 0
+
+
 def test_a_joint_name_with_spaces_is_the_rest_of_its_line(tmp_path):
     """3ds Max's Biped writes "JOINT Bip01 L Thigh": read as a joint "Bip01" and then "unexpected
     'L' in HIERARCHY". A brace on the same line ends the name."""

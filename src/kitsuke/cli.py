@@ -57,7 +57,9 @@ def _load_common(args):
             raise KitsukeInputError(f"--map {args.map}", f"{what}, and not role=JointName pairs")
         else:
             joint_map = parse_map_argument(args.map)
-    clip = read_bvh(args.input, units=args.units, joint_map=joint_map)
+    # inspect says what a file is: one not Y up is read, with a note, where the others refuse it
+    clip = read_bvh(args.input, units=args.units, joint_map=joint_map,
+                    require_y_up=getattr(args, "command", None) != "inspect")
     for note in clip.notes:
         print(f"kitsuke: note: {args.input}: {note}", file=sys.stderr)
     return clip, _profile(args)
@@ -281,7 +283,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
             doc["cloth_and_render"] = _demo_video(profile, args.garment, stage / _DEMO_VIDEO, stage)
             video_note = f", {video_path} and key frames in {final}/keyframes/"
         if args.photos:
-            doc["tryon"] = _demo_photos(Path(args.photos), stage / "tryon", args.garment)
+            doc["tryon"] = _demo_photos(Path(args.photos), stage / "tryon", args.garment, args.profile)
             dressed = sum("not_dressed" not in v for v in doc["tryon"].values())
             video_note += f", {dressed} of {len(doc['tryon'])} photos dressed in {final}/tryon/"
         write_report(stage / "report.json", doc)
@@ -316,7 +318,7 @@ def _photos_in(folder: Path) -> list[Path]:
     return sorted(p for p in folder.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES and p.is_file())
 
 
-def _demo_photos(folder: Path, out: Path, garment: str) -> dict:
+def _demo_photos(folder: Path, out: Path, garment: str, profile: str | None = None) -> dict:
     """Every photo in ``folder`` dressed, uncorrected beside corrected: ``out/NAME.png``; a photo
     that cannot be dressed (no person, legs not in view) is named on stderr and in the report.
     Per photo: whether the legs were corrected, and how far each leg (left, right) is outside
@@ -327,7 +329,8 @@ def _demo_photos(folder: Path, out: Path, garment: str) -> dict:
     photos = _photos_in(folder)
     for photo in tqdm(photos, desc="kitsuke demo: photos", unit="photo", disable=None, leave=False):
         try:
-            frame = dress_image(photo, out / f"{photo.stem}.png", TryOnOptions(garment=garment, compare=True))
+            options = TryOnOptions(garment=garment, compare=True, profile=profile)  # the demo's --profile too
+            frame = dress_image(photo, out / f"{photo.stem}.png", options)
         except KitsukeInputError as exc:  # one photo that cannot be dressed ends not the demo: said, reported
             tqdm.write(f"kitsuke demo: photo not dressed: {exc}", file=sys.stderr)
             figures[photo.name] = {"not_dressed": exc.problem}
@@ -443,7 +446,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     s = run.summary()
     print(
         f"{args.input}: {_frames(s['frames'])}, garment {garment.name}, method {args.method}: "
-        f"skirt strain max {s['max_strain'] * 100:.1f} % at frame {s['max_strain_frame']} (the fabric's limit "
+        f"skirt strain max {s['max_strain'] * 100:.1f} % at simulated frame {s['max_strain_frame']} (the fabric's limit "
         f"{s['strain_limit'] * 100:.1f} %, over it on {_frames(s['frames_over_strain_limit'])}), leg outside max "
         f"{s['max_leg_outside_m'] * 100:.1f} cm ({_frames(s['frames_outside_5mm'])} over 5 mm), "
         f"resets {s['resets']}, {s['ms_per_frame_median']:.1f} ms a frame; wrote {out}/"
@@ -673,7 +676,7 @@ def _note_cropped(source: str, video: str, panels: int) -> None:
     from kitsuke.sink.video import probe_video
     from kitsuke.source.frames import VideoFileSource
 
-    with VideoFileSource(source) as src:
+    with VideoFileSource(source, count=False) as src:
         w, h = src.size_px
     out = probe_video(video)
     if (out.width_px // panels, out.height_px) != (w, h):
@@ -727,7 +730,7 @@ def build_parser() -> argparse.ArgumentParser:
                    "clamp: hip flexion and abduction clamped, as games do; none: left as it is")
     profile_help = "constraint profile: a JSON file, or a shipped one by name (komon-S, komon-L, furisode-M, ...; default: komon-M)"
     dressed_profile_help = ("constraint profile: a JSON file, or a shipped one by name (default: the one shipped for the "
-                            "garment and body dressed, furisode-M for furisode on M, else komon-M)")
+                            "garment and body dressed, such as furisode-M or komon-L, where there is one, else komon-M)")
     body_help = "body size the kimono is dressed on"
     clip_body_help = ("body size the kimono is dressed on, scaled to the clip's own leg length: S, M and L are "
                       "proportioned alike, so on a clip they differ little (the profile shipped for it is used)")

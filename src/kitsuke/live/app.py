@@ -203,7 +203,7 @@ def dress_image(path: str | Path, out: str | Path, options: TryOnOptions) -> Try
         obs = est.estimate(frame.image)
     if obs is None:
         raise KitsukeInputError(str(path), "no person found in the image")
-    turned = _turned_deg(obs)
+    turned = _turned(obs)
     if turned is not None:  # dressed as found, the kimono hung across the body: said, exit 0
         raise KitsukeInputError(str(path), f"the person is {turned}; turn the picture upright first")
     dresser = Dresser(options, static=True)
@@ -218,20 +218,27 @@ def dress_image(path: str | Path, out: str | Path, options: TryOnOptions) -> Try
     return result
 
 
-def _turned_deg(obs: PoseObservation) -> str | None:
-    """How a photo's person is turned, when their trunk (hips to shoulders, in the picture) points
-    more than 45 degrees from up: "upside down in the picture", "on their side in the picture
-    (turned 90 degrees clockwise)"; None when upright."""
+def _turned(obs: PoseObservation) -> str | None:
+    """How a photo's person is turned when both their trunk (hips to shoulders) and their legs
+    (ankles to hips) point more than 45 degrees from up in the picture, the same way: "upside down
+    in the picture", "on their side in the picture (turned 90 degrees clockwise)"; None otherwise
+    (a deep bow turns the trunk alone, a kick a leg).
+    """
     lm = obs.image_px
+
+    def way(lower: np.ndarray, upper: np.ndarray) -> str:
+        dx, dy = upper - lower  # image pixels, y down: upright is (0, -1)
+        angle = math.degrees(math.atan2(dx, -dy))  # 0 upright, +90: the head to the right
+        if abs(angle) <= 45.0:
+            return "upright"
+        if abs(angle) >= 135.0:
+            return "upside down in the picture"
+        return f"on their side in the picture (turned 90 degrees {'clockwise' if angle > 0 else 'anticlockwise'})"
+
     hips = 0.5 * (lm[LM["hip_l"]] + lm[LM["hip_r"]])
-    shoulders = 0.5 * (lm[LM["shoulder_l"]] + lm[LM["shoulder_r"]])
-    dx, dy = shoulders - hips  # image pixels, y down: upright is (0, -1)
-    angle = math.degrees(math.atan2(dx, -dy))  # 0 upright, +90: the head to the right
-    if abs(angle) <= 45.0:
-        return None
-    if abs(angle) >= 135.0:
-        return "upside down in the picture"
-    return f"on their side in the picture (turned 90 degrees {'clockwise' if angle > 0 else 'anticlockwise'})"
+    trunk = way(hips, 0.5 * (lm[LM["shoulder_l"]] + lm[LM["shoulder_r"]]))
+    legs = way(0.5 * (lm[LM["ankle_l"]] + lm[LM["ankle_r"]]), hips)
+    return trunk if trunk == legs != "upright" else None
 
 
 def _check_options(options: TryOnOptions) -> None:
@@ -269,6 +276,7 @@ def dress_video(
         stack.callback(dresser.close)
         ahead, whole = _read_ahead(path, dresser.corrected.calibration_frames)
         dresser.calibrate(ahead, *source.size_px, min_frames=1 if whole else None)
+        del ahead
         bar = stack.enter_context(tqdm(total=source.n_frames or None, desc="kitsuke video", unit="frame",
                                        disable=None if progress else True, leave=False))
         fps = source.fps if source.fps > 0 else 30.0  # as the source paces an unknown rate
@@ -312,7 +320,8 @@ def _read_ahead(path: str | Path, n: int) -> tuple[list[PoseObservation], bool]:
     from kitsuke.source.frames import VideoFileSource
 
     found: list[PoseObservation] = []
-    with VideoFileSource(path) as source, PoseEstimator(static_image=False) as est:
+    # no person masks (8 MB a frame at 1080p, kept through the encode) and no frame count
+    with VideoFileSource(path, count=False) as source, PoseEstimator(static_image=False, segmentation=False) as est:
         for frame in source:
             if frame.t_s > READ_AHEAD_S:
                 return found, False

@@ -42,7 +42,7 @@ from kitsuke.cloth.simulation import SOLVER_FRAME_S, ClothSimulation
 from kitsuke.core.body_pose import KP, BodyPose, legs_straightened
 from kitsuke.correction.baselines import make_corrector
 from kitsuke.correction.floor import keep_feet_above_floor
-from kitsuke.correction.profile import ConstraintProfile, load_profile
+from kitsuke.correction.profile import ConstraintProfile, profile_for
 from kitsuke.errors import KitsukeInputError
 from kitsuke.pose.align import CameraRig, solve_translation_m
 from kitsuke.pose.filter import LandmarkSmoother
@@ -161,7 +161,7 @@ class Stepped:
 
 
 def _edge_scale(height_px: int, width_px: int) -> float:
-    """How much wider the person mask's soft edge is than at 640 px (1 at most): MediaPipe
+    """How much wider the person mask's soft edge is than at 640 px (1 at least): MediaPipe
     segments at 256 px and the mask is scaled up, so its edge widens with the picture, and a
     2192 x 1368 photo kept its erased leg's outline, the person grown by 4 px."""
     return max(1.0, max(height_px, width_px) / 640.0)
@@ -191,7 +191,8 @@ class TryOn:
     correct
         Correct the posture (False: the raw pose, for comparison).
     profile
-        The constraint profile (default: the acquired komon M).
+        The constraint profile (default: the one shipped for this garment and body, else komon M;
+        ``correction.profile.profile_for``).
     fov_y_deg
         The camera's vertical field of view, degrees.
     mirror
@@ -221,7 +222,7 @@ class TryOn:
         self.look = Look.of(self.garment, pattern)
         self.body = body
         self.correct = correct
-        self.profile = profile or load_profile()
+        self.profile = profile or profile_for(self.garment.name, body)
         self.fov_y_rad = math.radians(fov_y_deg)
         self.mirror, self.erase_raw, self.static, self.debug = mirror, erase_raw, static, debug
         self.keep_masks = keep_masks

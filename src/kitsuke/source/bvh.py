@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from kitsuke.core.body_pose import find_upper_joints
 from kitsuke.core.mapping import LowerBodyMapping, find_mapping, leg_length_m
 from kitsuke.core.motion import Motion
 from kitsuke.core.skeleton import Skeleton
@@ -493,6 +494,7 @@ def read_bvh(
     path: str | os.PathLike,
     units: str | None = None,
     joint_map: dict[str, str] | None = None,
+    require_y_up: bool = True,
 ) -> BvhClip:
     """Read a BVH file into metres, with its lower-body mapping.
 
@@ -504,11 +506,14 @@ def read_bvh(
         Force a unit (``m dm cm mm in cmu ft``); by default found from the leg length.
     joint_map
         Role -> joint name overrides (see ``kitsuke.core.mapping``).
+    require_y_up
+        Refuse a clip whose legs and trunk do not point along Y on most frames (a Z-up export);
+        False: read it, with a note (``kitsuke inspect``, there to say what a file is).
 
     Raises
     ------
     KitsukeInputError
-        Malformed file, no leg joints, zero-length leg bones, unknown units.
+        Malformed file, no leg joints, zero-length leg bones, unknown units, not Y up.
     """
     doc, skel = parse_bvh(path)
     mapping = find_mapping(skel, doc.path, joint_map)
@@ -534,8 +539,11 @@ def read_bvh(
         raise KitsukeInputError(f"{doc.path}:{len(doc.hierarchy_lines) + 4 + i}",
                                 f"a position {far[i]:.3g} m from the origin (more than {MAX_POSITION_M:g} m)")
     p = motion.positions_m() if motion.n_frames else np.zeros((0, len(skel.names), 3))
-    _check_y_up(p, mapping, doc.path)
-    return BvhClip(motion, doc, mapping, units_name, scale, inferred, additive, _side_notes(p, mapping))
+    lying = _not_y_up(p, mapping, find_upper_joints(skel))
+    if lying and require_y_up:
+        raise KitsukeInputError(doc.path, lying)
+    notes = (lying,) if lying else _side_notes(p, mapping)  # a lying body's forward says nothing
+    return BvhClip(motion, doc, mapping, units_name, scale, inferred, additive, notes)
 
 
 def _side_notes(p: np.ndarray, mapping: LowerBodyMapping) -> tuple[str, ...]:
@@ -557,18 +565,29 @@ def _side_notes(p: np.ndarray, mapping: LowerBodyMapping) -> tuple[str, ...]:
     return (note,)
 
 
-def _check_y_up(p: np.ndarray, mapping: LowerBodyMapping, path: str) -> None:
-    """Refuse a clip whose legs do not hang along -Y on most frames, (F, J, 3) world joint
-    positions (a Z-up export: it was read as a body lying down, corrected on 100 % of its frames
-    and dressed seen from above)."""
+def _not_y_up(p: np.ndarray, mapping: LowerBodyMapping, upper: dict[str, int]) -> str:
+    """What is wrong when a clip is not Y up, "" when it is: the legs (hip to ankle) hang along
+    another axis than -Y on most frames, and so does the trunk (pelvis to neck) where the rig has
+    one. (F, J, 3) world joint positions. A Z-up export was read as a body lying down, corrected
+    on every frame and dressed seen from above; a clip sitting, its legs out ahead, is Y up by
+    its trunk."""
     if p.shape[0] == 0:
-        return
-    legs = np.concatenate([p[:, mapping.joints[f"hip_{s}"]] - p[:, mapping.joints[f"ankle_{s}"]] for s in "lr"])
-    n = np.linalg.norm(legs, axis=1)
-    up = np.median(legs[n > 0] / n[n > 0, None], axis=0)
-    if up[1] < MIN_LEG_UP:
-        k = int(np.argmax(np.abs(up)))
-        along = ("-" if up[k] > 0 else "+") + "XYZ"[k]
-        hint = "a Z-up file? " if along == "-Z" else ""
-        raise KitsukeInputError(path, f"the legs hang along {along} (hip to ankle, on most frames), not -Y: "
-                                      f"{hint}kitsuke reads BVH with Y up; turn the clip to Y up and try again")
+        return ""
+
+    def median_unit(v: np.ndarray) -> np.ndarray:
+        n = np.linalg.norm(v, axis=1)
+        return np.median(v[n > 0] / n[n > 0, None], axis=0) if (n > 0).any() else np.array([0.0, 1.0, 0.0])
+
+    j = mapping.joints
+    legs = median_unit(np.concatenate([p[:, j[f"hip_{s}"]] - p[:, j[f"ankle_{s}"]] for s in "lr"]))
+    top = upper.get("neck", upper.get("chest"))
+    pelvis = 0.5 * (p[:, j["hip_l"]] + p[:, j["hip_r"]])
+    trunk = median_unit(p[:, top] - pelvis) if top is not None else legs
+    if legs[1] >= MIN_LEG_UP or trunk[1] >= MIN_LEG_UP:
+        return ""
+    k = int(np.argmax(np.abs(legs)))
+    along = ("-" if legs[k] > 0 else "+") + "XYZ"[k]
+    hint = "a Z-up file? " if along == "-Z" else ""
+    return (f"the legs hang along {along} (hip to ankle, on most frames), not -Y"
+            f"{', and the trunk stands no nearer +Y' if top is not None else ''}: "
+            f"{hint}kitsuke reads BVH with Y up; turn the clip to Y up and try again")

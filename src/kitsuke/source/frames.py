@@ -12,6 +12,7 @@ stops answering cannot hang the caller (each wait for a frame has a timeout).
 from __future__ import annotations
 
 import contextlib
+import logging
 import math
 import os
 import queue
@@ -177,18 +178,22 @@ def _decode_rate(path: str) -> Fraction | None:
     return _NTSC.get(tbr.group(1), Fraction(tbr.group(1)))
 
 
-@contextlib.contextmanager
-def _library_notes_off(name: str) -> Iterator[None]:
-    """Logger ``name``'s warnings kept off the terminal for the block (its errors still shown)."""
-    import logging
+class _NotTheSizeNote(logging.Filter):
+    """imageio-ffmpeg's note that a rotated clip reads at another size than stored, left out."""
 
-    logger = logging.getLogger(name)
-    level = logger.level
-    logger.setLevel(logging.ERROR)
+    def filter(self, record: logging.LogRecord) -> bool:
+        return "is different from the source frame size" not in record.getMessage()
+
+
+@contextlib.contextmanager
+def _rotation_note_off() -> Iterator[None]:
+    """imageio-ffmpeg's rotation note kept off the terminal for the block (its other lines shown)."""
+    logger, note = logging.getLogger("imageio_ffmpeg"), _NotTheSizeNote()
+    logger.addFilter(note)
     try:
         yield
     finally:
-        logger.setLevel(level)
+        logger.removeFilter(note)
 
 
 def _frames_declared(path: Path, meta: dict, fps: float) -> int | None:
@@ -233,6 +238,9 @@ class VideoFileSource(_ClosedOnExit):
         :attr:`dropped`), as a camera's would be gone, so a slow consumer
         does not slow the clip down. ``captured_s`` is then when the frame
         was due.
+    count
+        Count the file's frames first (``n_frames``; ffmpeg reads the whole file's packets):
+        off for a look at its size or first frames.
 
     Attributes
     ----------
@@ -245,8 +253,9 @@ class VideoFileSource(_ClosedOnExit):
         The file has a sound track.
     n_frames
         Frames in the file as ``imageio_ffmpeg.count_frames_and_secs`` counts
-        them (ffmpeg reads every packet, without decoding); None when the count failed. May be
-        approximate for some containers.
+        them (ffmpeg reads every packet, without decoding); None when the count failed or was
+        not asked for. May be approximate for some containers, and a variable-rate clip's
+        counts its stored frames, not the repeated ones it is decoded to.
     n_frames_declared
         The video track's frame count from an MP4's index (``_frames_declared``),
         else round(duration * fps) from the container header; None if unknown.
@@ -268,7 +277,7 @@ class VideoFileSource(_ClosedOnExit):
         At construction, when ffmpeg cannot read the file.
     """
 
-    def __init__(self, path: str | os.PathLike, realtime: bool = False) -> None:
+    def __init__(self, path: str | os.PathLike, realtime: bool = False, count: bool = True) -> None:
         import imageio_ffmpeg
 
         self.path = Path(path)
@@ -283,7 +292,7 @@ class VideoFileSource(_ClosedOnExit):
         try:
             reader = imageio_ffmpeg.read_frames(
                 p, pix_fmt="rgb24", output_params=[] if rate is None else ["-r", f"{rate.numerator}/{rate.denominator}"])
-            with _library_notes_off("imageio_ffmpeg"):  # a phone's rotated clip: "The frame size for
+            with _rotation_note_off():  # a phone's rotated clip: "The frame size for
                 meta = reader.__next__()  # reading (640, 480) is different from the source ..." (ffmpeg turns it)
         except (OSError, RuntimeError, StopIteration) as exc:
             raise KitsukeInputError(p, video_read_error(exc)) from None
@@ -296,9 +305,11 @@ class VideoFileSource(_ClosedOnExit):
         self.has_audio = bool(meta.get("audio_codec"))
         self.fps = float(rate) if rate is not None else float(meta.get("fps") or 0.0)
         self.n_frames_declared: int | None = _frames_declared(self.path, meta, self.fps)
+        self.n_frames: int | None = None
         try:
-            n, _ = imageio_ffmpeg.count_frames_and_secs(p)
-            self.n_frames: int | None = int(n) if n is not None else None
+            if count:
+                n, _ = imageio_ffmpeg.count_frames_and_secs(p)
+                self.n_frames = int(n) if n is not None else None
         except (OSError, RuntimeError):
             self.n_frames = None
         self.realtime = bool(realtime)
