@@ -23,6 +23,7 @@ from kitsuke.core.lower_body import (
     lower_body_from_motion,
 )
 from kitsuke.core.mapping import find_mapping
+from kitsuke.correction.baselines import make_corrector
 from kitsuke.correction.metrics import beyond_reach_m
 from kitsuke.correction.paper import START_TOL_M, PaperCorrector, _swing_along, swing_angle
 from kitsuke.correction.profile import ConstraintProfile, LevelRegion
@@ -123,6 +124,17 @@ def test_clip_untouched_frames_equal_raw(corrected, clip_stem):
 def test_clip_stream_equals_batch(corrected, clip_stem):
     lower, corrector, result = corrected(clip_stem)
     _check_stream_equals_batch(corrector, lower, result)
+
+
+@pytest.mark.parametrize("method", ["per-frame", "paper-literal", "paper-no-reach"])
+def test_clip_stream_equals_batch_for_the_baselines_too(read_clip, profile, clip_stem, method):
+    """per-frame's batch dropped a running correction's target and rows between its flagged
+    frames, which the stream keeps: it differed from the stream on 48-358 frames of seven clips,
+    by up to 19 cm (the jete). paper-literal's (no own region) is checked alongside."""
+    clip = read_clip(clip_stem)
+    lower = lower_body_from_motion(clip.motion, clip.mapping)
+    corrector = make_corrector(method, profile)
+    _check_stream_equals_batch(corrector, lower, corrector.correct(lower))
 
 
 def test_a_leg_a_swing_lets_go_eases_out(corrected, profile):

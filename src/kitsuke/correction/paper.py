@@ -1086,8 +1086,11 @@ class PaperCorrector:
             rotvec[i] = rv
             needed[i] = nd
             unreachable[i] = un
-            if self._target != [None, None] and self._use_previous:
-                i += 1  # a correction running on: the next frame must be stepped too
+            if self._target != [None, None]:
+                # a correction running on: the next frame must be stepped too (per-frame's as well:
+                # its target and rows were dropped here, and the batch differed from the stream by
+                # up to 19 cm on the jete)
+                i += 1
                 continue
             while k < len(starts) and starts[k] <= i:
                 k += 1
