@@ -710,6 +710,21 @@ def test_a_bad_option_is_one_line_naming_the_command_and_option(argv, expect, tm
     assert "--help)" in r.stderr and list(tmp_path.iterdir()) == []
 
 
+def test_a_garment_cut_otherwise_under_a_presets_name_is_noted(capsys):
+    """komon.toml copied with a narrower 前幅 and its name kept: corrected with komon-M, unsaid."""
+    from dataclasses import replace
+
+    from kitsuke.cli import _note_profile_garment
+    from kitsuke.cloth.garment import load_garment
+    from kitsuke.correction.profile import load_profile
+
+    komon = load_garment("komon")
+    _note_profile_garment(load_profile("komon-M"), replace(komon, pattern="seigaiha"), "M")
+    assert capsys.readouterr().err == ""  # another look is the same cut
+    _note_profile_garment(load_profile("komon-M"), replace(komon, mae_haba_m=0.17), "M")
+    assert "this run dresses komon, cut otherwise, on body M" in capsys.readouterr().err
+
+
 def test_the_provisional_profile_is_no_note_about_another_garment(capsys):
     """Its provenance names the garment as a bare string; the note read it as a table and crashed
     ``kitsuke simulate --profile provisional_komon_M``."""

@@ -58,6 +58,20 @@ def test_a_dressed_garment_corrects_with_its_own_shipped_profile(garment, body, 
     assert profile_for(garment, body, path).name == expect
 
 
+def test_a_garment_named_as_a_preset_but_cut_otherwise_is_not_given_the_presets_profile(tmp_path):
+    """A copy of furisode.toml with a narrower 前幅, its name kept, was corrected with furisode-M
+    and nothing said; a copy with another pattern is the same cut and keeps it."""
+    from dataclasses import replace
+
+    from kitsuke.cloth.garment import load_garment
+
+    furisode = load_garment("furisode")
+    assert profile_for(furisode, "M").name == "furisode-M"
+    assert profile_for(replace(furisode, pattern="ichimatsu", sha256="0" * 64), "M").name == "furisode-M"
+    narrow = replace(furisode, mae_haba_m=furisode.mae_haba_m - 0.05)
+    assert narrow.cut != furisode.cut and profile_for(narrow, "M").name == "komon-M"
+
+
 def test_packaged_provisional_profile_loads(provisional):
     profile = provisional
     assert profile.provisional is True

@@ -73,7 +73,7 @@ def _profile(args: argparse.Namespace):
 
     given = getattr(args, "profile", None)
     if given is None and getattr(args, "garment", None) is not None:
-        return profile_for(load_garment(args.garment).name, getattr(args, "body", "M"))
+        return profile_for(load_garment(args.garment), getattr(args, "body", "M"))
     return load_profile(given)
 
 
@@ -387,9 +387,11 @@ def _demo_video(profile, garment_name: str, video_path: Path, out: Path) -> dict
 def _note_profile_garment(profile, garment, body: str) -> None:
     """Say on stderr when the profile correcting the motion was acquired for another garment (by
     its ``[garment] name``) or another body than the one dressed: the corrector then keeps the
-    legs within that one's regions. (By name, not by file hash: a copy with a new pattern or a
-    comment is the same cut.)"""
+    legs within that one's regions. By name, and by cut where the profile's garment can be read
+    (a preset, or its file still there): a copy with a new pattern or a comment is the same cut,
+    one named as a preset but narrower is not (``Garment.cut``; it was taken for the preset)."""
     from kitsuke.cloth.body import BODY_PRESETS, body_measures
+    from kitsuke.cloth.garment import PRESETS, load_garment
 
     prov = profile.provenance if isinstance(profile.provenance, dict) else {}
     garment_of = prov.get("garment")  # the provisional profile's is a bare name, an acquired one's a table
@@ -397,9 +399,20 @@ def _note_profile_garment(profile, garment, body: str) -> None:
     if profile.provisional or not made:
         return
     body_name = next((b for b in BODY_PRESETS if asdict(body_measures(b)) == made_body), "another body")
-    if made != garment.name or body_name != body:
+    source = garment_of.get("source") if isinstance(garment_of, dict) else None
+    acquired_on = None
+    try:
+        if made in PRESETS and load_garment(made).sha256 == garment_of.get("sha256"):  # a preset, as shipped
+            acquired_on = load_garment(made)
+        elif isinstance(source, str) and Path(source).is_file():
+            acquired_on = load_garment(source)
+    except KitsukeInputError:  # the file changed past reading: judged by name
+        acquired_on = None
+    recut = acquired_on is not None and made == garment.name and acquired_on.cut != garment.cut
+    if made != garment.name or body_name != body or recut:
+        dressed = f"{garment.name}, cut otherwise," if recut else garment.name
         print(f"kitsuke: note: the correction keeps to profile {profile.name}, acquired for {made} on body "
-              f"{body_name}; this run dresses {garment.name} on body {body} (kitsuke acquire measures that "
+              f"{body_name}; this run dresses {dressed} on body {body} (kitsuke acquire measures that "
               "one's own)", file=sys.stderr)
 
 

@@ -91,11 +91,19 @@ class Garment:
     sha256: str
 
     @property
+    def cut(self) -> tuple:
+        """What shapes the cloth, and so a profile acquired on it: kind, measurements, fabric
+        (not its name, look or file). Two garments of one cut share their profiles."""
+        return (self.kind, *(round(getattr(self, f), 9) for f in _CUT_FIELDS))
+
+    @property
     def hem_width_m(self) -> float:
         """Width of the skirt panels laid flat, edge to edge: 2 (後幅 + 前幅 + 衽幅), metres."""
         return 2.0 * (self.ushiro_haba_m + self.mae_haba_m + self.okumi_haba_m)
 
 
+_CUT_FIELDS = ("mitake_m", "ushiro_haba_m", "mae_haba_m", "okumi_haba_m", "sode_take_m", "sode_haba_m", "yuki_m",
+               "obi_width_m", "obi_height_m", "mass_kg_m2", "stretch_limit", "bending", "friction")
 PRESET_HEIGHT_M = BODY_PRESETS["M"].height_m  # the presets are cut for the M body (1.60 m)
 _LENGTHS = ("mitake_m", "ushiro_haba_m", "mae_haba_m", "okumi_haba_m", "sode_take_m", "sode_haba_m",
             "yuki_m", "obi_width_m", "obi_height_m")

@@ -21,10 +21,14 @@ import os
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from kitsuke.errors import KitsukeInputError, parse_json, read_text_file
+
+if TYPE_CHECKING:
+    from kitsuke.cloth.garment import Garment
 
 SCHEMA = "kitsuke/constraint-profile"
 SCHEMA_VERSION = 2
@@ -359,11 +363,19 @@ def load_profile(path: str | os.PathLike | None = None) -> ConstraintProfile:
     return profile_from_json(parse_json(text, where), where)
 
 
-def profile_for(garment: str, body: str = "M", path: str | os.PathLike | None = None) -> ConstraintProfile:
-    """The profile a run that dresses ``garment`` (its ``[garment] name``: ``furisode``) on ``body``
-    (S, M, L) corrects with: ``path`` when given (as ``load_profile``); else the shipped profile
-    acquired for that garment on that body (``furisode-M``) where one ships; else the default."""
+def profile_for(garment: Garment | str, body: str = "M", path: str | os.PathLike | None = None) -> ConstraintProfile:
+    """The profile a run that dresses ``garment`` on ``body`` (S, M, L) corrects with: ``path``
+    when given (as ``load_profile``); else the shipped profile acquired for that garment on that
+    body (``furisode-M``) where one ships and the garment is of its cut (a preset's name, or a
+    ``Garment``: a copy of a preset with a new pattern is, one with a narrower 前幅 is not); else
+    the default."""
+    from kitsuke.cloth.garment import PRESETS, Garment, load_garment
+
     if path is not None:
         return load_profile(path)
-    own = f"{garment}-{body}"
-    return load_profile(own if own in shipped_profiles() else None)
+    name = garment.name if isinstance(garment, Garment) else garment
+    own = f"{name}-{body}"
+    ships = own in shipped_profiles() and name in PRESETS
+    if ships and isinstance(garment, Garment) and garment.cut != load_garment(name).cut:
+        ships = False  # a garment named as a preset but cut otherwise: the preset's profile is not its
+    return load_profile(own if ships else None)

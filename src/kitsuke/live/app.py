@@ -106,7 +106,7 @@ class Dresser:
     def __init__(self, options: TryOnOptions, static: bool = False, ctx: moderngl.Context | None = None,
                  status_text: bool = True) -> None:
         # the profile first: a bad one raised after the headless context was made, which leaked
-        profile = profile_for(load_garment(options.garment).name, options.body, options.profile)
+        profile = profile_for(load_garment(options.garment), options.body, options.profile)
         if ctx is None:
             from kitsuke.render.context import headless_context
 

@@ -222,7 +222,7 @@ class TryOn:
         self.look = Look.of(self.garment, pattern)
         self.body = body
         self.correct = correct
-        self.profile = profile or profile_for(self.garment.name, body)
+        self.profile = profile or profile_for(self.garment, body)
         self.fov_y_rad = math.radians(fov_y_deg)
         self.mirror, self.erase_raw, self.static, self.debug = mirror, erase_raw, static, debug
         self.keep_masks = keep_masks
