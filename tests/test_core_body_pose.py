@@ -111,6 +111,10 @@ def test_a_pose_keeps_its_pelvis_up_when_thinned_and_refuses_a_wrong_shape():
     assert half.up_at(1) is not None and BodyPose(kp, pose.present, 1 / 120).up_at(0) is None
     with pytest.raises(ValueError, match=r"pelvis_up must be \(6, 3\)"):
         BodyPose(kp, pose.present, 1 / 120, up[:5])
+    kp = kp.copy()
+    kp[4, 2, 0] = np.nan  # it reached the cloth as "legs nan m long (a clip read in the wrong units?)"
+    with pytest.raises(ValueError, match="keypoints_m must be finite; frame 4 is not"):
+        BodyPose(kp, pose.present, 1 / 120)
 
 
 @pytest.mark.parametrize("names", [

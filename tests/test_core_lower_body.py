@@ -1,6 +1,7 @@
 """Canonical lower body and the body heading."""
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -47,6 +48,22 @@ def test_lower_body_slots_from_synthetic_motion(synth):
 def test_lower_body_rejects_bad_shape():
     with pytest.raises(ValueError):
         LowerBody(np.zeros((4, 10, 3)), np.ones(10, bool), 0.1)
+
+
+@pytest.mark.parametrize("change, said", [
+    ("nan", "frame 2 is not"), ("present", "present must be (11,) bool"), ("time", "frame_time_s must be a positive number"),
+])
+def test_lower_body_refuses_nan_a_wrong_present_and_a_time_not_positive(change, said):
+    """All three were taken: NaN went into the corrector as "cannot convert float NaN to integer"."""
+    positions, present, dt = np.zeros((4, 11, 3)), np.ones(11, bool), 0.1
+    if change == "nan":
+        positions[2, 3, 1] = np.nan
+    elif change == "present":
+        present = np.ones(5, bool)
+    else:
+        dt = -1.0
+    with pytest.raises(ValueError, match=re.escape(said)):
+        LowerBody(positions, present, dt)
 
 
 def _hips(lat_xz: np.ndarray) -> np.ndarray:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import re
 
 import numpy as np
 import pytest
@@ -97,3 +98,18 @@ def test_stacked_steps_are_the_clip_result(front_lift, method, profile):
         np.testing.assert_allclose(steps.rotvec_rad, whole.rotvec_rad, rtol=0, atol=1e-12)
     np.testing.assert_array_equal(steps.needed, whole.needed)
     np.testing.assert_array_equal(steps.unreachable, whole.unreachable)
+
+
+@pytest.mark.parametrize("method", ["paper", "per-frame", "clamp", "none"])
+def test_a_corrector_step_refuses_a_pose_not_11_by_3_finite(method):
+    """A (10, 3) pose was corrected as given, (1, 11, 3) raised IndexError, NaN a ValueError about
+    integers after a RuntimeWarning."""
+    from kitsuke.correction.profile import load_profile
+
+    corrector = make_corrector(method, load_profile())
+    for pose, said in ((np.zeros((10, 3)), "got shape (10, 3)"), (np.zeros((1, 11, 3)), "got shape (1, 11, 3)"),
+                       (np.full((11, 3), np.nan), "NaN or infinity")):
+        with pytest.raises(ValueError, match=re.escape(said)):
+            corrector.step(pose)
+
+

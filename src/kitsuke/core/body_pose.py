@@ -125,6 +125,9 @@ class BodyPose:
             raise ValueError(f"keypoints_m must be (F, {len(KEYPOINTS)}, 3), got {self.keypoints_m.shape}")
         if self.pelvis_up is not None and self.pelvis_up.shape != (self.keypoints_m.shape[0], 3):
             raise ValueError(f"pelvis_up must be ({self.keypoints_m.shape[0]}, 3), got {self.pelvis_up.shape}")
+        bad = ~np.isfinite(self.keypoints_m).all(axis=(1, 2))
+        if bad.any():  # it reached the cloth as "legs nan m long (a clip read in the wrong units?)"
+            raise ValueError(f"keypoints_m must be finite; frame {int(np.argmax(bad))} is not")
 
     @property
     def n_frames(self) -> int:

@@ -11,6 +11,7 @@ frame are measured from lateral toward forward.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -55,6 +56,13 @@ class LowerBody:
     def __post_init__(self) -> None:
         if self.positions_m.ndim != 3 or self.positions_m.shape[1:] != (len(LOWER_JOINTS), 3):
             raise ValueError(f"positions_m must be (F, {len(LOWER_JOINTS)}, 3), got {self.positions_m.shape}")
+        bad = ~np.isfinite(self.positions_m).all(axis=(1, 2))
+        if bad.any():  # a NaN went through the corrector as "cannot convert float NaN to integer"
+            raise ValueError(f"positions_m must be finite; frame {int(np.argmax(bad))} is not")
+        if np.shape(self.present) != (len(LOWER_JOINTS),):
+            raise ValueError(f"present must be ({len(LOWER_JOINTS)},) bool, got shape {np.shape(self.present)}")
+        if not (math.isfinite(self.frame_time_s) and self.frame_time_s > 0.0):
+            raise ValueError(f"frame_time_s must be a positive number of seconds, got {self.frame_time_s}")
 
     @property
     def n_frames(self) -> int:

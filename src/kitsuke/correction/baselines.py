@@ -16,7 +16,7 @@ from scipy.spatial.transform import Rotation
 
 from kitsuke.core.lower_body import BELOW_HIP, HIP, KNEE, LowerBody, heading_frames
 from kitsuke.correction.profile import ConstraintProfile
-from kitsuke.correction.result import CorrectionResult, Corrector, FrameCorrection
+from kitsuke.correction.result import CorrectionResult, Corrector, FrameCorrection, checked_pose
 
 
 class NoCorrection:
@@ -29,7 +29,7 @@ class NoCorrection:
 
     def step(self, positions_m: np.ndarray) -> FrameCorrection:
         """The pose (11, 3), metres, as it is (a copy); nothing needed."""
-        return FrameCorrection(positions_m.copy(), np.zeros((4, 3)), False, np.zeros(2, dtype=bool))
+        return FrameCorrection(checked_pose(positions_m).copy(), np.zeros((4, 3)), False, np.zeros(2, dtype=bool))
 
     def correct(self, lower: LowerBody) -> CorrectionResult:
         """The clip's positions (F, 11, 3), metres, as they are (a copy); no frame needed."""
@@ -74,7 +74,7 @@ class HipClampCorrector:
 
     def step(self, positions_m: np.ndarray) -> FrameCorrection:
         """One pose (11, 3), metres, clamped (``correct`` on one frame)."""
-        res = self.correct(LowerBody(positions_m[None], np.ones(11, dtype=bool), 1.0))
+        res = self.correct(LowerBody(checked_pose(positions_m)[None], np.ones(11, dtype=bool), 1.0))
         return FrameCorrection(res.positions_m[0], res.rotvec_rad[0], bool(res.needed[0]), res.unreachable[0])
 
     def correct(self, lower: LowerBody) -> CorrectionResult:

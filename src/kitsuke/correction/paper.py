@@ -80,7 +80,7 @@ from kitsuke.correction.region import (
     region_from_pair,
     separation_excess_batch,
 )
-from kitsuke.correction.result import CorrectionResult, FrameCorrection
+from kitsuke.correction.result import CorrectionResult, FrameCorrection, checked_pose
 
 _TWO_PI = 2.0 * math.pi
 MIN_HIP_WIDTH_M = 1e-4
@@ -1014,7 +1014,7 @@ class PaperCorrector:
 
     def step(self, positions_m: np.ndarray) -> FrameCorrection:
         """Correct one pose (11, 3), metres; remembers it for the next call."""
-        raw = positions_m.tolist()
+        raw = checked_pose(positions_m).tolist()
         pts = [p[:] for p in raw]
         lat = _lateral(pts, self._prev_lat)
         if self._prev_raw is not None:

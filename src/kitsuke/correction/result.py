@@ -75,6 +75,17 @@ class CorrectionResult:
         return np.linalg.norm(self.rotvec_rad, axis=2)
 
 
+def checked_pose(positions_m: np.ndarray) -> np.ndarray:
+    """``positions_m`` as a float (11, 3) array of finite metres, or a ValueError saying what it is
+    (a corrector's ``step``: (1, 11, 3) raised IndexError, NaN "cannot convert float NaN to integer")."""
+    pose = np.asarray(positions_m, dtype=float)
+    if pose.shape != (11, 3):
+        raise ValueError(f"a pose must be (11, 3) metres (the lower body's slots), got shape {pose.shape}")
+    if not np.isfinite(pose).all():
+        raise ValueError("a pose must be finite metres; it has NaN or infinity")
+    return pose
+
+
 class Corrector(Protocol):
     """Shared interface: a stateful stream (``step``) and a whole clip (``correct``)."""
 
