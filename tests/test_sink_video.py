@@ -209,3 +209,10 @@ def test_write_image_writes_the_format_its_suffix_names(tmp_path):
     with pytest.raises(KitsukeInputError, match=r"c.gif: an image is written as .png, .jpg, .jpeg"):
         write_image(tmp_path / "c.gif", img)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a.JPG", "b.png"]
+
+
+def test_a_video_is_not_written_under_a_picture_s_name(tmp_path):
+    """dress_video('in.mp4', 'out.png', ...) wrote an MP4 named .png (the CLI refused it; the API did not)."""
+    with pytest.raises(KitsukeInputError, match=r"a video is written as \.mp4, \.m4v, \.mov; name it so"):
+        VideoWriter(tmp_path / "out.png", fps=24, size=(96, 64))
+    assert list(tmp_path.iterdir()) == []

@@ -242,10 +242,13 @@ def _turned(obs: PoseObservation) -> str | None:
 
 
 def _check_options(options: TryOnOptions) -> None:
-    """Load the garment and pattern once, so that a bad one is one line before anything opens."""
+    """Load the garment, pattern and body once, so that a bad one is one line before anything opens
+    (an unknown body read "photo.png: could not dress the person (error: unknown body preset)")."""
+    from kitsuke.cloth.body import body_measures
     from kitsuke.render.scene import Look
 
     Look.of(load_garment(options.garment), options.pattern)
+    body_measures(options.body)
 
 
 def dress_video(

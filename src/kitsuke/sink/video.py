@@ -109,6 +109,8 @@ class VideoWriter:
         self, path: str | os.PathLike, fps: float, size: tuple[int, int], quality: int = 18,
         audio_from: str | os.PathLike | None = None,
     ) -> None:
+        if Path(path).suffix.lower() not in MP4_SUFFIXES:  # MP4 bytes under any name (the CLI checked)
+            raise KitsukeInputError(str(path), f"a video is written as {', '.join(MP4_SUFFIXES)}; name it so")
         w, h = (int(s) for s in size)
         if w <= 0 or h <= 0 or w % 2 or h % 2:
             raise KitsukeInputError(
@@ -243,6 +245,7 @@ def write_png(path: str | os.PathLike, image: np.ndarray) -> Path:
 
 #: Still-image formats ``write_image`` writes, by file suffix.
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg")
+MP4_SUFFIXES = (".mp4", ".m4v", ".mov")  # what VideoWriter's MP4 may be named
 
 
 def check_image_suffix(path: str | os.PathLike) -> None:
