@@ -234,6 +234,14 @@ def test_invalid_json_names_line(tmp_path):
     assert str(e.value).startswith(f"{p}:3: invalid JSON")
 
 
+def test_a_garment_file_given_as_a_profile_is_named_as_one(tmp_path):
+    """--profile mine.toml read "mine.toml:1: invalid JSON"."""
+    garment = tmp_path / "mine.toml"
+    garment.write_text("[garment]\nname = 'mine'\n")
+    with pytest.raises(KitsukeInputError, match=r"a garment file \(TOML\), not a constraint profile"):
+        load_profile(garment)
+
+
 def test_missing_file(tmp_path):
     p = tmp_path / "nope.json"
     with pytest.raises(KitsukeInputError, match=r"nope.json: no such profile file or shipped profile \(shipped: "):

@@ -359,6 +359,9 @@ def load_profile(path: str | os.PathLike | None = None) -> ConstraintProfile:
         if not Path(where).exists():
             raise KitsukeInputError(where, f"no such profile file or shipped profile (shipped: "
                                            f"{', '.join(shipped_profiles())})")
+        if Path(where).suffix.lower() == ".toml":  # read as JSON: "mine.toml:1: invalid JSON"
+            raise KitsukeInputError(where, "a garment file (TOML), not a constraint profile (JSON); "
+                                           "kitsuke acquire --garment measures one from it")
         text = read_text_file(where, "profile")
     return profile_from_json(parse_json(text, where), where)
 
