@@ -725,6 +725,21 @@ def test_a_garment_cut_otherwise_under_a_presets_name_is_noted(capsys):
     assert "this run dresses komon, cut otherwise, on body M" in capsys.readouterr().err
 
 
+def test_a_profile_acquired_on_the_coarse_mesh_is_noted(tmp_path):
+    """A --coarse profile's E is 27-38 cm where the full mesh's is 22-26, and nothing said so."""
+    from importlib import resources
+
+    doc = json.loads(resources.files("kitsuke.correction").joinpath("data", "komon-M.json").read_text())
+    doc["provenance"]["sweep"]["mesh"] = {"skirt_rows": 16, "skirt_cols": 36}
+    coarse = tmp_path / "coarse.json"
+    coarse.write_text(json.dumps(doc))
+    bow = MOCAP / "bandai_bow_normal_001.bvh"
+    r = run("correct", bow, "-o", tmp_path / "a.bvh", "--profile", coarse)
+    assert r.returncode == 0 and "acquired on another mesh than the default (skirt_rows 16, skirt_cols 36" in r.stderr
+    r = run("correct", bow, "-o", tmp_path / "b.bvh", "--profile", "komon-M")
+    assert r.returncode == 0 and "note" not in r.stderr, r.stderr
+
+
 def test_the_provisional_profile_is_no_note_about_another_garment(capsys):
     """Its provenance names the garment as a bare string; the note read it as a table and crashed
     ``kitsuke simulate --profile provisional_komon_M``."""

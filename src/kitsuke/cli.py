@@ -74,7 +74,13 @@ def _profile(args: argparse.Namespace):
     given = getattr(args, "profile", None)
     if given is None and getattr(args, "garment", None) is not None:
         return profile_for(load_garment(args.garment), getattr(args, "body", "M"))
-    return load_profile(given)
+    profile = load_profile(given)
+    sweep = profile.provenance.get("sweep") if isinstance(profile.provenance, dict) else None
+    if isinstance(sweep, dict) and sweep.get("mesh"):  # a mesh other than the default's: --coarse
+        print(f"kitsuke: note: profile {profile.name} was acquired on another mesh than the default "
+              f"({', '.join(f'{k} {v}' for k, v in sweep['mesh'].items())}; --coarse?): its E is not a default "
+              "acquisition's (the coarse mesh reads it wider)", file=sys.stderr)
+    return profile
 
 
 def cmd_inspect(args: argparse.Namespace) -> int:
