@@ -204,7 +204,7 @@ def dress_image(path: str | Path, out: str | Path, options: TryOnOptions) -> Try
     if obs is None:
         raise KitsukeInputError(str(path), "no person found in the image")
     turned = _turned(obs)
-    if turned is not None:  # dressed as found, the kimono hung across the body: said, exit 0
+    if turned is not None:  # it was dressed as found, the kimono across the body, exit 0
         raise KitsukeInputError(str(path), f"the person is {turned}; turn the picture upright first")
     dresser = Dresser(options, static=True)
     try:
