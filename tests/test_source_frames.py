@@ -265,19 +265,24 @@ def test_a_variable_rate_video_is_timed_at_the_rate_its_frames_come(tmp_path):
     assert not video.ended_early
 
 
-def test_an_interlaced_stream_is_timed_at_the_rate_it_is_decoded_at(tmp_path):
-    """A raw interlaced H.264 stream reads "25 fps, 50 tbr": timed at its base rate, 50, while
-    ffmpeg handed its 50 frames out at 25, it played twice as fast. The decoder is now told."""
+@pytest.mark.parametrize("rate, interlaced, header", [(25, True, "25 fps, 50 tbr"), (30, False, "25 fps, 60 tbr")])
+def test_a_raw_h264_stream_is_timed_at_its_frame_rate(tmp_path, rate, interlaced, header):
+    """A raw H.264 stream (no container) gives its timing as fields: ffmpeg reads its base rate
+    as twice its frame rate, and its "25 fps" is a guess. Timed at the base rate it played twice
+    as fast; decoded at it, every frame came twice."""
     import subprocess
 
-    stream = tmp_path / "interlaced.h264"
+    stream = tmp_path / "raw.h264"
     subprocess.run([imageio_ffmpeg.get_ffmpeg_exe(), "-v", "error", "-y", "-f", "lavfi",
-                    "-i", "testsrc=size=64x48:rate=25:duration=2", "-c:v", "libx264", "-pix_fmt", "yuv420p",
-                    "-flags", "+ildct+ilme", "-x264-params", "interlaced=1:tff=1", str(stream)],
-                   check=True, capture_output=True, timeout=60)
+                    "-i", f"testsrc=size=64x48:rate={rate}:duration=2", "-c:v", "libx264", "-pix_fmt", "yuv420p",
+                    *(["-flags", "+ildct+ilme", "-x264-params", "interlaced=1:tff=1"] if interlaced else []),
+                    str(stream)], check=True, capture_output=True, timeout=60)
+    probe = subprocess.run([imageio_ffmpeg.get_ffmpeg_exe(), "-hide_banner", "-i", str(stream)],
+                           capture_output=True, text=True, timeout=60, check=False).stderr
+    assert header in probe  # what the stream says of itself
     with VideoFileSource(stream) as video:
         frames = list(video)
-    assert len(frames) / video.fps == pytest.approx(2.0, abs=0.05), (len(frames), video.fps)
+    assert video.fps == rate and len(frames) == 2 * rate
 
 
 def test_a_phone_clip_turned_by_its_metadata_is_read_turned_and_says_nothing(tmp_path, caplog):

@@ -144,18 +144,32 @@ def read_image(path: str | os.PathLike) -> Frame:
 # rate clip's timing (frames repeated), unless it is over this and the average under 70; then the
 # average (ffmpeg's own av_guess_frame_rate rule).
 _TBR_TRUSTED_UP_TO = 210.0
-# ffmpeg prints the NTSC rates to two decimals
-_NTSC = {"23.98": Fraction(24000, 1001), "29.97": Fraction(30000, 1001), "59.94": Fraction(60000, 1001),
-         "119.88": Fraction(120000, 1001)}
+# A raw H.264 stream (no container; ffmpeg's "25 fps" a guess) gives its timing as fields: its
+# base rate is twice its frame rate (30 fps progressive "25 fps, 60 tbr", 25 interlaced "50 tbr";
+# raw HEVC's "30 tbr" is its frame rate).
+_FIELD_RATE_STREAMS = frozenset({"h264"})
+
+
+def _rate(text: str) -> Fraction:
+    """A rate as ffmpeg prints it, exactly: "29.97" is 30000/1001, as is any two-decimal rate
+    within 0.005 of k x 1000/1001 (23.98, 47.95, 59.94, ...; read as printed, a long clip lost a
+    frame in 62,338); "25" is 25."""
+    printed = Fraction(text)
+    if "." in text:
+        ntsc = Fraction(round(float(printed) * 1.001) * 1000, 1001)
+        if abs(float(ntsc - printed)) < 0.005:
+            return ntsc
+    return printed
 
 
 def _decode_rate(path: str) -> Fraction | None:
     """The rate ``path``'s video is decoded at, frames a second (the decoder is told it): the
-    stream's base rate; None where ffmpeg names none (its own rate is then used).
+    stream's base rate (half it for a raw H.264 stream's fields); None where ffmpeg names none
+    (its own rate is then used).
 
     imageio-ffmpeg's ``fps`` is the average (a phone's variable-rate clip, 30 fps then 10: 13.24),
-    and frames timed by it came out 2.3 times too slow, where ffmpeg gave them at 30 (repeated); an
-    interlaced stream reads "25 fps, 50 tbr" and ffmpeg gave it at 25, so the rate is asked for.
+    and frames timed by it came out 2.3 times too slow, where ffmpeg gave them at 30 (repeated); a
+    raw H.264 stream at 30 fps reads "25 fps, 60 tbr", and was timed at 60.
     """
     import re
     import subprocess
@@ -167,15 +181,18 @@ def _decode_rate(path: str) -> Fraction | None:
                               text=True, errors="replace", timeout=30, check=False).stderr
     except (OSError, subprocess.TimeoutExpired):
         return None
+    container = re.search(r"Input #0, ([^,]+),", head)
     stream = next((line for line in head.splitlines() if re.search(r"Stream #.*: Video:", line)), "")
     tbr = re.search(r" ([0-9]+(?:\.[0-9]+)?) tbr", stream)
     fps = re.search(r" ([0-9]+(?:\.[0-9]+)?) fps", stream)
-    average_fps = float(fps.group(1)) if fps else 0.0
+    average = _rate(fps.group(1)) if fps and float(fps.group(1)) > 0 else None
     if tbr is None or float(tbr.group(1)) <= 0.0:
-        return Fraction(average_fps).limit_denominator(1001) if average_fps > 0 else None
-    if float(tbr.group(1)) > _TBR_TRUSTED_UP_TO and 0.0 < average_fps < 70.0:
-        return Fraction(average_fps).limit_denominator(1001)
-    return _NTSC.get(tbr.group(1), Fraction(tbr.group(1)))
+        return average
+    if container is not None and container.group(1) in _FIELD_RATE_STREAMS:
+        return _rate(tbr.group(1)) / 2
+    if float(tbr.group(1)) > _TBR_TRUSTED_UP_TO and average is not None and average < 70:
+        return average
+    return _rate(tbr.group(1))
 
 
 class _NotTheSizeNote(logging.Filter):
