@@ -725,6 +725,31 @@ def test_a_garment_cut_otherwise_under_a_presets_name_is_noted(capsys):
     assert "this run dresses komon, cut otherwise, on body M" in capsys.readouterr().err
 
 
+def test_a_garment_file_edited_after_its_profile_was_acquired_is_noted(tmp_path, capsys):
+    """A profile acquired on mine.toml, then mine.toml's 前幅 narrowed: the note read the edited
+    file as the one acquired on, found the same cut, and said nothing."""
+    import hashlib
+    from importlib import resources
+
+    from kitsuke.cli import _note_profile_garment
+    from kitsuke.cloth.garment import load_garment
+    from kitsuke.correction.profile import load_profile
+
+    mine = tmp_path / "mine.toml"
+    text = resources.files("kitsuke.cloth").joinpath("data", "komon.toml").read_text(encoding="utf-8")
+    mine.write_text(text.replace('name = "komon"', 'name = "mine"'), encoding="utf-8")
+    doc = json.loads(resources.files("kitsuke.correction").joinpath("data", "komon-M.json").read_text())
+    doc["provenance"]["garment"] = {"name": "mine", "source": str(mine),
+                                    "sha256": hashlib.sha256(mine.read_bytes()).hexdigest()}
+    (tmp_path / "mine-M.json").write_text(json.dumps(doc))
+    profile = load_profile(tmp_path / "mine-M.json")
+    _note_profile_garment(profile, load_garment(mine), "M")
+    assert capsys.readouterr().err == ""
+    mine.write_text(mine.read_text(encoding="utf-8").replace("mae_haba_cm = 24", "mae_haba_cm = 20"), encoding="utf-8")
+    _note_profile_garment(profile, load_garment(mine), "M")
+    assert "this run dresses mine from its file changed since, on body M" in capsys.readouterr().err
+
+
 def test_a_profile_acquired_on_the_coarse_mesh_is_noted(tmp_path):
     """A --coarse profile's E is 27-38 cm where the full mesh's is 22-26, and nothing said so."""
     from importlib import resources

@@ -428,6 +428,8 @@ def test_kitsuke_live_says_what_it_took_and_what_the_source_skipped(person_video
     (90.0, 90.0, "on their side in the picture (turned 90 degrees clockwise)"),
     (-90.0, -80.0, "on their side in the picture (turned 90 degrees anticlockwise)"),
     (180.0, 175.0, "upside down in the picture"),
+    (140.0, 130.0, "upside down in the picture"),  # either side of 135 degrees: one turn, not two labels
+    (150.0, 90.0, "on their side in the picture (turned 90 degrees clockwise)"),  # a bow, the photo turned
 ])
 def test_a_photo_is_turned_only_when_trunk_and_legs_both_are(trunk_deg, legs_deg, said):
     """Judged by the trunk alone, a bow 60 degrees forward read as a photo on its side, refused."""

@@ -407,16 +407,20 @@ def _note_profile_garment(profile, garment, body: str) -> None:
     body_name = next((b for b in BODY_PRESETS if asdict(body_measures(b)) == made_body), "another body")
     source = garment_of.get("source") if isinstance(garment_of, dict) else None
     acquired_on = None
-    try:
-        if made in PRESETS and load_garment(made).sha256 == garment_of.get("sha256"):  # a preset, as shipped
-            acquired_on = load_garment(made)
-        elif isinstance(source, str) and Path(source).is_file():
-            acquired_on = load_garment(source)
+    edited = False  # the dressed garment's file is the one acquired on, changed since
+    try:  # the garment the profile was acquired on, where it is there as it was (its hash)
+        candidate = (load_garment(made) if made in PRESETS else
+                     load_garment(source) if isinstance(source, str) and Path(source).is_file() else None)
+        if candidate is not None and candidate.sha256 == garment_of.get("sha256"):
+            acquired_on = candidate
+        elif candidate is not None and candidate.sha256 == garment.sha256:
+            edited = True
     except KitsukeInputError:  # the file changed past reading: judged by name
         acquired_on = None
-    recut = acquired_on is not None and made == garment.name and acquired_on.cut != garment.cut
+    recut = edited or (acquired_on is not None and made == garment.name and acquired_on.cut != garment.cut)
     if made != garment.name or body_name != body or recut:
-        dressed = f"{garment.name}, cut otherwise," if recut else garment.name
+        dressed = (f"{garment.name} from its file changed since," if edited else
+                   f"{garment.name}, cut otherwise," if recut else garment.name)
         print(f"kitsuke: note: the correction keeps to profile {profile.name}, acquired for {made} on body "
               f"{body_name}; this run dresses {dressed} on body {body} (kitsuke acquire measures that "
               "one's own)", file=sys.stderr)

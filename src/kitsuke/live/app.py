@@ -39,6 +39,7 @@ from kitsuke.sink.video import (
     IMAGE_SUFFIXES,
     VideoWriter,
     check_image_suffix,
+    check_video_suffix,
     write_image,
     write_png,
 )
@@ -219,26 +220,28 @@ def dress_image(path: str | Path, out: str | Path, options: TryOnOptions) -> Try
 
 
 def _turned(obs: PoseObservation) -> str | None:
-    """How a photo's person is turned when both their trunk (hips to shoulders) and their legs
-    (ankles to hips) point more than 45 degrees from up in the picture, the same way: "upside down
-    in the picture", "on their side in the picture (turned 90 degrees clockwise)"; None otherwise
-    (a deep bow turns the trunk alone, a kick a leg).
+    """How a photo's person is turned when their trunk (hips to shoulders) and their legs (ankles
+    to hips) both point more than 45 degrees from up in the picture, within 60 degrees of each
+    other: "upside down in the picture", "on their side in the picture (turned 90 degrees
+    clockwise)"; None otherwise (a deep bow turns the trunk alone, a kick a leg).
     """
     lm = obs.image_px
 
-    def way(lower: np.ndarray, upper: np.ndarray) -> str:
+    def angle_deg(lower: np.ndarray, upper: np.ndarray) -> float:
         dx, dy = upper - lower  # image pixels, y down: upright is (0, -1)
-        angle = math.degrees(math.atan2(dx, -dy))  # 0 upright, +90: the head to the right
-        if abs(angle) <= 45.0:
-            return "upright"
-        if abs(angle) >= 135.0:
-            return "upside down in the picture"
-        return f"on their side in the picture (turned 90 degrees {'clockwise' if angle > 0 else 'anticlockwise'})"
+        return math.degrees(math.atan2(dx, -dy))  # 0 upright, +90: the head to the right
 
     hips = 0.5 * (lm[LM["hip_l"]] + lm[LM["hip_r"]])
-    trunk = way(hips, 0.5 * (lm[LM["shoulder_l"]] + lm[LM["shoulder_r"]]))
-    legs = way(0.5 * (lm[LM["ankle_l"]] + lm[LM["ankle_r"]]), hips)
-    return trunk if trunk == legs != "upright" else None
+    trunk = angle_deg(hips, 0.5 * (lm[LM["shoulder_l"]] + lm[LM["shoulder_r"]]))
+    legs = angle_deg(0.5 * (lm[LM["ankle_l"]] + lm[LM["ankle_r"]]), hips)
+    apart = abs((trunk - legs + 180.0) % 360.0 - 180.0)
+    if min(abs(trunk), abs(legs)) <= 45.0 or apart > 60.0:
+        return None
+    body = math.degrees(math.atan2(math.sin(math.radians(trunk)) + math.sin(math.radians(legs)),
+                                   math.cos(math.radians(trunk)) + math.cos(math.radians(legs))))
+    if abs(body) >= 135.0:
+        return "upside down in the picture"
+    return f"on their side in the picture (turned 90 degrees {'clockwise' if body > 0 else 'anticlockwise'})"
 
 
 def _check_options(options: TryOnOptions) -> None:
@@ -270,6 +273,7 @@ def dress_video(
     from kitsuke.source.frames import VideoFileSource
 
     _check_options(options)
+    check_video_suffix(out)  # before the source, the estimator and the read-ahead open
     if Path(path).suffix.lower() in IMAGE_SUFFIXES:  # read as a clip of one frame
         raise KitsukeInputError(str(path), "is a photo, not a video; `kitsuke image` dresses a photo")
     with contextlib.ExitStack() as stack:

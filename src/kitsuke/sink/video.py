@@ -100,17 +100,16 @@ class VideoWriter:
     quality
         x264 CRF, 0 (lossless) to 51; 18 is visually lossless.
     audio_from
-        A media file whose first sound track is carried into the video (as AAC, cut where
-        the picture ends, padded with silence where it ends first): a dressed video keeps its
-        source's sound. None: no sound.
+        A media file whose first sound track is carried into the video (as AAC, cut at the
+        picture's end to within an AAC frame or two, padded with silence where it ends first):
+        a dressed video keeps its source's sound. None: no sound.
     """
 
     def __init__(
         self, path: str | os.PathLike, fps: float, size: tuple[int, int], quality: int = 18,
         audio_from: str | os.PathLike | None = None,
     ) -> None:
-        if Path(path).suffix.lower() not in MP4_SUFFIXES:  # MP4 bytes under any name (the CLI checked)
-            raise KitsukeInputError(str(path), f"a video is written as {', '.join(MP4_SUFFIXES)}; name it so")
+        check_video_suffix(path)  # MP4 bytes under any name (the CLI checked)
         w, h = (int(s) for s in size)
         if w <= 0 or h <= 0 or w % 2 or h % 2:
             raise KitsukeInputError(
@@ -246,6 +245,12 @@ def write_png(path: str | os.PathLike, image: np.ndarray) -> Path:
 #: Still-image formats ``write_image`` writes, by file suffix.
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg")
 MP4_SUFFIXES = (".mp4", ".m4v", ".mov")  # what VideoWriter's MP4 may be named
+
+
+def check_video_suffix(path: str | os.PathLike) -> None:
+    """Refuse an output name that is not an MP4's (``VideoWriter`` wrote MP4 bytes to a .png)."""
+    if Path(path).suffix.lower() not in MP4_SUFFIXES:
+        raise KitsukeInputError(str(path), f"a video is written as {', '.join(MP4_SUFFIXES)}; name it so")
 
 
 def check_image_suffix(path: str | os.PathLike) -> None:
