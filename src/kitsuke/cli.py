@@ -159,7 +159,7 @@ def cmd_correct(args: argparse.Namespace) -> int:
     bar.close()
     lifted_or_turned = fix.lifted.any() or fix.turned.any()  # the BVH has them; the figures are the corrector's
     print(format_table([report], title=f"{args.input} ({profile.label}{', provisional' if profile.provisional else ''}"
-                                       f"{'; figures before the floor fix below' if lifted_or_turned else ''})"))
+                                       f"{'; figures before the floor lift below' if lifted_or_turned else ''})"))
     lift = needed.lift_m
     if lift.any() and can_lift(clip.document, clip.motion):
         print(f"raised on {_frames(int((lift > 0).sum()))}, by up to {lift.max() * 100:.1f} cm, so that the corrected "
@@ -295,7 +295,8 @@ def cmd_demo(args: argparse.Namespace) -> int:
         write_report(stage / "report.json", doc)
     if not args.no_video:
         _move_beside(final / _DEMO_VIDEO, video_path)
-    print(f"\nwrote {final}/report.json and, per motion, raw/corrected BVH, floor.png, heights.png{video_note}")
+    print(f"\nwrote {final}/report.json; per motion in {final}/NAME/, its BVH raw and corrected, report.json, "
+          f"floor.png, heights.png and steps.png{video_note}")
     return 0
 
 
@@ -351,6 +352,11 @@ def _per_leg(legs_m: tuple[float, float]) -> dict:
     return {"left": round(float(legs_m[0]), 4), "right": round(float(legs_m[1]), 4)}
 
 
+# the demo video's motions, named at the foot of their frames (the cut between them was a camera jump)
+_DEMO_TITLES = {"side_spread": "paper, figure 4: the right leg spread to the side",
+                "front_lift": "paper, figure 5: the right leg lifted to the front"}
+
+
 def _demo_video(profile, garment_name: str, video_path: Path, out: Path) -> dict:
     """The paper's figures 4 and 5 as video: front and side, uncorrected beside corrected."""
     import time
@@ -378,7 +384,7 @@ def _demo_video(profile, garment_name: str, video_path: Path, out: Path) -> dict
             peak = raw.n_frames // 2
             stats = render_clip(variants, garment, video_path, views=("front", "side"), size_px=panel,
                                 keyframes=(peak,), keyframe_dir=out / "keyframes" / name, progress=True,
-                                video=video)
+                                video=video, title=_DEMO_TITLES.get(name, name))
             figures[name] = {
                 "frames": stats.frames, "ms_per_frame": round(stats.ms_per_frame, 1),
                 "leg_outside_m": {k: round(v, 4) for k, v in stats.leg_outside_m.items()},

@@ -93,16 +93,17 @@ def _label_mask(text: str, size_px: int) -> tuple[np.ndarray, int, int]:
     return coverage, x0, y0
 
 
-def label(img: np.ndarray, text: str, bottom: bool = False) -> np.ndarray:
+def label(img: np.ndarray, text: str, bottom: bool = False, size_px: int | None = None) -> np.ndarray:
     """Write ``text`` at the top left of ``img`` (H, W, 3) uint8 (``bottom``: the bottom left):
     white on a 60 % black box, so that it reads on a photo's dark crowd as on the light studio
     background; the letters a 32nd of the panel's height (at least 11 px), smaller where the
     line would run off the panel's right edge (a portrait video's "calibrating: stand still,
-    whole body in vie"), down to 8 px. Returns a copy."""
+    whole body in vie"), down to 8 px; ``size_px`` sets the letters' height instead (a title
+    under a grid of panels, as large as a panel's label). Returns a copy."""
     out = np.array(img, dtype=np.uint8, copy=True)
     if not text:
         return out
-    size = max(11, out.shape[0] // 32)
+    size = max(11, out.shape[0] // 32) if size_px is None else int(size_px)
     coverage, x0, y0 = _label_mask(text, size)
     room = out.shape[1] - 2 * x0
     while coverage.shape[1] > room and size > 8:
@@ -179,12 +180,14 @@ def render_clip(
     progress: bool = False,
     video: VideoWriter | None = None,
     skeleton: bool = False,
+    title: str = "",
 ) -> ClipStats:
     """Step every variant's cloth through its pose and write the tiled video.
 
     Rows are views, columns variants; each panel ``size_px`` (W, H). The
     MP4 is written to a temporary name and renamed when complete; pass an
-    open ``video`` (then ``out_path`` is ignored) to append several clips.
+    open ``video`` (then ``out_path`` is ignored) to append several clips,
+    each with its ``title`` at the foot of every frame (and key frame).
     """
     if feedback not in FEEDBACK:
         raise ValueError(f"feedback must be one of {FEEDBACK}, got {feedback!r}")
@@ -216,6 +219,8 @@ def render_clip(
                                     f"{v.label} - {view}") for v in variants]
                     rows.append(np.concatenate(panels, axis=1))
                 frame = np.concatenate(rows, axis=0)
+                if title:  # which clip is playing, where several run in one video: a panel's label's size
+                    frame = label(frame, title, bottom=True, size_px=max(11, h // 32))
                 writer.write(frame)
                 if keyframe_dir is not None and f in keyframes:
                     write_png(Path(keyframe_dir) / f"frame_{f:05d}.png", frame)

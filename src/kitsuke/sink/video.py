@@ -15,6 +15,7 @@ import sys
 import tempfile
 from collections.abc import Iterator
 from dataclasses import dataclass
+from fractions import Fraction
 from pathlib import Path
 from types import TracebackType
 from typing import BinaryIO, Self
@@ -118,7 +119,9 @@ class VideoWriter:
         if not fps > 0:
             raise KitsukeInputError(str(path), f"fps must be positive, got {fps}")
         self.path = Path(path)
-        self.fps = float(fps)
+        # a rate from a BVH's six-digit Frame Time (1/0.0333333) is written as the exact one it
+        # means, 30 (imageio-ffmpeg wrote 999991/33333), as are the NTSC rates' (30000/1001)
+        self.fps = float(Fraction(fps).limit_denominator(1001))
         self.size = (w, h)
         self.quality = int(quality)
         self.audio_from = None if audio_from is None else str(audio_from)
