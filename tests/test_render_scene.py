@@ -199,3 +199,25 @@ def test_the_debug_floor_drawing_has_a_colour_per_level(renderer, lifted):
     assert DEBUG_COLOURS["knee"] != DEBUG_COLOURS["ankle"] and "ankles cyan" in DEBUG_KEY
     masks = renderer.render_masks(layers, view_camera("front", kp, W, H))
     assert masks["debug_knee"].sum() > 50 and masks["debug_ankle"].sum() > 50  # both drawn, on the floor
+
+
+def test_the_front_view_keeps_a_leg_spread_to_the_side_in_its_panel(read_clip):
+    """The side spread's raw foot, 0.8 m out, ran off the front panel's edge (the demo's figure 4
+    key frame), as the front lift's did off the side panel's. A clip within 0.6 m is as before."""
+    from kitsuke.core.body_pose import KP
+    from kitsuke.render.scene import frame_aside_m
+
+    motion = paper_motion("side_spread")
+    mapping = find_mapping(motion.skeleton, "side_spread")
+    raw, corrected = corrected_pose(motion, mapping, None), corrected_pose(motion, mapping, "paper")
+    aside = frame_aside_m([raw, corrected])
+    assert -0.6 < aside < -0.2  # to the body's right, where the right leg goes
+    f = int(np.argmax(raw.keypoints_m[:, KP["ankle_r"], 1]))  # the foot at its highest
+    kp = raw.keypoints_m[f]
+    w, h = 360, 450
+    foot = kp[None, KP["toe_r"]]
+    assert not 0 <= view_camera("front", kp, w, h).project(foot)[0, 0] <= w  # off the panel, as it was
+    assert 0 <= view_camera("front", kp, w, h, aside_m=aside).project(foot)[0, 0] <= w
+    assert 0 <= view_camera("front", kp, w, h, aside_m=aside).project(kp[None, KP["ankle_l"]])[0, 0] <= w
+    bow = read_clip("bandai_bow_normal_001")
+    assert frame_aside_m([corrected_pose(bow.motion, bow.mapping, None)]) == 0.0

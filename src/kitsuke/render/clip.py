@@ -30,6 +30,7 @@ from kitsuke.render.scene import (
     body_layers,
     floor_debug_layers,
     frame_ahead_m,
+    frame_aside_m,
     frame_floor_m,
     frame_top_m,
     kimono_layers,
@@ -129,19 +130,20 @@ def _blend(base: np.ndarray, layer_rgba: np.ndarray, alpha: float) -> None:
 def render_panel(
     renderer: Renderer, variant: Variant, f: int, view: str, look: Look, feedback: str,
     profile: ConstraintProfile | None = None, t_s: float = 0.0, skeleton: bool = False, top_m: float | None = None,
-    ahead_m: float = 0.0, floor_m: float = 0.0,
+    ahead_m: float = 0.0, floor_m: float = 0.0, aside_m: float = 0.0,
 ) -> np.ndarray:
     """(H, W, 3) one variant, one frame (its cloth as stepped last), one view.
 
     ``top_m``: the camera's top (``scene.frame_top_m``; default: this variant's own), the same
     for every panel of a clip so that uncorrected and corrected share one frame; ``ahead_m``
-    likewise, how far ahead of the pelvis the side view looks (``scene.frame_ahead_m``), and
+    likewise, how far ahead of the pelvis the side view looks (``scene.frame_ahead_m``),
+    ``aside_m`` how far to its left the front view looks (``scene.frame_aside_m``), and
     ``floor_m`` the floor's height (``scene.frame_floor_m``).
     """
     kp = variant.pose.keypoints_m[f]
     top_m = frame_top_m(variant.pose) if top_m is None else top_m
     cam = view_camera(view, kp, renderer.width_px, renderer.height_px, t_s, top_m=top_m, ahead_m=ahead_m,
-                      floor_m=floor_m)
+                      floor_m=floor_m, aside_m=aside_m)
     corrected_now = variant.needed is not None and bool(variant.needed[f])
     layers = kimono_layers(variant.sim.positions_m, variant.sim.mesh, look, kp, variant.sim.body)
     if feedback == "tint" and corrected_now:
@@ -201,7 +203,8 @@ def render_clip(
         raise
     n = min(v.pose.n_frames for v in variants)
     top_m = max(frame_top_m(v.pose) for v in variants)  # one camera for every panel
-    ahead_m = frame_ahead_m([v.pose for v in variants] + [v.ghost for v in variants if v.ghost is not None])
+    drawn = [v.pose for v in variants] + [v.ghost for v in variants if v.ghost is not None]
+    ahead_m, aside_m = frame_ahead_m(drawn), frame_aside_m(drawn)
     floor_m = frame_floor_m([v.pose for v in variants])
     worst = {v.label: 0.0 for v in variants}
     t0 = time.perf_counter()
@@ -215,7 +218,7 @@ def render_clip(
                     worst[v.label] = max(worst[v.label], d.leg_outside_m)
                 for view in views:
                     panels = [label(render_panel(renderer, v, f, view, look, feedback, debug_profile, f / fps, skeleton,
-                                                 top_m, ahead_m, floor_m),
+                                                 top_m, ahead_m, floor_m, aside_m),
                                     f"{v.label} - {view}") for v in variants]
                     rows.append(np.concatenate(panels, axis=1))
                 frame = np.concatenate(rows, axis=0)

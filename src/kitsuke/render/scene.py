@@ -274,30 +274,42 @@ def _floor_heading(keypoints_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return lat, np.cross(lat, [0.0, 1.0, 0.0])
 
 
-def frame_ahead_m(poses: list[BodyPose]) -> float:
-    """How far ahead of the pelvis a clip's side camera looks, metres along the body's heading:
-    0 where the keypoints stay within ``SIDE_ROOM_M`` of the pelvis on all but 1 % of frames,
-    else the middle of their extent (the front lift's foot, 0.95 m ahead, and its ghost ran off
-    the panel's edge). ``poses``: every body drawn in the clip's panels."""
+def _extent_middle_m(poses: list[BodyPose], axis: int) -> float:
+    """0 where the keypoints stay within ``SIDE_ROOM_M`` of the pelvis along the body's lateral
+    (``axis`` 0) or forward (1) on all but 1 % of frames, else the middle of their extent, metres."""
     lo, hi = 0.0, 0.0
     for pose in poses:
         kp = pose.keypoints_m
-        ahead = np.einsum("fkj,fj->fk", kp - kp[:, :1], _floor_heading(kp)[1])
-        lo = min(lo, float(np.percentile(ahead.min(axis=1), 1)))
-        hi = max(hi, float(np.percentile(ahead.max(axis=1), 99)))
+        along = np.einsum("fkj,fj->fk", kp - kp[:, :1], _floor_heading(kp)[axis])
+        lo = min(lo, float(np.percentile(along.min(axis=1), 1)))
+        hi = max(hi, float(np.percentile(along.max(axis=1), 99)))
     return 0.0 if max(-lo, hi) <= SIDE_ROOM_M else 0.5 * (lo + hi)
+
+
+def frame_ahead_m(poses: list[BodyPose]) -> float:
+    """How far ahead of the pelvis a clip's side camera looks, metres along the body's heading
+    (``_extent_middle_m``: the front lift's foot, 0.95 m ahead, and its ghost ran off the panel's
+    edge). ``poses``: every body drawn in the clip's panels."""
+    return _extent_middle_m(poses, 1)
+
+
+def frame_aside_m(poses: list[BodyPose]) -> float:
+    """How far to the body's left of the pelvis a clip's front camera looks, metres along its
+    lateral (the side spread's raw foot, out 0.8 m, ran off the front panel's edge)."""
+    return _extent_middle_m(poses, 0)
 
 
 def view_camera(view: str, keypoints_m: np.ndarray, width_px: int, height_px: int, t_s: float = 0.0,
                 distance_m: float = 3.4, fov_deg: float = 32.0, top_m: float | None = None,
-                ahead_m: float = 0.0, floor_m: float = 0.0) -> Camera:
+                ahead_m: float = 0.0, floor_m: float = 0.0, aside_m: float = 0.0) -> Camera:
     """A camera on the body: ``front`` (facing it), ``side`` (from its right) or ``orbit`` (turning 20°/s),
     about the body's heading in the floor plane (the eye at one height whatever the hips' roll).
 
     ``top_m``: the highest point to keep in view (``frame_top_m``; None: ``VIEW_TOP_M`` above
     the floor). A body taller than the default view (``VIEW_TOP_M``, a 1.8 m head) is framed
     floor to head by moving back; the frame of a shorter one is the default. ``ahead_m``: the side view looks this far ahead of
-    the pelvis (``frame_ahead_m``). ``floor_m``: the height of the floor framed
+    the pelvis (``frame_ahead_m``), the front view this far to its left (``aside_m``,
+    ``frame_aside_m``). ``floor_m``: the height of the floor framed
     (``frame_floor_m``); ``top_m`` is a height in the world, as the keypoints'.
     """
     kp = keypoints_m
@@ -312,6 +324,7 @@ def view_camera(view: str, keypoints_m: np.ndarray, width_px: int, height_px: in
     target = np.array([kp[0, 0], floor_m + centre_y, kp[0, 2]])
     if view == "front":
         d = fwd
+        target = target + aside_m * lat
     elif view == "side":
         d = -lat
         target = target + ahead_m * fwd
