@@ -10,6 +10,7 @@ import sys
 import numpy as np
 import pytest
 
+from kitsuke.errors import KitsukeInputError
 from kitsuke.sink.video import probe_video, read_video_frames
 from kitsuke.source.frames import read_image
 from tests.paths import IMAGES
@@ -449,3 +450,16 @@ def test_a_photo_is_turned_only_when_trunk_and_legs_both_are(trunk_deg, legs_deg
     px[LM["ankle_l"]] = px[LM["ankle_r"]] = hips - towards(legs_deg, 250.0)
     obs = PoseObservation(px, np.zeros((33, 3)), np.ones(33), None, (640, 640))
     assert _turned(obs) == said
+
+
+def test_a_video_or_recording_not_named_mp4_is_refused_before_anything_opens(tmp_path):
+    """dress_video wrote MP4 bytes to out.png (the API), and both checked the name only once the
+    source, MediaPipe and the read-ahead (or the camera and the window) were open."""
+    from kitsuke.live.app import TryOnOptions, dress_video, run_live
+
+    missing = tmp_path / "not_there.mp4"  # a source that would fail to open, if anything opened it
+    for call in (lambda: dress_video(missing, tmp_path / "out.png", TryOnOptions(), progress=False),
+                 lambda: run_live(7, TryOnOptions(), record=tmp_path / "rec.png", visible=False)):
+        with pytest.raises(KitsukeInputError, match=r"a video is written as \.mp4, \.m4v, \.mov; name it so"):
+            call()
+    assert list(tmp_path.iterdir()) == []

@@ -268,3 +268,17 @@ def test_a_label_longer_than_its_panel_is_made_smaller_to_fit():
     rows_wide = np.argwhere(label(wide, text).any(axis=2))[:, 0]
     rows_narrow = np.argwhere(label(narrow, text).any(axis=2))[:, 0]
     assert rows_narrow.max() < rows_wide.max()  # smaller letters; a line that fits keeps its size
+
+
+def test_a_clip_s_title_is_drawn_at_the_foot_of_its_frames(komon, lift, tmp_path):
+    """The demo's video ran its two motions one after the other with nothing to say which was
+    playing: each now names itself at the foot of its frames and key frames, at a panel's size."""
+    raw, _, _ = lift
+    frames = {}
+    for title in ("", "paper, figure 5"):
+        vs = [Variant("a", raw, ClothSimulation.build(komon, raw, **COARSE))]
+        render_clip(vs, komon, tmp_path / f"t{len(title)}.mp4", size_px=(96, 120), feedback="none",
+                    keyframes=(1,), keyframe_dir=tmp_path / f"k{len(title)}", title=title)
+        frames[title] = read_image(tmp_path / f"k{len(title)}" / "frame_00001.png").image.astype(int)
+    changed = np.argwhere(np.abs(frames["paper, figure 5"] - frames[""]).sum(axis=2) > 0)
+    assert len(changed) > 50 and changed[:, 0].min() > 120 // 2  # in the lower half only: at the foot

@@ -9,6 +9,7 @@ import textwrap
 import numpy as np
 import pytest
 
+from kitsuke import mp4
 from kitsuke.errors import KitsukeInputError
 from kitsuke.mp4 import problem as mp4_problem
 from kitsuke.sink.video import (
@@ -216,3 +217,19 @@ def test_a_video_is_not_written_under_a_picture_s_name(tmp_path):
     with pytest.raises(KitsukeInputError, match=r"a video is written as \.mp4, \.m4v, \.mov; name it so"):
         VideoWriter(tmp_path / "out.png", fps=24, size=(96, 64))
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("fps, meant", [(1 / (4 * 0.008333), 30.0), (1 / 0.0333333, 30.0), (1 / 0.008333, 120.0),
+                                         (29.97, 30000 / 1001), (25.0, 25.0), (12.5, 12.5)])
+def test_a_rate_read_from_six_digits_is_written_as_the_one_it_means(tmp_path, fps, meant):
+    """render on the CMU walk (Frame Time 0.008333, every 4th frame: 30.0012 fps) wrote an MP4
+    of 24991/833 fps, on a 30 fps clip 999991/33333."""
+    from kitsuke.core.timing import rate_meant
+
+    path = tmp_path / "rate.mp4"
+    with VideoWriter(path, fps=fps, size=(32, 32)) as video:
+        for _ in range(3):
+            video.write(np.zeros((32, 32, 3), np.uint8))
+    assert video.fps == meant and float(rate_meant(fps)) == meant
+    track = mp4.video_track(path)  # the file's own timing (ffmpeg prints 29.97 for 30000/1001)
+    assert track.samples / track.duration_s == pytest.approx(meant, rel=1e-9)

@@ -428,3 +428,16 @@ def test_camera_keep_latest_drops_for_a_slow_consumer(clip):
     indices = [f.index for f in frames]
     assert indices == sorted(set(indices))
     assert cam.dropped > 0 and len(frames) + cam.dropped == N
+
+
+def test_rates_as_ffmpeg_prints_them_are_read_exactly():
+    """ffmpeg prints 48000/1001 as 47.95: read as printed, a long clip lost a frame; a
+    time-lapse's 0.0040 became 0 when taken for an NTSC rate."""
+    from fractions import Fraction
+
+    from kitsuke.source.frames import _rate
+
+    assert _rate("47.95") == Fraction(48000, 1001) and _rate("29.97") == Fraction(30000, 1001)
+    assert _rate("25") == 25 and _rate("13.24") == Fraction(1324, 100)
+    assert _rate("0.0040") == Fraction(1, 250)
+

@@ -414,15 +414,20 @@ def _note_profile_garment(profile, garment, body: str) -> None:
     source = garment_of.get("source") if isinstance(garment_of, dict) else None
     acquired_on = None
     edited = False  # the dressed garment's file is the one acquired on, changed since
-    try:  # the garment the profile was acquired on, where it is there as it was (its hash)
-        candidate = (load_garment(made) if made in PRESETS else
-                     load_garment(source) if isinstance(source, str) and Path(source).is_file() else None)
-        if candidate is not None and candidate.sha256 == garment_of.get("sha256"):
+    candidates = []  # the garment the profile was acquired on: the preset of its name, its file
+    try:
+        if made in PRESETS:
+            candidates.append((load_garment(made), False))
+        if isinstance(source, str) and Path(source).is_file():
+            candidates.append((load_garment(source), True))
+    except KitsukeInputError:  # the file changed past reading: judged by the rest
+        pass
+    for candidate, is_file in candidates:  # where it is there as it was (its hash)
+        if candidate.sha256 == garment_of.get("sha256"):
             acquired_on = candidate
-        elif candidate is not None and candidate.sha256 == garment.sha256:
-            edited = True
-    except KitsukeInputError:  # the file changed past reading: judged by name
-        acquired_on = None
+            break
+    else:
+        edited = any(is_file and c.sha256 == garment.sha256 for c, is_file in candidates)
     recut = edited or (acquired_on is not None and made == garment.name and acquired_on.cut != garment.cut)
     if made != garment.name or body_name != body or recut:
         dressed = (f"{garment.name} from its file changed since," if edited else

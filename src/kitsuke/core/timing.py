@@ -6,6 +6,8 @@ frames and ``math.ceil`` makes it 121. A ratio this close to a whole number is t
 
 from __future__ import annotations
 
+from fractions import Fraction
+
 FRAMES_REL_TOL = 1e-4  # six significant digits of a frame time are off by 4e-5 at worst (0.008333)
 
 
@@ -27,3 +29,16 @@ def frames_in(duration_s: float, frame_time_s: float) -> float:
     n = duration_s / frame_time_s
     whole = round(n)
     return float(whole) if abs(n - whole) <= FRAMES_REL_TOL * abs(n) else n
+
+
+def rate_meant(fps: float) -> Fraction:
+    """The frame rate a rate read from six digits means, frames a second: a whole number, or an
+    NTSC k x 1000/1001, where ``fps`` is within ``FRAMES_REL_TOL`` of one (1/0.008333 s is 120,
+    1/0.0333333 s is 30, 29.97003 is 30000/1001); else ``fps`` as it is, to a denominator of 1001.
+    """
+    exact = Fraction(fps).limit_denominator(1001)
+    for meant in (Fraction(round(fps)), Fraction(round(fps * 1.001) * 1000, 1001)):
+        if meant > 0 and abs(fps - float(meant)) <= FRAMES_REL_TOL * fps:
+            return meant
+    return exact
+

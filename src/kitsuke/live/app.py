@@ -387,6 +387,8 @@ def run_live(camera: int | str, options: TryOnOptions, fullscreen: bool = False,
     from kitsuke.source.frames import CameraSource, VideoFileSource
 
     _check_options(options)
+    if record:
+        check_video_suffix(record)  # before the camera, the estimator and the window open
     stop = threading.Event()
     with contextlib.ExitStack() as stack:
         if isinstance(camera, str) and Path(camera).is_file():

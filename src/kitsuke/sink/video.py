@@ -15,7 +15,6 @@ import sys
 import tempfile
 from collections.abc import Iterator
 from dataclasses import dataclass
-from fractions import Fraction
 from pathlib import Path
 from types import TracebackType
 from typing import BinaryIO, Self
@@ -23,6 +22,7 @@ from typing import BinaryIO, Self
 import numpy as np
 
 from kitsuke import mp4
+from kitsuke.core.timing import rate_meant
 from kitsuke.errors import KitsukeInputError, video_read_error
 from kitsuke.signals import held
 from kitsuke.sink.atomic import atomic_path
@@ -119,9 +119,9 @@ class VideoWriter:
         if not fps > 0:
             raise KitsukeInputError(str(path), f"fps must be positive, got {fps}")
         self.path = Path(path)
-        # a rate from a BVH's six-digit Frame Time (1/0.0333333) is written as the exact one it
-        # means, 30 (imageio-ffmpeg wrote 999991/33333), as are the NTSC rates' (30000/1001)
-        self.fps = float(Fraction(fps).limit_denominator(1001))
+        # a rate from a BVH's six-digit Frame Time (1/0.0333333, 4/0.008333) is written as the one
+        # it means, 30 (imageio-ffmpeg wrote 999991/33333 and 24991/833), the NTSC rates as theirs
+        self.fps = float(rate_meant(float(fps)))
         self.size = (w, h)
         self.quality = int(quality)
         self.audio_from = None if audio_from is None else str(audio_from)

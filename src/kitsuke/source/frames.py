@@ -155,8 +155,9 @@ def _rate(text: str) -> Fraction:
     within 0.005 of k x 1000/1001 (23.98, 47.95, 59.94, ...; read as printed, a long clip lost a
     frame in 62,338); "25" is 25."""
     printed = Fraction(text)
-    if "." in text:
-        ntsc = Fraction(round(float(printed) * 1.001) * 1000, 1001)
+    k = round(float(printed) * 1.001)
+    if "." in text and k > 0:  # a time-lapse's "0.0040" is its own
+        ntsc = Fraction(k * 1000, 1001)
         if abs(float(ntsc - printed)) < 0.005:
             return ntsc
     return printed
