@@ -21,3 +21,15 @@ def test_a_duration_not_a_whole_number_of_frames_is_left_as_it_is():
     assert frames_in(0.05, 1 / 30) == pytest.approx(1.5)
     assert frames_in(1.0, 0.0083) == pytest.approx(120.4819, rel=1e-6)  # 0.0083 s is 120.48 fps
     assert math.ceil(frames_in(1.0, 0.0083)) == 121
+
+
+def test_a_rate_read_from_six_digits_means_a_whole_or_an_ntsc_rate():
+    """1/0.008333 s is 120, a 120 fps clip's every 4th frame 30, 29.97 the NTSC 30000/1001; a
+    rate near none of them is kept (to a denominator of 1001)."""
+    from fractions import Fraction
+
+    from kitsuke.core.timing import rate_meant
+
+    assert rate_meant(1 / 0.008333) == 120 and rate_meant(1 / (4 * 0.008333)) == 30
+    assert rate_meant(29.97) == Fraction(30000, 1001) and rate_meant(23.976) == Fraction(24000, 1001)
+    assert rate_meant(12.5) == Fraction(25, 2) and rate_meant(13.24) == Fraction(331, 25)
