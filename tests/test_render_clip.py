@@ -282,3 +282,12 @@ def test_a_clip_s_title_is_drawn_at_the_foot_of_its_frames(komon, lift, tmp_path
         frames[title] = read_image(tmp_path / f"k{len(title)}" / "frame_00001.png").image.astype(int)
     changed = np.argwhere(np.abs(frames["paper, figure 5"] - frames[""]).sum(axis=2) > 0)
     assert len(changed) > 50 and changed[:, 0].min() > 120 // 2  # in the lower half only: at the foot
+
+
+def test_a_label_at_the_right_is_the_left_one_moved():
+    """A side view looking ahead puts the head at the top left, under its panel's label."""
+    img = np.zeros((120, 300, 3), np.uint8)
+    left = np.argwhere(label(img, "corrected - side").any(axis=2))
+    right = np.argwhere(label(img, "corrected - side", right=True).any(axis=2))
+    assert len(left) == len(right) and left[:, 0].tolist() == right[:, 0].tolist()
+    assert left[:, 1].min() < 20 and right[:, 1].max() > 300 - 20 and right[:, 1].min() > 150

@@ -94,13 +94,15 @@ def _label_mask(text: str, size_px: int) -> tuple[np.ndarray, int, int]:
     return coverage, x0, y0
 
 
-def label(img: np.ndarray, text: str, bottom: bool = False, size_px: int | None = None) -> np.ndarray:
+def label(img: np.ndarray, text: str, bottom: bool = False, size_px: int | None = None,
+          right: bool = False) -> np.ndarray:
     """Write ``text`` at the top left of ``img`` (H, W, 3) uint8 (``bottom``: the bottom left):
     white on a 60 % black box, so that it reads on a photo's dark crowd as on the light studio
     background; the letters a 32nd of the panel's height (at least 11 px), smaller where the
     line would run off the panel's right edge (a portrait video's "calibrating: stand still,
     whole body in vie"), down to 8 px; ``size_px`` sets the letters' height instead (a title
-    under a grid of panels, as large as a panel's label). Returns a copy."""
+    under a grid of panels, as large as a panel's label); ``right``: at the right instead (a
+    side view looking ahead puts the head top left). Returns a copy."""
     out = np.array(img, dtype=np.uint8, copy=True)
     if not text:
         return out
@@ -112,6 +114,8 @@ def label(img: np.ndarray, text: str, bottom: bool = False, size_px: int | None 
         coverage, x0, y0 = _label_mask(text, size)
     if bottom:  # as far from the bottom edge as the top label is from the top one
         y0 = max(0, out.shape[0] - coverage.shape[0] - y0)
+    if right:  # as far from the right edge as a left label is from the left one
+        x0 = max(0, out.shape[1] - coverage.shape[1] - x0)
     h = min(coverage.shape[0], out.shape[0] - y0)
     w = min(coverage.shape[1], out.shape[1] - x0)
     if h <= 0 or w <= 0:
@@ -219,7 +223,7 @@ def render_clip(
                 for view in views:
                     panels = [label(render_panel(renderer, v, f, view, look, feedback, debug_profile, f / fps, skeleton,
                                                  top_m, ahead_m, floor_m, aside_m),
-                                    f"{v.label} - {view}") for v in variants]
+                                    f"{v.label} - {view}", right=view == "side" and ahead_m > 0.0) for v in variants]
                     rows.append(np.concatenate(panels, axis=1))
                 frame = np.concatenate(rows, axis=0)
                 if title:  # which clip is playing, where several run in one video: a panel's label's size
