@@ -196,14 +196,15 @@ def test_clip_tiles_views_by_variants_into_an_mp4(komon, lift, look, renderer, g
     key = read_image(keys / "frame_00002.png").image
     assert key.shape == (2 * H, 2 * W, 3)
     make_current(gl_context)  # render_clip made its own context current; the renderer's is the session's
-    from kitsuke.render.scene import frame_ahead_m
+    from kitsuke.render.scene import frame_ahead_m, frame_aside_m
 
-    ahead = frame_ahead_m([v.pose for v in vs] + [v.ghost for v in vs if v.ghost is not None])  # the side's, per clip
+    drawn = [v.pose for v in vs] + [v.ghost for v in vs if v.ghost is not None]
+    ahead, aside = frame_ahead_m(drawn), frame_aside_m(drawn)  # the side's and the front's, per clip
     for i, v in enumerate(vs):  # each simulation stands at the last frame
         assert v.sim.frames == 3
         for j, view in enumerate(("front", "side")):
-            panel = label(render_panel(renderer, v, 2, view, look, "ghost", t_s=2 / 30, ahead_m=ahead),
-                          f"{v.label} - {view}")
+            panel = label(render_panel(renderer, v, 2, view, look, "ghost", t_s=2 / 30, ahead_m=ahead, aside_m=aside),
+                          f"{v.label} - {view}", right=view == "side" and ahead > 0.0)
             np.testing.assert_array_equal(key[j * H:(j + 1) * H, i * W:(i + 1) * W], panel, err_msg=f"{v.label} {view}")
     last = read_video_frames(out)[-1].astype(int)
     assert np.abs(last - key).mean() < 3.0  # H.264 at CRF 18
