@@ -140,29 +140,6 @@ def test_the_kimono_covers_each_upper_arm_from_the_shoulder_to_its_sleeve(lifted
             assert np.linalg.norm(extra - end, axis=1).min() < radius + 0.02
 
 
-def test_the_side_view_keeps_a_leg_lifted_to_the_front_in_its_panel(read_clip):
-    """The front lift's foot and its ghost, 0.95 m ahead of the pelvis, ran off the side
-    panel's edge (the demo's picture). A clip that stays within 0.6 m is framed as before."""
-    from kitsuke.core.body_pose import KP
-    from kitsuke.render.scene import frame_ahead_m
-
-    motion = paper_motion("front_lift")
-    mapping = find_mapping(motion.skeleton, "front_lift")
-    raw, corrected = corrected_pose(motion, mapping, None), corrected_pose(motion, mapping, "paper")
-    ahead = frame_ahead_m([raw, corrected])
-    assert 0.3 < ahead < 0.6
-    f = int(np.argmax(raw.keypoints_m[:, KP["ankle_r"], 1]))  # the foot at its highest
-    kp = raw.keypoints_m[f]
-    w, h = 480, 640
-    foot = kp[None, KP["ankle_r"]]
-    assert not 0 <= view_camera("side", kp, w, h).project(foot)[0, 0] <= w  # off the panel, as it was
-    assert 0 <= view_camera("side", kp, w, h, ahead_m=ahead).project(foot)[0, 0] <= w
-    assert 0 <= view_camera("side", kp, w, h, ahead_m=ahead).project(kp[None, KP["pelvis"]])[0, 0] <= w
-    bow = read_clip("bandai_bow_normal_001")
-    pose = corrected_pose(bow.motion, bow.mapping, None)
-    assert frame_ahead_m([pose]) == 0.0
-
-
 @pytest.mark.parametrize("view", ["front", "side"])
 def test_a_clip_whose_floor_is_not_at_zero_is_framed_on_its_own_floor(read_clip, view):
     """A file with its origin at the hips (the CMU walk 1 m lower): the camera aimed at a floor at
@@ -201,23 +178,29 @@ def test_the_debug_floor_drawing_has_a_colour_per_level(renderer, lifted):
     assert masks["debug_knee"].sum() > 50 and masks["debug_ankle"].sum() > 50  # both drawn, on the floor
 
 
-def test_the_front_view_keeps_a_leg_spread_to_the_side_in_its_panel(read_clip):
-    """The side spread's raw foot, 0.8 m out, ran off the front panel's edge (the demo's figure 4
-    key frame), as the front lift's did off the side panel's. A clip within 0.6 m is as before."""
+@pytest.mark.parametrize("name, view, low, high, size, foot, also", [
+    # the front lift's foot and ghost, 0.95 m ahead of the pelvis, ran off the side panel (the demo's picture)
+    ("front_lift", "side", 0.3, 0.6, (480, 640), "ankle_r", "pelvis"),
+    # the side spread's raw foot, 0.8 m out to the right, off the front panel (its figure-4 key frame)
+    ("side_spread", "front", -0.6, -0.2, (360, 450), "toe_r", "ankle_l"),
+])
+def test_a_leg_reaching_far_out_is_kept_in_its_panel(read_clip, name, view, low, high, size, foot, also):
+    """Where a body reaches more than 0.6 m ahead or aside, the side or front camera looks that
+    way by the middle of its extent; a clip that stays within 0.6 m is framed as before."""
     from kitsuke.core.body_pose import KP
-    from kitsuke.render.scene import frame_aside_m
+    from kitsuke.render.scene import frame_ahead_m, frame_aside_m
 
-    motion = paper_motion("side_spread")
-    mapping = find_mapping(motion.skeleton, "side_spread")
+    look = {"side": ("ahead_m", frame_ahead_m), "front": ("aside_m", frame_aside_m)}[view]
+    motion = paper_motion(name)
+    mapping = find_mapping(motion.skeleton, name)
     raw, corrected = corrected_pose(motion, mapping, None), corrected_pose(motion, mapping, "paper")
-    aside = frame_aside_m([raw, corrected])
-    assert -0.6 < aside < -0.2  # to the body's right, where the right leg goes
+    offset = look[1]([raw, corrected])
+    assert low < offset < high
     f = int(np.argmax(raw.keypoints_m[:, KP["ankle_r"], 1]))  # the foot at its highest
     kp = raw.keypoints_m[f]
-    w, h = 360, 450
-    foot = kp[None, KP["toe_r"]]
-    assert not 0 <= view_camera("front", kp, w, h).project(foot)[0, 0] <= w  # off the panel, as it was
-    assert 0 <= view_camera("front", kp, w, h, aside_m=aside).project(foot)[0, 0] <= w
-    assert 0 <= view_camera("front", kp, w, h, aside_m=aside).project(kp[None, KP["ankle_l"]])[0, 0] <= w
+    w, h = size
+    assert not 0 <= view_camera(view, kp, w, h).project(kp[None, KP[foot]])[0, 0] <= w  # off it, as it was
+    for joint in (foot, also):
+        assert 0 <= view_camera(view, kp, w, h, **{look[0]: offset}).project(kp[None, KP[joint]])[0, 0] <= w
     bow = read_clip("bandai_bow_normal_001")
-    assert frame_aside_m([corrected_pose(bow.motion, bow.mapping, None)]) == 0.0
+    assert look[1]([corrected_pose(bow.motion, bow.mapping, None)]) == 0.0
