@@ -268,6 +268,9 @@ def test_simulate_tall_character_refused_then_tailored(tmp_path):
     r = run("simulate", clip, "-o", str(out), "--max-frames", "4")
     assert r.returncode == 2 and r.stderr.strip().count("\n") == 0
     assert "too small for the body" in r.stderr and "--tailor" in r.stderr and not out.exists()
+    # dressed on body L with a garment no profile ships for: the profile's note came first, two lines
+    r = run("simulate", clip, "-o", str(out), "--max-frames", "4", "--garment", "furisode", "--body", "L")
+    assert r.returncode == 2 and r.stderr.strip().count("\n") == 0 and "too small for the body" in r.stderr, r.stderr
     r = run("simulate", clip, "-o", str(out), "--max-frames", "4", "--tailor")
     assert r.returncode == 0, r.stderr
     assert json.loads((out / "summary.json").read_text())["garment"].startswith("komon (tailored x1.2")

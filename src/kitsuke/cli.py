@@ -451,8 +451,6 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     clip, profile = _load_common(args)
     garment = load_garment(args.garment)
     method = None if args.method == "none" else args.method
-    if method:
-        _note_profile_garment(profile, garment, args.body)
     pose = corrected_pose(clip.motion, clip.mapping, method, profile)
     joint = pelvis_joint(clip.motion.skeleton, clip.mapping) if pose.pelvis_up is not None else None
     waist_up = "trunk axis, pelvis to neck" if joint is None else f"pelvis joint {clip.motion.skeleton.names[joint]}"
@@ -461,6 +459,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     preview = _frame_list(args.preview_frames, "--preview-frames", n)
     look = Look.of(garment) if args.mesh_format in ("obj", "glb") else None  # its pattern read before the run
     run = simulate_pose(garment, pose, body=args.body, max_frames=args.max_frames, progress=True, tailor=args.tailor)
+    if method:  # once the garment is known to fit: a garment too small was refused in two lines, this first
+        _note_profile_garment(profile, garment, args.body)
     garment = run.sim.garment
     # all the files, or none of them; an earlier run's meshes in the folder go
     meshes = ("frame_*.obj", "frame_*.mtl", "frame_*.glb", "frame_*.ply", "kimono.png", "obi.png")
@@ -556,11 +556,11 @@ def cmd_render(args: argparse.Namespace) -> int:
         variants.append(Variant("uncorrected", raw, ClothSimulation.build(garment, raw, body=args.body,
                                                                           tailor=args.tailor)))
     if args.method != "none":
-        _note_profile_garment(profile, garment, args.body)
         cor, result = corrected_run(clip.motion, clip.mapping, args.method, profile)
         cor, needed = cor.every(stride).first(n), result.needed[::stride][:n]
         sim = ClothSimulation.build(garment, cor, body=args.body, tailor=args.tailor)
         variants.append(Variant(f"corrected ({args.method})", cor, sim, needed, raw))
+        _note_profile_garment(profile, garment, args.body)  # once the garment is known to fit
     stats = render_clip(variants, garment, args.output, views=views, size_px=size,
                         pattern=args.pattern, feedback=args.feedback,
                         debug_profile=profile if args.debug else None, fps=1.0 / raw.frame_time_s, progress=True,
@@ -660,17 +660,22 @@ def cmd_acquire(args: argparse.Namespace) -> int:
 
 
 def _tryon_options(args):
-    """The try-on's options from ``image``'s, ``video``'s or ``live``'s flags; says, as ``render``
-    does, when the profile was acquired for another garment or body than the one dressed."""
-    from kitsuke.cloth.garment import load_garment
+    """The try-on's options from ``image``'s, ``video``'s or ``live``'s flags."""
     from kitsuke.live.app import TryOnOptions
 
-    options = TryOnOptions(garment=args.garment, pattern=args.pattern, body=args.body,
-                           compare=getattr(args, "compare", False), mirror=args.mirror,
-                           fov_y_deg=args.fov_deg, debug=args.debug, erase_raw=not args.no_erase,
-                           profile=args.profile)
+    return TryOnOptions(garment=args.garment, pattern=args.pattern, body=args.body,
+                        compare=getattr(args, "compare", False), mirror=args.mirror,
+                        fov_y_deg=args.fov_deg, debug=args.debug, erase_raw=not args.no_erase,
+                        profile=args.profile)
+
+
+def _note_tryon_profile(args) -> None:
+    """Say, as ``render`` does, when the try-on's profile was acquired for another garment or body
+    than the one dressed: after the work for ``image`` and ``video`` (a garment too small for the
+    body was refused in two lines, this note first), before it for ``live``."""
+    from kitsuke.cloth.garment import load_garment
+
     _note_profile_garment(_profile(args), load_garment(args.garment), args.body)
-    return options
 
 
 def cmd_image(args: argparse.Namespace) -> int:
@@ -678,6 +683,7 @@ def cmd_image(args: argparse.Namespace) -> int:
     from kitsuke.live.app import dress_image
 
     frame = dress_image(args.input, args.output, _tryon_options(args))
+    _note_tryon_profile(args)
     left, right = (100 * x for x in frame.legs_outside_m)
     raw = ""
     if args.compare:  # the panel beside it, measured the same way
@@ -693,6 +699,7 @@ def cmd_video(args: argparse.Namespace) -> int:
     from kitsuke.live.app import dress_video, not_dressed
 
     stats = dress_video(args.input, args.output, _tryon_options(args), partial=args.partial)
+    _note_tryon_profile(args)
     s = stats.summary()
     undressed = stats.frames_out - stats.statuses.get("dressed", 0)
     print(f"{args.input}: {_frames(stats.frames_out)} at {s['fps']:.1f} fps "
@@ -731,6 +738,7 @@ def cmd_live(args: argparse.Namespace) -> int:
         raise KitsukeInputError(f"--camera {args.camera}", "a camera index is 0 or more")
     camera = int(args.camera) if re.fullmatch(r"[0-9]+", str(args.camera)) else args.camera
     _at_least_one(args.max_frames, "--max-frames")
+    _note_tryon_profile(args)
     stats = run_live(camera, _tryon_options(args), fullscreen=args.fullscreen, show_stats=args.stats,
                      record=args.record, max_frames=args.max_frames)
     s = stats.summary()
