@@ -83,6 +83,9 @@ def _first_row_below(waist: np.ndarray, height: int) -> int:
 # differ by a few levels; a light turned up 40 is blended in.
 SCENE_CHANGE_LEVELS = 60.0
 SCENE_SHARE = 0.05  # ... judged where at least this share of the frame is known background again
+# ... on every 8th pixel of every 8th row: on them all it took 14 of an update's 15.5 ms at 640 x 480
+# (every third frame), where a cut changes the whole picture
+SCENE_STRIDE = 8
 
 
 class BackgroundPlate:
@@ -176,9 +179,11 @@ class BackgroundPlate:
         prob = _check_mask(person_prob, self.shape, "person_prob")
         background = ~_grow(prob >= self.person_threshold, self.dilate_px)
         again = background & self.known & ~self.guessed
-        if again.sum() >= SCENE_SHARE * again.size:  # another scene (a cut): what was learnt is not behind anyone
-            diff = np.abs(image[again].astype(np.int16) - self.plate[again].astype(np.int16)).max(axis=1)
-            if float(diff.mean()) > SCENE_CHANGE_LEVELS:
+        k = SCENE_STRIDE
+        seen = again[::k, ::k]
+        if seen.mean() >= SCENE_SHARE:  # another scene (a cut): what was learnt is not behind anyone
+            diff = np.abs(image[::k, ::k][seen].astype(np.int16) - self.plate[::k, ::k][seen].astype(np.int16))
+            if float(diff.max(axis=1).mean()) > SCENE_CHANGE_LEVELS:
                 self.known[...] = False
                 self.guessed[...] = False
                 again[...] = False
