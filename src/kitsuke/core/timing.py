@@ -31,14 +31,15 @@ def frames_in(duration_s: float, frame_time_s: float) -> float:
     return float(whole) if abs(n - whole) <= FRAMES_REL_TOL * abs(n) else n
 
 
-def rate_meant(fps: float) -> Fraction:
-    """The frame rate a rate read from six digits means, frames a second: a whole number, or an
-    NTSC k x 1000/1001, where ``fps`` is within ``FRAMES_REL_TOL`` of one (1/0.008333 s is 120,
-    1/0.0333333 s is 30, 29.97003 is 30000/1001); else ``fps`` as it is, to a denominator of 1001.
+def rate_meant(fps: float, tol_fps: float | None = None) -> Fraction:
+    """The frame rate a rate read from a few digits means, frames a second: a whole number, or an
+    NTSC k x 1000/1001, where ``fps`` is within ``tol_fps`` of one (default ``FRAMES_REL_TOL`` of
+    it, six digits: 1/0.008333 s is 120, 1/0.0333333 s is 30, 29.97003 is 30000/1001; ffmpeg's two
+    decimals want 0.005: 23.98 is 24000/1001); else ``fps`` as it is, to a denominator of 1001.
     """
-    exact = Fraction(fps).limit_denominator(1001)
+    tol = FRAMES_REL_TOL * fps if tol_fps is None else tol_fps
     for meant in (Fraction(round(fps)), Fraction(round(fps * 1.001) * 1000, 1001)):
-        if meant > 0 and abs(fps - float(meant)) <= FRAMES_REL_TOL * fps:
+        if meant > 0 and abs(fps - float(meant)) <= tol:
             return meant
-    return exact
+    return Fraction(fps).limit_denominator(1001)
 

@@ -28,6 +28,7 @@ from typing import Self
 import numpy as np
 
 from kitsuke import mp4
+from kitsuke.core.timing import rate_meant
 from kitsuke.errors import KitsukeInputError, first_line, image_read_error, video_read_error
 from kitsuke.source.picture import read_picture
 
@@ -153,14 +154,8 @@ _FIELD_RATE_STREAMS = frozenset({"h264"})
 def _rate(text: str) -> Fraction:
     """A rate as ffmpeg prints it, exactly: "29.97" is 30000/1001, as is any two-decimal rate
     within 0.005 of k x 1000/1001 (23.98, 47.95, 59.94, ...; read as printed, a long clip lost a
-    frame in 62,338); "25" is 25."""
-    printed = Fraction(text)
-    k = round(float(printed) * 1.001)
-    if "." in text and k > 0:  # a time-lapse's "0.0040" is its own
-        ntsc = Fraction(k * 1000, 1001)
-        if abs(float(ntsc - printed)) < 0.005:
-            return ntsc
-    return printed
+    frame in 62,338; ``core.timing.rate_meant``); "25" is 25."""
+    return rate_meant(float(text), tol_fps=0.005) if "." in text else Fraction(text)
 
 
 def _decode_rate(path: str) -> Fraction | None:
