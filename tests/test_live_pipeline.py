@@ -223,3 +223,25 @@ def test_a_larger_photo_has_as_much_of_its_raw_leg_erased(photos, gl_context):
         with TryOn(static=True, keep_masks=True, ctx=gl_context) as tryon:
             erased[scale] = tryon.process(big, 0.0, obs).masks["erased"].sum() / scale**2
     assert erased[1] > 1000 and erased[4] > 0.85 * erased[1], erased
+
+
+def test_a_cut_to_another_scene_calibrates_again(photos, observations, gl_context):
+    """A video cut to another scene (another person, or the camera moved) kept the first person's
+    bone lengths and the first camera's tilt and height: the plate forgot its background at the
+    cut, the calibration did not. The man's photo with the wall behind him changed stands in."""
+    img, obs = photos["basketball1"], observations["basketball1"]
+    h, w = img.shape[:2]
+    yy, xx = np.mgrid[0:h, 0:w]
+    wall = np.stack([xx * 255 // w, yy * 255 // h, np.full_like(xx, 200)], axis=2).astype(np.uint8)
+    other = np.where(obs.person_prob[..., None] >= 0.5, img, wall)
+    with TryOn(calibration_frames=2, ctx=gl_context) as tryon:
+        statuses = [tryon.process(img, i / 30, obs).status for i in range(4)]
+        assert statuses == ["calibrating", "dressed", "dressed", "dressed"], statuses
+        first = tryon.fit
+        statuses = [tryon.process(other, i / 30, obs).status for i in range(4, 10)]
+        # the plate reads every third frame with a person: the cut is seen on frame 6 (the 7th)
+        assert statuses == ["dressed", "dressed", "dressed", "calibrating", "dressed", "dressed"], statuses
+        assert tryon.fit is not first and tryon.fit.frames == 2
+        # the same scene again and again is no cut
+        statuses = [tryon.process(other, i / 30, obs).status for i in range(10, 16)]
+        assert statuses == ["dressed"] * 6, statuses

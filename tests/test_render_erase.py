@@ -281,16 +281,16 @@ def test_a_cut_to_another_scene_forgets_the_plate(scene):
     on average here, the largest channel's) starts the plate afresh; a light turned up 40 blends."""
     rgb, prob, _ = scene
     plate = BackgroundPlate(480, 640)
-    plate.update(rgb, prob)
+    assert not plate.update(rgb, prob)  # the first sight: nothing forgotten
     lit = BackgroundPlate(480, 640)  # the same scene with the light turned up: blended, not forgotten
     lit.update(rgb, prob)
-    lit.update(np.clip(rgb.astype(np.int16) + 40, 0, 255).astype(np.uint8), prob)
+    assert not lit.update(np.clip(rgb.astype(np.int16) + 40, 0, 255).astype(np.uint8), prob)
     assert lit.known.mean() > 0.85 and (lit.plate[lit.known] != rgb[lit.known]).any()
     assert np.abs(lit.plate[lit.known].astype(int) - rgb[lit.known]).max() <= 11  # a quarter of the way
     other = _other_background((480, 640))
     half = prob.copy()
     half[:, 320:] = 1.0  # the new scene's right half behind someone: not learnt
-    plate.update(other, half)
+    assert plate.update(other, half)  # said, for the try-on to calibrate again
     assert not plate.known[:, 330:].any()  # forgotten, not kept from the first scene
     seen = plate.known
     assert seen[:, :300].mean() > 0.6  # the left half less the man

@@ -20,7 +20,10 @@ would go under the floor (``correction/floor.py``).
 
 Calibration: the first ``calibration_frames`` frames with both legs visible
 (half a second) fix the bone lengths, the camera's tilt and height; until
-then the frame passes through unchanged with a note. A single photo
+then the frame passes through unchanged with a note. A cut to another scene
+(the background plate sees its background unlike what it learnt: another
+person, or the camera moved, whose rig the calibration measured) calibrates
+again on the frames after it. A single photo
 (``static=True``) calibrates on itself (the camera's tilt only when both
 knees are straight, else a level camera), and walks
 the cloth from a standing pose into the photo's (corrected) pose.
@@ -233,6 +236,7 @@ class TryOn:
         self._plate: BackgroundPlate | None = None
         self._missing = 0
         self._seen = 0
+        self._cut = False  # set by draw() where the plate saw another scene; step() forgets the user
         self.reset()
 
     # ------------------------------------------------------------------ state
@@ -240,14 +244,18 @@ class TryOn:
     def reset(self) -> None:
         """Forget the user: calibrate again on the next frames (the background plate stays)."""
         with self._lock:
-            self._smoother = LandmarkSmoother()
-            self._t_smoother = LandmarkSmoother()
-            self._corrector = make_corrector("paper" if self.correct else "none", self.profile)
-            self._calib: list[PoseObservation] = []
-            self.fit: SkeletonFit | None = None
-            self.rig: CameraRig | None = None
-            self.sim: ClothSimulation | None = None
-            self._last_t: float | None = None
+            self._forget()
+
+    def _forget(self) -> None:
+        """``reset`` with the lock held."""
+        self._smoother = LandmarkSmoother()
+        self._t_smoother = LandmarkSmoother()
+        self._corrector = make_corrector("paper" if self.correct else "none", self.profile)
+        self._calib: list[PoseObservation] = []
+        self.fit: SkeletonFit | None = None
+        self.rig: CameraRig | None = None
+        self.sim: ClothSimulation | None = None
+        self._last_t: float | None = None
 
     def calibrate(self, observations: list[PoseObservation], width_px: int, height_px: int,
                   min_frames: int | None = None) -> bool:
@@ -319,6 +327,9 @@ class TryOn:
         h, w = image.shape[:2]
         timings: dict[str, float] = {}
         clock = time.perf_counter()
+        if self._cut and not self.static:  # another scene: another person, or the camera moved (its rig)
+            self._cut = False
+            self._forget()
         if obs is None:
             return Stepped(image, t_s, None, "no person")
         lm = self._smoother(obs.camera_m, t_s, obs.visibility)
@@ -379,7 +390,7 @@ class TryOn:
         self._missing = 0
         self._seen += 1
         if obs.person_prob is not None and self._seen % PLATE_EVERY == 1 % PLATE_EVERY:
-            self._plate.update(image, obs.person_prob)
+            self._cut |= self._plate.update(image, obs.person_prob)
         if stepped.status != "dressed":
             return self._plain(image, stepped.status)
         clock = time.perf_counter()

@@ -160,8 +160,9 @@ class BackgroundPlate:
         self.known[...] = True
         self.guessed[...] = False
 
-    def update(self, image: np.ndarray, person_prob: np.ndarray) -> None:
-        """Blend the frame's background pixels into the plate.
+    def update(self, image: np.ndarray, person_prob: np.ndarray) -> bool:
+        """Blend the frame's background pixels into the plate; True where this frame was another
+        scene (a cut, or the camera moved), and the plate started afresh on it.
 
         Pixels with ``person_prob < person_threshold``, after growing the person
         by ``dilate_px``, blend in at ``rate`` (copied on first sight) and
@@ -180,13 +181,14 @@ class BackgroundPlate:
         background = ~_grow(prob >= self.person_threshold, self.dilate_px)
         again = background & self.known & ~self.guessed
         k = SCENE_STRIDE
-        seen = again[::k, ::k]
+        seen, cut = again[::k, ::k], False
         if seen.mean() >= SCENE_SHARE:  # another scene (a cut): what was learnt is not behind anyone
             diff = np.abs(image[::k, ::k][seen].astype(np.int16) - self.plate[::k, ::k][seen].astype(np.int16))
-            if float(diff.max(axis=1).mean()) > SCENE_CHANGE_LEVELS:
-                self.known[...] = False
-                self.guessed[...] = False
-                again[...] = False
+            cut = float(diff.max(axis=1).mean()) > SCENE_CHANGE_LEVELS
+        if cut:
+            self.known[...] = False
+            self.guessed[...] = False
+            again[...] = False
         first = background & (~self.known | self.guessed)  # a guess gives way to the real thing
         if again.any():
             cv2.accumulateWeighted(image, self._acc, self.rate, mask=again.view(np.uint8))
@@ -195,6 +197,7 @@ class BackgroundPlate:
         self.known |= background
         self.guessed &= ~background
         cv2.convertScaleAbs(self._acc, dst=self.plate)  # rounds and saturates to uint8
+        return cut
 
     def fill(
         self, image: np.ndarray, region: np.ndarray, person: np.ndarray | None = None
