@@ -7,7 +7,7 @@ import pytest
 
 from kitsuke.cloth import xpbd
 from kitsuke.cloth.run import corrected_pose, simulate_pose
-from kitsuke.cloth.simulation import ClothSimulation
+from kitsuke.cloth.simulation import SOLVER_FRAME_S, ClothSimulation, SolverSettings
 from kitsuke.core.body_pose import KP
 from kitsuke.core.mapping import find_mapping
 from kitsuke.errors import KitsukeInputError
@@ -422,3 +422,36 @@ def test_air_drag_keeps_a_kicked_hem_down(komon, read_clip, profile):
         highest[cd] = top
     assert highest[0.0] > 0.5, highest
     assert highest[SolverSettings().air_drag_cd] < 0.85 * highest[0.0], highest
+
+
+def test_substeps_never_run_longer_than_tuned():
+    """A 1/120 s step took round(2.5) = 2 substeps (1/240 s each, a quarter longer than the tuned
+    1/300 s) and a 24 fps frame 12: each substep is now at most 2 % over the tuned length."""
+    s = SolverSettings()
+    assert s.substeps_for(1 / 30) == 10 and s.substeps_for(0.0333333) == 10
+    assert s.substeps_for(1 / 29.97) == 10  # an NTSC video's frame: within the slack
+    assert s.substeps_for(1 / 120) == 3 and s.substeps_for(1 / 24) == 13 and s.substeps_for(1 / 60) == 5
+    assert s.substeps_for(1e-6) == 1
+    for dt in np.linspace(0.001, 0.1, 397):
+        n = s.substeps_for(float(dt))
+        assert dt / n <= SOLVER_FRAME_S / s.substeps * 1.02 + 1e-15
+        assert n == 1 or dt / (n - 1) > SOLVER_FRAME_S / s.substeps * 1.02  # and no more than that takes
+
+
+@pytest.mark.parametrize("field, value", [("substeps", 0), ("substeps", 2.5), ("damping_per_s", -0.1),
+                                          ("damping_per_s", 1.5), ("margin_m", float("nan")),
+                                          ("settle_s", -1.0), ("gravity_m_s2", float("inf"))])
+def test_solver_settings_refuse_what_cannot_run(field, value):
+    """substeps=0 divided by zero in the build; a negative damping made NaN and a reset every frame."""
+    with pytest.raises(ValueError, match=field):
+        SolverSettings(**{field: value})
+
+
+@pytest.mark.parametrize("dt", [0.0, -1 / 30, float("nan")])
+def test_a_step_of_no_time_is_refused(komon, standing, dt):
+    """dt 0 divided by zero; a negative one stepped the cloth backwards in time."""
+    sim = ClothSimulation.build(komon, standing)
+    before = sim.positions_m.copy()
+    with pytest.raises(ValueError, match="dt_s"):
+        sim.step(standing.keypoints_m[0], dt)
+    np.testing.assert_array_equal(sim.positions_m, before)

@@ -20,6 +20,7 @@ jumps faster than a body can move.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 from typing import Unpack
 
@@ -48,6 +49,7 @@ _SLEEVE_CAPS = ("pelvis", "torso", "thigh_l", "thigh_r", "shank_l", "shank_r")
 AIR_DENSITY_KG_M3 = 1.2
 SOLVER_FPS = 30.0  # the solver's frame rate: ``substeps`` are per 1/30 s, compliance set for it
 SOLVER_FRAME_S = 1.0 / SOLVER_FPS
+SUBSTEP_SLACK = 0.02  # how much longer than the tuned substep one may be (``SolverSettings.substeps_for``)
 LAYER_GAP_M = 0.5 * THICKNESS_M  # the least radial gap kept between the over-front and the under-front
 LAYER_REACH_M = 0.03  # a front pair slid further apart than this across the radius is not held in order
 # A first pose whose knees or ankles are further than this from hanging
@@ -70,7 +72,9 @@ class SolverSettings:
     ----------
     substeps
         Substeps per 1/30 s (``SOLVER_FPS``), one XPBD iteration each; a
-        step of ``dt_s`` takes ``round(substeps * dt_s * 30)`` (at least 1).
+        step of ``dt_s`` takes as many as keep each substep at most 2 % longer
+        than ``1 / (30 substeps)`` s (``substeps_for``; rounding to the nearest
+        gave a 120 fps clip's 1/120 s step 2, not 3, and a 24 fps one's 12).
     damping_per_s
         Share of velocity kept per second (a slight linear damping; the air's
         drag is ``air_drag_cd``).
@@ -108,6 +112,24 @@ class SolverSettings:
     max_body_speed_m_s: float = 20.0
     settle_s: float = 0.5
     air_drag_cd: float = 0.6
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.substeps, int) and self.substeps >= 1):
+            raise ValueError(f"substeps must be a whole number 1 or more, got {self.substeps!r}")
+        if not 0.0 <= self.damping_per_s <= 1.0:  # a share kept: over 1 feeds the cloth energy
+            raise ValueError(f"damping_per_s must be a share of velocity kept, 0-1, got {self.damping_per_s!r}")
+        for name in ("margin_m", "max_speed_m_s", "speed_cap_m_s", "max_body_speed_m_s",
+                     "settle_s", "air_drag_cd"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value >= 0):
+                raise ValueError(f"{name} must be finite and 0 or more, got {value!r}")
+        if not np.isfinite(self.gravity_m_s2):
+            raise ValueError(f"gravity_m_s2 must be finite, got {self.gravity_m_s2!r}")
+
+    def substeps_for(self, dt_s: float) -> int:
+        """Substeps for a step of ``dt_s`` seconds: each at most 2 % longer than the tuned
+        ``1 / (30 substeps)`` s (the slack keeps a 29.97 fps video's frame at 10, not 11)."""
+        return max(1, math.ceil(self.substeps * dt_s * SOLVER_FPS / (1.0 + SUBSTEP_SLACK)))
 
     def drag_per_m(self, mass_kg_m2: float) -> float:
         """Quadratic drag factor for a fabric of ``mass_kg_m2``: ½ ρ_air C_d / mass, 1/m."""
@@ -166,15 +188,38 @@ def rest_body_from_pose(pose: BodyPose, body: CollisionBody) -> RestBody:
     )
 
 
+MIN_SKIRT_M = 0.3  # the skirt's grid needs this much between the obi and the hem
+OBI_BELOW_SHOULDERS_M = 0.05  # the bodice between the obi's top and the shoulders, at least (komon on body M: 16 cm)
+
+
 def check_fit(garment: Garment, body: CollisionBody, rest: RestBody, hint: str = "") -> None:
     """Raise KitsukeInputError when the garment is too small for the body.
 
     The panels must wrap the hips with the over-front reaching past the
     centre front by at least a quarter of the hip girth, and 身丈 must reach
-    from the shoulders to the hem. ``hint`` ends the message (what the
-    caller can do about it), e.g. ``"(--tailor cuts it to the body's height)"``.
+    from the shoulders to the hem; the skirt, from the obi's lower edge to
+    the hem, must be ``MIN_SKIRT_M`` long, and the obi's top
+    ``OBI_BELOW_SHOULDERS_M`` below the shoulders (above them the bodice's
+    rings ran downwards and came out kilometres wide). ``hint`` ends the
+    message (what the caller can do about it), e.g. ``"(--tailor cuts it to
+    the body's height)"``.
     """
     hint = f" {hint}" if hint else ""
+    skirt = garment.obi_height_m - rest.hem_y_m
+    if skirt < MIN_SKIRT_M:
+        raise KitsukeInputError(
+            garment.source,
+            f"garment does not fit the body: the skirt from the obi ({garment.obi_height_m * 100:.0f} cm above "
+            f"the hips) to the hem is {skirt * 100:.0f} cm, {MIN_SKIRT_M * 100:.0f} cm needed{hint}",
+        )
+    obi_top, shoulders = garment.obi_height_m + garment.obi_width_m, float(rest.shoulder_l_m[1])
+    if obi_top > shoulders - OBI_BELOW_SHOULDERS_M:
+        raise KitsukeInputError(
+            garment.source,
+            f"garment does not fit the body: the obi's top ({obi_top * 100:.0f} cm above the hips, "
+            f"obi_height_cm + obi_width_cm) is within {OBI_BELOW_SHOULDERS_M * 100:.0f} cm of the shoulders "
+            f"({shoulders * 100:.0f} cm){hint}",
+        )
     need = 1.25 * 1.05 * body.measures.hip_m
     if garment.hem_width_m < need:
         raise KitsukeInputError(
@@ -545,8 +590,10 @@ class ClothSimulation:
             raise KitsukeInputError("pose", f"keypoints must be finite ({len(KP)}, 3), got shape {kp.shape}")
         if pelvis_up is not None and (np.shape(pelvis_up) != (3,) or not np.isfinite(pelvis_up).all()):
             raise KitsukeInputError("pose", f"pelvis_up must be a finite (3,) vector, got {np.shape(pelvis_up)}")
+        if not (np.isfinite(dt_s) and dt_s > 0):
+            raise ValueError(f"dt_s must be a finite time over 0 s, got {dt_s!r}")
         s = self.settings
-        n_sub = max(1, round(s.substeps * dt_s * SOLVER_FPS))
+        n_sub = s.substeps_for(dt_s)
         h = dt_s / n_sub
         caps1 = self.body.endpoints_m(kp, pelvis_up)
         jump = float(np.abs(caps1 - self._caps_prev).max()) / dt_s > s.max_body_speed_m_s
