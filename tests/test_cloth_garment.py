@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import re
+from pathlib import Path
 
+import numpy as np
 import pytest
 
 from kitsuke.cloth.body import CollisionBody, body_measures
@@ -61,6 +63,9 @@ def _komon_text() -> str:
         ('pattern = "asanoha"', 'pattern = "paisley"', "[look] pattern"),
         ("[fabric]", "[fabrik]", "[fabric]: section missing"),
         ("mitake_cm = 160", "mitake_cm = = 160", "not valid TOML"),
+        # float() of the first overflowed; Python will not read the second as a whole number at all
+        ("mitake_cm = 160", "mitake_cm = 1" + "0" * 400, "[measures] mitake_cm: a number of 401 digits is outside"),
+        ("mitake_cm = 160", "mitake_cm = 1" + "0" * 5000, "not valid TOML (Exceeds the limit (4300 digits)"),
         ("ushiro_haba_cm = 30", "ushiro_haba_cm = 30\nushiro_haba = 40",
          "[measures] ushiro_haba: not a field of a garment (did you mean ushiro_haba_cm?)"),
         ("stretch_limit = 0.03", "stretch_limit = 0.03\nzzz = 1", "[fabric] zzz: not a field of a garment (the fields are"),
@@ -160,3 +165,41 @@ def _find(table: dict, key: str):
         if isinstance(v, dict) and (found := _find(v, key)) is not None:
             return found
     return None
+
+
+def test_an_obi_up_to_the_shoulders_or_a_skirt_too_short_is_refused():
+    """An obi whose top reached the shoulders (obi_height_cm + obi_width_cm, each within its
+    bounds) ran the bodice's rings downwards: an upper body kilometres wide, written with exit 0.
+    A skirt under 30 cm from the obi to the hem stopped the mesh with a bare ValueError."""
+    from dataclasses import replace
+
+    body = CollisionBody.from_measures(body_measures("M"))
+    rest = RestBody.standard(body.measures)
+    komon = load_garment("komon")
+    check_fit(komon, body, rest)
+    high = replace(komon, obi_height_m=0.25, obi_width_m=0.32)
+    with pytest.raises(KitsukeInputError, match=r"the obi's top \(57 cm above the hips.* of the shoulders \(\d+ cm\)"):
+        check_fit(high, body, rest, "(hint)")
+    short = replace(rest, leg_length_m=0.2)
+    with pytest.raises(KitsukeInputError, match=r"the skirt from the obi .* is \d+ cm, 30 cm needed \(hint\)$"):
+        check_fit(komon, body, short, "(hint)")
+
+
+def test_an_image_pattern_is_read_from_beside_the_garment_file(tmp_path, monkeypatch):
+    """``pattern = "pat.png"`` was looked for in the folder the command ran from: the same garment
+    file dressed from its own folder and failed from any other."""
+    import imageio.v3 as iio
+
+    from kitsuke.render.scene import Look
+
+    shop = tmp_path / "shop"
+    shop.mkdir()
+    iio.imwrite(shop / "pat.png", np.full((8, 8, 3), 200, np.uint8))
+    (shop / "g.toml").write_text(_komon_text().replace('pattern = "asanoha"', 'pattern = "pat.png"'), "utf-8")
+    monkeypatch.chdir(tmp_path)  # elsewhere
+    g = load_garment("shop/g.toml")
+    assert Path(g.pattern).resolve() == tmp_path / "shop" / "pat.png"
+    assert Look.of(g).kimono.pattern is not None
+    (shop / "pat.png").unlink()
+    with pytest.raises(KitsukeInputError, match=r"^shop/g.toml: \[look\] pattern: no such image file 'pat.png'"):
+        load_garment("shop/g.toml")

@@ -41,6 +41,8 @@ def test_parse_json_names_the_line_and_a_nesting_too_deep():
         parse_json('{\n "a": ,\n}', "f.json")
     with pytest.raises(KitsukeInputError, match=r"^f.json: JSON nested too deep"):
         parse_json("[" * 100_000 + "]" * 100_000, "f.json")
+    with pytest.raises(KitsukeInputError, match=r"^f.json: invalid JSON: Exceeds the limit \(4300 digits\)"):
+        parse_json('{"E": 1' + "0" * 5000 + "}", "f.json")  # a bare ValueError: a traceback
 
 
 def test_first_line_of_a_library_error():

@@ -102,3 +102,5 @@ def parse_json(text: str, where: str) -> Any:
         raise KitsukeInputError(f"{where}:{exc.lineno}", f"invalid JSON: {exc.msg}") from None
     except RecursionError:
         raise KitsukeInputError(where, "JSON nested too deep to read") from None
+    except ValueError as exc:  # a whole number of over 4,300 digits (Python's limit on reading one)
+        raise KitsukeInputError(where, f"invalid JSON: {str(exc).split(':')[0]}") from None

@@ -62,7 +62,8 @@ class Garment:
         Fabric mass per area; the largest edge strain allowed (fraction);
         bending stiffness 0..1; friction coefficient against the body.
     pattern, ground, figure, obi_colour, obi_pattern
-        The look: pattern name or image path, colours ``#rrggbb``.
+        The look: pattern name or image path (a garment file's relative one read from its
+        folder), colours ``#rrggbb``.
     source, sha256
         The TOML file and its hash (provenance for acquired profiles).
     """
@@ -130,8 +131,9 @@ def _number(table: dict, section: str, key: str, bounds: tuple[float, float], wh
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise KitsukeInputError(where, f"[{section}] {key}: must be a number, got {value!r}")
     lo, hi = bounds
-    if not lo <= float(value) <= hi:
-        raise KitsukeInputError(where, f"[{section}] {key}: {value} is outside {lo:g}..{hi:g}")
+    if not lo <= value <= hi:  # compared as read: float() of a whole number past 1e308 overflows
+        shown = str(value) if len(str(value)) <= 20 else f"a number of {len(str(abs(value)))} digits"
+        raise KitsukeInputError(where, f"[{section}] {key}: {shown} is outside {lo:g}..{hi:g}")
     return float(value)
 
 
@@ -167,6 +169,8 @@ def garment_from_toml(text: str, where: str, sha256: str | None = None) -> Garme
         raise KitsukeInputError(where, f"not valid TOML ({exc})") from None
     except RecursionError:
         raise KitsukeInputError(where, "TOML nested too deep to read") from None
+    except ValueError as exc:  # a whole number of over 4,300 digits (Python's limit on reading one)
+        raise KitsukeInputError(where, f"not valid TOML ({str(exc).split(':')[0]})") from None
     for section in ("garment", "measures", "fabric"):
         if not isinstance(data.get(section), dict):
             raise KitsukeInputError(where, f"[{section}]: section missing")
@@ -229,4 +233,13 @@ def load_garment(name_or_path: str | os.PathLike = "komon") -> Garment:
     if not path.is_file():
         raise KitsukeInputError(str(path), f"no such garment file (presets: {', '.join(PRESETS)})")
     text = read_text_file(path, "garment file")  # its checks first: a file it refuses is not hashed
-    return garment_from_toml(text, str(path), hashlib.sha256(path.read_bytes()).hexdigest())
+    garment = garment_from_toml(text, str(path), hashlib.sha256(path.read_bytes()).hexdigest())
+    if garment.pattern in PATTERNS:
+        return garment
+    # An image named in the file is found beside it, as a web page's is: it was looked for in
+    # whatever folder the command ran from, so a garment file worked from one folder only.
+    image = path.parent / Path(garment.pattern).expanduser()
+    if not image.is_file():
+        raise KitsukeInputError(str(path), f"[look] pattern: no such image file {garment.pattern!r} "
+                                           f"(a relative one is read from the garment file's folder)")
+    return replace(garment, pattern=str(image))
