@@ -122,7 +122,7 @@ def test_the_pattern_stays_on_the_fabric_as_the_sleeves_move():
     garment = load_garment("komon")
     run = simulate_pose(garment, corrected_pose(clip.motion, clip.mapping, "paper"), max_frames=24)
     m = run.sim.mesh
-    turned = {bool(m._sleeve_turned(run.positions_m[f], "sleeve_r")) for f in range(24)}
+    turned = {bool(m.sleeve_turned(run.positions_m[f], "sleeve_r")) for f in range(24)}
     assert turned == {True, False}  # the panels' sense does flip in this walk
     for f in (0, 17, 23):
         layer = kimono_layers(run.positions_m[f], m, Look.of(garment))[0]

@@ -36,6 +36,18 @@ def test_npz_holds_every_array_without_pickles(run, tmp_path):
     np.testing.assert_array_equal(data["positions_m"], run.positions_m)
     np.testing.assert_array_equal(data["source_frames"], run.frames)
     np.testing.assert_array_equal(data["faces"], m.faces())
+    # each frame's faces wound outward, as the meshes are: the layout's, a turned sleeve's reversed
+    assert data["sleeve_turned"].dtype == bool and data["sleeve_turned"].shape == (3, 2)
+    owner = data["piece_of_vertex"][data["faces"][:, 0]]
+    for f, x in enumerate(run.positions_m):
+        out = data["faces"].copy()
+        for side, turned in zip("lr", data["sleeve_turned"][f]):
+            rows = owner == PIECE_NAMES.index(f"sleeve_{side}")
+            out[rows] = out[rows][:, ::-1] if turned else out[rows]
+        normals = np.cross(x[out[:, 1]] - x[out[:, 0]], x[out[:, 2]] - x[out[:, 0]])
+        want = m.outward_faces(x)
+        np.testing.assert_allclose(normals, np.cross(x[want[:, 1]] - x[want[:, 0]], x[want[:, 2]] - x[want[:, 0]]),
+                                   rtol=1e-4, atol=1e-9)  # float32 corners, taken in another order
     assert data["uv_m"].dtype == np.float32 and data["uv_m"].shape == (m.n_vertices, 2)
     np.testing.assert_array_equal(data["piece_of_vertex"], m.piece_of_vertex)
     assert tuple(data["piece_names"]) == PIECE_NAMES

@@ -172,7 +172,7 @@ class GarmentMesh:
         if name is None:
             return np.concatenate([self.outward_faces(positions_m, n) for n in self.pieces])
         piece = self.pieces[name]
-        return _turned(piece.faces) if self._sleeve_turned(positions_m, name) else piece.faces
+        return _turned(piece.faces) if self.sleeve_turned(positions_m, name) else piece.faces
 
     def outward_uv(self, positions_m: np.ndarray) -> np.ndarray:
         """(N, 2) ``uv_m``, with u mirrored on each sleeve that ``outward_faces`` turns at
@@ -182,14 +182,14 @@ class GarmentMesh:
         once, on the dressed first pose: per frame, the pattern would jump with the panels' sense."""
         out = self.uv_m
         for name in ("sleeve_l", "sleeve_r"):
-            if self._sleeve_turned(positions_m, name):
+            if self.sleeve_turned(positions_m, name):
                 p = self.pieces[name]
                 out = out.copy() if out is self.uv_m else out
                 u = out[p.start:p.stop, 0]
                 out[p.start:p.stop, 0] = u.max() + u.min() - u
         return out
 
-    def _sleeve_turned(self, positions_m: np.ndarray, name: str) -> bool:
+    def sleeve_turned(self, positions_m: np.ndarray, name: str) -> bool:
         """Whether piece ``name``'s layout faces into the body at ``positions_m``: a sleeve whose
         front panel's normals point toward its back panel (never another piece)."""
         if not name.startswith("sleeve"):

@@ -24,13 +24,21 @@ if TYPE_CHECKING:
 
 
 def write_npz(run: ClothRun, path: str | Path) -> None:
-    """Vertices (F, N, 3) float32, faces, UVs, piece per vertex and diagnostics; no pickles."""
+    """Vertices (F, N, 3) float32, faces, UVs, piece per vertex and diagnostics; no pickles.
+
+    ``faces`` (T, 3) are the layout's, one topology for every frame; ``sleeve_turned`` (F, 2)
+    bool says, per frame, whether the left and right sleeve's layout faces into its bag there
+    (reverse those triangles for normals out, as the OBJ and glTF meshes are wound:
+    ``GarmentMesh.outward_faces``; how the arm places a sleeve decides it).
+    """
     m = run.sim.mesh
     d = run.diagnostics
     arrays = {
         "positions_m": run.positions_m,
         "source_frames": run.frames,
         "faces": m.faces(),
+        "sleeve_turned": np.array([[m.sleeve_turned(x, f"sleeve_{s}") for s in "lr"] for x in run.positions_m],
+                                  dtype=bool).reshape(-1, 2),
         "uv_m": m.uv_m.astype(np.float32),
         "piece_of_vertex": m.piece_of_vertex,
         "piece_names": np.array(PIECE_NAMES),
