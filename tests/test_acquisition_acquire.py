@@ -178,3 +178,21 @@ def test_a_garment_file_is_recorded_by_its_absolute_path(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     assert _garment_source(load_garment("cat/mine.toml")) == str(tmp_path.resolve() / "cat" / "mine.toml")
     assert _garment_source(load_garment("komon")) == "komon (preset)"
+
+
+def test_more_workers_than_sweeps_start_one_a_sweep(monkeypatch):
+    """``--workers 100000`` forked all of them at once (a fork pool starts every worker at its
+    first task): thousands of processes, the machine stalled. A pool gets one worker a sweep."""
+    from kitsuke.acquisition import acquire as acq
+
+    asked = []
+
+    def run_tasks(tasks, workers, scheduler, progress):
+        asked.append((len(tasks), workers))
+        raise KitsukeInputError("stop", "here")  # nothing run: only the pool's size is wanted
+
+    monkeypatch.setattr(acq, "_run_tasks", run_tasks)
+    with pytest.raises(KitsukeInputError, match="^stop: here$"):
+        acquire_many([Job("komon", "M")], step_deg=60.0, settings=COARSE, workers=100_000)
+    (n_tasks, workers), = asked
+    assert n_tasks == 2 * 2 * len(acq.sweep_directions_deg(60.0)) and workers == n_tasks
