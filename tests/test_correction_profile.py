@@ -127,13 +127,22 @@ def test_E_interpolates_linearly_and_has_period_pi(provisional):
 
 
 def test_E_on_a_small_hand_made_grid():
-    lv = LevelRegion(np.array([1.0, 2.0, 4.0]), np.array([0.1, 0.1]))
+    lv = LevelRegion(np.array([0.1, 0.2, 0.4]), np.array([0.1, 0.1]))
     s = math.pi / 3
-    assert float(lv.E(0.5 * s)) == pytest.approx(1.5)
-    assert float(lv.E(1.25 * s)) == pytest.approx(2.5)
-    assert float(lv.E(2.5 * s)) == pytest.approx(2.5)  # between the last node and θ = π (= node 0)
-    assert float(lv.E(-0.5 * s)) == pytest.approx(2.5)
-    assert float(lv.E(math.pi)) == pytest.approx(1.0)
+    assert float(lv.E(0.5 * s)) == pytest.approx(0.15)
+    assert float(lv.E(1.25 * s)) == pytest.approx(0.25)
+    assert float(lv.E(2.5 * s)) == pytest.approx(0.25)  # between the last node and θ = π (= node 0)
+    assert float(lv.E(-0.5 * s)) == pytest.approx(0.25)
+    assert float(lv.E(math.pi)) == pytest.approx(0.1)
+
+
+@pytest.mark.parametrize("e, axes", [([0.0, 0.0], [0.1, 0.1]), ([], [0.1, 0.1]), ([float("nan"), 0.3], [0.1, 0.1]),
+                                     ([-0.3, 0.3], [0.1, 0.1]), ([0.3, 0.3], [0.1]), ([0.3, 0.3], [0.0, 0.1])])
+def test_a_region_built_in_code_is_checked_as_a_file_is(e, axes):
+    """Only a profile read from JSON was checked: E all zero divided by zero in the region, an
+    empty E by zero in the table, and a NaN or negative E corrected nothing, with no error."""
+    with pytest.raises(ValueError, match="^LevelRegion: "):
+        LevelRegion(np.array(e), np.array(axes))
 
 
 def test_etable_agrees_with_vectorised_E(profile):
@@ -377,6 +386,19 @@ def test_a_field_a_profile_does_not_have_is_refused(tmp_path, mutate, expect):
     with pytest.raises(KitsukeInputError) as e:
         load_profile(p)
     assert str(e.value).startswith(f"{p}: {expect}"), str(e.value)
+
+
+def test_a_reach_at_one_level_only_a_missing_axis_or_a_huge_number_is_one_line(tmp_path):
+    """A reach at one level only was corrected with no reach at all, quietly, under the name
+    ``paper`` (the Bandai kick's row read as paper-no-reach's); a whole number past 1e308
+    raised OverflowError; a missing semi-axis was "must be a number, got null"."""
+    data = _acquired_json()
+    del data["levels"]["ankle"]["reach"]
+    with pytest.raises(KitsukeInputError, match=r"levels.ankle.reach missing where levels.knee has one"):
+        load_profile(_write(tmp_path, data))
+    _bad(tmp_path, lambda d: d["levels"]["knee"]["E_m"].__setitem__(0, 10**400), "levels.knee.E_m[0] must be finite")
+    _bad(tmp_path, lambda d: d["levels"]["knee"]["rest_ellipse"].pop("semi_axis_forward_m"),
+         "levels.knee.rest_ellipse.semi_axis_forward_m missing")
 
 
 def test_an_area_that_disagrees_with_the_semi_axes_is_refused(tmp_path):

@@ -99,6 +99,16 @@ class LevelRegion:
     rest_semi_axes_m: np.ndarray
     reach: Reach | None = None
 
+    def __post_init__(self) -> None:
+        e, axes = np.asarray(self.E_m, dtype=float), np.asarray(self.rest_semi_axes_m, dtype=float)
+        lo, hi = LENGTH_RANGE_M
+        # built in code, not read from a file: E of zero divided by zero, NaN or negative never corrected
+        if e.ndim != 1 or len(e) < 2 or not (np.isfinite(e).all() and (e >= lo).all() and (e <= hi).all()):
+            raise ValueError(f"LevelRegion: E_m must be 2 or more lengths of {lo:g}-{hi:g} m, got {self.E_m!r}")
+        if axes.shape != (2,) or not (np.isfinite(axes).all() and (axes >= lo).all() and (axes <= hi).all()):
+            raise ValueError(f"LevelRegion: rest_semi_axes_m must be 2 lengths of {lo:g}-{hi:g} m, "
+                             f"got {self.rest_semi_axes_m!r}")
+
     @property
     def area_m2(self) -> float:
         """K's area A, m^2 (kept at run time: b = A / (π a))."""
@@ -247,7 +257,10 @@ def _known_fields(obj: dict, kind: str, where: str, path: str) -> None:
 def _finite(value, where: str, field_name: str) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):  # true read as 1 (a 1 m region), "0.3" as 0.3
         raise KitsukeInputError(where, f"{field_name} must be a number, got {json.dumps(value)}")
-    v = float(value)
+    try:
+        v = float(value)
+    except OverflowError:  # a whole number past 1e308
+        v = math.inf
     if not math.isfinite(v):
         raise KitsukeInputError(where, f"{field_name} must be finite, got {value!r}")
     return v
@@ -308,6 +321,9 @@ def profile_from_json(data: dict, where: str) -> ConstraintProfile:
         if not isinstance(ell, dict):
             raise KitsukeInputError(where, f"levels.{lv}.rest_ellipse missing")
         _known_fields(ell, "rest_ellipse", where, f"levels.{lv}.rest_ellipse.")
+        for k in ("semi_axis_lateral_m", "semi_axis_forward_m"):
+            if k not in ell:
+                raise KitsukeInputError(where, f"levels.{lv}.rest_ellipse.{k} missing")
         axes = np.array(
             [
                 _positive(ell.get(k), where, f"levels.{lv}.rest_ellipse.{k}")
@@ -323,6 +339,11 @@ def profile_from_json(data: dict, where: str) -> ConstraintProfile:
                            f"{derived:.9f} (it is derived from them: change the semi-axes, or remove it)")
         reach = _reach_from_json(d["reach"], where, lv) if "reach" in d else None
         built[lv] = LevelRegion(e_m, axes, reach)
+    has = [lv for lv in LEVELS if built[lv].reach is not None]
+    if len(has) == 1:  # the corrector takes the reach at both levels or neither: it was dropped quietly
+        other = next(lv for lv in LEVELS if lv not in has)
+        raise KitsukeInputError(where, f"levels.{other}.reach missing where levels.{has[0]} has one "
+                                       "(each leg's reach is at both levels or neither)")
     name = data.get("name", Path(where).stem)
     if not isinstance(name, str) or not name.strip():
         raise KitsukeInputError(where, f"name must be a non-empty string, got {name!r}")
