@@ -766,6 +766,18 @@ def test_a_profile_acquired_on_the_coarse_mesh_is_noted(tmp_path):
     assert r.returncode == 0 and "acquired on another mesh than the default (skirt_rows 16, skirt_cols 36" in r.stderr
     r = run("correct", bow, "-o", tmp_path / "b.bvh", "--profile", "komon-M")
     assert r.returncode == 0 and "note" not in r.stderr, r.stderr
+    doc["provenance"]["sweep"]["mesh"] = "16 x 36"  # provenance is free-form: read as a table, a traceback
+    coarse.write_text(json.dumps(doc))
+    r = run("correct", bow, "-o", tmp_path / "c.bvh", "--profile", coarse)
+    assert r.returncode == 0 and "acquired on another mesh than the default (16 x 36;" in r.stderr, r.stderr
+    assert "coarser than the paper's 5°" not in r.stderr
+    # every other direction of E only (10°): METHOD.md asks 5° or finer, and nothing said so
+    doc["theta_deg"] = doc["theta_deg"][::2]
+    for level in doc["levels"].values():
+        level["E_m"] = level["E_m"][::2]
+    coarse.write_text(json.dumps(doc))
+    r = run("correct", bow, "-o", tmp_path / "d.bvh", "--profile", coarse)
+    assert r.returncode == 0 and "gives E every 10°, coarser than the paper's 5°" in r.stderr, r.stderr
 
 
 def test_the_provisional_profile_is_no_note_about_another_garment(capsys):

@@ -10,6 +10,7 @@ import argparse
 import contextlib
 import errno
 import json
+import math
 import os
 import re
 import sys
@@ -76,10 +77,16 @@ def _profile(args: argparse.Namespace):
         return profile_for(load_garment(args.garment), getattr(args, "body", "M"))
     profile = load_profile(given)
     sweep = profile.provenance.get("sweep") if isinstance(profile.provenance, dict) else None
-    if isinstance(sweep, dict) and sweep.get("mesh"):  # a mesh other than the default's: --coarse
+    mesh = sweep.get("mesh") if isinstance(sweep, dict) else None  # provenance is free-form: a file's own words
+    if mesh:  # a mesh other than the default's: --coarse
+        told = ", ".join(f"{k} {v}" for k, v in mesh.items()) if isinstance(mesh, dict) else str(mesh)
         print(f"kitsuke: note: profile {profile.name} was acquired on another mesh than the default "
-              f"({', '.join(f'{k} {v}' for k, v in sweep['mesh'].items())}; --coarse?): its E is not a default "
-              "acquisition's (the coarse mesh reads it wider)", file=sys.stderr)
+              f"({told}; --coarse?): its E is not a default acquisition's (the coarse mesh reads it wider)",
+              file=sys.stderr)
+    step_deg = math.degrees(profile.knee.step_rad)
+    if step_deg > 5.0 + 1e-9:  # METHOD.md: E sampled every 5° or finer
+        print(f"kitsuke: note: profile {profile.name} gives E every {step_deg:g}°, coarser than the paper's 5° "
+              "(--step-deg): E between its directions is interpolated", file=sys.stderr)
     return profile
 
 
