@@ -200,7 +200,8 @@ def swing_angle(
     -------
     phi_rad, axis_x, axis_z, unreachable
         Rotation angle about the horizontal unit axis (axis_x, 0, axis_z)
-        through the pivot; (0, 0, 0, False) when nothing needs to move.
+        through the pivot; (0, 0, 0, False) when nothing needs to move, (0, 0, 0, True) for
+        a joint at its pivot (no swing can move it).
     """
     qx, qz, dist = nearest_point(region, joint[0], joint[2])
     if dist > 0.0:
@@ -385,7 +386,7 @@ def _straight_limit(
     tx, ty, tz = knee[0] - hip[0], knee[1] - hip[1], knee[2] - hip[2]
     sx, sy, sz = ankle[0] - knee[0], ankle[1] - knee[1], ankle[2] - knee[2]
     bend = math.remainder(math.atan2(sy, fx * sx + fz * sz) - math.atan2(ty, fx * tx + fz * tz), _TWO_PI)
-    c = kx * fz - kz * fx  # the axis along the knee's lateral (forward x up)
+    c = kx * fz - kz * fx  # the swing axis's share along the lateral (up x forward)
     if abs(c) < 1e-9:
         return phi
     after = bend - c * phi
@@ -537,7 +538,9 @@ class PaperCorrector:
         E and K per level.
     region
         ``"previous"`` (the paper: K_{τ−1} of the previous corrected frame) or
-        ``"current"`` (K_τ: the per-frame projection baseline).
+        ``"current"`` (K_τ: the per-frame projection baseline, which has no
+        frame before to carry: ``switch_target``, ``lift_handoff``,
+        ``ease_release`` and the reach's step cut do nothing there).
     own_region
         Also require the target to end inside its own frame's K_τ (within
         E(θ) of the other joint), swinging on along the same arc if K_{τ−1}
