@@ -29,6 +29,20 @@ def test_stream_equals_batch(method, motion):
     assert batch.method == method
 
 
+def test_clamp_takes_a_knee_at_its_hip_without_a_warning():
+    """A knee at its hip divided 0 by 0 (a RuntimeWarning on every such frame); it is left as it is."""
+    import warnings
+
+    lower = _lower("front_lift")
+    pose = lower.positions_m[:1].copy()
+    pose[0, KNEE["l"]] = pose[0, HIP["l"]]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        out = HipClampCorrector().step(pose[0])
+    assert np.isfinite(out.positions_m).all()
+    np.testing.assert_array_equal(out.positions_m[KNEE["l"]], pose[0, KNEE["l"]])
+
+
 def test_none_is_identity():
     lower = _lower("side_spread")
     r = NoCorrection().correct(lower)

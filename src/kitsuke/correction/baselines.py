@@ -101,7 +101,7 @@ class HipClampCorrector:
                 continue
             v = -up + np.tan(flex_c)[:, None] * fwd + np.tan(abd_c)[:, None] * out_dir
             v /= np.linalg.norm(v, axis=1, keepdims=True)
-            un = u / np.linalg.norm(u, axis=1, keepdims=True)
+            un = u / np.maximum(np.linalg.norm(u, axis=1, keepdims=True), 1e-15)  # a knee at its hip: 0, not 0/0
             axis = np.cross(un, v)
             s = np.linalg.norm(axis, axis=1)
             ang = np.arctan2(s, np.einsum("fi,fi->f", un, v))
