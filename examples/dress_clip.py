@@ -42,7 +42,8 @@ def run(args: argparse.Namespace) -> int:
     clip = kitsuke.read_bvh(args.input) if args.input else kitsuke.paper_clip("front_lift")
     motion, mapping = clip.motion, clip.mapping
     garment = kitsuke.load_garment(args.garment)
-    profile = kitsuke.load_profile()  # acquired for komon M; `kitsuke acquire` measures others
+    profile = kitsuke.profile_for(garment, "M")  # the one acquired for this garment on body M, else komon M's
+    print(f"correcting with profile {profile.name}")
 
     for method in (None, "paper"):
         pose = kitsuke.corrected_pose(motion, mapping, method, profile)  # whole body, the legs corrected

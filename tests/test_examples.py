@@ -62,6 +62,13 @@ def test_dress_clip_tailors_the_kimono_to_a_tall_rig_when_asked(tmp_path):
     out = _run("dress_clip.py", str(MOCAP / "cmu_05_03_side_arabesque_cc.bvh"), "--tailor", "--frames", "5",
                "-o", str(tmp_path))
     assert re.search(r"^paper\s*: 5 frames", out, re.MULTILINE), out
+    assert "correcting with profile komon-M" in out
+
+
+def test_dress_clip_corrects_a_furisode_with_the_furisode_profile(tmp_path):
+    """``--garment furisode`` was corrected with komon M's profile, saying nothing."""
+    out = _run("dress_clip.py", "--garment", "furisode", "--frames", "2", "-o", str(tmp_path))
+    assert "correcting with profile furisode-M" in out, out
 
 
 def test_dress_photo_writes_the_comparison_and_refuses_a_file_that_is_no_image(tmp_path):

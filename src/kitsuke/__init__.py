@@ -13,7 +13,8 @@ script (``examples/`` runs each):
 - motion in: ``read_bvh`` (a ``BvhClip``: motion, joint mapping, units),
   ``paper_clip`` (one of the paper's two experiment motions, as a clip),
   ``lower_body_from_motion``;
-- correction: ``load_profile``, ``make_corrector`` (by name, ``METHODS``;
+- correction: ``load_profile`` (by name or file), ``profile_for`` (the one
+  a garment and body are corrected with), ``make_corrector`` (by name, ``METHODS``;
   ``correct(lower)`` for a clip, ``step(pose)`` for a stream), ``evaluate``;
 - BVH out: ``corrected_document``, ``document_for``, ``write_bvh``;
 - cloth: ``load_garment``, ``corrected_pose``, ``simulate_pose``;
@@ -35,7 +36,7 @@ from kitsuke.core.motion import Motion
 from kitsuke.core.skeleton import Skeleton
 from kitsuke.correction.baselines import METHODS, make_corrector
 from kitsuke.correction.metrics import evaluate
-from kitsuke.correction.profile import ConstraintProfile, load_profile
+from kitsuke.correction.profile import ConstraintProfile, load_profile, profile_for
 from kitsuke.errors import KitsukeInputError
 from kitsuke.experiment.paper_motions import paper_clip, paper_motion
 from kitsuke.source.bvh import BvhClip, read_bvh
@@ -88,6 +89,7 @@ __all__ = [  # the names in _LAZY load on first use
     "make_corrector",
     "paper_clip",
     "paper_motion",
+    "profile_for",
     "read_bvh",
     "simulate_pose",
     "write_bvh",
