@@ -33,6 +33,24 @@ def test_same_input_same_vertices_bit_for_bit(komon, standing):
     assert np.array_equal(a.positions_m, b.positions_m)
 
 
+def test_no_cloth_goes_through_the_floor(komon, standing):
+    """The solver had no floor: a 125 cm sleeve (袖丈 within its bounds) hung 20 cm under the
+    feet on the bow, a furisode's 69 cm on the jete's penché. The floor is where the pose's feet
+    stand (Y = 0 here), and the sleeve now lies on it."""
+    from dataclasses import replace
+
+    long = replace(komon, sode_take_m=1.25)
+    sim = ClothSimulation.build(long, standing)
+    assert sim.floor_y_m == 0.0
+    free = sim._inv_mass > 0
+    for f in range(0, 30, 2):
+        sim.step_frame(standing, f, 1 / 30)
+        assert sim._x[free, 1].min() >= 0.0
+    sleeves = [sim.mesh.pieces[n] for n in ("sleeve_l", "sleeve_r")]
+    low = min(float(sim.positions_m[p.start:p.stop, 1].min()) for p in sleeves)
+    assert low < 0.01  # on the floor, not held above it
+
+
 @pytest.mark.parametrize("name", ["komon", "furisode", "yukata"])
 def test_the_skirt_upper_body_and_obi_face_out_of_the_body(standing, name):
     """The normals a viewer takes from the winding (OBJ, PLY, ``normals``) point outward: each

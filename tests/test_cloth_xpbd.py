@@ -13,7 +13,7 @@ ARGS = (  # substep's parameters, in order
     "x", "v", "p", "inv_mass", "pin_idx", "pin_target", "edges", "rest", "compliance", "pull_only",
     "strain_ab", "strain_f", "caps_prev", "caps_now", "cap_radius", "cap_mask", "vert_group", "friction",
     "layer_pairs", "tether", "tether_len", "layer_axis", "layer_gap_m", "layer_reach_m", "h_s", "gravity_y_m_s2",
-    "damping_per_s", "margin_m", "speed_cap_m_s", "drag_per_m",
+    "damping_per_s", "margin_m", "speed_cap_m_s", "drag_per_m", "floor_y_m",
 )
 # the dtypes the simulation passes (one compiled, cached signature)
 INT32 = ("edges", "layer_pairs", "tether")
@@ -37,6 +37,7 @@ def scene(x, **kw) -> dict:
         "layer_pairs": np.zeros((0, 2)), "tether": np.zeros((0, 2)), "tether_len": [],
         "layer_axis": LEG, "layer_gap_m": 0.0, "layer_reach_m": 0.03, "h_s": H, "gravity_y_m_s2": 0.0,
         "damping_per_s": 1.0, "margin_m": MARGIN, "speed_cap_m_s": 1e30, "drag_per_m": 0.0,
+        "floor_y_m": -1e30,
     }
     s.update(kw)
     n_edges = len(s["rest"])
@@ -71,6 +72,25 @@ def test_the_argument_list_is_substeps_own():
     import inspect
 
     assert tuple(inspect.signature(xpbd.substep.py_func).parameters) == ARGS
+
+
+# ---------------------------------------------------------------- the floor
+
+def test_a_vertex_falls_onto_the_floor_and_stays_on_it():
+    s = step(scene([[0.0, 0.05, 0.0], [1.0, 0.05, 0.0]], gravity_y_m_s2=-9.81, floor_y_m=0.02,
+                   inv_mass=[1.0, 0.0]), n=40)
+    assert s["x"][0, 1] == 0.02 and abs(s["v"][0, 1]) < 1e-12  # landed: no speed into the floor
+    assert s["x"][1, 1] == 0.05  # pinned: the floor moves no pin
+    free = step(scene([[0.0, 0.05, 0.0]], gravity_y_m_s2=-9.81), n=40)
+    assert free["x"][0, 1] < -0.1  # no floor by default
+
+
+@pytest.mark.parametrize("friction, slid_m", [(0.0, 0.01), (1.0, 0.0)])
+def test_a_vertex_pushed_into_the_floor_slides_by_its_friction(friction, slid_m):
+    """Moving 1 cm along the floor and 1 cm into it: without friction it slides the whole
+    centimetre; with friction 1 the centimetre's depth holds it (Coulomb, as on a capsule)."""
+    s = step(scene([[0.0, 0.0, 0.0]], v=[moving([0, 0, 0], [0.01, -0.01, 0.0])], floor_y_m=0.0, friction=friction))
+    assert s["x"][0] == pytest.approx([slid_m, 0.0, 0.0], abs=1e-15)
 
 
 # ---------------------------------------------------------------- prediction

@@ -38,7 +38,14 @@ from kitsuke.cloth.mesh import (
     RestBody,
     build_garment_mesh,
 )
-from kitsuke.core.body_pose import KP, BodyPose, legs_straightened, pelvis_frames, waist_frames
+from kitsuke.core.body_pose import (
+    KP,
+    BodyPose,
+    floor_framed_m,
+    legs_straightened,
+    pelvis_frames,
+    waist_frames,
+)
 from kitsuke.errors import KitsukeInputError
 
 SKIRT_GROUP, SLEEVE_GROUP = 0, 1
@@ -49,6 +56,7 @@ _SLEEVE_CAPS = ("pelvis", "torso", "thigh_l", "thigh_r", "shank_l", "shank_r")
 AIR_DENSITY_KG_M3 = 1.2
 SOLVER_FPS = 30.0  # the solver's frame rate: ``substeps`` are per 1/30 s, compliance set for it
 SOLVER_FRAME_S = 1.0 / SOLVER_FPS
+NO_FLOOR_M = -1e30  # ``ClothSimulation.floor_y_m`` of a simulation built without a pose: no floor
 SUBSTEP_SLACK = 0.02  # how much longer than the tuned substep one may be (``SolverSettings.substeps_for``)
 LAYER_GAP_M = 0.5 * THICKNESS_M  # the least radial gap kept between the over-front and the under-front
 LAYER_REACH_M = 0.03  # a front pair slid further apart than this across the radius is not held in order
@@ -328,6 +336,7 @@ class ClothSimulation:
         ], dtype=np.int64)
         self._caps_prev: np.ndarray | None = None  # capsules and pin targets of the last pose
         self._pins_prev: np.ndarray | None = None
+        self.floor_y_m = NO_FLOOR_M  # ``build`` puts it where the pose's feet stand (``floor_framed_m``)
         self.resets = 0
         self.frames = 0
         samples_t = np.linspace(0.2, 1.0, 6)
@@ -369,6 +378,7 @@ class ClothSimulation:
         check_fit(garment, cbody, rest, hint)
         mesh = build_garment_mesh(garment, rest, **mesh_options)
         sim = cls(garment, cbody, rest, mesh, settings)
+        sim.floor_y_m = floor_framed_m(pose.keypoints_m)  # Y = 0, or where the clip's feet stand
         first = pose.keypoints_m[0]
         stand = legs_straightened(first)
         legs = [KP[f"{j}_{s}"] for j in ("knee", "ankle") for s in "lr"]
@@ -614,7 +624,7 @@ class ClothSimulation:
                 m.edges, m.edge_rest_m, self._compliance, self._pull_only, self._strain_ab, self._strain_f,
                 cp, cn, self.body.radii_m, self._cap_mask, self._group, self.garment.friction,
                 m.layer_pairs, m.tethers, self._tether_len, axis, LAYER_GAP_M, LAYER_REACH_M,
-                h, s.gravity_m_s2, s.damping_per_s, s.margin_m, s.speed_cap_m_s, drag,
+                h, s.gravity_m_s2, s.damping_per_s, s.margin_m, s.speed_cap_m_s, drag, self.floor_y_m,
             )
         finite = bool(np.isfinite(self._x).all())
         speed = float(np.sqrt((self._v ** 2).sum(axis=1).max())) if finite else float("inf")

@@ -138,6 +138,7 @@ def substep(
     margin_m: float,
     speed_cap_m_s: float,
     drag_per_m: float,
+    floor_y_m: float = -1e30,
 ) -> None:
     """Advance positions ``x`` (N, 3) and velocities ``v`` (N, 3) by one substep of ``h_s`` seconds.
 
@@ -192,6 +193,11 @@ def substep(
         are not touched. A hem vertex whipped by a kick otherwise carried a
         30 m/s velocity out of the strain limiting (the corrected Daz kick,
         frame 656) and the guard had to reset the cloth.
+    floor_y_m
+        The floor's height, metres: no free vertex goes below it, and one on it
+        slides with the fabric's ``friction`` (as on a capsule). Without it a
+        furisode's sleeves hung 69 cm through the floor on the jete's penché,
+        a komon's 21 cm. The default is no floor.
     """
     n = x.shape[0]
     keep = damping_per_s ** h_s
@@ -240,6 +246,15 @@ def substep(
     for i in range(n):
         if inv_mass[i] == 0.0:
             continue
+        depth = floor_y_m - p[i, 1]
+        if depth > 0.0:  # the floor: straight up, and Coulomb friction on the move along it
+            p[i, 1] = floor_y_m
+            tx, tz = p[i, 0] - x[i, 0], p[i, 2] - x[i, 2]
+            tl = math.sqrt(tx * tx + tz * tz)
+            if tl > 1e-12:
+                f = min(1.0, friction * depth / tl)
+                p[i, 0] -= f * tx
+                p[i, 2] -= f * tz
         mask = cap_mask[vert_group[i]]
         for c in range(nc):
             if not (mask >> c) & 1:
@@ -342,6 +357,10 @@ def substep(
                     pulled = True
         if not pulled:  # nothing over the limit: later sweeps would change nothing either
             break
+    if floor_y_m > -1e29:  # the sweeps pull a vertex on the floor a few millimetres under it again
+        for i in range(n):
+            if inv_mass[i] > 0.0 and p[i, 1] < floor_y_m:
+                p[i, 1] = floor_y_m
     # 6. velocities
     inv_h = 1.0 / h_s
     cap2 = speed_cap_m_s * speed_cap_m_s
