@@ -793,15 +793,17 @@ def test_the_provisional_profile_is_no_note_about_another_garment(capsys):
     assert err.count("\n") == 1 and "acquired for komon on body L; this run dresses komon on body M" in err
 
 
-def test_a_full_disk_names_the_output_it_could_not_write(tmp_path):
+@pytest.mark.parametrize("suffix", [".png", ".jpg"])
+def test_a_full_disk_names_the_output_it_could_not_write(tmp_path, suffix):
     """An encoder's failed write carries no file name: the line read "kitsuke: No space left on
-    device", naming nothing. A file-size limit fails the write the same way (EFBIG)."""
+    device", naming nothing. A file-size limit fails the write the same way (EFBIG). Pillow's
+    JPEG encoder lost the failed write: a truncated photo renamed into place, "wrote", exit 0."""
     from tests.paths import IMAGES
 
-    out = tmp_path / "dressed.png"
+    out = tmp_path / f"dressed{suffix}"
     code = ("import resource, signal, sys; signal.signal(signal.SIGXFSZ, signal.SIG_IGN); "
-            "resource.setrlimit(resource.RLIMIT_FSIZE, (100_000, resource.getrlimit(resource.RLIMIT_FSIZE)[1])); "
-            "from kitsuke.cli import main; sys.exit(main(sys.argv[1:]))")
+            "resource.setrlimit(resource.RLIMIT_FSIZE, (20_000, resource.getrlimit(resource.RLIMIT_FSIZE)[1])); "
+            "from kitsuke.cli import main; sys.exit(main(sys.argv[1:]))")  # the photo dressed: 60-110 kB
     proc = subprocess.run([sys.executable, "-c", code, "image", str(IMAGES / "messi5.jpg"), "-o", str(out)],
                           capture_output=True, text=True, timeout=300, check=False)
     assert proc.returncode == 2, proc.stderr

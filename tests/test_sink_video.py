@@ -212,6 +212,27 @@ def test_write_image_writes_the_format_its_suffix_names(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a.JPG", "b.png"]
 
 
+@pytest.mark.parametrize("name", ["a.jpg", "b.png"])
+def test_pictures_are_encoded_in_memory_then_written_by_python(tmp_path, monkeypatch, name):
+    """Pillow's JPEG encoder writes to the file itself and lost a failed write: on a full disk
+    (a 64 kB tmpfs) a truncated photo was renamed into place and the command said "wrote", exit
+    0; PNG's printed a traceback after the line. Encoded to bytes, Python's own write raises."""
+    import imageio.v3 as iio
+
+    from kitsuke.sink.video import write_image
+
+    seen = []
+    real = iio.imwrite
+
+    def imwrite(uri, *args, **kw):
+        seen.append(uri)
+        return real(uri, *args, **kw)
+
+    monkeypatch.setattr(iio, "imwrite", imwrite)
+    write_image(tmp_path / name, np.zeros((8, 8, 3), np.uint8))
+    assert seen == ["<bytes>"] and (tmp_path / name).stat().st_size > 0
+
+
 def test_a_video_is_not_written_under_a_picture_s_name(tmp_path):
     """dress_video('in.mp4', 'out.png', ...) wrote an MP4 named .png (the CLI refused it; the API did not)."""
     with pytest.raises(KitsukeInputError, match=r"a video is written as \.mp4, \.m4v, \.mov; name it so"):

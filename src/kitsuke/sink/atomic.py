@@ -262,6 +262,14 @@ def staged_folder(path: str | os.PathLike, replaces: tuple[str, ...] = ()) -> It
         _remove_empty(made)  # only if empty: nothing of anyone else's is removed
 
 
+def write_bytes_atomic(path: str | os.PathLike, data: bytes) -> None:
+    """Write ``data`` to ``path`` atomically, by Python's own file calls: an encoder that writes
+    to the file itself can lose a failed write (Pillow's JPEG on a full disk: a truncated photo
+    renamed into place, exit 0), so pictures are encoded in memory first."""
+    with atomic_path(path) as tmp:
+        tmp.write_bytes(data)
+
+
 def write_text_atomic(path: str | os.PathLike, text: str) -> None:
     """Write ``text`` (UTF-8) to ``path`` atomically."""
     with atomic_path(path) as tmp:

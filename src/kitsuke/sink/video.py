@@ -25,7 +25,7 @@ from kitsuke import mp4
 from kitsuke.core.timing import rate_meant
 from kitsuke.errors import KitsukeInputError, video_read_error
 from kitsuke.signals import held
-from kitsuke.sink.atomic import atomic_path
+from kitsuke.sink.atomic import atomic_path, write_bytes_atomic
 
 
 def _as_rgb(frame: np.ndarray, size: tuple[int, int]) -> np.ndarray:
@@ -240,8 +240,7 @@ def write_png(path: str | os.PathLike, image: np.ndarray) -> Path:
     if a.ndim not in (2, 3) or a.dtype != np.uint8 or (a.ndim == 3 and a.shape[2] not in (3, 4)):
         raise ValueError(f"image must be (H, W[, 3|4]) uint8, got {a.shape} {a.dtype}")
     target = Path(path)
-    with atomic_path(target) as tmp:
-        iio.imwrite(tmp, a, extension=".png")
+    write_bytes_atomic(target, iio.imwrite("<bytes>", a, extension=".png"))  # encoded in memory: see there
     return target
 
 
@@ -273,8 +272,7 @@ def write_image(path: str | os.PathLike, image: np.ndarray) -> Path:
     if a.ndim != 3 or a.dtype != np.uint8 or a.shape[2] != 3:
         raise ValueError(f"a JPEG image must be (H, W, 3) uint8, got {a.shape} {a.dtype}")
     target = Path(path)
-    with atomic_path(target) as tmp:
-        iio.imwrite(tmp, a, extension=".jpg", quality=95)
+    write_bytes_atomic(target, iio.imwrite("<bytes>", a, extension=".jpg", quality=95))
     return target
 
 

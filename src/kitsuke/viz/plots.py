@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 import os
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -18,7 +19,7 @@ from kitsuke.correction.foot_turn import toe_floor_m
 from kitsuke.correction.metrics import TRACKED, largest_steps_m, local_budget_m, local_step_ratio
 from kitsuke.correction.profile import ConstraintProfile
 from kitsuke.correction.result import CorrectionResult
-from kitsuke.sink.atomic import atomic_path
+from kitsuke.sink.atomic import write_bytes_atomic
 
 _LEVELS = (("knee", KNEE), ("ankle", ANKLE))
 COLOURS = {"paper": "tab:red", "paper-literal": "tab:orange", "per-frame": "tab:green", "clamp": "tab:purple"}
@@ -114,9 +115,11 @@ def draw_legs(ax: Axes, keypoints_m: np.ndarray, axis: int, centre_m: float, leg
 
 
 def save_png(fig: Figure, path: str | os.PathLike, dpi: int = 110) -> None:
-    """``fig`` as a PNG at ``path``, written to a temporary name and renamed."""
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=dpi)
+    """``fig`` as a PNG at ``path``, encoded in memory, written to a temporary name and renamed
+    (``write_bytes_atomic``)."""
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi)
+    write_bytes_atomic(path, buf.getvalue())
 
 
 def plot_floor(
