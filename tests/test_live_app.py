@@ -262,29 +262,47 @@ def test_the_try_on_corrects_with_the_profile_it_is_given(gl_context):
 
 
 def test_the_live_keys(tmp_path, gl_context, capsys, photos, observations):
-    from kitsuke.live.app import Dresser, LiveState, TryOnOptions, _on_key
+    """Each live key does what it names, not only its flag. c must swap the corrected panel's
+    corrector too: a flag flipped over the old corrector went on correcting with "correction off"
+    on screen. g must cut the new garment's cloth: the old one's cloth went on under the new name.
+    p must put the next pattern's texture on: a new look of the garment's own pattern changed
+    nothing on screen. The raw panel never corrects."""
+    from kitsuke.live.app import PATTERNS, Dresser, LiveState, TryOnOptions, _on_key
+    from kitsuke.render.scene import Look
 
     dresser = Dresser(TryOnOptions(compare=True), ctx=gl_context)
     state = LiveState(screenshot_dir=tmp_path)
     image = np.zeros((8, 8, 3), np.uint8)
+    h, w = photos["basketball1"].shape[:2]
     try:
+        assert dresser.calibrate([observations["basketball1"]] * 15, w, h)
+        dresser.step(photos["basketball1"], 0.0, observations["basketball1"])  # the komon's cloth cut
+        assert dresser.corrected.sim.garment.name == dresser.raw.sim.garment.name == "komon"
+        assert dresser.corrected._corrector.name == "paper" and dresser.raw._corrector.name == "none"
         _on_key("c", dresser, state, image)
         assert dresser.corrected.correct is False and dresser.raw.correct is False  # the raw one stays raw
+        assert dresser.corrected._corrector.name == "none" and dresser.raw._corrector.name == "none"
         _on_key("c", dresser, state, image)
         assert dresser.corrected.correct is True and dresser.raw.correct is False
+        assert dresser.corrected._corrector.name == "paper" and dresser.raw._corrector.name == "none"
         _on_key("g", dresser, state, image)
         assert dresser.corrected.garment.name == dresser.raw.garment.name == "furisode"
+        assert dresser.corrected.sim is None and dresser.raw.sim is None  # cut again on the next frame
+        furisode = dresser.corrected.garment
+        assert PATTERNS[1] is not None and PATTERNS[1] != furisode.pattern  # p shows another pattern
         look = dresser.corrected.look
         _on_key("p", dresser, state, image)
         assert state.pattern == 1 and dresser.corrected.look is not look
+        wanted = Look.of(furisode, PATTERNS[1]).kimono.pattern
+        for t in dresser.tryons():
+            assert np.array_equal(t.look.kimono.pattern, wanted)
+            assert not np.array_equal(t.look.kimono.pattern, look.kimono.pattern)
         for key, flag in (("d", "debug"), ("m", "mirror")):
             before = getattr(dresser.corrected, flag)
             _on_key(key, dresser, state, image)
             assert getattr(dresser.corrected, flag) is not before and getattr(dresser.raw, flag) is not before
         _on_key("f", dresser, state, image)
         assert state.stats
-        h, w = photos["basketball1"].shape[:2]
-        assert dresser.calibrate([observations["basketball1"]] * 15, w, h)
         assert dresser.corrected.fit is not None and dresser.raw.rig is not None
         _on_key("r", dresser, state, image)
         assert dresser.corrected.fit is None and dresser.raw.fit is None and dresser.raw.rig is None
