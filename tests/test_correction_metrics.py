@@ -155,3 +155,111 @@ def test_the_mean_swing_is_the_same_whatever_units_the_file_is_written_in(tmp_pa
         lower = lower_body_from_motion(clip.motion, clip.mapping)
         means.append(evaluate(lower, make_corrector("paper", profile).correct(lower), profile).mean_angle_deg)
     assert means[0] > 5.0 and means[0] == pytest.approx(means[1], abs=0.01), means
+
+
+def _standing(frames: int, knee_sep_m: float = 0.16, ankle_sep_m: float = 0.16) -> np.ndarray:
+    """(F, 11, 3) a hand-built stance facing +Z (lateral +X): hips 0.9 m up and 0.2 m apart, knees
+    0.5 m up, ankles 0.1 m up, each pair ``*_sep_m`` apart straight across (θ = 0); heels and toes
+    on the ankles."""
+    from kitsuke.core.lower_body import ANKLE, HEEL, HIP, KNEE, PELVIS, TOE
+
+    pose = np.zeros((11, 3))
+    pose[PELVIS] = [0.0, 0.9, 0.0]
+    for s, sign in (("l", 1.0), ("r", -1.0)):
+        pose[HIP[s]] = [sign * 0.1, 0.9, 0.0]
+        pose[KNEE[s]] = [sign * knee_sep_m / 2, 0.5, 0.0]
+        pose[ANKLE[s]] = pose[HEEL[s]] = pose[TOE[s]] = [sign * ankle_sep_m / 2, 0.1, 0.0]
+    return np.repeat(pose[None], frames, axis=0)
+
+
+def _hand_result(positions_m, rotvec_rad=None, unreachable=None, method="hand"):
+    from kitsuke.correction.result import CorrectionResult
+
+    f = len(positions_m)
+    return CorrectionResult(
+        method, positions_m,
+        np.zeros((f, 4, 3)) if rotvec_rad is None else rotvec_rad,
+        np.zeros(f, dtype=bool),
+        np.zeros((f, 2), dtype=bool) if unreachable is None else unreachable,
+    )
+
+
+def test_outside_counts_the_knees_as_well_as_the_ankles(profile):
+    """Knees spread 12 cm past K's width straight across, with the ankles inside, lie 6 cm out
+    (half the excess separation, each knee on K's major axis): a measure that dropped the knee
+    term read the frame as inside. The ankles' own excess counts on the frame where only they
+    are out, and raw_max_outside_m carries the raw clip's worst, not 0."""
+    from kitsuke.core.lower_body import LowerBody
+
+    e_knee, e_ankle = float(profile.knee.E(0.0)), float(profile.ankle.E(0.0))
+    knees_out = _standing(1, knee_sep_m=e_knee + 0.12, ankle_sep_m=0.16)
+    ankles_out = _standing(1, knee_sep_m=0.16, ankle_sep_m=e_ankle + 0.08)
+    inside = _standing(1)
+    pos = np.concatenate([inside, knees_out, ankles_out])
+    out = outside_m(pos, profile)
+    assert out[1] == pytest.approx(0.06, abs=1e-12) and out[2] == pytest.approx(0.04, abs=1e-12)
+    assert out[0] == pytest.approx(0.5 * (0.16 - min(e_knee, e_ankle)), abs=1e-12) and out[0] < 0
+    raw = LowerBody(pos, np.array([True] * 4 + [False] * 2 + [True] * 3 + [False] * 2), 0.1)
+    rep = evaluate(raw, _hand_result(np.concatenate([inside, inside, ankles_out])), profile)
+    assert rep.raw_violation_frames == 2 and rep.raw_max_outside_m == pytest.approx(0.06, abs=1e-12)
+    assert rep.violation_frames == 1 and rep.max_outside_m == pytest.approx(0.04, abs=1e-12)
+
+
+def test_the_report_figures_on_a_hand_built_clip(profile):
+    """Every figure of a hand-built 5-frame clip, against values worked out here, so that none can
+    be a constant: the left leg swings forward raw by 1, 2, 3, 4 cm a frame (1 m/s² at 0.1 s a
+    frame), corrected by 1, 3, 1, 0 cm (2 m/s²: accel_ratio 2, step_ratio 0.75); the corrected
+    frames 2-4 swing 10°, 30° and 20° (mean 20°, max 30°, not the mean's); frame 0, untouched,
+    has its pelvis 11 mm off (the untouched deviation is its mean over the 2 untouched frames'
+    11 slots); two frames have a leg beyond reach; the velocity correlation is numpy's Pearson
+    coefficient of the two clips' knee and ankle velocities, not its square."""
+    from kitsuke.core.lower_body import ANKLE, KNEE, PELVIS, LowerBody
+
+    dt = 0.1
+    raw_pos = _standing(5)
+    cor_pos = raw_pos.copy()
+    for j in (KNEE["l"], ANKLE["l"]):
+        raw_pos[:, j, 2] = [0.0, 0.01, 0.03, 0.06, 0.10]
+        cor_pos[:, j, 2] = [0.0, 0.01, 0.04, 0.05, 0.05]
+    cor_pos[0, PELVIS, 0] += 0.011
+    rotvec = np.zeros((5, 4, 3))
+    rotvec[2, 0, 0] = np.radians(10.0)
+    rotvec[3, 1, 1] = np.radians(30.0)
+    rotvec[4, 2, 2] = -np.radians(20.0)
+    unreachable = np.zeros((5, 2), dtype=bool)
+    unreachable[1, 0] = unreachable[3, 0] = unreachable[3, 1] = True
+    raw = LowerBody(raw_pos, np.array([True] * 4 + [False] * 2 + [True] * 3 + [False] * 2), dt)
+    rep = evaluate(raw, _hand_result(cor_pos, rotvec, unreachable), profile)
+
+    assert rep.frames == 5 and rep.violation_frames == rep.raw_violation_frames == 0
+    assert rep.raw_max_step_m == pytest.approx(0.04, abs=1e-12) and rep.max_step_m == pytest.approx(0.03, abs=1e-12)
+    assert rep.step_ratio == pytest.approx(0.75, rel=1e-9)
+    assert rep.raw_max_accel_m_s2 == pytest.approx(1.0, rel=1e-9) and rep.max_accel_m_s2 == pytest.approx(2.0, rel=1e-9)
+    assert rep.accel_ratio == pytest.approx(2.0, rel=1e-9)
+    tracked = [KNEE["l"], KNEE["r"], ANKLE["l"], ANKLE["r"]]
+    v_raw = np.diff(raw_pos[:, tracked], axis=0).ravel()
+    v_cor = np.diff(cor_pos[:, tracked], axis=0).ravel()
+    r = np.corrcoef(v_raw, v_cor)[0, 1]
+    assert 0.2 < r < 0.9  # neither 1 nor its own square
+    assert rep.velocity_correlation == pytest.approx(r, rel=1e-12)
+    assert rep.untouched_deviation_m == pytest.approx(0.011 / 22, rel=1e-12)
+    assert rep.corrected_share == pytest.approx(0.6)
+    assert rep.mean_angle_deg == pytest.approx(20.0, rel=1e-12) and rep.max_angle_deg == pytest.approx(30.0, rel=1e-12)
+    assert rep.unreachable_frames == 2
+    assert rep.above_pivot_frames == 0
+
+
+def test_a_knee_above_its_hip_or_an_ankle_above_its_knee_is_counted(profile):
+    """above_pivot_frames counts the frames where a knee is over 1 cm above its hip or an ankle
+    over 1 cm above its knee, on either side (a kick past the horizontal); a knee within the
+    centimetre is not counted. It read 0 whatever the poses would pass unseen."""
+    from kitsuke.core.lower_body import ANKLE, KNEE, LowerBody
+
+    pos = _standing(5)
+    cor = pos.copy()
+    cor[0, KNEE["l"], 1] = 0.905  # 5 mm above the hip: within the tolerance
+    cor[1, ANKLE["l"], 1] = 0.55  # the left ankle 5 cm above its knee
+    cor[3:, KNEE["r"], 1] = 0.92  # the right knee 2 cm above its hip
+    raw = LowerBody(pos, np.array([True] * 4 + [False] * 2 + [True] * 3 + [False] * 2), 0.1)
+    assert evaluate(raw, _hand_result(cor), profile).above_pivot_frames == 3
+    assert evaluate(raw, _hand_result(pos), profile).above_pivot_frames == 0
