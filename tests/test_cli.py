@@ -205,15 +205,30 @@ def test_missing_file(tmp_path):
 
 
 def test_demo_writes_the_experiment(tmp_path):
+    """The demo's report, plots, video and both BVHs per motion. Its corrected.bvh, read back, is
+    the corrected motion: no frame with a knee or ankle outside K, where its raw.bvh has many (the
+    raw clip written under the corrected name passed, the file only checked to exist)."""
+    from kitsuke.core.lower_body import lower_body_from_motion
+    from kitsuke.correction.metrics import VIOLATION_TOL_M, outside_m
+    from kitsuke.correction.profile import load_profile
+    from kitsuke.source.bvh import read_bvh
+
     r = run("demo", "-o", tmp_path / "demo")
     assert r.returncode == 0, r.stderr
     rep = json.loads((tmp_path / "demo" / "report.json").read_text())
     assert set(rep["motions"]) == {"side_spread", "front_lift"}
+    profile = load_profile()
+    assert rep["profile"] == profile.name
     for name in rep["motions"]:
         paper = rep["motions"][name][0]
         assert paper["method"] == "paper" and paper["violation_frames"] == 0
         assert (tmp_path / "demo" / name / "floor.png").exists()
-        assert (tmp_path / "demo" / name / "corrected.bvh").exists()
+        raw, cor = (read_bvh(tmp_path / "demo" / name / f"{how}.bvh") for how in ("raw", "corrected"))
+        raw_m, cor_m = (lower_body_from_motion(c.motion, c.mapping).positions_m for c in (raw, cor))
+        assert raw_m.shape == cor_m.shape
+        raw_out, cor_out = (int((outside_m(p, profile) > VIOLATION_TOL_M).sum()) for p in (raw_m, cor_m))
+        assert raw_out == paper["raw_violation_frames"] > 10 and cor_out == 0, (name, raw_out, cor_out)
+        assert np.abs(cor_m - raw_m).max() > 0.05
     # the video, staged in the folder with the rest, is put beside it once the folder is in place
     assert (tmp_path / "demo.mp4").stat().st_size > 0 and not (tmp_path / "demo" / ".demo_video.mp4").exists()
 
