@@ -7,6 +7,7 @@ import subprocess
 import sys
 
 import imageio.v3 as iio
+import numpy as np
 import pytest
 
 from tests.paths import CLIPS, IMAGES, MOCAP, REPO
@@ -24,21 +25,44 @@ def _run(script: str, *args: str) -> str:
     return proc.stdout
 
 
+def _outside_frames_and_move(written, source) -> tuple[int, int, float]:
+    """A corrected BVH read back against its source clip: frames with a knee or ankle outside K
+    (over the metrics' 1 cm), the source's, and how far the written legs moved from it, metres."""
+    from kitsuke import load_profile, lower_body_from_motion, read_bvh
+    from kitsuke.correction.metrics import VIOLATION_TOL_M, outside_m
+
+    back = read_bvh(written)
+    got, raw = (lower_body_from_motion(c.motion, c.mapping).positions_m for c in (back, source))
+    assert got.shape == raw.shape
+    profile = load_profile()
+    n_got, n_raw = (int((outside_m(p, profile) > VIOLATION_TOL_M).sum()) for p in (got, raw))
+    return n_got, n_raw, float(np.abs(got - raw).max())
+
+
 def test_correct_bvh_puts_the_front_lift_inside_k_and_writes_a_bvh_that_reads_back(tmp_path):
-    from kitsuke import read_bvh
+    """The front lift breaks K raw and not corrected, and the BVH written is the corrected motion:
+    read back, no frame outside K and the legs moved from the raw (the raw clip written passed,
+    the file only read back for its frame count)."""
+    from kitsuke import paper_clip
 
     out = _run("correct_bvh.py", "-o", str(tmp_path))
     none, paper = (re.search(rf"^{m}\s*: (\d+) of (\d+) frames outside K", out, re.MULTILINE) for m in ("none", "paper"))
     assert int(none.group(1)) > 0 and int(paper.group(1)) == 0  # the lift breaks K raw, not corrected
-    back = read_bvh(tmp_path / "corrected.bvh")
-    assert back.motion.n_frames == int(paper.group(2))
+    n_back, n_raw, moved = _outside_frames_and_move(tmp_path / "corrected.bvh", paper_clip("front_lift"))
+    assert n_raw == int(none.group(1)) and n_back == 0 and moved > 0.05, (n_raw, n_back, moved)
 
 
 def test_correct_bvh_takes_a_shared_clip(tmp_path):
+    """The Daz kick corrected from its file: the BVH written, read back, has no frame outside K,
+    where the clip has many, and is not the input rewritten."""
+    from kitsuke import read_bvh
+
     clip = next(p for p in CLIPS if p.stem == "cmu_135_04_front_kick_daz")
     out = _run("correct_bvh.py", str(clip), "-o", str(tmp_path))
     assert re.search(r"^paper: 0 of 1317 frames outside K", out, re.MULTILINE)
-    assert (tmp_path / "corrected.bvh").stat().st_size > clip.stat().st_size // 2
+    raw_frames = re.search(r"^none : (\d+) of 1317 frames outside K", out, re.MULTILINE)
+    n_back, n_raw, moved = _outside_frames_and_move(tmp_path / "corrected.bvh", read_bvh(clip))
+    assert n_raw == int(raw_frames.group(1)) > 0 and n_back == 0 and moved > 0.05, (n_raw, n_back, moved)
 
 
 def test_stream_equals_the_whole_clip_correction():
