@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import imageio.v3 as iio
 
 from kitsuke.acquisition.report import limit_directions, plot_limits, plot_reach, plot_regions
@@ -9,7 +11,25 @@ from tests.test_acquisition_acquire import coarse_local  # noqa: F401 (fixture)
 from tests.test_acquisition_sweep import COARSE
 
 
-def test_regions_and_limits_pictures_are_written(coarse_local, tmp_path):  # noqa: F811
+def test_regions_and_limits_pictures_are_written(coarse_local, tmp_path, monkeypatch):  # noqa: F811
+    """The three pictures are written at their sizes, and the regions and reach pictures draw both
+    legs, read off the figures as saved: per level, the regions one marks each swept direction's
+    boundary of the right leg (circles) and of the left (triangles) where the sweep found it,
+    and the reach one outlines each leg about its own hip at the reach acquired. A picture
+    drawing one leg only passed, its pixels checked only for something drawn."""
+    import numpy as np
+
+    from kitsuke.correction.profile import LEVELS
+    from kitsuke.viz import plots
+
+    saved = {}
+    save_png = plots.save_png
+
+    def recording(fig, path, dpi=110):
+        saved[Path(path).name] = fig
+        save_png(fig, path, dpi=dpi)
+
+    monkeypatch.setattr(plots, "save_png", recording)
     plot_regions(coarse_local, tmp_path / "regions.png")
     plot_reach(coarse_local.profile, "M", tmp_path / "reach.png")
     plot_limits(coarse_local, tmp_path / "limits.png", phis_deg=(90.0, 270.0), settings=COARSE)
@@ -21,6 +41,24 @@ def test_regions_and_limits_pictures_are_written(coarse_local, tmp_path):  # noq
     reach = iio.imread(tmp_path / "reach.png")
     assert reach.shape[:2] == (540, 1100) and reach[..., :3].std() > 10
     assert sorted(p.name for p in tmp_path.iterdir()) == ["limits.png", "reach.png", "regions.png"]  # no temporary
+
+    for ax, level in zip(saved["regions.png"].axes, LEVELS, strict=True):
+        for side, marker in (("r", "o"), ("l", "^")):
+            drawn = np.array([ln.get_xydata()[0] for ln in ax.get_lines()
+                              if ln.get_marker() == marker and len(ln.get_xdata()) == 1])
+            swept = -np.array([d.boundary_m for d in coarse_local.directions[level][side]])
+            assert drawn.shape == swept.shape and len(swept) > 2, (level, side)
+            np.testing.assert_allclose(np.sort(drawn, axis=0), np.sort(swept, axis=0), atol=1e-12)
+    colours = {"r": "#c0392b", "l": "#2471a3"}
+    for ax, level in zip(saved["reach.png"].axes, LEVELS, strict=True):
+        acquired = coarse_local.profile.level(level).reach
+        for side, colour in colours.items():
+            lines = [ln for ln in ax.get_lines() if ln.get_color() == colour]
+            (hip,) = [ln.get_xydata()[0] for ln in lines if ln.get_marker() == "+"]
+            assert hip[0] > 0 if side == "l" else hip[0] < 0  # lateral: the wearer's left +
+            (solid,) = [ln.get_xydata() for ln in lines if ln.get_linestyle() == "-" and ln.get_marker() != "+"]
+            np.testing.assert_allclose(np.linalg.norm(solid - hip, axis=1), acquired.R_m[side], atol=1e-9)
+            assert sum(ln.get_linestyle() == "--" for ln in lines) == 1  # the bridged inward half
 
 
 def test_every_criterion_that_ends_a_direction_has_its_colour():
