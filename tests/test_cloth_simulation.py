@@ -473,3 +473,43 @@ def test_a_step_of_no_time_is_refused(komon, standing, dt):
     with pytest.raises(ValueError, match="dt_s"):
         sim.step(standing.keypoints_m[0], dt)
     np.testing.assert_array_equal(sim.positions_m, before)
+
+
+def test_the_leg_measure_samples_the_legs_surfaces(komon, standing):
+    """The leg-outside-cloth measure looks at points on the thighs' and shanks' surfaces: for hand-set
+    capsules (one leg straight down, the other thigh slanted and its shank straight out sideways),
+    every sample lies at its capsule's radius from the capsule's axis, in 6 rings of 8 evenly
+    around the axis between the capsule's ends, reaching its far end; ``side`` keeps that leg's two
+    capsules. Samples at half the radius, inside the leg, read a leg poking through as covered."""
+    from kitsuke.cloth.body import CAPSULE, CAPSULES
+
+    sim = ClothSimulation.build(komon, standing)
+    caps = np.zeros((len(CAPSULES), 2, 3))
+    caps[:, 1, 1] = 1.0  # the other capsules: anything
+    axes = {
+        "thigh_l": ([0.1, 0.9, 0.0], [0.18, 0.52, 0.15]),
+        "shank_l": ([0.18, 0.52, 0.15], [0.2, 0.1, 0.05]),
+        "thigh_r": ([-0.1, 0.9, 0.0], [-0.1, 0.48, 0.0]),
+        "shank_r": ([-0.1, 0.48, 0.0], [-0.52, 0.48, 0.0]),  # along -X: the other reference axis
+    }
+    for name, (a, b) in axes.items():
+        caps[CAPSULE[name]] = [a, b]
+    every = sim.leg_samples_m(caps)
+    assert every.shape == (4 * 48, 3)
+    for side, names in ((None, ("thigh_l", "thigh_r", "shank_l", "shank_r")), ("l", ("thigh_l", "shank_l")),
+                        ("r", ("thigh_r", "shank_r"))):
+        samples = sim.leg_samples_m(caps, side).reshape(len(names), 6, 8, 3)
+        for pts, name in zip(samples, names, strict=True):
+            a, b = np.array(axes[name][0]), np.array(axes[name][1])
+            u = (b - a) / np.linalg.norm(b - a)
+            rel = pts - a
+            along = rel @ u
+            off_axis = np.linalg.norm(rel - along[..., None] * u, axis=-1)
+            np.testing.assert_allclose(off_axis, sim.body.radii_m[CAPSULE[name]], rtol=0, atol=1e-12)
+            rings = along / np.linalg.norm(b - a)  # (6, 8) each ring at one place along the axis
+            np.testing.assert_allclose(rings, rings[:, :1] * np.ones((1, 8)), atol=1e-12)
+            assert np.all(np.diff(rings[:, 0]) > 0.1) and 0.0 <= rings[0, 0] and rings[-1, 0] == pytest.approx(1.0)
+            centre = a + along[..., None] * u
+            spokes = (pts - centre) / sim.body.radii_m[CAPSULE[name]]
+            cos = np.einsum("ij,ij->i", spokes[0], np.roll(spokes[0], -1, axis=0))
+            np.testing.assert_allclose(cos, np.cos(np.pi / 4), atol=1e-12)  # 8 evenly around
