@@ -286,17 +286,19 @@ def test_other_profiles_keep_every_clip_continuous(read_clip, clip_info, name):
 
 
 def test_planted_foot_is_not_swung_after_a_kick(corrected):
-    # Bandai kick: both knees at one height at frame 0, so the paper's rule
-    # picks the standing leg as target; when the right foot kicks up, the
-    # correction hands over to it and the planted left foot stays nearly put
-    # (without the hand-over: 0.30 m off its raw place on average, lifted 0.48 m).
+    """Bandai kick: both knees at one height at frame 0, so the paper's rule picks the standing
+    leg as target; when the right foot kicks up, the correction hands over to it and the planted
+    left foot stays nearly put: 4.6 cm off its raw place on average and never raised above it on
+    the 67 frames the right ankle is 10 cm or more above the left. Without the hand-over the
+    planted foot is swung: 6.9 cm on average, raised up to 1.3 cm (bounds of 10 and 20 cm let
+    that pass)."""
     lower, _, result = corrected("bandai_kick_normal_001")
     raw, out = lower.positions_m, result.positions_m
     planted = raw[:, ANKLE["r"], 1] > raw[:, ANKLE["l"], 1] + 0.10
     assert planted.sum() > 30
     moved = np.linalg.norm(out[planted, ANKLE["l"]] - raw[planted, ANKLE["l"]], axis=1)
-    assert moved.mean() < 0.1, moved.mean()
-    assert (out[planted, ANKLE["l"], 1] - raw[planted, ANKLE["l"], 1]).max() < 0.2
+    assert moved.mean() < 0.055, moved.mean()
+    assert (out[planted, ANKLE["l"], 1] - raw[planted, ANKLE["l"], 1]).max() < 0.005
 
 
 def test_handover_eases_the_let_go_leg_back(corrected):
@@ -305,13 +307,19 @@ def test_handover_eases_the_let_go_leg_back(corrected):
     # steps beyond the raw clip's own largest step meanwhile. (On other clips
     # the let-go leg can be swung again when the new target alone cannot get
     # the pair inside, and the carry grows by that swing: see ``_handoff``.)
+    # A hand-over must happen at all: the runs counted also come from a released leg eased back
+    # (``ease_release``), which this clip has without one. A hand-over is the thigh level's target
+    # going to the other leg, with a carry, on a frame where that leg's raw ankle is lifted clear.
     lower, corrector, _ = corrected("bandai_kick_normal_001")
     corrector.reset()
     raw = lower.positions_m
-    prev, angles, runs = None, [], 0
+    prev, angles, runs, handovers, target = None, [], 0, 0, None
     for i, pose in enumerate(raw):
         out = corrector.step(pose).positions_m
         carry = corrector._carry[0]
+        side, before, target = corrector._target[0], target, corrector._target[0]
+        if carry and before is not None and side not in (None, before):
+            handovers += pose[ANKLE[side], 1] > pose[ANKLE[before], 1] + corrector.lift_margin_m
         if carry:
             angles.append(max(float(np.linalg.norm(v)) for v in carry.values()))
             assert np.linalg.norm(out[LEGS] - prev[LEGS], axis=1).max() <= _max_step(raw), i
@@ -320,7 +328,7 @@ def test_handover_eases_the_let_go_leg_back(corrected):
             assert all(b <= a + 1e-12 for a, b in itertools.pairwise(angles)), angles
             angles = []
         prev = out
-    assert runs >= 1
+    assert runs >= 1 and handovers >= 1, (runs, handovers)
 
 
 # ---------------------------------------------------------------- property tests
