@@ -187,3 +187,47 @@ def test_bad_shapes_and_params_raise():
         f(np.zeros((5, 3)), 0.1)
     with pytest.raises(ValueError):
         OneEuroParams(0.0, 1.0)
+
+
+def test_a_still_joint_keeps_its_own_cutoff_while_another_swings():
+    """One adaptive cutoff per joint: a still, noisy knee keeps its >= 4x jitter drop while the
+    other joint swings 30 cm either way at 1 Hz (up to 1.9 m/s) the whole time. A cutoff shared
+    by all joints (the fastest one's) opened the still knee's filter to the swing: 2x."""
+    ratios = []
+    t = np.arange(300) / FPS
+    swing = np.stack([0.3 * np.sin(2 * np.pi * t), np.full_like(t, 0.5), np.zeros_like(t)], axis=1)
+    true = np.array([0.1, 0.1, 0.05])
+    for seed in range(6):
+        still = true + np.random.default_rng(seed).normal(0.0, NOISE_M, (t.size, 3))
+        f = LandmarkSmoother(DEFAULT)
+        out = np.array([f(np.stack([swing[i], still[i]]), t[i])[1] for i in range(t.size)])
+        ratios.append((still[30:] - true).std() / (out[30:] - true).std())
+    assert np.mean(ratios) >= 4.0, ratios
+
+
+def test_a_joint_held_in_mid_motion_is_released_at_rest():
+    """A joint lost while moving is held with its derivative zeroed: its first step once seen again
+    is the One Euro step of a joint at rest, worked out here (derivative low-passed from 0, cutoff
+    from that), not one with the swing's old speed in it, which opened the cutoff: 4.4 cm instead
+    of 1.6."""
+    f = LandmarkSmoother(hold_s=0.5)
+    other = np.array([0.3, 0.9, 0.0])
+    t = 0.0
+    for i in range(30):  # joint 0 swung along x at 1 m/s for 1 s
+        out = f(np.stack([[i / FPS, 0.0, 0.0], other]), t)
+        t += 1 / FPS
+    held = out[0].copy()
+    for _ in range(5):  # lost (visibility 0) for 5 frames, within hold_s, its estimate thrown away
+        out = f(np.stack([[5.0, 0.0, 0.0], other]), t, np.array([0.0, 1.0]))
+        t += 1 / FPS
+        np.testing.assert_array_equal(out[0], held)
+    seen = held + [0.1, 0.0, 0.0]  # seen again 10 cm on, the way it was going
+    released = f(np.stack([seen, other]), t)[0]
+    dt = 1 / FPS
+
+    def alpha(cutoff_hz):
+        return 1.0 / (1.0 + 1.0 / (2.0 * np.pi * cutoff_hz * dt))
+
+    speed = alpha(DEFAULT.d_cutoff_hz) * 0.1 / dt  # the derivative, low-passed from rest
+    step = alpha(DEFAULT.min_cutoff_hz + DEFAULT.beta_per_m * speed) * 0.1
+    np.testing.assert_allclose(released, held + [step, 0.0, 0.0], rtol=0, atol=1e-12)
