@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from kitsuke.core.lower_body import HIP, KNEE, heading_frames, lower_body_from_motion
+from kitsuke.core.lower_body import HIP, KNEE, LowerBody, heading_frames, lower_body_from_motion
 from kitsuke.core.mapping import find_mapping
 from kitsuke.correction.baselines import METHODS, HipClampCorrector, NoCorrection, make_corrector
 from kitsuke.correction.profile import load_profile
@@ -50,7 +50,25 @@ def test_none_is_identity():
     assert not r.changed.any()
 
 
+def _thigh_angles_deg(positions_m, side):
+    """(F,) flexion (toward forward) and abduction (toward the leg's own side) of ``side``'s
+    hip -> knee direction from straight down, degrees, in the body frame worked out here from
+    the hips: lateral the floor direction right hip -> left hip, forward lateral x up."""
+    lat = positions_m[:, HIP["l"]] - positions_m[:, HIP["r"]]
+    lat[:, 1] = 0.0
+    lat /= np.linalg.norm(lat, axis=1, keepdims=True)
+    fwd = np.cross(lat, [0.0, 1.0, 0.0])
+    out = lat if side == "l" else -lat
+    u = positions_m[:, KNEE[side]] - positions_m[:, HIP[side]]
+    down = -u[:, 1]
+    return (np.degrees(np.arctan2(np.einsum("fi,fi->f", u, fwd), down)),
+            np.degrees(np.arctan2(np.einsum("fi,fi->f", u, out), down)))
+
+
 def test_clamp_keeps_thigh_within_limits():
+    """Each of the clamp's four limits holds, on a motion that goes past it: flexion on the
+    front lift, abduction on the side spread (either leg), extension on a hand-built backward
+    swing. Only flexion was checked: dropping the abduction clamp or the extension limit passed."""
     lower = _lower("front_lift")
     clamp = HipClampCorrector(flexion_max_rad=math.radians(30))
     r = clamp.correct(lower)
@@ -62,6 +80,48 @@ def test_clamp_keeps_thigh_within_limits():
     # The raw lift went far beyond it.
     u0 = lower.positions_m[:, KNEE["r"]] - lower.positions_m[:, HIP["r"]]
     assert np.degrees(np.arctan2(np.einsum("fi,fi->f", u0, fwd), -u0[:, 1])).max() > 70
+
+    spread = _lower("side_spread")
+    default = HipClampCorrector()  # 30° flexion, 10° extension, 15° abduction, 10° adduction
+    r = default.correct(spread)
+    raw_abd = max(_thigh_angles_deg(spread.positions_m, s)[1].max() for s in "lr")
+    assert raw_abd > 25.0  # the raw spread goes well past 15°
+    for s in "lr":
+        flex, abd = _thigh_angles_deg(r.positions_m, s)
+        assert abd.max() <= 15.0 + 1e-6 and abd.min() >= -10.0 - 1e-6, s
+        assert -10.0 - 1e-6 <= flex.min() and flex.max() <= 30.0 + 1e-6, s
+
+    # A backward swing of the right thigh to 40° behind, hand-built: hips 0.2 m apart facing +Z.
+    swing = np.radians(np.linspace(0.0, 40.0, 9))
+    pos = np.zeros((swing.size, 11, 3))
+    for side, x in (("l", 0.1), ("r", -0.1)):
+        hip, n = HIP[side], 5 if side == "l" else 10
+        pos[:, hip] = [x, 0.9, 0.0]
+        phi = swing if side == "r" else np.zeros_like(swing)
+        thigh = np.stack([np.zeros_like(phi), -np.cos(phi), -np.sin(phi)], axis=1) * 0.42
+        pos[:, hip + 1] = pos[:, hip] + thigh  # knee
+        pos[:, hip + 2:n + 1] = (pos[:, hip + 1] + [0.0, -0.42, 0.0])[:, None]  # ankle, heel, toe
+    pos[:, 0] = [0.0, 0.9, 0.0]
+    back = LowerBody(pos, np.ones(11, dtype=bool), 1 / 30)
+    assert _thigh_angles_deg(pos, "r")[0].min() == pytest.approx(-40.0)
+    r = default.correct(back)
+    flex, abd = _thigh_angles_deg(r.positions_m, "r")
+    assert flex.min() == pytest.approx(-10.0, abs=1e-6) and np.abs(abd).max() < 1e-6
+    assert np.array_equal(r.positions_m[:2], pos[:2])  # 0° and 5° behind, within the limit: left as they were
+
+
+def test_paper_literal_re_chooses_the_target_every_frame(read_clip, profile):
+    """paper-literal is the text read literally, the target leg chosen anew on every frame: on the
+    walks it jumps to the other leg mid-correction and the leg let go snaps back, a step over 3x
+    the raw motion's largest (CMU walk 3.6x, Bandai walk 3.7x). Kept sticky, as the default does,
+    it read 1.8x and 1.0x: make_corrector dropping sticky_target=False passed every test."""
+    from kitsuke.correction.metrics import evaluate
+
+    for stem in ("cmu_02_01_walk", "bandai_walk_feminine_001"):
+        clip = read_clip(stem)
+        lower = lower_body_from_motion(clip.motion, clip.mapping)
+        rep = evaluate(lower, make_corrector("paper-literal", profile).correct(lower), profile)
+        assert rep.method == "paper-literal" and rep.step_ratio > 3.0, (stem, rep.step_ratio)
 
 
 def test_unknown_method():
