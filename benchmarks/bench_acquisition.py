@@ -18,20 +18,20 @@ from pathlib import Path
 
 import numpy as np
 
-from benchmarks import positive_int
+from benchmarks import output_folder, positive_int, write_json
 from kitsuke.acquisition.acquire import Job, acquire_many
 from kitsuke.acquisition.sweep import DEFAULT_SWEEP
 from kitsuke.correction.profile import load_profile
-from kitsuke.sink.atomic import write_json_atomic
 
 SHIPPED = Path(__file__).resolve().parents[1] / "src" / "kitsuke" / "correction" / "data" / "komon-M.json"
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="bench_acquisition", description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="out/bench")
     ap.add_argument("--workers", type=positive_int, default=os.cpu_count())
     args = ap.parse_args(argv)
+    out = output_folder(ap.prog, args.out, "bench_acquisition.json") / "bench_acquisition.json"
     t0 = time.perf_counter()
     acq = acquire_many([Job("komon", "M")], settings=DEFAULT_SWEEP, workers=args.workers, progress=True)[0]
     wall = time.perf_counter() - t0
@@ -56,10 +56,9 @@ def main(argv=None) -> int:
     same = {lv: diff[lv] <= tol[lv] and reach_diff[lv] <= tol[lv] for lv in diff}
     for lv in (lv for lv, ok in same.items() if not ok):  # the exit status alone had said it (make bench stops)
         print(f"  {lv}: differs from the shipped profile by more than the bisection tolerance")
-    out = Path(args.out) / "bench_acquisition.json"
-    write_json_atomic(out, {"wall_s": wall, "workers": args.workers, "diff_m": diff,
-                            "reach_diff_m": reach_diff, "tolerance_m": tol, "same_within_tolerance": same,
-                            "machine": platform.platform()})
+    write_json(ap.prog, out, {"wall_s": wall, "workers": args.workers, "diff_m": diff,
+                              "reach_diff_m": reach_diff, "tolerance_m": tol, "same_within_tolerance": same,
+                              "machine": platform.platform()})
     print(f"wrote {out}")
     return 0 if all(same.values()) else 1
 

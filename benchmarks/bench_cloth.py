@@ -27,14 +27,13 @@ from pathlib import Path
 
 import numpy as np
 
-from benchmarks import non_negative_float, positive_float
+from benchmarks import non_negative_float, output_folder, positive_float, write_json
 from kitsuke.cloth.garment import load_garment
 from kitsuke.cloth.run import corrected_pose, simulate_pose, solver_stride
 from kitsuke.cloth.simulation import ClothSimulation
 from kitsuke.core.mapping import find_mapping
 from kitsuke.errors import KitsukeInputError
 from kitsuke.experiment.paper_motions import PAPER_MOTIONS, paper_motion
-from kitsuke.sink.atomic import write_json_atomic
 from kitsuke.source.bvh import read_bvh
 
 MOCAP = Path(__file__).resolve().parents[2] / "shared" / "data" / "mocap"
@@ -151,12 +150,13 @@ def tube_peers(seconds: float) -> list[dict]:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="bench_cloth", description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="out/bench")
     ap.add_argument("--seconds", type=positive_float, default=3.0, help="seconds of each motion (30 fps)")
     ap.add_argument("--soak-minutes", type=non_negative_float, default=1.0, help="looped simulated minutes (issue: 10; 0: none)")
     ap.add_argument("--garment", default="komon")
     args = ap.parse_args(argv)
+    out = output_folder(ap.prog, args.out, "bench_cloth.json") / "bench_cloth.json"
     garment = load_garment(args.garment)
     rows = []
     print(f"garment {garment.name}, first {args.seconds:g} s of each motion, one core")
@@ -195,8 +195,7 @@ def main(argv=None) -> int:
               f"resets {soaked['resets']}, unstable {soaked['unstable']}, NaN {soaked['nan']}, {soaked['wall_s']:.0f} s"
               + (f"; tailored for {', '.join(soaked['tailored'])}" if soaked["tailored"] else ""))
     peers = tube_peers(args.seconds)
-    out = Path(args.out) / "bench_cloth.json"
-    write_json_atomic(out, {
+    write_json(ap.prog, out, {
         "machine": platform.platform(), "python": platform.python_version(), "garment": garment.name,
         "seconds": args.seconds, "motions": rows, "skirt_solver_ms": skirt, "soak": soaked, "peers": peers,
     })

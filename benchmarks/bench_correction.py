@@ -18,16 +18,20 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import argparse
 import platform
+import sys
 import time
 from pathlib import Path
 
+if not __package__:  # run as a file (make bench): the repository root, for the shared `benchmarks`
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
 import numpy as np
 
+from benchmarks import output_folder, write_json
 from kitsuke.core.lower_body import lower_body_from_motion
 from kitsuke.correction import compiled
 from kitsuke.correction.baselines import METHODS, make_corrector
 from kitsuke.correction.profile import load_profile
-from kitsuke.sink.atomic import write_json_atomic
 from kitsuke.source.bvh import read_bvh
 
 MOCAP = Path(__file__).resolve().parents[2] / "shared" / "data" / "mocap"
@@ -66,13 +70,14 @@ def stream_times_us(corrector, lowers) -> np.ndarray:
     return np.array(times)
 
 
-def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="bench_correction", description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="out/bench")
     ap.add_argument("--repeats", type=int, default=5)
-    args = ap.parse_args()
-    if args.repeats < 1:  # run as a file (make bench): no package import for a shared type
+    args = ap.parse_args(argv)
+    if args.repeats < 1:
         ap.error(f"--repeats must be 1 or more, got {args.repeats}")
+    out = output_folder(ap.prog, args.out, "bench_correction.json") / "bench_correction.json"
     profile = load_profile()
     clips = sorted(MOCAP.glob("*.bvh"))
     if not clips:
@@ -150,8 +155,7 @@ def main() -> int:
     print(f"read_bvh {big}: {read_s[big] * 1e3:.0f} ms"
           + (f"; bvhio {bvhio_s:.2f} s ({bvhio_s / read_s[big]:.0f}x)" if bvhio_s else "")
           + (f"; bvh 0.3 {bvh03_s:.1f} s for {BVH03_FRAMES} of its frames" if bvh03_s else ""))
-    out = Path(args.out) / "bench_correction.json"
-    write_json_atomic(out, result)
+    write_json(ap.prog, out, result)
     print(f"wrote {out}")
     return 0
 

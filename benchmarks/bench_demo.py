@@ -14,18 +14,19 @@ import tempfile
 import time
 from pathlib import Path
 
+from benchmarks import output_folder, write_json
 from kitsuke.cli import main as kitsuke_main
-from kitsuke.sink.atomic import write_json_atomic
 
 PHOTOS = Path(__file__).resolve().parents[2] / "shared" / "data" / "images"  # as the Makefile's PHOTOS
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="bench_demo", description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="out/bench")
     ap.add_argument("--photos", default=str(PHOTOS) if PHOTOS.is_dir() else None,
                     help="photos to dress as `make demo` does (default: the shared ones, where present)")
     args = ap.parse_args(argv)
+    out = output_folder(ap.prog, args.out, "bench_demo.json") / "bench_demo.json"
     photos = ["--photos", args.photos] if args.photos else []
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
@@ -37,8 +38,7 @@ def main(argv=None) -> int:
         report = json.loads((Path(tmp) / "demo" / "report.json").read_text())
     render = report.get("cloth_and_render", {})
     print(f"kitsuke demo: {wall:.1f} s in all (goal 120 s); video part {render.get('total_s')} s")
-    out = Path(args.out) / "bench_demo.json"
-    write_json_atomic(out, {"wall_s": wall, "render": render, "photos": args.photos, "machine": platform.platform()})
+    write_json(ap.prog, out, {"wall_s": wall, "render": render, "photos": args.photos, "machine": platform.platform()})
     print(f"wrote {out}")
     return rc
 

@@ -27,10 +27,10 @@ Prints two tables, writes JSON.
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 import numpy as np
 
+from benchmarks import output_folder, write_json
 from benchmarks.bench_cloth import motions
 from kitsuke.core.lower_body import ANKLE, PELVIS, TOE, lower_body_from_motion
 from kitsuke.correction.floor import ankle_floor_m, floor_fix, floor_lift_m, lower_ankle_y_m, raised
@@ -38,7 +38,6 @@ from kitsuke.correction.foot_turn import toe_floor_m
 from kitsuke.correction.metrics import VIOLATION_TOL_M, outside_m
 from kitsuke.correction.paper import PaperCorrector
 from kitsuke.correction.profile import load_profile
-from kitsuke.sink.atomic import write_json_atomic
 
 
 def _pelvis_step(pelvis_m: np.ndarray, lift_m: np.ndarray) -> float:
@@ -93,9 +92,10 @@ def _toe_row(lower, corrected: np.ndarray) -> dict | None:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="bench_floor", description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="out/bench")
     args = ap.parse_args(argv)
+    out = output_folder(ap.prog, args.out, "floor.json") / "floor.json"
     profile = load_profile()
     rows, toe_rows = [], []
     print("| motion | corrector alone: frames > 1 cm under the floor | deepest cm | lifted frames | "
@@ -143,8 +143,7 @@ def main(argv=None) -> int:
               f"{t['frames_toe_below_after_turn']} | {t['foot_turn_deg_per_s']:,.0f} ({t['foot_turn_deg_per_s_lifted_alone']:,.0f}) / "
               f"{t['raw_foot_turn_deg_per_s']:,.0f} | {t['foot_turn_beyond_lifted_deg_per_s']:,.0f} | "
               f"{t['toe_step_ratio']:.2f} ({t['toe_step_ratio_lifted_alone']:.2f}) |")
-    out = Path(args.out) / "floor.json"
-    write_json_atomic(out, {"rows": rows})
+    write_json(ap.prog, out, {"rows": rows})
     print(f"wrote {out}")
     return 0
 

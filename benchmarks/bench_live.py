@@ -33,10 +33,10 @@ from pathlib import Path
 
 import numpy as np
 
+from benchmarks import output_folder, write_json
 from kitsuke.live.app import Dresser, TryOnOptions
 from kitsuke.live.threads import run_stages
 from kitsuke.pose.mediapipe_pose import PoseEstimator
-from kitsuke.sink.atomic import write_json_atomic
 from kitsuke.sink.video import VideoWriter
 from kitsuke.source.frames import VideoFileSource, read_image
 
@@ -97,11 +97,12 @@ def run_threaded(video: Path, options: TryOnOptions, live: bool, stages: int) ->
     return {**stats.summary(), "skipped_at_source": source.dropped}  # realtime: frames a frame period late
 
 
-def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="bench_live", description=__doc__.splitlines()[0])
     ap.add_argument("--frames", type=int, default=240, help="video length (30 fps)")
     ap.add_argument("--out", default="out/bench", help="folder for live.json")
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
+    path = output_folder(ap.prog, args.out, "live.json") / "live.json"
     options = TryOnOptions(mirror=True)
     with tempfile.TemporaryDirectory() as tmp:
         video = make_video(Path(tmp) / "sway.mp4", args.frames)
@@ -128,8 +129,7 @@ def main() -> int:
               f"{lv['dropped']} of {lv['frames_in']} taken dropped, latency "
               f"median {lv['latency_ms_median']:.0f} ms, p95 {lv['latency_ms_p95']:.0f} ms, "
               f"max {lv['latency_ms_max']:.0f} ms")
-    path = Path(args.out) / "live.json"
-    write_json_atomic(path, doc)
+    write_json(ap.prog, path, doc)
     print(f"wrote {path}")
     return 0
 

@@ -33,10 +33,10 @@ os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 import argparse
 import sys
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
 
+from benchmarks import output_folder, write_json
 from benchmarks.bench_cloth import motions
 from kitsuke.cloth.garment import load_garment
 from kitsuke.cloth.run import lifted_pose, simulate_pose
@@ -44,7 +44,6 @@ from kitsuke.core.lower_body import lower_body_from_motion
 from kitsuke.correction.baselines import make_corrector
 from kitsuke.correction.metrics import beyond_reach_m, evaluate
 from kitsuke.correction.profile import load_profile
-from kitsuke.sink.atomic import write_json_atomic
 
 
 def measure(name: str, motion, mapping, method: str, garment, profile, body: str = "M",
@@ -79,7 +78,7 @@ def measure(name: str, motion, mapping, method: str, garment, profile, body: str
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="bench_reach", description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="out/bench")
     ap.add_argument("--methods", default="paper,paper-no-reach")
     ap.add_argument("--garment", default="komon")
@@ -103,6 +102,7 @@ def main(argv=None) -> int:
     if args.seeds < 0 or (args.seeds and args.seed):
         ap.error("--seeds N runs seeds 1..N itself: give it alone, N at least 1" if args.seeds > 0
                  else f"--seeds must be 0 or more, got {args.seeds}")
+    out = output_folder(ap.prog, args.out, "reach.json") / "reach.json"
     runs = [(args.jitter_m, args.seed)]
     if args.seeds > 0:
         jitter = args.jitter_m or 1e-4
@@ -140,9 +140,8 @@ def main(argv=None) -> int:
             strain = [100 * r["strain_max"] for r in group]
             print(f"| {name} | {method} | {min(out_cm):.1f}-{max(out_cm):.1f} | {min(over)}-{max(over)} "
                   f"| {min(strain):.1f}-{max(strain):.1f} |")
-    out = Path(args.out) / "reach.json"
-    write_json_atomic(out, {"profile": profile.name, "garment": args.garment, "body": args.body,
-                            "runs": [{"jitter_m": j, "seed": k} for j, k in runs], "rows": rows})
+    write_json(ap.prog, out, {"profile": profile.name, "garment": args.garment, "body": args.body,
+                              "runs": [{"jitter_m": j, "seed": k} for j, k in runs], "rows": rows})
     print(f"wrote {out}")
     return 0
 

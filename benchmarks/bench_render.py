@@ -19,19 +19,23 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import argparse
 import platform
+import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
 
+if not __package__:  # run as a file (make bench): the repository root, for the shared `benchmarks`
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
 import numpy as np
 
+from benchmarks import output_folder, write_json
 from kitsuke.render.camera import Camera, Intrinsics
 from kitsuke.render.composite import composite_over
 from kitsuke.render.context import headless_context
 from kitsuke.render.mesh import face_incidence, grid_faces, vertex_normals
 from kitsuke.render.patterns import asanoha
 from kitsuke.render.renderer import Material, MeshLayer, Renderer
-from kitsuke.sink.atomic import write_json_atomic
 
 SIZES = ((640, 480), (1280, 720))
 N_ROWS, N_AROUND = 101, 50  # 100 x 50 quads = 10,000 triangles
@@ -139,16 +143,17 @@ def bench_size(ctx, width: int, height: int, poses, faces, uv, repeats: int, per
     return row
 
 
-def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="bench_render", description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="out/bench")
     ap.add_argument("--repeats", type=int, default=9)
     ap.add_argument("--frames", type=int, default=12, help="frames per timed repeat")
-    args = ap.parse_args()
-    if args.repeats < 1:  # run as a file (make bench): no package import for a shared type
+    args = ap.parse_args(argv)
+    if args.repeats < 1:
         ap.error(f"--repeats must be 1 or more, got {args.repeats}")
-    if args.frames < 1:  # run as a file (make bench): no package import for a shared type
+    if args.frames < 1:
         ap.error(f"--frames must be 1 or more, got {args.frames}")
+    path = output_folder(ap.prog, args.out, "bench_render.json") / "bench_render.json"
     poses, faces, uv = cloth_poses(N_POSES)
     ctx = headless_context()
     rows = [bench_size(ctx, w, h, poses, faces, uv, args.repeats, args.frames) for w, h in SIZES]
@@ -182,8 +187,7 @@ def main() -> int:
         "goal_ms_640x480": 10.0,
         "goal_met": goal_ok,
     }
-    path = Path(args.out) / "bench_render.json"
-    write_json_atomic(path, doc)
+    write_json(ap.prog, path, doc)
     print(f"wrote {path}")
     ctx.release()
     return 0

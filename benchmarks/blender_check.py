@@ -42,9 +42,12 @@ import sys
 import tempfile
 from pathlib import Path
 
+if not __package__:  # run as a file: the repository root, for the shared `benchmarks`
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
 import numpy as np
 
-from kitsuke.sink.atomic import write_json_atomic
+from benchmarks import output_folder, write_json
 from kitsuke.source.bvh import BvhClip, motion_from_values, parse_bvh, read_bvh
 
 MOCAP = Path(__file__).resolve().parents[2] / "shared" / "data" / "mocap"
@@ -165,14 +168,19 @@ def compare(kitsuke_m: np.ndarray, names: tuple[str, ...], blender: dict) -> dic
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="blender_check", description=__doc__.splitlines()[0])
     ap.add_argument("--bpy", required=True, help="python interpreter with bpy (its own venv)")
     ap.add_argument("--out", default="out/bench")
     ap.add_argument("--data", default=str(MOCAP), help="folder of .bvh clips")
     ap.add_argument("--work", default="/tmp/blendercheck", help="corrected clips and Blender's positions")
     args = ap.parse_args(argv)
-    work = Path(args.work)
-    work.mkdir(parents=True, exist_ok=True)
+    out = output_folder(ap.prog, args.out, "blender_check.json") / "blender_check.json"
+    work = output_folder(ap.prog, args.work)
+    try:
+        work.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        print(f"{ap.prog}: {work}: cannot make the folder ({exc.strerror or exc})", file=sys.stderr)
+        return 2
     clips = sorted(Path(args.data).glob("*.bvh"))
     if not clips:
         raise SystemExit(f"no .bvh clips in {args.data}")
@@ -237,9 +245,8 @@ def main(argv: list[str] | None = None) -> int:
               f"{r['max_m']:.2e} / {r['median_m']:.2e} m ({r['worst_joint']}, {r['worst_frame']})")
     bpy_version = subprocess.run([args.bpy, "-c", "import bpy; print(bpy.app.version_string)"],
                                  capture_output=True, text=True, check=False).stdout.strip().splitlines()
-    out = Path(args.out) / "blender_check.json"
-    write_json_atomic(out, {"blender": bpy_version[-1] if bpy_version else None, "rows": rows,
-                            "positions_full": full})
+    write_json(ap.prog, out, {"blender": bpy_version[-1] if bpy_version else None, "rows": rows,
+                              "positions_full": full})
     print(f"wrote {out}")
     return 0
 

@@ -1,7 +1,11 @@
 """Run the tube-and-legs scene in the reference cloth peers; print a table, write JSON.
 
-    python -m benchmarks.peers --seconds 3 --out out/bench/peers.json
+    python -m benchmarks.peers --seconds 3 --out out/bench
     python -m benchmarks.peers --peers mujoco-flex --seconds 1
+
+``--out`` is a folder, as for the other benchmarks (``peers.json`` in it); a path
+ending in ``.json`` that is not a folder is the file itself (``--out
+out/bench/peers.json``, as the Makefile gives it).
 
 Each peer runs the scene's first ``--seconds`` (per peer with
 ``--seconds-mujoco-flex 1`` and the like). A peer whose package is missing is
@@ -15,10 +19,13 @@ import argparse
 import platform
 import sys
 from dataclasses import asdict
+from pathlib import Path
 
+from benchmarks import output_file, output_folder, write_json
 from benchmarks.peers import PEERS, PeerResult, run_peer
 from benchmarks.peers.scene import TubeScene
-from kitsuke.sink.atomic import write_json_atomic
+
+NAME = "peers.json"
 
 
 def table(results: list[PeerResult]) -> str:
@@ -42,15 +49,21 @@ def table(results: list[PeerResult]) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="benchmarks.peers", description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=3.0, help="motion time to simulate (default 3, all of it)")
     ap.add_argument("--peers", default=",".join(PEERS), help=f"comma-separated, of {', '.join(PEERS)}")
     for name in PEERS:
         ap.add_argument(f"--seconds-{name}", type=float, default=None, help=f"override --seconds for {name}")
     ap.add_argument("--around", type=int, default=48)
     ap.add_argument("--rings", type=int, default=40)
-    ap.add_argument("--out", default="out/bench/peers.json")
+    ap.add_argument("--out", default="out/bench",
+                    help=f"folder for {NAME} (default out/bench); a path ending in .json: that file")
     args = ap.parse_args(argv)
+    out = Path(args.out)
+    if out.suffix.lower() == ".json" and not out.is_dir():
+        out = output_file(ap.prog, args.out)
+    else:
+        out = output_folder(ap.prog, args.out, NAME) / NAME
 
     scene = TubeScene(around=args.around, rings=args.rings)
     results: list[PeerResult] = []
@@ -84,8 +97,8 @@ def main(argv: list[str] | None = None) -> int:
         "peers": [asdict(r) for r in results],
         "failed": failed,
     }
-    write_json_atomic(args.out, doc)
-    print(f"wrote {args.out}")
+    write_json(ap.prog, out, doc)
+    print(f"wrote {out}")
     return 1 if failed else 0
 
 

@@ -1,0 +1,90 @@
+"""The benchmarks' options and outputs, checked before any work: argument parsing and the ``--out``
+check only, each benchmark's work replaced by a stub that fails the test if it is reached."""
+
+from __future__ import annotations
+
+import importlib
+import subprocess
+import sys
+
+import pytest
+
+from tests.paths import REPO
+
+# module, the JSON it writes, the first call of its work (stubbed: reaching it fails the test)
+BENCHMARKS = [
+    ("benchmarks.bench_correction", "bench_correction.json", "load_profile"),
+    ("benchmarks.bench_render", "bench_render.json", "cloth_poses"),
+    ("benchmarks.bench_cloth", "bench_cloth.json", "load_garment"),
+    ("benchmarks.bench_reach", "reach.json", "load_garment"),
+    ("benchmarks.bench_floor", "floor.json", "load_profile"),
+    ("benchmarks.bench_acquisition", "bench_acquisition.json", "acquire_many"),
+    ("benchmarks.bench_demo", "bench_demo.json", "kitsuke_main"),
+    ("benchmarks.bench_live", "live.json", "make_video"),
+    ("benchmarks.peers.__main__", "peers.json", "run_peer"),
+]
+
+
+def _ran(*args, **kwargs):
+    raise AssertionError("the benchmark ran: its options or --out were not checked first")
+
+
+def _main(monkeypatch, module_name: str, work: str):
+    module = importlib.import_module(module_name)
+    monkeypatch.setattr(module, work, _ran)
+    return module.main
+
+
+def _refused(capsys, main, argv: list[str]) -> str:
+    with pytest.raises(SystemExit) as exit_:
+        main(argv)
+    assert exit_.value.code == 2
+    captured = capsys.readouterr()
+    assert "Traceback" not in captured.err
+    return captured.err
+
+
+@pytest.mark.parametrize(("module_name", "name", "work"), BENCHMARKS)
+def test_out_a_file_is_refused_before_any_work(tmp_path, capsys, monkeypatch, module_name, name, work):
+    a_file = tmp_path / "afile"
+    a_file.write_text("x")
+    err = _refused(capsys, _main(monkeypatch, module_name, work), ["--out", str(a_file)])
+    assert err.count("\n") == 1 and str(a_file) in err and "not a folder" in err
+    assert a_file.read_text() == "x" and sorted(tmp_path.iterdir()) == [a_file]
+
+
+@pytest.mark.parametrize(("module_name", "name", "work"), BENCHMARKS)
+def test_a_folder_where_the_json_goes_is_refused(tmp_path, capsys, monkeypatch, module_name, name, work):
+    (tmp_path / name).mkdir()
+    err = _refused(capsys, _main(monkeypatch, module_name, work), ["--out", str(tmp_path)])
+    assert err.count("\n") == 1 and str(tmp_path / name) in err
+
+
+def test_out_under_a_file_is_refused(tmp_path, capsys, monkeypatch):
+    a_file = tmp_path / "afile"
+    a_file.write_text("x")
+    main = _main(monkeypatch, "benchmarks.bench_floor", "load_profile")
+    err = _refused(capsys, main, ["--out", str(a_file / "bench")])
+    assert err.count("\n") == 1 and "is a file, not a folder" in err
+
+
+def test_blender_check_refuses_out_and_work_before_any_work(tmp_path, capsys):
+    from benchmarks.blender_check import main
+
+    a_file = tmp_path / "afile"
+    a_file.write_text("x")
+    for argv in (["--out", str(a_file)], ["--out", str(tmp_path / "out"), "--work", str(a_file)]):
+        err = _refused(capsys, main, ["--bpy", "/nonexistent/python", *argv])
+        assert err.count("\n") == 1 and str(a_file) in err
+    assert sorted(tmp_path.iterdir()) == [a_file]
+
+
+@pytest.mark.parametrize("script", ["bench_correction.py", "bench_render.py"])
+def test_run_as_a_file_as_make_bench_does(tmp_path, script):
+    """``make bench`` runs these two as files: the shared ``benchmarks`` module must import."""
+    a_file = tmp_path / "afile"
+    a_file.write_text("x")
+    run = subprocess.run([sys.executable, f"benchmarks/{script}", "--out", str(a_file)], cwd=REPO,
+                         capture_output=True, text=True, timeout=60, check=False)
+    assert run.returncode == 2, run.stderr
+    assert run.stderr.count("\n") == 1 and "not a folder" in run.stderr and "Traceback" not in run.stderr
