@@ -62,7 +62,7 @@ def output_folder(prog: str, folder: str, *names: str) -> Path:
     """
     from kitsuke.sink.atomic import check_output
 
-    with _one_line(prog):
+    with one_line_errors(prog):
         target = check_output(folder, folder=True)
         for name in names:
             check_output(target / name)
@@ -73,13 +73,13 @@ def output_file(prog: str, path: str) -> Path:
     """``output_folder`` for one file given by its own path."""
     from kitsuke.sink.atomic import check_output
 
-    with _one_line(prog):
+    with one_line_errors(prog):
         target = check_output(path)
     return target
 
 
 @contextlib.contextmanager
-def _one_line(prog: str) -> Iterator[None]:
+def one_line_errors(prog: str) -> Iterator[None]:
     """A ``KitsukeInputError`` in the block: ``PROG: message`` on stderr, exit status 2."""
     from kitsuke.errors import KitsukeInputError
 
@@ -95,5 +95,5 @@ def write_json(prog: str, path: str | Path, doc: dict) -> None:
     fills, a folder changed meanwhile) said as ``output_folder`` says a refused path."""
     from kitsuke.sink.atomic import write_json_atomic
 
-    with _one_line(prog):
+    with one_line_errors(prog):
         write_json_atomic(path, doc)

@@ -27,7 +27,13 @@ from pathlib import Path
 
 import numpy as np
 
-from benchmarks import non_negative_float, output_folder, positive_float, write_json
+from benchmarks import (
+    non_negative_float,
+    one_line_errors,
+    output_folder,
+    positive_float,
+    write_json,
+)
 from kitsuke.cloth.garment import load_garment
 from kitsuke.cloth.run import corrected_pose, simulate_pose, solver_stride
 from kitsuke.cloth.simulation import ClothSimulation
@@ -156,8 +162,11 @@ def main(argv=None) -> int:
     ap.add_argument("--soak-minutes", type=non_negative_float, default=1.0, help="looped simulated minutes (issue: 10; 0: none)")
     ap.add_argument("--garment", default="komon")
     args = ap.parse_args(argv)
+    if int(args.seconds * 30) < 1:  # no frame: a median of nothing, then an IndexError in the tube scene
+        ap.error(f"--seconds must be at least one frame (1/30 s), got {args.seconds:g}")
     out = output_folder(ap.prog, args.out, "bench_cloth.json") / "bench_cloth.json"
-    garment = load_garment(args.garment)
+    with one_line_errors(ap.prog):  # an unknown garment, a bad garment file
+        garment = load_garment(args.garment)
     rows = []
     print(f"garment {garment.name}, first {args.seconds:g} s of each motion, one core")
     print("| motion | method | ms/frame | skirt strain | sleeve strain | leg outside cm | frames > 5 mm | resets |")

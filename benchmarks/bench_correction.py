@@ -27,7 +27,7 @@ if not __package__:  # run as a file (make bench): the repository root, for the 
 
 import numpy as np
 
-from benchmarks import output_folder, write_json
+from benchmarks import output_folder, positive_int, write_json
 from kitsuke.core.lower_body import lower_body_from_motion
 from kitsuke.correction import compiled
 from kitsuke.correction.baselines import METHODS, make_corrector
@@ -73,10 +73,8 @@ def stream_times_us(corrector, lowers) -> np.ndarray:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="bench_correction", description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="out/bench")
-    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--repeats", type=positive_int, default=5)
     args = ap.parse_args(argv)
-    if args.repeats < 1:
-        ap.error(f"--repeats must be 1 or more, got {args.repeats}")
     out = output_folder(ap.prog, args.out, "bench_correction.json") / "bench_correction.json"
     profile = load_profile()
     clips = sorted(MOCAP.glob("*.bvh"))

@@ -33,7 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
-from benchmarks import output_folder, write_json
+from benchmarks import output_folder, positive_int, write_json
 from kitsuke.live.app import Dresser, TryOnOptions
 from kitsuke.live.threads import run_stages
 from kitsuke.pose.mediapipe_pose import PoseEstimator
@@ -99,7 +99,7 @@ def run_threaded(video: Path, options: TryOnOptions, live: bool, stages: int) ->
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="bench_live", description=__doc__.splitlines()[0])
-    ap.add_argument("--frames", type=int, default=240, help="video length (30 fps)")
+    ap.add_argument("--frames", type=positive_int, default=240, help="video length (30 fps)")
     ap.add_argument("--out", default="out/bench", help="folder for live.json")
     args = ap.parse_args(argv)
     path = output_folder(ap.prog, args.out, "live.json") / "live.json"

@@ -36,8 +36,9 @@ from dataclasses import replace
 
 import numpy as np
 
-from benchmarks import output_folder, write_json
+from benchmarks import one_line_errors, output_folder, write_json
 from benchmarks.bench_cloth import motions
+from kitsuke.cloth.body import body_measures
 from kitsuke.cloth.garment import load_garment
 from kitsuke.cloth.run import lifted_pose, simulate_pose
 from kitsuke.core.lower_body import lower_body_from_motion
@@ -108,7 +109,9 @@ def main(argv=None) -> int:
         jitter = args.jitter_m or 1e-4
         runs = [(0.0, 0)] + [(jitter, k) for k in range(1, args.seeds + 1)]
     only = set(args.clips.split(",")) if args.clips else None
-    garment, profile = load_garment(args.garment), load_profile(args.profile)
+    with one_line_errors(ap.prog):  # an unknown garment or body, a bad profile file
+        garment, profile = load_garment(args.garment), load_profile(args.profile)
+        body_measures(args.body)
     all_motions = list(motions())
     unknown = sorted(only - {name for name, _, _ in all_motions}) if only else []
     if unknown:

@@ -29,7 +29,7 @@ if not __package__:  # run as a file (make bench): the repository root, for the 
 
 import numpy as np
 
-from benchmarks import output_folder, write_json
+from benchmarks import output_folder, positive_int, write_json
 from kitsuke.render.camera import Camera, Intrinsics
 from kitsuke.render.composite import composite_over
 from kitsuke.render.context import headless_context
@@ -146,13 +146,9 @@ def bench_size(ctx, width: int, height: int, poses, faces, uv, repeats: int, per
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="bench_render", description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="out/bench")
-    ap.add_argument("--repeats", type=int, default=9)
-    ap.add_argument("--frames", type=int, default=12, help="frames per timed repeat")
+    ap.add_argument("--repeats", type=positive_int, default=9)
+    ap.add_argument("--frames", type=positive_int, default=12, help="frames per timed repeat")
     args = ap.parse_args(argv)
-    if args.repeats < 1:
-        ap.error(f"--repeats must be 1 or more, got {args.repeats}")
-    if args.frames < 1:
-        ap.error(f"--frames must be 1 or more, got {args.frames}")
     path = output_folder(ap.prog, args.out, "bench_render.json") / "bench_render.json"
     poses, faces, uv = cloth_poses(N_POSES)
     ctx = headless_context()

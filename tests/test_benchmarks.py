@@ -88,3 +88,56 @@ def test_run_as_a_file_as_make_bench_does(tmp_path, script):
                          capture_output=True, text=True, timeout=60, check=False)
     assert run.returncode == 2, run.stderr
     assert run.stderr.count("\n") == 1 and "not a folder" in run.stderr and "Traceback" not in run.stderr
+
+
+BAD_OPTIONS = [
+    ("benchmarks.bench_live", "make_video", ["--frames", "0"]),
+    ("benchmarks.bench_live", "make_video", ["--frames", "-3"]),
+    ("benchmarks.bench_correction", "load_profile", ["--repeats", "0"]),
+    ("benchmarks.bench_render", "cloth_poses", ["--frames", "0"]),
+    ("benchmarks.bench_cloth", "load_garment", ["--seconds", "nan"]),
+    ("benchmarks.bench_cloth", "load_garment", ["--seconds", "0.01"]),
+    ("benchmarks.bench_acquisition", "acquire_many", ["--workers", "0"]),
+    ("benchmarks.peers.__main__", "run_peer", ["--seconds", "0"]),
+    ("benchmarks.peers.__main__", "run_peer", ["--seconds", "-1"]),
+    ("benchmarks.peers.__main__", "run_peer", ["--seconds", "nan"]),
+    ("benchmarks.peers.__main__", "run_peer", ["--seconds", "0.001"]),
+    ("benchmarks.peers.__main__", "run_peer", ["--seconds-mujoco-flex", "inf"]),
+    ("benchmarks.peers.__main__", "run_peer", ["--around", "0"]),
+    ("benchmarks.peers.__main__", "run_peer", ["--around", "2"]),
+    ("benchmarks.peers.__main__", "run_peer", ["--rings", "1"]),
+    ("benchmarks.peers.__main__", "run_peer", ["--peers", "kitsuke-xpbd,nope"]),
+    ("benchmarks.peers.__main__", "run_peer", ["--peers", ","]),
+]
+
+
+@pytest.mark.parametrize(("module_name", "work", "argv"), BAD_OPTIONS)
+def test_an_option_no_run_can_use_is_refused_before_any_work(tmp_path, capsys, monkeypatch, module_name, work,
+                                                             argv):
+    err = _refused(capsys, _main(monkeypatch, module_name, work), [*argv, "--out", str(tmp_path / "out")])
+    assert "error:" in err.splitlines()[-1]
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize(("module_name", "argv"), [
+    ("benchmarks.bench_cloth", ["--garment", "nope"]),
+    ("benchmarks.bench_reach", ["--garment", "nope"]),
+    ("benchmarks.bench_reach", ["--body", "XL"]),
+])
+def test_an_unknown_garment_or_body_is_one_line(tmp_path, capsys, monkeypatch, module_name, argv):
+    module = importlib.import_module(module_name)
+    monkeypatch.setattr(module, "simulate_pose", _ran)
+    if hasattr(module, "motions"):
+        monkeypatch.setattr(module, "motions", _ran)
+    err = _refused(capsys, module.main, [*argv, "--out", str(tmp_path / "out")])
+    assert err.count("\n") == 1 and err.startswith(module_name.split(".")[-1] + ": ")
+
+
+def test_peers_out_a_folder_or_a_json_file(tmp_path, capsys):
+    """``--out`` a folder (peers.json in it), or a .json path as the Makefile gives it."""
+    from benchmarks.peers.__main__ import main
+
+    tiny = ["--peers", "kitsuke-xpbd", "--seconds", "0.04", "--around", "3", "--rings", "2"]
+    assert main([*tiny, "--out", str(tmp_path / "bench")]) == 0
+    assert main([*tiny, "--out", str(tmp_path / "file" / "peers.json")]) == 0
+    assert (tmp_path / "bench" / "peers.json").is_file() and (tmp_path / "file" / "peers.json").is_file()

@@ -21,7 +21,7 @@ import sys
 from dataclasses import asdict
 from pathlib import Path
 
-from benchmarks import output_file, output_folder, write_json
+from benchmarks import output_file, output_folder, positive_float, positive_int, write_json
 from benchmarks.peers import PEERS, PeerResult, run_peer
 from benchmarks.peers.scene import TubeScene
 
@@ -50,26 +50,36 @@ def table(results: list[PeerResult]) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="benchmarks.peers", description=__doc__.splitlines()[0])
-    ap.add_argument("--seconds", type=float, default=3.0, help="motion time to simulate (default 3, all of it)")
+    ap.add_argument("--seconds", type=positive_float, default=3.0, help="motion time to simulate (default 3, all of it)")
     ap.add_argument("--peers", default=",".join(PEERS), help=f"comma-separated, of {', '.join(PEERS)}")
     for name in PEERS:
-        ap.add_argument(f"--seconds-{name}", type=float, default=None, help=f"override --seconds for {name}")
-    ap.add_argument("--around", type=int, default=48)
-    ap.add_argument("--rings", type=int, default=40)
+        ap.add_argument(f"--seconds-{name}", type=positive_float, default=None, help=f"override --seconds for {name}")
+    ap.add_argument("--around", type=positive_int, default=48, help="vertices around each ring (3 or more)")
+    ap.add_argument("--rings", type=positive_int, default=40, help="rings, both ends included (2 or more)")
     ap.add_argument("--out", default="out/bench",
                     help=f"folder for {NAME} (default out/bench); a path ending in .json: that file")
     args = ap.parse_args(argv)
+    names = [p.strip() for p in args.peers.split(",") if p.strip()]
+    unknown = [n for n in names if n not in PEERS]
+    if unknown or not names:  # refused before the first peer runs, not reported after the others
+        ap.error(f"--peers: no peer {', '.join(map(repr, unknown)) or 'given'} (peers: {', '.join(PEERS)})")
+    try:
+        scene = TubeScene(around=args.around, rings=args.rings)
+    except ValueError as exc:
+        ap.error(str(exc))
+    seconds_of = {name: getattr(args, f"seconds_{name.replace('-', '_')}", None) or args.seconds for name in names}
+    for name, seconds in seconds_of.items():
+        if scene.n_frames(seconds) < 1:
+            ap.error(f"{name}: {seconds:g} s of motion is not one frame (1/{scene.fps:g} s)")
     out = Path(args.out)
     if out.suffix.lower() == ".json" and not out.is_dir():
         out = output_file(ap.prog, args.out)
     else:
         out = output_folder(ap.prog, args.out, NAME) / NAME
 
-    scene = TubeScene(around=args.around, rings=args.rings)
     results: list[PeerResult] = []
     failed: dict[str, str] = {}
-    for name in [p.strip() for p in args.peers.split(",") if p.strip()]:
-        seconds = getattr(args, f"seconds_{name.replace('-', '_')}", None) or args.seconds
+    for name, seconds in seconds_of.items():
         print(f"{name}: {seconds:g} s of motion ...", flush=True)
         try:
             results.append(run_peer(name, scene, seconds))
