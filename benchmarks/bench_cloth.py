@@ -3,7 +3,9 @@
 For each motion, raw and corrected (paper method): ms per 1/30 s frame (the
 whole kimono: skirt, sleeves, skinned upper body and obi, diagnostics
 included), the worst skirt strain, the deepest leg point outside the skirt,
-resets. Then a looped soak, and the tube-and-legs scene against the
+resets (each frame timed in wall-clock and in CPU time, ``process_time``: the
+solver is single-threaded, so CPU time leaves out what other processes took of
+the core). Then a looped soak, and the tube-and-legs scene against the
 reference peers when ``kitsuke[peers]`` is installed. One core.
 Goal (issue 3): the skirt at most 8 ms a frame, the whole kimono within
 about 12 ms.
@@ -35,8 +37,8 @@ from benchmarks import (
     write_json,
 )
 from kitsuke.cloth.garment import load_garment
-from kitsuke.cloth.run import corrected_pose, simulate_pose, solver_stride
-from kitsuke.cloth.simulation import ClothSimulation
+from kitsuke.cloth.run import ClothRun, corrected_pose, solver_frames, solver_stride
+from kitsuke.cloth.simulation import ClothSimulation, SolverSettings
 from kitsuke.core.mapping import find_mapping
 from kitsuke.errors import KitsukeInputError
 from kitsuke.experiment.paper_motions import PAPER_MOTIONS, paper_motion
@@ -52,6 +54,22 @@ def motions():
     for path in sorted(MOCAP.glob("*.bvh")):
         clip = read_bvh(path)
         yield path.stem, clip.motion, clip.mapping
+
+
+def simulate_timed(garment, pose, max_frames: int, tailor: bool = False) -> tuple[ClothRun, np.ndarray]:
+    """``simulate_pose(garment, pose, max_frames=max_frames, keep_positions=False, tailor=tailor)``
+    (its loop, as ``kitsuke.cloth.run`` has it), each frame also timed in CPU time: the run and its
+    (F,) CPU ms a frame."""
+    frames = solver_frames(pose, max_frames)
+    sim = ClothSimulation.build(garment, pose, body="M", settings=SolverSettings(), tailor=tailor)
+    dt = pose.frame_time_s * solver_stride(pose)
+    diags, wall_ms, cpu_ms = [], np.empty(len(frames)), np.empty(len(frames))
+    for i, f in enumerate(frames):
+        t0, c0 = time.perf_counter(), time.process_time()
+        diags.append(sim.step_frame(pose, f, dt))
+        wall_ms[i] = (time.perf_counter() - t0) * 1000.0
+        cpu_ms[i] = (time.process_time() - c0) * 1000.0
+    return ClothRun(frames, np.empty((0, sim.mesh.n_vertices, 3), np.float32), diags, wall_ms, sim), cpu_ms
 
 
 def skirt_solver_ms(garment, pose, n_frames: int) -> float:
@@ -145,7 +163,9 @@ def tube_peers(seconds: float) -> list[dict]:
             continue
         r = run_peer(name, scene, seconds)
         rows.append({"name": name, "ms_per_frame": r.ms_per_frame, "max_strain": r.max_strain,
-                     "penetration_m": r.penetration_m, "frames": r.frames})
+                     "penetration_m": r.penetration_m, "frames": r.frames,
+                     "ms_per_frame_median": r.ms_per_frame_median, "cpu_ms_per_frame": r.cpu_ms_per_frame,
+                     "cpu_ms_per_frame_median": r.cpu_ms_per_frame_median})
     base = rows[0]["ms_per_frame"]
     print("| tube-and-legs | ms/frame | time ratio to kitsuke | max strain | penetration mm |")
     print("|---|---|---|---|---|")
@@ -169,28 +189,30 @@ def main(argv=None) -> int:
         garment = load_garment(args.garment)
     rows = []
     print(f"garment {garment.name}, first {args.seconds:g} s of each motion, one core")
-    print("| motion | method | ms/frame | skirt strain | sleeve strain | leg outside cm | frames > 5 mm | resets |")
-    print("|---|---|---|---|---|---|---|---|")
+    print("| motion | method | ms/frame | CPU ms/frame | skirt strain | sleeve strain | leg outside cm | frames > 5 mm | resets |")
+    print("|---|---|---|---|---|---|---|---|---|")
     for name, motion, mapping in motions():
         for method in (None, "paper"):
             pose = corrected_pose(motion, mapping, method)
             shown = name
             try:
-                run = simulate_pose(garment, pose, max_frames=int(args.seconds * 30), keep_positions=False)
+                run, cpu_ms = simulate_timed(garment, pose, int(args.seconds * 30))
             except KitsukeInputError:  # a body scaled past the garment's size: cut one to it
-                run = simulate_pose(garment, pose, max_frames=int(args.seconds * 30), keep_positions=False,
-                                    tailor=True)
+                run, cpu_ms = simulate_timed(garment, pose, int(args.seconds * 30), tailor=True)
                 shown = f"{name} ({run.sim.garment.name})"
             s = run.summary()
+            s["cpu_ms_per_frame_median"] = float(np.median(cpu_ms)) if len(cpu_ms) else 0.0
             s.update(motion=shown, method=method or "none", vertices=run.sim.mesh.n_vertices,
                      simulated=run.sim.mesh.n_sim, skirt=int(np.prod(run.sim.mesh.skirt_shape)))
             rows.append(s)
-            print(f"| {shown} | {s['method']} | {s['ms_per_frame_median']:.1f} | {s['max_strain']:.3f} | "
+            print(f"| {shown} | {s['method']} | {s['ms_per_frame_median']:.1f} | {s['cpu_ms_per_frame_median']:.1f} | "
+                  f"{s['max_strain']:.3f} | "
                   f"{s['sleeve_strain']:.3f} | {s['max_leg_outside_m'] * 100:.1f} | {s['frames_outside_5mm']}/{s['frames']} | {s['resets']} |")
             sys.stdout.flush()
     done = [r for r in rows if "tailored" not in r["motion"]]  # the median over the default cut
     ms = np.array([r["ms_per_frame_median"] for r in done])
-    print(f"median over motions: {np.median(ms):.1f} ms a frame ({done[0]['vertices']} vertices, "
+    cpu = np.array([r["cpu_ms_per_frame_median"] for r in done])
+    print(f"median over motions: {np.median(ms):.1f} ms a frame, CPU {np.median(cpu):.1f} ms ({done[0]['vertices']} vertices, "
           f"{done[0]['simulated']} simulated, skirt {done[0]['skirt']})")
     skirt = {}
     for name, motion, mapping in motions():

@@ -125,11 +125,7 @@ def test_an_option_no_run_can_use_is_refused_before_any_work(tmp_path, capsys, m
     ("benchmarks.bench_reach", ["--body", "XL"]),
 ])
 def test_an_unknown_garment_or_body_is_one_line(tmp_path, capsys, monkeypatch, module_name, argv):
-    module = importlib.import_module(module_name)
-    monkeypatch.setattr(module, "simulate_pose", _ran)
-    if hasattr(module, "motions"):
-        monkeypatch.setattr(module, "motions", _ran)
-    err = _refused(capsys, module.main, [*argv, "--out", str(tmp_path / "out")])
+    err = _refused(capsys, _main(monkeypatch, module_name, "motions"), [*argv, "--out", str(tmp_path / "out")])
     assert err.count("\n") == 1 and err.startswith(module_name.split(".")[-1] + ": ")
 
 

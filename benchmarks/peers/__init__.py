@@ -50,6 +50,11 @@ class PeerResult:
         Package versions the peer ran on.
     settings : dict
         The peer's solver settings.
+    cpu_ms_per_frame, cpu_ms_per_frame_median : float or None
+        Mean and median CPU time (``process_time``) per frame, first frame excluded, where the
+        peer is single-threaded and measures it (``kitsuke-xpbd``); else None.
+    ms_per_frame_median : float or None
+        Median wall time per frame, first frame excluded, where the peer gives it.
     """
 
     name: str
@@ -63,6 +68,9 @@ class PeerResult:
     per_frame: dict[str, list[float]] = field(default_factory=dict)
     versions: dict[str, str] = field(default_factory=dict)
     settings: dict = field(default_factory=dict)
+    cpu_ms_per_frame: float | None = None
+    cpu_ms_per_frame_median: float | None = None
+    ms_per_frame_median: float | None = None
 
 
 def run_peer(name: str, scene: TubeScene, seconds: float, settings=None) -> PeerResult:
@@ -108,4 +116,7 @@ def run_peer(name: str, scene: TubeScene, seconds: float, settings=None) -> Peer
         per_frame={k: [f[k] for f in frames] for k in ("ms", "max_strain", "penetration_m")},
         versions=raw["versions"],
         settings=raw["settings"],
+        cpu_ms_per_frame=raw.get("cpu_ms_per_frame"),
+        cpu_ms_per_frame_median=raw.get("cpu_ms_per_frame_median"),
+        ms_per_frame_median=raw.get("ms_per_frame_median"),
     )

@@ -45,7 +45,7 @@ def run(scene: TubeScene, seconds: float, substeps: int = 10) -> dict:
     t_s = 0.0
     caps_prev = scene.leg_capsules(0.0)
     for _ in range(n_frames):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         for k in range(substeps):
             caps_now = scene.leg_capsules(t_s + h)
             target = scene.waist_m(t_s + h)
@@ -57,11 +57,17 @@ def run(scene: TubeScene, seconds: float, substeps: int = 10) -> dict:
             )
             caps_prev = caps_now
             t_s += h
-        ms = (time.perf_counter() - t0) * 1e3
-        per_frame.append({"ms": ms, **metrics(scene, x, t_s)})
+        ms, cpu_ms = (time.perf_counter() - t0) * 1e3, (time.process_time() - c0) * 1e3
+        per_frame.append({"ms": ms, "cpu_ms": cpu_ms, **metrics(scene, x, t_s)})
     timed = [f["ms"] for f in per_frame[1:]] or [per_frame[0]["ms"]]
+    timed_cpu = [f["cpu_ms"] for f in per_frame[1:]] or [per_frame[0]["cpu_ms"]]
     return {
         "ms_per_frame": float(np.mean(timed)),
+        # single-threaded (NUMBA_NUM_THREADS=1 where the caller pins it): CPU time, what other
+        # processes took of the core left out, for ratios that hold on a loaded machine
+        "cpu_ms_per_frame": float(np.mean(timed_cpu)),
+        "cpu_ms_per_frame_median": float(np.median(timed_cpu)),
+        "ms_per_frame_median": float(np.median(timed)),
         "warmup_s": per_frame[0]["ms"] / 1e3,  # numba kernels load from the on-disk cache
         "max_strain": max(f["max_strain"] for f in per_frame),
         "penetration_m": max(f["penetration_m"] for f in per_frame),
