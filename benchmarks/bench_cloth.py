@@ -6,7 +6,9 @@ included), the worst skirt strain, the deepest leg point outside the skirt,
 resets (each frame timed in wall-clock and in CPU time, ``process_time``: the
 solver is single-threaded, so CPU time leaves out what other processes took of
 the core). Then a looped soak, and the tube-and-legs scene against the
-reference peers when ``kitsuke[peers]`` is installed. One core.
+reference peers when ``kitsuke[peers]`` is installed, and the kimono's time a
+frame over the tube scene's in kitsuke's own solver, a peer in the same run
+(CPU time and wall-clock). One core.
 Goal (issue 3): the skirt at most 8 ms a frame, the whole kimono within
 about 12 ms.
 
@@ -226,9 +228,24 @@ def main(argv=None) -> int:
               f"resets {soaked['resets']}, unstable {soaked['unstable']}, NaN {soaked['nan']}, {soaked['wall_s']:.0f} s"
               + (f"; tailored for {', '.join(soaked['tailored'])}" if soaked["tailored"] else ""))
     peers = tube_peers(args.seconds)
+    tube = next(r for r in peers if r["name"] == "kitsuke-xpbd")
+    kimono_over_tube = {  # the medians over motions (default cut) over the tube's median frame
+        "kimono_ms_per_frame_median": float(np.median(ms)),
+        "kimono_cpu_ms_per_frame_median": float(np.median(cpu)),
+        "tube_ms_per_frame_median": tube["ms_per_frame_median"],
+        "tube_cpu_ms_per_frame_median": tube["cpu_ms_per_frame_median"],
+        "time_ratio_cpu": float(np.median(cpu)) / tube["cpu_ms_per_frame_median"],
+        "time_ratio_wall": float(np.median(ms)) / tube["ms_per_frame_median"],
+    }
+    k = kimono_over_tube
+    print(f"kimono / tube scene (kitsuke XPBD, {tube['frames']} frames, this run): {k['time_ratio_cpu']:.2f}x in CPU "
+          f"time ({k['kimono_cpu_ms_per_frame_median']:.1f} / {k['tube_cpu_ms_per_frame_median']:.1f} ms a frame), "
+          f"{k['time_ratio_wall']:.2f}x wall-clock ({k['kimono_ms_per_frame_median']:.1f} / "
+          f"{k['tube_ms_per_frame_median']:.1f} ms)")
     write_json(ap.prog, out, {
         "machine": platform.platform(), "python": platform.python_version(), "garment": garment.name,
         "seconds": args.seconds, "motions": rows, "skirt_solver_ms": skirt, "soak": soaked, "peers": peers,
+        "kimono_over_tube": kimono_over_tube,
     })
     print(f"wrote {out}")
     return 0
