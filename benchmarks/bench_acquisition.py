@@ -58,6 +58,9 @@ def main(argv=None) -> int:
         print(f"  {lv}: differs from the shipped profile by more than the bisection tolerance")
     write_json(ap.prog, out, {"wall_s": wall, "workers": args.workers, "diff_m": diff,
                               "reach_diff_m": reach_diff, "tolerance_m": tol, "same_within_tolerance": same,
+                              "directions": swept, "thetas": len(acq.profile.knee.E_m),
+                              "E_range_m": {lv: [float(acq.profile.level(lv).E_m.min()),
+                                                 float(acq.profile.level(lv).E_m.max())] for lv in ("knee", "ankle")},
                               "machine": platform.platform()})
     print(f"wrote {out}")
     return 0 if all(same.values()) else 1

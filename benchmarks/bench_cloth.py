@@ -147,6 +147,7 @@ def soak(garment, minutes: float) -> dict:
         total["nan"] |= not bool(np.isfinite(sim.positions_m).all())
         frames_left -= share
     total["wall_s"] = time.perf_counter() - t0
+    total["simulated_minutes"] = total["frames"] / 1800  # as printed
     return total
 
 
@@ -244,7 +245,11 @@ def main(argv=None) -> int:
           f"{k['tube_ms_per_frame_median']:.1f} ms)")
     write_json(ap.prog, out, {
         "machine": platform.platform(), "python": platform.python_version(), "garment": garment.name,
-        "seconds": args.seconds, "motions": rows, "skirt_solver_ms": skirt, "soak": soaked, "peers": peers,
+        "seconds": args.seconds, "soak_minutes": args.soak_minutes,
+        "median_over_motions": {"ms_per_frame": float(np.median(ms)), "cpu_ms_per_frame": float(np.median(cpu)),
+                                "motions": len(done), "vertices": done[0]["vertices"],
+                                "simulated": done[0]["simulated"], "skirt": done[0]["skirt"]},
+        "motions": rows, "skirt_solver_ms": skirt, "soak": soaked, "peers": peers,
         "kimono_over_tube": kimono_over_tube,
     })
     print(f"wrote {out}")

@@ -152,6 +152,7 @@ def main(argv: list[str] | None = None) -> int:
         "machine": platform.processor() or platform.machine(),
         "frames": total_frames,
         "clips": len(clips),
+        "repeats": args.repeats,
         "batch": batch,
         "compiled": compiled.is_compiled(),
         "ratio_clock": "process_time (CPU), methods interleaved in each repeat",

@@ -113,6 +113,7 @@ def main(argv: list[str] | None = None) -> int:
     doc = {
         "benchmark": "live", "size_px": [640, 480], "frames": args.frames, "serial": serial, **runs,
         "ratio_pipelined_3_over_serial_fps": runs["pipelined_3"]["fps"] / serial["fps"],
+        "ratio_pipelined_2_over_serial_fps": runs["pipelined_2"]["fps"] / serial["fps"],  # printed: the commands' two
         "ratio_pipelined_3_over_2_fps": runs["pipelined_3"]["fps"] / runs["pipelined_2"]["fps"],
         "goal": {"fps_min": 30.0, "latency_ms_max": 66.0},
         "machine": {"platform": platform.platform(), "cpus": os.cpu_count()},
