@@ -6,14 +6,23 @@ default mesh) on every core, prints the time (goal, issue 4: at most
 the bisection tolerance (the solver is deterministic, so normally exactly).
 
     .venv/bin/python -m benchmarks.bench_acquisition --out out/bench
+
+On a terminal the acquisition's own progress bar shows each finished
+direction; where stderr is not one (``make bench > log``, CI), tqdm is off,
+and a line with the time so far is printed every ``HEARTBEAT_S`` seconds
+instead (``kitsuke.acquisition.acquire_many`` has no per-direction callback).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import platform
+import sys
+import threading
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -24,6 +33,31 @@ from kitsuke.acquisition.sweep import DEFAULT_SWEEP
 from kitsuke.correction.profile import load_profile
 
 SHIPPED = Path(__file__).resolve().parents[1] / "src" / "kitsuke" / "correction" / "data" / "komon-M.json"
+HEARTBEAT_S = 30.0
+
+
+@contextlib.contextmanager
+def heartbeat(what: str, every_s: float = HEARTBEAT_S) -> Iterator[None]:
+    """Print ``WHAT: N s so far`` on stdout every ``every_s`` seconds while the block runs.
+
+    A thread, started before the acquisition's process pool forks its workers (a fork
+    context starts all of them at the first task): the first line comes ``every_s`` later,
+    so no fork meets it mid-print.
+    """
+    stop = threading.Event()
+    t0 = time.perf_counter()
+
+    def beat() -> None:
+        while not stop.wait(every_s):
+            print(f"{what}: {time.perf_counter() - t0:.0f} s so far", flush=True)
+
+    thread = threading.Thread(target=beat, name="heartbeat", daemon=True)
+    thread.start()
+    try:
+        yield
+    finally:
+        stop.set()
+        thread.join()
 
 
 def main(argv=None) -> int:
@@ -32,8 +66,12 @@ def main(argv=None) -> int:
     ap.add_argument("--workers", type=positive_int, default=os.cpu_count())
     args = ap.parse_args(argv)
     out = output_folder(ap.prog, args.out, "bench_acquisition.json") / "bench_acquisition.json"
+    quiet = not sys.stderr.isatty()  # tqdm's disable=None: no bar
+    print(f"acquiring komon M on {args.workers} workers"
+          + (f" (no terminal: the time so far every {HEARTBEAT_S:.0f} s)" if quiet else ""), flush=True)
     t0 = time.perf_counter()
-    acq = acquire_many([Job("komon", "M")], settings=DEFAULT_SWEEP, workers=args.workers, progress=True)[0]
+    with heartbeat("acquiring komon M") if quiet else contextlib.nullcontext():
+        acq = acquire_many([Job("komon", "M")], settings=DEFAULT_SWEEP, workers=args.workers, progress=True)[0]
     wall = time.perf_counter() - t0
     shipped = load_profile(SHIPPED)
     # bisection tolerance: the search interval's width after the last halving

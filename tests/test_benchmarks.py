@@ -137,3 +137,17 @@ def test_peers_out_a_folder_or_a_json_file(tmp_path, capsys):
     assert main([*tiny, "--out", str(tmp_path / "bench")]) == 0
     assert main([*tiny, "--out", str(tmp_path / "file" / "peers.json")]) == 0
     assert (tmp_path / "bench" / "peers.json").is_file() and (tmp_path / "file" / "peers.json").is_file()
+
+
+def test_acquisition_heartbeat_prints_the_time_so_far(capsys):
+    """Without a terminal tqdm shows nothing: bench_acquisition prints the time so far instead."""
+    import time
+
+    from benchmarks.bench_acquisition import heartbeat
+
+    with heartbeat("acquiring", every_s=0.02):
+        time.sleep(0.15)
+    lines = capsys.readouterr().out.splitlines()
+    assert lines and all(line.startswith("acquiring: ") and line.endswith(" s so far") for line in lines)
+    time.sleep(0.05)
+    assert capsys.readouterr().out == ""  # stopped with the block
