@@ -123,8 +123,9 @@ def main(argv: list[str] | None = None) -> int:
     correctors = {m: make_corrector(m, profile) for m in METHODS} | {"paper (Python)": source}
     best = best_of_each({m: lambda c=c: [c.correct(lb) for _, lb in lowers] for m, c in correctors.items()},
                         args.repeats)
-    batch = {m: {"seconds": wall, "frames_per_s": total_frames / wall,
-                 "cpu_seconds": cpu, "cpu_frames_per_s": total_frames / cpu if cpu > 0 else float("inf")} for m, (wall, cpu) in best.items()}
+    batch = {m: {"seconds": wall, "frames_per_s": total_frames / wall, "cpu_seconds": cpu,
+                 "cpu_frames_per_s": total_frames / cpu if cpu > 0 else float("inf")}
+             for m, (wall, cpu) in best.items()}
     # Stream: one pose at a time, the paper's method, over every clip.
     stream_cpu: list[float] = []
     stream_us = stream_times_us(make_corrector("paper", profile), lowers, stream_cpu)
