@@ -6,6 +6,7 @@ import errno
 import json
 import os
 import signal
+import socket
 import stat
 import subprocess
 import sys
@@ -265,6 +266,23 @@ def test_what_a_killed_run_left_is_removed_by_the_next_and_nothing_else(tmp_path
     assert sorted(p.name for p in (tmp_path / "run").iterdir()) == sorted([*(p.name for p in others), mine.name, "summary.json"])
     write_text_atomic(tmp_path / "clip.mp4", "a whole video")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["clip.mp4", "run"]
+
+
+def test_a_long_legal_name_is_written_and_its_dead_runs_temporaries_removed(tmp_path):
+    """A 250-character name is legal, but its temporary (the name, host, pid, a random part and
+    .part) went past 255 bytes: "cannot write here (File name too long)"."""
+    from kitsuke.sink.atomic import _temp_stem
+
+    name = "a" * 246 + ".bvh"
+    stem = _temp_stem(name)
+    assert len(stem.encode()) < 100 and stem.startswith("a" * 80) and _temp_stem("clip.bvh") == "clip.bvh"
+    assert _temp_stem("b" * 246 + ".bvh") != stem
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True,
+                          check=True)
+    left = tmp_path / f".{stem}.{socket.gethostname().replace('.', '-')}.{dead.stdout.strip()}.x1.part"
+    left.write_text("half")
+    write_text_atomic(tmp_path / name, "whole")
+    assert [p.name for p in tmp_path.iterdir()] == [name] and (tmp_path / name).read_text() == "whole"
 
 
 def test_a_full_disk_inside_a_write_names_the_output_not_its_temporary(tmp_path):

@@ -11,6 +11,7 @@ from __future__ import annotations
 import contextlib
 import errno
 import glob
+import hashlib
 import json
 import math
 import os
@@ -101,7 +102,8 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
     try:
         made = _make_folders(target.parent)
         remove_stale_temporaries(target.parent, target.name)
-        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.{_owner_tag()}", suffix=".part", dir=target.parent)
+        fd, tmp = tempfile.mkstemp(prefix=f".{_temp_stem(target.name)}.{_owner_tag()}", suffix=".part",
+                                   dir=target.parent)
     except OSError as exc:
         _remove_empty(made)
         raise KitsukeInputError(str(target), f"cannot write here ({exc.strerror or exc})") from None
@@ -157,6 +159,19 @@ def _naming(target: Path, tmp: Path) -> Iterator[None]:
         raise OSError(exc.errno, exc.strerror or os.strerror(exc.errno), name) from exc
 
 
+#: A file name longer than this (bytes) is shortened in its temporary's name: the host, pid and
+#: random part took a legal 250-character name past the file system's 255.
+_LONG_NAME_BYTES = 120
+
+
+def _temp_stem(name: str) -> str:
+    """``name`` as its temporaries carry it: itself, or a long one's start and a hash of it all."""
+    if len(name.encode("utf-8")) <= _LONG_NAME_BYTES:
+        return name
+    start = name.encode("utf-8")[:80].decode("utf-8", errors="ignore")
+    return f"{start}~{hashlib.sha256(name.encode('utf-8')).hexdigest()[:16]}"
+
+
 def _host() -> str:
     """This machine's name as a temporary's name carries it (no dots)."""
     return socket.gethostname().replace(".", "-") or "host"
@@ -200,7 +215,7 @@ def remove_stale_temporaries(folder: Path, name: str | None = None) -> list[Path
             shutil.rmtree(stage, ignore_errors=True)
             removed.append(stage)
     if name is not None:
-        start = f".{name}."
+        start = f".{_temp_stem(name)}."
         for part in folder.glob(f"{glob.escape(start)}*.part"):
             if part.is_file() and not part.is_symlink() and _left_by_dead_run(part.name[len(start):]):
                 with contextlib.suppress(OSError):
