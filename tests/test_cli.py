@@ -611,6 +611,35 @@ def test_an_output_that_is_the_input_is_refused_and_the_input_kept(tmp_path):
     assert src.read_bytes() == before and sorted(p.name for p in tmp_path.iterdir()) == ["walk.bvh"]
 
 
+@pytest.mark.parametrize("argv, said", [
+    # acquire's -o was checked apart from --report: the sweep ran, then the report's folder stood
+    # where the profile was to go
+    (("acquire", "--coarse", "-o", "{d}/p.json", "--report", "{d}/p.json"), "is given as both -o and --report"),
+    (("acquire", "--coarse", "-o", "{d}/p.json", "--report", "{d}/p.json/sub"), "are one inside the other"),
+    # another file the command reads, written over with exit 0
+    (("correct", "IN", "-o", "{d}/o.bvh", "--profile", "{d}/prof.json", "--report", "{d}/prof.json"),
+     "is the file given as --profile"),
+    (("compare", "IN", "--map", "{d}/map.json", "--report", "{d}/map.json"), "is the file given as --map"),
+    (("image", "PHOTO", "-o", "{d}/pat.png", "--pattern", "{d}/pat.png"), "is the file given as --pattern"),
+    # a file's name ending in / was written as the file all the same
+    (("correct", "IN", "-o", "{d}/out.bvh/"), "ends in '/', but -o is a file"),
+    (("acquire", "--coarse", "-o", "{d}/p.json/"), "ends in '/', but -o is a file"),
+])
+def test_outputs_over_another_input_or_each_other_are_refused_before_any_work(tmp_path, argv, said):
+    from kitsuke.cli import build_parser, check_outputs
+    from kitsuke.errors import KitsukeInputError
+    from tests.paths import IMAGES
+
+    for name in ("prof.json", "map.json", "pat.png"):
+        (tmp_path / name).write_text("mine")
+    where = {"IN": str(MOCAP / "bandai_bow_normal_001.bvh"), "PHOTO": str(IMAGES / "basketball1.png")}
+    args = build_parser().parse_args([where.get(a, a.format(d=tmp_path)) for a in argv])
+    with pytest.raises(KitsukeInputError, match=re.escape(said)):
+        check_outputs(args)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["map.json", "pat.png", "prof.json"]
+    assert all((tmp_path / n).read_text() == "mine" for n in ("prof.json", "map.json", "pat.png"))
+
+
 def test_version_and_every_option_has_help():
     """``kitsuke --version`` names the package's version; no option of any command is left unexplained."""
     import argparse

@@ -922,6 +922,10 @@ OUTPUTS = {
 }
 
 
+#: Options that name a file the command reads (where given as one): no output may be written over it.
+_FILE_INPUTS = ("profile", "map", "garment", "pattern", "catalog")
+
+
 def check_outputs(args: argparse.Namespace) -> None:
     """Refuse an output that cannot be written (a device, a folder for a file, a file in the
     way, no permission) before the command reads or computes anything.
@@ -934,11 +938,20 @@ def check_outputs(args: argparse.Namespace) -> None:
     from kitsuke.sink.atomic import check_output
 
     source = args.camera if args.command == "live" else getattr(args, "input", None)  # a file played as the camera
+    inputs = {"the input": source, **{f"--{a}": getattr(args, a, None) for a in _FILE_INPUTS}}
+    read = {Path(v).resolve(): what for what, v in inputs.items()
+            if isinstance(v, str | os.PathLike) and Path(v).is_file()}  # a preset's name, a --map's text: no file
     given: dict[Path, tuple[str, bool]] = {}  # each output's real path: its flag, and whether a folder
-    for attr, folder, want in OUTPUTS.get(args.command, ()):
+    outputs, several = list(OUTPUTS.get(args.command, ())), False
+    if args.command == "acquire":  # -o: a file, or a folder for several profiles
+        several = bool(args.catalog) or len([b for b in args.body.split(",") if b.strip()]) > 1
+        outputs.insert(0, ("output", several, ()))
+    for attr, folder, want in outputs:
         value = getattr(args, attr, None)
         if value is not None:
             flag = "-o" if attr == "output" else f"--{attr}"
+            if not folder and str(value).endswith(("/", os.sep)):  # written as a file all the same
+                raise KitsukeInputError(str(value), f"ends in '/', but {flag} is a file; give its name without it")
             real = Path(os.path.realpath(value))  # not Path.resolve: a symlink loop raises there
             for other, (other_flag, other_folder) in given.items():
                 if real == other:  # the run would write one over the other, or a file where its folder goes
@@ -950,8 +963,11 @@ def check_outputs(args: argparse.Namespace) -> None:
                                                         "each its own place")
             given[real] = (flag, folder)
             check_output(value, folder=folder)
-            if source is not None and Path(value).exists() and Path(value).resolve() == Path(source).resolve():
+            what = read.get(Path(value).resolve()) if Path(value).exists() else None
+            if what == "the input":
                 raise KitsukeInputError(str(value), "is the input itself; give the output another name")
+            if what is not None:  # a profile, joint map or pattern was replaced by the output, exit 0
+                raise KitsukeInputError(str(value), f"is the file given as {what}; give the output another name")
             if want and Path(value).suffix.lower() not in want:
                 raise KitsukeInputError(str(value), f"this output is written as {' or '.join(want)}; name it so")
     if args.command == "demo":
@@ -962,11 +978,9 @@ def check_outputs(args: argparse.Namespace) -> None:
                 raise KitsukeInputError(f"-o {args.output}", "give the demo a folder name, not NAME.mp4 "
                                         "(its video goes beside the folder, as NAME.mp4)")
             check_output(Path(args.output).with_suffix(".mp4"))
-    if args.command == "acquire":
-        several = bool(args.catalog) or len([b for b in args.body.split(",") if b.strip()]) > 1
-        target = check_output(args.output, folder=several)
-        if not several and not args.report:  # the pictures' default folder, beside the profile
-            check_output(target.parent / f"{target.stem}_report", folder=True)
+    if args.command == "acquire" and not several and not args.report:  # the pictures' default folder
+        target = Path(args.output)
+        check_output(target.parent / f"{target.stem}_report", folder=True)
 
 
 def _at_least_one(value: int | None, flag: str) -> None:
