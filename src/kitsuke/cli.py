@@ -462,7 +462,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     joint = pelvis_joint(clip.motion.skeleton, clip.mapping) if pose.pelvis_up is not None else None
     waist_up = "trunk axis, pelvis to neck" if joint is None else f"pelvis joint {clip.motion.skeleton.names[joint]}"
     n = len(solver_frames(pose, args.max_frames))  # both frame lists checked before anything runs
-    picks = _frame_list(args.mesh_frames, "--mesh-frames", n) or [0, n // 2]
+    picks = _frame_list(args.mesh_frames, "--mesh-frames", n)
+    picks = [0, n // 2] if picks is None else picks
     preview = _frame_list(args.preview_frames, "--preview-frames", n)
     look = Look.of(garment) if args.mesh_format in ("obj", "glb") else None  # its pattern read before the run
     run = simulate_pose(garment, pose, body=args.body, max_frames=args.max_frames, progress=True, tailor=args.tailor)
@@ -497,9 +498,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 def _frame_list(text: str | None, flag: str, n_frames: int) -> list[int] | None:
     """``0,30,60`` -> [0, 30, 60], each a simulated-frame index in 0..n_frames-1; None when not given."""
-    if not text:
+    if text is None:
         return None
-    try:
+    try:  # '' is no frame list: it wrote the default meshes, where --view '' is refused
         picks = [int(v) for v in text.split(",")]
     except ValueError:
         raise KitsukeInputError(f"{flag} {text}", "must be frame numbers separated by commas, e.g. 0,30,60") from None
