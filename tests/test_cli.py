@@ -267,7 +267,7 @@ def test_simulate_previews_the_frames_asked_for(tmp_path):
                                                   ("--mesh-frames", "0,2,0", "--mesh-frames 0,2,0: names frame 0 twice"),
                                                   ("--preview-frames", "2,2", "names frame 2 twice"),
                                                   # '' was "not given": the default meshes written
-                                                  ("--mesh-frames", "", "--mesh-frames : must be frame numbers"),
+                                                  ("--mesh-frames", "", "--mesh-frames: must be frame numbers"),
                                                   ("--max-frames", "0", "at least 1")])
 def test_simulate_bad_frame_list_one_line_and_nothing_written(tmp_path, flag, value, expect):
     out = tmp_path / "sim"
