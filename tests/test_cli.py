@@ -568,6 +568,10 @@ def test_demo_names_a_photo_it_cannot_dress_and_goes_on(tmp_path):
     assert r.returncode == 0, r.stderr
     assert not (tmp_path / "d" / "tryon").exists() and (tmp_path / "d" / "mine.txt").exists()
     assert not (tmp_path / "d" / ".demo_video.mp4").exists()
+    (photos / "basketball1.png").unlink()  # none dressed: the line named a tryon/ folder never made
+    r = run("demo", "-o", tmp_path / "d", "--no-video", "--photos", photos)
+    assert r.returncode == 0 and "none of its 1 photos dressed (why: report.json, tryon)" in r.stdout, r.stdout
+    assert "/tryon/" not in r.stdout and not (tmp_path / "d" / "tryon").exists()
 
 
 def test_demo_refuses_photos_from_inside_its_own_folder(tmp_path):

@@ -298,7 +298,8 @@ def cmd_demo(args: argparse.Namespace) -> int:
         if args.photos:
             doc["tryon"] = _demo_photos(Path(args.photos), stage / "tryon", args.garment, args.profile)
             dressed = sum("not_dressed" not in v for v in doc["tryon"].values())
-            video_note += f", {dressed} of {len(doc['tryon'])} photos dressed in {final}/tryon/"
+            video_note += (f", {dressed} of {len(doc['tryon'])} photos dressed in {final}/tryon/" if dressed
+                           else f", none of its {len(doc['tryon'])} photos dressed (why: report.json, tryon)")
         write_report(stage / "report.json", doc)
     if not args.no_video:
         _move_beside(final / _DEMO_VIDEO, video_path)
