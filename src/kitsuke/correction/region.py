@@ -36,6 +36,7 @@ class ETable:
         self.area_m2 = level.area_m2
 
     def __call__(self, theta_rad: float) -> float:
+        """E (m) at body-frame direction ``theta_rad``, period π, as ``LevelRegion.E``."""
         x = (theta_rad % math.pi) * self.inv_step
         i = int(x)
         w = x - i
@@ -58,6 +59,7 @@ class ReachTable:
         self.left = side == "l"
 
     def __call__(self, theta_rad: float) -> float:
+        """This leg's reach (m) at body-frame direction ``theta_rad``, as ``Reach.R``."""
         phi = math.pi - theta_rad if self.left else theta_rad
         x = (phi - 0.5 * math.pi) % (2.0 * math.pi)  # 0..π the swept arc, π..2π the inward bridge
         v = self.values
