@@ -135,11 +135,19 @@ def test_a_clip_cut_inside_its_last_number_is_refused(tmp_path, mocap_dir):
 
 def test_a_clip_written_as_g_ends_where_it_ends(tmp_path, mocap_dir):
     """Bandai writes its values as %g (8.58687e-06, -16.5852): a shorter last value is no sign of
-    a cut, and the clip ended without a line break reads as it is."""
+    a cut, and the clip ended without a line break reads as it is; cut inside its last value it
+    read with nothing said, where the line's ending tells (a note)."""
     text = (mocap_dir / "bandai_bow_normal_001.bvh").read_bytes().rstrip()
     p = tmp_path / "bow.bvh"
     p.write_bytes(text[:-1])
-    assert read_bvh(p).document.values[-1, -1] == pytest.approx(-16.585)
+    clip = read_bvh(p)
+    assert clip.document.values[-1, -1] == pytest.approx(-16.585)
+    # read, but said: every other frame line ends with a space, this one with neither it nor a line break
+    assert clip.notes == (("the last frame line ends with neither a line break nor the space every other ends "
+                          "with: cut inside its last value? (read as -16.585)"),)
+    whole = (mocap_dir / "bandai_bow_normal_001.bvh").read_bytes()
+    p.write_bytes(whole.rstrip(b"\r\n"))  # ended after its last space, no line break: nothing to say
+    assert read_bvh(p).notes == () and read_bvh(mocap_dir / "bandai_bow_normal_001.bvh").notes == ()
 
 
 def test_more_frame_lines_than_declared(tmp_path):

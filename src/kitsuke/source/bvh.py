@@ -542,8 +542,22 @@ def read_bvh(
     lying = _not_y_up(p, mapping, find_upper_joints(skel))
     if lying and require_y_up:
         raise KitsukeInputError(doc.path, lying)
-    notes = (lying,) if lying else _side_notes(p, mapping)  # a lying body's forward says nothing
+    notes = ((lying,) if lying else _side_notes(p, mapping)) + _end_notes(doc)  # a lying body's forward says nothing
     return BvhClip(motion, doc, mapping, units_name, scale, inferred, additive, notes)
+
+
+def _end_notes(doc: BvhDocument) -> tuple[str, ...]:
+    """A note when the last frame line ends without the line break and without the space that
+    every other frame line ends with: a %g writer's file (Bandai) cut inside its last number
+    reads whole (its last value short by a digit), and only that ending tells. Not refused: a
+    whole file trimmed of its trailing white space ends so too."""
+    lines = doc.frame_lines
+    if len(lines) < 2 or not doc.line_ends or doc.line_ends[-1] != "":
+        return ()
+    if all(line[-1:].isspace() for line in lines[:-1]) and not lines[-1][-1:].isspace():
+        return ((f"the last frame line ends with neither a line break nor the space every other ends with: "
+                f"cut inside its last value? (read as {lines[-1].split()[-1]})"),)
+    return ()
 
 
 def _side_notes(p: np.ndarray, mapping: LowerBodyMapping) -> tuple[str, ...]:
