@@ -245,3 +245,16 @@ def test_a_cut_to_another_scene_calibrates_again(photos, observations, gl_contex
         # the same scene again and again is no cut
         statuses = [tryon.process(other, i / 30, obs).status for i in range(10, 16)]
         assert statuses == ["dressed"] * 6, statuses
+        # the light dimmed to 0.45 (69 levels on average): the plate starts afresh, the user stays
+        second = tryon.fit
+        dim = (other * 0.45).astype(np.uint8)
+        statuses = [tryon.process(dim, i / 30, obs).status for i in range(16, 22)]
+        assert statuses == ["dressed"] * 6 and tryon.fit is second, statuses
+        # a cut to another set with nobody in it (the photo's own, MediaPipe told no one is there),
+        # then the man on it: the plate takes the empty frames whole, so no update after them
+        # tells; the capture does
+        for i in range(22, 22 + NO_PERSON_FRAMES + 2):
+            assert tryon.process(img, i / 30, None).status == "no person"
+        t0 = 22 + NO_PERSON_FRAMES + 2
+        statuses = [tryon.process(img, (t0 + i) / 30, obs).status for i in range(3)]
+        assert statuses == ["calibrating", "dressed", "dressed"] and tryon.fit is not second, statuses

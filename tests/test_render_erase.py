@@ -275,6 +275,17 @@ def test_guesses_are_kept_until_the_real_background_shows(scene):
     assert not forget.known[region].any() and not forget.guessed.any()
 
 
+def test_an_empty_frame_of_another_scene_is_said_to_be_one(scene):
+    """A cut to an empty set: the frames with nobody are taken whole, and the update after them
+    finds the plate it learnt there; only the capture can tell it was another scene."""
+    rgb, prob, _ = scene
+    plate = BackgroundPlate(480, 640)
+    assert not plate.capture(rgb)  # nothing known yet: nothing to differ from
+    assert not plate.capture(rgb) and not plate.capture((rgb * 0.5).astype(np.uint8))  # the same, dimmed
+    assert plate.capture(_other_background((480, 640)))
+    assert not plate.capture(_other_background((480, 640)))
+
+
 def test_a_cut_to_another_scene_forgets_the_plate(scene):
     """A slideshow's cut from one photo to another: the first scene's wall was pasted over the
     second's person where the plate knew it. A background seen again unlike the plate (88 levels
@@ -285,6 +296,11 @@ def test_a_cut_to_another_scene_forgets_the_plate(scene):
     lit = BackgroundPlate(480, 640)  # the same scene with the light turned up: blended, not forgotten
     lit.update(rgb, prob)
     assert not lit.update(np.clip(rgb.astype(np.int16) + 40, 0, 255).astype(np.uint8), prob)
+    dim = BackgroundPlate(480, 640)  # dimmed to 0.45: 69 levels, forgotten, but the same scene
+    dim.update(rgb, prob)
+    darker = (rgb * 0.45).astype(np.uint8)
+    assert not dim.update(darker, prob)
+    np.testing.assert_array_equal(dim.plate[dim.known], darker[dim.known])  # forgotten: copied afresh
     assert lit.known.mean() > 0.85 and (lit.plate[lit.known] != rgb[lit.known]).any()
     assert np.abs(lit.plate[lit.known].astype(int) - rgb[lit.known]).max() <= 11  # a quarter of the way
     other = _other_background((480, 640))

@@ -385,7 +385,7 @@ class TryOn:
         if obs is None:
             self._missing += 1
             if self._missing >= NO_PERSON_FRAMES:
-                self._plate.capture(image)
+                self._cut |= self._plate.capture(image)  # a cut to an empty set: no update would tell
             return self._plain(image, stepped.status)
         self._missing = 0
         self._seen += 1

@@ -88,6 +88,34 @@ SCENE_SHARE = 0.05  # ... judged where at least this share of the frame is known
 SCENE_STRIDE = 8
 
 
+#: Below this correlation of its brightness with the plate's, a background seen again is another
+#: scene (``scene_difference``).
+SCENE_CORRELATION = 0.5
+
+
+def scene_difference(seen: np.ndarray, plate: np.ndarray) -> tuple[float, float]:
+    """How the background ``seen`` (N, 3) uint8 differs from the ``plate``'s (N, 3): the mean of
+    each pixel's largest channel difference, levels, and the correlation of the two brightnesses
+    (NaN where either is flat: it cannot tell).
+
+    The first decides whether the plate is forgotten, the second whether this is another scene
+    or the same one lit otherwise. On basketball1's background: another photo 91 levels,
+    correlation -0.01; a gradient 119, 0.16; the camera turned 40 px 0.48 (8 px 0.85); the
+    light dimmed to 0.45 69 levels, 1.00; turned up 40 39, 0.995; tripled, clipping, 0.75.
+    """
+    a, b = seen.astype(np.float32), plate.astype(np.float32)
+    raw = float(np.abs(a - b).max(axis=1).mean())
+    la, lb = a.mean(axis=1), b.mean(axis=1)
+    if la.std() < 1.0 or lb.std() < 1.0:
+        return raw, float("nan")
+    return raw, float(np.corrcoef(la, lb)[0, 1])
+
+
+def _another_scene(raw: float, corr: float) -> bool:
+    """Another scene, not the same one lit otherwise; a flat one by its levels alone."""
+    return raw > SCENE_CHANGE_LEVELS if math.isnan(corr) else corr < SCENE_CORRELATION
+
+
 class BackgroundPlate:
     """The scene behind the user, built up over time.
 
@@ -145,8 +173,10 @@ class BackgroundPlate:
         """(H, W) of the plate."""
         return self.known.shape
 
-    def capture(self, image: np.ndarray) -> None:
-        """Take the whole frame as background (the user stepped out of view).
+    def capture(self, image: np.ndarray) -> bool:
+        """Take the whole frame as background (the user stepped out of view); True where it is
+        another scene than the one the plate knew (``scene_difference``; a cut to an empty set,
+        after which no update would tell).
 
         Parameters
         ----------
@@ -155,14 +185,20 @@ class BackgroundPlate:
         """
         if _check_image(image) != self.shape:
             raise ValueError(f"image must be {self.shape + (3,)}, got shape {image.shape}")
+        k = SCENE_STRIDE
+        seen = (self.known & ~self.guessed)[::k, ::k]
+        another = bool(seen.mean() >= SCENE_SHARE and _another_scene(
+            *scene_difference(image[::k, ::k][seen], self.plate[::k, ::k][seen])))
         self._acc[...] = image
         self.plate[...] = image
         self.known[...] = True
         self.guessed[...] = False
+        return another
 
     def update(self, image: np.ndarray, person_prob: np.ndarray) -> bool:
         """Blend the frame's background pixels into the plate; True where this frame was another
-        scene (a cut, or the camera moved), and the plate started afresh on it.
+        scene (a cut, or the camera moved), not the same one lit otherwise (``scene_difference``).
+        The plate starts afresh on either.
 
         Pixels with ``person_prob < person_threshold``, after growing the person
         by ``dilate_px``, blend in at ``rate`` (copied on first sight) and
@@ -181,10 +217,11 @@ class BackgroundPlate:
         background = ~_grow(prob >= self.person_threshold, self.dilate_px)
         again = background & self.known & ~self.guessed
         k = SCENE_STRIDE
-        seen, cut = again[::k, ::k], False
+        seen, cut, another = again[::k, ::k], False, False
         if seen.mean() >= SCENE_SHARE:  # another scene (a cut): what was learnt is not behind anyone
-            diff = np.abs(image[::k, ::k][seen].astype(np.int16) - self.plate[::k, ::k][seen].astype(np.int16))
-            cut = float(diff.max(axis=1).mean()) > SCENE_CHANGE_LEVELS
+            raw, corr = scene_difference(image[::k, ::k][seen], self.plate[::k, ::k][seen])
+            another = _another_scene(raw, corr)
+            cut = another or raw > SCENE_CHANGE_LEVELS  # the same scene lit otherwise: forgotten only
         if cut:
             self.known[...] = False
             self.guessed[...] = False
@@ -197,7 +234,7 @@ class BackgroundPlate:
         self.known |= background
         self.guessed &= ~background
         cv2.convertScaleAbs(self._acc, dst=self.plate)  # rounds and saturates to uint8
-        return cut
+        return another
 
     def fill(
         self, image: np.ndarray, region: np.ndarray, person: np.ndarray | None = None
