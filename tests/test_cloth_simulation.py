@@ -36,19 +36,37 @@ def test_same_input_same_vertices_bit_for_bit(komon, standing):
 def test_no_cloth_goes_through_the_floor(komon, standing):
     """The solver had no floor: a 125 cm sleeve (袖丈 within its bounds) hung 20 cm under the
     feet on the bow, a furisode's 69 cm on the jete's penché. The floor is where the pose's feet
-    stand (Y = 0 here), and the sleeve now lies on it."""
+    stand (1 cm under Y = 0 here), and the sleeve now lies on it."""
     from dataclasses import replace
+
+    from kitsuke.cloth.simulation import cloth_floor_y_m
 
     long = replace(komon, sode_take_m=1.25)
     sim = ClothSimulation.build(long, standing)
-    assert sim.floor_y_m == 0.0
+    floor = sim.floor_y_m
+    assert floor == cloth_floor_y_m(standing.keypoints_m) and -0.02 < floor <= 0.0
     free = sim._inv_mass > 0
     for f in range(0, 30, 2):
         sim.step_frame(standing, f, 1 / 30)
-        assert sim._x[free, 1].min() >= 0.0
+        assert sim._x[free, 1].min() >= floor
     sleeves = [sim.mesh.pieces[n] for n in ("sleeve_l", "sleeve_r")]
     low = min(float(sim.positions_m[p.start:p.stop, 1].min()) for p in sleeves)
-    assert low < 0.01  # on the floor, not held above it
+    assert low < floor + 0.01  # on the floor, not held above it
+
+
+def test_the_cloths_floor_is_never_above_the_feet(standing):
+    """The render's framing floor is Y = 0 for feet within 25 cm of it: a clip whose feet stood
+    22 cm under Y = 0 held a furisode's hem up on a floor at its ankles."""
+    from dataclasses import replace
+
+    from kitsuke.cloth.simulation import cloth_floor_y_m
+
+    feet = [KP[f"{j}_{s}"] for j in ("toe", "ankle") for s in "lr"]
+    low = float(np.median(standing.keypoints_m[:, feet, 1].min(axis=1)))
+    assert abs(low) < 0.05 and cloth_floor_y_m(standing.keypoints_m) == min(0.0, low)
+    for shift in (-0.22, -0.6, 0.6):  # under Y = 0 by less than the framing's 25 cm, then further, then above
+        moved = replace(standing, keypoints_m=standing.keypoints_m + [0.0, shift, 0.0])
+        assert cloth_floor_y_m(moved.keypoints_m) == pytest.approx(low + shift, abs=1e-9)
 
 
 @pytest.mark.parametrize("name", ["komon", "furisode", "yukata"])

@@ -278,7 +278,7 @@ def test_guesses_are_kept_until_the_real_background_shows(scene):
 def test_an_empty_frame_of_another_scene_is_said_to_be_one(scene):
     """A cut to an empty set: the frames with nobody are taken whole, and the update after them
     finds the plate it learnt there; only the capture can tell it was another scene."""
-    rgb, prob, _ = scene
+    rgb, _, _ = scene
     plate = BackgroundPlate(480, 640)
     assert not plate.capture(rgb)  # nothing known yet: nothing to differ from
     assert not plate.capture(rgb) and not plate.capture((rgb * 0.5).astype(np.uint8))  # the same, dimmed

@@ -196,6 +196,15 @@ def rest_body_from_pose(pose: BodyPose, body: CollisionBody) -> RestBody:
     )
 
 
+def cloth_floor_y_m(keypoints_m: np.ndarray) -> float:
+    """The floor the cloth lies on for keypoints (F, 17, 3), metres up: the project's (Y = 0, or
+    where the feet stand when that is far off it: ``floor_framed_m``), but never above the feet
+    (a clip whose feet stood 22 cm under Y = 0 held a furisode's hem up on a floor at its ankles)."""
+    feet = [KP[f"{j}_{s}"] for j in ("toe", "ankle") for s in "lr"]
+    low = float(np.median(np.asarray(keypoints_m)[:, feet, 1].min(axis=1)))
+    return min(floor_framed_m(keypoints_m), low)
+
+
 MIN_SKIRT_M = 0.3  # the skirt's grid needs this much between the obi and the hem
 OBI_BELOW_SHOULDERS_M = 0.05  # the bodice between the obi's top and the shoulders, at least (komon on body M: 16 cm)
 
@@ -336,7 +345,7 @@ class ClothSimulation:
         ], dtype=np.int64)
         self._caps_prev: np.ndarray | None = None  # capsules and pin targets of the last pose
         self._pins_prev: np.ndarray | None = None
-        self.floor_y_m = NO_FLOOR_M  # ``build`` puts it where the pose's feet stand (``floor_framed_m``)
+        self.floor_y_m = NO_FLOOR_M  # ``build`` puts it where the pose's feet stand (``cloth_floor_y_m``)
         self.resets = 0
         self.frames = 0
         samples_t = np.linspace(0.2, 1.0, 6)
@@ -378,7 +387,7 @@ class ClothSimulation:
         check_fit(garment, cbody, rest, hint)
         mesh = build_garment_mesh(garment, rest, **mesh_options)
         sim = cls(garment, cbody, rest, mesh, settings)
-        sim.floor_y_m = floor_framed_m(pose.keypoints_m)  # Y = 0, or where the clip's feet stand
+        sim.floor_y_m = cloth_floor_y_m(pose.keypoints_m)
         first = pose.keypoints_m[0]
         stand = legs_straightened(first)
         legs = [KP[f"{j}_{s}"] for j in ("knee", "ankle") for s in "lr"]

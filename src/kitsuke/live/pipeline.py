@@ -432,6 +432,10 @@ class TryOn:
             stand = standing_keypoints(kp, self.fit)
             self.sim = ClothSimulation.build(self.garment, BodyPose(stand[None], np.ones(len(KP), bool), SOLVER_FRAME_S),
                                              body=self.body)
+            # The cloth's floor is where the straightened standing pose's feet stand: under a photo's
+            # crouch (messi5) 34 cm below the rig's Y = 0, and the skirt hangs through the floor. On
+            # the rig's floor it pooled, crumpled (no cloth-cloth collision), and let the corrected
+            # kicking leg out by 16.0 cm against 0.0 (NOTEBOOK, "A photo's cloth on the rig's floor").
             if self.static:
                 for a in np.linspace(0.0, 1.0, RAMP_FRAMES + 1)[1:]:
                     self.sim.step(stand + a * (kp - stand), SOLVER_FRAME_S)
