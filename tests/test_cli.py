@@ -627,6 +627,7 @@ def test_an_output_that_is_the_input_is_refused_and_the_input_kept(tmp_path):
      "is the file given as --profile"),
     (("compare", "IN", "--map", "{d}/map.json", "--report", "{d}/map.json"), "is the file given as --map"),
     (("image", "PHOTO", "-o", "{d}/pat.png", "--pattern", "{d}/pat.png"), "is the file given as --pattern"),
+    (("image", "PHOTO", "-o", "{d}/g.png", "--garment", "{d}/g.png"), "is the file given as --garment"),
     # a file's name ending in / was written as the file all the same
     (("correct", "IN", "-o", "{d}/out.bvh/"), "ends in '/', but -o is a file"),
     (("acquire", "--coarse", "-o", "{d}/p.json/"), "ends in '/', but -o is a file"),
@@ -636,14 +637,31 @@ def test_outputs_over_another_input_or_each_other_are_refused_before_any_work(tm
     from kitsuke.errors import KitsukeInputError
     from tests.paths import IMAGES
 
-    for name in ("prof.json", "map.json", "pat.png"):
+    for name in ("prof.json", "map.json", "pat.png", "g.png"):
         (tmp_path / name).write_text("mine")
     where = {"IN": str(MOCAP / "bandai_bow_normal_001.bvh"), "PHOTO": str(IMAGES / "basketball1.png")}
     args = build_parser().parse_args([where.get(a, a.format(d=tmp_path)) for a in argv])
     with pytest.raises(KitsukeInputError, match=re.escape(said)):
         check_outputs(args)
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["map.json", "pat.png", "prof.json"]
-    assert all((tmp_path / n).read_text() == "mine" for n in ("prof.json", "map.json", "pat.png"))
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["g.png", "map.json", "pat.png", "prof.json"]
+    assert all((tmp_path / n).read_text() == "mine" for n in ("prof.json", "map.json", "pat.png", "g.png"))
+
+
+def test_a_preset_named_like_a_file_or_a_long_map_is_no_file_input(tmp_path, monkeypatch):
+    """``--garment komon`` reads the preset even beside a file called komon, which the output
+    may then replace; a --map of role=Joint pairs over 255 characters raised "File name too
+    long" where it was looked for as a file."""
+    from kitsuke.cli import build_parser, check_outputs
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "komon").write_text("an earlier run's output")
+    check_outputs(build_parser().parse_args(["acquire", "--garment", "komon", "-o", "komon"]))
+    pairs = ", ".join(f"{r}_{s} = CC_Base_{s.upper()}_{j}_with_a_long_name"
+                      for r, j in (("hip", "Thigh"), ("knee", "Calf"), ("ankle", "Foot"), ("toe", "ToeBase"))
+                      for s in "lr")
+    assert len(pairs) > 255
+    check_outputs(build_parser().parse_args(["compare", str(MOCAP / "bandai_bow_normal_001.bvh"), "--map", pairs,
+                                             "--report", "r.json"]))
 
 
 def test_version_and_every_option_has_help():

@@ -40,13 +40,22 @@ MAX_BISECTION_STEPS = 30  # acquire: 30 halvings of a 0.4 m bone bring the toler
 TAILOR_HELP = "cut the garment to the clip's body: every measurement times its height / 1.60 m (for a body the garment as written is too small for)"
 
 
+def _is_file(text: str | os.PathLike) -> bool:
+    """Whether ``text`` names a file; False for what cannot be one (a --map's role=Joint text of
+    over 255 characters raised "File name too long" from ``Path.is_file``)."""
+    try:
+        return Path(text).is_file()
+    except (OSError, ValueError):
+        return False
+
+
 def _load_common(args):
     from kitsuke.core.mapping import parse_map_argument
     from kitsuke.source.bvh import read_bvh
 
     joint_map = None
     if getattr(args, "map", None) is not None:
-        if Path(args.map).is_file():
+        if _is_file(args.map):
             joint_map = parse_json(read_text_file(args.map, "joint map"), args.map)
             if not isinstance(joint_map, dict) or not joint_map:
                 raise KitsukeInputError(args.map, 'a joint map must be a non-empty JSON object {"role": "joint name", ...}')
@@ -925,7 +934,15 @@ OUTPUTS = {
 
 
 #: Options that name a file the command reads (where given as one): no output may be written over it.
-_FILE_INPUTS = ("profile", "map", "garment", "pattern", "catalog")
+_FILE_INPUTS = ("profile", "map", "garment", "pattern")
+
+
+def _a_preset(flag: str, value: str | os.PathLike) -> bool:
+    """Whether ``value`` of ``flag`` is read as a preset by its name, not as the file of that name
+    (``--garment komon`` beside a file called komon; a --profile's file wins over a shipped name)."""
+    from kitsuke.cloth.garment import PATTERNS, PRESETS
+
+    return str(value) in {"--garment": PRESETS, "--pattern": PATTERNS}.get(flag, ())
 
 
 def check_outputs(args: argparse.Namespace) -> None:
@@ -942,7 +959,7 @@ def check_outputs(args: argparse.Namespace) -> None:
     source = args.camera if args.command == "live" else getattr(args, "input", None)  # a file played as the camera
     inputs = {"the input": source, **{f"--{a}": getattr(args, a, None) for a in _FILE_INPUTS}}
     read = {Path(v).resolve(): what for what, v in inputs.items()
-            if isinstance(v, str | os.PathLike) and Path(v).is_file()}  # a preset's name, a --map's text: no file
+            if isinstance(v, str | os.PathLike) and _is_file(v) and not _a_preset(what, v)}
     given: dict[Path, tuple[str, bool]] = {}  # each output's real path: its flag, and whether a folder
     outputs, several = list(OUTPUTS.get(args.command, ())), False
     if args.command == "acquire":  # -o: a file, or a folder for several profiles
