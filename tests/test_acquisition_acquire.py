@@ -182,7 +182,8 @@ def test_a_garment_file_is_recorded_by_its_absolute_path(tmp_path, monkeypatch):
 
 def test_more_workers_than_sweeps_start_one_a_sweep(monkeypatch):
     """``--workers 100000`` forked all of them at once (a fork pool starts every worker at its
-    first task): thousands of processes, the machine stalled. A pool gets one worker a sweep."""
+    first task): thousands of processes, the machine stalled. A pool gets one worker a core at
+    most, and a sweep."""
     from kitsuke.acquisition import acquire as acq
 
     asked = []
@@ -195,4 +196,4 @@ def test_more_workers_than_sweeps_start_one_a_sweep(monkeypatch):
     with pytest.raises(KitsukeInputError, match="^stop: here$"):
         acquire_many([Job("komon", "M")], step_deg=60.0, settings=COARSE, workers=100_000)
     (n_tasks, workers), = asked
-    assert n_tasks == 2 * 2 * len(acq.sweep_directions_deg(60.0)) and workers == n_tasks
+    assert n_tasks == 2 * 2 * len(acq.sweep_directions_deg(60.0)) and workers == min(n_tasks, os.cpu_count())

@@ -865,7 +865,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--report", help="folder for the report pictures (one subfolder per profile when several; default: PROFILE_report/ beside the profile, or NAME_report/ beside each in a folder of profiles)")
     sp.add_argument("--step-deg", type=float, default=5.0, help="θ step over [0°, 180°)")
     sp.add_argument("--bisection-steps", type=int, default=7, help="halvings of each search interval")
-    sp.add_argument("--workers", type=int, help="local processes (default: every core)")
+    sp.add_argument("--workers", type=int, help="local processes (default and at most: one a core)")
     sp.add_argument("--scheduler", help="Dask distributed scheduler address (tcp://host:8786)")
     sp.add_argument("--coarse", action="store_true", help="a coarse mesh (quick checks, tests)")
     sp.add_argument("--no-limit-pictures", action="store_true", help="skip re-simulating the limit poses for pictures")

@@ -293,9 +293,10 @@ def acquire_many(
     settings
         Judging and search settings (stated in each profile).
     workers
-        Local processes (default: the machine's cores), at most one per sweep (a fork pool
-        starts them all at once: ``--workers 100000`` forked thousands and stalled the
-        machine); ignored with ``scheduler``.
+        Local processes (default: the machine's cores), at most one per core and per sweep (a
+        fork pool starts them all at once: ``--workers 100000`` forked thousands and stalled the
+        machine; the sweeps are CPU-bound, so more than the cores gain nothing); ignored with
+        ``scheduler``.
     scheduler
         A Dask distributed scheduler address, e.g. ``tcp://host:8786``.
     """
@@ -315,7 +316,7 @@ def acquire_many(
         named[name] = j
     tasks = [(j.garment, garments[j.garment], j.body, lv, sd, phi, settings)
              for j in jobs for lv in LEVELS for sd in SIDES for phi in phis]
-    workers = min(workers, len(tasks))
+    workers = min(workers, len(tasks), os.cpu_count() or 1)
     t0 = time.perf_counter()
     results = _run_tasks(tasks, workers, scheduler, progress)
     elapsed = time.perf_counter() - t0
