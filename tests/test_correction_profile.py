@@ -396,7 +396,8 @@ def test_a_reach_at_one_level_only_a_missing_axis_or_a_huge_number_is_one_line(t
     del data["levels"]["ankle"]["reach"]
     with pytest.raises(KitsukeInputError, match=r"levels.ankle.reach missing where levels.knee has one"):
         load_profile(_write(tmp_path, data))
-    _bad(tmp_path, lambda d: d["levels"]["knee"]["E_m"].__setitem__(0, 10**400), "levels.knee.E_m[0] must be finite")
+    _bad(tmp_path, lambda d: d["levels"]["knee"]["E_m"].__setitem__(0, 10**400),
+         "levels.knee.E_m[0] must be finite, got a number of 401 digits")
     _bad(tmp_path, lambda d: d["levels"]["knee"]["rest_ellipse"].pop("semi_axis_forward_m"),
          "levels.knee.rest_ellipse.semi_axis_forward_m missing")
 

@@ -88,6 +88,13 @@ def read_text_file(path: str | os.PathLike, what: str) -> str:
         raise KitsukeInputError(str(path), f"cannot read {what}: {exc.strerror or exc}") from None
 
 
+def shown_number(value: object) -> str:
+    """``value`` as an error line shows it: as written, or a long whole number by its digits
+    (a file's 10**400 filled the line)."""
+    text = repr(value)
+    return text if len(text) <= 20 else f"a number of {len(text.lstrip('-'))} digits"
+
+
 def parse_json(text: str, where: str) -> Any:
     """The JSON value of ``text`` read from ``where``.
 

@@ -19,7 +19,7 @@ from importlib import resources
 from pathlib import Path
 
 from kitsuke.cloth.body import BODY_PRESETS
-from kitsuke.errors import KitsukeInputError, read_text_file
+from kitsuke.errors import KitsukeInputError, read_text_file, shown_number
 
 PRESETS = ("komon", "furisode", "yukata")
 PATTERNS = ("asanoha", "seigaiha", "ichimatsu", "yagasuri", "plain")  # render.patterns.PATTERNS draws all but plain (tested)
@@ -132,8 +132,7 @@ def _number(table: dict, section: str, key: str, bounds: tuple[float, float], wh
         raise KitsukeInputError(where, f"[{section}] {key}: must be a number, got {value!r}")
     lo, hi = bounds
     if not lo <= value <= hi:  # compared as read: float() of a whole number past 1e308 overflows
-        shown = str(value) if len(str(value)) <= 20 else f"a number of {len(str(abs(value)))} digits"
-        raise KitsukeInputError(where, f"[{section}] {key}: {shown} is outside {lo:g}..{hi:g}")
+        raise KitsukeInputError(where, f"[{section}] {key}: {shown_number(value)} is outside {lo:g}..{hi:g}")
     return float(value)
 
 

@@ -25,7 +25,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from kitsuke.errors import KitsukeInputError, parse_json, read_text_file
+from kitsuke.errors import KitsukeInputError, parse_json, read_text_file, shown_number
 
 if TYPE_CHECKING:
     from kitsuke.cloth.garment import Garment
@@ -262,7 +262,7 @@ def _finite(value, where: str, field_name: str) -> float:
     except OverflowError:  # a whole number past 1e308
         v = math.inf
     if not math.isfinite(v):
-        raise KitsukeInputError(where, f"{field_name} must be finite, got {value!r}")
+        raise KitsukeInputError(where, f"{field_name} must be finite, got {shown_number(value)}")
     return v
 
 
