@@ -15,7 +15,7 @@ from kitsuke.cloth.mesh import PIECE_NAMES
 from kitsuke.cloth.run import ClothRun
 from kitsuke.core.body_pose import floor_framed_m
 from kitsuke.signals import held
-from kitsuke.sink.atomic import atomic_path, write_json_atomic
+from kitsuke.sink.atomic import atomic_path, write_bytes_atomic, write_json_atomic
 
 if TYPE_CHECKING:
     import trimesh
@@ -130,8 +130,7 @@ def write_mesh(run: ClothRun, index: int, path: str | Path, look: Look | None = 
         files = {path.name: mesh_scene(run, index, look, pbr=True).export(file_type=suffix, include_normals=True)}
     written = []
     for name, data in files.items():
-        with atomic_path(path.parent / name) as tmp:
-            Path(tmp).write_bytes(data)
+        write_bytes_atomic(path.parent / name, data)
         written.append(path.parent / name)
     return written
 
