@@ -275,6 +275,22 @@ def test_guesses_are_kept_until_the_real_background_shows(scene):
     assert not forget.known[region].any() and not forget.guessed.any()
 
 
+def test_a_plain_wall_with_a_cameras_noise_is_no_other_scene(scene):
+    """On a plain wall the brightnesses' correlation is of the sensor's noise, near 0: taken alone
+    it called every update another scene, and the try-on calibrated again every third frame,
+    never dressing anyone in front of a plain wall."""
+    _, prob, _ = scene
+    rng = np.random.default_rng(0)
+    yy, xx = np.mgrid[0:480, 0:640]
+    wall = 200.0 - 4.0 * ((xx - 320) ** 2 + (yy - 240) ** 2) / (320**2 + 240**2)  # a little vignetting
+    frames = [np.clip(wall[..., None] + rng.normal(0, 2.0, (480, 640, 1)), 0, 255).repeat(3, axis=2).astype(np.uint8)
+              for _ in range(6)]
+    plate = BackgroundPlate(480, 640)
+    assert [plate.update(f, prob) for f in frames] == [False] * 6
+    assert not plate.capture(frames[0])
+    assert plate.capture(np.full((480, 640, 3), 40, np.uint8))  # a dark set after the white one
+
+
 def test_an_empty_frame_of_another_scene_is_said_to_be_one(scene):
     """A cut to an empty set: the frames with nobody are taken whole, and the update after them
     finds the plate it learnt there; only the capture can tell it was another scene."""

@@ -112,8 +112,10 @@ def scene_difference(seen: np.ndarray, plate: np.ndarray) -> tuple[float, float]
 
 
 def _another_scene(raw: float, corr: float) -> bool:
-    """Another scene, not the same one lit otherwise; a flat one by its levels alone."""
-    return raw > SCENE_CHANGE_LEVELS if math.isnan(corr) else corr < SCENE_CORRELATION
+    """Another scene: one the levels find changed (``SCENE_CHANGE_LEVELS``) whose brightness does
+    not follow the plate's (a light changed). The correlation alone is no test: on a plain wall it
+    is of the camera's noise, near 0, and the try-on calibrated again on every third frame."""
+    return raw > SCENE_CHANGE_LEVELS and not corr >= SCENE_CORRELATION  # NaN (a flat scene): the levels
 
 
 class BackgroundPlate:
