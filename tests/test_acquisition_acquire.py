@@ -152,7 +152,7 @@ def test_a_dead_worker_is_one_line(monkeypatch):
     from kitsuke.acquisition import acquire as acq
 
     monkeypatch.setattr(acq, "_sweep_task", _dies_on_3)
-    with pytest.raises(KitsukeInputError, match=r"^--workers 2: a sweep worker died \(killed, or out of memory\)"):
+    with pytest.raises(KitsukeInputError, match=r"^a pool of 2 sweep workers: one died \(killed, or out of memory\)"):
         acq._run_tasks(list(range(8)), 2, None, progress=False)
 
 

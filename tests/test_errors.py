@@ -62,3 +62,12 @@ def test_pickled_it_is_itself():
     e = pickle.loads(pickle.dumps(KitsukeInputError("g/small.toml", "garment too small")))
     assert type(e) is KitsukeInputError and (e.where, e.problem) == ("g/small.toml", "garment too small")
     assert str(e) == "g/small.toml: garment too small"
+
+
+def test_a_number_is_shown_short():
+    """A file's 10**400 filled the line; a long float was counted as digits."""
+    from kitsuke.errors import shown_number
+
+    assert shown_number(10**400) == "a number of 401 digits" and shown_number(-(10**30)) == "a number of 31 digits"
+    assert shown_number(1.2345678901234567e300) == "1.23457e+300" and shown_number(0.3) == "0.3"
+    assert shown_number(5) == "5" and shown_number(float("nan")) == "nan"

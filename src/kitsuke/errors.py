@@ -89,10 +89,12 @@ def read_text_file(path: str | os.PathLike, what: str) -> str:
 
 
 def shown_number(value: object) -> str:
-    """``value`` as an error line shows it: as written, or a long whole number by its digits
-    (a file's 10**400 filled the line)."""
+    """``value`` as an error line shows it: as written, a long whole number by its digits (a
+    file's 10**400 filled the line), a float to 6 significant digits."""
+    if isinstance(value, float):
+        return f"{value:.6g}"
     text = repr(value)
-    return text if len(text) <= 20 else f"a number of {len(text.lstrip('-'))} digits"
+    return text if len(text) <= 20 or not isinstance(value, int) else f"a number of {len(text.lstrip('-'))} digits"
 
 
 def parse_json(text: str, where: str) -> Any:

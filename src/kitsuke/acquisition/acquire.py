@@ -259,8 +259,9 @@ def _run_tasks(tasks: list, workers: int, scheduler: str | None, progress: bool)
             try:
                 out.extend(_pooled(tasks, workers, bar))
             except BrokenProcessPool:
-                raise KitsukeInputError(f"--workers {workers}", "a sweep worker died (killed, or out of memory); "
-                                                                "nothing written") from None
+                # the pool's own size, not --workers: that is capped at the cores and the sweeps
+                raise KitsukeInputError(f"a pool of {workers} sweep workers", "one died (killed, or out of memory); "
+                                                                             "nothing written") from None
     finally:
         bar.close()
     return out
