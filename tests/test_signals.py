@@ -35,3 +35,32 @@ def test_the_previous_handlers_come_back():
     with exceptions_on_signals():
         assert signal.getsignal(signal.SIGTERM) is not before[0]
     assert (signal.getsignal(signal.SIGTERM), signal.getsignal(signal.SIGINT)) == before
+
+
+def test_a_signal_while_another_threads_block_ends_is_not_lost():
+    """The handler read the depth without the lock: seeing 1 while the writer thread's block was
+    ending (its depth going to 0 under the lock), it stored itself after that block had looked
+    for one, and the stop was held until some later block ended, or never. It waits for the
+    block's end and is raised."""
+    import threading
+
+    from kitsuke import signals
+
+    ready = threading.Event()
+
+    def block_ending():  # as held()'s end does, slowly
+        with signals._LOCK:
+            signals._HELD["depth"] = 1
+            ready.set()
+            threading.Event().wait(0.2)
+            signals._HELD["depth"] = 0
+
+    t = threading.Thread(target=block_ending)
+    t.start()
+    ready.wait(5)
+    try:
+        with pytest.raises(SystemExit):
+            signals._raise_for(signal.SIGTERM)  # mid-way through that end: raised, not stored
+    finally:
+        t.join(5)
+        signals._HELD.update(depth=0, pending=None)

@@ -20,13 +20,18 @@ import threading
 from collections.abc import Callable, Iterator
 
 _HELD = {"depth": 0, "pending": None}  # blocks open now; the signal that came inside one
-_LOCK = threading.Lock()  # a writer on the pipeline's second thread holds too
+# A writer on the pipeline's second thread holds too. Reentrant: the handler takes it, and runs
+# in the main thread, which may hold it already. Without it in the handler, a signal that read
+# the depth as 1 while the other thread's block ended stored itself after that block had looked
+# for it: held until some later block ended, or never.
+_LOCK = threading.RLock()
 
 
 def _raise_for(signum: int, _frame=None) -> None:
-    if _HELD["depth"]:
-        _HELD["pending"] = signum
-        return
+    with _LOCK:
+        if _HELD["depth"]:
+            _HELD["pending"] = signum
+            return
     if signum == signal.SIGINT:
         raise KeyboardInterrupt
     raise SystemExit(128 + signum)
