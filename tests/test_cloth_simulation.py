@@ -135,7 +135,7 @@ def test_the_sleeves_hang_at_the_first_frame_and_the_skirt_is_not_moved_for_it(k
         assert behind_m < 0.30, (name, behind_m)
     skirt = sim.mesh.pieces["skirt"].stop
     before = sim.positions_m[:skirt].copy()
-    sim.drape_sleeves(kp, standing.up_at(0), seconds=0.2)
+    sim.drape_sleeves(kp, standing.up_at(0), duration_s=0.2)
     assert np.array_equal(sim.positions_m[:skirt], before)  # put back to the bit after every step
 
 

@@ -394,7 +394,7 @@ class ClothSimulation:
         up = pose.up_at(0)
         if np.linalg.norm(stand[legs] - first[legs], axis=1).max() > STEP_IN_M:  # dressed standing, then stepped in
             sim.reset(stand, up)
-            sim.settle(stand, settings.settle_s, then=first, pelvis_up=up)
+            sim.settle(stand, settings.settle_s, then_m=first, pelvis_up=up)
         else:
             sim.reset(first, up)
             sim.settle(first, settings.settle_s, pelvis_up=up)
@@ -517,8 +517,10 @@ class ClothSimulation:
             )
         return out
 
-    def reset(self, kp: np.ndarray, pelvis_up: np.ndarray | None = None) -> None:
-        """Put the cloth in its rest shape on pose ``kp`` (17, 3), at rest; ``pelvis_up`` as ``step``'s."""
+    def reset(self, keypoints_m: np.ndarray, pelvis_up: np.ndarray | None = None) -> None:
+        """Put the cloth in its rest shape on pose ``keypoints_m`` (17, 3) metres, at rest;
+        ``pelvis_up`` as ``step``'s."""
+        kp = keypoints_m
         self._x[:] = self._rest_shape(kp, pelvis_up)
         self._v[:] = 0.0
         self._caps_prev = self.body.endpoints_m(kp, pelvis_up)
@@ -527,19 +529,22 @@ class ClothSimulation:
         self._all[self.mesh.n_sim:] = self._skinned(kp, pelvis_up)
 
     def settle(
-        self, kp: np.ndarray, seconds: float, then: np.ndarray | None = None, pelvis_up: np.ndarray | None = None,
+        self, keypoints_m: np.ndarray, duration_s: float, then_m: np.ndarray | None = None,
+        pelvis_up: np.ndarray | None = None,
     ) -> None:
-        """Let the cloth hang on a still pose ``kp`` (17, 3) for ``seconds`` (not counted as frames).
+        """Let the cloth hang on a still pose ``keypoints_m`` (17, 3) metres for ``duration_s``
+        (not counted as frames).
 
         Quasi-static: velocities are cleared after every step, so a rest
         shape that starts inside the body is pushed out without being
-        thrown. ``then``: afterwards move the body from ``kp`` into this
+        thrown. ``then_m``: afterwards move the body from ``keypoints_m`` into this
         pose over the same time (every keypoint on a straight line, so the
         bones shorten on the way: the capsules only carry the cloth) and
         hold it as long again, velocities cleared. ``pelvis_up`` as ``step``'s, for both poses.
         """
+        kp, then = keypoints_m, then_m
         frames, resets = self.frames, self.resets
-        n = round(seconds * 30)
+        n = round(duration_s * SOLVER_FPS)
         for _ in range(n):
             self.step(kp, SOLVER_FRAME_S, pelvis_up=pelvis_up)
             self._v[:] = 0.0
@@ -552,15 +557,16 @@ class ClothSimulation:
                 self._v[:] = 0.0
         self.frames, self.resets = frames, resets
 
-    def drape_sleeves(self, kp: np.ndarray, pelvis_up: np.ndarray | None = None,
-                      seconds: float = SLEEVE_DRAPE_S) -> None:
-        """Let the sleeves fall on the still pose ``kp`` (17, 3) for ``seconds``, damped
+    def drape_sleeves(self, keypoints_m: np.ndarray, pelvis_up: np.ndarray | None = None,
+                      duration_s: float = SLEEVE_DRAPE_S) -> None:
+        """Let the sleeves fall on the still pose ``keypoints_m`` (17, 3) metres for ``duration_s``, damped
         (``SLEEVE_DRAPE_KEEP``), then come to rest; the skirt is put back after every step, as
         it was to the bit: nothing joins it to the sleeves. Not counted as frames."""
+        kp = keypoints_m
         skirt = self.mesh.pieces["skirt"].stop
         x, v = self._x[:skirt].copy(), self._v[:skirt].copy()
         frames, resets = self.frames, self.resets
-        for _ in range(round(seconds * SOLVER_FPS)):
+        for _ in range(round(duration_s * SOLVER_FPS)):
             self.step(kp, SOLVER_FRAME_S, measure_legs=False, pelvis_up=pelvis_up)
             self._x[:skirt], self._v[:skirt] = x, v
             self._v[skirt:] *= SLEEVE_DRAPE_KEEP
