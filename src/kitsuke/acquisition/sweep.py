@@ -100,7 +100,9 @@ DEFAULT_SWEEP = SweepSettings()
 
 
 def standing_keypoints(leg_length_m: float) -> np.ndarray:
-    """(17, 3) a standing body whose leg (hip to ankle) is ``leg_length_m``, feet on the floor."""
+    """(17, 3) a standing body, metres, whose leg (hip to ankle) is ``leg_length_m``, feet on the
+    floor, facing +Z with its left along +X (``leg_rotation`` and ``displacement_rotation``
+    assume so)."""
     sk = standard_skeleton()
     rot = np.broadcast_to(np.eye(3), (1, sk.n_joints, 3, 3)).copy()
     motion = Motion(sk, rot, sk.offsets_m[None].copy(), SOLVER_FRAME_S)
@@ -134,7 +136,8 @@ def leg_rotation(
     stand: np.ndarray, level: str, theta_rad: float, separation_m: float, side: str = "r"
 ) -> Rotation | None:
     """Rotation of ``side``'s thigh (knee) or shank (ankle) putting its joint at that separation
-    from the other along line direction θ (uncrossed); None if out of reach.
+    from the other along line direction θ (uncrossed); None if out of reach. ``stand`` (17, 3)
+    metres, ``standing_keypoints``' body (facing +Z, left along +X).
 
     Not how the sweep searches (it moves along displacement directions, above): how a pose at a
     given fraction of E(θ) is made to check the acquired profile (the 0.9 / 1.1 E test)."""
@@ -152,7 +155,7 @@ def displacement_rotation(
 ) -> Rotation | None:
     """Rotation moving ``side``'s joint ``distance_m`` from where it stands, in floor direction φ
     (from lateral toward forward for the right leg, mirrored for the left: 180° is out to its
-    own side); None if out of reach."""
+    own side); None if out of reach. ``stand`` as ``leg_rotation``'s."""
     _check_side(side)
     _, joint_name, _, _ = LEVEL_JOINTS[level]
     target = stand[KP[f"{joint_name}_{side}"]] + distance_m * _floor_direction(phi_rad, side)

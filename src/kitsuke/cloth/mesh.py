@@ -258,7 +258,8 @@ def _ellipse_arc_table(a: float, b: float, n: int = 720) -> tuple[np.ndarray, np
 def skirt_grid(
     garment: Garment, body: RestBody, rows: int, cols: int
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Skirt rest positions (rows*cols, 3), UVs (rows*cols, 2) and layer pairs (L, 2).
+    """Skirt rest positions (rows*cols, 3) metres, UVs (rows*cols, 2) metres of fabric and layer
+    pairs (L, 2).
 
     Ring circumference: 1.12 x the hip girth at the obi line, narrowing
     linearly to 0.88 of that at the hem; cross-sections are ellipses 1.3
@@ -310,7 +311,8 @@ def skirt_grid(
 
 
 def sleeve_grid(garment: Garment, cols: int, drop_rows: int) -> tuple[np.ndarray, np.ndarray]:
-    """A sleeve bag laid flat: rest (cols*(2 drop_rows+1), 3) in a sleeve frame, UVs.
+    """A sleeve bag laid flat: rest (cols*(2 drop_rows+1), 3) metres in a sleeve frame, UVs
+    (the frame gives the edges' rest lengths only; it is never placed in the world).
 
     Sleeve frame: x along the arm (0 at the attach line's start), y down,
     z toward the front panel. Row 0 is the front panel's top, row

@@ -140,12 +140,13 @@ def substep(
     drag_per_m: float,
     floor_y_m: float = -1e30,
 ) -> None:
-    """Advance positions ``x`` (N, 3) and velocities ``v`` (N, 3) by one substep of ``h_s`` seconds.
+    """Advance positions ``x`` (N, 3) metres and velocities ``v`` (N, 3) m/s by one substep of
+    ``h_s`` seconds, in place.
 
     Parameters
     ----------
     p
-        (N, 3) scratch buffer for predicted positions.
+        (N, 3) scratch buffer for predicted positions, metres.
     inv_mass
         (N,) inverse masses, 1/kg; 0 for pinned vertices.
     pin_idx, pin_target
@@ -161,7 +162,7 @@ def substep(
         vertices and (S, 4) inverse masses, the length pulled back to (m) and
         the squared length that triggers a pull (m²).
     caps_prev, caps_now
-        (C, 2, 3) capsule endpoints at the substep's start and end.
+        (C, 2, 3) capsule endpoints at the substep's start and end, metres.
     cap_radius
         (C,) radii, metres.
     cap_mask, vert_group

@@ -70,7 +70,7 @@ class LowerBody:
         return int(self.positions_m.shape[0])
 
     def joint(self, name: str) -> np.ndarray:
-        """(F, 3) positions of slot ``name``."""
+        """(F, 3) positions of slot ``name``, metres."""
         return self.positions_m[:, LOWER_JOINTS.index(name)]
 
 

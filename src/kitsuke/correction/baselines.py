@@ -101,6 +101,8 @@ class HipClampCorrector:
                 continue
             v = -up + np.tan(flex_c)[:, None] * fwd + np.tan(abd_c)[:, None] * out_dir
             v /= np.linalg.norm(v, axis=1, keepdims=True)
+            # each frame's shortest arc from the thigh to its clamped direction, by hand: scipy's
+            # Rotation.align_vectors fits one rotation to all the pairs, not one a frame
             un = u / np.maximum(np.linalg.norm(u, axis=1, keepdims=True), 1e-15)  # a knee at its hip: 0, not 0/0
             axis = np.cross(un, v)
             s = np.linalg.norm(axis, axis=1)

@@ -176,7 +176,7 @@ def legs_in_view(obs: PoseObservation) -> bool:
 
 
 def standing_keypoints(keypoints_m: np.ndarray, fit: SkeletonFit) -> np.ndarray:
-    """(17, 3) the same body standing straight, with the calibrated bone lengths."""
+    """(17, 3) the same body standing straight, metres, with the calibrated bone lengths."""
     return legs_straightened(keypoints_m, dict(zip(BONES, fit.lengths_m)))
 
 

@@ -10,8 +10,10 @@ outwards.
 
 The skeleton gives both views the later stages use: the correction's
 canonical lower body (11 slots, ``core/lower_body.py``) and the cloth's 17
-keypoints (``core/body_pose.py``). Positions are in whatever frame the
-landmarks are in (``align.py`` turns them into kitsuke's world).
+keypoints (``core/body_pose.py``). Positions are metres in the frame the
+landmarks are in, MediaPipe's camera frame (y down: ``SkeletonFit.follow``
+lets a bone too short to point fall along +y); ``align.py`` turns them into
+kitsuke's world (Y up).
 """
 
 from __future__ import annotations
@@ -45,7 +47,8 @@ _BONE_IDX = np.array([(J[a], J[b]) for a, b in BONES])
 
 
 def joints_from_landmarks(landmarks_m: np.ndarray) -> np.ndarray:
-    """(..., 19, 3) the skeleton's joints (order ``JOINTS``) read off (..., 33, 3) landmarks."""
+    """(..., 19, 3) the skeleton's joints (order ``JOINTS``), metres, read off (..., 33, 3) landmarks
+    (metres, in MediaPipe's camera frame: x right, y down, z away)."""
     lm = np.asarray(landmarks_m, dtype=float)
     out = np.empty(lm.shape[:-2] + (len(JOINTS), 3))
     for name, i in J.items():
@@ -111,7 +114,8 @@ class SkeletonFit:
                      + self.lengths_m[BONES.index(("knee_l", "ankle_l"))])
 
     def follow(self, landmarks_m: np.ndarray) -> np.ndarray:
-        """(19, 3) joints with the calibrated lengths, pointing as (33, 3) landmarks do.
+        """(19, 3) joints, metres, with the calibrated lengths, pointing as (33, 3) landmarks do
+        (metres, in MediaPipe's camera frame, y down: a bone too short to point falls along +y).
 
         The pelvis stays where the landmarks put it; a bone whose landmarks
         coincide keeps pointing straight down (+y of the camera frame).
@@ -127,7 +131,7 @@ class SkeletonFit:
 
 
 def lower_body_row(joints_m: np.ndarray) -> np.ndarray:
-    """(11, 3) canonical lower-body slots (``LOWER_JOINTS``) from (19, 3) joints."""
+    """(11, 3) canonical lower-body slots (``LOWER_JOINTS``), metres, from (19, 3) joints."""
     out = np.empty((len(LOWER_JOINTS), 3))
     out[PELVIS] = joints_m[J["pelvis"]]
     for s in "lr":
@@ -140,7 +144,7 @@ def lower_body_row(joints_m: np.ndarray) -> np.ndarray:
 
 
 def body_keypoints(joints_m: np.ndarray, lower_m: np.ndarray | None = None) -> np.ndarray:
-    """(17, 3) the cloth's keypoints (``KEYPOINTS``) from (19, 3) joints.
+    """(17, 3) the cloth's keypoints (``KEYPOINTS``), metres, from (19, 3) joints.
 
     Parameters
     ----------
