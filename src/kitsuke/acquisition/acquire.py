@@ -381,6 +381,10 @@ def acquire_many(
     return out
 
 
-def acquire(garment: str = "komon", body: str = "M", **kwargs) -> Acquired:
-    """One garment on one body; ``kwargs`` as ``acquire_many``."""
-    return acquire_many([Job(garment, body)], **kwargs)[0]
+def acquire(
+    garment: str = "komon", body: str = "M", step_deg: float = 5.0, settings: SweepSettings = DEFAULT_SWEEP,
+    workers: int | None = None, scheduler: str | None = None, progress: bool = False,
+) -> Acquired:
+    """One garment on one body; the rest as ``acquire_many``'s."""
+    return acquire_many([Job(garment, body)], step_deg=step_deg, settings=settings, workers=workers,
+                        scheduler=scheduler, progress=progress)[0]

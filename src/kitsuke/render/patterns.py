@@ -251,8 +251,9 @@ PATTERNS: dict[str, Callable[..., np.ndarray]] = {
 }
 
 
-def make_pattern(name: str, ground: Colour, figure: Colour, **kwargs) -> np.ndarray:
-    """A pattern of ``PATTERNS`` by name -> (H, W, 3) uint8."""
+def make_pattern(name: str, ground: Colour, figure: Colour, **kwargs: float) -> np.ndarray:
+    """A pattern of ``PATTERNS`` by name -> (H, W, 3) uint8; ``kwargs`` its own (``tile_px``,
+    ``repeats``, ``line_width``, ...)."""
     try:
         fn = PATTERNS[name]
     except KeyError:
