@@ -41,6 +41,7 @@ from kitsuke.cloth.mesh import (
 from kitsuke.core.body_pose import (
     KP,
     BodyPose,
+    feet_height_m,
     floor_framed_m,
     legs_straightened,
     pelvis_frames,
@@ -200,9 +201,7 @@ def cloth_floor_y_m(keypoints_m: np.ndarray) -> float:
     """The floor the cloth lies on for keypoints (F, 17, 3), metres up: the project's (Y = 0, or
     where the feet stand when that is far off it: ``floor_framed_m``), but never above the feet
     (a clip whose feet stood 22 cm under Y = 0 held a furisode's hem up on a floor at its ankles)."""
-    feet = [KP[f"{j}_{s}"] for j in ("toe", "ankle") for s in "lr"]
-    low = float(np.median(np.asarray(keypoints_m)[:, feet, 1].min(axis=1)))
-    return min(floor_framed_m(keypoints_m), low)
+    return min(floor_framed_m(keypoints_m), feet_height_m(keypoints_m))
 
 
 MIN_SKIRT_M = 0.3  # the skirt's grid needs this much between the obi and the hem

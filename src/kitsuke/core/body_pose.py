@@ -88,12 +88,18 @@ UPPER_KEYPOINTS = KEYPOINTS[KP["chest"]:]  # the trunk and arms: what a source m
 FLOOR_OFF_M = 0.25
 
 
+def feet_height_m(keypoints_m: np.ndarray) -> float:
+    """Where a clip's feet stand, metres up: the median over the frames of the lowest toe or
+    ankle of keypoints (F, 17, 3)."""
+    feet = [KP[f"{j}_{s}"] for j in ("toe", "ankle") for s in "lr"]
+    return float(np.median(np.asarray(keypoints_m)[:, feet, 1].min(axis=1)))
+
+
 def floor_framed_m(keypoints_m: np.ndarray) -> float:
     """The floor a picture of a clip frames, metres up: Y = 0 (the project's floor), or where its
-    feet stand when that is more than ``FLOOR_OFF_M`` off it: the median over the frames of the
-    lowest toe or ankle of keypoints (F, 17, 3)."""
-    feet = [KP[f"{j}_{s}"] for j in ("toe", "ankle") for s in "lr"]
-    low = float(np.median(np.asarray(keypoints_m)[:, feet, 1].min(axis=1)))
+    feet stand (``feet_height_m``) when that is more than ``FLOOR_OFF_M`` off it; keypoints
+    (F, 17, 3)."""
+    low = feet_height_m(keypoints_m)
     return 0.0 if abs(low) <= FLOOR_OFF_M else low
 
 
