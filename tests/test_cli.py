@@ -204,6 +204,7 @@ def test_missing_file(tmp_path):
     assert r.returncode == 2 and "cannot read" in r.stderr
 
 
+@pytest.mark.slow  # over 10 s
 def test_demo_writes_the_experiment(tmp_path):
     """The demo's report, plots, video and both BVHs per motion. Its corrected.bvh, read back, is
     the corrected motion: no frame with a knee or ankle outside K, where its raw.bvh has many (the
@@ -396,6 +397,7 @@ def test_acquire_stops_at_ctrl_c_with_its_workers(tmp_path):
         os.killpg(proc.pid, 0)
 
 
+@pytest.mark.slow  # over 10 s
 def test_render_writes_an_mp4_with_one_frame_per_30fps_frame(tmp_path):
     from kitsuke.sink.video import probe_video
 
@@ -543,6 +545,7 @@ def test_bad_arguments_elsewhere_are_one_line(tmp_path, args, expect):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["five.json", "map.json"]
 
 
+@pytest.mark.slow  # over 10 s
 def test_demo_names_a_photo_it_cannot_dress_and_goes_on(tmp_path):
     import shutil
 
@@ -719,6 +722,7 @@ def test_a_signal_raised_inside_compiled_code_exits_as_the_signal(monkeypatch, c
     assert err == f"kitsuke: {said}; nothing half-written was kept\n"
 
 
+@pytest.mark.slow  # over 10 s
 def test_simulate_notes_a_profile_of_another_garment_and_records_its_inputs(tmp_path):
     """A furisode's run on body L, for which no profile ships, corrects with komon M: said in one
     note on stderr; summary.json names the garment file, its hash, body, profile, version and
@@ -908,6 +912,7 @@ def test_correct_writes_its_bvh_report_and_plots_together_or_none(tmp_path, limi
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.slow  # over 10 s
 def test_acquire_on_a_full_disk_names_the_file(tmp_path):
     """The line read "kitsuke: No space left on device": the acquisition's outputs are not
     options the command's checks name (-o is a file or a folder)."""

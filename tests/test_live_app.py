@@ -94,6 +94,7 @@ def test_image_bad_input_is_one_line_and_no_file(tmp_path, case):
     assert not out.exists() and not list(tmp_path.glob(".*.part"))
 
 
+@pytest.mark.slow  # over 10 s
 def test_video_gives_one_frame_per_input_frame(tmp_path, person_video):
     src, frames_in = person_video
     out = tmp_path / "dressed.mp4"
