@@ -37,7 +37,7 @@ def scene(x, **kw) -> dict:
         "layer_pairs": np.zeros((0, 2)), "tether": np.zeros((0, 2)), "tether_len": [],
         "layer_axis": LEG, "layer_gap_m": 0.0, "layer_reach_m": 0.03, "h_s": H, "gravity_y_m_s2": 0.0,
         "damping_per_s": 1.0, "margin_m": MARGIN, "speed_cap_m_s": 1e30, "drag_per_m": 0.0,
-        "floor_y_m": -1e30,
+        "floor_y_m": xpbd.NO_FLOOR_M,
     }
     s.update(kw)
     n_edges = len(s["rest"])

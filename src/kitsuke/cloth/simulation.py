@@ -57,7 +57,6 @@ _SLEEVE_CAPS = ("pelvis", "torso", "thigh_l", "thigh_r", "shank_l", "shank_r")
 AIR_DENSITY_KG_M3 = 1.2
 SOLVER_FPS = 30.0  # the solver's frame rate: ``substeps`` are per 1/30 s, compliance set for it
 SOLVER_FRAME_S = 1.0 / SOLVER_FPS
-NO_FLOOR_M = -1e30  # ``ClothSimulation.floor_y_m`` of a simulation built without a pose: no floor
 SUBSTEP_SLACK = 0.02  # how much longer than the tuned substep one may be (``SolverSettings.substeps_for``)
 LAYER_GAP_M = 0.5 * THICKNESS_M  # the least radial gap kept between the over-front and the under-front
 LAYER_REACH_M = 0.03  # a front pair slid further apart than this across the radius is not held in order
@@ -344,7 +343,7 @@ class ClothSimulation:
         ], dtype=np.int64)
         self._caps_prev: np.ndarray | None = None  # capsules and pin targets of the last pose
         self._pins_prev: np.ndarray | None = None
-        self.floor_y_m = NO_FLOOR_M  # ``build`` puts it where the pose's feet stand (``cloth_floor_y_m``)
+        self.floor_y_m = xpbd.NO_FLOOR_M  # ``build`` puts it where the pose's feet stand (``cloth_floor_y_m``)
         self.resets = 0
         self.frames = 0
         samples_t = np.linspace(0.2, 1.0, 6)

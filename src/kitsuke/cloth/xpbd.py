@@ -106,6 +106,9 @@ def pack_strain_edges(
     return ab, f
 
 
+NO_FLOOR_M = -1e30  # ``substep``'s floor where there is none: below anything a vertex reaches
+
+
 @jit(nogil=True)  # releases the GIL: the live pose thread runs meanwhile
 def substep(
     x: np.ndarray,
@@ -138,7 +141,7 @@ def substep(
     margin_m: float,
     speed_cap_m_s: float,
     drag_per_m: float,
-    floor_y_m: float = -1e30,
+    floor_y_m: float = NO_FLOOR_M,
 ) -> None:
     """Advance positions ``x`` (N, 3) metres and velocities ``v`` (N, 3) m/s by one substep of
     ``h_s`` seconds, in place.
@@ -358,7 +361,7 @@ def substep(
                     pulled = True
         if not pulled:  # nothing over the limit: later sweeps would change nothing either
             break
-    if floor_y_m > -1e29:  # the sweeps pull a vertex on the floor a few millimetres under it again
+    if floor_y_m > NO_FLOOR_M:  # the sweeps pull a vertex on the floor a few millimetres under it again
         for i in range(n):
             if inv_mass[i] > 0.0 and p[i, 1] < floor_y_m:
                 p[i, 1] = floor_y_m
