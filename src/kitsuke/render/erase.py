@@ -175,6 +175,15 @@ class BackgroundPlate:
         """(H, W) of the plate."""
         return self.known.shape
 
+    def _change(self, image: np.ndarray, seen: np.ndarray) -> tuple[float, float] | None:
+        """``scene_difference`` of ``image`` from the plate on the ``seen`` (H, W) pixels, every
+        ``SCENE_STRIDE``-th; None where too few of them are seen (``SCENE_SHARE``) to judge."""
+        k = SCENE_STRIDE
+        sampled = seen[::k, ::k]
+        if sampled.mean() < SCENE_SHARE:
+            return None
+        return scene_difference(image[::k, ::k][sampled], self.plate[::k, ::k][sampled])
+
     def capture(self, image: np.ndarray) -> bool:
         """Take the whole frame as background (the user stepped out of view); True where it is
         another scene than the one the plate knew (``scene_difference``; a cut to an empty set,
@@ -187,10 +196,8 @@ class BackgroundPlate:
         """
         if _check_image(image) != self.shape:
             raise ValueError(f"image must be {self.shape + (3,)}, got shape {image.shape}")
-        k = SCENE_STRIDE
-        seen = (self.known & ~self.guessed)[::k, ::k]
-        another = bool(seen.mean() >= SCENE_SHARE and _another_scene(
-            *scene_difference(image[::k, ::k][seen], self.plate[::k, ::k][seen])))
+        change = self._change(image, self.known & ~self.guessed)
+        another = change is not None and _another_scene(*change)
         self._acc[...] = image
         self.plate[...] = image
         self.known[...] = True
@@ -218,12 +225,10 @@ class BackgroundPlate:
         prob = _check_mask(person_prob, self.shape, "person_prob")
         background = ~_grow(prob >= self.person_threshold, self.dilate_px)
         again = background & self.known & ~self.guessed
-        k = SCENE_STRIDE
-        seen, cut, another = again[::k, ::k], False, False
-        if seen.mean() >= SCENE_SHARE:  # another scene (a cut): what was learnt is not behind anyone
-            raw, corr = scene_difference(image[::k, ::k][seen], self.plate[::k, ::k][seen])
-            another = _another_scene(raw, corr)
-            cut = another or raw > SCENE_CHANGE_LEVELS  # the same scene lit otherwise: forgotten only
+        change, cut, another = self._change(image, again), False, False
+        if change is not None:  # another scene (a cut): what was learnt is not behind anyone
+            another = _another_scene(*change)
+            cut = another or change[0] > SCENE_CHANGE_LEVELS  # the same scene lit otherwise: forgotten only
         if cut:
             self.known[...] = False
             self.guessed[...] = False
