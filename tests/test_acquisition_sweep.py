@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -100,6 +101,14 @@ def test_judging_from_one_dressing_equals_dressing_anew():
     rot = displacement_rotation(stand, "knee", math.radians(120.0), 0.05)
     with pytest.raises(ValueError, match="dressing"):  # a komon dressing does not judge a yukata
         judge(load_garment("yukata"), stand, "knee", rot, COARSE, dressed=dressed)
+
+
+def test_the_sweeps_cloth_never_re_dresses_a_leg_left_out():
+    """A pose that breaks the kimono is what the sweep looks for: a skirt dressed again round a
+    leg held out would judge it whole (``SolverSettings.redress_after_s``); the clips' cloth does."""
+    dressed = dress_standing(load_garment("komon"), standing_keypoints(0.81), COARSE)
+    assert dressed.sim.settings.redress_after_s == 0.0
+    assert dressed.sim.settings == replace(SolverSettings(), redress_after_s=0.0)  # otherwise the clips' own
 
 
 def test_a_step_unstable_during_the_move_breaks_the_pose():

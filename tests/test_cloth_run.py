@@ -42,8 +42,8 @@ def still_pose(n_frames: int, fps: float) -> BodyPose:
     return BodyPose(np.zeros((n_frames, len(KEYPOINTS), 3)), np.ones(len(KEYPOINTS), bool), 1.0 / fps)
 
 
-def diag(strain=0.01, sleeve=0.005, outside_m=0.0, stable=True, reset=False) -> FrameDiagnostics:
-    return FrameDiagnostics(strain, sleeve, 0.03, outside_m, 1.0, stable, reset)
+def diag(strain=0.01, sleeve=0.005, outside_m=0.0, stable=True, reset=False, redressed=False) -> FrameDiagnostics:
+    return FrameDiagnostics(strain, sleeve, 0.03, outside_m, 1.0, stable, reset, redressed=redressed)
 
 
 # ---------------------------------------------------------------- solver_stride, solver_frames
@@ -187,9 +187,10 @@ def test_tailor_cuts_a_too_small_garment_to_the_body(komon, read_clip):
 # ---------------------------------------------------------------- ClothRun.summary
 
 def test_summary_by_hand():
-    """Worst strain, worst leg outside, frames over 5 mm (strictly), resets, unstable frames, median time."""
+    """Worst strain, worst leg outside, frames over 5 mm (strictly), resets, re-dressings, unstable
+    frames, median time."""
     d = [diag(0.01, 0.002, 0.0), diag(0.04, 0.001, 0.006, stable=False, reset=True),
-         diag(0.02, 0.009, 0.005), diag(0.03, 0.003, 0.0051)]
+         diag(0.02, 0.009, 0.005, redressed=True), diag(0.03, 0.003, 0.0051, redressed=True)]
     run = ClothRun(np.arange(4), np.zeros((4, 1, 3), np.float32), d, np.array([1.0, 3.0, 2.0, 10.0]), sim=None)
     assert run.summary() == {
         "frames": 4,
@@ -201,6 +202,7 @@ def test_summary_by_hand():
         "max_leg_outside_m": 0.006,
         "frames_outside_5mm": 2,  # 0.006 and 0.0051; 0.005 itself is not over
         "resets": 1,
+        "redresses": 2,
         "unstable_frames": 1,
         "ms_per_frame_median": 2.5,
     }

@@ -181,6 +181,83 @@ def test_teleported_leg_fires_the_guard_and_the_cloth_carries_on(komon, standing
     assert np.isfinite(sim.positions_m).all()
 
 
+def _tangled(komon, standing, settings: SolverSettings | None = None):
+    """The standing kimono with its skirt's free part pulled across the right leg (squeezed
+    toward the left hip): a tangle, as the jete's leaps leave it, that the solver does not undo."""
+    sim = ClothSimulation.build(komon, standing, settings=settings or SolverSettings())
+    kp = standing.keypoints_m[0]
+    sk = sim.mesh.pieces["skirt"]
+    free = np.zeros(sim.mesh.n_sim, bool)
+    free[sk.start:sk.stop] = True
+    free &= sim._inv_mass > 0
+    sim._x[free, 0] = kp[0, 0] + 0.5 * (sim._x[free, 0] - kp[0, 0] + 0.12)
+    sim._all[: sim.mesh.n_sim] = sim._x
+    return sim, kp
+
+
+def test_a_skirt_tangled_round_a_leg_is_dressed_again(komon, standing):
+    """Without the re-dressing the leg stays 10-17 cm out for as long as the pose is held; with
+    it, the skirt is dressed again once the leg has been out 1/3 s, and covers it."""
+    never, kp = _tangled(komon, standing, SolverSettings(redress_after_s=0.0))
+    out = np.array([never.step(kp, 1 / 30).leg_outside_m for _ in range(45)])
+    assert out[-15:].min() > 0.05 and never.redresses == 0
+    sim, kp = _tangled(komon, standing)
+    sleeves = sim.mesh.pieces["skirt"].stop
+    diags = []
+    for _ in range(45):
+        before = sim._x[sleeves:].copy()
+        diags.append(sim.step(kp, 1 / 30))
+        if diags[-1].redressed:
+            redressed_sleeves, stepped = sim._x[sleeves:].copy(), before
+    first = [i for i, d in enumerate(diags) if d.redressed]
+    assert first == [9] and sim.redresses == 1  # the tenth 1/30 s out: 1/3 s
+    assert max(d.leg_outside_m for d in diags[9:]) == 0.0
+    assert min(d.leg_outside_m for d in diags[:9]) > 0.1
+    assert all(d.stable and not d.reset for d in diags)
+    # the sleeves are not re-dressed: as the step before the re-dressing left them
+    moved = np.linalg.norm(redressed_sleeves - stepped, axis=1).max()
+    assert moved < 0.05, moved
+
+
+def test_a_skirt_on_a_waist_bent_over_is_not_dressed_again(komon, standing):
+    """A skirt dressed on a waist tilted far (the jete's penché, 87°) is thrown off again: the
+    re-dressing waits for the waist to stand within 25° of upright."""
+    sim, kp = _tangled(komon, standing)
+    up = np.array([0.0, np.cos(np.radians(30.0)), np.sin(np.radians(30.0))])  # 30° forward
+    out = np.array([sim.step(kp, 1 / 30, pelvis_up=up).leg_outside_m for _ in range(30)])
+    assert sim.redresses == 0 and out.min() > 0.05
+    sim.step(kp, 1 / 30)  # upright again, the leg still out: re-dressed
+    assert sim.redresses == 1
+
+
+def test_a_re_dressing_that_leaves_a_leg_out_changes_nothing(komon):
+    """The raw front lift held at its highest: the lifted leg is out of any skirt dressed on it.
+    Every try is put back to the bit (the run is that of a cloth never re-dressed), and each
+    waits 1.5 times longer than the one before (a try costs the cloth 0.2 s of a live mirror's
+    thread)."""
+    pose = _paper_pose("front_lift")
+    top = int(np.argmax(pose.keypoints_m[:, KP["ankle_r"], 1]))
+    runs = {}
+    for after_s in (0.0, SolverSettings().redress_after_s):
+        sim = ClothSimulation.build(komon, pose, settings=SolverSettings(redress_after_s=after_s))
+        tries = []
+        redress = sim.redress
+
+        def counted(*args, sim=sim, tries=tries, redress=redress):
+            tries.append(sim.frames)
+            return redress(*args)
+
+        sim.redress = counted
+        for _ in range(90):
+            sim.step(pose.keypoints_m[top], 1 / 30)
+        runs[after_s] = (sim.positions_m.copy(), tries, sim.redresses)
+    (never, none_tried, _), (tried, tries, kept) = runs.values()
+    assert none_tried == [] and kept == 0 and len(tries) == 4, tries
+    assert np.array_equal(tried, never)
+    gaps = np.diff(tries)
+    assert (np.diff(gaps) > 0).all(), tries
+
+
 def test_nan_pose_is_refused(komon, standing):
     sim = ClothSimulation.build(komon, standing)
     kp = standing.keypoints_m[0].copy()
@@ -415,13 +492,18 @@ def test_a_hem_whipped_by_a_kick_is_capped_not_reset(komon, read_clip):
 
 
 def test_skipping_the_leg_measure_changes_no_vertex(komon):
+    """Skipped where nothing needs it; the re-dressing needs it, and with it on the figure is there."""
     pose = _paper_pose("front_lift", None)
-    a, b = ClothSimulation.build(komon, pose), ClothSimulation.build(komon, pose)
+    never = SolverSettings(redress_after_s=0.0)
+    a, b = ClothSimulation.build(komon, pose, settings=never), ClothSimulation.build(komon, pose, settings=never)
+    c = ClothSimulation.build(komon, pose)
     for f in range(0, 60, 6):
         da = a.step_frame(pose, f, 1 / 30)
         db = b.step_frame(pose, f, 1 / 30, measure_legs=False)
+        dc = c.step_frame(pose, f, 1 / 30, measure_legs=False)
         assert np.isnan(db.leg_outside_m) and np.isfinite(da.leg_outside_m)
         assert db.max_strain == da.max_strain
+        assert dc.leg_outside_m == da.leg_outside_m  # no try kept yet: the same cloth
     np.testing.assert_array_equal(a.positions_m, b.positions_m)
 
 
@@ -476,7 +558,8 @@ def test_substeps_never_run_longer_than_tuned():
 
 @pytest.mark.parametrize("field, value", [("substeps", 0), ("substeps", 2.5), ("damping_per_s", -0.1),
                                           ("damping_per_s", 1.5), ("margin_m", float("nan")),
-                                          ("settle_s", -1.0), ("gravity_m_s2", float("inf"))])
+                                          ("settle_s", -1.0), ("gravity_m_s2", float("inf")),
+                                          ("redress_after_s", -1.0), ("redress_over_m", float("nan"))])
 def test_solver_settings_refuse_what_cannot_run(field, value):
     """substeps=0 divided by zero in the build; a negative damping made NaN and a reset every frame."""
     with pytest.raises(ValueError, match=field):

@@ -29,6 +29,7 @@ from kitsuke.acquisition.kfit import EllipseFit, fit_ellipse, slice_points
 from kitsuke.acquisition.sweep import (
     DEFAULT_SWEEP,
     SIDES,
+    SWEEP_SOLVER,
     DirectionResult,
     E_from_boundary,
     SweepSettings,
@@ -41,7 +42,6 @@ from kitsuke.cloth.garment import Garment, load_garment
 from kitsuke.cloth.simulation import (
     SOLVER_FRAME_S,
     ClothSimulation,
-    SolverSettings,
     check_fit,
     rest_body_from_pose,
 )
@@ -162,7 +162,7 @@ def rest_fits(garment: Garment, body: str, settings: SweepSettings) -> tuple[dic
     """
     stand = standing_keypoints(body_measures(body).leg_length_m)
     pose = BodyPose(stand[None], np.ones(len(KP), dtype=bool), SOLVER_FRAME_S)
-    sim = ClothSimulation.build(garment, pose, body=body, settings=SolverSettings(), **dict(settings.mesh))
+    sim = ClothSimulation.build(garment, pose, body=body, settings=SWEEP_SOLVER, **dict(settings.mesh))
     for _ in range(15):
         sim.step(stand, SOLVER_FRAME_S)
     grid = sim.skirt_grid_m.copy()
@@ -353,7 +353,7 @@ def acquire_many(
             # a file by its absolute path (a catalog's as typed was relative to where the run was)
             "garment": {"name": g.name, "source": _garment_source(g), "sha256": g.sha256},
             "body": asdict(body_measures(job.body)),
-            "solver": asdict(SolverSettings()),
+            "solver": asdict(SWEEP_SOLVER),
             "sweep": settings.to_dict(),
             "breaks_when": {
                 "outside": f"a thigh or shank point more than {settings.outside_tol_m} m outside the skirt",

@@ -57,6 +57,9 @@ from kitsuke.experiment.paper_motions import standard_skeleton
 LEVEL_JOINTS = {"knee": ("hip", "knee", ("knee",), ("ankle", "toe")), "ankle": ("knee", "ankle", ("ankle", "toe"), ())}
 CRITERIA = ("none", "outside", "strain", "unstable", "reach")  # what ends a direction; a Judgement has the first four
 SIDES = ("r", "l")  # the leg moved: right, then left
+# The solver the sweep runs: the clips' own, but never re-dressing a leg left out (a pose that
+# breaks the kimono is what the sweep looks for; ``SolverSettings.redress_after_s``).
+SWEEP_SOLVER = SolverSettings(redress_after_s=0.0)
 
 
 @dataclass(frozen=True)
@@ -213,7 +216,7 @@ class Dressed:
 def dress_standing(garment: Garment, stand: np.ndarray, settings: SweepSettings, body: str = "M") -> Dressed:
     """Dress ``garment`` on the standing keypoints ``stand`` (17, 3) and let it settle."""
     pose = BodyPose(stand[None], np.ones(len(KP), dtype=bool), SOLVER_FRAME_S)
-    sim = ClothSimulation.build(garment, pose, body=body, settings=SolverSettings(), **dict(settings.mesh))
+    sim = ClothSimulation.build(garment, pose, body=body, settings=SWEEP_SOLVER, **dict(settings.mesh))
     return Dressed(sim, sim.snapshot())
 
 

@@ -50,7 +50,7 @@ class ClothRun:
     sim: ClothSimulation
 
     def summary(self) -> dict:
-        """Per-clip figures: worst strain, worst leg outside, resets, timing."""
+        """Per-clip figures: worst strain, worst leg outside, resets and re-dressings, timing."""
         d = self.diagnostics
         out = np.array([x.leg_outside_m for x in d])
         strain = np.array([x.max_strain for x in d])
@@ -64,6 +64,7 @@ class ClothRun:
             "max_leg_outside_m": float(out.max()) if len(d) else 0.0,
             "frames_outside_5mm": int((out > 0.005).sum()),
             "resets": int(sum(x.reset for x in d)),
+            "redresses": int(sum(x.redressed for x in d)),
             "unstable_frames": int(sum(not x.stable for x in d)),
             "ms_per_frame_median": float(np.median(self.step_ms)) if len(d) else 0.0,
         }

@@ -15,7 +15,10 @@ The same object serves the live mirror (one pose at a time) and offline work
 poses give the same vertices bit for bit. A guard watches every step: a NaN
 or a runaway velocity resets the cloth to its skinned rest shape on the
 current pose, and the reset is counted and reported; so does a pose that
-jumps faster than a body can move.
+jumps faster than a body can move. A leg that stays outside the skirt on an
+upright body has the skirt dressed again round it, where that covers it
+(``SolverSettings.redress_after_s``): with no cloth-cloth collision, a skirt
+that has wrapped round the wrong side of a leg would stay so.
 """
 
 from __future__ import annotations
@@ -70,6 +73,17 @@ STEP_IN_M = 0.02
 # behind the back at frame 0, falling over the clip's first half second.
 SLEEVE_DRAPE_S = 1.0
 SLEEVE_DRAPE_KEEP = 0.9
+# The skirt re-dressed on a leg that stays out (``SolverSettings.redress_after_s``,
+# ``ClothSimulation.redress``): only on a waist within REDRESS_UPRIGHT_DEG of upright (the
+# jete's penché tilts it 87°); the legs hanging straight, the step into the pose and the
+# hold each REDRESS_S long. A try that leaves a leg out is not kept, and the next waits
+# REDRESS_BACKOFF times longer, up to REDRESS_WAIT_MAX_S: a try costs the cloth's thread
+# about 0.2 s, and a pose that breaks the kimono could be tried three times a second.
+# On the jete (6 runs): 56-85 frames over 1 cm so, 51-79 trying every 1/3 s, 182-193 never.
+REDRESS_UPRIGHT_DEG = 25.0
+REDRESS_S = 0.25
+REDRESS_BACKOFF = 1.5
+REDRESS_WAIT_MAX_S = 2.0
 
 
 @dataclass(frozen=True)
@@ -102,6 +116,15 @@ class SolverSettings:
         tracking glitch) is a jump no cloth can follow: reset onto the new pose.
     settle_s
         Simulated time on the first pose before the first frame.
+    redress_after_s
+        A leg outside the skirt by more than ``redress_over_m`` for this long, on
+        an upright waist, re-dresses the skirt on the pose (``ClothSimulation.redress``):
+        the solver has no cloth-cloth collision, and a skirt wrapped round the
+        wrong side of a leg stays so (the corrected jete's, from its first leap to
+        the end). Kept only where it covers the legs. 0: never (the acquisition,
+        which measures where the cloth breaks).
+    redress_over_m
+        How far out a leg must be for ``redress_after_s`` to count.
     air_drag_cd
         Drag coefficient of the cloth in still air: quadratic drag ½ ρ C_d
         |v| v per area (ρ 1.2 kg/m³), over the fabric's mass per area. 0.6 is
@@ -119,6 +142,8 @@ class SolverSettings:
     speed_cap_m_s: float = 20.0
     max_body_speed_m_s: float = 20.0
     settle_s: float = 0.5
+    redress_after_s: float = 1.0 / 3.0
+    redress_over_m: float = 0.02
     air_drag_cd: float = 0.6
 
     def __post_init__(self) -> None:
@@ -127,7 +152,7 @@ class SolverSettings:
         if not 0.0 <= self.damping_per_s <= 1.0:  # a share kept: over 1 feeds the cloth energy
             raise ValueError(f"damping_per_s must be a share of velocity kept, 0-1, got {self.damping_per_s!r}")
         for name in ("margin_m", "max_speed_m_s", "speed_cap_m_s", "max_body_speed_m_s",
-                     "settle_s", "air_drag_cd"):
+                     "settle_s", "redress_after_s", "redress_over_m", "air_drag_cd"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value >= 0):
                 raise ValueError(f"{name} must be finite and 0 or more, got {value!r}")
@@ -167,6 +192,9 @@ class FrameDiagnostics:
         The guard reset the cloth this step.
     reason
         Why: ``""``, ``"nan"``, ``"speed"`` (runaway vertex) or ``"pose jump"``.
+    redressed
+        The skirt was re-dressed this step (``SolverSettings.redress_after_s``);
+        ``leg_outside_m`` is after it.
     """
 
     max_strain: float
@@ -177,6 +205,7 @@ class FrameDiagnostics:
     stable: bool
     reset: bool
     reason: str = ""
+    redressed: bool = False
 
 
 def rest_body_from_pose(pose: BodyPose, body: CollisionBody) -> RestBody:
@@ -276,8 +305,12 @@ class ClothState:
         (V, 3) every vertex, simulated then skinned, metres.
     caps_m, pins_m
         The last pose's capsule endpoints (C, 2, 3) and pin targets (P, 3), metres.
-    frames, resets
+    frames, resets, redresses
         Counters.
+    out_s, wait_s
+        How long a leg has been out since it was last covered or a re-dressing
+        tried, and how long it must be out for the next try, seconds
+        (``SolverSettings.redress_after_s``).
     """
 
     x_m: np.ndarray
@@ -287,6 +320,9 @@ class ClothState:
     pins_m: np.ndarray
     frames: int
     resets: int
+    redresses: int = 0
+    out_s: float = 0.0
+    wait_s: float = 0.0
 
 
 class ClothSimulation:
@@ -346,6 +382,9 @@ class ClothSimulation:
         self.floor_y_m = xpbd.NO_FLOOR_M  # ``build`` puts it where the pose's feet stand (``cloth_floor_y_m``)
         self.resets = 0
         self.frames = 0
+        self.redresses = 0
+        self._out_s = 0.0  # the re-dressing's clocks (``_tangle_guard``)
+        self._wait_s = settings.redress_after_s
         samples_t = np.linspace(0.2, 1.0, 6)
         ang = np.linspace(0.0, 2 * np.pi, 9)[:-1]
         self._sample_t, self._sample_ang = samples_t, ang
@@ -525,6 +564,7 @@ class ClothSimulation:
         self._pins_prev = self._targets(kp, pelvis_up)
         self._all[: self.mesh.n_sim] = self._x
         self._all[self.mesh.n_sim:] = self._skinned(kp, pelvis_up)
+        self._out_s = 0.0
 
     def settle(
         self, keypoints_m: np.ndarray, duration_s: float, then_m: np.ndarray | None = None,
@@ -544,14 +584,14 @@ class ClothSimulation:
         frames, resets = self.frames, self.resets
         n = round(duration_s * SOLVER_FPS)
         for _ in range(n):
-            self.step(kp, SOLVER_FRAME_S, pelvis_up=pelvis_up)
+            self._step(kp, SOLVER_FRAME_S, False, pelvis_up)
             self._v[:] = 0.0
         if then is not None:
             for a in np.linspace(0.0, 1.0, n + 1)[1:]:
-                self.step(kp + a * (then - kp), SOLVER_FRAME_S, pelvis_up=pelvis_up)
+                self._step(kp + a * (then - kp), SOLVER_FRAME_S, False, pelvis_up)
                 self._v[:] = 0.0
             for _ in range(n):
-                self.step(then, SOLVER_FRAME_S, pelvis_up=pelvis_up)
+                self._step(then, SOLVER_FRAME_S, False, pelvis_up)
                 self._v[:] = 0.0
         self.frames, self.resets = frames, resets
 
@@ -565,7 +605,7 @@ class ClothSimulation:
         x, v = self._x[:skirt].copy(), self._v[:skirt].copy()
         frames, resets = self.frames, self.resets
         for _ in range(round(duration_s * SOLVER_FPS)):
-            self.step(kp, SOLVER_FRAME_S, measure_legs=False, pelvis_up=pelvis_up)
+            self._step(kp, SOLVER_FRAME_S, False, pelvis_up)
             self._x[:skirt], self._v[:skirt] = x, v
             self._v[skirt:] *= SLEEVE_DRAPE_KEEP
         self._v[skirt:] = 0.0
@@ -577,7 +617,7 @@ class ClothSimulation:
         arrays = [a.copy() for a in (self._x, self._v, self._all, self._caps_prev, self._pins_prev)]
         for a in arrays:
             a.flags.writeable = False  # a snapshot is not changed by anyone after it is taken
-        return ClothState(*arrays, self.frames, self.resets)
+        return ClothState(*arrays, self.frames, self.resets, self.redresses, self._out_s, self._wait_s)
 
     def restore(self, state: ClothState) -> None:
         """Put back a ``snapshot``: stepping on from it gives what stepping on from then gave."""
@@ -588,7 +628,8 @@ class ClothSimulation:
         self._v[:] = state.v_m_s
         self._all[:] = state.all_m
         self._caps_prev, self._pins_prev = state.caps_m.copy(), state.pins_m.copy()
-        self.frames, self.resets = state.frames, state.resets
+        self.frames, self.resets, self.redresses = state.frames, state.resets, state.redresses
+        self._out_s, self._wait_s = state.out_s, state.wait_s
 
     # ------------------------------------------------------------------ stepping
 
@@ -602,12 +643,20 @@ class ClothSimulation:
         """Advance to pose ``keypoints_m`` (17, 3) over ``dt_s`` seconds; returns diagnostics.
 
         ``measure_legs=False`` skips the leg-outside measure (0.7 ms; NaN in
-        the diagnostics), for a live mirror that does not show it.
+        the diagnostics), for a live mirror that does not show it, unless the
+        re-dressing (``SolverSettings.redress_after_s``) needs it.
         ``pelvis_up`` (3,): the pelvis's own up where the source knows it
         (``BodyPose.up_at``), which the obi line and the skirt hang from (and
         the waist frame the sleeves' front side and the skinned obi take);
         None: the trunk's axis (``waist_frames``).
         """
+        return self._step(keypoints_m, dt_s, measure_legs, pelvis_up, self.settings.redress_after_s > 0)
+
+    def _step(
+        self, keypoints_m: np.ndarray, dt_s: float, measure_legs: bool, pelvis_up: np.ndarray | None,
+        guard: bool = False,
+    ) -> FrameDiagnostics:
+        """``step``; ``guard``: with the re-dressing (off for the settling and the drapes)."""
         kp = np.asarray(keypoints_m, dtype=float)
         if kp.shape != (len(KP), 3) or not np.isfinite(kp).all():
             raise KitsukeInputError("pose", f"keypoints must be finite ({len(KP)}, 3), got shape {kp.shape}")
@@ -652,16 +701,64 @@ class ClothSimulation:
         self._all[: m.n_sim] = self._x
         self._all[m.n_sim:] = self._skinned(kp, pelvis_up)
         self.frames += 1
+        out = self.leg_outside_m(caps1) if measure_legs or guard else float("nan")
+        redressed = guard and not reset and self._tangle_guard(kp, pelvis_up, dt_s, out)
+        if redressed:
+            out = self.leg_outside_m(caps1)
         return FrameDiagnostics(
             max_strain=float(xpbd.max_strain(self._x, m.edges, m.edge_rest_m, self._skirt_edges)),
             sleeve_strain=float(xpbd.max_strain(self._x, m.edges, m.edge_rest_m, self._sleeve_edges)),
             strain_limit=self.garment.stretch_limit,
-            leg_outside_m=self.leg_outside_m(caps1) if measure_legs else float("nan"),
+            leg_outside_m=out,
             max_speed_m_s=speed if finite else float("nan"),
             stable=stable,
             reset=reset,
             reason=reason,
+            redressed=redressed,
         )
+
+    def _tangle_guard(self, kp: np.ndarray, up: np.ndarray | None, dt_s: float, out_m: float) -> bool:
+        """After a step of ``dt_s`` to pose ``kp`` that left a leg ``out_m`` outside the skirt:
+        re-dress it if a leg has been out long enough (``SolverSettings.redress_after_s``) on an
+        upright waist. A try that does not cover the legs makes the next wait longer
+        (``REDRESS_BACKOFF``, up to ``REDRESS_WAIT_MAX_S``). True if the skirt was re-dressed."""
+        s = self.settings
+        if out_m <= s.redress_over_m:
+            self._out_s, self._wait_s = 0.0, s.redress_after_s
+            return False
+        self._out_s += dt_s
+        if self._out_s < self._wait_s - 1e-9:
+            return False
+        if _frame_of(kp, up)[1][1, 1] < math.cos(math.radians(REDRESS_UPRIGHT_DEG)):
+            return False  # tried once the waist is upright again, if the leg is still out then
+        done = self.redress(kp, up)
+        self._out_s = 0.0
+        self._wait_s = s.redress_after_s if done else min(REDRESS_WAIT_MAX_S, self._wait_s * REDRESS_BACKOFF)
+        return done
+
+    def redress(self, keypoints_m: np.ndarray, pelvis_up: np.ndarray | None = None,
+                keep_over_m: float | None = None) -> bool:
+        """Dress the skirt again on pose ``keypoints_m`` (17, 3) metres, as ``build`` dresses the first
+        pose: on the legs hanging straight, then stepped into the pose (``REDRESS_S`` each); the
+        sleeves stay as they are. Kept only if no leg is then more than ``keep_over_m`` outside the
+        skirt (the pose itself may break the kimono: a leg kicked out of it stays out); else the
+        cloth is put back as it was, bit for bit. ``keep_over_m`` None: the settings'
+        ``redress_over_m``. ``pelvis_up`` as ``step``'s. True if kept."""
+        kp = np.asarray(keypoints_m, dtype=float)
+        keep_over_m = self.settings.redress_over_m if keep_over_m is None else keep_over_m
+        before = self.snapshot()
+        sleeves = self.mesh.pieces["skirt"].stop
+        x, v = self._x[sleeves:].copy(), self._v[sleeves:].copy()
+        stand = legs_straightened(kp)
+        self.reset(stand, pelvis_up)
+        self.settle(stand, REDRESS_S, then_m=kp, pelvis_up=pelvis_up)
+        self._x[sleeves:], self._v[sleeves:] = x, v
+        self._all[: self.mesh.n_sim] = self._x
+        if self.leg_outside_m() > keep_over_m:  # on the pose stepped into
+            self.restore(before)
+            return False
+        self.redresses += 1
+        return True
 
     def leg_samples_m(self, caps: np.ndarray, side: str | None = None) -> np.ndarray:
         """(S, 3) points on the thighs' and shanks' surfaces (6 rings of 8 per capsule).
