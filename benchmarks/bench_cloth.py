@@ -3,9 +3,9 @@
 For each motion, raw and corrected (paper method): ms per 1/30 s frame (the
 whole kimono: skirt, sleeves, skinned upper body and obi, diagnostics
 included), the worst skirt strain, the deepest leg point outside the skirt,
-resets (each frame timed in wall-clock and in CPU time, ``process_time``: the
-solver is single-threaded, so CPU time leaves out what other processes took of
-the core). Then a looped soak, and the tube-and-legs scene against the
+resets and skirt re-dressings (each frame timed in wall-clock and in CPU time,
+``process_time``: the solver is single-threaded, so CPU time leaves out what
+other processes took of the core). Then a looped soak, and the tube-and-legs scene against the
 reference peers when ``kitsuke[peers]`` is installed, and the kimono's time a
 frame over the tube scene's in kitsuke's own solver, a peer in the same run
 (CPU time and wall-clock). One core.
@@ -123,7 +123,7 @@ def skirt_solver_ms(garment, pose, n_frames: int) -> float:
 def soak(garment, minutes: float) -> dict:
     """Corrected shared clips looped back and forth for ``minutes`` of simulated time."""
     frames_left = int(minutes * 60 * 30)
-    total = {"frames": 0, "resets": 0, "unstable": 0, "nan": False, "tailored": []}
+    total = {"frames": 0, "resets": 0, "redresses": 0, "unstable": 0, "nan": False, "tailored": []}
     t0 = time.perf_counter()
     for path in sorted(MOCAP.glob("*.bvh")):
         if frames_left <= 0:
@@ -144,6 +144,7 @@ def soak(garment, minutes: float) -> dict:
             total["unstable"] += not d.stable
         total["frames"] += share
         total["resets"] += sim.resets
+        total["redresses"] += sim.redresses
         total["nan"] |= not bool(np.isfinite(sim.positions_m).all())
         frames_left -= share
     total["wall_s"] = time.perf_counter() - t0
@@ -192,8 +193,9 @@ def main(argv=None) -> int:
         garment = load_garment(args.garment)
     rows = []
     print(f"garment {garment.name}, first {args.seconds:g} s of each motion, one core")
-    print("| motion | method | ms/frame | CPU ms/frame | skirt strain | sleeve strain | leg outside cm | frames > 5 mm | resets |")
-    print("|---|---|---|---|---|---|---|---|---|")
+    print("| motion | method | ms/frame | CPU ms/frame | skirt strain | sleeve strain | leg outside cm | frames > 5 mm "
+          "| resets | re-dressed |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for name, motion, mapping in motions():
         for method in (None, "paper"):
             pose = corrected_pose(motion, mapping, method)
@@ -210,7 +212,8 @@ def main(argv=None) -> int:
             rows.append(s)
             print(f"| {shown} | {s['method']} | {s['ms_per_frame_median']:.1f} | {s['cpu_ms_per_frame_median']:.1f} | "
                   f"{s['max_strain']:.3f} | "
-                  f"{s['sleeve_strain']:.3f} | {s['max_leg_outside_m'] * 100:.1f} | {s['frames_outside_5mm']}/{s['frames']} | {s['resets']} |")
+                  f"{s['sleeve_strain']:.3f} | {s['max_leg_outside_m'] * 100:.1f} | {s['frames_outside_5mm']}/{s['frames']} | {s['resets']} "
+                  f"| {s['redresses']} |")
             sys.stdout.flush()
     done = [r for r in rows if "tailored" not in r["motion"]]  # the median over the default cut
     ms = np.array([r["ms_per_frame_median"] for r in done])
@@ -226,7 +229,8 @@ def main(argv=None) -> int:
     soaked = soak(garment, args.soak_minutes) if args.soak_minutes > 0 else None
     if soaked:
         print(f"soak: {soaked['frames']} frames ({soaked['frames'] / 1800:.1f} simulated minutes), "
-              f"resets {soaked['resets']}, unstable {soaked['unstable']}, NaN {soaked['nan']}, {soaked['wall_s']:.0f} s"
+              f"resets {soaked['resets']}, skirt re-dressed {soaked['redresses']}, unstable {soaked['unstable']}, "
+              f"NaN {soaked['nan']}, {soaked['wall_s']:.0f} s"
               + (f"; tailored for {', '.join(soaked['tailored'])}" if soaked["tailored"] else ""))
     peers = tube_peers(args.seconds)
     tube = next(r for r in peers if r["name"] == "kitsuke-xpbd")

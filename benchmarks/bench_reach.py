@@ -75,6 +75,7 @@ def measure(name: str, motion, mapping, method: str, garment, profile, body: str
         "corrected_share": round(merit.corrected_share, 3),
         "reach_excess_m": round(float(beyond_reach_m(result.positions_m, profile).max()), 4),
         "resets": run.summary()["resets"],
+        "redresses": run.summary()["redresses"],
     }
 
 

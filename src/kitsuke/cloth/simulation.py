@@ -729,7 +729,8 @@ class ClothSimulation:
         self._out_s += dt_s
         if self._out_s < self._wait_s - 1e-9:
             return False
-        if _frame_of(kp, up)[1][1, 1] < math.cos(math.radians(REDRESS_UPRIGHT_DEG)):
+        waist = _frame_of(kp, up)[1]  # columns (lateral, up, forward)
+        if waist[1, 1] < math.cos(math.radians(REDRESS_UPRIGHT_DEG)):
             return False  # tried once the waist is upright again, if the leg is still out then
         done = self.redress(kp, up)
         self._out_s = 0.0
@@ -747,12 +748,12 @@ class ClothSimulation:
         kp = np.asarray(keypoints_m, dtype=float)
         keep_over_m = self.settings.redress_over_m if keep_over_m is None else keep_over_m
         before = self.snapshot()
-        sleeves = self.mesh.pieces["skirt"].stop
-        x, v = self._x[sleeves:].copy(), self._v[sleeves:].copy()
+        sleeves = slice(self.mesh.pieces["skirt"].stop, None)  # every simulated vertex after the skirt's
+        x, v = self._x[sleeves].copy(), self._v[sleeves].copy()
         stand = legs_straightened(kp)
         self.reset(stand, pelvis_up)
         self.settle(stand, REDRESS_S, then_m=kp, pelvis_up=pelvis_up)
-        self._x[sleeves:], self._v[sleeves:] = x, v
+        self._x[sleeves], self._v[sleeves] = x, v
         self._all[: self.mesh.n_sim] = self._x
         if self.leg_outside_m() > keep_over_m:  # on the pose stepped into
             self.restore(before)
