@@ -111,6 +111,22 @@ def test_the_sweeps_cloth_never_re_dresses_a_leg_left_out():
     assert dressed.sim.settings == replace(SolverSettings(), redress_after_s=0.0)  # otherwise the clips' own
 
 
+def test_the_rest_slices_cloth_never_re_dresses_either(monkeypatch):
+    """K's ellipses are cut from the standing kimono (``acquire.rest_fits``), on the sweep's solver."""
+    from kitsuke.acquisition import acquire
+
+    built = []
+    build = ClothSimulation.build.__func__
+
+    def recorded(cls, *args, **kwargs):
+        built.append(kwargs["settings"])
+        return build(cls, *args, **kwargs)
+
+    monkeypatch.setattr(ClothSimulation, "build", classmethod(recorded))
+    acquire.rest_fits(load_garment("komon"), "M", COARSE)
+    assert built and all(s.redress_after_s == 0.0 for s in built)
+
+
 def test_a_step_unstable_during_the_move_breaks_the_pose():
     """Only the move's last step was judged for stability: a step mid-move that the guard reset
     re-dressed the cloth round the moved leg unrecorded. Here the thigh swings 120 degrees in

@@ -195,28 +195,53 @@ def _tangled(komon, standing, settings: SolverSettings | None = None):
     return sim, kp
 
 
-def test_a_skirt_tangled_round_a_leg_is_dressed_again(komon, standing):
+@pytest.mark.parametrize("dt", [1 / 30, 0.033332, 1 / 60])
+def test_a_skirt_tangled_round_a_leg_is_dressed_again(komon, standing, dt):
     """Without the re-dressing the leg stays 10-17 cm out for as long as the pose is held; with
-    it, the skirt is dressed again once the leg has been out 1/3 s, and covers it."""
+    it, the skirt is dressed again once the leg has been out 1/3 s, and covers it. 1/3 s of
+    steps of a BVH's 1/30 s (written 0.033332 s: ten of them 20 µs short) or of 1/60 s."""
     never, kp = _tangled(komon, standing, SolverSettings(redress_after_s=0.0))
     out = np.array([never.step(kp, 1 / 30).leg_outside_m for _ in range(45)])
     assert out[-15:].min() > 0.05 and never.redresses == 0
     sim, kp = _tangled(komon, standing)
     sleeves = sim.mesh.pieces["skirt"].stop
     diags = []
-    for _ in range(45):
+    steps = round(1.5 / dt)
+    for _ in range(steps):
         before = sim._x[sleeves:].copy()
-        diags.append(sim.step(kp, 1 / 30))
+        diags.append(sim.step(kp, dt))
         if diags[-1].redressed:
             redressed_sleeves, stepped = sim._x[sleeves:].copy(), before
-    first = [i for i, d in enumerate(diags) if d.redressed]
-    assert first == [9] and sim.redresses == 1  # the tenth 1/30 s out: 1/3 s
-    assert max(d.leg_outside_m for d in diags[9:]) == 0.0
-    assert min(d.leg_outside_m for d in diags[:9]) > 0.1
+    at = round(1 / 3 / dt) - 1  # the step that completes 1/3 s out
+    assert [i for i, d in enumerate(diags) if d.redressed] == [at] and sim.redresses == 1
+    assert max(d.leg_outside_m for d in diags[at:]) == 0.0
+    assert min(d.leg_outside_m for d in diags[:at]) > 0.1
     assert all(d.stable and not d.reset for d in diags)
     # the sleeves are not re-dressed: as the step before the re-dressing left them
     moved = np.linalg.norm(redressed_sleeves - stepped, axis=1).max()
     assert moved < 0.05, moved
+
+
+def test_a_snapshot_keeps_the_re_dressings_clock(komon, standing):
+    """Restored 5 steps into a leg's 10 out, the skirt is re-dressed 5 steps later again, not 10."""
+    sim, kp = _tangled(komon, standing)
+    for _ in range(5):
+        sim.step(kp, 1 / 30)
+    state = sim.snapshot()
+    first = [sim.step(kp, 1 / 30).redressed for _ in range(8)]
+    sim.restore(state)
+    again = [sim.step(kp, 1 / 30).redressed for _ in range(8)]
+    assert first == again and first.index(True) == 4 and sim.redresses == 1
+
+
+def test_a_skirt_is_dressed_again_on_the_legs_hanging_straight(komon, read_clip):
+    """On a walk's stride the skirt dressed on the legs where they are leaves the forward knee out
+    (4.5 cm: ``STEP_IN_M``); dressed on them hanging straight and stepped in, it covers them."""
+    clip = read_clip("bandai_walk_feminine_001")
+    pose = corrected_pose(clip.motion, clip.mapping, "paper")
+    sim = ClothSimulation.build(komon, pose, settings=SolverSettings(redress_after_s=0.0))
+    assert sim.redress(pose.keypoints_m[40], pose.up_at(40))
+    assert sim.leg_outside_m() <= SolverSettings().redress_over_m and sim.redresses == 1
 
 
 def test_a_skirt_on_a_waist_bent_over_is_not_dressed_again(komon, standing):
@@ -233,13 +258,14 @@ def test_a_skirt_on_a_waist_bent_over_is_not_dressed_again(komon, standing):
 def test_a_re_dressing_that_leaves_a_leg_out_changes_nothing(komon):
     """The raw front lift held at its highest: the lifted leg is out of any skirt dressed on it.
     Every try is put back to the bit (the run is that of a cloth never re-dressed), and each
-    waits 1.5 times longer than the one before (a try costs the cloth 0.2 s of a live mirror's
+    waits 1.5 times longer than the one before (a try costs the cloth 0.06 s of a live mirror's
     thread)."""
     pose = _paper_pose("front_lift")
     top = int(np.argmax(pose.keypoints_m[:, KP["ankle_r"], 1]))
     runs = {}
     for after_s in (0.0, SolverSettings().redress_after_s):
         sim = ClothSimulation.build(komon, pose, settings=SolverSettings(redress_after_s=after_s))
+        standing_state = sim.snapshot()
         tries = []
         redress = sim.redress
 
@@ -256,6 +282,16 @@ def test_a_re_dressing_that_leaves_a_leg_out_changes_nothing(komon):
     assert np.array_equal(tried, never)
     gaps = np.diff(tries)
     assert (np.diff(gaps) > 0).all(), tries
+    # The legs covered again (the standing cloth of the build, with the clocks as the tries
+    # left them): the wait is back to 1/3 s for the next leg out, not the 1.7 s it had reached.
+    from dataclasses import replace
+
+    after_s = SolverSettings().redress_after_s
+    grown = sim.snapshot().wait_s
+    assert grown > 4 * after_s
+    sim.restore(replace(standing_state, wait_s=grown))
+    assert sim.step(pose.keypoints_m[0], 1 / 30).leg_outside_m == 0.0
+    assert sim.snapshot().wait_s == after_s
 
 
 def test_nan_pose_is_refused(komon, standing):

@@ -75,13 +75,13 @@ SLEEVE_DRAPE_S = 1.0
 SLEEVE_DRAPE_KEEP = 0.9
 # The skirt re-dressed on a leg that stays out (``SolverSettings.redress_after_s``,
 # ``ClothSimulation.redress``): only on a waist within REDRESS_UPRIGHT_DEG of upright (the
-# jete's penché tilts it 87°); the legs hanging straight, the step into the pose and the
-# hold each REDRESS_S long. A try that leaves a leg out is not kept, and the next waits
-# REDRESS_BACKOFF times longer, up to REDRESS_WAIT_MAX_S: a try costs the cloth's thread
-# about 0.2 s, and a pose that breaks the kimono could be tried three times a second.
-# On the jete (6 runs): 56-85 frames over 1 cm so, 51-79 trying every 1/3 s, 182-193 never.
+# jete's penché tilts it 84°); the legs hanging straight, the step into the pose and the
+# hold each REDRESS_S long (0.1 s: 0.06 s of CPU a try, the jete's frames over 1 cm over six
+# runs 57-87; 0.25 s: 0.15 s, 56-85). A try that leaves a leg out is not kept, and the next
+# waits REDRESS_BACKOFF times longer, up to REDRESS_WAIT_MAX_S: a pose that breaks the
+# kimono would otherwise be tried three times a second, each a stall of a live mirror's cloth.
 REDRESS_UPRIGHT_DEG = 25.0
-REDRESS_S = 0.25
+REDRESS_S = 0.1
 REDRESS_BACKOFF = 1.5
 REDRESS_WAIT_MAX_S = 2.0
 
@@ -564,7 +564,6 @@ class ClothSimulation:
         self._pins_prev = self._targets(kp, pelvis_up)
         self._all[: self.mesh.n_sim] = self._x
         self._all[self.mesh.n_sim:] = self._skinned(kp, pelvis_up)
-        self._out_s = 0.0
 
     def settle(
         self, keypoints_m: np.ndarray, duration_s: float, then_m: np.ndarray | None = None,
@@ -727,7 +726,7 @@ class ClothSimulation:
             self._out_s, self._wait_s = 0.0, s.redress_after_s
             return False
         self._out_s += dt_s
-        if self._out_s < self._wait_s - 1e-9:
+        if self._out_s < self._wait_s - 1e-4:  # a BVH's 1/30 s, 0.033332 s, ten times is 20 µs short of 1/3
             return False
         waist = _frame_of(kp, up)[1]  # columns (lateral, up, forward)
         if waist[1, 1] < math.cos(math.radians(REDRESS_UPRIGHT_DEG)):
