@@ -245,7 +245,7 @@ def test_a_skirt_is_dressed_again_on_the_legs_hanging_straight(komon, read_clip)
 
 
 def test_a_skirt_on_a_waist_bent_over_is_not_dressed_again(komon, standing):
-    """A skirt dressed on a waist tilted far (the jete's penché, 87°) is thrown off again: the
+    """A skirt dressed on a waist tilted far (the jete's penché, 84°) is thrown off again: the
     re-dressing waits for the waist to stand within 25° of upright."""
     sim, kp = _tangled(komon, standing)
     up = np.array([0.0, np.cos(np.radians(30.0)), np.sin(np.radians(30.0))])  # 30° forward
