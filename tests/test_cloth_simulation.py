@@ -244,17 +244,6 @@ def test_a_skirt_is_dressed_again_on_the_legs_hanging_straight(komon, read_clip)
     assert sim.leg_outside_m() <= SolverSettings().redress_over_m and sim.redresses == 1
 
 
-def test_a_skirt_on_a_waist_bent_over_is_not_dressed_again(komon, standing):
-    """A skirt dressed on a waist tilted far (the jete's penché, 84°) is thrown off again: the
-    re-dressing waits for the waist to stand within 25° of upright."""
-    sim, kp = _tangled(komon, standing)
-    up = np.array([0.0, np.cos(np.radians(30.0)), np.sin(np.radians(30.0))])  # 30° forward
-    out = np.array([sim.step(kp, 1 / 30, pelvis_up=up).leg_outside_m for _ in range(30)])
-    assert sim.redresses == 0 and out.min() > 0.05
-    sim.step(kp, 1 / 30)  # upright again, the leg still out: re-dressed
-    assert sim.redresses == 1
-
-
 def test_a_re_dressing_that_leaves_a_leg_out_changes_nothing(komon):
     """The raw front lift held at its highest: the lifted leg is out of any skirt dressed on it.
     Every try is put back to the bit (the run is that of a cloth never re-dressed), and each

@@ -15,8 +15,8 @@ The same object serves the live mirror (one pose at a time) and offline work
 poses give the same vertices bit for bit. A guard watches every step: a NaN
 or a runaway velocity resets the cloth to its skinned rest shape on the
 current pose, and the reset is counted and reported; so does a pose that
-jumps faster than a body can move. A leg that stays outside the skirt on an
-upright body has the skirt dressed again round it, where that covers it
+jumps faster than a body can move. A leg that stays outside the skirt has
+the skirt dressed again round it, where that covers it
 (``SolverSettings.redress_after_s``): with no cloth-cloth collision, a skirt
 that has wrapped round the wrong side of a leg would stay so.
 """
@@ -74,13 +74,14 @@ STEP_IN_M = 0.02
 SLEEVE_DRAPE_S = 1.0
 SLEEVE_DRAPE_KEEP = 0.9
 # The skirt re-dressed on a leg that stays out (``SolverSettings.redress_after_s``,
-# ``ClothSimulation.redress``): only on a waist within REDRESS_UPRIGHT_DEG of upright (the
-# jete's penché tilts it 84°); the legs hanging straight, the step into the pose and the
+# ``ClothSimulation.redress``): the legs hanging straight, the step into the pose and the
 # hold each REDRESS_S long (0.1 s: 0.06 s of CPU a try, the jete's frames over 1 cm over six
 # runs 57-87; 0.25 s: 0.15 s, 56-85). A try that leaves a leg out is not kept, and the next
 # waits REDRESS_BACKOFF times longer, up to REDRESS_WAIT_MAX_S: a pose that breaks the
 # kimono would otherwise be tried three times a second, each a stall of a live mirror's cloth.
-REDRESS_UPRIGHT_DEG = 25.0
+# Tried on any waist: kept only where it covers the legs, a try on the jete's penché (the
+# waist 84° from upright) is no harm, and waiting for the waist within 25° of upright left
+# that clip 20.3-32.8 cm out (54-123 frames over 1 cm) over nine runs, against 19.9-25.9 (54-66).
 REDRESS_S = 0.1
 REDRESS_BACKOFF = 1.5
 REDRESS_WAIT_MAX_S = 2.0
@@ -117,8 +118,8 @@ class SolverSettings:
     settle_s
         Simulated time on the first pose before the first frame.
     redress_after_s
-        A leg outside the skirt by more than ``redress_over_m`` for this long, on
-        an upright waist, re-dresses the skirt on the pose (``ClothSimulation.redress``):
+        A leg outside the skirt by more than ``redress_over_m`` for this long
+        re-dresses the skirt on the pose (``ClothSimulation.redress``):
         the solver has no cloth-cloth collision, and a skirt wrapped round the
         wrong side of a leg stays so (the corrected jete's, from its first leap to
         the end). Kept only where it covers the legs. 0: never (the acquisition,
@@ -718,8 +719,8 @@ class ClothSimulation:
 
     def _tangle_guard(self, kp: np.ndarray, up: np.ndarray | None, dt_s: float, out_m: float) -> bool:
         """After a step of ``dt_s`` to pose ``kp`` that left a leg ``out_m`` outside the skirt:
-        re-dress it if a leg has been out long enough (``SolverSettings.redress_after_s``) on an
-        upright waist. A try that does not cover the legs makes the next wait longer
+        re-dress it if a leg has been out long enough (``SolverSettings.redress_after_s``).
+        A try that does not cover the legs makes the next wait longer
         (``REDRESS_BACKOFF``, up to ``REDRESS_WAIT_MAX_S``). True if the skirt was re-dressed."""
         s = self.settings
         if out_m <= s.redress_over_m:
@@ -728,9 +729,6 @@ class ClothSimulation:
         self._out_s += dt_s
         if self._out_s < self._wait_s - 1e-4:  # a BVH's 1/30 s, 0.033332 s, ten times is 20 µs short of 1/3
             return False
-        waist = _frame_of(kp, up)[1]  # columns (lateral, up, forward)
-        if waist[1, 1] < math.cos(math.radians(REDRESS_UPRIGHT_DEG)):
-            return False  # tried once the waist is upright again, if the leg is still out then
         done = self.redress(kp, up)
         self._out_s = 0.0
         self._wait_s = s.redress_after_s if done else min(REDRESS_WAIT_MAX_S, self._wait_s * REDRESS_BACKOFF)
