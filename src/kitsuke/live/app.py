@@ -107,7 +107,8 @@ class Dresser:
     def __init__(self, options: TryOnOptions, static: bool = False, ctx: moderngl.Context | None = None,
                  status_text: bool = True) -> None:
         # the profile first: a bad one raised after the headless context was made, which leaked
-        profile = profile_for(load_garment(options.garment), options.body, options.profile)
+        garment = load_garment(options.garment)  # read once, for the profile and both variants
+        profile = profile_for(garment, options.body, options.profile)
         if ctx is None:
             from kitsuke.render.context import headless_context
 
@@ -115,7 +116,7 @@ class Dresser:
             self._own_ctx = ctx
         else:
             self._own_ctx = None
-        common = {"garment": options.garment, "pattern": options.pattern, "body": options.body,
+        common = {"garment": garment, "pattern": options.pattern, "body": options.body,
                   "fov_y_deg": options.fov_y_deg, "mirror": options.mirror, "static": static,
                   "debug": options.debug, "ctx": ctx, "profile": profile}
         self.corrected = self.raw = None
