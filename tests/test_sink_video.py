@@ -140,6 +140,8 @@ def test_ffmpegs_own_error_lines_are_kept_for_kitsukes_line(tmp_path):
         assert _first_line(log) == "Error writing trailer: No space left on device"
     with tempfile.TemporaryFile() as log:
         assert _first_line(log) == "" and _first_line(None) == ""
+    # More frames than ffmpeg's reading thread queues ahead (8 packets): with 5, a loaded machine
+    # let it take all five before it failed, and the error came at close, not at a frame (pytest -n 2).
     code = textwrap.dedent(f"""
         import sys
         import numpy as np
@@ -147,7 +149,7 @@ def test_ffmpegs_own_error_lines_are_kept_for_kitsukes_line(tmp_path):
         from kitsuke.sink.video import VideoWriter
         try:
             with VideoWriter({str(tmp_path / "wide.mp4")!r}, fps=30, size=(65536, 2)) as video:
-                for _ in range(5):
+                for _ in range(200):
                     video.write(np.zeros((2, 65536, 3), np.uint8))
         except KitsukeInputError as err:
             print(err)
