@@ -734,16 +734,14 @@ class ClothSimulation:
         self._wait_s = s.redress_after_s if done else min(REDRESS_WAIT_MAX_S, self._wait_s * REDRESS_BACKOFF)
         return done
 
-    def redress(self, keypoints_m: np.ndarray, pelvis_up: np.ndarray | None = None,
-                keep_over_m: float | None = None) -> bool:
+    def redress(self, keypoints_m: np.ndarray, pelvis_up: np.ndarray | None = None) -> bool:
         """Dress the skirt again on pose ``keypoints_m`` (17, 3) metres, as ``build`` dresses the first
         pose: on the legs hanging straight, then stepped into the pose (``REDRESS_S`` each); the
-        sleeves stay as they are. Kept only if no leg is then more than ``keep_over_m`` outside the
-        skirt (the pose itself may break the kimono: a leg kicked out of it stays out); else the
-        cloth is put back as it was, bit for bit. ``keep_over_m`` None: the settings'
-        ``redress_over_m``. ``pelvis_up`` as ``step``'s. True if kept."""
+        sleeves stay as they are. Kept only if no leg is then more than the settings'
+        ``redress_over_m`` outside the skirt (the pose itself may break the kimono: a leg kicked out
+        of it stays out); else the cloth is put back as it was, bit for bit. ``pelvis_up`` as
+        ``step``'s. True if kept."""
         kp = np.asarray(keypoints_m, dtype=float)
-        keep_over_m = self.settings.redress_over_m if keep_over_m is None else keep_over_m
         before = self.snapshot()
         sleeves = slice(self.mesh.pieces["skirt"].stop, None)  # every simulated vertex after the skirt's
         x, v = self._x[sleeves].copy(), self._v[sleeves].copy()
@@ -752,7 +750,7 @@ class ClothSimulation:
         self.settle(stand, REDRESS_S, then_m=kp, pelvis_up=pelvis_up)
         self._x[sleeves], self._v[sleeves] = x, v
         self._all[: self.mesh.n_sim] = self._x
-        if self.leg_outside_m() > keep_over_m:  # on the pose stepped into
+        if self.leg_outside_m() > self.settings.redress_over_m:  # on the pose stepped into
             self.restore(before)
             return False
         self.redresses += 1
