@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -37,8 +39,6 @@ def test_no_cloth_goes_through_the_floor(komon, standing):
     """The solver had no floor: a 125 cm sleeve (袖丈 within its bounds) hung 20 cm under the
     feet on the bow, a furisode's 69 cm on the jete's penché. The floor is where the pose's feet
     stand (1 cm under Y = 0 here), and the sleeve now lies on it."""
-    from dataclasses import replace
-
     from kitsuke.cloth.simulation import cloth_floor_y_m
 
     long = replace(komon, sode_take_m=1.25)
@@ -57,8 +57,6 @@ def test_no_cloth_goes_through_the_floor(komon, standing):
 def test_the_cloths_floor_is_never_above_the_feet(standing):
     """The render's framing floor is Y = 0 for feet within 25 cm of it: a clip whose feet stood
     22 cm under Y = 0 held a furisode's hem up on a floor at its ankles."""
-    from dataclasses import replace
-
     from kitsuke.cloth.simulation import cloth_floor_y_m
 
     feet = [KP[f"{j}_{s}"] for j in ("toe", "ankle") for s in "lr"]
@@ -273,8 +271,6 @@ def test_a_re_dressing_that_leaves_a_leg_out_changes_nothing(komon):
     assert (np.diff(gaps) > 0).all(), tries
     # The legs covered again (the standing cloth of the build, with the clocks as the tries
     # left them): the wait is back to 1/3 s for the next leg out, not the 1.7 s it had reached.
-    from dataclasses import replace
-
     after_s = SolverSettings().redress_after_s
     grown = sim.snapshot().wait_s
     assert grown > 4 * after_s
@@ -543,8 +539,6 @@ def test_air_drag_keeps_a_kicked_hem_down(komon, read_clip, profile):
     kitsuke dresses it, raised by the floor lift and hung from the pelvis joint, the kick whips
     it no higher than 0.57 and 0.49 m over the whole clip, the Daz kick 0.42 and 0.36 m. The
     Daz kick whipped it to 0.63 and 0.50 m before the waist frame followed the whole trunk.)"""
-    from dataclasses import replace
-
     from kitsuke.cloth.simulation import SolverSettings
     from kitsuke.core.body_pose import body_pose_from_motion
     from kitsuke.core.lower_body import LowerBody, lower_body_from_motion
