@@ -91,23 +91,46 @@ def test_clamp_keeps_thigh_within_limits():
         assert abd.max() <= 15.0 + 1e-6 and abd.min() >= -10.0 - 1e-6, s
         assert -10.0 - 1e-6 <= flex.min() and flex.max() <= 30.0 + 1e-6, s
 
-    # A backward swing of the right thigh to 40° behind, hand-built: hips 0.2 m apart facing +Z.
+    # A backward swing of the right thigh to 40° behind, hand-built: past the 10° extension limit.
+    pos = _right_thigh_swing([0.0, 0.0, -1.0])
+    assert _thigh_angles_deg(pos, "r")[0].min() == pytest.approx(-40.0)
+    r = default.correct(LowerBody(pos, np.ones(11, dtype=bool), 1 / 30))
+    flex, abd = _thigh_angles_deg(r.positions_m, "r")
+    assert flex.min() == pytest.approx(-10.0, abs=1e-6) and np.abs(abd).max() < 1e-6
+    assert np.array_equal(r.positions_m[:2], pos[:2])  # 0° and 5° behind, within the limit: left as they were
+
+
+def test_clamp_holds_adduction():
+    """The right thigh swung 40° across toward the left leg is held at the 10° adduction limit,
+    with no flexion added; no shared or paper motion crosses a leg that far, so without this
+    dropping the adduction limit passed every test."""
+    pos = _right_thigh_swing([1.0, 0.0, 0.0])  # +X: toward the left hip, across the body
+    assert _thigh_angles_deg(pos, "r")[1].min() == pytest.approx(-40.0)
+    r = HipClampCorrector().correct(LowerBody(pos, np.ones(11, dtype=bool), 1 / 30))
+    flex, abd = _thigh_angles_deg(r.positions_m, "r")
+    assert abd.min() == pytest.approx(-10.0, abs=1e-6) and np.abs(flex).max() < 1e-6
+    assert np.array_equal(r.positions_m[:3], pos[:3])  # 0°, 5° and 10° across: left as they were
+    assert r.needed.sum() == 6
+    thigh = np.linalg.norm(r.positions_m[:, KNEE["r"]] - r.positions_m[:, HIP["r"]], axis=1)
+    assert np.abs(thigh - 0.42).max() < 1e-12
+
+
+def _right_thigh_swing(toward) -> np.ndarray:
+    """(9, 11, 3) poses, metres: hips 0.2 m apart at 0.9 m facing +Z (the left hip at +X), legs
+    straight down (thigh and shank 0.42 m), the right thigh swung from straight down toward the
+    horizontal unit vector ``toward`` by 0-40° in 5° steps, its shank and foot hanging below."""
     swing = np.radians(np.linspace(0.0, 40.0, 9))
+    toward = np.asarray(toward, dtype=float)
     pos = np.zeros((swing.size, 11, 3))
     for side, x in (("l", 0.1), ("r", -0.1)):
         hip, n = HIP[side], 5 if side == "l" else 10
         pos[:, hip] = [x, 0.9, 0.0]
         phi = swing if side == "r" else np.zeros_like(swing)
-        thigh = np.stack([np.zeros_like(phi), -np.cos(phi), -np.sin(phi)], axis=1) * 0.42
+        thigh = (np.sin(phi)[:, None] * toward + np.cos(phi)[:, None] * [0.0, -1.0, 0.0]) * 0.42
         pos[:, hip + 1] = pos[:, hip] + thigh  # knee
         pos[:, hip + 2:n + 1] = (pos[:, hip + 1] + [0.0, -0.42, 0.0])[:, None]  # ankle, heel, toe
     pos[:, 0] = [0.0, 0.9, 0.0]
-    back = LowerBody(pos, np.ones(11, dtype=bool), 1 / 30)
-    assert _thigh_angles_deg(pos, "r")[0].min() == pytest.approx(-40.0)
-    r = default.correct(back)
-    flex, abd = _thigh_angles_deg(r.positions_m, "r")
-    assert flex.min() == pytest.approx(-10.0, abs=1e-6) and np.abs(abd).max() < 1e-6
-    assert np.array_equal(r.positions_m[:2], pos[:2])  # 0° and 5° behind, within the limit: left as they were
+    return pos
 
 
 def test_paper_literal_re_chooses_the_target_every_frame(read_clip, profile):
