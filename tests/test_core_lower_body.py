@@ -15,6 +15,7 @@ from kitsuke.core.lower_body import (
     PELVIS,
     TOE,
     LowerBody,
+    floor_axes,
     heading_angle_rad,
     heading_frames,
     lower_body_from_motion,
@@ -114,6 +115,21 @@ def test_degenerate_hips_before_any_defined_frame_use_plus_x():
     lat, fwd = heading_frames(_hips(lat_xz))
     np.testing.assert_allclose(lat, [[1, 0, 0], [1, 0, 0], [0, 0, -1]], atol=1e-12)
     np.testing.assert_allclose(fwd[0], [0, 0, 1], atol=1e-12)
+
+
+def test_floor_axes_on_one_pose_and_on_a_batch():
+    """The rule the render and the BVH reader share with ``heading_frames``: one pose (3,) or any
+    batch (..., 3); a pelvis on its side (hips level in plan) +X and +Z, marked undefined."""
+    lat, fwd, ok = floor_axes(np.array([0.1, 0.9, 0.3]), np.array([-0.1, 0.7, 0.3]))
+    np.testing.assert_allclose(lat, [1, 0, 0], atol=1e-12)
+    np.testing.assert_allclose(fwd, [0, 0, 1], atol=1e-12)
+    assert ok.shape == () and bool(ok)
+    hip_l = np.array([[[0.0, 0.9, 0.2], [0.0, 1.2, 0.0]]])  # (1, 2, 3): facing -X; on its side
+    lat, fwd, ok = floor_axes(hip_l, np.array([0.0, 0.9, 0.0]))
+    np.testing.assert_allclose(lat, [[[0, 0, 1], [1, 0, 0]]], atol=1e-12)
+    np.testing.assert_allclose(fwd, [[[-1, 0, 0], [0, 0, 1]]], atol=1e-12)
+    assert ok.tolist() == [[True, False]]
+    np.testing.assert_allclose(np.cross(lat, [0.0, 1.0, 0.0]), fwd, atol=1e-12)  # forward = lateral x up
 
 
 def test_min_width_threshold():

@@ -93,6 +93,32 @@ def lower_body_from_motion(motion: Motion, mapping: LowerBodyMapping) -> LowerBo
     return LowerBody(out, present, motion.frame_time_s)
 
 
+def floor_axes(
+    hip_l_m: np.ndarray, hip_r_m: np.ndarray, min_width_m: float = 1e-9
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The body frame's floor-plane axes from the hips, the one rule every stage uses.
+
+    Parameters
+    ----------
+    hip_l_m, hip_r_m
+        (..., 3) left and right hip positions, metres.
+    min_width_m
+        The floor-plane hip width, metres, at or below which the heading is undefined.
+
+    Returns
+    -------
+    lateral, forward, defined
+        (..., 3) unit vectors with zero Y, right hip -> left hip and lateral x up (+X and +Z
+        where undefined), and (...) bool, where the heading is defined.
+    """
+    lat = (np.asarray(hip_l_m, dtype=float) - hip_r_m) * np.array([1.0, 0.0, 1.0])
+    width = np.linalg.norm(lat, axis=-1, keepdims=True)
+    defined = width > min_width_m
+    lat = np.where(defined, lat / np.where(defined, width, 1.0), np.array([1.0, 0.0, 0.0]))
+    fwd = np.stack([-lat[..., 2], np.zeros(lat.shape[:-1]), lat[..., 0]], axis=-1)
+    return lat, fwd, defined[..., 0]
+
+
 def heading_frames(positions_m: np.ndarray, min_width_m: float = 1e-4) -> tuple[np.ndarray, np.ndarray]:
     """Body-frame axes in the floor plane, per frame.
 
@@ -111,18 +137,12 @@ def heading_frames(positions_m: np.ndarray, min_width_m: float = 1e-4) -> tuple[
         (F, 3) unit vectors with zero Y: right hip -> left hip, and
         lateral x up.
     """
-    lat = positions_m[:, HIP["l"]] - positions_m[:, HIP["r"]]
-    lat = lat.copy()
-    lat[:, 1] = 0.0
-    width = np.linalg.norm(lat, axis=1)
-    ok = width > min_width_m
-    lat[ok] /= width[ok, None]
-    # Carry the last defined heading over undefined frames; +X before the first.
+    lat, fwd, ok = floor_axes(positions_m[:, HIP["l"]], positions_m[:, HIP["r"]], min_width_m)
+    # Carry the last defined heading over undefined frames; +X (floor_axes' own) before the first.
     idx = np.where(ok, np.arange(len(ok)), -1)
     np.maximum.accumulate(idx, out=idx)
-    lat = np.where((idx >= 0)[:, None], lat[np.maximum(idx, 0)], np.array([1.0, 0.0, 0.0]))
-    fwd = np.stack([-lat[:, 2], np.zeros(len(lat)), lat[:, 0]], axis=1)
-    return lat, fwd
+    keep = np.where(idx >= 0, idx, np.arange(len(ok)))
+    return lat[keep], fwd[keep]
 
 
 def heading_angle_rad(positions_m: np.ndarray) -> np.ndarray:

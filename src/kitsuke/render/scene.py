@@ -23,6 +23,7 @@ from kitsuke.cloth.body import CAPSULE, CollisionBody
 from kitsuke.cloth.garment import Garment
 from kitsuke.cloth.mesh import GarmentMesh
 from kitsuke.core.body_pose import KP, BodyPose, floor_framed_m, waist_frames
+from kitsuke.core.lower_body import floor_axes
 from kitsuke.errors import KitsukeInputError
 from kitsuke.render.camera import Camera, Intrinsics
 from kitsuke.render.mesh import Material, MeshLayer, capsule_mesh
@@ -196,9 +197,7 @@ def floor_debug_layers(keypoints_m: np.ndarray, profile: ConstraintProfile, y_m:
     from kitsuke.correction.region import ETable, region_from_pair
 
     kp = keypoints_m
-    lat = kp[KP["hip_l"]] - kp[KP["hip_r"]]
-    lat[1] = 0.0
-    lat /= max(np.linalg.norm(lat), 1e-9)
+    lat, fwd, _ = floor_axes(kp[KP["hip_l"]], kp[KP["hip_r"]])
     layers = []
     for level in ("knee", "ankle"):
         parts = []
@@ -216,9 +215,7 @@ def floor_debug_layers(keypoints_m: np.ndarray, profile: ConstraintProfile, y_m:
         order = np.argsort(tp)
         e_m = profile.level(level).E(th)[order]
         tp = tp[order]
-        fwd = np.array([-lat[2], 0.0, lat[0]])
-        lat3 = np.array([lat[0], 0.0, lat[2]])
-        ring = a[None, :] - e_m[:, None] * (np.cos(tp)[:, None] * lat3 + np.sin(tp)[:, None] * fwd)
+        ring = a[None, :] - e_m[:, None] * (np.cos(tp)[:, None] * lat + np.sin(tp)[:, None] * fwd)
         ring[:, 1] = y_m
         parts += [capsule_mesh(p, q, 0.003, 6, 2) for p, q in itertools.pairwise(ring)]
         layers.append(MeshLayer(f"debug_{level}", *_merge(parts),
@@ -265,22 +262,13 @@ def frame_floor_m(poses: list[BodyPose]) -> float:
     return min(floor_framed_m(p.keypoints_m) for p in poses)
 
 
-def _floor_heading(keypoints_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(..., 3) lateral (right hip to left, unit, in the floor plane; +X where the hips are
-    level with each other in plan) and forward (lateral x up) of keypoints (..., 17, 3)."""
-    lat = (keypoints_m[..., KP["hip_l"], :] - keypoints_m[..., KP["hip_r"], :]) * np.array([1.0, 0.0, 1.0])
-    n = np.linalg.norm(lat, axis=-1, keepdims=True)
-    lat = np.where(n > 1e-9, lat / np.maximum(n, 1e-9), [1.0, 0.0, 0.0])
-    return lat, np.cross(lat, [0.0, 1.0, 0.0])
-
-
 def _extent_middle_m(poses: list[BodyPose], axis: int) -> float:
     """0 where the keypoints stay within ``SIDE_ROOM_M`` of the pelvis along the body's lateral
     (``axis`` 0) or forward (1) on all but 1 % of frames, else the middle of their extent, metres."""
     lo, hi = 0.0, 0.0
     for pose in poses:
         kp = pose.keypoints_m
-        along = np.einsum("fkj,fj->fk", kp - kp[:, :1], _floor_heading(kp)[axis])
+        along = np.einsum("fkj,fj->fk", kp - kp[:, :1], floor_axes(kp[:, KP["hip_l"]], kp[:, KP["hip_r"]])[axis])
         lo = min(lo, float(np.percentile(along.min(axis=1), 1)))
         hi = max(hi, float(np.percentile(along.max(axis=1), 99)))
     return 0.0 if max(-lo, hi) <= SIDE_ROOM_M else 0.5 * (lo + hi)
@@ -315,7 +303,7 @@ def view_camera(view: str, keypoints_m: np.ndarray, width_px: int, height_px: in
     kp = keypoints_m
     # the body's heading in the floor plane: the hips' own axis rolls (35 deg on the leg above hip),
     # and the side camera's eye went up and down with it, from -2.6 to 3.0 m over the shared clips
-    lat, fwd = _floor_heading(kp)
+    lat, fwd, _ = floor_axes(kp[..., KP["hip_l"], :], kp[..., KP["hip_r"], :])
     centre_y = 0.82
     top_m = VIEW_TOP_M if top_m is None else top_m - floor_m  # above the floor
     if top_m > VIEW_TOP_M:

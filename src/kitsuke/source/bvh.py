@@ -16,6 +16,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from kitsuke.core.body_pose import find_upper_joints
+from kitsuke.core.lower_body import floor_axes
 from kitsuke.core.mapping import LowerBodyMapping, find_mapping, leg_length_m
 from kitsuke.core.motion import Motion
 from kitsuke.core.skeleton import Skeleton
@@ -567,9 +568,7 @@ def _side_notes(p: np.ndarray, mapping: LowerBodyMapping) -> tuple[str, ...]:
     j = mapping.joints
     if p.shape[0] == 0 or "toe_l" not in j or "toe_r" not in j:
         return ()
-    lat = (p[:, j["hip_l"]] - p[:, j["hip_r"]]) * [1.0, 0.0, 1.0]
-    fwd = np.stack([-lat[:, 2], np.zeros(len(lat)), lat[:, 0]], axis=1)  # lateral x up
-    back = np.ones(len(p), bool)
+    _, fwd, back = floor_axes(p[:, j["hip_l"]], p[:, j["hip_r"]])  # hips level in plan: not counted
     for s in "lr":
         back &= np.einsum("fj,fj->f", p[:, j[f"toe_{s}"]] - p[:, j[f"ankle_{s}"]], fwd) < 0.0
     if back.mean() <= BACKWARD_FEET_SHARE:
