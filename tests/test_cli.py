@@ -2,6 +2,7 @@
 
 import json
 import re
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -547,8 +548,6 @@ def test_bad_arguments_elsewhere_are_one_line(tmp_path, args, expect):
 
 @pytest.mark.slow  # over 10 s
 def test_demo_names_a_photo_it_cannot_dress_and_goes_on(tmp_path):
-    import shutil
-
     import imageio.v3 as iio
 
     from tests.paths import IMAGES
@@ -609,8 +608,6 @@ def test_demo_needs_a_folder_name_for_its_video_beside_it(tmp_path, out):
 
 
 def test_an_output_that_is_the_input_is_refused_and_the_input_kept(tmp_path):
-    import shutil
-
     src = tmp_path / "walk.bvh"
     shutil.copy(MOCAP / "cmu_02_01_walk.bvh", src)
     before = src.read_bytes()
@@ -648,6 +645,29 @@ def test_outputs_over_another_input_or_each_other_are_refused_before_any_work(tm
         check_outputs(args)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["g.png", "map.json", "pat.png", "prof.json"]
     assert all((tmp_path / n).read_text() == "mine" for n in ("prof.json", "map.json", "pat.png", "g.png"))
+
+
+def test_a_folder_output_never_writes_over_an_input_in_it(tmp_path):
+    """simulate's kimono.png (its texture) replaced the garment's own pattern image in the output
+    folder, and a --profile named like a file of the run was written over, exit 0: refused,
+    simulate before the run, correct's --plot at the end, nothing of either run written."""
+    import imageio.v3 as iio
+
+    d = tmp_path / "d"
+    d.mkdir()
+    toml = (Path(kitsuke.__file__).parent / "cloth" / "data" / "komon.toml").read_text()
+    (d / "g.toml").write_text(toml.replace('pattern = "asanoha"', 'pattern = "kimono.png"'))
+    iio.imwrite(d / "kimono.png", np.random.default_rng(0).integers(0, 256, (64, 64, 3), dtype=np.uint8))
+    shutil.copy(Path(kitsuke.__file__).parent / "correction" / "data" / "komon-M.json", d / "floor.png")
+    before = {p.name: p.read_bytes() for p in d.iterdir()}
+    bow = MOCAP / "bandai_bow_normal_001.bvh"
+    r = run("simulate", bow, "-o", d, "--garment", d / "g.toml", "--max-frames", 5)
+    assert r.returncode == 2 and r.stderr == (f"kitsuke: {d / 'kimono.png'}: is the file given as the garment's "
+                                              "pattern, which this run would write over; give the output folder "
+                                              "another place\n"), r.stderr
+    r = run("correct", bow, "-o", tmp_path / "c.bvh", "--plot", d, "--profile", d / "floor.png")
+    assert r.returncode == 2 and "floor.png: is the file given as --profile" in r.stderr, r.stderr
+    assert {p.name: p.read_bytes() for p in d.iterdir()} == before and not (tmp_path / "c.bvh").exists()
 
 
 def test_a_preset_named_like_a_file_or_a_long_map_is_no_file_input(tmp_path, monkeypatch):

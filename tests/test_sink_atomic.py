@@ -321,3 +321,23 @@ def test_a_writers_own_temporary_inside_another_is_named_by_the_output(tmp_path)
         raise KitsukeInputError("in.bvh:12", "bad number")  # an input's error stays as it was
     assert caught.value.where == "in.bvh:12"
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_staged_folder_never_writes_over_or_clears_a_file_the_run_reads(tmp_path):
+    """``protect``: the run's own inputs. A file of the run landing on one refuses the whole move
+    (nothing of the run lands, the input as it was); a ``replaces`` glob leaves one in place."""
+    out = tmp_path / "out"
+    out.mkdir()
+    profile, old = out / "summary.json", out / "frame_00001.obj"
+    profile.write_text("the user's profile")
+    old.write_text("an input that looks like an earlier run's mesh")
+    said = "is the file given as --profile, which this run would write over"
+    with pytest.raises(KitsukeInputError, match=said), staged_folder(out, protect={profile: "--profile"}) as stage:
+        (stage / "a.txt").write_text("run")
+        (stage / "summary.json").write_text("run")
+    assert sorted(p.name for p in out.iterdir()) == ["frame_00001.obj", "summary.json"]
+    assert profile.read_text() == "the user's profile"
+    with staged_folder(out, replaces=("frame_*.obj",), protect={old: "--garment"}) as stage:
+        (stage / "frame_00000.obj").write_text("run")
+    assert old.read_text().startswith("an input") and (out / "frame_00000.obj").read_text() == "run"
+

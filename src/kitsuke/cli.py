@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import errno
+import fnmatch
 import json
 import math
 import os
@@ -160,7 +161,7 @@ def cmd_correct(args: argparse.Namespace) -> int:
     fix = written_floor_fix(clip.document, clip.motion, clip.mapping, result, needed)
     report = evaluate(lower, result, profile)
     bar.update()
-    with _together(args.output, args.report, args.plot) as (bvh, report_file, plots):
+    with _together(args.output, args.report, args.plot, _files_read(args)) as (bvh, report_file, plots):
         if plots:
             _write_plots(lower, [result], profile, plots, Path(args.input).name, fixes=[fix])
             bar.update()
@@ -190,10 +191,13 @@ def cmd_correct(args: argparse.Namespace) -> int:
 
 
 @contextlib.contextmanager
-def _together(output: str | None, report: str | None, plots: str | None) -> Iterator[tuple[Path | None, ...]]:
+def _together(
+    output: str | None, report: str | None, plots: str | None, protect: dict[Path, str]
+) -> Iterator[tuple[Path | None, ...]]:
     """Temporary places for a command's output file, report and pictures' folder (None where
     not asked for), moved into place together when the block ends without error; on any error
-    none of them is written (``sink.atomic``)."""
+    none of them is written (``sink.atomic``). ``protect``: the files the command reads
+    (``_files_read``), which no picture may replace."""
     from kitsuke.signals import held
     from kitsuke.sink.atomic import atomic_path, staged_folder
 
@@ -201,7 +205,7 @@ def _together(output: str | None, report: str | None, plots: str | None) -> Iter
         yield (
             stack.enter_context(atomic_path(output)) if output else None,
             stack.enter_context(atomic_path(report)) if report else None,
-            stack.enter_context(staged_folder(plots)) if plots else None,
+            stack.enter_context(staged_folder(plots, protect=protect)) if plots else None,
         )
         with held():  # the renames, all of them, before a signal stops the run between two
             stack.close()
@@ -254,7 +258,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     results, reports = compare_reports(lower, profile, methods)
     print(format_table(reports, title=f"{Path(args.input).name}: {lower.n_frames} frames, profile {profile.label}"
                                       + ("" if reach else " (no reach: paper-no-reach is paper)")))
-    with _together(None, args.report, args.plot) as (_, report_file, plots):
+    with _together(None, args.report, args.plot, _files_read(args)) as (_, report_file, plots):
         if report_file:
             write_report(report_file, report_json(str(args.input), profile, reports))
         if plots:
@@ -457,7 +461,7 @@ def _note_profile_garment(profile, garment, body: str) -> None:
 def cmd_simulate(args: argparse.Namespace) -> int:
     """``kitsuke simulate``: the kimono's cloth over a (corrected) clip, as npz, meshes and a preview; exit status."""
     from kitsuke import __version__
-    from kitsuke.cloth.garment import load_garment
+    from kitsuke.cloth.garment import PATTERNS, load_garment
     from kitsuke.cloth.run import corrected_pose, simulate_pose, solver_frames
     from kitsuke.core.body_pose import pelvis_joint
     from kitsuke.render.scene import Look
@@ -476,13 +480,21 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     picks = [0, n // 2] if picks is None else picks
     preview = _frame_list(args.preview_frames, "--preview-frames", n)
     look = Look.of(garment) if args.mesh_format in ("obj", "glb") else None  # its pattern read before the run
+    # all the files, or none of them; an earlier run's meshes in the folder go
+    meshes = ("frame_*.obj", "frame_*.mtl", "frame_*.glb", "frame_*.ply", "kimono.png", "obi.png")
+    read = _files_read(args)
+    if garment.pattern not in PATTERNS:  # an image file: its copy beside the meshes may not replace it
+        read[Path(garment.pattern).resolve()] = "the garment's pattern"
+    for path, what in read.items():  # refused before the run, not after it (staged_folder would)
+        if path.parent == Path(args.output).resolve() and any(
+                fnmatch.fnmatch(path.name, n) for n in ("vertices.npz", "preview.png", "summary.json", *meshes)):
+            raise KitsukeInputError(str(Path(args.output) / path.name), f"is the file given as {what}, which this "
+                                    "run would write over; give the output folder another place")
     run = simulate_pose(garment, pose, body=args.body, max_frames=args.max_frames, progress=True, tailor=args.tailor)
     if method:  # once the garment is known to fit: a garment too small was refused in two lines, this first
         _note_profile_garment(profile, garment, args.body)
     garment = run.sim.garment
-    # all the files, or none of them; an earlier run's meshes in the folder go
-    meshes = ("frame_*.obj", "frame_*.mtl", "frame_*.glb", "frame_*.ply", "kimono.png", "obi.png")
-    with staged_folder(args.output, replaces=meshes) as stage:
+    with staged_folder(args.output, replaces=meshes, protect=read) as stage:
         write_npz(run, stage / "vertices.npz")
         for k in picks:
             write_mesh(run, k, stage / f"frame_{k:05d}.{args.mesh_format}", look)
@@ -654,8 +666,8 @@ def cmd_acquire(args: argparse.Namespace) -> int:
     lines = []
     with contextlib.ExitStack() as stack:  # every profile and picture of the run, moved in at the end
         # staged before the sweeps: a folder that takes no file (as root, /proc) fails now, not after them
-        stage = stack.enter_context(staged_folder(folder))
-        report_stage = stack.enter_context(staged_folder(args.report)) if args.report else None
+        stage = stack.enter_context(staged_folder(folder, protect=_files_read(args)))
+        report_stage = stack.enter_context(staged_folder(args.report, protect=_files_read(args))) if args.report else None
         results = acquire_many(jobs, step_deg=args.step_deg, settings=settings, workers=args.workers,
                                scheduler=args.scheduler, progress=True)
         for acq in results:
@@ -946,6 +958,15 @@ def _a_preset(flag: str, value: str | os.PathLike) -> bool:
     return str(value) in {"--garment": PRESETS, "--pattern": PATTERNS}.get(flag, ())
 
 
+def _files_read(args: argparse.Namespace) -> dict[Path, str]:
+    """The files the command reads by name (its input, --profile, --map, --garment, --pattern):
+    real path -> what it is ("the input", "--profile"), for the outputs to keep off."""
+    source = args.camera if args.command == "live" else getattr(args, "input", None)  # a file played as the camera
+    inputs = {"the input": source, **{f"--{a}": getattr(args, a, None) for a in _FILE_INPUTS}}
+    return {Path(v).resolve(): what for what, v in inputs.items()
+            if isinstance(v, str | os.PathLike) and _is_file(v) and not _a_preset(what, v)}
+
+
 def check_outputs(args: argparse.Namespace) -> None:
     """Refuse an output that cannot be written (a device, a folder for a file, a file in the
     way, no permission) before the command reads or computes anything.
@@ -957,10 +978,7 @@ def check_outputs(args: argparse.Namespace) -> None:
     """
     from kitsuke.sink.atomic import check_output
 
-    source = args.camera if args.command == "live" else getattr(args, "input", None)  # a file played as the camera
-    inputs = {"the input": source, **{f"--{a}": getattr(args, a, None) for a in _FILE_INPUTS}}
-    read = {Path(v).resolve(): what for what, v in inputs.items()
-            if isinstance(v, str | os.PathLike) and _is_file(v) and not _a_preset(what, v)}
+    read = _files_read(args)
     given: dict[Path, tuple[str, bool]] = {}  # each output's real path: its flag, and whether a folder
     outputs, several = list(OUTPUTS.get(args.command, ())), False
     if args.command == "acquire":  # -o: a file, or a folder for several profiles

@@ -19,7 +19,7 @@ import shutil
 import socket
 import stat
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from pathlib import Path
 
 from kitsuke.errors import KitsukeInputError
@@ -225,7 +225,9 @@ def remove_stale_temporaries(folder: Path, name: str | None = None) -> list[Path
 
 
 @contextlib.contextmanager
-def staged_folder(path: str | os.PathLike, replaces: tuple[str, ...] = ()) -> Iterator[Path]:
+def staged_folder(
+    path: str | os.PathLike, replaces: tuple[str, ...] = (), protect: Mapping[Path, str] | None = None
+) -> Iterator[Path]:
     """Yield a temporary folder inside ``path``; when the block ends without error, move every
     file written in it into ``path``, each by a rename.
 
@@ -237,9 +239,12 @@ def staged_folder(path: str | os.PathLike, replaces: tuple[str, ...] = ()) -> It
     would otherwise stand among this run's as if of it; a subfolder that leaves empty goes
     too. Inside, not beside: the renames stay on one file system (a symlinked or mounted
     ``path``) and need no right to write in ``path``'s parent. A staging folder that a
-    killed run left in ``path`` is removed first (``remove_stale_temporaries``).
+    killed run left in ``path`` is removed first (``remove_stale_temporaries``). ``protect``: the
+    files the run reads (real path -> what it is, "--profile"): one that a file of the run would
+    replace refuses the whole move, before the first file, and a ``replaces`` glob leaves them.
     """
     target = check_output(path, folder=True)
+    protected = {Path(os.path.realpath(p)): what for p, what in (protect or {}).items()}
     made: list[Path] = []
     try:
         made = _make_folders(target)
@@ -253,7 +258,11 @@ def staged_folder(path: str | os.PathLike, replaces: tuple[str, ...] = ()) -> It
             yield tmp
         files = sorted(f for f in tmp.rglob("*") if f.is_file())
         for f in files:  # every destination checked before the first file moves
-            check_output(target / f.relative_to(tmp))
+            dest = check_output(target / f.relative_to(tmp))
+            what = protected.get(Path(os.path.realpath(dest)))
+            if what is not None:  # simulate's kimono.png over the garment's own pattern, exit 0
+                raise KitsukeInputError(str(dest), f"is the file given as {what}, which this run would "
+                                                   "write over; give the output folder another place")
         for f in files:
             dest = target / f.relative_to(tmp)
             try:
@@ -267,7 +276,8 @@ def staged_folder(path: str | os.PathLike, replaces: tuple[str, ...] = ()) -> It
         for pattern in replaces:
             for old in target.glob(pattern):
                 # not through a symlink out of the folder: only what a run of this command left here
-                if old.is_file() and old not in written and old.resolve().parent.is_relative_to(inside):
+                if (old.is_file() and old not in written and old.resolve().parent.is_relative_to(inside)
+                        and old.resolve() not in protected):
                     old.unlink()
                     emptied.update(p for p in old.parents if p.is_relative_to(target) and p != target)
         _remove_empty(sorted(emptied, key=lambda p: -len(p.parts)))  # keyframes/front_lift/, then keyframes/
