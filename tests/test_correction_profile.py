@@ -357,6 +357,12 @@ def test_wrongly_typed_fields_get_one_message_each(tmp_path):
     _bad(tmp_path, lambda d: d.update(name={"first": "komon"}), "name must be a non-empty string")
     _bad(tmp_path, lambda d: d.update(provisional="yes"), "provisional must be true or false")
     _bad(tmp_path, lambda d: d["levels"]["ankle"]["E_m"].__setitem__(1, True), "levels.ankle.E_m[1] must be a number, got true")
+    # an object given as another type read "missing" (a walkthrough's "levels": [1, 2])
+    _bad(tmp_path, lambda d: d.update(levels=[1, 2]), "levels must be an object, got a list")
+    _bad(tmp_path, lambda d: d["levels"].update(knee="wide"), "levels.knee must be an object, got a string")
+    _bad(tmp_path, lambda d: d["levels"]["ankle"].update(rest_ellipse=-5),
+         "levels.ankle.rest_ellipse must be an object, got a number")
+    _bad(tmp_path, lambda d: d["levels"].pop("knee"), "levels.knee missing")
 
 
 def test_a_number_written_as_a_string_or_a_version_as_true_is_refused(tmp_path):

@@ -211,7 +211,7 @@ def reach_grid_problem(phi_deg: np.ndarray) -> str | None:
 
 def _reach_from_json(d, where: str, lv: str) -> Reach:
     if not isinstance(d, dict):
-        raise KitsukeInputError(where, f"levels.{lv}.reach must be an object")
+        raise KitsukeInputError(where, _not_object(f"levels.{lv}.reach", d))
     _known_fields(d, "reach", where, f"levels.{lv}.reach.")
     phi = d.get("phi_deg")
     if not isinstance(phi, list) or len(phi) < 2:
@@ -222,7 +222,8 @@ def _reach_from_json(d, where: str, lv: str) -> Reach:
         raise KitsukeInputError(where, f"levels.{lv}.reach.{problem}")
     r = d.get("R_m")
     if not isinstance(r, dict):
-        raise KitsukeInputError(where, f"levels.{lv}.reach.R_m missing")
+        raise KitsukeInputError(where, f"levels.{lv}.reach.R_m missing" if r is None
+                                else _not_object(f"levels.{lv}.reach.R_m", r))
     _known_fields(r, "R_m", where, f"levels.{lv}.reach.R_m.")
     R_m = {}
     for sd in SIDES:
@@ -282,6 +283,12 @@ def _positive(value, where: str, field_name: str) -> float:
     return v
 
 
+def _not_object(field: str, value: object) -> str:
+    """``levels must be an object, got a list``: a field of the wrong JSON type (it read "missing")."""
+    kinds = {list: "a list", str: "a string", bool: "true or false", int: "a number", float: "a number"}
+    return f"{field} must be an object, got {kinds.get(type(value), type(value).__name__)}"
+
+
 def profile_from_json(data: dict, where: str) -> ConstraintProfile:
     """Validate and build a profile from its JSON object; one clear error per bad field."""
     if not isinstance(data, dict) or data.get("schema") != SCHEMA:
@@ -305,13 +312,13 @@ def profile_from_json(data: dict, where: str) -> ConstraintProfile:
         raise KitsukeInputError(where, f"theta_deg must be the uniform grid 0, {180 / n:g}, ... < 180")
     levels = data.get("levels")
     if not isinstance(levels, dict):
-        raise KitsukeInputError(where, "levels missing")
+        raise KitsukeInputError(where, "levels missing" if levels is None else _not_object("levels", levels))
     _known_fields(levels, "levels", where, "levels.")
     built = {}
     for lv in LEVELS:
         d = levels.get(lv)
         if not isinstance(d, dict):
-            raise KitsukeInputError(where, f"levels.{lv} missing")
+            raise KitsukeInputError(where, f"levels.{lv} missing" if d is None else _not_object(f"levels.{lv}", d))
         _known_fields(d, "level", where, f"levels.{lv}.")
         e = d.get("E_m")
         if not isinstance(e, list) or len(e) != n:
@@ -319,7 +326,8 @@ def profile_from_json(data: dict, where: str) -> ConstraintProfile:
         e_m = np.array([_positive(v, where, f"levels.{lv}.E_m[{i}]") for i, v in enumerate(e)])
         ell = d.get("rest_ellipse")
         if not isinstance(ell, dict):
-            raise KitsukeInputError(where, f"levels.{lv}.rest_ellipse missing")
+            raise KitsukeInputError(where, f"levels.{lv}.rest_ellipse missing" if ell is None
+                                    else _not_object(f"levels.{lv}.rest_ellipse", ell))
         _known_fields(ell, "rest_ellipse", where, f"levels.{lv}.rest_ellipse.")
         for k in ("semi_axis_lateral_m", "semi_axis_forward_m"):
             if k not in ell:
