@@ -598,6 +598,11 @@ def test_demo_refuses_a_folder_with_no_photos_before_any_work(tmp_path):
     r = run("demo", "-o", tmp_path / "d", "--no-video", "--photos", tmp_path / "photos")
     assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
     assert "no photos (.png, .jpg, .jpeg) in this folder" in r.stderr and not (tmp_path / "d").exists()
+    r = run("demo", "-o", tmp_path / "d", "--no-video", "--photos", tmp_path / "photos" / "notes.txt")
+    assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr  # it said "no such folder of photos"
+    assert "notes.txt: is a file, not a folder of photos (--photos takes a folder)" in r.stderr
+    r = run("demo", "-o", tmp_path / "d", "--no-video", "--photos", tmp_path / "none")
+    assert r.returncode == 2 and "none: no such folder of photos" in r.stderr and not (tmp_path / "d").exists()
 
 
 @pytest.mark.parametrize("out", [".", "..", "x.mp4"])  # x.mp4: the folder and its video one path

@@ -281,8 +281,9 @@ def cmd_demo(args: argparse.Namespace) -> int:
     from kitsuke.cloth.garment import load_garment
 
     load_garment(args.garment)  # a bad garment is refused before anything is written, even if unused
-    if args.photos and not Path(args.photos).is_dir():
-        raise KitsukeInputError(str(args.photos), "no such folder of photos")
+    if args.photos and not Path(args.photos).is_dir():  # a photo given said "no such folder"
+        raise KitsukeInputError(str(args.photos), "is a file, not a folder of photos (--photos takes a folder)"
+                                if Path(args.photos).exists() else "no such folder of photos")
     if args.photos and Path(args.photos).resolve().is_relative_to(final.resolve()):
         raise KitsukeInputError(f"--photos {args.photos}", f"is inside the demo's folder {final}, which "
                                 "the demo writes over; give photos from elsewhere")
