@@ -331,6 +331,25 @@ def test_video_with_no_person_on_any_frame_is_one_line_and_no_file(tmp_path):
     assert not out.exists() and not list(tmp_path.glob(".*.part"))
 
 
+def test_a_video_of_a_person_upside_down_is_not_dressed(tmp_path, person_video):
+    """An upside-down video was dressed, an upright kimono over the inverted man, exit 0, where
+    ``image`` refused the same frame (a new-user walkthrough): its frames are "not upright"."""
+    from kitsuke.sink.video import VideoWriter
+
+    _, decoded = person_video
+    src = tmp_path / "upside_down.mp4"
+    with VideoWriter(src, 30.0, (240, 240)) as w:
+        for f in decoded[:20]:
+            w.write(np.ascontiguousarray(f[::-1, ::-1]))
+    out = tmp_path / "dressed.mp4"
+    r = _kitsuke("video", src, "-o", out)
+    assert r.returncode == 2, (r.stdout, r.stderr)
+    assert r.stderr.strip().splitlines()[-1] == (
+        f"kitsuke: {src}: could not dress the person on any of its 20 frames (the person is not upright in the "
+        "picture (upside down or on their side): 20 frames); nothing written"), r.stderr
+    assert not out.exists() and not list(tmp_path.glob(".*.part"))
+
+
 @pytest.mark.parametrize("n", [10, 1])
 def test_a_video_shorter_than_the_calibration_is_dressed_on_every_frame(tmp_path, person_video, n):
     """The standing man's first 10 frames (or one): calibration takes 15 frames, so no frame was
@@ -455,7 +474,7 @@ def test_a_photo_is_turned_only_when_trunk_and_legs_both_are(trunk_deg, legs_deg
     """Judged by the trunk alone, a bow 60 degrees forward read as a photo on its side, refused."""
     import math
 
-    from kitsuke.live.app import _turned
+    from kitsuke.live.pipeline import turned_in_picture
     from kitsuke.pose.mediapipe_pose import LM, PoseObservation
 
     px = np.zeros((33, 2))
@@ -468,7 +487,7 @@ def test_a_photo_is_turned_only_when_trunk_and_legs_both_are(trunk_deg, legs_deg
     px[LM["shoulder_l"]] = px[LM["shoulder_r"]] = hips + towards(trunk_deg, 150.0)
     px[LM["ankle_l"]] = px[LM["ankle_r"]] = hips - towards(legs_deg, 250.0)
     obs = PoseObservation(px, np.zeros((33, 3)), np.ones(33), None, (640, 640))
-    assert _turned(obs) == said
+    assert turned_in_picture(obs) == said
 
 
 def test_a_video_or_recording_not_named_mp4_is_refused_before_anything_opens(tmp_path):

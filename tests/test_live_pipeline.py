@@ -149,14 +149,30 @@ def test_a_failed_calibration_starts_again_and_then_dresses(photos, observations
     """A calibration that fails after the skeleton is fitted (the body placed behind the camera)
     left the fit set and the camera rig unset, and the next frame stopped on the rig: a traceback."""
     img, obs = photos["basketball1"], observations["basketball1"]
-    h, w = img.shape[:2]
-    # The pixels turned through the image centre: only a body behind the camera projects so.
-    behind = replace(obs, image_px=np.array([w - 1.0, h - 1.0]) - obs.image_px)
+    # The body turned half round the camera's axis, the pixels kept: only a body behind the
+    # camera projects so. (Turning the pixels instead is a person upside down in the picture,
+    # which is never calibrated on: "not upright".)
+    behind = replace(obs, camera_m=obs.camera_m * [-1.0, -1.0, 1.0])
     with TryOn(calibration_frames=2, ctx=gl_context) as tryon:
         statuses = [tryon.process(img, i / 30, behind).status for i in range(2)]
         assert statuses == ["calibrating", "error: the fitted body lies behind the camera"], statuses
         assert tryon.fit is None and tryon.rig is None
         statuses = [tryon.process(img, i / 30, obs).status for i in range(2, 5)]
+        assert statuses == ["calibrating", "dressed", "dressed"], statuses
+
+
+def test_a_person_upside_down_in_the_picture_is_not_dressed_nor_calibrated_on(photos, observations, gl_context):
+    """The pixels turned through the image centre, as an upside-down video's: "not upright", and
+    the calibration waits for upright frames (it took them, and dressed an upright kimono over
+    the inverted man)."""
+    img, obs = photos["basketball1"], observations["basketball1"]
+    h, w = img.shape[:2]
+    upside_down = replace(obs, image_px=np.array([w - 1.0, h - 1.0]) - obs.image_px)
+    with TryOn(calibration_frames=2, ctx=gl_context) as tryon:
+        frames = [tryon.process(img, i / 30, upside_down) for i in range(3)]
+        assert [f.status for f in frames] == ["not upright"] * 3 and tryon.fit is None
+        np.testing.assert_array_equal(frames[0].image, img)  # the frame as it came
+        statuses = [tryon.process(img, i / 30, obs).status for i in range(3, 6)]
         assert statuses == ["calibrating", "dressed", "dressed"], statuses
 
 

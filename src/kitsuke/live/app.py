@@ -13,7 +13,6 @@ OpenGL context, the correction, cloth, render, erase and composite
 from __future__ import annotations
 
 import contextlib
-import math
 import sys
 import threading
 import time
@@ -30,9 +29,9 @@ from kitsuke.cloth.garment import PATTERNS as GARMENT_PATTERNS
 from kitsuke.cloth.garment import PRESETS, load_garment
 from kitsuke.correction.profile import profile_for
 from kitsuke.errors import KitsukeInputError
-from kitsuke.live.pipeline import Stepped, TryOn, TryOnFrame, legs_in_view
+from kitsuke.live.pipeline import Stepped, TryOn, TryOnFrame, legs_in_view, turned_in_picture
 from kitsuke.live.threads import RunStats, run_pipeline
-from kitsuke.pose.mediapipe_pose import LM, PoseEstimator, PoseObservation
+from kitsuke.pose.mediapipe_pose import PoseEstimator, PoseObservation
 from kitsuke.render.clip import label
 from kitsuke.signals import handling
 from kitsuke.sink.video import (
@@ -55,6 +54,7 @@ STATUS_TEXT = {
     "calibrating": "calibrating: stand still, whole body in view",
     "no person": "no person in view",
     "legs not in view": "the legs are not in view: the whole body must be in the picture",
+    "not upright": "the person is not upright in the picture (upside down or on their side)",
 }
 
 
@@ -205,7 +205,7 @@ def dress_image(path: str | Path, out: str | Path, options: TryOnOptions) -> Try
         obs = est.estimate(frame.image)
     if obs is None:
         raise KitsukeInputError(str(path), "no person found in the image")
-    turned = _turned(obs)
+    turned = turned_in_picture(obs)
     if turned is not None:  # it was dressed as found, the kimono across the body, exit 0
         raise KitsukeInputError(str(path), f"the person is {turned}; turn the picture upright first")
     dresser = Dresser(options, static=True)
@@ -218,31 +218,6 @@ def dress_image(path: str | Path, out: str | Path, options: TryOnOptions) -> Try
         raise KitsukeInputError(str(path), f"could not dress the person ({STATUS_TEXT.get(result.status, result.status)})")
     write_image(out, image)
     return result
-
-
-def _turned(obs: PoseObservation) -> str | None:
-    """How a photo's person is turned when their trunk (hips to shoulders) and their legs (ankles
-    to hips) both point more than 45 degrees from up in the picture, within 60 degrees of each
-    other: "upside down in the picture", "on their side in the picture (turned 90 degrees
-    clockwise)"; None otherwise (a deep bow turns the trunk alone, a kick a leg).
-    """
-    lm = obs.image_px
-
-    def angle_deg(lower: np.ndarray, upper: np.ndarray) -> float:
-        dx, dy = upper - lower  # image pixels, y down: upright is (0, -1)
-        return math.degrees(math.atan2(dx, -dy))  # 0 upright, +90: the head to the right
-
-    hips = 0.5 * (lm[LM["hip_l"]] + lm[LM["hip_r"]])
-    trunk = angle_deg(hips, 0.5 * (lm[LM["shoulder_l"]] + lm[LM["shoulder_r"]]))
-    legs = angle_deg(0.5 * (lm[LM["ankle_l"]] + lm[LM["ankle_r"]]), hips)
-    apart = abs((trunk - legs + 180.0) % 360.0 - 180.0)
-    if min(abs(trunk), abs(legs)) <= 45.0 or apart > 60.0:
-        return None
-    body = math.degrees(math.atan2(math.sin(math.radians(trunk)) + math.sin(math.radians(legs)),
-                                   math.cos(math.radians(trunk)) + math.cos(math.radians(legs))))
-    if abs(body) >= 135.0:
-        return "upside down in the picture"
-    return f"on their side in the picture (turned 90 degrees {'clockwise' if body > 0 else 'anticlockwise'})"
 
 
 def _check_options(options: TryOnOptions) -> None:
@@ -334,7 +309,7 @@ def _read_ahead(path: str | Path, n: int) -> tuple[list[PoseObservation], bool]:
             if frame.t_s > READ_AHEAD_S:
                 return found, False
             obs = est.estimate(frame.image)
-            if obs is not None and legs_in_view(obs):
+            if obs is not None and legs_in_view(obs) and turned_in_picture(obs) is None:
                 found.append(obs)
                 if len(found) >= n:
                     return found, False

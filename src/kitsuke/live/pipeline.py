@@ -89,7 +89,8 @@ class TryOnFrame:
         (H, W, 3) uint8 the composited frame (mirrored when asked).
     status
         ``"dressed"``, ``"calibrating"``, ``"no person"``, ``"legs not in view"`` (a photo
-        whose knees or ankles MediaPipe does not see) or ``"error: ..."``.
+        whose knees or ankles MediaPipe does not see), ``"not upright"`` (upside down or on their
+        side in the picture: ``turned_in_picture``) or ``"error: ..."``.
     needed
         The correction changed this frame's legs.
     raw_keypoints_m, keypoints_m
@@ -173,6 +174,33 @@ def _edge_scale(height_px: int, width_px: int) -> float:
 def legs_in_view(obs: PoseObservation) -> bool:
     """Every leg landmark seen well enough to calibrate on (``MIN_LEG_VISIBILITY``)."""
     return bool(np.all(obs.visibility[list(LEG_LANDMARKS)] >= MIN_LEG_VISIBILITY))
+
+
+def turned_in_picture(obs: PoseObservation) -> str | None:
+    """How a picture's person is turned when their trunk (hips to shoulders) and their legs (ankles
+    to hips) both point more than 45 degrees from up in the picture, within 60 degrees of each
+    other: "upside down in the picture", "on their side in the picture (turned 90 degrees
+    clockwise)"; None otherwise (a deep bow turns the trunk alone, a kick a leg). A video's
+    frame so turned is not dressed (``"not upright"``): the kimono went on upright across the
+    body, and ``image`` refused the same frame.
+    """
+    lm = obs.image_px
+
+    def angle_deg(lower: np.ndarray, upper: np.ndarray) -> float:
+        dx, dy = upper - lower  # image pixels, y down: upright is (0, -1)
+        return math.degrees(math.atan2(dx, -dy))  # 0 upright, +90: the head to the right
+
+    hips = 0.5 * (lm[LM["hip_l"]] + lm[LM["hip_r"]])
+    trunk = angle_deg(hips, 0.5 * (lm[LM["shoulder_l"]] + lm[LM["shoulder_r"]]))
+    legs = angle_deg(0.5 * (lm[LM["ankle_l"]] + lm[LM["ankle_r"]]), hips)
+    apart = abs((trunk - legs + 180.0) % 360.0 - 180.0)
+    if min(abs(trunk), abs(legs)) <= 45.0 or apart > 60.0:
+        return None
+    body = math.degrees(math.atan2(math.sin(math.radians(trunk)) + math.sin(math.radians(legs)),
+                                   math.cos(math.radians(trunk)) + math.cos(math.radians(legs))))
+    if abs(body) >= 135.0:
+        return "upside down in the picture"
+    return f"on their side in the picture (turned 90 degrees {'clockwise' if body > 0 else 'anticlockwise'})"
 
 
 def standing_keypoints(keypoints_m: np.ndarray, fit: SkeletonFit) -> np.ndarray:
@@ -332,6 +360,8 @@ class TryOn:
             self._forget()
         if obs is None:
             return Stepped(image, t_s, None, "no person")
+        if turned_in_picture(obs) is not None:  # before the filter and the calibration: neither may take it
+            return Stepped(image, t_s, obs, "not upright")
         lm = self._smoother(obs.camera_m, t_s, obs.visibility)
         if self.static and np.any(obs.visibility[_KNEES_ANKLES] < MIN_LEG_VISIBILITY):
             return Stepped(image, t_s, obs, "legs not in view")  # a photo cut off above the feet: legs guessed
