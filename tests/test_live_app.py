@@ -370,11 +370,15 @@ def test_a_video_shorter_than_the_calibration_is_dressed_on_every_frame(tmp_path
     assert diff.shape == (n,) and diff.min() > 5.0, diff
 
 
-@pytest.mark.parametrize("name, command, said", [
-    ("standing.png", "video", "is a photo, not a video; `kitsuke image` dresses a photo"),
-    ("standing.mp4", "image", "is a video, not a photo; `kitsuke video` dresses a video"),
+@pytest.mark.parametrize("name, content, command, said", [
+    ("standing.png", "photo", "video", "is a photo, not a video; `kitsuke image` dresses a photo"),
+    ("standing.mp4", "video", "image", "is a video, not a photo; `kitsuke video` dresses a video"),
+    # named as the other (a walkthrough): a one-frame MP4 written, exit 0; "not a picture format"
+    ("standing_photo.mp4", "photo", "video", "is a photo (by its content), not a video; `kitsuke image` dresses a photo"),
+    ("standing_video.png", "video", "image", "is a video (by its content), not a photo; `kitsuke video` dresses a video"),
 ])
-def test_a_photo_given_to_video_is_pointed_to_image_and_a_video_to_video(tmp_path, person_video, name, command, said):
+def test_a_photo_given_to_video_is_pointed_to_image_and_a_video_to_video(tmp_path, person_video, name, content,
+                                                                          command, said):
     """A photo read as a clip of one frame, which the calibration never got past ("on any of
     its 1 frames"); a video given to ``image`` was read whole and called "not an image array"."""
     import shutil
@@ -383,8 +387,8 @@ def test_a_photo_given_to_video_is_pointed_to_image_and_a_video_to_video(tmp_pat
 
     path, decoded = person_video
     src = tmp_path / name
-    if name.endswith(".png"):
-        iio.imwrite(src, decoded[0])
+    if content == "photo":
+        iio.imwrite(src, decoded[0], extension=".png")
     else:
         shutil.copy(path, src)
     r = _kitsuke(command, src, "-o", tmp_path / ("dressed.mp4" if command == "video" else "dressed.png"))

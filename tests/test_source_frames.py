@@ -18,6 +18,7 @@ from kitsuke.source.frames import (
     CameraSource,
     Frame,
     VideoFileSource,
+    kind_by_content,
     read_image,
 )
 from tests.paths import REPO
@@ -441,3 +442,18 @@ def test_rates_as_ffmpeg_prints_them_are_read_exactly():
     assert _rate("25") == 25 and _rate("13.24") == Fraction(1324, 100)
     assert _rate("0.0040") == Fraction(1, 250)
 
+
+
+def test_a_files_kind_is_read_from_its_first_bytes(tmp_path, photos):
+    """What ``image`` and ``video`` point the other way by, whatever the file's name."""
+    import imageio.v3 as iio
+
+    from kitsuke.sink.video import VideoWriter
+
+    iio.imwrite(tmp_path / "a.bin", photos["basketball1"], extension=".jpg")
+    iio.imwrite(tmp_path / "b.bin", photos["basketball1"], extension=".png")
+    with VideoWriter(tmp_path / "c.mp4", 30.0, (64, 48)) as w:
+        w.write(np.zeros((48, 64, 3), np.uint8))
+    (tmp_path / "d.bin").write_bytes(b"BVH\nHIERARCHY")
+    kinds = [kind_by_content(tmp_path / n) for n in ("a.bin", "b.bin", "c.mp4", "d.bin", "missing")]
+    assert kinds == ["photo", "photo", "video", None, None]

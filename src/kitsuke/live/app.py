@@ -246,12 +246,14 @@ def dress_video(
         An unreadable video, one that ends early (unless ``partial``), or one
         with no person in view on any frame.
     """
-    from kitsuke.source.frames import VideoFileSource
+    from kitsuke.source.frames import VideoFileSource, kind_by_content
 
     _check_options(options)
     check_video_suffix(out)  # before the source, the estimator and the read-ahead open
     if Path(path).suffix.lower() in IMAGE_SUFFIXES:  # read as a clip of one frame
         raise KitsukeInputError(str(path), "is a photo, not a video; `kitsuke image` dresses a photo")
+    if kind_by_content(path) == "photo":  # named as a video: the same one frame
+        raise KitsukeInputError(str(path), "is a photo (by its content), not a video; `kitsuke image` dresses a photo")
     with contextlib.ExitStack() as stack:
         source = stack.enter_context(VideoFileSource(path))
         est = stack.enter_context(PoseEstimator(static_image=False))

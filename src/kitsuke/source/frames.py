@@ -103,6 +103,22 @@ def _to_rgb(image: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(a)
 
 
+def kind_by_content(path: str | os.PathLike) -> str | None:
+    """``"photo"`` or ``"video"`` by a file's first bytes (JPEG, PNG; MP4/MOV, Matroska/WebM,
+    AVI), None for anything else or a file that cannot be read: for a photo named .mp4 (dressed
+    as a clip of one frame) or a video named .png (refused as "not a picture format")."""
+    try:
+        with open(path, "rb") as f:
+            head = f.read(12)
+    except OSError:
+        return None
+    if head.startswith((b"\xff\xd8\xff", b"\x89PNG\r\n\x1a\n")):
+        return "photo"
+    if head[4:8] == b"ftyp" or head.startswith(b"\x1a\x45\xdf\xa3") or (head[:4] == b"RIFF" and head[8:12] == b"AVI "):
+        return "video"
+    return None
+
+
 def read_image(path: str | os.PathLike) -> Frame:
     """A photograph as a single Frame (index 0, t_s 0).
 
@@ -126,6 +142,8 @@ def read_image(path: str | os.PathLike) -> Frame:
     try:
         a = read_picture(p)  # turned as its EXIF says, CMYK as RGB
     except Exception as exc:  # noqa: BLE001 - imageio's plugins raise their own types
+        if kind_by_content(p) == "video":
+            raise KitsukeInputError(p, "is a video (by its content), not a photo; `kitsuke video` dresses a video") from None
         raise KitsukeInputError(p, image_read_error(exc)) from None
     captured_s = time.perf_counter()
     if a.dtype == np.uint16:
