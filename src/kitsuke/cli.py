@@ -667,8 +667,9 @@ def cmd_acquire(args: argparse.Namespace) -> int:
     lines = []
     with contextlib.ExitStack() as stack:  # every profile and picture of the run, moved in at the end
         # staged before the sweeps: a folder that takes no file (as root, /proc) fails now, not after them
-        stage = stack.enter_context(staged_folder(folder, protect=_files_read(args)))
-        report_stage = stack.enter_context(staged_folder(args.report, protect=_files_read(args))) if args.report else None
+        read = _files_read(args)
+        stage = stack.enter_context(staged_folder(folder, protect=read))
+        report_stage = stack.enter_context(staged_folder(args.report, protect=read)) if args.report else None
         results = acquire_many(jobs, step_deg=args.step_deg, settings=settings, workers=args.workers,
                                scheduler=args.scheduler, progress=True)
         for acq in results:
