@@ -320,6 +320,24 @@ def test_acquire_writes_a_profile_the_corrector_takes_and_its_report(tmp_path):
     assert rep["profile"] == "komon-M" and rep["profile_source"] == str(out)
 
 
+def test_acquire_again_leaves_no_picture_of_the_run_before(tmp_path):
+    """Run again with --no-limit-pictures, the first run's limits.png stood in the report beside the
+    new regions, another profile's limits (a walkthrough); and --workers over the cores was
+    lowered to them, said only as the summary's worker count."""
+    for report in (None, tmp_path / "rep"):
+        where = ["--report", report] if report else []
+        pics = report or tmp_path / "p_report"
+        r = run("acquire", "--coarse", "--step-deg", "90", "--bisection-steps", "2", "-o", tmp_path / "p.json",
+                "--workers", "64", *where)
+        assert r.returncode == 0, r.stderr
+        assert r.stderr.startswith("kitsuke: note: --workers 64: this machine has ") and r.stderr.count("\n") == 1
+        assert sorted(p.name for p in pics.iterdir()) == ["limits.png", "reach.png", "regions.png"]
+        r = run("acquire", "--coarse", "--step-deg", "90", "--bisection-steps", "2", "-o", tmp_path / "p.json",
+                "--no-limit-pictures", *where)
+        assert r.returncode == 0 and r.stderr == "", r.stderr
+        assert sorted(p.name for p in pics.iterdir()) == ["reach.png", "regions.png"]
+
+
 def test_acquire_checks_every_file_it_will_write_before_the_sweeps(tmp_path):
     """A picture's place taken by a folder is refused at once, not after minutes of sweeps."""
     (tmp_path / "p_report" / "reach.png").mkdir(parents=True)
@@ -334,6 +352,10 @@ def test_acquire_empty_catalogue_one_line(tmp_path):
     assert not (tmp_path / "out").exists()
     r = run("acquire", "--catalog", tmp_path / "nope", "-o", tmp_path / "out")
     assert r.returncode == 2 and f"{tmp_path / 'nope'}: no such catalogue folder" in r.stderr, r.stderr
+    assert not (tmp_path / "out").exists()
+    (tmp_path / "komon.toml").write_text("a garment file, given where its folder goes")
+    r = run("acquire", "--catalog", tmp_path / "komon.toml", "-o", tmp_path / "out")  # said "no such ... folder"
+    assert r.returncode == 2 and "komon.toml: is a file, not a catalogue folder" in r.stderr, r.stderr
     assert not (tmp_path / "out").exists()
 
 

@@ -10,6 +10,7 @@ import argparse
 import contextlib
 import errno
 import fnmatch
+import glob
 import json
 import math
 import os
@@ -626,6 +627,10 @@ def cmd_acquire(args: argparse.Namespace) -> int:
         raise KitsukeInputError(f"--bisection-steps {args.bisection_steps}",
                                 f"must be 1 to {MAX_BISECTION_STEPS} (each halves the tolerance; 7 gives 3 mm)")
     _at_least_one(args.workers, "--workers")
+    cores = os.cpu_count() or 1
+    if args.workers is not None and args.workers > cores and args.scheduler is None:  # it ran 2, said in the summary only
+        print(f"kitsuke: note: --workers {args.workers}: this machine has {cores} cores; {cores} sweep workers run "
+              "(one a core at most)", file=sys.stderr)
     if args.scheduler is not None and not re.fullmatch(
             r"(tcp|tls|ws|wss|inproc|ucx)://\S+|[^\s/:\[\]]+:\d+|\[[0-9a-fA-F:.]+\]:\d+", args.scheduler):
         raise KitsukeInputError(f"--scheduler {args.scheduler}",
@@ -635,7 +640,8 @@ def cmd_acquire(args: argparse.Namespace) -> int:
     if args.catalog:
         folder = Path(args.catalog)
         if not folder.is_dir():
-            raise KitsukeInputError(str(folder), "no such catalogue folder")
+            raise KitsukeInputError(str(folder), "is a file, not a catalogue folder (--catalog takes a folder of "
+                                    "garment TOML files)" if folder.exists() else "no such catalogue folder")
         files = sorted(folder.glob("*.toml"))
         if not files:
             raise KitsukeInputError(str(folder), "no garment *.toml files in this catalogue folder")
@@ -668,8 +674,14 @@ def cmd_acquire(args: argparse.Namespace) -> int:
     with contextlib.ExitStack() as stack:  # every profile and picture of the run, moved in at the end
         # staged before the sweeps: a folder that takes no file (as root, /proc) fails now, not after them
         read = _files_read(args)
-        stage = stack.enter_context(staged_folder(folder, protect=read))
-        report_stage = stack.enter_context(staged_folder(args.report, protect=read)) if args.report else None
+        # an earlier run's limits.png goes where this one writes none (--no-limit-pictures): it stood
+        # beside this run's regions as if of the same profile
+        old = [outputs(job.name)[1] / f for job in jobs for f in ("regions.png", "reach.png", "limits.png")]
+        within = Path(args.report) if args.report else folder
+        replaces = tuple(glob.escape(str(p.relative_to(within))) for p in old)
+        stage = stack.enter_context(staged_folder(folder, replaces=() if args.report else replaces, protect=read))
+        report_stage = (stack.enter_context(staged_folder(args.report, replaces=replaces, protect=read))
+                        if args.report else None)
         results = acquire_many(jobs, step_deg=args.step_deg, settings=settings, workers=args.workers,
                                scheduler=args.scheduler, progress=True)
         for acq in results:
@@ -770,6 +782,11 @@ def cmd_live(args: argparse.Namespace) -> int:
     if re.fullmatch(r"-[0-9]+", str(args.camera)):
         raise KitsukeInputError(f"--camera {args.camera}", "a camera index is 0 or more")
     camera = int(args.camera) if re.fullmatch(r"[0-9]+", str(args.camera)) else args.camera
+    if isinstance(camera, str) and _is_file(camera):  # a photo played as a camera: one frame, calibrating
+        from kitsuke.source.frames import kind_by_content
+
+        if Path(camera).suffix.lower() in IMAGE_SUFFIXES or kind_by_content(camera) == "photo":
+            raise KitsukeInputError(f"--camera {camera}", "is a photo, not a video; `kitsuke image` dresses a photo")
     _at_least_one(args.max_frames, "--max-frames")
     _note_tryon_profile(args)
     stats = run_live(camera, _tryon_options(args), fullscreen=args.fullscreen, show_stats=args.stats,
