@@ -72,6 +72,13 @@ def test_a_garment_named_as_a_preset_but_cut_otherwise_is_not_given_the_presets_
     assert narrow.cut != furisode.cut and profile_for(narrow, "M").name == "komon-M"
 
 
+def test_profile_for_an_unknown_body_is_refused():
+    """"XL" (and "m", "") gave komon M without a word, where dressing that body is refused."""
+    for body in ("XL", "m", ""):
+        with pytest.raises(KitsukeInputError, match="unknown body preset"):
+            profile_for("komon", body)
+
+
 def test_packaged_provisional_profile_loads(provisional):
     profile = provisional
     assert profile.provisional is True

@@ -401,8 +401,10 @@ def profile_for(garment: Garment | str, body: str = "M", path: str | os.PathLike
     body (``furisode-M``) where one ships and the garment is of its cut (a preset's name, or a
     ``Garment``: a copy of a preset with a new pattern is, one with a narrower 前幅 is not); else
     the default."""
+    from kitsuke.cloth.body import body_measures
     from kitsuke.cloth.garment import PRESETS, Garment, load_garment
 
+    body_measures(body)  # "XL" gave komon M without a word, where the cloth refuses it
     if path is not None:
         return load_profile(path)
     name = garment.name if isinstance(garment, Garment) else garment
