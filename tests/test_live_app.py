@@ -173,6 +173,19 @@ def test_live_on_a_file_that_is_not_a_video_is_one_line(tmp_path):
     assert f"{src}: cannot read as video" in r.stderr
 
 
+@pytest.mark.parametrize("name", ["basketball1.png", "basketball1_photo.mp4"])
+def test_live_on_a_photo_is_pointed_to_image(tmp_path, name):
+    """A photo played as the camera showed one frame, calibrating, and exited 0 (a walkthrough)."""
+    import shutil
+
+    src = tmp_path / name
+    shutil.copy(IMAGES / "basketball1.png", src)
+    r = _kitsuke("live", "--camera", src, "--record", tmp_path / "r.mp4", timeout=60)
+    assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
+    assert f"--camera {src}: is a photo, not a video; `kitsuke image` dresses a photo" in r.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == [name]
+
+
 def test_live_does_not_record_over_the_file_it_plays(tmp_path, person_video):
     import shutil
 
