@@ -231,6 +231,26 @@ def test_live_mirror_runs_until_the_camera_stops(tmp_path, person_video, display
     assert len(list(tmp_path.glob("kitsuke_*.png"))) == 1  # the screenshot key
 
 
+def test_live_that_dresses_no_frame_says_why(tmp_path, person_video, display):
+    """A garment too small for the person: every frame undressed, the reason on the picture only
+    (cut at its edge), exit 0 and nothing said (a walkthrough); now a line on stderr says why."""
+    from pathlib import Path
+
+    import kitsuke
+
+    toml = (Path(kitsuke.__file__).parent / "cloth" / "data" / "komon.toml").read_text()
+    small = tmp_path / "small.toml"
+    widths = {"ushiro_haba_cm": 22, "mae_haba_cm": 16, "okumi_haba_cm": 10}  # a 96 cm hem: each field in range
+    small.write_text(re.sub(r"(?m)^(ushiro_haba_cm|mae_haba_cm|okumi_haba_cm) = .*$",
+                            lambda m: f"{m.group(1)} = {widths[m.group(1)]}", toml))
+    r = _kitsuke("live", "--camera", person_video[0], "--garment", small, "--max-frames", 25,
+                 env={"DISPLAY": display})
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert r.stdout.startswith("kitsuke live: "), r.stdout  # the note on the garment's cut, then this line
+    said = r.stderr.strip().splitlines()[-1]
+    assert said.startswith("kitsuke: live: no frame was dressed (") and " frames" in said, r.stderr
+
+
 _FAILS_MID_STREAM = """
 import sys
 from kitsuke.live import pipeline

@@ -798,6 +798,11 @@ def cmd_live(args: argparse.Namespace) -> int:
     print(f"kitsuke live: {_frames(stats.frames_out)}, {s['fps']:.1f} fps, {stats.dropped} dropped, "
           f"{stats.skipped_at_source} skipped by the source for being late, "
           f"latency median {_ms(s['latency_ms_median'])}; {reason}")
+    if stats.frames_out and not stats.statuses.get("dressed"):  # a garment too small for the person said so
+        # on the picture only, cut at its edge, and the run ended 0 with nothing said
+        from kitsuke.live.app import not_dressed
+
+        print(f"kitsuke: live: no frame was dressed ({not_dressed(stats.statuses)})", file=sys.stderr)
     return 0
 
 

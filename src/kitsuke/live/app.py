@@ -391,8 +391,12 @@ def run_live(camera: int | str, options: TryOnOptions, fullscreen: bool = False,
             writer = stack.enter_context(VideoWriter(record, source.fps or 30.0, dresser.size_px(w, h)))
         recording = _CaptureTimeRecording(writer) if writer is not None else None
 
+        statuses: dict[str, int] = {}  # frames by status, as video counts them (said after the run)
+
         def stage_b(frame: Frame, obs: PoseObservation | None) -> bool:
             image = dresser(frame.image, frame.t_s, obs)
+            status = dresser.last.status if dresser.last is not None else "no person"
+            statuses[status] = statuses.get(status, 0) + 1
             now = time.perf_counter()
             times.append(now)
             if state.stats and len(times) > 1:
@@ -412,6 +416,7 @@ def run_live(camera: int | str, options: TryOnOptions, fullscreen: bool = False,
 
         with _interrupt_sets(stop):
             stats = run_pipeline(source, lambda f: est.estimate(f.image), stage_b, drop=True, stop=stop)
+        stats.statuses = statuses
         if stats.frames_out == 0:
             raise KitsukeInputError(f"camera {camera}", stats.stop_reason or "no frame arrived")
         return stats
