@@ -173,8 +173,8 @@ def test_live_on_a_file_that_is_not_a_video_is_one_line(tmp_path):
     assert f"{src}: cannot read as video" in r.stderr
 
 
-@pytest.mark.parametrize("name", ["basketball1.png", "basketball1_photo.mp4"])
-def test_live_on_a_photo_is_pointed_to_image(tmp_path, name):
+@pytest.mark.parametrize("name, how", [("basketball1.png", ""), ("basketball1_photo.mp4", " (by its content)")])
+def test_live_on_a_photo_is_pointed_to_image(tmp_path, name, how):
     """A photo played as the camera showed one frame, calibrating, and exited 0 (a walkthrough)."""
     import shutil
 
@@ -182,7 +182,7 @@ def test_live_on_a_photo_is_pointed_to_image(tmp_path, name):
     shutil.copy(IMAGES / "basketball1.png", src)
     r = _kitsuke("live", "--camera", src, "--record", tmp_path / "r.mp4", timeout=60)
     assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
-    assert f"--camera {src}: is a photo, not a video; `kitsuke image` dresses a photo" in r.stderr
+    assert f"--camera {src}: is a photo{how}, not a video; `kitsuke image` dresses a photo" in r.stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == [name]
 
 

@@ -777,16 +777,14 @@ def _ms(value: float | None) -> str:
 
 def cmd_live(args: argparse.Namespace) -> int:
     """``kitsuke live``: the mirror, from a camera (or a file played as one); exit status."""
-    from kitsuke.live.app import run_live
+    from kitsuke.live.app import photo_not_video, run_live
 
     if re.fullmatch(r"-[0-9]+", str(args.camera)):
         raise KitsukeInputError(f"--camera {args.camera}", "a camera index is 0 or more")
     camera = int(args.camera) if re.fullmatch(r"[0-9]+", str(args.camera)) else args.camera
-    if isinstance(camera, str) and _is_file(camera):  # a photo played as a camera: one frame, calibrating
-        from kitsuke.source.frames import kind_by_content
-
-        if Path(camera).suffix.lower() in IMAGE_SUFFIXES or kind_by_content(camera) == "photo":
-            raise KitsukeInputError(f"--camera {camera}", "is a photo, not a video; `kitsuke image` dresses a photo")
+    photo = photo_not_video(camera) if isinstance(camera, str) and _is_file(camera) else None
+    if photo is not None:  # a photo played as a camera: one frame, calibrating
+        raise KitsukeInputError(f"--camera {camera}", photo)
     _at_least_one(args.max_frames, "--max-frames")
     _note_tryon_profile(args)
     stats = run_live(camera, _tryon_options(args), fullscreen=args.fullscreen, show_stats=args.stats,

@@ -230,6 +230,19 @@ def _check_options(options: TryOnOptions) -> None:
     body_measures(options.body)
 
 
+def photo_not_video(path: str | Path) -> str | None:
+    """What is wrong with a photo given where a video goes (``video``, ``live --camera``), by its
+    name or its first bytes (a photo named .mp4); None for anything else. Read as a clip, a photo
+    was one frame, calibrating."""
+    from kitsuke.source.frames import kind_by_content
+
+    if Path(path).suffix.lower() in IMAGE_SUFFIXES:
+        return "is a photo, not a video; `kitsuke image` dresses a photo"
+    if kind_by_content(path) == "photo":
+        return "is a photo (by its content), not a video; `kitsuke image` dresses a photo"
+    return None
+
+
 def dress_video(
     path: str | Path, out: str | Path, options: TryOnOptions, progress: bool = True, partial: bool = False,
 ) -> RunStats:
@@ -246,14 +259,13 @@ def dress_video(
         An unreadable video, one that ends early (unless ``partial``), or one
         with no person in view on any frame.
     """
-    from kitsuke.source.frames import VideoFileSource, kind_by_content
+    from kitsuke.source.frames import VideoFileSource
 
     _check_options(options)
     check_video_suffix(out)  # before the source, the estimator and the read-ahead open
-    if Path(path).suffix.lower() in IMAGE_SUFFIXES:  # read as a clip of one frame
-        raise KitsukeInputError(str(path), "is a photo, not a video; `kitsuke image` dresses a photo")
-    if kind_by_content(path) == "photo":  # named as a video: the same one frame
-        raise KitsukeInputError(str(path), "is a photo (by its content), not a video; `kitsuke image` dresses a photo")
+    photo = photo_not_video(path)
+    if photo is not None:  # read as a clip of one frame
+        raise KitsukeInputError(str(path), photo)
     with contextlib.ExitStack() as stack:
         source = stack.enter_context(VideoFileSource(path))
         est = stack.enter_context(PoseEstimator(static_image=False))
