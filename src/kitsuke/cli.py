@@ -467,7 +467,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     from kitsuke.cloth.run import corrected_pose, simulate_pose, solver_frames
     from kitsuke.core.body_pose import pelvis_joint
     from kitsuke.render.scene import Look
-    from kitsuke.sink.atomic import staged_folder
+    from kitsuke.sink.atomic import refuse_over_input, staged_folder
     from kitsuke.sink.cloth_files import write_mesh, write_npz, write_preview, write_summary
 
     _at_least_one(args.max_frames, "--max-frames")
@@ -487,11 +487,10 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     read = _files_read(args)
     if garment.pattern not in PATTERNS:  # an image file: its copy beside the meshes may not replace it
         read[Path(garment.pattern).resolve()] = "the garment's pattern"
-    for path, what in read.items():  # refused before the run, not after it (staged_folder would)
+    for path in read:  # refused before the run, not after it (staged_folder would)
         if path.parent == Path(args.output).resolve() and any(
                 fnmatch.fnmatch(path.name, n) for n in ("vertices.npz", "preview.png", "summary.json", *meshes)):
-            raise KitsukeInputError(str(Path(args.output) / path.name), f"is the file given as {what}, which this "
-                                    "run would write over; give the output folder another place")
+            refuse_over_input(Path(args.output) / path.name, read)
     run = simulate_pose(garment, pose, body=args.body, max_frames=args.max_frames, progress=True, tailor=args.tailor)
     if method:  # once the garment is known to fit: a garment too small was refused in two lines, this first
         _note_profile_garment(profile, garment, args.body)

@@ -1,6 +1,7 @@
 """Write files so that they are complete or absent: temporary name, then rename.
 
 - ``check_output``: an output refused before any work (a device, a folder, no permission);
+- ``refuse_over_input``: a folder output's file that is one of the run's inputs;
 - ``atomic_path``, ``write_text_atomic``, ``write_json_atomic``: one file;
 - ``staged_folder``: a run's several files, all moved in at the end or none;
 - ``remove_stale_temporaries``: what a killed run left of either.
@@ -224,6 +225,22 @@ def remove_stale_temporaries(folder: Path, name: str | None = None) -> list[Path
     return removed
 
 
+def refuse_over_input(dest: str | os.PathLike, protect: Mapping[Path, str]) -> None:
+    """Refuse a folder output's file ``dest`` that is one of the run's inputs (``protect``: real
+    path -> what it is, "--profile"): simulate's kimono.png replaced the garment's own pattern
+    beside it, exit 0.
+
+    Raises
+    ------
+    KitsukeInputError
+        Naming ``dest`` and the input it is.
+    """
+    what = protect.get(Path(os.path.realpath(dest)))
+    if what is not None:
+        raise KitsukeInputError(str(dest), f"is the file given as {what}, which this run would write over; "
+                                           "give the output folder another place")
+
+
 @contextlib.contextmanager
 def staged_folder(
     path: str | os.PathLike, replaces: tuple[str, ...] = (), protect: Mapping[Path, str] | None = None
@@ -258,11 +275,7 @@ def staged_folder(
             yield tmp
         files = sorted(f for f in tmp.rglob("*") if f.is_file())
         for f in files:  # every destination checked before the first file moves
-            dest = check_output(target / f.relative_to(tmp))
-            what = protected.get(Path(os.path.realpath(dest)))
-            if what is not None:  # simulate's kimono.png over the garment's own pattern, exit 0
-                raise KitsukeInputError(str(dest), f"is the file given as {what}, which this run would "
-                                                   "write over; give the output folder another place")
+            refuse_over_input(check_output(target / f.relative_to(tmp)), protected)
         for f in files:
             dest = target / f.relative_to(tmp)
             try:
