@@ -127,6 +127,7 @@ class Dresser:
             self.close()
             raise
         self.last: TryOnFrame | None = None
+        self.statuses: dict[str, int] = {}  # frames drawn, by the corrected panel's status (video's and live's summary)
         self.status_text = status_text  # a frame not dressed says why in its picture (the mirror's)
 
     def calibrate(self, observations: list[PoseObservation], width_px: int, height_px: int,
@@ -150,6 +151,7 @@ class Dresser:
         """The second half (render, erase, composite), tiled: the OpenGL context's thread."""
         frames = [t.draw(s) for t, s in zip(self.tryons(), stepped)]
         self.last = frames[0]
+        self.statuses[frames[0].status] = self.statuses.get(frames[0].status, 0) + 1
         if self.raw is None:
             return _even(_labelled(frames[0], "", self.status_text))
         self.last = replace(frames[0], uncorrected_legs_outside_m=frames[1].legs_outside_m)
@@ -280,16 +282,12 @@ def dress_video(
         writer = stack.enter_context(VideoWriter(out, fps, dresser.size_px(*source.size_px),
                                                  audio_from=path if source.has_audio else None))
 
-        statuses: dict[str, int] = {}  # how many frames ended in each status ("no person": no observation)
-
         def stage_b(frame: Frame, obs: PoseObservation | None) -> None:
             writer.write(dresser(frame.image, frame.t_s, obs))
-            status = dresser.last.status if dresser.last is not None else "no person"
-            statuses[status] = statuses.get(status, 0) + 1
             bar.update()
 
         stats = run_pipeline(source, lambda f: est.estimate(f.image), stage_b, drop=False)
-        stats.statuses = statuses
+        stats.statuses = statuses = dict(dresser.statuses)  # "no person": no observation
         if source.ended_early and not partial:  # raised inside the writer: no MP4 is left
             raise KitsukeInputError(str(path), f"{source.stop_reason}; nothing written "
                                                f"(--partial keeps the {stats.frames_out} frames before it)")
@@ -403,12 +401,8 @@ def run_live(camera: int | str, options: TryOnOptions, fullscreen: bool = False,
             writer = stack.enter_context(VideoWriter(record, source.fps or 30.0, dresser.size_px(w, h)))
         recording = _CaptureTimeRecording(writer) if writer is not None else None
 
-        statuses: dict[str, int] = {}  # frames by status, as video counts them (said after the run)
-
         def stage_b(frame: Frame, obs: PoseObservation | None) -> bool:
             image = dresser(frame.image, frame.t_s, obs)
-            status = dresser.last.status if dresser.last is not None else "no person"
-            statuses[status] = statuses.get(status, 0) + 1
             now = time.perf_counter()
             times.append(now)
             if state.stats and len(times) > 1:
@@ -428,7 +422,7 @@ def run_live(camera: int | str, options: TryOnOptions, fullscreen: bool = False,
 
         with _interrupt_sets(stop):
             stats = run_pipeline(source, lambda f: est.estimate(f.image), stage_b, drop=True, stop=stop)
-        stats.statuses = statuses
+        stats.statuses = dict(dresser.statuses)  # said after the run, as video's
         if stats.frames_out == 0:
             raise KitsukeInputError(f"camera {camera}", stats.stop_reason or "no frame arrived")
         return stats
