@@ -546,6 +546,9 @@ def test_acquire_names_a_profile_that_is_not_json(tmp_path):
 @pytest.mark.parametrize("args, expect", [
     (("render", KICK, "-o", "OUT/x.mp4", "--size", "8192x64"), "at most 4096 pixels a side"),
     (("render", KICK, "-o", "OUT/x.mp4", "--size", "10x10"), "--size 10x10: at least 64 pixels a side"),
+    # each panel within the renderer's 4096, the tiled frame past H.264's largest: libx264 wrote it, exit 0
+    (("render", KICK, "-o", "OUT/x.mp4", "--size", "4096x4096", "--compare", "--view", "front,side"),
+     "video size 8192x8192 is past H.264's largest frame"),
     (("render", KICK, "-o", "OUT/x.mp4", "--compare", "--method", "none"), "--compare --method none: nothing to"),
     (("live", "--max-frames", "0"), "--max-frames 0: must be at least 1"),
     (("inspect", KICK, "--map", "OUT/map.json"), 'a joint map must be a non-empty JSON object'),

@@ -15,6 +15,7 @@ from kitsuke.mp4 import problem as mp4_problem
 from kitsuke.sink.video import (
     PngFrameWriter,
     VideoWriter,
+    h264_size_problem,
     probe_video,
     read_video_frames,
     write_png,
@@ -162,11 +163,21 @@ def test_ffmpegs_own_error_lines_are_kept_for_kitsukes_line(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
+def test_h264_size_problem_at_the_largest_frame():
+    assert h264_size_problem(8192, 4352) is None  # level 6.2's MaxFS exactly
+    assert "past H.264's largest frame" in h264_size_problem(8192, 4368)  # one macroblock row more
+    assert "past H.264's largest frame" in h264_size_problem(16896, 16)  # few macroblocks, too wide
+    assert h264_size_problem(16880, 16) is None
+    assert "even" in h264_size_problem(97, 64)
+
+
 def test_bad_sizes_and_empty_video_are_refused(tmp_path):
     with pytest.raises(KitsukeInputError, match="even"):
         VideoWriter(tmp_path / "odd.mp4", fps=24, size=(97, 64))
     with pytest.raises(KitsukeInputError, match="fps"):
         VideoWriter(tmp_path / "z.mp4", fps=0, size=(96, 64))
+    with pytest.raises(KitsukeInputError, match="big.mp4: video size 8192x8192 is past H.264's largest"):
+        VideoWriter(tmp_path / "big.mp4", fps=24, size=(8192, 8192))
     with pytest.raises(KitsukeInputError, match="no frames"), VideoWriter(
         tmp_path / "empty.mp4", fps=24, size=(96, 64)
     ):

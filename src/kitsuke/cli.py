@@ -24,7 +24,7 @@ from typing import TYPE_CHECKING, NoReturn
 from tqdm import tqdm
 
 from kitsuke.errors import KitsukeInputError, parse_json, read_text_file
-from kitsuke.sink.video import IMAGE_SUFFIXES
+from kitsuke.sink.video import IMAGE_SUFFIXES, h264_size_problem
 
 if TYPE_CHECKING:
     from collections.abc import Iterator
@@ -577,6 +577,11 @@ def cmd_render(args: argparse.Namespace) -> int:
     if args.compare and args.method == "none":  # it drew the one panel and said nothing of --compare
         raise KitsukeInputError("--compare --method none", "nothing to compare the uncorrected clip with; "
                                 "leave one out")
+    columns = 2 if args.compare else 1  # render_clip's tiling: a row per view, a column per variant
+    why = h264_size_problem(size[0] * columns, size[1] * len(views))
+    if why:  # libx264 wrote it with exit 0, into a file players refuse
+        raise KitsukeInputError(f"--size {args.size}", f"{why}, for {len(views)} view(s) of {columns} panel(s); "
+                                "use a smaller --size or fewer views")
     clip, profile = _load_common(args)
     garment = load_garment(args.garment)
     stride = stride_for(clip.motion.frame_time_s)

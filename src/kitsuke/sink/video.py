@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import contextlib
 import logging
+import math
 import os
 import re
 import sys
@@ -26,6 +27,24 @@ from kitsuke.core.timing import rate_meant
 from kitsuke.errors import KitsukeInputError, video_read_error
 from kitsuke.signals import held
 from kitsuke.sink.atomic import atomic_path, write_bytes_atomic
+
+
+# H.264's largest frame, level 6.2's MaxFS in 16x16 macroblocks (8192x4352, or about 5,970 px
+# square), and its longest side, sqrt(8 MaxFS) macroblocks: libx264 writes a larger frame with exit 0
+# and a "level limit" warning, into a file that players and hardware decoders refuse
+H264_MAX_MACROBLOCKS = 139_264
+H264_MAX_SIDE_PX = 16 * math.isqrt(8 * H264_MAX_MACROBLOCKS)
+
+
+def h264_size_problem(width_px: int, height_px: int) -> str | None:
+    """Why a (width_px, height_px) frame cannot be H.264 yuv420p, or None when it can."""
+    w, h = int(width_px), int(height_px)
+    if w <= 0 or h <= 0 or w % 2 or h % 2:
+        return f"video size {w}x{h}: H.264 yuv420p needs even width and height"
+    if max(w, h) > H264_MAX_SIDE_PX or -(-w // 16) * -(-h // 16) > H264_MAX_MACROBLOCKS:
+        return (f"video size {w}x{h} is past H.264's largest frame ({H264_MAX_MACROBLOCKS:,} macroblocks "
+                f"of 16x16 px, e.g. 8192x4352, and {H264_MAX_SIDE_PX:,} px a side)")
+    return None
 
 
 def _as_rgb(frame: np.ndarray, size: tuple[int, int]) -> np.ndarray:
@@ -112,10 +131,9 @@ class VideoWriter:
     ) -> None:
         check_video_suffix(path)  # MP4 bytes under any name (the CLI checked)
         w, h = (int(s) for s in size)
-        if w <= 0 or h <= 0 or w % 2 or h % 2:
-            raise KitsukeInputError(
-                str(path), f"video size {w}x{h}: H.264 yuv420p needs even width and height"
-            )
+        why = h264_size_problem(w, h)
+        if why:
+            raise KitsukeInputError(str(path), why)
         if not fps > 0:
             raise KitsukeInputError(str(path), f"fps must be positive, got {fps}")
         self.path = Path(path)
