@@ -21,7 +21,7 @@ import kitsuke
 from kitsuke.acquisition.acquire import Job, acquire_many
 from kitsuke.acquisition.report import plot_regions
 from kitsuke.acquisition.sweep import SweepSettings
-from kitsuke.sink.atomic import write_json_atomic
+from kitsuke.sink.atomic import staged_folder, write_json_atomic
 
 COARSE_MESH = (("skirt_rows", 16), ("skirt_cols", 36), ("sleeve_cols", 5), ("sleeve_drop_rows", 5))
 
@@ -46,10 +46,13 @@ def main(argv: list[str] | None = None) -> int:
 
 def run(args: argparse.Namespace) -> int:
     settings = SweepSettings() if args.fine else SweepSettings(bisection_steps=4, mesh=COARSE_MESH)
-    acq = acquire_many([Job(args.garment, args.body)], step_deg=args.step_deg, settings=settings, progress=True)[0]
     out = Path(args.output)
-    write_json_atomic(out / "profile.json", acq.profile.to_json(), indent=1)
-    plot_regions(acq, out / "regions.png")
+    # the folder refused before the minutes of work if it cannot be written; both files land together or neither
+    with staged_folder(out) as stage:
+        acq = acquire_many([Job(args.garment, args.body)], step_deg=args.step_deg, settings=settings,
+                           progress=True)[0]
+        write_json_atomic(stage / "profile.json", acq.profile.to_json(), indent=1)
+        plot_regions(acq, stage / "regions.png")
     measured = kitsuke.load_profile(out / "profile.json")  # as the corrector reads it back
     for lv in ("knee", "ankle"):
         e = measured.level(lv).E_m

@@ -16,6 +16,7 @@ import sys
 from pathlib import Path
 
 import kitsuke
+from kitsuke.sink.atomic import check_output
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -31,6 +32,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def run(args: argparse.Namespace) -> int:
+    out = check_output(Path(args.output) / "corrected.bvh")  # refused before the work, one line
     # A file read (units found from the leg length, metres out), or the paper's motion as a clip.
     clip = kitsuke.read_bvh(args.input) if args.input else kitsuke.paper_clip("front_lift")
     motion, mapping = clip.motion, clip.mapping
@@ -44,7 +46,6 @@ def run(args: argparse.Namespace) -> int:
               f"worst {report.max_outside_m * 100:.1f} cm; corrected {report.corrected_share:.0%} of frames, "
               f"largest step {report.step_ratio:.2f}x the raw motion's")
 
-    out = Path(args.output) / "corrected.bvh"
     kitsuke.write_bvh(out, kitsuke.corrected_document(clip.document, motion, mapping, result, clip.scale_m))
     print(f"wrote {out}")
     return 0

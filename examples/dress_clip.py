@@ -16,6 +16,7 @@ import sys
 from pathlib import Path
 
 import kitsuke
+from kitsuke.sink.atomic import staged_folder
 from kitsuke.sink.cloth_files import write_preview
 
 
@@ -43,18 +44,22 @@ def run(args: argparse.Namespace) -> int:
     motion, mapping = clip.motion, clip.mapping
     garment = kitsuke.load_garment(args.garment)
     profile = kitsuke.profile_for(garment, "M")  # the one acquired for this garment on body M, else komon M's
-    print(f"correcting with profile {profile.name}")
-
-    for method in (None, "paper"):
-        pose = kitsuke.corrected_pose(motion, mapping, method, profile)  # whole body, the legs corrected
-        run = kitsuke.simulate_pose(garment, pose, body="M", max_frames=args.frames, tailor=args.tailor)
-        s = run.summary()
-        name = method or "uncorrected"
-        out = Path(args.output) / f"{name}.png"
-        write_preview(run, out, n=4, keypoints_m=pose.keypoints_m)
-        print(f"{name:11s}: {s['frames']} frames, leg outside the cloth at worst {s['max_leg_outside_m'] * 100:.1f} cm "
-              f"({s['frames_outside_5mm']} frames over 5 mm), skirt strain at worst {s['max_strain']:.1%} "
-              f"(fabric limit {s['strain_limit']:.0%}), {s['ms_per_frame_median']:.1f} ms a frame; wrote {out}")
+    source = Path(args.input).name if args.input else "the paper's front lift"
+    out = Path(args.output)
+    with staged_folder(out) as stage:  # refused before the simulation if unwritable; both pictures or neither
+        print(f"correcting with profile {profile.name}")
+        for method in (None, "paper"):
+            pose = kitsuke.corrected_pose(motion, mapping, method, profile)  # whole body, the legs corrected
+            run = kitsuke.simulate_pose(garment, pose, body="M", max_frames=args.frames, tailor=args.tailor)
+            s = run.summary()
+            name = method or "uncorrected"
+            write_preview(run, stage / f"{name}.png", n=4, keypoints_m=pose.keypoints_m,
+                          title=f"{source}, {'uncorrected' if method is None else f'corrected ({method})'}")
+            print(f"{name:11s}: {s['frames']} frames, leg outside the cloth at worst "
+                  f"{s['max_leg_outside_m'] * 100:.1f} cm ({s['frames_outside_5mm']} frames over 5 mm), skirt strain "
+                  f"at worst {s['max_strain']:.1%} (fabric limit {s['strain_limit']:.0%}), "
+                  f"{s['ms_per_frame_median']:.1f} ms a frame")
+    print(f"wrote {out / 'uncorrected.png'}, {out / 'paper.png'}")
     return 0
 
 

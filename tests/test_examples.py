@@ -134,3 +134,19 @@ def test_every_example_answers_bad_input_in_one_line(tmp_path, script, args):
     assert proc.returncode == 2 and proc.stdout == "" and proc.stderr.count("\n") == 1, proc.stderr
     assert proc.stderr.startswith(script.removesuffix(".py") + ": ")
     assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("script, expect", [
+    ("correct_bvh.py", "corrected.bvh: {out} is a file, not a folder"),
+    ("dress_clip.py", "{out}: exists and is not a folder"),
+    ("acquire_profile.py", "{out}: exists and is not a folder"),
+])
+def test_an_output_folder_that_is_a_file_is_refused_before_the_work(tmp_path, script, expect):
+    """One line and exit 2 before the clip is corrected, dressed or acquired (each had worked first,
+    for minutes with acquire_profile --fine, and then failed): nothing printed of the work."""
+    out = tmp_path / "a_file"
+    out.write_text("kept")
+    proc = _start(script, "-o", str(out))
+    assert proc.returncode == 2 and proc.stderr.count("\n") == 1, proc.stderr
+    assert expect.format(out=out) in proc.stderr and proc.stdout == "", (proc.stderr, proc.stdout)
+    assert out.read_text() == "kept" and sorted(tmp_path.iterdir()) == [out]
