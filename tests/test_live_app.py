@@ -54,6 +54,27 @@ def test_image_corrects_with_the_profile_asked_for_and_says_when_it_is_anothers(
         assert r.stderr.count("\n") == 1 and note in r.stderr and r.stderr.startswith("kitsuke: note: ")
 
 
+def test_image_takes_tailor_as_simulate_and_render_do(tmp_path):
+    """A garment too small for the person said to use --tailor, which image, video and live
+    lacked; it now reaches their cloth: the same photo refused with the hint, then tailored
+    (basketball1's player is measured under 1.60 m, so the cut shrinks and is still refused,
+    with the tailored message)."""
+    from pathlib import Path
+
+    import kitsuke
+
+    toml = (Path(kitsuke.__file__).parent / "cloth" / "data" / "komon.toml").read_text()
+    small = tmp_path / "small.toml"  # a 110 cm hem, each field in range
+    widths = {"ushiro_haba_cm": 24, "mae_haba_cm": 19, "okumi_haba_cm": 12}
+    small.write_text(re.sub(r"(?m)^(ushiro_haba_cm|mae_haba_cm|okumi_haba_cm) = .*$",
+                            lambda m: f"{m.group(1)} = {widths[m.group(1)]}", toml))
+    for args, said in (((), "(--tailor, or tailor=True from Python, cuts it"),
+                       (("--tailor",), "(cut to the body's height already")):
+        r = _kitsuke("image", IMAGES / "basketball1.png", "-o", tmp_path / "y.png", "--garment", small, *args)
+        assert r.returncode != 0 and "garment too small for the body" in r.stderr and said in r.stderr, r.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["small.toml"]
+
+
 def test_debug_draws_the_uncorrected_panels_skeleton_red(tmp_path):
     """The uncorrected panel's corrected skeleton is its raw one: drawn green over the red,
     where the help says raw is red."""

@@ -274,3 +274,13 @@ def test_a_cut_to_another_scene_calibrates_again(photos, observations, gl_contex
         t0 = 22 + NO_PERSON_FRAMES + 2
         statuses = [tryon.process(img, (t0 + i) / 30, obs).status for i in range(3)]
         assert statuses == ["calibrating", "dressed", "dressed"] and tryon.fit is not second, statuses
+
+
+def test_tailor_cuts_the_garment_to_the_person(photos, observations, gl_context):
+    """``tailor`` (image's, video's and live's --tailor) reaches the cloth: the garment cut to
+    the person's height, and only then."""
+    for tailor in (False, True):
+        with TryOn(static=True, tailor=tailor, ctx=gl_context) as tryon:
+            frame = tryon.process(photos["messi5"], 0.0, observations["messi5"])
+            assert frame.status == "dressed"
+            assert tryon.sim.garment.name.startswith("komon (tailored x") == tailor, tryon.sim.garment.name

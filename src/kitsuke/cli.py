@@ -39,6 +39,8 @@ EXIT_TERMINATED = 128 + 15  # SIGTERM, as signals.py raises it
 MAX_SIZE_PX = 4096  # a view's width or height, pixels: llvmpipe refuses frame buffers far past it
 MIN_SIZE_PX = 64  # and at least: a 10x10 view shows nothing of the kimono
 MAX_BISECTION_STEPS = 30  # acquire: 30 halvings of a 0.4 m bone bring the tolerance under a nanometre
+TRYON_TAILOR_HELP = ("cut the garment to the person's height: every measurement times it / 1.60 m (for a person "
+                     "the garment as written is too small for)")
 TAILOR_HELP = "cut the garment to the clip's body: every measurement times its height / 1.60 m (for a body the garment as written is too small for)"
 
 
@@ -715,7 +717,7 @@ def _tryon_options(args):
     return TryOnOptions(garment=args.garment, pattern=args.pattern, body=args.body,
                         compare=getattr(args, "compare", False), mirror=args.mirror,
                         fov_y_deg=args.fov_deg, debug=args.debug, erase_raw=not args.no_erase,
-                        profile=args.profile)
+                        profile=args.profile, tailor=args.tailor)
 
 
 def _note_tryon_profile(args) -> None:
@@ -927,6 +929,7 @@ def build_parser() -> argparse.ArgumentParser:
         sp.add_argument("--debug", action="store_true", help="draw the raw (red) and corrected (green) skeletons")
         sp.add_argument("--no-erase", action="store_true", help="keep the raw legs the correction moved")
         sp.add_argument("--compare", action="store_true", help="uncorrected beside corrected")
+        sp.add_argument("--tailor", action="store_true", help=TRYON_TAILOR_HELP)
         if mirror:
             sp.add_argument("--no-mirror", dest="mirror", action="store_false", help="show the camera's view unflipped")
         else:

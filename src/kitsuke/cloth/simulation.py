@@ -421,7 +421,7 @@ class ClothSimulation:
             garment = tailored(garment, cbody.measures.height_m)
         hint = ("(cut to the body's height already: tailoring scales every measurement by height, "
                 "not to these hips)" if tailor
-                else "(--tailor for simulate and render, tailor=True from Python, cuts it to the body's height)")
+                else "(--tailor, or tailor=True from Python, cuts it to the body's height)")
         check_fit(garment, cbody, rest, hint)
         mesh = build_garment_mesh(garment, rest, **mesh_options)
         sim = cls(garment, cbody, rest, mesh, settings)

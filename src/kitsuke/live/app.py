@@ -83,6 +83,9 @@ class TryOnOptions:
     profile
         The constraint profile: a JSON file or a shipped one's name (None: the one shipped for
         this garment and body, ``furisode-M``, where there is one, else komon M).
+    tailor
+        Cut the garment to the person's height (``garment.tailored``) instead of refusing a
+        person it is too small for.
     """
 
     garment: str = "komon"
@@ -94,6 +97,7 @@ class TryOnOptions:
     debug: bool = False
     erase_raw: bool = True
     profile: str | None = None
+    tailor: bool = False
 
     def __post_init__(self) -> None:
         lo, hi = FOV_RANGE_DEG
@@ -118,7 +122,7 @@ class Dresser:
             self._own_ctx = None
         common = {"garment": garment, "pattern": options.pattern, "body": options.body,
                   "fov_y_deg": options.fov_y_deg, "mirror": options.mirror, "static": static,
-                  "debug": options.debug, "ctx": ctx, "profile": profile}
+                  "debug": options.debug, "ctx": ctx, "profile": profile, "tailor": options.tailor}
         self.corrected = self.raw = None
         try:
             self.corrected = TryOn(correct=True, erase_raw=options.erase_raw, **common)

@@ -240,6 +240,9 @@ class TryOn:
         Return every layer's mask and the erased pixels (tests, figures; costs a read-back).
     ctx
         The OpenGL context to render with (a window's); a headless one by default.
+    tailor
+        Cut the garment to the person's height (``garment.tailored``, the collision body's
+        height) instead of refusing a person it is too small for.
     """
 
     def __init__(
@@ -247,7 +250,7 @@ class TryOn:
         correct: bool = True, profile: ConstraintProfile | None = None, fov_y_deg: float = 55.0,
         mirror: bool = False, erase_raw: bool = True, static: bool = False,
         calibration_frames: int = 15, debug: bool = False, keep_masks: bool = False,
-        ctx: moderngl.Context | None = None,
+        ctx: moderngl.Context | None = None, tailor: bool = False,
     ) -> None:
         self.garment = garment if isinstance(garment, Garment) else load_garment(garment)
         self.look = Look.of(self.garment, pattern)
@@ -256,7 +259,7 @@ class TryOn:
         self.profile = profile or profile_for(self.garment, body)
         self.fov_y_rad = math.radians(fov_y_deg)
         self.mirror, self.erase_raw, self.static, self.debug = mirror, erase_raw, static, debug
-        self.keep_masks = keep_masks
+        self.keep_masks, self.tailor = keep_masks, tailor
         self.calibration_frames = 1 if static else calibration_frames
         self._ctx, self._own_ctx = ctx, ctx is None
         self._renderer: Renderer | None = None
@@ -461,7 +464,7 @@ class TryOn:
         if self.sim is None:
             stand = standing_keypoints(kp, self.fit)
             self.sim = ClothSimulation.build(self.garment, BodyPose(stand[None], np.ones(len(KP), bool), SOLVER_FRAME_S),
-                                             body=self.body)
+                                             body=self.body, tailor=self.tailor)
             # The cloth's floor is where the straightened standing pose's feet stand: under a photo's
             # crouch (messi5) 34 cm below the rig's Y = 0, and the skirt hangs through the floor. On
             # the rig's floor it pooled, crumpled (no cloth-cloth collision), and let the corrected
