@@ -271,6 +271,19 @@ def test_a_label_longer_than_its_panel_is_made_smaller_to_fit():
     assert rows_narrow.max() < rows_wide.max()  # smaller letters; a line that fits keeps its size
 
 
+def test_a_label_too_long_even_at_8_px_is_broken_into_lines():
+    """live's "garment too small" reason, 150 letters, ran off a 320 px frame at its smallest."""
+    text = ("corrected - error: garment too small for the body: hem width 96 cm < 121 cm needed to wrap hips of "
+            "92 cm (--tailor, or tailor=True from Python, cuts it to the body's height)")
+    img = np.zeros((240, 320, 3), np.uint8)
+    ink = np.argwhere(label(img, text).any(axis=2))
+    assert ink[:, 1].max() < 320 - 4  # inside, with the left margin's room on the right
+    wide_8px = np.argwhere(label(np.zeros((240, 4000, 3), np.uint8), text, size_px=8).any(axis=2))
+    assert ink[:, 0].max() > wide_8px[:, 0].max() + 8  # two lines or more, below each other
+    # every letter there: as much ink as the one line, at the same 8 px
+    assert abs(len(ink) - len(wide_8px)) < 0.2 * len(wide_8px)
+
+
 def test_a_clip_s_title_is_drawn_at_the_foot_of_its_frames(komon, lift, tmp_path):
     """The demo's video ran its two motions one after the other with nothing to say which was
     playing: each now names itself at the foot of its frames and key frames, at a panel's size."""

@@ -94,13 +94,26 @@ def _label_mask(text: str, size_px: int) -> tuple[np.ndarray, int, int]:
     return coverage, x0, y0
 
 
+def _wrapped(text: str, size_px: int, room_px: int) -> str:
+    """``text`` broken at spaces into lines each no wider than ``room_px`` at ``size_px``
+    where its words allow (a word wider than the room stands alone on its line)."""
+    lines: list[str] = []
+    for word in text.split():
+        joined = f"{lines[-1]} {word}" if lines else word
+        if lines and _label_mask(joined, size_px)[0].shape[1] <= room_px:
+            lines[-1] = joined
+        else:
+            lines.append(word)
+    return "\n".join(lines)
+
+
 def label(img: np.ndarray, text: str, bottom: bool = False, size_px: int | None = None,
           right: bool = False) -> np.ndarray:
     """Write ``text`` at the top left of ``img`` (H, W, 3) uint8 (``bottom``: the bottom left):
     white on a 60 % black box, so that it reads on a photo's dark crowd as on the light studio
     background; the letters a 32nd of the panel's height (at least 11 px), smaller where the
     line would run off the panel's right edge (a portrait video's "calibrating: stand still,
-    whole body in vie"), down to 8 px; ``size_px`` sets the letters' height instead (a title
+    whole body in vie"), down to 8 px, and past that broken into lines at spaces; ``size_px`` sets the letters' height instead (a title
     under a grid of panels, as large as a panel's label); ``right``: at the right instead (a
     side view looking ahead puts the head top left). Returns a copy."""
     out = np.array(img, dtype=np.uint8, copy=True)
@@ -111,6 +124,9 @@ def label(img: np.ndarray, text: str, bottom: bool = False, size_px: int | None 
     room = out.shape[1] - 2 * x0
     while coverage.shape[1] > room and size > 8:
         size = max(8, min(size - 1, int(size * room / coverage.shape[1])))
+        coverage, x0, y0 = _label_mask(text, size)
+    if coverage.shape[1] > room:  # too long even at 8 px (a garment too small, said in 150 letters): lines
+        text = _wrapped(text, size, room)
         coverage, x0, y0 = _label_mask(text, size)
     if bottom:  # as far from the bottom edge as the top label is from the top one
         y0 = max(0, out.shape[0] - coverage.shape[0] - y0)
