@@ -63,6 +63,11 @@ def test_no_display_is_one_clear_line():
                        timeout=60, env=env, check=False)
     assert r.returncode == 0 and "no display" in r.stdout and r.stdout.count("\n") == 1, (r.stdout, r.stderr)
     assert r.stderr == ""  # glfw's own warning of the missing display is not shown beside it
+    # a DISPLAY that no X server answers on was told to set DISPLAY, which it had
+    r = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                       timeout=60, env={**env, "DISPLAY": ":87"}, check=False)
+    assert r.stdout == "display: cannot open a window: nothing answers on DISPLAY=:87 (start the X server there, " \
+        "or run under Xvfb)\n" and r.stderr == "", (r.stdout, r.stderr)
 
 
 def test_letterbox_keeps_the_image_aspect():

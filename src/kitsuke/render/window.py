@@ -13,6 +13,7 @@ display, opening it is one clear line (``KitsukeInputError``).
 
 from __future__ import annotations
 
+import os
 import warnings
 from typing import Self
 
@@ -72,7 +73,10 @@ class MirrorWindow:
             warnings.simplefilter("ignore", glfw.GLFWError)
             ok = glfw.init()
         if not ok:
-            raise KitsukeInputError("display", "cannot open a window: no display (set DISPLAY, or run under Xvfb)")
+            named = os.environ.get("DISPLAY")
+            raise KitsukeInputError(
+                "display", f"cannot open a window: nothing answers on DISPLAY={named} (start the X server there, "
+                "or run under Xvfb)" if named else "cannot open a window: no display (set DISPLAY, or run under Xvfb)")
         glfw.window_hint(glfw.CONTEXT_VERSION_MAJOR, 3)
         glfw.window_hint(glfw.CONTEXT_VERSION_MINOR, 3)
         glfw.window_hint(glfw.OPENGL_PROFILE, glfw.OPENGL_CORE_PROFILE)
