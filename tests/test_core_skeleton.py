@@ -58,8 +58,9 @@ def test_parent_after_child_rejected():
 
 
 def test_first_joint_cannot_have_a_parent():
-    with pytest.raises(ValueError):
-        Skeleton(("a",), np.array([0]), np.zeros((1, 3)))
+    for parent in (0, 1, -2):
+        with pytest.raises(ValueError, match="the first joint 'a' must be the root"):
+            Skeleton(("a", "b"), np.array([parent, 0]), np.zeros((2, 3)))
 
 
 def test_real_clip_skeletons_are_consistent(read_clip, clip_paths):

@@ -631,7 +631,7 @@ def test_swing_into_own_region_regression():
     new = _swing(pivot, joint, phi, kx, kz)
     dx, dz = new[0] - other[0], new[2] - other[2]
     excess = 0.5 * (math.hypot(dx, dz) - table(body_theta(dx, dz, latx, latz)))
-    assert unreachable or excess <= 1e-6, f"outside own K by {excess:.4f} m, unreachable {unreachable}"
+    assert not unreachable and excess <= 1e-6, f"outside own K by {excess:.4f} m, unreachable {unreachable}"
     assert new[1] <= pivot[1] + 1e-12
 
 

@@ -65,10 +65,8 @@ def _ellipses(max_aspect: float):
 # K's ellipses from the packaged profile have aspect (longer / shorter semi-axis)
 # 1.17 at the knees and 1.55-3.19 at the ankles (b = A / (pi a), a = E / 2).
 ellipses = _ellipses(3.5)
-# Measured with dense sampling: nearest_point's four evolute rounds stay below
-# 1e-7 m up to aspect 3, but reach ~1.5e-6 m at aspect 4, ~1.5e-5 m at 5 and
-# ~1e-4 m at 7. Harmless against the corrector's 1 cm tolerance, but above the
-# ~1e-9 m its docstring states; a profile with eccentric K would meet it.
+# Up to aspect 8: the evolute iteration nearest_point used before was 1e-4 m off at aspect 7;
+# its Newton solve agrees with dense sampling to 6e-13 m over 2,000 random cases up to aspect 8.
 eccentric = _ellipses(8.0)
 
 
@@ -98,11 +96,11 @@ def test_nearest_point_random_points(e, x, z):
 
 @SETTINGS
 @given(eccentric, st.floats(-math.pi, math.pi, **fin), st.floats(1.0001, 4.0, **fin))
-def test_nearest_point_eccentric_ellipses_within_a_tenth_of_a_millimetre(e, ang, scale):
+def test_nearest_point_eccentric_ellipses_as_exact_as_round_ones(e, ang, scale):
     x, z = _outside(e, ang, scale)
     qx, qz, dist = nearest_point(e, x, z)
     _, _, sd = _dense(e, x, z)
-    assert -1e-9 < dist - sd < 2e-4  # never nearer than the true nearest point
+    assert abs(dist - sd) < 1e-9  # as test_nearest_point_matches_dense_sampling's round ones
     assert abs(_inside(e, qx, qz) - 1.0) < 1e-6  # still exactly on the boundary
 
 

@@ -260,6 +260,18 @@ def test_bad_view_leaves_no_video_and_releases_the_context(komon, lift, tmp_path
     assert len(made) == 1 and type(made[0].mglo).__name__ == "InvalidObject"
 
 
+def test_the_video_plays_at_the_poses_own_rate(komon, lift, tmp_path):
+    """render_clip wrote 30 fps whatever the poses' rate (only the CLI passed it): a 15 fps
+    motion played at twice its speed."""
+    raw, _, _ = lift
+    slow = BodyPose(raw.keypoints_m, raw.present, 2 * raw.frame_time_s)
+    for fps, want in ((None, 15.0), (24.0, 24.0)):
+        out = tmp_path / f"{fps}.mp4"
+        render_clip([Variant("a", slow, ClothSimulation.build(komon, slow, **COARSE))], komon, out,
+                    size_px=(64, 80), feedback="none", fps=fps)
+        assert probe_video(out).fps == want
+
+
 def test_a_label_longer_than_its_panel_is_made_smaller_to_fit():
     """A portrait video's status ran off its panel: "calibrating: stand still, whole body in vie"."""
     text = "uncorrected - calibrating: stand still, whole body in view"

@@ -602,7 +602,7 @@ def cmd_render(args: argparse.Namespace) -> int:
         _note_profile_garment(profile, garment, args.body)  # once the garment is known to fit
     stats = render_clip(variants, garment, args.output, views=views, size_px=size,
                         pattern=args.pattern, feedback=args.feedback,
-                        debug_profile=profile if args.debug else None, fps=1.0 / raw.frame_time_s, progress=True,
+                        debug_profile=profile if args.debug else None, progress=True,
                         skeleton=args.skeleton)
     outside = ", ".join(f"{k} {v * 100:.1f} cm" for k, v in stats.leg_outside_m.items())
     print(f"{args.output}: {_frames(stats.frames)} {stats.size_px[0]}x{stats.size_px[1]} in {stats.seconds:.1f} s "
@@ -815,6 +815,7 @@ class OneLineParser(argparse.ArgumentParser):
     and the message: ``kitsuke correct: argument --method: invalid choice: 'foo' (...)``."""
 
     def error(self, message: str) -> NoReturn:
+        """Exit 2 with ``message`` on one line of stderr (argparse calls this on a usage error)."""
         self.exit(EXIT_BAD_INPUT, f"{self.prog}: {message} (see {self.prog} --help)\n")
 
 

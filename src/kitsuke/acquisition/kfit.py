@@ -71,7 +71,11 @@ def slice_points(grid_m: np.ndarray, y_m: float) -> np.ndarray:
 
 
 def fit_ellipse(points_m: np.ndarray) -> EllipseFit:
-    """The ellipse with the area and second moments of the points' convex hull."""
+    """The ellipse with the area and second moments of the points' convex hull.
+
+    ``points_m``: (M, 2) floor-plane (x, z) points of one cross-section, metres, M >= 3
+    (``ValueError`` with fewer).
+    """
     if len(points_m) < 3:
         raise ValueError("need at least 3 points for a cross-section")
     hull = ConvexHull(points_m)

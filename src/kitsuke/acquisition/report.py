@@ -10,6 +10,7 @@ import numpy as np
 from kitsuke.acquisition.acquire import Acquired
 from kitsuke.acquisition.sweep import (
     DEFAULT_SWEEP,
+    DirectionResult,
     SweepSettings,
     displacement_rotation,
     dress_standing,
@@ -118,11 +119,11 @@ def plot_reach(profile: ConstraintProfile, body: str, path: str | Path) -> None:
         save_png(fig, Path(path), dpi=100)
 
 
-def limit_directions(acq: Acquired, phis_deg: tuple[float, ...]) -> list:
+def limit_directions(acq: Acquired, phis_deg: tuple[float, ...]) -> list[DirectionResult]:
     """Per direction asked for (degrees), the ankles' swept direction nearest it, of the leg that
     may move less far there; each once, in order: a coarse sweep has fewer (at 60° steps the
     picture showed φ = 150° twice, re-simulated)."""
-    shown: list = []
+    shown: list[DirectionResult] = []
     for phi in phis_deg:
         nearest = [min(side, key=lambda r: abs(r.phi_deg - phi)) for side in acq.directions["ankle"].values()]
         d = min(nearest, key=lambda r: r.distance_m)

@@ -196,7 +196,21 @@ def posed(stand: np.ndarray, level: str, rot: Rotation, share: float, side: str 
 
 @dataclass(frozen=True)
 class Judgement:
-    """One pose tried: did it break, by which criterion, and the worst figures at the end of the hold."""
+    """One pose tried: did it break, by which criterion, and the worst figures at the end of the hold.
+
+    Attributes
+    ----------
+    distance_m
+        The separation or displacement asked for (``judge``'s ``label_m``), metres.
+    broke, criterion
+        Whether the kimono broke, and why: ``"reach"`` (the leg cannot be posed there),
+        ``"unstable"`` (the solver's guard fired during the move or hold), ``"outside"`` (a
+        leg point out by more than ``outside_tol_m``), ``"strain"`` (past ``strain_factor``
+        times the fabric's limit), or ``"none"`` (held).
+    leg_outside_m, max_strain
+        Over the judged end of the hold: the deepest leg point outside the skirt, metres, and
+        the largest edge strain (a share); NaN for ``"reach"``.
+    """
 
     distance_m: float
     broke: bool

@@ -92,7 +92,7 @@ class Garment:
     sha256: str
 
     @property
-    def cut(self) -> tuple:
+    def cut(self) -> tuple[str | float, ...]:
         """What shapes the cloth, and so a profile acquired on it: kind, measurements, fabric
         (not its name, look or file). Two garments of one cut share their profiles."""
         return (self.kind, *(round(getattr(self, f), 9) for f in _CUT_FIELDS))

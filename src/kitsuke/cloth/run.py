@@ -124,8 +124,9 @@ def solver_stride(pose: BodyPose) -> int:
 
 
 def solver_frames(pose: BodyPose, max_frames: int | None = None) -> np.ndarray:
-    """The source frames ``simulate_pose`` steps through, at most ``max_frames`` of them (0: none;
-    a negative count is refused rather than read from the end, as a slice would)."""
+    """(N,) int indices of the source frames ``simulate_pose`` steps through, one each 1/30 s, at
+    most ``max_frames`` of them (0: none; a negative count is refused rather than read from the
+    end, as a slice would)."""
     if max_frames is not None and max_frames < 0:
         raise ValueError(f"max_frames must be 0 or more, got {max_frames}")
     frames = np.arange(0, pose.n_frames, solver_stride(pose))

@@ -757,7 +757,8 @@ class ClothSimulation:
         return True
 
     def leg_samples_m(self, caps: np.ndarray, side: str | None = None) -> np.ndarray:
-        """(S, 3) points on the thighs' and shanks' surfaces (6 rings of 8 per capsule).
+        """(S, 3) points on the thighs' and shanks' surfaces (6 rings of 8 per capsule) of (C, 2, 3)
+        capsule endpoints ``caps``, metres.
 
         ``side`` ``"l"`` or ``"r"``: that leg only; None: both.
         """
@@ -777,8 +778,9 @@ class ClothSimulation:
         return (centres[:, :, None] + r * ring[:, None]).reshape(-1, 3)
 
     def leg_outside_m(self, caps: np.ndarray | None = None, side: str | None = None) -> float:
-        """Deepest leg-surface point outside the skirt now, metres (0 when covered); ``side`` as
-        :meth:`leg_samples_m`."""
+        """Deepest leg-surface point outside the skirt now, metres (0 when covered); ``caps``
+        (C, 2, 3) capsule endpoints, metres (``CollisionBody.endpoints_m``; None: the last
+        frame's), ``side`` as :meth:`leg_samples_m`."""
         caps = self._caps_prev if caps is None else caps
         out, _ = xpbd.outside_skirt(self.skirt_grid_m, self.leg_samples_m(caps, side), 0.6, HEM_ABOVE_ANKLE_M)
         return float(out.max()) if out.size else 0.0

@@ -146,6 +146,7 @@ def heading_frames(positions_m: np.ndarray, min_width_m: float = 1e-4) -> tuple[
 
 
 def heading_angle_rad(positions_m: np.ndarray) -> np.ndarray:
-    """(F,) heading: the forward vector's azimuth, atan2(f_x, f_z), radians."""
+    """(F,) heading of (F, 11, 3) lower-body positions (metres): the forward vector's azimuth,
+    atan2(f_x, f_z), radians."""
     _, fwd = heading_frames(positions_m)
     return np.arctan2(fwd[:, 0], fwd[:, 2])

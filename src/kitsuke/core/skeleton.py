@@ -37,11 +37,11 @@ class Skeleton:
                 f"skeleton shapes disagree: {n} names, parents {parents.shape}, "
                 f"offsets {offsets.shape}"
             )
+        if n and parents[0] != -1:  # before the loop, which would say only "does not come before it"
+            raise ValueError(f"the first joint {self.names[0]!r} must be the root (parent -1), got {parents[0]}")
         for j, p in enumerate(parents):
             if not -1 <= p < j:
                 raise ValueError(f"joint {self.names[j]!r}: parent {p} does not come before it")
-        if n and parents[0] != -1:
-            raise ValueError("the first joint must be the root")
         object.__setattr__(self, "parents", parents)
         object.__setattr__(self, "offsets_m", offsets)
 

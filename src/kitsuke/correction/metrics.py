@@ -35,7 +35,43 @@ LOCAL_FLOOR_M_S = 0.1  # a raw joint slower than this counts as this fast (captu
 
 @dataclass(frozen=True)
 class Report:
-    """Figures of merit of one corrector on one motion (SI units)."""
+    """Figures of merit of one corrector on one motion (SI units); ``evaluate`` makes one.
+
+    The tracked joints are the two knees and two ankles; ``raw_*`` is the same figure of
+    the uncorrected motion.
+
+    Attributes
+    ----------
+    method, frames
+        The corrector's name; the motion's frame count F.
+    violation_frames, raw_violation_frames
+        Frames with a knee or ankle outside its own frame's K by more than ``tol_m`` (1 cm).
+    max_outside_m, raw_max_outside_m
+        The farthest a knee or ankle lies outside K on any frame, metres (0 when none is).
+    above_pivot_frames
+        Corrected frames with a knee above its hip or an ankle above its knee by more than ``tol_m``.
+    max_step_m, raw_max_step_m, step_ratio
+        The largest move of a tracked joint from one frame to the next, metres, and corrected
+        over raw (1.0 when both are still, inf when only the raw is).
+    local_step_ratio, local_step_frame
+        The largest corrected step over the raw's largest within ``LOCAL_WINDOW_S`` either side
+        (``local_step_ratio``), and the frame it ends on.
+    max_accel_m_s2, raw_max_accel_m_s2, accel_ratio
+        The largest second difference of a tracked joint over the frame time squared, m/s², and
+        corrected over raw.
+    velocity_correlation
+        Pearson correlation of the tracked joints' per-frame moves, raw against corrected
+        (linkage, 連動性): 1.0 when both are still, NaN when only one is.
+    untouched_deviation_m
+        The mean distance of every joint from its raw place over the frames the corrector left
+        unchanged, metres (0 by construction; a check).
+    corrected_share
+        The share of frames the corrector changed, 0-1.
+    mean_angle_deg, max_angle_deg
+        The mean and largest swing applied on the changed frames, degrees (rounding left out).
+    unreachable_frames
+        Frames where no swing put a joint inside and the closest angle was taken.
+    """
 
     method: str
     frames: int

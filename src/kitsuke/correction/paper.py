@@ -56,6 +56,7 @@ session on a stale build stops) for the edit to count.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import Final
 
 import numpy as np
@@ -477,7 +478,7 @@ def _copy_below(pts: list[list[float]], slots) -> list[list[float]]:
     return trial
 
 
-def rotate_about(points: list[list[float]], slots, pivot: list[float], kx: float, kz: float, phi: float) -> None:
+def rotate_about(points: list[list[float]], slots: Sequence[int], pivot: list[float], kx: float, kz: float, phi: float) -> None:
     """Rotate ``points[slots]`` (metres) in place by ``phi`` radians about the horizontal unit axis
     (kx, 0, kz) through ``pivot`` (right-handed)."""
     c, s = math.cos(phi), math.sin(phi)

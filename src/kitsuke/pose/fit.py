@@ -89,7 +89,8 @@ class SkeletonFit:
         Raises
         ------
         ValueError
-            No frames, non-finite landmarks, or a bone of zero length.
+            No frames, a bone with no finite length on any frame (its landmarks NaN
+            throughout), or a bone under 1 mm.
         """
         lm = np.asarray(landmarks_m, dtype=float)
         if lm.ndim != 3 or lm.shape[0] == 0 or lm.shape[1:] != (33, 3):

@@ -59,7 +59,17 @@ class Variant:
 
 @dataclass
 class ClipStats:
-    """What a render produced and how long it took."""
+    """What a render produced and how long it took.
+
+    Attributes
+    ----------
+    frames, size_px
+        Video frames written; each frame's (W, H), pixels.
+    seconds, ms_per_frame
+        Wall-clock time of the whole render (cloth, drawing, encoding), seconds, and per frame.
+    leg_outside_m
+        By variant label: the deepest leg point outside that variant's kimono over the clip, metres.
+    """
 
     frames: int
     size_px: tuple[int, int]
@@ -196,7 +206,7 @@ def render_clip(
     pattern: str | None = None,
     feedback: str = "ghost",
     debug_profile: ConstraintProfile | None = None,
-    fps: float = 30.0,
+    fps: float | None = None,
     keyframes: tuple[int, ...] = (),
     keyframe_dir: str | Path | None = None,
     progress: bool = False,
@@ -208,8 +218,11 @@ def render_clip(
 
     Rows are views, columns variants; each panel ``size_px`` (W, H). The
     MP4 is written to a temporary name and renamed when complete; pass an
-    open ``video`` (then ``out_path`` is ignored) to append several clips,
-    each with its ``title`` at the foot of every frame (and key frame).
+    open ``video`` (then ``out_path`` is ignored, and the video's own rate holds) to append
+    several clips, each with its ``title`` at the foot of every frame (and key frame). One
+    video frame is written per pose frame, at ``fps`` frames per second (None: the poses' own
+    rate, 1 / ``frame_time_s``, so that the video plays at the motion's speed), which also
+    clocks the orbit view's turn.
     """
     if feedback not in FEEDBACK:
         raise ValueError(f"feedback must be one of {FEEDBACK}, got {feedback!r}")
@@ -229,15 +242,16 @@ def render_clip(
     worst = {v.label: 0.0 for v in variants}
     t0 = time.perf_counter()
     size = (w * len(variants), h * len(views))
+    rate = 1.0 / variants[0].pose.frame_time_s if fps is None else fps  # also the orbit camera's clock
     try:  # released on an error too: a failed render leaks no context
-        with (VideoWriter(out_path, fps, size) if video is None else contextlib.nullcontext(video)) as writer:
+        with (VideoWriter(out_path, rate, size) if video is None else contextlib.nullcontext(video)) as writer:
             for f in tqdm(range(n), desc="kitsuke render", unit="frame", disable=None if progress else True, leave=False):
                 rows = []
                 for v in variants:
                     d = v.sim.step_frame(v.pose, f, v.pose.frame_time_s)
                     worst[v.label] = max(worst[v.label], d.leg_outside_m)
                 for view in views:
-                    panels = [label(render_panel(renderer, v, f, view, look, feedback, debug_profile, f / fps, skeleton,
+                    panels = [label(render_panel(renderer, v, f, view, look, feedback, debug_profile, f / rate, skeleton,
                                                  top_m, ahead_m, floor_m, aside_m),
                                     f"{v.label} - {view}", right=view == "side" and ahead_m > 0.0) for v in variants]
                     rows.append(np.concatenate(panels, axis=1))

@@ -193,7 +193,8 @@ DEBUG_KEY = "floor: K (thick) and E (thin), knees yellow, ankles cyan"  # a pane
 
 def floor_debug_layers(keypoints_m: np.ndarray, profile: ConstraintProfile, y_m: float = 0.004) -> list[MeshLayer]:
     """K's ellipses at knee and ankle level and the E(θ) outline, drawn flat on the floor at
-    height ``y_m`` (thin capsules), one layer per level in ``DEBUG_COLOURS``."""
+    height ``y_m`` (thin capsules), one layer per level in ``DEBUG_COLOURS``; ``keypoints_m``
+    (17, 3) one frame's keypoints (``KP``), metres."""
     from kitsuke.correction.region import ETable, region_from_pair
 
     kp = keypoints_m
@@ -232,7 +233,8 @@ SKELETON_BONES = (
 
 
 def skeleton_layer(keypoints_m: np.ndarray) -> MeshLayer:
-    """The keypoints' bones as thin sticks (a debugging overlay, drawn over everything)."""
+    """The (17, 3) keypoints' (``KP``, metres) bones as thin sticks (a debugging overlay, drawn
+    over everything)."""
     kp = keypoints_m
     parts = [capsule_mesh(kp[KP[a]], kp[KP[b]], 0.008, 8, 2) for a, b in SKELETON_BONES]
     return MeshLayer("skeleton", *_merge(parts), material=Material(colour="#20c060", ambient=1.0, wrap=1.0))

@@ -251,7 +251,7 @@ def _free_bytes(path: Path) -> int:
 
 
 def write_png(path: str | os.PathLike, image: np.ndarray) -> Path:
-    """Write (H, W, 3) or (H, W, 4) uint8 as PNG, atomically. Returns the path."""
+    """Write (H, W) grey, (H, W, 3) RGB or (H, W, 4) RGBA uint8 as PNG, atomically. Returns the path."""
     import imageio.v3 as iio
 
     a = np.asarray(image)
