@@ -28,7 +28,6 @@ from kitsuke.errors import KitsukeInputError, video_read_error
 from kitsuke.signals import held
 from kitsuke.sink.atomic import atomic_path, write_bytes_atomic
 
-
 # H.264's largest frame, level 6.2's MaxFS in 16x16 macroblocks (8192x4352, or about 5,970 px
 # square), and its longest side, sqrt(8 MaxFS) macroblocks: libx264 writes a larger frame with exit 0
 # and a "level limit" warning, into a file that players and hardware decoders refuse
