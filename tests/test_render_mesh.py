@@ -107,10 +107,10 @@ def test_grid_faces_count_and_consistent_orientation(rows, cols, wrap):
 # ---------------------------------------------------------------- box_mesh
 
 def test_box_has_its_size_area_volume_and_outward_faces():
-    """24 vertices, 12 faces; corners at centre +- size/2; area 2(xy + yz + zx); volume xyz, wound outward."""
+    """36 vertices (3 a face), 12 faces; corners at centre +- size/2; area 2(xy + yz + zx); volume xyz, wound outward."""
     centre, size = np.array([0.1, -0.2, 0.3]), np.array([0.4, 0.6, 1.0])
     v, f, n = box_mesh(centre, size)
-    assert v.shape == (24, 3) and f.shape == (12, 3) and n.shape == (24, 3)
+    assert v.shape == (36, 3) and f.shape == (12, 3) and n.shape == (36, 3)
     assert (v.dtype, f.dtype, n.dtype) == (np.float32, np.int32, np.float32)
     np.testing.assert_allclose(v.min(0), centre - size / 2, atol=1e-6)
     np.testing.assert_allclose(v.max(0), centre + size / 2, atol=1e-6)

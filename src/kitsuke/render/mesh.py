@@ -147,29 +147,25 @@ def grid_faces(n_rows: int, n_cols: int, wrap_cols: bool = False) -> np.ndarray:
 def box_mesh(
     centre_m: np.ndarray, size_m: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """An axis-aligned box with flat faces (4 vertices a face).
+    """An axis-aligned box with flat faces (trimesh's box, each triangle its own three vertices).
+
+    Parameters
+    ----------
+    centre_m, size_m
+        (3,) the box's centre and its extents along X, Y, Z, metres.
 
     Returns
     -------
-    vertices_m (24, 3) float32, faces (12, 3) int32 counter-clockwise seen from
-    outside, normals (24, 3) float32.
+    vertices_m (36, 3) float32, faces (12, 3) int32 counter-clockwise seen from
+    outside, normals (36, 3) float32 (each vertex its face's).
     """
-    centre = np.asarray(centre_m, dtype=np.float32)
-    half = np.asarray(size_m, dtype=np.float32) / 2
-    verts, normals, faces = [], [], []
-    for axis in range(3):
-        for sign in (-1.0, 1.0):
-            n = np.zeros(3, np.float32)
-            n[axis] = sign
-            u, w = np.eye(3, dtype=np.float32)[[(axis + 1) % 3, (axis + 2) % 3]]
-            if sign < 0:
-                u, w = w, u
-            corners = [n - u - w, n + u - w, n + u + w, n - u + w]
-            base = len(verts)
-            verts += [centre + half * p for p in corners]
-            normals += [n] * 4
-            faces += [[base, base + 1, base + 2], [base, base + 2, base + 3]]
-    return np.array(verts, np.float32), np.array(faces, np.int32), np.array(normals, np.float32)
+    import trimesh
+
+    box = trimesh.creation.box(extents=np.asarray(size_m, dtype=float),
+                               transform=trimesh.transformations.translation_matrix(np.asarray(centre_m, dtype=float)))
+    box.unmerge_vertices()  # flat shading: no vertex shared between faces
+    normals = np.repeat(box.face_normals, 3, axis=0)[np.argsort(box.faces.ravel())]
+    return box.vertices.astype(np.float32), box.faces.astype(np.int32), normals.astype(np.float32)
 
 
 @functools.lru_cache(maxsize=64)
