@@ -74,6 +74,14 @@ def test_compare_has_every_method():
         assert f"| {m} |" in r.stdout
 
 
+def test_compare_says_nothing_of_the_clip_where_its_report_cannot_be_written():
+    """A folder that refuses a new file though writable by its mode (/proc, as root; refused by
+    the mode check as anyone else): the table was printed, then the error, exit 2."""
+    r = run("compare", MOCAP / "bandai_bow_normal_001.bvh", "--report", "/proc/kitsuke_report.json")
+    assert r.returncode == 2 and r.stdout == "" and r.stderr.count("\n") == 1, (r.stdout, r.stderr)
+    assert "/proc/kitsuke_report.json" in r.stderr
+
+
 def test_compare_with_a_profile_without_reach_lists_paper_once(tmp_path):
     """The provisional profile has no reach: paper-no-reach is paper there, and was a second 'paper' row."""
     provisional = Path(kitsuke.__file__).parent / "correction" / "data" / "provisional_komon_M.json"

@@ -259,9 +259,10 @@ def cmd_compare(args: argparse.Namespace) -> int:
     reach = profile.knee.reach is not None and profile.ankle.reach is not None
     methods = METHODS if reach else tuple(m for m in METHODS if m != "paper-no-reach")  # else the same as paper
     results, reports = compare_reports(lower, profile, methods)
-    print(format_table(reports, title=f"{Path(args.input).name}: {lower.n_frames} frames, profile {profile.label}"
-                                      + ("" if reach else " (no reach: paper-no-reach is paper)")))
+    # the outputs' staging first: a folder that refuses a file (/proc) said so after the table
     with _together(None, args.report, args.plot, _files_read(args)) as (_, report_file, plots):
+        print(format_table(reports, title=f"{Path(args.input).name}: {lower.n_frames} frames, profile {profile.label}"
+                                          + ("" if reach else " (no reach: paper-no-reach is paper)")))
         if report_file:
             write_report(report_file, report_json(str(args.input), profile, reports))
         if plots:
