@@ -92,6 +92,16 @@ def test_a_device_is_never_renamed_over(tmp_path):
         write_text_atomic("/dev/null", "text")
     assert stat.S_ISCHR(os.stat("/dev/null").st_mode)
     assert check_output(tmp_path, folder=True) == tmp_path and check_output(tmp_path / "new" / "x") == tmp_path / "new" / "x"
+    assert list(tmp_path.iterdir()) == []  # the probe file removed, no folder made
+
+
+def test_a_folder_that_takes_no_new_file_is_refused_before_the_work():
+    """/proc lets root through its permission bits and refuses the file: correct, image and the
+    benchmarks ran their whole job first, then failed at the write (a walkthrough)."""
+    with pytest.raises(KitsukeInputError, match=r"^/proc/kitsuke_x.json: cannot write in /proc \("):
+        check_output("/proc/kitsuke_x.json")
+    with pytest.raises(KitsukeInputError, match=r"^/proc/kitsuke_out: cannot write in /proc \("):
+        check_output("/proc/kitsuke_out", folder=True)
 
 
 def test_missing_folders_are_made_and_text_is_utf8(tmp_path):

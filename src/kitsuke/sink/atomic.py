@@ -30,7 +30,9 @@ def check_output(path: str | os.PathLike, folder: bool = False) -> Path:
     """Refuse, before any work, an output that cannot be written: one line naming it.
 
     ``path`` must be a regular file or not exist yet (a folder when ``folder``); the
-    nearest folder above it that exists must be a writable folder. Nothing is created.
+    nearest folder above it that exists must be a writable folder: one that takes a new
+    file, tried with an empty probe file removed at once (the permission bits alone let
+    root through on /proc, refused only after the work). Nothing else is created.
 
     Raises
     ------
@@ -55,6 +57,13 @@ def check_output(path: str | os.PathLike, folder: bool = False) -> Path:
         raise KitsukeInputError(str(target), f"{parent} is a file, not a folder")
     if not os.access(parent, os.W_OK | os.X_OK):
         raise KitsukeInputError(str(target), f"cannot write in {parent} (permission denied)")
+    try:
+        fd, probe = tempfile.mkstemp(prefix=_PROBE_PREFIX, dir=parent)
+    except OSError as exc:
+        raise KitsukeInputError(str(target), f"cannot write in {parent} ({exc.strerror or exc})") from None
+    os.close(fd)
+    with contextlib.suppress(OSError):
+        os.unlink(probe)
     return target
 
 
@@ -126,6 +135,7 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
 
 
 _STAGE_PREFIX = ".kitsuke-stage."
+_PROBE_PREFIX = ".kitsuke-probe."  # check_output's empty file, removed as soon as made
 
 #: A write that fails with one of these names no file (a full disk while a buffer is flushed).
 _FULL = (errno.ENOSPC, errno.EDQUOT, errno.EFBIG)
