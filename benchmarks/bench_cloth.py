@@ -49,13 +49,22 @@ from kitsuke.source.bvh import read_bvh
 MOCAP = Path(__file__).resolve().parents[2] / "shared" / "data" / "mocap"
 
 
-def motions():
+def motion_names() -> list[str]:
+    """The names ``motions`` yields, in its order, without reading a clip."""
+    return list(PAPER_MOTIONS) + [path.stem for path in sorted(MOCAP.glob("*.bvh"))]
+
+
+def motions(only: set[str] | None = None):
+    """(name, motion, joint mapping) of the paper's two motions, then each shared clip; only those
+    named in ``only`` (None: all), the others not read."""
     for name in PAPER_MOTIONS:
-        m = paper_motion(name)
-        yield name, m, find_mapping(m.skeleton, name)
+        if only is None or name in only:
+            m = paper_motion(name)
+            yield name, m, find_mapping(m.skeleton, name)
     for path in sorted(MOCAP.glob("*.bvh")):
-        clip = read_bvh(path)
-        yield path.stem, clip.motion, clip.mapping
+        if only is None or path.stem in only:
+            clip = read_bvh(path)
+            yield path.stem, clip.motion, clip.mapping
 
 
 def simulate_timed(garment, pose, max_frames: int, tailor: bool = False) -> tuple[ClothRun, np.ndarray]:
@@ -181,16 +190,25 @@ def tube_peers(seconds: float) -> list[dict]:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="bench_cloth", description=__doc__.splitlines()[0])
-    ap.add_argument("--out", default="out/bench")
-    ap.add_argument("--seconds", type=positive_float, default=3.0, help="seconds of each motion (30 fps)")
-    ap.add_argument("--soak-minutes", type=non_negative_float, default=1.0, help="looped simulated minutes (issue: 10; 0: none)")
-    ap.add_argument("--garment", default="komon")
+    ap.add_argument("--out", default="out/bench",
+                    help="folder for bench_cloth.json (default out/bench, from where it runs)")
+    ap.add_argument("--seconds", type=positive_float, default=3.0, help="seconds of each motion (30 fps; default 3)")
+    ap.add_argument("--soak-minutes", type=non_negative_float, default=1.0,
+                    help="looped simulated minutes (default 1; the issue's: 10; 0: none)")
+    ap.add_argument("--garment", default="komon", help="komon, furisode, yukata or a garment TOML file")
     args = ap.parse_args(argv)
     if int(args.seconds * 30) < 1:  # no frame: a median of nothing, then an IndexError in the tube scene
         ap.error(f"--seconds must be at least one frame (1/30 s), got {args.seconds:g}")
     out = output_folder(ap.prog, args.out, "bench_cloth.json") / "bench_cloth.json"
     with one_line_errors(ap.prog):  # an unknown garment, a bad garment file
         garment = load_garment(args.garment)
+    with one_line_errors(ap.prog):  # a garment too small for a clip's body even cut to it
+        _measure(ap.prog, args, garment, out)
+    return 0
+
+
+def _measure(prog: str, args: argparse.Namespace, garment, out: Path) -> None:
+    """The whole benchmark, its tables printed and its JSON written to ``out``."""
     rows = []
     print(f"garment {garment.name}, first {args.seconds:g} s of each motion, one core")
     print("| motion | method | ms/frame | CPU ms/frame | skirt strain | sleeve strain | leg outside cm | frames > 5 mm "
@@ -247,7 +265,7 @@ def main(argv=None) -> int:
           f"time ({k['kimono_cpu_ms_per_frame_median']:.1f} / {k['tube_cpu_ms_per_frame_median']:.1f} ms a frame), "
           f"{k['time_ratio_wall']:.2f}x wall-clock ({k['kimono_ms_per_frame_median']:.1f} / "
           f"{k['tube_ms_per_frame_median']:.1f} ms)")
-    write_json(ap.prog, out, {
+    write_json(prog, out, {
         "machine": platform.platform(), "python": platform.python_version(), "garment": garment.name,
         "seconds": args.seconds, "soak_minutes": args.soak_minutes,
         "median_over_motions": {"ms_per_frame": float(np.median(ms)), "cpu_ms_per_frame": float(np.median(cpu)),
@@ -257,7 +275,6 @@ def main(argv=None) -> int:
         "kimono_over_tube": kimono_over_tube,
     })
     print(f"wrote {out}")
-    return 0
 
 
 if __name__ == "__main__":

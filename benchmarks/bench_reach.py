@@ -36,8 +36,14 @@ from dataclasses import replace
 
 import numpy as np
 
-from benchmarks import one_line_errors, output_folder, write_json
-from benchmarks.bench_cloth import motions
+from benchmarks import (
+    non_negative_float,
+    non_negative_int,
+    one_line_errors,
+    output_folder,
+    write_json,
+)
+from benchmarks.bench_cloth import motion_names, motions
 from kitsuke.cloth.body import body_measures
 from kitsuke.cloth.garment import load_garment
 from kitsuke.cloth.run import lifted_pose, simulate_pose
@@ -81,16 +87,18 @@ def measure(name: str, motion, mapping, method: str, garment, profile, body: str
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="bench_reach", description=__doc__.splitlines()[0])
-    ap.add_argument("--out", default="out/bench")
-    ap.add_argument("--methods", default="paper,paper-no-reach")
-    ap.add_argument("--garment", default="komon")
+    ap.add_argument("--out", default="out/bench", help="folder for reach.json (default out/bench, from where it runs)")
+    ap.add_argument("--methods", default="paper,paper-no-reach",
+                    help="correction methods, comma-separated (default paper,paper-no-reach; also paper-literal, "
+                         "per-frame, clamp, none)")
+    ap.add_argument("--garment", default="komon", help="komon, furisode, yukata or a garment TOML file")
     ap.add_argument("--body", default="M", help="body preset the garment is dressed on: S, M or L")
     ap.add_argument("--profile", help="a constraint profile JSON (default: the shipped komon M)")
     ap.add_argument("--clips", help="only these motions, comma-separated (default: all)")
-    ap.add_argument("--jitter-m", type=float, default=0.0,
+    ap.add_argument("--jitter-m", type=non_negative_float, default=0.0,
                     help="Gaussian noise (metres, standard deviation) on the keypoints driving the cloth")
-    ap.add_argument("--seed", type=int, default=0, help="the noise's seed")
-    ap.add_argument("--seeds", type=int, default=0,
+    ap.add_argument("--seed", type=non_negative_int, default=0, help="the noise's seed (with --jitter-m)")
+    ap.add_argument("--seeds", type=non_negative_int, default=0,
                     help="also seeds 1..N of --jitter-m noise (1e-4 m if not given) after the run without, "
                          "and the range per motion")
     args = ap.parse_args(argv)
@@ -99,41 +107,25 @@ def main(argv=None) -> int:
     unknown_methods = [m for m in args.methods.split(",") if m not in METHODS]
     if unknown_methods:  # refused before the first run, not after it
         ap.error(f"--methods: no method {', '.join(map(repr, unknown_methods))} (methods: {', '.join(METHODS)})")
-    if not args.jitter_m >= 0.0:  # NaN fails too
-        ap.error(f"--jitter-m must be a length of 0 m or more, got {args.jitter_m}")
-    if args.seeds < 0 or (args.seeds and args.seed):
-        ap.error("--seeds N runs seeds 1..N itself: give it alone, N at least 1" if args.seeds > 0
-                 else f"--seeds must be 0 or more, got {args.seeds}")
+    if args.seeds and args.seed:
+        ap.error("--seeds N runs seeds 1..N itself: give it alone")
+    if args.seed and not args.jitter_m:  # it was run without noise, the seed unused
+        ap.error(f"--seed {args.seed} seeds the noise: give --jitter-m too")
+    only = set(args.clips.split(",")) if args.clips is not None else None
+    names = motion_names()
+    unknown = sorted(only - set(names)) if only is not None else []
+    if unknown:  # before the clips are read
+        ap.error(f"--clips: no motion named {', '.join(map(repr, unknown))}; there are {', '.join(names)}")
     out = output_folder(ap.prog, args.out, "reach.json") / "reach.json"
     runs = [(args.jitter_m, args.seed)]
     if args.seeds > 0:
         jitter = args.jitter_m or 1e-4
         runs = [(0.0, 0)] + [(jitter, k) for k in range(1, args.seeds + 1)]
-    only = set(args.clips.split(",")) if args.clips else None
     with one_line_errors(ap.prog):  # an unknown garment or body, a bad profile file
         garment, profile = load_garment(args.garment), load_profile(args.profile)
         body_measures(args.body)
-    all_motions = list(motions())
-    unknown = sorted(only - {name for name, _, _ in all_motions}) if only else []
-    if unknown:
-        raise SystemExit(f"bench_reach: no motion named {', '.join(unknown)}; "
-                         f"there are {', '.join(name for name, _, _ in all_motions)}")
-    rows = []
-    print("| motion | method | noise mm, seed | leg outside cm | frames > 1 cm | > 5 mm | strain median / max "
-          "| step x | corrected | beyond reach cm |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
-    for name, motion, mapping in all_motions:
-        if only is not None and name not in only:
-            continue
-        for method in args.methods.split(","):
-            for jitter_m, seed in runs:
-                r = measure(name, motion, mapping, method, garment, profile, args.body, jitter_m, seed)
-                r.update(jitter_m=jitter_m, seed=seed)
-                rows.append(r)
-                print(f"| {name} | {method} | {1e3 * jitter_m:g}, {seed} | {100 * r['leg_outside_max_m']:.1f} "
-                      f"| {r['frames_over_1cm']}/{r['frames']} | {r['frames_over_5mm']}/{r['frames']} "
-                      f"| {100 * r['strain_median']:.1f} / {100 * r['strain_max']:.1f} % | {r['step_ratio']:.2f} "
-                      f"| {100 * r['corrected_share']:.0f} % | {100 * max(r['reach_excess_m'], 0.0):.1f} |", flush=True)
+    with one_line_errors(ap.prog):  # a garment too small for a clip's body, noise that breaks a pose
+        rows = _table(args.methods.split(","), runs, only, garment, profile, args.body)
     if len(runs) > 1:
         print(f"\nover {len(runs)} runs (no noise, then {len(runs) - 1} seeds):")
         print("| motion | method | leg outside cm | frames > 1 cm | worst strain % |")
@@ -148,6 +140,27 @@ def main(argv=None) -> int:
                               "runs": [{"jitter_m": j, "seed": k} for j, k in runs], "rows": rows})
     print(f"wrote {out}")
     return 0
+
+
+def _table(methods: list[str], runs: list[tuple[float, int]], only: set[str] | None, garment, profile,
+           body: str) -> list[dict]:
+    """Each motion (those in ``only``; None: all) by each method and run (noise m, seed): its row,
+    printed as it comes."""
+    rows = []
+    print("| motion | method | noise mm, seed | leg outside cm | frames > 1 cm | > 5 mm | strain median / max "
+          "| step x | corrected | beyond reach cm |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    for name, motion, mapping in motions(only):
+        for method in methods:
+            for jitter_m, seed in runs:
+                r = measure(name, motion, mapping, method, garment, profile, body, jitter_m, seed)
+                r.update(jitter_m=jitter_m, seed=seed)
+                rows.append(r)
+                print(f"| {name} | {method} | {1e3 * jitter_m:g}, {seed} | {100 * r['leg_outside_max_m']:.1f} "
+                      f"| {r['frames_over_1cm']}/{r['frames']} | {r['frames_over_5mm']}/{r['frames']} "
+                      f"| {100 * r['strain_median']:.1f} / {100 * r['strain_max']:.1f} % | {r['step_ratio']:.2f} "
+                      f"| {100 * r['corrected_share']:.0f} % | {100 * max(r['reach_excess_m'], 0.0):.1f} |", flush=True)
+    return rows
 
 
 def _grouped(rows: list[dict]) -> dict[tuple[str, str], list[dict]]:

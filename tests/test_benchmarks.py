@@ -108,6 +108,13 @@ BAD_OPTIONS = [
     ("benchmarks.peers.__main__", "run_peer", ["--rings", "1"]),
     ("benchmarks.peers.__main__", "run_peer", ["--peers", "kitsuke-xpbd,nope"]),
     ("benchmarks.peers.__main__", "run_peer", ["--peers", ","]),
+    # each failed in the run, with numpy's or the pose check's traceback, or (--clips) exit 1 after
+    # every clip was read; --seed without noise was run without it
+    ("benchmarks.bench_reach", "motions", ["--jitter-m", "inf"]),
+    ("benchmarks.bench_reach", "motions", ["--seed", "-5", "--jitter-m", "1e-4"]),
+    ("benchmarks.bench_reach", "motions", ["--seed", "3"]),
+    ("benchmarks.bench_reach", "motions", ["--clips", "nosuch"]),
+    ("benchmarks.bench_reach", "motions", ["--clips", ","]),
 ]
 
 
@@ -127,6 +134,36 @@ def test_an_option_no_run_can_use_is_refused_before_any_work(tmp_path, capsys, m
 def test_an_unknown_garment_or_body_is_one_line(tmp_path, capsys, monkeypatch, module_name, argv):
     err = _refused(capsys, _main(monkeypatch, module_name, "motions"), [*argv, "--out", str(tmp_path / "out")])
     assert err.count("\n") == 1 and err.startswith(module_name.split(".")[-1] + ": ")
+
+
+def test_an_input_error_in_bench_reach_s_run_is_one_line(tmp_path, capsys):
+    """Noise of 5 m breaks the pose check on the first clip: a traceback, exit 1; now one line."""
+    from benchmarks.bench_reach import main
+
+    err = _refused(capsys, main, ["--jitter-m", "5", "--clips", "side_spread", "--methods", "none",
+                                  "--out", str(tmp_path / "out")])
+    assert err.count("\n") == 1 and err.startswith("bench_reach: pose: legs ") and "m long" in err, err
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("module_name", ["benchmarks.bench_cloth", "benchmarks.bench_reach"])
+def test_a_garment_too_small_for_every_clip_is_one_line(tmp_path, capsys, module_name):
+    """Too small even cut to a clip's height: a traceback from the run, exit 1; now one line."""
+    import re
+    from pathlib import Path
+
+    import kitsuke
+
+    toml = (Path(kitsuke.__file__).parent / "cloth" / "data" / "komon.toml").read_text()
+    widths = {"ushiro_haba_cm": 22, "mae_haba_cm": 16, "okumi_haba_cm": 10}  # a 96 cm hem: each field in range
+    small = tmp_path / "small.toml"
+    small.write_text(re.sub(r"(?m)^(ushiro_haba_cm|mae_haba_cm|okumi_haba_cm) = .*$",
+                            lambda m: f"{m.group(1)} = {widths[m.group(1)]}", toml))
+    main = importlib.import_module(module_name).main
+    extra = ["--seconds", "0.1", "--soak-minutes", "0"] if module_name.endswith("cloth") else ["--methods", "none"]
+    err = _refused(capsys, main, ["--garment", str(small), *extra, "--out", str(tmp_path / "out")])
+    assert err.count("\n") == 1 and "small.toml: garment too small for the body" in err, err
+    assert not (tmp_path / "out").exists()
 
 
 def test_peers_out_a_folder_or_a_json_file(tmp_path, capsys):
