@@ -167,23 +167,47 @@ def compare(kitsuke_m: np.ndarray, names: tuple[str, ...], blender: dict) -> dic
             "missing_in_blender": [n for n in names if n not in index]}
 
 
+def _no_bpy(bpy_python: str) -> str | None:
+    """Why ``bpy_python`` cannot import bpy, in a few words, or None when it can."""
+    try:
+        proc = subprocess.run([bpy_python, "-c", "import bpy"], capture_output=True, text=True, timeout=120,
+                              check=False)
+    except OSError as exc:  # not there, not executable
+        return f"cannot run it ({exc.strerror or exc})"
+    except subprocess.TimeoutExpired:
+        return "'import bpy' did not finish in 120 s"
+    if proc.returncode != 0:
+        last = (proc.stderr.strip().splitlines() or [f"exit status {proc.returncode}"])[-1]
+        return f"cannot import bpy ({last})"
+    return None
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="blender_check", description=__doc__.splitlines()[0])
     ap.add_argument("--bpy", required=True, help="python interpreter with bpy (its own venv)")
-    ap.add_argument("--out", default="out/bench")
+    ap.add_argument("--out", default="out/bench",
+                    help="folder for blender_check.json (default out/bench, from where it runs)")
     ap.add_argument("--data", default=str(MOCAP), help="folder of .bvh clips")
     ap.add_argument("--work", default="/tmp/blendercheck", help="corrected clips and Blender's positions")
     args = ap.parse_args(argv)
     out = output_folder(ap.prog, args.out, "blender_check.json") / "blender_check.json"
     work = output_folder(ap.prog, args.work)
+    data = Path(args.data)
+    clips = sorted(data.glob("*.bvh")) if data.is_dir() else []
+    if not clips:  # before the work folder is made: it was left empty, exit 1
+        why = "no .bvh clips in it" if data.is_dir() else ("is a file, not a folder" if data.exists() else
+                                                          "no such folder")
+        print(f"{ap.prog}: --data {data}: {why}", file=sys.stderr)
+        return 2
+    why = _no_bpy(args.bpy)
+    if why:  # before the clips are corrected: a traceback came after them, the corrected files left
+        print(f"{ap.prog}: --bpy {args.bpy}: {why}", file=sys.stderr)
+        return 2
     try:
         work.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         print(f"{ap.prog}: {work}: cannot make the folder ({exc.strerror or exc})", file=sys.stderr)
         return 2
-    clips = sorted(Path(args.data).glob("*.bvh"))
-    if not clips:
-        raise SystemExit(f"no .bvh clips in {args.data}")
 
     files = []  # (clip name, kind, path, BvhClip), raw then corrected
     full_rows = []  # the same for the clips also written with --positions full

@@ -79,6 +79,25 @@ def test_blender_check_refuses_out_and_work_before_any_work(tmp_path, capsys):
     assert sorted(tmp_path.iterdir()) == [a_file]
 
 
+@pytest.mark.parametrize("argv, expect", [
+    # a traceback after 15 s of corrections, the corrected clips left in --work
+    (["--bpy", "/nonexistent/python"], "--bpy /nonexistent/python: cannot run it (No such file or directory)"),
+    (["--bpy", sys.executable], "cannot import bpy (ModuleNotFoundError: No module named 'bpy')"),
+    # "no .bvh clips in ..." and exit 1, an empty --work folder made
+    (["--bpy", sys.executable, "--data", "{tmp}/none"], "--data {tmp}/none: no such folder"),
+    (["--bpy", sys.executable, "--data", "{tmp}"], "--data {tmp}: no .bvh clips in it"),
+])
+def test_blender_check_refuses_bpy_and_data_before_any_work(tmp_path, capsys, monkeypatch, argv, expect):
+    import benchmarks.blender_check as check
+
+    monkeypatch.setattr(check, "correct", _ran)
+    argv = [a.replace("{tmp}", str(tmp_path)) for a in argv]
+    assert check.main([*argv, "--out", str(tmp_path / "out"), "--work", str(tmp_path / "work")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and expect.replace("{tmp}", str(tmp_path)) in err, err
+    assert list(tmp_path.iterdir()) == []
+
+
 @pytest.mark.parametrize("script", ["bench_correction.py", "bench_render.py"])
 def test_run_as_a_file_as_make_bench_does(tmp_path, script):
     """``make bench`` runs these two as files: the shared ``benchmarks`` module must import."""
