@@ -19,11 +19,13 @@ import kitsuke
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("photo", help="a JPEG or PNG with one person in full view")
-    parser.add_argument("-o", "--output", default="out/example_photo.png", help="the PNG to write")
+    parser.add_argument("-o", "--output", default="out/example_photo.png", help="the picture to write, .png or .jpg")
     parser.add_argument("--garment", default="komon", help="komon, furisode, yukata or a TOML file")
+    parser.add_argument("--tailor", action="store_true",
+                        help="cut the garment to the person's height (for a person it is too small for)")
     args = parser.parse_args(argv)
 
-    options = kitsuke.TryOnOptions(garment=args.garment, compare=True)
+    options = kitsuke.TryOnOptions(garment=args.garment, compare=True, tailor=args.tailor)
     try:
         frame = kitsuke.dress_image(args.photo, args.output, options)
     except kitsuke.KitsukeInputError as exc:  # no person in view, an unreadable file: one line

@@ -81,8 +81,10 @@ def test_bad_fields_get_one_message_each(old, new, expect):
 
 
 def test_missing_garment_file_names_the_presets(tmp_path):
-    with pytest.raises(KitsukeInputError, match="presets: komon"):
+    with pytest.raises(KitsukeInputError, match="no such garment file \\(presets: komon"):
         load_garment(tmp_path / "nope.toml")
+    with pytest.raises(KitsukeInputError, match="a folder, not a garment file \\(presets: komon"):
+        load_garment(tmp_path)  # there: "no such garment file" sent the user looking
 
 
 def test_garment_too_small_for_the_body():
@@ -95,6 +97,15 @@ def test_garment_too_small_for_the_body():
     with pytest.raises(KitsukeInputError, match="too small for the body: hem width"):
         check_fit(small, body, RestBody.standard(body.measures))
     check_fit(load_garment("komon"), body, RestBody.standard(body.measures))  # the real one fits
+
+
+def test_a_measure_just_short_is_shown_with_the_decimals_that_tell_it_from_the_need():
+    """A 99.6 cm hem against 100.0 cm needed read "100 cm < 100 cm needed"."""
+    from kitsuke.cloth.simulation import _cm_below
+
+    assert _cm_below(0.96, 1.21) == "96 cm < 121 cm"
+    assert _cm_below(0.996, 1.0004) == "99.6 cm < 100.0 cm"
+    assert _cm_below(0.99961, 0.99964) == "99.961 cm < 99.964 cm"
 
 
 def test_tailored_scales_every_measure_and_keeps_the_fabric():

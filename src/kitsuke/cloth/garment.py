@@ -229,6 +229,8 @@ def load_garment(name_or_path: str | os.PathLike = "komon") -> Garment:
         raw = resources.files("kitsuke.cloth").joinpath(f"data/{name_or_path}.toml").read_bytes()
         return garment_from_toml(raw.decode("utf-8"), f"{name_or_path} (preset)", hashlib.sha256(raw).hexdigest())
     path = Path(name_or_path)
+    if path.is_dir():  # it is there: "no such garment file" sent the user looking for it
+        raise KitsukeInputError(str(path), f"a folder, not a garment file (presets: {', '.join(PRESETS)})")
     if not path.is_file():
         raise KitsukeInputError(str(path), f"no such garment file (presets: {', '.join(PRESETS)})")
     text = read_text_file(path, "garment file")  # its checks first: a file it refuses is not hashed

@@ -269,16 +269,26 @@ def check_fit(garment: Garment, body: CollisionBody, rest: RestBody, hint: str =
     if garment.hem_width_m < need:
         raise KitsukeInputError(
             garment.source,
-            f"garment too small for the body: hem width {garment.hem_width_m * 100:.0f} cm "
-            f"< {need * 100:.0f} cm needed to wrap hips of {body.measures.hip_m * 100:.0f} cm{hint}",
+            f"garment too small for the body: hem width {_cm_below(garment.hem_width_m, need)} "
+            f"needed to wrap hips of {body.measures.hip_m * 100:.0f} cm{hint}",
         )
     length = float(rest.shoulder_l_m[1]) - rest.hem_y_m
     if garment.mitake_m < length:
         raise KitsukeInputError(
             garment.source,
-            f"garment too small for the body: mitake {garment.mitake_m * 100:.0f} cm "
-            f"< {length * 100:.0f} cm from shoulder to hem{hint}",
+            f"garment too small for the body: mitake {_cm_below(garment.mitake_m, length)} "
+            f"from shoulder to hem{hint}",
         )
+
+
+def _cm_below(have_m: float, need_m: float) -> str:
+    """``"96 cm < 121 cm"``, with as many decimals as make the two differ (a 99.6 cm hem read
+    "100 cm < 100 cm needed")."""
+    for digits in range(4):
+        have, need = f"{have_m * 100:.{digits}f}", f"{need_m * 100:.{digits}f}"
+        if have != need:
+            break
+    return f"{have} cm < {need} cm"
 
 
 def _frame_of(kp: np.ndarray, up: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
