@@ -62,7 +62,7 @@ def heartbeat(what: str, every_s: float = HEARTBEAT_S) -> Iterator[None]:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="bench_acquisition", description=__doc__.splitlines()[0])
-    ap.add_argument("--out", default="out/bench")
+    ap.add_argument("--out", default="out/bench", help="folder for bench_acquisition.json (default out/bench, from where it runs)")
     ap.add_argument("--workers", type=positive_int, default=os.cpu_count())
     args = ap.parse_args(argv)
     out = output_folder(ap.prog, args.out, "bench_acquisition.json") / "bench_acquisition.json"

@@ -104,8 +104,8 @@ def stream_times_us(corrector, lowers, cpu: list | None = None) -> np.ndarray:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="bench_correction", description=__doc__.splitlines()[0])
-    ap.add_argument("--out", default="out/bench")
-    ap.add_argument("--repeats", type=positive_int, default=5)
+    ap.add_argument("--out", default="out/bench", help="folder for bench_correction.json (default out/bench, from where it runs)")
+    ap.add_argument("--repeats", type=positive_int, default=5, help="timed passes over the clips; the best is kept (default 5)")
     args = ap.parse_args(argv)
     out = output_folder(ap.prog, args.out, "bench_correction.json") / "bench_correction.json"
     profile = load_profile()

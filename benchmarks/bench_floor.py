@@ -93,7 +93,7 @@ def _toe_row(lower, corrected: np.ndarray) -> dict | None:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="bench_floor", description=__doc__.splitlines()[0])
-    ap.add_argument("--out", default="out/bench")
+    ap.add_argument("--out", default="out/bench", help="folder for floor.json (default out/bench, from where it runs)")
     args = ap.parse_args(argv)
     out = output_folder(ap.prog, args.out, "floor.json") / "floor.json"
     profile = load_profile()

@@ -97,11 +97,18 @@ def run_threaded(video: Path, options: TryOnOptions, live: bool, stages: int) ->
     return {**stats.summary(), "skipped_at_source": source.dropped}  # realtime: frames a frame period late
 
 
+MIN_FRAMES = 30  # a second: TryOn calibrates on its first 15 frames with the legs in view, dressing none
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="bench_live", description=__doc__.splitlines()[0])
-    ap.add_argument("--frames", type=positive_int, default=240, help="video length (30 fps)")
-    ap.add_argument("--out", default="out/bench", help="folder for live.json")
+    ap.add_argument("--frames", type=positive_int, default=240,
+                    help=f"video length (30 fps; default 240, at least {MIN_FRAMES})")
+    ap.add_argument("--out", default="out/bench", help="folder for live.json (default out/bench, from where it runs)")
     args = ap.parse_args(argv)
+    if args.frames < MIN_FRAMES:  # 5 frames timed none dressed, and printed the ratios of that
+        ap.error(f"--frames {args.frames}: at least {MIN_FRAMES}; the first 15 calibrate, and a frame dressed "
+                 "takes the cloth's start-up")
     path = output_folder(ap.prog, args.out, "live.json") / "live.json"
     options = TryOnOptions(mirror=True)
     with tempfile.TemporaryDirectory() as tmp:

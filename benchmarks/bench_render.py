@@ -145,8 +145,8 @@ def bench_size(ctx, width: int, height: int, poses, faces, uv, repeats: int, per
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="bench_render", description=__doc__.splitlines()[0])
-    ap.add_argument("--out", default="out/bench")
-    ap.add_argument("--repeats", type=positive_int, default=9)
+    ap.add_argument("--out", default="out/bench", help="folder for bench_render.json (default out/bench, from where it runs)")
+    ap.add_argument("--repeats", type=positive_int, default=9, help="timed passes; the best is kept (default 9)")
     ap.add_argument("--frames", type=positive_int, default=12, help="frames per timed repeat")
     args = ap.parse_args(argv)
     path = output_folder(ap.prog, args.out, "bench_render.json") / "bench_render.json"

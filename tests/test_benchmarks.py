@@ -112,6 +112,7 @@ def test_run_as_a_file_as_make_bench_does(tmp_path, script):
 BAD_OPTIONS = [
     ("benchmarks.bench_live", "make_video", ["--frames", "0"]),
     ("benchmarks.bench_live", "make_video", ["--frames", "-3"]),
+    ("benchmarks.bench_live", "make_video", ["--frames", "5"]),  # none dressed, its ratios printed
     ("benchmarks.bench_correction", "load_profile", ["--repeats", "0"]),
     ("benchmarks.bench_render", "cloth_poses", ["--frames", "0"]),
     ("benchmarks.bench_cloth", "load_garment", ["--seconds", "nan"]),
