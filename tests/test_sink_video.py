@@ -147,7 +147,9 @@ def test_ffmpegs_own_error_lines_are_kept_for_kitsukes_line(tmp_path):
         import sys
         import numpy as np
         from kitsuke.errors import KitsukeInputError
+        from kitsuke.sink import video as video_module
         from kitsuke.sink.video import VideoWriter
+        video_module.h264_size_problem = lambda w, h: None  # its own refusal of this size let through, for ffmpeg's
         try:
             with VideoWriter({str(tmp_path / "wide.mp4")!r}, fps=30, size=(65536, 2)) as video:
                 for _ in range(200):
