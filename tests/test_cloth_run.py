@@ -200,6 +200,7 @@ def test_summary_by_hand():
         "sleeve_strain": 0.009,
         "strain_limit": 0.03,
         "max_leg_outside_m": 0.006,
+        "max_leg_outside_frame": 1,
         "frames_outside_5mm": 2,  # 0.006 and 0.0051; 0.005 itself is not over
         "resets": 1,
         "redresses": 2,

@@ -154,10 +154,15 @@ def test_mesh_in_an_unknown_format_leaves_nothing(run, tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
-@pytest.mark.parametrize("n, columns", [(2, 2), (4, 3)])  # at most one column per frame (3 here)
-def test_preview_size_is_front_and_side_per_picked_frame(run, tmp_path, n, columns):
+@pytest.mark.parametrize("n", [1, 2, 4])  # at most one column per frame (3 here)
+def test_preview_size_is_front_and_side_per_picked_frame(run, tmp_path, n):
+    """n spread over the clip and the worst strain's frame with them (the default preview showed
+    four frames, each legs out 0.0 cm, of a run that printed 6.0 cm at another)."""
     write_preview(run, tmp_path / "p.png", n=n)
     img = iio.imread(tmp_path / "p.png")
+    spread = set(np.linspace(0, 2, min(n, 3)).round().astype(int).tolist())
+    columns = len(spread | {run.summary()["max_strain_frame"]})
+    assert run.summary()["max_strain"] > 0 and (n > 1 or columns == 2)  # frame 0 alone, the worst beside it
     assert img.shape[:2] == (round(6.4 * 90), round(3.2 * columns * 90))  # figsize x dpi 90
     assert img[..., :3].std() > 10  # something is drawn
     assert [p.name for p in tmp_path.iterdir()] == ["p.png"]

@@ -516,7 +516,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         f"{args.input}: {_frames(s['frames'])}, garment {garment.name}, method {args.method}: "
         f"skirt strain max {s['max_strain'] * 100:.1f} % at simulated frame {s['max_strain_frame']} (the fabric's limit "
         f"{s['strain_limit'] * 100:.1f} %, over it on {_frames(s['frames_over_strain_limit'])}), leg outside max "
-        f"{s['max_leg_outside_m'] * 100:.1f} cm ({_frames(s['frames_outside_5mm'])} over 5 mm), "
+        f"{s['max_leg_outside_m'] * 100:.1f} cm at simulated frame {s['max_leg_outside_frame']} "
+        f"({_frames(s['frames_outside_5mm'])} over 5 mm), "
         f"resets {s['resets']}, skirt re-dressed {s['redresses']}, {s['ms_per_frame_median']:.1f} ms a frame; "
         f"wrote {out}/"
     )

@@ -62,6 +62,7 @@ class ClothRun:
             "sleeve_strain": float(max((x.sleeve_strain for x in d), default=0.0)),
             "strain_limit": d[0].strain_limit if d else None,
             "max_leg_outside_m": float(out.max()) if len(d) else 0.0,
+            "max_leg_outside_frame": int(out.argmax()) if len(d) else None,  # a simulated-frame index
             "frames_outside_5mm": int((out > 0.005).sum()),
             "resets": int(sum(x.reset for x in d)),
             "redresses": int(sum(x.redressed for x in d)),

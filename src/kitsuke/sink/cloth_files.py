@@ -149,7 +149,8 @@ def write_preview(
         The simulated clip.
     n
         How many frames, spread over the clip, when ``picks`` is None (no more than the clip
-        has); one column each, the front view above the side view.
+        has), and with them the frame of the worst legs outside and that of the worst strain
+        (where above 0), titled as such; one column each, the front view above the side view.
     picks
         Simulated-frame indices (30 fps, as ``--mesh-frames``) to show instead, in that
         order; each title gives the index and the source frame it was.
@@ -163,8 +164,15 @@ def write_preview(
     # the floor the feet stand on, as a render frames it: a clip with its origin at the hips had
     # its skirt squashed against the bottom of a 0-1.7 m axis
     floor_m = 0.0 if keypoints_m is None else floor_framed_m(keypoints_m)
-    if picks is None:
+    worst = {}  # frame -> what it is the worst of, for the default picks' titles
+    if picks is None:  # spread over the clip, and the frames the summary's worst figures are of
         picks = np.linspace(0, len(run.frames) - 1, min(n, len(run.frames))).round().astype(int).tolist()
+        s = run.summary()
+        for key, what, value in (("max_leg_outside_frame", "legs out", s["max_leg_outside_m"]),
+                                 ("max_strain_frame", "strain", s["max_strain"])):
+            if s[key] is not None and value > 0.0:
+                worst.setdefault(s[key], []).append(what)
+        picks = sorted(set(picks) | set(worst))
     bad = [k for k in picks if not 0 <= k < len(run.frames)]
     if bad:
         raise ValueError(f"write_preview: frames {bad} outside 0..{len(run.frames) - 1}")
@@ -176,7 +184,8 @@ def write_preview(
             centre = x.mean(axis=0)
             for row, (a, label, across) in enumerate(((0, "front", "X (m)"), (2, "side", "Z (m)"))):
                 ax = axes[row, j]
-                panel = (f"frame {k} (source {run.frames[k]}), {label}\n"
+                mark = f" - worst {' and '.join(worst[k])}" if k in worst else ""
+                panel = (f"frame {k} (source {run.frames[k]}), {label}{mark}\n"
                          f"strain {d.max_strain * 100:.1f} %, legs out {d.leg_outside_m * 100:.1f} cm")
                 cloth_panel(ax, x[:, a] - centre[a], x[:, 1], colours, panel, 0.7, 1.7, 8, across, floor_m)
                 if keypoints_m is not None:
