@@ -204,3 +204,22 @@ def test_a_leg_reaching_far_out_is_kept_in_its_panel(read_clip, name, view, low,
         assert 0 <= view_camera(view, kp, w, h, **{look[0]: offset}).project(kp[None, KP[joint]])[0, 0] <= w
     bow = read_clip("bandai_bow_normal_001")
     assert look[1]([corrected_pose(bow.motion, bow.mapping, None)]) == 0.0
+
+
+def test_the_zori_follows_a_tilted_foot(lifted):
+    """The sole was held level at the foot's lower end: under a lifted leg's toe-up tabi it came
+    away from the foot, a bar under the heel. Each end now sits under its end of the tabi."""
+    _, out = lifted
+    kp, sim = out["raw"]  # the front lift at its peak: the right foot well off the floor, toe up
+    ankle, toe = kp[KP["ankle_r"]], kp[KP["toe_r"]]
+    assert toe[1] - ankle[1] > 0.05 and ankle[1] > 0.2, (ankle, toe)
+    tabi, zori = (layer for layer in body_layers(kp, sim.body, parts=("tabi", "zori")))
+    right = lambda v: v[np.linalg.norm(v - ankle, axis=1) < 0.3]  # the right foot's vertices
+    sole, sock = right(zori.vertices_m), right(tabi.vertices_m)
+    along = toe - ankle
+    along[1] = 0.0
+    along /= np.linalg.norm(along)
+    s = (sole - ankle) @ along
+    rise = np.polyfit(s, sole[:, 1], 1)[0]  # the sole's height per metre along the foot
+    assert rise > 0.2, rise  # tilted up toward the toe as the tabi is (0 when held level)
+    assert sole[:, 1].max() > sock[:, 1].min()  # touching the tabi, not a bar below it

@@ -131,7 +131,9 @@ def body_layers(keypoints_m: np.ndarray, body: CollisionBody, prefix: str = "",
             tabi.append(capsule_mesh(heel, toe, 0.035, 14, 8))
             tabi.append(capsule_mesh(a - 0.05 * up, a + 0.06 * up, 0.038, 14, 6))
             sole_h, sole_t = heel - 0.01 * foot, toe + 0.02 * foot
-            sole_h[1] = sole_t[1] = max(min(heel[1], toe[1]) - 0.03, 0.008)
+            # each end under its end of the tabi: held level at the lower end, the sole came away
+            # from a foot that tilts (a lifted leg's toe up), a bar under the heel
+            sole_h[1], sole_t[1] = max(heel[1] - 0.03, 0.008), max(toe[1] - 0.03, 0.008)
             zori.append(capsule_mesh(sole_h, sole_t, 0.012, 12, 6))
         out["tabi"] = mk("tabi", tabi, "#f4f4f0", wrap=0.4)
         out["zori"] = mk("zori", zori, "#6b4a2f")
