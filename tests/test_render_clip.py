@@ -203,8 +203,10 @@ def test_clip_tiles_views_by_variants_into_an_mp4(komon, lift, look, renderer, g
     for i, v in enumerate(vs):  # each simulation stands at the last frame
         assert v.sim.frames == 3
         for j, view in enumerate(("front", "side")):
+            # where the raw leg is drawn pale over the corrected one, the label says so
+            name = f"{v.label} - {view}" + (" (pale: the raw leg)" if v.ghost is not None else "")
             panel = label(render_panel(renderer, v, 2, view, look, "ghost", t_s=2 / 30, ahead_m=ahead, aside_m=aside),
-                          f"{v.label} - {view}", right=view == "side" and ahead > 0.0)
+                          name, right=view == "side" and ahead > 0.0)
             np.testing.assert_array_equal(key[j * H:(j + 1) * H, i * W:(i + 1) * W], panel, err_msg=f"{v.label} {view}")
     last = read_video_frames(out)[-1].astype(int)
     assert np.abs(last - key).mean() < 3.0  # H.264 at CRF 18
@@ -296,18 +298,25 @@ def test_a_label_too_long_even_at_8_px_is_broken_into_lines():
     assert abs(len(ink) - len(wide_8px)) < 0.2 * len(wide_8px)
 
 
-def test_a_clip_s_title_is_drawn_at_the_foot_of_its_frames(komon, lift, tmp_path):
+def test_a_clip_s_title_is_drawn_on_a_bar_under_its_frames(komon, lift, tmp_path):
     """The demo's video ran its two motions one after the other with nothing to say which was
-    playing: each now names itself at the foot of its frames and key frames, at a panel's size."""
+    playing: each names itself under its frames and key frames, at a panel label's size, on a bar
+    of its own (drawn over the panels' foot, it covered the side view's feet)."""
+    from kitsuke.render.clip import caption_bar_px
+
     raw, _, _ = lift
-    frames = {}
+    frames, stats = {}, {}
     for title in ("", "paper, figure 5"):
         vs = [Variant("a", raw, ClothSimulation.build(komon, raw, **COARSE))]
-        render_clip(vs, komon, tmp_path / f"t{len(title)}.mp4", size_px=(96, 120), feedback="none",
-                    keyframes=(1,), keyframe_dir=tmp_path / f"k{len(title)}", title=title)
+        stats[title] = render_clip(vs, komon, tmp_path / f"t{len(title)}.mp4", size_px=(96, 120), feedback="none",
+                                   keyframes=(1,), keyframe_dir=tmp_path / f"k{len(title)}", title=title)
         frames[title] = read_image(tmp_path / f"k{len(title)}" / "frame_00001.png").image.astype(int)
-    changed = np.argwhere(np.abs(frames["paper, figure 5"] - frames[""]).sum(axis=2) > 0)
-    assert len(changed) > 50 and changed[:, 0].min() > 120 // 2  # in the lower half only: at the foot
+    bar = caption_bar_px(120)
+    assert bar % 2 == 0 and frames["paper, figure 5"].shape == (120 + bar, 96, 3) and frames[""].shape == (120, 96, 3)
+    info = probe_video(tmp_path / "t15.mp4")
+    assert stats["paper, figure 5"].size_px == (96, 120 + bar) == (info.width_px, info.height_px)
+    np.testing.assert_array_equal(frames["paper, figure 5"][:120], frames[""])  # the panels untouched
+    assert (frames["paper, figure 5"][120:] > 200).all(axis=2).sum() > 30  # white letters on the bar
 
 
 def test_a_label_at_the_right_is_the_left_one_moved():

@@ -391,14 +391,14 @@ def _demo_video(profile, garment_name: str, video_path: Path, out: Path) -> dict
     from kitsuke.cloth.run import corrected_pose, corrected_run
     from kitsuke.cloth.simulation import ClothSimulation
     from kitsuke.experiment.paper_motions import PAPER_MOTIONS, paper_clip
-    from kitsuke.render.clip import Variant, render_clip
+    from kitsuke.render.clip import Variant, caption_bar_px, render_clip
     from kitsuke.sink.video import VideoWriter
 
     garment = load_garment(garment_name)
     panel = (360, 450)
     figures = {}
     t0 = time.perf_counter()
-    with VideoWriter(video_path, 30.0, (2 * panel[0], 2 * panel[1])) as video:
+    with VideoWriter(video_path, 30.0, (2 * panel[0], 2 * panel[1] + caption_bar_px(panel[1]))) as video:
         for name in PAPER_MOTIONS:
             clip = paper_clip(name)
             motion, mapping = clip.motion, clip.mapping

@@ -157,6 +157,31 @@ def _blend(base: np.ndarray, layer_rgba: np.ndarray, alpha: float) -> None:
     base[m] = ((1 - alpha) * base[m] + alpha * layer_rgba[m, :3]).astype(np.uint8)
 
 
+CAPTION_RGB = (32, 32, 32)  # the bar under a titled clip's frames
+
+
+def caption_bar_px(panel_height_px: int) -> int:
+    """Height of the bar ``render_clip`` puts under each frame of a titled clip, pixels (even, for
+    H.264): a panel label's letters (a 32nd of the panel's height) with their box and margins."""
+    coverage, _, y0 = _label_mask("Agjpqy", max(11, panel_height_px // 32))  # ascenders and descenders
+    return 2 * -(-(coverage.shape[0] + 2 * y0) // 2)
+
+
+def caption_bar(text: str, width_px: int, panel_height_px: int) -> np.ndarray:
+    """(``caption_bar_px``, width_px, 3) uint8: ``text`` on a dark bar, at a panel label's size."""
+    bar = np.empty((caption_bar_px(panel_height_px), width_px, 3), np.uint8)
+    bar[:] = CAPTION_RGB
+    return label(bar, text, size_px=max(11, panel_height_px // 32))
+
+
+def _panel_label(variant: Variant, view: str, f: int, feedback: str) -> str:
+    """``corrected - front``, and what the pale legs are where the ghost is drawn: a nearly
+    opaque raw leg out of the skirt, with nothing on the frame to say so, read as a leg out."""
+    ghosted = (feedback == "ghost" and variant.ghost is not None and variant.needed is not None
+               and bool(variant.needed[f]))
+    return f"{variant.label} - {view}" + (" (pale: the raw leg)" if ghosted else "")
+
+
 def render_panel(
     renderer: Renderer, variant: Variant, f: int, view: str, look: Look, feedback: str,
     profile: ConstraintProfile | None = None, t_s: float = 0.0, skeleton: bool = False, top_m: float | None = None,
@@ -219,7 +244,8 @@ def render_clip(
     Rows are views, columns variants; each panel ``size_px`` (W, H). The
     MP4 is written to a temporary name and renamed when complete; pass an
     open ``video`` (then ``out_path`` is ignored, and the video's own rate holds) to append
-    several clips, each with its ``title`` at the foot of every frame (and key frame). One
+    several clips, each with its ``title`` on a bar under every frame (and key frame),
+    ``caption_bar_px`` high. One
     video frame is written per pose frame, at ``fps`` frames per second (None: the poses' own
     rate, 1 / ``frame_time_s``, so that the video plays at the motion's speed), which also
     clocks the orbit view's turn.
@@ -241,7 +267,7 @@ def render_clip(
     floor_m = frame_floor_m([v.pose for v in variants])
     worst = {v.label: 0.0 for v in variants}
     t0 = time.perf_counter()
-    size = (w * len(variants), h * len(views))
+    size = (w * len(variants), h * len(views) + (caption_bar_px(h) if title else 0))
     rate = 1.0 / variants[0].pose.frame_time_s if fps is None else fps  # also the orbit camera's clock
     try:  # released on an error too: a failed render leaks no context
         with (VideoWriter(out_path, rate, size) if video is None else contextlib.nullcontext(video)) as writer:
@@ -253,11 +279,13 @@ def render_clip(
                 for view in views:
                     panels = [label(render_panel(renderer, v, f, view, look, feedback, debug_profile, f / rate, skeleton,
                                                  top_m, ahead_m, floor_m, aside_m),
-                                    f"{v.label} - {view}", right=view == "side" and ahead_m > 0.0) for v in variants]
+                                    _panel_label(v, view, f, feedback), right=view == "side" and ahead_m > 0.0)
+                              for v in variants]
                     rows.append(np.concatenate(panels, axis=1))
                 frame = np.concatenate(rows, axis=0)
-                if title:  # which clip is playing, where several run in one video: a panel's label's size
-                    frame = label(frame, title, bottom=True, size_px=max(11, h // 32))
+                if title:  # which clip is playing, where several run in one video; under the panels, not
+                    # over them: at their foot it covered the side view's feet
+                    frame = np.concatenate([frame, caption_bar(title, frame.shape[1], h)], axis=0)
                 writer.write(frame)
                 if keyframe_dir is not None and f in keyframes:
                     write_png(Path(keyframe_dir) / f"frame_{f:05d}.png", frame)
@@ -265,4 +293,4 @@ def render_clip(
         renderer.release()
         ctx.release()
     seconds = time.perf_counter() - t0
-    return ClipStats(n, (w * len(variants), h * len(views)), seconds, 1000.0 * seconds / max(n, 1), worst)
+    return ClipStats(n, size, seconds, 1000.0 * seconds / max(n, 1), worst)
