@@ -17,6 +17,7 @@ from kitsuke.experiment.paper_motions import paper_motion
 from kitsuke.render import clip as clip_module
 from kitsuke.render.clip import (
     FEEDBACK,
+    GHOST_KEY,
     ClipStats,
     Variant,
     background,
@@ -135,7 +136,9 @@ def test_panel_is_the_dressed_body_on_the_backdrop(renderer, built, look):
 
 def test_ghost_is_drawn_only_where_the_correction_acted(renderer, built, look):
     """Feedback "ghost": the raw legs laid over the corrected panel on corrected frames, only within
-    the ghost's own silhouette; on a frame the correction left alone, the panel is as with "none"."""
+    the ghost's own silhouette and the key at the foot saying what they are (a pale leg out of the
+    skirt with nothing to say so read as a leg out); on a frame the correction left alone, the
+    panel is as with "none"."""
     cor = built[1]
     plain = render_panel(renderer, cor, 0, "side", look, "none")
     ghosted = render_panel(renderer, cor, 0, "side", look, "ghost")
@@ -144,7 +147,9 @@ def test_ghost_is_drawn_only_where_the_correction_acted(renderer, built, look):
     cam = view_camera("side", cor.pose.keypoints_m[0], W, H)
     ghost_legs = body_layers(cor.ghost.keypoints_m[0], cor.sim.body, prefix="ghost_")[0]
     silhouette = renderer.render([ghost_legs], cam)[..., 3] > 0
-    assert not (changed & ~silhouette).any()
+    keyed = (label(plain, GHOST_KEY, bottom=True, right=True) != plain).any(axis=2)
+    assert keyed.sum() > 50 and (changed & keyed).sum() == keyed.sum()  # the key is there
+    assert not (changed & ~silhouette & ~keyed).any()
     untouched = replace(cor, needed=np.zeros(len(FRAMES), bool))
     np.testing.assert_array_equal(render_panel(renderer, untouched, 0, "side", look, "ghost"), plain)
     no_ghost = replace(cor, ghost=None)
@@ -203,10 +208,8 @@ def test_clip_tiles_views_by_variants_into_an_mp4(komon, lift, look, renderer, g
     for i, v in enumerate(vs):  # each simulation stands at the last frame
         assert v.sim.frames == 3
         for j, view in enumerate(("front", "side")):
-            # where the raw leg is drawn pale over the corrected one, the label says so
-            name = f"{v.label} - {view}" + (" (pale: the raw leg)" if v.ghost is not None else "")
             panel = label(render_panel(renderer, v, 2, view, look, "ghost", t_s=2 / 30, ahead_m=ahead, aside_m=aside),
-                          name, right=view == "side" and ahead > 0.0)
+                          f"{v.label} - {view}", right=view == "side" and ahead > 0.0)
             np.testing.assert_array_equal(key[j * H:(j + 1) * H, i * W:(i + 1) * W], panel, err_msg=f"{v.label} {view}")
     last = read_video_frames(out)[-1].astype(int)
     assert np.abs(last - key).mean() < 3.0  # H.264 at CRF 18

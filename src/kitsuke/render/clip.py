@@ -157,6 +157,7 @@ def _blend(base: np.ndarray, layer_rgba: np.ndarray, alpha: float) -> None:
     base[m] = ((1 - alpha) * base[m] + alpha * layer_rgba[m, :3]).astype(np.uint8)
 
 
+GHOST_KEY = "pale: the raw leg"  # at the foot of a panel where the ghost is drawn (not with the debug key)
 CAPTION_RGB = (32, 32, 32)  # the bar under a titled clip's frames
 
 
@@ -172,14 +173,6 @@ def caption_bar(text: str, width_px: int, panel_height_px: int) -> np.ndarray:
     bar = np.empty((caption_bar_px(panel_height_px), width_px, 3), np.uint8)
     bar[:] = CAPTION_RGB
     return label(bar, text, size_px=max(11, panel_height_px // 32))
-
-
-def _panel_label(variant: Variant, view: str, f: int, feedback: str) -> str:
-    """``corrected - front``, and what the pale legs are where the ghost is drawn: a nearly
-    opaque raw leg out of the skirt, with nothing on the frame to say so, read as a leg out."""
-    ghosted = (feedback == "ghost" and variant.ghost is not None and variant.needed is not None
-               and bool(variant.needed[f]))
-    return f"{variant.label} - {view}" + (" (pale: the raw leg)" if ghosted else "")
 
 
 def render_panel(
@@ -215,6 +208,8 @@ def render_panel(
         raw = variant.ghost.keypoints_m[f] + [0.0, kp[KP["pelvis"], 1] - variant.ghost.keypoints_m[f][KP["pelvis"], 1], 0.0]
         ghost = body_layers(raw, variant.sim.body, prefix="ghost_")[0]
         _blend(img, renderer.render([ghost], cam), GHOST_ALPHA)
+        if profile is None:  # a raw leg out of the skirt, nothing on the frame to say so, read as a leg out
+            img = label(img, GHOST_KEY, bottom=True, right=True)  # the floor's corner: the label's is the head's
     if skeleton:
         _blend(img, renderer.render([skeleton_layer(kp)], cam), 1.0)
     if profile is not None:  # the floor drawing's key, where the panel's name is at the top
@@ -279,8 +274,7 @@ def render_clip(
                 for view in views:
                     panels = [label(render_panel(renderer, v, f, view, look, feedback, debug_profile, f / rate, skeleton,
                                                  top_m, ahead_m, floor_m, aside_m),
-                                    _panel_label(v, view, f, feedback), right=view == "side" and ahead_m > 0.0)
-                              for v in variants]
+                                    f"{v.label} - {view}", right=view == "side" and ahead_m > 0.0) for v in variants]
                     rows.append(np.concatenate(panels, axis=1))
                 frame = np.concatenate(rows, axis=0)
                 if title:  # which clip is playing, where several run in one video; under the panels, not
