@@ -174,3 +174,23 @@ def test_heights_drawn_as_written_are_raised_and_turned_above_their_floors(lifte
     assert (np.minimum(alone["paper r"], alone["paper l"]) < floor - 1e-4).any()  # the corrector's own toe dips under
     with pytest.raises(ValueError, match="2 floor fixes for 1 results"):
         plots.plot_heights(lower, [result], "never.png", fixes=[fix, fix])
+
+
+def test_floor_marks_where_each_joint_starts_and_keeps_its_legend_off_the_panels(lifted, profile):
+    """The front lift's left knee stands still: its path was a line of no length, drawn as nothing.
+    Each joint's first frame is now a mark; the legend, which covered raw paths inside the
+    panels, is one under them; the lateral axis says which side is +."""
+    from matplotlib.figure import Figure
+
+    from kitsuke.core.lower_body import KNEE, PELVIS
+
+    lower, result = lifted
+    fig = Figure(figsize=(10, 9.5))
+    axes = fig.subplots(2, 2)
+    plots._draw_floor(fig, axes, lower, [result], profile, "")
+    marks = [line for line in axes[1, 0].lines if line.get_marker() == "o"]
+    start = plots._body(lower.positions_m, lower.positions_m[:, KNEE["l"]] - lower.positions_m[:, PELVIS])[0]
+    assert any(np.allclose([m.get_xdata()[0], m.get_ydata()[0]], start) for m in marks), marks
+    assert all(ax.get_legend() is None for ax in axes.ravel()) and len(fig.legends) == 1
+    assert "first frame" in [t.get_text() for t in fig.legends[0].get_texts()]
+    assert "wearer's left" in axes[0, 0].get_xlabel() and start[0] > 0  # the left knee on the + side

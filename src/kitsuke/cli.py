@@ -230,6 +230,8 @@ def _write_plots(lower, results, profile, folder, title: str, fixes=None) -> Non
         print(f"kitsuke: note: {title}: one frame, so the plots show its pose and no motion", file=sys.stderr)
     keep = [i for i, r in enumerate(results) if r.method in ("paper", "clamp")] or list(range(len(results)))
     shown = [results[i] for i in keep]
+    if len(shown) < len(results):  # the pictures said nothing of the methods left out
+        title = f"{title}\n(drawn: raw, {' and '.join(r.method for r in shown)}; the table has all {len(results)})"
     plot_floor(lower, shown, profile, Path(folder) / "floor.png", title=title)
     plot_heights(lower, shown, Path(folder) / "heights.png", title=title,
                  fixes=None if fixes is None else [fixes[i] for i in keep])
@@ -321,7 +323,8 @@ def cmd_demo(args: argparse.Namespace) -> int:
         write_report(stage / "report.json", doc)
     if not args.no_video:
         _move_beside(final / _DEMO_VIDEO, video_path)
-    print(f"\nwrote {final}/report.json; per motion in {final}/NAME/, its BVH raw and corrected, report.json, "
+    folders = " and ".join(f"{final}/{name}/" for name in PAPER_MOTIONS)  # "NAME/" was printed as it stands
+    print(f"\nwrote {final}/report.json; per motion in {folders}, its BVH raw and corrected, report.json, "
           f"floor.png, heights.png and steps.png{video_note}")
     return 0
 

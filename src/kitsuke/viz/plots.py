@@ -129,15 +129,20 @@ def plot_floor(
     path: str | os.PathLike,
     title: str = "",
 ) -> None:
-    """Floor-plane picture in the body frame (lateral right, forward up).
+    """Floor-plane picture in the body frame (lateral: + toward the wearer's left; forward up).
 
     Top: the left-minus-right separation of knees and ankles per frame, raw
-    and corrected, with the allowed region r <= E(θ). Bottom: each joint's
-    trajectory relative to the pelvis, with K's rest ellipse.
+    and corrected, with the allowed region r <= E(θ) (the limit the figures of merit test).
+    Bottom: each joint's trajectory relative to the pelvis, its first frame marked (a joint
+    that does not move is that mark alone), with K's rest ellipse for scale. One legend for
+    all four, under them (in the panels it covered the raw paths).
     """
     with new_figure(2, 2, figsize=(10, 9.5)) as (fig, axes):
         _draw_floor(fig, axes, raw, results, profile, title)
         save_png(fig, path)
+
+
+LATERAL_LABEL = "lateral (m, + toward the wearer's left)"
 
 
 def _draw_floor(fig, axes, raw: LowerBody, results: list[CorrectionResult], profile: ConstraintProfile,
@@ -156,11 +161,10 @@ def _draw_floor(fig, axes, raw: LowerBody, results: list[CorrectionResult], prof
                 ax.plot(sep[:, 0], sep[:, 1], color="0.55", lw=1, ls="--", label="raw")
             else:
                 ax.plot(sep[:, 0], sep[:, 1], label=res.method, **_method_style(res.method))
-        ax.set_title(f"{level}s: left − right, body frame")
-        ax.set_xlabel("lateral (m)")
+        ax.set_title(f"{level}s: left − right, body frame\n(inside E: allowed)")
+        ax.set_xlabel(LATERAL_LABEL)
         ax.set_ylabel("forward (m)")
         ax.set_aspect("equal")
-        ax.legend(loc="best", fontsize=8, framealpha=0.6)
         ax = axes[1, col]
         a, b = region.rest_semi_axes_m
         ax.fill(a * np.cos(theta), b * np.sin(theta), color="0.92", zorder=0, label="K at rest")
@@ -171,14 +175,22 @@ def _draw_floor(fig, axes, raw: LowerBody, results: list[CorrectionResult], prof
                 lab = None if side == "r" else ("raw" if res is None else res.method)
                 style = {"color": "0.55", "lw": 1, "ls": "--"} if res is None else _method_style(res.method)
                 ax.plot(rel[:, 0], rel[:, 1], label=lab, **style)
-        ax.set_title(f"{level} trajectories about the pelvis")
-        ax.set_xlabel("lateral (m)")
+                if res is None:  # where each joint starts: one standing still is this mark alone
+                    ax.plot(rel[0, 0], rel[0, 1], "o", color="0.3", ms=4, zorder=5,
+                            label="first frame" if side == "l" else None)
+        ax.set_title(f"{level} trajectories about the pelvis\n(grey: K at rest, for scale)")
+        ax.set_xlabel(LATERAL_LABEL)
         ax.set_ylabel("forward (m)")
         ax.set_aspect("equal")
-        ax.legend(loc="best", fontsize=8, framealpha=0.6)
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    for h, lab in zip(*axes[1, 0].get_legend_handles_labels()):
+        if lab not in labels:
+            handles.append(h)
+            labels.append(lab)
+    fig.legend(handles, labels, loc="lower center", ncol=len(labels), fontsize=9, frameon=False)
     if title:
         suptitle(fig, title)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0.0, 0.04, 1.0, 1.0))
 
 
 def plot_heights(
@@ -257,7 +269,9 @@ def _draw_heights(fig, axes, raw: LowerBody, results: list[CorrectionResult], ti
               "toe": toe_floor_m(raw.positions_m, raw.present, raw.frame_time_s)}
     for ax, (level, slots) in zip(axes, _height_levels(raw)):
         if level in floors:
-            ax.plot(t, floors[level], color="black", lw=0.8, label=f"floor: where the raw {level}s stood")
+            # over the curves, dashed: drawn first and solid it lay under the standing feet's lines, unseen
+            ax.plot(t, floors[level], color="black", lw=1.0, ls=(0, (4, 3)), zorder=6,
+                    label=f"floor: where the raw {level}s stood")
         for side, shade in (("l", 0.0), ("r", 1.0)):
             if not raw.present[slots[side]]:
                 continue
@@ -270,9 +284,9 @@ def _draw_heights(fig, axes, raw: LowerBody, results: list[CorrectionResult], ti
                         zorder=4 if paper else 3,
                         label=f"{res.method} {side}" + ("" if fixes is None else ", as written"))
         ax.set_ylabel(f"{level} height (m)")
-        ax.legend(loc="upper right", fontsize=8, ncol=2)
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)  # beside: inside it hid a kick's peak
     axes[-1].set_xlabel("time (s)")
     note = "corrected as the corrector left them, before the floor lift" if fixes is None and results else ""
     if title or note:
-        suptitle(fig, f"{title}: {note}" if title and note else title or note)
+        suptitle(fig, f"{title}\n{note}" if title and note else title or note)
     fig.tight_layout()
