@@ -52,6 +52,17 @@ def test_table_has_a_row_per_report():
     assert len(table.splitlines()) == 5
 
 
+@pytest.mark.parametrize("share, shown", [(0.0, "0%"), (0.001, "<1%"), (0.5, "50%"), (1316 / 1317, ">99%"),
+                                          (1.0, "100%")])
+def test_corrected_share_is_never_rounded_to_none_or_all(share, shown):
+    """The Daz kick, 1,316 of 1,317 frames corrected, read "100%" (one frame left as it was)."""
+    from dataclasses import replace
+
+    lower, prof = _lower("front_lift"), load_profile()
+    rep = replace(evaluate(lower, make_corrector("paper", prof).correct(lower), prof), corrected_share=share)
+    assert format_table([rep]).splitlines()[-1].split(" | ")[8] == shown
+
+
 def test_beyond_reach_is_the_farthest_joint_and_none_without_reach(profile):
     from kitsuke.core.lower_body import HIP, KNEE, heading_frames
     from kitsuke.correction.metrics import beyond_reach_m

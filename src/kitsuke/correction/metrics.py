@@ -245,11 +245,21 @@ COLUMNS = (
     ("local_step_ratio", "local x", "{:.2f}"),
     ("velocity_correlation", "v corr", "{:.3f}"),
     ("untouched_deviation_m", "dev m", "{:.1e}"),
-    ("corrected_share", "corr %", "{:.0%}"),
+    ("corrected_share", "corr %", "share"),
     ("mean_angle_deg", "mean°", "{:.1f}"),
     ("max_angle_deg", "max°", "{:.1f}"),
     ("unreachable_frames", "unreach", "{:d}"),
 )
+
+
+def _share(value: float) -> str:
+    """A share as a whole percentage, never rounded to 0 % or 100 % that it is not: the Daz kick's
+    1,316 of 1,317 frames corrected read "100%"."""
+    if 0.0 < value < 0.005:
+        return "<1%"
+    if 0.995 <= value < 1.0:
+        return ">99%"
+    return f"{value:.0%}"
 
 
 def format_table(reports: list[Report], title: str = "") -> str:
@@ -257,6 +267,7 @@ def format_table(reports: list[Report], title: str = "") -> str:
     head = "| " + " | ".join(h for _, h, _ in COLUMNS) + " |"
     rule = "|" + "|".join("---" for _ in COLUMNS) + "|"
     rows = [
-        "| " + " | ".join(fmt.format(getattr(r, key)) for key, _, fmt in COLUMNS) + " |" for r in reports
+        "| " + " | ".join(_share(getattr(r, key)) if fmt == "share" else fmt.format(getattr(r, key))
+                          for key, _, fmt in COLUMNS) + " |" for r in reports
     ]
     return "\n".join(([title] if title else []) + [head, rule] + rows)
