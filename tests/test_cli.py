@@ -48,7 +48,7 @@ def test_correct_writes_bvh_report_and_plots(tmp_path):
     said = re.search(r"raised on (\d+) frames, by up to ([0-9.]+) cm", r.stdout)
     assert int(said.group(1)) == floor["raised_frames"]
     # the figures are the corrector's, not the written BVH's (which has the lift and turn): said so
-    assert "before this lift and turn" in floor["figures"] and "figures before the floor lift below" in r.stdout
+    assert "before this lift and turn" in floor["figures"] and "figures before the floor lift and foot turn given after the table" in r.stdout
     for png in ("floor.png", "heights.png", "steps.png"):
         assert (tmp_path / "plots" / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "| paper |" in r.stdout

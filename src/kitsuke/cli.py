@@ -179,7 +179,7 @@ def cmd_correct(args: argparse.Namespace) -> int:
     bar.close()
     lifted_or_turned = fix.lifted.any() or fix.turned.any()  # the BVH has them; the figures are the corrector's
     print(format_table([report], title=f"{args.input} ({profile.label}{', provisional' if profile.provisional else ''}"
-                                       f"{'; figures before the floor lift below' if lifted_or_turned else ''})"))
+                                       f"{'; figures before the floor lift and foot turn given after the table' if lifted_or_turned else ''})"))
     lift = needed.lift_m
     if lift.any() and can_lift(clip.document, clip.motion):
         print(f"raised on {_frames(int((lift > 0).sum()))}, by up to {lift.max() * 100:.1f} cm, so that the corrected "
