@@ -16,6 +16,7 @@ import math
 import os
 import re
 import sys
+import time
 from dataclasses import asdict
 from datetime import UTC, datetime
 from pathlib import Path
@@ -282,6 +283,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     from kitsuke.sink.bvh import corrected_document, write_bvh
     from kitsuke.sink.report import report_json, write_report
 
+    started_s = time.perf_counter()
     final = Path(args.output)
     profile = _profile(args)
     from kitsuke.cloth.garment import load_garment
@@ -325,7 +327,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
         _move_beside(final / _DEMO_VIDEO, video_path)
     folders = " and ".join(f"{final}/{name}/" for name in PAPER_MOTIONS)  # "NAME/" was printed as it stands
     print(f"\nwrote {final}/report.json; per motion in {folders}, its BVH raw and corrected, report.json, "
-          f"floor.png, heights.png and steps.png{video_note}")
+          f"floor.png, heights.png and steps.png{video_note}; {time.perf_counter() - started_s:.0f} s in all")
     return 0
 
 
@@ -388,8 +390,6 @@ _DEMO_TITLES = {"side_spread": "paper, figure 4: the right leg spread to the sid
 
 def _demo_video(profile, garment_name: str, video_path: Path, out: Path) -> dict:
     """The paper's figures 4 and 5 as video: front and side, uncorrected beside corrected."""
-    import time
-
     from kitsuke.cloth.garment import load_garment
     from kitsuke.cloth.run import corrected_pose, corrected_run
     from kitsuke.cloth.simulation import ClothSimulation

@@ -123,9 +123,10 @@ def label(img: np.ndarray, text: str, bottom: bool = False, size_px: int | None 
     white on a 60 % black box, so that it reads on a photo's dark crowd as on the light studio
     background; the letters a 32nd of the panel's height (at least 11 px), smaller where the
     line would run off the panel's right edge (a portrait video's "calibrating: stand still,
-    whole body in vie"), down to 8 px, and past that broken into lines at spaces; ``size_px`` sets the letters' height instead (a title
-    under a grid of panels, as large as a panel's label); ``right``: at the right instead (a
-    side view looking ahead puts the head top left). Returns a copy."""
+    whole body in vie"), down to 8 px, and past that broken into lines at spaces; ``size_px``
+    sets the letters' height instead (a title under a grid of panels, as large as a panel's
+    label); ``right``: at the right instead (a side view looking ahead puts the head top
+    left). Returns a copy."""
     out = np.array(img, dtype=np.uint8, copy=True)
     if not text:
         return out
@@ -240,10 +241,9 @@ def render_clip(
     MP4 is written to a temporary name and renamed when complete; pass an
     open ``video`` (then ``out_path`` is ignored, and the video's own rate holds) to append
     several clips, each with its ``title`` on a bar under every frame (and key frame),
-    ``caption_bar_px`` high. One
-    video frame is written per pose frame, at ``fps`` frames per second (None: the poses' own
-    rate, 1 / ``frame_time_s``, so that the video plays at the motion's speed), which also
-    clocks the orbit view's turn.
+    ``caption_bar_px`` high. One video frame is written per pose frame, at ``fps`` frames per
+    second (None: the poses' own rate, 1 / ``frame_time_s``, so that the video plays at the
+    motion's speed), which also clocks the orbit view's turn.
     """
     if feedback not in FEEDBACK:
         raise ValueError(f"feedback must be one of {FEEDBACK}, got {feedback!r}")
