@@ -454,6 +454,18 @@ def test_render_max_frames_renders_the_first_frames_at_30fps(tmp_path):
     assert r.returncode == 2 and "--max-frames 0" in r.stderr and not (tmp_path / "no.mp4").exists()
 
 
+def test_render_cuts_the_cloth_to_the_whole_clip_as_simulate_does(tmp_path):
+    """The jete's first 60 frames, a third of them bent far over: cut to those alone, the garment
+    was refused as too small ("the obi's top ... within 5 cm of the shoulders"), --tailor too,
+    where simulate --max-frames 60 dressed them."""
+    from kitsuke.sink.video import probe_video
+
+    out = tmp_path / "jete.mp4"
+    r = run("render", MOCAP / "cmu_05_06_dance_jete.bvh", "-o", out, "--size", "96x128", "--max-frames", "60")
+    assert r.returncode == 0, r.stderr
+    assert probe_video(out).n_frames == 60
+
+
 def test_render_bad_size_one_line(tmp_path):
     out = tmp_path / "x.mp4"
     r = run("render", MOCAP / "bandai_bow_normal_001.bvh", "-o", out, "--size", "161x200")

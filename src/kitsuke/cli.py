@@ -594,15 +594,19 @@ def cmd_render(args: argparse.Namespace) -> int:
     stride = stride_for(clip.motion.frame_time_s)
     n = args.max_frames
 
-    raw = corrected_pose(clip.motion, clip.mapping, None).every(stride).first(n)
+    # each cloth cut to the whole clip's body, as simulate's is, and stepped through the frames drawn: cut to
+    # the jete's first 60 frames, a third of them bent over, it was refused as too small (--tailor too)
+    whole_raw = corrected_pose(clip.motion, clip.mapping, None).every(stride)
+    raw = whole_raw.first(n)
     variants = []
     if args.compare or args.method == "none":
-        variants.append(Variant("uncorrected", raw, ClothSimulation.build(garment, raw, body=args.body,
+        variants.append(Variant("uncorrected", raw, ClothSimulation.build(garment, whole_raw, body=args.body,
                                                                           tailor=args.tailor)))
     if args.method != "none":
         cor, result = corrected_run(clip.motion, clip.mapping, args.method, profile)
-        cor, needed = cor.every(stride).first(n), result.needed[::stride][:n]
-        sim = ClothSimulation.build(garment, cor, body=args.body, tailor=args.tailor)
+        whole_cor = cor.every(stride)
+        cor, needed = whole_cor.first(n), result.needed[::stride][:n]
+        sim = ClothSimulation.build(garment, whole_cor, body=args.body, tailor=args.tailor)
         variants.append(Variant(f"corrected ({args.method})", cor, sim, needed, raw))
         _note_profile_garment(profile, garment, args.body)  # once the garment is known to fit
     stats = render_clip(variants, garment, args.output, views=views, size_px=size,
