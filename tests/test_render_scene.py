@@ -223,3 +223,18 @@ def test_the_zori_follows_a_tilted_foot(lifted):
     rise = np.polyfit(s, sole[:, 1], 1)[0]  # the sole's height per metre along the foot
     assert rise > 0.2, rise  # tilted up toward the toe as the tabi is (0 when held level)
     assert sole[:, 1].max() > sock[:, 1].min()  # touching the tabi, not a bar below it
+
+
+def test_a_foot_pointing_down_is_drawn_down_not_flat_across(lifted):
+    """The CMU walk's rear foot, toe 14 cm below the ankle and 1 cm across, was drawn as a tabi
+    17 cm flat along that 1 cm's way: sideways out of the leg."""
+    _, out = lifted
+    kp, sim = out["raw"]
+    kp = kp.copy()
+    ankle = kp[KP["ankle_l"]] = kp[KP["ankle_l"]] + [0.0, 0.3, 0.0]  # the foot off the floor
+    kp[KP["toe_l"]] = ankle + [0.01, -0.14, -0.01]
+    tabi, _ = body_layers(kp, sim.body, parts=("tabi", "zori"))
+    foot = tabi.vertices_m[np.linalg.norm(tabi.vertices_m - ankle, axis=1) < 0.25]
+    across = np.linalg.norm((foot - ankle)[:, [0, 2]], axis=1).max()
+    assert across < 0.09, across  # the heel's 4 cm and the tabi's radius, not 17 cm out
+    assert foot[:, 1].min() < ankle[1] - 0.15  # down to the toe

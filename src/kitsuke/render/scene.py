@@ -120,14 +120,18 @@ def body_layers(keypoints_m: np.ndarray, body: CollisionBody, prefix: str = "",
         tabi, zori = [], []
         for s in "lr":
             a, t = kp[KP[f"ankle_{s}"]], kp[KP[f"toe_{s}"]]
-            foot = t - a
-            foot[1] = 0.0
+            along = t - a
+            length = np.linalg.norm(along)
+            along = along / length if length > 1e-6 else fwd
+            foot = along * [1.0, 0.0, 1.0]
             n = np.linalg.norm(foot)
-            foot = foot / n if n > 1e-6 else fwd
+            # the heel's way back: the foot's own where it points across the floor, else the body's
+            # forward (a foot pointing down, 1 cm across, was drawn 17 cm flat in that 1 cm's way)
+            foot = foot / n if n > 0.3 else fwd
             heel = a - 0.04 * foot
             heel[1] = max(a[1] - 0.04, 0.035)
-            toe = a + 0.17 * foot
-            toe[1] = max(t[1], 0.035)
+            toe = a + 0.17 * along  # along the foot as it points, down too
+            toe[1] = max(toe[1], 0.035)
             tabi.append(capsule_mesh(heel, toe, 0.035, 14, 8))
             tabi.append(capsule_mesh(a - 0.05 * up, a + 0.06 * up, 0.038, 14, 6))
             sole_h, sole_t = heel - 0.01 * foot, toe + 0.02 * foot
