@@ -18,6 +18,7 @@ from kitsuke.render import clip as clip_module
 from kitsuke.render.clip import (
     FEEDBACK,
     GHOST_KEY,
+    TINT_KEY,
     ClipStats,
     Variant,
     background,
@@ -157,13 +158,18 @@ def test_ghost_is_drawn_only_where_the_correction_acted(renderer, built, look):
 
 
 def test_tint_reddens_the_kimono_on_corrected_frames(renderer, built, look):
-    """Feedback "tint" multiplies the kimono by #ffc8bc: red kept exactly, green and blue lowered."""
+    """Feedback "tint" multiplies the kimono by #ffc8bc: red kept exactly, green and blue lowered;
+    the key at the panel's foot says what the pink is (nothing did)."""
     cor = built[1]
     plain = render_panel(renderer, cor, 0, "front", look, "none").astype(int)
     tinted = render_panel(renderer, cor, 0, "front", look, "tint").astype(int)
-    np.testing.assert_array_equal(tinted[..., 0], plain[..., 0])
-    assert np.all(tinted[..., 1:] <= plain[..., 1:])
-    lowered = (tinted[..., 1:] < plain[..., 1:]).any(axis=2)
+    keyed = (label(plain.astype(np.uint8), TINT_KEY, bottom=True, right=True) != plain).any(axis=2)
+    assert keyed.sum() > 50 and (tinted[keyed] != plain[keyed]).any()
+    bare = plain.copy()
+    tinted[keyed], bare[keyed] = 0, 0  # the key's box aside
+    np.testing.assert_array_equal(tinted[..., 0], bare[..., 0])
+    assert np.all(tinted[..., 1:] <= bare[..., 1:])
+    lowered = (tinted[..., 1:] < bare[..., 1:]).any(axis=2)
     assert lowered.mean() > 0.05
     untouched = replace(cor, needed=np.zeros(len(FRAMES), bool))
     np.testing.assert_array_equal(render_panel(renderer, untouched, 0, "front", look, "tint"), plain)

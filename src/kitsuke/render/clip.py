@@ -158,7 +158,8 @@ def _blend(base: np.ndarray, layer_rgba: np.ndarray, alpha: float) -> None:
     base[m] = ((1 - alpha) * base[m] + alpha * layer_rgba[m, :3]).astype(np.uint8)
 
 
-GHOST_KEY = "pale: the raw leg"  # at the foot of a panel where the ghost is drawn (not with the debug key)
+GHOST_KEY = "pale: the raw leg"  # at the foot of a panel where the ghost is drawn
+TINT_KEY = "pink: the kimono restricting the legs"  # where the tint is
 CAPTION_RGB = (32, 32, 32)  # the bar under a titled clip's frames
 
 
@@ -195,7 +196,9 @@ def render_panel(
                       floor_m=floor_m, aside_m=aside_m)
     corrected_now = variant.needed is not None and bool(variant.needed[f])
     layers = kimono_layers(variant.sim.positions_m, variant.sim.mesh, look, kp, variant.sim.body)
+    keys = []  # what the panel's foot says of what is drawn on it
     if feedback == "tint" and corrected_now:
+        keys.append(TINT_KEY)
         from dataclasses import replace
 
         layers[0] = replace(layers[0], material=replace(layers[0].material, tint="#ffc8bc"))
@@ -209,12 +212,13 @@ def render_panel(
         raw = variant.ghost.keypoints_m[f] + [0.0, kp[KP["pelvis"], 1] - variant.ghost.keypoints_m[f][KP["pelvis"], 1], 0.0]
         ghost = body_layers(raw, variant.sim.body, prefix="ghost_")[0]
         _blend(img, renderer.render([ghost], cam), GHOST_ALPHA)
-        if profile is None:  # a raw leg out of the skirt, nothing on the frame to say so, read as a leg out
-            img = label(img, GHOST_KEY, bottom=True, right=True)  # the floor's corner: the label's is the head's
+        keys.append(GHOST_KEY)  # a raw leg out of the skirt, nothing on the frame to say so, read as a leg out
     if skeleton:
         _blend(img, renderer.render([skeleton_layer(kp)], cam), 1.0)
-    if profile is not None:  # the floor drawing's key, where the panel's name is at the top
-        img = label(img, DEBUG_KEY, bottom=True)
+    if profile is not None:  # the floor drawing's key, and the others on its line: two at the foot overlapped
+        img = label(img, "; ".join([DEBUG_KEY, *keys]), bottom=True)
+    elif keys:  # at the floor's corner: the panel's name is at the top, over the head's side
+        img = label(img, "; ".join(keys), bottom=True, right=True)
     return img
 
 
