@@ -57,7 +57,7 @@ def plot_regions(acq: Acquired, path: str | Path) -> None:
             ex, ez = a * np.cos(t), b * np.sin(t)
             cx, cz = fit.centre_m - left  # K was fitted about the pelvis; the plot is about the left joint
             ax.plot(cx + c * ex - s * ez, cz + s * ex + c * ez, "-", color="#b8860b",
-                    label=f"K rest: {a * 100:.1f} x {b * 100:.1f} cm, A {fit.area_m2 * 1e4:.0f} cm²")
+                    label=f"K rest: semi-axes {a * 100:.1f} x {b * 100:.1f} cm, A {fit.area_m2 * 1e4:.0f} cm²")
             ax.plot(0, 0, "k+", ms=10)
             modes = {d.criterion for side in acq.directions[level].values() for d in side}
             for mode, colour in _MODE_COLOURS.items():
@@ -113,7 +113,8 @@ def plot_reach(profile: ConstraintProfile, body: str, path: str | Path) -> None:
             ax.set_xlabel("lateral (m, wearer's left +)")
             ax.set_ylabel("forward (m)")
             ax.set_title(f"{level}s: how far each may go from below its hip", fontsize=9)
-            ax.legend(fontsize=7, loc="lower left")
+            # below, as regions.png's: in the lower left it lay over the right leg's outlines
+            ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2)
         suptitle(fig, f"{profile.name}: each leg's reach, from the same sweeps as E")
         fig.tight_layout()
         save_png(fig, Path(path), dpi=100)
