@@ -284,3 +284,21 @@ def test_tailor_cuts_the_garment_to_the_person(photos, observations, gl_context)
             frame = tryon.process(photos["messi5"], 0.0, observations["messi5"])
             assert frame.status == "dressed"
             assert tryon.sim.garment.name.startswith("komon (tailored x") == tailor, tryon.sim.garment.name
+
+
+def test_debug_says_which_skeleton_is_which_and_reads_in_the_mirror(photos, observations, gl_context):
+    """The red and green skeletons had no key on the picture (only --help said which was raw);
+    the key is written after the mirror flip, so its letters are the same either way."""
+    from kitsuke.live.pipeline import DEBUG_SKELETON_KEY
+    from kitsuke.render.clip import label
+
+    img, obs = photos["messi5"], observations["messi5"]
+    letters = {}
+    for mirror in (False, True):
+        with TryOn(static=True, debug=True, mirror=mirror, ctx=gl_context) as tryon:
+            out = tryon.process(img, 0.0, obs).image
+        key = (label(np.zeros_like(out), DEBUG_SKELETON_KEY, bottom=True) > 200).all(axis=2)  # the letters' cores
+        assert key.sum() > 50
+        letters[mirror] = key & (out > 200).all(axis=2)
+        assert letters[mirror].sum() == key.sum()  # every letter of the key there, white
+    np.testing.assert_array_equal(letters[False], letters[True])

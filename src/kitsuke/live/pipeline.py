@@ -52,6 +52,7 @@ from kitsuke.pose.filter import LandmarkSmoother
 from kitsuke.pose.fit import BONES, J, SkeletonFit, body_keypoints, lower_body_row
 from kitsuke.pose.mediapipe_pose import HAND_LANDMARKS, LEG_LANDMARKS, LM, PoseObservation
 from kitsuke.render.camera import Intrinsics
+from kitsuke.render.clip import label
 from kitsuke.render.composite import composite_over
 from kitsuke.render.erase import BackgroundPlate, erase
 from kitsuke.render.renderer import Renderer
@@ -64,6 +65,7 @@ if TYPE_CHECKING:
 _PLACED = [n for n in LM if n in J]
 _PLACED_J = np.array([J[n] for n in _PLACED])
 _PLACED_LM = np.array([LM[n] for n in _PLACED])
+DEBUG_SKELETON_KEY = "skeletons: red raw, green corrected"  # at the foot of a debug frame
 AVATAR_LAYERS = ("legs", "tabi", "zori")  # the real head and hands are in the video
 HAND_RADIUS_M = 0.10
 # MediaPipe's visibility every leg landmark needs to calibrate a stream on a frame, and a
@@ -429,7 +431,10 @@ class TryOn:
         clock = time.perf_counter()
         out, masks = self._render(stepped)
         timings = {**stepped.timings_ms, "render": _lap(clock)}
-        return TryOnFrame(out[:, ::-1].copy() if self.mirror else out, "dressed", stepped.needed,
+        out = out[:, ::-1].copy() if self.mirror else out
+        if self.debug:  # after the mirror flip, which would turn its letters; only the help said which was which
+            out = label(out, DEBUG_SKELETON_KEY if self.correct else "skeleton: raw (red)", bottom=True)
+        return TryOnFrame(out, "dressed", stepped.needed,
                           stepped.raw_keypoints_m, stepped.keypoints_m, masks, stepped.leg_outside_m,
                           stepped.legs_outside_m, timings)
 
