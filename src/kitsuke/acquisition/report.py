@@ -153,7 +153,7 @@ def plot_limits(acq: Acquired, path: str | Path, phis_deg: tuple[float, ...] = (
             verdict, x = judge(garment, stand, "ankle", rot, settings, acq.job.body, keep=True, label_m=d.distance_m,
                                side=d.side, dressed=dressed)
             pose = posed(stand, "ankle", rot, 1.0, d.side) if rot is not None else stand
-            for row, (a, label, across) in enumerate(((0, "front", "lateral X (m)"), (2, "side", "forward Z (m)"))):
+            for row, (a, label, across) in enumerate(((0, "front", "lateral X (m, + wearer's left)"), (2, "side", "forward Z (m)"))):
                 title = (f"{names[d.side]} ankle moved {d.distance_m * 100:.1f} cm at φ={d.phi_deg:g}° ({label})\n"
                          f"out {verdict.leg_outside_m * 100:.1f} cm, strain {verdict.max_strain * 100:.1f} %")
                 cloth_panel(axes[row, j], x[:, a] - stand[0, a], x[:, 1], "#2b4c7e", title, 0.6, 1.55, 7, across)

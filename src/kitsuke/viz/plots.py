@@ -111,7 +111,7 @@ def draw_legs(ax: Axes, keypoints_m: np.ndarray, axis: int, centre_m: float, leg
         ax.plot(leg[:, axis] - centre_m, leg[:, 1], "-o", color=LEG_COLOURS[side], lw=1.5, ms=2,
                 label=f"{'left' if side == 'l' else 'right'} leg" if legend else None)
     if legend:
-        ax.legend(fontsize=6, loc="upper right")
+        ax.legend(fontsize=6, loc="upper left")  # the corner the sleeves leave free; at the right, over the collar
 
 
 def save_png(fig: Figure, path: str | os.PathLike, dpi: int = 110) -> None:
