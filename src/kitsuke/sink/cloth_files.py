@@ -158,6 +158,8 @@ def write_preview(
         (F, 17, 3) the dressed pose's keypoints by source frame, metres: each leg is drawn
         over the cloth (left green, right red), hip to toe.
     """
+    from matplotlib.lines import Line2D
+
     from kitsuke.viz.plots import cloth_panel, draw_legs, new_figure, save_png, suptitle
 
     m = run.sim.mesh
@@ -192,7 +194,12 @@ def write_preview(
                     draw_legs(ax, keypoints_m[run.frames[k]], a, centre[a], legend=(row, j) == (0, 0))
         g = run.sim.garment
         suptitle(fig, f"{g.name}{': ' + title if title else ''} (fabric strain limit {g.stretch_limit * 100:.0f} %)")
-        fig.tight_layout()
+        # the pieces' colours, which only the legs' legend left to guess
+        pieces = [("skirt (simulated)", "#2b4c7e"), ("sleeves (simulated)", "#6a8caf"),
+                  ("upper body and collar (skinned)", "#b0a890"), ("obi (skinned)", "#b8860b")]
+        fig.legend([Line2D([], [], ls="", marker="o", ms=4, color=c) for _, c in pieces], [n for n, _ in pieces],
+                   loc="lower center", ncol=len(pieces), fontsize=7, frameon=False)
+        fig.tight_layout(rect=(0.0, 0.03, 1.0, 1.0))
         save_png(fig, path, dpi=90)
 
 
