@@ -192,3 +192,13 @@ def test_preview_of_frames_asked_for_with_the_legs_drawn(run, tmp_path):
     write_preview(run, tmp_path / "legs.png", picks=[2, 0], keypoints_m=pose.keypoints_m)
     assert iio.imread(tmp_path / "legs.png").shape[1] == round(3.2 * 2 * 90)  # two columns, as asked
     assert reds(tmp_path / "plain.png") == 0 and reds(tmp_path / "legs.png") > 50
+
+
+def test_preview_has_a_key_to_the_pieces_colours(run, tmp_path):
+    """Only the legs had a legend: the skirt's, sleeves', upper body's and obi's colours were to guess.
+    The key sits under the panels, where nothing else is drawn."""
+    write_preview(run, tmp_path / "p.png")
+    img = iio.imread(tmp_path / "p.png")[..., :3].astype(int)
+    foot = img[-round(0.03 * img.shape[0]):]
+    for colour in ((0x2B, 0x4C, 0x7E), (0x6A, 0x8C, 0xAF), (0xB0, 0xA8, 0x90), (0xB8, 0x86, 0x0B)):
+        assert (np.abs(foot - np.array(colour)).max(axis=2) <= 8).sum() > 3, colour
