@@ -559,3 +559,17 @@ def test_a_video_or_recording_not_named_mp4_is_refused_before_anything_opens(tmp
         with pytest.raises(KitsukeInputError, match=r"a video is written as \.mp4, \.m4v, \.mov; name it so"):
             call()
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_photos_legs_out_of_the_kimono_are_named_on_its_panel():
+    """messi5's corrected panel showed a bare leg below the skirt with only "corrected" above it:
+    the legs further than 1 cm out are named as the command prints them; a stream's (NaN) are not."""
+    from kitsuke.live.app import _labelled
+    from kitsuke.live.pipeline import TryOnFrame
+    from kitsuke.render.clip import label
+
+    img = np.full((342, 548, 3), 90, np.uint8)
+    photo = TryOnFrame(img, "dressed", legs_outside_m=(0.004, 0.283))
+    np.testing.assert_array_equal(_labelled(photo, "corrected"), label(img, "corrected - right leg 28 cm out"))
+    stream = TryOnFrame(img, "dressed")
+    np.testing.assert_array_equal(_labelled(stream, "corrected"), label(img, "corrected"))

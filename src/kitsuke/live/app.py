@@ -58,6 +58,9 @@ STATUS_TEXT = {
 }
 
 
+#: A photo's leg further than this outside its kimono is named on the picture, metres (the paper's 1 cm).
+LEG_OUT_SHOWN_M = 0.01
+
 #: Vertical fields of view a camera can have, degrees: a long lens to a wide one.
 FOV_RANGE_DEG = (10.0, 150.0)
 
@@ -182,7 +185,11 @@ class Dresser:
 
 def _labelled(frame: TryOnFrame, name: str, status_text: bool = True) -> np.ndarray:
     text = STATUS_TEXT.get(frame.status, frame.status if frame.status != "dressed" else "") if status_text else ""
-    text = " - ".join(t for t in (name, text) if t)
+    # a photo's legs out of its kimono (measured for photos only: NaN in a stream), as the command prints
+    # them: a "corrected" panel with a bare leg below the skirt and nothing said read as a failure
+    out = ", ".join(f"{side} leg {v * 100:.0f} cm out" for side, v in zip(("left", "right"), frame.legs_outside_m)
+                    if v > LEG_OUT_SHOWN_M)
+    text = " - ".join(t for t in (name, text, out) if t)
     return label(frame.image, text) if text else frame.image
 
 
