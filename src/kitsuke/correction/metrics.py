@@ -236,22 +236,6 @@ def evaluate(
     )
 
 
-COLUMNS = (
-    ("method", "method", "{}"),
-    ("violation_frames", "viol", "{:d}"),
-    ("max_outside_m", "out m", "{:.3f}"),
-    ("step_ratio", "step x", "{:.2f}"),
-    ("accel_ratio", "acc x", "{:.2f}"),
-    ("local_step_ratio", "local x", "{:.2f}"),
-    ("velocity_correlation", "v corr", "{:.3f}"),
-    ("untouched_deviation_m", "dev m", "{:.1e}"),
-    ("corrected_share", "corr %", "share"),
-    ("mean_angle_deg", "mean°", "{:.1f}"),
-    ("max_angle_deg", "max°", "{:.1f}"),
-    ("unreachable_frames", "unreach", "{:d}"),
-)
-
-
 def _share(value: float) -> str:
     """A share as a whole percentage, never rounded to 0 % or 100 % that it is not: the Daz kick's
     1,316 of 1,317 frames corrected read "100%"."""
@@ -262,12 +246,27 @@ def _share(value: float) -> str:
     return f"{value:.0%}"
 
 
+COLUMNS = (  # (Report field, heading, its cell's formatter)
+    ("method", "method", "{}".format),
+    ("violation_frames", "viol", "{:d}".format),
+    ("max_outside_m", "out m", "{:.3f}".format),
+    ("step_ratio", "step x", "{:.2f}".format),
+    ("accel_ratio", "acc x", "{:.2f}".format),
+    ("local_step_ratio", "local x", "{:.2f}".format),
+    ("velocity_correlation", "v corr", "{:.3f}".format),
+    ("untouched_deviation_m", "dev m", "{:.1e}".format),
+    ("corrected_share", "corr %", _share),
+    ("mean_angle_deg", "mean°", "{:.1f}".format),
+    ("max_angle_deg", "max°", "{:.1f}".format),
+    ("unreachable_frames", "unreach", "{:d}".format),
+)
+
+
 def format_table(reports: list[Report], title: str = "") -> str:
     """A short fixed-width table, one row per report (also valid Markdown)."""
     head = "| " + " | ".join(h for _, h, _ in COLUMNS) + " |"
     rule = "|" + "|".join("---" for _ in COLUMNS) + "|"
     rows = [
-        "| " + " | ".join(_share(getattr(r, key)) if fmt == "share" else fmt.format(getattr(r, key))
-                          for key, _, fmt in COLUMNS) + " |" for r in reports
+        "| " + " | ".join(fmt(getattr(r, key)) for key, _, fmt in COLUMNS) + " |" for r in reports
     ]
     return "\n".join(([title] if title else []) + [head, rule] + rows)
