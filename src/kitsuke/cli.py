@@ -394,14 +394,14 @@ def _demo_video(profile, garment_name: str, video_path: Path, out: Path) -> dict
     from kitsuke.cloth.run import corrected_pose, corrected_run
     from kitsuke.cloth.simulation import ClothSimulation
     from kitsuke.experiment.paper_motions import PAPER_MOTIONS, paper_clip
-    from kitsuke.render.clip import Variant, caption_bar_px, render_clip
+    from kitsuke.render.clip import Variant, render_clip, tiled_size_px
     from kitsuke.sink.video import VideoWriter
 
     garment = load_garment(garment_name)
     panel = (360, 450)
     figures = {}
     t0 = time.perf_counter()
-    with VideoWriter(video_path, 30.0, (2 * panel[0], 2 * panel[1] + caption_bar_px(panel[1]))) as video:
+    with VideoWriter(video_path, 30.0, tiled_size_px(panel, 2, 2, titled=True)) as video:
         for name in PAPER_MOTIONS:
             clip = paper_clip(name)
             motion, mapping = clip.motion, clip.mapping
@@ -576,7 +576,7 @@ def cmd_render(args: argparse.Namespace) -> int:
     from kitsuke.cloth.garment import load_garment
     from kitsuke.cloth.run import corrected_pose, corrected_run, stride_for
     from kitsuke.cloth.simulation import ClothSimulation
-    from kitsuke.render.clip import Variant, render_clip
+    from kitsuke.render.clip import Variant, render_clip, tiled_size_px
 
     size = _size(args.size)
     views = _views(args.view)
@@ -584,8 +584,8 @@ def cmd_render(args: argparse.Namespace) -> int:
     if args.compare and args.method == "none":  # it drew the one panel and said nothing of --compare
         raise KitsukeInputError("--compare --method none", "nothing to compare the uncorrected clip with; "
                                 "leave one out")
-    columns = 2 if args.compare else 1  # render_clip's tiling: a row per view, a column per variant
-    why = h264_size_problem(size[0] * columns, size[1] * len(views))
+    columns = 2 if args.compare else 1  # the variants render_clip tiles
+    why = h264_size_problem(*tiled_size_px(size, columns, len(views)))
     if why:  # libx264 wrote it with exit 0, into a file players refuse
         raise KitsukeInputError(f"--size {args.size}", f"{why}, for {len(views)} view(s) of {columns} panel(s); "
                                 "use a smaller --size or fewer views")

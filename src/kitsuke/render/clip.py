@@ -170,6 +170,13 @@ def caption_bar_px(panel_height_px: int) -> int:
     return 2 * -(-(coverage.shape[0] + 2 * y0) // 2)
 
 
+def tiled_size_px(panel_px: tuple[int, int], n_variants: int, n_views: int, titled: bool = False) -> tuple[int, int]:
+    """(W, H) of ``render_clip``'s frames, pixels: a column per variant and a row per view of
+    ``panel_px`` (W, H) panels, and the caption bar under them when ``titled``."""
+    w, h = panel_px
+    return w * n_variants, h * n_views + (caption_bar_px(h) if titled else 0)
+
+
 def caption_bar(text: str, width_px: int, panel_height_px: int) -> np.ndarray:
     """(``caption_bar_px``, width_px, 3) uint8: ``text`` on a dark bar, at a panel label's size."""
     bar = np.empty((caption_bar_px(panel_height_px), width_px, 3), np.uint8)
@@ -266,7 +273,7 @@ def render_clip(
     floor_m = frame_floor_m([v.pose for v in variants])
     worst = {v.label: 0.0 for v in variants}
     t0 = time.perf_counter()
-    size = (w * len(variants), h * len(views) + (caption_bar_px(h) if title else 0))
+    size = tiled_size_px(size_px, len(variants), len(views), bool(title))
     rate = 1.0 / variants[0].pose.frame_time_s if fps is None else fps  # also the orbit camera's clock
     try:  # released on an error too: a failed render leaks no context
         with (VideoWriter(out_path, rate, size) if video is None else contextlib.nullcontext(video)) as writer:
