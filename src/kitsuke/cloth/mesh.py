@@ -314,9 +314,9 @@ def sleeve_grid(garment: Garment, cols: int, drop_rows: int) -> tuple[np.ndarray
     """A sleeve bag laid flat: rest (cols*(2 drop_rows+1), 3) metres in a sleeve frame, UVs
     (the frame gives the edges' rest lengths only; it is never placed in the world).
 
-    Sleeve frame: x along the arm (0 at the attach line's start), y down,
-    z toward the front panel. Row 0 is the front panel's top, row
-    ``drop_rows`` the bottom fold, the last row the back panel's top.
+    Sleeve frame (right-handed, Y up as everywhere): x along the arm (0 at the attach line's
+    start), y up (0 at the attach line, the fold below it), z toward the back panel. Row 0 is
+    the front panel's top, row ``drop_rows`` the bottom fold, the last row the back panel's top.
     """
     rows = 2 * drop_rows + 1
     x = np.linspace(0.0, garment.sode_haba_m, cols)
@@ -326,8 +326,8 @@ def sleeve_grid(garment: Garment, cols: int, drop_rows: int) -> tuple[np.ndarray
     z = side * SLEEVE_GAP_M * (np.abs(drop_rows - k) / drop_rows) ** 0.5
     pos = np.zeros((rows, cols, 3))
     pos[:, :, 0] = x[None, :]
-    pos[:, :, 1] = depth[:, None]
-    pos[:, :, 2] = z[:, None]
+    pos[:, :, 1] = -depth[:, None]
+    pos[:, :, 2] = -z[:, None]
     v = garment.sode_take_m * k / drop_rows
     uv = np.stack(np.meshgrid(x, v), -1).reshape(-1, 2)
     return pos.reshape(-1, 3), uv

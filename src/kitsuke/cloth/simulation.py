@@ -560,8 +560,8 @@ class ClothSimulation:
             pc = m.pieces[name]
             local = m.rest_m[pc.start:pc.stop]
             col = np.arange(pc.stop - pc.start) % cols
-            out[pc.start:pc.stop] = (
-                attach[i, col] + local[:, 1:2] * drop[i] + local[:, 2:3] * front[i]
+            out[pc.start:pc.stop] = (  # the sleeve frame's y is up and its z toward the back
+                attach[i, col] - local[:, 1:2] * drop[i] - local[:, 2:3] * front[i]
             )
         return out
 
