@@ -27,7 +27,7 @@ from kitsuke.render.clip import (
     render_panel,
 )
 from kitsuke.render.renderer import Renderer
-from kitsuke.render.scene import Look, body_layers, view_camera
+from kitsuke.render.scene import Look, body_layers, clip_framing
 from kitsuke.sink.video import VideoWriter, probe_video, read_video_frames
 from kitsuke.source.frames import read_image
 from tests.conftest import make_current
@@ -145,7 +145,7 @@ def test_ghost_is_drawn_only_where_the_correction_acted(renderer, built, look):
     ghosted = render_panel(renderer, cor, 0, "side", look, "ghost")
     changed = (ghosted != plain).any(axis=2)
     assert changed.sum() > 20
-    cam = view_camera("side", cor.pose.keypoints_m[0], W, H)
+    cam = clip_framing([cor.pose]).camera("side", cor.pose.keypoints_m[0], W, H)  # render_panel's own frame
     ghost_legs = body_layers(cor.ghost.keypoints_m[0], cor.sim.body, prefix="ghost_")[0]
     silhouette = renderer.render([ghost_legs], cam)[..., 3] > 0
     keyed = (label(plain, GHOST_KEY, bottom=True, right=True) != plain).any(axis=2)
@@ -207,15 +207,14 @@ def test_clip_tiles_views_by_variants_into_an_mp4(komon, lift, look, renderer, g
     key = read_image(keys / "frame_00002.png").image
     assert key.shape == (2 * H, 2 * W, 3)
     make_current(gl_context)  # render_clip made its own context current; the renderer's is the session's
-    from kitsuke.render.scene import frame_ahead_m, frame_aside_m
+    from kitsuke.render.scene import clip_framing
 
-    drawn = [v.pose for v in vs] + [v.ghost for v in vs if v.ghost is not None]
-    ahead, aside = frame_ahead_m(drawn), frame_aside_m(drawn)  # the side's and the front's, per clip
+    framing = clip_framing([v.pose for v in vs], [v.ghost for v in vs])  # one frame for every panel
     for i, v in enumerate(vs):  # each simulation stands at the last frame
         assert v.sim.frames == 3
         for j, view in enumerate(("front", "side")):
-            panel = label(render_panel(renderer, v, 2, view, look, "ghost", t_s=2 / 30, ahead_m=ahead, aside_m=aside),
-                          f"{v.label} - {view}", right=view == "side" and ahead > 0.0)
+            panel = label(render_panel(renderer, v, 2, view, look, "ghost", t_s=2 / 30, framing=framing),
+                          f"{v.label} - {view}", right=view == "side" and framing.ahead_m > 0.0)
             np.testing.assert_array_equal(key[j * H:(j + 1) * H, i * W:(i + 1) * W], panel, err_msg=f"{v.label} {view}")
     last = read_video_frames(out)[-1].astype(int)
     assert np.abs(last - key).mean() < 3.0  # H.264 at CRF 18

@@ -206,6 +206,51 @@ def test_a_leg_reaching_far_out_is_kept_in_its_panel(read_clip, name, view, low,
     assert look[1]([corrected_pose(bow.motion, bow.mapping, None)]) == 0.0
 
 
+@pytest.mark.parametrize("name", ["cmu_05_06_dance_jete", "cmu_05_05_leg_above_hip_cc", "cmu_05_03_side_arabesque_cc"])
+def test_clip_framing_keeps_every_drawn_keypoint_in_both_panels(read_clip, name):
+    """The jete's split feet, the leg above hip's raw foot over its head and the arabesque's hands
+    ran off 480x640 panels on 4-38 % of frames; framed by ``clip_framing``, with the raw legs
+    drawn over the corrected body, every keypoint stays 10 px inside the sides and top on every
+    frame, and above the foot (a foot nearer the side camera than its target was under it)."""
+    from kitsuke.render import scene
+
+    clip = read_clip(name)
+    raw = corrected_pose(clip.motion, clip.mapping, None).every(4)
+    cor = corrected_pose(clip.motion, clip.mapping, "paper").every(4)
+    framing = scene.clip_framing([raw, cor], [None, raw])
+    drawn = [raw, cor]  # the frame before: the head's height, the floor and the look off the pelvis
+    old = scene.Framing(max(scene.frame_top_m(p) for p in drawn), floor_m=scene.frame_floor_m(drawn),
+                        ahead_m=scene.frame_ahead_m(drawn), aside_m=scene.frame_aside_m(drawn))
+    w, h = 480, 640
+    cut_before = 0
+    for f in range(cor.n_frames):
+        kp = cor.keypoints_m[f]
+        ghost = raw.keypoints_m[f] + [0.0, kp[KP["pelvis"], 1] - raw.keypoints_m[f, KP["pelvis"], 1], 0.0]
+        for view in ("front", "side"):
+            for pts in (kp, ghost, raw.keypoints_m[f]):
+                uv = framing.camera(view, kp if pts is not raw.keypoints_m[f] else pts, w, h).project(pts)
+                assert (uv > 10).all() and (uv[:, 0] < w - 10).all() and (uv[:, 1] < h).all(), (f, view)
+                before = old.camera(view, kp if pts is not raw.keypoints_m[f] else pts, w, h).project(pts)
+                cut_before += not ((before >= 0).all() and (before[:, 0] <= w).all() and (before[:, 1] <= h).all())
+    assert cut_before > 0  # the frame before this one cut them
+
+
+def test_clip_framing_leaves_a_walk_and_the_bow_in_the_default_frame(read_clip):
+    """Bodies that stay within the default frame are drawn as before, to the bit."""
+    from kitsuke.render.scene import Framing, clip_framing
+
+    for name in ("bandai_bow_normal_001", "cmu_02_01_walk", "bandai_walk_feminine_001"):
+        clip = read_clip(name)
+        raw = corrected_pose(clip.motion, clip.mapping, None)
+        framing = clip_framing([raw])
+        kp = raw.keypoints_m[raw.n_frames // 2]
+        plain = Framing(framing.top_m, floor_m=framing.floor_m, ahead_m=framing.ahead_m,
+                        aside_m=framing.aside_m)  # the default frame's width and bottom
+        for view in ("front", "side", "orbit"):
+            np.testing.assert_array_equal(framing.camera(view, kp, 480, 640, 1.0).view_matrix(),
+                                          plain.camera(view, kp, 480, 640, 1.0).view_matrix())
+
+
 def test_the_zori_follows_a_tilted_foot(lifted):
     """The sole was held level at the foot's lower end: under a lifted leg's toe-up tabi it came
     away from the foot, a bar under the heel. Each end now sits under its end of the tabi."""

@@ -26,16 +26,13 @@ from kitsuke.render.context import headless_context
 from kitsuke.render.renderer import Renderer
 from kitsuke.render.scene import (
     DEBUG_KEY,
+    Framing,
     Look,
     body_layers,
+    clip_framing,
     floor_debug_layers,
-    frame_ahead_m,
-    frame_aside_m,
-    frame_floor_m,
-    frame_top_m,
     kimono_layers,
     skeleton_layer,
-    view_camera,
 )
 from kitsuke.sink.video import VideoWriter, write_png
 
@@ -186,21 +183,19 @@ def caption_bar(text: str, width_px: int, panel_height_px: int) -> np.ndarray:
 
 def render_panel(
     renderer: Renderer, variant: Variant, f: int, view: str, look: Look, feedback: str,
-    profile: ConstraintProfile | None = None, t_s: float = 0.0, skeleton: bool = False, top_m: float | None = None,
-    ahead_m: float = 0.0, floor_m: float = 0.0, aside_m: float = 0.0,
+    profile: ConstraintProfile | None = None, t_s: float = 0.0, skeleton: bool = False,
+    framing: Framing | None = None,
 ) -> np.ndarray:
     """(H, W, 3) one variant, one frame (its cloth as stepped last), one view.
 
-    ``top_m``: the camera's top (``scene.frame_top_m``; default: this variant's own), the same
-    for every panel of a clip so that uncorrected and corrected share one frame; ``ahead_m``
-    likewise, how far ahead of the pelvis the side view looks (``scene.frame_ahead_m``),
-    ``aside_m`` how far to its left the front view looks (``scene.frame_aside_m``), and
-    ``floor_m`` the floor's height (``scene.frame_floor_m``).
+    ``framing``: the camera's frame (``scene.clip_framing``; default: this variant's own body's,
+    the ghost's left out so that a panel with and without it share the frame), the same for every
+    panel of a clip so that uncorrected and corrected share one frame.
     """
     kp = variant.pose.keypoints_m[f]
-    top_m = frame_top_m(variant.pose) if top_m is None else top_m
-    cam = view_camera(view, kp, renderer.width_px, renderer.height_px, t_s, top_m=top_m, ahead_m=ahead_m,
-                      floor_m=floor_m, aside_m=aside_m)
+    if framing is None:
+        framing = clip_framing([variant.pose])
+    cam = framing.camera(view, kp, renderer.width_px, renderer.height_px, t_s)
     corrected_now = variant.needed is not None and bool(variant.needed[f])
     layers = kimono_layers(variant.sim.positions_m, variant.sim.mesh, look, kp, variant.sim.body)
     keys = []  # what the panel's foot says of what is drawn on it
@@ -211,7 +206,7 @@ def render_panel(
         layers[0] = replace(layers[0], material=replace(layers[0].material, tint="#ffc8bc"))
     layers += body_layers(kp, variant.sim.body)
     if profile is not None:
-        layers += floor_debug_layers(kp, profile, floor_m + 0.004)
+        layers += floor_debug_layers(kp, profile, framing.floor_m + 0.004)
     img = background(renderer.width_px, renderer.height_px)
     composite_over(img, renderer.render(layers, cam), out=img)
     if feedback == "ghost" and variant.ghost is not None and corrected_now:
@@ -267,10 +262,8 @@ def render_clip(
         ctx.release()
         raise
     n = min(v.pose.n_frames for v in variants)
-    top_m = max(frame_top_m(v.pose) for v in variants)  # one camera for every panel
-    drawn = [v.pose for v in variants] + [v.ghost for v in variants if v.ghost is not None]
-    ahead_m, aside_m = frame_ahead_m(drawn), frame_aside_m(drawn)
-    floor_m = frame_floor_m([v.pose for v in variants])
+    # one camera frame for every panel
+    framing = clip_framing([v.pose for v in variants], [v.ghost for v in variants])
     worst = {v.label: 0.0 for v in variants}
     t0 = time.perf_counter()
     size = tiled_size_px(size_px, len(variants), len(views), bool(title))
@@ -284,8 +277,9 @@ def render_clip(
                     worst[v.label] = max(worst[v.label], d.leg_outside_m)
                 for view in views:
                     panels = [label(render_panel(renderer, v, f, view, look, feedback, debug_profile, f / rate, skeleton,
-                                                 top_m, ahead_m, floor_m, aside_m),
-                                    f"{v.label} - {view}", right=view == "side" and ahead_m > 0.0) for v in variants]
+                                                 framing),
+                                    f"{v.label} - {view}", right=view == "side" and framing.ahead_m > 0.0)
+                              for v in variants]
                     rows.append(np.concatenate(panels, axis=1))
                 frame = np.concatenate(rows, axis=0)
                 if title:  # which clip is playing, where several run in one video; under the panels, not

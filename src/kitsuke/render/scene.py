@@ -295,9 +295,94 @@ def frame_aside_m(poses: list[BodyPose]) -> float:
     return _extent_middle_m(poses, 0)
 
 
+VIEW_DISTANCE_M = 3.4  # the default camera's distance from its target
+VIEW_FOV_DEG = 32.0  # and its vertical field of view
+VIEW_CENTRE_M = 0.82  # the default camera's target above the floor
+EYE_ABOVE_TARGET_M = 0.15  # and its eye above that
+FRAME_MARGIN_M = 0.15  # room kept round the drawn keypoints: a limb's radius, a hand, a sleeve's edge
+SOLE_MARGIN_M = 0.05  # and below them: a sole under its toe keypoint, a strip of floor
+
+
+@dataclass(frozen=True)
+class Framing:
+    """One camera frame for every panel of a clip (``clip_framing``), so that uncorrected and
+    corrected share it; metres.
+
+    Attributes
+    ----------
+    top_m
+        The highest point kept in view, a height in the world (None: ``VIEW_TOP_M`` above the floor).
+    bottom_m
+        The lowest, above the floor (``VIEW_BOTTOM_M``, below it: the feet and a strip of floor).
+    floor_m
+        The floor's height framed.
+    ahead_m, aside_m
+        How far ahead of the pelvis the side view looks, and how far to its left the front view.
+    front_half_m, side_half_m
+        How far either side of its target each view keeps in view across the frame, at the target's
+        depth (0: the default frame's width).
+    """
+
+    top_m: float | None = None
+    bottom_m: float = VIEW_BOTTOM_M
+    floor_m: float = 0.0
+    ahead_m: float = 0.0
+    aside_m: float = 0.0
+    front_half_m: float = 0.0
+    side_half_m: float = 0.0
+
+    def camera(self, view: str, keypoints_m: np.ndarray, width_px: int, height_px: int, t_s: float = 0.0) -> Camera:
+        """``view_camera`` for ``view`` on the (17, 3) pose ``keypoints_m`` in this frame (the orbit
+        view keeps the wider of the two half widths)."""
+        half = {"front": self.front_half_m, "side": self.side_half_m}.get(view, max(self.front_half_m, self.side_half_m))
+        return view_camera(view, keypoints_m, width_px, height_px, t_s, top_m=self.top_m, ahead_m=self.ahead_m,
+                           floor_m=self.floor_m, aside_m=self.aside_m, half_width_m=half, bottom_m=self.bottom_m)
+
+
+def clip_framing(poses: list[BodyPose], ghosts: list[BodyPose | None] | None = None) -> Framing:
+    """The frame that keeps every drawn body of a clip in view on every frame: ``poses`` (the
+    panels' bodies, which set the floor and the head's height) and ``ghosts`` (for each pose, the
+    raw legs drawn over it, raised to its pelvis as the panel draws them, or None).
+
+    The head's top over most of the clip sets the height (``frame_top_m``), the side and front
+    views look off the pelvis where the body reaches far (``frame_ahead_m``, ``frame_aside_m``),
+    and the camera then moves back where a keypoint, ``FRAME_MARGIN_M`` round it and enlarged as
+    the default camera sees it nearer than its target, would leave the frame: the jete's split
+    feet, the arabesque's hands over its head and the leg above hip's raw foot, raised toward the
+    front camera, ran off their panels.
+    """
+    ghosts = [None] * len(poses) if ghosts is None else ghosts
+    drawn = [p.keypoints_m for p in poses]
+    for pose, ghost in zip(poses, ghosts):
+        if ghost is not None:  # on its pose's pelvis
+            n = min(pose.n_frames, ghost.n_frames)
+            kp = ghost.keypoints_m[:n].copy()
+            kp[..., 1] += (pose.keypoints_m[:n, KP["pelvis"], 1] - kp[:, KP["pelvis"], 1])[:, None]
+            drawn.append(kp)
+    with_ghosts = list(poses) + [g for g in ghosts if g is not None]
+    floor_m = frame_floor_m(list(poses))
+    ahead_m, aside_m = frame_ahead_m(with_ghosts), frame_aside_m(with_ghosts)
+    top_m, bottom_m = max(frame_top_m(p) for p in poses), VIEW_BOTTOM_M
+    eye_y = floor_m + VIEW_CENTRE_M + EYE_ABOVE_TARGET_M  # the default camera's eye
+    half = {"front": 0.0, "side": 0.0}
+    for kp in drawn:
+        lat_ax, fwd_ax, _ = floor_axes(kp[:, KP["hip_l"]], kp[:, KP["hip_r"]])
+        rel = kp - kp[:, :1]
+        lat, fwd = np.einsum("fkj,fj->fk", rel, lat_ax), np.einsum("fkj,fj->fk", rel, fwd_ax)
+        # each view: across the frame from its target, and toward its camera (the side's is on the right)
+        for view, across, toward in (("front", lat - aside_m, fwd), ("side", fwd - ahead_m, -lat)):
+            grow = VIEW_DISTANCE_M / np.maximum(VIEW_DISTANCE_M - toward, 0.5)  # nearer: larger
+            half[view] = max(half[view], float((np.abs(across) * grow).max()) + FRAME_MARGIN_M)
+            seen_y = eye_y + (kp[..., 1] - eye_y) * grow  # where it looks to be at the target's depth
+            top_m = max(top_m, float(seen_y.max()) + FRAME_MARGIN_M)
+            bottom_m = min(bottom_m, float(seen_y.min()) - floor_m - SOLE_MARGIN_M)
+    return Framing(top_m, bottom_m, floor_m, ahead_m, aside_m, half["front"], half["side"])
+
+
 def view_camera(view: str, keypoints_m: np.ndarray, width_px: int, height_px: int, t_s: float = 0.0,
-                distance_m: float = 3.4, fov_deg: float = 32.0, top_m: float | None = None,
-                ahead_m: float = 0.0, floor_m: float = 0.0, aside_m: float = 0.0) -> Camera:
+                distance_m: float = VIEW_DISTANCE_M, fov_deg: float = VIEW_FOV_DEG, top_m: float | None = None,
+                ahead_m: float = 0.0, floor_m: float = 0.0, aside_m: float = 0.0, half_width_m: float = 0.0,
+                bottom_m: float = VIEW_BOTTOM_M) -> Camera:
     """A camera on the body: ``front`` (facing it), ``side`` (from its right) or ``orbit`` (turning 20°/s),
     about the body's heading in the floor plane (the eye at one height whatever the hips' roll).
 
@@ -306,17 +391,23 @@ def view_camera(view: str, keypoints_m: np.ndarray, width_px: int, height_px: in
     floor to head by moving back; the frame of a shorter one is the default. ``ahead_m``: the side view looks this far ahead of
     the pelvis (``frame_ahead_m``), the front view this far to its left (``aside_m``,
     ``frame_aside_m``). ``floor_m``: the height of the floor framed
-    (``frame_floor_m``); ``top_m`` is a height in the world, as the keypoints'.
+    (``frame_floor_m``); ``top_m`` is a height in the world, as the keypoints'. ``half_width_m``:
+    how far either side of the target, across the frame at its depth, to keep in view; the
+    camera moves back where the frame is narrower (``Framing``, ``clip_framing``); ``bottom_m``
+    likewise the lowest point to keep in view, above the floor.
     """
     kp = keypoints_m
     # the body's heading in the floor plane: the hips' own axis rolls (35 deg on the leg above hip),
     # and the side camera's eye went up and down with it, from -2.6 to 3.0 m over the shared clips
     lat, fwd, _ = floor_axes(kp[..., KP["hip_l"], :], kp[..., KP["hip_r"], :])
-    centre_y = 0.82
+    centre_y = VIEW_CENTRE_M
     top_m = VIEW_TOP_M if top_m is None else top_m - floor_m  # above the floor
-    if top_m > VIEW_TOP_M:
-        centre_y = 0.5 * (top_m + VIEW_BOTTOM_M)
-        distance_m *= (top_m - VIEW_BOTTOM_M) / (VIEW_TOP_M - VIEW_BOTTOM_M)
+    if top_m > VIEW_TOP_M or bottom_m < VIEW_BOTTOM_M:
+        top_m, bottom_m = max(top_m, VIEW_TOP_M), min(bottom_m, VIEW_BOTTOM_M)
+        centre_y = 0.5 * (top_m + bottom_m)
+        distance_m *= (top_m - bottom_m) / (VIEW_TOP_M - VIEW_BOTTOM_M)
+    across = math.tan(math.radians(fov_deg) / 2.0) * width_px / height_px  # half width seen per metre away
+    distance_m = max(distance_m, half_width_m / across)
     target = np.array([kp[0, 0], floor_m + centre_y, kp[0, 2]])
     if view == "front":
         d = fwd
@@ -329,5 +420,5 @@ def view_camera(view: str, keypoints_m: np.ndarray, width_px: int, height_px: in
         d = math.cos(ang) * fwd - math.sin(ang) * lat
     else:
         raise ValueError(f"view must be one of {', '.join(VIEWS)}, got {view!r}")
-    eye = target + distance_m * d + np.array([0.0, 0.15, 0.0])
+    eye = target + distance_m * d + np.array([0.0, EYE_ABOVE_TARGET_M, 0.0])
     return Camera.look_at(Intrinsics.from_fov(width_px, height_px, math.radians(fov_deg)), eye, target)
