@@ -116,7 +116,9 @@ def plot_reach(profile: ConstraintProfile, body: str, path: str | Path) -> None:
             # below, as regions.png's: in the lower left it lay over the right leg's outlines
             ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2)
         suptitle(fig, f"{profile.name}: each leg's reach, from the same sweeps as E")
-        fig.tight_layout()
+        # room kept under the panels for their legends, which tight_layout leaves out: the
+        # second line of each (the left leg's) was cut off the picture's foot
+        fig.tight_layout(rect=(0.0, 0.07, 1.0, 0.96))
         save_png(fig, Path(path), dpi=100)
 
 
