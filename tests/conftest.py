@@ -13,6 +13,8 @@ from kitsuke.core.motion import Motion
 from kitsuke.core.skeleton import Skeleton
 from kitsuke.correction.profile import load_profile
 from kitsuke.source.bvh import read_bvh
+from tests.coarse import COARSE_SWEEP
+from tests.paths import CLIP_STEMS
 from tests.paths import MOCAP as MOCAP_DIR
 
 # file stem -> (fps, frames, units, mapping family), from SOURCES.md
@@ -26,6 +28,7 @@ CLIPS = {
     "bandai_bow_normal_001": (30, 138, "cm", "bandai"),
     "bandai_kick_normal_001": (30, 358, "cm", "bandai"),
 }
+assert sorted(CLIPS) == sorted(CLIP_STEMS)
 
 
 def pytest_sessionstart(session):
@@ -44,7 +47,7 @@ def pytest_sessionstart(session):
 def pytest_generate_tests(metafunc):
     """A test taking ``clip_stem`` runs once per clip of SOURCES.md."""
     if "clip_stem" in metafunc.fixturenames:
-        metafunc.parametrize("clip_stem", sorted(CLIPS))
+        metafunc.parametrize("clip_stem", CLIP_STEMS)
 
 
 @pytest.fixture(scope="session")
@@ -232,3 +235,12 @@ def person_video(tmp_path_factory, photos) -> tuple[Path, np.ndarray]:
         for f in frames:
             w.write(np.ascontiguousarray(f))
     return path, read_video_frames(path)
+
+
+@pytest.fixture(scope="session")
+def coarse_local():
+    """komon M acquired on the coarse mesh every 60°, by the local pool (two workers): the
+    acquisition's and its pictures' tests share it."""
+    from kitsuke.acquisition.acquire import Job, acquire_many
+
+    return acquire_many([Job("komon", "M")], step_deg=60.0, settings=COARSE_SWEEP, workers=2)[0]

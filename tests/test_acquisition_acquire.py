@@ -14,14 +14,11 @@ import pytest
 from tqdm import tqdm
 
 from kitsuke.acquisition.acquire import Job, acquire_many
+from kitsuke.cloth.garment import load_garment
+from kitsuke.cloth.simulation import ClothSimulation
 from kitsuke.correction.profile import load_profile, profile_from_json
 from kitsuke.errors import KitsukeInputError
-from tests.test_acquisition_sweep import COARSE
-
-
-@pytest.fixture(scope="module")
-def coarse_local():
-    return acquire_many([Job("komon", "M")], step_deg=60.0, settings=COARSE, workers=2)[0]
+from tests.coarse import COARSE_SWEEP as COARSE
 
 
 def test_profile_is_acquired_not_provisional(coarse_local):
@@ -197,3 +194,19 @@ def test_more_workers_than_sweeps_start_one_a_sweep(monkeypatch):
         acquire_many([Job("komon", "M")], step_deg=60.0, settings=COARSE, workers=100_000)
     (n_tasks, workers), = asked
     assert n_tasks == 2 * 2 * len(acq.sweep_directions_deg(60.0)) and workers == min(n_tasks, os.cpu_count())
+
+
+def test_the_rest_slices_cloth_never_re_dresses_either(monkeypatch):
+    """K's ellipses are cut from the standing kimono (``acquire.rest_fits``), on the sweep's solver."""
+    from kitsuke.acquisition import acquire
+
+    built = []
+    build = ClothSimulation.build.__func__
+
+    def recorded(cls, *args, **kwargs):
+        built.append(kwargs["settings"])
+        return build(cls, *args, **kwargs)
+
+    monkeypatch.setattr(ClothSimulation, "build", classmethod(recorded))
+    acquire.rest_fits(load_garment("komon"), "M", COARSE)
+    assert built and all(s.redress_after_s == 0.0 for s in built)

@@ -7,17 +7,17 @@ from pathlib import Path
 import imageio.v3 as iio
 
 from kitsuke.acquisition.report import limit_directions, plot_limits, plot_reach, plot_regions
-from tests.test_acquisition_acquire import coarse_local  # noqa: F401 (fixture)
-from tests.test_acquisition_sweep import COARSE
+from tests.coarse import COARSE_SWEEP as COARSE
 
 
-def test_regions_and_limits_pictures_are_written(coarse_local, tmp_path, monkeypatch):  # noqa: F811
+def test_regions_and_limits_pictures_are_written(coarse_local, tmp_path, monkeypatch):
     """The three pictures are written at their sizes, and the regions and reach pictures draw both
     legs, read off the figures as saved: per level, the regions one marks each swept direction's
     boundary of the right leg (circles) and of the left (triangles) where the sweep found it,
     and the reach one outlines each leg about its own hip at the reach acquired. A picture
     drawing one leg only passed, its pixels checked only for something drawn."""
     import numpy as np
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
 
     from kitsuke.correction.profile import LEVELS
     from kitsuke.viz import plots
@@ -42,6 +42,14 @@ def test_regions_and_limits_pictures_are_written(coarse_local, tmp_path, monkeyp
     assert reach.shape[:2] == (540, 1100) and reach[..., :3].std() > 10
     assert sorted(p.name for p in tmp_path.iterdir()) == ["limits.png", "reach.png", "regions.png"]  # no temporary
 
+    for name in ("regions.png", "reach.png"):  # each panel's legend, under it, whole on the picture: the
+        fig = saved[name]  # reach's lost its second line (the left leg's) off the foot
+        canvas = FigureCanvasAgg(fig)  # drawn again as saved: the closed figure keeps no renderer
+        canvas.draw()
+        box = fig.bbox
+        for ax in fig.axes:
+            legend = ax.get_legend().get_window_extent(canvas.get_renderer())
+            assert box.x0 <= legend.x0 and legend.x1 <= box.x1 and box.y0 <= legend.y0 and legend.y1 <= box.y1, name
     for ax, level in zip(saved["regions.png"].axes, LEVELS, strict=True):
         for side, marker in (("r", "o"), ("l", "^")):
             drawn = np.array([ln.get_xydata()[0] for ln in ax.get_lines()
@@ -67,7 +75,7 @@ def test_every_criterion_that_ends_a_direction_has_its_colour():
     assert set(report._MODE_COLOURS) == set(sweep.CRITERIA)
 
 
-def test_the_limits_picture_shows_each_swept_direction_once(coarse_local):  # noqa: F811
+def test_the_limits_picture_shows_each_swept_direction_once(coarse_local):
     """At 60° steps the five directions asked for (90-270°) fell on fewer swept ones: the
     picture showed φ = 150° twice, each re-simulated."""
     shown = limit_directions(coarse_local, (90.0, 135.0, 180.0, 225.0, 270.0))

@@ -27,8 +27,7 @@ from kitsuke.acquisition.sweep import (
 from kitsuke.cloth.garment import load_garment
 from kitsuke.cloth.simulation import SOLVER_FRAME_S, ClothSimulation, SolverSettings
 from kitsuke.core.body_pose import KP, BodyPose
-
-COARSE = SweepSettings(mesh=(("skirt_rows", 16), ("skirt_cols", 36), ("sleeve_cols", 5), ("sleeve_drop_rows", 5)))
+from tests.coarse import COARSE_SWEEP as COARSE
 
 
 @pytest.fixture(scope="module")
@@ -109,22 +108,6 @@ def test_the_sweeps_cloth_never_re_dresses_a_leg_left_out():
     dressed = dress_standing(load_garment("komon"), standing_keypoints(0.81), COARSE)
     assert dressed.sim.settings.redress_after_s == 0.0
     assert dressed.sim.settings == replace(SolverSettings(), redress_after_s=0.0)  # otherwise the clips' own
-
-
-def test_the_rest_slices_cloth_never_re_dresses_either(monkeypatch):
-    """K's ellipses are cut from the standing kimono (``acquire.rest_fits``), on the sweep's solver."""
-    from kitsuke.acquisition import acquire
-
-    built = []
-    build = ClothSimulation.build.__func__
-
-    def recorded(cls, *args, **kwargs):
-        built.append(kwargs["settings"])
-        return build(cls, *args, **kwargs)
-
-    monkeypatch.setattr(ClothSimulation, "build", classmethod(recorded))
-    acquire.rest_fits(load_garment("komon"), "M", COARSE)
-    assert built and all(s.redress_after_s == 0.0 for s in built)
 
 
 def test_a_step_unstable_during_the_move_breaks_the_pose():

@@ -16,11 +16,9 @@ from kitsuke.correction.baselines import make_corrector
 from kitsuke.correction.provisional import provisional_profile
 from kitsuke.errors import KitsukeInputError
 from kitsuke.experiment.paper_motions import paper_motion
+from tests.coarse import COARSE_MESH as COARSE
+from tests.coarse import COARSE_N, COARSE_N_SIM
 
-# A coarse garment: skirt 8 x 24, sleeves 4 columns x (2 * 4 + 1) rows each, then the skinned
-# upper body (10 rings of 48) and obi (2 rings of 48): 192 + 72 = 264 simulated, 840 in all.
-COARSE = {"skirt_rows": 8, "skirt_cols": 24, "sleeve_cols": 4, "sleeve_drop_rows": 4}
-COARSE_N_SIM, COARSE_N = 264, 840
 LOWER_SLOTS = {"pelvis": PELVIS, **{f"{j}_{s}": t[s] for j, t in (("hip", HIP), ("knee", KNEE), ("ankle", ANKLE))
                                     for s in "lr"}}
 

@@ -30,12 +30,12 @@ from kitsuke.render.renderer import Renderer
 from kitsuke.render.scene import Look, body_layers, clip_framing
 from kitsuke.sink.video import VideoWriter, probe_video, read_video_frames
 from kitsuke.source.frames import read_image
+from tests.coarse import COARSE_MESH as COARSE
 from tests.conftest import make_current
 
 pytestmark = pytest.mark.usefixtures("gl_context_current")
 
 W, H = 96, 120  # one panel, pixels
-COARSE = {"skirt_rows": 8, "skirt_cols": 24, "sleeve_cols": 4, "sleeve_drop_rows": 4}
 FRAMES = (80, 83, 86)  # the front lift held high (30 fps): the correction is active on each
 
 

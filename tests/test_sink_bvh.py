@@ -49,7 +49,7 @@ def test_round_trip_within_50_nm(path, tmp_path):
     text = out.read_text().splitlines()
     assert text[: len(clip.document.hierarchy_lines)] == clip.document.hierarchy_lines
     lines = back.document.frame_lines
-    for i in np.flatnonzero(~_written(clip, result))[:50]:
+    for i in np.flatnonzero(~_written(clip, result)):
         assert lines[i] == clip.document.frame_lines[i]
 
 
