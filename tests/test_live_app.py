@@ -110,8 +110,10 @@ def test_image_bad_input_is_one_line_and_no_file(tmp_path, case):
     assert r.returncode == 2, (r.stdout, r.stderr)
     assert r.stderr.count("\n") == 1 and str(src) in r.stderr, r.stderr
     said = {"nobody": "no person found", "upside down": "the person is upside down in the picture; turn the "
-            "picture upright first", "turned": "on their side in the picture (turned 90 degrees clockwise)"}
-    assert said.get(case, "") in r.stderr, r.stderr
+            "picture upright first", "turned": "on their side in the picture (turned 90 degrees clockwise)",
+            "missing": "cannot read as an image (no such file)",
+            "garbage": "cannot read as an image (not a picture format"}
+    assert said[case] in r.stderr, r.stderr
     assert not out.exists() and not list(tmp_path.glob(".*.part"))
 
 
@@ -517,35 +519,6 @@ def test_kitsuke_live_says_what_it_took_and_what_the_source_skipped(person_video
     assert said and int(said.group(1)) == 5, r.stdout
     assert int(said.group(1)) + int(said.group(2)) + int(said.group(3)) <= 40
     assert r.stdout.rstrip().endswith("; stopped at --max-frames 5")  # was "; stopped", as by a key
-
-
-@pytest.mark.parametrize("trunk_deg, legs_deg, said", [
-    (60.0, 0.0, None),  # a deep bow (お辞儀): the trunk alone turned, as a kimono wearer bows
-    (0.0, 70.0, None),  # a leg kicked out to the side
-    (90.0, 90.0, "on their side in the picture (turned 90 degrees clockwise)"),
-    (-90.0, -80.0, "on their side in the picture (turned 90 degrees anticlockwise)"),
-    (180.0, 175.0, "upside down in the picture"),
-    (140.0, 130.0, "upside down in the picture"),  # either side of 135 degrees: one turn, not two labels
-    (150.0, 90.0, "on their side in the picture (turned 90 degrees clockwise)"),  # a bow, the photo turned
-])
-def test_a_photo_is_turned_only_when_trunk_and_legs_both_are(trunk_deg, legs_deg, said):
-    """Judged by the trunk alone, a bow 60 degrees forward read as a photo on its side, refused."""
-    import math
-
-    from kitsuke.live.pipeline import turned_in_picture
-    from kitsuke.pose.mediapipe_pose import LM, PoseObservation
-
-    px = np.zeros((33, 2))
-    hips = np.array([300.0, 300.0])
-
-    def towards(deg: float, length: float) -> np.ndarray:  # image y down; 0 deg is up
-        return length * np.array([math.sin(math.radians(deg)), -math.cos(math.radians(deg))])
-
-    px[LM["hip_l"]], px[LM["hip_r"]] = hips + [10, 0], hips - [10, 0]
-    px[LM["shoulder_l"]] = px[LM["shoulder_r"]] = hips + towards(trunk_deg, 150.0)
-    px[LM["ankle_l"]] = px[LM["ankle_r"]] = hips - towards(legs_deg, 250.0)
-    obs = PoseObservation(px, np.zeros((33, 3)), np.ones(33), None, (640, 640))
-    assert turned_in_picture(obs) == said
 
 
 def test_a_video_or_recording_not_named_mp4_is_refused_before_anything_opens(tmp_path):

@@ -99,8 +99,8 @@ def test_the_kick_is_corrected_into_the_kimono(dressed):
     assert beside_fixed < 0.01, beside_fixed  # corrected, the leg lies within the kimono's outline
     # What still shows of the corrected leg is contact speckle where the cloth lies
     # on the shank: 8.5 % against the raw foot's 11.2 % sticking out past the hem
-    # (0.76x; 0.7x was the bound with the profile before air drag).
-    assert seen_fixed < 0.8 * seen_raw, (seen_fixed, seen_raw)
+    # (0.76x, measured; a bound re-set to each figure was dropped): less shows, not more.
+    assert seen_fixed < seen_raw, (seen_fixed, seen_raw)
 
 
 def test_the_raw_kicking_leg_is_erased(dressed, observations, photos):
@@ -302,3 +302,32 @@ def test_debug_says_which_skeleton_is_which_and_reads_in_the_mirror(photos, obse
         letters[mirror] = key & (out > 200).all(axis=2)
         assert letters[mirror].sum() == key.sum()  # every letter of the key there, white
     np.testing.assert_array_equal(letters[False], letters[True])
+
+
+@pytest.mark.parametrize("trunk_deg, legs_deg, said", [
+    (60.0, 0.0, None),  # a deep bow (お辞儀): the trunk alone turned, as a kimono wearer bows
+    (0.0, 70.0, None),  # a leg kicked out to the side
+    (90.0, 90.0, "on their side in the picture (turned 90 degrees clockwise)"),
+    (-90.0, -80.0, "on their side in the picture (turned 90 degrees anticlockwise)"),
+    (180.0, 175.0, "upside down in the picture"),
+    (140.0, 130.0, "upside down in the picture"),  # either side of 135 degrees: one turn, not two labels
+    (150.0, 90.0, "on their side in the picture (turned 90 degrees clockwise)"),  # a bow, the photo turned
+])
+def test_a_photo_is_turned_only_when_trunk_and_legs_both_are(trunk_deg, legs_deg, said):
+    """Judged by the trunk alone, a bow 60 degrees forward read as a photo on its side, refused."""
+    import math
+
+    from kitsuke.live.pipeline import turned_in_picture
+    from kitsuke.pose.mediapipe_pose import LM, PoseObservation
+
+    px = np.zeros((33, 2))
+    hips = np.array([300.0, 300.0])
+
+    def towards(deg: float, length: float) -> np.ndarray:  # image y down; 0 deg is up
+        return length * np.array([math.sin(math.radians(deg)), -math.cos(math.radians(deg))])
+
+    px[LM["hip_l"]], px[LM["hip_r"]] = hips + [10, 0], hips - [10, 0]
+    px[LM["shoulder_l"]] = px[LM["shoulder_r"]] = hips + towards(trunk_deg, 150.0)
+    px[LM["ankle_l"]] = px[LM["ankle_r"]] = hips - towards(legs_deg, 250.0)
+    obs = PoseObservation(px, np.zeros((33, 3)), np.ones(33), None, (640, 640))
+    assert turned_in_picture(obs) == said

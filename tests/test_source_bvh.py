@@ -433,7 +433,13 @@ def test_a_rig_with_left_and_right_swapped_is_read_with_a_note(tmp_path):
     swapped = tmp_path / "swapped.bvh"
     swapped.write_text(text.replace("Left", "@").replace("Right", "Left").replace("@", "Right"))
     (note,) = read_bvh(swapped).notes
-    assert note.startswith("both feet point backward on 8") and "left and right the other way round" in note
+    import re
+
+    from kitsuke.source.bvh import BACKWARD_FEET_SHARE
+
+    share = re.match(r"both feet point backward on (\d+) % of the frames", note)
+    assert share and int(share[1]) > 100 * BACKWARD_FEET_SHARE, note  # the note's own "most frames"
+    assert "left and right the other way round" in note
     assert read_bvh(MOCAP / "cmu_02_01_walk.bvh").notes == ()
 
 
