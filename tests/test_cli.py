@@ -328,6 +328,7 @@ def test_acquire_writes_a_profile_the_corrector_takes_and_its_report(tmp_path):
     assert rep["profile"] == "komon-M" and rep["profile_source"] == str(out)
 
 
+@pytest.mark.slow  # over 10 s
 def test_acquire_again_leaves_no_picture_of_the_run_before(tmp_path):
     """Run again with --no-limit-pictures, the first run's limits.png stood in the report beside the
     new regions, another profile's limits (a walkthrough); and --workers over the cores was

@@ -87,27 +87,6 @@ def test_missing_garment_file_names_the_presets(tmp_path):
         load_garment(tmp_path)  # there: "no such garment file" sent the user looking
 
 
-def test_garment_too_small_for_the_body():
-    text = _komon_text()
-    for field, value in (("ushiro_haba_cm = 30", "ushiro_haba_cm = 22"), ("mae_haba_cm = 24", "mae_haba_cm = 16"),
-                         ("okumi_haba_cm = 15", "okumi_haba_cm = 10")):
-        text = text.replace(field, value)
-    small = garment_from_toml(text, "small.toml")
-    body = CollisionBody.from_measures(body_measures("L"))
-    with pytest.raises(KitsukeInputError, match="too small for the body: hem width"):
-        check_fit(small, body, RestBody.standard(body.measures))
-    check_fit(load_garment("komon"), body, RestBody.standard(body.measures))  # the real one fits
-
-
-def test_a_measure_just_short_is_shown_with_the_decimals_that_tell_it_from_the_need():
-    """A 99.6 cm hem against 100.0 cm needed read "100 cm < 100 cm needed"."""
-    from kitsuke.cloth.simulation import _cm_below
-
-    assert _cm_below(0.96, 1.21) == "96 cm < 121 cm"
-    assert _cm_below(0.996, 1.0004) == "99.6 cm < 100.0 cm"
-    assert _cm_below(0.99961, 0.99964) == "99.961 cm < 99.964 cm"
-
-
 def test_tailored_scales_every_measure_and_keeps_the_fabric():
     komon = load_garment("komon")
     big = tailored(komon, 1.2 * PRESET_HEIGHT_M)
@@ -176,24 +155,6 @@ def _find(table: dict, key: str):
         if isinstance(v, dict) and (found := _find(v, key)) is not None:
             return found
     return None
-
-
-def test_an_obi_up_to_the_shoulders_or_a_skirt_too_short_is_refused():
-    """An obi whose top reached the shoulders (obi_height_cm + obi_width_cm, each within its
-    bounds) ran the bodice's rings downwards: an upper body kilometres wide, written with exit 0.
-    A skirt under 30 cm from the obi to the hem stopped the mesh with a bare ValueError."""
-    from dataclasses import replace
-
-    body = CollisionBody.from_measures(body_measures("M"))
-    rest = RestBody.standard(body.measures)
-    komon = load_garment("komon")
-    check_fit(komon, body, rest)
-    high = replace(komon, obi_height_m=0.25, obi_width_m=0.32)
-    with pytest.raises(KitsukeInputError, match=r"the obi's top \(57 cm above the hips.* of the shoulders \(\d+ cm\)"):
-        check_fit(high, body, rest, "(hint)")
-    short = replace(rest, leg_length_m=0.2)
-    with pytest.raises(KitsukeInputError, match=r"the skirt from the obi .* is \d+ cm, 30 cm needed \(hint\)$"):
-        check_fit(komon, body, short, "(hint)")
 
 
 def test_an_image_pattern_is_read_from_beside_the_garment_file(tmp_path, monkeypatch):

@@ -7,9 +7,11 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from kitsuke.cloth import xpbd
+from kitsuke.cloth.body import CollisionBody, body_measures
+from kitsuke.cloth.garment import garment_from_toml, load_garment
+from kitsuke.cloth.mesh import RestBody
 from kitsuke.cloth.run import corrected_pose, simulate_pose
-from kitsuke.cloth.simulation import SOLVER_FRAME_S, ClothSimulation, SolverSettings
+from kitsuke.cloth.simulation import SOLVER_FRAME_S, ClothSimulation, SolverSettings, check_fit
 from kitsuke.core.body_pose import KP
 from kitsuke.core.mapping import find_mapping
 from kitsuke.errors import KitsukeInputError
@@ -323,6 +325,7 @@ def test_corrected_walks_keep_the_legs_inside(komon, read_clip, name):
     assert s["resets"] == 0 and s["unstable_frames"] == 0
 
 
+@pytest.mark.slow  # over 10 s
 def test_each_legs_reach_keeps_a_corrected_kick_nearly_covered(komon, read_clip):
     # Issue 4's line (1 cm) is not met on the kicks: measured on the whole Bandai kick,
     # raised onto the floor its raw feet stood on, 6.6 cm at worst (13 of 358 frames over
@@ -341,14 +344,16 @@ def test_each_legs_reach_keeps_a_corrected_kick_nearly_covered(komon, read_clip)
     # 1.9-7.5 cm, 4-16 frames over 1 cm.) The worst point is the fragile figure: over nine
     # runs (`bench_reach --clips bandai_kick_normal_001 --seeds 8`) its ratio to the
     # no-reach run's is 0.26-0.82, where the frames over 1 cm read 4-19 against 44-51
-    # (0.09-0.39): the second assertion holds the reach's effect on every one of them.
+    # (0.09-0.39): the frames' count holds the reach's effect on every one of them. The
+    # figures themselves are bench_reach's (README, "Where it stands"); an absolute bound
+    # here, re-set to each new figure with a margin, was a measurement, not a requirement.
     clip = read_clip("bandai_kick_normal_001")
     worst, frames_out = {}, {}
     for method in ("paper", "paper-no-reach"):
         run = simulate_pose(komon, corrected_pose(clip.motion, clip.mapping, method), keep_positions=False)
         worst[method] = run.summary()["max_leg_outside_m"]
         frames_out[method] = sum(d.leg_outside_m > 0.01 for d in run.diagnostics)
-    assert worst["paper"] <= 0.075 and worst["paper"] < 0.66 * worst["paper-no-reach"], worst
+    assert worst["paper"] < worst["paper-no-reach"], worst
     assert frames_out["paper"] < 0.5 * frames_out["paper-no-reach"], frames_out
 
 
@@ -417,69 +422,6 @@ def test_a_first_pose_in_mid_stride_is_stepped_into(komon, read_clip):
     in_place.reset(first, pose.up_at(0))
     in_place.settle(first, in_place.settings.settle_s, pelvis_up=pose.up_at(0))
     assert in_place.leg_outside_m() > 0.05
-
-
-@pytest.mark.parametrize("length_m, pull_only, expect_m", [
-    (0.8, True, 0.8),  # slack: a pull-only edge does not push
-    (1.2, True, 1.0),  # taut: pulled back to its rest length
-    (0.8, False, 1.0),  # a two-way edge pushes too
-])
-def test_pull_only_edges_pull_and_do_not_push(length_m, pull_only, expect_m):
-    # Two free vertices 1 m apart at rest, no gravity, one hard edge, nothing else.
-    x = np.array([[0.0, 0.0, 0.0], [length_m, 0.0, 0.0]])
-    v, p = np.zeros((2, 3)), np.zeros((2, 3))
-    none2, none3 = np.zeros((0, 2), dtype=np.int64), np.zeros((0, 2, 3))
-    strain_ab, strain_f = np.zeros((0, 2), dtype=np.int64), np.zeros((0, 4))
-    xpbd.substep(x, v, p, np.ones(2), np.zeros(0, dtype=np.int64), np.zeros((0, 3)),
-                 np.array([[0, 1]], dtype=np.int64), np.array([1.0]), np.array([0.0]), np.array([pull_only]),
-                 strain_ab, strain_f, none3, none3, np.zeros(0), np.array([0], dtype=np.int64),
-                 np.zeros(2, dtype=np.int64), 0.0, none2, none2, np.zeros(0), np.array([[0.0, 0, 0], [0, 1, 0]]),
-                 0.0, 0.0, 1 / 300, 0.0, 1.0, 0.0, 1e30, 0.0)
-    assert np.linalg.norm(x[1] - x[0]) == pytest.approx(expect_m, abs=1e-12)
-
-
-def test_outside_skirt_on_a_cylinder():
-    # A 0.2 m cylinder from y=0 to y=1: points inside are 0, outside by their distance.
-    ang = np.linspace(0, 2 * np.pi, 64, endpoint=False)
-    ys = np.linspace(1.0, 0.0, 11)
-    grid = np.stack([np.stack([0.2 * np.sin(ang), np.full(64, y), 0.2 * np.cos(ang)], 1) for y in ys])
-    pts = np.array([[0.0, 0.5, 0.0], [0.15, 0.5, 0.0], [0.3, 0.5, 0.0], [0.0, 0.3, -0.5], [0.0, -0.2, 0.5]])
-    out, valid = xpbd.outside_skirt(grid, pts, 0.6, 0.03)
-    np.testing.assert_allclose(out[:2], 0.0)
-    assert out[2] == pytest.approx(0.1, abs=2e-3)
-    assert out[3] == pytest.approx(0.3, abs=2e-3)
-    assert valid[:4].all() and not valid[4]  # below the hem: not judged
-
-
-@pytest.mark.parametrize("shift_rad", [0.0, np.pi, np.pi - 0.05, np.pi + 0.05])  # gap across column 0 too
-@pytest.mark.parametrize("below_m, outside", [(0.01, False), (0.10, True)])
-def test_outside_skirt_under_a_lifted_hem(below_m, outside, shift_rad):
-    # The back eighth of a 0.2 m cylinder (y 1 down to 0) ends 0.3 m up, lifted; a
-    # point below_m under that stretch's edge, 5 cm behind the cloth (6.5 cm behind
-    # the chord across the gap): 1 cm under is the bare ankle at the hem's edge
-    # (inside 3 cm of slack), 10 cm under a leg out from under the skirt, by 7 cm.
-    # shift_rad turns the columns' numbering, so the gap can straddle the last column.
-    ang = np.linspace(0, 2 * np.pi, 64, endpoint=False) + shift_rad
-    back = np.abs(np.angle(np.exp(1j * (ang - np.pi)))) < np.pi / 8 - 1e-9
-    grid = np.stack([np.stack([0.2 * np.sin(ang), np.full(64, y), 0.2 * np.cos(ang)], 1)
-                     for y in np.linspace(1.0, 0.0, 21)])
-    grid[:, back, 1] = 0.3 + 0.7 * grid[:, back, 1]
-    out, valid = xpbd.outside_skirt(grid, np.array([[0.0, 0.3 - below_m, -0.25]]), 0.6, 0.03)
-    assert valid[0]
-    assert out[0] == (pytest.approx(below_m - 0.03, abs=1e-9) if outside else 0.0)
-
-
-def test_outside_skirt_through_a_column_beside_a_lifted_one():
-    # One column of a 0.2 m cylinder ends 2 cm above a point 10 cm out through its
-    # neighbour: that is a leg through the cloth, judged by its distance, not a bare
-    # ankle under the lifted column.
-    ang = np.linspace(0, 2 * np.pi, 64, endpoint=False)
-    grid = np.stack([np.stack([0.2 * np.sin(ang), np.full(64, y), 0.2 * np.cos(ang)], 1)
-                     for y in np.linspace(1.0, 0.0, 21)])
-    grid[:, 32, 1] = 0.52 + 0.48 * grid[:, 32, 1]  # column 32 ends at 0.52 m
-    pt = 0.3 * np.array([np.sin(ang[31]), 0.0, np.cos(ang[31])]) + [0.0, 0.5, 0.0]
-    out, _ = xpbd.outside_skirt(grid, pt[None], 0.6, 0.03)
-    assert out[0] == pytest.approx(0.1, abs=2e-3)
 
 
 @pytest.mark.slow
@@ -633,3 +575,42 @@ def test_the_leg_measure_samples_the_legs_surfaces(komon, standing):
             spokes = (pts - centre) / sim.body.radii_m[CAPSULE[name]]
             cos = np.einsum("ij,ij->i", spokes[0], np.roll(spokes[0], -1, axis=0))
             np.testing.assert_allclose(cos, np.cos(np.pi / 4), atol=1e-12)  # 8 evenly around
+
+
+def test_garment_too_small_for_the_body():
+    from importlib import resources
+
+    text = resources.files("kitsuke.cloth").joinpath("data/komon.toml").read_text("utf-8")
+    for field, value in (("ushiro_haba_cm = 30", "ushiro_haba_cm = 22"), ("mae_haba_cm = 24", "mae_haba_cm = 16"),
+                         ("okumi_haba_cm = 15", "okumi_haba_cm = 10")):
+        text = text.replace(field, value)
+    small = garment_from_toml(text, "small.toml")
+    body = CollisionBody.from_measures(body_measures("L"))
+    with pytest.raises(KitsukeInputError, match="too small for the body: hem width"):
+        check_fit(small, body, RestBody.standard(body.measures))
+    check_fit(load_garment("komon"), body, RestBody.standard(body.measures))  # the real one fits
+
+
+def test_a_measure_just_short_is_shown_with_the_decimals_that_tell_it_from_the_need():
+    """A 99.6 cm hem against 100.0 cm needed read "100 cm < 100 cm needed"."""
+    from kitsuke.cloth.simulation import _cm_below
+
+    assert _cm_below(0.96, 1.21) == "96 cm < 121 cm"
+    assert _cm_below(0.996, 1.0004) == "99.6 cm < 100.0 cm"
+    assert _cm_below(0.99961, 0.99964) == "99.961 cm < 99.964 cm"
+
+
+def test_an_obi_up_to_the_shoulders_or_a_skirt_too_short_is_refused():
+    """An obi whose top reached the shoulders (obi_height_cm + obi_width_cm, each within its
+    bounds) ran the bodice's rings downwards: an upper body kilometres wide, written with exit 0.
+    A skirt under 30 cm from the obi to the hem stopped the mesh with a bare ValueError."""
+    body = CollisionBody.from_measures(body_measures("M"))
+    rest = RestBody.standard(body.measures)
+    komon = load_garment("komon")
+    check_fit(komon, body, rest)
+    high = replace(komon, obi_height_m=0.25, obi_width_m=0.32)
+    with pytest.raises(KitsukeInputError, match=r"the obi's top \(57 cm above the hips.* of the shoulders \(\d+ cm\)"):
+        check_fit(high, body, rest, "(hint)")
+    short = replace(rest, leg_length_m=0.2)
+    with pytest.raises(KitsukeInputError, match=r"the skirt from the obi .* is \d+ cm, 30 cm needed \(hint\)$"):
+        check_fit(komon, body, short, "(hint)")

@@ -328,3 +328,66 @@ def test_same_input_same_output_bit_for_bit():
     assert np.isfinite(runs[0][0]).all()
     np.testing.assert_array_equal(runs[0][0], runs[1][0])
     np.testing.assert_array_equal(runs[0][1], runs[1][1])
+
+
+@pytest.mark.parametrize("length_m, pull_only, expect_m", [
+    (0.8, True, 0.8),  # slack: a pull-only edge does not push
+    (1.2, True, 1.0),  # taut: pulled back to its rest length
+    (0.8, False, 1.0),  # a two-way edge pushes too
+])
+def test_pull_only_edges_pull_and_do_not_push(length_m, pull_only, expect_m):
+    # Two free vertices 1 m apart at rest, no gravity, one hard edge, nothing else.
+    x = np.array([[0.0, 0.0, 0.0], [length_m, 0.0, 0.0]])
+    v, p = np.zeros((2, 3)), np.zeros((2, 3))
+    none2, none3 = np.zeros((0, 2), dtype=np.int64), np.zeros((0, 2, 3))
+    strain_ab, strain_f = np.zeros((0, 2), dtype=np.int64), np.zeros((0, 4))
+    xpbd.substep(x, v, p, np.ones(2), np.zeros(0, dtype=np.int64), np.zeros((0, 3)),
+                 np.array([[0, 1]], dtype=np.int64), np.array([1.0]), np.array([0.0]), np.array([pull_only]),
+                 strain_ab, strain_f, none3, none3, np.zeros(0), np.array([0], dtype=np.int64),
+                 np.zeros(2, dtype=np.int64), 0.0, none2, none2, np.zeros(0), np.array([[0.0, 0, 0], [0, 1, 0]]),
+                 0.0, 0.0, 1 / 300, 0.0, 1.0, 0.0, 1e30, 0.0)
+    assert np.linalg.norm(x[1] - x[0]) == pytest.approx(expect_m, abs=1e-12)
+
+
+def test_outside_skirt_on_a_cylinder():
+    # A 0.2 m cylinder from y=0 to y=1: points inside are 0, outside by their distance.
+    ang = np.linspace(0, 2 * np.pi, 64, endpoint=False)
+    ys = np.linspace(1.0, 0.0, 11)
+    grid = np.stack([np.stack([0.2 * np.sin(ang), np.full(64, y), 0.2 * np.cos(ang)], 1) for y in ys])
+    pts = np.array([[0.0, 0.5, 0.0], [0.15, 0.5, 0.0], [0.3, 0.5, 0.0], [0.0, 0.3, -0.5], [0.0, -0.2, 0.5]])
+    out, valid = xpbd.outside_skirt(grid, pts, 0.6, 0.03)
+    np.testing.assert_allclose(out[:2], 0.0)
+    assert out[2] == pytest.approx(0.1, abs=2e-3)
+    assert out[3] == pytest.approx(0.3, abs=2e-3)
+    assert valid[:4].all() and not valid[4]  # below the hem: not judged
+
+
+@pytest.mark.parametrize("shift_rad", [0.0, np.pi, np.pi - 0.05, np.pi + 0.05])  # gap across column 0 too
+@pytest.mark.parametrize("below_m, outside", [(0.01, False), (0.10, True)])
+def test_outside_skirt_under_a_lifted_hem(below_m, outside, shift_rad):
+    # The back eighth of a 0.2 m cylinder (y 1 down to 0) ends 0.3 m up, lifted; a
+    # point below_m under that stretch's edge, 5 cm behind the cloth (6.5 cm behind
+    # the chord across the gap): 1 cm under is the bare ankle at the hem's edge
+    # (inside 3 cm of slack), 10 cm under a leg out from under the skirt, by 7 cm.
+    # shift_rad turns the columns' numbering, so the gap can straddle the last column.
+    ang = np.linspace(0, 2 * np.pi, 64, endpoint=False) + shift_rad
+    back = np.abs(np.angle(np.exp(1j * (ang - np.pi)))) < np.pi / 8 - 1e-9
+    grid = np.stack([np.stack([0.2 * np.sin(ang), np.full(64, y), 0.2 * np.cos(ang)], 1)
+                     for y in np.linspace(1.0, 0.0, 21)])
+    grid[:, back, 1] = 0.3 + 0.7 * grid[:, back, 1]
+    out, valid = xpbd.outside_skirt(grid, np.array([[0.0, 0.3 - below_m, -0.25]]), 0.6, 0.03)
+    assert valid[0]
+    assert out[0] == (pytest.approx(below_m - 0.03, abs=1e-9) if outside else 0.0)
+
+
+def test_outside_skirt_through_a_column_beside_a_lifted_one():
+    # One column of a 0.2 m cylinder ends 2 cm above a point 10 cm out through its
+    # neighbour: that is a leg through the cloth, judged by its distance, not a bare
+    # ankle under the lifted column.
+    ang = np.linspace(0, 2 * np.pi, 64, endpoint=False)
+    grid = np.stack([np.stack([0.2 * np.sin(ang), np.full(64, y), 0.2 * np.cos(ang)], 1)
+                     for y in np.linspace(1.0, 0.0, 21)])
+    grid[:, 32, 1] = 0.52 + 0.48 * grid[:, 32, 1]  # column 32 ends at 0.52 m
+    pt = 0.3 * np.array([np.sin(ang[31]), 0.0, np.cos(ang[31])]) + [0.0, 0.5, 0.0]
+    out, _ = xpbd.outside_skirt(grid, pt[None], 0.6, 0.03)
+    assert out[0] == pytest.approx(0.1, abs=2e-3)

@@ -12,9 +12,9 @@ import pytest
 
 from kitsuke.live.threads import RunStats, run_pipeline
 from kitsuke.source.frames import CameraSource, Frame, VideoFileSource
-from tests.paths import REPO
+from tests.paths import IMAGES
 
-MESSI = REPO.parent / "shared" / "data" / "images" / "messi5.jpg"
+MESSI = IMAGES / "messi5.jpg"
 TINY = np.zeros((4, 4, 3), np.uint8)
 
 

@@ -11,9 +11,7 @@ from kitsuke.render.context import headless_context
 from kitsuke.render.mesh import capsule_mesh
 from kitsuke.render.patterns import load_pattern, seigaiha
 from kitsuke.render.renderer import Material, MeshLayer, Renderer
-from tests.paths import REPO
-
-IMAGES = REPO.parent / "shared" / "data" / "images"
+from tests.paths import IMAGES
 
 
 def reference(frame: np.ndarray, rgba: np.ndarray) -> np.ndarray:

@@ -7,9 +7,8 @@ import numpy as np
 import pytest
 
 from kitsuke.render.erase import BackgroundPlate, erase, erase_region
-from tests.paths import REPO
+from tests.paths import IMAGES
 
-IMAGES = REPO.parent / "shared" / "data" / "images"
 LEG_SPLIT_COL = 92  # basketball1: the man's right leg (image left) is left of this column
 
 

@@ -7,9 +7,8 @@ import pytest
 
 from kitsuke.errors import KitsukeInputError
 from kitsuke.render.patterns import PATTERNS, load_pattern, make_pattern, parse_colour
-from tests.paths import REPO
+from tests.paths import IMAGES
 
-IMAGES = REPO.parent / "shared" / "data" / "images"
 GROUND, FIGURE = "#f0e6d0", (30, 60, 120)
 SIZES = {"asanoha": 96, "seigaiha": 96, "ichimatsu": 64, "yagasuri": 64}
 

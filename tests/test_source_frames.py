@@ -21,9 +21,8 @@ from kitsuke.source.frames import (
     kind_by_content,
     read_image,
 )
-from tests.paths import REPO
+from tests.paths import IMAGES
 
-IMAGES = REPO.parent / "shared" / "data" / "images"
 BASKETBALL = IMAGES / "basketball1.png"  # 640x480 grayscale
 MESSI = IMAGES / "messi5.jpg"  # 548x342 colour
 N, W, H, FPS = 20, 320, 240, 10.0
@@ -317,14 +316,6 @@ def test_a_matroska_file_with_sound_cut_short_ends_early(clip, tmp_path):
     assert video.ended_early and f"of {N} frames" in video.stop_reason
 
 
-def test_mp4_video_track_reads_the_index(clip, tmp_path):
-
-    path, _ = clip
-    assert mp4.video_track(path) == mp4.VideoTrack(N, pytest.approx(N / FPS))
-    assert mp4.video_track(_with_audio(path, tmp_path / "av.mp4", 0.5)).samples == N  # audio shorter
-    assert mp4.video_track(BASKETBALL) is None  # not an MP4
-
-
 def test_truncated_video_without_index_is_refused(clip, tmp_path):
     # a plain MP4 (index at the end, as a crashed recorder leaves it) cut short
     crops = _pan(iio.imread(BASKETBALL))
@@ -443,7 +434,6 @@ def test_rates_as_ffmpeg_prints_them_are_read_exactly():
     assert _rate("0.0040") == Fraction(1, 250)
 
 
-
 def test_a_files_kind_is_read_from_its_first_bytes(tmp_path, photos):
     """What ``image`` and ``video`` point the other way by, whatever the file's name."""
     import imageio.v3 as iio
@@ -457,3 +447,11 @@ def test_a_files_kind_is_read_from_its_first_bytes(tmp_path, photos):
     (tmp_path / "d.bin").write_bytes(b"BVH\nHIERARCHY")
     kinds = [kind_by_content(tmp_path / n) for n in ("a.bin", "b.bin", "c.mp4", "d.bin", "missing")]
     assert kinds == ["photo", "photo", "video", None, None]
+
+
+def test_mp4_video_track_reads_the_index(clip, tmp_path):
+
+    path, _ = clip
+    assert mp4.video_track(path) == mp4.VideoTrack(N, pytest.approx(N / FPS))
+    assert mp4.video_track(_with_audio(path, tmp_path / "av.mp4", 0.5)).samples == N  # audio shorter
+    assert mp4.video_track(BASKETBALL) is None  # not an MP4
