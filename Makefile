@@ -21,7 +21,7 @@ PEERS_STAMP := $(VENV)/.peers-installed
 COMPILED := src/kitsuke/correction/paper.py src/kitsuke/correction/region.py
 
 $(STAMP): pyproject.toml setup.py $(COMPILED)
-	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "kitsuke: $(PYTHON) not found; install Python 3.11 (e.g. apt-get install python3.11 python3.11-venv)"; exit 2; }
+	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "kitsuke: $(PYTHON) not found; install Python 3.11 with its headers (e.g. apt-get install python3.11 python3.11-venv python3.11-dev gcc)"; exit 2; }
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e '.[dev]'
