@@ -206,49 +206,81 @@ def test_a_leg_reaching_far_out_is_kept_in_its_panel(read_clip, name, view, low,
     assert look[1]([corrected_pose(bow.motion, bow.mapping, None)]) == 0.0
 
 
-@pytest.mark.parametrize("name", ["cmu_05_06_dance_jete", "cmu_05_05_leg_above_hip_cc", "cmu_05_03_side_arabesque_cc"])
-def test_clip_framing_keeps_every_drawn_keypoint_in_both_panels(read_clip, name):
-    """The jete's split feet, the leg above hip's raw foot over its head and the arabesque's hands
-    ran off 480x640 panels on 4-38 % of frames; framed by ``clip_framing``, with the raw legs
-    drawn over the corrected body, every keypoint stays 10 px inside the sides and top on every
-    frame, and above the foot (a foot nearer the side camera than its target was under it)."""
+def _framed_before(view, kp, poses, t_s=0.0, w=480, h=640):
+    """The camera before ``clip_framing``: the head's height, the floor and the look off the pelvis."""
     from kitsuke.render import scene
 
+    return view_camera(view, kp, w, h, t_s, top_m=max(scene.frame_top_m(p) for p in poses),
+                       floor_m=scene.frame_floor_m(poses), ahead_m=scene.frame_ahead_m(poses),
+                       aside_m=scene.frame_aside_m(poses))
+
+
+def _raw_and_corrected(read_clip, name):
+    if name in ("front_lift", "side_spread"):
+        motion = paper_motion(name)
+        mapping = find_mapping(motion.skeleton, name)
+        return corrected_pose(motion, mapping, None), corrected_pose(motion, mapping, "paper")
     clip = read_clip(name)
-    raw = corrected_pose(clip.motion, clip.mapping, None).every(4)
-    cor = corrected_pose(clip.motion, clip.mapping, "paper").every(4)
+    return (corrected_pose(clip.motion, clip.mapping, None).every(4),
+            corrected_pose(clip.motion, clip.mapping, "paper").every(4))
+
+
+@pytest.mark.parametrize("name", ["cmu_05_06_dance_jete", "cmu_05_05_leg_above_hip_cc", "cmu_05_03_side_arabesque_cc",
+                                  "front_lift"])
+def test_clip_framing_keeps_every_drawn_keypoint_in_every_view(read_clip, name):
+    """The jete's split feet, the leg above hip's raw foot over its head and the arabesque's hands
+    ran off 480x640 front and side panels on 4-38 % of frames, the front lift's raw foot off the
+    orbit; framed by ``clip_framing``, with the raw legs drawn over the corrected body, every
+    keypoint stays 10 px inside the sides and top on every frame, and above the foot (a foot
+    nearer the side camera than its target was under it)."""
+    from kitsuke.render import scene
+
+    raw, cor = _raw_and_corrected(read_clip, name)
     framing = scene.clip_framing([raw, cor], [None, raw])
-    drawn = [raw, cor]  # the frame before: the head's height, the floor and the look off the pelvis
-    old = scene.Framing(max(scene.frame_top_m(p) for p in drawn), floor_m=scene.frame_floor_m(drawn),
-                        ahead_m=scene.frame_ahead_m(drawn), aside_m=scene.frame_aside_m(drawn))
     w, h = 480, 640
     cut_before = 0
     for f in range(cor.n_frames):
+        t_s = f * cor.frame_time_s
         kp = cor.keypoints_m[f]
         ghost = raw.keypoints_m[f] + [0.0, kp[KP["pelvis"], 1] - raw.keypoints_m[f, KP["pelvis"], 1], 0.0]
-        for view in ("front", "side"):
-            for pts in (kp, ghost, raw.keypoints_m[f]):
-                uv = framing.camera(view, kp if pts is not raw.keypoints_m[f] else pts, w, h).project(pts)
+        for view in ("front", "side", "orbit"):
+            for body, pts in ((kp, kp), (kp, ghost), (raw.keypoints_m[f], raw.keypoints_m[f])):
+                uv = framing.camera(view, body, w, h, t_s).project(pts)
                 assert (uv > 10).all() and (uv[:, 0] < w - 10).all() and (uv[:, 1] < h).all(), (f, view)
-                before = old.camera(view, kp if pts is not raw.keypoints_m[f] else pts, w, h).project(pts)
+                before = _framed_before(view, body, [raw, cor], t_s).project(pts)
                 cut_before += not ((before >= 0).all() and (before[:, 0] <= w).all() and (before[:, 1] <= h).all())
     assert cut_before > 0  # the frame before this one cut them
 
 
-def test_clip_framing_leaves_a_walk_and_the_bow_in_the_default_frame(read_clip):
-    """Bodies that stay within the default frame are drawn as before, to the bit."""
-    from kitsuke.render.scene import Framing, clip_framing
+@pytest.mark.parametrize("name", ["bandai_bow_normal_001", "cmu_02_01_walk", "bandai_walk_feminine_001", "side_spread",
+                                  "front_lift"])
+def test_clip_framing_leaves_bodies_within_the_default_frame_as_they_were(read_clip, name):
+    """Bodies that stay within the frame before ``clip_framing`` are drawn as before, to the bit,
+    in the front and side views (the orbit may move back for a foot its turn brings near)."""
+    from kitsuke.render.scene import clip_framing
 
-    for name in ("bandai_bow_normal_001", "cmu_02_01_walk", "bandai_walk_feminine_001"):
-        clip = read_clip(name)
-        raw = corrected_pose(clip.motion, clip.mapping, None)
-        framing = clip_framing([raw])
-        kp = raw.keypoints_m[raw.n_frames // 2]
-        plain = Framing(framing.top_m, floor_m=framing.floor_m, ahead_m=framing.ahead_m,
-                        aside_m=framing.aside_m)  # the default frame's width and bottom
-        for view in ("front", "side", "orbit"):
-            np.testing.assert_array_equal(framing.camera(view, kp, 480, 640, 1.0).view_matrix(),
-                                          plain.camera(view, kp, 480, 640, 1.0).view_matrix())
+    raw, cor = _raw_and_corrected(read_clip, name)
+    framing = clip_framing([raw, cor], [None, raw])
+    for f in (0, raw.n_frames // 2):
+        kp = cor.keypoints_m[f]
+        for view in ("front", "side"):
+            np.testing.assert_array_equal(framing.camera(view, kp, 480, 640).view_matrix(),
+                                          _framed_before(view, kp, [raw, cor]).view_matrix(), err_msg=view)
+
+
+def test_clip_framing_frames_a_ghost_only_where_it_is_drawn_and_one_per_pose():
+    """A ghost changes the frame only on its own pose's frames, and a list of ghosts that does not
+    pair with the poses is refused, not zipped short."""
+    from kitsuke.render.scene import clip_framing
+
+    motion = paper_motion("front_lift")
+    mapping = find_mapping(motion.skeleton, "front_lift")
+    raw, cor = corrected_pose(motion, mapping, None), corrected_pose(motion, mapping, "paper")
+    assert clip_framing([cor]) != clip_framing([cor], [raw])  # the raw foot, 0.95 m ahead
+    still = raw.first(1)  # standing: drawn only on frame 0
+    assert clip_framing([cor.first(1)], [raw]) == clip_framing([cor.first(1)], [still])
+    with pytest.raises(ValueError, match="one ghost"):
+        clip_framing([cor], [None, raw])
 
 
 def test_the_zori_follows_a_tilted_foot(lifted):

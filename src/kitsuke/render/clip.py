@@ -188,9 +188,10 @@ def render_panel(
 ) -> np.ndarray:
     """(H, W, 3) one variant, one frame (its cloth as stepped last), one view.
 
-    ``framing``: the camera's frame (``scene.clip_framing``; default: this variant's own body's,
-    the ghost's left out so that a panel with and without it share the frame), the same for every
-    panel of a clip so that uncorrected and corrected share one frame.
+    ``framing``: the camera's frame (``scene.clip_framing``), the same for every panel of a clip
+    so that uncorrected and corrected share one frame; default: this variant's own body's over
+    its whole clip, the ghost left out so that a panel with and without it share the frame
+    (worked out on each call: pass one where many frames are drawn).
     """
     kp = variant.pose.keypoints_m[f]
     if framing is None:
@@ -262,8 +263,8 @@ def render_clip(
         ctx.release()
         raise
     n = min(v.pose.n_frames for v in variants)
-    # one camera frame for every panel
-    framing = clip_framing([v.pose for v in variants], [v.ghost for v in variants])
+    # one camera frame for every panel, round the ghosts where they are drawn
+    framing = clip_framing([v.pose for v in variants], [v.ghost if feedback == "ghost" else None for v in variants])
     worst = {v.label: 0.0 for v in variants}
     t0 = time.perf_counter()
     size = tiled_size_px(size_px, len(variants), len(views), bool(title))

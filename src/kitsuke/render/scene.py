@@ -13,7 +13,8 @@ from __future__ import annotations
 
 import itertools
 import math
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -304,85 +305,127 @@ SOLE_MARGIN_M = 0.05  # and below them: a sole under its toe keypoint, a strip o
 
 
 @dataclass(frozen=True)
-class Framing:
-    """One camera frame for every panel of a clip (``clip_framing``), so that uncorrected and
-    corrected share it; metres.
+class ViewFrame:
+    """What one view of a clip keeps in view (``clip_framing``), metres.
 
     Attributes
     ----------
-    top_m
-        The highest point kept in view, a height in the world (None: ``VIEW_TOP_M`` above the floor).
-    bottom_m
-        The lowest, above the floor (``VIEW_BOTTOM_M``, below it: the feet and a strip of floor).
-    floor_m
-        The floor's height framed.
-    ahead_m, aside_m
-        How far ahead of the pelvis the side view looks, and how far to its left the front view.
-    front_half_m, side_half_m
-        How far either side of its target each view keeps in view across the frame, at the target's
-        depth (0: the default frame's width).
+    top_m, bottom_m
+        The highest and lowest points kept in view, heights in the world (None: the default
+        frame's, ``VIEW_TOP_M`` and ``VIEW_BOTTOM_M`` above the floor).
+    half_width_m
+        How far either side of the view's target it keeps in view across the frame, at the
+        target's depth (0: the default frame's width).
     """
 
     top_m: float | None = None
-    bottom_m: float = VIEW_BOTTOM_M
+    bottom_m: float | None = None
+    half_width_m: float = 0.0
+
+
+@dataclass(frozen=True)
+class Framing:
+    """One camera frame per view for every panel of a clip (``clip_framing``), so that
+    uncorrected and corrected share it; metres.
+
+    Attributes
+    ----------
+    floor_m
+        The floor's height framed (``frame_floor_m``).
+    ahead_m, aside_m
+        How far ahead of the pelvis the side view looks, and how far to its left the front view
+        (``frame_ahead_m``, ``frame_aside_m``).
+    views
+        ``VIEWS`` name -> its ``ViewFrame`` (a view not named: the default frame).
+    """
+
     floor_m: float = 0.0
     ahead_m: float = 0.0
     aside_m: float = 0.0
-    front_half_m: float = 0.0
-    side_half_m: float = 0.0
+    views: Mapping[str, ViewFrame] = field(default_factory=dict)
 
     def camera(self, view: str, keypoints_m: np.ndarray, width_px: int, height_px: int, t_s: float = 0.0) -> Camera:
-        """``view_camera`` for ``view`` on the (17, 3) pose ``keypoints_m`` in this frame (the orbit
-        view keeps the wider of the two half widths)."""
-        half = {"front": self.front_half_m, "side": self.side_half_m}.get(view, max(self.front_half_m, self.side_half_m))
-        return view_camera(view, keypoints_m, width_px, height_px, t_s, top_m=self.top_m, ahead_m=self.ahead_m,
-                           floor_m=self.floor_m, aside_m=self.aside_m, half_width_m=half, bottom_m=self.bottom_m)
+        """``view_camera`` for ``view`` on the (17, 3) pose ``keypoints_m`` (metres) at ``t_s``
+        seconds into the clip (the orbit's clock), in this frame."""
+        vf = self.views.get(view, ViewFrame())
+        return view_camera(view, keypoints_m, width_px, height_px, t_s, top_m=vf.top_m, ahead_m=self.ahead_m,
+                           floor_m=self.floor_m, aside_m=self.aside_m, half_width_m=vf.half_width_m,
+                           bottom_m=vf.bottom_m)
 
 
 def clip_framing(poses: list[BodyPose], ghosts: list[BodyPose | None] | None = None) -> Framing:
-    """The frame that keeps every drawn body of a clip in view on every frame: ``poses`` (the
-    panels' bodies, which set the floor and the head's height) and ``ghosts`` (for each pose, the
-    raw legs drawn over it, raised to its pelvis as the panel draws them, or None).
+    """The frame that keeps every drawn body of a clip in view on every frame, in each view.
 
     The head's top over most of the clip sets the height (``frame_top_m``), the side and front
     views look off the pelvis where the body reaches far (``frame_ahead_m``, ``frame_aside_m``),
-    and the camera then moves back where a keypoint, ``FRAME_MARGIN_M`` round it and enlarged as
-    the default camera sees it nearer than its target, would leave the frame: the jete's split
-    feet, the arabesque's hands over its head and the leg above hip's raw foot, raised toward the
-    front camera, ran off their panels.
+    and each view's camera then moves back where a keypoint, ``FRAME_MARGIN_M`` round it
+    (``SOLE_MARGIN_M`` below), would leave its frame: the jete's split feet, the arabesque's
+    hands over its head and the leg above hip's raw foot, raised toward the front camera, ran
+    off their panels. A keypoint nearer the camera than the target is enlarged as the default
+    camera (``VIEW_DISTANCE_M`` away) sees it; once moved back the camera sees it smaller,
+    and one behind a little larger than that, which the margin takes. The orbit view, turning
+    round the pelvis, keeps each keypoint's whole distance from it across the floor.
+
+    Parameters
+    ----------
+    poses
+        The panels' bodies, F frames each (they set the floor and the head's height).
+    ghosts
+        For each pose, the raw legs drawn over it (raised to its pelvis, as the panel draws
+        them; its frames past the pose's never drawn), or None; None: no ghosts.
+
+    Returns
+    -------
+    Framing
+        One ``ViewFrame`` for each of ``VIEWS``.
     """
-    ghosts = [None] * len(poses) if ghosts is None else ghosts
+    ghosts = [None] * len(poses) if ghosts is None else list(ghosts)
+    if len(ghosts) != len(poses):
+        raise ValueError(f"one ghost (or None) for each of the {len(poses)} poses, got {len(ghosts)}")
+    shown = list(poses)  # every body drawn, ghosts cut to their pose's frames
     drawn = [p.keypoints_m for p in poses]
-    for pose, ghost in zip(poses, ghosts):
+    for pose, ghost in zip(poses, ghosts, strict=True):
         if ghost is not None:  # on its pose's pelvis
-            n = min(pose.n_frames, ghost.n_frames)
-            kp = ghost.keypoints_m[:n].copy()
-            kp[..., 1] += (pose.keypoints_m[:n, KP["pelvis"], 1] - kp[:, KP["pelvis"], 1])[:, None]
+            ghost = ghost.first(min(pose.n_frames, ghost.n_frames))
+            kp = ghost.keypoints_m.copy()
+            kp[..., 1] += (pose.keypoints_m[: len(kp), KP["pelvis"], 1] - kp[:, KP["pelvis"], 1])[:, None]
+            shown.append(ghost)
             drawn.append(kp)
-    with_ghosts = list(poses) + [g for g in ghosts if g is not None]
     floor_m = frame_floor_m(list(poses))
-    ahead_m, aside_m = frame_ahead_m(with_ghosts), frame_aside_m(with_ghosts)
-    top_m, bottom_m = max(frame_top_m(p) for p in poses), VIEW_BOTTOM_M
+    ahead_m, aside_m = frame_ahead_m(shown), frame_aside_m(shown)
+    head_m = max(frame_top_m(p) for p in poses)
     eye_y = floor_m + VIEW_CENTRE_M + EYE_ABOVE_TARGET_M  # the default camera's eye
-    half = {"front": 0.0, "side": 0.0}
+    top = dict.fromkeys(VIEWS, head_m)
+    low: dict[str, float | None] = dict.fromkeys(VIEWS, None)
+    half = dict.fromkeys(VIEWS, 0.0)
     for kp in drawn:
         lat_ax, fwd_ax, _ = floor_axes(kp[:, KP["hip_l"]], kp[:, KP["hip_r"]])
         rel = kp - kp[:, :1]
         lat, fwd = np.einsum("fkj,fj->fk", rel, lat_ax), np.einsum("fkj,fj->fk", rel, fwd_ax)
-        # each view: across the frame from its target, and toward its camera (the side's is on the right)
-        for view, across, toward in (("front", lat - aside_m, fwd), ("side", fwd - ahead_m, -lat)):
+        # the orbit's: a point out r from the pelvis across the floor is, at some angle of the turn,
+        # straight toward its camera (enlarged the most), and at another seen widest across,
+        # r / sqrt(1 - (r / D)^2), where its angle's cosine is r / D
+        out = np.minimum(np.hypot(lat, fwd), VIEW_DISTANCE_M - 0.5)
+        orbit_across = out / np.sqrt(1.0 - (out / VIEW_DISTANCE_M) ** 2)
+        # each view: across the frame from its target as the default camera sees it, and toward its
+        # camera (the side's is on the right)
+        for view, across, toward in (("front", lat - aside_m, fwd), ("side", fwd - ahead_m, -lat),
+                                     ("orbit", None, out)):
             grow = VIEW_DISTANCE_M / np.maximum(VIEW_DISTANCE_M - toward, 0.5)  # nearer: larger
-            half[view] = max(half[view], float((np.abs(across) * grow).max()) + FRAME_MARGIN_M)
+            seen = orbit_across if across is None else np.abs(across) * grow
+            half[view] = max(half[view], float(seen.max()) + FRAME_MARGIN_M)
             seen_y = eye_y + (kp[..., 1] - eye_y) * grow  # where it looks to be at the target's depth
-            top_m = max(top_m, float(seen_y.max()) + FRAME_MARGIN_M)
-            bottom_m = min(bottom_m, float(seen_y.min()) - floor_m - SOLE_MARGIN_M)
-    return Framing(top_m, bottom_m, floor_m, ahead_m, aside_m, half["front"], half["side"])
+            top[view] = max(top[view], float(seen_y.max()) + FRAME_MARGIN_M)
+            lowest = float(seen_y.min()) - SOLE_MARGIN_M
+            if lowest < floor_m + VIEW_BOTTOM_M and (low[view] is None or lowest < low[view]):
+                low[view] = lowest
+    return Framing(floor_m, ahead_m, aside_m, {v: ViewFrame(top[v], low[v], half[v]) for v in VIEWS})
 
 
 def view_camera(view: str, keypoints_m: np.ndarray, width_px: int, height_px: int, t_s: float = 0.0,
                 distance_m: float = VIEW_DISTANCE_M, fov_deg: float = VIEW_FOV_DEG, top_m: float | None = None,
                 ahead_m: float = 0.0, floor_m: float = 0.0, aside_m: float = 0.0, half_width_m: float = 0.0,
-                bottom_m: float = VIEW_BOTTOM_M) -> Camera:
+                bottom_m: float | None = None) -> Camera:
     """A camera on the body: ``front`` (facing it), ``side`` (from its right) or ``orbit`` (turning 20°/s),
     about the body's heading in the floor plane (the eye at one height whatever the hips' roll).
 
@@ -394,7 +437,8 @@ def view_camera(view: str, keypoints_m: np.ndarray, width_px: int, height_px: in
     (``frame_floor_m``); ``top_m`` is a height in the world, as the keypoints'. ``half_width_m``:
     how far either side of the target, across the frame at its depth, to keep in view; the
     camera moves back where the frame is narrower (``Framing``, ``clip_framing``); ``bottom_m``
-    likewise the lowest point to keep in view, above the floor.
+    likewise the lowest point to keep in view, a height in the world (None: ``VIEW_BOTTOM_M``
+    above the floor).
     """
     kp = keypoints_m
     # the body's heading in the floor plane: the hips' own axis rolls (35 deg on the leg above hip),
@@ -402,6 +446,7 @@ def view_camera(view: str, keypoints_m: np.ndarray, width_px: int, height_px: in
     lat, fwd, _ = floor_axes(kp[..., KP["hip_l"], :], kp[..., KP["hip_r"], :])
     centre_y = VIEW_CENTRE_M
     top_m = VIEW_TOP_M if top_m is None else top_m - floor_m  # above the floor
+    bottom_m = VIEW_BOTTOM_M if bottom_m is None else bottom_m - floor_m
     if top_m > VIEW_TOP_M or bottom_m < VIEW_BOTTOM_M:
         top_m, bottom_m = max(top_m, VIEW_TOP_M), min(bottom_m, VIEW_BOTTOM_M)
         centre_y = 0.5 * (top_m + bottom_m)
