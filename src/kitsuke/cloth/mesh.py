@@ -311,12 +311,16 @@ def skirt_grid(
 
 
 def sleeve_grid(garment: Garment, cols: int, drop_rows: int) -> tuple[np.ndarray, np.ndarray]:
-    """A sleeve bag laid flat: rest (cols*(2 drop_rows+1), 3) metres in a sleeve frame, UVs
-    (the frame gives the edges' rest lengths only; it is never placed in the world).
+    """A sleeve bag laid flat: rest (cols*(2 drop_rows+1), 3) metres in a sleeve frame, UVs.
 
-    Sleeve frame (right-handed, Y up as everywhere): x along the arm (0 at the attach line's
-    start), y up (0 at the attach line, the fold below it), z toward the back panel. Row 0 is
-    the front panel's top, row ``drop_rows`` the bottom fold, the last row the back panel's top.
+    The layout gives the edges' rest lengths and the masses, and its y and z say how far below
+    the attach line and how far in front or behind each vertex hangs at rest
+    (``ClothSimulation``'s rest shape); it is never placed in the world as it is. Sleeve frame,
+    Y up as everywhere: x along the arm from the attach line's start, y up (0 at the attach
+    line, the fold below it), z toward the back panel (right-handed as the right sleeve hangs;
+    the left sleeve's x runs the other way about the body, so its faces are turned per pose,
+    ``GarmentMesh.outward_faces``). Row 0 is the front panel's top, row ``drop_rows`` the bottom
+    fold, the last row the back panel's top.
     """
     rows = 2 * drop_rows + 1
     x = np.linspace(0.0, garment.sode_haba_m, cols)
