@@ -236,3 +236,38 @@ def test_feet_turned_under_a_root_that_cannot_be_raised_keep_the_toes_above_the_
     written = lower_body_from_motion(back.motion, back.mapping).positions_m
     toes = written[:, [TOE["l"], TOE["r"]], 1].min(axis=1)
     assert (toe_floor_m(raw.positions_m, raw.present, raw.frame_time_s) - toes).max() < 1e-3
+
+
+def test_equivalent_angles_are_the_same_rotation_nearest_the_frame_before():
+    """On either branch and any number of turns away, the triple written is the same rotation,
+    each angle within half a turn of the one it continues (all six orders)."""
+    from scipy.spatial.transform import Rotation
+
+    from kitsuke.sink.bvh import nearest_equivalent_deg
+
+    rng = np.random.default_rng(7)
+    for order in ("XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX"):
+        for _ in range(100):
+            folded, near = rng.uniform(-180.0, 180.0, 3), rng.uniform(-900.0, 900.0, 3)
+            got = nearest_equivalent_deg(folded, near)
+            same = Rotation.from_euler(order, got, degrees=True).inv() * Rotation.from_euler(order, folded, degrees=True)
+            assert same.magnitude() < 1e-9
+            assert (np.abs(got - near) <= 180.0 + 1e-9).all(), (order, folded, near, got)
+    # the other branch where it is nearer in all: (0, 10, 0) continuing (175, 165, 185) is
+    # written (180, 170, 180), not (0, 10, 0) or (360, 10, 360)
+    np.testing.assert_allclose(nearest_equivalent_deg(np.array([0.0, 10.0, 0.0]), np.array([175.0, 165.0, 185.0])),
+                               [180.0, 170.0, 180.0])
+
+
+def test_corrected_channels_wind_on_as_the_source_does(read_clip, clip_stem, tmp_path):
+    """A rewritten rotation channel steps by more than half a turn from one frame to the next no
+    more often than the source's does: folded into ±180 frame by frame, the arabesque's thighs
+    (237-240° in the source) made 13 such steps, the leg above hip 47, the jete 7."""
+    clip = read_clip(clip_stem)
+    _, _, doc = _corrected(clip)
+    out = tmp_path / "out.bvh"
+    write_bvh(out, doc)
+    back = read_bvh(out, units=clip.units).document
+    cols = [c for j in corrected_joints(clip.mapping).values() for c in clip.document.channels[j].rotation_columns]
+    wraps = lambda v: int((np.abs(np.diff(v[:, cols], axis=0)) > 180.0).sum())  # noqa: E731
+    assert wraps(back.values) <= wraps(clip.document.values), (wraps(back.values), wraps(clip.document.values))

@@ -42,6 +42,24 @@ def euler_degrees(rotations: np.ndarray, order: str) -> np.ndarray:
         return Rotation.from_matrix(rotations).as_euler(order, degrees=True)
 
 
+def nearest_equivalent_deg(angles_deg: np.ndarray, near_deg: np.ndarray) -> np.ndarray:
+    """(3,) Euler angles (three distinct axes, any order), degrees, as the equivalent triple
+    nearest (3,) ``near_deg``: each angle moved by whole turns, on whichever of the two branches
+    (a, b, c) and (a + 180, 180 - b, c + 180), the same rotation, lands nearer in all.
+
+    scipy gives each angle within ±180 whatever the frame before: an arabesque's thigh, written
+    at 237-240° in its source, read -179.6 then 179.5 across one corrected frame, a turn for any
+    tool that interpolates the channels.
+    """
+    best, best_cost = angles_deg, math.inf
+    for branch in (angles_deg, angles_deg * [1.0, -1.0, 1.0] + [180.0, 180.0, 180.0]):
+        turned = branch + 360.0 * np.round((near_deg - branch) / 360.0)
+        cost = float(np.abs(turned - near_deg).sum())
+        if cost < best_cost:
+            best, best_cost = turned, cost
+    return best
+
+
 def patched_document(
     doc: BvhDocument, motion: Motion, joints: list[int], frames: np.ndarray,
     lift_units: np.ndarray | None = None,
@@ -76,8 +94,14 @@ def patched_document(
             if len(ch.rotation_columns) != 3:
                 raise ValueError(f"joint {motion.skeleton.names[j]} has no 3 rotation channels to write")
             angles = euler_degrees(motion.local_rotations[idx, j], ch.euler_order)
+            cols = list(ch.rotation_columns)
+            written: dict[int, np.ndarray] = {}
             for row, i in enumerate(idx.tolist()):
-                for col, v in zip(ch.rotation_columns, angles[row]):
+                # continued from the frame before as written (a source frame where it was not
+                # rewritten), so that the channels wind on as the source's do
+                before = written.get(i - 1, doc.values[max(i - 1, 0), cols])
+                written[i] = nearest_equivalent_deg(angles[row], before)
+                for col, v in zip(cols, written[i]):
                     tokens[i][col] = ANGLE_FORMAT.format(v)
         for i, toks in tokens.items():
             lines[i] = " ".join(toks)
