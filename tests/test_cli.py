@@ -27,7 +27,7 @@ def test_inspect_names_units_and_mapping():
     assert "units       cmu" in r.stdout
     assert "cgspeed/mixamo" in r.stdout
     assert "hip_l    LeftUpLeg" in r.stdout
-    assert "343 at 120.005 fps" in r.stdout  # Frame Time 0.008333
+    assert "343 at 120 fps (Frame Time 0.008333 s; 2.86 s)" in r.stdout  # 1 / 0.008333 is 120.005
     assert "  neck       Neck1\n" in r.stdout and "  wrist_r    RightHand\n" in r.stdout  # what the kimono's top follows
     r = run("inspect", MOCAP / "cmu_135_04_front_kick_daz.bvh")
     assert "  shoulder_l lShldr\n" in r.stdout and "(none: placed from the hips)" not in r.stdout

@@ -96,7 +96,7 @@ def test_given_units_may_make_a_child_or_a_tall_rig_that_inference_refuses():
 @pytest.mark.parametrize(("leg", "readings"), [
     (48.0, "0.48 m in cm, 1.22 m in in"),  # a child in cm: it was read as an adult in inches, 1.22 m legs
     (53.0, "0.53 m in cm, 1.35 m in in"),
-    (8.2, "0.208 m in in, 0.463 m in cmu"),  # an adult in decimetres: it was read as CMU units, 0.46 m
+    (8.2, "0.82 m in dm, 0.208 m in in, 0.463 m in cmu"),  # an adult in decimetres: read as CMU units, 0.46 m
 ])
 def test_a_leg_no_unit_makes_an_adults_is_refused_not_guessed(leg, readings):
     with pytest.raises(KitsukeInputError, match=r"no unit makes it an adult's, 0.6-1.2 m; it reads .*give --units$") as e:

@@ -269,5 +269,5 @@ def test_corrected_channels_wind_on_as_the_source_does(read_clip, clip_stem, tmp
     write_bvh(out, doc)
     back = read_bvh(out, units=clip.units).document
     cols = [c for j in corrected_joints(clip.mapping).values() for c in clip.document.channels[j].rotation_columns]
-    wraps = lambda v: int((np.abs(np.diff(v[:, cols], axis=0)) > 180.0).sum())  # noqa: E731
+    wraps = lambda v: int((np.abs(np.diff(v[:, cols], axis=0)) > 180.0).sum())
     assert wraps(back.values) <= wraps(clip.document.values), (wraps(back.values), wraps(clip.document.values))

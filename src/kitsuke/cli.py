@@ -108,11 +108,16 @@ def cmd_inspect(args: argparse.Namespace) -> int:
     """``kitsuke inspect``: a clip's frames, frame rate, units found and joint mapping; exit status."""
     from kitsuke.core.body_pose import UPPER_KEYPOINTS, find_upper_joints
     from kitsuke.core.mapping import leg_length_m
+    from kitsuke.core.timing import rate_meant
 
     clip, _ = _load_common(args)
     m = clip.motion
+    # the rate the Frame Time's six digits mean (0.008333 s: 120, not 120.005), as the timing reads it
+    meant = rate_meant(m.fps)
+    rate = f"{meant.numerator}" if meant.denominator == 1 else f"{float(meant):.3f}"
     print(f"file        {args.input}")
-    print(f"frames      {m.n_frames} at {m.fps:.3f} fps ({m.n_frames * m.frame_time_s:.2f} s)")
+    print(f"frames      {m.n_frames} at {rate} fps (Frame Time {m.frame_time_s:.7g} s; "
+          f"{m.n_frames * m.frame_time_s:.2f} s)")
     print(f"joints      {m.skeleton.n_joints}")
     print(f"units       {clip.units} ({clip.scale_m:g} m per unit, {'found from the leg length' if clip.units_inferred else 'given'})")
     print(f"leg length  {leg_length_m(m.skeleton, clip.mapping.joints):.3f} m (hip to ankle)")

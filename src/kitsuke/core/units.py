@@ -40,7 +40,8 @@ def infer_units(leg_length: float, where: str) -> str:
     lo, hi = PLAUSIBLE_LEG_M
     fits = [u for u in INFERRED_UNITS if lo <= leg_length * UNITS_M[u] <= hi]
     if len(fits) != 1:  # two cannot fit by the range's width; kept as a check
-        readings = ", ".join(f"{leg_length * UNITS_M[u]:.3g} m in {u}" for u in INFERRED_UNITS
+        # every unit --units takes, decimetres too, which inference leaves out
+        readings = ", ".join(f"{leg_length * UNITS_M[u]:.3g} m in {u}" for u in UNITS_M
                              if GIVEN_LEG_M[0] <= leg_length * UNITS_M[u] <= GIVEN_LEG_M[1])
         raise KitsukeInputError(
             where, f"cannot infer units from a leg length of {leg_length:g} file units (no unit makes it an "

@@ -152,7 +152,8 @@ def check_exportable(doc: BvhDocument, skeleton_names: Sequence[str], mapping: L
         n = len(doc.channels[j].rotation_columns)
         if n != 3:
             raise KitsukeInputError(f"{doc.path}: joint {skeleton_names[j]}",
-                                    f"has {n} rotation channels; a corrected hip or knee is written as 3")
+                                    f"has {n} rotation channel{'' if n == 1 else 's'}; a corrected hip or knee "
+                                    "is written as 3")
 
 
 def corrected_document(
