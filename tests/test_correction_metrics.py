@@ -223,7 +223,8 @@ def test_the_report_figures_on_a_hand_built_clip(profile):
     frames 2-4 swing 10°, 30° and 20° (mean 20°, max 30°, not the mean's); frame 0, untouched,
     has its pelvis 11 mm off (the untouched deviation is its mean over the 2 untouched frames'
     11 slots); two frames have a leg beyond reach; the velocity correlation is numpy's Pearson
-    coefficient of the two clips' knee and ankle velocities, not its square."""
+    coefficient of the two clips' knee and ankle velocities, each about its own mean, not its
+    square: the corrected swing slowing while the raw speeds up, against it."""
     from kitsuke.core.lower_body import ANKLE, KNEE, PELVIS, LowerBody
 
     dt = 0.1
@@ -248,10 +249,9 @@ def test_the_report_figures_on_a_hand_built_clip(profile):
     assert rep.raw_max_accel_m_s2 == pytest.approx(1.0, rel=1e-9) and rep.max_accel_m_s2 == pytest.approx(2.0, rel=1e-9)
     assert rep.accel_ratio == pytest.approx(2.0, rel=1e-9)
     tracked = [KNEE["l"], KNEE["r"], ANKLE["l"], ANKLE["r"]]
-    v_raw = np.diff(raw_pos[:, tracked], axis=0).ravel()
-    v_cor = np.diff(cor_pos[:, tracked], axis=0).ravel()
-    r = np.corrcoef(v_raw, v_cor)[0, 1]
-    assert 0.2 < r < 0.9  # neither 1 nor its own square
+    v_raw, v_cor = (np.diff(p[:, tracked], axis=0) for p in (raw_pos, cor_pos))
+    r = np.corrcoef((v_raw - v_raw.mean(axis=0)).ravel(), (v_cor - v_cor.mean(axis=0)).ravel())[0, 1]
+    assert -0.9 < r < -0.2  # neither 1 nor its own square; -2.5 / sqrt(5 x 4.75) per joint
     assert rep.velocity_correlation == pytest.approx(r, rel=1e-12)
     assert rep.untouched_deviation_m == pytest.approx(0.011 / 22, rel=1e-12)
     assert rep.corrected_share == pytest.approx(0.6)
@@ -274,3 +274,36 @@ def test_a_knee_above_its_hip_or_an_ankle_above_its_knee_is_counted(profile):
     raw = LowerBody(pos, np.array([True] * 4 + [False] * 2 + [True] * 3 + [False] * 2), 0.1)
     assert evaluate(raw, _hand_result(cor), profile).above_pivot_frames == 3
     assert evaluate(raw, _hand_result(pos), profile).above_pivot_frames == 0
+
+
+def test_velocity_correlation_is_the_same_whichever_way_the_clip_faces(read_clip):
+    """One mean over every x, y and z together read the CMU walk's paper correction 0.715 facing
+    as captured and 0.720-0.723 turned 90-270° about Y; each joint about its own mean step, a
+    turn (and a move) of the whole clip leaves it as it is."""
+    from scipy.spatial.transform import Rotation
+
+    from kitsuke.correction.metrics import velocity_correlation
+
+    clip = read_clip("cmu_02_01_walk")
+    lower = lower_body_from_motion(clip.motion, clip.mapping)
+    prof = load_profile()
+    raw, cor = lower.positions_m, make_corrector("paper", prof).correct(lower).positions_m
+    base = velocity_correlation(raw, cor)
+    assert 0.0 < base < 1.0
+    for deg in (90.0, 180.0, 270.0, 33.0):
+        turn = Rotation.from_euler("y", deg, degrees=True).as_matrix()
+        turned_raw, turned_cor = (p @ turn.T + [5.0, 0.0, -70.0] for p in (raw, cor))
+        assert velocity_correlation(turned_raw, turned_cor) == pytest.approx(base, abs=1e-12), deg
+
+
+def test_velocity_correlation_of_one_frame_is_undefined_of_two_still_ones_full():
+    import math
+
+    from kitsuke.correction.metrics import velocity_correlation
+
+    pose = np.random.default_rng(0).normal(size=(1, 11, 3))
+    assert math.isnan(velocity_correlation(pose, pose))  # a one-frame clip read 1.0: nothing moves
+    still = np.repeat(pose, 5, axis=0)
+    assert velocity_correlation(still, still) == 1.0
+    moving = still + np.linspace(0.0, 1.0, 5)[:, None, None] ** 2
+    assert math.isnan(velocity_correlation(still, moving))

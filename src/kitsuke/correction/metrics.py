@@ -138,6 +138,25 @@ def _steps(p: np.ndarray, dt: float) -> tuple[float, float]:
     return (step if step > ROUNDING_M else 0.0), (acc2 / dt**2 if acc2 > ROUNDING_M else 0.0)
 
 
+def velocity_correlation(raw_m: np.ndarray, corrected_m: np.ndarray) -> float:
+    """How well the corrected joints' velocities follow the raw ones: the correlation of their
+    per-frame steps, each joint's taken about its own mean step over the clip (the same whichever
+    way the clip faces: one mean over every x, y and z together read the CMU walk 0.715 facing
+    one way and 0.723 turned 270°). (F, J, 3) positions, metres.
+
+    1.0 where both stand still (they agree), NaN where only one does, or with fewer than two
+    frames (no velocity; a one-frame clip read 1.0).
+    """
+    if raw_m.shape[0] < 2:
+        return math.nan
+    v_raw, v_cor = (np.diff(p, axis=0) for p in (raw_m, corrected_m))
+    v_raw, v_cor = ((v - v.mean(axis=0)).ravel() for v in (v_raw, v_cor))
+    still_raw, still_cor = (float(np.sqrt(np.mean(v * v))) <= ROUNDING_M for v in (v_raw, v_cor))
+    if still_raw or still_cor:  # one still and the other not: no correlation to speak of
+        return 1.0 if still_raw and still_cor else math.nan
+    return float(np.dot(v_raw, v_cor) / math.sqrt(np.dot(v_raw, v_raw) * np.dot(v_cor, v_cor)))
+
+
 def largest_steps_m(positions_m: np.ndarray) -> np.ndarray:
     """(F - 1,) the largest move of any of the (F, J, 3) joints from each frame to the next, metres."""
     return np.linalg.norm(np.diff(positions_m, axis=0), axis=2).max(axis=1)
@@ -195,13 +214,7 @@ def evaluate(
     step_c, acc_c = _steps(p_cor, raw.frame_time_s)
     step_r, acc_r = _steps(p_raw, raw.frame_time_s)
     local, local_at = local_step_ratio(p_raw, p_cor, raw.frame_time_s)
-    v_raw = np.diff(p_raw, axis=0).ravel()
-    v_cor = np.diff(p_cor, axis=0).ravel()
-    still_raw, still_cor = (v.size < 2 or v.std() <= ROUNDING_M for v in (v_raw, v_cor))
-    if not (still_raw or still_cor):
-        corr = float(np.corrcoef(v_raw, v_cor)[0, 1])
-    else:  # both still: they agree; one still and the other not: no correlation to speak of (was 1.0)
-        corr = 1.0 if still_raw and still_cor else math.nan
+    corr = velocity_correlation(p_raw, p_cor)
     changed = result.changed
     untouched = ~changed
     dev = (
