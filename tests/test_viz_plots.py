@@ -194,3 +194,31 @@ def test_floor_marks_where_each_joint_starts_and_keeps_its_legend_off_the_panels
     assert all(ax.get_legend() is None for ax in axes.ravel()) and len(fig.legends) == 1
     assert "first frame" in [t.get_text() for t in fig.legends[0].get_texts()]
     assert "wearer's left" in axes[0, 0].get_xlabel() and start[0] > 0  # the left knee on the + side
+
+
+def test_a_one_frame_clip_is_drawn_as_points(lifted, profile, tmp_path, monkeypatch):
+    """A line through one point draws nothing: a one-frame clip's heights were empty axes and its
+    corrected pose stood nowhere on the floor picture. Each of its raw and corrected lines now
+    has a marker, read off the figures as saved."""
+    from kitsuke.core.lower_body import LowerBody
+
+    saved = {}
+    save_png = plots.save_png
+
+    def recording(fig, path, dpi=110):
+        saved[path.name] = fig
+        save_png(fig, path, dpi=dpi)
+
+    monkeypatch.setattr(plots, "save_png", recording)
+    lower, result = lifted
+    f = lower.n_frames // 2  # the foot high: the correction acting
+    one = LowerBody(lower.positions_m[f:f + 1], lower.present, lower.frame_time_s)
+    cor = CorrectionResult(result.method, result.positions_m[f:f + 1], result.rotvec_rad[f:f + 1],
+                           result.needed[f:f + 1], result.unreachable[f:f + 1])
+    plots.plot_floor(one, [cor], profile, tmp_path / "floor.png")
+    plots.plot_heights(one, [cor], tmp_path / "heights.png")
+    for name in ("floor.png", "heights.png"):
+        single = [ln for ax in saved[name].axes for ln in ax.get_lines() if len(ln.get_xdata()) == 1]
+        methods = {ln.get_label().split()[0] for ln in single}
+        assert {"raw", "paper"} <= methods, (name, methods)
+        assert all(ln.get_marker() not in ("None", "", None) for ln in single), name

@@ -29,6 +29,12 @@ DASHES = {"paper-literal": (0, (6, 2)), "per-frame": (0, (2, 1.5)), "clamp": (0,
           "paper-no-reach": (0, (3, 2))}
 
 
+def _one_frame_marks(n_frames: int) -> dict:
+    """Line keywords that draw a one-frame clip's single point, which a line alone leaves out
+    (its heights and trajectories were empty axes)."""
+    return {"marker": "o", "ms": 5} if n_frames == 1 else {}
+
+
 def _method_style(method: str) -> dict:
     """Matplotlib line keywords for a method's corrected path."""
     if method == "paper":
@@ -148,6 +154,7 @@ LATERAL_LABEL = "lateral (m, + toward the wearer's left)"
 def _draw_floor(fig, axes, raw: LowerBody, results: list[CorrectionResult], profile: ConstraintProfile,
                 title: str) -> None:
     theta = np.linspace(0, 2 * np.pi, 361)
+    dots = _one_frame_marks(raw.n_frames)
     for col, (level, slots) in enumerate(_LEVELS):
         region = profile.level(level)
         e = region.E(theta)
@@ -158,9 +165,9 @@ def _draw_floor(fig, axes, raw: LowerBody, results: list[CorrectionResult], prof
             pos = raw.positions_m if res is None else res.positions_m
             sep = _body(pos, pos[:, slots["l"]] - pos[:, slots["r"]])
             if res is None:
-                ax.plot(sep[:, 0], sep[:, 1], color="0.55", lw=1, ls="--", label="raw")
+                ax.plot(sep[:, 0], sep[:, 1], color="0.55", lw=1, ls="--", label="raw", **dots)
             else:
-                ax.plot(sep[:, 0], sep[:, 1], label=res.method, **_method_style(res.method))
+                ax.plot(sep[:, 0], sep[:, 1], label=res.method, **_method_style(res.method), **dots)
         ax.set_title(f"{level}s: left − right, body frame\n(inside E: allowed)")
         ax.set_xlabel(LATERAL_LABEL)
         ax.set_ylabel("forward (m)")
@@ -174,7 +181,7 @@ def _draw_floor(fig, axes, raw: LowerBody, results: list[CorrectionResult], prof
                 rel = _body(pos, pos[:, slots[side]] - pos[:, PELVIS])
                 lab = None if side == "r" else ("raw" if res is None else res.method)
                 style = {"color": "0.55", "lw": 1, "ls": "--"} if res is None else _method_style(res.method)
-                ax.plot(rel[:, 0], rel[:, 1], label=lab, **style)
+                ax.plot(rel[:, 0], rel[:, 1], label=lab, **style, **dots)
                 if res is None:  # where each joint starts: one standing still is this mark alone
                     ax.plot(rel[0, 0], rel[0, 1], "o", color="0.3", ms=4, zorder=5,
                             label="first frame" if side == "l" else None)
@@ -267,22 +274,23 @@ def _draw_heights(fig, axes, raw: LowerBody, results: list[CorrectionResult], ti
     shown = [(res, res.positions_m if fix is None else fix.apply(res.positions_m)) for res, fix in pairs]
     floors = {"ankle": ankle_floor_m(raw.positions_m, raw.frame_time_s),
               "toe": toe_floor_m(raw.positions_m, raw.present, raw.frame_time_s)}
+    dots = _one_frame_marks(raw.n_frames)
     for ax, (level, slots) in zip(axes, _height_levels(raw)):
         if level in floors:
             # over the curves, dashed: drawn first and solid it lay under the standing feet's lines, unseen
             ax.plot(t, floors[level], color="black", lw=1.0, ls=(0, (4, 3)), zorder=6,
-                    label=f"floor: where the raw {level}s stood")
+                    label=f"floor: where the raw {level}s stood", **dots)
         for side, shade in (("l", 0.0), ("r", 1.0)):
             if not raw.present[slots[side]]:
                 continue
             ax.plot(t, raw.positions_m[:, slots[side], 1], color="0.55", ls="--" if side == "r" else ":",
-                    lw=1, label=f"raw {side}")
+                    lw=1, label=f"raw {side}", **dots)
             for res, positions in shown:
                 paper = res.method == "paper"
                 ax.plot(t, positions[:, slots[side], 1], color=COLOURS.get(res.method, "tab:blue"),
                         ls="-" if side == "r" else "-.", lw=2.0 if paper else 1.2, alpha=0.6 + 0.4 * shade,
                         zorder=4 if paper else 3,
-                        label=f"{res.method} {side}" + ("" if fixes is None else ", as written"))
+                        label=f"{res.method} {side}" + ("" if fixes is None else ", as written"), **dots)
         ax.set_ylabel(f"{level} height (m)")
         ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)  # beside: inside it hid a kick's peak
     axes[-1].set_xlabel("time (s)")
