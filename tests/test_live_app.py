@@ -92,7 +92,7 @@ def test_debug_draws_the_uncorrected_panels_skeleton_red(tmp_path):
     assert count(right, green) > 200 and count(right, red) > 0  # the raw legs beside the corrected
 
 
-@pytest.mark.parametrize("case", ["nobody", "missing", "garbage", "upside down", "turned"])
+@pytest.mark.parametrize("case", ["nobody", "missing", "garbage", "upside down", "turned", "wide"])
 def test_image_bad_input_is_one_line_and_no_file(tmp_path, case):
     """A photo upside down or on its side was "dressed", the kimono across the body, exit 0."""
     import imageio.v3 as iio
@@ -102,6 +102,12 @@ def test_image_bad_input_is_one_line_and_no_file(tmp_path, case):
         iio.imwrite(src, np.full((240, 320, 3), 128, np.uint8))
     elif case == "garbage":
         src.write_bytes(b"not an image at all")
+    elif case == "wide":  # messi5 the full height of a strip 6.4 times as wide: the model's square shrinks him
+        photo = read_image(IMAGES / "messi5.jpg").image
+        h = photo.shape[0] // 2 * 2
+        strip = np.full((h, int(6.4 * h), 3), 128, np.uint8)
+        strip[:, :photo.shape[1]] = photo[:h]
+        iio.imwrite(src, strip)
     elif case in ("upside down", "turned"):
         photo = read_image(IMAGES / "basketball1.png").image
         iio.imwrite(src, np.ascontiguousarray(photo[::-1, ::-1] if case == "upside down" else np.rot90(photo, -1)))
@@ -112,7 +118,8 @@ def test_image_bad_input_is_one_line_and_no_file(tmp_path, case):
     said = {"nobody": "no person found", "upside down": "the person is upside down in the picture; turn the "
             "picture upright first", "turned": "on their side in the picture (turned 90 degrees clockwise)",
             "missing": "cannot read as an image (no such file)",
-            "garbage": "cannot read as an image (not a picture format"}
+            "garbage": "cannot read as an image (not a picture format",
+            "wide": "where a person at most 342 px across is small; crop the picture nearer the person)"}
     assert said[case] in r.stderr, r.stderr
     assert not out.exists() and not list(tmp_path.glob(".*.part"))
 

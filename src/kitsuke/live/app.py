@@ -199,6 +199,11 @@ def _even(image: np.ndarray) -> np.ndarray:
     return image[: h - h % 2, : w - w % 2]
 
 
+#: A picture this many times as long as it is wide (or wide as it is long) is named as the likely
+#: reason where no person is found: messi5 pasted into 2192x342 (the person the full height) was not.
+WIDE_PICTURE = 2.0
+
+
 def dress_image(path: str | Path, out: str | Path, options: TryOnOptions) -> TryOnFrame:
     """Dress the person in photo ``path``; write ``out`` (PNG, or JPEG by its suffix). Returns the corrected frame.
 
@@ -217,7 +222,13 @@ def dress_image(path: str | Path, out: str | Path, options: TryOnOptions) -> Try
     with PoseEstimator(static_image=True) as est:
         obs = est.estimate(frame.image)
     if obs is None:
-        raise KitsukeInputError(str(path), "no person found in the image")
+        h, w = frame.image.shape[:2]
+        why = ""
+        if max(w, h) > WIDE_PICTURE * min(w, h):  # a person across the short side was not found
+            side = max(w, h)
+            why = (f" ({w}x{h}: the pose model sees it padded to {side}x{side}, where a person at most "
+                   f"{min(w, h)} px across is small; crop the picture nearer the person)")
+        raise KitsukeInputError(str(path), "no person found in the image" + why)
     turned = turned_in_picture(obs)
     if turned is not None:  # it was dressed as found, the kimono across the body, exit 0
         raise KitsukeInputError(str(path), f"the person is {turned}; turn the picture upright first")
