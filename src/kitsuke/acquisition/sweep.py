@@ -261,17 +261,19 @@ def judge(
     sim.restore(dressed.state)
     n_move = max(1, round(settings.move_s * SOLVER_FPS))
     unstable = False  # any step of the move or the hold: a reset would re-dress the cloth round the moved leg
+    # the legs' measure (0.7 ms a frame; it changes nothing) only on the frames judged
     for k in range(1, n_move + 1):
         share = 0.5 - 0.5 * math.cos(math.pi * k / n_move)
-        unstable |= not sim.step(posed(stand, level, rot, share, side), SOLVER_FRAME_S).stable
+        unstable |= not sim.step(posed(stand, level, rot, share, side), SOLVER_FRAME_S, measure_legs=False).stable
     final = posed(stand, level, rot, 1.0, side)
     worst_out, worst_strain = 0.0, 0.0
     n_hold = max(1, round(settings.hold_s * SOLVER_FPS))
     n_judge = min(n_hold, max(1, round(settings.judge_s * SOLVER_FPS)))
     for k in range(n_hold):
-        d = sim.step(final, SOLVER_FRAME_S)
+        judged = k >= n_hold - n_judge
+        d = sim.step(final, SOLVER_FRAME_S, measure_legs=judged)
         unstable |= not d.stable
-        if k >= n_hold - n_judge:
+        if judged:
             worst_out = max(worst_out, d.leg_outside_m)
             worst_strain = max(worst_strain, d.max_strain)
     if unstable:
