@@ -18,7 +18,7 @@ from kitsuke.sink.bvh import (
     write_bvh,
 )
 from kitsuke.source.bvh import read_bvh
-from tests.paths import CLIPS
+from tests.paths import CLIPS, MOCAP
 
 
 def _corrected(clip):
@@ -271,3 +271,29 @@ def test_corrected_channels_wind_on_as_the_source_does(read_clip, clip_stem, tmp
     cols = [c for j in corrected_joints(clip.mapping).values() for c in clip.document.channels[j].rotation_columns]
     wraps = lambda v: int((np.abs(np.diff(v[:, cols], axis=0)) > 180.0).sum())
     assert wraps(back.values) <= wraps(clip.document.values), (wraps(back.values), wraps(clip.document.values))
+
+
+def test_a_channel_less_root_is_raised_through_its_child(read_clip, tmp_path):
+    """The Bandai walk under a root with no channels (its six, all zero, dropped) was left unraised,
+    its ankles 4.0 cm under the floor on 166 frames, though its Hips child has a Y position: the
+    lift now goes there, and every joint but that empty root is written as the walk's own."""
+    from kitsuke.sink.bvh import can_lift
+
+    clip = read_clip("bandai_walk_feminine_001")
+    assert not clip.document.values[:, :6].any()  # the root stands still at the origin
+    text = (MOCAP / "bandai_walk_feminine_001.bvh").read_text().removeprefix("\ufeff")
+    head, motion = text.split("MOTION", 1)
+    head = head.replace("CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation", "CHANNELS 0", 1)
+    lines = motion.strip("\r\n").splitlines()
+    frames = [" ".join(line.split()[6:]) for line in lines[2:]]
+    bare = tmp_path / "bare.bvh"
+    bare.write_text(head + "MOTION\n" + lines[0] + "\n" + lines[1] + "\n" + "\n".join(frames) + "\n")
+    moved = read_bvh(bare)
+    assert moved.document.channels[0].names == () and can_lift(moved.document, moved.motion)
+    out = {}
+    for name, c in (("own", clip), ("bare", moved)):
+        _, _, doc = _corrected(c)
+        write_bvh(tmp_path / f"{name}.bvh", doc)
+        back = read_bvh(tmp_path / f"{name}.bvh", units=c.units)
+        out[name] = back.motion.positions_m()[:, 1:]  # but the root
+    np.testing.assert_allclose(out["bare"], out["own"], atol=1e-6)

@@ -190,14 +190,32 @@ def corrected_document(
     return out
 
 
+def _y_columns(doc: BvhDocument, joint: int) -> list[int]:
+    return [col for col, axis in doc.channels[joint].position_columns if axis == 1]
+
+
 def _root_y_columns(doc: BvhDocument, motion: Motion) -> list[list[int]]:
-    """Per root joint, the frame-line columns of its Y position channel (none, or one)."""
-    return [[col for col, axis in doc.channels[root].position_columns if axis == 1]
-            for root in np.flatnonzero(motion.skeleton.parents < 0)]
+    """Per root joint, the frame-line columns where its subtree's floor lift is written: its Y
+    position channel; or, for a root with no channels at all (an unmoving reference whose frame
+    is the world's, shifted), each child's Y position channel where every child has one (a
+    Bandai-like rig under a channel-less root was left unraised, its ankles 4 cm under the
+    floor). Empty where neither."""
+    parents = motion.skeleton.parents
+    out = []
+    for root in np.flatnonzero(parents < 0):
+        own = _y_columns(doc, root)
+        ch = doc.channels[root]
+        children = np.flatnonzero(parents == root)
+        if not own and not ch.position_columns and not ch.rotation_columns and children.size:
+            below = [_y_columns(doc, c) for c in children]
+            own = [col for cols in below for col in cols] if all(below) else []
+        out.append(own)
+    return out
 
 
 def can_lift(doc: BvhDocument, motion: Motion) -> bool:
-    """Whether every root of ``doc`` has a Y position channel, where the floor lift is written."""
+    """Whether every root of ``doc`` has a Y position channel, or under a channel-less root
+    every child has one (``_root_y_columns``), where the floor lift is written."""
     return all(_root_y_columns(doc, motion))
 
 
