@@ -27,6 +27,9 @@ from pathlib import Path
 
 import numpy as np
 
+if not __package__:  # run as a file: the repository root, for the shared `benchmarks`
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
 from benchmarks import output_folder, positive_int, write_json
 from kitsuke.acquisition.acquire import Job, acquire_many
 from kitsuke.acquisition.sweep import DEFAULT_SWEEP

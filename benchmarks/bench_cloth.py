@@ -31,6 +31,9 @@ from pathlib import Path
 
 import numpy as np
 
+if not __package__:  # run as a file: the repository root, for the shared `benchmarks`
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
 from benchmarks import (
     non_negative_float,
     one_line_errors,

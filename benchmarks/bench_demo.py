@@ -15,6 +15,9 @@ import tempfile
 import time
 from pathlib import Path
 
+if not __package__:  # run as a file: the repository root, for the shared `benchmarks`
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
 from benchmarks import output_folder, write_json
 from kitsuke.cli import main as kitsuke_main
 

@@ -27,8 +27,13 @@ Prints two tables, writes JSON.
 from __future__ import annotations
 
 import argparse
+import sys
+from pathlib import Path
 
 import numpy as np
+
+if not __package__:  # run as a file: the repository root, for the shared `benchmarks`
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from benchmarks import output_folder, write_json
 from benchmarks.bench_cloth import motions

@@ -33,8 +33,12 @@ os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 import argparse
 import sys
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
+
+if not __package__:  # run as a file: the repository root, for the shared `benchmarks`
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from benchmarks import (
     non_negative_float,

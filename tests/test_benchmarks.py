@@ -98,9 +98,11 @@ def test_blender_check_refuses_bpy_and_data_before_any_work(tmp_path, capsys, mo
     assert list(tmp_path.iterdir()) == []
 
 
-@pytest.mark.parametrize("script", ["bench_correction.py", "bench_render.py"])
+@pytest.mark.parametrize("script", ["bench_correction.py", "bench_render.py", "bench_cloth.py", "bench_reach.py",
+                                    "bench_floor.py", "bench_acquisition.py", "bench_demo.py", "bench_live.py"])
 def test_run_as_a_file_as_make_bench_does(tmp_path, script):
-    """``make bench`` runs these two as files: the shared ``benchmarks`` module must import."""
+    """``make bench`` runs the first two as files, the rest with ``-m``; each runs either way: the
+    shared ``benchmarks`` module must import (run as files, six stopped at it with a traceback)."""
     a_file = tmp_path / "afile"
     a_file.write_text("x")
     run = subprocess.run([sys.executable, f"benchmarks/{script}", "--out", str(a_file)], cwd=REPO,
