@@ -96,12 +96,20 @@ def test_given_units_may_make_a_child_or_a_tall_rig_that_inference_refuses():
 @pytest.mark.parametrize(("leg", "readings"), [
     (48.0, "0.48 m in cm, 1.22 m in in"),  # a child in cm: it was read as an adult in inches, 1.22 m legs
     (53.0, "0.53 m in cm, 1.35 m in in"),
-    (8.2, "0.82 m in dm, 0.208 m in in, 0.463 m in cmu"),  # an adult in decimetres: read as CMU units, 0.46 m
 ])
 def test_a_leg_no_unit_makes_an_adults_is_refused_not_guessed(leg, readings):
     with pytest.raises(KitsukeInputError, match=r"no unit makes it an adult's, 0.6-1.2 m; it reads .*give --units$") as e:
         infer_units(leg, "child.bvh")
     assert readings in str(e.value)
+
+
+def test_an_adult_in_decimetres_is_told_to_give_them():
+    """An adult's leg in decimetres (8.2: once read as CMU units, 0.46 m) is refused, and the
+    refusal says that dm would make it one, not that it is a child's or a giant's."""
+    with pytest.raises(KitsukeInputError, match=r"in dm it is 0.82 m, an adult's, but dm is never inferred .*"
+                                                r"give --units dm$") as e:
+        infer_units(8.2, "rig.bvh")
+    assert "giant" not in str(e.value)
 
 
 def test_decimetres_are_given_not_guessed():

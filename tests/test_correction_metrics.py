@@ -278,7 +278,7 @@ def test_a_knee_above_its_hip_or_an_ankle_above_its_knee_is_counted(profile):
 
 def test_velocity_correlation_is_the_same_whichever_way_the_clip_faces(read_clip):
     """One mean over every x, y and z together read the CMU walk's paper correction 0.715 facing
-    as captured and 0.720-0.723 turned 90-270° about Y; each joint about its own mean step, a
+    as captured and 0.719-0.723 turned 90-270° about Y; each joint about its own mean step, a
     turn (and a move) of the whole clip leaves it as it is."""
     from scipy.spatial.transform import Rotation
 
@@ -303,6 +303,12 @@ def test_velocity_correlation_of_one_frame_is_undefined_of_two_still_ones_full()
 
     pose = np.random.default_rng(0).normal(size=(1, 11, 3))
     assert math.isnan(velocity_correlation(pose, pose))  # a one-frame clip read 1.0: nothing moves
+    two = np.random.default_rng(1).normal(size=(2, 11, 3))  # one step a joint: its own mean, any motion 1.0
+    assert math.isnan(velocity_correlation(two, two[::-1]))
+    from kitsuke.correction.metrics import COLUMNS
+
+    (shown,) = [fmt for key, _, fmt in COLUMNS if key == "velocity_correlation"]
+    assert shown(math.nan) == "n/a" and shown(0.4815) == "0.481"  # the table printed "nan"
     still = np.repeat(pose, 5, axis=0)
     assert velocity_correlation(still, still) == 1.0
     moving = still + np.linspace(0.0, 1.0, 5)[:, None, None] ** 2

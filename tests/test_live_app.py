@@ -119,7 +119,7 @@ def test_image_bad_input_is_one_line_and_no_file(tmp_path, case):
             "picture upright first", "turned": "on their side in the picture (turned 90 degrees clockwise)",
             "missing": "cannot read as an image (no such file)",
             "garbage": "cannot read as an image (not a picture format",
-            "wide": "where a person at most 342 px across is small; crop the picture nearer the person)"}
+            "wide": "where a person at most 342 px tall is small; crop the picture nearer the person)"}
     assert said[case] in r.stderr, r.stderr
     assert not out.exists() and not list(tmp_path.glob(".*.part"))
 

@@ -40,8 +40,15 @@ def infer_units(leg_length: float, where: str) -> str:
     lo, hi = PLAUSIBLE_LEG_M
     fits = [u for u in INFERRED_UNITS if lo <= leg_length * UNITS_M[u] <= hi]
     if len(fits) != 1:  # two cannot fit by the range's width; kept as a check
-        # every unit --units takes, decimetres too, which inference leaves out
-        readings = ", ".join(f"{leg_length * UNITS_M[u]:.3g} m in {u}" for u in UNITS_M
+        # a unit inference leaves out (decimetres) that makes it an adult's: that one, named
+        never = [u for u in UNITS_M if u not in INFERRED_UNITS and lo <= leg_length * UNITS_M[u] <= hi]
+        if not fits and never:
+            u = never[0]
+            raise KitsukeInputError(
+                where, f"cannot infer units from a leg length of {leg_length:g} file units: in {u} it is "
+                       f"{leg_length * UNITS_M[u]:.3g} m, an adult's, but {u} is never inferred (it is 1.77 times "
+                       f"the CMU unit: some legs would read as an adult's in both); give --units {u}")
+        readings = ", ".join(f"{leg_length * UNITS_M[u]:.3g} m in {u}" for u in INFERRED_UNITS
                              if GIVEN_LEG_M[0] <= leg_length * UNITS_M[u] <= GIVEN_LEG_M[1])
         raise KitsukeInputError(
             where, f"cannot infer units from a leg length of {leg_length:g} file units (no unit makes it an "

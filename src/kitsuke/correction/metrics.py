@@ -8,9 +8,10 @@
   ``LOCAL_WINDOW_S`` either side (a jump where the raw motion is slow, which
   the whole clip's ratio hides behind a raw glitch elsewhere: the Daz kick's
   T-pose ramp at frame 0);
-- linkage (連動性): correlation of corrected with raw joint velocities (1 when
-  both are still, NaN, null in JSON, when only one is), and the mean deviation
-  on frames that needed no correction (should be 0);
+- linkage (連動性): correlation of corrected with raw joint velocities, each
+  joint's about its own mean (1 when both are still; NaN, null in JSON and
+  "n/a" in the table, when only one is or with under three frames), and the
+  mean deviation on frames that needed no correction (should be 0);
 - amount: share of frames corrected, mean and largest rotation angle.
 """
 
@@ -60,8 +61,9 @@ class Report:
         The largest second difference of a tracked joint over the frame time squared, m/s², and
         corrected over raw.
     velocity_correlation
-        Pearson correlation of the tracked joints' per-frame moves, raw against corrected
-        (linkage, 連動性): 1.0 when both are still, NaN when only one is.
+        Pearson correlation of the tracked joints' per-frame moves, raw against corrected, each
+        joint's about its own mean (linkage, 連動性; ``velocity_correlation``): 1.0 when both
+        are still, NaN when only one is or with under three frames.
     untouched_deviation_m
         The mean distance of every joint from its raw place over the frames the corrector left
         unchanged, metres (0 by construction; a check).
@@ -142,12 +144,13 @@ def velocity_correlation(raw_m: np.ndarray, corrected_m: np.ndarray) -> float:
     """How well the corrected joints' velocities follow the raw ones: the correlation of their
     per-frame steps, each joint's taken about its own mean step over the clip (the same whichever
     way the clip faces: one mean over every x, y and z together read the CMU walk 0.715 facing
-    one way and 0.723 turned 270°). (F, J, 3) positions, metres.
+    one way and 0.719-0.723 turned about Y). (F, J, 3) positions, metres.
 
-    1.0 where both stand still (they agree), NaN where only one does, or with fewer than two
-    frames (no velocity; a one-frame clip read 1.0).
+    1.0 where both stand still (they agree), NaN where only one does, or with fewer than three
+    frames (one step a joint is its own mean: a one-frame clip read 1.0, and a two-frame one
+    would read 1.0 whatever it did).
     """
-    if raw_m.shape[0] < 2:
+    if raw_m.shape[0] < 3:
         return math.nan
     v_raw, v_cor = (np.diff(p, axis=0) for p in (raw_m, corrected_m))
     v_raw, v_cor = ((v - v.mean(axis=0)).ravel() for v in (v_raw, v_cor))
@@ -266,7 +269,7 @@ COLUMNS = (  # (Report field, heading, its cell's formatter)
     ("step_ratio", "step x", "{:.2f}".format),
     ("accel_ratio", "acc x", "{:.2f}".format),
     ("local_step_ratio", "local x", "{:.2f}".format),
-    ("velocity_correlation", "v corr", "{:.3f}".format),
+    ("velocity_correlation", "v corr", lambda v: "n/a" if math.isnan(v) else f"{v:.3f}"),
     ("untouched_deviation_m", "dev m", "{:.1e}".format),
     ("corrected_share", "corr %", _share),
     ("mean_angle_deg", "mean°", "{:.1f}".format),

@@ -199,8 +199,9 @@ def _even(image: np.ndarray) -> np.ndarray:
     return image[: h - h % 2, : w - w % 2]
 
 
-#: A picture this many times as long as it is wide (or wide as it is long) is named as the likely
-#: reason where no person is found: messi5 pasted into 2192x342 (the person the full height) was not.
+#: A picture this many times as wide as it is tall is named as the likely reason where no person
+#: is found: messi5 pasted into 2192x342 (the person the full height) was not. (A tall picture's
+#: padding does not shrink a person standing along it.)
 WIDE_PICTURE = 2.0
 
 
@@ -224,10 +225,9 @@ def dress_image(path: str | Path, out: str | Path, options: TryOnOptions) -> Try
     if obs is None:
         h, w = frame.image.shape[:2]
         why = ""
-        if max(w, h) > WIDE_PICTURE * min(w, h):  # a person across the short side was not found
-            side = max(w, h)
-            why = (f" ({w}x{h}: the pose model sees it padded to {side}x{side}, where a person at most "
-                   f"{min(w, h)} px across is small; crop the picture nearer the person)")
+        if w > WIDE_PICTURE * h:  # a standing person the strip's height, shrunk in the model's square
+            why = (f" ({w}x{h}: the pose model sees it padded to {w}x{w}, where a person at most "
+                   f"{h} px tall is small; crop the picture nearer the person)")
         raise KitsukeInputError(str(path), "no person found in the image" + why)
     turned = turned_in_picture(obs)
     if turned is not None:  # it was dressed as found, the kimono across the body, exit 0
