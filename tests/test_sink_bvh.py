@@ -260,17 +260,20 @@ def test_equivalent_angles_are_the_same_rotation_nearest_the_frame_before():
 
 
 def test_corrected_channels_wind_on_as_the_source_does(read_clip, clip_stem, tmp_path):
-    """A rewritten rotation channel steps by more than half a turn from one frame to the next no
-    more often than the source's does: folded into ±180 frame by frame, the arabesque's thighs
-    (237-240° in the source) made 13 such steps, the leg above hip 47, the jete 7."""
+    """A rewritten hip or knee channel steps by more than half a turn from one frame to the next
+    only where the source's does: folded into ±180 frame by frame, the arabesque's thighs (237-240°
+    in the source) made 13 such steps, the leg above hip 31, the Bandai kick 26; continued from
+    the frame before alone, a turn the source makes inside a rewritten run came at its end (the
+    Bandai walk's thighs, 361° at frame 215)."""
     clip = read_clip(clip_stem)
     _, _, doc = _corrected(clip)
     out = tmp_path / "out.bvh"
     write_bvh(out, doc)
     back = read_bvh(out, units=clip.units).document
     cols = [c for j in corrected_joints(clip.mapping).values() for c in clip.document.channels[j].rotation_columns]
-    wraps = lambda v: int((np.abs(np.diff(v[:, cols], axis=0)) > 180.0).sum())
-    assert wraps(back.values) <= wraps(clip.document.values), (wraps(back.values), wraps(clip.document.values))
+    half_turns = lambda v: np.abs(np.diff(v[:, cols], axis=0)) > 180.0
+    new = half_turns(back.values) & ~half_turns(clip.document.values)
+    assert not new.any(), np.argwhere(new)[:5]
 
 
 def test_a_channel_less_root_is_raised_through_its_child(read_clip, tmp_path):

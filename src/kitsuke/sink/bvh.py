@@ -60,6 +60,31 @@ def nearest_equivalent_deg(angles_deg: np.ndarray, near_deg: np.ndarray) -> np.n
     return best
 
 
+def _turn_where_the_source_turns(written: dict[int, np.ndarray], source_deg: np.ndarray) -> None:
+    """In place: a rewritten run (consecutive frames of ``written``, frame -> (3,) degrees) that
+    ends whole turns away from the source's next frame ((F, 3) ``source_deg``) takes those turns
+    where the source's own channel turns inside the run, so that the written file turns there
+    too, not at the run's end (the Bandai walk's thighs stepped 361° at frame 215, the source
+    having turned at a frame inside the run). The rotations are the same."""
+    frames = sorted(written)
+    n = source_deg.shape[0]
+    start = 0
+    while start < len(frames):
+        end = start
+        while end + 1 < len(frames) and frames[end + 1] == frames[end] + 1:
+            end += 1
+        first, last = frames[start], frames[end]
+        if last + 1 < n:
+            turns = np.round((source_deg[last + 1] - written[last]) / 360.0)
+            for c in np.flatnonzero(turns):
+                steps = np.abs(np.diff(source_deg[first:last + 1, c])) > 180.0
+                if steps.any():  # the source's own turn, the first inside the run
+                    at = first + 1 + int(np.argmax(steps))
+                    for i in range(at, last + 1):
+                        written[i][c] += 360.0 * turns[c]
+        start = end + 1
+
+
 def patched_document(
     doc: BvhDocument, motion: Motion, joints: list[int], frames: np.ndarray,
     lift_units: np.ndarray | None = None,
@@ -101,7 +126,9 @@ def patched_document(
                 # rewritten), so that the channels wind on as the source's do
                 before = written.get(i - 1, doc.values[max(i - 1, 0), cols])
                 written[i] = nearest_equivalent_deg(angles[row], before)
-                for col, v in zip(cols, written[i]):
+            _turn_where_the_source_turns(written, doc.values[:, cols])
+            for i, values in written.items():
+                for col, v in zip(cols, values):
                     tokens[i][col] = ANGLE_FORMAT.format(v)
         for i, toks in tokens.items():
             lines[i] = " ".join(toks)
