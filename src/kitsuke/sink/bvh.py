@@ -2,8 +2,8 @@
 
 Only the rotation channels of the joints the correction rotated (the hips'
 and knees' joints), and only on the frames it changed, are rewritten, with
-the root's Y position where the floor lift raised the frame
-(``correction.floor``); every other byte of the hierarchy and of the frame
+the root's Y position where the floor lift raised the frame (under a root with no channels
+at all, its children's: ``_root_y_columns``; ``correction.floor``); every other byte of the hierarchy and of the frame
 lines is copied as read (but by ``full_translations``, below, on request), line endings too (blank lines after the last frame
 are dropped). On request (``full_translations``) the position channels that
 the source wrote as a displacement from OFFSET are written as full
@@ -190,7 +190,8 @@ def corrected_document(
     """``doc`` with ``result`` applied: the hips' and knees' rotations rewritten on the frames it
     changed, the root's height where the corrected ankles would go under the floor, and the
     ankles' rotations where a foot is turned toe up out of it (``correction.floor.floor_fix``;
-    ``written_floor_fix``: no lift for a root without a Y position channel, no turn for an
+    ``written_floor_fix``: no lift for a root without a Y position channel, unless it has no
+    channels at all and each child has one (``_root_y_columns``), no turn for an
     ankle without three rotation channels).
 
     Parameters
