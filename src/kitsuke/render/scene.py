@@ -271,13 +271,21 @@ def frame_floor_m(poses: list[BodyPose]) -> float:
     return min(floor_framed_m(p.keypoints_m) for p in poses)
 
 
+def _about_pelvis_m(keypoints_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(F, 17, 3) keypoints -> (F, 17) each, their offsets from the pelvis along the body's
+    lateral and forward in the floor plane (``floor_axes``), metres."""
+    kp = keypoints_m
+    lat_ax, fwd_ax, _ = floor_axes(kp[:, KP["hip_l"]], kp[:, KP["hip_r"]])
+    rel = kp - kp[:, :1]
+    return np.einsum("fkj,fj->fk", rel, lat_ax), np.einsum("fkj,fj->fk", rel, fwd_ax)
+
+
 def _extent_middle_m(poses: list[BodyPose], axis: int) -> float:
     """0 where the keypoints stay within ``SIDE_ROOM_M`` of the pelvis along the body's lateral
     (``axis`` 0) or forward (1) on all but 1 % of frames, else the middle of their extent, metres."""
     lo, hi = 0.0, 0.0
     for pose in poses:
-        kp = pose.keypoints_m
-        along = np.einsum("fkj,fj->fk", kp - kp[:, :1], floor_axes(kp[:, KP["hip_l"]], kp[:, KP["hip_r"]])[axis])
+        along = _about_pelvis_m(pose.keypoints_m)[axis]
         lo = min(lo, float(np.percentile(along.min(axis=1), 1)))
         hi = max(hi, float(np.percentile(along.max(axis=1), 99)))
     return 0.0 if max(-lo, hi) <= SIDE_ROOM_M else 0.5 * (lo + hi)
@@ -399,9 +407,7 @@ def clip_framing(poses: list[BodyPose], ghosts: list[BodyPose | None] | None = N
     low: dict[str, float | None] = dict.fromkeys(VIEWS, None)
     half = dict.fromkeys(VIEWS, 0.0)
     for kp in drawn:
-        lat_ax, fwd_ax, _ = floor_axes(kp[:, KP["hip_l"]], kp[:, KP["hip_r"]])
-        rel = kp - kp[:, :1]
-        lat, fwd = np.einsum("fkj,fj->fk", rel, lat_ax), np.einsum("fkj,fj->fk", rel, fwd_ax)
+        lat, fwd = _about_pelvis_m(kp)
         # the orbit's: a point out r from the pelvis across the floor is, at some angle of the turn,
         # straight toward its camera (enlarged the most), and at another seen widest across,
         # r / sqrt(1 - (r / D)^2), where its angle's cosine is r / D
