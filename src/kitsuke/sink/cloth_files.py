@@ -23,6 +23,15 @@ if TYPE_CHECKING:
     from kitsuke.render.scene import Look
 
 
+#: Each piece's name and colour in the preview's panels and its legend, by ``PIECE_NAMES``.
+PREVIEW_COLOURS = {
+    "skirt": ("skirt (simulated)", "#2b4c7e"),
+    "sleeve_l": ("sleeves (simulated)", "#6a8caf"),
+    "sleeve_r": ("sleeves (simulated)", "#6a8caf"),
+    "upper": ("upper body and collar (skinned)", "#b0a890"),
+    "obi": ("obi (skinned)", "#b8860b"),
+}
+
 def write_npz(run: ClothRun, path: str | Path) -> None:
     """Vertices (F, N, 3) float32, faces, UVs, piece per vertex and diagnostics; no pickles.
 
@@ -179,7 +188,7 @@ def write_preview(
     if bad:
         raise ValueError(f"write_preview: frames {bad} outside 0..{len(run.frames) - 1}")
     with new_figure(2, len(picks), figsize=(3.2 * len(picks), 6.4), squeeze=False) as (fig, axes):
-        colours = np.array(["#2b4c7e", "#6a8caf", "#6a8caf", "#b0a890", "#b8860b"])[m.piece_of_vertex]
+        colours = np.array([PREVIEW_COLOURS[name][1] for name in PIECE_NAMES])[m.piece_of_vertex]
         for j, k in enumerate(picks):
             x = run.positions_m[k]
             d = run.diagnostics[k]
@@ -194,9 +203,8 @@ def write_preview(
                     draw_legs(ax, keypoints_m[run.frames[k]], a, centre[a], legend=(row, j) == (0, 0))
         g = run.sim.garment
         suptitle(fig, f"{g.name}{': ' + title if title else ''} (fabric strain limit {g.stretch_limit * 100:.0f} %)")
-        # the pieces' colours, which only the legs' legend left to guess
-        pieces = [("skirt (simulated)", "#2b4c7e"), ("sleeves (simulated)", "#6a8caf"),
-                  ("upper body and collar (skinned)", "#b0a890"), ("obi (skinned)", "#b8860b")]
+        # the pieces' colours, which only the legs' legend left to guess (the two sleeves share one)
+        pieces = list(dict.fromkeys(PREVIEW_COLOURS[name] for name in PIECE_NAMES))
         fig.legend([Line2D([], [], ls="", marker="o", ms=4, color=c) for _, c in pieces], [n for n, _ in pieces],
                    loc="lower center", ncol=len(pieces), fontsize=7, frameon=False)
         fig.tight_layout(rect=(0.0, 0.03, 1.0, 1.0))
