@@ -160,10 +160,15 @@ TINT_KEY = "pink: the kimono restricting the legs"  # where the tint is
 CAPTION_RGB = (32, 32, 32)  # the bar under a titled clip's frames
 
 
+def _caption_letters_px(panel_height_px: int) -> int:
+    """A caption's letter height, pixels: a panel label's, a 32nd of the panel's height."""
+    return max(11, panel_height_px // 32)
+
+
 def caption_bar_px(panel_height_px: int) -> int:
     """Height of the bar ``render_clip`` puts under each frame of a titled clip, pixels (even, for
     H.264): a panel label's letters (a 32nd of the panel's height) with their box and margins."""
-    coverage, _, y0 = _label_mask("Agjpqy", max(11, panel_height_px // 32))  # ascenders and descenders
+    coverage, _, y0 = _label_mask("Agjpqy", _caption_letters_px(panel_height_px))  # ascenders and descenders
     return 2 * -(-(coverage.shape[0] + 2 * y0) // 2)
 
 
@@ -178,7 +183,7 @@ def caption_bar(text: str, width_px: int, panel_height_px: int) -> np.ndarray:
     """(``caption_bar_px``, width_px, 3) uint8: ``text`` on a dark bar, at a panel label's size."""
     bar = np.empty((caption_bar_px(panel_height_px), width_px, 3), np.uint8)
     bar[:] = CAPTION_RGB
-    return label(bar, text, size_px=max(11, panel_height_px // 32))
+    return label(bar, text, size_px=_caption_letters_px(panel_height_px))
 
 
 def render_panel(
