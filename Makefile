@@ -70,6 +70,7 @@ profiles: $(STAMP)
 
 lint: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks examples setup.py
+	$(BIN)/python -m mypy src/kitsuke
 
 clean:
 	rm -rf $(VENV) out build src/*.egg-info src/*.so src/kitsuke/correction/*.so src/kitsuke/correction/_build.json

@@ -50,10 +50,10 @@ def test_a_signal_while_another_threads_block_ends_is_not_lost():
 
     def block_ending():  # as held()'s end does, slowly
         with signals._LOCK:
-            signals._HELD["depth"] = 1
+            signals._HELD.depth = 1
             ready.set()
             threading.Event().wait(0.2)
-            signals._HELD["depth"] = 0
+            signals._HELD.depth = 0
 
     t = threading.Thread(target=block_ending)
     t.start()
@@ -63,4 +63,4 @@ def test_a_signal_while_another_threads_block_ends_is_not_lost():
             signals._raise_for(signal.SIGTERM)  # mid-way through that end: raised, not stored
     finally:
         t.join(5)
-        signals._HELD.update(depth=0, pending=None)
+        signals._HELD.depth, signals._HELD.pending = 0, None

@@ -181,6 +181,8 @@ def cmd_correct(args: argparse.Namespace) -> int:
                 floor["not_raised_largest_m"] = round(float(needed.lift_m.max()), 4)
             write_report(report_file, report_json(str(args.input), profile, [report], extra={"floor": floor}))
             bar.update()
+        if bvh is None:
+            raise RuntimeError("correct staged no output file")
         write_bvh(bvh, doc)
     bar.close()
     lifted_or_turned = fix.lifted.any() or fix.turned.any()  # the BVH has them; the figures are the corrector's
@@ -368,7 +370,7 @@ def _demo_photos(folder: Path, out: Path, garment: str, profile: str | None = No
     the kimono, metres, corrected and uncorrected."""
     from kitsuke.live.app import TryOnOptions, dress_image
 
-    figures = {}
+    figures: dict[str, dict[str, object]] = {}
     photos = _photos_in(folder)
     for photo in tqdm(photos, desc="kitsuke demo: photos", unit="photo", disable=None, leave=False):
         try:
@@ -404,7 +406,7 @@ def _demo_video(profile, garment_name: str, video_path: Path, out: Path) -> dict
 
     garment = load_garment(garment_name)
     panel = (360, 450)
-    figures = {}
+    figures: dict[str, object] = {}
     t0 = time.perf_counter()
     with VideoWriter(video_path, 30.0, tiled_size_px(panel, 2, 2, titled=True)) as video:
         for name in PAPER_MOTIONS:
@@ -441,11 +443,12 @@ def _note_profile_garment(profile, garment, body: str) -> None:
 
     prov = profile.provenance if isinstance(profile.provenance, dict) else {}
     garment_of = prov.get("garment")  # the provisional profile's is a bare name, an acquired one's a table
-    made, made_body = (garment_of.get("name") if isinstance(garment_of, dict) else None), prov.get("body")
+    garment_of = garment_of if isinstance(garment_of, dict) else {}
+    made, made_body = garment_of.get("name"), prov.get("body")
     if profile.provisional or not made:
         return
     body_name = next((b for b in BODY_PRESETS if asdict(body_measures(b)) == made_body), "another body")
-    source = garment_of.get("source") if isinstance(garment_of, dict) else None
+    source = garment_of.get("source")
     acquired_on = None
     edited = False  # the dressed garment's file is the one acquired on, changed since
     candidates = []  # the garment the profile was acquired on: the preset of its name, its file

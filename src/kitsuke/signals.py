@@ -18,8 +18,16 @@ import contextlib
 import signal
 import threading
 from collections.abc import Callable, Iterator
+from dataclasses import dataclass
 
-_HELD = {"depth": 0, "pending": None}  # blocks open now; the signal that came inside one
+
+@dataclass
+class _Held:
+    depth: int = 0  # blocks open now
+    pending: int | None = None  # the signal that came inside one
+
+
+_HELD = _Held()
 # A writer on the pipeline's second thread holds too. Reentrant: the handler takes it, and runs
 # in the main thread, which may hold it already. Without it in the handler, a signal that read
 # the depth as 1 while the other thread's block ended stored itself after that block had looked
@@ -29,8 +37,8 @@ _LOCK = threading.RLock()
 
 def _raise_for(signum: int, _frame=None) -> None:
     with _LOCK:
-        if _HELD["depth"]:
-            _HELD["pending"] = signum
+        if _HELD.depth:
+            _HELD.pending = signum
             return
     if signum == signal.SIGINT:
         raise KeyboardInterrupt
@@ -64,14 +72,14 @@ def held() -> Iterator[None]:
     """Hold SIGTERM and SIGINT back for the block (``exceptions_on_signals``' handler);
     one that came is raised again at the end of the outermost block, in the main thread."""
     with _LOCK:
-        _HELD["depth"] += 1
+        _HELD.depth += 1
     try:
         yield
     finally:
         with _LOCK:
-            _HELD["depth"] -= 1
-            signum = _HELD["pending"] if not _HELD["depth"] else None
+            _HELD.depth -= 1
+            signum = _HELD.pending if not _HELD.depth else None
             if signum is not None:
-                _HELD["pending"] = None
+                _HELD.pending = None
         if signum is not None:
             signal.raise_signal(signum)  # the handler runs again, now nothing is held

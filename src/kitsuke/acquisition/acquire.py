@@ -162,7 +162,7 @@ def rest_fits(garment: Garment, body: str, settings: SweepSettings) -> tuple[dic
     """
     stand = standing_keypoints(body_measures(body).leg_length_m)
     pose = BodyPose(stand[None], np.ones(len(KP), dtype=bool), SOLVER_FRAME_S)
-    sim = ClothSimulation.build(garment, pose, body=body, settings=SWEEP_SOLVER, **dict(settings.mesh))
+    sim = ClothSimulation.build(garment, pose, body=body, settings=SWEEP_SOLVER, **settings.mesh_options())
     for _ in range(15):
         sim.step(stand, SOLVER_FRAME_S)
     grid = sim.skirt_grid_m.copy()

@@ -154,6 +154,8 @@ def plot_limits(acq: Acquired, path: str | Path, phis_deg: tuple[float, ...] = (
             rot = displacement_rotation(stand, "ankle", math.radians(d.phi_deg), d.distance_m, d.side)
             verdict, x = judge(garment, stand, "ankle", rot, settings, acq.job.body, keep=True, label_m=d.distance_m,
                                side=d.side, dressed=dressed)
+            if x is None:
+                raise RuntimeError("the judge kept no cloth")
             pose = posed(stand, "ankle", rot, 1.0, d.side) if rot is not None else stand
             for row, (a, label, across) in enumerate(((0, "front", "lateral X (m, + wearer's left)"), (2, "side", "forward Z (m)"))):
                 title = (f"{names[d.side]} ankle moved {d.distance_m * 100:.1f} cm at φ={d.phi_deg:g}° ({label})\n"

@@ -34,12 +34,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass
+from typing import cast
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
 from kitsuke.cloth.body import CollisionBody, body_measures
 from kitsuke.cloth.garment import Garment
+from kitsuke.cloth.mesh import MeshResolution
 from kitsuke.cloth.simulation import (
     SOLVER_FPS,
     SOLVER_FRAME_S,
@@ -97,6 +99,10 @@ class SweepSettings:
         d = asdict(self)
         d["mesh"] = dict(self.mesh)
         return d
+
+    def mesh_options(self) -> MeshResolution:
+        """``mesh`` as ``ClothSimulation.build``'s keyword arguments."""
+        return cast(MeshResolution, dict(self.mesh))
 
 
 DEFAULT_SWEEP = SweepSettings()
@@ -230,7 +236,7 @@ class Dressed:
 def dress_standing(garment: Garment, stand: np.ndarray, settings: SweepSettings, body: str = "M") -> Dressed:
     """Dress ``garment`` on the standing keypoints ``stand`` (17, 3) and let it settle."""
     pose = BodyPose(stand[None], np.ones(len(KP), dtype=bool), SOLVER_FRAME_S)
-    sim = ClothSimulation.build(garment, pose, body=body, settings=SWEEP_SOLVER, **dict(settings.mesh))
+    sim = ClothSimulation.build(garment, pose, body=body, settings=SWEEP_SOLVER, **settings.mesh_options())
     return Dressed(sim, sim.snapshot())
 
 

@@ -624,10 +624,18 @@ class ClothSimulation:
 
     def snapshot(self) -> ClothState:
         """A copy of the cloth's state, to come back to (the acquisition dresses once per direction)."""
-        arrays = [a.copy() for a in (self._x, self._v, self._all, self._caps_prev, self._pins_prev)]
+        caps, pins = self._last_pose()
+        x, v, all_m, caps, pins = arrays = [a.copy() for a in (self._x, self._v, self._all, caps, pins)]
         for a in arrays:
             a.flags.writeable = False  # a snapshot is not changed by anyone after it is taken
-        return ClothState(*arrays, self.frames, self.resets, self.redresses, self._out_s, self._wait_s)
+        return ClothState(x, v, all_m, caps, pins, self.frames, self.resets, self.redresses, self._out_s,
+                          self._wait_s)
+
+    def _last_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """The last pose's capsule endpoints (C, 2, 3) and pin targets (P, 3), metres."""
+        if self._caps_prev is None or self._pins_prev is None:
+            raise RuntimeError("the cloth has no pose yet: build or reset it first")
+        return self._caps_prev, self._pins_prev
 
     def restore(self, state: ClothState) -> None:
         """Put back a ``snapshot``: stepping on from it gives what stepping on from then gave."""
@@ -678,10 +686,10 @@ class ClothSimulation:
         n_sub = s.substeps_for(dt_s)
         h = dt_s / n_sub
         caps1 = self.body.endpoints_m(kp, pelvis_up)
-        jump = float(np.abs(caps1 - self._caps_prev).max()) / dt_s > s.max_body_speed_m_s
+        jump = float(np.abs(caps1 - self._last_pose()[0]).max()) / dt_s > s.max_body_speed_m_s
         if jump:  # the cloth cannot follow a teleport: start again on the new pose
             self.reset(kp, pelvis_up)
-        caps0, pins0 = self._caps_prev, self._pins_prev
+        caps0, pins0 = self._last_pose()
         pins1 = self._targets(kp, pelvis_up)
         axis = np.array([kp[0], [0.0, 1.0, 0.0]])
         m = self.mesh
@@ -772,8 +780,7 @@ class ClothSimulation:
 
         ``side`` ``"l"`` or ``"r"``: that leg only; None: both.
         """
-        legs = LEG_CAPSULES if side is None else (CAPSULE[f"thigh_{side}"], CAPSULE[f"shank_{side}"])
-        legs = list(legs)
+        legs = list(LEG_CAPSULES if side is None else (CAPSULE[f"thigh_{side}"], CAPSULE[f"shank_{side}"]))
         a, b = caps[legs, 0], caps[legs, 1]  # (C, 3)
         axis = b - a
         u = axis / np.maximum(np.linalg.norm(axis, axis=1, keepdims=True), 1e-9)
@@ -791,6 +798,6 @@ class ClothSimulation:
         """Deepest leg-surface point outside the skirt now, metres (0 when covered); ``caps``
         (C, 2, 3) capsule endpoints, metres (``CollisionBody.endpoints_m``; None: the last
         frame's), ``side`` as :meth:`leg_samples_m`."""
-        caps = self._caps_prev if caps is None else caps
+        caps = self._last_pose()[0] if caps is None else caps
         out, _ = xpbd.outside_skirt(self.skirt_grid_m, self.leg_samples_m(caps, side), 0.6, HEM_ABOVE_ANKLE_M)
         return float(out.max()) if out.size else 0.0

@@ -70,7 +70,7 @@ def apply_to_motion(
             p = d_h[on_k] @ world[on_k, parents[k]]
             local[on_k, k] = np.swapaxes(p, 1, 2) @ d_k[on_k] @ p @ motion.local_rotations[on_k, k]
         on_a = floor.turned[:, n] if floor is not None else np.zeros(motion.n_frames, dtype=bool)
-        if on_a.any():
+        if floor is not None and on_a.any():
             a = mapping.joints[f"ankle_{side}"]
             p = d_k[on_a] @ d_h[on_a] @ world[on_a, parents[a]]  # the ankle's parent is below the knee
             d_a = Rotation.from_rotvec(floor.foot_rotvec_rad[on_a, n]).as_matrix()

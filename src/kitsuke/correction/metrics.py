@@ -114,12 +114,13 @@ def outside_m(positions_m: np.ndarray, profile: ConstraintProfile) -> np.ndarray
 def beyond_reach_m(positions_m: np.ndarray, profile: ConstraintProfile) -> np.ndarray | None:
     """(F,) how far the farthest knee or ankle lies beyond its leg's reach from its hip, metres
     (negative: all within); None for a profile without reach."""
-    if profile.knee.reach is None or profile.ankle.reach is None:
+    knee_reach, ankle_reach = profile.knee.reach, profile.ankle.reach
+    if knee_reach is None or ankle_reach is None:
         return None
     lat, _ = heading_frames(positions_m)
     return np.max([
-        reach_excess_batch(positions_m, joints[s], HIP[s], lat, profile.level(lv).reach, s)
-        for lv, joints in (("knee", KNEE), ("ankle", ANKLE)) for s in "lr"
+        reach_excess_batch(positions_m, joints[s], HIP[s], lat, reach, s)
+        for reach, joints in ((knee_reach, KNEE), (ankle_reach, ANKLE)) for s in "lr"
     ], axis=0)
 
 

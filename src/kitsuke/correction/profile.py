@@ -62,7 +62,8 @@ class Reach:
 
     def __post_init__(self) -> None:
         problem = reach_grid_problem(self.phi_deg)
-        if problem is None and any(np.shape(self.R_m.get(sd)) != np.shape(self.phi_deg) for sd in SIDES):
+        if problem is None and any(sd not in self.R_m or np.shape(self.R_m[sd]) != np.shape(self.phi_deg)
+                                  for sd in SIDES):
             problem = "R_m needs one value per phi_deg for each of l and r"
         if problem is not None:
             raise ValueError(f"Reach: {problem}")

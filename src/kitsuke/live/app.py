@@ -20,7 +20,7 @@ from collections import deque
 from collections.abc import Iterator
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from tqdm import tqdm
@@ -116,19 +116,21 @@ class Dresser:
         # the profile first: a bad one raised after the headless context was made, which leaked
         garment = load_garment(options.garment)  # read once, for the profile and both variants
         profile = profile_for(garment, options.body, options.profile)
+        self._own_ctx: moderngl.Context | None = None
         if ctx is None:
             from kitsuke.render.context import headless_context
 
-            ctx = headless_context()
-            self._own_ctx = ctx
-        else:
-            self._own_ctx = None
-        common = {"garment": garment, "pattern": options.pattern, "body": options.body,
-                  "fov_y_deg": options.fov_y_deg, "mirror": options.mirror, "static": static,
-                  "debug": options.debug, "ctx": ctx, "profile": profile, "tailor": options.tailor}
-        self.corrected = self.raw = None
+            ctx = self._own_ctx = headless_context()
+        common: dict[str, Any] = {"garment": garment, "pattern": options.pattern, "body": options.body,
+                                  "fov_y_deg": options.fov_y_deg, "mirror": options.mirror, "static": static,
+                                  "debug": options.debug, "ctx": ctx, "profile": profile, "tailor": options.tailor}
+        self.raw: TryOn | None = None
         try:
             self.corrected = TryOn(correct=True, erase_raw=options.erase_raw, **common)
+        except BaseException:
+            self._release_context()
+            raise
+        try:
             self.raw = TryOn(correct=False, erase_raw=False, **common) if options.compare else None
         except BaseException:
             self.close()
@@ -178,6 +180,9 @@ class Dresser:
         """Release every pipeline and the headless context this made."""
         for t in self.tryons():
             t.close()
+        self._release_context()
+
+    def _release_context(self) -> None:
         if self._own_ctx is not None:
             self._own_ctx.release()
             self._own_ctx = None
@@ -238,6 +243,8 @@ def dress_image(path: str | Path, out: str | Path, options: TryOnOptions) -> Try
         result = dresser.last
     finally:
         dresser.close()
+    if result is None:
+        raise RuntimeError("the dresser drew a frame and kept none")
     if result.status != "dressed":
         raise KitsukeInputError(str(path), f"could not dress the person ({STATUS_TEXT.get(result.status, result.status)})")
     write_image(out, image)
@@ -401,6 +408,7 @@ def run_live(camera: int | str, options: TryOnOptions, fullscreen: bool = False,
         check_video_suffix(record)  # before the camera, the estimator and the window open
     stop = threading.Event()
     with contextlib.ExitStack() as stack:
+        source: VideoFileSource | CameraSource
         if isinstance(camera, str) and Path(camera).is_file():
             # a file stands in for a camera as one delivers: at its own rate, the pipeline taking the
             # newest frame (read as fast as it was taken, frames waited in the reader's queue: 348 ms)

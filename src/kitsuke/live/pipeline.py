@@ -380,17 +380,20 @@ class TryOn:
             except ValueError as exc:
                 self._calib = []
                 return Stepped(image, t_s, obs, f"error: {exc}")
+        fit, rig = self.fit, self.rig
+        if fit is None or rig is None:
+            raise RuntimeError("calibration set no skeleton fit or no camera rig")
         timings["filter"] = _lap(clock)
         clock = time.perf_counter()
-        joints = self.fit.follow(lm)
+        joints = fit.follow(lm)
         try:
-            t = solve_translation_m(joints[_PLACED_J], obs.image_px[_PLACED_LM], self.rig.intrinsics,
+            t = solve_translation_m(joints[_PLACED_J], obs.image_px[_PLACED_LM], rig.intrinsics,
                                     obs.visibility[_PLACED_LM])
         except ValueError as exc:
             return Stepped(image, t_s, obs, f"error: {exc}")
         if not self.static:
             t = self._t_smoother(t[None], t_s)[0]
-        world = self.rig.to_world(joints + t)
+        world = rig.to_world(joints + t)
         raw_kp = body_keypoints(world)
         timings["fit"] = _lap(clock)
         clock = time.perf_counter()
@@ -402,14 +405,14 @@ class TryOn:
         timings["correct"] = _lap(clock)
         clock = time.perf_counter()
         try:
-            leg_out = self._step_cloth(kp, t_s)
+            sim, leg_out = self._step_cloth(kp, t_s, fit)
         except KitsukeInputError as exc:
             return Stepped(image, t_s, obs, f"error: {exc.problem}")
-        sides = (self.sim.leg_outside_m(side="l"), self.sim.leg_outside_m(side="r")) if self.static else (
+        sides = (sim.leg_outside_m(side="l"), sim.leg_outside_m(side="r")) if self.static else (
             float("nan"), float("nan"))
         timings["cloth"] = _lap(clock)
-        return Stepped(image, t_s, obs, "dressed", raw_kp, kp, world, bool(corr.needed), self.sim, self.rig,
-                       self.sim.positions_m.copy(), leg_out, sides, timings)
+        return Stepped(image, t_s, obs, "dressed", raw_kp, kp, world, bool(corr.needed), sim, rig,
+                       sim.positions_m.copy(), leg_out, sides, timings)
 
     def draw(self, stepped: Stepped) -> TryOnFrame:
         """The second half: render, erase, composite (on the thread that owns the OpenGL context)."""
@@ -463,27 +466,33 @@ class TryOn:
         self.fit = fit
         self._calib = []
 
-    def _step_cloth(self, kp: np.ndarray, t_s: float) -> float:
+    def _step_cloth(self, kp: np.ndarray, t_s: float, fit: SkeletonFit) -> tuple[ClothSimulation, float]:
+        """The cloth stepped to ``kp`` (17, 3) world metres, built on the first call; and its legs outside (m)."""
         dt = SOLVER_FRAME_S if self._last_t is None else float(np.clip(t_s - self._last_t, 1 / 60, 0.1))
         self._last_t = t_s
-        if self.sim is None:
-            stand = standing_keypoints(kp, self.fit)
-            self.sim = ClothSimulation.build(self.garment, BodyPose(stand[None], np.ones(len(KP), bool), SOLVER_FRAME_S),
-                                             body=self.body, tailor=self.tailor)
+        sim = self.sim
+        if sim is None:
+            stand = standing_keypoints(kp, fit)
+            sim = self.sim = ClothSimulation.build(self.garment, BodyPose(stand[None], np.ones(len(KP), bool),
+                                                                          SOLVER_FRAME_S),
+                                                   body=self.body, tailor=self.tailor)
             # The cloth's floor is where the straightened standing pose's feet stand: under a photo's
             # crouch (messi5) 34 cm below the rig's Y = 0, and the skirt hangs through the floor. On
             # the rig's floor it pooled, crumpled (no cloth-cloth collision), and let the corrected
             # kicking leg out by 16.0 cm against 0.0 (NOTEBOOK, "A photo's cloth on the rig's floor").
             if self.static:
                 for a in np.linspace(0.0, 1.0, RAMP_FRAMES + 1)[1:]:
-                    self.sim.step(stand + a * (kp - stand), SOLVER_FRAME_S)
-                self.sim.settle(kp, 0.3)
-        return self.sim.step(kp, dt, measure_legs=self.static or self.keep_masks or self.debug).leg_outside_m
+                    sim.step(stand + a * (kp - stand), SOLVER_FRAME_S)
+                sim.settle(kp, 0.3)
+        return sim, sim.step(kp, dt, measure_legs=self.static or self.keep_masks or self.debug).leg_outside_m
 
     def _render(self, stepped: Stepped) -> tuple[np.ndarray, dict]:
         image, obs, kp, raw_kp, world = (stepped.image, stepped.obs, stepped.keypoints_m,
                                          stepped.raw_keypoints_m, stepped.joints_m)
-        sim, rig = stepped.sim, stepped.rig
+        sim, rig, positions_m, plate = stepped.sim, stepped.rig, stepped.positions_m, self._plate
+        if (obs is None or kp is None or raw_kp is None or world is None or sim is None or rig is None
+                or positions_m is None or plate is None):
+            raise ValueError(f"a frame {stepped.status!r}, not dressed, has nothing to render")
         h, w = image.shape[:2]
         if self._ctx is None:
             from kitsuke.render.context import headless_context
@@ -494,14 +503,14 @@ class TryOn:
                 self._renderer.release()
             self._renderer = Renderer(self._ctx, w, h)
         cam = rig.camera()
-        layers = kimono_layers(stepped.positions_m, sim.mesh, self.look, kp, sim.body)
+        layers = kimono_layers(positions_m, sim.mesh, self.look, kp, sim.body)
         layers += body_layers(kp, sim.body, parts=AVATAR_LAYERS)
         self._renderer.draw(layers, cam)
         if self.keep_masks:
             rgba = self._renderer.read_colour()
         else:  # read back only what the garment and feet can cover (a third of the frame, or less)
             rgba = np.zeros((h, w, 4), np.uint8)
-            box = _screen_box(cam, np.concatenate([stepped.positions_m, kp]), h, w)
+            box = _screen_box(cam, np.concatenate([positions_m, kp]), h, w)
             if box is not None:
                 r0, r1, c0, c1 = box
                 rgba[r0:r1, c0:c1] = self._renderer.read_colour(box)
@@ -522,7 +531,7 @@ class TryOn:
         if self.erase_raw and obs.person_prob is not None:
             waist = float(cam.project(kp[None, KP["pelvis"]])[0, 1])
             legs = _leg_corridor(cam, raw_kp, sim.body.radii_m.max(), h, w)
-            base = erase(image, obs.person_prob, drawn | near_hand, waist, self._plate, within=legs,
+            base = erase(image, obs.person_prob, drawn | near_hand, waist, plate, within=legs,
                          grow_px=round(4 * _edge_scale(h, w)))
             if self.keep_masks:
                 masks["erased"] = np.any(base != image, axis=2)
@@ -568,7 +577,7 @@ def _leg_corridor(cam, keypoints_m: np.ndarray, radius_m: float, h: int, w: int)
             continue
         width = max(round(6.0 * radius_m * cam.intrinsics.fx_px / max(0.5 * (z[ia] + z[ib]), 0.1)), 3)
         p, q = np.round(uv[[ia, ib]]).astype(int)
-        cv2.line(out, (int(p[0]), int(p[1])), (int(q[0]), int(q[1])), 1, thickness=width)
+        cv2.line(out, (int(p[0]), int(p[1])), (int(q[0]), int(q[1])), (1,), thickness=int(width))
     return out.astype(bool)
 
 

@@ -19,7 +19,7 @@ import time
 from collections import deque
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
-from typing import Generic, TypeVar
+from typing import Any, Generic, TypeVar
 
 import numpy as np
 
@@ -194,7 +194,7 @@ def _worker(
             except BaseException as exc:  # noqa: BLE001 - as above
                 error = error or exc
             counts["source_closed"] = True
-        else:
+        elif upstream is not None:
             upstream.close()  # the stage before stops too
         handoff.finish(error)
 
@@ -233,7 +233,7 @@ def run_pipeline(
 def run_stages(
     source: Iterable[Frame],
     workers: Sequence[Callable],
-    final: Callable[[Frame, object], bool | None],
+    final: Callable[[Frame, Any], bool | None],
     drop: bool = True,
     stop: threading.Event | None = None,
     queue_size: int = 1,
@@ -278,7 +278,7 @@ def run_stages(
         raise ValueError(f"queue_size must be at least 1, got {queue_size}")
     if not workers:
         raise ValueError("need at least one worker stage")
-    handoffs = [_Handoff(int(queue_size), bool(drop)) for _ in workers]
+    handoffs: list[_Handoff[tuple[Frame, object]]] = [_Handoff(int(queue_size), bool(drop)) for _ in workers]
     counts = {"frames_in": 0, "source_ended": False, "source_closed": False}
     threads = []
     for k, stage in enumerate(workers):

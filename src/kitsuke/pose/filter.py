@@ -50,6 +50,16 @@ def _alpha(cutoff_hz: np.ndarray | float, dt_s: float) -> np.ndarray | float:
     return 1.0 / (1.0 + tau_s / dt_s)
 
 
+@dataclass
+class _FilterState:
+    """What a :class:`LandmarkSmoother` carries from one call to the next."""
+
+    x: np.ndarray  # (N, 3) filtered positions, metres; NaN = never seen
+    dx: np.ndarray  # (N, 3) filtered derivative, m/s
+    seen_s: np.ndarray  # (N,) last time each joint was visible, seconds
+    t_s: float  # the last call's time, seconds
+
+
 class LandmarkSmoother:
     """One Euro filter over N joints (one adaptive cutoff per joint) with visibility holds.
 
@@ -120,10 +130,7 @@ class LandmarkSmoother:
 
     def reset(self) -> None:
         """Forget all state: the next call returns its input."""
-        self._x: np.ndarray | None = None  # (N, 3) filtered positions, NaN = never seen
-        self._dx: np.ndarray | None = None  # (N, 3) filtered derivative, m/s
-        self._seen_s: np.ndarray | None = None  # (N,) last time each joint was visible
-        self._t_s: float | None = None
+        self._state: _FilterState | None = None
 
     def __call__(
         self, points_m: np.ndarray, t_s: float, visibility: np.ndarray | None = None
@@ -155,39 +162,38 @@ class LandmarkSmoother:
                 raise ValueError(f"visibility must be ({n},), got shape {vis.shape}")
             visible &= vis >= self.visibility_min  # NaN visibility compares False
 
-        if self._x is None:
-            self._x = np.where(finite[:, None], p, np.nan)
-            self._dx = np.zeros((n, 3))
-            self._seen_s = np.where(visible, t_s, -np.inf)
-            self._t_s = float(t_s)
-            return self._x.copy()
-        if n != self._x.shape[0]:
+        st = self._state
+        if st is None:
+            st = self._state = _FilterState(np.where(finite[:, None], p, np.nan), np.zeros((n, 3)),
+                                            np.where(visible, t_s, -np.inf), float(t_s))
+            return st.x.copy()
+        if n != st.x.shape[0]:
             raise ValueError(
-                f"points_m must be ({self._x.shape[0]}, 3) as before, got shape {p.shape}"
+                f"points_m must be ({st.x.shape[0]}, 3) as before, got shape {p.shape}"
             )
 
-        dt_s = float(t_s) - self._t_s
+        dt_s = float(t_s) - st.t_s
         if not dt_s > 0:  # repeated, backwards or NaN time: no update
-            return self._x.copy()
+            return st.x.copy()
 
-        known = np.isfinite(self._x[:, 0])
+        known = np.isfinite(st.x[:, 0])
         new = ~known & finite
-        expired = (t_s - self._seen_s) > self.hold_s
+        expired = (t_s - st.seen_s) > self.hold_s
         follow = known & finite & (visible | expired)
         held = known & ~follow
 
-        x, dx = self._x, self._dx
+        x, dx = st.x, st.dx
         if follow.any():
             pr, xr = p[follow], x[follow]
             prm = self.params
             d = (pr - xr) / dt_s
             dxr = dx[follow] + _alpha(prm.d_cutoff_hz, dt_s) * (d - dx[follow])
             cutoff_hz = prm.min_cutoff_hz + prm.beta_per_m * np.linalg.norm(dxr, axis=1)
-            a = _alpha(cutoff_hz, dt_s)[:, None]
+            a = np.asarray(_alpha(cutoff_hz, dt_s))[:, None]
             x[follow] = xr + a * (pr - xr)
             dx[follow] = dxr
         x[new] = p[new]
         dx[new | held] = 0.0
-        self._seen_s[visible] = t_s
-        self._t_s = float(t_s)
+        st.seen_s[visible] = t_s
+        st.t_s = float(t_s)
         return x.copy()

@@ -91,7 +91,8 @@ def _label_mask(text: str, size_px: int) -> tuple[np.ndarray, int, int]:
     from PIL import Image, ImageDraw, ImageFont
 
     font = ImageFont.load_default(size=size_px)
-    left, top, right, bottom = ImageDraw.Draw(Image.new("L", (1, 1))).textbbox((10, 8), text, font=font)
+    box = ImageDraw.Draw(Image.new("L", (1, 1))).textbbox((10, 8), text, font=font)
+    left, top, right, bottom = (int(v) for v in box)  # whole pixels already: Pillow's stub says float
     pad = max(3, (bottom - top) // 4)
     x0, y0 = max(0, left - pad), max(0, top - pad)
     mask = Image.new("L", (right + pad - x0, bottom + pad - y0), 0)

@@ -8,6 +8,8 @@ context current first.
 
 from __future__ import annotations
 
+from typing import Any
+
 import moderngl
 
 from kitsuke.errors import KitsukeInputError, first_line
@@ -40,9 +42,8 @@ def headless_context(**backend_kwargs: str) -> moderngl.Context:
         OpenGL driver is missing.
     """
     try:
-        ctx = moderngl.create_standalone_context(
-            require=REQUIRED_GL, backend="egl", **backend_kwargs
-        )
+        settings: dict[str, Any] = {"backend": "egl", **backend_kwargs}  # moderngl's stub types them as dicts
+        ctx = moderngl.create_standalone_context(require=REQUIRED_GL, **settings)
     except Exception as exc:  # noqa: BLE001 - glcontext raises bare Exception, OSError, ImportError
         raise KitsukeInputError(
             "OpenGL (EGL)",

@@ -52,9 +52,7 @@ def _disk(radius_px: int) -> np.ndarray:
 def _grow(mask: np.ndarray, radius_px: int) -> np.ndarray:
     """(H, W) bool ``mask`` dilated by a disk of ``radius_px``."""
     m = mask.astype(np.uint8)
-    if radius_px > 0:
-        m = cv2.dilate(m, _disk(radius_px))
-    return m.view(bool)
+    return (cv2.dilate(m, _disk(radius_px)) if radius_px > 0 else m).view(bool)
 
 
 def _person_rows(prob: np.ndarray, threshold: float, radius_px: int, row0: int) -> np.ndarray:
@@ -173,7 +171,8 @@ class BackgroundPlate:
     @property
     def shape(self) -> tuple[int, int]:
         """(H, W) of the plate."""
-        return self.known.shape
+        h, w = self.known.shape
+        return int(h), int(w)
 
     def _change(self, image: np.ndarray, seen: np.ndarray) -> tuple[float, float] | None:
         """``scene_difference`` of ``image`` from the plate on the ``seen`` (H, W) pixels, every
@@ -278,20 +277,20 @@ class BackgroundPlate:
         if box is None:
             return out
         r0, r1, c0, c1 = box  # work in the region's box plus context for inpainting
-        box = np.s_[
+        win = np.s_[
             max(r0 - _MARGIN_PX, 0) : r1 + _MARGIN_PX, max(c0 - _MARGIN_PX, 0) : c1 + _MARGIN_PX
         ]
-        reg, kn = region[box], self.known[box]
+        reg, kn = region[win], self.known[win]
         from_plate = reg & kn
-        np.copyto(out[box], self.plate[box], where=from_plate[..., None])
+        np.copyto(out[win], self.plate[win], where=from_plate[..., None])
         hole = reg & ~kn
         if not hole.any():
             return out
         # sources: pixels outside the hole that are not the person (pasted plate pixels are fine)
-        avoid = hole if person is None else hole | (person[box] & ~from_plate)
+        avoid = hole if person is None else hole | (person[win] & ~from_plate)
         if not avoid.all():
-            _inpaint(out[box], hole, avoid)
-            self._remember(out[box], hole, box)
+            _inpaint(out[win], hole, avoid)
+            self._remember(out[win], hole, win)
         else:  # no source pixel near the region: inpaint from the whole frame
             hole = region & ~self.known
             avoid = hole if person is None else hole | (person & ~(region & self.known))
@@ -300,7 +299,7 @@ class BackgroundPlate:
                 self._remember(out, hole, np.s_[:, :])
         return out
 
-    def _remember(self, filled: np.ndarray, hole: np.ndarray, box) -> None:
+    def _remember(self, filled: np.ndarray, hole: np.ndarray, box: tuple[slice, slice]) -> None:
         """Keep the inpainted ``hole`` pixels of ``filled`` (the ``box`` of the frame) as guesses."""
         if not self.keep_guesses:
             return

@@ -208,8 +208,8 @@ class Renderer:
         if len(set(names)) != len(names):
             raise ValueError(f"layer names must be unique, got {names}")
         view_proj = _FLIP_Y @ camera.projection_matrix() @ camera.view_matrix()
-        self.program["u_view_proj"].write(view_proj.T.astype("f4").tobytes())
-        self.program["u_eye"].value = tuple(float(c) for c in camera.centre_m)
+        self._uniform("u_view_proj").write(view_proj.T.astype("f4").tobytes())
+        self._uniform("u_eye").value = tuple(float(c) for c in camera.centre_m)
         fbo = self.framebuffer
         fbo.use()
         fbo.viewport = (0, 0, self.width_px, self.height_px)
@@ -219,7 +219,7 @@ class Renderer:
         for k, layer in enumerate(layers):
             buffers = self._upload(layer)
             self._set_material(layer.material, buffers)
-            self.program["u_layer_id"].value = float(k + 1)
+            self._uniform("u_layer_id").value = float(k + 1)
             buffers.vao.render(moderngl.TRIANGLES)
         self._names = names
         self._camera = camera
@@ -310,29 +310,36 @@ class Renderer:
             raise RuntimeError("nothing drawn yet")
         return self._camera
 
+    def _uniform(self, name: str) -> moderngl.Uniform:
+        """The shader program's uniform ``name`` (moderngl types a member as any of four kinds)."""
+        member = self.program[name]
+        if not isinstance(member, moderngl.Uniform):
+            raise TypeError(f"shader member {name!r} is a {type(member).__name__}, not a uniform")
+        return member
+
     def _set_lights(self) -> None:
         lights = self.lights
         d = np.asarray(lights.key_direction, dtype=float)
-        self.program["u_key_dir"].value = tuple(float(c) for c in d / np.linalg.norm(d))
-        self.program["u_key_colour"].value = _linear(lights.key_colour)
-        self.program["u_sky"].value = _linear(lights.sky_colour)
-        self.program["u_ground"].value = _linear(lights.ground_colour)
+        self._uniform("u_key_dir").value = tuple(float(c) for c in d / np.linalg.norm(d))
+        self._uniform("u_key_colour").value = _linear(lights.key_colour)
+        self._uniform("u_sky").value = _linear(lights.sky_colour)
+        self._uniform("u_ground").value = _linear(lights.ground_colour)
 
     def _set_material(self, m: Material, buffers: _LayerBuffers) -> None:
-        prog = self.program
-        prog["u_colour"].value = _linear(m.colour)
-        prog["u_tint"].value = _linear(m.tint)
-        prog["u_wrap"].value = float(m.wrap)
-        prog["u_ambient"].value = float(m.ambient)
-        prog["u_rim"].value = float(m.rim)
-        textured = buffers.texture is not None
-        prog["u_textured"].value = textured
-        if textured:
-            h, w = buffers.pattern.shape[:2]
+        self._uniform("u_colour").value = _linear(m.colour)
+        self._uniform("u_tint").value = _linear(m.tint)
+        self._uniform("u_wrap").value = float(m.wrap)
+        self._uniform("u_ambient").value = float(m.ambient)
+        self._uniform("u_rim").value = float(m.rim)
+        texture, pattern = buffers.texture, buffers.pattern
+        textured = texture is not None and pattern is not None
+        self._uniform("u_textured").value = textured
+        if texture is not None and pattern is not None:
+            h, w = pattern.shape[:2]
             su, sv = np.broadcast_to(np.asarray(m.uv_scale, dtype=float), (2,))
-            prog["u_uv_scale"].value = (float(su), float(sv * w / h))
-            buffers.texture.use(location=0)
-            prog["u_texture"].value = 0
+            self._uniform("u_uv_scale").value = (float(su), float(sv * w / h))
+            texture.use(location=0)
+            self._uniform("u_texture").value = 0
 
     def _upload(self, layer: MeshLayer) -> _LayerBuffers:
         """Write the layer's arrays into its GPU buffers, creating them on first use."""

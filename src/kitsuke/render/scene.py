@@ -155,7 +155,9 @@ def _arm_covers(positions_m: np.ndarray, mesh: GarmentMesh, keypoints_m: np.ndar
     the shoulders, the upper arm between them drawn by nothing. Capsules of the arm's radius plus
     ``ARM_COVER_M``: vertices (V, 3) m, faces (F, 3) from vertex ``first``, UVs (V, 2) m along and
     round them."""
-    verts, faces, uvs = [], [], []
+    verts: list[np.ndarray] = []
+    faces: list[np.ndarray] = []
+    uvs: list[np.ndarray] = []
     pins = mesh.sleeve_pins
     for i, side in enumerate("lr"):
         start = positions_m[pins[(pins[:, 1] == i) & (pins[:, 2] == 0), 0]].mean(axis=0)
@@ -423,7 +425,8 @@ def clip_framing(poses: list[BodyPose], ghosts: list[BodyPose | None] | None = N
             seen_y = eye_y + (kp[..., 1] - eye_y) * grow  # where it looks to be at the target's depth
             top[view] = max(top[view], float(seen_y.max()) + FRAME_MARGIN_M)
             lowest = float(seen_y.min()) - SOLE_MARGIN_M
-            if lowest < floor_m + VIEW_BOTTOM_M and (low[view] is None or lowest < low[view]):
+            lowest_yet = low[view]
+            if lowest < floor_m + VIEW_BOTTOM_M and (lowest_yet is None or lowest < lowest_yet):
                 low[view] = lowest
     return Framing(floor_m, ahead_m, aside_m, {v: ViewFrame(top[v], low[v], half[v]) for v in VIEWS})
 

@@ -15,11 +15,14 @@ from __future__ import annotations
 
 import os
 import warnings
-from typing import Self
+from typing import TYPE_CHECKING, Any, Self
 
 import numpy as np
 
 from kitsuke.errors import KitsukeInputError, first_line
+
+if TYPE_CHECKING:
+    import moderngl
 
 _VERTEX = """
 #version 330
@@ -85,7 +88,8 @@ class MirrorWindow:
         if monitor is not None:
             mode = glfw.get_video_mode(monitor)
             width_px, height_px = mode.size.width, mode.size.height
-        self._win = glfw.create_window(int(width_px), int(height_px), title, monitor, None)
+        # glfw's window pointer; None once closed
+        self._win: Any = glfw.create_window(int(width_px), int(height_px), title, monitor, None)
         if not self._win:
             glfw.terminate()
             raise KitsukeInputError("display", "cannot open a window: no OpenGL 3.3 context on this display")
@@ -102,7 +106,7 @@ class MirrorWindow:
         quad = np.array([-1, -1, 1, -1, -1, 1, 1, 1], dtype="f4")
         self._vbo = self.context.buffer(quad.tobytes())
         self._vao = self.context.vertex_array(self._prog, [(self._vbo, "2f", "in_pos")])
-        self._tex = None
+        self._tex: moderngl.Texture | None = None
         self._keys: list[str] = []
         glfw.set_key_callback(self._win, self._on_key)
 
@@ -132,17 +136,18 @@ class MirrorWindow:
     def show(self, frame: np.ndarray, swap: bool = True) -> None:
         """Draw ``frame`` (H, W, 3) uint8 scaled to the window, and swap (unless ``swap`` is False)."""
         h, w = frame.shape[:2]
-        if self._tex is None or self._tex.size != (w, h):
-            if self._tex is not None:
-                self._tex.release()
-            self._tex = self.context.texture((w, h), 3)
-            self._tex.filter = (self.context.LINEAR, self.context.LINEAR)
-        self._tex.write(np.ascontiguousarray(frame, dtype=np.uint8).tobytes())
+        tex = self._tex
+        if tex is None or tex.size != (w, h):
+            if tex is not None:
+                tex.release()
+            tex = self._tex = self.context.texture((w, h), 3)
+            tex.filter = (self.context.LINEAR, self.context.LINEAR)
+        tex.write(np.ascontiguousarray(frame, dtype=np.uint8).tobytes())
         self.context.screen.use()
         fw, fh = self._glfw.get_framebuffer_size(self._win)
         self.context.clear(0.0, 0.0, 0.0)
         self.context.viewport = letterbox(w, h, fw, fh)
-        self._tex.use(0)
+        tex.use(0)
         self._vao.render(self.context.TRIANGLE_STRIP)
         if swap:
             self._glfw.swap_buffers(self._win)

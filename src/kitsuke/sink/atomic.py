@@ -295,7 +295,7 @@ def staged_folder(
                 raise KitsukeInputError(str(dest), f"cannot write here ({exc.strerror or exc})") from None
         written = {target / f.relative_to(tmp) for f in files}
         inside = target.resolve()
-        emptied = set()
+        emptied: set[Path] = set()
         for pattern in replaces:
             for old in target.glob(pattern):
                 # not through a symlink out of the folder: only what a run of this command left here

@@ -103,7 +103,7 @@ def mesh_scene(run: ClothRun, index: int, look: Look | None = None, pbr: bool = 
                             doubleSided=True) if pbr
                 else SimpleMaterial(image=texture, diffuse=(255, 255, 255, 255), name=key))
         materials[key] = (made, mat.uv_scale, image.shape)
-    geometry = {}
+    geometry: dict[str, trimesh.Geometry] = {}
     for name, piece in m.pieces.items():
         material, uv_scale, shape = materials["obi" if name == "obi" else "kimono"]
         uv = texture_uv(m.uv_m[piece.start:piece.stop], uv_scale, shape)
@@ -139,6 +139,8 @@ def write_mesh(run: ClothRun, index: int, path: str | Path, look: Look | None = 
         files = {path.name: mesh_scene(run, index, look, pbr=True).export(file_type=suffix, include_normals=True)}
     written = []
     for name, data in files.items():
+        if not isinstance(data, bytes):  # trimesh's export gives bytes for these formats
+            raise TypeError(f"{name}: the exporter gave a {type(data).__name__}, not bytes")
         write_bytes_atomic(path.parent / name, data)
         written.append(path.parent / name)
     return written
@@ -175,7 +177,7 @@ def write_preview(
     # the floor the feet stand on, as a render frames it: a clip with its origin at the hips had
     # its skirt squashed against the bottom of a 0-1.7 m axis
     floor_m = 0.0 if keypoints_m is None else floor_framed_m(keypoints_m)
-    worst = {}  # frame -> what it is the worst of, for the default picks' titles
+    worst: dict[int, list[str]] = {}  # frame -> what it is the worst of, for the default picks' titles
     if picks is None:  # spread over the clip, and the frames the summary's worst figures are of
         picks = np.linspace(0, len(run.frames) - 1, min(n, len(run.frames))).round().astype(int).tolist()
         s = run.summary()

@@ -619,6 +619,8 @@ class CameraSource(_ClosedOnExit):
             if item is _END:
                 self._end(f"{self.max_failures} failed reads in a row")
                 break
+            if not isinstance(item, Frame):
+                raise TypeError(f"the reader queued a {type(item).__name__}, not a frame")
             self.frames_read += 1
             yield item
 

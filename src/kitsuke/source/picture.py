@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import os
 import warnings
+from pathlib import Path
 
 import numpy as np
 
@@ -38,6 +39,7 @@ def read_picture(path: str | os.PathLike) -> np.ndarray:
     """
     import imageio.v3 as iio
 
+    path = Path(path)  # imageio's stub names Path, not os.PathLike
     with warnings.catch_warnings():  # a non-image makes imageio try its deprecated plugins
         warnings.simplefilter("ignore", DeprecationWarning)
         try:

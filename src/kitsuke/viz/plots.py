@@ -270,7 +270,8 @@ def _height_levels(raw: LowerBody) -> tuple[tuple[str, dict[str, int]], ...]:
 def _draw_heights(fig, axes, raw: LowerBody, results: list[CorrectionResult], title: str,
                   fixes: list[FloorFix] | None) -> None:
     t = np.arange(raw.n_frames) * raw.frame_time_s
-    pairs = sorted(zip(results, fixes or [None] * len(results)), key=lambda pair: pair[0].method == "paper")
+    fixed: list[FloorFix | None] = list(fixes) if fixes else [None] * len(results)
+    pairs = sorted(zip(results, fixed), key=lambda pair: pair[0].method == "paper")
     shown = [(res, res.positions_m if fix is None else fix.apply(res.positions_m)) for res, fix in pairs]
     floors = {"ankle": ankle_floor_m(raw.positions_m, raw.frame_time_s),
               "toe": toe_floor_m(raw.positions_m, raw.present, raw.frame_time_s)}
