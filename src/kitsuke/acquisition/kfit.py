@@ -3,7 +3,8 @@
 The skirt is sliced at the joint's height (every column's crossing of that
 height, as ``xpbd.outside_skirt`` does), the convex hull of the crossings
 is taken (the wrapped layers overlap, the hull is the outline), and the
-ellipse with the same area and second moments is fitted to it.
+ellipse with its centroid and second moments is fitted to it (its area
+πab, which is A, is 0.09-0.26 % over the hull's on the shipped profiles).
 """
 
 from __future__ import annotations
@@ -71,7 +72,8 @@ def slice_points(grid_m: np.ndarray, y_m: float) -> np.ndarray:
 
 
 def fit_ellipse(points_m: np.ndarray) -> EllipseFit:
-    """The ellipse with the area and second moments of the points' convex hull.
+    """The ellipse with the centroid and second moments of the points' convex hull (its
+    area ``pi a b``, the hull's own ``hull_area_m2``).
 
     ``points_m``: (M, 2) floor-plane (x, z) points of one cross-section, metres, M >= 3
     (``ValueError`` with fewer).

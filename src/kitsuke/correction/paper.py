@@ -106,12 +106,18 @@ _LEVELS: tuple[tuple[str, dict[str, _Side]], ...] = (
 def _own_region_s(
     wx: float, wz: float, dx: float, dz: float, s_lo: float, table: ETable | ReachTable, latx: float, latz: float
 ) -> tuple[float, float, bool]:
-    """Smallest s >= s_lo with |w + s d| <= E(θ(w + s d)): the target inside its own frame's K.
+    """An s >= s_lo with |w + s d| <= E(θ(w + s d)): the target inside its own frame's K (or,
+    with a ``ReachTable``, within its hip's reach).
 
-    w is the target's floor position minus the other joint's, d the unit
-    direction it moves in. E depends on the direction, so the circle
-    intersection is iterated (E varies slowly with θ; three rounds suffice).
-    Returns (s, s_exit, reached): s_exit is where the line leaves the region.
+    w is the target's floor position minus the other joint's (or the hip's), d the unit
+    direction it moves in. E depends on the direction: three rounds of the line's entry into
+    the circle of E at the last point. That is the first entry where E is the same along the
+    line, past it where E grows (the joint ends inside by a margin: over 1 mm on 84 of the
+    21,555 calls over the eight clips on komon M, up to 8.1 cm), short of it where E shrinks,
+    and then (s, s, False) when three rounds have not reached it (25 of the 158 calls that
+    return False there; the exact entry was measured and not kept: NOTEBOOK, "The own region's
+    entry"). Returns (s, s_exit, reached): s_exit is where the line leaves the circle of the
+    last E (``_arc_swing`` checks that end).
     """
     s = s_lo
     bd = wx * dx + wz * dz

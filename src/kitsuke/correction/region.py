@@ -2,10 +2,12 @@
 
 For one level (knees or ankles), given the left and right joint:
 1. K's ellipse is centred at their floor-plane midpoint;
-2. its major axis lies along the segment joining them (direction θ in the
-   body frame);
-3. the major axis' length is E(θ);
-4. the minor axis keeps K's area A: b = A / (π a), a = E(θ) / 2.
+2. one axis (the paper's major axis) lies along the segment joining them
+   (direction θ in the body frame);
+3. that axis' length is E(θ);
+4. the other keeps K's area A: b = A / (π a), a = E(θ) / 2. With the acquired
+   profiles' A (the whole skirt's rest cross-section) b is the longer, b/a
+   1.2-2.5; with the provisional profile's, 0.3-0.9.
 K is the vertical cylinder on that ellipse, so "inside K" is a floor-plane test.
 
 Scalar functions (plain floats) serve the per-frame corrector, where numpy's
@@ -74,7 +76,8 @@ class ReachTable:
 
 @dataclass(frozen=True, slots=True)
 class Ellipse:
-    """K's floor-plane ellipse (metres): centre, unit major axis, semi-axes a, b."""
+    """K's floor-plane ellipse (metres): centre, unit axis along the two joints, semi-axes a
+    (along it) and b (across; the longer with the acquired profiles)."""
 
     cx: float
     cz: float
@@ -155,7 +158,7 @@ def separation_excess_batch(
 ) -> np.ndarray:
     """How far each joint lies outside its own frame's K, metres (negative: inside).
 
-    Both joints sit on K's major axis at distance sep/2 from its centre, so
+    Both joints sit on K's axis a at distance sep/2 from its centre, so
     each is outside by (sep − E(θ)) / 2.
 
     Parameters
