@@ -113,11 +113,12 @@ def _own_region_s(
     direction it moves in. E depends on the direction: three rounds of the line's entry into
     the circle of E at the last point. That is the first entry where E is the same along the
     line, past it where E grows (the joint ends inside by a margin: over 1 mm on 84 of the
-    21,555 calls over the eight clips on komon M, up to 8.1 cm), short of it where E shrinks,
-    and then (s, s, False) when three rounds have not reached it (25 of the 158 calls that
-    return False there; the exact entry was measured and not kept: NOTEBOOK, "The own region's
-    entry"). Returns (s, s_exit, reached): s_exit is where the line leaves the circle of the
-    last E (``_arc_swing`` checks that end).
+    21,555 calls over the eight clips on komon M, up to 8.1 cm), short of it where E shrinks.
+    Returns (s, s_exit, reached): s_exit is where the line leaves the circle of the last E
+    (``_arc_swing`` checks that end); (s, s, False) where the line misses that circle or is
+    past it; after three rounds still outside, the last s and whether it is within
+    INSIDE_TOL_M. 158 of those calls say False, 8 of them after the three rounds; the exact
+    entry reaches 25 of the 158 (measured, not kept: NOTEBOOK, "The own region's entry").
     """
     s = s_lo
     bd = wx * dx + wz * dz
