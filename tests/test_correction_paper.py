@@ -7,7 +7,7 @@ from typing import ClassVar
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, Phase, given, settings
+from hypothesis import HealthCheck, Phase, example, given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
@@ -723,3 +723,37 @@ def test_stream_equals_batch_when_a_large_raw_step_falls_in_frames_left_alone(re
     assert not result.needed[:len(b)].any() and result.needed.mean() > 0.5
     _check_stream_equals_batch(corrector, lower, result)
 
+
+
+_angle = st.floats(-math.pi, math.pi, allow_nan=False, allow_infinity=False)
+
+
+@settings(max_examples=300, deadline=None, derandomize=True)
+@given(st.floats(0.0, 0.6, allow_nan=False), _angle, _angle, _angle, st.floats(0.0, 0.3, allow_nan=False),
+       st.booleans())
+@example(0.5, math.pi, 0.0, 0.0, 0.0, True)  # from 0.5 m out, straight through the centre
+@example(0.45, 2.0, -1.3, 0.4, 0.05, False)
+def test_own_region_entry_is_inside_and_first_where_e_is_the_same(r, at, move, heading, s_lo, even):
+    """``_own_region_s``: a reached s is at or past s_lo, inside to INSIDE_TOL_M, before its exit;
+    for an E the same in every direction it is the circle's first entry (docstring)."""
+    from kitsuke.correction.paper import INSIDE_TOL_M, _own_region_s
+
+    wx, wz = r * math.cos(at), r * math.sin(at)  # the target from the other joint
+    e_m = np.full(36, 0.3) if even else 0.3 + 0.08 * np.sin(np.linspace(0.0, 2.0 * math.pi, 36, endpoint=False))
+    table = ETable(LevelRegion(e_m, np.array([0.15, 0.15])))
+    dx, dz, latx, latz = math.cos(move), math.sin(move), math.cos(heading), math.sin(heading)
+    s, s_exit, reached = _own_region_s(wx, wz, dx, dz, s_lo, table, latx, latz)
+    assert s >= s_lo
+    if reached:
+        px, pz = wx + s * dx, wz + s * dz
+        assert math.hypot(px, pz) <= table(body_theta(px, pz, latx, latz)) + INSIDE_TOL_M
+        assert s_exit >= s
+    if even:  # |w + s d| = 0.3: the first root at or after s_lo, when the line meets the circle
+        b = wx * dx + wz * dz
+        disc = b * b - (wx * wx + wz * wz - 0.09)
+        first = -b - math.sqrt(disc) if disc >= 0.0 else math.nan
+        last = -b + math.sqrt(disc) if disc >= 0.0 else math.nan
+        assert reached == (disc >= 0.0 and last >= s_lo)
+        if reached:
+            assert s == pytest.approx(max(first, s_lo), abs=1e-9)
+            assert s_exit == pytest.approx(last, abs=1e-9)
