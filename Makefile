@@ -70,7 +70,7 @@ profiles: $(STAMP)
 
 lint: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks examples setup.py
-	$(BIN)/python -m mypy src/kitsuke examples
+	$(BIN)/python -m mypy src/kitsuke examples benchmarks
 
 clean:
 	rm -rf $(VENV) out build src/*.egg-info src/*.so src/kitsuke/correction/*.so src/kitsuke/correction/_build.json

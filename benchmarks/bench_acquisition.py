@@ -33,7 +33,7 @@ if not __package__:  # run as a file: the repository root, for the shared `bench
 from benchmarks import output_folder, positive_int, write_json
 from kitsuke.acquisition.acquire import Job, acquire_many
 from kitsuke.acquisition.sweep import DEFAULT_SWEEP
-from kitsuke.correction.profile import load_profile
+from kitsuke.correction.profile import ConstraintProfile, Reach, load_profile
 
 SHIPPED = Path(__file__).resolve().parents[1] / "src" / "kitsuke" / "correction" / "data" / "komon-M.json"
 HEARTBEAT_S = 30.0
@@ -63,6 +63,14 @@ def heartbeat(what: str, every_s: float = HEARTBEAT_S) -> Iterator[None]:
         thread.join()
 
 
+def _reach(profile: ConstraintProfile, level: str) -> Reach:
+    """``level``'s reach in ``profile``, which every acquired profile has."""
+    reach = profile.level(level).reach
+    if reach is None:
+        raise ValueError(f"{profile.name}: no reach at the {level}s")
+    return reach
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="bench_acquisition", description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="out/bench", help="folder for bench_acquisition.json (default out/bench, from where it runs)")
@@ -84,7 +92,7 @@ def main(argv=None) -> int:
            for lv in ("knee", "ankle")}
     diff = {lv: float(np.abs(acq.profile.level(lv).E_m - shipped.level(lv).E_m).max()) for lv in ("knee", "ankle")}
     # each leg's reach, the same bisections' distances: within the same tolerance
-    reach_diff = {lv: float(max(np.abs(acq.profile.level(lv).reach.R_m[sd] - shipped.level(lv).reach.R_m[sd]).max()
+    reach_diff = {lv: float(max(np.abs(_reach(acq.profile, lv).R_m[sd] - _reach(shipped, lv).R_m[sd]).max()
                                 for sd in "lr")) for lv in ("knee", "ankle")}
     swept = len(acq.directions["knee"]["r"])
     print(f"komon M, {swept} directions x 2 levels x 2 legs ({len(acq.profile.knee.E_m)} θ in the profile), "

@@ -28,6 +28,7 @@ import platform
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -112,7 +113,7 @@ def skirt_solver_ms(garment, pose, n_frames: int) -> float:
     times = []
     for f in range(0, min(pose.n_frames, n_frames * stride), stride):
         kp, up = pose.keypoints_m[f], pose.up_at(f)
-        caps0 = sim._caps_prev.copy()
+        caps0 = sim._last_pose()[0].copy()
         sim.step(kp, 1 / 30, pelvis_up=up)
         x, v, p = sim._x[:n].copy(), sim._v[:n].copy(), np.empty((n, 3))
         caps1 = sim.body.endpoints_m(kp, up)
@@ -135,7 +136,7 @@ def skirt_solver_ms(garment, pose, n_frames: int) -> float:
 def soak(garment, minutes: float) -> dict:
     """Corrected shared clips looped back and forth for ``minutes`` of simulated time."""
     frames_left = int(minutes * 60 * 30)
-    total = {"frames": 0, "resets": 0, "redresses": 0, "unstable": 0, "nan": False, "tailored": []}
+    total: dict[str, Any] = {"frames": 0, "resets": 0, "redresses": 0, "unstable": 0, "nan": False, "tailored": []}
     t0 = time.perf_counter()
     for path in sorted(MOCAP.glob("*.bvh")):
         if frames_left <= 0:
@@ -172,7 +173,7 @@ def tube_peers(seconds: float) -> list[dict]:
     from benchmarks.peers.scene import TubeScene
 
     scene = TubeScene()
-    rows = []
+    rows: list[dict[str, Any]] = []
     for name in PEERS:
         if name != "kitsuke-xpbd" and importlib.util.find_spec(name.split("-")[0]) is None:
             print(f"peer {name}: not installed (`make bench` installs kitsuke[peers])")
@@ -185,9 +186,9 @@ def tube_peers(seconds: float) -> list[dict]:
     base = rows[0]["ms_per_frame"]
     print("| tube-and-legs | ms/frame | time ratio to kitsuke | max strain | penetration mm |")
     print("|---|---|---|---|---|")
-    for r in rows:
-        print(f"| {r['name']} | {r['ms_per_frame']:.1f} | {r['ms_per_frame'] / base:.1f} | "
-              f"{r['max_strain']:.2f} | {r['penetration_m'] * 1000:.1f} |")
+    for row in rows:
+        print(f"| {row['name']} | {row['ms_per_frame']:.1f} | {row['ms_per_frame'] / base:.1f} | "
+              f"{row['max_strain']:.2f} | {row['penetration_m'] * 1000:.1f} |")
     return rows
 
 

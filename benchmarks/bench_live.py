@@ -55,7 +55,8 @@ def make_video(path: Path, n_frames: int, fps: float = 30.0) -> Path:
     with VideoWriter(path, fps, (640, 480)) as video:
         for i in range(n_frames):
             t = i / fps
-            m = np.float32([[1, 0, 24 * np.sin(2 * np.pi * 0.4 * t)], [0, 1, 8 * np.sin(2 * np.pi * 0.7 * t)]])
+            m = np.array([[1, 0, 24 * np.sin(2 * np.pi * 0.4 * t)], [0, 1, 8 * np.sin(2 * np.pi * 0.7 * t)]],
+                         np.float32)
             video.write(cv2.warpAffine(img, m, (640, 480), borderMode=cv2.BORDER_REFLECT))
     return path
 
@@ -63,7 +64,9 @@ def make_video(path: Path, n_frames: int, fps: float = 30.0) -> Path:
 
 def run_serial(video: Path, options: TryOnOptions) -> dict:
     est, dresser = PoseEstimator(), Dresser(options)
-    pose_ms, dress_ms, stages = [], [], {}
+    pose_ms: list[float] = []
+    dress_ms: list[float] = []
+    stages: dict[str, list[float]] = {}
     t0 = time.perf_counter()
     with VideoFileSource(video) as source:
         for frame in source:

@@ -57,6 +57,11 @@ from kitsuke.correction.metrics import beyond_reach_m, evaluate
 from kitsuke.correction.profile import load_profile
 
 
+def _cm_beyond(excess_m: float | None) -> str:
+    """The table's cell for how far a joint ends beyond its reach, cm: "-" for a profile without one."""
+    return "-" if excess_m is None else f"{100 * max(excess_m, 0.0):.1f}"
+
+
 def measure(name: str, motion, mapping, method: str, garment, profile, body: str = "M",
             jitter_m: float = 0.0, seed: int = 0) -> dict:
     """One motion, one method: the row the README's reach table gives.
@@ -76,6 +81,7 @@ def measure(name: str, motion, mapping, method: str, garment, profile, body: str
     run = simulate_pose(garment, pose, body=body, keep_positions=False, tailor=name.endswith("_cc"))
     out = np.array([d.leg_outside_m for d in run.diagnostics])
     strain = np.array([d.max_strain for d in run.diagnostics])
+    beyond = beyond_reach_m(result.positions_m, profile)  # None: a profile without reach (the provisional)
     return {
         "motion": name, "method": method, "frames": len(out),
         "leg_outside_max_m": round(float(out.max()), 4),
@@ -83,7 +89,7 @@ def measure(name: str, motion, mapping, method: str, garment, profile, body: str
         "strain_median": round(float(np.median(strain)), 4), "strain_max": round(float(strain.max()), 4),
         "step_ratio": round(merit.step_ratio, 3),
         "corrected_share": round(merit.corrected_share, 3),
-        "reach_excess_m": round(float(beyond_reach_m(result.positions_m, profile).max()), 4),
+        "reach_excess_m": None if beyond is None else round(float(beyond.max()), 4),
         "resets": run.summary()["resets"],
         "redresses": run.summary()["redresses"],
     }
@@ -163,7 +169,7 @@ def _table(methods: list[str], runs: list[tuple[float, int]], only: set[str] | N
                 print(f"| {name} | {method} | {1e3 * jitter_m:g}, {seed} | {100 * r['leg_outside_max_m']:.1f} "
                       f"| {r['frames_over_1cm']}/{r['frames']} | {r['frames_over_5mm']}/{r['frames']} "
                       f"| {100 * r['strain_median']:.1f} / {100 * r['strain_max']:.1f} % | {r['step_ratio']:.2f} "
-                      f"| {100 * r['corrected_share']:.0f} % | {100 * max(r['reach_excess_m'], 0.0):.1f} |", flush=True)
+                      f"| {100 * r['corrected_share']:.0f} % | {_cm_beyond(r['reach_excess_m'])} |", flush=True)
     return rows
 
 

@@ -23,6 +23,7 @@ import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import cast
 
 if not __package__:  # run as a file (make bench): the repository root, for the shared `benchmarks`
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -78,10 +79,13 @@ def matplotlib_ms(poses: list[np.ndarray], faces: np.ndarray, repeats: int) -> f
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from mpl_toolkits.mplot3d import Axes3D
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
     fig = plt.figure(figsize=(6.4, 4.8), dpi=100)
-    ax = fig.add_axes((0, 0, 1, 1), projection="3d")
+    ax = cast(Axes3D, fig.add_axes((0, 0, 1, 1), projection="3d"))
+    canvas = cast(FigureCanvasAgg, fig.canvas)  # Agg, above
     ax.set_axis_off()
     ax.set_xlim(-0.4, 0.4)
     ax.set_ylim(-0.4, 0.4)
@@ -94,8 +98,8 @@ def matplotlib_ms(poses: list[np.ndarray], faces: np.ndarray, repeats: int) -> f
         for c in list(ax.collections):
             c.remove()
         ax.add_collection3d(Poly3DCollection(tris, facecolors=shade * [0.55, 0.2, 0.25]))
-        fig.canvas.draw()
-        np.asarray(fig.canvas.buffer_rgba())
+        canvas.draw()
+        np.asarray(canvas.buffer_rgba())
 
     ms = best_ms(frame, repeats, 1)
     plt.close(fig)
@@ -105,7 +109,7 @@ def matplotlib_ms(poses: list[np.ndarray], faces: np.ndarray, repeats: int) -> f
 def bench_size(ctx, width: int, height: int, poses, faces, uv, repeats: int, per_call: int):
     renderer = Renderer(ctx, width, height)
     cam = Camera.look_at(
-        Intrinsics.from_fov(width, height, np.radians(40)), [0.3, 1.0, 2.6], [0.0, 0.8, 0.0]
+        Intrinsics.from_fov(width, height, np.radians(40)), np.array([0.3, 1.0, 2.6]), np.array([0.0, 0.8, 0.0])
     )
     material = Material(pattern=asanoha(tile_px=256), uv_scale=5.0)
     layer = MeshLayer("kimono", poses[0], faces, uv=uv, material=material)

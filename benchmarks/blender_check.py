@@ -41,6 +41,7 @@ import subprocess
 import sys
 import tempfile
 from pathlib import Path
+from typing import Any
 
 if not __package__:  # run as a file: the repository root, for the shared `benchmarks`
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -199,9 +200,9 @@ def main(argv: list[str] | None = None) -> int:
                                                           "no such folder")
         print(f"{ap.prog}: --data {data}: {why}", file=sys.stderr)
         return 2
-    why = _no_bpy(args.bpy)
-    if why:  # before the clips are corrected: a traceback came after them, the corrected files left
-        print(f"{ap.prog}: --bpy {args.bpy}: {why}", file=sys.stderr)
+    no_bpy = _no_bpy(args.bpy)
+    if no_bpy:  # before the clips are corrected: a traceback came after them, the corrected files left
+        print(f"{ap.prog}: --bpy {args.bpy}: {no_bpy}", file=sys.stderr)
         return 2
     try:
         work.mkdir(parents=True, exist_ok=True)
@@ -221,11 +222,12 @@ def main(argv: list[str] | None = None) -> int:
             full_path = work / f"{clip.stem}.corrected-full.bvh"
             correct(clip, full_path, "--positions", "full")
             full_rows.append((clip.stem, "corrected --positions full", full_path, read_bvh(full_path, units=raw.units)))
-    jobs = [{"bvh": str(p.resolve()), "scale": c.scale_m, "out": str(work / f"{p.stem}.{kind.split()[0]}.blender.npz")}
-            for name, kind, p, c in files + full_rows]
+    jobs: list[dict[str, Any]] = [
+        {"bvh": str(p.resolve()), "scale": c.scale_m, "out": str(work / f"{p.stem}.{kind.split()[0]}.blender.npz")}
+        for name, kind, p, c in files + full_rows]
     blender_positions(args.bpy, jobs, work)
 
-    rows = []
+    rows: list[dict[str, Any]] = []
     raw_m = np.empty(0)  # the raw file's joint positions, read before its corrected file's row
     for (name, kind, path, c), job in zip(files + full_rows, jobs):
         with np.load(job["out"]) as z:
@@ -237,40 +239,40 @@ def main(argv: list[str] | None = None) -> int:
                **compare(m.positions_m(), m.skeleton.names, blender)}
         if c.additive_positions.any():
             added = [m.skeleton.names[j] for j in np.flatnonzero(c.additive_positions)]
-            full = compare(full_translation_positions_m(c), m.skeleton.names, blender)
+            as_full = compare(full_translation_positions_m(c), m.skeleton.names, blender)
             row["additive_joints"] = added
-            row["as_full_translation"] = {k: full[k] for k in ("max_m", "median_m", "worst_joint", "worst_frame")}
+            row["as_full_translation"] = {k: as_full[k] for k in ("max_m", "median_m", "worst_joint", "worst_frame")}
         if kind == "raw":
             raw_m = m.positions_m()
         elif kind == "corrected":  # how far the correction moved joints (kitsuke's FK), for scale
             row["corrected_moved_max_m"] = float(np.linalg.norm(m.positions_m() - raw_m, axis=2).max())
         rows.append(row)
-    full = rows[2 * len(clips):]
+    full_rows_out = rows[2 * len(clips):]
     rows = rows[: 2 * len(clips)]
 
     print("| clip | frames kitsuke / Blender | fps kitsuke / Blender | correction moved joints by, m "
           "| raw: max / median m (worst joint, frame) | corrected: max / median m (worst joint, frame) |")
     print("|---|---|---|---|---|---|")
-    for raw, cor in zip(rows[0::2], rows[1::2]):
+    for raw_row, cor in zip(rows[0::2], rows[1::2]):
         cells = []
-        for r in (raw, cor):
+        for r in (raw_row, cor):
             cell = f"{r['max_m']:.2e} / {r['median_m']:.2e} ({r['worst_joint']}, {r['worst_frame']})"
             if "as_full_translation" in r:
                 a = r["as_full_translation"]
                 cell += f"; positions as full translation: {a['max_m']:.2e} / {a['median_m']:.2e}"
             cells.append(cell)
-        frames = f"{raw['frames_kitsuke']} / {raw['frames_blender']}"
-        if (cor["frames_kitsuke"], cor["frames_blender"]) != (raw["frames_kitsuke"], raw["frames_blender"]):
+        frames = f"{raw_row['frames_kitsuke']} / {raw_row['frames_blender']}"
+        if (cor["frames_kitsuke"], cor["frames_blender"]) != (raw_row["frames_kitsuke"], raw_row["frames_blender"]):
             frames += f" (corrected {cor['frames_kitsuke']} / {cor['frames_blender']})"
-        print(f"| {raw['clip']} | {frames} | {raw['fps_kitsuke']:.6f} / {raw['fps_blender']:.6f} | "
+        print(f"| {raw_row['clip']} | {frames} | {raw_row['fps_kitsuke']:.6f} / {raw_row['fps_blender']:.6f} | "
               f"{cor['corrected_moved_max_m']:.3f} | {cells[0]} | {cells[1]} |")
-    for r in full:
+    for r in full_rows_out:
         print(f"{r['clip']}, corrected --positions full: {r['frames_kitsuke']} / {r['frames_blender']} frames, "
               f"{r['max_m']:.2e} / {r['median_m']:.2e} m ({r['worst_joint']}, {r['worst_frame']})")
     bpy_version = subprocess.run([args.bpy, "-c", "import bpy; print(bpy.app.version_string)"],
                                  capture_output=True, text=True, check=False).stdout.strip().splitlines()
     write_json(ap.prog, out, {"blender": bpy_version[-1] if bpy_version else None, "rows": rows,
-                              "positions_full": full})
+                              "positions_full": full_rows_out})
     print(f"wrote {out}")
     return 0
 

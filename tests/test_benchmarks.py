@@ -210,3 +210,18 @@ def test_acquisition_heartbeat_prints_the_time_so_far(capsys):
     assert lines and all(line.startswith("acquiring: ") and line.endswith(" s so far") for line in lines)
     time.sleep(0.05)
     assert capsys.readouterr().out == ""  # stopped with the block
+
+
+def test_bench_reach_takes_a_profile_without_reach(tmp_path, capsys):
+    """The provisional profile has no reach: its column reads "-", its JSON null (it had stopped
+    with an AttributeError after the first clip's cloth)."""
+    import json
+
+    from benchmarks.bench_reach import main
+
+    profile = REPO / "src/kitsuke/correction/data/provisional_komon_M.json"
+    assert main(["--profile", str(profile), "--clips", "side_spread", "--methods", "none",
+                 "--out", str(tmp_path)]) == 0
+    row = next(line for line in capsys.readouterr().out.splitlines() if line.startswith("| side_spread | none"))
+    assert row.endswith("| - |"), row
+    assert [r["reach_excess_m"] for r in json.loads((tmp_path / "reach.json").read_text())["rows"]] == [None]

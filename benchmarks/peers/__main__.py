@@ -34,7 +34,9 @@ def table(results: list[PeerResult]) -> str:
         "| peer | frames | ms/frame | warm-up s | max strain | penetration mm | time x | strain x | pen x |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
-    base = results[0] if results else None
+    if not results:
+        return "\n".join(rows)
+    base = results[0]
 
     def ratio(a: float, b: float) -> str:
         return f"{a / b:.2f}" if b else "-"

@@ -218,7 +218,7 @@ def _drain(handoff: _Handoff, stop: threading.Event | None):
 def run_pipeline(
     source: Iterable[Frame],
     stage_a: Callable[[Frame], T],
-    stage_b: Callable[[Frame, T], bool | None],
+    stage_b: Callable[[Frame, T], object],
     drop: bool = True,
     stop: threading.Event | None = None,
     queue_size: int = 1,
@@ -233,7 +233,7 @@ def run_pipeline(
 def run_stages(
     source: Iterable[Frame],
     workers: Sequence[Callable],
-    final: Callable[[Frame, Any], bool | None],
+    final: Callable[[Frame, Any], object],
     drop: bool = True,
     stop: threading.Event | None = None,
     queue_size: int = 1,
@@ -253,7 +253,7 @@ def run_stages(
         ``workers[k](frame, r_{k-1}) -> r_k``, each on a worker thread.
     final
         ``final(frame, r_last)``, on the calling thread; returning False
-        stops the run (None or True goes on).
+        stops the run (anything else, None or a frame, goes on).
     drop
         True: every hand-off keeps only the newest ``queue_size`` results,
         discarding stale ones (live camera). False: each stage waits for the
