@@ -96,7 +96,7 @@ def skirt_solver_ms(garment, pose, n_frames: int) -> float:
     sleeves, the skinning and the diagnostics.
     """
     from kitsuke.cloth import xpbd
-    from kitsuke.cloth.simulation import LAYER_GAP_M, LAYER_REACH_M
+    from kitsuke.cloth.simulation import LAYER_GAP_M, LAYER_REACH_M, _frame_of
 
     sim = ClothSimulation.build(garment, pose)
     m, st = sim.mesh, sim.settings
@@ -117,7 +117,7 @@ def skirt_solver_ms(garment, pose, n_frames: int) -> float:
         sim.step(kp, 1 / 30, pelvis_up=up)
         x, v, p = sim._x[:n].copy(), sim._v[:n].copy(), np.empty((n, 3))
         caps1 = sim.body.endpoints_m(kp, up)
-        target = sim._targets(kp, up)[: len(pins)]
+        target = sim._targets(kp, _frame_of(kp, up))[: len(pins)]
         axis = np.array([kp[0], [0.0, 1.0, 0.0]])
         h = 1 / 30 / st.substeps
         t0 = time.perf_counter()

@@ -155,17 +155,20 @@ class CollisionBody:
             m = m.scaled(leg / m.leg_length_m)
         return cls.from_measures(m)
 
-    def endpoints_m(self, keypoints_m: np.ndarray, pelvis_up: np.ndarray | None = None) -> np.ndarray:
+    def endpoints_m(
+        self, keypoints_m: np.ndarray, pelvis_up: np.ndarray | None = None, waist: np.ndarray | None = None,
+    ) -> np.ndarray:
         """(..., C, 2, 3) capsule segment endpoints for keypoints (..., 17, 3), metres.
 
         The pelvis capsule runs across the hips, lengthened so that its
         outline matches the hip circumference (a stadium of perimeter
         2 L + 2π r); the torso starts 10 cm above the pelvis centre, along
         the waist frame's up (``waist_frames``: ``pelvis_up`` (..., 3) where given).
+        ``waist`` (..., 3, 3): that frame where the caller has built it already (the cloth's step).
         """
         k = np.asarray(keypoints_m, dtype=float)
         ends = np.stack([k[..., _A, :], k[..., _B, :]], axis=-2)
-        frames = waist_frames(k, pelvis_up)
+        frames = waist_frames(k, pelvis_up) if waist is None else waist
         lat, up = frames[..., 0], frames[..., 1]
         r_hip = self.radii_m[CAPSULE["pelvis"]]
         half = max(0.5 * (self.measures.hip_m - 2.0 * math.pi * r_hip) / 2.0, 0.01)

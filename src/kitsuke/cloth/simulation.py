@@ -50,6 +50,7 @@ from kitsuke.core.body_pose import (
     pelvis_frames,
     waist_frames,
 )
+from kitsuke.core.vectors import cross
 from kitsuke.errors import KitsukeInputError
 
 SKIRT_GROUP, SLEEVE_GROUP = 0, 1
@@ -291,7 +292,11 @@ def _cm_below(have_m: float, need_m: float) -> str:
     return f"{have} cm < {need} cm"
 
 
-def _frame_of(kp: np.ndarray, up: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+#: ``_frame_of``'s (waist origin (3,), waist R (3, 3), chest origin (3,), chest R (3, 3)), metres.
+_Frames = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+
+
+def _frame_of(kp: np.ndarray, up: np.ndarray | None = None) -> _Frames:
     """Waist frame (origin, R) and chest frame (origin, R) of one pose (17, 3); ``up`` (3,) the
     pelvis's own up where the source knows it (``BodyPose.pelvis_up``).
 
@@ -518,16 +523,17 @@ class ClothSimulation:
             if np.linalg.norm(d) < 0.2:
                 d = -fwd - (-fwd @ arm) * arm
             d /= max(np.linalg.norm(d), 1e-9)
-            f = np.cross(d, arm)
+            f = cross(d, arm)
             f /= max(np.linalg.norm(f), 1e-9)
             if f @ fwd < 0:
                 f = -f
             drop[i], front[i] = d, f
         return drop, front
 
-    def _targets(self, kp: np.ndarray, up: np.ndarray | None) -> np.ndarray:
-        """(P, 3) pin targets for pose ``kp``: the obi line and the sleeves' attach lines."""
-        o, rw, _, _ = _frame_of(kp, up)
+    def _targets(self, kp: np.ndarray, frames: _Frames) -> np.ndarray:
+        """(P, 3) pin targets for pose ``kp``, whose frames (``_frame_of``) are ``frames``: the obi
+        line and the sleeves' attach lines."""
+        o, rw, _, _ = frames
         m = self.mesh
         skirt = o + m.rest_m[m.skirt_pins] @ rw.T
         attach = self._sleeve_attach(kp)
@@ -536,20 +542,21 @@ class ClothSimulation:
         sleeve = attach[sp[:, 1], sp[:, 2]] + (sp[:, 3] * SLEEVE_GAP_M)[:, None] * front[sp[:, 1]]
         return np.concatenate([skirt, sleeve])
 
-    def _skinned(self, kp: np.ndarray, up: np.ndarray | None) -> np.ndarray:
-        """(n_skinned, 3) upper body and obi on pose ``kp``."""
+    def _skinned(self, frames: _Frames) -> np.ndarray:
+        """(n_skinned, 3) upper body and obi on the pose whose frames (``_frame_of``) are ``frames``."""
         m = self.mesh
-        o, rw, oc, rc = _frame_of(kp, up)
+        o, rw, oc, rc = frames
         rest = m.rest_m[m.n_sim:]
         w = m.skin_weight_chest[m.n_sim:, None]
         by_waist = o + rest @ rw.T
         by_chest = oc + (rest - self.rest.chest_m) @ rc.T
         return (1.0 - w) * by_waist + w * by_chest
 
-    def _rest_shape(self, kp: np.ndarray, up: np.ndarray | None) -> np.ndarray:
-        """(n_sim, 3) the simulated pieces' rest shape on pose ``kp``: skirt skinned, sleeves hanging."""
+    def _rest_shape(self, kp: np.ndarray, frames: _Frames) -> np.ndarray:
+        """(n_sim, 3) the simulated pieces' rest shape on pose ``kp``, whose frames (``_frame_of``) are
+        ``frames``: skirt skinned, sleeves hanging."""
         m = self.mesh
-        o, rw, _, _ = _frame_of(kp, up)
+        o, rw, _, _ = frames
         out = np.empty((m.n_sim, 3))
         sk = m.pieces["skirt"]
         out[sk.start:sk.stop] = o + m.rest_m[sk.start:sk.stop] @ rw.T
@@ -569,12 +576,13 @@ class ClothSimulation:
         """Put the cloth in its rest shape on pose ``keypoints_m`` (17, 3) metres, at rest;
         ``pelvis_up`` as ``step``'s."""
         kp = keypoints_m
-        self._x[:] = self._rest_shape(kp, pelvis_up)
+        frames = _frame_of(kp, pelvis_up)
+        self._x[:] = self._rest_shape(kp, frames)
         self._v[:] = 0.0
-        self._caps_prev = self.body.endpoints_m(kp, pelvis_up)
-        self._pins_prev = self._targets(kp, pelvis_up)
+        self._caps_prev = self.body.endpoints_m(kp, pelvis_up, waist=frames[1])
+        self._pins_prev = self._targets(kp, frames)
         self._all[: self.mesh.n_sim] = self._x
-        self._all[self.mesh.n_sim:] = self._skinned(kp, pelvis_up)
+        self._all[self.mesh.n_sim:] = self._skinned(frames)
 
     def settle(
         self, keypoints_m: np.ndarray, duration_s: float, then_m: np.ndarray | None = None,
@@ -685,12 +693,13 @@ class ClothSimulation:
         s = self.settings
         n_sub = s.substeps_for(dt_s)
         h = dt_s / n_sub
-        caps1 = self.body.endpoints_m(kp, pelvis_up)
+        frames = _frame_of(kp, pelvis_up)  # built once: the capsules, pins and skinning take it
+        caps1 = self.body.endpoints_m(kp, pelvis_up, waist=frames[1])
         jump = float(np.abs(caps1 - self._last_pose()[0]).max()) / dt_s > s.max_body_speed_m_s
         if jump:  # the cloth cannot follow a teleport: start again on the new pose
             self.reset(kp, pelvis_up)
         caps0, pins0 = self._last_pose()
-        pins1 = self._targets(kp, pelvis_up)
+        pins1 = self._targets(kp, frames)
         axis = np.array([kp[0], [0.0, 1.0, 0.0]])
         m = self.mesh
         drag = s.drag_per_m(self.garment.mass_kg_m2)
@@ -717,7 +726,7 @@ class ClothSimulation:
                 self.reset(kp, pelvis_up)
         self._caps_prev, self._pins_prev = caps1, pins1
         self._all[: m.n_sim] = self._x
-        self._all[m.n_sim:] = self._skinned(kp, pelvis_up)
+        self._all[m.n_sim:] = self._skinned(frames)
         self.frames += 1
         out = self.leg_outside_m(caps1) if measure_legs or guard else float("nan")
         redressed = guard and not reset and self._tangle_guard(kp, pelvis_up, dt_s, out)
@@ -785,9 +794,9 @@ class ClothSimulation:
         axis = b - a
         u = axis / np.maximum(np.linalg.norm(axis, axis=1, keepdims=True), 1e-9)
         ref = np.where(np.abs(u[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 0.0, 1.0]])
-        e1 = np.cross(u, ref)
+        e1 = cross(u, ref)
         e1 /= np.linalg.norm(e1, axis=1, keepdims=True)
-        e2 = np.cross(u, e1)
+        e2 = cross(u, e1)
         ring = (np.cos(self._sample_ang)[None, :, None] * e1[:, None] + np.sin(self._sample_ang)[None, :, None]
                 * e2[:, None])  # (C, A, 3)
         centres = a[:, None] + self._sample_t[None, :, None] * axis[:, None]  # (C, T, 3)

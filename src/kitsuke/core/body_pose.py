@@ -22,6 +22,7 @@ from kitsuke.core.lower_body import ANKLE, HIP, KNEE, TOE, LowerBody
 from kitsuke.core.mapping import SIDE_SPELLINGS, LowerBodyMapping, name_key
 from kitsuke.core.motion import Motion
 from kitsuke.core.skeleton import Skeleton
+from kitsuke.core.vectors import cross
 
 KEYPOINTS = (
     "pelvis",
@@ -193,7 +194,7 @@ def pelvis_frames(hip_l_m: np.ndarray, hip_r_m: np.ndarray, up_hint: np.ndarray 
     up = up - np.sum(up * lat, axis=-1, keepdims=True) * lat
     n = np.linalg.norm(up, axis=-1, keepdims=True)
     up = np.where(n > 1e-6, up / np.maximum(n, 1e-9), np.array([0.0, 1.0, 0.0]))
-    fwd = np.cross(lat, up)
+    fwd = cross(lat, up)
     return np.stack([lat, up, fwd], axis=-1)
 
 
