@@ -8,6 +8,7 @@ import os
 import signal
 import time
 from concurrent.futures.process import BrokenProcessPool
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -59,6 +60,27 @@ def test_reacquiring_gives_the_same_E(coarse_local):
 
 
 @pytest.mark.slow
+def test_a_threads_sweeps_share_one_dressing_and_come_out_as_each_dressed_anew(monkeypatch):
+    from kitsuke.acquisition import acquire, sweep
+
+    garment = load_garment("komon")
+    made = []
+    real = acquire.dress_standing
+    monkeypatch.setattr(acquire, "dress_standing", lambda *a, **k: made.append(a) or real(*a, **k))
+    tasks = [("komon", garment, "M", lv, sd, phi, COARSE) for lv, sd, phi in
+             (("knee", "r", 150.0), ("ankle", "l", 210.0), ("knee", "l", 90.0))]
+    try:
+        shared = [acquire._sweep_task(t)[2] for t in tasks]
+        assert len(made) == 1  # one dressing for the three
+        other = replace(COARSE, hold_s=COARSE.hold_s + 1 / 30)
+        acquire._sweep_task(("komon", garment, "M", "knee", "r", 150.0, other))
+        assert len(made) == 2  # other settings: dressed anew
+    finally:
+        acquire._LAST_DRESSING.forget()
+    for (_, _, _, lv, sd, phi, _), got in zip(tasks, shared):
+        assert got == sweep.sweep_direction(garment, lv, phi, "M", COARSE, sd)  # each dressed anew
+
+
 def test_dask_cluster_gives_the_local_result(coarse_local):
     from distributed import LocalCluster
 
@@ -156,7 +178,6 @@ def test_a_dead_worker_is_one_line(monkeypatch):
 def test_a_direction_that_breaks_at_every_distance_tried_is_named():
     """One bisection step tries only half the bone's reach, which breaks: the reach came out
     0 m and the run ended after every sweep naming its own output as a bad profile."""
-    from dataclasses import replace
 
     with pytest.raises(KitsukeInputError, match=r"^garment komon, body M: the (left|right) (knee|ankle) broke the "
                                                 r"kimono at every distance tried in direction \d+°, down to "):

@@ -31,9 +31,11 @@ from kitsuke.acquisition.sweep import (
     SIDES,
     SWEEP_SOLVER,
     DirectionResult,
+    Dressed,
     E_from_boundary,
     SweepSettings,
-    standing_keypoints,
+    dress_standing,
+    standing_for,
     sweep_direction,
     sweep_directions_deg,
 )
@@ -102,6 +104,36 @@ class Acquired:
     garment: Garment
 
 
+class _LastDressing(threading.local):
+    """The standing dressing this thread made last, with what it was made of (garment, body, settings).
+
+    Every direction starts from the same dressing of its garment on its body, and making it
+    takes as long as judging a pose (0.37 s on komon M, against 0.25-0.31 s a pose, seven a
+    direction): made once per worker thread instead of once per direction, with the cloth
+    step's frames built once, the full acquisition took 152-158 s where it took 188-202
+    (README, "Acquisition"). Per thread, because a Dask worker runs tasks in threads and a
+    dressing's cloth is stepped in place. The sweeps come out the same to the bit
+    (``tests/test_acquisition_acquire.py``).
+    """
+
+    of: tuple[Garment, str, SweepSettings] | None = None
+    dressed: Dressed | None = None
+
+    def get(self, garment: Garment, body: str, settings: SweepSettings) -> Dressed:
+        """The dressing of ``garment`` on ``standing_for(body)`` with ``settings``: the last one if the same."""
+        of = (garment, body, settings)
+        if self.dressed is None or self.of != of:
+            self.of, self.dressed = of, dress_standing(garment, standing_for(body), settings, body)
+        return self.dressed
+
+    def forget(self) -> None:
+        """Let this thread's dressing go (the client's, after sweeps run in its own thread)."""
+        self.of, self.dressed = None, None
+
+
+_LAST_DRESSING = _LastDressing()
+
+
 def _sweep_task(
     task: tuple[str, Garment, str, str, str, float, SweepSettings],
 ) -> tuple[str, str, DirectionResult]:
@@ -109,7 +141,8 @@ def _sweep_task(
     body, the direction's result). The garment travels parsed, as the client read and hashed it:
     a worker on another machine needs no copy of the file."""
     key, garment, body, level, side, phi_deg, settings = task
-    return key, body, sweep_direction(garment, level, phi_deg, body, settings, side)
+    dressed = _LAST_DRESSING.get(garment, body, settings)
+    return key, body, sweep_direction(garment, level, phi_deg, body, settings, side, dressed)
 
 
 def _quiet_worker() -> None:
@@ -146,7 +179,7 @@ def _pooled(tasks: list, workers: int, bar: tqdm) -> list:
 def check_dressable(garment: Garment, body: str) -> None:
     """Refuse, before any sweep, a garment too small for the standing body preset ``body``
     (the check ``ClothSimulation.build`` makes on each sweep's dressing)."""
-    stand = standing_keypoints(body_measures(body).leg_length_m)
+    stand = standing_for(body)
     pose = BodyPose(stand[None], np.ones(len(KP), dtype=bool), SOLVER_FRAME_S)
     cbody = CollisionBody.for_pose(pose, body)
     check_fit(garment, cbody, rest_body_from_pose(pose, cbody),
@@ -160,7 +193,7 @@ def rest_fits(garment: Garment, body: str, settings: SweepSettings) -> tuple[dic
     The ankles' slice is taken just above the hem when the hem ends above
     the ankle joints (it does by 3 cm: the ankle bone shows).
     """
-    stand = standing_keypoints(body_measures(body).leg_length_m)
+    stand = standing_for(body)
     pose = BodyPose(stand[None], np.ones(len(KP), dtype=bool), SOLVER_FRAME_S)
     sim = ClothSimulation.build(garment, pose, body=body, settings=SWEEP_SOLVER, **settings.mesh_options())
     for _ in range(15):
@@ -264,6 +297,7 @@ def _run_tasks(tasks: list, workers: int, scheduler: str | None, progress: bool)
                                                                              "nothing written") from None
     finally:
         bar.close()
+        _LAST_DRESSING.forget()
     return out
 
 

@@ -15,10 +15,9 @@ from kitsuke.acquisition.sweep import (
     displacement_rotation,
     dress_standing,
     judge,
-    standing_keypoints,
+    standing_for,
     theta_prime_rad,
 )
-from kitsuke.cloth.body import body_measures
 from kitsuke.core.body_pose import KP
 from kitsuke.correction.profile import LEVELS, ConstraintProfile
 
@@ -35,7 +34,7 @@ def plot_regions(acq: Acquired, path: str | Path) -> None:
     """
     from kitsuke.viz.plots import new_figure, save_png, suptitle
 
-    stand = standing_keypoints(body_measures(acq.job.body).leg_length_m)
+    stand = standing_for(acq.job.body)
     with new_figure(1, 2, figsize=(11, 5.4)) as (fig, axes):
         for ax, level in zip(axes, LEVELS):
             left = stand[KP[f"{level}_l"], [0, 2]] - stand[KP["pelvis"], [0, 2]]
@@ -89,7 +88,7 @@ def plot_reach(profile: ConstraintProfile, body: str, path: str | Path) -> None:
     """
     from kitsuke.viz.plots import new_figure, save_png, suptitle
 
-    stand = standing_keypoints(body_measures(body).leg_length_m)
+    stand = standing_for(body)
     with new_figure(1, 2, figsize=(11, 5.4)) as (fig, axes):
         colours = {"r": "#c0392b", "l": "#2471a3"}
         for ax, level in zip(axes, LEVELS):
@@ -145,7 +144,7 @@ def plot_limits(acq: Acquired, path: str | Path, phis_deg: tuple[float, ...] = (
     from kitsuke.viz.plots import cloth_panel, draw_legs, new_figure, save_png, suptitle
 
     garment = acq.garment
-    stand = standing_keypoints(body_measures(acq.job.body).leg_length_m)
+    stand = standing_for(acq.job.body)
     shown = limit_directions(acq, phis_deg)
     with new_figure(2, len(shown), figsize=(3.0 * len(shown), 6.4), squeeze=False) as (fig, axes):
         names = {"r": "right", "l": "left"}

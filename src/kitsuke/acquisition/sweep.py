@@ -39,7 +39,7 @@ from typing import cast
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from kitsuke.cloth.body import CollisionBody, body_measures
+from kitsuke.cloth.body import body_measures
 from kitsuke.cloth.garment import Garment
 from kitsuke.cloth.mesh import MeshResolution
 from kitsuke.cloth.simulation import (
@@ -331,25 +331,32 @@ def sweep_directions_deg(step_deg: float) -> list[float]:
     return [90.0 + k * 180.0 / n for k in range(n + 1)]
 
 
+def standing_for(body: str) -> np.ndarray:
+    """(17, 3) ``standing_keypoints`` of body preset ``body`` (S, M, L), metres: where every sweep starts."""
+    return standing_keypoints(body_measures(body).leg_length_m)
+
+
 def sweep_direction(
     garment: Garment, level: str, phi_deg: float, body: str = "M", settings: SweepSettings = DEFAULT_SWEEP,
-    side: str = "r",
+    side: str = "r", dressed: Dressed | None = None,
 ) -> DirectionResult:
     """Bisection on how far ``side``'s joint may move in direction φ, on body preset ``body``.
 
     From standing (0 m) up to the moved bone's reach; the other leg stands.
-    Deterministic: same input, same result.
+    Deterministic: same input, same result. ``dressed``: ``dress_standing`` of ``garment`` on
+    ``standing_for(body)`` with ``settings``, made earlier (the same result; a dressing takes as
+    long as a pose judged); None: dressed here.
     """
     _check_side(side)
-    cb = CollisionBody.from_measures(body_measures(body))
-    stand = standing_keypoints(cb.measures.leg_length_m)
+    stand = standing_for(body)
     phi = math.radians(phi_deg)
     pivot_name, joint_name, _, _ = LEVEL_JOINTS[level]
     reach = float(np.linalg.norm(stand[KP[f"{joint_name}_{side}"]] - stand[KP[f"{pivot_name}_{side}"]]))
     lo, hi = 0.0, reach
     tried = []
     criterion = "reach"
-    dressed = dress_standing(garment, stand, settings, body)
+    if dressed is None:
+        dressed = dress_standing(garment, stand, settings, body)
     for _ in range(settings.bisection_steps):
         mid = 0.5 * (lo + hi)
         j, _ = judge(garment, stand, level, displacement_rotation(stand, level, phi, mid, side), settings, body,

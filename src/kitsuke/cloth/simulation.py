@@ -631,7 +631,7 @@ class ClothSimulation:
         self.frames, self.resets = frames, resets
 
     def snapshot(self) -> ClothState:
-        """A copy of the cloth's state, to come back to (the acquisition dresses once per direction)."""
+        """A copy of the cloth's state, to come back to (the acquisition dresses once per worker thread)."""
         caps, pins = self._last_pose()
         x, v, all_m, caps, pins = arrays = [a.copy() for a in (self._x, self._v, self._all, caps, pins)]
         for a in arrays:
