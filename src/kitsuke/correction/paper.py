@@ -45,18 +45,19 @@ beyond its reach is swung straight toward its hip; the E/K swings then
 keep to the reach where they can, K first (README, "Each leg's reach").
 
 Compiled with mypyc at install (setup.py; ``compiled.py``): the same results
-to the bit, about 1.6x as fast. Keep it plain typed Python: mypyc holds every
+to the bit, 2.6-3.0x as fast (README, "Speed"). Keep it plain typed Python: mypyc holds every
 annotation at run time (a tuple argument given None, or a numpy integer for
 an ``int``, is a TypeError), its classes take no subclasses or new
 attributes, and a monkeypatched function here does not reach its callers
-here. The package must be built again after an edit (``make`` does; a test
-session on a stale build stops) for the edit to count.
+here. Type each tuple in full and each constant ``Final``: a bare ``tuple``
+boxes its floats, and with those and a frozen dataclass for K the batch
+took about a quarter longer. The package must be built again after an edit
+(``make`` does; a test session on a stale build stops) for the edit to count.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from typing import Final
 
 import numpy as np
@@ -83,8 +84,8 @@ from kitsuke.correction.region import (
 )
 from kitsuke.correction.result import CorrectionResult, FrameCorrection, checked_pose
 
-_TWO_PI = 2.0 * math.pi
-MIN_HIP_WIDTH_M = 1e-4
+_TWO_PI: Final = 2.0 * math.pi
+MIN_HIP_WIDTH_M: Final = 1e-4
 # A swing ends with its joint at most INSIDE_TOL_M past a region's edge (E, K, the reach),
 # metres; a correction starts only for a joint more than START_TOL_M past one (or above its
 # pivot). With the start strict, a joint a swing had left on the edge (1e-9 m past E, 1 um
@@ -97,7 +98,7 @@ START_TOL_M: Final = 1e-5
 
 # (pivot slot, joint slot, moved slots, rotvec row) per level and side.
 _Side = tuple[int, int, tuple[int, ...], int]
-_LEVELS: tuple[tuple[str, dict[str, _Side]], ...] = (
+_LEVELS: Final[tuple[tuple[str, dict[str, _Side]], ...]] = (
     ("knee", {s: (HIP[s], KNEE[s], BELOW_HIP[s], 0 if s == "l" else 1) for s in "lr"}),
     ("ankle", {s: (KNEE[s], ANKLE[s], BELOW_KNEE[s], 2 if s == "l" else 3) for s in "lr"}),
 )
@@ -166,6 +167,8 @@ def _ellipse_span(e: Ellipse, x: float, z: float, dx: float, dz: float) -> tuple
 
 Reach = tuple[float, float, ReachTable, float, float]  # hip floor x, z; R(θ); lateral x, z
 _ReachArgs = dict[str, Reach | None]  # per side
+_FrameOut = tuple[list[list[float]], bool, list[bool]]  # a frame's rotation rows (4 x 3, rad), needed, unreachable per level
+_State = tuple[list[str | None], list[dict[int, list[float]]], list[dict[int, list[float]]]]  # targets, rows, carries
 
 
 def _reach_excess(joint: list[float], reach: Reach) -> float:
@@ -365,12 +368,12 @@ def _arc_swing(
     return phi, -dz, dx, unreachable
 
 
-_BOTH_BELOW = (BELOW_HIP["l"] + BELOW_HIP["r"], BELOW_KNEE["l"] + BELOW_KNEE["r"])  # per level
-_LEG_JOINTS = (KNEE["l"], ANKLE["l"], KNEE["r"], ANKLE["r"])  # the joints whose steps the budget compares
-ARC_BISECTIONS = 30  # to find where an allowed arc really ends inside K_τ (to ~1e-9 rad)
-HANDOFF_SHARE = 0.6  # a let-go leg eases back by this share of the fastest raw joint's move, per frame
-REACH_SHARES = (1.0, 0.75, 0.5, 0.25, 0.0)  # of the reach swings, tried where in full they would outrun the motion
-EXTRA_ALTERNATIONS = 2  # rounds of target-then-other swings after the first, when still apart
+_BOTH_BELOW: Final = (BELOW_HIP["l"] + BELOW_HIP["r"], BELOW_KNEE["l"] + BELOW_KNEE["r"])  # per level
+_LEG_JOINTS: Final = (KNEE["l"], ANKLE["l"], KNEE["r"], ANKLE["r"])  # the joints whose steps the budget compares
+ARC_BISECTIONS: Final = 30  # to find where an allowed arc really ends inside K_τ (to ~1e-9 rad)
+HANDOFF_SHARE: Final = 0.6  # a let-go leg eases back by this share of the fastest raw joint's move, per frame
+REACH_SHARES: Final = (1.0, 0.75, 0.5, 0.25, 0.0)  # of the reach swings, tried where in full they would outrun the motion
+EXTRA_ALTERNATIONS: Final = 2  # rounds of target-then-other swings after the first, when still apart
 
 
 def _straight_limit(
@@ -446,14 +449,17 @@ def _canonical_rows(ops: list[tuple[int, list[float]]]) -> list[list[float]]:
 
 # Scalar quaternion and rotation-vector maths on lists, not scipy's Rotation: composing two
 # rotation vectors takes 57 us through Rotation, 1 us here, and a whole frame about 42 us.
-def _quat_from_rotvec(rv: list[float]) -> tuple[float, float, float, float]:
+_Quat = tuple[float, float, float, float]  # (w, x, y, z); typed so that mypyc keeps its floats unboxed
+
+
+def _quat_from_rotvec(rv: list[float]) -> _Quat:
     """Unit quaternion (w, x, y, z) of a rotation vector (rad)."""
     ang = math.sqrt(rv[0] * rv[0] + rv[1] * rv[1] + rv[2] * rv[2])
     k = 0.5 - ang * ang / 48.0 if ang < 1e-6 else math.sin(0.5 * ang) / ang  # sin(a/2)/a
     return math.cos(0.5 * ang), k * rv[0], k * rv[1], k * rv[2]
 
 
-def _quat_mul(p: tuple, q: tuple) -> tuple[float, float, float, float]:
+def _quat_mul(p: _Quat, q: _Quat) -> _Quat:
     """Hamilton product p q (q applied first)."""
     pw, px, py, pz = p
     qw, qx, qy, qz = q
@@ -461,7 +467,7 @@ def _quat_mul(p: tuple, q: tuple) -> tuple[float, float, float, float]:
             pw * qy - px * qz + py * qw + pz * qx, pw * qz + px * qy - py * qx + pz * qw)
 
 
-def _rotvec_from_quat(q: tuple) -> list[float]:
+def _rotvec_from_quat(q: _Quat) -> list[float]:
     """Rotation vector (rad, angle in [0, π]) of a unit quaternion."""
     w, x, y, z = q if q[0] >= 0.0 else (-q[0], -q[1], -q[2], -q[3])
     s = math.sqrt(x * x + y * y + z * z)
@@ -477,7 +483,7 @@ def _compose_rotvec(new: list[float], old: list[float] | None) -> list[float]:
     return _rotvec_from_quat(_quat_mul(_quat_from_rotvec(new), _quat_from_rotvec(old)))
 
 
-def _copy_below(pts: list[list[float]], slots) -> list[list[float]]:
+def _copy_below(pts: list[list[float]], slots: tuple[int, ...]) -> list[list[float]]:
     """A trial pose: ``pts`` with only ``slots`` (those below the pivots, which move) copied."""
     trial = list(pts)
     for j in slots:
@@ -485,7 +491,7 @@ def _copy_below(pts: list[list[float]], slots) -> list[list[float]]:
     return trial
 
 
-def rotate_about(points: list[list[float]], slots: Sequence[int], pivot: list[float], kx: float, kz: float, phi: float) -> None:
+def rotate_about(points: list[list[float]], slots: tuple[int, ...], pivot: list[float], kx: float, kz: float, phi: float) -> None:
     """Rotate ``points[slots]`` (metres) in place by ``phi`` radians about the horizontal unit axis
     (kx, 0, kz) through ``pivot`` (right-handed)."""
     c, s = math.cos(phi), math.sin(phi)
@@ -501,7 +507,7 @@ def rotate_about(points: list[list[float]], slots: Sequence[int], pivot: list[fl
         v[2] = pz + vz * c + cz * s + kz * dot
 
 
-def _rotate_rotvec(points: list[list[float]], slots, pivot: list[float], rv: list[float]) -> None:
+def _rotate_rotvec(points: list[list[float]], slots: tuple[int, ...], pivot: list[float], rv: list[float]) -> None:
     """Rotate ``points[slots]`` in place by the rotation vector ``rv`` (rad) about ``pivot``."""
     ang = math.sqrt(rv[0] * rv[0] + rv[1] * rv[1] + rv[2] * rv[2])
     if ang < 1e-15:
@@ -769,7 +775,9 @@ class PaperCorrector:
                     ops.append((hip_row, [kx * phi, 0.0, kz * phi]))
         return ops
 
-    def _keep_knees_in(self, pts: list[list[float]], side: str, kx: float, kz: float, phi: float, lat) -> float:
+    def _keep_knees_in(
+        self, pts: list[list[float]], side: str, kx: float, kz: float, phi: float, lat: tuple[float, float]
+    ) -> float:
         """``phi`` (a swing of ``side``'s thigh, rad) cut short, if it would take the knees apart
         beyond E, to the largest share that keeps them within it (the knees' level is done)."""
         table = self._tables["knee"]
@@ -810,7 +818,7 @@ class PaperCorrector:
             {"l": (hl[0], hl[2], ankle["l"], lat[0], lat[1]), "r": (hr[0], hr[2], ankle["r"], lat[0], lat[1])},
         )
 
-    def _jump_m(self, pts: list[list[float]], raw: list[list[float]], slots) -> float:
+    def _jump_m(self, pts: list[list[float]], raw: list[list[float]], slots: tuple[int, ...]) -> float:
         """Largest move of ``slots`` from the previous corrected pose beyond their raw move, metres."""
         prev = self._prev
         assert prev is not None  # called only after a first frame
@@ -892,7 +900,7 @@ class PaperCorrector:
         self._carry[li] = kept_carry
         return trial, rows, unreach
 
-    def _frame(self, pts: list[list[float]], lat: tuple[float, float], raw: list[list[float]]):
+    def _frame(self, pts: list[list[float]], lat: tuple[float, float], raw: list[list[float]]) -> _FrameOut:
         """Correct ``pts`` (11 [x, y, z] lists, a copy of ``raw``) in place; returns rotvecs, needed, unreachable."""
         latx, latz = lat
         pelx = 0.5 * (pts[HIP["l"]][0] + pts[HIP["r"]][0])
@@ -977,7 +985,9 @@ class PaperCorrector:
             rotvec = _canonical_rows(ops)
         return rotvec, needed, unreachable
 
-    def _frame_steady(self, pts: list[list[float]], lat: tuple[float, float], raw: list[list[float]]):
+    def _frame_steady(
+        self, pts: list[list[float]], lat: tuple[float, float], raw: list[list[float]]
+    ) -> _FrameOut:
         """``_frame``, with the reach swings cut to a share where in full they would move a leg
         joint farther from the previous corrected pose than the largest raw knee or ankle step
         so far (since ``reset``; ``_raw_max_step``).
@@ -1015,12 +1025,12 @@ class PaperCorrector:
         self._reach_share = 1.0
         return out
 
-    def _save_state(self) -> tuple:
+    def _save_state(self) -> _State:
         """A copy of what ``_frame`` changes in the corrector (targets, rotations, carries); the
         per-level dicts are replaced by ``_frame``, never changed in place, so the lists suffice."""
         return [*self._target], [*self._rows], [*self._carry]
 
-    def _restore_state(self, state: tuple) -> None:
+    def _restore_state(self, state: _State) -> None:
         self._target, self._rows, self._carry = [*state[0]], [*state[1]], [*state[2]]
 
     def step(self, positions_m: np.ndarray) -> FrameCorrection:

@@ -19,7 +19,7 @@ Compiled with mypyc at install, with ``paper.py`` (setup.py; ``compiled.py``).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from typing import Final
 
 import numpy as np
 
@@ -74,17 +74,29 @@ class ReachTable:
         return (1.0 - w) * v[-1] + w * v[0]
 
 
-@dataclass(frozen=True, slots=True)
 class Ellipse:
     """K's floor-plane ellipse (metres): centre, unit axis along the two joints, semi-axes a
-    (along it) and b (across; the longer with the acquired profiles)."""
+    (along it) and b (across; the longer with the acquired profiles). Read-only.
 
-    cx: float
-    cz: float
-    ux: float
-    uz: float
-    a: float
-    b: float
+    A plain class, not a frozen dataclass: compiled, a frozen dataclass's ``__init__`` sets
+    each field through ``object.__setattr__``; with it the corrector took 14.3-14.5 times
+    clamp's time over the shared clips, without it 13.6-14.2 (three runs each, by turns).
+    """
+
+    __slots__ = ("a", "b", "cx", "cz", "ux", "uz")
+
+    cx: Final[float]
+    cz: Final[float]
+    ux: Final[float]
+    uz: Final[float]
+    a: Final[float]
+    b: Final[float]
+
+    def __init__(self, cx: float, cz: float, ux: float, uz: float, a: float, b: float) -> None:
+        self.cx, self.cz, self.ux, self.uz, self.a, self.b = cx, cz, ux, uz, a, b
+
+    def __repr__(self) -> str:
+        return f"Ellipse(cx={self.cx!r}, cz={self.cz!r}, ux={self.ux!r}, uz={self.uz!r}, a={self.a!r}, b={self.b!r})"
 
 
 def body_theta(dx: float, dz: float, latx: float, latz: float) -> float:
