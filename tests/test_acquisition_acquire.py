@@ -81,6 +81,7 @@ def test_a_threads_sweeps_share_one_dressing_and_come_out_as_each_dressed_anew(m
         assert got == sweep.sweep_direction(garment, lv, phi, "M", COARSE, sd)  # each dressed anew
 
 
+@pytest.mark.slow
 def test_dask_cluster_gives_the_local_result(coarse_local):
     from distributed import LocalCluster
 

@@ -108,12 +108,15 @@ class _LastDressing(threading.local):
     """The standing dressing this thread made last, with what it was made of (garment, body, settings).
 
     Every direction starts from the same dressing of its garment on its body, and making it
-    takes as long as judging a pose (0.37 s on komon M, against 0.25-0.31 s a pose, seven a
-    direction): made once per worker thread instead of once per direction, with the cloth
-    step's frames built once, the full acquisition took 152-158 s where it took 188-202
-    (README, "Acquisition"). Per thread, because a Dask worker runs tasks in threads and a
+    takes a little longer than judging a pose (0.37 s on komon M, against 0.25-0.31 s a
+    pose, seven a direction): made once per worker thread instead of once per direction,
+    with the cloth step's frames built once, the full acquisition took 152-158 s where it
+    took 188-202 (README, "Acquisition"). Per thread, because a Dask worker runs tasks in threads and a
     dressing's cloth is stepped in place. The sweeps come out the same to the bit
-    (``tests/test_acquisition_acquire.py``).
+    (``tests/test_acquisition_acquire.py``). The key is ``dress_standing``'s arguments, not
+    module state it reads (``SWEEP_SOLVER``), so each run forgets the client thread's dressing
+    before and after (``_run_tasks``); a Dask worker thread keeps its last one until its next
+    task of another garment, body or settings.
     """
 
     of: tuple[Garment, str, SweepSettings] | None = None
@@ -274,6 +277,7 @@ def _dask_client(scheduler: str, timeout_s: float = SCHEDULER_TIMEOUT_S):
 def _run_tasks(tasks: list, workers: int, scheduler: str | None, progress: bool) -> list:
     """Run ``_sweep_task`` over ``tasks``; results in completion order, with a progress bar."""
     bar = tqdm(total=len(tasks), desc="kitsuke acquire", unit="direction", disable=None if progress else True)
+    _LAST_DRESSING.forget()
     out = []
     try:
         if scheduler:

@@ -493,7 +493,7 @@ def _copy_below(pts: list[list[float]], slots: tuple[int, ...]) -> list[list[flo
 
 def rotate_about(points: list[list[float]], slots: tuple[int, ...], pivot: list[float], kx: float, kz: float, phi: float) -> None:
     """Rotate ``points[slots]`` (metres) in place by ``phi`` radians about the horizontal unit axis
-    (kx, 0, kz) through ``pivot`` (right-handed)."""
+    (kx, 0, kz) through ``pivot`` (right-handed). ``slots`` a tuple (compiled, a list is a TypeError)."""
     c, s = math.cos(phi), math.sin(phi)
     px, py, pz = pivot
     for k in slots:

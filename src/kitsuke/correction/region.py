@@ -76,7 +76,8 @@ class ReachTable:
 
 class Ellipse:
     """K's floor-plane ellipse (metres): centre, unit axis along the two joints, semi-axes a
-    (along it) and b (across; the longer with the acquired profiles). Read-only.
+    (along it) and b (across; the longer with the acquired profiles). Read-only by
+    convention (``Final`` to mypy; not enforced at run time), compared by identity.
 
     A plain class, not a frozen dataclass: compiled, a frozen dataclass's ``__init__`` sets
     each field through ``object.__setattr__``; with it the corrector took 14.3-14.5 times
