@@ -2,7 +2,7 @@
 
 The corrector (``kitsuke.correction.paper`` and ``region``) is plain typed
 Python, one pose at a time in floats: compiled by mypyc it runs the same
-arithmetic in C, the same results to the bit, 2.6-3.0x as fast (README,
+arithmetic in C, the same results to the bit, 2.9-3.1x as fast (README,
 "Speed"). The compile is required: a failure stops the install.
 ``KITSUKE_PURE=1`` builds without it (the modules run as Python) and removes
 an earlier build's compiled modules.

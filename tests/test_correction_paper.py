@@ -25,7 +25,13 @@ from kitsuke.core.lower_body import (
 from kitsuke.core.mapping import find_mapping
 from kitsuke.correction.baselines import make_corrector
 from kitsuke.correction.metrics import beyond_reach_m
-from kitsuke.correction.paper import START_TOL_M, PaperCorrector, _swing_along, swing_angle
+from kitsuke.correction.paper import (
+    START_TOL_M,
+    OwnRegion,
+    PaperCorrector,
+    _swing_along,
+    swing_angle,
+)
 from kitsuke.correction.profile import ConstraintProfile, LevelRegion
 from kitsuke.correction.region import (
     Ellipse,
@@ -546,7 +552,7 @@ def test_swing_inside_returns_zero():
 
 def test_swing_inside_own_region_returns_zero():
     table = ETable(LevelRegion(np.full(8, 0.33), np.array([0.166, 0.142])))
-    own = ([-0.1, 0.48, 0.0], table, 1.0, 0.0)
+    own = OwnRegion([-0.1, 0.48, 0.0], table, 1.0, 0.0)
     assert swing_angle([0.1, 0.9, 0.0], [0.1, 0.48, 0.0], K, own) == (0.0, 0.0, 0.0, False)
 
 
@@ -568,7 +574,7 @@ def test_swing_goes_toward_the_other_joint_when_the_nearest_way_cannot_reach_it(
     region = Ellipse(0.0, 0.0, 1.0, 0.0, 0.36, 0.36)
     table = ETable(LevelRegion(np.full(8, 0.2), np.array([0.36, 0.36])))
     hip, knee, other = [0.0, 0.9, 0.4], [0.0, 0.5, 0.4], [0.25, 0.5, 0.25]
-    own = (other, table, 1.0, 0.0)
+    own = OwnRegion(other, table, 1.0, 0.0)
     assert _swing_along(hip, knee, region, own, None, 0.0, -1.0, 0.04)[3]  # the nearest way: unreachable
     phi, kx, kz, unreachable = swing_angle(hip, knee, region, own)
     assert not unreachable
@@ -584,7 +590,7 @@ def test_swing_other_way_must_end_inside_the_previous_region():
     region = Ellipse(0.2, 0.1, 1.0, 0.0, 0.12, 0.12)
     table = ETable(LevelRegion(np.full(8, 0.3), np.array([0.12, 0.12])))
     hip, knee, other = [0.35, 0.9, 0.0], [0.0, 0.5, 0.0], [1.0, 0.5, 0.0]
-    phi, kx, kz, unreachable = swing_angle(hip, knee, region, (other, table, 1.0, 0.0))
+    phi, kx, kz, unreachable = swing_angle(hip, knee, region, OwnRegion(other, table, 1.0, 0.0))
     new = _swing(hip, knee, phi, kx, kz)
     # no angle ends inside both (the other knee is 0.9 m off, E 0.3 m): said so, and the swing
     # taken is the one into K_{τ−1}, not the one toward the other knee that ends outside it
@@ -627,7 +633,7 @@ def test_swing_into_own_region_regression():
     other = [0.1995687338420578, 0.2308628825580688, -0.4907667040474385]
     latx, latz = 0.937898640642548, 0.3469094116348826
     prefer = [0.2321228606670777, 0.6216088616736326, -0.18282248783356264]
-    phi, kx, kz, unreachable = swing_angle(pivot, joint, region, (other, table, latx, latz), prefer)
+    phi, kx, kz, unreachable = swing_angle(pivot, joint, region, OwnRegion(other, table, latx, latz), prefer)
     new = _swing(pivot, joint, phi, kx, kz)
     dx, dz = new[0] - other[0], new[2] - other[2]
     excess = 0.5 * (math.hypot(dx, dz) - table(body_theta(dx, dz, latx, latz)))

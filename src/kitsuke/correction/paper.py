@@ -45,13 +45,15 @@ beyond its reach is swung straight toward its hip; the E/K swings then
 keep to the reach where they can, K first (README, "Each leg's reach").
 
 Compiled with mypyc at install (setup.py; ``compiled.py``): the same results
-to the bit, 2.6-3.0x as fast (README, "Speed"). Keep it plain typed Python: mypyc holds every
+to the bit, 2.9-3.1x as fast (README, "Speed"). Keep it plain typed Python: mypyc holds every
 annotation at run time (a tuple argument given None, or a numpy integer for
 an ``int``, is a TypeError), its classes take no subclasses or new
 attributes, and a monkeypatched function here does not reach its callers
-here. Type each tuple in full and each constant ``Final``: a bare ``tuple``
-boxes its floats, and with those and a frozen dataclass for K the batch
-took about a quarter longer. The package must be built again after an edit
+here. Type each tuple in full, make each constant ``Final``, and pass small
+classes rather than optional tuples: a bare or optional ``tuple`` is a
+Python object whose floats are boxed, and with those and a frozen
+dataclass for K the batch took about a third longer (README, "Speed").
+The package must be built again after an edit
 (``make`` does; a test session on a stale build stops) for the edit to count.
 """
 
@@ -165,26 +167,46 @@ def _ellipse_span(e: Ellipse, x: float, z: float, dx: float, dz: float) -> tuple
     return (-qb - root) / (2.0 * qa), (-qb + root) / (2.0 * qa)
 
 
-Reach = tuple[float, float, ReachTable, float, float]  # hip floor x, z; R(θ); lateral x, z
-_ReachArgs = dict[str, Reach | None]  # per side
+class HipReach:
+    """One joint's reach for a frame: its hip's floor point (cx, cz), metres, R(θ), and the
+    body's lateral (latx, latz), a unit floor vector. A class, not a tuple: compiled, an optional
+    tuple is a Python object whose items are checked and unboxed at each use."""
+
+    __slots__ = ("cx", "cz", "latx", "latz", "table")
+
+    def __init__(self, cx: float, cz: float, table: ReachTable, latx: float, latz: float) -> None:
+        self.cx, self.cz, self.table, self.latx, self.latz = cx, cz, table, latx, latz
+
+
+class OwnRegion:
+    """The target's own frame's K_τ: within E(θ) (``table``) of the other joint ``other``
+    ([x, y, z], metres), θ in the body frame of lateral (latx, latz)."""
+
+    __slots__ = ("latx", "latz", "other", "table")
+
+    def __init__(self, other: list[float], table: ETable, latx: float, latz: float) -> None:
+        self.other, self.table, self.latx, self.latz = other, table, latx, latz
+
+
+_ReachArgs = dict[str, HipReach | None]  # per side
 _FrameOut = tuple[list[list[float]], bool, list[bool]]  # a frame's rotation rows (4 x 3, rad), needed, unreachable per level
 _State = tuple[list[str | None], list[dict[int, list[float]]], list[dict[int, list[float]]]]  # targets, rows, carries
 
 
-def _reach_excess(joint: list[float], reach: Reach) -> float:
+def _reach_excess(joint: list[float], reach: HipReach) -> float:
     """How far ``joint`` lies beyond its reach from its hip, metres (negative: within)."""
-    cx, cz, table, latx, latz = reach
-    dx, dz = joint[0] - cx, joint[2] - cz
-    return math.hypot(dx, dz) - table(math.atan2(-dx * latz + dz * latx, dx * latx + dz * latz))  # body_theta
+    latx, latz = reach.latx, reach.latz
+    dx, dz = joint[0] - reach.cx, joint[2] - reach.cz
+    return math.hypot(dx, dz) - reach.table(math.atan2(-dx * latz + dz * latx, dx * latx + dz * latz))  # body_theta
 
 
 def swing_angle(
     pivot: list[float],
     joint: list[float],
     region: Ellipse,
-    own: tuple[list[float], ETable, float, float] | None = None,
+    own: OwnRegion | None = None,
     prefer: list[float] | None = None,
-    reach: Reach | None = None,
+    reach: HipReach | None = None,
 ) -> tuple[float, float, float, bool]:
     """Smallest downward swing that brings ``joint`` into ``region``, not above ``pivot``.
 
@@ -195,17 +217,17 @@ def swing_angle(
     region
         The floor-plane ellipse to reach (K_{τ−1}).
     own
-        (other joint [x, y, z], E table, lateral x, lateral z): also require
-        the joint to end inside its own frame's K_τ, i.e. within E(θ) of the
-        other joint (kitsuke's refinement, see ``PaperCorrector``).
+        The other joint and E (``OwnRegion``): also require the joint to end
+        inside its own frame's K_τ, i.e. within E(θ) of the other joint
+        (kitsuke's refinement, see ``PaperCorrector``).
     prefer
         The joint's previous corrected position: of the two ways round (on
         through the front, or back over), take the one that ends nearer to
         it, so the swing does not flip between branches from frame to frame.
         Without it, the smaller angle.
     reach
-        (hip floor x, hip floor z, R(θ) table, lateral x, lateral z): also
-        require the joint to end within its reach of its hip.
+        The hip's floor point and R(θ) (``HipReach``): also require the joint
+        to end within its reach of its hip.
 
     Returns
     -------
@@ -225,9 +247,9 @@ def swing_angle(
         # and 1e-9 m of noise on the input moved the Bandai kick's output 6.7 cm,
         # the jete's 23 cm (now under 1 um: tests/test_correction_paper.py).
         if reach is not None and _reach_excess(joint, reach) > INSIDE_TOL_M:
-            tx, tz = reach[0], reach[1]
+            tx, tz = reach.cx, reach.cz
         else:
-            tx, tz = (own[0][0], own[0][2]) if own is not None else (pivot[0], pivot[2])
+            tx, tz = (own.other[0], own.other[2]) if own is not None else (pivot[0], pivot[2])
         ox, oz = tx - joint[0], tz - joint[2]
         n = math.hypot(ox, oz)
         if n < 1e-12:
@@ -243,9 +265,9 @@ def swing_angle(
     # standing leg was swung 0.46 m to it).
     targets = []
     if own is not None:
-        targets.append((own[0][0], own[0][2]))
+        targets.append((own.other[0], own.other[2]))
     if reach is not None:
-        targets.append((reach[0], reach[1]))
+        targets.append((reach.cx, reach.cz))
     for tx, tz in targets:
         ox, oz = tx - joint[0], tz - joint[2]
         n = math.hypot(ox, oz)
@@ -270,28 +292,28 @@ def _swing_along(
     pivot: list[float],
     joint: list[float],
     region: Ellipse | None,
-    own: tuple[list[float], ETable, float, float] | None,
+    own: OwnRegion | None,
     prefer: list[float] | None,
     dx: float,
     dz: float,
     dist: float,
-    reach: Reach | None = None,
+    reach: HipReach | None = None,
 ) -> tuple[float, float, float, bool]:
     """``swing_angle`` with the joint's floor point moving along unit (dx, dz), entering the
     region ``dist`` metres along it."""
     s_need, reached = dist, True
     s_exit = _ellipse_exit(region, joint[0], joint[2], dx, dz) if region is not None else math.inf
     if own is not None:
-        other, table, latx, latz = own
+        other = own.other
         s_need, own_exit, reached = _own_region_s(
-            joint[0] - other[0], joint[2] - other[2], dx, dz, dist, table, latx, latz
+            joint[0] - other[0], joint[2] - other[2], dx, dz, dist, own.table, own.latx, own.latz
         )
         if own_exit < s_exit:
             s_exit = own_exit
     if reach is not None:
         # the same search about the hip, from where the other regions begin
-        cx, cz, rtable, latx, latz = reach
-        s_need, r_exit, r_ok = _own_region_s(joint[0] - cx, joint[2] - cz, dx, dz, s_need, rtable, latx, latz)
+        s_need, r_exit, r_ok = _own_region_s(joint[0] - reach.cx, joint[2] - reach.cz, dx, dz, s_need, reach.table,
+                                             reach.latx, reach.latz)
         reached = reached and r_ok and s_need <= s_exit + 1e-9
         if r_exit < s_exit:
             s_exit = r_exit
@@ -307,8 +329,8 @@ def _arc_swing(
     s_exit: float,
     reached: bool,
     prefer: list[float] | None,
-    own: tuple[list[float], ETable, float, float] | None,
-    reach: Reach | None,
+    own: OwnRegion | None,
+    reach: HipReach | None,
 ) -> tuple[float, float, float, bool]:
     """The swing moving ``joint``'s floor point along unit (dx, dz) by between ``s_need`` and
     ``s_exit`` metres (``_swing_along``'s second half); ``reached``: whether that span is inside."""
@@ -349,8 +371,8 @@ def _arc_swing(
             s_t = rho * (math.cos(theta) - math.cos(beta))
             px, pz = joint[0] + s_t * dx, joint[2] + s_t * dz
             if own is not None:
-                ox, oz = px - own[0][0], pz - own[0][2]
-                if math.hypot(ox, oz) > own[1](body_theta(ox, oz, own[2], own[3])) + INSIDE_TOL_M:
+                ox, oz = px - own.other[0], pz - own.other[2]
+                if math.hypot(ox, oz) > own.table(body_theta(ox, oz, own.latx, own.latz)) + INSIDE_TOL_M:
                     return False
             return reach is None or _reach_excess([px, 0.0, pz], reach) <= INSIDE_TOL_M
 
@@ -683,7 +705,7 @@ class PaperCorrector:
         pivot_slot, joint_slot, moved, row = sides[side]
         o_pivot, o_joint, o_moved, o_row = sides[other_side]
         reach = self._reach_now[li]
-        own = (pts[o_joint], table, latx, latz) if self._own_region else None
+        own = OwnRegion(pts[o_joint], table, latx, latz) if self._own_region else None
         prefer = prev[joint_slot] if prev is not None else None
         phi, kx, kz, unreach = swing_angle(pts[pivot_slot], pts[joint_slot], region, own, prefer, reach[side])
         if unreach and reach[side] is not None:
@@ -703,7 +725,7 @@ class PaperCorrector:
         ):
             # The target alone did not get the pair inside (or the other
             # joint is above its pivot): swing the other leg toward it.
-            own = (pts[joint_slot], table, latx, latz)
+            own = OwnRegion(pts[joint_slot], table, latx, latz)
             prefer = prev[o_joint] if prev is not None else None
             phi, kx, kz, _ = swing_angle(pts[o_pivot], pts[o_joint], region, own, prefer, o_reach)
             if phi != 0.0:
@@ -720,7 +742,7 @@ class PaperCorrector:
                 if not unreach:
                     break
                 pv, jt, mv, rw, toward, rch = legs[k % 2]
-                phi, kx, kz, _ = swing_angle(pts[pv], pts[jt], region, (pts[toward], table, latx, latz), None, rch)
+                phi, kx, kz, _ = swing_angle(pts[pv], pts[jt], region, OwnRegion(pts[toward], table, latx, latz), None, rch)
                 if phi != 0.0:
                     rotate_about(pts, mv, pts[pv], kx, kz, phi)
                     rows[rw] = _compose_rotvec([kx * phi, 0.0, kz * phi], rows.get(rw))
@@ -797,10 +819,10 @@ class PaperCorrector:
         return a * phi
 
     @staticmethod
-    def _toward_hip(pivot: list[float], joint: list[float], reach: Reach) -> tuple[float, float, float, bool]:
+    def _toward_hip(pivot: list[float], joint: list[float], reach: HipReach) -> tuple[float, float, float, bool]:
         """The smallest swing about ``pivot`` moving ``joint``'s floor point straight toward its hip's
         until within its reach: (angle rad, axis x, axis z, whether the bone is too short to)."""
-        wx, wz = joint[0] - reach[0], joint[2] - reach[1]
+        wx, wz = joint[0] - reach.cx, joint[2] - reach.cz
         n = math.hypot(wx, wz)
         if n < 1e-12:
             return 0.0, 0.0, 0.0, False
@@ -814,8 +836,10 @@ class PaperCorrector:
         hl, hr = pts[HIP["l"]], pts[HIP["r"]]
         knee, ankle = self._reach["knee"], self._reach["ankle"]
         return (
-            {"l": (hl[0], hl[2], knee["l"], lat[0], lat[1]), "r": (hr[0], hr[2], knee["r"], lat[0], lat[1])},
-            {"l": (hl[0], hl[2], ankle["l"], lat[0], lat[1]), "r": (hr[0], hr[2], ankle["r"], lat[0], lat[1])},
+            {"l": HipReach(hl[0], hl[2], knee["l"], lat[0], lat[1]),
+             "r": HipReach(hr[0], hr[2], knee["r"], lat[0], lat[1])},
+            {"l": HipReach(hl[0], hl[2], ankle["l"], lat[0], lat[1]),
+             "r": HipReach(hr[0], hr[2], ankle["r"], lat[0], lat[1])},
         )
 
     def _jump_m(self, pts: list[list[float]], raw: list[list[float]], slots: tuple[int, ...]) -> float:
