@@ -8,8 +8,11 @@ arithmetic in C, the same results to the bit, 2.9-3.1x as fast (README,
 an earlier build's compiled modules.
 
 Either way the build records what it did in ``correction/_build.json`` (the
-sources' sha256 and whether they were compiled); ``correction/compiled.py``
-reads it, and the test session stops at once when a source has changed since.
+sources' sha256 and whether they were compiled), beside the modules it built:
+in the source tree for an editable install (``make``), in the build folder a
+wheel is made from otherwise, so that an installed wheel has its record too.
+``correction/compiled.py`` reads it, and the test session stops at once when a
+source has changed since.
 """
 
 import hashlib
@@ -19,16 +22,26 @@ from pathlib import Path
 
 from setuptools import setup
 from setuptools.command.build_ext import build_ext
+from setuptools.command.build_py import build_py
 
 HERE = Path(__file__).resolve().parent
 COMPILED = ["src/kitsuke/correction/paper.py", "src/kitsuke/correction/region.py"]
-RECORD = HERE / "src/kitsuke/correction/_build.json"
+PACKAGE = "kitsuke/correction"  # where the compiled modules and their record go, in src/ or a build folder
 PURE = os.environ.get("KITSUKE_PURE", "") == "1"
 
 
-def write_record(compiled: bool) -> None:
+def write_record(compiled: bool, folder: Path) -> None:
+    """``folder``/_build.json: the sources' sha256 and whether they were compiled."""
     sources = {Path(p).name: hashlib.sha256((HERE / p).read_bytes()).hexdigest() for p in COMPILED}
-    RECORD.write_text(json.dumps({"compiled": compiled, "sources": sources}, indent=2) + "\n")
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "_build.json").write_text(json.dumps({"compiled": compiled, "sources": sources}, indent=2) + "\n")
+
+
+def record_folder(command: build_ext | build_py) -> Path:
+    """Beside the modules ``command`` built: the source tree's package when it builds in place
+    (an editable install), else its build folder's, which a wheel is made from."""
+    in_place = getattr(command, "inplace", False) or getattr(command, "editable_mode", False)
+    return HERE / "src" / PACKAGE if in_place else Path(command.build_lib) / PACKAGE
 
 
 class RecordingBuildExt(build_ext):
@@ -36,14 +49,22 @@ class RecordingBuildExt(build_ext):
 
     def run(self) -> None:
         super().run()
-        write_record(compiled=True)
+        write_record(True, record_folder(self))
+
+
+class RecordingBuildPy(build_py):
+    """build_py, then (``KITSUKE_PURE=1``) the record that nothing was compiled."""
+
+    def run(self) -> None:
+        super().run()
+        write_record(False, record_folder(self))
 
 
 ext_modules = []
 if PURE:
     for so in [*(HERE / "src").glob("*__mypyc*.so"), *(HERE / "src/kitsuke/correction").glob("*.so")]:
         so.unlink()  # an earlier build's, which Python would import before the sources
-    write_record(compiled=False)
+    write_record(False, HERE / "src" / PACKAGE)  # the editable install's
 else:
     from mypyc.build import mypycify
 
@@ -58,4 +79,7 @@ else:
         # kick's corrected knees moved 2.65 cm)
         ext.extra_compile_args = [*ext.extra_compile_args, "-ffp-contract=off"]
 
-setup(ext_modules=ext_modules, cmdclass={"build_ext": RecordingBuildExt})
+cmdclass: dict[str, type] = {"build_ext": RecordingBuildExt}
+if PURE:
+    cmdclass["build_py"] = RecordingBuildPy
+setup(ext_modules=ext_modules, cmdclass=cmdclass)

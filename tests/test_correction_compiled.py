@@ -40,6 +40,14 @@ def test_stale_sources_names_an_edited_source(tmp_path, monkeypatch):
     assert compiled.stale_sources() == (["region.py"] if compiled.is_compiled() else [])
 
 
+def test_stale_sources_passes_over_a_source_not_installed(tmp_path, monkeypatch):
+    """An install without a module's source beside it (a stripped wheel) names nothing for it,
+    rather than stopping on the missing file; a changed source beside it is still named."""
+    (tmp_path / "paper.py").write_bytes(b"# edited\n" + (compiled.FOLDER / "paper.py").read_bytes())
+    monkeypatch.setattr(compiled, "FOLDER", tmp_path)
+    assert compiled.stale_sources() == (["paper.py"] if compiled.is_compiled() else [])
+
+
 def test_source_paper_is_python_and_separate():
     src = compiled.source_paper()
     assert src.__file__.endswith("paper.py")

@@ -44,14 +44,20 @@ def build_record() -> dict | None:
 
 
 def stale_sources() -> list[str]:
-    """The compiled modules' source files changed since the build (empty when running as Python)."""
+    """The compiled modules' source files changed since the build (empty when running as Python;
+    a source not installed beside its module cannot have changed, and is not named)."""
     record = build_record()
     if record is None or not is_compiled():
         return []
-    return [
-        name for name, digest in record["sources"].items()
-        if hashlib.sha256((FOLDER / name).read_bytes()).hexdigest() != digest
-    ]
+    stale = []
+    for name, digest in record.get("sources", {}).items():
+        try:
+            source = (FOLDER / name).read_bytes()
+        except FileNotFoundError:
+            continue
+        if hashlib.sha256(source).hexdigest() != digest:
+            stale.append(name)
+    return stale
 
 
 def _load(name: str, path: Path) -> ModuleType:
