@@ -344,8 +344,8 @@ def sweep_direction(
 
     From standing (0 m) up to the moved bone's reach; the other leg stands.
     Deterministic: same input, same result. ``dressed``: ``dress_standing`` of ``garment`` on
-    ``standing_for(body)`` with ``settings``, made earlier (the same result; a dressing takes as
-    long as a pose judged); None: dressed here.
+    ``standing_for(body)`` with ``settings``, made earlier (the same result; a dressing takes a
+    little longer than a pose judged); None: dressed here.
     """
     _check_side(side)
     stand = standing_for(body)
