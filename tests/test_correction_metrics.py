@@ -52,8 +52,8 @@ def test_table_has_a_row_per_report():
     assert len(table.splitlines()) == 5
 
 
-@pytest.mark.parametrize("share, shown", [(0.0, "0%"), (0.001, "<1%"), (0.5, "50%"), (1316 / 1317, ">99%"),
-                                          (1.0, "100%")])
+@pytest.mark.parametrize("share, shown", [(0.0, "0%"), (0.001, "<1%"), (0.5, "50%"), (0.995, ">99%"),
+                                          (1316 / 1317, ">99%"), (1.0, "100%")])
 def test_corrected_share_is_never_rounded_to_none_or_all(share, shown):
     """The Daz kick, 1,316 of 1,317 frames corrected, read "100%" (one frame left as it was)."""
     from dataclasses import replace
@@ -64,7 +64,7 @@ def test_corrected_share_is_never_rounded_to_none_or_all(share, shown):
 
 
 def test_beyond_reach_is_the_farthest_joint_and_none_without_reach(profile):
-    from kitsuke.core.lower_body import HIP, KNEE, heading_frames
+    from kitsuke.core.lower_body import ANKLE, HIP, KNEE, heading_frames
     from kitsuke.correction.metrics import beyond_reach_m
     from kitsuke.correction.provisional import provisional_profile
     from kitsuke.correction.region import reach_excess_batch
@@ -76,6 +76,9 @@ def test_beyond_reach_is_the_farthest_joint_and_none_without_reach(profile):
     lateral, _ = heading_frames(lower.positions_m)
     right_knee = reach_excess_batch(lower.positions_m, KNEE["r"], HIP["r"], lateral, profile.knee.reach, "r")
     assert worst.shape == (lower.positions_m.shape[0],) and np.all(worst >= right_knee)
+    each = [reach_excess_batch(lower.positions_m, joint[s], HIP[s], lateral, reach, s)
+            for joint, reach in ((KNEE, profile.knee.reach), (ANKLE, profile.ankle.reach)) for s in "lr"]
+    np.testing.assert_allclose(worst, np.max(each, axis=0), rtol=0, atol=1e-12)  # each joint against its own reach
     assert worst.max() > 0.1  # the lifted knee, far out of its reach raw
     assert beyond_reach_m(lower.positions_m, provisional_profile()) is None
 
@@ -102,6 +105,38 @@ def test_a_jump_where_the_raw_motion_is_slow_reads_locally_not_over_the_clip():
     moved[100:, 0, 0] = 0.002  # 2 mm while the raw stands: against the floor speed, not against 0
     assert local_step_ratio(still, moved, dt)[0] == pytest.approx(0.002 / (LOCAL_FLOOR_M_S * dt))
     assert local_step_ratio(raw[:1], cor[:1], dt) == (1.0, 0)
+
+
+@pytest.mark.parametrize("after, ratio", [(60, 1.0), (61, 50.0)])
+def test_the_local_step_budget_reaches_half_a_second_either_side(after, ratio):
+    """At 120 fps the budget is the raw's largest step within 60 frames either side: a corrected
+    5 cm step 60 steps after a raw one of 5 cm reads 1, one step later 50 (the raw creeping 1 mm
+    a frame there)."""
+    from kitsuke.correction.metrics import local_step_ratio
+
+    dt, f = 1 / 120, 400
+    raw = np.zeros((f, 4, 3))
+    raw[:, :, 0] = np.arange(f)[:, None] * 0.001
+    raw[100:, :, 1] += 0.05  # the raw step: frame 99 to 100
+    cor = raw.copy()
+    cor[100 + after:, 0, 2] += 0.05  # the corrected one, ``after`` steps later
+    step = np.hypot(0.05, 0.001)
+    expect = step / (step if ratio == 1.0 else 0.001)
+    assert local_step_ratio(raw, cor, dt)[0] == pytest.approx(expect, rel=1e-9)
+    early = raw.copy()  # the window is symmetric: the same step as far before the raw one
+    early[100 - after:, 0, 2] += 0.05
+    assert local_step_ratio(raw, early, dt)[0] == pytest.approx(expect, rel=1e-9)
+
+
+def test_a_clip_inside_k_reads_zero_outside_not_its_negative_margin(profile):
+    """max_outside_m is 0 where every knee and ankle is inside K (outside_m is negative there)."""
+    from kitsuke.core.lower_body import LowerBody
+
+    pos = _standing(3)
+    assert (outside_m(pos, profile) < 0).all()
+    raw = LowerBody(pos, np.array([True] * 4 + [False] * 2 + [True] * 3 + [False] * 2), 0.1)
+    rep = evaluate(raw, _hand_result(pos.copy()), profile)
+    assert rep.max_outside_m == 0.0 and rep.raw_max_outside_m == 0.0 and rep.violation_frames == 0
 
 
 def test_the_report_carries_the_local_step_ratio():
@@ -269,6 +304,7 @@ def test_a_knee_above_its_hip_or_an_ankle_above_its_knee_is_counted(profile):
     pos = _standing(5)
     cor = pos.copy()
     cor[0, KNEE["l"], 1] = 0.905  # 5 mm above the hip: within the tolerance
+    cor[2, ANKLE["r"], 1] = 0.505  # 5 mm above its knee: within it too
     cor[1, ANKLE["l"], 1] = 0.55  # the left ankle 5 cm above its knee
     cor[3:, KNEE["r"], 1] = 0.92  # the right knee 2 cm above its hip
     raw = LowerBody(pos, np.array([True] * 4 + [False] * 2 + [True] * 3 + [False] * 2), 0.1)
