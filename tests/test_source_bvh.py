@@ -456,3 +456,52 @@ def test_a_message_is_one_line_of_bounded_length(tmp_path):
     err = _raises(p, "unexpected")
     assert "\n" not in str(err)
     assert len(err.problem) <= 240 and str(err) == f"{p}:3: {err.problem}"
+
+
+def test_a_second_root_is_refused_where_it_starts(tmp_path):
+    """A file with two skeletons, the second ROOT after the first closed, is not read as one."""
+    lines = _bvh()
+    at = _line_of(lines, "MOTION") - 1
+    lines[at:at] = ["ROOT Prop", "{", "  OFFSET 0.0 0.0 0.0", "  CHANNELS 0", "}"]
+    p = _write(tmp_path, lines)
+    assert _raises(p, "more than one ROOT").where == f"{p}:{at + 1}"
+
+
+def test_each_end_site_belongs_to_the_joint_it_closes(tmp_path):
+    """The two feet's End Sites (0, -5, 12) in the file's units, on the feet (joints 3 and 6), not
+    on the joints before them."""
+    from kitsuke.source.bvh import parse_bvh
+
+    _, skel = parse_bvh(_write(tmp_path, _bvh()))
+    assert sorted(skel.end_sites_m) == [3, 6]
+    for j in (3, 6):
+        np.testing.assert_array_equal(skel.end_sites_m[j], [0.0, -5.0, 12.0])
+
+
+def test_frames_zero_is_no_frames(tmp_path):
+    p = _write(tmp_path, _bvh(frames=0, frame_lines=[]))
+    _raises(p, "Frames: 0, no frames")
+
+
+def test_one_frame_line_more_than_declared(tmp_path):
+    lines = _bvh(frames=2, frame_lines=[" ".join(["0"] * N)] * 3)
+    p = _write(tmp_path, lines)
+    assert _raises(p, "3 frame lines, but Frames: 2").where == f"{p}:{_line_of(lines, 'MOTION') + 5}"
+
+
+def test_a_frame_time_of_one_second_reads(tmp_path):
+    """1 s a frame is the slowest accepted (MAX_FRAME_TIME_S), not refused."""
+    lines = _bvh()
+    lines[_line_of(lines, "Frame Time") - 1] = "Frame Time: 1"
+    assert read_bvh(_write(tmp_path, lines)).motion.frame_time_s == 1.0
+
+
+def test_a_root_two_kilometres_away_is_refused(tmp_path):
+    """MAX_POSITION_M is 1 km: a root 2 km up (200,000 cm) is a broken value, 100 m up is not."""
+    lines = _bvh()
+    first = _line_of(lines, "Frame Time")
+    lines[first] = lines[first].replace("0.0 90.0", "0.0 10000.0", 1)  # 100 m up: read
+    read_bvh(_write(tmp_path, lines, "near.bvh"))
+    lines[first] = lines[first].replace("0.0 10000.0", "0.0 200000.0", 1)
+    p = _write(tmp_path, lines)
+    assert _raises(p, "a position 2e+03 m from the origin").where == f"{p}:{first + 1}"
