@@ -300,3 +300,112 @@ def test_a_channel_less_root_is_raised_through_its_child(read_clip, tmp_path):
         back = read_bvh(tmp_path / f"{name}.bvh", units=c.units)
         out[name] = back.motion.positions_m()[:, 1:]  # but the root
     np.testing.assert_allclose(out["bare"], out["own"], atol=1e-6)
+
+
+def _rig(tmp_path, prop_channels="CHANNELS 3 Zrotation Xrotation Yrotation", foot_channels=3, frames=4):
+    """A small BVH (cm) under a channel-less reference root with two children: Hips (six channels,
+    two legs) and a Prop (``prop_channels``); each foot with ``foot_channels`` rotations (0 or 3).
+    Returns the clip read."""
+    foot = "CHANNELS 3 Zrotation Xrotation Yrotation" if foot_channels == 3 else "CHANNELS 0"
+    lines = ["HIERARCHY", "ROOT Reference", "{", "  OFFSET 0 0 0", "  CHANNELS 0",
+             "  JOINT Hips", "  {", "    OFFSET 0 0 0",
+             "    CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation"]
+    for side, x in (("Left", 10.0), ("Right", -10.0)):
+        lines += [f"    JOINT {side}UpLeg", "    {", f"      OFFSET {x} 0 0", "      CHANNELS 3 Zrotation Xrotation Yrotation",
+                  f"      JOINT {side}Leg", "      {", "        OFFSET 0 -42 0", "        CHANNELS 3 Zrotation Xrotation Yrotation",
+                  f"        JOINT {side}Foot", "        {", "          OFFSET 0 -42 0", f"          {foot}",
+                  "          End Site", "          {", "            OFFSET 0 -5 12", "          }",
+                  "        }", "      }", "    }"]
+    lines += ["  }", "  JOINT Prop", "  {", "    OFFSET 30 0 0", f"    {prop_channels}",
+              "    End Site", "    {", "      OFFSET 0 10 0", "    }", "  }", "}"]
+    n_prop = int(prop_channels.split()[1])
+    row = ["0", "90", "0", "0", "0", "0"] + ["0"] * (3 * 4 + 2 * foot_channels) + ["0"] * n_prop
+    if n_prop == 6:
+        row[-6:] = ["0", "0", "0", "0", "0", "0"]
+    lines += ["MOTION", f"Frames: {frames}", "Frame Time: 0.033333"] + [" ".join(row)] * frames
+    path = tmp_path / f"rig_{n_prop}_{foot_channels}.bvh"
+    path.write_text("\n".join(lines) + "\n")
+    return read_bvh(path)
+
+
+def test_a_channel_less_root_lifts_through_its_children_only_where_every_child_can_take_it(tmp_path):
+    """Under a root with no channels the lift goes to its children's Y positions, all of them or
+    none: with a rotation-only Prop beside the Hips, lifting the Hips alone would leave the prop
+    where it was, so nothing is raised."""
+    from kitsuke.sink.bvh import can_lift
+
+    rotating = _rig(tmp_path)
+    assert not can_lift(rotating.document, rotating.motion)
+    moving = _rig(tmp_path, "CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation")
+    assert can_lift(moving.document, moving.motion)
+
+
+def _turned_left_foot(clip, frames):
+    """A FloorFix that turns only the left foot, 0.2 rad about X, on ``frames``; no lift."""
+    from kitsuke.correction.floor import FloorFix
+
+    turns = np.zeros((clip.motion.n_frames, 2, 3))
+    turns[frames, 0, 0] = 0.2
+    return FloorFix(np.zeros(clip.motion.n_frames), turns)
+
+
+def test_a_foot_turned_on_one_side_rewrites_that_ankle_only(read_clip):
+    """The left foot turned on frames 10-12 of the uncorrected Bandai walk: the left ankle's three
+    rotation tokens change on those frames, the right ankle's on none."""
+    from kitsuke.correction.baselines import make_corrector
+
+    clip = read_clip("bandai_walk_feminine_001")
+    lower = lower_body_from_motion(clip.motion, clip.mapping)
+    result = make_corrector("none", load_profile()).correct(lower)
+    doc = corrected_document(clip.document, clip.motion, clip.mapping, result, clip.scale_m,
+                             fix=_turned_left_foot(clip, [10, 11, 12]))
+    changed = np.array([a != b for a, b in zip(doc.frame_lines, clip.document.frame_lines)])
+    assert np.flatnonzero(changed).tolist() == [10, 11, 12]
+    for side, touched in (("l", True), ("r", False)):
+        cols = clip.document.channels[clip.mapping.joints[f"ankle_{side}"]].rotation_columns
+        moved = [[a.split()[c] != b.split()[c] for c in cols]
+                 for a, b in zip(doc.frame_lines[10:13], clip.document.frame_lines[10:13])]
+        assert np.any(moved) == touched, side
+
+
+def test_a_foot_without_three_rotation_channels_is_not_turned_and_the_rest_is_written(tmp_path):
+    """Ankles with no channels cannot take a turn: the export leaves them out rather than fail."""
+    from kitsuke.correction.baselines import make_corrector
+
+    clip = _rig(tmp_path, "CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation", foot_channels=0)
+    lower = lower_body_from_motion(clip.motion, clip.mapping)
+    result = make_corrector("none", load_profile()).correct(lower)
+    doc = corrected_document(clip.document, clip.motion, clip.mapping, result, clip.scale_m,
+                             fix=_turned_left_foot(clip, [1, 2]))
+    assert doc.frame_lines == clip.document.frame_lines
+
+
+def test_document_for_refuses_a_moved_joint_and_a_second_root():
+    """A generated document writes rest offsets below the root and one tree: a child translated
+    1 cm off its offset, or a skeleton of two roots, is refused rather than written wrong."""
+    from kitsuke.core.motion import Motion
+    from kitsuke.core.skeleton import Skeleton
+
+    offsets = np.array([[0, 1, 0], [0.1, 0, 0], [0, -0.4, 0]], dtype=float)
+    rot = np.broadcast_to(np.eye(3), (2, 3, 3, 3)).copy()
+    skel = Skeleton(("root", "a", "a_child"), np.array([-1, 0, 1]), offsets)
+    moved = np.broadcast_to(offsets, (2, 3, 3)).copy()
+    document_for(Motion(skel, rot, moved.copy(), 1 / 30))  # as rested: written
+    moved[1, 2, 0] += 0.01
+    with pytest.raises(ValueError, match="rest offsets"):
+        document_for(Motion(skel, rot, moved, 1 / 30))
+    two = Skeleton(("root", "a", "other_root"), np.array([-1, 0, -1]), offsets)
+    with pytest.raises(ValueError, match="single-rooted"):
+        document_for(Motion(two, rot, np.broadcast_to(offsets, (2, 3, 3)).copy(), 1 / 30))
+
+
+def test_a_document_whose_line_ends_do_not_match_its_lines_is_written_whole(read_clip):
+    """Line ends kept for fewer lines than the document has: every line is written, each with
+    "\\n", rather than the lines past the last end dropped."""
+    from dataclasses import replace
+
+    doc = read_clip("cmu_02_01_walk").document
+    short = replace(doc, line_ends=doc.line_ends[:-1])
+    text = bvh_text(short)
+    assert text.count("\n") == len(doc.hierarchy_lines) + 3 + len(doc.frame_lines) and text.endswith("\n")
+    assert text.splitlines()[-1] == doc.frame_lines[-1]
