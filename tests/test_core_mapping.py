@@ -180,3 +180,47 @@ def test_a_leg_joint_whose_name_is_used_twice_is_refused(synth):
     with pytest.raises(KitsukeInputError, match=r"clip.bvh: joint LeftFoot: named twice in the hierarchy, and it is the ankle_l"):
         find_mapping(sk, "clip.bvh", {"hip_r": "RightUpLeg", "knee_r": "RightLeg", "ankle_r": "RightFoot",
                                       "hip_l": "LeftUpLeg", "knee_l": "LeftLeg", "ankle_l": "LeftFoot"})
+
+
+def test_the_first_candidate_name_wins(synth):
+    """``LeftToeBase`` comes before ``LeftToe`` among the cgspeed toe names: a rig with both (the
+    second below the first) maps the toe to the base."""
+    base = synth.skeleton()
+    names = (*base.names, "LeftToe", "RightToe")
+    parents = np.concatenate([base.parents, [4, 8]])
+    offsets = np.concatenate([base.offsets_m, [[0.0, 0.0, 0.05], [0.0, 0.0, 0.05]]])
+    sk = Skeleton(names, parents, offsets)
+    m = find_mapping(sk, "toes.bvh")
+    assert m.names(sk)["toe_l"] == "LeftToeBase" and m.joints["toe_r"] == 8
+
+
+@pytest.mark.parametrize("role, joint, said", [
+    ("toe_l", "RightToeBase", "RightToeBase (toe_l) is not below LeftFoot (ankle_l)"),
+    ("heel_l", "RightToeBase", "heel joint RightToeBase is not below the ankle"),
+])
+def test_a_user_mapped_foot_joint_on_the_other_leg_is_refused(synth, role, joint, said):
+    with pytest.raises(KitsukeInputError) as e:
+        find_mapping(synth.skeleton(), "x.bvh", {role: joint})
+    assert said in str(e.value)
+
+
+def test_a_user_name_two_joints_match_is_refused_not_guessed(synth):
+    """``ankle_l=LeftFoot`` where the rig has ``a:LeftFoot`` and ``b:LeftFoot`` (no joint named
+    ``LeftFoot`` itself): which one is meant cannot be told."""
+    base = synth.skeleton()
+    names = list(base.names)
+    names[3] = "a:LeftFoot"
+    sk = Skeleton((*names, "b:LeftFoot"), np.concatenate([base.parents, [4]]),
+                  np.concatenate([base.offsets_m, [[0.0, 0.0, 0.05]]]))
+    with pytest.raises(KitsukeInputError, match="joint map names 'LeftFoot' for ankle_l, matches 2 joints"):
+        find_mapping(sk, "x.bvh", {"ankle_l": "LeftFoot"})
+
+
+def test_families_tied_on_a_partial_rig_keep_the_first(synth):
+    """A left leg named as cgspeed's and a right one as Daz's: each family finds three of the six
+    required joints, and the first in ``FAMILIES`` (cgspeed) is the one the user's map completes."""
+    names = ("Hips", "LeftUpLeg", "LeftLeg", "LeftFoot", "LeftToeBase", "rThigh", "rShin", "rFoot", "rToe")
+    sk = synth.skeleton(names=names)
+    m = find_mapping(sk, "mixed.bvh", {"hip_r": "rThigh", "knee_r": "rShin", "ankle_r": "rFoot"})
+    assert m.family == "cgspeed/mixamo+user"
+    assert m.joints["hip_l"] == 1 and m.joints["toe_l"] == 4 and m.joints["ankle_r"] == 7

@@ -118,3 +118,9 @@ def test_decimetres_are_given_not_guessed():
     check_given_units(8.2, "dm", "rig.bvh")  # 0.82 m legs
     assert scale_for("dm") == 0.1
     assert infer_units(0.65 / UNITS_M["cmu"], "short.bvh") == "cmu"  # a short adult's CMU clip: 1.15 m in dm
+
+
+@pytest.mark.parametrize("leg, units", [(60.0, "cm"), (120.0, "cm"), (0.6, "m"), (1.2, "m")])
+def test_the_plausible_range_takes_its_ends(leg, units):
+    """A leg of exactly 0.6 or 1.2 m (PLAUSIBLE_LEG_M's ends) is an adult's."""
+    assert infer_units(leg, "f.bvh") == units
