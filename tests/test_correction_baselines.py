@@ -151,3 +151,51 @@ def test_unknown_method():
     profile = load_profile()
     with pytest.raises(ValueError, match="unknown method 'magic'"):
         make_corrector("magic", profile)
+
+
+@pytest.mark.parametrize("limits", [{"flexion_max_rad": math.pi / 2}, {"adduction_max_rad": -0.1},
+                                    {"abduction_max_rad": 2.0}])
+def test_clamp_limits_must_lie_below_a_right_angle(limits):
+    """A 90° limit puts tan(90°) in the clamped direction: refused, as is a negative one."""
+    with pytest.raises(ValueError, match=r"\[0, 90°\)"):
+        HipClampCorrector(**limits)
+
+
+def test_clamp_turns_the_shank_with_the_thigh_and_records_the_swing_on_its_own_leg():
+    """The right thigh 40° across is held at 10°: a 30° swing, recorded in the right leg's row
+    (the left's stays zero), and the shank turned by the same rotation, its length kept."""
+    from scipy.spatial.transform import Rotation
+
+    from kitsuke.core.lower_body import ANKLE
+
+    pos = _right_thigh_swing([1.0, 0.0, 0.0])
+    r = HipClampCorrector().correct(LowerBody(pos, np.ones(11, dtype=bool), 1 / 30))
+    assert not r.rotvec_rad[:, 0].any()
+    assert np.linalg.norm(r.rotvec_rad[-1, 1]) == pytest.approx(math.radians(30.0), abs=1e-9)
+    for f in range(3, 9):
+        shank = r.positions_m[f, ANKLE["r"]] - r.positions_m[f, KNEE["r"]]
+        turned = Rotation.from_rotvec(r.rotvec_rad[f, 1]).apply(pos[f, ANKLE["r"]] - pos[f, KNEE["r"]])
+        np.testing.assert_allclose(shank, turned, atol=1e-12)
+        assert np.linalg.norm(shank) == pytest.approx(0.42, abs=1e-12)
+
+
+def test_clamp_counts_the_frames_of_either_leg():
+    """The left thigh across on frames 0-2 and the right on frames 5-7: all six frames needed a
+    clamp, the three between none (the right leg's frames do not replace the left's)."""
+    right = _right_thigh_swing([1.0, 0.0, 0.0])
+    standing, across = right[0], right[-1]
+    mirrored = across.copy()  # the same pose with the legs' roles swapped: X negated, sides swapped
+    mirrored[:, 0] *= -1.0
+    mirrored[1:6], mirrored[6:11] = mirrored[6:11].copy(), mirrored[1:6].copy()
+    pos = np.stack([mirrored] * 3 + [standing] * 2 + [across] * 3)
+    r = HipClampCorrector().correct(LowerBody(pos, np.ones(11, dtype=bool), 1 / 30))
+    assert r.needed.tolist() == [True] * 3 + [False] * 2 + [True] * 3
+
+
+def test_none_checks_the_pose_and_gives_a_copy():
+    pose = _lower("side_spread").positions_m[0]
+    out = NoCorrection().step(pose)
+    out.positions_m[0, 0] += 1.0
+    assert pose[0, 0] != out.positions_m[0, 0]  # the input is left as it was
+    with pytest.raises(ValueError):
+        NoCorrection().step(np.zeros((1, 11, 3)))
