@@ -230,3 +230,25 @@ def test_reach_excess_is_distance_beyond_R(profile):
         inward = 0.5 * (reach.R_m[s][0] + reach.R_m[s][-1])
         np.testing.assert_allclose(reach_excess_batch(pos, knee, hip, lateral, reach, s), [0.0, 0.05 - inward],
                                    atol=1e-12, err_msg=s)
+
+
+def test_reach_table_straight_behind_the_hip_is_its_last_value(profile):
+    """θ = −π/2 is the end of the swept arc (x = π exactly): the table's last value, not an
+    IndexError one past it."""
+    from kitsuke.correction.region import ReachTable
+
+    for lv in ("knee", "ankle"):
+        reach = profile.level(lv).reach
+        for sd in "lr":
+            t = ReachTable(reach, sd)
+            assert t(-math.pi / 2) == pytest.approx(float(reach.R(sd, -math.pi / 2)), abs=1e-12)
+            assert t(-math.pi / 2) == pytest.approx(t.values[-1], abs=1e-12)
+
+
+@pytest.mark.parametrize("ang", [0.0, 0.7, 2.0, 4.5])
+def test_a_point_just_inside_is_its_own_nearest_point(ang):
+    """A point at 0.995 of the way to the boundary is inside: returned as it is, at distance 0."""
+    e = Ellipse(0.5, -0.2, math.cos(0.3), math.sin(0.3), 0.3, 0.1)
+    u, v = 0.995 * e.a * math.cos(ang), 0.995 * e.b * math.sin(ang)
+    x, z = e.cx + u * e.ux - v * e.uz, e.cz + u * e.uz + v * e.ux
+    assert nearest_point(e, x, z) == (x, z, 0.0)
