@@ -409,3 +409,16 @@ def test_a_document_whose_line_ends_do_not_match_its_lines_is_written_whole(read
     text = bvh_text(short)
     assert text.count("\n") == len(doc.hierarchy_lines) + 3 + len(doc.frame_lines) and text.endswith("\n")
     assert text.splitlines()[-1] == doc.frame_lines[-1]
+
+
+def test_a_run_ending_on_the_second_last_frame_turns_where_the_source_turns():
+    """A rewritten run of frames 1-4 of six, written 176 to 196°, where the source turns from 175
+    to -175° at frame 2 and reads -160° at frame 5: the run takes the turn at frame 2, as the
+    source does, not at its end (frame 4 to 5 would step 356°)."""
+    from kitsuke.sink.bvh import _turn_where_the_source_turns
+
+    source = np.zeros((6, 3))
+    source[:, 0] = [170.0, 175.0, -175.0, -170.0, -165.0, -160.0]
+    written = {f: np.array([v, 0.0, 0.0]) for f, v in zip(range(1, 5), (176.0, 186.0, 191.0, 196.0))}
+    _turn_where_the_source_turns(written, source)
+    assert [written[f][0] for f in range(1, 5)] == [176.0, -174.0, -169.0, -164.0]

@@ -38,6 +38,7 @@ def test_report_json_names_version_input_profile_and_every_method(profile):
     assert set(first) == {f.name for f in dataclasses.fields(Report)}
     assert first["max_outside_m"] == 0.012346 and first["frames"] == 90  # floats to 6 places (µm)
     assert doc["methods"][1]["violation_frames"] == 3
+    assert report_json("in/clip.bvh", profile, reports, tol_m=0.02)["violation_tolerance_m"] == 0.02  # as given
 
 
 def test_extra_fields_are_added_and_a_provisional_profile_is_flagged():
