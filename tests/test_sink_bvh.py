@@ -319,9 +319,7 @@ def _rig(tmp_path, prop_channels="CHANNELS 3 Zrotation Xrotation Yrotation", foo
     lines += ["  }", "  JOINT Prop", "  {", "    OFFSET 30 0 0", f"    {prop_channels}",
               "    End Site", "    {", "      OFFSET 0 10 0", "    }", "  }", "}"]
     n_prop = int(prop_channels.split()[1])
-    row = ["0", "90", "0", "0", "0", "0"] + ["0"] * (3 * 4 + 2 * foot_channels) + ["0"] * n_prop
-    if n_prop == 6:
-        row[-6:] = ["0", "0", "0", "0", "0", "0"]
+    row = ["0", "90", "0", "0", "0", "0"] + ["0"] * (3 * 4 + 2 * foot_channels) + ["0"] * n_prop  # the Hips 90 cm up
     lines += ["MOTION", f"Frames: {frames}", "Frame Time: 0.033333"] + [" ".join(row)] * frames
     path = tmp_path / f"rig_{n_prop}_{foot_channels}.bvh"
     path.write_text("\n".join(lines) + "\n")
