@@ -70,6 +70,11 @@ def _komon_text() -> str:
          "[measures] ushiro_haba: not a field of a garment (did you mean ushiro_haba_cm?)"),
         ("stretch_limit = 0.03", "stretch_limit = 0.03\nzzz = 1", "[fabric] zzz: not a field of a garment (the fields are"),
         ("[look]", "[lining]\ncolour = 1\n[look]", "[lining]: not a section of a garment (garment, measures, fabric, look)"),
+        ("bending = 0.5", "bending = true", "[fabric] bending: must be a number, got True"),  # TOML's true is no 1.0
+        ("mass_g_m2 = 250", "mass_g_m2 = 20", "[fabric] mass_g_m2: 20 is outside 30..1000"),
+        ('name = "komon"', 'name = ".hidden"', "[garment] name: must be a name without"),
+        ('name = "komon"', 'name = "   "', "[garment] name: must be a name without"),
+        ('obi_pattern = "ichimatsu"', 'obi_pattern = "paisley"', "[look] obi_pattern: one of"),
     ],
 )
 def test_bad_fields_get_one_message_each(old, new, expect):
@@ -78,6 +83,40 @@ def test_bad_fields_get_one_message_each(old, new, expect):
         garment_from_toml(text, "bad.toml")
     assert str(exc.value).startswith("bad.toml: ")
     assert expect in str(exc.value)
+
+
+def test_a_sleeve_as_wide_as_the_reach_less_10_cm_leaves_no_shoulder():
+    """裄 is centre back to wrist: a 45 cm sleeve on a 54 cm yuki leaves 9 cm of shoulder, under the 10."""
+    text = _komon_text().replace("sode_haba_cm = 33", "sode_haba_cm = 45", 1).replace("yuki_cm = 65", "yuki_cm = 54", 1)
+    with pytest.raises(KitsukeInputError, match=r"\[measures\] sode_haba_cm: 45 leaves no shoulder inside yuki_cm 54"):
+        garment_from_toml(text, "bad.toml")
+    garment_from_toml(text.replace("yuki_cm = 54", "yuki_cm = 56", 1), "ok.toml")  # 11 cm: taken
+
+
+@pytest.mark.parametrize("old, new", [("obi_height_cm = 8", "obi_height_cm = 0"), ("mitake_cm = 160", "mitake_cm = 190"),
+                                      ("mass_g_m2 = 250", "mass_g_m2 = 30")])
+def test_a_measure_at_the_end_of_its_range_is_taken(old, new):
+    """The ranges include their ends (an obi's lower edge at the hip joints, 0 cm, is allowed)."""
+    from kitsuke.cloth.garment import _FABRIC, _MEASURES_CM
+
+    key, value = new.split(" = ")
+    assert float(value) in ({**_MEASURES_CM, **_FABRIC}[key])  # one of the two ends
+    text = _komon_text().replace(old, new, 1)
+    assert text != _komon_text()
+    garment_from_toml(text, "edge.toml")
+
+
+def test_kind_defaults_to_the_name_and_the_cut_follows_kind_and_measures():
+    """Without a kind line a garment's kind is its name; two garments share a cut (and so their
+    profiles) only with the same kind and measurements, to the micrometre."""
+    komon = garment_from_toml(_komon_text(), "k.toml")
+    unnamed = garment_from_toml(_komon_text().replace('kind = "komon"\n', "", 1).replace('name = "komon"', 'name = "x"', 1),
+                                "x.toml")
+    assert unnamed.kind == "x" and unnamed.cut != komon.cut
+    renamed = garment_from_toml(_komon_text().replace('name = "komon"', 'name = "mine"', 1), "m.toml")
+    assert renamed.cut == komon.cut  # the name is not the cut
+    longer = garment_from_toml(_komon_text().replace("mitake_cm = 160", "mitake_cm = 160.5", 1), "l.toml")
+    assert longer.cut != komon.cut
 
 
 def test_missing_garment_file_names_the_presets(tmp_path):
@@ -93,6 +132,7 @@ def test_tailored_scales_every_measure_and_keeps_the_fabric():
     assert big.mitake_m == pytest.approx(1.2 * komon.mitake_m)
     assert big.hem_width_m == pytest.approx(1.2 * komon.hem_width_m)
     assert big.yuki_m == pytest.approx(1.2 * komon.yuki_m) and big.obi_width_m == pytest.approx(1.2 * komon.obi_width_m)
+    assert big.obi_height_m == pytest.approx(1.2 * komon.obi_height_m) and komon.obi_height_m > 0
     assert (big.mass_kg_m2, big.stretch_limit, big.friction, big.pattern) == (
         komon.mass_kg_m2, komon.stretch_limit, komon.friction, komon.pattern)
     assert "tailored x1.20" in big.name
