@@ -38,3 +38,9 @@ def test_slice_of_a_cylinder_grid():
     assert pts.shape == (32, 2)
     np.testing.assert_allclose(np.hypot(pts[:, 0], pts[:, 1]), 0.2)
     assert slice_points(grid, -0.1).shape == (0, 2)
+
+
+@pytest.mark.parametrize("n", [0, 1, 2])
+def test_fewer_than_three_points_are_no_cross_section(n):
+    with pytest.raises(ValueError, match="at least 3 points"):
+        fit_ellipse(np.zeros((n, 2)))

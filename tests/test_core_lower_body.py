@@ -156,3 +156,19 @@ def test_walk_heading_agrees_with_direction_of_travel(read_clip, stem):
     cos = np.sum(v * f, axis=1) / (np.linalg.norm(v, axis=1) * np.linalg.norm(f, axis=1))
     assert cos.mean() > 0.9
     assert np.percentile(cos, 5) > 0.8
+
+
+@pytest.mark.parametrize("shape", [(4, 10, 3), (4, 11, 2), (11, 3)])
+def test_positions_of_another_shape_are_refused(shape):
+    from kitsuke.core.lower_body import LowerBody
+
+    with pytest.raises(ValueError, match="positions_m must be"):
+        LowerBody(np.zeros(shape), np.ones(11, dtype=bool), 0.1)
+
+
+@pytest.mark.parametrize("dt", [0.0, -0.1, math.inf, math.nan])
+def test_a_frame_time_must_be_a_positive_number_of_seconds(dt):
+    from kitsuke.core.lower_body import LowerBody
+
+    with pytest.raises(ValueError, match="frame_time_s must be a positive number"):
+        LowerBody(np.zeros((2, 11, 3)), np.ones(11, dtype=bool), dt)

@@ -33,3 +33,15 @@ def test_a_rate_read_from_six_digits_means_a_whole_or_an_ntsc_rate():
     assert rate_meant(1 / 0.008333) == 120 and rate_meant(1 / (4 * 0.008333)) == 30
     assert rate_meant(29.97) == Fraction(30000, 1001) and rate_meant(23.976) == Fraction(24000, 1001)
     assert rate_meant(12.5) == Fraction(25, 2) and rate_meant(13.24) == Fraction(331, 25)
+
+
+def test_a_rate_of_two_decimals_is_the_ntsc_rate_it_stands_for_and_another_stays_as_read():
+    """ffmpeg's 23.98 is 24000/1001 within its 0.005; 12.345, near no whole or NTSC rate, is
+    itself (2469/200), not rounded to a denominator of 100."""
+    from fractions import Fraction
+
+    from kitsuke.core.timing import rate_meant
+
+    assert rate_meant(23.98, 0.005) == Fraction(24000, 1001)
+    assert rate_meant(23.98) == Fraction(23.98).limit_denominator(1001)  # six digits' tolerance: not NTSC
+    assert rate_meant(12.345) == Fraction(2469, 200)

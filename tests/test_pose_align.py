@@ -85,3 +85,24 @@ def test_rig_from_a_standing_person_seen_by_a_tilted_camera():
     # a photo of someone moving: no tilt taken from the legs
     level = CameraRig.calibrate(K, np.array(frames_j), np.array(frames_s), standing=False)
     assert level.level.magnitude() == 0.0
+
+
+def test_one_usable_point_is_too_few_and_weights_are_squared_residuals():
+    """Two points with weight 0 and one NaN leave one: refused. With weights 0.3 and 1 the
+    solution is least squares with each point's two residuals times sqrt(weight)."""
+    rng = np.random.default_rng(3)
+    p = _body(rng, 4)
+    t_true = np.array([0.2, 0.1, 2.5])
+    q = p + t_true
+    uv = np.stack([K.fx_px * q[:, 0] / q[:, 2] + K.cx_px, K.fy_px * q[:, 1] / q[:, 2] + K.cy_px], 1)
+    with pytest.raises(ValueError, match="at least two visible landmarks"):
+        solve_translation_m(p, uv, K, np.array([0.0, 0.0, 1.0, np.nan]))
+    uv[0] += [40.0, -25.0]  # one point off: the weights decide how far it pulls
+    w = np.array([0.3, 1.0, 1.0, 1.0])
+    du, dv = uv[:, 0] - K.cx_px, uv[:, 1] - K.cy_px
+    a = np.zeros((8, 3))
+    a[:4, 0], a[:4, 2], a[4:, 1], a[4:, 2] = K.fx_px, -du, K.fy_px, -dv
+    b = np.concatenate([du * p[:, 2] - K.fx_px * p[:, 0], dv * p[:, 2] - K.fy_px * p[:, 1]])
+    s = np.sqrt(np.concatenate([w, w]))
+    expect, *_ = np.linalg.lstsq(a * s[:, None], b * s, rcond=None)
+    np.testing.assert_allclose(solve_translation_m(p, uv, K, w), expect, atol=1e-12)

@@ -231,3 +231,14 @@ def test_a_joint_held_in_mid_motion_is_released_at_rest():
     speed = alpha(DEFAULT.d_cutoff_hz) * 0.1 / dt  # the derivative, low-passed from rest
     step = alpha(DEFAULT.min_cutoff_hz + DEFAULT.beta_per_m * speed) * 0.1
     np.testing.assert_allclose(released, held + [step, 0.0, 0.0], rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("args", [(0.1, 1.0, 0.0), (0.1, -1.0), (0.0, 1.0)])
+def test_one_euro_parameters_must_be_positive(args):
+    with pytest.raises(ValueError, match="OneEuroParams needs"):
+        OneEuroParams(*args)
+
+
+def test_a_negative_hold_is_refused():
+    with pytest.raises(ValueError, match="hold_s must be >= 0"):
+        LandmarkSmoother(hold_s=-1.0)

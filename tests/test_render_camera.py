@@ -85,3 +85,10 @@ def test_from_fov_and_bad_arguments():
     for fov in (0.0, np.pi, -0.1):
         with pytest.raises(ValueError, match="fov_y_rad"):
             Intrinsics.from_fov(640, 480, fov)
+
+
+def test_a_point_on_the_camera_plane_projects_to_nothing():
+    """z = 0 in the camera's frame is no pixel (a division by zero gave ±inf), as behind it."""
+    cam = Camera(K)
+    uv = cam.project(np.array([[0.3, 0.1, 0.0], [0.3, 0.1, -1.0], [0.3, 0.1, 1.0]]))
+    assert np.isnan(uv[:2]).all() and np.isfinite(uv[2]).all()
