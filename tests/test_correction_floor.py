@@ -88,3 +88,22 @@ def test_floor_fix_lifts_then_turns():
     out = fix.apply(cor)
     np.testing.assert_allclose(out[30:35, PELVIS, 1], raw[30:35, PELVIS, 1], atol=1e-9)
     assert (out[:, TOE["r"], 1] >= raw[0, TOE["r"], 1] - 1e-9).all()
+
+
+def test_a_knee_far_under_the_floor_turns_its_shank_straight_up():
+    """The knee 40 cm under the floor, more than a shank below where the ankle should be: the
+    ankle goes as high as the shank reaches, straight above the knee (no acos of more than 1)."""
+    p = standing_pose(0.02)
+    out, changed = keep_feet_above_floor(p)
+    assert changed
+    for s in "lr":
+        shank = np.linalg.norm(p[ANKLE[s]] - p[KNEE[s]])
+        assert out[ANKLE[s], 1] == pytest.approx(p[KNEE[s], 1] + shank, abs=1e-9)
+
+
+def test_a_one_frame_clip_is_lifted_by_its_need():
+    """One frame has no step to bound the lift's rate by: the lift is the need itself."""
+    raw = np.repeat(standing_pose(0.92)[None], 1, axis=0)
+    cor = raw.copy()
+    cor[:, ANKLE["l"], 1] -= 0.05
+    np.testing.assert_allclose(floor_lift_m(raw, cor, 1 / 30), [0.05], atol=1e-12)
