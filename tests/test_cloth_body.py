@@ -139,3 +139,28 @@ def test_legs_of_no_persons_size_are_refused_naming_the_units(scale):
     with pytest.raises(KitsukeInputError, match=r"pose: legs .* m long, not a person's 0.3-1.5 m .*--units"):
         CollisionBody.for_pose(pose, "M")
     assert CollisionBody.for_pose(pose, "M", scale_to_pose=False).measures == body_measures("M")
+
+
+def test_the_torso_and_pelvis_follow_the_pelvis_up_and_a_frame_given_is_the_same():
+    """With the pelvis's own up tilted 20° forward (a source that knows it) the torso starts
+    10 cm along that up, not along the trunk, and the pelvis capsule sits 2 cm under the centre
+    along it; the waist frame built beforehand (the cloth's step) gives the same ends."""
+    from kitsuke.core.body_pose import waist_frames
+
+    kp = _standing()
+    body = CollisionBody.from_measures(body_measures("M"))
+    up = np.array([0.0, math.cos(math.radians(20.0)), math.sin(math.radians(20.0))])
+    ends = body.endpoints_m(kp, up)
+    pelvis = kp[KP["pelvis"]]
+    np.testing.assert_allclose(ends[CAPSULE["torso"], 0], pelvis + 0.10 * up, atol=1e-12)
+    np.testing.assert_allclose(ends[CAPSULE["pelvis"]].mean(axis=0), pelvis - 0.02 * up, atol=1e-12)
+    assert np.abs(ends[CAPSULE["torso"], 0] - body.endpoints_m(kp)[CAPSULE["torso"], 0]).max() > 0.03
+    np.testing.assert_array_equal(body.endpoints_m(kp, up, waist=waist_frames(kp, up)), ends)
+    np.testing.assert_array_equal(body.endpoints_m(kp, up, waist=waist_frames(kp)), body.endpoints_m(kp))  # it decides
+
+
+def test_the_leg_capsules_are_the_thighs_and_shanks():
+    """The capsules whose surface the legs-outside measure samples: both thighs and both shanks."""
+    from kitsuke.cloth.body import LEG_CAPSULES
+
+    assert [CAPSULES[i][0] for i in LEG_CAPSULES] == ["thigh_l", "thigh_r", "shank_l", "shank_r"]
