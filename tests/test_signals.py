@@ -64,3 +64,31 @@ def test_a_signal_while_another_threads_block_ends_is_not_lost():
     finally:
         t.join(5)
         signals._HELD.depth, signals._HELD.pending = 0, None
+
+
+def test_a_single_held_block_defers_sigint_and_a_later_clean_block_ends_normally():
+    """Ctrl-C inside one held block is raised as it ends, not before; the next block, with no
+    signal, ends as usual (the pending signal was cleared)."""
+    done = []
+    with exceptions_on_signals():
+        with pytest.raises(KeyboardInterrupt):
+            with held():
+                signal.raise_signal(signal.SIGINT)
+                done.append("body")
+        with held():
+            done.append("clean")
+    assert done == ["body", "clean"]
+
+
+def test_a_handler_set_before_comes_back_as_it_was():
+    """Not SIG_DFL whatever was there: a caller's own handler is put back."""
+    def mine(signum, frame):
+        return None
+
+    old = signal.signal(signal.SIGTERM, mine)
+    try:
+        with exceptions_on_signals():
+            assert signal.getsignal(signal.SIGTERM) is not mine
+        assert signal.getsignal(signal.SIGTERM) is mine
+    finally:
+        signal.signal(signal.SIGTERM, old)
