@@ -208,3 +208,57 @@ def test_the_plans_viterbi_is_the_cheapest_path_over_every_pair_of_angles():
             for t in range(t_count - 1, 0, -1):
                 path.append(int(back[t, path[-1]]))
             assert pairs.path_cost(path[::-1]) == pytest.approx(got[end], rel=1e-9, abs=1e-12)
+
+
+def _toe_at(raw, frames, angle_rad, drop_m=-0.05, side="r"):
+    """``raw`` with ``side``'s toe turned out by ``angle_rad`` (from forward +Z toward lateral +X)
+    on ``frames``, 0.9 of the foot's length across the floor and ``drop_m`` down."""
+    length = np.linalg.norm(raw[0, TOE[side]] - raw[0, ANKLE[side]])
+    out = raw.copy()
+    out[frames, TOE[side]] = raw[frames, ANKLE[side]] + [np.sin(angle_rad) * length * 0.9, drop_m,
+                                                         np.cos(angle_rad) * length * 0.9]
+    return out
+
+
+def test_foot_headings_average_round_the_circle_and_skip_a_foot_seen_end_on():
+    """Turned out +170° on half the frames and -170° on the others, the foot points backwards
+    (a circular mean; the two angles' arithmetic mean, 0°, is forwards). A toe straight under
+    its ankle on other frames (its floor direction noise) does not move a 30° turn-out."""
+    raw = standing_clip(40)
+    back = _toe_at(_toe_at(raw, slice(0, 20), np.radians(170.0)), slice(20, 40), np.radians(-170.0))
+    np.testing.assert_allclose(foot_headings(back, PRESENT)[:, 1], np.tile([0.0, 0.0, -1.0], (40, 1)), atol=1e-12)
+    rng = np.random.default_rng(5)
+    out = _toe_at(raw, slice(0, 20), np.radians(30.0))
+    length = np.linalg.norm(raw[0, TOE["r"]] - raw[0, ANKLE["r"]])
+    for f in range(20, 40):  # nearly straight down, a little to any side: under the flat-foot share
+        a = rng.uniform(0.0, 2.0 * np.pi)
+        out[f, TOE["r"]] = raw[f, ANKLE["r"]] + length * np.array([0.1 * np.sin(a), -0.99, 0.1 * np.cos(a)])
+    np.testing.assert_allclose(foot_headings(out, PRESENT)[:, 1],
+                               np.tile([np.sin(np.radians(30.0)), 0.0, np.cos(np.radians(30.0))], (40, 1)), atol=1e-12)
+
+
+def test_a_foot_without_a_toe_in_the_source_heads_forward():
+    """A source with no right toe: whatever its slot holds, the right foot heads forward; the
+    left, with its toe, follows its own turn-out."""
+    raw = _toe_at(_toe_at(standing_clip(10), slice(None), np.radians(-60.0)), slice(None), np.radians(40.0), side="l")
+    present = PRESENT.copy()
+    present[TOE["r"]] = False
+    heading = foot_headings(raw, present)
+    np.testing.assert_allclose(heading[:, 1], np.tile([0.0, 0.0, 1.0], (10, 1)), atol=1e-12)
+    np.testing.assert_allclose(heading[:, 0], np.tile([np.sin(np.radians(40.0)), 0.0, np.cos(np.radians(40.0))],
+                                                      (10, 1)), atol=1e-12)
+
+
+def test_turn_feet_turns_heel_and_toe_about_the_ankle_on_the_frames_turned():
+    from scipy.spatial.transform import Rotation
+
+    pos = standing_clip(3)
+    rv = np.zeros((3, 2, 3))
+    rv[1, 0] = [0.3, 0.1, 0.0]
+    out = turn_feet(pos, rv)
+    r = Rotation.from_rotvec(rv[1, 0])
+    for slot in (HEEL["l"], TOE["l"]):
+        np.testing.assert_allclose(out[1, slot], pos[1, ANKLE["l"]] + r.apply(pos[1, slot] - pos[1, ANKLE["l"]]),
+                                   atol=1e-12)
+    np.testing.assert_array_equal(np.delete(out, 1, axis=0), np.delete(pos, 1, axis=0))
+    np.testing.assert_array_equal(out[1, [ANKLE["l"], HEEL["r"], TOE["r"]]], pos[1, [ANKLE["l"], HEEL["r"], TOE["r"]]])
