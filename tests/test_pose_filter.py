@@ -242,3 +242,21 @@ def test_one_euro_parameters_must_be_positive(args):
 def test_a_negative_hold_is_refused():
     with pytest.raises(ValueError, match="hold_s must be >= 0"):
         LandmarkSmoother(hold_s=-1.0)
+
+
+def test_visibility_at_the_threshold_is_trusted():
+    """visibility_min is the least trusted visibility: at 0.5 the joint is followed, just under it held."""
+    for vis, followed in ((0.5, True), (0.4999, False)):
+        f = LandmarkSmoother()
+        f(np.zeros((1, 3)), 0.0, np.ones(1))
+        out = f(np.full((1, 3), 0.1), 1 / 30, np.array([vis]))
+        assert (out[0, 0] > 0.0) == followed, vis
+
+
+def test_a_joint_never_seen_is_not_held_at_its_first_untrusted_value():
+    """A joint untrusted from the first frame has nothing to be held at: the next frame follows
+    its measurement (filtered), as after a hold has run out."""
+    f = LandmarkSmoother()
+    f(np.zeros((1, 3)), 0.0, np.zeros(1))
+    out = f(np.full((1, 3), 0.1), 1 / 30, np.zeros(1))
+    assert 0.0 < out[0, 0] < 0.1
