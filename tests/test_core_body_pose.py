@@ -154,3 +154,41 @@ def test_cmus_neck_is_neck1_not_the_neck_joint_on_its_chest(read_clip):
         kp = pose.keypoints_m
         above = kp[:, KP["neck"], 1] - 0.5 * (kp[:, KP["shoulder_l"], 1] + kp[:, KP["shoulder_r"], 1])
         assert 0.02 < float(np.median(above)) < 0.08, (stem, float(np.median(above)))
+
+
+def test_first_keeps_the_first_frames():
+    kp = np.arange(5 * len(KP) * 3, dtype=float).reshape(5, len(KP), 3)
+    up = np.tile([0.0, 1.0, 0.0], (5, 1)) + np.arange(5)[:, None] * 1e-3
+    pose = BodyPose(kp, np.ones(len(KP), bool), 1 / 30, up)
+    np.testing.assert_array_equal(pose.first(3).keypoints_m, kp[:3])
+    np.testing.assert_array_equal(pose.first(3).pelvis_up, up[:3])
+    assert pose.first(None) is pose
+
+
+@pytest.mark.parametrize("feet_y, floor", [(-0.4, -0.4), (0.1, 0.0), (-0.25, 0.0), (0.3, 0.3)])
+def test_the_framed_floor_is_zero_unless_the_feet_stand_far_off_it(feet_y, floor):
+    """The lowest toe or ankle's median height: within FLOOR_OFF_M (0.25 m) either side of 0 the
+    picture's floor is 0, further off it is where the feet stand."""
+    from kitsuke.core.body_pose import feet_height_m, floor_framed_m
+
+    kp = np.zeros((3, len(KP), 3))
+    kp[:, :, 1] = 1.0
+    for j in ("toe_l", "toe_r", "ankle_l", "ankle_r"):
+        kp[:, KP[j], 1] = feet_y + 0.05
+    kp[:, KP["toe_r"], 1] = feet_y  # the lowest
+    kp[1, KP["toe_r"], 1] = feet_y - 1.0  # one frame's glitch: the median leaves it
+    assert feet_height_m(kp) == pytest.approx(feet_y)
+    assert floor_framed_m(kp) == pytest.approx(floor)
+
+
+def test_a_clip_never_upright_still_gets_a_pelvis_up(read_clip):
+    """Every frame bowed past UPRIGHT_DEG: the pelvis's up is taken over all of them, not NaN."""
+    from kitsuke.core.body_pose import pelvis_up_from_motion
+    from kitsuke.core.lower_body import lower_body_from_motion
+
+    clip = read_clip("bandai_bow_normal_001")
+    kp = body_pose_from_motion(clip.motion, lower_body_from_motion(clip.motion, clip.mapping)).keypoints_m.copy()
+    kp[:, KP["neck"]] = kp[:, KP["pelvis"]] + [0.0, 0.1, 0.5]  # the trunk 79° off vertical throughout
+    up = pelvis_up_from_motion(clip.motion, clip.mapping, kp)
+    assert np.isfinite(up).all()
+    np.testing.assert_allclose(np.linalg.norm(up, axis=1), 1.0, atol=1e-12)
