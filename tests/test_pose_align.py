@@ -62,28 +62,37 @@ def test_world_and_render_camera_agree():
     assert lower[0, 1] < lower[1, 1]
 
 
-def test_rig_from_a_standing_person_seen_by_a_tilted_camera():
-    """Camera 1.1 m high pitched 12° down at someone standing 2.5 m away: tilt and height back."""
-    truth = CameraRig(K, Rotation.from_euler("x", -12.0, degrees=True), 1.1)
+def _standing_frames(truth: CameraRig, toe_rise_m: float = 0.01, glitch_m: float = 0.0):
+    """Ten frames of someone standing 2.5 m in front of ``truth``'s camera: (10, 2, 3) ankles'
+    midpoint and neck, (10, 4, 3) heels then toes, camera frame; the toes ``toe_rise_m`` above
+    the heels; frame 0's soles ``glitch_m`` under the floor (a bad landmark)."""
     to_cam = truth.camera()
     rng = np.random.default_rng(4)
     frames_j, frames_s = [], []
-    for _ in range(10):
-        sway = rng.normal(0.0, 0.01, 3)
-        ankles = np.array([0.0, 0.08, -2.5]) + sway * [1, 0, 1]
-        neck = np.array([0.0, 1.45, -2.5]) + sway * [1, 0, 1]
+    for f in range(10):
+        sway = rng.normal(0.0, 0.01, 3) * [1, 0, 1]
+        ankles, neck = np.array([0.0, 0.08, -2.5]) + sway, np.array([0.0, 1.45, -2.5]) + sway
         soles = np.array([[0.1, SOLE_ABOVE_FLOOR_M, -2.45], [-0.1, SOLE_ABOVE_FLOOR_M, -2.45],
-                          [0.1, SOLE_ABOVE_FLOOR_M + 0.01, -2.3], [-0.1, SOLE_ABOVE_FLOOR_M + 0.01, -2.3]])
+                          [0.1, SOLE_ABOVE_FLOOR_M + toe_rise_m, -2.3], [-0.1, SOLE_ABOVE_FLOOR_M + toe_rise_m, -2.3]])
+        if f == 0:
+            soles[:, 1] -= glitch_m
         frames_j.append(to_cam.to_camera(np.stack([ankles, neck])))
         frames_s.append(to_cam.to_camera(soles))
-    rig = CameraRig.calibrate(K, np.array(frames_j), np.array(frames_s))
+    return np.array(frames_j), np.array(frames_s)
+
+
+def test_rig_from_a_standing_person_seen_by_a_tilted_camera():
+    """Camera 1.1 m high pitched 12° down at someone standing 2.5 m away: tilt and height back."""
+    truth = CameraRig(K, Rotation.from_euler("x", -12.0, degrees=True), 1.1)
+    frames_j, frames_s = _standing_frames(truth)
+    rig = CameraRig.calibrate(K, frames_j, frames_s)
     up = rig.to_world(frames_j[0])  # ankles' midpoint and neck: vertical again
     tilt_deg = np.degrees(np.arccos((up[1] - up[0])[1] / np.linalg.norm(up[1] - up[0])))
     assert tilt_deg < 0.5
     assert abs(rig.height_m - 1.1) < 0.01
     np.testing.assert_allclose(rig.to_world(frames_s[0])[:2, 1], SOLE_ABOVE_FLOOR_M, atol=0.01)
     # a photo of someone moving: no tilt taken from the legs
-    level = CameraRig.calibrate(K, np.array(frames_j), np.array(frames_s), standing=False)
+    level = CameraRig.calibrate(K, frames_j, frames_s, standing=False)
     assert level.level.magnitude() == 0.0
 
 
@@ -106,3 +115,36 @@ def test_one_usable_point_is_too_few_and_weights_are_squared_residuals():
     s = np.sqrt(np.concatenate([w, w]))
     expect, *_ = np.linalg.lstsq(a * s[:, None], b * s, rcond=None)
     np.testing.assert_allclose(solve_translation_m(p, uv, K, w), expect, atol=1e-12)
+
+
+def test_a_rolled_and_pitched_camera_is_levelled_and_a_steeper_one_is_not():
+    """Rolled 8° and pitched 12° down (rotations that do not commute): the person stands upright
+    again in the world. Tilted 45°, past MAX_TILT_RAD, the legs are not taken for vertical."""
+    truth = CameraRig(K, Rotation.from_euler("xz", [-12.0, 8.0], degrees=True), 1.1)
+    j, s = _standing_frames(truth)
+    rig = CameraRig.calibrate(K, j, s)
+    up = rig.to_world(j[0])
+    assert np.degrees(np.arccos((up[1] - up[0])[1] / np.linalg.norm(up[1] - up[0]))) < 0.5
+    assert abs(rig.height_m - 1.1) < 0.01
+    steep = CameraRig(K, Rotation.from_euler("x", -45.0, degrees=True), 1.1)
+    assert CameraRig.calibrate(K, *_standing_frames(steep)).level.magnitude() == 0.0
+
+
+def test_the_floor_is_under_the_lowest_sole_and_one_bad_frame_does_not_move_it():
+    """Toes 5 cm above the heels: the heels stand on the floor. One frame's soles 30 cm under it
+    (a bad landmark) leave the median height."""
+    truth = CameraRig(K, Rotation.from_euler("x", -12.0, degrees=True), 1.1)
+    rig = CameraRig.calibrate(K, *_standing_frames(truth, toe_rise_m=0.05, glitch_m=0.3))
+    assert abs(rig.height_m - 1.1) < 0.005
+
+
+def test_a_fit_with_landmarks_behind_the_camera_is_refused():
+    """The points project exactly, but one of them lies behind the camera at the solution."""
+    rng = np.random.default_rng(6)
+    p = _body(rng)
+    p[0, 2] -= 2.6  # 10 cm behind the camera once placed 2.5 m away
+    t_true = np.array([0.1, 0.0, 2.5])
+    q = p + t_true
+    uv = np.stack([K.fx_px * q[:, 0] / q[:, 2] + K.cx_px, K.fy_px * q[:, 1] / q[:, 2] + K.cy_px], 1)
+    with pytest.raises(ValueError, match="behind the camera"):
+        solve_translation_m(p, uv, K)
