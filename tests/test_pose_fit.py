@@ -96,3 +96,25 @@ def test_lower_body_and_keypoints_views(real_landmarks):
     kp2 = body_keypoints(joints, moved)
     np.testing.assert_array_equal(kp2[KP["knee_r"]], moved[KNEE["r"]])
     np.testing.assert_array_equal(kp2[KP["shoulder_l"]], kp[KP["shoulder_l"]])
+    moved[PELVIS] += 0.05  # the corrected pelvis and toes are the keypoints' too, not the skeleton's
+    moved[TOE["l"]] += [0.0, 0.02, 0.03]
+    kp3 = body_keypoints(joints, moved)
+    np.testing.assert_array_equal(kp3[KP["pelvis"]], moved[PELVIS])
+    np.testing.assert_array_equal(kp3[KP["toe_l"]], moved[TOE["l"]])
+
+
+def test_a_bone_whose_landmarks_coincide_points_straight_down(real_landmarks):
+    """Knee and ankle landmarks at one point: the shank hangs its calibrated length along +y
+    (down in MediaPipe's camera frame)."""
+    fit = SkeletonFit.calibrate(real_landmarks[None])
+    lm = real_landmarks.copy()
+    lm[LM["ankle_r"]] = lm[LM["knee_r"]]
+    joints = fit.follow(lm)
+    shank = fit.lengths_m[BONES.index(("knee_r", "ankle_r"))]
+    np.testing.assert_allclose(joints[J["ankle_r"]] - joints[J["knee_r"]], [0.0, shank, 0.0], atol=1e-12)
+
+
+@pytest.mark.parametrize("shape", [(2, 32, 3), (33, 3), (2, 33, 2)])
+def test_calibration_refuses_landmarks_of_another_shape(shape):
+    with pytest.raises(ValueError, match=r"landmarks_m must be \(F>0, 33, 3\)"):
+        SkeletonFit.calibrate(np.zeros(shape))
