@@ -70,3 +70,23 @@ def test_the_floor_is_the_same_for_a_frame_time_written_to_six_digits(written_s,
     rng = np.random.default_rng(3)
     h = 0.1 + 0.02 * rng.random(8 * fps)
     np.testing.assert_array_equal(stood_floor_m(h, written_s), stood_floor_m(h, 1 / fps))
+
+
+def test_at_30_fps_a_dip_of_three_frames_is_stood_on_and_one_of_two_is_not():
+    """FLOOR_HOLD_S (0.1 s) at 30 fps is three frames: a four-frame dip was stood on, a
+    two-frame one was not."""
+    for frames, stood in ((4, True), (2, False)):
+        h = np.full(90, 0.12)
+        h[40:40 + frames] = 0.02
+        floor = stood_floor_m(h, 1 / 30)
+        assert (floor[40 + frames + 5] == pytest.approx(0.02)) == stood, frames
+
+
+def test_at_29_97_fps_the_window_reaches_thirty_frames_either_side():
+    """FLOOR_WINDOW_S (1 s) at 29.97 fps is 29.97 frames: rounded up, a held dip lowers the floor
+    30 frames before and after it, not 31."""
+    h = np.full(200, 0.12)
+    h[100:110] = 0.09
+    floor = stood_floor_m(h, 1 / 29.97)
+    assert floor[70] == pytest.approx(0.09) and floor[69] == pytest.approx(0.12)
+    assert floor[139] == pytest.approx(0.09) and floor[140] == pytest.approx(0.12)
