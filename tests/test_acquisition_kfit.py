@@ -44,3 +44,22 @@ def test_slice_of_a_cylinder_grid():
 def test_fewer_than_three_points_are_no_cross_section(n):
     with pytest.raises(ValueError, match="at least 3 points"):
         fit_ellipse(np.zeros((n, 2)))
+
+
+def test_a_slice_interpolates_between_rows_and_takes_each_columns_first_crossing():
+    """A cone (radius 0.1 m at the top, 0.3 at the hem): at 0.55 m, between rows, the radius read
+    is the interpolated one, 0.19. A column that folds back up (crosses the height twice) gives
+    its upper crossing, and a slice exactly at a row's height that row's point."""
+    ang = np.linspace(0, 2 * np.pi, 16, endpoint=False)
+    ys = np.linspace(1.0, 0.0, 11)
+    radius = 0.1 + 0.2 * (1.0 - ys)
+    grid = np.stack([np.stack([r * np.cos(ang), np.full(16, y), r * np.sin(ang)], 1) for r, y in zip(radius, ys)])
+    pts = slice_points(grid, 0.55)
+    np.testing.assert_allclose(np.hypot(pts[:, 0], pts[:, 1]), 0.19, atol=1e-12)
+    at_row = slice_points(grid, float(grid[4, 0, 1]))  # row 4's height exactly
+    assert at_row.shape == (16, 2)
+    np.testing.assert_allclose(np.hypot(at_row[:, 0], at_row[:, 1]), 0.18, atol=1e-12)
+    folded = grid.copy()
+    folded[8:, 0, 1] = [0.8, 0.8, 0.7]  # column 0 turns back up, then down past 0.75 m again
+    first = slice_points(folded, 0.75)
+    np.testing.assert_allclose(np.hypot(*first[0]), 0.15, atol=1e-12)  # its first crossing, rows 2-3

@@ -107,3 +107,19 @@ def test_a_one_frame_clip_is_lifted_by_its_need():
     cor = raw.copy()
     cor[:, ANKLE["l"], 1] -= 0.05
     np.testing.assert_allclose(floor_lift_m(raw, cor, 1 / 30), [0.05], atol=1e-12)
+
+
+def test_a_fix_reports_its_frames_and_largest_lift_and_turn():
+    """Worked out by hand: two frames raised (5 cm and 4 mm), one frame with a foot turned 0.2 rad and
+    another with both, the larger 0.5 rad (28.6°)."""
+    from kitsuke.correction.floor import FloorFix
+
+    turns = np.zeros((5, 2, 3))
+    turns[1, 0] = [0.2, 0.0, 0.0]
+    turns[3, 0] = [0.0, 0.3, 0.0]
+    turns[3, 1] = [0.3, 0.0, 0.4]
+    fix = FloorFix(np.array([0.0, 0.05, 0.0, 0.0, 0.004]), turns)
+    assert fix.lifted.tolist() == [False, True, False, False, True]
+    assert fix.largest_turn_deg == pytest.approx(np.degrees(0.5))
+    assert fix.to_dict() == {"raised_frames": 2, "largest_lift_m": 0.05, "turned_frames": 2,
+                             "largest_turn_deg": round(float(np.degrees(0.5)), 1)}
