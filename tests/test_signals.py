@@ -71,10 +71,9 @@ def test_a_single_held_block_defers_sigint_and_a_later_clean_block_ends_normally
     signal, ends as usual (the pending signal was cleared)."""
     done = []
     with exceptions_on_signals():
-        with pytest.raises(KeyboardInterrupt):
-            with held():
-                signal.raise_signal(signal.SIGINT)
-                done.append("body")
+        with pytest.raises(KeyboardInterrupt), held():
+            signal.raise_signal(signal.SIGINT)
+            done.append("body")
         with held():
             done.append("clean")
     assert done == ["body", "clean"]
