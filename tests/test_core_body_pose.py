@@ -192,3 +192,44 @@ def test_a_clip_never_upright_still_gets_a_pelvis_up(read_clip):
     up = pelvis_up_from_motion(clip.motion, clip.mapping, kp)
     assert np.isfinite(up).all()
     np.testing.assert_allclose(np.linalg.norm(up, axis=1), 1.0, atol=1e-12)
+
+
+def test_straightened_toes_point_forward_26_degrees_down():
+    """Hips 0.2 m apart facing +Z (the left hip at +X): each toe ahead of its ankle along +Z,
+    26° below level, whatever way the toes pointed before."""
+    kp = np.zeros((len(KP), 3))
+    for s, x in (("l", 0.1), ("r", -0.1)):
+        kp[KP[f"hip_{s}"]] = [x, 0.9, 0.0]
+        kp[KP[f"knee_{s}"]] = [x, 0.5, 0.1]
+        kp[KP[f"ankle_{s}"]] = [x, 0.1, 0.0]
+        kp[KP[f"toe_{s}"]] = [x + 0.1, 0.05, -0.1]  # pointing out and back
+    stand = legs_straightened(kp)
+    for s in "lr":
+        foot = stand[KP[f"toe_{s}"]] - stand[KP[f"ankle_{s}"]]
+        assert foot[0] == pytest.approx(0.0, abs=1e-12) and foot[2] > 0
+        assert np.degrees(np.arctan2(-foot[1], foot[2])) == pytest.approx(np.degrees(np.arctan2(0.44, 0.9)), abs=1e-9)
+        assert np.degrees(np.arctan2(0.44, 0.9)) == pytest.approx(26.0, abs=0.1)
+
+
+def test_upper_joints_the_source_lacks_are_placed_and_marked_absent():
+    """A lower body alone (no upper joints, no toes in the source): the neck, shoulders and wrists
+    are placed in the pelvis frame (the left ones on the left, +X here) and marked not present,
+    as are the toes; a chest the source has tilts the placed neck with it."""
+    from kitsuke.core.body_pose import body_pose_from_lower
+    from kitsuke.core.lower_body import ANKLE, HIP, KNEE, PELVIS, TOE, LowerBody
+
+    pos = np.zeros((2, 11, 3))
+    pos[:, PELVIS] = [0.0, 0.9, 0.0]
+    for s, x in (("l", 0.1), ("r", -0.1)):
+        pos[:, HIP[s]], pos[:, KNEE[s]], pos[:, ANKLE[s]] = [x, 0.9, 0.0], [x, 0.5, 0.0], [x, 0.1, 0.0]
+        pos[:, TOE[s]] = [x, 0.05, 0.12]
+    present = np.ones(11, dtype=bool)
+    present[[TOE["l"], TOE["r"]]] = False
+    pose = body_pose_from_lower(LowerBody(pos, present, 0.1))
+    placed = ("chest", "neck", "shoulder_l", "shoulder_r", "elbow_l", "elbow_r", "wrist_l", "wrist_r")
+    assert not pose.present[[KP[r] for r in placed]].any() and not pose.present[[KP["toe_l"], KP["toe_r"]]].any()
+    assert pose.present[[KP["hip_l"], KP["knee_r"], KP["ankle_l"]]].all()
+    assert pose.keypoints_m[0, KP["wrist_l"], 0] > 0.2 and pose.keypoints_m[0, KP["wrist_r"], 0] < -0.2
+    np.testing.assert_allclose(pose.keypoints_m[0, KP["neck"]], [0.0, 0.9 + 0.52, 0.0], atol=1e-12)
+    leaning = body_pose_from_lower(LowerBody(pos, present, 0.1), {"chest": pos[:, PELVIS] + [0.0, 0.3, 0.3]})
+    assert leaning.present[KP["chest"]] and leaning.keypoints_m[0, KP["neck"], 2] > 0.3  # tilted 45° forward
