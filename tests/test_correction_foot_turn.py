@@ -45,6 +45,12 @@ def test_a_toe_pointed_into_the_floor_is_turned_up_to_where_the_raw_toes_stood()
     no_toes = PRESENT.copy()
     no_toes[[TOE["l"], TOE["r"]]] = False
     assert not foot_turn_rotvec_rad(raw, cor, no_toes, 1 / 30).any()  # nothing to turn by
+    no_left = PRESENT.copy()
+    no_left[TOE["l"]] = False  # the left toe's slot holds a point under the floor, but the source has none
+    both = cor.copy()
+    both[10:20, TOE["l"]] = cor[10:20, TOE["r"]] + (raw[0, ANKLE["l"]] - raw[0, ANKLE["r"]])
+    turn = foot_turn_rotvec_rad(raw, both, no_left, 1 / 30, rate_rad_per_s=None)
+    assert not turn[:, 0].any() and turn[10:20, 1].any()
 
 
 def _lowered(raw: np.ndarray, frames: np.ndarray, depth_m: float = 0.08) -> np.ndarray:
