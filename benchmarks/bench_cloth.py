@@ -87,8 +87,8 @@ def simulate_timed(garment, pose, max_frames: int, tailor: bool = False) -> tupl
     return ClothRun(frames, np.empty((0, sim.mesh.n_vertices, 3), np.float32), diags, wall_ms, sim), cpu_ms
 
 
-def skirt_solver_ms(garment, pose, n_frames: int) -> float:
-    """Median ms a 1/30 s frame of the solver on the lower skirt alone.
+def skirt_solver_ms(garment, pose, n_frames: int) -> tuple[float, float]:
+    """Median ms a 1/30 s frame of the solver on the lower skirt alone: (wall clock, CPU time).
 
     The whole kimono is stepped as usual; after each frame, the skirt's own
     state (its vertices, edges, strain edges, tethers, front layers) takes
@@ -110,7 +110,7 @@ def skirt_solver_ms(garment, pose, n_frames: int) -> float:
     tethers, tlen = m.tethers[tk], sim._tether_len[tk]
     pins = sim._pins[sim._pins < n]
     stride = solver_stride(pose)
-    times = []
+    times, cpu = [], []
     for f in range(0, min(pose.n_frames, n_frames * stride), stride):
         kp, up = pose.keypoints_m[f], pose.up_at(f)
         caps0 = sim._last_pose()[0].copy()
@@ -120,7 +120,7 @@ def skirt_solver_ms(garment, pose, n_frames: int) -> float:
         target = sim._targets(kp, _frame_of(kp, up))[: len(pins)]
         axis = np.array([kp[0], [0.0, 1.0, 0.0]])
         h = 1 / 30 / st.substeps
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         for k in range(st.substeps):
             cp = caps0 + k / st.substeps * (caps1 - caps0)
             cn = caps0 + (k + 1) / st.substeps * (caps1 - caps0)
@@ -130,7 +130,8 @@ def skirt_solver_ms(garment, pose, n_frames: int) -> float:
                          st.gravity_m_s2, st.damping_per_s, st.margin_m, st.speed_cap_m_s,
                          st.drag_per_m(garment.mass_kg_m2))
         times.append((time.perf_counter() - t0) * 1e3)
-    return float(np.median(times[1:] or times))
+        cpu.append((time.process_time() - c0) * 1e3)
+    return float(np.median(times[1:] or times)), float(np.median(cpu[1:] or cpu))  # the first frame compiles
 
 
 def soak(garment, minutes: float) -> dict:
@@ -242,12 +243,13 @@ def _measure(prog: str, args: argparse.Namespace, garment, out: Path) -> None:
     cpu = np.array([r["cpu_ms_per_frame_median"] for r in done])
     print(f"median over motions: {np.median(ms):.1f} ms a frame, CPU {np.median(cpu):.1f} ms ({done[0]['vertices']} vertices, "
           f"{done[0]['simulated']} simulated, skirt {done[0]['skirt']})")
-    skirt = {}
+    skirt, skirt_cpu = {}, {}
     for name, motion, mapping in motions():
         if name in ("front_lift", "cmu_02_01_walk", "bandai_kick_normal_001"):
-            skirt[name] = skirt_solver_ms(garment, corrected_pose(motion, mapping, "paper"), int(args.seconds * 30))
+            skirt[name], skirt_cpu[name] = skirt_solver_ms(garment, corrected_pose(motion, mapping, "paper"),
+                                                           int(args.seconds * 30))
     print("lower skirt alone (the solver's substeps on the skirt's own state, corrected): "
-          + ", ".join(f"{k} {v:.1f} ms" for k, v in skirt.items()) + " a frame (goal 8 ms)")
+          + ", ".join(f"{k} {skirt[k]:.1f} ms (CPU {skirt_cpu[k]:.1f})" for k in skirt) + " a frame (goal 8 ms)")
     soaked = soak(garment, args.soak_minutes) if args.soak_minutes > 0 else None
     if soaked:
         print(f"soak: {soaked['frames']} frames ({soaked['frames'] / 1800:.1f} simulated minutes), "
@@ -263,19 +265,21 @@ def _measure(prog: str, args: argparse.Namespace, garment, out: Path) -> None:
         "tube_cpu_ms_per_frame_median": tube["cpu_ms_per_frame_median"],
         "time_ratio_cpu": float(np.median(cpu)) / tube["cpu_ms_per_frame_median"],
         "time_ratio_wall": float(np.median(ms)) / tube["ms_per_frame_median"],
+        "skirt_cpu_over_tube_cpu": {k: v / tube["cpu_ms_per_frame_median"] for k, v in skirt_cpu.items()},
     }
     k = kimono_over_tube
     print(f"kimono / tube scene (kitsuke XPBD, {tube['frames']} frames, this run): {k['time_ratio_cpu']:.2f}x in CPU "
           f"time ({k['kimono_cpu_ms_per_frame_median']:.1f} / {k['tube_cpu_ms_per_frame_median']:.1f} ms a frame), "
           f"{k['time_ratio_wall']:.2f}x wall-clock ({k['kimono_ms_per_frame_median']:.1f} / "
-          f"{k['tube_ms_per_frame_median']:.1f} ms)")
+          f"{k['tube_ms_per_frame_median']:.1f} ms); the lower skirt alone / tube scene in CPU time: "
+          + ", ".join(f"{name} {r:.2f}x" for name, r in k["skirt_cpu_over_tube_cpu"].items()))
     write_json(prog, out, {
         "machine": platform.platform(), "python": platform.python_version(), "garment": garment.name,
         "seconds": args.seconds, "soak_minutes": args.soak_minutes,
         "median_over_motions": {"ms_per_frame": float(np.median(ms)), "cpu_ms_per_frame": float(np.median(cpu)),
                                 "motions": len(done), "vertices": done[0]["vertices"],
                                 "simulated": done[0]["simulated"], "skirt": done[0]["skirt"]},
-        "motions": rows, "skirt_solver_ms": skirt, "soak": soaked, "peers": peers,
+        "motions": rows, "skirt_solver_ms": skirt, "skirt_solver_cpu_ms": skirt_cpu, "soak": soaked, "peers": peers,
         "kimono_over_tube": kimono_over_tube,
     })
     print(f"wrote {out}")
