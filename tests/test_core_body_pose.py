@@ -233,3 +233,16 @@ def test_upper_joints_the_source_lacks_are_placed_and_marked_absent():
     np.testing.assert_allclose(pose.keypoints_m[0, KP["neck"]], [0.0, 0.9 + 0.52, 0.0], atol=1e-12)
     leaning = body_pose_from_lower(LowerBody(pos, present, 0.1), {"chest": pos[:, PELVIS] + [0.0, 0.3, 0.3]})
     assert leaning.present[KP["chest"]] and leaning.keypoints_m[0, KP["neck"], 2] > 0.3  # tilted 45° forward
+
+
+def test_upper_families_tied_on_a_rig_keep_the_first():
+    """Chest and neck named as cgspeed's, the shoulders as Daz's: two joints each, and the first
+    family in ``UPPER_FAMILIES`` is the one taken (the order they are written in decides)."""
+    from kitsuke.core.body_pose import UPPER_FAMILIES, find_upper_joints
+    from kitsuke.core.skeleton import Skeleton
+
+    assert list(UPPER_FAMILIES)[:2] == ["cgspeed/mixamo", "daz"]
+    names = ("Hips", "Spine2", "Neck1", "lShldrBend", "rShldrBend")
+    sk = Skeleton(names, np.array([-1, 0, 1, 1, 1]), np.array([[0, 1, 0], [0, 0.3, 0], [0, 0.2, 0],
+                                                              [0.15, 0.15, 0], [-0.15, 0.15, 0]], dtype=float))
+    assert find_upper_joints(sk) == {"chest": 1, "neck": 2}
