@@ -188,7 +188,7 @@ def test_summary_by_hand():
     """Worst strain, worst leg outside, frames over 5 mm (strictly), resets, re-dressings, unstable
     frames, median time."""
     d = [diag(0.01, 0.002, 0.0), diag(0.04, 0.001, 0.006, stable=False, reset=True),
-         diag(0.02, 0.009, 0.005, redressed=True), diag(0.03, 0.003, 0.0051, redressed=True)]
+         diag(0.02, 0.009, 0.005, redressed=True), diag(0.03, 0.003, 0.0071, redressed=True)]
     run = ClothRun(np.arange(4), np.zeros((4, 1, 3), np.float32), d, np.array([1.0, 3.0, 2.0, 10.0]), sim=None)
     assert run.summary() == {
         "frames": 4,
@@ -197,9 +197,9 @@ def test_summary_by_hand():
         "frames_over_strain_limit": 1,  # 0.04 of the four is over the limit, 0.03
         "sleeve_strain": 0.009,
         "strain_limit": 0.03,
-        "max_leg_outside_m": 0.006,
-        "max_leg_outside_frame": 1,
-        "frames_outside_5mm": 2,  # 0.006 and 0.0051; 0.005 itself is not over
+        "max_leg_outside_m": 0.0071,
+        "max_leg_outside_frame": 3,  # its own frame, not the worst strain's
+        "frames_outside_5mm": 2,  # 0.006 and 0.0071; 0.005 itself is not over
         "resets": 1,
         "redresses": 2,
         "unstable_frames": 1,

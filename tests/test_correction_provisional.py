@@ -115,6 +115,7 @@ def test_labelled_provisional_with_its_measures_and_no_reach(prov):
     assert prov.provisional is True and prov.name == "komon-M-provisional"
     assert "PROVISIONAL" in prov.provenance["note"] and "not cloth simulation" in prov.provenance["method"]
     assert prov.provenance["measures"] == asdict(M)
+    assert prov.provenance["garment"] == "komon" and prov.provenance["body"] == "M"  # as its name says
     assert prov.knee.reach is None and prov.ankle.reach is None
     other = provisional_profile(replace(M, ease_m=0.08))
     assert other.provenance["measures"]["ease_m"] == 0.08

@@ -49,12 +49,13 @@ def test_changed_is_any_rotation_and_angles_are_their_norms():
         _frame({ROTATED.index("knee_r"): [0.0, 0.3, 0.4]}),  # |(0, 0.3, 0.4)| = 0.5 rad
         _frame({ROTATED.index("hip_l"): [1e-12, 0.0, 0.0]}),  # tiny, still applied
         _frame({ROTATED.index("hip_r"): [-0.0, -0.0, -0.0]}),  # negative zero is no rotation
+        _frame({ROTATED.index("knee_l"): [-0.2, 0.0, 0.0]}),  # a rotation the other way is one
     ]
     r = stack("m", frames)
-    assert r.changed.tolist() == [False, True, True, False]
-    assert r.angles_rad.shape == (4, 4)
-    expect = np.zeros((4, 4))
-    expect[1, 3], expect[2, 0] = 0.5, 1e-12
+    assert r.changed.tolist() == [False, True, True, False, True]
+    assert r.angles_rad.shape == (5, 4)
+    expect = np.zeros((5, 4))
+    expect[1, 3], expect[2, 0], expect[4, 2] = 0.5, 1e-12, 0.2
     np.testing.assert_allclose(r.angles_rad, expect, rtol=1e-15, atol=0)
 
 
