@@ -171,6 +171,8 @@ def test_h264_size_problem_at_the_largest_frame():
     assert "past H.264's largest frame" in h264_size_problem(16896, 16)  # few macroblocks, too wide
     assert h264_size_problem(16880, 16) is None
     assert "even" in h264_size_problem(97, 64)
+    assert "even" in h264_size_problem(96, 63)
+    assert "past H.264's largest frame" in h264_size_problem(8192, 4354)  # 272.1 macroblock rows: 273 counted
 
 
 def test_bad_sizes_and_empty_video_are_refused(tmp_path):
@@ -269,3 +271,36 @@ def test_a_rate_read_from_six_digits_is_written_as_the_one_it_means(tmp_path, fp
     assert video.fps == meant and float(rate_meant(fps)) == meant
     track = mp4.video_track(path)  # the file's own timing (ffmpeg prints 29.97 for 30000/1001)
     assert track.samples / track.duration_s == pytest.approx(meant, rel=1e-9)
+
+
+def test_write_image_goes_by_the_suffix_whatever_its_case(tmp_path):
+    """b.PNG is a PNG and c.JPG a JPEG, by their first bytes."""
+    from kitsuke.sink.video import write_image
+
+    img = np.zeros((8, 8, 3), np.uint8)
+    assert write_image(tmp_path / "b.PNG", img).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert write_image(tmp_path / "c.JPG", img).read_bytes()[:3] == b"\xff\xd8\xff"
+
+
+@pytest.mark.parametrize("name", ["old.png", "old.jpg"])
+def test_a_picture_that_fails_half_written_leaves_the_old_one(tmp_path, monkeypatch, name):
+    """The disk fills half way through the bytes: the picture there before is as it was, and no
+    temporary file is left beside it."""
+    import errno
+    from pathlib import Path
+
+    from kitsuke.sink.video import write_image
+
+    target = tmp_path / name
+    target.write_bytes(b"the old picture")
+    real = Path.write_bytes
+
+    def half(self, data):
+        real(self, data[: len(data) // 2])
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(Path, "write_bytes", half)
+    with pytest.raises(OSError):
+        write_image(target, np.full((64, 64, 3), 200, np.uint8))
+    monkeypatch.undo()
+    assert target.read_bytes() == b"the old picture" and [p.name for p in tmp_path.iterdir()] == [name]
