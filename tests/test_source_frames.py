@@ -116,6 +116,17 @@ def test_read_image_bad_file_names_it(tmp_path, content):
     with pytest.raises(KitsukeInputError, match="cannot read as an image") as err:
         read_image(path)
     assert str(path) in str(err.value)
+    if content is not None and not content:
+        assert "(empty file)" in str(err.value)
+
+
+def test_a_16_bit_photo_keeps_its_brightness(tmp_path):
+    """A 16-bit PNG is read to 8 bits by its high byte: 0xFF00 is 255, 0x8000 is 128 (not wrapped)."""
+    grey = np.zeros((4, 6), np.uint16)
+    grey[:, :3], grey[:, 3:] = 0xFF00, 0x8000
+    iio.imwrite(tmp_path / "deep.png", grey)
+    img = read_image(tmp_path / "deep.png").image
+    assert img.dtype == np.uint8 and (img[:, :3] == 255).all() and (img[:, 3:] == 128).all()
 
 
 def test_a_file_no_image_plugin_knows_is_named_in_plain_words(tmp_path):
