@@ -91,3 +91,16 @@ def test_shape_mismatch_is_refused():
         composite_over(np.zeros((4, 4, 3), np.uint8), np.zeros((4, 5, 4), np.uint8))
     with pytest.raises(ValueError, match="frame"):
         composite_over(np.zeros((4, 4), np.uint8), np.zeros((4, 4, 4), np.uint8))
+
+
+def test_an_out_of_its_own_gets_the_frame_outside_the_box():
+    """``out`` another array (the caller's buffer, full of an older picture): outside the alpha's
+    box it reads as the frame, inside as the blend."""
+    rng = np.random.default_rng(2)
+    frame = rng.integers(0, 256, (24, 32, 3), dtype=np.uint8)
+    rgba = np.zeros((24, 32, 4), np.uint8)
+    rgba[5:9, 10:14] = [200, 100, 50, 180]
+    out = np.full_like(frame, 7)
+    got = composite_over(frame, rgba, out=out)
+    assert got is out
+    np.testing.assert_array_equal(out, reference(frame, rgba))

@@ -326,3 +326,24 @@ def test_a_cut_to_another_scene_forgets_the_plate(scene):
     seen = plate.known
     assert seen[:, :300].mean() > 0.6  # the left half less the man
     np.testing.assert_array_equal(plate.plate[seen], other[seen])  # first sight of the new scene: copied
+
+
+def test_the_waist_row_itself_is_kept_and_within_limits_the_region():
+    """Rows strictly below the waist are erased (row 5 of a waist at 5.0 is not); ``within`` all
+    False erases nothing, and a box of it only that box."""
+    prob = np.ones((12, 8), np.float32)
+    none_drawn = np.zeros((12, 8), bool)
+    region = erase_region(prob, none_drawn, 5.0, grow_px=0)
+    assert not region[:6].any() and region[6:].all()
+    tilted = erase_region(prob, none_drawn, np.array([5.0] * 4 + [3.0] * 4), grow_px=0)  # per column
+    assert not tilted[:6, :4].any() and tilted[6:, :4].all() and not tilted[:4, 4:].any() and tilted[4:, 4:].all()
+    assert not erase_region(prob, none_drawn, 5.0, grow_px=0, within=np.zeros((12, 8), bool)).any()
+    box = np.zeros((12, 8), bool)
+    box[8:10, 2:4] = True
+    np.testing.assert_array_equal(erase_region(prob, none_drawn, 5.0, grow_px=0, within=box), box)
+
+
+@pytest.mark.parametrize("rate", [0.0, -0.1, 1.5])
+def test_a_plate_rate_outside_0_to_1_is_refused(rate):
+    with pytest.raises(ValueError, match=r"rate must be in \(0, 1\]"):
+        BackgroundPlate(4, 4, rate=rate)
