@@ -57,3 +57,31 @@ def test_paper_clip_is_what_reading_its_own_bvh_gives(name, tmp_path):
     assert np.array_equal(back.additive_positions, clip.additive_positions)
     assert back.motion.n_frames == clip.motion.n_frames and np.isclose(back.motion.frame_time_s, 1 / 24)
     assert np.abs(back.motion.positions_m() - clip.motion.positions_m()).max() < 1e-6
+
+
+def test_the_envelope_falls_as_it_rises():
+    """Symmetric about the middle of the hold: e(t) = e(T - t)."""
+    t = np.linspace(0.0, 6.0, 601)  # 0.5 s still, 2 rising, 1 held, 2 falling, 0.5 still
+    e = envelope(t, 2.0, 1.0, 0.5)
+    np.testing.assert_allclose(e, e[::-1], atol=1e-12)
+
+
+@pytest.mark.parametrize("name, peak_deg", [("side_spread", 60.0), ("front_lift", 80.0)])
+def test_the_paper_motions_at_their_peak(name, peak_deg):
+    """6 s at 30 fps, both ends counted: 181 frames. At the peak the right thigh is the default
+    angle from straight down, out to the right (-X) for the spread, forward (+Z) for the lift,
+    whose knee bends (the shank turned down from the line of the thigh, not up past it)."""
+    motion = paper_motion(name)
+    assert motion.n_frames == 181
+    lower = lower_body_from_motion(motion, find_mapping(motion.skeleton, name))
+    mid = motion.n_frames // 2
+    p0, p = lower.positions_m[0], lower.positions_m[mid]
+    thigh = p[KNEE["r"]] - p[HIP["r"]]
+    angle = np.degrees(np.arccos(-thigh[1] / np.linalg.norm(thigh)))
+    assert angle == pytest.approx(peak_deg, abs=1e-6)
+    if name == "side_spread":
+        assert p[ANKLE["r"], 0] < p0[ANKLE["r"], 0] - 0.3
+    else:
+        assert p[KNEE["r"], 2] > p0[KNEE["r"], 2] + 0.3
+        shank, along = p[ANKLE["r"]] - p[KNEE["r"]], thigh / np.linalg.norm(thigh)
+        assert np.cross(along, shank)[0] > 0.1  # turned down from the thigh's line: flexed, not hyperextended
