@@ -540,6 +540,7 @@ def test_correct_refuses_a_hip_it_could_not_write_before_correcting(tmp_path):
 @pytest.mark.parametrize("args, expect", [
     (("--step-deg", "7"), "--step-deg 7: must divide 180"),
     (("--step-deg", "0"), "--step-deg 0: must divide 180"),
+    (("--step-deg", "180"), "--step-deg 180: must divide 180° into 2 or more steps"),  # one direction: no E(θ)
     (("--bisection-steps", "0"), "--bisection-steps 0: must be 1 to 30"),
     (("--bisection-steps", "31"), "--bisection-steps 31: must be 1 to 30"),
     (("--body", "S,L"), "2 profiles go into a folder; give a folder name"),
@@ -567,6 +568,7 @@ def test_acquire_names_a_profile_that_is_not_json(tmp_path):
 @pytest.mark.parametrize("args, expect", [
     (("render", KICK, "-o", "OUT/x.mp4", "--size", "8192x64"), "at most 4096 pixels a side"),
     (("render", KICK, "-o", "OUT/x.mp4", "--size", "10x10"), "--size 10x10: at least 64 pixels a side"),
+    (("render", KICK, "-o", "OUT/x.mp4", "--size", "640x10"), "--size 640x10: at least 64 pixels a side"),
     # each panel within the renderer's 4096, the tiled frame past H.264's largest: libx264 wrote it, exit 0
     (("render", KICK, "-o", "OUT/x.mp4", "--size", "4096x4096", "--compare", "--view", "front,side"),
      "video size 8192x8192 is past H.264's largest frame"),
@@ -1053,3 +1055,29 @@ def test_plots_of_a_one_frame_clip_say_that_they_show_no_motion(tmp_path):
     assert r.returncode == 0, r.stderr
     assert "kitsuke: note: one.bvh: one frame, so the plots show its pose and no motion" in r.stderr
     assert sorted(p.name for p in (tmp_path / "plots").iterdir()) == ["floor.png", "heights.png", "steps.png"]
+
+
+def test_an_output_suffix_in_capitals_is_its_kind(tmp_path):
+    """OUT.BVH is a BVH and x.MP4 a video: the suffix is compared without its case."""
+    from kitsuke.cli import build_parser, check_outputs
+
+    parse = build_parser().parse_args
+    check_outputs(parse(["correct", str(KICK), "-o", str(tmp_path / "OUT.BVH"), "--report", str(tmp_path / "R.JSON")]))
+    check_outputs(parse(["render", str(KICK), "-o", str(tmp_path / "x.MP4")]))
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_full_disk_without_a_file_name_names_the_commands_outputs(tmp_path, monkeypatch, capsys):
+    """A write that fails with ENOSPC and no file name (an encoder flushing its buffers) is named
+    by the command's outputs, the BVH and the report."""
+    import errno
+
+    from kitsuke import cli
+
+    def full(args):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(cli, "cmd_correct", full)
+    out, rep = tmp_path / "o.bvh", tmp_path / "r.json"
+    assert cli.main(["correct", str(KICK), "-o", str(out), "--report", str(rep)]) == 2
+    assert capsys.readouterr().err == f"kitsuke: {out}, {rep}: No space left on device\n"
