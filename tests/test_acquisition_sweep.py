@@ -184,3 +184,23 @@ def test_E_is_the_smaller_of_the_two_legs(coarse_profile):
         set_by = coarse_profile.profile.provenance["E_set_by"][level]
         for i, side in enumerate(set_by):
             assert by_side[side][i] == e[i]
+
+
+def test_the_strain_factor_decides_a_judged_poses_strain():
+    """The same pose judged against a strain limit of nearly nothing breaks by strain, against
+    a huge one holds: ``SweepSettings.strain_factor`` is the share of the fabric's limit used."""
+    garment, stand = load_garment("komon"), standing_keypoints(0.81)
+    dressed = dress_standing(garment, stand, COARSE)
+    rot = displacement_rotation(stand, "knee", math.radians(120.0), 0.05)
+    tight, _ = judge(garment, stand, "knee", rot, replace(COARSE, strain_factor=1e-6), dressed=dressed)
+    loose, _ = judge(garment, stand, "knee", rot, replace(COARSE, strain_factor=1e6), dressed=dressed)
+    assert tight.criterion == "strain" and loose.criterion == "none", (tight, loose)
+
+
+def test_a_joint_near_its_bones_full_reach_is_out_of_reach():
+    """A displacement of 0.99 of the thigh's length across the floor would lay the thigh nearly
+    flat: past 0.98 of it there is no pose (None); at 0.9 there is."""
+    stand = standing_keypoints(0.81)
+    thigh = float(np.linalg.norm(stand[KP["knee_r"]] - stand[KP["hip_r"]]))
+    assert displacement_rotation(stand, "knee", math.radians(90.0), 0.99 * thigh) is None
+    assert displacement_rotation(stand, "knee", math.radians(90.0), 0.9 * thigh) is not None
