@@ -204,3 +204,13 @@ def test_a_joint_near_its_bones_full_reach_is_out_of_reach():
     thigh = float(np.linalg.norm(stand[KP["knee_r"]] - stand[KP["hip_r"]]))
     assert displacement_rotation(stand, "knee", math.radians(90.0), 0.99 * thigh) is None
     assert displacement_rotation(stand, "knee", math.radians(90.0), 0.9 * thigh) is not None
+
+
+def test_E_is_the_farthest_crossing_of_a_boundary_that_folds_back():
+    """A boundary the first ray crosses twice (at 0.4 m, then back in at 0.2 m): E is 0.4 m, the
+    farthest, whatever order the polyline runs in."""
+    tp = theta_prime_rad(0.0)
+    u, n = np.array([math.cos(tp), math.sin(tp)]), np.array([-math.sin(tp), math.cos(tp)])
+    folded = np.array([0.4 * u - 0.1 * n, 0.4 * u + 0.1 * n, 0.2 * u + 0.1 * n, 0.2 * u - 0.1 * n])
+    assert E_from_boundary(folded, 36, 0.05)[0] == pytest.approx(0.4, abs=1e-12)
+    assert E_from_boundary(folded[::-1], 36, 0.05)[0] == pytest.approx(0.4, abs=1e-12)
