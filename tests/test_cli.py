@@ -1081,3 +1081,33 @@ def test_a_full_disk_without_a_file_name_names_the_commands_outputs(tmp_path, mo
     out, rep = tmp_path / "o.bvh", tmp_path / "r.json"
     assert cli.main(["correct", str(KICK), "-o", str(out), "--report", str(rep)]) == 2
     assert capsys.readouterr().err == f"kitsuke: {out}, {rep}: No space left on device\n"
+
+
+def test_render_marks_the_frames_it_draws_as_corrected_or_not(monkeypatch, tmp_path):
+    """A 120 fps clip drawn at 30 fps: the corrected variant's per-frame flags (the ghost, the
+    tint) are the correction's flags of the frames drawn, every fourth, not its first ones."""
+    from kitsuke import cli
+    from kitsuke.cloth.run import corrected_run
+    from kitsuke.correction.profile import load_profile
+    from kitsuke.render import clip as clip_module
+    from kitsuke.source.bvh import read_bvh
+
+    seen = {}
+
+    class Drawn(Exception):
+        pass
+
+    def fake_render(variants, *a, **k):
+        seen["variants"] = variants
+        raise Drawn
+
+    monkeypatch.setattr(clip_module, "render_clip", fake_render)
+    walk = MOCAP / "cmu_02_01_walk.bvh"  # 98 % corrected: the frames left as they were fall apart
+    with pytest.raises(Drawn):
+        cli.main(["render", str(walk), "-o", str(tmp_path / "x.mp4"), "--max-frames", "300"])
+    src = read_bvh(walk)
+    _, result = corrected_run(src.motion, src.mapping, "paper", load_profile())
+    stride = round(1 / 30 / src.motion.frame_time_s)
+    assert stride == 4
+    np.testing.assert_array_equal(seen["variants"][-1].needed, result.needed[::stride][:300])
+    assert not np.array_equal(result.needed[::stride][:300], result.needed[:300])  # the two readings differ here
