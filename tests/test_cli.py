@@ -1102,7 +1102,7 @@ def test_render_marks_the_frames_it_draws_as_corrected_or_not(monkeypatch, tmp_p
         raise Drawn
 
     monkeypatch.setattr(clip_module, "render_clip", fake_render)
-    walk = MOCAP / "cmu_02_01_walk.bvh"  # 98 % corrected: the frames left as they were fall apart
+    walk = MOCAP / "cmu_02_01_walk.bvh"  # the one shared clip whose uncorrected frames tell the two readings apart
     with pytest.raises(Drawn):
         cli.main(["render", str(walk), "-o", str(tmp_path / "x.mp4"), "--max-frames", "300"])
     src = read_bvh(walk)
