@@ -181,7 +181,7 @@ def test_clamp_turns_the_shank_with_the_thigh_and_records_the_swing_on_its_own_l
 
 def test_clamp_counts_the_frames_of_either_leg():
     """The left thigh across on frames 0-2 and the right on frames 5-7: all six frames needed a
-    clamp, the three between none (the right leg's frames do not replace the left's)."""
+    clamp, the two between none (the right leg's frames do not replace the left's)."""
     right = _right_thigh_swing([1.0, 0.0, 0.0])
     standing, across = right[0], right[-1]
     mirrored = across.copy()  # the same pose with the legs' roles swapped: X negated, sides swapped
