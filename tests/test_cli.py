@@ -836,6 +836,14 @@ def test_correct_says_when_it_turned_feet_toe_up_and_the_file_carries_it(tmp_pat
     said = re.search(r"feet turned toe up on (\d+) frames, by up to (\d+)°", r.stdout)
     assert said and int(said.group(1)) > 100, r.stdout
     raw, back = read_bvh(src), read_bvh(tmp_path / "t.bvh")
+    from kitsuke.correction.apply import floor_fix_for
+    from kitsuke.correction.paper import PaperCorrector
+    from kitsuke.correction.profile import load_profile
+
+    fix = floor_fix_for(raw.motion, raw.mapping, PaperCorrector(load_profile()).correct(
+        lower_body_from_motion(raw.motion, raw.mapping)))
+    assert int(said.group(1)) == fix.turned.any(axis=1).sum() < fix.turned.sum()  # frames, not feet: both on some
+    assert int(said.group(2)) == round(fix.largest_turn_deg)
     toes = [TOE["l"], TOE["r"]]
     lower = lower_body_from_motion(raw.motion, raw.mapping)
     floor_m = toe_floor_m(lower.positions_m, lower.present, lower.frame_time_s)
