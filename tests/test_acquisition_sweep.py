@@ -214,3 +214,21 @@ def test_E_is_the_farthest_crossing_of_a_boundary_that_folds_back():
     folded = np.array([0.4 * u - 0.1 * n, 0.4 * u + 0.1 * n, 0.2 * u + 0.1 * n, 0.2 * u - 0.1 * n])
     assert E_from_boundary(folded, 36, 0.05)[0] == pytest.approx(0.4, abs=1e-12)
     assert E_from_boundary(folded[::-1], 36, 0.05)[0] == pytest.approx(0.4, abs=1e-12)
+
+
+def test_a_pose_is_judged_on_the_last_judge_s_of_its_hold():
+    """The legs are measured on round(judge_s x 30) frames, the last of the hold, and no others."""
+    garment, stand = load_garment("komon"), standing_keypoints(0.81)
+    dressed = dress_standing(garment, stand, COARSE)
+    measured = []
+    step = dressed.sim.step
+
+    def counting(*a, measure_legs=True, **k):
+        measured.append(measure_legs)
+        return step(*a, measure_legs=measure_legs, **k)
+
+    dressed.sim.step = counting
+    judge(garment, stand, "knee", displacement_rotation(stand, "knee", math.radians(120.0), 0.05), COARSE,
+          dressed=dressed)
+    n_judge = max(1, round(COARSE.judge_s * 30))
+    assert sum(measured) == n_judge and all(measured[-n_judge:]) and n_judge < len(measured)
