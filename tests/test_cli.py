@@ -269,6 +269,7 @@ def test_simulate_previews_the_frames_asked_for(tmp_path):
             "--preview-frames", "1,3,5")
     assert r.returncode == 0, r.stderr
     assert iio.imread(out / "preview.png").shape[1] == round(3 * 3.2 * 90)  # three columns, one a frame
+    assert sorted(p.name for p in out.glob("frame_*.obj")) == ["frame_00000.obj", "frame_00003.obj"]  # the default: first, middle
 
 
 @pytest.mark.parametrize("flag, value, expect", [("--preview-frames", "1,x", "frame numbers"),
@@ -1119,3 +1120,21 @@ def test_render_marks_the_frames_it_draws_as_corrected_or_not(monkeypatch, tmp_p
     assert stride == 4
     np.testing.assert_array_equal(seen["variants"][-1].needed, result.needed[::stride][:300])
     assert not np.array_equal(result.needed[::stride][:300], result.needed[:300])  # the two readings differ here
+
+
+def test_the_largest_bisection_steps_are_taken(monkeypatch, tmp_path):
+    """--bisection-steps 30 (MAX_BISECTION_STEPS) passes the checks and reaches the acquisition."""
+    from kitsuke import cli
+    from kitsuke.acquisition import acquire
+
+    class Reached(Exception):
+        pass
+
+    def reached(*a, **k):
+        raise Reached
+
+    monkeypatch.setattr(acquire, "acquire_many", reached)
+    with pytest.raises(Reached):
+        cli.main(["acquire", "--garment", "komon", "--bisection-steps", str(cli.MAX_BISECTION_STEPS),
+                  "-o", str(tmp_path / "p.json")])
+    assert list(tmp_path.iterdir()) == []
