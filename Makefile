@@ -41,7 +41,7 @@ PHOTOS := $(wildcard ../shared/data/images)
 demo: $(STAMP) $(GLSTAMP)
 	$(BIN)/kitsuke demo -o out/demo $(if $(PHOTOS),--photos $(PHOTOS))
 
-# Two test processes (pytest-xdist): 1,289 tests in 262-425 s against 756 s in one, on a 2-core machine (stop 31; 1,506 in 465 s at stop 37).
+# Two test processes (pytest-xdist): 1,289 tests in 262-425 s against 756 s in one, on a 2-core machine (stop 31; 1,507 in 470 s at stop 37).
 test: $(STAMP) $(GLSTAMP)
 	$(BIN)/python -m pytest -q -n 2
 
