@@ -17,12 +17,18 @@ def _body(rng, n=19):
     return rng.normal(0.0, [0.2, 0.5, 0.1], size=(n, 3))
 
 
+def _pixels(q: np.ndarray) -> np.ndarray:
+    """(N, 2) K's pinhole projection of (N, 3) camera-frame points, those behind it too (the
+    equations ``solve_translation_m`` solves hold there; ``Camera.project`` gives them NaN)."""
+    return np.stack([K.fx_px * q[:, 0] / q[:, 2] + K.cx_px, K.fy_px * q[:, 1] / q[:, 2] + K.cy_px], 1)
+
+
 def test_translation_recovered_exactly_from_projected_points():
     rng = np.random.default_rng(1)
     p = _body(rng)
     t_true = np.array([0.3, -0.2, 2.7])
     q = p + t_true
-    uv = np.stack([K.fx_px * q[:, 0] / q[:, 2] + K.cx_px, K.fy_px * q[:, 1] / q[:, 2] + K.cy_px], 1)
+    uv = _pixels(q)
     np.testing.assert_allclose(solve_translation_m(p, uv, K), t_true, atol=1e-9)
 
 
@@ -31,7 +37,7 @@ def test_zero_weight_ignores_an_outlier():
     p = _body(rng)
     t_true = np.array([-0.4, 0.1, 3.2])
     q = p + t_true
-    uv = np.stack([K.fx_px * q[:, 0] / q[:, 2] + K.cx_px, K.fy_px * q[:, 1] / q[:, 2] + K.cy_px], 1)
+    uv = _pixels(q)
     uv[3] += 150.0
     w = np.ones(len(p))
     assert np.abs(solve_translation_m(p, uv, K, w) - t_true).max() > 0.01
@@ -45,7 +51,7 @@ def test_too_few_points_or_behind_the_camera_is_an_error():
     p = np.array([[0.0, 0.0, 0.0], [0.0, 0.5, 0.0], [0.2, 0.0, 0.0]])
     # pixels of points behind the camera (z = -2): the mirrored solution is refused
     q = p + [0.0, 0.0, -2.0]
-    uv = np.stack([K.fx_px * q[:, 0] / q[:, 2] + K.cx_px, K.fy_px * q[:, 1] / q[:, 2] + K.cy_px], 1)
+    uv = _pixels(q)
     with pytest.raises(ValueError, match="behind the camera"):
         solve_translation_m(p - [0.0, 0.0, 4.0], uv, K)
 
@@ -96,14 +102,14 @@ def test_rig_from_a_standing_person_seen_by_a_tilted_camera():
     assert level.level.magnitude() == 0.0
 
 
-def test_one_usable_point_is_too_few_and_weights_are_squared_residuals():
+def test_one_usable_point_is_too_few_and_weights_scale_squared_residuals():
     """Two points with weight 0 and one NaN leave one: refused. With weights 0.3 and 1 the
     solution is least squares with each point's two residuals times sqrt(weight)."""
     rng = np.random.default_rng(3)
     p = _body(rng, 4)
     t_true = np.array([0.2, 0.1, 2.5])
     q = p + t_true
-    uv = np.stack([K.fx_px * q[:, 0] / q[:, 2] + K.cx_px, K.fy_px * q[:, 1] / q[:, 2] + K.cy_px], 1)
+    uv = _pixels(q)
     with pytest.raises(ValueError, match="at least two visible landmarks"):
         solve_translation_m(p, uv, K, np.array([0.0, 0.0, 1.0, np.nan]))
     uv[0] += [40.0, -25.0]  # one point off: the weights decide how far it pulls
@@ -145,6 +151,6 @@ def test_a_fit_with_landmarks_behind_the_camera_is_refused():
     p[0, 2] -= 2.6  # 10 cm behind the camera once placed 2.5 m away
     t_true = np.array([0.1, 0.0, 2.5])
     q = p + t_true
-    uv = np.stack([K.fx_px * q[:, 0] / q[:, 2] + K.cx_px, K.fy_px * q[:, 1] / q[:, 2] + K.cy_px], 1)
+    uv = _pixels(q)
     with pytest.raises(ValueError, match="behind the camera"):
         solve_translation_m(p, uv, K)
